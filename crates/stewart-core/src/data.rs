@@ -1,0 +1,53 @@
+//! The mutable workspace of the kinematic and dynamic algorithms.
+
+use crate::pose::{PerLeg, Pose, Twist};
+use nalgebra::{Matrix6, Vector3};
+
+/// Workspace filled by the algorithms, stage by stage (as Pinocchio's `Data`).
+///
+/// [`crate::kinematics::update_position`] fills the position stage,
+/// [`crate::kinematics::update_velocity`] the position and velocity stages. Fixed size, on the
+/// stack or inside a controller; built once with [`crate::Model::data`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Data {
+    /// Pose of the position stage.
+    pub pose: Pose,
+    /// Arms `r_i = R a_i` from the platform origin to the upper joints, base frame, m.
+    pub arms_base: [Vector3<f64>; 6],
+    /// Leg vectors `L_i = p + R a_i - b_i`, base frame, m.
+    pub leg_vectors_base: [Vector3<f64>; 6],
+    /// Leg lengths `l_i = |L_i|`, joint centre to joint centre, m.
+    pub leg_lengths_m: PerLeg,
+    /// Unit vectors `n_i = L_i / l_i` along the legs (base to platform), base frame.
+    pub unit_vectors_base: [Vector3<f64>; 6],
+    /// Leg Jacobian (the paper's `J1^-1`, equation 2): `l_dot = J [v; omega]`, row i is
+    /// `[n_i^T, (r_i x n_i)^T]`; its transpose maps leg forces (N) to the wrench on the platform
+    /// (equation 20).
+    pub jacobian: Matrix6<f64>,
+    /// Twist of the velocity stage, base frame.
+    pub twist: Twist,
+    /// Velocities of the upper joints `v + omega x r_i`, base frame, m/s.
+    pub joint_velocities_base: [Vector3<f64>; 6],
+    /// Leg rates `l_dot_i`, m/s.
+    pub leg_rates_m_s: PerLeg,
+    /// Angular velocities of the legs (rod and cylinder together) `n_i x v_ai / l_i`, base
+    /// frame, rad/s; perpendicular to the leg (no spin about its axis).
+    pub leg_angular_velocities_base: [Vector3<f64>; 6],
+}
+
+impl Data {
+    pub(crate) fn new() -> Self {
+        Self {
+            pose: Pose::new(Vector3::zeros(), nalgebra::Rotation3::identity()),
+            arms_base: [Vector3::zeros(); 6],
+            leg_vectors_base: [Vector3::zeros(); 6],
+            leg_lengths_m: PerLeg::zeros(),
+            unit_vectors_base: [Vector3::zeros(); 6],
+            jacobian: Matrix6::zeros(),
+            twist: Twist::zeros(),
+            joint_velocities_base: [Vector3::zeros(); 6],
+            leg_rates_m_s: PerLeg::zeros(),
+            leg_angular_velocities_base: [Vector3::zeros(); 6],
+        }
+    }
+}

@@ -1,0 +1,244 @@
+//! Inverse and forward dynamics with leg inertia (equations 7-17, 20, 28).
+//!
+//! The mechanism is the 6-UPS platform of section 1.2, after Harib & Srinivasa (2003, the paper's
+//! ref. 18): each leg is a cylinder (m2, CoM `l_b` from the lower joint) and a rod (m1, CoM `l_a`
+//! from the upper joint) turning together with angular velocity `omega_i` perpendicular to the
+//! leg; the leg does not spin about its own axis. That is exact for axisymmetric legs on
+//! spherical joints (no moment acts about the leg axis, so a leg that starts without spin keeps
+//! none); with a true universal joint at the base the neglected spin is a kinematic coupling
+//! whose effect scales with the axial inertia.
+//!
+//! Per leg, the moment balance about the lower joint gives the normal part of the force at the
+//! upper joint (equations 8-11, with the gyroscopic term of (11) corrected to
+//! `omega_i x ((I1 + I2) omega_i)`, which vanishes here since `omega_i` is perpendicular to the
+//! axis of an axisymmetric leg), and the rod's axial balance gives the axial part (equations 12,
+//! 17). The platform's Newton-Euler equations (13-14, gyroscopic term corrected to
+//! `omega x (I_p omega)`) about its origin then give six linear equations `J^T f = W_req -
+//! W_ext` (equation 20) for the six axial drive forces f.
+
+use crate::data::Data;
+use crate::error::Result;
+use crate::kinematics::{joint_acceleration, leg_accelerations, solve_transpose, update_velocity};
+use crate::model::Model;
+use crate::pose::{angular, linear, six, PerLeg, Pose, Twist, TwistRate, Wrench};
+use nalgebra::{Matrix3, Matrix6, Vector3};
+
+/// Kinetic and potential energy of the whole mechanism, J.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Energy {
+    /// Kinetic energy of the platform and the twelve leg bodies, J.
+    pub kinetic_j: f64,
+    /// Potential energy in gravity, zero at the base frame origin, J.
+    pub potential_j: f64,
+}
+
+/// The joint-space form of the dynamics, equation (28) without the drive terms:
+/// `f = M_l(l) l_ddot + Q_l l_dot + G_l`, all in leg space.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointSpaceTerms {
+    /// `M_l`: leg-space mass matrix, kg (symmetric positive definite).
+    pub mass_kg: Matrix6<f64>,
+    /// `Q_l l_dot`: velocity-product forces, N.
+    pub velocity_n: PerLeg,
+    /// `G_l`: gravity forces, N.
+    pub gravity_n: PerLeg,
+}
+
+/// The wrench `W_req` (base frame, about the platform origin) that the six axial leg forces and
+/// the external wrench must supply together, `J^T f + W_ext = W_req`, for the twist rate
+/// `accel` and gravity `g`. Needs the velocity stage in `data`; pass a zero twist there and a
+/// zero `g` to get `M_x accel` alone.
+pub(crate) fn required_wrench(
+    model: &Model,
+    data: &Data,
+    accel: &TwistRate,
+    g: &Vector3<f64>,
+) -> Wrench {
+    let rod = &model.rod;
+    let cyl = &model.cylinder;
+    let i_legs = rod.inertia_transverse + cyl.inertia_transverse;
+    let mut force = Vector3::zeros();
+    let mut moment = Vector3::zeros();
+    for i in 0..6 {
+        let n = data.unit_vectors_base[i];
+        let l = data.leg_lengths_m[i];
+        let l_dot = data.leg_rates_m_s[i];
+        let wl = data.leg_angular_velocities_base[i];
+        let aa = joint_acceleration(data, accel, i);
+        let l_ddot = n.dot(&aa) + l * wl.norm_squared();
+        // Angular acceleration of the leg: from omega_i l_i = n_i x v_ai.
+        let al = (n.cross(&aa) - wl * (2.0 * l_dot)) / l;
+        // d2/dt2 of n_i: alpha x n + omega x (omega x n).
+        let n_ddot = al.cross(&n) + wl.cross(&wl.cross(&n));
+        let a_cyl = n_ddot * cyl.com_from_joint_m;
+        let s_rod = l - rod.com_from_joint_m;
+        let a_rod = n * l_ddot + wl.cross(&n) * (2.0 * l_dot) + n_ddot * s_rod;
+        // Moment of the leg's inertial and gravity forces about the lower joint (eq. 11).
+        let m_leg = n.cross(&(a_cyl - g)) * (cyl.mass_kg * cyl.com_from_joint_m)
+            + n.cross(&(a_rod - g)) * (rod.mass_kg * s_rod)
+            + al * i_legs;
+        // Force the platform must put on the leg at the upper joint, normal part (eq. 8) plus
+        // the rod's axial inertia and weight (eq. 17), without the drive force.
+        let p_i = m_leg.cross(&n) / l + n * (rod.mass_kg * (a_rod - g).dot(&n));
+        force += p_i;
+        moment += data.arms_base[i].cross(&p_i);
+    }
+    // Platform Newton-Euler about its origin (eqs. 13-14).
+    let rot = data.pose.rotation;
+    let c = rot * model.platform_com_platform;
+    let w = angular(&data.twist);
+    let alpha = angular(accel);
+    let a_c = linear(accel) + alpha.cross(&c) + w.cross(&w.cross(&c));
+    let inertia_base: Matrix3<f64> =
+        rot.matrix() * model.platform_inertia_platform * rot.matrix().transpose();
+    let f_p = (a_c - g) * model.platform_mass_kg;
+    force += f_p;
+    moment += inertia_base * alpha + w.cross(&(inertia_base * w)) + c.cross(&f_p);
+    six(&force, &moment)
+}
+
+/// Axial drive forces of the six legs (N, positive extending the leg) for a motion and an
+/// external wrench: the inverse dynamics of equations (7)-(17) and (20) (see the module doc).
+///
+/// `twist` and `accel` are the platform twist `[v; omega]` and its rate `[v_dot; alpha]` in the
+/// base frame; `wrench_ext` is the external wrench on the platform, base frame, about the
+/// platform origin. Gravity is the model's. The forces are those between rod and cylinder,
+/// before the drive's own inertia and friction (see [`crate::actuator`]). Leaves the velocity
+/// stage in `data`. Refused with [`crate::Error::Singular`] if the Jacobian cannot be inverted.
+pub fn inverse_dynamics(
+    model: &Model,
+    data: &mut Data,
+    pose: &Pose,
+    twist: &Twist,
+    accel: &TwistRate,
+    wrench_ext: &Wrench,
+) -> Result<PerLeg> {
+    update_velocity(model, data, pose, twist);
+    let w = required_wrench(model, data, accel, &model.gravity_base);
+    solve_transpose(&data.jacobian, &(w - wrench_ext))
+}
+
+/// Task-space mass matrix `M_x` (kg, kg m, kg m^2 blocks) at the pose of `scratch` after its
+/// velocity stage was set with a zero twist: `W_req = M_x accel + b`. Columns by unit twist
+/// rates (the required wrench is linear in the rate).
+fn task_mass_matrix(model: &Model, scratch: &Data) -> Matrix6<f64> {
+    let mut m = Matrix6::zeros();
+    let zero = Vector3::zeros();
+    for k in 0..6 {
+        let mut e = TwistRate::zeros();
+        e[k] = 1.0;
+        m.set_column(k, &required_wrench(model, scratch, &e, &zero));
+    }
+    // Symmetric by construction up to rounding; make it exactly so for Cholesky.
+    (m + m.transpose()) * 0.5
+}
+
+/// Platform twist rate `[v_dot; alpha]` (base frame) from the axial leg forces (N) and the
+/// external wrench (base frame, about the platform origin): forward dynamics,
+/// `M_x accel = J^T f + W_ext - b(q, twist)`.
+///
+/// `reflected_inertia_kg` adds, per leg, an inertia that moves with the leg length (the drive's
+/// motor and screw seen at the leg, [`crate::actuator::reflected_inertia_kg`]); zero for the bare
+/// mechanism. The forces `f` are then those the drives apply beyond their own inertia. Leaves the
+/// velocity stage in `data`. Refused with [`crate::Error::Singular`] if `M_x` is not positive
+/// definite (a singular Jacobian with reflected inertia).
+pub fn forward_dynamics(
+    model: &Model,
+    data: &mut Data,
+    pose: &Pose,
+    twist: &Twist,
+    leg_forces_n: &PerLeg,
+    wrench_ext: &Wrench,
+    reflected_inertia_kg: &PerLeg,
+) -> Result<TwistRate> {
+    let mut scratch = data.clone();
+    update_velocity(model, &mut scratch, pose, &Twist::zeros());
+    let mut m = task_mass_matrix(model, &scratch);
+    update_velocity(model, data, pose, twist);
+    let mut b = required_wrench(model, data, &TwistRate::zeros(), &model.gravity_base);
+    if reflected_inertia_kg.iter().any(|&m| m != 0.0) {
+        // Leg inertia m_r: force m_r l_ddot with l_ddot = J accel + (J_dot twist).
+        let j = data.jacobian;
+        let jdot_twist = leg_accelerations(data, &TwistRate::zeros());
+        let jt_m = j.transpose() * Matrix6::from_diagonal(reflected_inertia_kg);
+        m += jt_m * j;
+        b += jt_m * jdot_twist;
+    }
+    let rhs = data.jacobian.transpose() * leg_forces_n + wrench_ext - b;
+    match m.cholesky() {
+        Some(ch) => Ok(ch.solve(&rhs)),
+        None => Err(crate::Error::Singular {
+            condition: f64::INFINITY,
+            limit: f64::INFINITY,
+        }),
+    }
+}
+
+/// The joint-space terms of equation (28) at a pose and twist: `f = M_l l_ddot + Q_l l_dot +
+/// G_l`, with `M_l = J^-T M_x J^-1`. Leaves the velocity stage in `data`. Refused with
+/// [`crate::Error::Singular`] if `J` cannot be inverted.
+pub fn joint_space_terms(
+    model: &Model,
+    data: &mut Data,
+    pose: &Pose,
+    twist: &Twist,
+) -> Result<JointSpaceTerms> {
+    let mut scratch = data.clone();
+    update_velocity(model, &mut scratch, pose, &Twist::zeros());
+    let m_x = task_mass_matrix(model, &scratch);
+    let b_g = required_wrench(model, &scratch, &TwistRate::zeros(), &model.gravity_base);
+    update_velocity(model, data, pose, twist);
+    let b_v = required_wrench(model, data, &TwistRate::zeros(), &Vector3::zeros());
+    let j = data.jacobian;
+    let lu = j.lu();
+    let j_inv = lu.try_inverse().ok_or(crate::Error::Singular {
+        condition: f64::INFINITY,
+        limit: f64::INFINITY,
+    })?;
+    let j_inv_t = j_inv.transpose();
+    let mass_kg = j_inv_t * m_x * j_inv;
+    let jdot_twist = leg_accelerations(data, &TwistRate::zeros());
+    let velocity_n = j_inv_t * (b_v - m_x * (j_inv * jdot_twist));
+    let gravity_n = j_inv_t * b_g;
+    Ok(JointSpaceTerms {
+        mass_kg: (mass_kg + mass_kg.transpose()) * 0.5,
+        velocity_n,
+        gravity_n,
+    })
+}
+
+/// Kinetic and potential energy of the platform and legs at a pose and twist. Leaves the
+/// velocity stage in `data`.
+pub fn energy(model: &Model, data: &mut Data, pose: &Pose, twist: &Twist) -> Energy {
+    update_velocity(model, data, pose, twist);
+    let g = model.gravity_base;
+    let rod = &model.rod;
+    let cyl = &model.cylinder;
+    let rot = pose.rotation;
+    let c = rot * model.platform_com_platform;
+    let v = linear(twist);
+    let w = angular(twist);
+    let v_c = v + w.cross(&c);
+    let inertia_base = rot.matrix() * model.platform_inertia_platform * rot.matrix().transpose();
+    let mut kinetic = 0.5 * model.platform_mass_kg * v_c.norm_squared()
+        + 0.5 * w.dot(&(inertia_base * w));
+    let mut potential = -model.platform_mass_kg * g.dot(&(pose.position_base + c));
+    for i in 0..6 {
+        let n = data.unit_vectors_base[i];
+        let l = data.leg_lengths_m[i];
+        let wl = data.leg_angular_velocities_base[i];
+        let b = model.base_joints_base[i];
+        let s_rod = l - rod.com_from_joint_m;
+        let v_cyl = wl.cross(&n) * cyl.com_from_joint_m;
+        let v_rod = n * data.leg_rates_m_s[i] + wl.cross(&n) * s_rod;
+        kinetic += 0.5 * cyl.mass_kg * v_cyl.norm_squared()
+            + 0.5 * rod.mass_kg * v_rod.norm_squared()
+            + 0.5 * (rod.inertia_transverse + cyl.inertia_transverse) * wl.norm_squared();
+        potential -= cyl.mass_kg * g.dot(&(b + n * cyl.com_from_joint_m))
+            + rod.mass_kg * g.dot(&(b + n * s_rod));
+    }
+    Energy {
+        kinetic_j: kinetic,
+        potential_j: potential,
+    }
+}

@@ -1,0 +1,150 @@
+//! Plain parameters of a platform, as read from a platform file (`presets/reference.toml`).
+//!
+//! These structs are data only; [`crate::Model::new`] validates them. Field names are the keys of
+//! the TOML file, and errors name them with their dotted path (`legs.rod.mass`). All SI.
+
+#[cfg(feature = "toml")]
+use serde::Deserialize;
+
+/// Where the six joints of one plate are, in that plate's frame (m).
+///
+/// Either `radius` with `angles_deg` (joints on a circle at height `z`), or `points` (six
+/// explicit positions); giving both or neither is refused.
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+pub struct JointLayout {
+    /// Radius of the joint circle, m.
+    pub radius: Option<f64>,
+    /// Angle of each joint on the circle, degrees, about z from the frame's x axis.
+    pub angles_deg: Option<[f64; 6]>,
+    /// Height of the joint circle in the plate frame, m (default 0).
+    pub z: Option<f64>,
+    /// Explicit joint positions in the plate frame, m (instead of a circle).
+    pub points: Option<[[f64; 3]; 6]>,
+}
+
+/// The base plate (frame B: at the base joint plane, z up).
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+pub struct BaseParams {
+    /// Lower (universal) joint centres b_i, frame B.
+    pub joints: JointLayout,
+}
+
+/// The moving platform (frame P: at the platform joint plane).
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+pub struct PlatformParams {
+    /// Upper (spherical) joint centres a_i, frame P.
+    pub joints: JointLayout,
+    /// Mass of the platform with its payload, kg.
+    pub mass: f64,
+    /// Centre of mass, frame P, m (the paper's `pd`).
+    pub com: [f64; 3],
+    /// Principal moments of inertia about the CoM along P's axes, kg m^2.
+    pub inertia: [f64; 3],
+}
+
+/// The home pose: position of P's origin in B (m) and ZXZ Euler angles (rad).
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+pub struct HomeParams {
+    /// Position of the platform origin in B, m.
+    pub position: [f64; 3],
+    /// ZXZ Euler angles (phi, theta, psi), rad.
+    pub euler_zxz: [f64; 3],
+}
+
+/// One of the two moving bodies of a leg.
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+pub struct LegBodyParams {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Distance of the CoM from the body's own joint along the leg axis, m: from the upper joint
+    /// for the rod (the paper's l_a), from the lower joint for the cylinder (l_b).
+    pub com_from_joint: f64,
+    /// Moments of inertia about the CoM (transverse, transverse, axial), kg m^2. The leg is
+    /// modelled axisymmetric, so the two transverse values must be equal.
+    pub inertia: [f64; 3],
+}
+
+/// The six identical legs (electric cylinders).
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+pub struct LegParams {
+    /// Shortest leg, joint centre to joint centre, m.
+    pub min_length: f64,
+    /// Longest leg, joint centre to joint centre, m.
+    pub max_length: f64,
+    /// The upper part (rod, m1), joined to the platform.
+    pub rod: LegBodyParams,
+    /// The lower part (cylinder with motor, m2), joined to the base.
+    pub cylinder: LegBodyParams,
+}
+
+/// The servo drive of each leg: motor and ball screw (equations 21-28).
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+pub struct ActuatorParams {
+    /// Screw lead P, m per motor revolution.
+    pub lead: f64,
+    /// Screw efficiency eta, in (0, 1].
+    pub efficiency: f64,
+    /// Motor torque constant K_t, N m/A.
+    pub torque_constant: f64,
+    /// Back-EMF constant K_e, V s/rad.
+    pub back_emf_constant: f64,
+    /// Armature resistance R, ohm.
+    pub resistance: f64,
+    /// Armature inductance L, H.
+    pub inductance: f64,
+    /// Motor rotor inertia J_m, kg m^2.
+    pub motor_inertia: f64,
+    /// Screw (load side) inertia J_L, kg m^2.
+    pub screw_inertia: f64,
+    /// Coulomb friction along the leg, N.
+    pub coulomb_friction: f64,
+    /// Viscous friction along the leg, N s/m.
+    pub viscous_friction: f64,
+    /// Leg speed over which Coulomb friction changes sign (tanh), m/s; default 1e-3.
+    #[cfg_attr(feature = "toml", serde(default))]
+    pub friction_smoothing_velocity: Option<f64>,
+}
+
+/// What the drives measure and how well.
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+pub struct SensingParams {
+    /// Standard deviation of the motor current noise, A.
+    pub current_noise_std: f64,
+    /// Resolution (quantum) of the measured current, A; 0 for none.
+    pub current_resolution: f64,
+    /// Encoder counts per motor revolution.
+    pub encoder_counts_per_rev: u64,
+}
+
+/// Every parameter of a platform: the content of one platform file.
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+pub struct ModelParams {
+    /// Gravity in B, m/s^2; (0, 0, -9.81) for a base with z up.
+    pub gravity: [f64; 3],
+    /// The base plate.
+    pub base: BaseParams,
+    /// The moving platform.
+    pub platform: PlatformParams,
+    /// The home pose.
+    pub home: HomeParams,
+    /// The legs.
+    pub legs: LegParams,
+    /// The drives.
+    pub actuator: ActuatorParams,
+    /// The sensors.
+    pub sensing: SensingParams,
+}
+
+impl ActuatorParams {
+    /// Default of [`ActuatorParams::friction_smoothing_velocity`], m/s.
+    pub const DEFAULT_FRICTION_SMOOTHING_VELOCITY: f64 = 1e-3;
+}

@@ -1,0 +1,28 @@
+//! Reading a platform file (TOML) into a validated [`Model`].
+
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::params::ModelParams;
+
+/// Parses the text of a platform file into parameters, without validating their values.
+///
+/// Syntax errors, missing and unknown fields and wrong types are refused with
+/// [`Error::File`], whose `path` is the dotted path of the field (`legs.rod.mass`).
+pub fn parse_params(text: &str) -> Result<ModelParams> {
+    let de = toml::Deserializer::parse(text).map_err(|e| Error::File {
+        path: String::new(),
+        message: e.to_string().trim().to_string(),
+    })?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        Error::File {
+            path: if path == "." { String::new() } else { path },
+            message: e.into_inner().message().trim().to_string(),
+        }
+    })
+}
+
+/// Parses and validates a platform file's text (see [`Model::new`] for the rules).
+pub fn model_from_toml(text: &str) -> Result<Model> {
+    Model::new(parse_params(text)?)
+}
