@@ -1,0 +1,19 @@
+//! `stewart._core`: thin Python bindings of `stewart-core`. They convert arrays and errors and
+//! loop over batches with the Python lock released; every formula lives in the core.
+
+mod arrays;
+mod errors;
+mod orientation;
+mod platform;
+
+use pyo3::prelude::*;
+
+/// The compiled core of `stewart`.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::register(m)?;
+    orientation::register(m)?;
+    m.add_class::<platform::Platform>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

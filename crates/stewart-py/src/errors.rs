@@ -1,0 +1,48 @@
+//! The Python exception tree, mapped from `stewart_core::Error` in this one place.
+
+use pyo3::create_exception;
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+use stewart_core::Error;
+
+create_exception!(_core, StewartError, PyException, "Base of every error raised by stewart.");
+create_exception!(_core, ParameterError, StewartError, "A parameter breaks a rule (names the field, the value and the rule).");
+create_exception!(_core, PlatformFileError, ParameterError, "A platform file cannot be read: syntax, a missing or unknown field, a wrong type.");
+create_exception!(_core, InputError, StewartError, "An input array or value has the wrong shape, is not finite, or is out of its domain.");
+create_exception!(_core, SingularityError, StewartError, "A configuration is (nearly) singular, or Euler rates are undefined.");
+create_exception!(_core, ConvergenceError, StewartError, "An iteration (forward kinematics) did not converge.");
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("StewartError", py.get_type::<StewartError>())?;
+    m.add("ParameterError", py.get_type::<ParameterError>())?;
+    m.add("PlatformFileError", py.get_type::<PlatformFileError>())?;
+    m.add("InputError", py.get_type::<InputError>())?;
+    m.add("SingularityError", py.get_type::<SingularityError>())?;
+    m.add("ConvergenceError", py.get_type::<ConvergenceError>())?;
+    Ok(())
+}
+
+/// The Python exception of a core error, its message prefixed by `context` (a batch row).
+pub(crate) fn to_py(err: &Error, context: &str) -> PyErr {
+    let msg = if context.is_empty() {
+        err.to_string()
+    } else {
+        format!("{context}: {err}")
+    };
+    match err {
+        Error::InvalidParameter { .. } | Error::InvalidLegParameter { .. } => {
+            ParameterError::new_err(msg)
+        }
+        Error::File { .. } => PlatformFileError::new_err(msg),
+        Error::InvalidInput { .. } => InputError::new_err(msg),
+        Error::Singular { .. } | Error::EulerSingular { .. } => SingularityError::new_err(msg),
+        Error::NoConvergence { .. } => ConvergenceError::new_err(msg),
+        _ => StewartError::new_err(msg),
+    }
+}
+
+/// An [`InputError`] with a message.
+pub(crate) fn input(msg: String) -> PyErr {
+    InputError::new_err(msg)
+}

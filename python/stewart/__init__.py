@@ -1,0 +1,45 @@
+"""stewart: sensorless compliance control of Stewart platforms.
+
+The model (kinematics, dynamics with leg inertia, the servo drive) lives in the compiled core
+``stewart._core``; this package adds files, the command line and validation tools. All
+quantities are SI; poses are a position (m) of the platform origin in the base frame and a
+rotation matrix from the platform frame to the base frame; twists ``[v, omega]`` and wrenches
+``[force, moment about the platform origin]`` are in the base frame.
+"""
+
+from stewart._core import (
+    ConvergenceError,
+    InputError,
+    ParameterError,
+    Platform,
+    PlatformFileError,
+    SingularityError,
+    StewartError,
+    __version__,
+    angular_velocity_to_euler_zxz_rates,
+    euler_zxz_rates_to_angular_velocity,
+    euler_zxz_to_rotation,
+    quaternion_to_rotation,
+    rotation_to_euler_zxz,
+    rotation_to_quaternion,
+)
+from stewart.platform import load_platform, preset_path
+
+__all__ = [
+    "ConvergenceError",
+    "InputError",
+    "ParameterError",
+    "Platform",
+    "PlatformFileError",
+    "SingularityError",
+    "StewartError",
+    "__version__",
+    "angular_velocity_to_euler_zxz_rates",
+    "euler_zxz_rates_to_angular_velocity",
+    "euler_zxz_to_rotation",
+    "load_platform",
+    "preset_path",
+    "quaternion_to_rotation",
+    "rotation_to_euler_zxz",
+    "rotation_to_quaternion",
+]

@@ -1,0 +1,88 @@
+"""The ``stewart`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from stewart._core import StewartError
+from stewart.platform import load_platform
+
+
+def _info(args: argparse.Namespace) -> int:
+    p = load_platform(args.platform)
+    pos, rot = p.home_position, p.home_rotation
+    ik = p.inverse_kinematics(pos, rot)
+    zero = np.zeros(6)
+    forces = p.inverse_dynamics(pos, rot, zero, zero)
+    torque = p.leg_force_to_motor_torque(forces)
+    current = p.motor_torque_to_current(torque)
+    params = p.parameters()
+    legs = params["legs"]
+    print(f"platform file      {args.platform}")
+    print(f"platform mass      {params['platform']['mass']:.3f} kg")
+    rod, cyl = legs["rod"], legs["cylinder"]
+    print(f"leg masses         rod {rod['mass']:.3f} kg, cylinder {cyl['mass']:.3f} kg")
+    print(f"leg stroke         {p.min_length:.4f} .. {p.max_length:.4f} m")
+    print(f"home position      {np.array2string(pos, precision=4)} m")
+    print(f"condition number   {float(p.condition_number(pos, rot)):.3f} (scaled Jacobian, home)")
+    print(f"reflected inertia  {p.reflected_inertia:.2f} kg per leg (motor + screw)")
+    print(f"force per amp      {p.force_per_amp:.1f} N/A")
+    print("at home, at rest:")
+    print("  leg   length [m]   force [N]   torque [N m]   current [A]")
+    for i in range(6):
+        print(
+            f"  {i + 1:<4}  {ik['lengths'][i]:>10.5f}  {forces[i]:>10.3f}"
+            f"  {torque[i]:>13.5f}  {current[i]:>12.5f}"
+        )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser of the ``stewart`` command.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser with its sub-commands.
+    """
+    parser = argparse.ArgumentParser(
+        prog="stewart", description="Sensorless compliance control of Stewart platforms."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    info = sub.add_parser("info", help="summarize a platform file and its home pose")
+    info.add_argument(
+        "--platform",
+        default="reference",
+        help="platform TOML file or preset name (default: reference)",
+    )
+    info.set_defaults(func=_info)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 on success, 2 on an error the user can fix.
+    """
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except StewartError as exc:
+        print(f"stewart: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

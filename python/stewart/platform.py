@@ -1,0 +1,76 @@
+"""Platform files: find the shipped presets and load a platform from a TOML file."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from stewart._core import Platform, PlatformFileError, StewartError
+
+_PRESETS = Path(__file__).resolve().parent / "presets"
+
+
+def preset_path(name: str) -> Path:
+    """Return the path of a shipped platform preset.
+
+    Parameters
+    ----------
+    name : str
+        Preset name without extension, e.g. ``"reference"``.
+
+    Returns
+    -------
+    pathlib.Path
+        The preset's TOML file.
+
+    Raises
+    ------
+    PlatformFileError
+        If no preset has that name.
+    """
+    path = _PRESETS / f"{name}.toml"
+    if not path.is_file():
+        known = sorted(p.stem for p in _PRESETS.glob("*.toml"))
+        raise PlatformFileError(f"no preset named {name!r}; presets: {', '.join(known)}")
+    return path
+
+
+def load_platform(source: str | os.PathLike[str]) -> Platform:
+    """Load and validate a platform file.
+
+    Parameters
+    ----------
+    source : str or os.PathLike
+        Path of a TOML platform file, or the name of a shipped preset (``"reference"``).
+
+    Returns
+    -------
+    Platform
+        The validated model.
+
+    Raises
+    ------
+    PlatformFileError
+        If the file cannot be read or parsed, or a field is missing, unknown or of the wrong
+        type; the message starts with the path and names the field.
+    ParameterError
+        If a value breaks a rule (names the field, the value and the rule).
+
+    Examples
+    --------
+    >>> import stewart
+    >>> p = stewart.load_platform("reference")
+    >>> round(float(p.min_length), 2), round(float(p.max_length), 2)
+    (1.2, 2.2)
+    """
+    path = Path(source)
+    if not path.suffix and not path.exists():
+        path = preset_path(str(source))
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PlatformFileError(f"{path}: cannot read: {exc}") from exc
+    try:
+        return Platform.from_toml(text)
+    except StewartError as exc:
+        raise type(exc)(f"{path}: {exc}") from None

@@ -1,0 +1,1 @@
+"""Independent checks of the core's model (MuJoCo, from PyPI, as the independent engine)."""
