@@ -106,5 +106,7 @@ pub fn armature_voltage(
     current_rate_a_s: f64,
     motor_speed_rad_s: f64,
 ) -> f64 {
-    a.resistance * current_a + a.inductance * current_rate_a_s + a.back_emf_constant * motor_speed_rad_s
+    a.resistance * current_a
+        + a.inductance * current_rate_a_s
+        + a.back_emf_constant * motor_speed_rad_s
 }

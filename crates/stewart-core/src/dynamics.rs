@@ -220,8 +220,8 @@ pub fn energy(model: &Model, data: &mut Data, pose: &Pose, twist: &Twist) -> Ene
     let w = angular(twist);
     let v_c = v + w.cross(&c);
     let inertia_base = rot.matrix() * model.platform_inertia_platform * rot.matrix().transpose();
-    let mut kinetic = 0.5 * model.platform_mass_kg * v_c.norm_squared()
-        + 0.5 * w.dot(&(inertia_base * w));
+    let mut kinetic =
+        0.5 * model.platform_mass_kg * v_c.norm_squared() + 0.5 * w.dot(&(inertia_base * w));
     let mut potential = -model.platform_mass_kg * g.dot(&(pose.position_base + c));
     for i in 0..6 {
         let n = data.unit_vectors_base[i];

@@ -71,7 +71,8 @@ pub fn forward_kinematics(
     let mut pose = *guess;
     let mut residual = f64::INFINITY;
     // Steps are capped so that a far guess cannot throw the iteration across the workspace.
-    let max_step = 0.5 * (model.max_length_m - model.min_length_m).max(model.characteristic_length_m);
+    let max_step =
+        0.5 * (model.max_length_m - model.min_length_m).max(model.characteristic_length_m);
     for iteration in 0..=settings.max_iterations {
         update_position(model, data, &pose);
         let err = leg_lengths_m - data.leg_lengths_m;

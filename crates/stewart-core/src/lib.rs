@@ -17,6 +17,8 @@
 //! feature the crate is `no_std`.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
+// `!(x <= limit)` is how this crate refuses NaN along with values over a limit.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod actuator;
 pub mod data;
@@ -27,9 +29,9 @@ pub mod kinematics;
 pub mod model;
 pub mod orientation;
 pub mod params;
-pub mod pose;
 #[cfg(feature = "toml")]
 pub mod platform_file;
+pub mod pose;
 
 pub use data::Data;
 pub use error::{Error, Result};

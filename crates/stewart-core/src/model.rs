@@ -1,10 +1,10 @@
 //! The validated, immutable model of a platform, built once from [`ModelParams`].
 
+use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::kinematics::{condition_number, update_position};
 use crate::params::{ActuatorParams, JointLayout, LegBodyParams, ModelParams};
 use crate::pose::Pose;
-use crate::data::Data;
 use nalgebra::{Matrix3, Vector3};
 
 /// Condition number of the scaled leg Jacobian above which a home pose is refused.
@@ -156,10 +156,7 @@ fn joints(
     Ok(out)
 }
 
-fn leg_body(
-    p: &LegBodyParams,
-    fields: [&'static str; 3],
-) -> Result<LegBody> {
+fn leg_body(p: &LegBodyParams, fields: [&'static str; 3]) -> Result<LegBody> {
     let mass_kg = positive(fields[0], p.mass)?;
     let com = non_negative(fields[1], p.com_from_joint)?;
     let it = positive(fields[2], p.inertia[0])?;
@@ -188,8 +185,20 @@ fn leg_body(
 }
 
 fn check_actuator(a: &ActuatorParams) -> Result<()> {
-    in_range("actuator.lead", a.lead, 0.0, 1.0, "must be in (0, 1] m per revolution")?;
-    in_range("actuator.efficiency", a.efficiency, 0.0, 1.0, "must be in (0, 1]")?;
+    in_range(
+        "actuator.lead",
+        a.lead,
+        0.0,
+        1.0,
+        "must be in (0, 1] m per revolution",
+    )?;
+    in_range(
+        "actuator.efficiency",
+        a.efficiency,
+        0.0,
+        1.0,
+        "must be in (0, 1]",
+    )?;
     positive("actuator.torque_constant", a.torque_constant)?;
     positive("actuator.back_emf_constant", a.back_emf_constant)?;
     positive("actuator.resistance", a.resistance)?;
@@ -258,7 +267,11 @@ impl Model {
         }
         let rod = leg_body(
             &p.legs.rod,
-            ["legs.rod.mass", "legs.rod.com_from_joint", "legs.rod.inertia"],
+            [
+                "legs.rod.mass",
+                "legs.rod.com_from_joint",
+                "legs.rod.inertia",
+            ],
         )?;
         let cylinder = leg_body(
             &p.legs.cylinder,
@@ -284,8 +297,11 @@ impl Model {
         for &c in &p.home.euler_zxz {
             finite("home.euler_zxz", c)?;
         }
-        let characteristic_length_m =
-            platform_joints_platform.iter().map(|a| a.norm()).sum::<f64>() / 6.0;
+        let characteristic_length_m = platform_joints_platform
+            .iter()
+            .map(|a| a.norm())
+            .sum::<f64>()
+            / 6.0;
         if !(characteristic_length_m > 1e-6) {
             return Err(Error::InvalidParameter {
                 field: "platform.joints.points",

@@ -60,7 +60,7 @@ fn trajectory_strategy() -> impl Strategy<Value = Trajectory> {
     (
         proptest::array::uniform6(0.0..0.08f64),
         proptest::array::uniform6(0.5..6.0f64),
-        proptest::array::uniform6(0.0..6.28f64),
+        proptest::array::uniform6(0.0..std::f64::consts::TAU),
         (-0.05..0.05f64, -0.05..0.05f64, 1.5..1.8f64),
     )
         .prop_map(|(amp, freq, phase, (x, y, z))| Trajectory {
@@ -128,7 +128,15 @@ proptest! {
 fn at_rest_the_legs_carry_the_whole_weight() {
     let model = reference();
     let mut data = model.data();
-    let f = inverse_dynamics(&model, &mut data, &model.home, &Twist::zeros(), &TwistRate::zeros(), &Twist::zeros()).unwrap();
+    let f = inverse_dynamics(
+        &model,
+        &mut data,
+        &model.home,
+        &Twist::zeros(),
+        &TwistRate::zeros(),
+        &Twist::zeros(),
+    )
+    .unwrap();
     let w = stewart_core::kinematics::leg_forces_to_wrench(&data, &f);
     // Legs are symmetric at home, so every leg carries the same force.
     assert!((f.max() - f.min()).abs() < 1e-9 * f.max().abs(), "{f}");
@@ -136,7 +144,14 @@ fn at_rest_the_legs_carry_the_whole_weight() {
     let g = 9.81;
     let legs_total = 6.0 * (model.rod.mass_kg + model.cylinder.mass_kg) * g;
     let plat = model.platform_mass_kg * g;
-    assert!(w[2] > plat && w[2] < plat + legs_total, "fz {} platform {plat}", w[2]);
+    assert!(
+        w[2] > plat && w[2] < plat + legs_total,
+        "fz {} platform {plat}",
+        w[2]
+    );
     // No net horizontal force or moment at a symmetric rest.
-    assert!(w[0].abs() < 1e-9 && w[1].abs() < 1e-9 && w[5].abs() < 1e-9, "{w}");
+    assert!(
+        w[0].abs() < 1e-9 && w[1].abs() < 1e-9 && w[5].abs() < 1e-9,
+        "{w}"
+    );
 }

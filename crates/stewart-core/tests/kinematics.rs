@@ -82,7 +82,7 @@ proptest! {
     }
 
     #[test]
-    fn euler_zxz_round_trips_and_is_a_rotation(phi in -3.1..3.1f64, theta in 0.0..3.14f64, psi in -3.1..3.1f64) {
+    fn euler_zxz_round_trips_and_is_a_rotation(phi in -3.1..3.1f64, theta in 0.0..3.1f64, psi in -3.1..3.1f64) {
         let r = rotation_from_euler_zxz(phi, theta, psi);
         let m = r.matrix();
         prop_assert!((m.transpose() * m - nalgebra::Matrix3::identity()).amax() < 1e-14);
@@ -154,8 +154,9 @@ fn limit_states_name_each_leg() {
 
 #[test]
 fn euler_rates_are_refused_at_home() {
-    let err = euler_zxz_rates_from_angular_velocity([0.0, 0.0, 0.0], &Vector3::new(0.0, 1.0, 0.0), 1e-6)
-        .unwrap_err();
+    let err =
+        euler_zxz_rates_from_angular_velocity([0.0, 0.0, 0.0], &Vector3::new(0.0, 1.0, 0.0), 1e-6)
+            .unwrap_err();
     assert!(matches!(err, Error::EulerSingular { .. }));
 }
 
@@ -165,11 +166,21 @@ fn fk_reports_unreachable_lengths_instead_of_a_wrong_pose() {
     let mut data = model.data();
     // Lengths no pose can have: one leg far longer than the others.
     let lengths = stewart_core::PerLeg::new(1.6, 1.6, 1.6, 1.6, 1.6, 4.5);
-    let err = forward_kinematics(&model, &mut data, &lengths, &model.home, &FkSettings::default())
-        .unwrap_err();
-    assert!(matches!(err, Error::NoConvergence { .. } | Error::Singular { .. }), "{err:?}");
+    let err = forward_kinematics(
+        &model,
+        &mut data,
+        &lengths,
+        &model.home,
+        &FkSettings::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, Error::NoConvergence { .. } | Error::Singular { .. }),
+        "{err:?}"
+    );
     let nan = stewart_core::PerLeg::new(1.6, 1.6, f64::NAN, 1.6, 1.6, 1.6);
-    let err = forward_kinematics(&model, &mut data, &nan, &model.home, &FkSettings::default()).unwrap_err();
+    let err = forward_kinematics(&model, &mut data, &nan, &model.home, &FkSettings::default())
+        .unwrap_err();
     assert!(matches!(err, Error::InvalidInput { .. }));
 }
 
@@ -177,10 +188,20 @@ fn fk_reports_unreachable_lengths_instead_of_a_wrong_pose() {
 fn fk_from_home_guess_converges_across_the_workspace_in_few_iterations() {
     let model = reference();
     let mut data = model.data();
-    let target = Pose::new(Vector3::new(0.15, -0.1, 1.75), Rotation3::new(Vector3::new(0.1, -0.05, 0.15)));
+    let target = Pose::new(
+        Vector3::new(0.15, -0.1, 1.75),
+        Rotation3::new(Vector3::new(0.1, -0.05, 0.15)),
+    );
     update_position(&model, &mut data, &target);
     let lengths = data.leg_lengths_m;
-    let sol = forward_kinematics(&model, &mut data, &lengths, &model.home, &FkSettings::default()).unwrap();
+    let sol = forward_kinematics(
+        &model,
+        &mut data,
+        &lengths,
+        &model.home,
+        &FkSettings::default(),
+    )
+    .unwrap();
     assert!(sol.iterations <= 8, "{}", sol.iterations);
     assert!((sol.pose.position_base - target.position_base).amax() < 1e-9);
     let _ = Twist::zeros();

@@ -55,16 +55,46 @@ fn nan_and_bad_values_are_refused_with_field_value_and_rule() {
     let cases = [
         (with("mass = 120.0", "mass = nan"), "platform.mass"),
         (with("mass = 120.0", "mass = -1.0"), "platform.mass"),
-        (with("inertia = [12.0, 12.0, 20.0]", "inertia = [12.0, 12.0, 0.0]"), "platform.inertia"),
-        (with("inertia = [12.0, 12.0, 20.0]", "inertia = [1.0, 1.0, 20.0]"), "platform.inertia"),
+        (
+            with(
+                "inertia = [12.0, 12.0, 20.0]",
+                "inertia = [12.0, 12.0, 0.0]",
+            ),
+            "platform.inertia",
+        ),
+        (
+            with("inertia = [12.0, 12.0, 20.0]", "inertia = [1.0, 1.0, 20.0]"),
+            "platform.inertia",
+        ),
         (with("lead = 0.010", "lead = 0.0"), "actuator.lead"),
         (with("lead = 0.010", "lead = 2.0"), "actuator.lead"),
-        (with("efficiency = 0.90", "efficiency = 1.2"), "actuator.efficiency"),
-        (with("efficiency = 0.90", "efficiency = 0.0"), "actuator.efficiency"),
-        (with("min_length = 1.20", "min_length = 2.30"), "legs.min_length"),
-        (with("inertia = [0.12, 0.12, 0.004]", "inertia = [0.12, 0.13, 0.004]"), "legs.rod.inertia"),
-        (with("torque_constant = 0.95", "torque_constant = inf"), "actuator.torque_constant"),
-        (with("current_noise_std = 0.03", "current_noise_std = -0.03"), "sensing.current_noise_std"),
+        (
+            with("efficiency = 0.90", "efficiency = 1.2"),
+            "actuator.efficiency",
+        ),
+        (
+            with("efficiency = 0.90", "efficiency = 0.0"),
+            "actuator.efficiency",
+        ),
+        (
+            with("min_length = 1.20", "min_length = 2.30"),
+            "legs.min_length",
+        ),
+        (
+            with(
+                "inertia = [0.12, 0.12, 0.004]",
+                "inertia = [0.12, 0.13, 0.004]",
+            ),
+            "legs.rod.inertia",
+        ),
+        (
+            with("torque_constant = 0.95", "torque_constant = inf"),
+            "actuator.torque_constant",
+        ),
+        (
+            with("current_noise_std = 0.03", "current_noise_std = -0.03"),
+            "sensing.current_noise_std",
+        ),
     ];
     for (text, field) in cases {
         let err = model_from_toml(&text).unwrap_err();
@@ -80,12 +110,18 @@ fn coincident_joints_are_refused_naming_the_leg() {
         "angles_deg = [260.0, 280.0, 20.0, 40.0, 140.0, 160.0]",
         "angles_deg = [260.0, 280.0, 20.0, 20.0, 140.0, 160.0]",
     ));
-    assert!(msg.contains("base.joints") && msg.contains("leg 4"), "{msg}");
+    assert!(
+        msg.contains("base.joints") && msg.contains("leg 4"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn home_outside_the_limits_is_refused() {
-    let msg = message(&with("position = [0.0, 0.0, 1.6]", "position = [0.0, 0.0, 2.6]"));
+    let msg = message(&with(
+        "position = [0.0, 0.0, 1.6]",
+        "position = [0.0, 0.0, 2.6]",
+    ));
     assert!(msg.contains("home") && msg.contains("leg"), "{msg}");
 }
 
@@ -110,4 +146,3 @@ fn both_joint_forms_at_once_are_refused() {
     ));
     assert!(msg.contains("base.joints"), "{msg}");
 }
-

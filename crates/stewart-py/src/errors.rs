@@ -5,12 +5,42 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use stewart_core::Error;
 
-create_exception!(_core, StewartError, PyException, "Base of every error raised by stewart.");
-create_exception!(_core, ParameterError, StewartError, "A parameter breaks a rule (names the field, the value and the rule).");
-create_exception!(_core, PlatformFileError, ParameterError, "A platform file cannot be read: syntax, a missing or unknown field, a wrong type.");
-create_exception!(_core, InputError, StewartError, "An input array or value has the wrong shape, is not finite, or is out of its domain.");
-create_exception!(_core, SingularityError, StewartError, "A configuration is (nearly) singular, or Euler rates are undefined.");
-create_exception!(_core, ConvergenceError, StewartError, "An iteration (forward kinematics) did not converge.");
+create_exception!(
+    _core,
+    StewartError,
+    PyException,
+    "Base of every error raised by stewart."
+);
+create_exception!(
+    _core,
+    ParameterError,
+    StewartError,
+    "A parameter breaks a rule (names the field, the value and the rule)."
+);
+create_exception!(
+    _core,
+    PlatformFileError,
+    ParameterError,
+    "A platform file cannot be read: syntax, a missing or unknown field, a wrong type."
+);
+create_exception!(
+    _core,
+    InputError,
+    StewartError,
+    "An input array or value has the wrong shape, is not finite, or is out of its domain."
+);
+create_exception!(
+    _core,
+    SingularityError,
+    StewartError,
+    "A configuration is (nearly) singular, or Euler rates are undefined."
+);
+create_exception!(
+    _core,
+    ConvergenceError,
+    StewartError,
+    "An iteration (forward kinematics) did not converge."
+);
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();

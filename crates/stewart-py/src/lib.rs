@@ -1,6 +1,9 @@
 //! `stewart._core`: thin Python bindings of `stewart-core`. They convert arrays and errors and
 //! loop over batches with the Python lock released; every formula lives in the core.
 
+// `!(x > limit)` is how these checks refuse NaN along with out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod arrays;
 mod errors;
 mod orientation;

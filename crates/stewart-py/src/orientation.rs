@@ -145,7 +145,16 @@ fn angular_velocity_to_euler_zxz_rates<'py>(
             &Vector3::new(b[0], b[1], b[2]),
             min_sin_theta,
         )
-        .map_err(|err| to_py(&err, &if n > 1 { format!("row {r}") } else { String::new() }))?;
+        .map_err(|err| {
+            to_py(
+                &err,
+                &if n > 1 {
+                    format!("row {r}")
+                } else {
+                    String::new()
+                },
+            )
+        })?;
         out.extend(rates);
     }
     output(py, out, &lead, &[3])

@@ -26,6 +26,9 @@ pub struct Platform {
     model: Model,
 }
 
+/// A float array returned to Python.
+type Out<'py> = Bound<'py, PyArrayDyn<f64>>;
+
 fn v3(s: &[f64]) -> Vector3<f64> {
     Vector3::new(s[0], s[1], s[2])
 }
@@ -51,7 +54,10 @@ fn poses(position: &Arg, rotation: &Arg, others: &[&Arg]) -> PyResult<(Vec<Pose>
     let many = !rotation.lead().is_empty();
     let mut out = Vec::with_capacity(n);
     for r in 0..n {
-        out.push(Pose::new(v3(position.row(r)), rotation_row(rotation, r, many)?));
+        out.push(Pose::new(
+            v3(position.row(r)),
+            rotation_row(rotation, r, many)?,
+        ));
     }
     Ok((out, lead))
 }
@@ -68,6 +74,17 @@ impl Platform {
             let mut out = vec![0.0; n * k];
             for (r, chunk) in out.chunks_mut(k.max(1)).enumerate().take(n) {
                 f(model, r, &mut data, chunk).map_err(|e| (r, e))?;
+                // Finite inputs can still give a degenerate pose (a leg of zero length): refuse
+                // it rather than hand back NaN.
+                if chunk.iter().any(|v| v.is_nan()) {
+                    return Err((
+                        r,
+                        Error::InvalidInput {
+                            what: "pose",
+                            rule: "degenerate: the result is not a number (a leg of zero length?)",
+                        },
+                    ));
+                }
             }
             Ok(out)
         })
@@ -109,7 +126,12 @@ impl Platform {
     /// Home position of the platform origin in the base frame, (3,) m.
     #[getter]
     fn home_position<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        output(py, self.model.home.position_base.iter().copied().collect(), &[], &[3])
+        output(
+            py,
+            self.model.home.position_base.iter().copied().collect(),
+            &[],
+            &[3],
+        )
     }
 
     /// Home rotation (platform to base), (3, 3).
@@ -122,7 +144,12 @@ impl Platform {
     /// Lower joint centres b_i in the base frame, (6, 3) m.
     #[getter]
     fn base_joints<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let v = self.model.base_joints_base.iter().flat_map(|p| p.iter().copied()).collect();
+        let v = self
+            .model
+            .base_joints_base
+            .iter()
+            .flat_map(|p| p.iter().copied())
+            .collect();
         output(py, v, &[], &[6, 3])
     }
 
@@ -215,8 +242,9 @@ impl Platform {
             ("viscous_friction", a.viscous_friction),
             (
                 "friction_smoothing_velocity",
-                a.friction_smoothing_velocity
-                    .unwrap_or(stewart_core::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY),
+                a.friction_smoothing_velocity.unwrap_or(
+                    stewart_core::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY,
+                ),
             ),
         ] {
             put(&act, k, v)?;
@@ -225,7 +253,11 @@ impl Platform {
         let s = PyDict::new(py);
         put(&s, "current_noise_std", p.sensing.current_noise_std)?;
         put(&s, "current_resolution", p.sensing.current_resolution)?;
-        put(&s, "encoder_counts_per_rev", p.sensing.encoder_counts_per_rev)?;
+        put(
+            &s,
+            "encoder_counts_per_rev",
+            p.sensing.encoder_counts_per_rev,
+        )?;
         put(&root, "sensing", s)?;
         Ok(root)
     }
@@ -294,23 +326,27 @@ impl Platform {
         tolerance: f64,
         max_iterations: u32,
         condition_limit: f64,
-    ) -> PyResult<(
-        Bound<'py, PyArrayDyn<f64>>,
-        Bound<'py, PyArrayDyn<f64>>,
-        Bound<'py, PyArrayDyn<f64>>,
-    )> {
+    ) -> PyResult<(Out<'py>, Out<'py>, Out<'py>)> {
         if !(tolerance > 0.0 && tolerance.is_finite()) {
-            return Err(input(format!("`tolerance` must be finite and > 0, got {tolerance}")));
+            return Err(input(format!(
+                "`tolerance` must be finite and > 0, got {tolerance}"
+            )));
         }
         if !(condition_limit > 1.0) {
-            return Err(input(format!("`condition_limit` must be > 1, got {condition_limit}")));
+            return Err(input(format!(
+                "`condition_limit` must be > 1, got {condition_limit}"
+            )));
         }
         let l = Arg::new(lengths, "lengths", &[6])?;
         let lead = l.lead().to_vec();
         let n = rows(&lead);
         let home = self.model.home;
-        let gp = guess_position.map(|g| Arg::new(g, "guess_position", &[3])).transpose()?;
-        let gr = guess_rotation.map(|g| Arg::new(g, "guess_rotation", &[3, 3])).transpose()?;
+        let gp = guess_position
+            .map(|g| Arg::new(g, "guess_position", &[3]))
+            .transpose()?;
+        let gr = guess_rotation
+            .map(|g| Arg::new(g, "guess_rotation", &[3, 3]))
+            .transpose()?;
         let mut guesses: Vec<Option<Pose>> = vec![None; n];
         for (name, lg) in [
             ("guess_position", gp.as_ref().map(|a| a.lead())),
@@ -346,8 +382,8 @@ impl Platform {
             let mut data = model.data();
             let mut out = Vec::with_capacity(13 * n);
             let mut last = home;
-            for r in 0..n {
-                let guess = guesses[r].unwrap_or(last);
+            for (r, g) in guesses.iter().enumerate() {
+                let guess = g.unwrap_or(last);
                 let sol = forward_kinematics(model, &mut data, &v6(l.row(r)), &guess, &settings)
                     .map_err(|e| (r, e))?;
                 last = sol.pose;
@@ -508,13 +544,16 @@ impl Platform {
         let rot = Arg::new(rotation, "rotation", &[3, 3])?;
         let tw = Arg::new(twist, "twist", &[6])?;
         let acc = Arg::new(twist_rate, "twist_rate", &[6])?;
-        let we = wrench_ext.map(|w| Arg::new(w, "wrench_ext", &[6])).transpose()?;
+        let we = wrench_ext
+            .map(|w| Arg::new(w, "wrench_ext", &[6]))
+            .transpose()?;
         let mut others = vec![&tw, &acc];
         others.extend(we.as_ref());
         let (poses, lead) = poses(&pos, &rot, &others)?;
         let out = self.run(py, poses.len(), 6, |m, r, d, o| {
             let w = we.as_ref().map_or(Vector6::zeros(), |a| v6(a.row(r)));
-            let f = dynamics::inverse_dynamics(m, d, &poses[r], &v6(tw.row(r)), &v6(acc.row(r)), &w)?;
+            let f =
+                dynamics::inverse_dynamics(m, d, &poses[r], &v6(tw.row(r)), &v6(acc.row(r)), &w)?;
             o.copy_from_slice(f.as_slice());
             Ok(())
         })?;
@@ -539,7 +578,9 @@ impl Platform {
         let rot = Arg::new(rotation, "rotation", &[3, 3])?;
         let tw = Arg::new(twist, "twist", &[6])?;
         let f = Arg::new(leg_forces, "leg_forces", &[6])?;
-        let we = wrench_ext.map(|w| Arg::new(w, "wrench_ext", &[6])).transpose()?;
+        let we = wrench_ext
+            .map(|w| Arg::new(w, "wrench_ext", &[6]))
+            .transpose()?;
         let mr = reflected_inertia
             .map(|w| Arg::new(w, "reflected_inertia", &[6]))
             .transpose()?;
@@ -576,11 +617,7 @@ impl Platform {
         position: &Bound<'py, PyAny>,
         rotation: &Bound<'py, PyAny>,
         twist: &Bound<'py, PyAny>,
-    ) -> PyResult<(
-        Bound<'py, PyArrayDyn<f64>>,
-        Bound<'py, PyArrayDyn<f64>>,
-        Bound<'py, PyArrayDyn<f64>>,
-    )> {
+    ) -> PyResult<(Out<'py>, Out<'py>, Out<'py>)> {
         let pos = Arg::new(position, "position", &[3])?;
         let rot = Arg::new(rotation, "rotation", &[3, 3])?;
         let tw = Arg::new(twist, "twist", &[6])?;
@@ -612,7 +649,7 @@ impl Platform {
         position: &Bound<'py, PyAny>,
         rotation: &Bound<'py, PyAny>,
         twist: &Bound<'py, PyAny>,
-    ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
+    ) -> PyResult<(Out<'py>, Out<'py>)> {
         let pos = Arg::new(position, "position", &[3])?;
         let rot = Arg::new(rotation, "rotation", &[3, 3])?;
         let tw = Arg::new(twist, "twist", &[6])?;

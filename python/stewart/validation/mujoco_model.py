@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from stewart._core import Platform
 
 try:  # MuJoCo is a test dependency only.
-    import mujoco
+    import mujoco  # type: ignore[import-untyped]
 except ImportError as exc:  # pragma: no cover - exercised only without the test extra
     raise ImportError("stewart.validation needs MuJoCo: pip install 'stewart[test]'") from exc
 
@@ -70,7 +70,8 @@ def build_mjcf(platform: Platform, timestep: float = 1e-4, integrator: str = "RK
     b_pts = platform.base_joints
     lines = [
         '<mujoco model="stewart">',
-        f'  <option timestep="{timestep}" integrator="{integrator}" gravity="{_vec(p["gravity"])}">',
+        f'  <option timestep="{timestep}" integrator="{integrator}"'
+        f' gravity="{_vec(p["gravity"])}">',
         '    <flag contact="disable"/>',
         "  </option>",
         "  <worldbody>",
@@ -175,8 +176,12 @@ class MujocoPlatform:
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
         gap = max(
-            float(np.linalg.norm(d.site_xpos[self._site(f"top{i + 1}")]
-                                 - d.site_xpos[self._site(f"joint{i + 1}")]))
+            float(
+                np.linalg.norm(
+                    d.site_xpos[self._site(f"top{i + 1}")]
+                    - d.site_xpos[self._site(f"joint{i + 1}")]
+                )
+            )
             for i in range(6)
         )
         return gap
@@ -208,9 +213,13 @@ class MujocoPlatform:
         out = np.zeros(18)
         res = np.zeros(6)
         for i in range(6):
-            mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, self._site(f"top{i + 1}"), res, 0)
+            mujoco.mj_objectAcceleration(
+                m, d, mujoco.mjtObj.mjOBJ_SITE, self._site(f"top{i + 1}"), res, 0
+            )
             top = res[3:].copy()
-            mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, self._site(f"joint{i + 1}"), res, 0)
+            mujoco.mj_objectAcceleration(
+                m, d, mujoco.mjtObj.mjOBJ_SITE, self._site(f"joint{i + 1}"), res, 0
+            )
             out[3 * i : 3 * i + 3] = top - res[3:]
         d.qacc[:] = saved
         return out
@@ -250,12 +259,20 @@ class MujocoPlatform:
         tau = mass @ qacc + d.qfrc_bias
         ext = np.zeros(nv)
         body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "platform")
-        mujoco.mj_applyFT(m, d, wrench_ext[:3].copy(), wrench_ext[3:].copy(),
-                          np.asarray(position, dtype=float).copy(), body, ext)
+        mujoco.mj_applyFT(
+            m,
+            d,
+            wrench_ext[:3].copy(),
+            wrench_ext[3:].copy(),
+            np.asarray(position, dtype=float).copy(),
+            body,
+            ext,
+        )
         b = np.zeros((nv, 6))
         for k, dof in enumerate(self.drive_dofs):
             b[dof, k] = 1.0
         a = np.hstack([b, c.T])
         sol, *_ = np.linalg.lstsq(a, tau - ext, rcond=None)
-        residual = float(np.linalg.norm(a @ sol - (tau - ext)) / max(1.0, np.linalg.norm(tau)))
+        scale = max(1.0, float(np.linalg.norm(tau)))
+        residual = float(np.linalg.norm(a @ sol - (tau - ext))) / scale
         return sol[:6], residual

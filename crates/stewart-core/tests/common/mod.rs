@@ -25,10 +25,7 @@ pub fn pose_strategy() -> impl Strategy<Value = Pose> {
         -0.2..0.2f64,
     )
         .prop_map(|(x, y, z, a, b, c)| {
-            Pose::new(
-                Vector3::new(x, y, z),
-                Rotation3::new(Vector3::new(a, b, c)),
-            )
+            Pose::new(Vector3::new(x, y, z), Rotation3::new(Vector3::new(a, b, c)))
         })
 }
 
