@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import stewart
 from conftest import random_poses
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import stewart
 
 
 def test_single_and_batched_calls_agree(platform):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 import stewart
 from stewart import InputError, StewartError
 

@@ -15,6 +15,26 @@
 //! `[v; omega]` and wrenches `[force; moment about the platform origin]` in B. Per-sample
 //! functions take `(&Model, &mut Data, inputs)` and never allocate. Without the default `std`
 //! feature the crate is `no_std`.
+//!
+//! ```
+//! use stewart_core::dynamics::inverse_dynamics;
+//! use stewart_core::forward_kinematics::{forward_kinematics, FkSettings};
+//! use stewart_core::kinematics::update_position;
+//! use stewart_core::{Pose, Twist, TwistRate, Wrench};
+//!
+//! let text = include_str!("../../../presets/reference.toml");
+//! let model = stewart_core::platform_file::model_from_toml(text)?;
+//! let mut data = model.data();
+//! let pose = Pose::from_euler_zxz([0.05, 0.0, 1.65], [0.0, 0.05, 0.0]);
+//! update_position(&model, &mut data, &pose);           // inverse kinematics + Jacobian
+//! let lengths = data.leg_lengths_m;
+//! let sol = forward_kinematics(&model, &mut data, &lengths, &model.home, &FkSettings::default())?;
+//! assert!((sol.pose.position_base - pose.position_base).amax() < 1e-9);
+//! let push = Wrench::new(100.0, 0.0, 0.0, 0.0, 0.0, 0.0); // N, N m, base frame
+//! let f = inverse_dynamics(&model, &mut data, &pose, &Twist::zeros(), &TwistRate::zeros(), &push)?;
+//! assert!(f.iter().all(|&fi| fi > 0.0));                 // every leg holds the platform up
+//! # Ok::<(), stewart_core::Error>(())
+//! ```
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 // `!(x <= limit)` is how this crate refuses NaN along with values over a limit.
