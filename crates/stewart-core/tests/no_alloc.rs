@@ -1,0 +1,104 @@
+//! The per-sample model functions allocate nothing: counted by a global allocator over many
+//! calls (this test binary only).
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use stewart_core::actuator::motor_current;
+use stewart_core::dynamics::{energy, forward_dynamics, inverse_dynamics, joint_space_terms};
+use stewart_core::forward_kinematics::{forward_kinematics, FkSettings};
+use stewart_core::kinematics::{
+    condition_number, leg_accelerations, update_position, update_velocity, wrench_to_leg_forces,
+};
+use stewart_core::{PerLeg, Pose, Twist, TwistRate, Wrench};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Only the measuring thread counts: the test harness may allocate on its own threads.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn model_functions_do_not_allocate() {
+    let model = common::reference();
+    let mut data = model.data();
+    let twist = Twist::new(0.1, -0.05, 0.2, 0.05, -0.1, 0.08);
+    let accel = TwistRate::new(0.5, 0.2, -0.4, 0.3, 0.1, -0.2);
+    let wrench = Wrench::new(100.0, 0.0, -50.0, 5.0, -3.0, 1.0);
+    let settings = FkSettings::default();
+    COUNTING.with(|c| c.set(true));
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let mut last = model.home;
+    let mut checksum = 0.0;
+    for k in 0..2_000 {
+        let t = k as f64 * 1e-3;
+        let pose = Pose::from_euler_zxz(
+            [0.1 * t.sin(), 0.05 * t.cos(), 1.6 + 0.2 * (0.8 * t).sin()],
+            [0.3 * t, 0.1, -0.3 * t],
+        );
+        update_position(&model, &mut data, &pose);
+        let lengths = data.leg_lengths_m;
+        last = forward_kinematics(&model, &mut data, &lengths, &last, &settings)
+            .unwrap()
+            .pose;
+        checksum += condition_number(&model, &data);
+        update_velocity(&model, &mut data, &pose, &twist);
+        checksum += leg_accelerations(&data, &accel).sum();
+        checksum += wrench_to_leg_forces(&data, &wrench).unwrap().sum();
+        let f = inverse_dynamics(&model, &mut data, &pose, &twist, &accel, &wrench).unwrap();
+        let a = forward_dynamics(
+            &model,
+            &mut data,
+            &pose,
+            &twist,
+            &f,
+            &wrench,
+            &PerLeg::repeat(70.0),
+        )
+        .unwrap();
+        checksum += a.sum();
+        checksum += joint_space_terms(&model, &mut data, &pose, &twist)
+            .unwrap()
+            .gravity_n
+            .sum();
+        checksum += energy(&model, &mut data, &pose, &twist).kinetic_j;
+        checksum += motor_current(model.actuator(), f[0], 0.01, 0.1);
+    }
+    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(false));
+    assert!(checksum.is_finite());
+    assert_eq!(after - before, 0, "allocations in per-sample functions");
+}
+
+#[test]
+fn the_counter_sees_an_allocation() {
+    // The check above must be able to fail.
+    COUNTING.with(|c| c.set(true));
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let v: Vec<f64> = std::hint::black_box(vec![1.0; 16]);
+    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(false));
+    assert_eq!(v.len(), 16);
+    assert!(after > before);
+}
