@@ -41,6 +41,22 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _simulate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from stewart.scenario import load_scenario
+    from stewart.simulate import format_summary, run, write_outputs
+
+    scenario = load_scenario(args.scenario)
+    print(f"scenario  {scenario.source}")
+    result = run(scenario, progress=not args.quiet)
+    out = Path(args.out)
+    for path in write_outputs(result, out, plots=not args.no_plots):
+        print(f"wrote     {path}")
+    print(format_summary(result.summary))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of the ``stewart`` command.
 
@@ -60,6 +76,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="platform TOML file or preset name (default: reference)",
     )
     info.set_defaults(func=_info)
+    sim = sub.add_parser("simulate", help="run a scenario in closed loop; write log, summary, plots")
+    sim.add_argument("scenario", help="scenario TOML file or shipped name (paper, paper-1khz, push)")
+    sim.add_argument("--out", required=True, help="output folder")
+    sim.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    sim.add_argument("--quiet", action="store_true", help="no progress bar")
+    sim.set_defaults(func=_simulate)
     return parser
 
 

@@ -41,6 +41,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod actuator;
+pub mod controller;
 pub mod data;
 pub mod dynamics;
 pub mod error;
@@ -52,6 +53,8 @@ pub mod params;
 #[cfg(feature = "toml")]
 pub mod platform_file;
 pub mod pose;
+#[cfg(feature = "sim")]
+pub mod sim;
 
 pub use data::Data;
 pub use error::{Error, Result};

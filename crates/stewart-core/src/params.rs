@@ -84,7 +84,7 @@ pub struct LegParams {
 }
 
 /// The servo drive of each leg: motor and ball screw (equations 21-28).
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
 pub struct ActuatorParams {
     /// Screw lead P, m per motor revolution.

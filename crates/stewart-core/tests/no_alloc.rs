@@ -5,7 +5,6 @@ mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use stewart_core::actuator::motor_current;
 use stewart_core::dynamics::{energy, forward_dynamics, inverse_dynamics, joint_space_terms};
@@ -17,17 +16,22 @@ use stewart_core::{PerLeg, Pose, Twist, TwistRate, Wrench};
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
 thread_local! {
-    // Only the measuring thread counts: the test harness may allocate on its own threads.
+    // Only the measuring thread counts, and each thread has its own count: the harness and the
+    // other tests allocate on their own threads.
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+/// This thread's allocations while counting.
+fn allocations() -> usize {
+    COUNT.with(|c| c.get())
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         if COUNTING.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+            COUNT.with(|c| c.set(c.get() + 1));
         }
         unsafe { System.alloc(layout) }
     }
@@ -48,7 +52,7 @@ fn model_functions_do_not_allocate() {
     let wrench = Wrench::new(100.0, 0.0, -50.0, 5.0, -3.0, 1.0);
     let settings = FkSettings::default();
     COUNTING.with(|c| c.set(true));
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     let mut last = model.home;
     let mut checksum = 0.0;
     for k in 0..2_000 {
@@ -85,19 +89,52 @@ fn model_functions_do_not_allocate() {
         checksum += energy(&model, &mut data, &pose, &twist).kinetic_j;
         checksum += motor_current(model.actuator(), f[0], 0.01, 0.1);
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = allocations();
     COUNTING.with(|c| c.set(false));
     assert!(checksum.is_finite());
     assert_eq!(after - before, 0, "allocations in per-sample functions");
 }
 
 #[test]
+fn controller_update_does_not_allocate() {
+    use stewart_core::controller::{Controller, ControllerInputs, ControllerParams};
+    let model = common::reference();
+    let mut ctl = Controller::new(model.clone(), ControllerParams::paper(0.001)).unwrap();
+    let mut data = model.data();
+    let mut inputs = ControllerInputs {
+        time_s: 0.0,
+        leg_lengths_m: PerLeg::zeros(),
+        motor_currents_a: PerLeg::repeat(0.5),
+        pose_ref: model.home,
+        twist_ref: Twist::zeros(),
+        twist_rate_ref: TwistRate::zeros(),
+    };
+    COUNTING.with(|c| c.set(true));
+    let before = allocations();
+    let mut sum = 0.0;
+    for k in 0..2_000 {
+        let t = k as f64 * 1e-3;
+        let pose = Pose::from_euler_zxz([0.0, 0.0, 1.6 + 0.2 * (0.785 * t).sin()], [0.0; 3]);
+        update_position(&model, &mut data, &pose);
+        inputs.time_s = t;
+        inputs.leg_lengths_m = data.leg_lengths_m;
+        inputs.pose_ref = pose;
+        let out = ctl.update(&inputs).unwrap();
+        sum += out.leg_position_cmd_m.sum();
+    }
+    let after = allocations();
+    COUNTING.with(|c| c.set(false));
+    assert!(sum.is_finite());
+    assert_eq!(after - before, 0, "allocations in Controller::update");
+}
+
+#[test]
 fn the_counter_sees_an_allocation() {
     // The check above must be able to fail.
     COUNTING.with(|c| c.set(true));
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     let v: Vec<f64> = std::hint::black_box(vec![1.0; 16]);
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = allocations();
     COUNTING.with(|c| c.set(false));
     assert_eq!(v.len(), 16);
     assert!(after > before);

@@ -8,6 +8,7 @@ mod arrays;
 mod errors;
 mod orientation;
 mod platform;
+mod simulation;
 
 use pyo3::prelude::*;
 
@@ -17,6 +18,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     orientation::register(m)?;
     m.add_class::<platform::Platform>()?;
+    simulation::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

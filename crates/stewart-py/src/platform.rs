@@ -63,6 +63,11 @@ fn poses(position: &Arg, rotation: &Arg, others: &[&Arg]) -> PyResult<(Vec<Pose>
 }
 
 impl Platform {
+    /// The core model.
+    pub(crate) fn model(&self) -> &Model {
+        &self.model
+    }
+
     /// Runs `f` on every row with the Python lock released; `f` writes `k` outputs per row.
     fn run<F>(&self, py: Python<'_>, n: usize, k: usize, f: F) -> PyResult<Vec<f64>>
     where

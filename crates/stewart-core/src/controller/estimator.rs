@@ -1,0 +1,134 @@
+//! The paper's sensorless estimator of the external wrench (section 2.1, equations 28-37).
+//!
+//! Per sample: leg rates and accelerations by differencing the measured leg positions (as the
+//! paper does); the platform twist and its rate from them through the Jacobian; the drive
+//! forces of the model for that motion (inverse dynamics, equations 7-20) and the model current
+//! through the drive's inertia and Coulomb-viscous friction (equation 28); the Kalman filter
+//! (33-37); the current difference turned into an extra axial force per leg,
+//! `delta_f = 2 pi eta K_t delta_i / P` (equation 32, corrected), and into the external wrench on
+//! the platform through the Jacobian (equation 20): `W_ext = -J^T delta_f` (the drives push back
+//! against the external load, so the extra drive force is opposite to it).
+//!
+//! One departure from the paper, found in the closed loop: the paper filters the measured
+//! current and subtracts an unfiltered model current. The filter's lag (tens of ms) then turns
+//! every acceleration of the legs into a phantom force, which the admittance turns into motion,
+//! which the drives accelerate: a loop that rings or diverges at 1 kHz. Here the Kalman filter
+//! runs on the difference `i_measured - i_model` (the external load's share, which is what the
+//! random-walk model of the filter describes), so both terms see the same lag. The filtered
+//! measured current is still computed, for the logs and the paper's figure 5.
+use super::kalman::CurrentFilter;
+use crate::actuator::{force_per_amp, motor_current};
+use crate::data::Data;
+use crate::dynamics::inverse_dynamics;
+use crate::error::Result;
+use crate::kinematics::{leg_accelerations, leg_forces_to_wrench, solve};
+use crate::model::Model;
+use crate::pose::{PerLeg, Pose, TwistRate, Wrench};
+
+/// What the estimator reports each sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Estimated external wrench on the platform, base frame, about the platform origin, N, N m.
+    pub wrench_base: Wrench,
+    /// Kalman-filtered motor currents, A.
+    pub currents_filtered_a: PerLeg,
+    /// Motor currents the model predicts for the measured motion without external load, A (the
+    /// measured currents until the estimator is ready).
+    pub currents_model_a: PerLeg,
+    /// Leg rates from differenced positions, m/s.
+    pub leg_rates_m_s: PerLeg,
+    /// Leg accelerations from differenced positions, m/s^2.
+    pub leg_accelerations_m_s2: PerLeg,
+}
+
+/// The paper's estimator: differenced positions, nominal model, Kalman-filtered currents.
+///
+/// The motion and the current it is compared with must belong to the same time. The drives
+/// report the current averaged over the last controller period (a cycle-synchronous current
+/// filter, as EtherCAT drives offer), and over that period `(l_k - l_{k-1}) / T` is the mean leg
+/// rate exactly and `(l_k - 2 l_{k-1} + l_{k-2}) / T^2` the mean acceleration to second order;
+/// the inertial part of the current is linear in the acceleration, so the two match. (Compared
+/// with an instantaneous current sample instead, the mismatch is a few per cent of the
+/// machine's inertia: of the order of the admittance's virtual mass, enough to destabilize the
+/// loop.) The estimate is zero until three samples have been seen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PaperEstimator {
+    filter: CurrentFilter,
+    residual_filter: CurrentFilter,
+    lengths: [PerLeg; 2],
+    samples: u32,
+    period_s: f64,
+}
+
+impl PaperEstimator {
+    /// An estimator for the sample period (s) with the current filter's noise settings.
+    pub fn new(q_a2_per_s: f64, r_a2: f64, period_s: f64) -> Self {
+        let mut residual_filter = CurrentFilter::new(q_a2_per_s, r_a2, period_s);
+        // No external load is assumed at the start, rather than the first noisy residual.
+        residual_filter.start_at(&PerLeg::zeros());
+        Self {
+            filter: CurrentFilter::new(q_a2_per_s, r_a2, period_s),
+            residual_filter,
+            lengths: [PerLeg::zeros(); 2],
+            samples: 0,
+            period_s,
+        }
+    }
+
+    /// Forget the history and the filters.
+    pub fn reset(&mut self) {
+        self.filter.reset();
+        self.residual_filter.start_at(&PerLeg::zeros());
+        self.samples = 0;
+    }
+
+    /// One sample. `pose` is the measured pose (forward kinematics of `leg_lengths_m`, m),
+    /// `currents_a` the measured motor currents (A). `data` is used as workspace. Refused if the
+    /// Jacobian is singular (the state is then unchanged).
+    pub fn update(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        pose: &Pose,
+        leg_lengths_m: &PerLeg,
+        currents_a: &PerLeg,
+    ) -> Result<Estimate> {
+        let filtered = self.filter.update(currents_a);
+        let ready = self.samples >= 2;
+        let mut out = Estimate {
+            wrench_base: Wrench::zeros(),
+            currents_filtered_a: filtered,
+            currents_model_a: *currents_a,
+            leg_rates_m_s: PerLeg::zeros(),
+            leg_accelerations_m_s2: PerLeg::zeros(),
+        };
+        if ready {
+            let t = self.period_s;
+            let l_dot = (leg_lengths_m - self.lengths[0]) / t;
+            let l_ddot = (leg_lengths_m - self.lengths[0] * 2.0 + self.lengths[1]) / (t * t);
+            let at = *pose;
+            crate::kinematics::update_position(model, data, &at);
+            let twist = solve(&data.jacobian, &l_dot)?;
+            crate::kinematics::update_velocity(model, data, &at, &twist);
+            let jdot_twist = leg_accelerations(data, &TwistRate::zeros());
+            let twist_rate = solve(&data.jacobian, &(l_ddot - jdot_twist))?;
+            let f_model =
+                inverse_dynamics(model, data, &at, &twist, &twist_rate, &Wrench::zeros())?;
+            let act = model.actuator();
+            let mut i_model = PerLeg::zeros();
+            for k in 0..6 {
+                i_model[k] = motor_current(act, f_model[k], l_dot[k], l_ddot[k]);
+            }
+            let residual = self.residual_filter.update(&(currents_a - i_model));
+            let delta_f = residual * force_per_amp(act);
+            out.wrench_base = -leg_forces_to_wrench(data, &delta_f);
+            out.currents_model_a = i_model;
+            out.leg_rates_m_s = l_dot;
+            out.leg_accelerations_m_s2 = l_ddot;
+        }
+        self.lengths[1] = self.lengths[0];
+        self.lengths[0] = *leg_lengths_m;
+        self.samples = self.samples.saturating_add(1);
+        Ok(out)
+    }
+}

@@ -1,0 +1,75 @@
+//! The paper's Kalman filter on each motor current, equations (33)-(37).
+//!
+//! State: the current (A), modelled as a random walk with process noise density `q` (A^2/s, so
+//! that the filter behaves the same at any sample period: `Q = q T` per sample); measurement:
+//! the current with noise variance `r` (A^2). The paper calls the covariance F; here `p`.
+
+use crate::pose::PerLeg;
+
+/// Six independent scalar Kalman filters, one per motor current.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurrentFilter {
+    q_per_sample: f64,
+    r: f64,
+    estimate: PerLeg,
+    covariance: PerLeg,
+    started: bool,
+}
+
+impl CurrentFilter {
+    /// A filter for process noise density `q_a2_per_s` (A^2/s), measurement variance `r_a2`
+    /// (A^2) and sample period `period_s` (s). Values are checked by the controller's params.
+    pub fn new(q_a2_per_s: f64, r_a2: f64, period_s: f64) -> Self {
+        Self {
+            q_per_sample: q_a2_per_s * period_s,
+            r: r_a2,
+            estimate: PerLeg::zeros(),
+            covariance: PerLeg::repeat(r_a2),
+            started: false,
+        }
+    }
+
+    /// Forget the state: the next measurement initializes the estimate.
+    pub fn reset(&mut self) {
+        self.started = false;
+        self.estimate = PerLeg::zeros();
+        self.covariance = PerLeg::repeat(self.r);
+    }
+
+    /// Start from `value` (with the measurement variance as covariance) instead of from the
+    /// first measurement.
+    pub fn start_at(&mut self, value: &PerLeg) {
+        self.estimate = *value;
+        self.covariance = PerLeg::repeat(self.r);
+        self.started = true;
+    }
+
+    /// One predict-correct cycle with the measured currents (A); returns the filtered currents.
+    pub fn update(&mut self, measured_a: &PerLeg) -> PerLeg {
+        if !self.started {
+            self.estimate = *measured_a;
+            self.covariance = PerLeg::repeat(self.r);
+            self.started = true;
+            return self.estimate;
+        }
+        for i in 0..6 {
+            // (33)-(34) predict: x- = x, P- = P + Q.
+            let p_pred = self.covariance[i] + self.q_per_sample;
+            // (35) gain, (36) correct, (37) covariance.
+            let k = p_pred / (p_pred + self.r);
+            self.estimate[i] += k * (measured_a[i] - self.estimate[i]);
+            self.covariance[i] = (1.0 - k) * p_pred;
+        }
+        self.estimate
+    }
+
+    /// The current estimate (A).
+    pub fn estimate(&self) -> &PerLeg {
+        &self.estimate
+    }
+
+    /// The estimate's variance per leg (A^2).
+    pub fn variance(&self) -> &PerLeg {
+        &self.covariance
+    }
+}

@@ -1,0 +1,331 @@
+//! The compliance controller: the code a real machine runs once per sample.
+//!
+//! Measured leg positions -> forward kinematics -> the paper's wrench estimator -> admittance ->
+//! compliant pose -> inverse kinematics -> leg position and velocity commands for position-mode
+//! drives. Params are validated when set; `update` allocates nothing, never panics and never
+//! logs.
+
+pub mod admittance;
+pub mod estimator;
+pub mod kalman;
+
+use crate::data::Data;
+use crate::error::{Error, Result};
+use crate::forward_kinematics::{forward_kinematics, FkSettings};
+use crate::kinematics::{leg_accelerations, update_velocity};
+use crate::model::Model;
+use crate::orientation::rotation_exp;
+use crate::pose::{angular, linear, six, PerLeg, Pose, Twist, TwistRate, Wrench};
+use admittance::{Admittance, ImpedanceParams};
+use estimator::PaperEstimator;
+use nalgebra::Vector3;
+
+/// Settings of the paper's estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorParams {
+    /// Process noise density of the current filter's random walk, A^2/s.
+    pub current_process_noise_a2_per_s: f64,
+    /// Measurement noise variance of the motor currents, A^2.
+    pub current_measurement_noise_a2: f64,
+    /// Contact is flagged while the estimated force exceeds this, N.
+    pub contact_threshold_n: f64,
+}
+
+/// Validated parameters of the controller; swapped whole between samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerParams {
+    /// Sample period T, s (1e-5 .. 1).
+    pub period_s: f64,
+    /// The impedance (equation 38).
+    pub impedance: ImpedanceParams,
+    /// Desired wrench `W_d`, N and N m, base frame (equation 38's F_d): added to the estimate.
+    pub wrench_desired: Wrench,
+    /// The estimator's settings.
+    pub estimator: EstimatorParams,
+    /// Leg commands are kept this far inside the stroke, m.
+    pub leg_margin_m: f64,
+    /// Forward kinematics settings.
+    pub fk: FkSettings,
+    /// Whether the estimate drives the admittance (false: pure position control).
+    pub compliance_enabled: bool,
+}
+
+impl ControllerParams {
+    /// The paper's simulation settings (section 3) at a period: m = 20, b = 300, k = 500 on
+    /// every axis, no desired wrench, a current filter for the reference platform's noise.
+    pub fn paper(period_s: f64) -> Self {
+        Self {
+            period_s,
+            impedance: ImpedanceParams::uniform(20.0, 300.0, 500.0),
+            wrench_desired: Wrench::zeros(),
+            estimator: EstimatorParams {
+                current_process_noise_a2_per_s: 1e-3,
+                current_measurement_noise_a2: 9e-4,
+                contact_threshold_n: 10.0,
+            },
+            leg_margin_m: 0.01,
+            fk: FkSettings::default(),
+            compliance_enabled: true,
+        }
+    }
+
+    /// Refuses out-of-range values, naming the field.
+    pub fn validate(&self, model: &Model) -> Result<()> {
+        let bad = |field: &'static str, value: f64, rule: &'static str| {
+            Err(Error::InvalidParameter { field, value, rule })
+        };
+        if !(self.period_s.is_finite() && self.period_s >= 1e-5 && self.period_s <= 1.0) {
+            return bad("controller.period", self.period_s, "must be in [1e-5, 1] s");
+        }
+        self.impedance.validate()?;
+        if !self.wrench_desired.iter().all(|v| v.is_finite()) {
+            return bad("impedance.wrench_desired", f64::NAN, "must be finite");
+        }
+        let e = &self.estimator;
+        if !(e.current_process_noise_a2_per_s.is_finite() && e.current_process_noise_a2_per_s > 0.0)
+        {
+            return bad(
+                "estimator.current_process_noise",
+                e.current_process_noise_a2_per_s,
+                "must be finite and > 0",
+            );
+        }
+        if !(e.current_measurement_noise_a2.is_finite() && e.current_measurement_noise_a2 > 0.0) {
+            return bad(
+                "estimator.current_measurement_noise",
+                e.current_measurement_noise_a2,
+                "must be finite and > 0",
+            );
+        }
+        if !(e.contact_threshold_n.is_finite() && e.contact_threshold_n >= 0.0) {
+            return bad(
+                "estimator.contact_threshold",
+                e.contact_threshold_n,
+                "must be finite and >= 0",
+            );
+        }
+        let stroke = model.max_length_m - model.min_length_m;
+        if !(self.leg_margin_m.is_finite()
+            && self.leg_margin_m >= 0.0
+            && 2.0 * self.leg_margin_m < stroke)
+        {
+            return bad(
+                "controller.leg_margin",
+                self.leg_margin_m,
+                "must be >= 0 and below half the stroke",
+            );
+        }
+        if !(self.fk.tolerance_m.is_finite() && self.fk.tolerance_m > 0.0) {
+            return bad(
+                "controller.fk_tolerance",
+                self.fk.tolerance_m,
+                "must be finite and > 0",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// What a machine measures and wants, once per sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerInputs {
+    /// Sample time, s.
+    pub time_s: f64,
+    /// Leg lengths from the encoders, joint centre to joint centre, m.
+    pub leg_lengths_m: PerLeg,
+    /// Motor currents reported by the drives, A.
+    pub motor_currents_a: PerLeg,
+    /// Reference pose.
+    pub pose_ref: Pose,
+    /// Reference twist `[v; omega]`, base frame, m/s and rad/s.
+    pub twist_ref: Twist,
+    /// Reference twist rate, base frame, m/s^2 and rad/s^2 (acceleration feedforward).
+    pub twist_rate_ref: TwistRate,
+}
+
+/// What the controller sends and reports, once per sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerOutputs {
+    /// Leg position commands for the drives, m (within the stroke less the margin).
+    pub leg_position_cmd_m: PerLeg,
+    /// Leg velocity commands (feedforward), m/s; zero for a leg held at its limit.
+    pub leg_velocity_cmd_m_s: PerLeg,
+    /// Leg acceleration commands (feedforward for the drives' interpolation), m/s^2; zero for a
+    /// leg held at its limit.
+    pub leg_acceleration_cmd_m_s2: PerLeg,
+    /// The compliant pose the commands realize.
+    pub pose_compliant: Pose,
+    /// The compliant twist, base frame.
+    pub twist_compliant: Twist,
+    /// The measured pose (forward kinematics of the encoders).
+    pub pose_measured: Pose,
+    /// Estimated external wrench, base frame, about the platform origin, N and N m.
+    pub wrench_est: Wrench,
+    /// Filtered motor currents, A.
+    pub currents_filtered_a: PerLeg,
+    /// Model motor currents, A.
+    pub currents_model_a: PerLeg,
+    /// Estimated force above the contact threshold.
+    pub contact: bool,
+    /// At least one leg command was clamped to the stroke.
+    pub clamped: bool,
+}
+
+/// The compliance controller (params + state).
+#[derive(Debug, Clone)]
+pub struct Controller {
+    model: Model,
+    params: ControllerParams,
+    data: Data,
+    estimator: PaperEstimator,
+    admittance: Admittance,
+    last_pose: Pose,
+}
+
+impl Controller {
+    /// A controller on the controller's own model of the platform (which may differ from the
+    /// machine). Refuses invalid params.
+    pub fn new(model: Model, params: ControllerParams) -> Result<Self> {
+        params.validate(&model)?;
+        let e = &params.estimator;
+        Ok(Self {
+            data: model.data(),
+            estimator: PaperEstimator::new(
+                e.current_process_noise_a2_per_s,
+                e.current_measurement_noise_a2,
+                params.period_s,
+            ),
+            admittance: Admittance::new(&params.impedance, params.period_s)?,
+            last_pose: model.home,
+            model,
+            params,
+        })
+    }
+
+    /// The controller's model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The active params.
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+
+    /// Swaps the params whole between samples; refused (and the old ones kept) if invalid. The
+    /// admittance keeps its offset and rate, so the change causes no jump.
+    pub fn set_params(&mut self, params: ControllerParams) -> Result<()> {
+        params.validate(&self.model)?;
+        let mut adm = self.admittance.clone();
+        adm.set_params(&params.impedance, params.period_s)?;
+        if params.period_s != self.params.period_s || params.estimator != self.params.estimator {
+            let e = &params.estimator;
+            self.estimator = PaperEstimator::new(
+                e.current_process_noise_a2_per_s,
+                e.current_measurement_noise_a2,
+                params.period_s,
+            );
+        }
+        self.admittance = adm;
+        self.params = params;
+        Ok(())
+    }
+
+    /// Back to the initial state: no offset, estimator history cleared, FK from `pose`.
+    pub fn reset(&mut self, pose: &Pose) {
+        self.estimator.reset();
+        self.admittance.reset();
+        self.last_pose = *pose;
+    }
+
+    /// One sample. Errors (forward kinematics not converging, a singular Jacobian) leave the
+    /// state as it was, so the caller can hold the last command.
+    pub fn update(&mut self, inputs: &ControllerInputs) -> Result<ControllerOutputs> {
+        let model = &self.model;
+        let fk = forward_kinematics(
+            model,
+            &mut self.data,
+            &inputs.leg_lengths_m,
+            &self.last_pose,
+            &self.params.fk,
+        )?;
+        let pose_measured = fk.pose;
+        let mut estimator = self.estimator.clone();
+        let est = estimator.update(
+            model,
+            &mut self.data,
+            &pose_measured,
+            &inputs.leg_lengths_m,
+            &inputs.motor_currents_a,
+        )?;
+        let wrench_est = est.wrench_base;
+        let force_norm = linear(&wrench_est).norm();
+        let contact = force_norm > self.params.estimator.contact_threshold_n;
+
+        let mut admittance = self.admittance.clone();
+        if self.params.compliance_enabled {
+            admittance.step(&(wrench_est + self.params.wrench_desired));
+        }
+        let e = admittance.offset();
+        let e_dot = admittance.rate();
+        let e_ddot = admittance.acceleration(
+            &(wrench_est + self.params.wrench_desired),
+            self.params.compliance_enabled,
+        );
+        let pose_compliant = Pose::new(
+            inputs.pose_ref.position_base + Vector3::new(e[0], e[1], e[2]),
+            rotation_exp(&Vector3::new(e[3], e[4], e[5])) * inputs.pose_ref.rotation,
+        );
+        let twist_compliant = six(
+            &(linear(&inputs.twist_ref) + Vector3::new(e_dot[0], e_dot[1], e_dot[2])),
+            &(angular(&inputs.twist_ref) + Vector3::new(e_dot[3], e_dot[4], e_dot[5])),
+        );
+        let twist_rate_compliant = six(
+            &(linear(&inputs.twist_rate_ref) + Vector3::new(e_ddot[0], e_ddot[1], e_ddot[2])),
+            &(angular(&inputs.twist_rate_ref) + Vector3::new(e_ddot[3], e_ddot[4], e_ddot[5])),
+        );
+        update_velocity(model, &mut self.data, &pose_compliant, &twist_compliant);
+        let mut acc = leg_accelerations(&self.data, &twist_rate_compliant);
+        let lo = model.min_length_m + self.params.leg_margin_m;
+        let hi = model.max_length_m - self.params.leg_margin_m;
+        let mut cmd = self.data.leg_lengths_m;
+        let mut vel = self.data.leg_rates_m_s;
+        let mut clamped = false;
+        for i in 0..6 {
+            if !(cmd[i] >= lo && cmd[i] <= hi) {
+                cmd[i] = cmd[i].clamp(lo, hi);
+                vel[i] = 0.0;
+                acc[i] = 0.0;
+                clamped = true;
+            }
+        }
+        if !cmd
+            .iter()
+            .chain(vel.iter())
+            .chain(acc.iter())
+            .all(|v| v.is_finite())
+        {
+            return Err(Error::InvalidInput {
+                what: "pose_ref",
+                rule: "gives non-finite leg commands",
+            });
+        }
+        // Commit the state only once everything succeeded.
+        self.estimator = estimator;
+        self.admittance = admittance;
+        self.last_pose = pose_measured;
+        Ok(ControllerOutputs {
+            leg_position_cmd_m: cmd,
+            leg_velocity_cmd_m_s: vel,
+            leg_acceleration_cmd_m_s2: acc,
+            pose_compliant,
+            twist_compliant,
+            pose_measured,
+            wrench_est,
+            currents_filtered_a: est.currents_filtered_a,
+            currents_model_a: est.currents_model_a,
+            contact,
+            clamped,
+        })
+    }
+}

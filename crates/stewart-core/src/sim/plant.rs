@@ -1,0 +1,259 @@
+//! The simulated machine: the platform's rigid-body dynamics with leg inertia, six electric
+//! cylinders (motor, screw, friction) in position mode, and the sensors a drive reports.
+//!
+//! Integration: the mechanism (pose on SO(3), twist) by a fixed-step fourth-order Runge-Kutta
+//! Munthe-Kaas scheme (RK4 in the rotation vector relative to the step's start, with the
+//! inverse of the exponential map's differential to third order), independent of the
+//! controller's period. The armature current is advanced exactly for the voltage held over the
+//! step (it is stiff: `L/R` = 3.9 ms, a 1 kHz loop), then held while the mechanism moves, like a
+//! zero-order hold. Coulomb friction (tanh, 1 mm/s) and the servo loops are evaluated inside
+//! the stages, so RK4 sees a smooth right-hand side.
+
+use super::drive::{DriveParams, DriveState};
+use crate::actuator::{
+    force_per_amp, friction_force, leg_length_to_motor_angle, motor_angle_to_leg_length,
+    motor_rad_per_leg_m, reflected_inertia_kg,
+};
+use crate::data::Data;
+use crate::dynamics::{forward_dynamics, inverse_dynamics};
+use crate::error::Result;
+use crate::kinematics::update_velocity;
+use crate::model::Model;
+use crate::orientation::rotation_exp;
+use crate::pose::{angular, linear, PerLeg, Pose, Twist, TwistRate, Wrench};
+use nalgebra::Vector3;
+use rand_chacha::ChaCha8Rng;
+use rand_core::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// What the drives report at a sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Leg lengths from the quantized encoders, m.
+    pub leg_lengths_m: PerLeg,
+    /// Motor currents with noise, offset and resolution, A.
+    pub currents_a: PerLeg,
+}
+
+/// The machine.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    model: Model,
+    drive: DriveParams,
+    data: Data,
+    drives: [DriveState; 6],
+    reflected: PerLeg,
+    pose: Pose,
+    twist: Twist,
+    current_offset_a: PerLeg,
+    rng: ChaCha8Rng,
+    current_sum: PerLeg,
+    current_steps: u32,
+}
+
+/// `dexp^-1` of the rotation vector `phi` applied to `w` (third order).
+fn dexp_inv(phi: &Vector3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
+    let c = phi.cross(w);
+    w - c * 0.5 + phi.cross(&c) / 12.0
+}
+
+impl Plant {
+    /// The machine at `pose` moving with `twist` and `twist_rate` (base frame), its drives
+    /// already carrying that motion (the velocity loops primed for steps of `step_s`) (integrators preloaded with the currents of the inverse
+    /// dynamics, so there is no start-up transient). `model` is the true machine (mismatch
+    /// already applied).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        model: Model,
+        drive: DriveParams,
+        pose: Pose,
+        twist: Twist,
+        twist_rate: TwistRate,
+        current_offset_a: PerLeg,
+        seed: u64,
+        step_s: f64,
+    ) -> Result<Self> {
+        drive.validate()?;
+        let mut data = model.data();
+        let f = inverse_dynamics(
+            &model,
+            &mut data,
+            &pose,
+            &twist,
+            &twist_rate,
+            &Wrench::zeros(),
+        )?;
+        let l_ddot = crate::kinematics::leg_accelerations(&data, &twist_rate);
+        let act = *model.actuator();
+        let drives = core::array::from_fn(|i| {
+            let i_a = crate::actuator::motor_current(&act, f[i], data.leg_rates_m_s[i], l_ddot[i]);
+            DriveState::holding(&act, i_a, data.leg_lengths_m[i])
+        });
+        let mut plant = Self {
+            reflected: PerLeg::repeat(reflected_inertia_kg(&act)),
+            model,
+            drive,
+            data,
+            drives,
+            pose,
+            twist,
+            current_offset_a,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            current_sum: PerLeg::zeros(),
+            current_steps: 0,
+        };
+        // The velocity loop differences the encoder: start it one step behind, on the motion.
+        let enc = plant.encoder();
+        let rates = plant.data.leg_rates_m_s;
+        for i in 0..6 {
+            plant.drives[i].last_position_m = enc[i] - rates[i] * step_s;
+        }
+        Ok(plant)
+    }
+
+    /// The true pose.
+    pub fn pose(&self) -> &Pose {
+        &self.pose
+    }
+
+    /// The true twist, base frame.
+    pub fn twist(&self) -> &Twist {
+        &self.twist
+    }
+
+    /// The true model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// True armature currents, A.
+    pub fn currents_a(&self) -> PerLeg {
+        PerLeg::from_fn(|i, _| self.drives[i].current_a)
+    }
+
+    /// Leg lengths through the encoders (quantized to one count of the motor), m.
+    pub fn encoder(&mut self) -> PerLeg {
+        update_velocity(&self.model, &mut self.data, &self.pose, &self.twist);
+        let counts = self.model.params.sensing.encoder_counts_per_rev as f64;
+        let quantum = core::f64::consts::TAU / counts;
+        let model = &self.model;
+        PerLeg::from_fn(|i, _| {
+            let angle = leg_length_to_motor_angle(model, self.data.leg_lengths_m[i]);
+            motor_angle_to_leg_length(model, libm::floor(angle / quantum) * quantum)
+        })
+    }
+
+    /// What the drives report now: quantized encoders, and the currents averaged over the steps
+    /// since the last report (a cycle-synchronous current filter; the instantaneous current on
+    /// the first call) with Gaussian noise of the platform's `current_noise_std`, the scenario's
+    /// offset, and the platform's resolution.
+    pub fn measure(&mut self) -> Measurement {
+        let mean = if self.current_steps > 0 {
+            self.current_sum / self.current_steps as f64
+        } else {
+            self.currents_a()
+        };
+        self.current_sum = PerLeg::zeros();
+        self.current_steps = 0;
+        let leg_lengths_m = self.encoder();
+        let s = &self.model.params.sensing;
+        let (std, res) = (s.current_noise_std, s.current_resolution);
+        let mut currents_a = PerLeg::zeros();
+        for i in 0..6 {
+            let noise: f64 = StandardNormal.sample(&mut self.rng);
+            let mut c = mean[i] + self.current_offset_a[i] + std * noise;
+            if res > 0.0 {
+                c = libm::round(c / res) * res;
+            }
+            currents_a[i] = c;
+        }
+        Measurement {
+            leg_lengths_m,
+            currents_a,
+        }
+    }
+
+    /// Twist rate of the mechanism at a state with the drive currents held.
+    fn rate(&mut self, pose: &Pose, twist: &Twist, wrench_ext: &Wrench) -> Result<TwistRate> {
+        let act = *self.model.actuator();
+        update_velocity(&self.model, &mut self.data, pose, twist);
+        let fpa = force_per_amp(&act);
+        let rates = self.data.leg_rates_m_s;
+        let forces =
+            PerLeg::from_fn(|i, _| self.drives[i].current_a * fpa - friction_force(&act, rates[i]));
+        forward_dynamics(
+            &self.model,
+            &mut self.data,
+            pose,
+            twist,
+            &forces,
+            wrench_ext,
+            &self.reflected,
+        )
+    }
+
+    /// Advances the machine by `dt` (s): drives first (encoder, loops, armature), then the
+    /// mechanism by one RK4 step with the external wrench (N, N m; base frame, about the
+    /// platform origin) held.
+    pub fn step(
+        &mut self,
+        dt: f64,
+        position_cmd_m: &PerLeg,
+        velocity_cmd_m_s: &PerLeg,
+        wrench_ext: &Wrench,
+    ) -> Result<()> {
+        let act = *self.model.actuator();
+        let enc = self.encoder();
+        let rates = self.data.leg_rates_m_s;
+        let k = motor_rad_per_leg_m(&act);
+        for i in 0..6 {
+            self.drives[i].step(
+                &self.drive,
+                &act,
+                dt,
+                position_cmd_m[i],
+                velocity_cmd_m_s[i],
+                enc[i],
+                rates[i] * k,
+            );
+        }
+        // RKMK4 on (phi, p, twist), phi the rotation vector relative to the step's start.
+        let p0 = self.pose;
+        let t0 = self.twist;
+        let at =
+            |phi: &Vector3<f64>, p: &Vector3<f64>| Pose::new(*p, rotation_exp(phi) * p0.rotation);
+        let deriv = |plant: &mut Self,
+                     phi: &Vector3<f64>,
+                     p: &Vector3<f64>,
+                     t: &Twist|
+         -> Result<(Vector3<f64>, Vector3<f64>, TwistRate)> {
+            let a = plant.rate(&at(phi, p), t, wrench_ext)?;
+            Ok((dexp_inv(phi, &angular(t)), linear(t), a))
+        };
+        let z = Vector3::zeros();
+        let (f1, v1, a1) = deriv(self, &z, &p0.position_base, &t0)?;
+        let (phi2, p2, t2) = (
+            f1 * (dt / 2.0),
+            p0.position_base + v1 * (dt / 2.0),
+            t0 + a1 * (dt / 2.0),
+        );
+        let (f2, v2, a2) = deriv(self, &phi2, &p2, &t2)?;
+        let (phi3, p3, t3) = (
+            f2 * (dt / 2.0),
+            p0.position_base + v2 * (dt / 2.0),
+            t0 + a2 * (dt / 2.0),
+        );
+        let (f3, v3, a3) = deriv(self, &phi3, &p3, &t3)?;
+        let (phi4, p4, t4) = (f3 * dt, p0.position_base + v3 * dt, t0 + a3 * dt);
+        let (f4, v4, a4) = deriv(self, &phi4, &p4, &t4)?;
+        let phi = (f1 + f2 * 2.0 + f3 * 2.0 + f4) * (dt / 6.0);
+        let p = p0.position_base + (v1 + v2 * 2.0 + v3 * 2.0 + v4) * (dt / 6.0);
+        self.twist = t0 + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (dt / 6.0);
+        let mut pose = at(&phi, &p);
+        pose.rotation.renormalize();
+        self.pose = pose;
+        self.current_sum += self.currents_a();
+        self.current_steps += 1;
+        Ok(())
+    }
+}

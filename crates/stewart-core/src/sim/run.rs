@@ -1,0 +1,244 @@
+//! The closed loop: the machine integrated at its step, the controller sampled at its period,
+//! one log row per controller sample.
+//!
+//! Between samples each drive follows its commands extrapolated with their feedforward,
+//! `l_cmd + v_cmd dt + a_cmd dt^2 / 2` and `v_cmd + a_cmd dt` (`dt = t - t_k`), as an
+//! interpolating position mode does. (With velocity alone the command is only piecewise linear:
+//! its velocity steps at every sample make the drive current ripple in step with the sampling,
+//! and a current sampled at the end of each period then reads an acceleration's share low, a
+//! bias the estimator sees as a phantom inertia of some 50 kg.) If the
+//! controller refuses a sample (forward kinematics not converging), the drives hold the last
+//! commands and the row says so.
+
+use super::drive::DriveParams;
+use super::plant::Plant;
+use super::scenario::Scenario;
+use crate::controller::{Controller, ControllerInputs, ControllerOutputs};
+use crate::error::Result;
+use crate::model::Model;
+use crate::pose::{PerLeg, Pose, Wrench};
+
+/// Names of the log columns, with their units after the last underscore group (`_m`, `_rad`,
+/// `_n`, `_nm`, `_a`, `_m_s`, `_s`; flags are 0/1). Orientations are rotation vectors (rad, base
+/// frame): singularity-free, unlike ZXZ angles at home.
+pub fn log_columns() -> Vec<String> {
+    let mut c = vec!["time_s".to_string()];
+    for prefix in ["ref", "meas", "comp", "true"] {
+        for a in ["x_m", "y_m", "z_m", "rx_rad", "ry_rad", "rz_rad"] {
+            c.push(format!("{prefix}_{a}"));
+        }
+    }
+    for prefix in ["applied", "est"] {
+        for a in ["fx_n", "fy_n", "fz_n", "mx_nm", "my_nm", "mz_nm"] {
+            c.push(format!("{prefix}_{a}"));
+        }
+    }
+    for (name, unit) in [
+        ("leg_length", "m"),
+        ("leg_cmd", "m"),
+        ("leg_vel_cmd", "m_s"),
+        ("current_raw", "a"),
+        ("current_filtered", "a"),
+        ("current_model", "a"),
+    ] {
+        for i in 1..=6 {
+            c.push(format!("{name}_{i}_{unit}"));
+        }
+    }
+    c.extend(["contact".into(), "clamped".into(), "controller_ok".into()]);
+    c
+}
+
+fn push_pose(row: &mut Vec<f64>, p: &Pose) {
+    row.extend(p.position_base.iter());
+    row.extend(p.rotation.scaled_axis().iter());
+}
+
+/// A closed-loop run in progress.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    scenario: Scenario,
+    plant: Plant,
+    controller: Controller,
+    home: [f64; 6],
+    substeps: usize,
+    step_s: f64,
+    samples_done: usize,
+    samples_total: usize,
+    last: Option<ControllerOutputs>,
+    cmd_pos: PerLeg,
+    cmd_vel: PerLeg,
+    cmd_acc: PerLeg,
+    log: Vec<f64>,
+    columns: usize,
+}
+
+impl Simulation {
+    /// Validates the scenario, builds the machine (the nominal model with the mismatch) and the
+    /// controller (on the nominal model), both starting at the reference pose at t = 0.
+    pub fn new(nominal: &Model, scenario: Scenario) -> Result<Self> {
+        scenario.validate()?;
+        let plant_model = Model::new(scenario.plant_params(&nominal.params))?;
+        let params = scenario.controller_params(&nominal.params);
+        let mut controller = Controller::new(nominal.clone(), params)?;
+        let h = nominal.params.home.position;
+        let e = nominal.params.home.euler_zxz;
+        let home = [h[0], h[1], h[2], e[0], e[1], e[2]];
+        let (pose0, twist0, rate0) = scenario.reference_at(0.0, &home);
+        let drive: DriveParams = scenario.plant.drive;
+        let plant = Plant::new(
+            plant_model,
+            drive,
+            pose0,
+            twist0,
+            rate0,
+            PerLeg::from(scenario.mismatch.current_offset),
+            scenario.plant.seed,
+            scenario.plant.step,
+        )?;
+        controller.reset(&pose0);
+        let mut data = nominal.data();
+        crate::kinematics::update_position(nominal, &mut data, &pose0);
+        let step_s = scenario.plant.step;
+        let substeps = libm::round(scenario.controller.period / step_s) as usize;
+        let samples_total =
+            libm::floor(scenario.duration / scenario.controller.period + 1e-9) as usize + 1;
+        let columns = log_columns().len();
+        Ok(Self {
+            plant,
+            controller,
+            home,
+            substeps,
+            step_s,
+            samples_done: 0,
+            samples_total,
+            last: None,
+            cmd_pos: data.leg_lengths_m,
+            cmd_vel: PerLeg::zeros(),
+            cmd_acc: PerLeg::zeros(),
+            log: Vec::with_capacity(samples_total * columns),
+            columns,
+            scenario,
+        })
+    }
+
+    /// Simulated time of the next sample, s.
+    pub fn time_s(&self) -> f64 {
+        self.samples_done as f64 * self.scenario.controller.period
+    }
+
+    /// Whether every sample has run.
+    pub fn done(&self) -> bool {
+        self.samples_done >= self.samples_total
+    }
+
+    /// Samples run and in all.
+    pub fn progress(&self) -> (usize, usize) {
+        (self.samples_done, self.samples_total)
+    }
+
+    /// The log so far: rows of [`log_columns`], row-major.
+    pub fn log(&self) -> &[f64] {
+        &self.log
+    }
+
+    /// The number of log columns.
+    pub fn columns(&self) -> usize {
+        self.columns
+    }
+
+    /// Runs samples until simulated time reaches `until_s` or the end.
+    pub fn advance_to(&mut self, until_s: f64) -> Result<()> {
+        while !self.done() && self.time_s() <= until_s + 1e-12 {
+            self.sample()?;
+        }
+        Ok(())
+    }
+
+    /// One controller sample and the machine's steps to the next.
+    fn sample(&mut self) -> Result<()> {
+        let t = self.time_s();
+        let period = self.scenario.controller.period;
+        let (pose_ref, twist_ref, twist_rate_ref) = self.scenario.reference_at(t, &self.home);
+        let meas = self.plant.measure();
+        let inputs = ControllerInputs {
+            time_s: t,
+            leg_lengths_m: meas.leg_lengths_m,
+            motor_currents_a: meas.currents_a,
+            pose_ref,
+            twist_ref,
+            twist_rate_ref,
+        };
+        let ok = match self.controller.update(&inputs) {
+            Ok(out) => {
+                self.cmd_pos = out.leg_position_cmd_m;
+                self.cmd_vel = out.leg_velocity_cmd_m_s;
+                self.cmd_acc = out.leg_acceleration_cmd_m_s2;
+                self.last = Some(out);
+                true
+            }
+            Err(_) => {
+                self.cmd_vel = PerLeg::zeros();
+                self.cmd_acc = PerLeg::zeros();
+                false
+            }
+        };
+        let applied = self.scenario.profile_wrench(t)
+            + self
+                .scenario
+                .wall_wrench(self.plant.pose(), self.plant.twist());
+        self.write_row(t, &pose_ref, &meas, &applied, ok);
+        for k in 0..self.substeps {
+            let tk = t + k as f64 * self.step_s;
+            let w: Wrench = self.scenario.profile_wrench(tk)
+                + self
+                    .scenario
+                    .wall_wrench(self.plant.pose(), self.plant.twist());
+            let dt = k as f64 * self.step_s;
+            let pos = self.cmd_pos + self.cmd_vel * dt + self.cmd_acc * (0.5 * dt * dt);
+            let vel = self.cmd_vel + self.cmd_acc * dt;
+            self.plant.step(self.step_s, &pos, &vel, &w)?;
+        }
+        let _ = period;
+        self.samples_done += 1;
+        Ok(())
+    }
+
+    fn write_row(
+        &mut self,
+        t: f64,
+        pose_ref: &Pose,
+        meas: &super::plant::Measurement,
+        applied: &Wrench,
+        ok: bool,
+    ) {
+        let start = self.log.len();
+        let row = &mut self.log;
+        row.push(t);
+        push_pose(row, pose_ref);
+        match &self.last {
+            Some(out) => {
+                push_pose(row, &out.pose_measured);
+                push_pose(row, &out.pose_compliant);
+            }
+            None => {
+                row.extend([f64::NAN; 12]);
+            }
+        }
+        push_pose(row, self.plant.pose());
+        row.extend(applied.iter());
+        let nan6 = [f64::NAN; 6];
+        let last = self.last;
+        row.extend(last.map_or(nan6, |o| o.wrench_est.into()).iter());
+        row.extend(meas.leg_lengths_m.iter());
+        row.extend(self.cmd_pos.iter());
+        row.extend(self.cmd_vel.iter());
+        row.extend(meas.currents_a.iter());
+        row.extend(last.map_or(nan6, |o| o.currents_filtered_a.into()).iter());
+        row.extend(last.map_or(nan6, |o| o.currents_model_a.into()).iter());
+        row.push(last.map_or(0.0, |o| o.contact as u8 as f64));
+        row.push(last.map_or(0.0, |o| o.clamped as u8 as f64));
+        row.push(ok as u8 as f64);
+        debug_assert_eq!(row.len() - start, self.columns);
+    }
+}

@@ -1,0 +1,625 @@
+//! A closed-loop scenario: reference trajectory, external wrench profile, contact walls,
+//! impedance, estimator, plant and mismatch. Read from JSON (the Python front end turns the
+//! scenario TOML into it, with file references resolved and CSV trajectories loaded).
+
+use super::drive::DriveParams;
+use crate::controller::admittance::ImpedanceParams;
+use crate::controller::{ControllerParams, EstimatorParams};
+use crate::error::{Error, Result};
+use crate::forward_kinematics::FkSettings;
+use crate::orientation::{angular_velocity_from_euler_zxz_rates, rotation_from_euler_zxz};
+use crate::params::ModelParams;
+use crate::pose::{six, Pose, Twist, TwistRate, Wrench};
+use nalgebra::Vector3;
+use serde::Deserialize;
+
+/// One axis of the reference trajectory.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum AxisReference {
+    /// A constant value (m or rad).
+    Constant {
+        /// The value.
+        value: f64,
+    },
+    /// `offset + amplitude sin(2 pi frequency_hz t + phase)`.
+    Sine {
+        /// Offset (m or rad).
+        offset: f64,
+        /// Amplitude (m or rad).
+        amplitude: f64,
+        /// Frequency, Hz.
+        frequency_hz: f64,
+        /// Phase, rad.
+        #[serde(default)]
+        phase: f64,
+    },
+    /// Piecewise linear through `[time, value]` points (s, m or rad), held outside them.
+    Ramps {
+        /// Points in increasing time.
+        points: Vec<[f64; 2]>,
+    },
+}
+
+impl AxisReference {
+    /// Value, rate and second rate at t.
+    fn eval(&self, t: f64) -> (f64, f64, f64) {
+        match self {
+            Self::Constant { value } => (*value, 0.0, 0.0),
+            Self::Sine {
+                offset,
+                amplitude,
+                frequency_hz,
+                phase,
+            } => {
+                let w = core::f64::consts::TAU * frequency_hz;
+                let (s, c) = libm::sincos(w * t + phase);
+                (
+                    offset + amplitude * s,
+                    amplitude * w * c,
+                    -amplitude * w * w * s,
+                )
+            }
+            Self::Ramps { points } => piecewise(points, t),
+        }
+    }
+}
+
+fn piecewise(points: &[[f64; 2]], t: f64) -> (f64, f64, f64) {
+    let first = points[0];
+    let last = points[points.len() - 1];
+    if t <= first[0] {
+        return (first[1], 0.0, 0.0);
+    }
+    if t >= last[0] {
+        return (last[1], 0.0, 0.0);
+    }
+    let k = points.partition_point(|p| p[0] <= t).max(1);
+    let (a, b) = (points[k - 1], points[k]);
+    let slope = (b[1] - a[1]) / (b[0] - a[0]);
+    (a[1] + slope * (t - a[0]), slope, 0.0)
+}
+
+/// The reference pose trajectory: six axes (x, y, z in m; ZXZ phi, theta, psi in rad), or
+/// samples `[t, x, y, z, phi, theta, psi]` interpolated linearly (from a CSV file).
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSpec {
+    /// x of the platform origin, m (default: home).
+    pub x: Option<AxisReference>,
+    /// y, m.
+    pub y: Option<AxisReference>,
+    /// z, m.
+    pub z: Option<AxisReference>,
+    /// ZXZ phi, rad.
+    pub phi: Option<AxisReference>,
+    /// ZXZ theta, rad.
+    pub theta: Option<AxisReference>,
+    /// ZXZ psi, rad.
+    pub psi: Option<AxisReference>,
+    /// Samples `[t, x, y, z, phi, theta, psi]` (instead of the axes).
+    pub samples: Option<Vec<[f64; 7]>>,
+}
+
+/// A segment of the external wrench profile: `value` from `start` to `end`, ramped in and out
+/// over `ramp` seconds (0: a step). Segments add up.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WrenchSegment {
+    /// Start, s.
+    pub start: f64,
+    /// End, s.
+    pub end: f64,
+    /// Wrench `[fx, fy, fz, mx, my, mz]`, N and N m, base frame, about the platform origin.
+    pub value: [f64; 6],
+    /// Ramp time at each end, s.
+    #[serde(default)]
+    pub ramp: f64,
+}
+
+/// A flat wall the platform can press on: a spring-damper pushing along `normal` while the tool
+/// point is behind the plane.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    /// A point of the wall's plane, base frame, m.
+    pub point: [f64; 3],
+    /// Normal of the plane, pointing out of the wall (towards free space), base frame.
+    pub normal: [f64; 3],
+    /// Contact stiffness, N/m.
+    pub stiffness: f64,
+    /// Contact damping, N s/m.
+    #[serde(default)]
+    pub damping: f64,
+    /// The contact point on the platform, frame P, m.
+    #[serde(default)]
+    pub tool_point: [f64; 3],
+}
+
+/// The controller section.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// Controller period, s (a whole multiple of the plant step).
+    pub period: f64,
+    /// Leg command margin inside the stroke, m.
+    #[serde(default = "default_margin")]
+    pub leg_margin: f64,
+    /// Whether the estimate drives the admittance.
+    #[serde(default = "yes")]
+    pub compliance: bool,
+}
+
+fn default_margin() -> f64 {
+    0.01
+}
+fn yes() -> bool {
+    true
+}
+
+/// The impedance section (equation 38), per axis x, y, z, rx, ry, rz.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImpedanceSpec {
+    /// Virtual mass, kg (kg m^2 for rotations).
+    pub mass: [f64; 6],
+    /// Virtual damping, N s/m (N m s/rad).
+    pub damping: [f64; 6],
+    /// Virtual stiffness, N/m (N m/rad).
+    pub stiffness: [f64; 6],
+    /// Desired wrench, N and N m, base frame.
+    #[serde(default)]
+    pub wrench_desired: [f64; 6],
+}
+
+/// The estimator section.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorSpec {
+    /// Process noise density of the current filter, A^2/s.
+    #[serde(default = "default_q")]
+    pub current_process_noise: f64,
+    /// Measurement noise variance of the currents, A^2 (default: the platform's noise std squared).
+    pub current_measurement_noise: Option<f64>,
+    /// Contact threshold on the estimated force, N.
+    #[serde(default = "default_threshold")]
+    pub contact_threshold: f64,
+}
+
+fn default_q() -> f64 {
+    1e-3
+}
+fn default_threshold() -> f64 {
+    10.0
+}
+
+impl Default for EstimatorSpec {
+    fn default() -> Self {
+        Self {
+            current_process_noise: default_q(),
+            current_measurement_noise: None,
+            contact_threshold: default_threshold(),
+        }
+    }
+}
+
+/// The plant section.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// Integration step, s.
+    #[serde(default = "default_step")]
+    pub step: f64,
+    /// Seed of the sensor noise.
+    #[serde(default)]
+    pub seed: u64,
+    /// Drive tuning.
+    #[serde(default)]
+    pub drive: DriveParams,
+}
+
+fn default_step() -> f64 {
+    1e-4
+}
+
+impl Default for PlantSpec {
+    fn default() -> Self {
+        Self {
+            step: default_step(),
+            seed: 0,
+            drive: DriveParams::default(),
+        }
+    }
+}
+
+/// How the machine differs from the controller's model (the platform file).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MismatchSpec {
+    /// Payload added to the platform at its CoM, kg (may be negative, not below -mass).
+    pub payload_mass: f64,
+    /// Factor on both friction coefficients.
+    pub friction_scale: f64,
+    /// Factor on the motor torque constant.
+    pub torque_constant_scale: f64,
+    /// Offset of each measured current, A.
+    pub current_offset: [f64; 6],
+}
+
+impl Default for MismatchSpec {
+    fn default() -> Self {
+        Self {
+            payload_mass: 0.0,
+            friction_scale: 1.0,
+            torque_constant_scale: 1.0,
+            current_offset: [0.0; 6],
+        }
+    }
+}
+
+/// A scenario.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Platform file (resolved by the front end; not read here).
+    #[serde(default)]
+    pub platform: Option<String>,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Simulated time, s.
+    pub duration: f64,
+    /// The controller.
+    pub controller: ControllerSpec,
+    /// The plant.
+    #[serde(default)]
+    pub plant: PlantSpec,
+    /// The reference trajectory.
+    #[serde(default)]
+    pub reference: ReferenceSpec,
+    /// The impedance.
+    pub impedance: ImpedanceSpec,
+    /// The estimator.
+    #[serde(default)]
+    pub estimator: EstimatorSpec,
+    /// External wrench profile.
+    #[serde(default)]
+    pub wrench: Vec<WrenchSegment>,
+    /// Contact walls.
+    #[serde(default)]
+    pub walls: Vec<WallSpec>,
+    /// Plant versus model.
+    #[serde(default)]
+    pub mismatch: MismatchSpec,
+}
+
+fn bad(field: &'static str, value: f64, rule: &'static str) -> Error {
+    Error::InvalidParameter { field, value, rule }
+}
+
+impl Scenario {
+    /// Parses JSON text; errors name the dotted path of the field.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let mut de = serde_json::Deserializer::from_str(text);
+        serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            let path = e.path().to_string();
+            Error::File {
+                path: if path == "." { String::new() } else { path },
+                message: e.into_inner().to_string(),
+            }
+        })
+    }
+
+    /// Checks every field's range and the consistency of periods, profiles and walls.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 1e5) {
+            return Err(bad("duration", self.duration, "must be in (0, 1e5] s"));
+        }
+        let h = self.plant.step;
+        if !(h.is_finite() && (1e-6..=1e-2).contains(&h)) {
+            return Err(bad("plant.step", h, "must be in [1e-6, 1e-2] s"));
+        }
+        self.plant.drive.validate()?;
+        let t = self.controller.period;
+        let ratio = t / h;
+        if !(t.is_finite() && t >= h && (ratio - libm::round(ratio)).abs() < 1e-6 * ratio) {
+            return Err(bad(
+                "controller.period",
+                t,
+                "must be a whole multiple of plant.step",
+            ));
+        }
+        let r = &self.reference;
+        let axes = [&r.x, &r.y, &r.z, &r.phi, &r.theta, &r.psi];
+        const NAMES: [&str; 6] = [
+            "reference.x",
+            "reference.y",
+            "reference.z",
+            "reference.phi",
+            "reference.theta",
+            "reference.psi",
+        ];
+        if r.samples.is_some() && axes.iter().any(|a| a.is_some()) {
+            return Err(bad(
+                "reference.samples",
+                f64::NAN,
+                "give either samples (a CSV) or axes, not both",
+            ));
+        }
+        for (a, name) in axes.iter().zip(NAMES) {
+            if let Some(a) = a {
+                check_axis(a, name)?;
+            }
+        }
+        if let Some(s) = &r.samples {
+            if s.len() < 2 {
+                return Err(bad(
+                    "reference.samples",
+                    s.len() as f64,
+                    "needs at least 2 rows",
+                ));
+            }
+            for (k, row) in s.iter().enumerate() {
+                if !row.iter().all(|v| v.is_finite()) {
+                    return Err(Error::InvalidLegParameter {
+                        field: "reference.samples",
+                        leg: k + 1,
+                        rule: "row has a non-finite value (leg = row number)",
+                    });
+                }
+                if k > 0 && !(row[0] > s[k - 1][0]) {
+                    return Err(Error::InvalidLegParameter {
+                        field: "reference.samples",
+                        leg: k + 1,
+                        rule: "time must increase (leg = row number)",
+                    });
+                }
+            }
+        }
+        for w in &self.wrench {
+            if !(w.start.is_finite() && w.end.is_finite() && w.end >= w.start) {
+                return Err(bad(
+                    "wrench.end",
+                    w.end,
+                    "segments need finite start <= end",
+                ));
+            }
+            if !(w.ramp.is_finite() && w.ramp >= 0.0 && 2.0 * w.ramp <= w.end - w.start + 1e-12) {
+                return Err(bad(
+                    "wrench.ramp",
+                    w.ramp,
+                    "must be >= 0 and at most half the segment",
+                ));
+            }
+            if !w.value.iter().all(|v| v.is_finite() && v.abs() <= 1e6) {
+                return Err(bad(
+                    "wrench.value",
+                    f64::NAN,
+                    "must be finite and within 1e6",
+                ));
+            }
+        }
+        for w in &self.walls {
+            let n = Vector3::from(w.normal);
+            if !(n.norm().is_finite() && n.norm() > 1e-9) {
+                return Err(bad("walls.normal", n.norm(), "must be a non-zero vector"));
+            }
+            if !(w.stiffness.is_finite() && w.stiffness > 0.0 && w.stiffness <= 1e8) {
+                return Err(bad(
+                    "walls.stiffness",
+                    w.stiffness,
+                    "must be in (0, 1e8] N/m",
+                ));
+            }
+            if !(w.damping.is_finite() && w.damping >= 0.0) {
+                return Err(bad("walls.damping", w.damping, "must be finite and >= 0"));
+            }
+            if !w
+                .point
+                .iter()
+                .chain(w.tool_point.iter())
+                .all(|v| v.is_finite())
+            {
+                return Err(bad("walls.point", f64::NAN, "must be finite"));
+            }
+        }
+        let m = &self.mismatch;
+        if !(m.payload_mass.is_finite()) {
+            return Err(bad(
+                "mismatch.payload_mass",
+                m.payload_mass,
+                "must be finite",
+            ));
+        }
+        if !(m.friction_scale.is_finite() && m.friction_scale >= 0.0) {
+            return Err(bad(
+                "mismatch.friction_scale",
+                m.friction_scale,
+                "must be finite and >= 0",
+            ));
+        }
+        if !(m.torque_constant_scale.is_finite() && m.torque_constant_scale > 0.0) {
+            return Err(bad(
+                "mismatch.torque_constant_scale",
+                m.torque_constant_scale,
+                "must be finite and > 0",
+            ));
+        }
+        if !m.current_offset.iter().all(|v| v.is_finite()) {
+            return Err(bad("mismatch.current_offset", f64::NAN, "must be finite"));
+        }
+        Ok(())
+    }
+
+    /// The machine's parameters: the nominal ones with the mismatch applied.
+    pub fn plant_params(&self, nominal: &ModelParams) -> ModelParams {
+        let mut p = nominal.clone();
+        let m = &self.mismatch;
+        p.platform.mass += m.payload_mass;
+        p.actuator.coulomb_friction *= m.friction_scale;
+        p.actuator.viscous_friction *= m.friction_scale;
+        p.actuator.torque_constant *= m.torque_constant_scale;
+        p
+    }
+
+    /// The controller's parameters.
+    pub fn controller_params(&self, nominal: &ModelParams) -> ControllerParams {
+        let i = &self.impedance;
+        let std = nominal.sensing.current_noise_std;
+        let r = self
+            .estimator
+            .current_measurement_noise
+            .unwrap_or((std * std).max(1e-8));
+        ControllerParams {
+            period_s: self.controller.period,
+            impedance: ImpedanceParams {
+                mass: i.mass,
+                damping: i.damping,
+                stiffness: i.stiffness,
+            },
+            wrench_desired: Wrench::from(i.wrench_desired),
+            estimator: EstimatorParams {
+                current_process_noise_a2_per_s: self.estimator.current_process_noise,
+                current_measurement_noise_a2: r,
+                contact_threshold_n: self.estimator.contact_threshold,
+            },
+            leg_margin_m: self.controller.leg_margin,
+            fk: FkSettings::default(),
+            compliance_enabled: self.controller.compliance,
+        }
+    }
+
+    /// Reference pose, twist and twist rate at t; axes left out stay at `home`.
+    pub fn reference_at(&self, t: f64, home: &[f64; 6]) -> (Pose, Twist, TwistRate) {
+        let r = &self.reference;
+        let mut q = [(0.0, 0.0, 0.0); 6];
+        if let Some(s) = &r.samples {
+            let k = s.partition_point(|row| row[0] <= t).clamp(1, s.len() - 1);
+            let (a, b) = (s[k - 1], s[k]);
+            let dt = b[0] - a[0];
+            let u = ((t - a[0]) / dt).clamp(0.0, 1.0);
+            for i in 0..6 {
+                let slope = if t < s[0][0] || t > s[s.len() - 1][0] {
+                    0.0
+                } else {
+                    (b[i + 1] - a[i + 1]) / dt
+                };
+                q[i] = (a[i + 1] + u * (b[i + 1] - a[i + 1]), slope, 0.0);
+            }
+        } else {
+            let axes = [&r.x, &r.y, &r.z, &r.phi, &r.theta, &r.psi];
+            for i in 0..6 {
+                q[i] = axes[i].as_ref().map_or((home[i], 0.0, 0.0), |a| a.eval(t));
+            }
+        }
+        let euler = [q[3].0, q[4].0, q[5].0];
+        let rates = [q[3].1, q[4].1, q[5].1];
+        let pose = Pose::new(
+            Vector3::new(q[0].0, q[1].0, q[2].0),
+            rotation_from_euler_zxz(euler[0], euler[1], euler[2]),
+        );
+        let w = angular_velocity_from_euler_zxz_rates(euler, rates);
+        // Angular acceleration: d/dt (E(angles) rates), by a central difference of a smooth map.
+        let h = 1e-6;
+        let step = |s: f64| {
+            let e = [
+                q[3].0 + s * q[3].1,
+                q[4].0 + s * q[4].1,
+                q[5].0 + s * q[5].1,
+            ];
+            let d = [
+                q[3].1 + s * q[3].2,
+                q[4].1 + s * q[4].2,
+                q[5].1 + s * q[5].2,
+            ];
+            angular_velocity_from_euler_zxz_rates(e, d)
+        };
+        let alpha = (step(h) - step(-h)) / (2.0 * h);
+        (
+            pose,
+            six(&Vector3::new(q[0].1, q[1].1, q[2].1), &w),
+            six(&Vector3::new(q[0].2, q[1].2, q[2].2), &alpha),
+        )
+    }
+
+    /// The profile's external wrench at t (walls not included).
+    pub fn profile_wrench(&self, t: f64) -> Wrench {
+        let mut w = Wrench::zeros();
+        for s in &self.wrench {
+            let gain = if t < s.start || t >= s.end {
+                0.0
+            } else if s.ramp > 0.0 {
+                ((t - s.start) / s.ramp).min((s.end - t) / s.ramp).min(1.0)
+            } else {
+                1.0
+            };
+            w += Wrench::from(s.value) * gain;
+        }
+        w
+    }
+
+    /// Wrench of the walls on the platform at a pose and twist (base frame, about the origin).
+    pub fn wall_wrench(&self, pose: &Pose, twist: &Twist) -> Wrench {
+        let mut w = Wrench::zeros();
+        for wall in &self.walls {
+            let n = Vector3::from(wall.normal).normalize();
+            let arm = pose.rotation * Vector3::from(wall.tool_point);
+            let tool = pose.position_base + arm;
+            let depth = (Vector3::from(wall.point) - tool).dot(&n);
+            if depth > 0.0 {
+                let v = crate::pose::linear(twist) + crate::pose::angular(twist).cross(&arm);
+                let f = (wall.stiffness * depth - wall.damping * v.dot(&n)).max(0.0);
+                let force = n * f;
+                w += six(&force, &arm.cross(&force));
+            }
+        }
+        w
+    }
+}
+
+fn check_axis(a: &AxisReference, name: &'static str) -> Result<()> {
+    match a {
+        AxisReference::Constant { value } => {
+            if !value.is_finite() {
+                return Err(bad(name, *value, "constant value must be finite"));
+            }
+        }
+        AxisReference::Sine {
+            offset,
+            amplitude,
+            frequency_hz,
+            phase,
+        } => {
+            if !(offset.is_finite() && amplitude.is_finite() && phase.is_finite()) {
+                return Err(bad(
+                    name,
+                    f64::NAN,
+                    "sine offset, amplitude and phase must be finite",
+                ));
+            }
+            if !(frequency_hz.is_finite() && *frequency_hz >= 0.0 && *frequency_hz <= 100.0) {
+                return Err(bad(
+                    name,
+                    *frequency_hz,
+                    "sine frequency_hz must be in [0, 100]",
+                ));
+            }
+        }
+        AxisReference::Ramps { points } => {
+            if points.is_empty() {
+                return Err(bad(name, 0.0, "ramps need at least one point"));
+            }
+            for (k, p) in points.iter().enumerate() {
+                if !(p[0].is_finite() && p[1].is_finite()) || (k > 0 && !(p[0] > points[k - 1][0]))
+                {
+                    return Err(bad(
+                        name,
+                        p[0],
+                        "ramp points need finite values and increasing times",
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,88 @@
+//! The admittance's exact discretization against the continuous solution, and against the
+//! explicit Euler step that a naive implementation would use.
+
+use stewart_core::controller::admittance::{
+    discretize_axis, step_response, Admittance, ImpedanceParams, SecondOrder,
+};
+use stewart_core::Wrench;
+
+/// Closed form of the overdamped step response (poles p1, p2 real), independent of the matrix
+/// exponential: x(t) = F/K (1 - (p2 e^{p1 t} - p1 e^{p2 t}) / (p2 - p1)).
+fn overdamped(m: f64, c: f64, k: f64, f: f64, t: f64) -> f64 {
+    let wn = (k / m).sqrt();
+    let xi = c / (2.0 * m * wn);
+    let s = (xi * xi - 1.0).sqrt();
+    let (p1, p2) = (-wn * (xi - s), -wn * (xi + s));
+    f / k * (1.0 - (p2 * (p1 * t).exp() - p1 * (p2 * t).exp()) / (p2 - p1))
+}
+
+#[test]
+fn exact_step_matches_the_closed_form_at_every_period() {
+    for period in [0.02, 0.005, 0.001, 0.00025] {
+        let mut adm =
+            Admittance::new(&ImpedanceParams::uniform(20.0, 300.0, 500.0), period).unwrap();
+        let u = Wrench::new(100.0, 0.0, -50.0, 0.0, 0.0, 0.0);
+        let n = (2.0 / period).round() as usize;
+        for k in 1..=n {
+            adm.step(&u);
+            let t = k as f64 * period;
+            assert!((adm.offset()[0] - overdamped(20.0, 300.0, 500.0, 100.0, t)).abs() < 1e-9);
+            assert!((adm.offset()[2] - overdamped(20.0, 300.0, 500.0, -50.0, t)).abs() < 1e-9);
+        }
+    }
+    // The paper's numbers: 100 N for 2 s gives 0.195 m.
+    assert!((step_response(20.0, 300.0, 500.0, 100.0, 2.0) - 0.19489).abs() < 1e-4);
+}
+
+#[test]
+fn naive_explicit_euler_diverges_where_the_exact_step_does_not() {
+    // A stiff but legitimate axis (fast pole at -300 rad/s) at the paper's 0.02 s.
+    let (m, c, k, t) = (1.0, 300.0, 500.0, 0.02);
+    let (mut x, mut v) = (0.0f64, 0.0f64);
+    for _ in 0..200 {
+        let a = (10.0 - c * v - k * x) / m;
+        x += t * v;
+        v += t * a;
+    }
+    assert!(!x.is_finite() || x.abs() > 1e6, "Euler stayed bounded: {x}");
+    let mut adm = Admittance::new(&ImpedanceParams::uniform(m, c, k), t).unwrap();
+    for _ in 0..2000 {
+        adm.step(&Wrench::repeat(10.0));
+    }
+    assert!((adm.offset()[0] - 10.0 / k).abs() < 1e-9);
+    // And the exact map's eigenvalues are inside the unit circle.
+    let (phi, _) = discretize_axis(m, c, k, t);
+    let eig = phi.complex_eigenvalues();
+    assert!(eig.iter().all(|e| e.norm() < 1.0));
+}
+
+#[test]
+fn second_order_helper_round_trips() {
+    let p = ImpedanceParams::uniform(20.0, 300.0, 500.0);
+    let s = p.second_order(0);
+    assert!((s.natural_frequency_rad_s - 5.0).abs() < 1e-12);
+    assert!((s.damping_ratio - 1.5).abs() < 1e-12);
+    assert!((s.compliance - 0.002).abs() < 1e-15);
+    let (m, c, k) = ImpedanceParams::axis_from_second_order(&s).unwrap();
+    assert!((m - 20.0).abs() < 1e-9 && (c - 300.0).abs() < 1e-9 && (k - 500.0).abs() < 1e-9);
+    let bad = SecondOrder {
+        natural_frequency_rad_s: -1.0,
+        damping_ratio: 1.0,
+        compliance: 1.0,
+    };
+    assert!(ImpedanceParams::axis_from_second_order(&bad).is_err());
+}
+
+#[test]
+fn invalid_impedance_is_refused_naming_the_axis() {
+    let mut p = ImpedanceParams::uniform(20.0, 300.0, 500.0);
+    p.mass[4] = 0.0;
+    let msg = Admittance::new(&p, 0.001).unwrap_err().to_string();
+    assert!(msg.contains("impedance.mass[ry]"), "{msg}");
+    let mut p = ImpedanceParams::uniform(20.0, 300.0, 500.0);
+    p.damping[0] = -1.0;
+    assert!(Admittance::new(&p, 0.001)
+        .unwrap_err()
+        .to_string()
+        .contains("impedance.damping[x]"));
+}

@@ -1,0 +1,41 @@
+//! The closed loop on the paper's scenario (section 3) at 1 kHz, in Rust.
+
+mod common;
+
+use stewart_core::sim::{log_columns, Scenario, Simulation};
+
+pub const PAPER_1KHZ: &str = r#"{
+  "duration": 15.0,
+  "controller": {"period": 0.001},
+  "plant": {"step": 0.0001, "seed": 7},
+  "reference": {"z": {"kind": "sine", "offset": 1.6, "amplitude": 0.2, "frequency_hz": 0.125}},
+  "impedance": {"mass": [20,20,20,20,20,20], "damping": [300,300,300,300,300,300], "stiffness": [500,500,500,500,500,500]},
+  "wrench": [{"start": 6.0, "end": 8.0, "value": [100, 0, -50, 0, 0, 0]}],
+  "mismatch": {"friction_scale": 1.05}
+}"#;
+
+#[test]
+fn paper_scenario_yields_and_returns() {
+    let model = common::reference();
+    let scenario = Scenario::from_json(PAPER_1KHZ).unwrap();
+    let mut sim = Simulation::new(&model, scenario).unwrap();
+    sim.advance_to(f64::INFINITY).unwrap();
+    let cols = log_columns();
+    let n = sim.columns();
+    let log = sim.log();
+    let rows = log.len() / n;
+    let col = |name: &str| cols.iter().position(|c| c == name).unwrap();
+    let at = |t: f64, name: &str| {
+        let r = (t / 0.001).round() as usize;
+        log[r * n + col(name)]
+    };
+    // At 8 s (end of the push) x has yielded along the 100 N push as the admittance says.
+    let dx = at(7.999, "true_x_m") - at(7.999, "ref_x_m");
+    assert!((dx - 0.1949).abs() < 0.01, "dx {dx}");
+    // And it is back 7 s after release.
+    assert!((at(14.99, "true_x_m") - at(14.99, "ref_x_m")).abs() < 0.005);
+    // The estimate of fx during the push (after the filter settles) is within 15 N.
+    let fx = at(7.5, "est_fx_n");
+    assert!((fx - 100.0).abs() < 15.0, "fx {fx}");
+    assert_eq!(rows, 15001);
+}

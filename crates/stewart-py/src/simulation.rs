@@ -1,0 +1,98 @@
+//! `Simulation`: a closed-loop scenario run in chunks, with the Python lock released.
+
+use crate::errors::to_py;
+use crate::platform::Platform;
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
+use pyo3::prelude::*;
+use stewart_core::controller::admittance::step_response;
+use stewart_core::sim::{log_columns, Scenario, Simulation as CoreSimulation};
+
+/// A closed-loop run of a scenario on a platform (the controller's nominal model); the machine
+/// is that platform with the scenario's mismatch.
+///
+/// Build it from the scenario as JSON text (`stewart.scenario` turns a TOML scenario into it),
+/// then `advance(until)` in chunks and read `log()`. Raises `PlatformFileError` for a field that
+/// is missing, unknown or of the wrong type, `ParameterError` for a value that breaks a rule.
+#[pyclass(module = "stewart._core")]
+pub struct Simulation {
+    inner: CoreSimulation,
+}
+
+#[pymethods]
+impl Simulation {
+    #[new]
+    fn new(platform: &Platform, scenario_json: &str) -> PyResult<Self> {
+        let scenario = Scenario::from_json(scenario_json).map_err(|e| to_py(&e, "scenario"))?;
+        let inner =
+            CoreSimulation::new(platform.model(), scenario).map_err(|e| to_py(&e, "scenario"))?;
+        Ok(Self { inner })
+    }
+
+    /// Runs controller samples up to simulated time `until` (s) or the end, lock released.
+    fn advance(&mut self, py: Python<'_>, until: f64) -> PyResult<()> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.advance_to(until))
+            .map_err(|e| to_py(&e, "simulation"))
+    }
+
+    /// Simulated time of the next sample, s.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time_s()
+    }
+
+    /// Whether the run is complete.
+    #[getter]
+    fn done(&self) -> bool {
+        self.inner.done()
+    }
+
+    /// `(samples run, samples in all)`.
+    #[getter]
+    fn progress(&self) -> (usize, usize) {
+        self.inner.progress()
+    }
+
+    /// The log so far as a (rows, columns) float array; see `log_columns()`.
+    fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n = self.inner.columns();
+        let rows = self.inner.log().len() / n;
+        PyArray1::from_slice(py, self.inner.log()).reshape(vec![rows, n])
+    }
+}
+
+/// Names of the log columns, units in their suffixes (`_m`, `_rad`, `_n`, `_nm`, `_a`, `_m_s`,
+/// `_s`; flags 0/1).
+#[pyfunction]
+fn simulation_log_columns() -> Vec<String> {
+    log_columns()
+}
+
+/// Response at time `t` (s) of `M e'' + C e' + K e = F` to a step F applied at 0 from rest: the
+/// reference the paper's figures 7-8 are compared with.
+#[pyfunction]
+fn admittance_step_response(
+    mass: f64,
+    damping: f64,
+    stiffness: f64,
+    force: f64,
+    t: f64,
+) -> PyResult<f64> {
+    if !(mass > 0.0
+        && damping >= 0.0
+        && stiffness >= 0.0
+        && [force, t].iter().all(|v| v.is_finite()))
+    {
+        return Err(crate::errors::input(format!(
+            "need mass > 0, damping >= 0, stiffness >= 0 and finite force and time; got {mass}, {damping}, {stiffness}, {force}, {t}"
+        )));
+    }
+    Ok(step_response(mass, damping, stiffness, force, t))
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Simulation>()?;
+    m.add_function(wrap_pyfunction!(simulation_log_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(admittance_step_response, m)?)?;
+    Ok(())
+}

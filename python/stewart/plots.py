@@ -1,0 +1,67 @@
+"""Plots of a run after the paper's figures 5, 7 and 8, and the estimated wrench (PNG)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from stewart.simulate import SimulationResult
+
+
+def plot_all(result: SimulationResult, out_dir: Path) -> list[Path]:
+    """Write the four figures into ``out_dir``; returns their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = result.column("time_s")
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(t, result.column("current_raw_1_a"), lw=0.5, color="0.6", label="measured (raw)")
+    ax.plot(t, result.column("current_filtered_1_a"), lw=1.2, label="Kalman-filtered")
+    ax.plot(t, result.column("current_model_1_a"), lw=0.8, ls="--", label="model")
+    ax.set(xlabel="time [s]", ylabel="motor current, leg 1 [A]", title="Motor current (cf. fig. 5)")
+    ax.legend()
+    paths.append(out_dir / "fig5_current.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(t, result.column("ref_z_m"), label="desired z_d")
+    ax.plot(t, result.column("true_z_m"), label="actual z")
+    ax.set(xlabel="time [s]", ylabel="z [m]", title="Z: desired and actual (cf. fig. 7)")
+    ax.legend()
+    paths.append(out_dir / "fig7_z.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for a in ("x", "z"):
+        ax.plot(t, result.column(f"true_{a}_m") - result.column(f"ref_{a}_m"), label=f"{a} - {a}_d")
+    ax.set(
+        xlabel="time [s]", ylabel="displacement [m]", title="Compliant displacement (cf. fig. 8)"
+    )
+    ax.axhline(0.0, color="0.7", lw=0.5)
+    ax.legend()
+    paths.append(out_dir / "fig8_displacement.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for ax, c in zip(axes, ("fx", "fy", "fz"), strict=True):
+        ax.plot(t, result.column(f"est_{c}_n"), lw=0.6, label="estimated")
+        ax.plot(t, result.column(f"applied_{c}_n"), lw=1.2, label="applied")
+        ax.set_ylabel(f"{c} [N]")
+    axes[0].set_title("External force: estimated from currents vs applied")
+    axes[0].legend()
+    axes[-1].set_xlabel("time [s]")
+    paths.append(out_dir / "wrench.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    _ = np
+    return paths

@@ -1,0 +1,183 @@
+"""Scenario files (TOML): load, change fields, and turn into what the core runs.
+
+A scenario names its platform file (relative to the scenario file), the duration, the
+controller period, the plant step, the reference trajectory per axis or a CSV of poses, the
+external wrench profile, contact walls, the impedance, the estimator settings, the noise seed
+and the mismatch between machine and model. See docs/formats.md for every field.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from stewart._core import Platform, PlatformFileError, StewartError
+from stewart.platform import load_platform
+
+_SCENARIOS = Path(__file__).resolve().parent / "scenarios"
+_CSV_COLUMNS = ["time", "x", "y", "z", "phi", "theta", "psi"]
+
+
+class Scenario:
+    """A scenario: its fields as a nested dict, and the folder its file paths are relative to.
+
+    Parameters
+    ----------
+    fields : dict
+        The scenario's fields, as in the TOML file.
+    base_dir : pathlib.Path
+        Folder that relative paths (platform, reference CSV) are resolved against.
+    source : str
+        Where it came from, for error messages.
+    """
+
+    def __init__(self, fields: dict[str, Any], base_dir: Path, source: str = "<scenario>") -> None:
+        self.fields = fields
+        self.base_dir = base_dir
+        self.source = source
+
+    def copy(self) -> Scenario:
+        """Return a deep copy, to change fields without touching this one."""
+        return Scenario(copy.deepcopy(self.fields), self.base_dir, self.source)
+
+    def set(self, dotted: str, value: Any) -> Scenario:
+        """Set a field by its dotted name (``"impedance.stiffness"``); returns ``self``.
+
+        Parameters
+        ----------
+        dotted : str
+            Dotted path of the field; intermediate tables are created.
+        value : Any
+            The new value.
+
+        Returns
+        -------
+        Scenario
+            This scenario, for chaining.
+        """
+        node = self.fields
+        parts = dotted.split(".")
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+        node[parts[-1]] = value
+        return self
+
+    def get(self, dotted: str, default: Any = None) -> Any:
+        """Return a field by its dotted name, or ``default``."""
+        node: Any = self.fields
+        for p in dotted.split("."):
+            if not isinstance(node, dict) or p not in node:
+                return default
+            node = node[p]
+        return node
+
+    def platform_path(self) -> Path:
+        """Return the platform file's path (default: the reference preset)."""
+        name = self.fields.get("platform", "reference")
+        path = Path(name)
+        if not path.suffix:
+            from stewart.platform import preset_path
+
+            return preset_path(str(name))
+        return path if path.is_absolute() else (self.base_dir / path)
+
+    def platform(self) -> Platform:
+        """Load the scenario's platform (the controller's nominal model)."""
+        return load_platform(self.platform_path())
+
+    def to_json(self) -> str:
+        """Return the scenario as the core reads it: paths resolved, CSV loaded, JSON text."""
+        fields = copy.deepcopy(self.fields)
+        fields["platform"] = str(self.platform_path())
+        ref = fields.get("reference", {})
+        if isinstance(ref, dict) and "csv" in ref:
+            csv_path = Path(ref.pop("csv"))
+            if not csv_path.is_absolute():
+                csv_path = self.base_dir / csv_path
+            ref["samples"] = read_reference_csv(csv_path).tolist()
+        return json.dumps(fields, allow_nan=True)
+
+
+def read_reference_csv(path: str | os.PathLike[str]) -> np.ndarray:
+    """Read a reference trajectory CSV with columns time, x, y, z, phi, theta, psi.
+
+    The header names the columns (units in brackets are allowed: ``x [m]``); SI units (s, m,
+    rad, ZXZ angles). Returns an (n, 7) array.
+
+    Raises
+    ------
+    PlatformFileError
+        If the file cannot be read, a column is missing, or a value is not a number.
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PlatformFileError(f"{path}: cannot read: {exc}") from exc
+    if not lines:
+        raise PlatformFileError(f"{path}: empty reference CSV")
+    header = [h.split("[")[0].strip().lower() for h in lines[0].split(",")]
+    missing = [c for c in _CSV_COLUMNS if c not in header]
+    if missing:
+        raise PlatformFileError(f"{path}: line 1: missing column(s) {', '.join(missing)}")
+    index = [header.index(c) for c in _CSV_COLUMNS]
+    rows = []
+    for n, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        cells = line.split(",")
+        try:
+            rows.append([float(cells[i]) for i in index])
+        except (ValueError, IndexError) as exc:
+            raise PlatformFileError(f"{path}: line {n}: {exc}") from None
+    return np.asarray(rows, dtype=float).reshape(-1, 7)
+
+
+def scenario_path(name: str) -> Path:
+    """Return the path of a shipped scenario (``"paper"``, ``"paper-1khz"``, ``"push"``)."""
+    path = _SCENARIOS / f"{name}.toml"
+    if not path.is_file():
+        known = sorted(p.stem for p in _SCENARIOS.glob("*.toml"))
+        raise PlatformFileError(f"no scenario named {name!r}; scenarios: {', '.join(known)}")
+    return path
+
+
+def load_scenario(source: str | os.PathLike[str]) -> Scenario:
+    """Load a scenario file (TOML), or a shipped scenario by name.
+
+    Parameters
+    ----------
+    source : str or os.PathLike
+        Path of the file, or the name of a shipped scenario (``"paper"``).
+
+    Returns
+    -------
+    Scenario
+        The scenario; its fields are checked when it runs (errors name the field).
+
+    Raises
+    ------
+    PlatformFileError
+        If the file cannot be read or is not valid TOML.
+    """
+    path = Path(source)
+    if not path.suffix and not path.exists():
+        path = scenario_path(str(source))
+    try:
+        fields = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PlatformFileError(f"{path}: cannot read: {exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise PlatformFileError(f"{path}: {exc}") from None
+    return Scenario(fields, path.resolve().parent, str(path))
+
+
+def describe_error(scenario: Scenario, exc: StewartError) -> StewartError:
+    """Return the same kind of error with the scenario's file name in front."""
+    return type(exc)(f"{scenario.source}: {exc}")

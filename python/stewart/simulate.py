@@ -1,0 +1,252 @@
+"""Run a scenario in closed loop, summarize it, and write its log, summary and plots.
+
+The simulation itself runs in the core (``stewart._core.Simulation``); this module drives it in
+chunks (progress, Ctrl-C between chunks), turns the log into arrays and files, and computes the
+summary the paper's figures are read against.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from stewart._core import Simulation, StewartError, admittance_step_response, simulation_log_columns
+from stewart.scenario import Scenario, describe_error
+
+_UNITS = {"s": "s", "m": "m", "rad": "rad", "n": "N", "nm": "N m", "a": "A", "m_s": "m/s"}
+_AXES = ["x", "y", "z", "rx", "ry", "rz"]
+
+
+def column_unit(name: str) -> str:
+    """Return the unit of a log column from its suffix (``"1"`` for flags)."""
+    for suffix in ("_m_s", "_nm", "_rad", "_s", "_m", "_n", "_a"):
+        if name.endswith(suffix):
+            return _UNITS[suffix[1:]]
+    return "1"
+
+
+@dataclass
+class SimulationResult:
+    """The log of a run (one row per controller sample) and its summary."""
+
+    scenario: Scenario
+    columns: list[str]
+    data: np.ndarray
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    def column(self, name: str) -> np.ndarray:
+        """Return one column of the log by name (see docs/formats.md)."""
+        try:
+            return self.data[:, self.columns.index(name)]
+        except ValueError:
+            raise KeyError(f"no log column {name!r}") from None
+
+    def to_pandas(self) -> Any:
+        """Return the log as a pandas DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.data, columns=self.columns)
+
+
+def run(scenario: Scenario, progress: bool = False, chunk_s: float = 0.5) -> SimulationResult:
+    """Run a scenario and summarize it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (see :func:`stewart.scenario.load_scenario`).
+    progress : bool
+        Draw a progress bar on standard error.
+    chunk_s : float
+        Simulated seconds per chunk between progress updates.
+
+    Returns
+    -------
+    SimulationResult
+        The log and its summary.
+
+    Raises
+    ------
+    StewartError
+        If the scenario or its platform is invalid (the message names the file and field).
+    """
+    platform = scenario.platform()
+    try:
+        sim = Simulation(platform, scenario.to_json())
+    except StewartError as exc:
+        raise describe_error(scenario, exc) from None
+    duration = float(scenario.get("duration", 0.0))
+    t = 0.0
+    while not sim.done:
+        t += chunk_s
+        sim.advance(t)
+        if progress:
+            done, total = sim.progress
+            width = 30
+            filled = int(width * done / max(total, 1))
+            bar = "#" * filled + "-" * (width - filled)
+            print(
+                f"\r  [{bar}] {min(sim.time, duration):6.2f} / {duration:.2f} s",
+                end="",
+                file=sys.stderr,
+            )
+    if progress:
+        print(file=sys.stderr)
+    result = SimulationResult(scenario, simulation_log_columns(), sim.log())
+    result.summary = summarize(result)
+    return result
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
+
+
+def summarize(result: SimulationResult) -> dict[str, Any]:
+    """Compute the summary of a run (every figure from the log; see docs/paper-scenario.md)."""
+    sc = result.scenario
+    col = result.column
+    t = col("time_s")
+    period = float(sc.get("controller.period"))
+    mass = np.asarray(sc.get("impedance.mass"), dtype=float)
+    damping = np.asarray(sc.get("impedance.damping"), dtype=float)
+    stiffness = np.asarray(sc.get("impedance.stiffness"), dtype=float)
+    applied = np.column_stack([col(f"applied_{a}") for a in ("fx_n", "fy_n", "fz_n")])
+    est = np.column_stack([col(f"est_{a}") for a in ("fx_n", "fy_n", "fz_n")])
+    contact = np.linalg.norm(applied, axis=1) > 1e-9
+    summary: dict[str, Any] = {"samples": int(t.size), "period_s": period}
+    dev = {a: col(f"true_{a}_m") - col(f"ref_{a}_m") for a in ("x", "y", "z")}
+    segments = sc.get("wrench", []) or []
+    pushes = []
+    for seg in segments:
+        start, end = float(seg["start"]), float(seg["end"])
+        k = int(np.searchsorted(t, end - 1e-9)) - 1
+        entry: dict[str, Any] = {"start_s": start, "end_s": end, "at_s": float(t[k])}
+        for i, a in enumerate(("x", "y", "z")):
+            force = float(seg["value"][i])
+            if force == 0.0 or seg.get("ramp", 0.0):
+                continue
+            expected = admittance_step_response(
+                mass[i], damping[i], stiffness[i], force, float(t[k]) - start
+            )
+            entry[f"{a}_deviation_m"] = float(dev[a][k])
+            entry[f"{a}_expected_m"] = expected
+        pushes.append(entry)
+    summary["pushes"] = pushes
+    last = t >= t[-1] - 2.0
+    summary["return"] = {
+        f"{a}_final_deviation_m": float(dev[a][-1]) for a in ("x", "y", "z")
+    } | {f"{a}_max_abs_deviation_last_2s_m": float(np.abs(dev[a][last]).max()) for a in "xyz"}
+    err = est - applied
+    summary["estimate_during_contact"] = {
+        f"{c}_{kind}": (_rms(err[contact, i]) if kind == "rms_n" else float(err[contact, i].mean()))
+        if contact.any()
+        else None
+        for i, c in enumerate(("fx", "fy", "fz"))
+        for kind in ("rms_n", "bias_n")
+    }
+    free = ~contact & (t > 0.05)
+    flags = col("contact")
+    servo = {a: col(f"true_{a}_m") - col(f"comp_{a}_m") for a in ("x", "y", "z")}
+    summary["outside_contact"] = {
+        "servo_tracking_rms_m": {a: _rms(servo[a][free]) for a in "xyz"},
+        "servo_tracking_max_m": {a: float(np.abs(servo[a][free]).max()) for a in "xyz"},
+        "reference_deviation_rms_m": {a: _rms(dev[a][free]) for a in "xyz"},
+        "estimate_rms_n": {c: _rms(est[free, i]) for i, c in enumerate(("fx", "fy", "fz"))},
+        "false_contact_fraction": float(flags[free].mean()) if free.any() else None,
+    }
+    lengths = np.column_stack([col(f"leg_length_{i}_m") for i in range(1, 7)])
+    platform = sc.platform()
+    summary["legs"] = {
+        "min_length_m": float(lengths.min()),
+        "max_length_m": float(lengths.max()),
+        "limit_reached": bool(
+            lengths.min() <= platform.min_length or lengths.max() >= platform.max_length
+        ),
+        "clamped_samples": int(col("clamped").sum()),
+        "controller_failures": int((col("controller_ok") == 0).sum()),
+    }
+    return summary
+
+
+def write_log_csv(result: SimulationResult, path: Path) -> None:
+    """Write the log as CSV, the header naming each column with its unit: ``time_s [s]``."""
+    header = ",".join(f"{c} [{column_unit(c)}]" for c in result.columns)
+    np.savetxt(path, result.data, delimiter=",", header=header, comments="", fmt="%.10g")
+
+
+def write_outputs(result: SimulationResult, out_dir: Path, plots: bool = True) -> list[Path]:
+    """Write ``log.csv``, ``run.json`` (scenario and summary) and the plots into a folder."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = [out_dir / "log.csv", out_dir / "run.json"]
+    write_log_csv(result, written[0])
+    record = {
+        "scenario_file": result.scenario.source,
+        "scenario": json.loads(result.scenario.to_json()),
+        "summary": result.summary,
+        "columns": [{"name": c, "unit": column_unit(c)} for c in result.columns],
+    }
+    written[1].write_text(json.dumps(record, indent=2, default=float) + "\n", encoding="utf-8")
+    if plots:
+        from stewart.plots import plot_all
+
+        written += plot_all(result, out_dir)
+    return written
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """Return the summary as a plain-text table."""
+    lines = []
+    for p in summary.get("pushes", []):
+        lines.append(f"push {p['start_s']:g}-{p['end_s']:g} s, deviation at {p['at_s']:.3f} s:")
+        for a in "xyz":
+            if f"{a}_deviation_m" in p:
+                got, exp = p[f"{a}_deviation_m"], p[f"{a}_expected_m"]
+                lines.append(
+                    f"  {a}: {got:+.4f} m   expected {exp:+.4f} m   error {got - exp:+.4f} m"
+                )
+    r = summary["return"]
+    lines.append(
+        "after release: final deviation x {:+.4f} z {:+.4f} m; max |dev| last 2 s x {:.4f} z {:.4f} m".format(
+            r["x_final_deviation_m"],
+            r["z_final_deviation_m"],
+            r["x_max_abs_deviation_last_2s_m"],
+            r["z_max_abs_deviation_last_2s_m"],
+        )
+    )
+    e = summary["estimate_during_contact"]
+    if e.get("fx_rms_n") is not None:
+        lines.append(
+            "estimate during contact: rms error fx {:.2f} fz {:.2f} N; bias fx {:+.2f} fz {:+.2f} N".format(
+                e["fx_rms_n"], e["fz_rms_n"], e["fx_bias_n"], e["fz_bias_n"]
+            )
+        )
+    o = summary["outside_contact"]
+    lines.append(
+        "outside contact: servo tracking rms x {:.3f} z {:.3f} mm (max {:.3f} / {:.3f} mm); "
+        "estimate rms fx {:.2f} fz {:.2f} N; false contact {:.1%}".format(
+            o["servo_tracking_rms_m"]["x"] * 1e3,
+            o["servo_tracking_rms_m"]["z"] * 1e3,
+            o["servo_tracking_max_m"]["x"] * 1e3,
+            o["servo_tracking_max_m"]["z"] * 1e3,
+            o["estimate_rms_n"]["fx"],
+            o["estimate_rms_n"]["fz"],
+            o["false_contact_fraction"] or 0.0,
+        )
+    )
+    g = summary["legs"]
+    lines.append(
+        "legs: {:.4f} .. {:.4f} m; limit reached: {}; clamped samples: {}; controller failures: {}".format(
+            g["min_length_m"],
+            g["max_length_m"],
+            "YES" if g["limit_reached"] else "no",
+            g["clamped_samples"],
+            g["controller_failures"],
+        )
+    )
+    return "\n".join(lines)
