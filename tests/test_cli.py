@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import stewart
+import stewart.scenario
 from stewart.cli import main
 
 
@@ -36,3 +37,24 @@ def test_console_script_is_installed():
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
     assert "at home, at rest" in done.stdout
+
+
+def test_simulate_writes_log_plots_and_summary(tmp_path, capsys):
+    text = stewart.scenario.scenario_path("paper-1khz").read_text()
+    text = text.replace("duration = 15.0", "duration = 6.5").replace(
+        'platform = "../presets/reference.toml"', 'platform = "reference"'
+    )
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(text)
+    out = tmp_path / "out"
+    assert main(["simulate", str(scenario), "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "push 6-8 s" in printed and "limit reached: no" in printed
+    assert (out / "log.csv").is_file() and (out / "fig8_displacement.png").is_file()
+
+
+def test_simulate_bad_scenario_exits_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("duration = 1.0\n[controller]\nperiod = -1.0\n")
+    assert main(["simulate", str(bad), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "bad.toml" in capsys.readouterr().err

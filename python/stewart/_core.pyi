@@ -21,6 +21,9 @@ __all__ = [
     "euler_zxz_rates_to_angular_velocity",
     "angular_velocity_to_euler_zxz_rates",
     "Platform",
+    "Simulation",
+    "simulation_log_columns",
+    "admittance_step_response",
     "__version__",
 ]
 
@@ -125,3 +128,20 @@ class Platform:
     def motor_current(
         self, leg_force: ArrayLike, leg_rate: ArrayLike, leg_acceleration: ArrayLike
     ) -> _F: ...
+
+@final
+class Simulation:
+    def __new__(cls, platform: Platform, scenario_json: str) -> Simulation: ...
+    def advance(self, until: float) -> None: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def done(self) -> bool: ...
+    @property
+    def progress(self) -> tuple[int, int]: ...
+    def log(self) -> _F: ...
+
+def simulation_log_columns() -> list[str]: ...
+def admittance_step_response(
+    mass: float, damping: float, stiffness: float, force: float, t: float
+) -> float: ...

@@ -76,8 +76,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="platform TOML file or preset name (default: reference)",
     )
     info.set_defaults(func=_info)
-    sim = sub.add_parser("simulate", help="run a scenario in closed loop; write log, summary, plots")
-    sim.add_argument("scenario", help="scenario TOML file or shipped name (paper, paper-1khz, push)")
+    sim = sub.add_parser(
+        "simulate", help="run a scenario in closed loop; write log, summary, plots"
+    )
+    sim.add_argument(
+        "scenario", help="scenario TOML file or shipped name (paper, paper-1khz, push)"
+    )
     sim.add_argument("--out", required=True, help="output folder")
     sim.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     sim.add_argument("--quiet", action="store_true", help="no progress bar")

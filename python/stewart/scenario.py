@@ -11,11 +11,11 @@ from __future__ import annotations
 import copy
 import json
 import os
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from stewart._core import Platform, PlatformFileError, StewartError
 from stewart.platform import load_platform

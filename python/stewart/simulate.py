@@ -49,7 +49,7 @@ class SimulationResult:
 
     def to_pandas(self) -> Any:
         """Return the log as a pandas DataFrame (needs pandas)."""
-        import pandas as pd
+        import pandas as pd  # type: ignore[import-untyped]
 
         return pd.DataFrame(self.data, columns=self.columns)
 
@@ -139,9 +139,9 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         pushes.append(entry)
     summary["pushes"] = pushes
     last = t >= t[-1] - 2.0
-    summary["return"] = {
-        f"{a}_final_deviation_m": float(dev[a][-1]) for a in ("x", "y", "z")
-    } | {f"{a}_max_abs_deviation_last_2s_m": float(np.abs(dev[a][last]).max()) for a in "xyz"}
+    summary["return"] = {f"{a}_final_deviation_m": float(dev[a][-1]) for a in ("x", "y", "z")} | {
+        f"{a}_max_abs_deviation_last_2s_m": float(np.abs(dev[a][last]).max()) for a in "xyz"
+    }
     err = est - applied
     summary["estimate_during_contact"] = {
         f"{c}_{kind}": (_rms(err[contact, i]) if kind == "rms_n" else float(err[contact, i].mean()))
@@ -212,7 +212,8 @@ def format_summary(summary: dict[str, Any]) -> str:
                 )
     r = summary["return"]
     lines.append(
-        "after release: final deviation x {:+.4f} z {:+.4f} m; max |dev| last 2 s x {:.4f} z {:.4f} m".format(
+        "after release: final deviation x {:+.4f} z {:+.4f} m; "
+        "max |dev| last 2 s x {:.4f} z {:.4f} m".format(
             r["x_final_deviation_m"],
             r["z_final_deviation_m"],
             r["x_max_abs_deviation_last_2s_m"],
@@ -222,7 +223,8 @@ def format_summary(summary: dict[str, Any]) -> str:
     e = summary["estimate_during_contact"]
     if e.get("fx_rms_n") is not None:
         lines.append(
-            "estimate during contact: rms error fx {:.2f} fz {:.2f} N; bias fx {:+.2f} fz {:+.2f} N".format(
+            "estimate during contact: rms error fx {:.2f} fz {:.2f} N; "
+            "bias fx {:+.2f} fz {:+.2f} N".format(
                 e["fx_rms_n"], e["fz_rms_n"], e["fx_bias_n"], e["fz_bias_n"]
             )
         )
@@ -241,7 +243,8 @@ def format_summary(summary: dict[str, Any]) -> str:
     )
     g = summary["legs"]
     lines.append(
-        "legs: {:.4f} .. {:.4f} m; limit reached: {}; clamped samples: {}; controller failures: {}".format(
+        "legs: {:.4f} .. {:.4f} m; limit reached: {}; clamped samples: {}; "
+        "controller failures: {}".format(
             g["min_length_m"],
             g["max_length_m"],
             "YES" if g["limit_reached"] else "no",

@@ -10,6 +10,9 @@
 //!   [`forward_kinematics`]: pose from leg lengths.
 //! - [`dynamics`]: inverse and forward dynamics with leg inertia (eqs. 7-17, 28).
 //! - [`actuator`]: motor, ball screw and friction (eqs. 21-30).
+//! - [`controller`]: the compliance controller: the paper's estimator (eqs. 28-37) and the
+//!   admittance (eqs. 38-41), allocation-free per sample.
+//! - `sim` (feature `sim`): the simulated machine (plant, drives, sensors) and scenarios.
 //!
 //! Conventions: SI units; base frame B (z up, at the base joint plane), platform frame P; twists
 //! `[v; omega]` and wrenches `[force; moment about the platform origin]` in B. Per-sample

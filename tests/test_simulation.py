@@ -1,0 +1,133 @@
+"""The closed loop: the paper's scenario at 1 kHz reproduced within stated tolerances.
+
+Tolerances (docs/paper-scenario.md): the machine has 5 % more friction than the controller's
+model, drive dynamics, encoder quantization and current noise, so the estimate is not its own
+equations. Seeds differ from the shipped scenario's.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import stewart
+from stewart.scenario import load_scenario
+from stewart.simulate import run, write_outputs
+
+
+@pytest.fixture(scope="module")
+def paper_1khz():
+    sc = load_scenario("paper-1khz").set("plant.seed", 11)
+    return run(sc)
+
+
+def test_x_yields_along_the_push_as_the_admittance_says(paper_1khz):
+    push = paper_1khz.summary["pushes"][0]
+    assert push["x_expected_m"] == pytest.approx(0.195, abs=1e-3)
+    assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], abs=0.01)
+
+
+def test_z_yields_down_within_the_friction_mismatch(paper_1khz):
+    push = paper_1khz.summary["pushes"][0]
+    assert push["z_expected_m"] == pytest.approx(-0.097, abs=1e-3)
+    # 5 % unmodelled friction biases fz by ~10 N while z moves: 0.035 m allowed.
+    assert push["z_deviation_m"] == pytest.approx(push["z_expected_m"], abs=0.035)
+
+
+def test_platform_returns_after_release(paper_1khz):
+    r = paper_1khz.summary["return"]
+    assert abs(r["x_final_deviation_m"]) < 0.005
+    assert abs(r["z_final_deviation_m"]) < 0.03
+
+
+def test_estimate_tracks_the_applied_wrench(paper_1khz):
+    e = paper_1khz.summary["estimate_during_contact"]
+    assert e["fx_rms_n"] < 15.0 and abs(e["fx_bias_n"]) < 6.0
+    assert e["fz_rms_n"] < 20.0 and abs(e["fz_bias_n"]) < 10.0
+
+
+def test_position_tracking_outside_contact_is_sub_millimetre(paper_1khz):
+    o = paper_1khz.summary["outside_contact"]
+    for a in "xz":
+        assert o["servo_tracking_rms_m"][a] < 1e-4
+        assert o["servo_tracking_max_m"][a] < 5e-4
+
+
+def test_no_leg_limit_and_no_controller_failure(paper_1khz):
+    legs = paper_1khz.summary["legs"]
+    assert not legs["limit_reached"]
+    assert legs["clamped_samples"] == 0 and legs["controller_failures"] == 0
+
+
+def test_pure_position_mode_does_not_yield():
+    sc = load_scenario("paper-1khz").set("controller.compliance", False).set("duration", 9.0)
+    res = run(sc)
+    assert abs(res.summary["pushes"][0]["x_deviation_m"]) < 1e-3
+
+
+def test_fifty_hertz_loop_yields_with_a_heavier_virtual_mass():
+    # The paper's 50 Hz with m = 20 is unstable on this machine (docs/paper-scenario.md); with
+    # m = 100 (same stiffness) the loop at 50 Hz is stable and yields to K.
+    sc = load_scenario("paper").set("impedance.mass", [100.0] * 6).set("plant.seed", 5)
+    res = run(sc)
+    push = res.summary["pushes"][0]
+    assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], abs=0.02)
+    assert res.summary["outside_contact"]["servo_tracking_max_m"]["x"] < 1e-3
+
+
+def test_outputs_are_written_with_units(tmp_path):
+    sc = load_scenario("paper-1khz").set("duration", 0.5)
+    res = run(sc)
+    files = write_outputs(res, tmp_path)
+    names = {p.name for p in files}
+    assert {
+        "log.csv",
+        "run.json",
+        "fig5_current.png",
+        "fig7_z.png",
+        "fig8_displacement.png",
+    } <= names
+    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "time_s [s]" and "est_fx_n [N]" in header and "contact [1]" in header
+    data = np.loadtxt(tmp_path / "log.csv", delimiter=",", skiprows=1)
+    assert data.shape == res.data.shape
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert record["summary"]["samples"] == res.data.shape[0]
+    assert record["scenario"]["controller"]["period"] == 0.001
+
+
+def test_log_columns_as_arrays_and_pandas():
+    res = run(load_scenario("paper-1khz").set("duration", 0.2))
+    assert res.column("time_s")[-1] == pytest.approx(0.2)
+    with pytest.raises(KeyError):
+        res.column("nope")
+    pd = pytest.importorskip("pandas")
+    assert isinstance(res.to_pandas(), pd.DataFrame)
+
+
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("duration", -1.0, "duration"),
+        ("controller.period", 0.00015, "controller.period"),
+        ("impedance.mass", [0.0] * 6, r"impedance\.mass\[x\]"),
+        ("impedance.damping", [300.0] * 5, "impedance.damping"),
+        ("plant.step", "fast", "plant.step"),
+        ("estimator.contact_threshold", -1.0, "estimator.contact_threshold"),
+        ("mismatch.friction_scale", -1.0, "mismatch.friction_scale"),
+        ("reference.z", {"kind": "wobble"}, "reference.z"),
+    ],
+)
+def test_bad_scenarios_name_the_field(field, value, match):
+    sc = load_scenario("paper-1khz").set(field, value)
+    with pytest.raises(stewart.StewartError, match=match) as info:
+        run(sc)
+    assert "paper-1khz.toml" in str(info.value)
+
+
+def test_unknown_scenario_field_is_refused():
+    sc = load_scenario("paper-1khz").set("controller.perod", 0.001)
+    with pytest.raises(stewart.PlatformFileError, match="perod"):
+        run(sc)
