@@ -67,14 +67,76 @@ def test_pure_position_mode_does_not_yield():
     assert abs(res.summary["pushes"][0]["x_deviation_m"]) < 1e-3
 
 
-def test_fifty_hertz_loop_yields_with_a_heavier_virtual_mass():
-    # The paper's 50 Hz with m = 20 is unstable on this machine (docs/paper-scenario.md); with
-    # m = 100 (same stiffness) the loop at 50 Hz is stable and yields to K.
-    sc = load_scenario("paper").set("impedance.mass", [100.0] * 6).set("plant.seed", 5)
-    res = run(sc)
+def test_paper_50hz_as_shipped_yields_and_returns():
+    # The paper's own period, with accelerations from the drives' velocities (scenario comment).
+    res = run(load_scenario("paper").set("plant.seed", 5))
     push = res.summary["pushes"][0]
     assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], abs=0.02)
-    assert res.summary["outside_contact"]["servo_tracking_max_m"]["x"] < 1e-3
+    assert push["z_deviation_m"] == pytest.approx(push["z_expected_m"], abs=0.035)
+    assert abs(res.summary["return"]["x_final_deviation_m"]) < 0.005
+    assert res.summary["outside_contact"]["servo_tracking_max_m"]["z"] < 5e-4
+    assert not res.summary["legs"]["limit_reached"]
+
+
+def test_positions_at_50hz_with_m20_oscillates_but_m100_does_not():
+    # Pins the finding of docs/paper-scenario.md: second differences of positions at 50 Hz
+    # misread the drives' own dynamics by more than the 20 kg virtual mass.
+    sc = load_scenario("paper").set("estimator.accelerations", "positions").set("duration", 5.0)
+    unstable = run(sc)
+    assert unstable.summary["outside_contact"]["servo_tracking_max_m"]["z"] > 5e-3
+    stable = run(sc.copy().set("impedance.mass", [100.0] * 6))
+    assert stable.summary["outside_contact"]["servo_tracking_max_m"]["z"] < 1e-3
+
+
+def test_quarter_millisecond_period_yields_as_at_1khz():
+    sc = (
+        load_scenario("paper-1khz")
+        .set("controller.period", 0.00025)
+        .set("plant.step", 0.000025)
+        .set("duration", 8.5)
+        .set("plant.seed", 3)
+    )
+    res = run(sc)
+    push = res.summary["pushes"][0]
+    assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], abs=0.01)
+    assert res.summary["outside_contact"]["servo_tracking_max_m"]["x"] < 5e-4
+
+
+def test_a_wall_stops_the_compliant_platform():
+    # A desired wrench of -60 N presses the platform onto a floor 5 cm below home. It stops at
+    # the floor; at rest the impedance balances: wall force = |F_d| - K (z_d - z); and the
+    # estimate reads the wall's reaction.
+    sc = (
+        load_scenario("paper-1khz")
+        .set("reference.z", {"kind": "constant", "value": 1.6})
+        .set("wrench", [])
+        .set("impedance.wrench_desired", [0.0, 0.0, -60.0, 0.0, 0.0, 0.0])
+        .set(
+            "walls",
+            [{"point": [0, 0, 1.55], "normal": [0, 0, 1], "stiffness": 2e4, "damping": 2e3}],
+        )
+        .set("duration", 5.0)
+    )
+    res = run(sc)
+    z = res.column("true_z_m")
+    assert z.min() > 1.54
+    assert z[-1] == pytest.approx(1.55, abs=0.005)
+    wall = res.column("applied_fz_n")[-1000:].mean()
+    assert wall == pytest.approx(60.0 - 500.0 * (1.6 - z[-1000:].mean()), abs=5.0)
+    assert res.column("est_fz_n")[-1000:].mean() == pytest.approx(wall, abs=5.0)
+
+
+def test_csv_reference_is_followed(tmp_path):
+    t = np.linspace(0.0, 2.0, 201)
+    rows = np.column_stack([t, 0.05 * t, 0 * t, 1.6 + 0 * t, 0 * t, 0 * t, 0 * t])
+    csv = tmp_path / "ref.csv"
+    np.savetxt(csv, rows, delimiter=",", header="time [s],x [m],y,z,phi,theta,psi", comments="")
+    sc = load_scenario("paper-1khz").set("reference", {"csv": str(csv)})
+    sc.set("wrench", []).set("duration", 2.0)
+    res = run(sc)
+    assert res.column("ref_x_m")[-1] == pytest.approx(0.1, abs=1e-9)
+    # Within the few mm the unmodelled friction lets the admittance drift while moving.
+    assert res.column("true_x_m")[-1] == pytest.approx(0.1, abs=5e-3)
 
 
 def test_outputs_are_written_with_units(tmp_path):

@@ -105,6 +105,7 @@ fn controller_update_does_not_allocate() {
         time_s: 0.0,
         leg_lengths_m: PerLeg::zeros(),
         motor_currents_a: PerLeg::repeat(0.5),
+        leg_rates_m_s: PerLeg::zeros(),
         pose_ref: model.home,
         twist_ref: Twist::zeros(),
         twist_rate_ref: TwistRate::zeros(),

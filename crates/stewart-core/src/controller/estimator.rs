@@ -17,6 +17,7 @@
 //! random-walk model of the filter describes), so both terms see the same lag. The filtered
 //! measured current is still computed, for the logs and the paper's figure 5.
 use super::kalman::CurrentFilter;
+use super::AccelerationSource;
 use crate::actuator::{force_per_amp, motor_current};
 use crate::data::Data;
 use crate::dynamics::inverse_dynamics;
@@ -32,8 +33,8 @@ pub struct Estimate {
     pub wrench_base: Wrench,
     /// Kalman-filtered motor currents, A.
     pub currents_filtered_a: PerLeg,
-    /// Motor currents the model predicts for the measured motion without external load, A (the
-    /// measured currents until the estimator is ready).
+    /// Motor currents the model predicts for the measured motion without external load, A (one
+    /// period old, see [`PaperEstimator`]; the measured currents until the estimator is ready).
     pub currents_model_a: PerLeg,
     /// Leg rates from differenced positions, m/s.
     pub leg_rates_m_s: PerLeg,
@@ -43,26 +44,41 @@ pub struct Estimate {
 
 /// The paper's estimator: differenced positions, nominal model, Kalman-filtered currents.
 ///
-/// The motion and the current it is compared with must belong to the same time. The drives
-/// report the current averaged over the last controller period (a cycle-synchronous current
-/// filter, as EtherCAT drives offer), and over that period `(l_k - l_{k-1}) / T` is the mean leg
-/// rate exactly and `(l_k - 2 l_{k-1} + l_{k-2}) / T^2` the mean acceleration to second order;
-/// the inertial part of the current is linear in the acceleration, so the two match. (Compared
-/// with an instantaneous current sample instead, the mismatch is a few per cent of the
-/// machine's inertia: of the order of the admittance's virtual mass, enough to destabilize the
-/// loop.) The estimate is zero until three samples have been seen.
+/// The motion and the current it is compared with must belong to the same instant. The drives
+/// report the current averaged over each controller period (a cycle-synchronous current
+/// filter, as EtherCAT drives offer). At sample k the estimator therefore evaluates the instant
+/// `t_{k-1}`: central differences `l_dot = (l_k - l_{k-2}) / 2T` and
+/// `l_ddot = (l_k - 2 l_{k-1} + l_{k-2}) / T^2` (a triangular window centred on `t_{k-1}`),
+/// the pose at `t_{k-1}`, and the
+/// mean of the last two current reports (a box window over the same two periods, also centred
+/// on `t_{k-1}`). The inertial part of the current is linear in the acceleration, so the two
+/// agree to second order. Windows that are not centred on the same instant (a backward
+/// difference against the latest report, say) are off by half a period: at 50 Hz that reads as
+/// a phantom inertia of tens of kg, more than the admittance's virtual mass, and the loop
+/// oscillates. The estimate is thus one period old, and zero until three samples were seen.
+///
+/// Even centred, a second difference and a period average weigh the motion differently (a
+/// triangle against a box); for the servo's own dynamics near 10 Hz, sampled at 50 Hz, that is
+/// still some 10 % of the machine's inertia. With [`AccelerationSource::DriveVelocities`] the
+/// estimator evaluates the last period instead, with its mean acceleration
+/// `(v_k - v_{k-1}) / T` from the drives' velocities and its mean rate `(l_k - l_{k-1}) / T`:
+/// the same box as the current, exact for the inertial part at any rate, without the delay.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PaperEstimator {
     filter: CurrentFilter,
     residual_filter: CurrentFilter,
     lengths: [PerLeg; 2],
+    currents: PerLeg,
+    pose: Pose,
+    rates: PerLeg,
     samples: u32,
     period_s: f64,
+    source: AccelerationSource,
 }
 
 impl PaperEstimator {
     /// An estimator for the sample period (s) with the current filter's noise settings.
-    pub fn new(q_a2_per_s: f64, r_a2: f64, period_s: f64) -> Self {
+    pub fn new(q_a2_per_s: f64, r_a2: f64, period_s: f64, source: AccelerationSource) -> Self {
         let mut residual_filter = CurrentFilter::new(q_a2_per_s, r_a2, period_s);
         // No external load is assumed at the start, rather than the first noisy residual.
         residual_filter.start_at(&PerLeg::zeros());
@@ -70,8 +86,12 @@ impl PaperEstimator {
             filter: CurrentFilter::new(q_a2_per_s, r_a2, period_s),
             residual_filter,
             lengths: [PerLeg::zeros(); 2],
+            currents: PerLeg::zeros(),
+            pose: Pose::new(nalgebra::Vector3::zeros(), nalgebra::Rotation3::identity()),
+            rates: PerLeg::zeros(),
             samples: 0,
             period_s,
+            source,
         }
     }
 
@@ -83,18 +103,23 @@ impl PaperEstimator {
     }
 
     /// One sample. `pose` is the measured pose (forward kinematics of `leg_lengths_m`, m),
-    /// `currents_a` the measured motor currents (A). `data` is used as workspace. Refused if the
-    /// Jacobian is singular (the state is then unchanged).
+    /// `leg_rates_m_s` the drives' velocities (m/s; used only with
+    /// [`AccelerationSource::DriveVelocities`]), `currents_a` the period-averaged motor currents
+    /// (A). `data` is used as workspace. Refused if the Jacobian is singular.
     pub fn update(
         &mut self,
         model: &Model,
         data: &mut Data,
         pose: &Pose,
         leg_lengths_m: &PerLeg,
+        leg_rates_m_s: &PerLeg,
         currents_a: &PerLeg,
     ) -> Result<Estimate> {
         let filtered = self.filter.update(currents_a);
-        let ready = self.samples >= 2;
+        let ready = match self.source {
+            AccelerationSource::Positions => self.samples >= 2,
+            AccelerationSource::DriveVelocities => self.samples >= 1,
+        };
         let mut out = Estimate {
             wrench_base: Wrench::zeros(),
             currents_filtered_a: filtered,
@@ -104,9 +129,23 @@ impl PaperEstimator {
         };
         if ready {
             let t = self.period_s;
-            let l_dot = (leg_lengths_m - self.lengths[0]) / t;
-            let l_ddot = (leg_lengths_m - self.lengths[0] * 2.0 + self.lengths[1]) / (t * t);
-            let at = *pose;
+            let (l_dot, l_ddot, at, current) = match self.source {
+                AccelerationSource::Positions => (
+                    (leg_lengths_m - self.lengths[1]) / (2.0 * t),
+                    (leg_lengths_m - self.lengths[0] * 2.0 + self.lengths[1]) / (t * t),
+                    self.pose,
+                    (currents_a + self.currents) * 0.5,
+                ),
+                AccelerationSource::DriveVelocities => (
+                    (leg_lengths_m - self.lengths[0]) / t,
+                    (leg_rates_m_s - self.rates) / t,
+                    Pose::new(
+                        (pose.position_base + self.pose.position_base) * 0.5,
+                        pose.rotation,
+                    ),
+                    *currents_a,
+                ),
+            };
             crate::kinematics::update_position(model, data, &at);
             let twist = solve(&data.jacobian, &l_dot)?;
             crate::kinematics::update_velocity(model, data, &at, &twist);
@@ -119,7 +158,7 @@ impl PaperEstimator {
             for k in 0..6 {
                 i_model[k] = motor_current(act, f_model[k], l_dot[k], l_ddot[k]);
             }
-            let residual = self.residual_filter.update(&(currents_a - i_model));
+            let residual = self.residual_filter.update(&(current - i_model));
             let delta_f = residual * force_per_amp(act);
             out.wrench_base = -leg_forces_to_wrench(data, &delta_f);
             out.currents_model_a = i_model;
@@ -128,6 +167,9 @@ impl PaperEstimator {
         }
         self.lengths[1] = self.lengths[0];
         self.lengths[0] = *leg_lengths_m;
+        self.currents = *currents_a;
+        self.rates = *leg_rates_m_s;
+        self.pose = *pose;
         self.samples = self.samples.saturating_add(1);
         Ok(out)
     }

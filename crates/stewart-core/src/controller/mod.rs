@@ -20,6 +20,17 @@ use admittance::{Admittance, ImpedanceParams};
 use estimator::PaperEstimator;
 use nalgebra::Vector3;
 
+/// Where the estimator's leg accelerations come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AccelerationSource {
+    /// Second differences of the measured leg positions, as the paper does.
+    Positions,
+    /// Differences of the leg velocities the drives report (their encoder differences at the
+    /// drive's own rate): over each period the exact mean acceleration, matching the drives'
+    /// period-averaged current at any sample rate.
+    DriveVelocities,
+}
+
 /// Settings of the paper's estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimatorParams {
@@ -29,6 +40,8 @@ pub struct EstimatorParams {
     pub current_measurement_noise_a2: f64,
     /// Contact is flagged while the estimated force exceeds this, N.
     pub contact_threshold_n: f64,
+    /// Where the leg accelerations come from.
+    pub acceleration_source: AccelerationSource,
 }
 
 /// Validated parameters of the controller; swapped whole between samples.
@@ -62,6 +75,7 @@ impl ControllerParams {
                 current_process_noise_a2_per_s: 1e-3,
                 current_measurement_noise_a2: 9e-4,
                 contact_threshold_n: 10.0,
+                acceleration_source: AccelerationSource::Positions,
             },
             leg_margin_m: 0.01,
             fk: FkSettings::default(),
@@ -133,8 +147,11 @@ pub struct ControllerInputs {
     pub time_s: f64,
     /// Leg lengths from the encoders, joint centre to joint centre, m.
     pub leg_lengths_m: PerLeg,
-    /// Motor currents reported by the drives, A.
+    /// Motor currents reported by the drives (averaged over the period), A.
     pub motor_currents_a: PerLeg,
+    /// Leg velocities reported by the drives, m/s (used with
+    /// [`AccelerationSource::DriveVelocities`]).
+    pub leg_rates_m_s: PerLeg,
     /// Reference pose.
     pub pose_ref: Pose,
     /// Reference twist `[v; omega]`, base frame, m/s and rad/s.
@@ -194,6 +211,7 @@ impl Controller {
                 e.current_process_noise_a2_per_s,
                 e.current_measurement_noise_a2,
                 params.period_s,
+                e.acceleration_source,
             ),
             admittance: Admittance::new(&params.impedance, params.period_s)?,
             last_pose: model.home,
@@ -224,6 +242,7 @@ impl Controller {
                 e.current_process_noise_a2_per_s,
                 e.current_measurement_noise_a2,
                 params.period_s,
+                e.acceleration_source,
             );
         }
         self.admittance = adm;
@@ -256,6 +275,7 @@ impl Controller {
             &mut self.data,
             &pose_measured,
             &inputs.leg_lengths_m,
+            &inputs.leg_rates_m_s,
             &inputs.motor_currents_a,
         )?;
         let wrench_est = est.wrench_base;

@@ -87,6 +87,8 @@ pub struct DriveState {
     pub current_integral_v: f64,
     /// Last encoder position, m.
     pub last_position_m: f64,
+    /// The drive's leg velocity estimate (encoder difference over the last step), m/s.
+    pub velocity_m_s: f64,
 }
 
 impl DriveState {
@@ -97,6 +99,7 @@ impl DriveState {
             velocity_integral_a: current_a,
             current_integral_v: act.resistance * current_a,
             last_position_m: position_m,
+            velocity_m_s: 0.0,
         }
     }
 
@@ -117,6 +120,7 @@ impl DriveState {
         let rad_per_m = crate::actuator::motor_rad_per_leg_m(act);
         let v_meas = (encoder_position_m - self.last_position_m) / dt;
         self.last_position_m = encoder_position_m;
+        self.velocity_m_s = v_meas;
         // Position loop.
         let v_cmd = velocity_cmd_m_s + p.position_gain * (position_cmd_m - encoder_position_m);
         // Velocity loop, with conditional integration against windup.

@@ -33,6 +33,8 @@ pub struct Measurement {
     pub leg_lengths_m: PerLeg,
     /// Motor currents with noise, offset and resolution, A.
     pub currents_a: PerLeg,
+    /// The drives' leg velocity estimates (encoder difference over the drive's last step), m/s.
+    pub leg_rates_m_s: PerLeg,
 }
 
 /// The machine.
@@ -107,6 +109,7 @@ impl Plant {
         let rates = plant.data.leg_rates_m_s;
         for i in 0..6 {
             plant.drives[i].last_position_m = enc[i] - rates[i] * step_s;
+            plant.drives[i].velocity_m_s = rates[i];
         }
         Ok(plant)
     }
@@ -167,9 +170,11 @@ impl Plant {
             }
             currents_a[i] = c;
         }
+        let leg_rates_m_s = PerLeg::from_fn(|i, _| self.drives[i].velocity_m_s);
         Measurement {
             leg_lengths_m,
             currents_a,
+            leg_rates_m_s,
         }
     }
 

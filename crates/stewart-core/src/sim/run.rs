@@ -165,6 +165,7 @@ impl Simulation {
             time_s: t,
             leg_lengths_m: meas.leg_lengths_m,
             motor_currents_a: meas.currents_a,
+            leg_rates_m_s: meas.leg_rates_m_s,
             pose_ref,
             twist_ref,
             twist_rate_ref,

@@ -4,7 +4,7 @@
 
 use super::drive::DriveParams;
 use crate::controller::admittance::ImpedanceParams;
-use crate::controller::{ControllerParams, EstimatorParams};
+use crate::controller::{AccelerationSource, ControllerParams, EstimatorParams};
 use crate::error::{Error, Result};
 use crate::forward_kinematics::FkSettings;
 use crate::orientation::{angular_velocity_from_euler_zxz_rates, rotation_from_euler_zxz};
@@ -184,6 +184,21 @@ pub struct EstimatorSpec {
     /// Contact threshold on the estimated force, N.
     #[serde(default = "default_threshold")]
     pub contact_threshold: f64,
+    /// Leg accelerations from `"positions"` (second differences, as the paper) or
+    /// `"drive_velocities"` (differences of the drives' velocities).
+    #[serde(default)]
+    pub accelerations: AccelerationSpec,
+}
+
+/// Where the estimator's accelerations come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum AccelerationSpec {
+    /// Second differences of positions (the paper).
+    #[default]
+    Positions,
+    /// Differences of the drives' velocities.
+    DriveVelocities,
 }
 
 fn default_q() -> f64 {
@@ -199,6 +214,7 @@ impl Default for EstimatorSpec {
             current_process_noise: default_q(),
             current_measurement_noise: None,
             contact_threshold: default_threshold(),
+            accelerations: AccelerationSpec::Positions,
         }
     }
 }
@@ -482,6 +498,10 @@ impl Scenario {
                 current_process_noise_a2_per_s: self.estimator.current_process_noise,
                 current_measurement_noise_a2: r,
                 contact_threshold_n: self.estimator.contact_threshold,
+                acceleration_source: match self.estimator.accelerations {
+                    AccelerationSpec::Positions => AccelerationSource::Positions,
+                    AccelerationSpec::DriveVelocities => AccelerationSource::DriveVelocities,
+                },
             },
             leg_margin_m: self.controller.leg_margin,
             fk: FkSettings::default(),
