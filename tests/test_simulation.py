@@ -193,3 +193,13 @@ def test_unknown_scenario_field_is_refused():
     sc = load_scenario("paper-1khz").set("controller.perod", 0.001)
     with pytest.raises(stewart.PlatformFileError, match="perod"):
         run(sc)
+
+
+def test_impedance_helpers_round_trip_equation_41():
+    wn, xi, z = stewart.impedance_to_second_order(20.0, 300.0, 500.0)
+    assert (wn, xi, z) == pytest.approx((5.0, 1.5, 0.002))
+    assert stewart.impedance_from_second_order(wn, xi, z) == pytest.approx((20.0, 300.0, 500.0))
+    with pytest.raises(stewart.ParameterError, match="natural_frequency"):
+        stewart.impedance_from_second_order(0.0, 1.0, 0.002)
+    with pytest.raises(stewart.ParameterError, match="impedance.mass"):
+        stewart.impedance_to_second_order(-1.0, 300.0, 500.0)

@@ -16,14 +16,19 @@ from stewart._core import (
     SingularityError,
     StewartError,
     __version__,
+    admittance_step_response,
     angular_velocity_to_euler_zxz_rates,
     euler_zxz_rates_to_angular_velocity,
     euler_zxz_to_rotation,
+    impedance_from_second_order,
+    impedance_to_second_order,
     quaternion_to_rotation,
     rotation_to_euler_zxz,
     rotation_to_quaternion,
 )
 from stewart.platform import load_platform, preset_path
+from stewart.scenario import Scenario, load_scenario
+from stewart.simulate import SimulationResult, run
 
 __all__ = [
     "ConvergenceError",
@@ -33,13 +38,20 @@ __all__ = [
     "PlatformFileError",
     "SingularityError",
     "StewartError",
+    "Scenario",
+    "SimulationResult",
     "__version__",
+    "admittance_step_response",
     "angular_velocity_to_euler_zxz_rates",
     "euler_zxz_rates_to_angular_velocity",
     "euler_zxz_to_rotation",
+    "impedance_from_second_order",
+    "impedance_to_second_order",
     "load_platform",
+    "load_scenario",
     "preset_path",
     "quaternion_to_rotation",
     "rotation_to_euler_zxz",
     "rotation_to_quaternion",
+    "run",
 ]

@@ -24,6 +24,8 @@ __all__ = [
     "Simulation",
     "simulation_log_columns",
     "admittance_step_response",
+    "impedance_to_second_order",
+    "impedance_from_second_order",
     "__version__",
 ]
 
@@ -145,3 +147,9 @@ def simulation_log_columns() -> list[str]: ...
 def admittance_step_response(
     mass: float, damping: float, stiffness: float, force: float, t: float
 ) -> float: ...
+def impedance_to_second_order(
+    mass: float, damping: float, stiffness: float
+) -> tuple[float, float, float]: ...
+def impedance_from_second_order(
+    natural_frequency: float, damping_ratio: float, compliance: float
+) -> tuple[float, float, float]: ...

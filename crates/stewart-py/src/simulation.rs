@@ -4,7 +4,7 @@ use crate::errors::to_py;
 use crate::platform::Platform;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
-use stewart_core::controller::admittance::step_response;
+use stewart_core::controller::admittance::{step_response, ImpedanceParams, SecondOrder};
 use stewart_core::sim::{log_columns, Scenario, Simulation as CoreSimulation};
 
 /// A closed-loop run of a scenario on a platform (the controller's nominal model); the machine
@@ -90,7 +90,39 @@ fn admittance_step_response(
     Ok(step_response(mass, damping, stiffness, force, t))
 }
 
+/// `(natural frequency rad/s, damping ratio, static compliance m/N)` of one impedance axis
+/// `(M, C, K)` (equation 41). K = 0 gives frequency 0 and infinite ratio and compliance.
+#[pyfunction]
+fn impedance_to_second_order(mass: f64, damping: f64, stiffness: f64) -> PyResult<(f64, f64, f64)> {
+    let p = ImpedanceParams {
+        mass: [mass; 6],
+        damping: [damping; 6],
+        stiffness: [stiffness; 6],
+    };
+    p.validate().map_err(|e| to_py(&e, ""))?;
+    let s = p.second_order(0);
+    Ok((s.natural_frequency_rad_s, s.damping_ratio, s.compliance))
+}
+
+/// `(M, C, K)` of one impedance axis from natural frequency (rad/s), damping ratio and static
+/// compliance (m/N): `K = 1/Z`, `M = K / w^2`, `C = 2 xi M w` (equation 41).
+#[pyfunction]
+fn impedance_from_second_order(
+    natural_frequency: f64,
+    damping_ratio: f64,
+    compliance: f64,
+) -> PyResult<(f64, f64, f64)> {
+    ImpedanceParams::axis_from_second_order(&SecondOrder {
+        natural_frequency_rad_s: natural_frequency,
+        damping_ratio,
+        compliance,
+    })
+    .map_err(|e| to_py(&e, ""))
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(impedance_to_second_order, m)?)?;
+    m.add_function(wrap_pyfunction!(impedance_from_second_order, m)?)?;
     m.add_class::<Simulation>()?;
     m.add_function(wrap_pyfunction!(simulation_log_columns, m)?)?;
     m.add_function(wrap_pyfunction!(admittance_step_response, m)?)?;
