@@ -5,8 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 if TYPE_CHECKING:
     from stewart.simulate import SimulationResult
 
@@ -63,5 +61,4 @@ def plot_all(result: SimulationResult, out_dir: Path) -> list[Path]:
     paths.append(out_dir / "wrench.png")
     fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
     plt.close(fig)
-    _ = np
     return paths

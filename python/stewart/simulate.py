@@ -49,7 +49,7 @@ class SimulationResult:
 
     def to_pandas(self) -> Any:
         """Return the log as a pandas DataFrame (needs pandas)."""
-        import pandas as pd  # type: ignore[import-untyped]
+        import pandas as pd  # type: ignore[import-untyped,unused-ignore]
 
         return pd.DataFrame(self.data, columns=self.columns)
 

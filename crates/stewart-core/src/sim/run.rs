@@ -158,7 +158,6 @@ impl Simulation {
     /// One controller sample and the machine's steps to the next.
     fn sample(&mut self) -> Result<()> {
         let t = self.time_s();
-        let period = self.scenario.controller.period;
         let (pose_ref, twist_ref, twist_rate_ref) = self.scenario.reference_at(t, &self.home);
         let meas = self.plant.measure();
         let inputs = ControllerInputs {
@@ -200,7 +199,6 @@ impl Simulation {
             let vel = self.cmd_vel + self.cmd_acc * dt;
             self.plant.step(self.step_s, &pos, &vel, &w)?;
         }
-        let _ = period;
         self.samples_done += 1;
         Ok(())
     }
