@@ -26,6 +26,7 @@ __all__ = [
     "admittance_step_response",
     "impedance_to_second_order",
     "impedance_from_second_order",
+    "estimate_wrench",
     "__version__",
 ]
 
@@ -153,3 +154,20 @@ def impedance_to_second_order(
 def impedance_from_second_order(
     natural_frequency: float, damping_ratio: float, compliance: float
 ) -> tuple[float, float, float]: ...
+def estimate_wrench(
+    platform: Platform,
+    time: ArrayLike,
+    leg_lengths: ArrayLike,
+    currents: ArrayLike,
+    method: str = "momentum",
+    leg_rates: ArrayLike | None = None,
+    bandwidth: float = 50.0,
+    process_noise: float = 1e-3,
+    current_noise_std: float | None = None,
+    contact_on: float = 10.0,
+    contact_off: float = 5.0,
+    condition_limit: float = 1e3,
+    gap_factor: float = 5.0,
+    tare_at: float | None = None,
+    tare_window: float = 0.2,
+) -> dict[str, Any]: ...

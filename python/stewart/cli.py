@@ -57,6 +57,33 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _estimate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from stewart.recording import estimate, plot_estimate, read_recording, write_estimate
+
+    platform = load_platform(args.platform)
+    rec = read_recording(args.recording)
+    settings = {"bandwidth": args.bandwidth, "contact_on": args.contact_on}
+    settings["contact_off"] = args.contact_off
+    if args.tare_at is not None:
+        settings["tare_at"] = args.tare_at
+    est = estimate(platform, rec, method=args.method, **settings)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_estimate(est, out)
+    print(f"wrote     {out}")
+    plot = Path(args.plot) if args.plot else out.with_suffix(".png")
+    plot_estimate(est, plot)
+    print(f"wrote     {plot}")
+    ok = est.valid
+    print(
+        f"{int(ok.sum())} of {ok.size} samples valid; contact in {int(est.contact.sum())}; "
+        f"gaps after samples {est.gaps or 'none'}"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of the ``stewart`` command.
 
@@ -86,6 +113,17 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(func=_simulate)
+    est = sub.add_parser("estimate", help="estimate the external wrench from a recording (CSV)")
+    est.add_argument("recording", help="recording CSV (docs/formats.md)")
+    est.add_argument("--platform", default="reference", help="platform TOML or preset name")
+    est.add_argument("--method", choices=["momentum", "paper"], default="momentum")
+    est.add_argument("--bandwidth", type=float, default=50.0, help="momentum observer, rad/s")
+    est.add_argument("--contact-on", type=float, default=10.0, help="contact threshold, N")
+    est.add_argument("--contact-off", type=float, default=5.0, help="contact release, N")
+    est.add_argument("--tare-at", type=float, default=None, help="zero the estimate at t, s")
+    est.add_argument("--out", required=True, help="output CSV")
+    est.add_argument("--plot", default=None, help="output PNG (default: next to the CSV)")
+    est.set_defaults(func=_estimate)
     return parser
 
 

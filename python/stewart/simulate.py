@@ -16,7 +16,15 @@ from typing import Any
 
 import numpy as np
 
-from stewart._core import Simulation, StewartError, admittance_step_response, simulation_log_columns
+from stewart._core import (
+    Simulation,
+    StewartError,
+    admittance_step_response,
+    quaternion_to_rotation,
+    rotation_to_euler_zxz,
+    simulation_log_columns,
+)
+from stewart.recording import Recording, write_recording
 from stewart.scenario import Scenario, describe_error
 
 _UNITS = {"s": "s", "m": "m", "rad": "rad", "n": "N", "nm": "N m", "a": "A", "m_s": "m/s"}
@@ -180,18 +188,37 @@ def write_log_csv(result: SimulationResult, path: Path) -> None:
     np.savetxt(path, result.data, delimiter=",", header=header, comments="", fmt="%.10g")
 
 
+def recording_from_result(result: SimulationResult) -> Recording:
+    """Return the run's measurements as a recording (the format a real machine writes)."""
+    col = result.column
+    rotvec = np.column_stack([col(f"ref_{a}_rad") for a in ("rx", "ry", "rz")])
+    angle = np.linalg.norm(rotvec, axis=1)
+    axis = np.where(angle[:, None] > 0, rotvec / np.maximum(angle, 1e-300)[:, None], 0.0)
+    quat = np.column_stack([np.cos(angle / 2), axis * np.sin(angle / 2)[:, None]])
+    euler = rotation_to_euler_zxz(quaternion_to_rotation(quat))
+    ref = np.column_stack([col("ref_x_m"), col("ref_y_m"), col("ref_z_m"), euler])
+    return Recording(
+        time=col("time_s"),
+        leg_lengths=np.column_stack([col(f"leg_length_{i}_m") for i in range(1, 7)]),
+        currents=np.column_stack([col(f"current_raw_{i}_a") for i in range(1, 7)]),
+        reference=ref,
+        leg_rates=np.column_stack([col(f"leg_rate_{i}_m_s") for i in range(1, 7)]),
+    )
+
+
 def write_outputs(result: SimulationResult, out_dir: Path, plots: bool = True) -> list[Path]:
-    """Write ``log.csv``, ``run.json`` (scenario and summary) and the plots into a folder."""
+    """Write ``log.csv``, ``recording.csv``, ``run.json`` and the plots into a folder."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    written = [out_dir / "log.csv", out_dir / "run.json"]
+    written = [out_dir / "log.csv", out_dir / "recording.csv", out_dir / "run.json"]
     write_log_csv(result, written[0])
+    write_recording(recording_from_result(result), written[1])
     record = {
         "scenario_file": result.scenario.source,
         "scenario": json.loads(result.scenario.to_json()),
         "summary": result.summary,
         "columns": [{"name": c, "unit": column_unit(c)} for c in result.columns],
     }
-    written[1].write_text(json.dumps(record, indent=2, default=float) + "\n", encoding="utf-8")
+    written[2].write_text(json.dumps(record, indent=2, default=float) + "\n", encoding="utf-8")
     if plots:
         from stewart.plots import plot_all
 

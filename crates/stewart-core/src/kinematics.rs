@@ -157,3 +157,14 @@ pub(crate) fn solve(j: &Matrix6<f64>, b: &PerLeg) -> Result<Twist> {
 pub fn twist_from_leg_rates(data: &Data, leg_rates_m_s: &PerLeg) -> Result<Twist> {
     solve(&data.jacobian, leg_rates_m_s)
 }
+
+/// Axial leg forces (N) of a wrench at `pose` (fills the position stage of `data` first).
+pub fn wrench_to_leg_forces_at(
+    model: &Model,
+    data: &mut Data,
+    pose: &Pose,
+    wrench: &Wrench,
+) -> Result<PerLeg> {
+    update_position(model, data, pose);
+    wrench_to_leg_forces(data, wrench)
+}

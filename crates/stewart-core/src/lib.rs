@@ -56,6 +56,8 @@ pub mod params;
 #[cfg(feature = "toml")]
 pub mod platform_file;
 pub mod pose;
+#[cfg(feature = "std")]
+pub mod recording;
 #[cfg(feature = "sim")]
 pub mod sim;
 

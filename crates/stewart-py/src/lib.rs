@@ -6,6 +6,7 @@
 
 mod arrays;
 mod errors;
+mod estimation;
 mod orientation;
 mod platform;
 mod simulation;
@@ -19,6 +20,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     orientation::register(m)?;
     m.add_class::<platform::Platform>()?;
     simulation::register(m)?;
+    estimation::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -40,6 +40,8 @@ pub struct Estimate {
     pub leg_rates_m_s: PerLeg,
     /// Leg accelerations from differenced positions, m/s^2.
     pub leg_accelerations_m_s2: PerLeg,
+    /// Variance of the estimated external force per leg (from the filter's covariance), N^2.
+    pub leg_force_variance_n2: PerLeg,
 }
 
 /// The paper's estimator: differenced positions, nominal model, Kalman-filtered currents.
@@ -73,6 +75,7 @@ pub struct PaperEstimator {
     rates: PerLeg,
     samples: u32,
     period_s: f64,
+    last_dt_s: f64,
     source: AccelerationSource,
 }
 
@@ -91,6 +94,7 @@ impl PaperEstimator {
             rates: PerLeg::zeros(),
             samples: 0,
             period_s,
+            last_dt_s: period_s,
             source,
         }
     }
@@ -115,7 +119,32 @@ impl PaperEstimator {
         leg_rates_m_s: &PerLeg,
         currents_a: &PerLeg,
     ) -> Result<Estimate> {
-        let filtered = self.filter.update(currents_a);
+        let dt = self.period_s;
+        self.update_dt(
+            model,
+            data,
+            pose,
+            leg_lengths_m,
+            leg_rates_m_s,
+            currents_a,
+            dt,
+        )
+    }
+
+    /// [`PaperEstimator::update`] for a sample `dt_s` seconds after the previous one
+    /// (recordings with jitter); the differences use the actual intervals.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update_dt(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        pose: &Pose,
+        leg_lengths_m: &PerLeg,
+        leg_rates_m_s: &PerLeg,
+        currents_a: &PerLeg,
+        dt_s: f64,
+    ) -> Result<Estimate> {
+        let filtered = self.filter.update_dt(currents_a, dt_s);
         let ready = match self.source {
             AccelerationSource::Positions => self.samples >= 2,
             AccelerationSource::DriveVelocities => self.samples >= 1,
@@ -126,19 +155,22 @@ impl PaperEstimator {
             currents_model_a: *currents_a,
             leg_rates_m_s: PerLeg::zeros(),
             leg_accelerations_m_s2: PerLeg::zeros(),
+            leg_force_variance_n2: PerLeg::repeat(f64::INFINITY),
         };
         if ready {
-            let t = self.period_s;
+            let (h1, h2) = (self.last_dt_s, dt_s);
             let (l_dot, l_ddot, at, current) = match self.source {
                 AccelerationSource::Positions => (
-                    (leg_lengths_m - self.lengths[1]) / (2.0 * t),
-                    (leg_lengths_m - self.lengths[0] * 2.0 + self.lengths[1]) / (t * t),
+                    (leg_lengths_m - self.lengths[1]) / (h1 + h2),
+                    ((leg_lengths_m - self.lengths[0]) / h2
+                        - (self.lengths[0] - self.lengths[1]) / h1)
+                        * (2.0 / (h1 + h2)),
                     self.pose,
-                    (currents_a + self.currents) * 0.5,
+                    (currents_a * h2 + self.currents * h1) / (h1 + h2),
                 ),
                 AccelerationSource::DriveVelocities => (
-                    (leg_lengths_m - self.lengths[0]) / t,
-                    (leg_rates_m_s - self.rates) / t,
+                    (leg_lengths_m - self.lengths[0]) / h2,
+                    (leg_rates_m_s - self.rates) / h2,
                     Pose::new(
                         (pose.position_base + self.pose.position_base) * 0.5,
                         pose.rotation,
@@ -158,18 +190,21 @@ impl PaperEstimator {
             for k in 0..6 {
                 i_model[k] = motor_current(act, f_model[k], l_dot[k], l_ddot[k]);
             }
-            let residual = self.residual_filter.update(&(current - i_model));
+            let residual = self.residual_filter.update_dt(&(current - i_model), dt_s);
             let delta_f = residual * force_per_amp(act);
             out.wrench_base = -leg_forces_to_wrench(data, &delta_f);
             out.currents_model_a = i_model;
             out.leg_rates_m_s = l_dot;
             out.leg_accelerations_m_s2 = l_ddot;
+            out.leg_force_variance_n2 =
+                *self.residual_filter.variance() * (force_per_amp(act) * force_per_amp(act));
         }
         self.lengths[1] = self.lengths[0];
         self.lengths[0] = *leg_lengths_m;
         self.currents = *currents_a;
         self.rates = *leg_rates_m_s;
         self.pose = *pose;
+        self.last_dt_s = dt_s;
         self.samples = self.samples.saturating_add(1);
         Ok(out)
     }

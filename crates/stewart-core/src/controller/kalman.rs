@@ -9,6 +9,7 @@ use crate::pose::PerLeg;
 /// Six independent scalar Kalman filters, one per motor current.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CurrentFilter {
+    q_density: f64,
     q_per_sample: f64,
     r: f64,
     estimate: PerLeg,
@@ -21,6 +22,7 @@ impl CurrentFilter {
     /// (A^2) and sample period `period_s` (s). Values are checked by the controller's params.
     pub fn new(q_a2_per_s: f64, r_a2: f64, period_s: f64) -> Self {
         Self {
+            q_density: q_a2_per_s,
             q_per_sample: q_a2_per_s * period_s,
             r: r_a2,
             estimate: PerLeg::zeros(),
@@ -42,6 +44,13 @@ impl CurrentFilter {
         self.estimate = *value;
         self.covariance = PerLeg::repeat(self.r);
         self.started = true;
+    }
+
+    /// One predict-correct cycle after `dt_s` seconds (non-uniform sampling); returns the
+    /// filtered currents (A).
+    pub fn update_dt(&mut self, measured_a: &PerLeg, dt_s: f64) -> PerLeg {
+        self.q_per_sample = self.q_density * dt_s;
+        self.update(measured_a)
     }
 
     /// One predict-correct cycle with the measured currents (A); returns the filtered currents.

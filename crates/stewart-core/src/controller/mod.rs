@@ -8,6 +8,8 @@
 pub mod admittance;
 pub mod estimator;
 pub mod kalman;
+pub mod momentum;
+pub mod observer;
 
 use crate::data::Data;
 use crate::error::{Error, Result};

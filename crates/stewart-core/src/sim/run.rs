@@ -37,6 +37,7 @@ pub fn log_columns() -> Vec<String> {
         ("leg_length", "m"),
         ("leg_cmd", "m"),
         ("leg_vel_cmd", "m_s"),
+        ("leg_rate", "m_s"),
         ("current_raw", "a"),
         ("current_filtered", "a"),
         ("current_model", "a"),
@@ -232,6 +233,7 @@ impl Simulation {
         row.extend(meas.leg_lengths_m.iter());
         row.extend(self.cmd_pos.iter());
         row.extend(self.cmd_vel.iter());
+        row.extend(meas.leg_rates_m_s.iter());
         row.extend(meas.currents_a.iter());
         row.extend(last.map_or(nan6, |o| o.currents_filtered_a.into()).iter());
         row.extend(last.map_or(nan6, |o| o.currents_model_a.into()).iter());

@@ -1,0 +1,114 @@
+//! A generalized-momentum observer of the external load (after De Luca and Mattone), in leg
+//! space for the closed-chain platform. Needs leg velocities, not accelerations.
+//!
+//! With the leg-space model `(M_l + M_r) l_ddot + Q_l l_dot + G_l = f_drive - F_f(l_dot) + f_ext`
+//! (equation 28 with the drives' reflected inertia `M_r` and friction `F_f`, and `f_ext = J^-T
+//! W_ext` the external wrench seen at the legs), the momentum `p = (M_l + M_r) l_dot` obeys
+//! `p_dot = f_drive - F_f - Q_l l_dot - G_l + M_l_dot l_dot + f_ext`. The observer
+//! `r_dot = K (p_dot - [known part] - r)` makes the residual r follow `f_ext` with a first-order
+//! lag of bandwidth K. Discretely, per sample interval: the known part at the interval's middle,
+//! `p_dot` as `(p_k - p_{k-1}) / dt`, and the first-order lag applied exactly
+//! (`r_k = a r_{k-1} + (1 - a) raw_k`, `a = exp(-K dt)`), stable at any sample period. The
+//! current is the drives' period average, matching `(p_k - p_{k-1}) / dt`, the period's mean of
+//! `p_dot`, exactly when the velocities are instantaneous (the drives'); from positions they are
+//! the interval means, good to second order.
+
+use crate::actuator::{force_per_amp, friction_force, reflected_inertia_kg};
+use crate::data::Data;
+use crate::dynamics::joint_space_terms;
+use crate::error::Result;
+use crate::model::Model;
+use crate::pose::{PerLeg, Pose};
+use nalgebra::Matrix6;
+
+/// The momentum observer's state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MomentumObserver {
+    bandwidth_rad_s: f64,
+    residual_n: PerLeg,
+    momentum: PerLeg,
+    mass: Matrix6<f64>,
+    known_n: PerLeg,
+    velocity: PerLeg,
+    samples: u32,
+}
+
+/// One step's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MomentumEstimate {
+    /// External force per leg (`J^-T W_ext`), N; zero until two samples were seen.
+    pub leg_forces_n: PerLeg,
+    /// Its variance per leg from the current noise, N^2 (infinite until ready).
+    pub variance_n2: PerLeg,
+}
+
+impl MomentumObserver {
+    /// An observer with bandwidth K (rad/s, > 0; checked by the caller's params).
+    pub fn new(bandwidth_rad_s: f64) -> Self {
+        Self {
+            bandwidth_rad_s,
+            residual_n: PerLeg::zeros(),
+            momentum: PerLeg::zeros(),
+            mass: Matrix6::zeros(),
+            known_n: PerLeg::zeros(),
+            velocity: PerLeg::zeros(),
+            samples: 0,
+        }
+    }
+
+    /// Forget the state.
+    pub fn reset(&mut self) {
+        self.samples = 0;
+        self.residual_n = PerLeg::zeros();
+    }
+
+    /// One sample `dt_s` after the previous: measured `pose`, leg velocities (m/s, the drives'
+    /// or from differenced positions), period-averaged currents (A), and the current noise
+    /// standard deviation (A) for the variance. Refused if the Jacobian is singular.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        pose: &Pose,
+        leg_rates_m_s: &PerLeg,
+        currents_a: &PerLeg,
+        current_noise_std_a: f64,
+        dt_s: f64,
+    ) -> Result<MomentumEstimate> {
+        let act = model.actuator();
+        let terms = joint_space_terms(model, data, pose, leg_rates_m_s)?;
+        let mass = terms.mass_kg + Matrix6::from_diagonal_element(reflected_inertia_kg(act));
+        let momentum = mass * leg_rates_m_s;
+        let fpa = force_per_amp(act);
+        // Known part without the drive and the M_dot term: friction, velocity terms, gravity.
+        let known = PerLeg::from_fn(|i, _| -friction_force(act, leg_rates_m_s[i]))
+            - terms.velocity_n
+            - terms.gravity_n;
+        let mut out = MomentumEstimate {
+            leg_forces_n: PerLeg::zeros(),
+            variance_n2: PerLeg::repeat(f64::INFINITY),
+        };
+        if self.samples >= 1 {
+            let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
+            let m_dot_v = (mass - self.mass) / dt_s * v_mid;
+            let known_mid = (known + self.known_n) * 0.5 + m_dot_v + currents_a * fpa;
+            let raw = (momentum - self.momentum) / dt_s - known_mid;
+            let a = libm::exp(-self.bandwidth_rad_s * dt_s);
+            self.residual_n = if self.samples == 1 {
+                raw * (1.0 - a)
+            } else {
+                self.residual_n * a + raw * (1.0 - a)
+            };
+            out.leg_forces_n = self.residual_n;
+            let s = fpa * current_noise_std_a;
+            out.variance_n2 = PerLeg::repeat(s * s * (1.0 - a) / (1.0 + a));
+        }
+        self.momentum = momentum;
+        self.mass = mass;
+        self.known_n = known;
+        self.velocity = *leg_rates_m_s;
+        self.samples = self.samples.saturating_add(1);
+        Ok(out)
+    }
+}

@@ -1,0 +1,266 @@
+//! One front for every wrench estimator: method selection, tare (offset removal at rest), a
+//! contact flag with hysteresis, an uncertainty per component, and validity near singularities.
+//! Allocation-free per sample; accepts non-uniform sample times (recordings).
+
+use super::estimator::PaperEstimator;
+use super::momentum::MomentumObserver;
+use super::AccelerationSource;
+use crate::data::Data;
+use crate::error::{Error, Result};
+use crate::kinematics::{condition_number, leg_forces_to_wrench, update_position};
+use crate::model::Model;
+use crate::pose::{linear, PerLeg, Pose, Wrench};
+
+/// Which estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Method {
+    /// The paper's: differenced positions, Kalman-filtered current residual.
+    Paper {
+        /// Process noise density of the residual filter, A^2/s.
+        current_process_noise_a2_per_s: f64,
+    },
+    /// Generalized-momentum observer: no accelerations, first-order response.
+    Momentum {
+        /// Observer bandwidth K, rad/s.
+        bandwidth_rad_s: f64,
+    },
+}
+
+/// Settings of a [`WrenchObserver`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObserverParams {
+    /// The estimator.
+    pub method: Method,
+    /// Standard deviation of the current measurements, A (for the filters and uncertainty).
+    pub current_noise_std_a: f64,
+    /// Contact is flagged when the estimated force rises above this, N.
+    pub contact_on_n: f64,
+    /// ... and cleared when it falls below this, N (<= `contact_on_n`).
+    pub contact_off_n: f64,
+    /// Above this condition number of the scaled Jacobian the estimate is marked invalid.
+    pub condition_limit: f64,
+    /// Use the drives' leg velocities (instead of differenced positions) where given.
+    pub use_drive_velocities: bool,
+}
+
+impl ObserverParams {
+    /// Refuses out-of-range values, naming the field.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &'static str, value: f64, rule: &'static str| {
+            Err(Error::InvalidParameter { field, value, rule })
+        };
+        match self.method {
+            Method::Paper {
+                current_process_noise_a2_per_s: q,
+            } => {
+                if !(q.is_finite() && q > 0.0) {
+                    return bad(
+                        "estimator.current_process_noise",
+                        q,
+                        "must be finite and > 0",
+                    );
+                }
+            }
+            Method::Momentum { bandwidth_rad_s: k } => {
+                if !(k.is_finite() && k > 0.0 && k <= 1e5) {
+                    return bad("estimator.bandwidth", k, "must be in (0, 1e5] rad/s");
+                }
+            }
+        }
+        if !(self.current_noise_std_a.is_finite() && self.current_noise_std_a > 0.0) {
+            return bad(
+                "estimator.current_noise_std",
+                self.current_noise_std_a,
+                "must be finite and > 0",
+            );
+        }
+        if !(self.contact_off_n.is_finite()
+            && self.contact_off_n >= 0.0
+            && self.contact_off_n <= self.contact_on_n
+            && self.contact_on_n.is_finite())
+        {
+            return bad(
+                "estimator.contact_off",
+                self.contact_off_n,
+                "need 0 <= contact_off <= contact_on, finite",
+            );
+        }
+        if !(self.condition_limit > 1.0) {
+            return bad(
+                "estimator.condition_limit",
+                self.condition_limit,
+                "must be > 1",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// One sample's estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObserverOutput {
+    /// External wrench on the platform, base frame, about the platform origin, N and N m, tare
+    /// removed.
+    pub wrench_base: Wrench,
+    /// One standard deviation per component from the current noise, N and N m.
+    pub sigma_base: Wrench,
+    /// Contact flag (hysteresis on the force magnitude).
+    pub contact: bool,
+    /// False until the estimator is ready, and near a singular configuration.
+    pub valid: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum State {
+    Paper(PaperEstimator),
+    Momentum(MomentumObserver),
+}
+
+/// A wrench estimator with tare, contact hysteresis, uncertainty and validity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WrenchObserver {
+    params: ObserverParams,
+    state: State,
+    offset: Wrench,
+    last_raw: Wrench,
+    contact: bool,
+    positions: [PerLeg; 1],
+    samples: u32,
+}
+
+impl WrenchObserver {
+    /// A validated observer; `nominal_period_s` seeds the paper estimator's first interval.
+    pub fn new(params: ObserverParams, nominal_period_s: f64) -> Result<Self> {
+        params.validate()?;
+        let r = params.current_noise_std_a * params.current_noise_std_a;
+        let source = if params.use_drive_velocities {
+            AccelerationSource::DriveVelocities
+        } else {
+            AccelerationSource::Positions
+        };
+        let state = match params.method {
+            Method::Paper {
+                current_process_noise_a2_per_s: q,
+            } => State::Paper(PaperEstimator::new(q, r, nominal_period_s, source)),
+            Method::Momentum { bandwidth_rad_s: k } => State::Momentum(MomentumObserver::new(k)),
+        };
+        Ok(Self {
+            params,
+            state,
+            offset: Wrench::zeros(),
+            last_raw: Wrench::zeros(),
+            contact: false,
+            positions: [PerLeg::zeros()],
+            samples: 0,
+        })
+    }
+
+    /// Forget the history (after a gap in the data); the tare is kept.
+    pub fn reset(&mut self) {
+        match &mut self.state {
+            State::Paper(p) => p.reset(),
+            State::Momentum(m) => m.reset(),
+        }
+        self.samples = 0;
+        self.contact = false;
+    }
+
+    /// Zero the estimate here: the current raw estimate becomes the offset (at rest, no load).
+    pub fn tare(&mut self) {
+        self.offset = self.last_raw;
+    }
+
+    /// Sets the tare offset (N and N m; base frame), e.g. the mean raw estimate over a window at
+    /// rest.
+    pub fn set_offset(&mut self, offset: Wrench) {
+        self.offset = offset;
+    }
+
+    /// The raw estimate of the last sample, before the tare, N and N m.
+    pub fn last_raw(&self) -> &Wrench {
+        &self.last_raw
+    }
+
+    /// The tare offset, N and N m.
+    pub fn offset(&self) -> &Wrench {
+        &self.offset
+    }
+
+    /// One sample `dt_s` after the previous one (ignored on the first). `data` is workspace.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        pose: &Pose,
+        leg_lengths_m: &PerLeg,
+        leg_rates_m_s: Option<&PerLeg>,
+        currents_a: &PerLeg,
+        dt_s: f64,
+    ) -> Result<ObserverOutput> {
+        let rates = match (leg_rates_m_s, self.params.use_drive_velocities) {
+            (Some(r), true) => *r,
+            _ if self.samples >= 1 => (leg_lengths_m - self.positions[0]) / dt_s,
+            _ => PerLeg::zeros(),
+        };
+        let (leg_forces, variance, ready) = match &mut self.state {
+            State::Paper(p) => {
+                let e = p.update_dt(model, data, pose, leg_lengths_m, &rates, currents_a, dt_s)?;
+                // Back to leg space, where the uncertainty is kept per leg.
+                let legs =
+                    crate::kinematics::wrench_to_leg_forces_at(model, data, pose, &e.wrench_base)?;
+                (
+                    legs,
+                    e.leg_force_variance_n2,
+                    e.leg_force_variance_n2[0].is_finite(),
+                )
+            }
+            State::Momentum(m) => {
+                // Velocities from positions need one sample before the observer starts.
+                let e = if self.samples >= 1 || self.params.use_drive_velocities {
+                    m.update(
+                        model,
+                        data,
+                        pose,
+                        &rates,
+                        currents_a,
+                        self.params.current_noise_std_a,
+                        dt_s,
+                    )?
+                } else {
+                    super::momentum::MomentumEstimate {
+                        leg_forces_n: PerLeg::zeros(),
+                        variance_n2: PerLeg::repeat(f64::INFINITY),
+                    }
+                };
+                (e.leg_forces_n, e.variance_n2, e.variance_n2[0].is_finite())
+            }
+        };
+        self.positions[0] = *leg_lengths_m;
+        self.samples = self.samples.saturating_add(1);
+        update_position(model, data, pose);
+        let raw = leg_forces_to_wrench(data, &leg_forces);
+        let sigma = Wrench::from_fn(|i, _| {
+            let mut v = 0.0;
+            for k in 0..6 {
+                v += data.jacobian[(k, i)] * data.jacobian[(k, i)] * variance[k];
+            }
+            libm::sqrt(v)
+        });
+        let condition = condition_number(model, data);
+        self.last_raw = raw;
+        let wrench = raw - self.offset;
+        let force = linear(&wrench).norm();
+        if force > self.params.contact_on_n {
+            self.contact = true;
+        } else if force < self.params.contact_off_n {
+            self.contact = false;
+        }
+        Ok(ObserverOutput {
+            wrench_base: wrench,
+            sigma_base: sigma,
+            contact: self.contact && ready,
+            valid: ready && condition <= self.params.condition_limit,
+        })
+    }
+}

@@ -1,0 +1,144 @@
+//! Running a wrench observer over a recording: timestamps (possibly jittery, with gaps), leg
+//! lengths and motor currents, as a real machine logs them.
+
+use crate::controller::observer::{ObserverOutput, ObserverParams, WrenchObserver};
+use crate::error::{Error, Result};
+use crate::forward_kinematics::{forward_kinematics, FkSettings};
+use crate::model::Model;
+use crate::pose::{PerLeg, Wrench};
+
+/// How a recording is processed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecordingSettings {
+    /// The observer.
+    pub observer: ObserverParams,
+    /// An interval longer than this many times the median interval is a gap: the observer
+    /// restarts after it (its output is invalid until ready again).
+    pub gap_factor: f64,
+    /// Tare at this time (s), if given: from then on the mean raw estimate over the
+    /// `tare_window_s` before it is subtracted (the platform must be at rest and unloaded then).
+    pub tare_at_s: Option<f64>,
+    /// Length of the tare window, s.
+    pub tare_window_s: f64,
+}
+
+/// The observer's output for every sample, and where gaps were found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingEstimate {
+    /// One output per sample.
+    pub outputs: Vec<ObserverOutput>,
+    /// Indices of the samples after which a gap was found.
+    pub gaps: Vec<usize>,
+}
+
+/// Runs the observer over a recording. `time_s` strictly increasing; `leg_lengths_m`,
+/// `currents_a` (and `leg_rates_m_s` if given) one per sample. A sample whose forward kinematics
+/// fails is marked invalid and the observer restarts after it.
+pub fn estimate_recording(
+    model: &Model,
+    time_s: &[f64],
+    leg_lengths_m: &[PerLeg],
+    currents_a: &[PerLeg],
+    leg_rates_m_s: Option<&[PerLeg]>,
+    settings: &RecordingSettings,
+) -> Result<RecordingEstimate> {
+    let n = time_s.len();
+    if n < 2
+        || leg_lengths_m.len() != n
+        || currents_a.len() != n
+        || leg_rates_m_s.is_some_and(|r| r.len() != n)
+    {
+        return Err(Error::InvalidInput {
+            what: "recording",
+            rule: "needs at least 2 samples and one row of each column per sample",
+        });
+    }
+    if let Some(k) = (1..n).find(|&k| !(time_s[k] > time_s[k - 1])) {
+        let _ = k;
+        return Err(Error::InvalidInput {
+            what: "time",
+            rule: "must increase strictly",
+        });
+    }
+    if !(settings.gap_factor > 1.0) {
+        return Err(Error::InvalidParameter {
+            field: "gap_factor",
+            value: settings.gap_factor,
+            rule: "must be > 1",
+        });
+    }
+    let mut dts: Vec<f64> = time_s.windows(2).map(|w| w[1] - w[0]).collect();
+    dts.sort_by(|a, b| a.total_cmp(b));
+    let median = dts[dts.len() / 2];
+    let mut observer = WrenchObserver::new(settings.observer, median)?;
+    let mut data = model.data();
+    let mut last = model.home;
+    let fk = FkSettings {
+        condition_limit: f64::INFINITY,
+        ..FkSettings::default()
+    };
+    let invalid = ObserverOutput {
+        wrench_base: Wrench::repeat(f64::NAN),
+        sigma_base: Wrench::repeat(f64::NAN),
+        contact: false,
+        valid: false,
+    };
+    let mut outputs = Vec::with_capacity(n);
+    let mut gaps = Vec::new();
+    let tare_index = settings
+        .tare_at_s
+        .map(|t| time_s.partition_point(|&x| x <= t));
+    let tare_start = settings
+        .tare_at_s
+        .map_or(f64::INFINITY, |t| t - settings.tare_window_s);
+    let (mut tare_sum, mut tare_count) = (Wrench::zeros(), 0u32);
+    for k in 0..n {
+        let dt = if k == 0 {
+            median
+        } else {
+            time_s[k] - time_s[k - 1]
+        };
+        if k > 0 && dt > settings.gap_factor * median {
+            observer.reset();
+            gaps.push(k - 1);
+        }
+        let pose = match forward_kinematics(model, &mut data, &leg_lengths_m[k], &last, &fk) {
+            Ok(sol) => sol.pose,
+            Err(_) => {
+                observer.reset();
+                outputs.push(invalid);
+                continue;
+            }
+        };
+        last = pose;
+        let rates = leg_rates_m_s.map(|r| &r[k]);
+        let mut out = observer.update(
+            model,
+            &mut data,
+            &pose,
+            &leg_lengths_m[k],
+            rates,
+            &currents_a[k],
+            dt,
+        )?;
+        let before_tare = tare_index.is_some_and(|i| k < i);
+        if before_tare && out.valid && time_s[k] >= tare_start {
+            tare_sum += *observer.last_raw();
+            tare_count += 1;
+        }
+        if tare_index.is_some_and(|i| i >= 1 && k + 1 == i) {
+            if tare_count == 0 {
+                return Err(Error::InvalidParameter {
+                    field: "tare_at",
+                    value: settings.tare_at_s.unwrap_or(f64::NAN),
+                    rule: "no valid sample in the tare window before it",
+                });
+            }
+            let offset = tare_sum / tare_count as f64;
+            observer.set_offset(offset);
+            out.wrench_base = *observer.last_raw() - offset;
+        }
+        outputs.push(out);
+    }
+    Ok(RecordingEstimate { outputs, gaps })
+}

@@ -1,0 +1,133 @@
+//! `estimate_wrench`: a wrench observer over recorded arrays, with the Python lock released.
+
+use crate::arrays::Arg;
+use crate::errors::{input, to_py};
+use crate::platform::Platform;
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use stewart_core::controller::observer::{Method, ObserverParams};
+use stewart_core::recording::{estimate_recording, RecordingSettings};
+use stewart_core::PerLeg;
+
+fn rows6(a: &Arg, n: usize) -> Vec<PerLeg> {
+    (0..n)
+        .map(|k| PerLeg::from_column_slice(a.row(k)))
+        .collect()
+}
+
+/// External wrench from recorded leg lengths and motor currents.
+///
+/// `time` (n,) s strictly increasing (jitter and gaps allowed), `leg_lengths` (n, 6) m,
+/// `currents` (n, 6) A (the drives' period averages), optional `leg_rates` (n, 6) m/s (the
+/// drives' velocities). `method` is `"momentum"` (observer of bandwidth `bandwidth` rad/s) or
+/// `"paper"` (Kalman filter with `process_noise` A^2/s). Returns a dict of `wrench` (n, 6) N and
+/// N m (base frame, about the platform origin), `sigma` (n, 6) one standard deviation, `contact`
+/// (n,) bool with hysteresis `contact_on` / `contact_off` N, `valid` (n,) bool (false until ready,
+/// after gaps, and above `condition_limit`), and `gaps` (indices after which data was missing).
+/// With `tare_at` (s), the mean estimate over the `tare_window` seconds before it is subtracted
+/// from then on (the platform at rest and unloaded there).
+#[pyfunction]
+#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn estimate_wrench<'py>(
+    py: Python<'py>,
+    platform: &Platform,
+    time: &Bound<'py, PyAny>,
+    leg_lengths: &Bound<'py, PyAny>,
+    currents: &Bound<'py, PyAny>,
+    method: &str,
+    leg_rates: Option<&Bound<'py, PyAny>>,
+    bandwidth: f64,
+    process_noise: f64,
+    current_noise_std: Option<f64>,
+    contact_on: f64,
+    contact_off: f64,
+    condition_limit: f64,
+    gap_factor: f64,
+    tare_at: Option<f64>,
+    tare_window: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    if !(tare_window.is_finite() && tare_window >= 0.0) {
+        return Err(input(format!(
+            "`tare_window` must be finite and >= 0 s, got {tare_window}"
+        )));
+    }
+    let t = Arg::new(time, "time", &[])?;
+    let l = Arg::new(leg_lengths, "leg_lengths", &[6])?;
+    let c = Arg::new(currents, "currents", &[6])?;
+    let r = leg_rates
+        .map(|x| Arg::new(x, "leg_rates", &[6]))
+        .transpose()?;
+    let n = t.flat().len();
+    if t.lead().len() != 1
+        || l.lead() != [n]
+        || c.lead() != [n]
+        || r.as_ref().is_some_and(|a| a.lead() != [n])
+    {
+        return Err(input(format!(
+            "need time (n,), leg_lengths (n, 6), currents (n, 6){}; got n = {n}, leg_lengths {:?}, currents {:?}",
+            if r.is_some() { ", leg_rates (n, 6)" } else { "" },
+            l.lead(),
+            c.lead()
+        )));
+    }
+    l.check_range(1e-3, 100.0, "must be leg lengths in (1e-3, 100] m")?;
+    c.check_range(-1e4, 1e4, "must be currents within +-1e4 A")?;
+    let model = platform.model();
+    let method = match method {
+        "momentum" => Method::Momentum {
+            bandwidth_rad_s: bandwidth,
+        },
+        "paper" => Method::Paper {
+            current_process_noise_a2_per_s: process_noise,
+        },
+        other => {
+            return Err(input(format!(
+                "unknown method {other:?}; use \"momentum\" or \"paper\""
+            )))
+        }
+    };
+    let settings = RecordingSettings {
+        observer: ObserverParams {
+            method,
+            current_noise_std_a: current_noise_std
+                .unwrap_or(model.params.sensing.current_noise_std.max(1e-6)),
+            contact_on_n: contact_on,
+            contact_off_n: contact_off,
+            condition_limit,
+            use_drive_velocities: r.is_some(),
+        },
+        gap_factor,
+        tare_at_s: tare_at,
+        tare_window_s: tare_window,
+    };
+    let lengths = rows6(&l, n);
+    let cur = rows6(&c, n);
+    let rates = r.as_ref().map(|a| rows6(a, n));
+    let times = t.flat().to_vec();
+    let est = py
+        .detach(|| estimate_recording(model, &times, &lengths, &cur, rates.as_deref(), &settings))
+        .map_err(|e| to_py(&e, ""))?;
+    let mut w: Vec<f64> = Vec::with_capacity(6 * n);
+    let mut s: Vec<f64> = Vec::with_capacity(6 * n);
+    let mut contact = Vec::with_capacity(n);
+    let mut valid = Vec::with_capacity(n);
+    for o in &est.outputs {
+        w.extend(o.wrench_base.iter());
+        s.extend(o.sigma_base.iter());
+        contact.push(o.contact);
+        valid.push(o.valid);
+    }
+    let dict = PyDict::new(py);
+    dict.set_item("wrench", PyArray1::from_vec(py, w).reshape(vec![n, 6])?)?;
+    dict.set_item("sigma", PyArray1::from_vec(py, s).reshape(vec![n, 6])?)?;
+    dict.set_item("contact", PyArray1::from_vec(py, contact))?;
+    dict.set_item("valid", PyArray1::from_vec(py, valid))?;
+    dict.set_item("gaps", est.gaps)?;
+    Ok(dict)
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(estimate_wrench, m)?)
+}

@@ -1,0 +1,215 @@
+"""Recordings from real machines (CSV) and the wrench estimated from them.
+
+Format (docs/formats.md): a header row, then one row per sample. Required columns: ``time``
+(s), ``leg_length_1`` .. ``leg_length_6`` (m, joint centre to joint centre),
+``motor_current_1`` .. ``motor_current_6`` (A). Optional: ``ref_x, ref_y, ref_z`` (m),
+``ref_phi, ref_theta, ref_psi`` (rad, ZXZ), ``leg_rate_1`` .. ``leg_rate_6`` (m/s, the drives'
+velocities). Header names may carry a unit in brackets (``time [s]``); other columns are kept
+but not used. Sampling may be non-uniform; short gaps restart the estimator.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from stewart._core import Platform, PlatformFileError, estimate_wrench
+
+LEGS = [f"leg_length_{i}" for i in range(1, 7)]
+CURRENTS = [f"motor_current_{i}" for i in range(1, 7)]
+RATES = [f"leg_rate_{i}" for i in range(1, 7)]
+REFS = ["ref_x", "ref_y", "ref_z", "ref_phi", "ref_theta", "ref_psi"]
+WRENCH = ["fx", "fy", "fz", "mx", "my", "mz"]
+
+
+class RecordingError(PlatformFileError):
+    """A recording file is malformed; the message names the line and the column."""
+
+
+@dataclass
+class Recording:
+    """A recording: arrays of one row per sample."""
+
+    time: np.ndarray
+    leg_lengths: np.ndarray
+    currents: np.ndarray
+    reference: np.ndarray | None = None
+    leg_rates: np.ndarray | None = None
+
+
+def _name(header: str) -> str:
+    return header.split("[")[0].strip().lower()
+
+
+def read_recording(path: str | os.PathLike[str]) -> Recording:
+    """Read and check a recording CSV.
+
+    Raises
+    ------
+    RecordingError
+        For a missing required column, a value that is not a number, NaN in a required column,
+        time not strictly increasing, or absurd values; the message names line and column.
+    """
+    path = Path(path)
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RecordingError(f"{path}: cannot read: {exc}") from exc
+    if len(rows) < 3:
+        raise RecordingError(f"{path}: needs a header and at least 2 samples")
+    header = [_name(h) for h in rows[0]]
+    missing = [c for c in ["time", *LEGS, *CURRENTS] if c not in header]
+    if missing:
+        raise RecordingError(f"{path}: line 1: missing column(s): {', '.join(missing)}")
+    index = {name: header.index(name) for name in header}
+
+    def column(name: str, required: bool) -> np.ndarray:
+        j = index[name]
+        out = np.empty(len(rows) - 1)
+        for n, row in enumerate(rows[1:], start=2):
+            try:
+                value = float(row[j]) if j < len(row) and row[j].strip() else math.nan
+            except ValueError:
+                raise RecordingError(
+                    f"{path}: line {n}, column {name!r}: not a number: {row[j]!r}"
+                ) from None
+            if required and not math.isfinite(value):
+                raise RecordingError(f"{path}: line {n}, column {name!r}: missing or not finite")
+            out[n - 2] = value
+        return out
+
+    time = column("time", True)
+    bad = np.nonzero(np.diff(time) <= 0)[0]
+    if bad.size:
+        n = int(bad[0]) + 3
+        raise RecordingError(f"{path}: line {n}, column 'time': must increase strictly")
+    legs = np.column_stack([column(c, True) for c in LEGS])
+    currents = np.column_stack([column(c, True) for c in CURRENTS])
+    for arr, names, lo, hi, what in (
+        (legs, LEGS, 1e-3, 100.0, "a leg length in (0.001, 100] m"),
+        (currents, CURRENTS, -1e4, 1e4, "a current within +-1e4 A"),
+    ):
+        out = np.argwhere((arr <= lo) | (arr > hi))
+        if out.size:
+            r, c = out[0]
+            raise RecordingError(
+                f"{path}: line {r + 2}, column {names[c]!r}: {arr[r, c]} is not {what}"
+            )
+    reference = None
+    if all(c in index for c in REFS):
+        reference = np.column_stack([column(c, False) for c in REFS])
+    rates = None
+    if all(c in index for c in RATES):
+        rates = np.column_stack([column(c, True) for c in RATES])
+    return Recording(time, legs, currents, reference, rates)
+
+
+def write_recording(recording: Recording, path: str | os.PathLike[str]) -> None:
+    """Write a recording in the documented format (units in the header)."""
+    cols = [recording.time[:, None], recording.leg_lengths, recording.currents]
+    header = ["time [s]", *(f"{c} [m]" for c in LEGS), *(f"{c} [A]" for c in CURRENTS)]
+    if recording.reference is not None:
+        cols.append(recording.reference)
+        header += ["ref_x [m]", "ref_y [m]", "ref_z [m]", "ref_phi [rad]", "ref_theta [rad]"]
+        header += ["ref_psi [rad]"]
+    if recording.leg_rates is not None:
+        cols.append(recording.leg_rates)
+        header += [f"{c} [m/s]" for c in RATES]
+    np.savetxt(
+        path, np.hstack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.12g"
+    )
+
+
+@dataclass
+class WrenchEstimate:
+    """The estimated wrench per sample (base frame, about the platform origin)."""
+
+    time: np.ndarray
+    wrench: np.ndarray
+    sigma: np.ndarray
+    contact: np.ndarray
+    valid: np.ndarray
+    gaps: list[int]
+
+
+def estimate(
+    platform: Platform,
+    recording: Recording,
+    method: str = "momentum",
+    use_leg_rates: bool = True,
+    **settings: float,
+) -> WrenchEstimate:
+    """Estimate the external wrench over a recording (see ``stewart._core.estimate_wrench``).
+
+    Parameters
+    ----------
+    platform : Platform
+        The platform's (calibrated) model.
+    recording : Recording
+        The recording.
+    method : str
+        ``"momentum"`` or ``"paper"``.
+    use_leg_rates : bool
+        Use the drives' velocities where the recording has them.
+    **settings : float
+        ``bandwidth``, ``process_noise``, ``current_noise_std``, ``contact_on``,
+        ``contact_off``, ``condition_limit``, ``gap_factor``, ``tare_at``.
+
+    Returns
+    -------
+    WrenchEstimate
+        Wrench, uncertainty, contact and validity per sample.
+    """
+    rates = recording.leg_rates if use_leg_rates else None
+    out = estimate_wrench(
+        platform,
+        recording.time,
+        recording.leg_lengths,
+        recording.currents,
+        method=method,
+        leg_rates=rates,
+        **settings,
+    )
+    return WrenchEstimate(
+        recording.time, out["wrench"], out["sigma"], out["contact"], out["valid"], out["gaps"]
+    )
+
+
+def write_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
+    """Write ``time, fx..mz, contact, valid, sigma_fx..sigma_mz`` with units in the header."""
+    units = ["N", "N", "N", "N m", "N m", "N m"]
+    header = ["time [s]", *(f"{c} [{u}]" for c, u in zip(WRENCH, units, strict=True))]
+    header += ["contact [1]", "valid [1]"]
+    header += [f"sigma_{c} [{u}]" for c, u in zip(WRENCH, units, strict=True)]
+    data = np.column_stack(
+        [est.time, est.wrench, est.contact.astype(float), est.valid.astype(float), est.sigma]
+    )
+    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+
+
+def plot_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
+    """Plot the estimated forces with one-sigma bands and the contact flag (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    for ax, i in zip(axes[:3], range(3), strict=True):
+        w, s = est.wrench[:, i], est.sigma[:, i]
+        ax.plot(est.time, w, lw=0.7)
+        ax.fill_between(est.time, w - s, w + s, alpha=0.3, lw=0)
+        ax.set_ylabel(f"{WRENCH[i]} [N]")
+    axes[3].step(est.time, est.contact.astype(int), where="post", label="contact")
+    axes[3].step(est.time, est.valid.astype(int), where="post", label="valid", ls="--")
+    axes[3].set(xlabel="time [s]", ylabel="flag")
+    axes[3].legend()
+    axes[0].set_title("Estimated external force (one-sigma band)")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
