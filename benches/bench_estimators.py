@@ -8,6 +8,10 @@ sine wrenches up to 150 N and 30 N m. Metrics over the contact phase: RMS error 
 force (N) and moment (N m) vectors' components, 10-90 % rise time of the step (fx), the fraction
 of false contact outside contact (10 N on, 5 N off), and the cost per sample.
 
+"Before and after calibration": the controller's nominal model, and the model calibrated by
+``identify`` from the shipped excitation scenario (``scenarios/identify.toml``, seed 3) run on the
+same mismatched machine. The table uses seed 100; the tests use other seeds.
+
 Run: python benches/bench_estimators.py [--write docs/estimation.md]
 """
 
@@ -19,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from stewart.recording import estimate
+import stewart
+from stewart.recording import estimate, identify
 from stewart.scenario import load_scenario
 from stewart.simulate import recording_from_result, run
 
@@ -83,25 +88,32 @@ def metrics(rec, applied, est, seconds: float) -> dict[str, float]:
     return out
 
 
+def calibrate() -> stewart.Platform:
+    """Identify the machine from the shipped excitation scenario (seed 3)."""
+    sc = load_scenario("identify")
+    rec = recording_from_result(run(sc))
+    return stewart.Platform.from_toml(str(identify(sc.platform(), rec)["platform_toml"]))
+
+
 def main() -> None:
     """Run every case and print (or write) the table."""
     parser = argparse.ArgumentParser()
     parser.add_argument("--write", type=Path, default=None)
     args = parser.parse_args()
+    calibrated = calibrate()
     rows = []
     for rate in RATES:
         for motion in ("static", "moving"):
             for profile in PROFILES:
                 rec, applied, platform = simulate(rate, motion, profile, seed=100)
                 for name, kw in METHODS.items():
-                    for tare in (False, True):
-                        extra = {"tare_at": 1.0} if tare else {}
+                    for model_name, model in (("nominal", platform), ("calibrated", calibrated)):
                         t0 = time.perf_counter()
-                        est = estimate(platform, rec, **kw, **extra)
+                        est = estimate(model, rec, **kw)
                         m = metrics(rec, applied, est, time.perf_counter() - t0)
-                        rows.append((rate, motion, profile, name, "tared" if tare else "raw", m))
+                        rows.append((rate, motion, profile, name, model_name, m))
     head = (
-        "| rate | motion | wrench | method | offset | rms F [N] | bias F [N] | rms M [N m] "
+        "| rate | motion | wrench | method | model | rms F [N] | bias F [N] | rms M [N m] "
         "| bias M [N m] | rise [ms] | false contact | cost [us/sample] |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|---|"
     )

@@ -27,6 +27,7 @@ __all__ = [
     "impedance_to_second_order",
     "impedance_from_second_order",
     "estimate_wrench",
+    "identify",
     "__version__",
 ]
 
@@ -170,4 +171,7 @@ def estimate_wrench(
     gap_factor: float = 5.0,
     tare_at: float | None = None,
     tare_window: float = 0.2,
+) -> dict[str, Any]: ...
+def identify(
+    platform: Platform, time: ArrayLike, leg_lengths: ArrayLike, currents: ArrayLike
 ) -> dict[str, Any]: ...

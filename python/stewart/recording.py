@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from stewart._core import Platform, PlatformFileError, estimate_wrench
+from stewart._core import identify as _identify
 
 LEGS = [f"leg_length_{i}" for i in range(1, 7)]
 CURRENTS = [f"motor_current_{i}" for i in range(1, 7)]
@@ -213,3 +214,15 @@ def plot_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
     axes[0].set_title("Estimated external force (one-sigma band)")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
+
+
+def identify(platform: Platform, recording: Recording) -> dict[str, object]:
+    """Calibrate a platform from a contact-free recording (see ``stewart._core.identify``).
+
+    Returns
+    -------
+    dict
+        The identified parameters, their standard deviations, the fit, and ``platform_toml``,
+        the text of the calibrated platform file.
+    """
+    return dict(_identify(platform, recording.time, recording.leg_lengths, recording.currents))

@@ -44,6 +44,8 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod actuator;
+#[cfg(feature = "std")]
+pub mod calibration;
 pub mod controller;
 pub mod data;
 pub mod dynamics;

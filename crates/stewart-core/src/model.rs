@@ -24,6 +24,19 @@ pub struct LegBody {
     pub inertia_axial: f64,
 }
 
+/// The drive of one leg as the model knows it (actuator section, or the calibration).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegDrive {
+    /// Coulomb friction, N.
+    pub coulomb_n: f64,
+    /// Viscous friction, N s/m.
+    pub viscous_n_s_m: f64,
+    /// Offset of the measured current, A.
+    pub current_offset_a: f64,
+    /// Axial force per ampere, N/A (`2 pi eta K_t / P` times the leg's torque-constant factor).
+    pub force_per_amp_n_a: f64,
+}
+
 /// A platform's model: parameters validated and derived constants precomputed.
 ///
 /// Immutable; per-sample work goes into a [`Data`] built from it (`model.data()`).
@@ -56,6 +69,8 @@ pub struct Model {
     pub characteristic_length_m: f64,
     /// The home pose.
     pub home: Pose,
+    /// Each leg's drive: friction, current offset, force per ampere.
+    pub leg_drives: [LegDrive; 6],
 }
 
 fn finite(field: &'static str, value: f64) -> Result<f64> {
@@ -309,7 +324,52 @@ impl Model {
                 rule: "platform joints must not all lie at the origin",
             });
         }
+        let a = &p.actuator;
+        let fpa = crate::actuator::force_per_amp(a);
+        let mut leg_drives = [LegDrive {
+            coulomb_n: a.coulomb_friction,
+            viscous_n_s_m: a.viscous_friction,
+            current_offset_a: 0.0,
+            force_per_amp_n_a: fpa,
+        }; 6];
+        if let Some(c) = &p.calibration {
+            #[allow(clippy::needless_range_loop)]
+            for i in 0..6 {
+                let leg = i + 1;
+                let check = |field: &'static str, v: f64, ok: bool| {
+                    if ok && v.is_finite() {
+                        Ok(())
+                    } else {
+                        Err(Error::InvalidLegParameter { field, leg, rule: "must be finite (friction >= 0, |offset| <= 100 A, scale in (0.5, 2))" })
+                    }
+                };
+                check(
+                    "calibration.coulomb_friction",
+                    c.coulomb_friction[i],
+                    c.coulomb_friction[i] >= 0.0,
+                )?;
+                check(
+                    "calibration.viscous_friction",
+                    c.viscous_friction[i],
+                    c.viscous_friction[i] >= 0.0,
+                )?;
+                check(
+                    "calibration.current_offset",
+                    c.current_offset[i],
+                    c.current_offset[i].abs() <= 100.0,
+                )?;
+                let s = c.torque_constant_scale[i];
+                check("calibration.torque_constant_scale", s, s > 0.5 && s < 2.0)?;
+                leg_drives[i] = LegDrive {
+                    coulomb_n: c.coulomb_friction[i],
+                    viscous_n_s_m: c.viscous_friction[i],
+                    current_offset_a: c.current_offset[i],
+                    force_per_amp_n_a: fpa * s,
+                };
+            }
+        }
         let model = Model {
+            leg_drives,
             gravity_base: Vector3::from(p.gravity),
             base_joints_base,
             platform_joints_platform,
@@ -354,5 +414,29 @@ impl Model {
     /// The actuator parameters.
     pub fn actuator(&self) -> &ActuatorParams {
         &self.params.actuator
+    }
+
+    /// Friction force along leg `i` (N) at leg rate `v` (m/s): the leg's own Coulomb and
+    /// viscous coefficients (calibration, or the actuator section), tanh zero crossing.
+    #[inline]
+    pub fn leg_friction_force(&self, i: usize, v: f64) -> f64 {
+        let d = &self.leg_drives[i];
+        let vs = self
+            .params
+            .actuator
+            .friction_smoothing_velocity
+            .unwrap_or(ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
+        d.coulomb_n * libm::tanh(v / vs) + d.viscous_n_s_m * v
+    }
+
+    /// Measured current (A) of leg `i` expected for an axial force (N) at a leg rate (m/s) and
+    /// acceleration (m/s^2): equation (28) per leg with the leg's friction, force per ampere
+    /// and current offset.
+    #[inline]
+    pub fn leg_motor_current(&self, i: usize, leg_force_n: f64, v: f64, a: f64) -> f64 {
+        let d = &self.leg_drives[i];
+        let m_r = crate::actuator::reflected_inertia_kg(&self.params.actuator);
+        d.current_offset_a
+            + (leg_force_n + m_r * a + self.leg_friction_force(i, v)) / d.force_per_amp_n_a
     }
 }

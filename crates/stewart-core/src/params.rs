@@ -11,7 +11,11 @@ use serde::Deserialize;
 /// Either `radius` with `angles_deg` (joints on a circle at height `z`), or `points` (six
 /// explicit positions); giving both or neither is refused.
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
 pub struct JointLayout {
     /// Radius of the joint circle, m.
     pub radius: Option<f64>,
@@ -25,7 +29,11 @@ pub struct JointLayout {
 
 /// The base plate (frame B: at the base joint plane, z up).
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
 pub struct BaseParams {
     /// Lower (universal) joint centres b_i, frame B.
     pub joints: JointLayout,
@@ -33,7 +41,11 @@ pub struct BaseParams {
 
 /// The moving platform (frame P: at the platform joint plane).
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
 pub struct PlatformParams {
     /// Upper (spherical) joint centres a_i, frame P.
     pub joints: JointLayout,
@@ -47,7 +59,11 @@ pub struct PlatformParams {
 
 /// The home pose: position of P's origin in B (m) and ZXZ Euler angles (rad).
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
 pub struct HomeParams {
     /// Position of the platform origin in B, m.
     pub position: [f64; 3],
@@ -57,7 +73,11 @@ pub struct HomeParams {
 
 /// One of the two moving bodies of a leg.
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
 pub struct LegBodyParams {
     /// Mass, kg.
     pub mass: f64,
@@ -71,7 +91,11 @@ pub struct LegBodyParams {
 
 /// The six identical legs (electric cylinders).
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
 pub struct LegParams {
     /// Shortest leg, joint centre to joint centre, m.
     pub min_length: f64,
@@ -85,7 +109,11 @@ pub struct LegParams {
 
 /// The servo drive of each leg: motor and ball screw (equations 21-28).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
 pub struct ActuatorParams {
     /// Screw lead P, m per motor revolution.
     pub lead: f64,
@@ -108,13 +136,20 @@ pub struct ActuatorParams {
     /// Viscous friction along the leg, N s/m.
     pub viscous_friction: f64,
     /// Leg speed over which Coulomb friction changes sign (tanh), m/s; default 1e-3.
-    #[cfg_attr(feature = "toml", serde(default))]
+    #[cfg_attr(
+        feature = "toml",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
     pub friction_smoothing_velocity: Option<f64>,
 }
 
 /// What the drives measure and how well.
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
 pub struct SensingParams {
     /// Standard deviation of the motor current noise, A.
     pub current_noise_std: f64,
@@ -124,9 +159,33 @@ pub struct SensingParams {
     pub encoder_counts_per_rev: u64,
 }
 
+/// Per-leg drive parameters identified on a machine (`stewart identify` writes them); they
+/// replace the actuator section's friction for each leg and add a current offset and a
+/// torque-constant factor per leg.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
+pub struct CalibrationParams {
+    /// Coulomb friction of each leg, N.
+    pub coulomb_friction: [f64; 6],
+    /// Viscous friction of each leg, N s/m.
+    pub viscous_friction: [f64; 6],
+    /// Offset of each measured motor current, A (subtracted from the measurement).
+    pub current_offset: [f64; 6],
+    /// Factor on the torque constant of each leg's motor.
+    pub torque_constant_scale: [f64; 6],
+}
+
 /// Every parameter of a platform: the content of one platform file.
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "toml", derive(Deserialize), serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
 pub struct ModelParams {
     /// Gravity in B, m/s^2; (0, 0, -9.81) for a base with z up.
     pub gravity: [f64; 3],
@@ -142,6 +201,9 @@ pub struct ModelParams {
     pub actuator: ActuatorParams,
     /// The sensors.
     pub sensing: SensingParams,
+    /// Identified per-leg drive parameters (optional).
+    #[cfg_attr(feature = "toml", serde(default))]
+    pub calibration: Option<CalibrationParams>,
 }
 
 impl ActuatorParams {

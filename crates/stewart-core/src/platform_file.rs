@@ -26,3 +26,11 @@ pub fn parse_params(text: &str) -> Result<ModelParams> {
 pub fn model_from_toml(text: &str) -> Result<Model> {
     Model::new(parse_params(text)?)
 }
+
+/// The text of a platform file for these parameters (the inverse of [`parse_params`]).
+pub fn params_to_toml(params: &ModelParams) -> Result<String> {
+    toml::to_string(params).map_err(|e| Error::File {
+        path: String::new(),
+        message: e.to_string(),
+    })
+}

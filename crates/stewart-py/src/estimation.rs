@@ -129,5 +129,74 @@ pub(crate) fn estimate_wrench<'py>(
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(estimate_wrench, m)?)
+    m.add_function(wrap_pyfunction!(estimate_wrench, m)?)?;
+    m.add_function(wrap_pyfunction!(identify, m)?)
+}
+
+/// Calibration from a contact-free recording: per-leg friction, current offset and
+/// torque-constant factor, and the payload's mass and CoM, by linear least squares.
+///
+/// Arrays as for `estimate_wrench`, without velocities: the motion comes from centred
+/// differences of the positions (the drives' velocities are noisier at the sample rate, and
+/// noise in the regressor biases least squares). Returns a dict: `calibration` (`coulomb_friction`,
+/// `viscous_friction`, `current_offset`, `torque_constant_scale`, six values each),
+/// `payload_mass` kg, `payload_com` (3,) m in the platform frame, `std` {name: one standard
+/// deviation}, `rms_residual` A, `r_squared`, `samples`, `condition`, and `platform_toml`: the
+/// text of the calibrated platform file. Raises `ParameterError` or `InputError` when the
+/// recording does not excite the parameters (naming the leg or the parameter).
+#[pyfunction]
+pub(crate) fn identify<'py>(
+    py: Python<'py>,
+    platform: &Platform,
+    time: &Bound<'py, PyAny>,
+    leg_lengths: &Bound<'py, PyAny>,
+    currents: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use stewart_core::calibration::{
+        calibrated_params, identify as core_identify, PARAMETER_NAMES,
+    };
+    let t = Arg::new(time, "time", &[])?;
+    let l = Arg::new(leg_lengths, "leg_lengths", &[6])?;
+    let c = Arg::new(currents, "currents", &[6])?;
+    let n = t.flat().len();
+    if t.lead().len() != 1 || l.lead() != [n] || c.lead() != [n] {
+        return Err(input(format!(
+            "need time (n,), leg_lengths (n, 6), currents (n, 6); got n = {n}, {:?}, {:?}",
+            l.lead(),
+            c.lead()
+        )));
+    }
+    l.check_range(1e-3, 100.0, "must be leg lengths in (1e-3, 100] m")?;
+    let model = platform.model();
+    let lengths = rows6(&l, n);
+    let cur = rows6(&c, n);
+    let times = t.flat().to_vec();
+    let id = py
+        .detach(|| core_identify(model, &times, &lengths, &cur, None))
+        .map_err(|e| to_py(&e, "identify"))?;
+    let params = calibrated_params(&model.params, &id);
+    let text = stewart_core::platform_file::params_to_toml(&params).map_err(|e| to_py(&e, ""))?;
+    let dict = PyDict::new(py);
+    let cal = PyDict::new(py);
+    cal.set_item("coulomb_friction", id.calibration.coulomb_friction.to_vec())?;
+    cal.set_item("viscous_friction", id.calibration.viscous_friction.to_vec())?;
+    cal.set_item("current_offset", id.calibration.current_offset.to_vec())?;
+    cal.set_item(
+        "torque_constant_scale",
+        id.calibration.torque_constant_scale.to_vec(),
+    )?;
+    dict.set_item("calibration", cal)?;
+    dict.set_item("payload_mass", id.payload_mass_kg)?;
+    dict.set_item("payload_com", id.payload_com_platform_m.to_vec())?;
+    let std = PyDict::new(py);
+    for (name, s) in PARAMETER_NAMES.iter().zip(id.std.iter()) {
+        std.set_item(*name, *s)?;
+    }
+    dict.set_item("std", std)?;
+    dict.set_item("rms_residual", id.rms_residual_a)?;
+    dict.set_item("r_squared", id.r_squared)?;
+    dict.set_item("samples", id.samples)?;
+    dict.set_item("condition", id.condition)?;
+    dict.set_item("platform_toml", text)?;
+    Ok(dict)
 }

@@ -264,6 +264,18 @@ impl Platform {
             p.sensing.encoder_counts_per_rev,
         )?;
         put(&root, "sensing", s)?;
+        if let Some(c) = &p.calibration {
+            let d = PyDict::new(py);
+            put(&d, "coulomb_friction", c.coulomb_friction.to_vec())?;
+            put(&d, "viscous_friction", c.viscous_friction.to_vec())?;
+            put(&d, "current_offset", c.current_offset.to_vec())?;
+            put(
+                &d,
+                "torque_constant_scale",
+                c.torque_constant_scale.to_vec(),
+            )?;
+            put(&root, "calibration", d)?;
+        }
         Ok(root)
     }
 

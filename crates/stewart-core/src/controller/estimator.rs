@@ -18,7 +18,6 @@
 //! measured current is still computed, for the logs and the paper's figure 5.
 use super::kalman::CurrentFilter;
 use super::AccelerationSource;
-use crate::actuator::{force_per_amp, motor_current};
 use crate::data::Data;
 use crate::dynamics::inverse_dynamics;
 use crate::error::Result;
@@ -185,19 +184,21 @@ impl PaperEstimator {
             let twist_rate = solve(&data.jacobian, &(l_ddot - jdot_twist))?;
             let f_model =
                 inverse_dynamics(model, data, &at, &twist, &twist_rate, &Wrench::zeros())?;
-            let act = model.actuator();
             let mut i_model = PerLeg::zeros();
             for k in 0..6 {
-                i_model[k] = motor_current(act, f_model[k], l_dot[k], l_ddot[k]);
+                i_model[k] = model.leg_motor_current(k, f_model[k], l_dot[k], l_ddot[k]);
             }
+            let fpa = PerLeg::from_fn(|k, _| model.leg_drives[k].force_per_amp_n_a);
             let residual = self.residual_filter.update_dt(&(current - i_model), dt_s);
-            let delta_f = residual * force_per_amp(act);
+            let delta_f = residual.component_mul(&fpa);
             out.wrench_base = -leg_forces_to_wrench(data, &delta_f);
             out.currents_model_a = i_model;
             out.leg_rates_m_s = l_dot;
             out.leg_accelerations_m_s2 = l_ddot;
-            out.leg_force_variance_n2 =
-                *self.residual_filter.variance() * (force_per_amp(act) * force_per_amp(act));
+            out.leg_force_variance_n2 = self
+                .residual_filter
+                .variance()
+                .component_mul(&fpa.component_mul(&fpa));
         }
         self.lengths[1] = self.lengths[0];
         self.lengths[0] = *leg_lengths_m;

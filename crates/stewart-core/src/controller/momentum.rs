@@ -13,7 +13,7 @@
 //! `p_dot`, exactly when the velocities are instantaneous (the drives'); from positions they are
 //! the interval means, good to second order.
 
-use crate::actuator::{force_per_amp, friction_force, reflected_inertia_kg};
+use crate::actuator::reflected_inertia_kg;
 use crate::data::Data;
 use crate::dynamics::joint_space_terms;
 use crate::error::Result;
@@ -80,11 +80,14 @@ impl MomentumObserver {
         let terms = joint_space_terms(model, data, pose, leg_rates_m_s)?;
         let mass = terms.mass_kg + Matrix6::from_diagonal_element(reflected_inertia_kg(act));
         let momentum = mass * leg_rates_m_s;
-        let fpa = force_per_amp(act);
         // Known part without the drive and the M_dot term: friction, velocity terms, gravity.
-        let known = PerLeg::from_fn(|i, _| -friction_force(act, leg_rates_m_s[i]))
+        let known = PerLeg::from_fn(|i, _| -model.leg_friction_force(i, leg_rates_m_s[i]))
             - terms.velocity_n
             - terms.gravity_n;
+        let drive = PerLeg::from_fn(|i, _| {
+            let d = &model.leg_drives[i];
+            (currents_a[i] - d.current_offset_a) * d.force_per_amp_n_a
+        });
         let mut out = MomentumEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),
@@ -92,7 +95,7 @@ impl MomentumObserver {
         if self.samples >= 1 {
             let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
             let m_dot_v = (mass - self.mass) / dt_s * v_mid;
-            let known_mid = (known + self.known_n) * 0.5 + m_dot_v + currents_a * fpa;
+            let known_mid = (known + self.known_n) * 0.5 + m_dot_v + drive;
             let raw = (momentum - self.momentum) / dt_s - known_mid;
             let a = libm::exp(-self.bandwidth_rad_s * dt_s);
             self.residual_n = if self.samples == 1 {
@@ -101,8 +104,10 @@ impl MomentumObserver {
                 self.residual_n * a + raw * (1.0 - a)
             };
             out.leg_forces_n = self.residual_n;
-            let s = fpa * current_noise_std_a;
-            out.variance_n2 = PerLeg::repeat(s * s * (1.0 - a) / (1.0 + a));
+            out.variance_n2 = PerLeg::from_fn(|i, _| {
+                let s = model.leg_drives[i].force_per_amp_n_a * current_noise_std_a;
+                s * s * (1.0 - a) / (1.0 + a)
+            });
         }
         self.momentum = momentum;
         self.mass = mass;

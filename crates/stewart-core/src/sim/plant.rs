@@ -11,8 +11,7 @@
 
 use super::drive::{DriveParams, DriveState};
 use crate::actuator::{
-    force_per_amp, friction_force, leg_length_to_motor_angle, motor_angle_to_leg_length,
-    motor_rad_per_leg_m, reflected_inertia_kg,
+    leg_length_to_motor_angle, motor_angle_to_leg_length, motor_rad_per_leg_m, reflected_inertia_kg,
 };
 use crate::data::Data;
 use crate::dynamics::{forward_dynamics, inverse_dynamics};
@@ -88,7 +87,9 @@ impl Plant {
         let l_ddot = crate::kinematics::leg_accelerations(&data, &twist_rate);
         let act = *model.actuator();
         let drives = core::array::from_fn(|i| {
-            let i_a = crate::actuator::motor_current(&act, f[i], data.leg_rates_m_s[i], l_ddot[i]);
+            // The true current: the model's current without any sensor offset.
+            let i_a = model.leg_motor_current(i, f[i], data.leg_rates_m_s[i], l_ddot[i])
+                - model.leg_drives[i].current_offset_a;
             DriveState::holding(&act, i_a, data.leg_lengths_m[i])
         });
         let mut plant = Self {
@@ -180,12 +181,13 @@ impl Plant {
 
     /// Twist rate of the mechanism at a state with the drive currents held.
     fn rate(&mut self, pose: &Pose, twist: &Twist, wrench_ext: &Wrench) -> Result<TwistRate> {
-        let act = *self.model.actuator();
         update_velocity(&self.model, &mut self.data, pose, twist);
-        let fpa = force_per_amp(&act);
         let rates = self.data.leg_rates_m_s;
-        let forces =
-            PerLeg::from_fn(|i, _| self.drives[i].current_a * fpa - friction_force(&act, rates[i]));
+        let model = &self.model;
+        let forces = PerLeg::from_fn(|i, _| {
+            self.drives[i].current_a * model.leg_drives[i].force_per_amp_n_a
+                - model.leg_friction_force(i, rates[i])
+        });
         forward_dynamics(
             &self.model,
             &mut self.data,

@@ -475,6 +475,14 @@ impl Scenario {
         p.actuator.coulomb_friction *= m.friction_scale;
         p.actuator.viscous_friction *= m.friction_scale;
         p.actuator.torque_constant *= m.torque_constant_scale;
+        if let Some(c) = &mut p.calibration {
+            for i in 0..6 {
+                c.coulomb_friction[i] *= m.friction_scale;
+                c.viscous_friction[i] *= m.friction_scale;
+                // The machine's sensors: only the scenario's offsets, not the model's estimate.
+                c.current_offset[i] = 0.0;
+            }
+        }
         p
     }
 
