@@ -16,6 +16,40 @@ fn rows6(a: &Arg, n: usize) -> Vec<PerLeg> {
         .collect()
 }
 
+/// A recording given as arrays, checked: `(times, leg lengths, currents, leg rates)`.
+type Samples = (Vec<f64>, Vec<PerLeg>, Vec<PerLeg>, Option<Vec<PerLeg>>);
+
+fn samples(
+    time: &Bound<'_, PyAny>,
+    leg_lengths: &Bound<'_, PyAny>,
+    currents: &Bound<'_, PyAny>,
+    leg_rates: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Samples> {
+    let t = Arg::new(time, "time", &[])?;
+    let l = Arg::new(leg_lengths, "leg_lengths", &[6])?;
+    let c = Arg::new(currents, "currents", &[6])?;
+    let r = leg_rates
+        .map(|x| Arg::new(x, "leg_rates", &[6]))
+        .transpose()?;
+    let n = t.flat().len();
+    if t.lead().len() != 1
+        || l.lead() != [n]
+        || c.lead() != [n]
+        || r.as_ref().is_some_and(|a| a.lead() != [n])
+    {
+        return Err(input(format!(
+            "need time (n,), leg_lengths (n, 6), currents (n, 6){}; got n = {n}, leg_lengths {:?}, currents {:?}",
+            if r.is_some() { ", leg_rates (n, 6)" } else { "" },
+            l.lead(),
+            c.lead()
+        )));
+    }
+    l.check_range(1e-3, 100.0, "must be leg lengths in (1e-3, 100] m")?;
+    c.check_range(-1e4, 1e4, "must be currents within +-1e4 A")?;
+    let rates = r.as_ref().map(|a| rows6(a, n));
+    Ok((t.flat().to_vec(), rows6(&l, n), rows6(&c, n), rates))
+}
+
 /// External wrench from recorded leg lengths and motor currents.
 ///
 /// `time` (n,) s strictly increasing (jitter and gaps allowed), `leg_lengths` (n, 6) m,
@@ -53,27 +87,8 @@ pub(crate) fn estimate_wrench<'py>(
             "`tare_window` must be finite and >= 0 s, got {tare_window}"
         )));
     }
-    let t = Arg::new(time, "time", &[])?;
-    let l = Arg::new(leg_lengths, "leg_lengths", &[6])?;
-    let c = Arg::new(currents, "currents", &[6])?;
-    let r = leg_rates
-        .map(|x| Arg::new(x, "leg_rates", &[6]))
-        .transpose()?;
-    let n = t.flat().len();
-    if t.lead().len() != 1
-        || l.lead() != [n]
-        || c.lead() != [n]
-        || r.as_ref().is_some_and(|a| a.lead() != [n])
-    {
-        return Err(input(format!(
-            "need time (n,), leg_lengths (n, 6), currents (n, 6){}; got n = {n}, leg_lengths {:?}, currents {:?}",
-            if r.is_some() { ", leg_rates (n, 6)" } else { "" },
-            l.lead(),
-            c.lead()
-        )));
-    }
-    l.check_range(1e-3, 100.0, "must be leg lengths in (1e-3, 100] m")?;
-    c.check_range(-1e4, 1e4, "must be currents within +-1e4 A")?;
+    let (times, lengths, cur, rates) = samples(time, leg_lengths, currents, leg_rates)?;
+    let n = times.len();
     let model = platform.model();
     let method = match method {
         "momentum" => Method::Momentum {
@@ -96,16 +111,12 @@ pub(crate) fn estimate_wrench<'py>(
             contact_on_n: contact_on,
             contact_off_n: contact_off,
             condition_limit,
-            use_drive_velocities: r.is_some(),
+            use_drive_velocities: rates.is_some(),
         },
         gap_factor,
         tare_at_s: tare_at,
         tare_window_s: tare_window,
     };
-    let lengths = rows6(&l, n);
-    let cur = rows6(&c, n);
-    let rates = r.as_ref().map(|a| rows6(a, n));
-    let times = t.flat().to_vec();
     let est = py
         .detach(|| estimate_recording(model, &times, &lengths, &cur, rates.as_deref(), &settings))
         .map_err(|e| to_py(&e, ""))?;
@@ -155,22 +166,8 @@ pub(crate) fn identify<'py>(
     use stewart_core::calibration::{
         calibrated_params, identify as core_identify, PARAMETER_NAMES,
     };
-    let t = Arg::new(time, "time", &[])?;
-    let l = Arg::new(leg_lengths, "leg_lengths", &[6])?;
-    let c = Arg::new(currents, "currents", &[6])?;
-    let n = t.flat().len();
-    if t.lead().len() != 1 || l.lead() != [n] || c.lead() != [n] {
-        return Err(input(format!(
-            "need time (n,), leg_lengths (n, 6), currents (n, 6); got n = {n}, {:?}, {:?}",
-            l.lead(),
-            c.lead()
-        )));
-    }
-    l.check_range(1e-3, 100.0, "must be leg lengths in (1e-3, 100] m")?;
+    let (times, lengths, cur, _) = samples(time, leg_lengths, currents, None)?;
     let model = platform.model();
-    let lengths = rows6(&l, n);
-    let cur = rows6(&c, n);
-    let times = t.flat().to_vec();
     let id = py
         .detach(|| core_identify(model, &times, &lengths, &cur, None))
         .map_err(|e| to_py(&e, "identify"))?;
