@@ -4,7 +4,8 @@ The machine differs from the controller's model as issue 4 prescribes: payload +
 x1.5, current offsets 0.05 A, torque constant -3 %. The platform runs in position mode (no
 compliance) so that every estimator sees the same recording; each estimator then runs offline.
 Cases: 50 Hz, 1 kHz and 4 kHz; static and moving (the paper's z trajectory); step, ramp and
-sine wrenches up to 150 N and 30 N m. Metrics over the contact phase: RMS error and bias of the
+sine wrenches up to 150 N and 30 N m; momentum at K = 100 rad/s, Kalman at q = 3e3 N^2/s.
+Metrics over the contact phase: RMS error and bias of the
 force (N) and moment (N m) vectors' components, 10-90 % rise time of the step (fx), the fraction
 of false contact outside contact (10 N on, 5 N off), and the cost per sample.
 
@@ -46,6 +47,7 @@ RATES = {"50 Hz": (0.02, 1e-4), "1 kHz": (0.001, 1e-4), "4 kHz": (0.00025, 2.5e-
 METHODS = {
     "paper": {"method": "paper"},
     "momentum": {"method": "momentum", "bandwidth": 100.0},
+    "kalman": {"method": "kalman", "force_noise": 3e3},
 }
 
 

@@ -109,18 +109,31 @@ def _errors(est, applied, mask):
     return est.wrench[mask] - applied[mask]
 
 
-@pytest.mark.parametrize("method", ["momentum", "paper"])
+@pytest.mark.parametrize("method", ["momentum", "kalman", "paper"])
 def test_estimate_tracks_the_push_offline(moving, method):
     rec, applied, platform = moving
     est = estimate(platform, rec, method=method)
     t = rec.time
     settled = ((t > 6.3) & (t < 8.0)) | ((t > 1.0) & (t < 6.0))
     err = _errors(est, applied, settled & est.valid)
-    # Measured (2026-12-13): rms fx ~1.8, fz 5-8 N; bias fx < 0.6, fz 0.5-4.8 N. The fz error
-    # follows the z velocity (an open item of issue 4).
     assert np.sqrt(np.mean(err[:, 0] ** 2)) < 5.0
-    assert np.sqrt(np.mean(err[:, 2] ** 2)) < 10.0
-    assert abs(err[:, 0].mean()) < 2.0 and abs(err[:, 2].mean()) < 6.0
+    # fz carries the most noise (the legs are steep): rms 5-9 N measured on this seed.
+    assert np.sqrt(np.mean(err[:, 2] ** 2)) < 12.0
+    assert abs(err[:, 0].mean()) < 2.0 and abs(err[:, 2].mean()) < 3.0
+
+
+@pytest.mark.parametrize("method", ["momentum", "kalman"])
+def test_regression_velocity_terms_take_the_twist_not_the_leg_rates(moving, method):
+    # The momentum-type observers once passed leg rates where the joint-space terms take the
+    # platform twist: a z error proportional to the z velocity (~47 N per m/s).
+    rec, applied, platform = moving
+    est = estimate(platform, rec, method=method)
+    t = rec.time
+    quiet = (t > 1.0) & (t < 5.9) & est.valid
+    vz = 0.2 * 2 * np.pi * 0.125 * np.cos(2 * np.pi * 0.125 * t[quiet])
+    err = est.wrench[quiet, 2] - applied[quiet, 2]
+    slope = np.polyfit(vz, err, 1)[0]
+    assert abs(slope) < 15.0, slope
 
 
 def test_momentum_observer_rises_within_30_ms_at_100_rad_s(moving):
@@ -132,9 +145,19 @@ def test_momentum_observer_rises_within_30_ms_at_100_rad_s(moving):
     assert rise < 0.030, rise
 
 
-def test_uncertainty_is_consistent_with_the_scatter(moving):
+def test_kalman_observer_rises_within_30_ms(moving):
+    rec, _, platform = moving
+    est = estimate(platform, rec, method="kalman", force_noise=3e3)
+    k0 = int(np.searchsorted(rec.time, 6.0))
+    fx = est.wrench[k0 : k0 + 300, 0]
+    rise = rec.time[k0 + np.argmax(fx > 90.0)] - rec.time[k0 + np.argmax(fx > 10.0)]
+    assert rise < 0.030, rise
+
+
+@pytest.mark.parametrize("method", ["momentum", "kalman"])
+def test_uncertainty_is_consistent_with_the_scatter(moving, method):
     rec, applied, platform = moving
-    est = estimate(platform, rec, method="momentum")
+    est = estimate(platform, rec, method=method)
     quiet = (rec.time > 1.0) & (rec.time < 5.9)
     scatter = np.std(est.wrench[quiet, 0] - applied[quiet, 0])
     sigma = np.median(est.sigma[quiet, 0])

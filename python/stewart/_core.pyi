@@ -164,6 +164,7 @@ def estimate_wrench(
     leg_rates: ArrayLike | None = None,
     bandwidth: float = 50.0,
     process_noise: float = 1e-3,
+    force_noise: float = 3e3,
     current_noise_std: float | None = None,
     contact_on: float = 10.0,
     contact_off: float = 5.0,

@@ -127,9 +127,7 @@ pub fn identify(
         last = forward_kinematics(model, &mut data, l, &last, &fk)?.pose;
         poses.push(last);
     }
-    let mut ata = DMatrix::<f64>::zeros(PARAMETERS, PARAMETERS);
-    let mut aty = DVector::<f64>::zeros(PARAMETERS);
-    let (mut yy, mut ysum, mut rows) = (0.0, 0.0, 0usize);
+    let mut regressors: Vec<(usize, [f64; PARAMETERS], f64)> = Vec::with_capacity(6 * n);
     let (mut vmin, mut vmax) = (
         PerLeg::repeat(f64::INFINITY),
         PerLeg::repeat(f64::NEG_INFINITY),
@@ -202,19 +200,7 @@ pub fn identify(
             for j in 0..4 {
                 row[24 + j] = pay[j][i];
             }
-            let y = fpa * current[i];
-            for a in 0..PARAMETERS {
-                if row[a] == 0.0 {
-                    continue;
-                }
-                aty[a] += row[a] * y;
-                for b in 0..PARAMETERS {
-                    ata[(a, b)] += row[a] * row[b];
-                }
-            }
-            yy += y * y;
-            ysum += y;
-            rows += 1;
+            regressors.push((i, row, fpa * current[i]));
             vmin[i] = vmin[i].min(l_dot[i]);
             vmax[i] = vmax[i].max(l_dot[i]);
         }
@@ -228,37 +214,28 @@ pub fn identify(
             });
         }
     }
-    let d = DVector::from_fn(PARAMETERS, |k, _| 1.0 / ata[(k, k)].max(1e-300).sqrt());
-    let b = DMatrix::from_fn(PARAMETERS, PARAMETERS, |r, c| ata[(r, c)] * d[r] * d[c]);
-    let eig = b.clone().symmetric_eigen();
-    let (mut imin, mut emin, mut emax) = (0, f64::INFINITY, 0.0f64);
-    for (k, &e) in eig.eigenvalues.iter().enumerate() {
-        if e < emin {
-            emin = e;
-            imin = k;
+    // The payload's force is scaled by each leg's g_i too (a bilinear term): solve the linear
+    // problem with the payload columns scaled by the last estimate of g, a few times.
+    let mut gains = [1.0; 6];
+    let mut solved = None;
+    for _ in 0..4 {
+        let s = solve_normal(&regressors, &gains)?;
+        for (i, g) in gains.iter_mut().enumerate() {
+            *g = s.theta[4 * i];
         }
-        emax = emax.max(e);
+        solved = Some(s);
     }
-    let condition = emax / emin.max(1e-300);
-    if !(condition < 1e10) {
-        let v = eig.eigenvectors.column(imin);
-        let worst = (0..PARAMETERS)
-            .max_by(|&a, &c| v[a].abs().total_cmp(&v[c].abs()))
-            .unwrap_or(0);
-        return Err(Error::InvalidParameter {
-            field: PARAMETER_NAMES[worst],
-            value: condition,
-            rule: "is not excited by the recording (normal matrix condition, the value, above 1e10); move the platform more: all axes, both ways, several poses",
-        });
-    }
-    let b_inv = b.try_inverse().ok_or(Error::Singular {
+    let Normal {
+        theta,
+        cov_scaled,
+        ss,
+        ss_tot,
+        rows,
         condition,
-        limit: 1e10,
+    } = solved.ok_or(Error::InvalidInput {
+        what: "recording",
+        rule: "no samples",
     })?;
-    let cov_scaled = DMatrix::from_fn(PARAMETERS, PARAMETERS, |r, c| b_inv[(r, c)] * d[r] * d[c]);
-    let theta = &cov_scaled * &aty;
-    let ss = (yy - 2.0 * theta.dot(&aty) + (theta.transpose() * &ata * &theta)[(0, 0)]).max(0.0);
-    let ss_tot = yy - ysum * ysum / rows as f64;
     let sigma2 = ss / (rows - PARAMETERS) as f64;
     let std_theta: Vec<f64> = (0..PARAMETERS)
         .map(|k| (sigma2 * cov_scaled[(k, k)]).max(0.0).sqrt())
@@ -295,6 +272,83 @@ pub fn identify(
         rms_residual_a: (ss / rows as f64).sqrt() / fpa,
         r_squared: if ss_tot > 0.0 { 1.0 - ss / ss_tot } else { 0.0 },
         samples: rows / 6,
+        condition,
+    })
+}
+
+/// A solved normal-equation system.
+struct Normal {
+    theta: DVector<f64>,
+    cov_scaled: DMatrix<f64>,
+    ss: f64,
+    ss_tot: f64,
+    rows: usize,
+    condition: f64,
+}
+
+/// Least squares over the stacked rows, the payload columns of leg i scaled by `gains[i]`.
+fn solve_normal(
+    regressors: &[(usize, [f64; PARAMETERS], f64)],
+    gains: &[f64; 6],
+) -> Result<Normal> {
+    let mut ata = DMatrix::<f64>::zeros(PARAMETERS, PARAMETERS);
+    let mut aty = DVector::<f64>::zeros(PARAMETERS);
+    let (mut yy, mut ysum) = (0.0, 0.0);
+    for (i, row, y) in regressors {
+        let mut row = *row;
+        for v in row.iter_mut().skip(24) {
+            *v *= gains[*i];
+        }
+        for a in 0..PARAMETERS {
+            if row[a] == 0.0 {
+                continue;
+            }
+            aty[a] += row[a] * y;
+            for b in 0..PARAMETERS {
+                ata[(a, b)] += row[a] * row[b];
+            }
+        }
+        yy += y * y;
+        ysum += y;
+    }
+    let rows = regressors.len();
+    let d = DVector::from_fn(PARAMETERS, |k, _| 1.0 / ata[(k, k)].max(1e-300).sqrt());
+    let b = DMatrix::from_fn(PARAMETERS, PARAMETERS, |r, c| ata[(r, c)] * d[r] * d[c]);
+    let eig = b.clone().symmetric_eigen();
+    let (mut imin, mut emin, mut emax) = (0, f64::INFINITY, 0.0f64);
+    for (k, &e) in eig.eigenvalues.iter().enumerate() {
+        if e < emin {
+            emin = e;
+            imin = k;
+        }
+        emax = emax.max(e);
+    }
+    let condition = emax / emin.max(1e-300);
+    if !(condition < 1e10) {
+        let v = eig.eigenvectors.column(imin);
+        let worst = (0..PARAMETERS)
+            .max_by(|&a, &c| v[a].abs().total_cmp(&v[c].abs()))
+            .unwrap_or(0);
+        return Err(Error::InvalidParameter {
+            field: PARAMETER_NAMES[worst],
+            value: condition,
+            rule: "is not excited by the recording (normal matrix condition, the value, above 1e10); move the platform more: all axes, both ways, several poses",
+        });
+    }
+    let b_inv = b.try_inverse().ok_or(Error::Singular {
+        condition,
+        limit: 1e10,
+    })?;
+    let cov_scaled = DMatrix::from_fn(PARAMETERS, PARAMETERS, |r, c| b_inv[(r, c)] * d[r] * d[c]);
+    let theta = &cov_scaled * &aty;
+    let ss = (yy - 2.0 * theta.dot(&aty) + (theta.transpose() * &ata * &theta)[(0, 0)]).max(0.0);
+    let ss_tot = yy - ysum * ysum / rows as f64;
+    Ok(Normal {
+        theta,
+        cov_scaled,
+        ss,
+        ss_tot,
+        rows,
         condition,
     })
 }

@@ -54,15 +54,16 @@ fn samples(
 ///
 /// `time` (n,) s strictly increasing (jitter and gaps allowed), `leg_lengths` (n, 6) m,
 /// `currents` (n, 6) A (the drives' period averages), optional `leg_rates` (n, 6) m/s (the
-/// drives' velocities). `method` is `"momentum"` (observer of bandwidth `bandwidth` rad/s) or
-/// `"paper"` (Kalman filter with `process_noise` A^2/s). Returns a dict of `wrench` (n, 6) N and
+/// drives' velocities). `method` is `"momentum"` (observer of bandwidth `bandwidth` rad/s),
+/// `"kalman"` (external force as a random walk of density `force_noise` N^2/s in the state) or
+/// `"paper"` (Kalman filter on the current residual with `process_noise` A^2/s). Returns a dict of `wrench` (n, 6) N and
 /// N m (base frame, about the platform origin), `sigma` (n, 6) one standard deviation, `contact`
 /// (n,) bool with hysteresis `contact_on` / `contact_off` N, `valid` (n,) bool (false until ready,
 /// after gaps, and above `condition_limit`), and `gaps` (indices after which data was missing).
 /// With `tare_at` (s), the mean estimate over the `tare_window` seconds before it is subtracted
 /// from then on (the platform at rest and unloaded there).
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, force_noise = 3e3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate_wrench<'py>(
     py: Python<'py>,
@@ -74,6 +75,7 @@ pub(crate) fn estimate_wrench<'py>(
     leg_rates: Option<&Bound<'py, PyAny>>,
     bandwidth: f64,
     process_noise: f64,
+    force_noise: f64,
     current_noise_std: Option<f64>,
     contact_on: f64,
     contact_off: f64,
@@ -94,12 +96,15 @@ pub(crate) fn estimate_wrench<'py>(
         "momentum" => Method::Momentum {
             bandwidth_rad_s: bandwidth,
         },
+        "kalman" => Method::Kalman {
+            force_noise_n2_per_s: force_noise,
+        },
         "paper" => Method::Paper {
             current_process_noise_a2_per_s: process_noise,
         },
         other => {
             return Err(input(format!(
-                "unknown method {other:?}; use \"momentum\" or \"paper\""
+                "unknown method {other:?}; use \"momentum\", \"kalman\" or \"paper\""
             )))
         }
     };

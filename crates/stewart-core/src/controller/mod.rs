@@ -10,6 +10,7 @@ pub mod estimator;
 pub mod kalman;
 pub mod momentum;
 pub mod observer;
+pub mod wrench_kalman;
 
 use crate::data::Data;
 use crate::error::{Error, Result};

@@ -77,7 +77,10 @@ impl MomentumObserver {
         dt_s: f64,
     ) -> Result<MomentumEstimate> {
         let act = model.actuator();
-        let terms = joint_space_terms(model, data, pose, leg_rates_m_s)?;
+        // The joint-space terms take the platform twist: from the leg rates through J^-1.
+        crate::kinematics::update_position(model, data, pose);
+        let twist = crate::kinematics::twist_from_leg_rates(data, leg_rates_m_s)?;
+        let terms = joint_space_terms(model, data, pose, &twist)?;
         let mass = terms.mass_kg + Matrix6::from_diagonal_element(reflected_inertia_kg(act));
         let momentum = mass * leg_rates_m_s;
         // Known part without the drive and the M_dot term: friction, velocity terms, gravity.

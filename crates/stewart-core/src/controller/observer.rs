@@ -4,6 +4,7 @@
 
 use super::estimator::PaperEstimator;
 use super::momentum::MomentumObserver;
+use super::wrench_kalman::WrenchKalman;
 use super::AccelerationSource;
 use crate::data::Data;
 use crate::error::{Error, Result};
@@ -23,6 +24,11 @@ pub enum Method {
     Momentum {
         /// Observer bandwidth K, rad/s.
         bandwidth_rad_s: f64,
+    },
+    /// Kalman filter with the external force per leg as a random walk in its state.
+    Kalman {
+        /// Random-walk density of the external force, N^2/s.
+        force_noise_n2_per_s: f64,
     },
 }
 
@@ -64,6 +70,13 @@ impl ObserverParams {
             Method::Momentum { bandwidth_rad_s: k } => {
                 if !(k.is_finite() && k > 0.0 && k <= 1e5) {
                     return bad("estimator.bandwidth", k, "must be in (0, 1e5] rad/s");
+                }
+            }
+            Method::Kalman {
+                force_noise_n2_per_s: q,
+            } => {
+                if !(q.is_finite() && q > 0.0) {
+                    return bad("estimator.force_noise", q, "must be finite and > 0");
                 }
             }
         }
@@ -114,6 +127,7 @@ pub struct ObserverOutput {
 enum State {
     Paper(PaperEstimator),
     Momentum(MomentumObserver),
+    Kalman(WrenchKalman),
 }
 
 /// A wrench estimator with tare, contact hysteresis, uncertainty and validity.
@@ -124,7 +138,10 @@ pub struct WrenchObserver {
     offset: Wrench,
     last_raw: Wrench,
     contact: bool,
-    positions: [PerLeg; 1],
+    positions: [PerLeg; 2],
+    prev_pose: Pose,
+    prev_currents: PerLeg,
+    prev_dt_s: f64,
     samples: u32,
 }
 
@@ -143,6 +160,9 @@ impl WrenchObserver {
                 current_process_noise_a2_per_s: q,
             } => State::Paper(PaperEstimator::new(q, r, nominal_period_s, source)),
             Method::Momentum { bandwidth_rad_s: k } => State::Momentum(MomentumObserver::new(k)),
+            Method::Kalman {
+                force_noise_n2_per_s: q,
+            } => State::Kalman(WrenchKalman::new(q)),
         };
         Ok(Self {
             params,
@@ -150,7 +170,10 @@ impl WrenchObserver {
             offset: Wrench::zeros(),
             last_raw: Wrench::zeros(),
             contact: false,
-            positions: [PerLeg::zeros()],
+            positions: [PerLeg::zeros(); 2],
+            prev_pose: Pose::new(nalgebra::Vector3::zeros(), nalgebra::Rotation3::identity()),
+            prev_currents: PerLeg::zeros(),
+            prev_dt_s: nominal_period_s,
             samples: 0,
         })
     }
@@ -160,6 +183,7 @@ impl WrenchObserver {
         match &mut self.state {
             State::Paper(p) => p.reset(),
             State::Momentum(m) => m.reset(),
+            State::Kalman(k) => k.reset(),
         }
         self.samples = 0;
         self.contact = false;
@@ -198,13 +222,29 @@ impl WrenchObserver {
         currents_a: &PerLeg,
         dt_s: f64,
     ) -> Result<ObserverOutput> {
-        let rates = match (leg_rates_m_s, self.params.use_drive_velocities) {
-            (Some(r), true) => *r,
-            _ if self.samples >= 1 => (leg_lengths_m - self.positions[0]) / dt_s,
-            _ => PerLeg::zeros(),
+        let drive_rates = match (leg_rates_m_s, self.params.use_drive_velocities) {
+            (Some(r), true) => Some(*r),
+            _ => None,
         };
+        // The instant the momentum-type observers evaluate, with its velocity and the current
+        // averaged over the interval that ends there. With the drives' velocities: now, over the
+        // last interval. From positions: the previous sample, with the central difference
+        // around it and the previous report (the interval before it), so that the momentum's
+        // change and the averaged current cover the same interval.
+        let instant = match drive_rates {
+            Some(r) => Some((*pose, r, *currents_a, dt_s)),
+            None if self.samples >= 2 => Some((
+                self.prev_pose,
+                (leg_lengths_m - self.positions[1]) / (dt_s + self.prev_dt_s),
+                self.prev_currents,
+                self.prev_dt_s,
+            )),
+            None => None,
+        };
+        let noise = self.params.current_noise_std_a;
         let (leg_forces, variance, ready) = match &mut self.state {
             State::Paper(p) => {
+                let rates = drive_rates.unwrap_or_else(PerLeg::zeros);
                 let e = p.update_dt(model, data, pose, leg_lengths_m, &rates, currents_a, dt_s)?;
                 // Back to leg space, where the uncertainty is kept per leg.
                 let legs =
@@ -215,27 +255,25 @@ impl WrenchObserver {
                     e.leg_force_variance_n2[0].is_finite(),
                 )
             }
-            State::Momentum(m) => {
-                // Velocities from positions need one sample before the observer starts.
-                let e = if self.samples >= 1 || self.params.use_drive_velocities {
-                    m.update(
-                        model,
-                        data,
-                        pose,
-                        &rates,
-                        currents_a,
-                        self.params.current_noise_std_a,
-                        dt_s,
-                    )?
-                } else {
-                    super::momentum::MomentumEstimate {
-                        leg_forces_n: PerLeg::zeros(),
-                        variance_n2: PerLeg::repeat(f64::INFINITY),
-                    }
-                };
-                (e.leg_forces_n, e.variance_n2, e.variance_n2[0].is_finite())
-            }
+            State::Momentum(m) => match instant {
+                Some((at, v, i, dt)) => {
+                    let e = m.update(model, data, &at, &v, &i, noise, dt)?;
+                    (e.leg_forces_n, e.variance_n2, e.variance_n2[0].is_finite())
+                }
+                None => (PerLeg::zeros(), PerLeg::repeat(f64::INFINITY), false),
+            },
+            State::Kalman(kf) => match instant {
+                Some((at, v, i, dt)) => {
+                    let e = kf.update(model, data, &at, &v, &i, noise, dt)?;
+                    (e.leg_forces_n, e.variance_n2, e.variance_n2[0].is_finite())
+                }
+                None => (PerLeg::zeros(), PerLeg::repeat(f64::INFINITY), false),
+            },
         };
+        self.positions[1] = self.positions[0];
+        self.prev_pose = *pose;
+        self.prev_currents = *currents_a;
+        self.prev_dt_s = dt_s;
         self.positions[0] = *leg_lengths_m;
         self.samples = self.samples.saturating_add(1);
         update_position(model, data, pose);

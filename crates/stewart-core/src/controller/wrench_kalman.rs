@@ -1,0 +1,130 @@
+//! A Kalman filter whose state holds the external load: per leg, the leg-space momentum and the
+//! external force as a random walk, fed by the model and the drives' currents. Needs no
+//! accelerations; its covariance is the estimate's uncertainty.
+//!
+//! Per leg i (the leg-space momentum equations decouple given the known part, see
+//! [`super::momentum`]): state `x = [p_i, f_i]`, `p_k = p_{k-1} + dt (u_i + f_i)` with the known
+//! part `u_i` at the interval's middle (drive force from the measured current, friction,
+//! velocity and gravity terms, `M_dot l_dot`), `f_k = f_{k-1} + w`, `E[w^2] = q dt`; the current
+//! noise enters `p` as process noise `(dt F_i sigma_i)^2`; the measurement is the momentum
+//! `p = (M_l + M_r) l_dot` from the measured velocities, with a small variance (encoder
+//! quantization).
+
+use crate::actuator::reflected_inertia_kg;
+use crate::data::Data;
+use crate::dynamics::joint_space_terms;
+use crate::error::Result;
+use crate::model::Model;
+use crate::pose::{PerLeg, Pose};
+use nalgebra::{Matrix2, Matrix6, Vector2};
+
+/// The filter's state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WrenchKalman {
+    force_noise_n2_per_s: f64,
+    x: [Vector2<f64>; 6],
+    p: [Matrix2<f64>; 6],
+    mass: Matrix6<f64>,
+    known_n: PerLeg,
+    velocity: PerLeg,
+    samples: u32,
+}
+
+/// One step's result: external force per leg and its variance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KalmanEstimate {
+    /// External force per leg (`J^-T W_ext`), N; zero until two samples were seen.
+    pub leg_forces_n: PerLeg,
+    /// Its variance per leg (the filter's covariance), N^2 (infinite until ready).
+    pub variance_n2: PerLeg,
+}
+
+/// Variance of the momentum measurement, (N s)^2: encoder-level velocity noise times ~100 kg.
+const MOMENTUM_VARIANCE: f64 = 1e-6;
+/// Initial variance of the external force, N^2.
+const FORCE_PRIOR: f64 = 1e6;
+
+impl WrenchKalman {
+    /// A filter for the external-force random walk density `q` (N^2/s, > 0).
+    pub fn new(force_noise_n2_per_s: f64) -> Self {
+        Self {
+            force_noise_n2_per_s,
+            x: [Vector2::zeros(); 6],
+            p: [Matrix2::identity(); 6],
+            mass: Matrix6::zeros(),
+            known_n: PerLeg::zeros(),
+            velocity: PerLeg::zeros(),
+            samples: 0,
+        }
+    }
+
+    /// Forget the state.
+    pub fn reset(&mut self) {
+        self.samples = 0;
+    }
+
+    /// One sample `dt_s` after the previous (arguments as [`super::momentum::MomentumObserver`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn update(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        pose: &Pose,
+        leg_rates_m_s: &PerLeg,
+        currents_a: &PerLeg,
+        current_noise_std_a: f64,
+        dt_s: f64,
+    ) -> Result<KalmanEstimate> {
+        // The joint-space terms take the platform twist: from the leg rates through J^-1.
+        crate::kinematics::update_position(model, data, pose);
+        let twist = crate::kinematics::twist_from_leg_rates(data, leg_rates_m_s)?;
+        let terms = joint_space_terms(model, data, pose, &twist)?;
+        let mass =
+            terms.mass_kg + Matrix6::from_diagonal_element(reflected_inertia_kg(model.actuator()));
+        let momentum = mass * leg_rates_m_s;
+        let known = PerLeg::from_fn(|i, _| -model.leg_friction_force(i, leg_rates_m_s[i]))
+            - terms.velocity_n
+            - terms.gravity_n;
+        let drive = PerLeg::from_fn(|i, _| {
+            let d = &model.leg_drives[i];
+            (currents_a[i] - d.current_offset_a) * d.force_per_amp_n_a
+        });
+        let mut out = KalmanEstimate {
+            leg_forces_n: PerLeg::zeros(),
+            variance_n2: PerLeg::repeat(f64::INFINITY),
+        };
+        if self.samples == 0 {
+            for i in 0..6 {
+                self.x[i] = Vector2::new(momentum[i], 0.0);
+                self.p[i] = Matrix2::new(MOMENTUM_VARIANCE, 0.0, 0.0, FORCE_PRIOR);
+            }
+        } else {
+            let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
+            let m_dot_v = (mass - self.mass) / dt_s * v_mid;
+            let u = (known + self.known_n) * 0.5 + m_dot_v + drive;
+            let f = Matrix2::new(1.0, dt_s, 0.0, 1.0);
+            for i in 0..6 {
+                let s_u = dt_s * model.leg_drives[i].force_per_amp_n_a * current_noise_std_a;
+                let q = Matrix2::new(s_u * s_u, 0.0, 0.0, self.force_noise_n2_per_s * dt_s);
+                // Predict.
+                let x = Vector2::new(self.x[i][0] + dt_s * (u[i] + self.x[i][1]), self.x[i][1]);
+                let p = f * self.p[i] * f.transpose() + q;
+                // Correct with the measured momentum.
+                let s = p[(0, 0)] + MOMENTUM_VARIANCE;
+                let k = Vector2::new(p[(0, 0)] / s, p[(1, 0)] / s);
+                let innovation = momentum[i] - x[0];
+                self.x[i] = x + k * innovation;
+                let ikh = Matrix2::new(1.0 - k[0], 0.0, -k[1], 1.0);
+                // Joseph form keeps the covariance symmetric positive.
+                self.p[i] = ikh * p * ikh.transpose() + k * k.transpose() * MOMENTUM_VARIANCE;
+                out.leg_forces_n[i] = self.x[i][1];
+                out.variance_n2[i] = self.p[i][(1, 1)];
+            }
+        }
+        self.mass = mass;
+        self.known_n = known;
+        self.velocity = *leg_rates_m_s;
+        self.samples = self.samples.saturating_add(1);
+        Ok(out)
+    }
+}
