@@ -21,6 +21,48 @@ use crate::model::Model;
 use crate::pose::{PerLeg, Pose};
 use nalgebra::Matrix6;
 
+/// The leg-space balance at one instant, shared by the momentum-type observers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LegBalance {
+    /// `M_l + M_r`, kg.
+    pub mass: Matrix6<f64>,
+    /// `p = (M_l + M_r) l_dot`, N s.
+    pub momentum: PerLeg,
+    /// Known forces without the drive and the `M_dot l_dot` term: `-F_f - Q_l l_dot - G_l`, N.
+    pub known: PerLeg,
+    /// Drive forces from the measured currents less their offsets, N.
+    pub drive: PerLeg,
+}
+
+/// The leg-space balance at `pose` with leg rates (m/s) and currents (A).
+pub(crate) fn leg_balance(
+    model: &Model,
+    data: &mut Data,
+    pose: &Pose,
+    leg_rates_m_s: &PerLeg,
+    currents_a: &PerLeg,
+) -> Result<LegBalance> {
+    // The joint-space terms take the platform twist: from the leg rates through J^-1.
+    crate::kinematics::update_position(model, data, pose);
+    let twist = crate::kinematics::twist_from_leg_rates(data, leg_rates_m_s)?;
+    let terms = joint_space_terms(model, data, pose, &twist)?;
+    let mass =
+        terms.mass_kg + Matrix6::from_diagonal_element(reflected_inertia_kg(model.actuator()));
+    let known = PerLeg::from_fn(|i, _| -model.leg_friction_force(i, leg_rates_m_s[i]))
+        - terms.velocity_n
+        - terms.gravity_n;
+    let drive = PerLeg::from_fn(|i, _| {
+        let d = &model.leg_drives[i];
+        (currents_a[i] - d.current_offset_a) * d.force_per_amp_n_a
+    });
+    Ok(LegBalance {
+        mass,
+        momentum: mass * leg_rates_m_s,
+        known,
+        drive,
+    })
+}
+
 /// The momentum observer's state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MomentumObserver {
@@ -76,21 +118,12 @@ impl MomentumObserver {
         current_noise_std_a: f64,
         dt_s: f64,
     ) -> Result<MomentumEstimate> {
-        let act = model.actuator();
-        // The joint-space terms take the platform twist: from the leg rates through J^-1.
-        crate::kinematics::update_position(model, data, pose);
-        let twist = crate::kinematics::twist_from_leg_rates(data, leg_rates_m_s)?;
-        let terms = joint_space_terms(model, data, pose, &twist)?;
-        let mass = terms.mass_kg + Matrix6::from_diagonal_element(reflected_inertia_kg(act));
-        let momentum = mass * leg_rates_m_s;
-        // Known part without the drive and the M_dot term: friction, velocity terms, gravity.
-        let known = PerLeg::from_fn(|i, _| -model.leg_friction_force(i, leg_rates_m_s[i]))
-            - terms.velocity_n
-            - terms.gravity_n;
-        let drive = PerLeg::from_fn(|i, _| {
-            let d = &model.leg_drives[i];
-            (currents_a[i] - d.current_offset_a) * d.force_per_amp_n_a
-        });
+        let LegBalance {
+            mass,
+            momentum,
+            known,
+            drive,
+        } = leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
         let mut out = MomentumEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),

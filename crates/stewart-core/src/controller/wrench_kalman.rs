@@ -10,9 +10,7 @@
 //! `p = (M_l + M_r) l_dot` from the measured velocities, with a small variance (encoder
 //! quantization).
 
-use crate::actuator::reflected_inertia_kg;
 use crate::data::Data;
-use crate::dynamics::joint_space_terms;
 use crate::error::Result;
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose};
@@ -75,20 +73,12 @@ impl WrenchKalman {
         current_noise_std_a: f64,
         dt_s: f64,
     ) -> Result<KalmanEstimate> {
-        // The joint-space terms take the platform twist: from the leg rates through J^-1.
-        crate::kinematics::update_position(model, data, pose);
-        let twist = crate::kinematics::twist_from_leg_rates(data, leg_rates_m_s)?;
-        let terms = joint_space_terms(model, data, pose, &twist)?;
-        let mass =
-            terms.mass_kg + Matrix6::from_diagonal_element(reflected_inertia_kg(model.actuator()));
-        let momentum = mass * leg_rates_m_s;
-        let known = PerLeg::from_fn(|i, _| -model.leg_friction_force(i, leg_rates_m_s[i]))
-            - terms.velocity_n
-            - terms.gravity_n;
-        let drive = PerLeg::from_fn(|i, _| {
-            let d = &model.leg_drives[i];
-            (currents_a[i] - d.current_offset_a) * d.force_per_amp_n_a
-        });
+        let super::momentum::LegBalance {
+            mass,
+            momentum,
+            known,
+            drive,
+        } = super::momentum::leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
         let mut out = KalmanEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),
