@@ -36,7 +36,7 @@ def test_the_prescribed_mismatch_is_recovered(identified):
     assert all(np.isfinite(v) for k, v in out["std"].items() if "com" not in k)
 
 
-def test_the_calibrated_file_loads_and_halves_the_error_and_more(identified, tmp_path):
+def test_the_calibrated_file_loads_and_removes_the_bias(identified, tmp_path):
     platform, _, out = identified
     path = tmp_path / "cal.toml"
     path.write_text(out["platform_toml"])
@@ -45,18 +45,20 @@ def test_the_calibrated_file_loads_and_halves_the_error_and_more(identified, tmp
     # A push on the mismatched machine, estimated with the nominal and the calibrated model.
     sc = load_scenario("identify").set("controller.compliance", False).set("duration", 5.0)
     sc.set("reference", {}).set("plant.seed", 29)
-    sc.set("wrench", [{"start": 2.0, "end": 4.0, "value": [100.0, 0.0, -50.0, 0.0, 0.0, 0.0]}])
+    sc.set("wrench", [{"start": 2.0, "end": 4.0, "value": [100.0, 0.0, -50.0, 0.0, 0.0, 20.0]}])
     res = run(sc)
     rec = recording_from_result(res)
-    applied = np.column_stack([res.column(f"applied_{c}_n") for c in ("fx", "fy", "fz")])
+    names = ("fx_n", "fy_n", "fz_n", "mx_nm", "my_nm", "mz_nm")
+    applied = np.column_stack([res.column(f"applied_{c}") for c in names])
     push = (rec.time > 2.3) & (rec.time < 4.0)
-    for method in ("momentum", "paper"):
-        raw = estimate(platform, rec, method=method).wrench[push, :3] - applied[push]
-        calibrated = estimate(cal, rec, method=method).wrench[push, :3] - applied[push]
-        assert np.abs(raw.mean(axis=0)).max() > 100.0  # payload and K_t: hundreds of N
-        # Measured 2026-12-13: about 7 N of bias is left (the payload is over-estimated by
-        # ~1.5 kg, see docs/estimation.md).
-        assert np.abs(calibrated.mean(axis=0)).max() < 12.0
+    for method in ("momentum", "kalman", "paper"):
+        raw = estimate(platform, rec, method=method).wrench[push] - applied[push]
+        calibrated = estimate(cal, rec, method=method).wrench[push] - applied[push]
+        assert np.abs(raw[:, :3].mean(axis=0)).max() > 100.0  # payload and K_t: hundreds of N
+        # Issue 4's targets are 2 N and 0.5 N m; measured on this seed: fz -1.9 to -2.1 N, the
+        # rest below 0.4 N and 0.2 N m (the bench's seed: 0.4-0.9 N).
+        assert np.abs(calibrated[:, :3].mean(axis=0)).max() < 3.0
+        assert np.abs(calibrated[:, 3:].mean(axis=0)).max() < 0.5
 
 
 def test_a_recording_without_motion_is_refused():

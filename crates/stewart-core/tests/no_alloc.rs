@@ -130,6 +130,66 @@ fn controller_update_does_not_allocate() {
 }
 
 #[test]
+fn wrench_observers_do_not_allocate() {
+    use stewart_core::controller::observer::{Method, ObserverParams, WrenchObserver};
+    let model = common::reference();
+    let mut data = model.data();
+    for method in [
+        Method::Paper {
+            current_process_noise_a2_per_s: 1e-3,
+        },
+        Method::Momentum {
+            bandwidth_rad_s: 100.0,
+        },
+        Method::Kalman {
+            force_noise_n2_per_s: 3e3,
+        },
+    ] {
+        let params = ObserverParams {
+            method,
+            current_noise_std_a: 0.03,
+            contact_on_n: 10.0,
+            contact_off_n: 5.0,
+            condition_limit: 1e3,
+            use_drive_velocities: false,
+        };
+        let mut obs = WrenchObserver::new(params, 1e-3).unwrap();
+        COUNTING.with(|c| c.set(true));
+        let before = allocations();
+        let mut sum = 0.0;
+        for k in 0..2_000 {
+            let t = k as f64 * 1e-3;
+            let pose = Pose::from_euler_zxz([0.0, 0.0, 1.6 + 0.2 * (0.785 * t).sin()], [0.0; 3]);
+            update_position(&model, &mut data, &pose);
+            let lengths = data.leg_lengths_m;
+            let out = obs
+                .update(
+                    &model,
+                    &mut data,
+                    &pose,
+                    &lengths,
+                    None,
+                    &PerLeg::repeat(0.5),
+                    1e-3,
+                )
+                .unwrap();
+            if k == 500 {
+                obs.tare();
+            }
+            sum += out.wrench_base.sum();
+        }
+        let after = allocations();
+        COUNTING.with(|c| c.set(false));
+        assert!(sum.is_finite());
+        assert_eq!(
+            after - before,
+            0,
+            "allocations in WrenchObserver::update ({method:?})"
+        );
+    }
+}
+
+#[test]
 fn the_counter_sees_an_allocation() {
     // The check above must be able to fail.
     COUNTING.with(|c| c.set(true));
