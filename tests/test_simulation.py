@@ -203,3 +203,21 @@ def test_impedance_helpers_round_trip_equation_41():
         stewart.impedance_from_second_order(0.0, 1.0, 0.002)
     with pytest.raises(stewart.ParameterError, match="impedance.mass"):
         stewart.impedance_to_second_order(-1.0, 300.0, 500.0)
+
+
+def test_a_sustained_push_to_the_edge_holds_at_the_soft_limit_and_leaves_it_at_once():
+    # 400 N down would ask for 0.8 m of compliance; the legs' soft limit (min + 10 mm) stops it
+    # at about 0.58 m. With anti-windup the admittance does not integrate past the limit, so the
+    # platform starts back the moment the push ends, without oscillating against the limit.
+    sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
+    sc.set("wrench", [{"start": 1.0, "end": 4.0, "value": [0.0, 0.0, -400.0, 0.0, 0.0, 0.0]}])
+    res = run(sc.set("duration", 6.0))
+    t = res.column("time_s")
+    dz = res.column("true_z_m") - res.column("ref_z_m")
+    legs = np.column_stack([res.column(f"leg_length_{i}_m") for i in range(1, 7)])
+    assert legs.min() > 1.2 + 0.01 - 5e-4  # never past the soft limit (servo error allowed)
+    assert res.column("clamped")[(t > 2.5) & (t < 4.0)].all()
+    k = np.searchsorted(t, [4.0, 4.1, 5.0])
+    assert dz[k[1]] > dz[k[0]] + 0.01  # back by more than 1 cm within 0.1 s of the release
+    after = dz[k[0] : k[2]]
+    assert np.all(np.diff(after) > -2e-4)  # a monotone return: no oscillation

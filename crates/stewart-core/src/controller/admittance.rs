@@ -244,6 +244,15 @@ impl Admittance {
         Ok(())
     }
 
+    /// Scales the offset by `scale` (in [0, 1]) and zeroes its rate: holds the admittance at a
+    /// limit without winding up.
+    pub fn hold_scaled(&mut self, scale: f64) {
+        for s in &mut self.state {
+            s[0] *= scale;
+            s[1] = 0.0;
+        }
+    }
+
     /// Zero offset and rate.
     pub fn reset(&mut self) {
         self.state = [Vector2::zeros(); 6];

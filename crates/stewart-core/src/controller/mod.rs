@@ -10,6 +10,8 @@ pub mod estimator;
 pub mod kalman;
 pub mod momentum;
 pub mod observer;
+pub mod rate_limit;
+pub mod supervisor;
 pub mod wrench_kalman;
 
 use crate::data::Data;
@@ -187,7 +189,8 @@ pub struct ControllerOutputs {
     pub currents_model_a: PerLeg,
     /// Estimated force above the contact threshold.
     pub contact: bool,
-    /// At least one leg command was clamped to the stroke.
+    /// At least one leg command was clamped to the stroke, or the admittance was held at a
+    /// soft limit.
     pub clamped: bool,
 }
 
@@ -286,15 +289,49 @@ impl Controller {
         let contact = force_norm > self.params.estimator.contact_threshold_n;
 
         let mut admittance = self.admittance.clone();
+        let lo = model.min_length_m + self.params.leg_margin_m;
+        let hi = model.max_length_m - self.params.leg_margin_m;
+        let mut at_limit = false;
         if self.params.compliance_enabled {
             admittance.step(&(wrench_est + self.params.wrench_desired));
+            // Limit-aware admittance with anti-windup: if the compliant pose would take a leg
+            // past its soft limit, the offset is pulled back (by bisection on its scale) to the
+            // largest that keeps every leg inside, and its rate is zeroed; the admittance does
+            // not integrate beyond the limit, so it leaves the limit as soon as the push ends.
+            let inside = |data: &mut Data, scale: f64| {
+                let e = admittance.offset();
+                let pose = Pose::new(
+                    inputs.pose_ref.position_base + Vector3::new(e[0], e[1], e[2]) * scale,
+                    rotation_exp(&(Vector3::new(e[3], e[4], e[5]) * scale))
+                        * inputs.pose_ref.rotation,
+                );
+                crate::kinematics::update_position(model, data, &pose);
+                data.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi)
+            };
+            if !inside(&mut self.data, 1.0) && inside(&mut self.data, 0.0) {
+                let (mut ok, mut bad) = (0.0, 1.0);
+                for _ in 0..30 {
+                    let mid = 0.5 * (ok + bad);
+                    if inside(&mut self.data, mid) {
+                        ok = mid;
+                    } else {
+                        bad = mid;
+                    }
+                }
+                admittance.hold_scaled(ok);
+                at_limit = true;
+            }
         }
         let e = admittance.offset();
         let e_dot = admittance.rate();
-        let e_ddot = admittance.acceleration(
-            &(wrench_est + self.params.wrench_desired),
-            self.params.compliance_enabled,
-        );
+        let e_ddot = if at_limit {
+            [0.0; 6]
+        } else {
+            admittance.acceleration(
+                &(wrench_est + self.params.wrench_desired),
+                self.params.compliance_enabled,
+            )
+        };
         let pose_compliant = Pose::new(
             inputs.pose_ref.position_base + Vector3::new(e[0], e[1], e[2]),
             rotation_exp(&Vector3::new(e[3], e[4], e[5])) * inputs.pose_ref.rotation,
@@ -309,8 +346,6 @@ impl Controller {
         );
         update_velocity(model, &mut self.data, &pose_compliant, &twist_compliant);
         let mut acc = leg_accelerations(&self.data, &twist_rate_compliant);
-        let lo = model.min_length_m + self.params.leg_margin_m;
-        let hi = model.max_length_m - self.params.leg_margin_m;
         let mut cmd = self.data.leg_lengths_m;
         let mut vel = self.data.leg_rates_m_s;
         let mut clamped = false;
@@ -348,7 +383,7 @@ impl Controller {
             currents_filtered_a: est.currents_filtered_a,
             currents_model_a: est.currents_model_a,
             contact,
-            clamped,
+            clamped: clamped || at_limit,
         })
     }
 }

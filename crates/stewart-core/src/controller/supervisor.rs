@@ -1,0 +1,361 @@
+//! The supervisor: explicit states, defined reactions to untrustworthy measurements and
+//! dangerous situations, rate-limited commands, a controlled stop, and a record of events.
+//! A protective layer beside, not instead of, a hardwired emergency stop.
+//!
+//! `SupervisedController::update` wraps [`Controller::update`]: it checks the inputs first,
+//! runs the controller only while Running, limits the leg commands' velocity and acceleration
+//! always, and reacts (see `docs/safety.md` for the table):
+//! - non-finite input, forward kinematics failing, a controller error: hold the last valid
+//!   command; after `max_consecutive_faults` samples in a row, a controlled stop;
+//! - a stale measurement (time since the last sample above `watchdog_periods` periods), a
+//!   near-singular pose, an estimated contact force above `contact_force_limit_n`, a stop
+//!   request: a controlled stop (speed ramps to zero within `stop_time_s`, then Stopped);
+//! - a drive fault: Fault at once (commands hold the measured positions).
+//!
+//! Stopped and Fault are left only by an explicit [`SupervisedController::reset`]; the next
+//! update starts from the measured positions, so enabling causes no jump.
+
+use super::rate_limit::{RateLimiter, RateLimits};
+use super::{Controller, ControllerInputs, ControllerOutputs};
+use crate::error::{Error, Result};
+use crate::kinematics::{condition_number, update_position};
+use crate::pose::{linear, PerLeg};
+
+/// The supervisor's states.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SupervisorState {
+    /// Waiting for the first sample after construction or a reset.
+    Ready,
+    /// The controller runs.
+    Running,
+    /// The last valid command is held (a transient fault).
+    Holding,
+    /// A controlled stop is under way.
+    Stopping,
+    /// Stopped; needs a reset.
+    Stopped,
+    /// A fault; needs a reset.
+    Fault,
+}
+
+/// Why the supervisor acted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cause {
+    /// A NaN or infinite input.
+    NonFiniteInput,
+    /// The measurement is older than the watchdog allows (or time went backwards).
+    StaleMeasurement,
+    /// The controller refused the sample (forward kinematics, a singular Jacobian).
+    ControllerError,
+    /// Transient faults persisted for `max_consecutive_faults` samples.
+    PersistentFault,
+    /// The measured pose is near a singularity.
+    NearSingular,
+    /// The estimated contact force exceeds the limit.
+    ContactForceLimit,
+    /// A drive reported a fault.
+    DriveFault,
+    /// A stop was requested.
+    StopRequest,
+    /// The controlled stop completed.
+    StopComplete,
+    /// The supervisor was reset.
+    Reset,
+}
+
+/// One recorded event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Event {
+    /// Sample time, s.
+    pub time_s: f64,
+    /// The cause.
+    pub cause: Cause,
+    /// The state entered.
+    pub state: SupervisorState,
+}
+
+/// Supervisor settings; validated when set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupervisorParams {
+    /// Leg command limits.
+    pub rate: RateLimits,
+    /// A sample later than this many periods after the last one is stale.
+    pub watchdog_periods: f64,
+    /// Transient faults in a row before a controlled stop.
+    pub max_consecutive_faults: u32,
+    /// Estimated contact force that triggers a controlled stop, N (ISO/TS 15066 quasi-static
+    /// value for the hand: 140 N).
+    pub contact_force_limit_n: f64,
+    /// A controlled stop brings the legs to rest within this time, s.
+    pub stop_time_s: f64,
+    /// Condition number of the scaled Jacobian above which the pose counts as near-singular.
+    pub condition_limit: f64,
+}
+
+impl Default for SupervisorParams {
+    fn default() -> Self {
+        Self {
+            rate: RateLimits::default(),
+            watchdog_periods: 3.0,
+            max_consecutive_faults: 5,
+            contact_force_limit_n: 140.0,
+            stop_time_s: 0.2,
+            condition_limit: 1e3,
+        }
+    }
+}
+
+impl SupervisorParams {
+    /// Refuses out-of-range values, naming the field.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &'static str, value: f64, rule: &'static str| {
+            Err(Error::InvalidParameter { field, value, rule })
+        };
+        let r = &self.rate;
+        for (field, v) in [
+            ("supervisor.rate.velocity", r.velocity_m_s),
+            ("supervisor.rate.acceleration", r.acceleration_m_s2),
+            ("supervisor.contact_force_limit", self.contact_force_limit_n),
+            ("supervisor.stop_time", self.stop_time_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(field, v, "must be finite and > 0");
+            }
+        }
+        if !(self.watchdog_periods.is_finite() && self.watchdog_periods >= 1.0) {
+            return bad(
+                "supervisor.watchdog_periods",
+                self.watchdog_periods,
+                "must be finite and >= 1",
+            );
+        }
+        if self.max_consecutive_faults == 0 {
+            return bad("supervisor.max_consecutive_faults", 0.0, "must be >= 1");
+        }
+        if !(self.condition_limit > 1.0) {
+            return bad(
+                "supervisor.condition_limit",
+                self.condition_limit,
+                "must be > 1",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// What the supervised controller sends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupervisedOutputs {
+    /// Leg position commands, m (rate limited).
+    pub leg_position_cmd_m: PerLeg,
+    /// Leg velocity commands, m/s.
+    pub leg_velocity_cmd_m_s: PerLeg,
+    /// The state after this sample.
+    pub state: SupervisorState,
+    /// The controller's outputs, when it ran this sample.
+    pub controller: Option<ControllerOutputs>,
+}
+
+const EVENTS: usize = 64;
+
+/// A controller inside its supervisor.
+#[derive(Debug, Clone)]
+pub struct SupervisedController {
+    controller: Controller,
+    params: SupervisorParams,
+    state: SupervisorState,
+    limiter: RateLimiter,
+    last_time_s: f64,
+    faults_in_a_row: u32,
+    stop_deceleration: f64,
+    events: [Option<Event>; EVENTS],
+    event_count: usize,
+}
+
+impl SupervisedController {
+    /// Wraps a controller; refuses invalid params.
+    pub fn new(controller: Controller, params: SupervisorParams) -> Result<Self> {
+        params.validate()?;
+        Ok(Self {
+            controller,
+            params,
+            state: SupervisorState::Ready,
+            limiter: RateLimiter::at(&PerLeg::zeros()),
+            last_time_s: f64::NAN,
+            faults_in_a_row: 0,
+            stop_deceleration: 0.0,
+            events: [None; EVENTS],
+            event_count: 0,
+        })
+    }
+
+    /// The current state.
+    pub fn state(&self) -> SupervisorState {
+        self.state
+    }
+
+    /// The wrapped controller.
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// Swaps the controller's params between samples (refused, old ones kept, if invalid).
+    pub fn set_controller_params(&mut self, params: super::ControllerParams) -> Result<()> {
+        self.controller.set_params(params)
+    }
+
+    /// The recorded events, oldest first (the last 64).
+    pub fn events(&self) -> impl Iterator<Item = &Event> {
+        let n = self.event_count.min(EVENTS);
+        let start = self.event_count - n;
+        (start..self.event_count).filter_map(move |k| self.events[k % EVENTS].as_ref())
+    }
+
+    /// Events recorded in all (also those no longer kept).
+    pub fn event_count(&self) -> usize {
+        self.event_count
+    }
+
+    fn record(&mut self, time_s: f64, cause: Cause, state: SupervisorState) {
+        self.events[self.event_count % EVENTS] = Some(Event {
+            time_s,
+            cause,
+            state,
+        });
+        self.event_count += 1;
+        self.state = state;
+    }
+
+    fn begin_stop(&mut self, time_s: f64, cause: Cause) {
+        if matches!(
+            self.state,
+            SupervisorState::Stopping | SupervisorState::Stopped | SupervisorState::Fault
+        ) {
+            return;
+        }
+        let v = self.limiter.velocity().amax();
+        self.stop_deceleration = (v / self.params.stop_time_s).max(1e-9);
+        self.record(time_s, cause, SupervisorState::Stopping);
+    }
+
+    /// Explicit reset after a stop or a fault: back to Ready; the next sample starts from the
+    /// measured positions.
+    pub fn reset(&mut self, time_s: f64) {
+        self.faults_in_a_row = 0;
+        self.last_time_s = f64::NAN;
+        self.record(time_s, Cause::Reset, SupervisorState::Ready);
+    }
+
+    /// Requests a controlled stop (from the operator or a higher layer).
+    pub fn request_stop(&mut self, time_s: f64) {
+        self.begin_stop(time_s, Cause::StopRequest);
+    }
+
+    /// One sample. `drive_fault` is the drives' fault flag. Never panics, never allocates.
+    pub fn update(&mut self, inputs: &ControllerInputs, drive_fault: bool) -> SupervisedOutputs {
+        let t = inputs.time_s;
+        let period = self.controller.params().period_s;
+        let finite = t.is_finite()
+            && inputs.leg_lengths_m.iter().all(|v| v.is_finite())
+            && inputs.motor_currents_a.iter().all(|v| v.is_finite())
+            && inputs.leg_rates_m_s.iter().all(|v| v.is_finite())
+            && inputs.pose_ref.is_finite()
+            && inputs.twist_ref.iter().all(|v| v.is_finite())
+            && inputs.twist_rate_ref.iter().all(|v| v.is_finite());
+        if drive_fault && self.state != SupervisorState::Fault {
+            self.record(
+                if t.is_finite() { t } else { self.last_time_s },
+                Cause::DriveFault,
+                SupervisorState::Fault,
+            );
+            if finite {
+                self.limiter = RateLimiter::at(&inputs.leg_lengths_m);
+            }
+        }
+        let mut ran = None;
+        match self.state {
+            SupervisorState::Ready if finite => {
+                // Enable: start from where the legs are.
+                self.limiter = RateLimiter::at(&inputs.leg_lengths_m);
+                let home = self.controller.model().home;
+                self.controller.reset(&home);
+                self.last_time_s = t;
+                self.record(t, Cause::Reset, SupervisorState::Running);
+            }
+            SupervisorState::Running | SupervisorState::Holding => {
+                let stale = finite
+                    && self.last_time_s.is_finite()
+                    && !(t - self.last_time_s <= self.params.watchdog_periods * period
+                        && t > self.last_time_s);
+                if !finite {
+                    self.transient(t, Cause::NonFiniteInput);
+                } else if stale {
+                    self.begin_stop(t, Cause::StaleMeasurement);
+                } else {
+                    match self.controller.update(inputs) {
+                        Ok(out) => {
+                            self.last_time_s = t;
+                            let near_singular = {
+                                let model = self.controller.model();
+                                let mut data = model.data();
+                                update_position(model, &mut data, &out.pose_measured);
+                                !(condition_number(model, &data) <= self.params.condition_limit)
+                            };
+                            if near_singular {
+                                self.begin_stop(t, Cause::NearSingular);
+                            } else if linear(&out.wrench_est).norm()
+                                > self.params.contact_force_limit_n
+                            {
+                                self.begin_stop(t, Cause::ContactForceLimit);
+                            } else {
+                                if self.state == SupervisorState::Holding {
+                                    self.record(t, Cause::Reset, SupervisorState::Running);
+                                }
+                                self.faults_in_a_row = 0;
+                                ran = Some(out);
+                            }
+                        }
+                        Err(_) => self.transient(t, Cause::ControllerError),
+                    }
+                }
+            }
+            _ => {}
+        }
+        let (pos, vel) = match (self.state, ran) {
+            (SupervisorState::Running, Some(out)) => {
+                self.limiter
+                    .step(&self.params.rate, &out.leg_position_cmd_m, period)
+            }
+            (SupervisorState::Stopping, _) => {
+                let (p, v) = self.limiter.stop_step(self.stop_deceleration, period);
+                if v.amax() == 0.0 {
+                    self.record(t, Cause::StopComplete, SupervisorState::Stopped);
+                }
+                (p, v)
+            }
+            _ => (*self.limiter.position(), PerLeg::zeros()),
+        };
+        if !matches!(
+            self.state,
+            SupervisorState::Running | SupervisorState::Stopping
+        ) {
+            // Hold: the position command stays, the rate is zero.
+            self.limiter = RateLimiter::at(&pos);
+        }
+        SupervisedOutputs {
+            leg_position_cmd_m: pos,
+            leg_velocity_cmd_m_s: vel,
+            state: self.state,
+            controller: ran,
+        }
+    }
+
+    fn transient(&mut self, t: f64, cause: Cause) {
+        self.faults_in_a_row += 1;
+        if self.faults_in_a_row >= self.params.max_consecutive_faults {
+            self.begin_stop(t, Cause::PersistentFault);
+        } else if self.state != SupervisorState::Holding {
+            self.record(t, cause, SupervisorState::Holding);
+        }
+    }
+}
