@@ -58,6 +58,8 @@ def simulate(rate: str, motion: str, profile: str, seed: int):
     sc.set("controller.compliance", False).set("controller.period", period)
     sc.set("plant.step", step).set("plant.seed", seed).set("duration", 6.0)
     sc.set("mismatch", dict(MISMATCH)).set("wrench", PROFILES[profile])
+    # The uncalibrated model would read the payload as contact and stop: not what is measured.
+    sc.set("supervisor.contact_force_limit", 1e4)
     if motion == "static":
         sc.set("reference.z", {"kind": "constant", "value": 1.6})
     res = run(sc)

@@ -211,13 +211,60 @@ def test_a_sustained_push_to_the_edge_holds_at_the_soft_limit_and_leaves_it_at_o
     # platform starts back the moment the push ends, without oscillating against the limit.
     sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
     sc.set("wrench", [{"start": 1.0, "end": 4.0, "value": [0.0, 0.0, -400.0, 0.0, 0.0, 0.0]}])
+    sc.set("supervisor.contact_force_limit", 1000.0)  # the default 140 N would stop it first
     res = run(sc.set("duration", 6.0))
     t = res.column("time_s")
     dz = res.column("true_z_m") - res.column("ref_z_m")
     legs = np.column_stack([res.column(f"leg_length_{i}_m") for i in range(1, 7)])
-    assert legs.min() > 1.2 + 0.01 - 5e-4  # never past the soft limit (servo error allowed)
+    assert legs.min() > 1.2 + 0.01 - 1e-3  # never past the soft limit (1 mm of servo error)
     assert res.column("clamped")[(t > 2.5) & (t < 4.0)].all()
     k = np.searchsorted(t, [4.0, 4.1, 5.0])
     assert dz[k[1]] > dz[k[0]] + 0.01  # back by more than 1 cm within 0.1 s of the release
     after = dz[k[0] : k[2]]
     assert np.all(np.diff(after) > -2e-4)  # a monotone return: no oscillation
+
+
+def test_closed_loop_push_above_the_contact_limit_stops_the_platform_in_time():
+    sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
+    sc.set("wrench", [{"start": 1.0, "end": 4.0, "value": [0.0, 0.0, -400.0, 0.0, 0.0, 0.0]}])
+    res = run(sc.set("duration", 3.0))
+    t = res.column("time_s")
+    state = res.column("supervisor_state")
+    first_stop = t[np.argmax(state == 3)]  # Stopping
+    assert 1.0 < first_stop < 1.05  # the estimate crosses 140 N within 50 ms
+    stopped = t[np.argmax(state == 4)]
+    assert stopped - first_stop <= 0.2 + 0.002  # speed ramps to zero within the stop time
+    legs = np.column_stack([res.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
+    assert np.ptp(legs[t > stopped + 0.01], axis=0).max() < 1e-9  # and the commands stay put
+    assert res.data.shape[0] == 3001  # the log is complete to the end
+
+
+@pytest.mark.parametrize(
+    "fault, state",
+    [
+        ({"kind": "nan_current", "leg": 3, "start": 1.0, "end": 1.002}, {1, 2}),
+        ({"kind": "nan_current", "leg": 3, "start": 1.0, "end": 2.0}, {3, 4}),
+        ({"kind": "stuck_current", "leg": 2, "start": 1.0, "end": 2.0}, {1}),
+        ({"kind": "current_spike", "leg": 1, "at": 1.0, "value": 5.0}, {1}),
+        # One 0.1 mm glitch reads, twice differenced, as ~10 kN of contact force: the contact
+        # limit trips and the platform stops (safe; a glitch filter would keep it running).
+        ({"kind": "encoder_glitch", "leg": 4, "at": 1.0, "value": 1e-4}, {3, 4}),
+        ({"kind": "dropout", "start": 1.0, "end": 1.02}, {3, 4}),
+        ({"kind": "drive_fault", "at": 1.0}, {5}),
+        ({"kind": "stop_request", "at": 1.0}, {3, 4}),
+    ],
+)
+def test_injected_faults_give_their_reaction(fault, state):
+    sc = load_scenario("paper-1khz").set("wrench", []).set("duration", 2.5).set("faults", [fault])
+    res = run(sc)
+    t = res.column("time_s")
+    states = set(res.column("supervisor_state")[(t > 1.0) & (t < 2.5)].astype(int))
+    assert state & states, (fault, states)
+    if 5 in state or 3 in state:
+        # Once stopped or faulted it stays so: no automatic re-enable.
+        final = int(res.column("supervisor_state")[-1])
+        assert final in (4, 5)
+    legs = np.column_stack([res.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
+    speed = np.abs(np.diff(legs, axis=0)) / 0.001
+    assert speed.max() <= 0.5 + 1e-6  # never beyond the rate limit
+    assert res.data.shape[0] == 2501

@@ -115,6 +115,10 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
 
 
+def _max_abs(x: np.ndarray) -> float:
+    return float(np.abs(x).max()) if x.size else math.nan
+
+
 def summarize(result: SimulationResult) -> dict[str, Any]:
     """Compute the summary of a run (every figure from the log; see docs/paper-scenario.md)."""
     sc = result.scenario
@@ -163,7 +167,7 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
     servo = {a: col(f"true_{a}_m") - col(f"comp_{a}_m") for a in ("x", "y", "z")}
     summary["outside_contact"] = {
         "servo_tracking_rms_m": {a: _rms(servo[a][free]) for a in "xyz"},
-        "servo_tracking_max_m": {a: float(np.abs(servo[a][free]).max()) for a in "xyz"},
+        "servo_tracking_max_m": {a: _max_abs(servo[a][free]) for a in "xyz"},
         "reference_deviation_rms_m": {a: _rms(dev[a][free]) for a in "xyz"},
         "estimate_rms_n": {c: _rms(est[free, i]) for i, c in enumerate(("fx", "fy", "fz"))},
         "false_contact_fraction": float(flags[free].mean()) if free.any() else None,

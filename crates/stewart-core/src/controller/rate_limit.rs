@@ -44,6 +44,20 @@ impl RateLimiter {
         }
     }
 
+    /// A limiter for a machine at `position_m` moving at `velocity_m_s` (the measured leg
+    /// rates), period `t` (s), so that enabling a moving machine causes no jump either: its last
+    /// command is taken one period back along that motion, so the first step lands on the
+    /// measured position.
+    pub fn moving(position_m: &PerLeg, velocity_m_s: &PerLeg, t: f64) -> Self {
+        let previous = position_m - velocity_m_s * t;
+        Self {
+            target_m: previous,
+            position_m: previous,
+            velocity_m_s: *velocity_m_s,
+            acceleration_m_s2: PerLeg::zeros(),
+        }
+    }
+
     /// The last command, m.
     pub fn position(&self) -> &PerLeg {
         &self.position_m

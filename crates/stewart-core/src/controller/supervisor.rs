@@ -273,15 +273,16 @@ impl SupervisedController {
             }
         }
         let mut ran = None;
+        if self.state == SupervisorState::Ready && finite {
+            // Enable: start from where the legs are and how they move, then run at once.
+            self.limiter =
+                RateLimiter::moving(&inputs.leg_lengths_m, &inputs.leg_rates_m_s, period);
+            let home = self.controller.model().home;
+            self.controller.reset(&home);
+            self.last_time_s = f64::NAN;
+            self.record(t, Cause::Reset, SupervisorState::Running);
+        }
         match self.state {
-            SupervisorState::Ready if finite => {
-                // Enable: start from where the legs are.
-                self.limiter = RateLimiter::at(&inputs.leg_lengths_m);
-                let home = self.controller.model().home;
-                self.controller.reset(&home);
-                self.last_time_s = t;
-                self.record(t, Cause::Reset, SupervisorState::Running);
-            }
             SupervisorState::Running | SupervisorState::Holding => {
                 let stale = finite
                     && self.last_time_s.is_finite()
@@ -323,8 +324,16 @@ impl SupervisedController {
         }
         let (pos, vel) = match (self.state, ran) {
             (SupervisorState::Running, Some(out)) => {
-                self.limiter
-                    .step(&self.params.rate, &out.leg_position_cmd_m, period)
+                let (p, v) = self
+                    .limiter
+                    .step(&self.params.rate, &out.leg_position_cmd_m, period);
+                // Where the limits did not act, pass the controller's own velocity feedforward
+                // (the limiter's rate is the last interval's, not the next one's).
+                if (p - out.leg_position_cmd_m).amax() < 1e-9 {
+                    (p, out.leg_velocity_cmd_m_s)
+                } else {
+                    (p, v)
+                }
             }
             (SupervisorState::Stopping, _) => {
                 let (p, v) = self.limiter.stop_step(self.stop_deceleration, period);

@@ -12,7 +12,8 @@
 
 use super::drive::DriveParams;
 use super::plant::Plant;
-use super::scenario::Scenario;
+use super::scenario::{FaultSpec, Scenario};
+use crate::controller::supervisor::{SupervisedController, SupervisorState};
 use crate::controller::{Controller, ControllerInputs, ControllerOutputs};
 use crate::error::Result;
 use crate::model::Model;
@@ -46,7 +47,12 @@ pub fn log_columns() -> Vec<String> {
             c.push(format!("{name}_{i}_{unit}"));
         }
     }
-    c.extend(["contact".into(), "clamped".into(), "controller_ok".into()]);
+    c.extend([
+        "contact".into(),
+        "clamped".into(),
+        "controller_ok".into(),
+        "supervisor_state".into(),
+    ]);
     c
 }
 
@@ -60,8 +66,10 @@ fn push_pose(row: &mut Vec<f64>, p: &Pose) {
 pub struct Simulation {
     scenario: Scenario,
     plant: Plant,
-    controller: Controller,
+    controller: SupervisedController,
     home: [f64; 6],
+    stuck: Vec<Option<f64>>,
+    drive_fault: bool,
     substeps: usize,
     step_s: f64,
     samples_done: usize,
@@ -81,7 +89,10 @@ impl Simulation {
         scenario.validate()?;
         let plant_model = Model::new(scenario.plant_params(&nominal.params))?;
         let params = scenario.controller_params(&nominal.params);
-        let mut controller = Controller::new(nominal.clone(), params)?;
+        let controller = SupervisedController::new(
+            Controller::new(nominal.clone(), params)?,
+            scenario.supervisor.params(),
+        )?;
         let h = nominal.params.home.position;
         let e = nominal.params.home.euler_zxz;
         let home = [h[0], h[1], h[2], e[0], e[1], e[2]];
@@ -97,7 +108,6 @@ impl Simulation {
             scenario.plant.seed,
             scenario.plant.step,
         )?;
-        controller.reset(&pose0);
         let mut data = nominal.data();
         crate::kinematics::update_position(nominal, &mut data, &pose0);
         let step_s = scenario.plant.step;
@@ -109,6 +119,8 @@ impl Simulation {
             plant,
             controller,
             home,
+            stuck: vec![None; scenario.faults.len()],
+            drive_fault: false,
             substeps,
             step_s,
             samples_done: 0,
@@ -160,7 +172,32 @@ impl Simulation {
     fn sample(&mut self) -> Result<()> {
         let t = self.time_s();
         let (pose_ref, twist_ref, twist_rate_ref) = self.scenario.reference_at(t, &self.home);
-        let meas = self.plant.measure();
+        let mut meas = self.plant.measure();
+        let half = 0.5 * self.scenario.controller.period;
+        let mut dropout = false;
+        for (k, f) in self.scenario.faults.iter().enumerate() {
+            match *f {
+                FaultSpec::NanCurrent { leg, start, end } if t >= start && t <= end => {
+                    meas.currents_a[leg - 1] = f64::NAN;
+                }
+                FaultSpec::StuckCurrent { leg, start, end } if t >= start && t <= end => {
+                    let v = *self.stuck[k].get_or_insert(meas.currents_a[leg - 1]);
+                    meas.currents_a[leg - 1] = v;
+                }
+                FaultSpec::CurrentSpike { leg, at, value } if (t - at).abs() < half => {
+                    meas.currents_a[leg - 1] += value;
+                }
+                FaultSpec::EncoderGlitch { leg, at, value } if (t - at).abs() < half => {
+                    meas.leg_lengths_m[leg - 1] += value;
+                }
+                FaultSpec::Dropout { start, end } if t >= start && t <= end => dropout = true,
+                FaultSpec::DriveFault { at } if t >= at - half => self.drive_fault = true,
+                FaultSpec::StopRequest { at } if (t - at).abs() < half => {
+                    self.controller.request_stop(t)
+                }
+                _ => {}
+            }
+        }
         let inputs = ControllerInputs {
             time_s: t,
             leg_lengths_m: meas.leg_lengths_m,
@@ -170,19 +207,26 @@ impl Simulation {
             twist_ref,
             twist_rate_ref,
         };
-        let ok = match self.controller.update(&inputs) {
-            Ok(out) => {
-                self.cmd_pos = out.leg_position_cmd_m;
-                self.cmd_vel = out.leg_velocity_cmd_m_s;
-                self.cmd_acc = out.leg_acceleration_cmd_m_s2;
-                self.last = Some(out);
-                true
+        let ok = if dropout {
+            // Nothing reaches the controller: the drives hold the last position command.
+            self.cmd_vel = PerLeg::zeros();
+            self.cmd_acc = PerLeg::zeros();
+            false
+        } else {
+            let out = self.controller.update(&inputs, self.drive_fault);
+            self.cmd_pos = out.leg_position_cmd_m;
+            self.cmd_vel = out.leg_velocity_cmd_m_s;
+            // Acceleration feedforward only where the limiter passed the controller's command.
+            self.cmd_acc = match &out.controller {
+                Some(c) if (c.leg_position_cmd_m - out.leg_position_cmd_m).amax() < 1e-9 => {
+                    c.leg_acceleration_cmd_m_s2
+                }
+                _ => PerLeg::zeros(),
+            };
+            if out.controller.is_some() {
+                self.last = out.controller;
             }
-            Err(_) => {
-                self.cmd_vel = PerLeg::zeros();
-                self.cmd_acc = PerLeg::zeros();
-                false
-            }
+            out.controller.is_some()
         };
         let applied = self.scenario.profile_wrench(t)
             + self
@@ -240,6 +284,14 @@ impl Simulation {
         row.push(last.map_or(0.0, |o| o.contact as u8 as f64));
         row.push(last.map_or(0.0, |o| o.clamped as u8 as f64));
         row.push(ok as u8 as f64);
+        row.push(match self.controller.state() {
+            SupervisorState::Ready => 0.0,
+            SupervisorState::Running => 1.0,
+            SupervisorState::Holding => 2.0,
+            SupervisorState::Stopping => 3.0,
+            SupervisorState::Stopped => 4.0,
+            SupervisorState::Fault => 5.0,
+        });
         debug_assert_eq!(row.len() - start, self.columns);
     }
 }

@@ -136,6 +136,117 @@ pub struct WallSpec {
     pub tool_point: [f64; 3],
 }
 
+/// A fault injected into the simulated machine's measurements or drives.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FaultSpec {
+    /// Leg `leg`'s current reads NaN from `start` to `end` (s).
+    NanCurrent {
+        /// Leg, 1..6.
+        leg: usize,
+        /// Start, s.
+        start: f64,
+        /// End, s.
+        end: f64,
+    },
+    /// Leg `leg`'s current sticks at its value at `start` until `end` (s).
+    StuckCurrent {
+        /// Leg, 1..6.
+        leg: usize,
+        /// Start, s.
+        start: f64,
+        /// End, s.
+        end: f64,
+    },
+    /// One sample at `at` (s) with `value` (A) added to leg `leg`'s current.
+    CurrentSpike {
+        /// Leg, 1..6.
+        leg: usize,
+        /// Time, s.
+        at: f64,
+        /// Added current, A.
+        value: f64,
+    },
+    /// One sample at `at` (s) with `value` (m) added to leg `leg`'s encoder length.
+    EncoderGlitch {
+        /// Leg, 1..6.
+        leg: usize,
+        /// Time, s.
+        at: f64,
+        /// Added length, m.
+        value: f64,
+    },
+    /// No measurement reaches the controller from `start` to `end` (s); the drives hold.
+    Dropout {
+        /// Start, s.
+        start: f64,
+        /// End, s.
+        end: f64,
+    },
+    /// The drives report a fault from `at` (s) on.
+    DriveFault {
+        /// Time, s.
+        at: f64,
+    },
+    /// A stop is requested at `at` (s).
+    StopRequest {
+        /// Time, s.
+        at: f64,
+    },
+}
+
+/// The supervisor section (defaults: `SupervisorParams::default()`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SupervisorSpec {
+    /// Leg command speed limit, m/s.
+    pub velocity_limit: f64,
+    /// Leg command acceleration limit, m/s^2.
+    pub acceleration_limit: f64,
+    /// Stale after this many periods.
+    pub watchdog_periods: f64,
+    /// Transient faults in a row before a stop.
+    pub max_consecutive_faults: u32,
+    /// Contact force that stops the platform, N.
+    pub contact_force_limit: f64,
+    /// Time to bring the legs to rest, s.
+    pub stop_time: f64,
+    /// Near-singular above this condition number.
+    pub condition_limit: f64,
+}
+
+impl Default for SupervisorSpec {
+    fn default() -> Self {
+        let d = crate::controller::supervisor::SupervisorParams::default();
+        Self {
+            velocity_limit: d.rate.velocity_m_s,
+            acceleration_limit: d.rate.acceleration_m_s2,
+            watchdog_periods: d.watchdog_periods,
+            max_consecutive_faults: d.max_consecutive_faults,
+            contact_force_limit: d.contact_force_limit_n,
+            stop_time: d.stop_time_s,
+            condition_limit: d.condition_limit,
+        }
+    }
+}
+
+impl SupervisorSpec {
+    /// The supervisor's parameters (validated by the supervisor).
+    pub fn params(&self) -> crate::controller::supervisor::SupervisorParams {
+        crate::controller::supervisor::SupervisorParams {
+            rate: crate::controller::rate_limit::RateLimits {
+                velocity_m_s: self.velocity_limit,
+                acceleration_m_s2: self.acceleration_limit,
+            },
+            watchdog_periods: self.watchdog_periods,
+            max_consecutive_faults: self.max_consecutive_faults,
+            contact_force_limit_n: self.contact_force_limit,
+            stop_time_s: self.stop_time,
+            condition_limit: self.condition_limit,
+        }
+    }
+}
+
 /// The controller section.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -307,6 +418,12 @@ pub struct Scenario {
     /// Plant versus model.
     #[serde(default)]
     pub mismatch: MismatchSpec,
+    /// The supervisor.
+    #[serde(default)]
+    pub supervisor: SupervisorSpec,
+    /// Injected faults.
+    #[serde(default)]
+    pub faults: Vec<FaultSpec>,
 }
 
 fn bad(field: &'static str, value: f64, rule: &'static str) -> Error {
@@ -439,6 +556,34 @@ impl Scenario {
                 return Err(bad("walls.point", f64::NAN, "must be finite"));
             }
         }
+        for f in &self.faults {
+            let (leg, times): (Option<usize>, [f64; 2]) = match *f {
+                FaultSpec::NanCurrent { leg, start, end }
+                | FaultSpec::StuckCurrent { leg, start, end } => (Some(leg), [start, end]),
+                FaultSpec::CurrentSpike { leg, at, value }
+                | FaultSpec::EncoderGlitch { leg, at, value } => {
+                    if !value.is_finite() {
+                        return Err(bad("faults.value", value, "must be finite"));
+                    }
+                    (Some(leg), [at, at])
+                }
+                FaultSpec::Dropout { start, end } => (None, [start, end]),
+                FaultSpec::DriveFault { at } | FaultSpec::StopRequest { at } => (None, [at, at]),
+            };
+            if let Some(l) = leg {
+                if !(1..=6).contains(&l) {
+                    return Err(bad("faults.leg", l as f64, "must be 1..6"));
+                }
+            }
+            if !(times[0].is_finite() && times[1].is_finite() && times[1] >= times[0]) {
+                return Err(bad(
+                    "faults.start",
+                    times[0],
+                    "need finite times, start <= end",
+                ));
+            }
+        }
+        self.supervisor.params().validate()?;
         let m = &self.mismatch;
         if !(m.payload_mass.is_finite()) {
             return Err(bad(
