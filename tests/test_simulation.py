@@ -268,3 +268,38 @@ def test_injected_faults_give_their_reaction(fault, state):
     speed = np.abs(np.diff(legs, axis=0)) / 0.001
     assert speed.max() <= 0.5 + 1e-6  # never beyond the rate limit
     assert res.data.shape[0] == 2501
+
+
+def test_an_unreachable_reference_is_clamped_and_the_platform_stays_inside():
+    # A reference 1 m above home: no pose has such legs. Commands stay inside the stroke.
+    sc = load_scenario("paper-1khz").set("wrench", []).set("duration", 2.0)
+    sc.set("reference.z", {"kind": "ramps", "points": [[0.0, 1.6], [1.0, 2.6]]})
+    res = run(sc)
+    legs = np.column_stack([res.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
+    assert legs.max() <= 2.2 - 0.01 + 1e-12
+    assert res.column("clamped")[-500:].all()
+    assert res.data.shape[0] == 2001
+
+
+def test_a_near_singular_pose_stops_the_platform():
+    # With the condition limit set below the home pose's (3.5), the pose counts as near-singular.
+    sc = load_scenario("paper-1khz").set("wrench", []).set("duration", 1.0)
+    res = run(sc.set("supervisor.condition_limit", 3.0))
+    state = res.column("supervisor_state")
+    assert int(state[-1]) == 4 and 3 in set(state.astype(int))
+
+
+def test_a_long_run_without_load_keeps_the_estimate_and_the_platform_still():
+    # 60 s at rest on the reference platform with its noise: the estimate does not drift and
+    # the compliant platform does not wander (stated bound: 5 N mean, 1 cm; measured 6 mm).
+    sc = load_scenario("paper-1khz").set("wrench", []).set("duration", 60.0)
+    sc.set("reference.z", {"kind": "constant", "value": 1.6}).set("mismatch", {})
+    res = run(sc)
+    t = res.column("time_s")
+    est = np.column_stack([res.column(f"est_{c}_n") for c in ("fx", "fy", "fz")])
+    late = t > 50.0
+    assert np.abs(est[late].mean(axis=0)).max() < 5.0
+    for a in "xyz":
+        dev = res.column(f"true_{a}_m") - res.column(f"ref_{a}_m")
+        assert np.abs(dev).max() < 1e-2
+    assert set(res.column("supervisor_state").astype(int)) == {1}

@@ -324,9 +324,16 @@ impl SupervisedController {
         }
         let (pos, vel) = match (self.state, ran) {
             (SupervisorState::Running, Some(out)) => {
-                let (p, v) = self
-                    .limiter
-                    .step(&self.params.rate, &out.leg_position_cmd_m, period);
+                let (mut p, v) =
+                    self.limiter
+                        .step(&self.params.rate, &out.leg_position_cmd_m, period);
+                // The limiter may brake a few micrometres past a clamped target: never past the
+                // controller's leg bounds.
+                let model = self.controller.model();
+                let margin = self.controller.params().leg_margin_m;
+                for l in p.iter_mut() {
+                    *l = l.clamp(model.min_length_m + margin, model.max_length_m - margin);
+                }
                 // Where the limits did not act, pass the controller's own velocity feedforward
                 // (the limiter's rate is the last interval's, not the next one's).
                 if (p - out.leg_position_cmd_m).amax() < 1e-9 {
