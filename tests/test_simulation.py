@@ -303,3 +303,31 @@ def test_a_long_run_without_load_keeps_the_estimate_and_the_platform_still():
         dev = res.column(f"true_{a}_m") - res.column(f"ref_{a}_m")
         assert np.abs(dev).max() < 1e-2
     assert set(res.column("supervisor_state").astype(int)) == {1}
+
+
+def test_the_workspace_box_holds_the_compliant_platform_and_releases_it():
+    # +100 N along x would yield 0.195 m; a box edge at x = 0.1 m holds it there, and it comes
+    # back as soon as the push ends.
+    sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
+    sc.set("controller.workspace_max", [0.1, 1.0, 2.0]).set("duration", 10.0)
+    res = run(sc)
+    t = res.column("time_s")
+    x = res.column("true_x_m")
+    assert res.column("comp_x_m").max() <= 0.1 + 1e-9  # the compliant pose never leaves the box
+    assert x.max() < 0.1 + 2e-3  # the servo overshoots the sudden stop by ~1.4 mm
+    held = (t > 7.0) & (t < 8.0)
+    assert np.all(np.abs(x[held] - 0.1) < 2e-3)
+    k = np.searchsorted(t, [8.0, 8.1, 8.5])
+    assert x[k[1]] < x[k[0]] - 0.002  # leaves the edge at once (the estimate lags ~50 ms)
+    assert x[k[2]] < 0.07
+    assert abs(x[-1]) < 5e-3
+
+
+def test_a_tilt_limit_holds_the_platform_under_a_moment():
+    sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
+    sc.set("wrench", [{"start": 1.0, "end": 3.0, "value": [0.0, 0.0, 0.0, 150.0, 0.0, 0.0]}])
+    sc.set("controller.max_tilt", 0.1).set("supervisor.contact_force_limit", 1e3)
+    res = run(sc.set("duration", 4.0))
+    tilt = np.hypot(res.column("true_rx_rad"), res.column("true_ry_rad"))
+    assert tilt.max() < 0.1 + 2e-3
+    assert tilt.max() > 0.09  # it did reach the limit (150 N m / 500 N m/rad = 0.3 rad)

@@ -66,6 +66,42 @@ pub struct ControllerParams {
     pub fk: FkSettings,
     /// Whether the estimate drives the admittance (false: pure position control).
     pub compliance_enabled: bool,
+    /// Soft limits of the compliant pose besides the legs' strokes.
+    pub workspace: WorkspaceLimits,
+}
+
+/// A box for the platform origin (base frame, m) and a largest tilt of the platform's z axis
+/// from the base's (rad); the compliant pose is held inside them (see `Controller::update`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorkspaceLimits {
+    /// Lower corner of the box, m.
+    pub box_min_m: [f64; 3],
+    /// Upper corner of the box, m.
+    pub box_max_m: [f64; 3],
+    /// Largest tilt, rad.
+    pub max_tilt_rad: f64,
+}
+
+impl Default for WorkspaceLimits {
+    /// No limits beyond the legs.
+    fn default() -> Self {
+        Self {
+            box_min_m: [f64::NEG_INFINITY; 3],
+            box_max_m: [f64::INFINITY; 3],
+            max_tilt_rad: core::f64::consts::PI,
+        }
+    }
+}
+
+impl WorkspaceLimits {
+    /// Whether a pose is inside.
+    pub fn contains(&self, pose: &Pose) -> bool {
+        let p = pose.position_base;
+        let z = pose.rotation * Vector3::z();
+        let tilt = libm::acos(z.z.clamp(-1.0, 1.0));
+        (0..3).all(|k| p[k] >= self.box_min_m[k] && p[k] <= self.box_max_m[k])
+            && tilt <= self.max_tilt_rad
+    }
 }
 
 impl ControllerParams {
@@ -85,6 +121,7 @@ impl ControllerParams {
             leg_margin_m: 0.01,
             fk: FkSettings::default(),
             compliance_enabled: true,
+            workspace: WorkspaceLimits::default(),
         }
     }
 
@@ -132,6 +169,14 @@ impl ControllerParams {
                 "controller.leg_margin",
                 self.leg_margin_m,
                 "must be >= 0 and below half the stroke",
+            );
+        }
+        let w = &self.workspace;
+        if !((0..3).all(|k| w.box_min_m[k] < w.box_max_m[k]) && w.max_tilt_rad > 0.0) {
+            return bad(
+                "controller.workspace",
+                w.max_tilt_rad,
+                "box needs min < max on every axis and a positive max tilt",
             );
         }
         if !(self.fk.tolerance_m.is_finite() && self.fk.tolerance_m > 0.0) {
@@ -294,8 +339,9 @@ impl Controller {
         let mut at_limit = false;
         if self.params.compliance_enabled {
             admittance.step(&(wrench_est + self.params.wrench_desired));
+            let workspace = self.params.workspace;
             // Limit-aware admittance with anti-windup: if the compliant pose would take a leg
-            // past its soft limit, the offset is pulled back (by bisection on its scale) to the
+            // past its soft limit (or leave the workspace box or tilt), the offset is pulled back (by bisection on its scale) to the
             // largest that keeps every leg inside, and its rate is zeroed; the admittance does
             // not integrate beyond the limit, so it leaves the limit as soon as the push ends.
             let inside = |data: &mut Data, scale: f64| {
@@ -306,7 +352,7 @@ impl Controller {
                         * inputs.pose_ref.rotation,
                 );
                 crate::kinematics::update_position(model, data, &pose);
-                data.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi)
+                data.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi) && workspace.contains(&pose)
             };
             if !inside(&mut self.data, 1.0) && inside(&mut self.data, 0.0) {
                 let (mut ok, mut bad) = (0.0, 1.0);

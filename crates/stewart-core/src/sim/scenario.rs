@@ -259,6 +259,15 @@ pub struct ControllerSpec {
     /// Whether the estimate drives the admittance.
     #[serde(default = "yes")]
     pub compliance: bool,
+    /// Lower corner of the workspace box for the platform origin, m (default: none).
+    #[serde(default)]
+    pub workspace_min: Option<[f64; 3]>,
+    /// Upper corner of the workspace box, m.
+    #[serde(default)]
+    pub workspace_max: Option<[f64; 3]>,
+    /// Largest tilt of the platform, rad.
+    #[serde(default)]
+    pub max_tilt: Option<f64>,
 }
 
 fn default_margin() -> f64 {
@@ -659,6 +668,14 @@ impl Scenario {
             leg_margin_m: self.controller.leg_margin,
             fk: FkSettings::default(),
             compliance_enabled: self.controller.compliance,
+            workspace: crate::controller::WorkspaceLimits {
+                box_min_m: self
+                    .controller
+                    .workspace_min
+                    .unwrap_or([f64::NEG_INFINITY; 3]),
+                box_max_m: self.controller.workspace_max.unwrap_or([f64::INFINITY; 3]),
+                max_tilt_rad: self.controller.max_tilt.unwrap_or(core::f64::consts::PI),
+            },
         }
     }
 
