@@ -250,6 +250,8 @@ def test_closed_loop_push_above_the_contact_limit_stops_the_platform_in_time():
         # limit trips and the platform stops (safe; a glitch filter would keep it running).
         ({"kind": "encoder_glitch", "leg": 4, "at": 1.0, "value": 1e-4}, {3, 4}),
         ({"kind": "dropout", "start": 1.0, "end": 1.02}, {3, 4}),
+        ({"kind": "overrun", "start": 1.0, "end": 1.0015}, {1}),
+        ({"kind": "overrun", "start": 1.0, "end": 1.05}, {3, 4}),
         ({"kind": "drive_fault", "at": 1.0}, {5}),
         ({"kind": "stop_request", "at": 1.0}, {3, 4}),
     ],

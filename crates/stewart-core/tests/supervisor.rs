@@ -284,3 +284,33 @@ proptest! {
         prop_assert!(sc.events().any(|e| e.cause == Cause::StopComplete));
     }
 }
+
+#[test]
+fn overruns_are_recorded_and_five_in_a_row_stop_the_platform() {
+    let model = common::reference();
+    let rest = Rest::new(&model);
+    let mut sc = supervised(&model);
+    for k in 0..20 {
+        sc.update(&rest.at(k), false);
+    }
+    // One overrun: recorded, the platform runs on.
+    sc.report_overrun(0.020);
+    assert_eq!(
+        sc.update(&rest.at(21), false).state,
+        SupervisorState::Running
+    );
+    assert!(sc.events().any(|e| e.cause == Cause::Overrun));
+    for k in 22..30 {
+        sc.update(&rest.at(k), false);
+    }
+    // Five in a row: a controlled stop.
+    for k in 30..35 {
+        sc.report_overrun(k as f64 * T);
+        sc.update(&rest.at(k), false);
+    }
+    assert!(matches!(
+        sc.state(),
+        SupervisorState::Stopping | SupervisorState::Stopped
+    ));
+    assert!(sc.events().any(|e| e.cause == Cause::PersistentFault));
+}

@@ -55,6 +55,8 @@ pub enum Cause {
     ContactForceLimit,
     /// A drive reported a fault.
     DriveFault,
+    /// A control cycle overran its deadline (reported by the real-time loop).
+    Overrun,
     /// A stop was requested.
     StopRequest,
     /// The controlled stop completed.
@@ -170,6 +172,8 @@ pub struct SupervisedController {
     stop_deceleration: f64,
     events: [Option<Event>; EVENTS],
     event_count: usize,
+    overrun_pending: bool,
+    overruns_in_a_row: u32,
 }
 
 impl SupervisedController {
@@ -186,6 +190,8 @@ impl SupervisedController {
             stop_deceleration: 0.0,
             events: [None; EVENTS],
             event_count: 0,
+            overrun_pending: false,
+            overruns_in_a_row: 0,
         })
     }
 
@@ -244,6 +250,24 @@ impl SupervisedController {
         self.faults_in_a_row = 0;
         self.last_time_s = f64::NAN;
         self.record(time_s, Cause::Reset, SupervisorState::Ready);
+    }
+
+    /// Reports that the last control cycle overran its deadline (the real-time loop calls this
+    /// before the next `update`). Recorded; `max_consecutive_faults` overruns in a row stop
+    /// the platform.
+    pub fn report_overrun(&mut self, time_s: f64) {
+        self.overrun_pending = true;
+        self.overruns_in_a_row += 1;
+        let state = self.state;
+        self.events[self.event_count % EVENTS] = Some(Event {
+            time_s,
+            cause: Cause::Overrun,
+            state,
+        });
+        self.event_count += 1;
+        if self.overruns_in_a_row >= self.params.max_consecutive_faults {
+            self.begin_stop(time_s, Cause::PersistentFault);
+        }
     }
 
     /// Requests a controlled stop (from the operator or a higher layer).
@@ -358,6 +382,10 @@ impl SupervisedController {
             // Hold: the position command stays, the rate is zero.
             self.limiter = RateLimiter::at(&pos);
         }
+        if !self.overrun_pending {
+            self.overruns_in_a_row = 0;
+        }
+        self.overrun_pending = false;
         SupervisedOutputs {
             leg_position_cmd_m: pos,
             leg_velocity_cmd_m_s: vel,

@@ -175,6 +175,7 @@ impl Simulation {
         let mut meas = self.plant.measure();
         let half = 0.5 * self.scenario.controller.period;
         let mut dropout = false;
+        let mut overrun = false;
         for (k, f) in self.scenario.faults.iter().enumerate() {
             match *f {
                 FaultSpec::NanCurrent { leg, start, end } if t >= start && t <= end => {
@@ -191,6 +192,11 @@ impl Simulation {
                     meas.leg_lengths_m[leg - 1] += value;
                 }
                 FaultSpec::Dropout { start, end } if t >= start && t <= end => dropout = true,
+                FaultSpec::Overrun { start, end } if t >= start && t <= end => {
+                    // The cycle's command is late: the drives keep the last one.
+                    self.controller.report_overrun(t);
+                    overrun = true;
+                }
                 FaultSpec::DriveFault { at } if t >= at - half => self.drive_fault = true,
                 FaultSpec::StopRequest { at } if (t - at).abs() < half => {
                     self.controller.request_stop(t)
@@ -207,7 +213,7 @@ impl Simulation {
             twist_ref,
             twist_rate_ref,
         };
-        let ok = if dropout {
+        let ok = if dropout || overrun {
             // Nothing reaches the controller: the drives hold the last position command.
             self.cmd_vel = PerLeg::zeros();
             self.cmd_acc = PerLeg::zeros();

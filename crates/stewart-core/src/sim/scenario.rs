@@ -183,6 +183,14 @@ pub enum FaultSpec {
         /// End, s.
         end: f64,
     },
+    /// Control cycles overrun from `start` to `end` (s): the drives keep the last command and
+    /// the supervisor is told.
+    Overrun {
+        /// Start, s.
+        start: f64,
+        /// End, s.
+        end: f64,
+    },
     /// The drives report a fault from `at` (s) on.
     DriveFault {
         /// Time, s.
@@ -576,7 +584,9 @@ impl Scenario {
                     }
                     (Some(leg), [at, at])
                 }
-                FaultSpec::Dropout { start, end } => (None, [start, end]),
+                FaultSpec::Dropout { start, end } | FaultSpec::Overrun { start, end } => {
+                    (None, [start, end])
+                }
                 FaultSpec::DriveFault { at } | FaultSpec::StopRequest { at } => (None, [at, at]),
             };
             if let Some(l) = leg {
