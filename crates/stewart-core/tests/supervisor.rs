@@ -314,3 +314,40 @@ fn overruns_are_recorded_and_five_in_a_row_stop_the_platform() {
     ));
     assert!(sc.events().any(|e| e.cause == Cause::PersistentFault));
 }
+
+#[test]
+fn changing_the_impedance_while_yielding_causes_no_jump() {
+    // A steady push (+0.5 A on every leg reads as a push) yields the platform; halving the
+    // stiffness mid-way changes where it goes, not where it is.
+    let model = common::reference();
+    let rest = Rest::new(&model);
+    let mut ctl = Controller::new(model.clone(), ControllerParams::paper(T)).unwrap();
+    let mut push = rest.at(0);
+    push.motor_currents_a += PerLeg::repeat(0.2);
+    let mut last = ctl.update(&push).unwrap().leg_position_cmd_m;
+    let mut biggest_step: f64 = 0.0;
+    for k in 1..600 {
+        if k == 300 {
+            let mut p = ControllerParams::paper(T);
+            p.impedance.stiffness = [250.0; 6];
+            ctl.set_params(p).unwrap();
+        }
+        let out = ctl
+            .update(&ControllerInputs {
+                time_s: k as f64 * T,
+                ..push
+            })
+            .unwrap();
+        let step = (out.leg_position_cmd_m - last).amax();
+        if k == 300 {
+            // The change itself: no larger than the steps just before it.
+            assert!(
+                step <= 1.5 * biggest_step + 1e-9,
+                "jump {step} vs {biggest_step}"
+            );
+        } else if k > 250 && k < 300 {
+            biggest_step = biggest_step.max(step);
+        }
+        last = out.leg_position_cmd_m;
+    }
+}
