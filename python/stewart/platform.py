@@ -28,10 +28,15 @@ def preset_path(name: str) -> Path:
     PlatformFileError
         If no preset has that name.
     """
-    path = _PRESETS / f"{name}.toml"
+    return shipped_file(_PRESETS, name, "preset")
+
+
+def shipped_file(folder: Path, name: str, kind: str) -> Path:
+    """Return ``folder/name.toml``, or raise PlatformFileError listing what ``kind`` exists."""
+    path = folder / f"{name}.toml"
     if not path.is_file():
-        known = sorted(p.stem for p in _PRESETS.glob("*.toml"))
-        raise PlatformFileError(f"no preset named {name!r}; presets: {', '.join(known)}")
+        known = sorted(p.stem for p in folder.glob("*.toml"))
+        raise PlatformFileError(f"no {kind} named {name!r}; {kind}s: {', '.join(known)}")
     return path
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import tomllib
 
 from stewart._core import Platform, PlatformFileError, StewartError
-from stewart.platform import load_platform
+from stewart.platform import load_platform, shipped_file
 
 _SCENARIOS = Path(__file__).resolve().parent / "scenarios"
 _CSV_COLUMNS = ["time", "x", "y", "z", "phi", "theta", "psi"]
@@ -141,11 +141,7 @@ def read_reference_csv(path: str | os.PathLike[str]) -> np.ndarray:
 
 def scenario_path(name: str) -> Path:
     """Return the path of a shipped scenario (``"paper"``, ``"paper-1khz"``, ``"push"``)."""
-    path = _SCENARIOS / f"{name}.toml"
-    if not path.is_file():
-        known = sorted(p.stem for p in _SCENARIOS.glob("*.toml"))
-        raise PlatformFileError(f"no scenario named {name!r}; scenarios: {', '.join(known)}")
-    return path
+    return shipped_file(_SCENARIOS, name, "scenario")
 
 
 def load_scenario(source: str | os.PathLike[str]) -> Scenario:
