@@ -63,15 +63,52 @@ pub(crate) fn leg_balance(
     })
 }
 
+/// The previous sample's balance, for the known part over the interval that ends now.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PreviousBalance {
+    mass: Matrix6<f64>,
+    known: PerLeg,
+    velocity: PerLeg,
+}
+
+impl PreviousBalance {
+    pub(crate) fn zero() -> Self {
+        Self {
+            mass: Matrix6::zeros(),
+            known: PerLeg::zeros(),
+            velocity: PerLeg::zeros(),
+        }
+    }
+
+    /// Known forces over the interval of `dt_s` seconds to `now` (N): the known part at the
+    /// interval's middle, `M_dot l_dot` by the change of the mass matrix, and the drive force
+    /// (the period-averaged current covers the interval).
+    pub(crate) fn interval_known(
+        &self,
+        now: &LegBalance,
+        leg_rates_m_s: &PerLeg,
+        dt_s: f64,
+    ) -> PerLeg {
+        let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
+        let m_dot_v = (now.mass - self.mass) / dt_s * v_mid;
+        (now.known + self.known) * 0.5 + m_dot_v + now.drive
+    }
+
+    /// Keeps `now` for the next interval.
+    pub(crate) fn remember(&mut self, now: &LegBalance, leg_rates_m_s: &PerLeg) {
+        self.mass = now.mass;
+        self.known = now.known;
+        self.velocity = *leg_rates_m_s;
+    }
+}
+
 /// The momentum observer's state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MomentumObserver {
     bandwidth_rad_s: f64,
     residual_n: PerLeg,
     momentum: PerLeg,
-    mass: Matrix6<f64>,
-    known_n: PerLeg,
-    velocity: PerLeg,
+    previous: PreviousBalance,
     samples: u32,
 }
 
@@ -91,9 +128,7 @@ impl MomentumObserver {
             bandwidth_rad_s,
             residual_n: PerLeg::zeros(),
             momentum: PerLeg::zeros(),
-            mass: Matrix6::zeros(),
-            known_n: PerLeg::zeros(),
-            velocity: PerLeg::zeros(),
+            previous: PreviousBalance::zero(),
             samples: 0,
         }
     }
@@ -118,21 +153,14 @@ impl MomentumObserver {
         current_noise_std_a: f64,
         dt_s: f64,
     ) -> Result<MomentumEstimate> {
-        let LegBalance {
-            mass,
-            momentum,
-            known,
-            drive,
-        } = leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
+        let now = leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
         let mut out = MomentumEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),
         };
         if self.samples >= 1 {
-            let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
-            let m_dot_v = (mass - self.mass) / dt_s * v_mid;
-            let known_mid = (known + self.known_n) * 0.5 + m_dot_v + drive;
-            let raw = (momentum - self.momentum) / dt_s - known_mid;
+            let known = self.previous.interval_known(&now, leg_rates_m_s, dt_s);
+            let raw = (now.momentum - self.momentum) / dt_s - known;
             let a = libm::exp(-self.bandwidth_rad_s * dt_s);
             self.residual_n = if self.samples == 1 {
                 raw * (1.0 - a)
@@ -145,10 +173,8 @@ impl MomentumObserver {
                 s * s * (1.0 - a) / (1.0 + a)
             });
         }
-        self.momentum = momentum;
-        self.mass = mass;
-        self.known_n = known;
-        self.velocity = *leg_rates_m_s;
+        self.momentum = now.momentum;
+        self.previous.remember(&now, leg_rates_m_s);
         self.samples = self.samples.saturating_add(1);
         Ok(out)
     }

@@ -14,7 +14,7 @@ use crate::data::Data;
 use crate::error::Result;
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose};
-use nalgebra::{Matrix2, Matrix6, Vector2};
+use nalgebra::{Matrix2, Vector2};
 
 /// The filter's state.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,9 +22,7 @@ pub struct WrenchKalman {
     force_noise_n2_per_s: f64,
     x: [Vector2<f64>; 6],
     p: [Matrix2<f64>; 6],
-    mass: Matrix6<f64>,
-    known_n: PerLeg,
-    velocity: PerLeg,
+    previous: super::momentum::PreviousBalance,
     samples: u32,
 }
 
@@ -49,9 +47,7 @@ impl WrenchKalman {
             force_noise_n2_per_s,
             x: [Vector2::zeros(); 6],
             p: [Matrix2::identity(); 6],
-            mass: Matrix6::zeros(),
-            known_n: PerLeg::zeros(),
-            velocity: PerLeg::zeros(),
+            previous: super::momentum::PreviousBalance::zero(),
             samples: 0,
         }
     }
@@ -73,12 +69,8 @@ impl WrenchKalman {
         current_noise_std_a: f64,
         dt_s: f64,
     ) -> Result<KalmanEstimate> {
-        let super::momentum::LegBalance {
-            mass,
-            momentum,
-            known,
-            drive,
-        } = super::momentum::leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
+        let now = super::momentum::leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
+        let momentum = now.momentum;
         let mut out = KalmanEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),
@@ -89,9 +81,7 @@ impl WrenchKalman {
                 self.p[i] = Matrix2::new(MOMENTUM_VARIANCE, 0.0, 0.0, FORCE_PRIOR);
             }
         } else {
-            let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
-            let m_dot_v = (mass - self.mass) / dt_s * v_mid;
-            let u = (known + self.known_n) * 0.5 + m_dot_v + drive;
+            let u = self.previous.interval_known(&now, leg_rates_m_s, dt_s);
             let f = Matrix2::new(1.0, dt_s, 0.0, 1.0);
             for i in 0..6 {
                 let s_u = dt_s * model.leg_drives[i].force_per_amp_n_a * current_noise_std_a;
@@ -111,9 +101,7 @@ impl WrenchKalman {
                 out.variance_n2[i] = self.p[i][(1, 1)];
             }
         }
-        self.mass = mass;
-        self.known_n = known;
-        self.velocity = *leg_rates_m_s;
+        self.previous.remember(&now, leg_rates_m_s);
         self.samples = self.samples.saturating_add(1);
         Ok(out)
     }
