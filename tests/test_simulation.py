@@ -237,6 +237,31 @@ def test_closed_loop_push_above_the_contact_limit_stops_the_platform_in_time():
     legs = np.column_stack([res.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
     assert np.ptp(legs[t > stopped + 0.01], axis=0).max() < 1e-9  # and the commands stay put
     assert res.data.shape[0] == 3001  # the log is complete to the end
+    # The supervisor's record names the cause and the state, with its time.
+    causes = [(cause, state) for _, cause, state in res.events]
+    assert ("contact_force_limit", "stopping") in causes
+    assert causes[-1] == ("stop_complete", "stopped")
+    assert res.summary["supervisor_events"][-1]["time_s"] == pytest.approx(stopped, abs=0.002)
+
+
+def test_a_jerk_limit_smooths_the_commands_and_the_push_yields_as_without():
+    sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
+    sc.set("supervisor.jerk_limit", 400.0).set("duration", 9.0)
+    res = run(sc)
+    t = res.column("time_s")
+    legs = np.column_stack([res.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
+    dt = t[1] - t[0]
+    jerk = np.diff(legs, n=3, axis=0) / dt**3
+    # Free of the jerk stage the same run has commands with jerks far above the limit.
+    free = run(sc.set("supervisor.jerk_limit", None))
+    free_legs = np.column_stack([free.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
+    assert np.abs(np.diff(free_legs, n=3, axis=0) / dt**3).max() > 400.0
+    assert np.abs(jerk).max() <= 400.0 * (1 + 1e-6) + 1e-3
+    # The 50 ms delay does not change where the 100 N push takes the platform.
+    k = np.searchsorted(t, 7.999)
+    dx = res.column("true_x_m")[k] - res.column("ref_x_m")[k]
+    assert dx == pytest.approx(0.1949, abs=0.01)
+    assert set(np.unique(res.column("supervisor_state"))) == {1}
 
 
 @pytest.mark.parametrize(

@@ -47,6 +47,8 @@ class SimulationResult:
     columns: list[str]
     data: np.ndarray
     summary: dict[str, Any] = field(default_factory=dict)
+    events: list[tuple[float, str, str]] = field(default_factory=list)
+    """The supervisor's events, oldest first (the last 64): ``(time s, cause, state)``."""
 
     def column(self, name: str) -> np.ndarray:
         """Return one column of the log by name (see docs/formats.md)."""
@@ -106,7 +108,7 @@ def run(scenario: Scenario, progress: bool = False, chunk_s: float = 0.5) -> Sim
             )
     if progress:
         print(file=sys.stderr)
-    result = SimulationResult(scenario, simulation_log_columns(), sim.log())
+    result = SimulationResult(scenario, simulation_log_columns(), sim.log(), events=sim.events())
     result.summary = summarize(result)
     return result
 
@@ -183,6 +185,9 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         "clamped_samples": int(col("clamped").sum()),
         "controller_failures": int((col("controller_ok") == 0).sum()),
     }
+    summary["supervisor_events"] = [
+        {"time_s": t_s, "cause": cause, "state": state} for t_s, cause, state in result.events
+    ]
     return summary
 
 
@@ -283,4 +288,7 @@ def format_summary(summary: dict[str, Any]) -> str:
             g["controller_failures"],
         )
     )
+    for ev in summary.get("supervisor_events", []):
+        if ev["cause"] != "reset" or ev["time_s"] > 0.0:
+            lines.append(f"supervisor: {ev['time_s']:.3f} s {ev['cause']} -> {ev['state']}")
     return "\n".join(lines)

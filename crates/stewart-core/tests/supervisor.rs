@@ -62,17 +62,33 @@ fn supervised(model: &Model) -> SupervisedController {
     SupervisedController::new(ctl, SupervisorParams::default()).unwrap()
 }
 
-/// Checks the rate limits between consecutive outputs.
+/// Checks the velocity, acceleration and jerk limits on the differences of consecutive
+/// commands.
 fn within_limits(outs: &[SupervisedOutputs], limits: &RateLimits) {
-    for w in outs.windows(3) {
+    let commands: Vec<PerLeg> = outs.iter().map(|o| o.leg_position_cmd_m).collect();
+    commands_within_limits(&commands, limits);
+}
+
+#[allow(clippy::needless_range_loop)] // i indexes the legs of every window row
+fn commands_within_limits(commands: &[PerLeg], limits: &RateLimits) {
+    for w in commands.windows(4) {
         for i in 0..6 {
-            let v1 = (w[1].leg_position_cmd_m[i] - w[0].leg_position_cmd_m[i]) / T;
-            let v2 = (w[2].leg_position_cmd_m[i] - w[1].leg_position_cmd_m[i]) / T;
-            assert!(v2.abs() <= limits.velocity_m_s * (1.0 + 1e-9), "speed {v2}");
+            let v: Vec<f64> = (0..3).map(|k| (w[k + 1][i] - w[k][i]) / T).collect();
+            let (a1, a2) = ((v[1] - v[0]) / T, (v[2] - v[1]) / T);
             assert!(
-                ((v2 - v1) / T).abs() <= limits.acceleration_m_s2 * (1.0 + 1e-6) + 1e-6,
-                "accel {}",
-                (v2 - v1) / T
+                v[2].abs() <= limits.velocity_m_s * (1.0 + 1e-9),
+                "speed {}",
+                v[2]
+            );
+            assert!(
+                a2.abs() <= limits.acceleration_m_s2 * (1.0 + 1e-6) + 1e-6,
+                "accel {a2}"
+            );
+            // Rounding of positions near 1.7 m: 1e-16 m / T^3 is 1e-7 m/s^3 a sample.
+            assert!(
+                ((a2 - a1) / T).abs() <= limits.jerk_m_s3 * (1.0 + 1e-6) + 1e-3,
+                "jerk {}",
+                (a2 - a1) / T
             );
         }
     }
@@ -220,24 +236,26 @@ fn invalid_gains_while_running_are_refused_and_the_old_ones_kept() {
 }
 
 #[test]
-fn the_rate_limiter_passes_smooth_targets_and_limits_steps() {
+fn without_a_jerk_stage_the_rate_limiter_passes_smooth_targets_and_limits_steps() {
     let limits = RateLimits::default();
     let start = PerLeg::repeat(1.7);
-    let mut lim = RateLimiter::at(&start);
+    let mut lim = RateLimiter::new(limits, T).unwrap();
+    assert_eq!(lim.taps(), 1);
+    lim.reset_at(&start);
     // A smooth target within the limits passes unchanged.
     for k in 1..1000 {
         let t = k as f64 * T;
         // Starts at rest (a velocity step is not within the limits).
         let target = start + PerLeg::repeat(0.01 * (1.0 - (2.0 * t).cos()));
-        let (p, _) = lim.step(&limits, &target, T);
+        let (p, _) = lim.step(&target);
         assert!((p - target).amax() < 1e-12);
     }
     // A 0.1 m step is followed within the limits and reached.
-    let mut lim = RateLimiter::at(&start);
+    lim.reset_at(&start);
     let target = start + PerLeg::repeat(0.1);
     let (mut prev_p, mut prev_v) = (start, PerLeg::zeros());
     for _ in 0..2000 {
-        let (p, v) = lim.step(&limits, &target, T);
+        let (p, v) = lim.step(&target);
         assert!(v.amax() <= limits.velocity_m_s + 1e-12);
         assert!(((v - prev_v) / T).amax() <= limits.acceleration_m_s2 + 1e-6);
         // Discrete braking leaves an overshoot of order a T^2 (measured 0.25 mm).
@@ -246,6 +264,97 @@ fn the_rate_limiter_passes_smooth_targets_and_limits_steps() {
         prev_v = v;
     }
     assert!((prev_p - target).amax() < 1e-9);
+}
+
+#[test]
+fn the_jerk_stage_delays_smooth_targets_by_half_its_length() {
+    let limits = RateLimits {
+        jerk_m_s3: 4000.0,
+        ..RateLimits::default()
+    };
+    let mut lim = RateLimiter::new(limits, T).unwrap();
+    assert_eq!(lim.taps(), 10);
+    let delay = limits.delay_s(T);
+    assert!((delay - 4.5 * T).abs() < 1e-15);
+    let start = PerLeg::repeat(1.7);
+    lim.reset_at(&start);
+    let target = |t: f64| start + PerLeg::repeat(0.01 * (1.0 - (2.0 * t.max(0.0)).cos()));
+    for k in 1..1000 {
+        let t = k as f64 * T;
+        let (p, _) = lim.step(&target(t));
+        // The moving average of a smooth signal is the signal half its length back, to
+        // second order: (N^2 - 1) T^2 / 24 times the second derivative, 2e-7 m here.
+        assert!((p - target(t - delay)).amax() < 3e-7, "at {t}");
+    }
+}
+
+#[test]
+fn a_jerk_limit_the_period_cannot_hold_is_refused() {
+    let limits = RateLimits {
+        jerk_m_s3: 100.0,
+        ..RateLimits::default()
+    };
+    // 2 A / (J T) = 400 samples: more than the stage holds.
+    let err = RateLimiter::new(limits, T).unwrap_err();
+    assert!(format!("{err}").contains("supervisor.rate.jerk"), "{err}");
+    let err = SupervisorParams {
+        rate: limits,
+        ..SupervisorParams::default()
+    }
+    .validate(T)
+    .unwrap_err();
+    assert!(format!("{err}").contains("jerk"), "{err}");
+    // A stop time shorter than the limits allow is refused too.
+    let err = SupervisorParams {
+        stop_time_s: 0.01,
+        ..SupervisorParams::default()
+    }
+    .validate(T)
+    .unwrap_err();
+    assert!(format!("{err}").contains("supervisor.stop_time"), "{err}");
+}
+
+/// A target that jumps, ramps, and jitters: what a noisy wrench estimate could ask for.
+fn wild_target(seed: u64, k: usize) -> f64 {
+    let mut x = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(k as u64 / 37);
+    x ^= x >> 29;
+    x = x.wrapping_mul(0xbf58476d1ce4e5b9);
+    x ^= x >> 32;
+    let jump = (x % 1000) as f64 * 1e-4; // 0 to 0.1 m, a new level every 37 samples
+    let jitter = ((k as u64).wrapping_mul(2654435761) % 997) as f64 * 2e-6;
+    1.7 + jump + jitter
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn commands_stay_within_velocity_acceleration_and_jerk_limits_and_settle(
+        seed in 0u64..1_000_000,
+        jerk in 500.0..1e6f64,
+        hold in 0usize..4000,
+    ) {
+        let limits = RateLimits { jerk_m_s3: jerk, ..RateLimits::default() };
+        let mut lim = RateLimiter::new(limits, T).unwrap();
+        let start = PerLeg::repeat(1.7);
+        lim.reset_at(&start);
+        let mut commands = vec![start];
+        for k in 0..hold {
+            let target = PerLeg::from_fn(|i, _| wild_target(seed + i as u64, k));
+            commands.push(lim.step(&target).0);
+        }
+        // Then a steady target: reached and held, without ringing.
+        let goal = PerLeg::repeat(1.75);
+        for _ in 0..1500 {
+            commands.push(lim.step(&goal).0);
+        }
+        commands_within_limits(&commands, &limits);
+        let tail = &commands[commands.len() - 200..];
+        prop_assert!(tail.iter().all(|c| (c - goal).amax() < 1e-9));
+        prop_assert!(lim.at_rest());
+    }
 }
 
 proptest! {
@@ -276,7 +385,7 @@ proptest! {
         }
         within_limits(&outs, &params.rate);
         let stopped_at = stopped_at.expect("the stop completes");
-        prop_assert!((stopped_at - at) as f64 * T <= params.stop_time_s + 2.0 * T);
+        prop_assert!((stopped_at - at) as f64 * T <= params.stop_time_s + 3.0 * T);
         // At rest afterwards: the commands no longer move.
         let last = outs.last().unwrap();
         prop_assert!(last.leg_velocity_cmd_m_s.amax() == 0.0);

@@ -53,12 +53,40 @@ impl Simulation {
         self.inner.progress()
     }
 
+    /// The supervisor's recorded events, oldest first (the last 64): `(time s, cause, state)`,
+    /// cause and state as snake_case names (`"contact_force_limit"`, `"stopping"`).
+    fn events(&self) -> Vec<(f64, String, String)> {
+        self.inner
+            .supervisor()
+            .events()
+            .map(|e| {
+                (
+                    e.time_s,
+                    snake(&format!("{:?}", e.cause)),
+                    snake(&format!("{:?}", e.state)),
+                )
+            })
+            .collect()
+    }
+
     /// The log so far as a (rows, columns) float array; see `log_columns()`.
     fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let n = self.inner.columns();
         let rows = self.inner.log().len() / n;
         PyArray1::from_slice(py, self.inner.log()).reshape(vec![rows, n])
     }
+}
+
+/// `ContactForceLimit` -> `contact_force_limit`.
+fn snake(name: &str) -> String {
+    let mut out = String::with_capacity(name.len() + 4);
+    for (k, c) in name.chars().enumerate() {
+        if c.is_ascii_uppercase() && k > 0 {
+            out.push('_');
+        }
+        out.push(c.to_ascii_lowercase());
+    }
+    out
 }
 
 /// Names of the log columns, units in their suffixes (`_m`, `_rad`, `_n`, `_nm`, `_a`, `_m_s`,

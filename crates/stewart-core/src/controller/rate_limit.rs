@@ -1,9 +1,25 @@
-//! Per-leg command rate limits: velocity and acceleration of the leg position commands, whatever
-//! the admittance asks for. A target within the limits passes unchanged; a step is followed at
-//! the limits and reached with at most `a T^2`-order overshoot. (A jerk limit is not
-//! implemented: a deadbeat limiter with one made steps ring; it needs a planned profile.)
+//! Per-leg command rate limits: velocity, acceleration and jerk of the leg position commands,
+//! whatever the admittance asks for.
+//!
+//! Two stages. The first follows the target within the velocity and acceleration limits: a
+//! target within them passes unchanged, a step is followed at the limits and reached with at
+//! most `a T^2`-order overshoot. The second is a moving average over `N` samples of the first
+//! stage's output (the FIR smoother of Biagiotti and Melchiorri, 2012): an average of positions
+//! keeps the velocity and acceleration bounds (a convex combination), and its third difference
+//! is `(Δ²x_k - Δ²x_{k-N}) / N`, so with `|Δ²x| <= A T^2` the jerk is at most `2 A / (N T)`.
+//! `N = ceil(2 A / (J T))` makes that at most `J`. The price is a delay of `(N - 1) T / 2`
+//! (about `A / J`); `N = 1` (jerk limit `>= 2 A / T`, or infinite) is no smoothing and no delay.
+//! (A jerk-limited pursuit without delay was tried first: a deadbeat limiter with a third state
+//! made steps ring.)
+//!
+//! The limits hold for the differences of the commands sent, per sample of the period given at
+//! construction: velocity `Δp / T`, acceleration `Δ²p / T²`, jerk `Δ³p / T³`.
 
+use crate::error::{Error, Result};
 use crate::pose::PerLeg;
+
+/// The longest moving average (samples) of the jerk stage: bounds the memory (48 bytes a tap).
+pub const MAX_JERK_TAPS: usize = 256;
 
 /// Limits on the leg commands.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -12,65 +28,177 @@ pub struct RateLimits {
     pub velocity_m_s: f64,
     /// Leg acceleration, m/s^2.
     pub acceleration_m_s2: f64,
+    /// Leg jerk, m/s^3 (`f64::INFINITY`: no jerk stage).
+    pub jerk_m_s3: f64,
 }
 
 impl Default for RateLimits {
-    /// Generous for the reference platform's drives (0.5 m/s, 20 m/s^2).
+    /// Generous for the reference platform's drives (0.5 m/s, 20 m/s^2), and no jerk stage: its
+    /// delay would make the platform lag a moving reference (4000 m/s^3 at 1 kHz is a 10-sample
+    /// average, 4.5 ms, 0.7 mm behind the paper's 0.16 m/s sine). Set one where the drives or
+    /// the structure need it.
     fn default() -> Self {
         Self {
             velocity_m_s: 0.5,
             acceleration_m_s2: 20.0,
+            jerk_m_s3: f64::INFINITY,
         }
     }
 }
 
-/// The limiter's state: the last command, its rate and acceleration.
+impl RateLimits {
+    /// Refuses non-positive or non-finite velocity and acceleration limits, a non-positive jerk
+    /// limit, and a jerk limit that needs more than [`MAX_JERK_TAPS`] samples at period `t` (s).
+    pub fn validate(&self, t: f64) -> Result<()> {
+        for (field, v) in [
+            ("supervisor.rate.velocity", self.velocity_m_s),
+            ("supervisor.rate.acceleration", self.acceleration_m_s2),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::InvalidParameter {
+                    field,
+                    value: v,
+                    rule: "must be finite and > 0",
+                });
+            }
+        }
+        if !(self.jerk_m_s3 > 0.0) {
+            return Err(Error::InvalidParameter {
+                field: "supervisor.rate.jerk",
+                value: self.jerk_m_s3,
+                rule: "must be > 0 (inf: no jerk limit)",
+            });
+        }
+        if self.taps(t) > MAX_JERK_TAPS {
+            return Err(Error::InvalidParameter {
+                field: "supervisor.rate.jerk",
+                value: self.jerk_m_s3,
+                rule: "too small for the period: needs jerk >= 2 acceleration / (256 period)",
+            });
+        }
+        Ok(())
+    }
+
+    /// Length of the jerk stage's moving average at period `t` (s): `ceil(2 A / (J T))`, at
+    /// least 1. Values beyond [`MAX_JERK_TAPS`] are refused by [`RateLimits::validate`].
+    pub fn taps(&self, t: f64) -> usize {
+        let n = 2.0 * self.acceleration_m_s2 / (self.jerk_m_s3 * t);
+        if !(n > 1.0) {
+            1
+        } else if n > (MAX_JERK_TAPS + 1) as f64 {
+            MAX_JERK_TAPS + 1
+        } else {
+            // Tolerate rounding: 2A/(JT) = 10.000000001 is 10 taps.
+            libm::ceil(n - 1e-9) as usize
+        }
+    }
+
+    /// The delay of the jerk stage at period `t` (s): `(N - 1) t / 2`, s.
+    pub fn delay_s(&self, t: f64) -> f64 {
+        (self.taps(t).min(MAX_JERK_TAPS) - 1) as f64 * t / 2.0
+    }
+}
+
+/// The limiter's state: the first stage's last command, rate and acceleration, the jerk
+/// stage's history, and the last command sent.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RateLimiter {
+    limits: RateLimits,
+    period_s: f64,
+    taps: usize,
     target_m: PerLeg,
     position_m: PerLeg,
     velocity_m_s: PerLeg,
     acceleration_m_s2: PerLeg,
+    /// First-stage positions, a ring of `taps` entries; `head` is the newest.
+    history_m: [PerLeg; MAX_JERK_TAPS],
+    head: usize,
+    output_m: PerLeg,
+    output_velocity_m_s: PerLeg,
 }
 
 impl RateLimiter {
-    /// A limiter at rest at `position_m` (start from the measured legs: no jump).
-    pub fn at(position_m: &PerLeg) -> Self {
-        Self {
-            target_m: *position_m,
-            position_m: *position_m,
+    /// A limiter for `limits` at period `t` (s), at rest at zero; refuses invalid limits.
+    pub fn new(limits: RateLimits, t: f64) -> Result<Self> {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(Error::InvalidParameter {
+                field: "period",
+                value: t,
+                rule: "must be finite and > 0",
+            });
+        }
+        limits.validate(t)?;
+        let mut lim = Self {
+            limits,
+            period_s: t,
+            taps: limits.taps(t),
+            target_m: PerLeg::zeros(),
+            position_m: PerLeg::zeros(),
             velocity_m_s: PerLeg::zeros(),
             acceleration_m_s2: PerLeg::zeros(),
-        }
+            history_m: [PerLeg::zeros(); MAX_JERK_TAPS],
+            head: 0,
+            output_m: PerLeg::zeros(),
+            output_velocity_m_s: PerLeg::zeros(),
+        };
+        lim.reset_at(&PerLeg::zeros());
+        Ok(lim)
     }
 
-    /// A limiter for a machine at `position_m` moving at `velocity_m_s` (the measured leg
-    /// rates), period `t` (s), so that enabling a moving machine causes no jump either: its last
-    /// command is taken one period back along that motion, so the first step lands on the
-    /// measured position.
-    pub fn moving(position_m: &PerLeg, velocity_m_s: &PerLeg, t: f64) -> Self {
-        let previous = position_m - velocity_m_s * t;
-        Self {
-            target_m: previous,
-            position_m: previous,
-            velocity_m_s: *velocity_m_s,
-            acceleration_m_s2: PerLeg::zeros(),
+    /// The limits.
+    pub fn limits(&self) -> &RateLimits {
+        &self.limits
+    }
+
+    /// Samples in the jerk stage's moving average (1: none).
+    pub fn taps(&self) -> usize {
+        self.taps
+    }
+
+    /// At rest at `position_m` (start from the measured legs: no jump).
+    pub fn reset_at(&mut self, position_m: &PerLeg) {
+        self.reset_moving(position_m, &PerLeg::zeros());
+    }
+
+    /// For a machine at `position_m` moving at `velocity_m_s` (the measured leg rates), so that
+    /// enabling a moving machine causes no jump either: the history is laid along that motion
+    /// so that the next command continues it from the measured position.
+    pub fn reset_moving(&mut self, position_m: &PerLeg, velocity_m_s: &PerLeg) {
+        let (t, n) = (self.period_s, self.taps);
+        // The average of the history is one period back along the motion, and the first stage
+        // runs (n - 1) / 2 periods ahead of the average.
+        let newest = position_m - velocity_m_s * t + velocity_m_s * (t * (n - 1) as f64 / 2.0);
+        for j in 0..n {
+            self.history_m[j] = newest - velocity_m_s * (t * j as f64);
         }
+        self.head = 0;
+        self.target_m = newest;
+        self.position_m = newest;
+        self.velocity_m_s = *velocity_m_s;
+        self.acceleration_m_s2 = PerLeg::zeros();
+        self.output_m = position_m - velocity_m_s * t;
+        self.output_velocity_m_s = *velocity_m_s;
+    }
+
+    /// The first stage's largest leg speed, m/s (what a controlled stop ramps down).
+    pub fn stage_speed(&self) -> f64 {
+        self.velocity_m_s.amax()
     }
 
     /// The last command, m.
     pub fn position(&self) -> &PerLeg {
-        &self.position_m
+        &self.output_m
     }
 
-    /// The last command's rate, m/s.
+    /// The last command's rate (its last difference over the period), m/s.
     pub fn velocity(&self) -> &PerLeg {
-        &self.velocity_m_s
+        &self.output_velocity_m_s
     }
 
-    /// One period `t` (s) towards `target_m`; returns the limited command (m) and its rate (m/s).
-    pub fn step(&mut self, limits: &RateLimits, target_m: &PerLeg, t: f64) -> (PerLeg, PerLeg) {
-        let (vmax, amax) = (limits.velocity_m_s, limits.acceleration_m_s2);
+    /// One period towards `target_m`; returns the limited command (m) and its rate (m/s).
+    pub fn step(&mut self, target_m: &PerLeg) -> (PerLeg, PerLeg) {
+        let t = self.period_s;
+        let (vmax, amax) = (self.limits.velocity_m_s, self.limits.acceleration_m_s2);
         for i in 0..6 {
             // Follow the target's own rate, and close the rest of the gap no faster than the
             // acceleration limit can still stop at the target.
@@ -78,28 +206,69 @@ impl RateLimiter {
             let gap = target_m[i] - self.position_m[i] - v_target * t;
             let cap = libm::sqrt(2.0 * amax * gap.abs());
             let v_want = (v_target + (gap / t).clamp(-cap, cap)).clamp(-vmax, vmax);
-            let v_prev = self.velocity_m_s[i];
-            let v = v_want.clamp(v_prev - amax * t, v_prev + amax * t);
-            self.acceleration_m_s2[i] = (v - v_prev) / t;
-            self.velocity_m_s[i] = v;
-            self.position_m[i] += v * t;
+            self.advance(i, v_want);
         }
         self.target_m = *target_m;
-        (self.position_m, self.velocity_m_s)
+        self.smooth()
     }
 
-    /// One period `t` (s) of a controlled stop: the rate ramps to zero at the given
-    /// deceleration (m/s^2), the position follows.
-    pub fn stop_step(&mut self, deceleration_m_s2: f64, t: f64) -> (PerLeg, PerLeg) {
+    /// One period of a controlled stop: the first stage's rate ramps to zero at the given
+    /// deceleration (m/s^2, at most the acceleration limit), the position follows.
+    pub fn stop_step(&mut self, deceleration_m_s2: f64) -> (PerLeg, PerLeg) {
+        let dv_max = deceleration_m_s2.min(self.limits.acceleration_m_s2) * self.period_s;
         for i in 0..6 {
             let v = self.velocity_m_s[i];
-            let dv = (deceleration_m_s2 * t).min(v.abs());
-            let v_new = v - dv * v.signum();
-            self.acceleration_m_s2[i] = (v_new - v) / t;
-            self.velocity_m_s[i] = v_new;
-            self.position_m[i] += v_new * t;
+            let v_new = v - dv_max.min(v.abs()) * v.signum();
+            self.advance(i, v_new);
         }
         self.target_m = self.position_m;
-        (self.position_m, self.velocity_m_s)
+        self.smooth()
+    }
+
+    /// Whether the command has come to rest: both stages at rest and the history settled.
+    pub fn at_rest(&self) -> bool {
+        self.velocity_m_s.amax() == 0.0 && self.output_velocity_m_s.amax() == 0.0
+    }
+
+    /// First stage, leg `i`: the rate moves towards `v_want` within the acceleration limit.
+    fn advance(&mut self, i: usize, v_want: f64) {
+        let t = self.period_s;
+        let amax = self.limits.acceleration_m_s2;
+        let v_prev = self.velocity_m_s[i];
+        let v = v_want.clamp(v_prev - amax * t, v_prev + amax * t);
+        self.acceleration_m_s2[i] = (v - v_prev) / t;
+        self.velocity_m_s[i] = v;
+        self.position_m[i] += v * t;
+    }
+
+    /// Jerk stage: the moving average of the first stage's last `taps` positions (summed
+    /// afresh each sample: no drift).
+    fn smooth(&mut self) -> (PerLeg, PerLeg) {
+        let n = self.taps;
+        let out = if n == 1 {
+            self.position_m
+        } else {
+            self.head = (self.head + 1) % n;
+            self.history_m[self.head] = self.position_m;
+            let mut sum = PerLeg::zeros();
+            for h in &self.history_m[..n] {
+                sum += h;
+            }
+            sum / n as f64
+        };
+        let out_v = if n == 1 {
+            self.velocity_m_s
+        } else {
+            (out - self.output_m) / self.period_s
+        };
+        // At rest to the last bit once the history has settled.
+        let settled = n == 1 || self.history_m[..n].iter().all(|h| *h == self.position_m);
+        self.output_m = if settled { self.position_m } else { out };
+        self.output_velocity_m_s = if settled && self.velocity_m_s.amax() == 0.0 {
+            PerLeg::zeros()
+        } else {
+            out_v
+        };
+        (self.output_m, self.output_velocity_m_s)
     }
 }

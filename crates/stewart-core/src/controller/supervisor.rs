@@ -4,7 +4,7 @@
 //!
 //! `SupervisedController::update` wraps [`Controller::update`]: it checks the inputs first,
 //! runs the controller only while Running, limits the leg commands' velocity and acceleration
-//! always, and reacts (see `docs/safety.md` for the table):
+//! always (and their jerk when a limit is set), and reacts (see `docs/safety.md` for the table):
 //! - non-finite input, forward kinematics failing, a controller error: hold the last valid
 //!   command; after `max_consecutive_faults` samples in a row, a controlled stop;
 //! - a stale measurement (time since the last sample above `watchdog_periods` periods), a
@@ -108,15 +108,14 @@ impl Default for SupervisorParams {
 }
 
 impl SupervisorParams {
-    /// Refuses out-of-range values, naming the field.
-    pub fn validate(&self) -> Result<()> {
+    /// Refuses out-of-range values, naming the field; `period_s` is the controller's period
+    /// (the jerk stage's length and the stop time depend on it).
+    pub fn validate(&self, period_s: f64) -> Result<()> {
+        self.rate.validate(period_s)?;
         let bad = |field: &'static str, value: f64, rule: &'static str| {
             Err(Error::InvalidParameter { field, value, rule })
         };
-        let r = &self.rate;
         for (field, v) in [
-            ("supervisor.rate.velocity", r.velocity_m_s),
-            ("supervisor.rate.acceleration", r.acceleration_m_s2),
             ("supervisor.contact_force_limit", self.contact_force_limit_n),
             ("supervisor.stop_time", self.stop_time_s),
         ] {
@@ -133,6 +132,14 @@ impl SupervisorParams {
         }
         if self.max_consecutive_faults == 0 {
             return bad("supervisor.max_consecutive_faults", 0.0, "must be >= 1");
+        }
+        let r = &self.rate;
+        if !(self.stop_time_s >= r.velocity_m_s / r.acceleration_m_s2 + r.delay_s(period_s)) {
+            return bad(
+                "supervisor.stop_time",
+                self.stop_time_s,
+                "too short to stop from the velocity limit: must be >= velocity / acceleration + jerk-stage delay",
+            );
         }
         if !(self.condition_limit > 1.0) {
             return bad(
@@ -179,12 +186,13 @@ pub struct SupervisedController {
 impl SupervisedController {
     /// Wraps a controller; refuses invalid params.
     pub fn new(controller: Controller, params: SupervisorParams) -> Result<Self> {
-        params.validate()?;
+        let period = controller.params().period_s;
+        params.validate(period)?;
         Ok(Self {
             controller,
             params,
             state: SupervisorState::Ready,
-            limiter: RateLimiter::at(&PerLeg::zeros()),
+            limiter: RateLimiter::new(params.rate, period)?,
             last_time_s: f64::NAN,
             faults_in_a_row: 0,
             stop_deceleration: 0.0,
@@ -239,8 +247,10 @@ impl SupervisedController {
         ) {
             return;
         }
-        let v = self.limiter.velocity().amax();
-        self.stop_deceleration = (v / self.params.stop_time_s).max(1e-9);
+        // The first stage ramps down in what the stop time leaves after the jerk stage's delay.
+        let period = self.controller.params().period_s;
+        let ramp = (self.params.stop_time_s - self.params.rate.delay_s(period)).max(period);
+        self.stop_deceleration = (self.limiter.stage_speed() / ramp).max(1e-9);
         self.record(time_s, cause, SupervisorState::Stopping);
     }
 
@@ -293,14 +303,14 @@ impl SupervisedController {
                 SupervisorState::Fault,
             );
             if finite {
-                self.limiter = RateLimiter::at(&inputs.leg_lengths_m);
+                self.limiter.reset_at(&inputs.leg_lengths_m);
             }
         }
         let mut ran = None;
         if self.state == SupervisorState::Ready && finite {
             // Enable: start from where the legs are and how they move, then run at once.
-            self.limiter =
-                RateLimiter::moving(&inputs.leg_lengths_m, &inputs.leg_rates_m_s, period);
+            self.limiter
+                .reset_moving(&inputs.leg_lengths_m, &inputs.leg_rates_m_s);
             let home = self.controller.model().home;
             self.controller.reset(&home);
             self.last_time_s = f64::NAN;
@@ -348,9 +358,7 @@ impl SupervisedController {
         }
         let (pos, vel) = match (self.state, ran) {
             (SupervisorState::Running, Some(out)) => {
-                let (mut p, v) =
-                    self.limiter
-                        .step(&self.params.rate, &out.leg_position_cmd_m, period);
+                let (mut p, v) = self.limiter.step(&out.leg_position_cmd_m);
                 // The limiter may brake a few micrometres past a clamped target: never past the
                 // controller's leg bounds.
                 let model = self.controller.model();
@@ -367,8 +375,8 @@ impl SupervisedController {
                 }
             }
             (SupervisorState::Stopping, _) => {
-                let (p, v) = self.limiter.stop_step(self.stop_deceleration, period);
-                if v.amax() == 0.0 {
+                let (p, v) = self.limiter.stop_step(self.stop_deceleration);
+                if self.limiter.at_rest() {
                     self.record(t, Cause::StopComplete, SupervisorState::Stopped);
                 }
                 (p, v)
@@ -380,7 +388,7 @@ impl SupervisedController {
             SupervisorState::Running | SupervisorState::Stopping
         ) {
             // Hold: the position command stays, the rate is zero.
-            self.limiter = RateLimiter::at(&pos);
+            self.limiter.reset_at(&pos);
         }
         if !self.overrun_pending {
             self.overruns_in_a_row = 0;

@@ -135,6 +135,11 @@ impl Simulation {
         })
     }
 
+    /// The supervised controller (its state and event record).
+    pub fn supervisor(&self) -> &SupervisedController {
+        &self.controller
+    }
+
     /// Simulated time of the next sample, s.
     pub fn time_s(&self) -> f64 {
         self.samples_done as f64 * self.scenario.controller.period

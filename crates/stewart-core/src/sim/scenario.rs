@@ -211,6 +211,8 @@ pub struct SupervisorSpec {
     pub velocity_limit: f64,
     /// Leg command acceleration limit, m/s^2.
     pub acceleration_limit: f64,
+    /// Leg command jerk limit, m/s^3 (absent: none).
+    pub jerk_limit: Option<f64>,
     /// Stale after this many periods.
     pub watchdog_periods: f64,
     /// Transient faults in a row before a stop.
@@ -229,6 +231,7 @@ impl Default for SupervisorSpec {
         Self {
             velocity_limit: d.rate.velocity_m_s,
             acceleration_limit: d.rate.acceleration_m_s2,
+            jerk_limit: None,
             watchdog_periods: d.watchdog_periods,
             max_consecutive_faults: d.max_consecutive_faults,
             contact_force_limit: d.contact_force_limit_n,
@@ -245,6 +248,7 @@ impl SupervisorSpec {
             rate: crate::controller::rate_limit::RateLimits {
                 velocity_m_s: self.velocity_limit,
                 acceleration_m_s2: self.acceleration_limit,
+                jerk_m_s3: self.jerk_limit.unwrap_or(f64::INFINITY),
             },
             watchdog_periods: self.watchdog_periods,
             max_consecutive_faults: self.max_consecutive_faults,
@@ -602,7 +606,7 @@ impl Scenario {
                 ));
             }
         }
-        self.supervisor.params().validate()?;
+        self.supervisor.params().validate(t)?;
         let m = &self.mismatch;
         if !(m.payload_mass.is_finite()) {
             return Err(bad(
