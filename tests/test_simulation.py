@@ -61,6 +61,20 @@ def test_no_leg_limit_and_no_controller_failure(paper_1khz):
     assert legs["clamped_samples"] == 0 and legs["controller_failures"] == 0
 
 
+@pytest.mark.parametrize("method", ["momentum", "kalman"])
+def test_the_observers_run_in_the_loop_and_yield_as_the_paper_estimator(method):
+    # The observers need no differentiated accelerations; in the loop they yield as the paper's
+    # estimator does (same friction mismatch, same noise) and the platform returns.
+    sc = load_scenario("paper-1khz").set("plant.seed", 11).set("estimator.method", method)
+    res = run(sc)
+    push = res.summary["pushes"][0]
+    assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], abs=0.01)
+    assert abs(res.summary["return"]["x_final_deviation_m"]) < 0.005
+    assert res.summary["estimate_during_contact"]["fx_rms_n"] < 15.0
+    assert np.isnan(res.column("current_filtered_1_a")).all()  # the paper estimator's own outputs
+    assert set(np.unique(res.column("supervisor_state"))) == {1}
+
+
 def test_pure_position_mode_does_not_yield():
     sc = load_scenario("paper-1khz").set("controller.compliance", False).set("duration", 9.0)
     res = run(sc)

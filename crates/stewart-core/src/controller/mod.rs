@@ -1,6 +1,7 @@
 //! The compliance controller: the code a real machine runs once per sample.
 //!
-//! Measured leg positions -> forward kinematics -> the paper's wrench estimator -> admittance ->
+//! Measured leg positions -> forward kinematics -> a wrench estimator (the paper's, or an
+//! observer: [`loop_estimator::EstimatorMethod`]) -> admittance ->
 //! compliant pose -> inverse kinematics -> leg position and velocity commands for position-mode
 //! drives. Params are validated when set; `update` allocates nothing, never panics and never
 //! logs.
@@ -8,6 +9,7 @@
 pub mod admittance;
 pub mod estimator;
 pub mod kalman;
+pub mod loop_estimator;
 pub mod momentum;
 pub mod observer;
 pub mod rate_limit;
@@ -22,7 +24,7 @@ use crate::model::Model;
 use crate::orientation::rotation_exp;
 use crate::pose::{angular, linear, six, PerLeg, Pose, Twist, TwistRate, Wrench};
 use admittance::{Admittance, ImpedanceParams};
-use estimator::PaperEstimator;
+use loop_estimator::{EstimatorMethod, LoopEstimator};
 use nalgebra::Vector3;
 
 /// Where the estimator's leg accelerations come from.
@@ -36,9 +38,11 @@ pub enum AccelerationSource {
     DriveVelocities,
 }
 
-/// Settings of the paper's estimator.
+/// Settings of the loop's estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimatorParams {
+    /// Which estimator runs.
+    pub method: EstimatorMethod,
     /// Process noise density of the current filter's random walk, A^2/s.
     pub current_process_noise_a2_per_s: f64,
     /// Measurement noise variance of the motor currents, A^2.
@@ -113,6 +117,7 @@ impl ControllerParams {
             impedance: ImpedanceParams::uniform(20.0, 300.0, 500.0),
             wrench_desired: Wrench::zeros(),
             estimator: EstimatorParams {
+                method: EstimatorMethod::Paper,
                 current_process_noise_a2_per_s: 1e-3,
                 current_measurement_noise_a2: 9e-4,
                 contact_threshold_n: 10.0,
@@ -160,6 +165,7 @@ impl ControllerParams {
                 "must be finite and >= 0",
             );
         }
+        LoopEstimator::validate(e)?;
         let stroke = model.max_length_m - model.min_length_m;
         if !(self.leg_margin_m.is_finite()
             && self.leg_margin_m >= 0.0
@@ -245,7 +251,7 @@ pub struct Controller {
     model: Model,
     params: ControllerParams,
     data: Data,
-    estimator: PaperEstimator,
+    estimator: LoopEstimator,
     admittance: Admittance,
     last_pose: Pose,
 }
@@ -255,15 +261,9 @@ impl Controller {
     /// machine). Refuses invalid params.
     pub fn new(model: Model, params: ControllerParams) -> Result<Self> {
         params.validate(&model)?;
-        let e = &params.estimator;
         Ok(Self {
             data: model.data(),
-            estimator: PaperEstimator::new(
-                e.current_process_noise_a2_per_s,
-                e.current_measurement_noise_a2,
-                params.period_s,
-                e.acceleration_source,
-            ),
+            estimator: LoopEstimator::new(&params.estimator, params.period_s)?,
             admittance: Admittance::new(&params.impedance, params.period_s)?,
             last_pose: model.home,
             model,
@@ -288,13 +288,7 @@ impl Controller {
         let mut adm = self.admittance.clone();
         adm.set_params(&params.impedance, params.period_s)?;
         if params.period_s != self.params.period_s || params.estimator != self.params.estimator {
-            let e = &params.estimator;
-            self.estimator = PaperEstimator::new(
-                e.current_process_noise_a2_per_s,
-                e.current_measurement_noise_a2,
-                params.period_s,
-                e.acceleration_source,
-            );
+            self.estimator = LoopEstimator::new(&params.estimator, params.period_s)?;
         }
         self.admittance = adm;
         self.params = params;
@@ -328,6 +322,7 @@ impl Controller {
             &inputs.leg_lengths_m,
             &inputs.leg_rates_m_s,
             &inputs.motor_currents_a,
+            self.params.period_s,
         )?;
         let wrench_est = est.wrench_base;
         let force_norm = linear(&wrench_est).norm();

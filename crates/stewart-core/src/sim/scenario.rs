@@ -4,6 +4,7 @@
 
 use super::drive::DriveParams;
 use crate::controller::admittance::ImpedanceParams;
+use crate::controller::loop_estimator::EstimatorMethod;
 use crate::controller::{AccelerationSource, ControllerParams, EstimatorParams};
 use crate::error::{Error, Result};
 use crate::forward_kinematics::FkSettings;
@@ -320,6 +321,35 @@ pub struct EstimatorSpec {
     /// `"drive_velocities"` (differences of the drives' velocities).
     #[serde(default)]
     pub accelerations: AccelerationSpec,
+    /// `"paper"` (default), `"momentum"` or `"kalman"`.
+    #[serde(default)]
+    pub method: MethodSpec,
+    /// Momentum observer bandwidth, rad/s.
+    #[serde(default = "default_bandwidth")]
+    pub bandwidth: f64,
+    /// Kalman filter's random-walk density of the external leg force, N^2/s.
+    #[serde(default = "default_force_noise")]
+    pub force_noise: f64,
+}
+
+/// Which estimator the controller runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodSpec {
+    /// The paper's.
+    #[default]
+    Paper,
+    /// Generalized-momentum observer.
+    Momentum,
+    /// Kalman filter with the external force in its state.
+    Kalman,
+}
+
+fn default_bandwidth() -> f64 {
+    50.0
+}
+fn default_force_noise() -> f64 {
+    3e3
 }
 
 /// Where the estimator's accelerations come from.
@@ -347,6 +377,9 @@ impl Default for EstimatorSpec {
             current_measurement_noise: None,
             contact_threshold: default_threshold(),
             accelerations: AccelerationSpec::Positions,
+            method: MethodSpec::Paper,
+            bandwidth: default_bandwidth(),
+            force_noise: default_force_noise(),
         }
     }
 }
@@ -671,6 +704,15 @@ impl Scenario {
             },
             wrench_desired: Wrench::from(i.wrench_desired),
             estimator: EstimatorParams {
+                method: match self.estimator.method {
+                    MethodSpec::Paper => EstimatorMethod::Paper,
+                    MethodSpec::Momentum => EstimatorMethod::Momentum {
+                        bandwidth_rad_s: self.estimator.bandwidth,
+                    },
+                    MethodSpec::Kalman => EstimatorMethod::Kalman {
+                        force_noise_n2_per_s: self.estimator.force_noise,
+                    },
+                },
                 current_process_noise_a2_per_s: self.estimator.current_process_noise,
                 current_measurement_noise_a2: r,
                 contact_threshold_n: self.estimator.contact_threshold,
