@@ -38,6 +38,8 @@ pub struct FkSolution {
     pub iterations: u32,
     /// Largest leg-length residual at the solution, m.
     pub residual_m: f64,
+    /// Condition number of the scaled Jacobian at the solution (NaN when the check is off).
+    pub condition: f64,
 }
 
 /// Pose of the platform from leg lengths (m), by Newton-Raphson from `guess` (the last pose on
@@ -81,8 +83,9 @@ pub fn forward_kinematics(
             break;
         }
         if residual <= settings.tolerance_m {
+            let mut condition = f64::NAN;
             if settings.condition_limit.is_finite() {
-                let condition = condition_number(model, data);
+                condition = condition_number(model, data);
                 if !(condition <= settings.condition_limit) {
                     return Err(Error::Singular {
                         condition,
@@ -94,6 +97,7 @@ pub fn forward_kinematics(
                 pose,
                 iterations: iteration,
                 residual_m: residual,
+                condition,
             });
         }
         if iteration == settings.max_iterations {

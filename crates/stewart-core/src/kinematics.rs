@@ -109,10 +109,16 @@ pub fn condition_number(model: &Model, data: &Data) -> f64 {
     if !j.iter().all(|v| v.is_finite()) {
         return f64::INFINITY;
     }
-    let sv = j.singular_values();
-    let (max, min) = (sv.max(), sv.min());
-    if min > 0.0 {
-        max / min
+    // The singular values of J are the square roots of the eigenvalues of J^T J: a symmetric
+    // eigenvalue problem (tridiagonal QR, no vectors; measured 1.28 us against the SVD's 1.52 us,
+    // docs/benchmarks.md). Squaring
+    // costs half the digits: at a condition number of 1e6 the smallest eigenvalue still has ~4
+    // significant digits, ample for a threshold of 1e3-1e4. Checked against the SVD in
+    // `tests/kinematics.rs`.
+    let ev = (j.transpose() * j).symmetric_eigenvalues();
+    let (max, min) = (ev.max(), ev.min());
+    if min > 0.0 && max.is_finite() {
+        libm::sqrt(max / min)
     } else {
         f64::INFINITY
     }

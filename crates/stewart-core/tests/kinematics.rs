@@ -130,6 +130,50 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn condition_number_matches_the_svd_of_the_scaled_jacobian(
+        pose in pose_strategy(),
+        squash in 0.0..1.0f64,
+    ) {
+        // Towards singular poses too: the platform pulled down and twisted far (up to 1.2 rad).
+        let model = reference();
+        let twisted = Pose::new(
+            pose.position_base,
+            Rotation3::new(Vector3::new(0.0, 0.0, 1.2 * squash)) * pose.rotation,
+        );
+        let mut data = model.data();
+        update_position(&model, &mut data, &twisted);
+        let mut j = data.jacobian;
+        for i in 0..6 {
+            for k in 3..6 {
+                j[(i, k)] /= model.characteristic_length_m;
+            }
+        }
+        let sv = j.singular_values();
+        let by_svd = sv.max() / sv.min();
+        let fast = condition_number(&model, &data);
+        prop_assume!(by_svd < 1e6);
+        prop_assert!((fast - by_svd).abs() <= 1e-6 * by_svd * by_svd.max(1.0), "{fast} vs {by_svd}");
+    }
+}
+
+#[test]
+fn condition_number_is_infinite_at_a_singular_or_broken_jacobian() {
+    let model = reference();
+    let mut data = model.data();
+    update_position(&model, &mut data, &model.home);
+    // Two equal rows: rank 5.
+    let row = data.jacobian.row(0).into_owned();
+    data.jacobian.set_row(1, &row);
+    let c = condition_number(&model, &data);
+    assert!(c > 1e7, "condition {c}");
+    data.jacobian[(0, 0)] = f64::NAN;
+    assert_eq!(condition_number(&model, &data), f64::INFINITY);
+}
+
 #[test]
 fn home_is_within_limits_and_well_conditioned() {
     let model = reference();

@@ -201,43 +201,6 @@ fn the_counter_sees_an_allocation() {
     assert!(after > before);
 }
 
-/// Inputs of a machine following a sine in z, pushed by 100 N in x from 1/3 to 2/3 of the run:
-/// encoders from inverse kinematics, currents from the inverse dynamics through the drive model,
-/// drive velocities from the Jacobian. No allocation either.
-fn moving_machine_inputs(
-    model: &stewart_core::Model,
-    data: &mut stewart_core::Data,
-    k: usize,
-    n: usize,
-    period_s: f64,
-) -> stewart_core::controller::ControllerInputs {
-    let t = k as f64 * period_s;
-    let w = 2.0 * std::f64::consts::PI * 0.125;
-    let pose = Pose::from_euler_zxz([0.0, 0.0, 1.6 + 0.2 * (w * t).sin()], [0.0; 3]);
-    let twist = Twist::new(0.0, 0.0, 0.2 * w * (w * t).cos(), 0.0, 0.0, 0.0);
-    let accel = TwistRate::new(0.0, 0.0, -0.2 * w * w * (w * t).sin(), 0.0, 0.0, 0.0);
-    let push = if 3 * k > n && 3 * k < 2 * n {
-        100.0
-    } else {
-        0.0
-    };
-    let wrench = Wrench::new(push, 0.0, 0.0, 0.0, 0.0, 0.0);
-    let f = inverse_dynamics(model, data, &pose, &twist, &accel, &wrench).unwrap();
-    update_velocity(model, data, &pose, &twist);
-    let a = leg_accelerations(data, &accel);
-    let rates = data.leg_rates_m_s;
-    let currents = PerLeg::from_fn(|i, _| model.leg_motor_current(i, f[i], rates[i], a[i]));
-    stewart_core::controller::ControllerInputs {
-        time_s: t,
-        leg_lengths_m: data.leg_lengths_m,
-        motor_currents_a: currents,
-        leg_rates_m_s: rates,
-        pose_ref: pose,
-        twist_ref: twist,
-        twist_rate_ref: accel,
-    }
-}
-
 #[test]
 fn supervised_controller_with_every_estimator_does_not_allocate_in_100k_updates() {
     use stewart_core::controller::loop_estimator::EstimatorMethod;
@@ -284,7 +247,7 @@ fn supervised_controller_with_every_estimator_does_not_allocate_in_100k_updates(
             COUNTING.with(|c| c.set(true));
             let before = allocations();
             for k in 0..n {
-                let inputs = moving_machine_inputs(&model, &mut data, k, n, period);
+                let inputs = common::moving_machine_inputs(&model, &mut data, k, n, period);
                 if k % 997 == 0 {
                     sc.report_overrun(inputs.time_s);
                 }

@@ -232,6 +232,9 @@ pub struct ControllerOutputs {
     pub twist_compliant: Twist,
     /// The measured pose (forward kinematics of the encoders).
     pub pose_measured: Pose,
+    /// Condition number of the scaled Jacobian at the measured pose (from forward kinematics;
+    /// NaN when its check is off).
+    pub condition_measured: f64,
     /// Estimated external wrench, base frame, about the platform origin, N and N m.
     pub wrench_est: Wrench,
     /// Filtered motor currents, A.
@@ -420,6 +423,7 @@ impl Controller {
             pose_compliant,
             twist_compliant,
             pose_measured,
+            condition_measured: fk.condition,
             wrench_est,
             currents_filtered_a: est.currents_filtered_a,
             currents_model_a: est.currents_model_a,

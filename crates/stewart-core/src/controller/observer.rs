@@ -285,7 +285,12 @@ impl WrenchObserver {
             }
             libm::sqrt(v)
         });
-        let condition = condition_number(model, data);
+        // Skipped (one eigenvalue problem) when there is no limit to check it against.
+        let condition = if self.params.condition_limit.is_finite() {
+            condition_number(model, data)
+        } else {
+            0.0
+        };
         self.last_raw = raw;
         let wrench = raw - self.offset;
         let force = linear(&wrench).norm();

@@ -330,12 +330,16 @@ impl SupervisedController {
                     match self.controller.update(inputs) {
                         Ok(out) => {
                             self.last_time_s = t;
-                            let near_singular = {
+                            // Forward kinematics computed it at the measured pose already.
+                            let condition = if out.condition_measured.is_nan() {
                                 let model = self.controller.model();
                                 let mut data = model.data();
                                 update_position(model, &mut data, &out.pose_measured);
-                                !(condition_number(model, &data) <= self.params.condition_limit)
+                                condition_number(model, &data)
+                            } else {
+                                out.condition_measured
                             };
+                            let near_singular = !(condition <= self.params.condition_limit);
                             if near_singular {
                                 self.begin_stop(t, Cause::NearSingular);
                             } else if linear(&out.wrench_est).norm()

@@ -42,3 +42,42 @@ pub fn inside(model: &Model, pose: &Pose) -> bool {
         .iter()
         .all(|&l| l >= model.min_length_m && l <= model.max_length_m)
 }
+
+/// Inputs of a machine following a sine in z, pushed by 100 N in x from 1/3 to 2/3 of the run:
+/// encoders from inverse kinematics, currents from the inverse dynamics through the drive model,
+/// drive velocities from the Jacobian. No allocation either.
+pub fn moving_machine_inputs(
+    model: &stewart_core::Model,
+    data: &mut stewart_core::Data,
+    k: usize,
+    n: usize,
+    period_s: f64,
+) -> stewart_core::controller::ControllerInputs {
+    let t = k as f64 * period_s;
+    let w = 2.0 * std::f64::consts::PI * 0.125;
+    let pose = stewart_core::Pose::from_euler_zxz([0.0, 0.0, 1.6 + 0.2 * (w * t).sin()], [0.0; 3]);
+    let twist = stewart_core::Twist::new(0.0, 0.0, 0.2 * w * (w * t).cos(), 0.0, 0.0, 0.0);
+    let accel = stewart_core::TwistRate::new(0.0, 0.0, -0.2 * w * w * (w * t).sin(), 0.0, 0.0, 0.0);
+    let push = if 3 * k > n && 3 * k < 2 * n {
+        100.0
+    } else {
+        0.0
+    };
+    let wrench = stewart_core::Wrench::new(push, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let f = stewart_core::dynamics::inverse_dynamics(model, data, &pose, &twist, &accel, &wrench)
+        .unwrap();
+    stewart_core::kinematics::update_velocity(model, data, &pose, &twist);
+    let a = stewart_core::kinematics::leg_accelerations(data, &accel);
+    let rates = data.leg_rates_m_s;
+    let currents =
+        stewart_core::PerLeg::from_fn(|i, _| model.leg_motor_current(i, f[i], rates[i], a[i]));
+    stewart_core::controller::ControllerInputs {
+        time_s: t,
+        leg_lengths_m: data.leg_lengths_m,
+        motor_currents_a: currents,
+        leg_rates_m_s: rates,
+        pose_ref: pose,
+        twist_ref: twist,
+        twist_rate_ref: accel,
+    }
+}

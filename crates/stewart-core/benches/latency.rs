@@ -1,0 +1,266 @@
+//! Latency of the control tick: the full supervised update and each of its parts, one sample
+//! at a time on one thread, over `STEWART_LATENCY_SAMPLES` samples (default 1,000,000), reported
+//! as median, p99, p99.9 and max and as a histogram.
+//!
+//! Run: `cargo bench -p stewart-core --bench latency` (add `-- --json out.json` to keep the
+//! histograms). The inputs are a machine following the paper's z sine at 1 kHz, pushed by
+//! 100 N in x for the middle third (`tests/common`): encoders and currents consistent with the
+//! dynamics, so the estimator, the admittance and the supervisor do their real work. Each
+//! sample is timed with `Instant` around the call; the clock's own cost is measured and
+//! reported, not subtracted.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::hint::black_box;
+use std::time::Instant;
+use stewart_core::controller::admittance::{Admittance, ImpedanceParams};
+use stewart_core::controller::loop_estimator::{EstimatorMethod, LoopEstimator};
+use stewart_core::controller::supervisor::{
+    SupervisedController, SupervisorParams, SupervisorState,
+};
+use stewart_core::controller::{Controller, ControllerInputs, ControllerParams};
+use stewart_core::forward_kinematics::{forward_kinematics, FkSettings};
+use stewart_core::kinematics::{
+    condition_number, leg_accelerations, update_position, update_velocity,
+};
+use stewart_core::{Model, Wrench};
+
+const PERIOD: f64 = 1e-3;
+
+/// Latencies of one part, ns.
+struct Series {
+    name: String,
+    ns: Vec<u32>,
+}
+
+impl Series {
+    fn quantile(sorted: &[u32], q: f64) -> f64 {
+        let k = ((sorted.len() - 1) as f64 * q).round() as usize;
+        f64::from(sorted[k])
+    }
+
+    /// (median, p99, p99.9, max) in microseconds.
+    fn summary(&self) -> [f64; 4] {
+        let mut s = self.ns.clone();
+        s.sort_unstable();
+        [0.5, 0.99, 0.999, 1.0].map(|q| Self::quantile(&s, q) / 1e3)
+    }
+
+    /// Counts in log-spaced bins: edges 100 ns * 2^(k/2), k = 0..=24 (100 ns .. 410 us), plus
+    /// an overflow bin.
+    fn histogram(&self) -> (Vec<f64>, Vec<usize>) {
+        let edges: Vec<f64> = (0..=24)
+            .map(|k| 100.0 * 2f64.powf(k as f64 / 2.0))
+            .collect();
+        let mut counts = vec![0usize; edges.len() + 1];
+        for &v in &self.ns {
+            let v = f64::from(v);
+            let bin = edges.iter().position(|&e| v < e).unwrap_or(edges.len());
+            counts[bin] += 1;
+        }
+        (edges, counts)
+    }
+}
+
+/// Times `f(k)` for k in 0..n; `prepare(k)` runs before each, untimed.
+fn time<P, F, S>(name: &str, n: usize, mut state: S, mut prepare: P, mut f: F) -> Series
+where
+    P: FnMut(&mut S, usize),
+    F: FnMut(&mut S, usize),
+{
+    let mut ns = Vec::with_capacity(n);
+    for k in 0..n {
+        prepare(&mut state, k);
+        let t0 = Instant::now();
+        f(&mut state, k);
+        let dt = t0.elapsed().as_nanos();
+        ns.push(u32::try_from(dt).unwrap_or(u32::MAX));
+    }
+    Series {
+        name: name.to_string(),
+        ns,
+    }
+}
+
+struct Tick {
+    model: Model,
+    gen: stewart_core::Data,
+    inputs: ControllerInputs,
+}
+
+impl Tick {
+    fn new(model: &Model) -> Self {
+        Self {
+            model: model.clone(),
+            gen: model.data(),
+            inputs: common::moving_machine_inputs(model, &mut model.data(), 0, 1, PERIOD),
+        }
+    }
+    fn next(&mut self, k: usize, n: usize) {
+        self.inputs = common::moving_machine_inputs(&self.model, &mut self.gen, k, n, PERIOD);
+    }
+}
+
+fn supervised(model: &Model, method: EstimatorMethod) -> SupervisedController {
+    let mut params = ControllerParams::paper(PERIOD);
+    params.estimator.method = method;
+    SupervisedController::new(
+        Controller::new(model.clone(), params).unwrap(),
+        SupervisorParams::default(),
+    )
+    .unwrap()
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let json = args
+        .iter()
+        .position(|a| a == "--json")
+        .and_then(|i| args.get(i + 1).cloned());
+    let n: usize = std::env::var("STEWART_LATENCY_SAMPLES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1_000_000);
+    let model = common::reference();
+    let methods = [
+        ("paper", EstimatorMethod::Paper),
+        (
+            "momentum",
+            EstimatorMethod::Momentum {
+                bandwidth_rad_s: 50.0,
+            },
+        ),
+        (
+            "kalman",
+            EstimatorMethod::Kalman {
+                force_noise_n2_per_s: 3e3,
+            },
+        ),
+    ];
+    let mut series = vec![time(
+        "clock (Instant::now twice)",
+        n,
+        (),
+        |_, _| {},
+        |_, _| {},
+    )];
+    for (name, method) in methods {
+        let mut running = 0usize;
+        let s = time(
+            &format!("full update, {name}"),
+            n,
+            (Tick::new(&model), supervised(&model, method)),
+            |(tick, _), k| tick.next(k, n),
+            |(tick, sc), _| {
+                let out = sc.update(black_box(&tick.inputs), false);
+                running += usize::from(out.state == SupervisorState::Running);
+                black_box(out);
+            },
+        );
+        assert!(
+            running > n - 10,
+            "{name}: the controller stopped ({running} of {n})"
+        );
+        series.push(s);
+    }
+    // The parts, each on the same inputs.
+    let settings = FkSettings::default();
+    series.push(time(
+        "forward kinematics (warm start)",
+        n,
+        (Tick::new(&model), model.data(), model.home),
+        |(tick, _, _), k| tick.next(k, n),
+        |(tick, data, last), _| {
+            *last = forward_kinematics(&model, data, &tick.inputs.leg_lengths_m, last, &settings)
+                .unwrap()
+                .pose;
+        },
+    ));
+    for (name, method) in methods {
+        let mut params = ControllerParams::paper(PERIOD);
+        params.estimator.method = method;
+        series.push(time(
+            &format!("estimator, {name}"),
+            n,
+            (
+                Tick::new(&model),
+                model.data(),
+                LoopEstimator::new(&params.estimator, PERIOD).unwrap(),
+            ),
+            |(tick, _, _), k| tick.next(k, n),
+            |(tick, data, est), _| {
+                let i = &tick.inputs;
+                black_box(
+                    est.update(
+                        &model,
+                        data,
+                        &i.pose_ref,
+                        &i.leg_lengths_m,
+                        &i.leg_rates_m_s,
+                        &i.motor_currents_a,
+                        PERIOD,
+                    )
+                    .unwrap(),
+                );
+            },
+        ));
+    }
+    series.push(time(
+        "admittance step",
+        n,
+        Admittance::new(&ImpedanceParams::uniform(20.0, 300.0, 500.0), PERIOD).unwrap(),
+        |_, _| {},
+        |adm, k| {
+            let f = if k % 2000 < 1000 { 100.0 } else { 0.0 };
+            adm.step(black_box(&Wrench::new(f, 0.0, -f / 2.0, 0.0, 0.0, 0.0)));
+        },
+    ));
+    series.push(time(
+        "inverse kinematics (legs, rates, accelerations)",
+        n,
+        (Tick::new(&model), model.data()),
+        |(tick, _), k| tick.next(k, n),
+        |(tick, data), _| {
+            let i = &tick.inputs;
+            update_position(&model, data, &i.pose_ref);
+            update_velocity(&model, data, &i.pose_ref, &i.twist_ref);
+            black_box(leg_accelerations(data, &i.twist_rate_ref));
+        },
+    ));
+    series.push(time(
+        "supervisor's condition number (SVD)",
+        n,
+        (Tick::new(&model), model.data()),
+        |(tick, data), k| {
+            tick.next(k, n);
+            update_position(&model, data, &tick.inputs.pose_ref);
+        },
+        |(_, data), _| {
+            black_box(condition_number(&model, data));
+        },
+    ));
+
+    println!("samples per series: {n}; period {PERIOD} s; times in us");
+    println!("| part | median | p99 | p99.9 | max |");
+    println!("|---|---|---|---|---|");
+    for s in &series {
+        let [m, p99, p999, max] = s.summary();
+        println!("| {} | {m:.2} | {p99:.2} | {p999:.2} | {max:.1} |", s.name);
+    }
+    if let Some(path) = json {
+        let mut out = String::from("{\n");
+        for (k, s) in series.iter().enumerate() {
+            let [m, p99, p999, max] = s.summary();
+            let (edges, counts) = s.histogram();
+            out.push_str(&format!(
+                "  \"{}\": {{\"median_us\": {m}, \"p99_us\": {p99}, \"p999_us\": {p999}, \"max_us\": {max}, \"bin_edges_ns\": {edges:?}, \"counts\": {counts:?}}}{}\n",
+                s.name,
+                if k + 1 < series.len() { "," } else { "" }
+            ));
+        }
+        out.push('}');
+        std::fs::write(&path, out).expect("write the histogram file");
+        println!("histograms: {path}");
+    }
+}
