@@ -13,7 +13,9 @@ cargo clippy --workspace --all-targets -- -D warnings
 step "Rust core without std (no_std path)"
 cargo build -p stewart-core --no-default-features
 step "Rust tests (unit, property, doc)"
-cargo test -p stewart-core
+cargo test -p stewart-core -p stewart-rt
+step "Real-time loop runner runs (0.5 s at 1 kHz; timings are printed, never asserted)"
+cargo run -q --release -p stewart-rt -- --rate 1000 --seconds 0.5
 step "Python lint and format"
 ruff check python tests benches
 ruff format --check python tests benches

@@ -75,6 +75,22 @@ def test_the_observers_run_in_the_loop_and_yield_as_the_paper_estimator(method):
     assert set(np.unique(res.column("supervisor_state"))) == {1}
 
 
+@pytest.mark.parametrize("method, bound", [("paper", 30.0), ("momentum", 30.0), ("kalman", 100.0)])
+def test_regression_the_estimate_starts_without_a_spike_at_8khz(method, bound):
+    # The paper filter's residual started with the gain of a fresh filter (about 1/2): at
+    # 8 kHz the first samples' current noise read as 130 N and tripped the 140 N contact limit.
+    # The Kalman filter's 1000 N prior did the same (270 N); with the unloaded prior it is 74 N,
+    # and its steady noise at 8 kHz is ~25 N: its default q suits 1 kHz (docs/estimation.md).
+    sc = load_scenario("paper-1khz").set("controller.period", 1.25e-4).set("plant.step", 6.25e-5)
+    sc.set("estimator.accelerations", "drive_velocities").set("estimator.method", method)
+    res = run(sc.set("duration", 0.1))
+    force = np.linalg.norm(
+        np.column_stack([res.column(f"est_{a}_n") for a in ("fx", "fy", "fz")]), axis=1
+    )
+    assert np.nanmax(force) < bound
+    assert set(np.unique(res.column("supervisor_state"))) == {1}
+
+
 def test_pure_position_mode_does_not_yield():
     sc = load_scenario("paper-1khz").set("controller.compliance", False).set("duration", 9.0)
     res = run(sc)
@@ -259,8 +275,10 @@ def test_closed_loop_push_above_the_contact_limit_stops_the_platform_in_time():
 
 
 def test_a_jerk_limit_smooths_the_commands_and_the_push_yields_as_without():
+    # 100 m/s^3 with 5 m/s^2: a 100-sample average, 49.5 ms of delay at 1 kHz.
     sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
-    sc.set("supervisor.jerk_limit", 400.0).set("duration", 9.0)
+    sc.set("supervisor.acceleration_limit", 5.0).set("estimator.method", "momentum")
+    sc.set("supervisor.jerk_limit", 100.0).set("duration", 9.0)
     res = run(sc)
     t = res.column("time_s")
     legs = np.column_stack([res.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
@@ -269,8 +287,8 @@ def test_a_jerk_limit_smooths_the_commands_and_the_push_yields_as_without():
     # Free of the jerk stage the same run has commands with jerks far above the limit.
     free = run(sc.set("supervisor.jerk_limit", None))
     free_legs = np.column_stack([free.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
-    assert np.abs(np.diff(free_legs, n=3, axis=0) / dt**3).max() > 400.0
-    assert np.abs(jerk).max() <= 400.0 * (1 + 1e-6) + 1e-3
+    assert np.abs(np.diff(free_legs, n=3, axis=0) / dt**3).max() > 2 * 100.0
+    assert np.abs(jerk).max() <= 100.0 * (1 + 1e-6) + 1e-3
     # The 50 ms delay does not change where the 100 N push takes the platform.
     k = np.searchsorted(t, 7.999)
     dx = res.column("true_x_m")[k] - res.column("ref_x_m")[k]

@@ -24,63 +24,25 @@ use stewart_core::forward_kinematics::{forward_kinematics, FkSettings};
 use stewart_core::kinematics::{
     condition_number, leg_accelerations, update_position, update_velocity,
 };
+use stewart_core::timing::{markdown_table, LatencySeries};
 use stewart_core::{Model, Wrench};
 
 const PERIOD: f64 = 1e-3;
 
-/// Latencies of one part, ns.
-struct Series {
-    name: String,
-    ns: Vec<u32>,
-}
-
-impl Series {
-    fn quantile(sorted: &[u32], q: f64) -> f64 {
-        let k = ((sorted.len() - 1) as f64 * q).round() as usize;
-        f64::from(sorted[k])
-    }
-
-    /// (median, p99, p99.9, max) in microseconds.
-    fn summary(&self) -> [f64; 4] {
-        let mut s = self.ns.clone();
-        s.sort_unstable();
-        [0.5, 0.99, 0.999, 1.0].map(|q| Self::quantile(&s, q) / 1e3)
-    }
-
-    /// Counts in log-spaced bins: edges 100 ns * 2^(k/2), k = 0..=24 (100 ns .. 410 us), plus
-    /// an overflow bin.
-    fn histogram(&self) -> (Vec<f64>, Vec<usize>) {
-        let edges: Vec<f64> = (0..=24)
-            .map(|k| 100.0 * 2f64.powf(k as f64 / 2.0))
-            .collect();
-        let mut counts = vec![0usize; edges.len() + 1];
-        for &v in &self.ns {
-            let v = f64::from(v);
-            let bin = edges.iter().position(|&e| v < e).unwrap_or(edges.len());
-            counts[bin] += 1;
-        }
-        (edges, counts)
-    }
-}
-
 /// Times `f(k)` for k in 0..n; `prepare(k)` runs before each, untimed.
-fn time<P, F, S>(name: &str, n: usize, mut state: S, mut prepare: P, mut f: F) -> Series
+fn time<P, F, S>(name: &str, n: usize, mut state: S, mut prepare: P, mut f: F) -> LatencySeries
 where
     P: FnMut(&mut S, usize),
     F: FnMut(&mut S, usize),
 {
-    let mut ns = Vec::with_capacity(n);
+    let mut series = LatencySeries::with_capacity(name, n);
     for k in 0..n {
         prepare(&mut state, k);
         let t0 = Instant::now();
         f(&mut state, k);
-        let dt = t0.elapsed().as_nanos();
-        ns.push(u32::try_from(dt).unwrap_or(u32::MAX));
+        series.record(t0.elapsed().as_nanos());
     }
-    Series {
-        name: name.to_string(),
-        ns,
-    }
+    series
 }
 
 struct Tick {
@@ -229,7 +191,7 @@ fn main() {
         },
     ));
     series.push(time(
-        "supervisor's condition number (SVD)",
+        "supervisor's condition number (eigenvalues of J^T J)",
         n,
         (Tick::new(&model), model.data()),
         |(tick, data), k| {
@@ -242,25 +204,11 @@ fn main() {
     ));
 
     println!("samples per series: {n}; period {PERIOD} s; times in us");
-    println!("| part | median | p99 | p99.9 | max |");
-    println!("|---|---|---|---|---|");
-    for s in &series {
-        let [m, p99, p999, max] = s.summary();
-        println!("| {} | {m:.2} | {p99:.2} | {p999:.2} | {max:.1} |", s.name);
-    }
+    print!("{}", markdown_table(&series));
     if let Some(path) = json {
-        let mut out = String::from("{\n");
-        for (k, s) in series.iter().enumerate() {
-            let [m, p99, p999, max] = s.summary();
-            let (edges, counts) = s.histogram();
-            out.push_str(&format!(
-                "  \"{}\": {{\"median_us\": {m}, \"p99_us\": {p99}, \"p999_us\": {p999}, \"max_us\": {max}, \"bin_edges_ns\": {edges:?}, \"counts\": {counts:?}}}{}\n",
-                s.name,
-                if k + 1 < series.len() { "," } else { "" }
-            ));
-        }
-        out.push('}');
-        std::fs::write(&path, out).expect("write the histogram file");
+        let body: Vec<String> = series.iter().map(|s| s.to_json()).collect();
+        std::fs::write(&path, format!("[\n{}\n]\n", body.join(",\n")))
+            .expect("write the histogram file");
         println!("histograms: {path}");
     }
 }

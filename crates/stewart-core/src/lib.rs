@@ -62,6 +62,8 @@ pub mod pose;
 pub mod recording;
 #[cfg(feature = "sim")]
 pub mod sim;
+#[cfg(feature = "std")]
+pub mod timing;
 
 pub use data::Data;
 pub use error::{Error, Result};

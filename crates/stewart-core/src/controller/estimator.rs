@@ -83,7 +83,7 @@ impl PaperEstimator {
     pub fn new(q_a2_per_s: f64, r_a2: f64, period_s: f64, source: AccelerationSource) -> Self {
         let mut residual_filter = CurrentFilter::new(q_a2_per_s, r_a2, period_s);
         // No external load is assumed at the start, rather than the first noisy residual.
-        residual_filter.start_at(&PerLeg::zeros());
+        residual_filter.start_at_steady_state(&PerLeg::zeros());
         Self {
             filter: CurrentFilter::new(q_a2_per_s, r_a2, period_s),
             residual_filter,
@@ -101,7 +101,7 @@ impl PaperEstimator {
     /// Forget the history and the filters.
     pub fn reset(&mut self) {
         self.filter.reset();
-        self.residual_filter.start_at(&PerLeg::zeros());
+        self.residual_filter.start_at_steady_state(&PerLeg::zeros());
         self.samples = 0;
     }
 

@@ -46,6 +46,19 @@ impl CurrentFilter {
         self.started = true;
     }
 
+    /// Start from `value` with the steady-state covariance, as if the filter had been running
+    /// on a steady signal: for a residual known to start near `value` (no load at enable), so
+    /// that the first samples are not passed at the start-up gain of about 1/2 (at 8 kHz that
+    /// let the current noise through as a 130 N spike and tripped the contact limit). The
+    /// steady state of `P- = P + Q`, `P = P- r / (P- + r)`: `P- = (Q + sqrt(Q^2 + 4 Q r)) / 2`.
+    pub fn start_at_steady_state(&mut self, value: &PerLeg) {
+        let q = self.q_per_sample;
+        let prior = 0.5 * (q + libm::sqrt(q * q + 4.0 * q * self.r));
+        self.estimate = *value;
+        self.covariance = PerLeg::repeat(prior * self.r / (prior + self.r));
+        self.started = true;
+    }
+
     /// One predict-correct cycle after `dt_s` seconds (non-uniform sampling); returns the
     /// filtered currents (A).
     pub fn update_dt(&mut self, measured_a: &PerLeg, dt_s: f64) -> PerLeg {

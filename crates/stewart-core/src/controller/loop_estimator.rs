@@ -91,7 +91,12 @@ impl LoopEstimator {
                 period_s,
                 params.acceleration_source,
             )),
-            Some(p) => Self::Observer(WrenchObserver::new(p, period_s)?),
+            Some(p) => {
+                let mut o = WrenchObserver::new(p, period_s)?;
+                // Enabled without contact: within the contact threshold (at least 1 N).
+                o.start_unloaded(params.contact_threshold_n.max(1.0));
+                Self::Observer(o)
+            }
         })
     }
 

@@ -178,6 +178,15 @@ impl WrenchObserver {
         })
     }
 
+    /// Assume the external force starts near zero, within `force_std_n` (N) per leg: for a
+    /// control loop enabled without contact. Only the Kalman method keeps a prior (by default
+    /// 1000 N, for recordings that may start under load); the others start from zero anyway.
+    pub fn start_unloaded(&mut self, force_std_n: f64) {
+        if let State::Kalman(k) = &mut self.state {
+            k.set_force_prior(force_std_n * force_std_n);
+        }
+    }
+
     /// Forget the history (after a gap in the data); the tare is kept.
     pub fn reset(&mut self) {
         match &mut self.state {

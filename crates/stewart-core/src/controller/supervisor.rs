@@ -181,6 +181,7 @@ pub struct SupervisedController {
     event_count: usize,
     overrun_pending: bool,
     overruns_in_a_row: u32,
+    overrun_count: u64,
 }
 
 impl SupervisedController {
@@ -200,6 +201,7 @@ impl SupervisedController {
             event_count: 0,
             overrun_pending: false,
             overruns_in_a_row: 0,
+            overrun_count: 0,
         })
     }
 
@@ -223,6 +225,11 @@ impl SupervisedController {
         let n = self.event_count.min(EVENTS);
         let start = self.event_count - n;
         (start..self.event_count).filter_map(move |k| self.events[k % EVENTS].as_ref())
+    }
+
+    /// Overruns reported in all.
+    pub fn overrun_count(&self) -> u64 {
+        self.overrun_count
     }
 
     /// Events recorded in all (also those no longer kept).
@@ -263,18 +270,27 @@ impl SupervisedController {
     }
 
     /// Reports that the last control cycle overran its deadline (the real-time loop calls this
-    /// before the next `update`). Recorded; `max_consecutive_faults` overruns in a row stop
-    /// the platform.
+    /// before the next `update`). Counted ([`SupervisedController::overrun_count`]); the first
+    /// of a run of overruns while Running or Holding is recorded as an event (so that a machine
+    /// overrunning often does not push the causes of stops out of the record);
+    /// `max_consecutive_faults` overruns in a row stop the platform.
     pub fn report_overrun(&mut self, time_s: f64) {
         self.overrun_pending = true;
         self.overruns_in_a_row += 1;
-        let state = self.state;
-        self.events[self.event_count % EVENTS] = Some(Event {
-            time_s,
-            cause: Cause::Overrun,
-            state,
-        });
-        self.event_count += 1;
+        self.overrun_count += 1;
+        let running = matches!(
+            self.state,
+            SupervisorState::Running | SupervisorState::Holding
+        );
+        if self.overruns_in_a_row == 1 && running {
+            let state = self.state;
+            self.events[self.event_count % EVENTS] = Some(Event {
+                time_s,
+                cause: Cause::Overrun,
+                state,
+            });
+            self.event_count += 1;
+        }
         if self.overruns_in_a_row >= self.params.max_consecutive_faults {
             self.begin_stop(time_s, Cause::PersistentFault);
         }

@@ -20,6 +20,7 @@ use nalgebra::{Matrix2, Vector2};
 #[derive(Debug, Clone, PartialEq)]
 pub struct WrenchKalman {
     force_noise_n2_per_s: f64,
+    force_prior_n2: f64,
     x: [Vector2<f64>; 6],
     p: [Matrix2<f64>; 6],
     previous: super::momentum::PreviousBalance,
@@ -37,7 +38,7 @@ pub struct KalmanEstimate {
 
 /// Variance of the momentum measurement, (N s)^2: encoder-level velocity noise times ~100 kg.
 const MOMENTUM_VARIANCE: f64 = 1e-6;
-/// Initial variance of the external force, N^2.
+/// Initial variance of the external force, N^2 (a recording may start under load).
 const FORCE_PRIOR: f64 = 1e6;
 
 impl WrenchKalman {
@@ -45,11 +46,19 @@ impl WrenchKalman {
     pub fn new(force_noise_n2_per_s: f64) -> Self {
         Self {
             force_noise_n2_per_s,
+            force_prior_n2: FORCE_PRIOR,
             x: [Vector2::zeros(); 6],
             p: [Matrix2::identity(); 6],
             previous: super::momentum::PreviousBalance::zero(),
             samples: 0,
         }
+    }
+
+    /// The external force's initial variance, N^2 (default 1e6: unknown). A loop enabled
+    /// without contact knows it is near zero; a small prior keeps the first samples from being
+    /// passed at a high gain (at 8 kHz in the loop: a 270 N start-up spike, 74 N with a 10 N prior).
+    pub fn set_force_prior(&mut self, variance_n2: f64) {
+        self.force_prior_n2 = variance_n2;
     }
 
     /// Forget the state.
@@ -78,7 +87,7 @@ impl WrenchKalman {
         if self.samples == 0 {
             for i in 0..6 {
                 self.x[i] = Vector2::new(momentum[i], 0.0);
-                self.p[i] = Matrix2::new(MOMENTUM_VARIANCE, 0.0, 0.0, FORCE_PRIOR);
+                self.p[i] = Matrix2::new(MOMENTUM_VARIANCE, 0.0, 0.0, self.force_prior_n2);
             }
         } else {
             let u = self.previous.interval_known(&now, leg_rates_m_s, dt_s);

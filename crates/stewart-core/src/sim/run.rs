@@ -13,7 +13,7 @@
 use super::drive::DriveParams;
 use super::plant::Plant;
 use super::scenario::{FaultSpec, Scenario};
-use crate::controller::supervisor::{SupervisedController, SupervisorState};
+use crate::controller::supervisor::{SupervisedController, SupervisedOutputs, SupervisorState};
 use crate::controller::{Controller, ControllerInputs, ControllerOutputs};
 use crate::error::Result;
 use crate::model::Model;
@@ -168,13 +168,30 @@ impl Simulation {
     /// Runs samples until simulated time reaches `until_s` or the end.
     pub fn advance_to(&mut self, until_s: f64) -> Result<()> {
         while !self.done() && self.time_s() <= until_s + 1e-12 {
-            self.sample()?;
+            self.step_with(|controller, inputs, drive_fault| {
+                controller.update(inputs, drive_fault)
+            })?;
         }
         Ok(())
     }
 
-    /// One controller sample and the machine's steps to the next.
-    fn sample(&mut self) -> Result<()> {
+    /// The supervised controller, to report overruns or request a stop between samples.
+    pub fn supervisor_mut(&mut self) -> &mut SupervisedController {
+        &mut self.controller
+    }
+
+    /// One controller sample, then the machine's steps to the next. `control` runs the
+    /// supervised controller on the sample's inputs and the drives' fault flag
+    /// ([`Simulation::advance_to`] passes `SupervisedController::update`); a real-time runner
+    /// passes a closure that times it. Not called during a dropout or an overrun fault window.
+    /// Does nothing once the run is done.
+    pub fn step_with<F>(&mut self, control: F) -> Result<()>
+    where
+        F: FnOnce(&mut SupervisedController, &ControllerInputs, bool) -> SupervisedOutputs,
+    {
+        if self.done() {
+            return Ok(());
+        }
         let t = self.time_s();
         let (pose_ref, twist_ref, twist_rate_ref) = self.scenario.reference_at(t, &self.home);
         let mut meas = self.plant.measure();
@@ -224,7 +241,7 @@ impl Simulation {
             self.cmd_acc = PerLeg::zeros();
             false
         } else {
-            let out = self.controller.update(&inputs, self.drive_fault);
+            let out = control(&mut self.controller, &inputs, self.drive_fault);
             self.cmd_pos = out.leg_position_cmd_m;
             self.cmd_vel = out.leg_velocity_cmd_m_s;
             // Acceleration feedforward only where the limiter passed the controller's command.

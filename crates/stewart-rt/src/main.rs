@@ -1,0 +1,155 @@
+//! `stewart-rt`: the supervised controller driven at a fixed rate against the simulated
+//! machine, with absolute deadlines (`clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`),
+//! optional `SCHED_FIFO` and `mlockall`, recording histograms of the wake-up latency, the
+//! controller's compute time and the whole cycle (controller and simulated machine). A cycle
+//! that ends after the next deadline is an overrun: reported to the supervisor before the next
+//! update (five in a row stop the platform) and counted.
+//!
+//! Run `stewart-rt --help`; docs/realtime.md says how to use it with cyclictest on a
+//! PREEMPT_RT kernel. Timings are reported, never asserted.
+
+mod args;
+mod clock;
+
+use std::process::ExitCode;
+
+use args::{Args, USAGE};
+use stewart_core::controller::supervisor::SupervisorState;
+use stewart_core::platform_file::model_from_toml;
+use stewart_core::sim::{Scenario, Simulation};
+use stewart_core::timing::{markdown_table, LatencySeries};
+
+const REFERENCE: &str = include_str!("../../../presets/reference.toml");
+
+/// The paper's scenario (section 3) at the runner's rate: the z sine, a 100 N / -50 N push over
+/// the middle fifth of the run, 5 % friction mismatch. The machine steps at most 100 us.
+fn scenario_json(args: &Args) -> String {
+    let period = 1.0 / args.rate_hz;
+    let substeps = (period / 1e-4).ceil().max(1.0);
+    let (start, end) = (0.4 * args.seconds, 0.6 * args.seconds);
+    format!(
+        r#"{{
+  "duration": {seconds},
+  "controller": {{"period": {period}}},
+  "plant": {{"step": {step}, "seed": 7}},
+  "estimator": {{"method": "{method}", "accelerations": "drive_velocities"}},
+  "reference": {{"z": {{"kind": "sine", "offset": 1.6, "amplitude": 0.2, "frequency_hz": 0.125}}}},
+  "impedance": {{"mass": [20,20,20,20,20,20], "damping": [300,300,300,300,300,300], "stiffness": [500,500,500,500,500,500]}},
+  "wrench": [{{"start": {start}, "end": {end}, "value": [100, 0, -50, 0, 0, 0]}}],
+  "mismatch": {{"friction_scale": 1.05}}
+}}"#,
+        seconds = args.seconds,
+        step = period / substeps,
+        method = args.estimator,
+    )
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let platform = match &args.platform {
+        Some(path) => std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?,
+        None => REFERENCE.to_string(),
+    };
+    let model = model_from_toml(&platform).map_err(|e| format!("platform: {e}"))?;
+    let scenario =
+        Scenario::from_json(&scenario_json(args)).map_err(|e| format!("scenario: {e}"))?;
+    let mut sim = Simulation::new(&model, scenario).map_err(|e| format!("scenario: {e}"))?;
+    let (_, samples) = sim.progress();
+
+    // Real-time settings before the loop; refusals are reported, and the run goes on.
+    if args.mlock {
+        println!("mlockall: {}", clock::lock_memory());
+    }
+    if let Some(priority) = args.fifo_priority {
+        println!("SCHED_FIFO {priority}: {}", clock::set_fifo(priority));
+    }
+
+    let mut wake = LatencySeries::with_capacity("wake-up latency", samples);
+    let mut compute = LatencySeries::with_capacity("controller update (while it ran)", samples);
+    let mut cycle = LatencySeries::with_capacity("cycle (controller + simulated machine)", samples);
+    let period_ns = (1e9 / args.rate_hz).round() as u64;
+    let mut overruns = 0usize;
+    let mut late = false;
+    let mut deadline = clock::now_ns() + period_ns;
+    while !sim.done() {
+        clock::sleep_until(deadline);
+        let woke = clock::now_ns();
+        wake.record(u128::from(woke.saturating_sub(deadline)));
+        if late {
+            let t = sim.time_s();
+            sim.supervisor_mut().report_overrun(t);
+        }
+        sim.step_with(|controller, inputs, drive_fault| {
+            let t0 = clock::now_ns();
+            let out = controller.update(inputs, drive_fault);
+            // Only samples on which the controller ran (not the cheap ones after a stop).
+            if out.controller.is_some() {
+                compute.record(u128::from(clock::now_ns() - t0));
+            }
+            out
+        })
+        .map_err(|e| format!("simulation: {e}"))?;
+        let end = clock::now_ns();
+        cycle.record(u128::from(end - woke));
+        deadline += period_ns;
+        late = end > deadline;
+        if late {
+            overruns += 1;
+            // Skip the deadlines already missed: the next cycle starts on the period grid.
+            while deadline < end {
+                deadline += period_ns;
+            }
+        }
+    }
+
+    let series = [wake, compute, cycle];
+    println!(
+        "{samples} cycles at {} Hz ({} s), estimator {}; times in us",
+        args.rate_hz, args.seconds, args.estimator
+    );
+    print!("{}", markdown_table(&series));
+    let state = sim.supervisor().state();
+    println!("overruns: {overruns}; supervisor state at the end: {state:?}");
+    for e in sim.supervisor().events() {
+        println!(
+            "  event at {:.4} s: {:?} -> {:?}",
+            e.time_s, e.cause, e.state
+        );
+    }
+    if let Some(path) = &args.json {
+        let body: Vec<String> = series.iter().map(|s| s.to_json()).collect();
+        let text = format!(
+            "{{\"rate_hz\": {}, \"seconds\": {}, \"estimator\": \"{}\", \"overruns\": {overruns}, \"final_state\": \"{state:?}\", \"series\": [\n{}\n]}}\n",
+            args.rate_hz,
+            args.seconds,
+            args.estimator,
+            body.join(",\n")
+        );
+        std::fs::write(path, text).map_err(|e| format!("{path}: {e}"))?;
+        println!("histograms: {path}");
+    }
+    if state != SupervisorState::Running {
+        println!("note: the supervisor left Running (see the events above)");
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args = match Args::parse(std::env::args().skip(1)) {
+        Ok(Some(a)) => a,
+        Ok(None) => {
+            print!("{USAGE}");
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            eprintln!("stewart-rt: {e}\n\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("stewart-rt: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
