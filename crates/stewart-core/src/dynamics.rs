@@ -118,17 +118,53 @@ pub fn inverse_dynamics(
     solve_transpose(&data.jacobian, &(w - wrench_ext))
 }
 
-/// Task-space mass matrix `M_x` (kg, kg m, kg m^2 blocks) at the pose of `scratch` after its
-/// velocity stage was set with a zero twist: `W_req = M_x accel + b`. Columns by unit twist
-/// rates (the required wrench is linear in the rate).
-fn task_mass_matrix(model: &Model, scratch: &Data) -> Matrix6<f64> {
+/// Task-space mass matrix `M_x` (kg, kg m, kg m^2 blocks) at the pose of `data` (its position
+/// stage): `W_req = M_x accel + b`, the part of [`required_wrench`] linear in the twist rate.
+///
+/// In closed form, one pass over the legs. At zero velocity, per leg, the joint acceleration is
+/// `a_a = Phi a` with `Phi = [I, -[r]x]`, and `required_wrench` reduces to the force
+/// `p = L a_a` with `L = k/l (I - n n^T) + m_rod n n^T` and
+/// `k = (m_cyl l_cyl^2 + m_rod s_rod^2 + I_legs) / l` (equations 8-11, 17), so that the leg adds
+/// `Phi^T L Phi`. The platform adds `Phi_c^T m Phi_c` about its centre of mass plus its rotational
+/// inertia (equations 13-14). A unit test checks it column by column against `required_wrench`.
+fn task_mass_matrix(model: &Model, data: &Data) -> Matrix6<f64> {
+    let rod = &model.rod;
+    let cyl = &model.cylinder;
+    let i_legs = rod.inertia_transverse + cyl.inertia_transverse;
     let mut m = Matrix6::zeros();
-    let zero = Vector3::zeros();
-    for k in 0..6 {
-        let mut e = TwistRate::zeros();
-        e[k] = 1.0;
-        m.set_column(k, &required_wrench(model, scratch, &e, &zero));
+    let mut add = |l3: &Matrix3<f64>, r: &Vector3<f64>| {
+        // [[L, -L R], [R L, -R L R]] with R = [r]x.
+        let rx = r.cross_matrix();
+        let lr = l3 * rx;
+        let rl = rx * l3;
+        let mut tl = m.fixed_view_mut::<3, 3>(0, 0);
+        tl += l3;
+        let mut tr = m.fixed_view_mut::<3, 3>(0, 3);
+        tr -= lr;
+        let mut bl = m.fixed_view_mut::<3, 3>(3, 0);
+        bl += rl;
+        let mut br = m.fixed_view_mut::<3, 3>(3, 3);
+        br -= rl * rx;
+    };
+    for i in 0..6 {
+        let n = data.unit_vectors_base[i];
+        let l = data.leg_lengths_m[i];
+        let s_rod = l - rod.com_from_joint_m;
+        let k = (cyl.mass_kg * cyl.com_from_joint_m * cyl.com_from_joint_m
+            + rod.mass_kg * s_rod * s_rod
+            + i_legs)
+            / l;
+        let nnt = n * n.transpose();
+        let l3 = Matrix3::identity() * (k / l) + nnt * (rod.mass_kg - k / l);
+        add(&l3, &data.arms_base[i]);
     }
+    let rot = data.pose.rotation;
+    let c = rot * model.platform_com_platform;
+    add(&(Matrix3::identity() * model.platform_mass_kg), &c);
+    let inertia_base: Matrix3<f64> =
+        rot.matrix() * model.platform_inertia_platform * rot.matrix().transpose();
+    let mut br = m.fixed_view_mut::<3, 3>(3, 3);
+    br += inertia_base;
     // Symmetric by construction up to rounding; make it exactly so for Cholesky.
     (m + m.transpose()) * 0.5
 }
@@ -151,10 +187,8 @@ pub fn forward_dynamics(
     wrench_ext: &Wrench,
     reflected_inertia_kg: &PerLeg,
 ) -> Result<TwistRate> {
-    let mut scratch = data.clone();
-    update_velocity(model, &mut scratch, pose, &Twist::zeros());
-    let mut m = task_mass_matrix(model, &scratch);
     update_velocity(model, data, pose, twist);
+    let mut m = task_mass_matrix(model, data);
     let mut b = required_wrench(model, data, &TwistRate::zeros(), &model.gravity_base);
     if reflected_inertia_kg.iter().any(|&m| m != 0.0) {
         // Leg inertia m_r: force m_r l_ddot with l_ddot = J accel + (J_dot twist).
@@ -186,6 +220,7 @@ pub fn joint_space_terms(
     let mut scratch = data.clone();
     update_velocity(model, &mut scratch, pose, &Twist::zeros());
     let m_x = task_mass_matrix(model, &scratch);
+    // Gravity alone: the required wrench at rest.
     let b_g = required_wrench(model, &scratch, &TwistRate::zeros(), &model.gravity_base);
     update_velocity(model, data, pose, twist);
     let b_v = required_wrench(model, data, &TwistRate::zeros(), &Vector3::zeros());
@@ -240,5 +275,49 @@ pub fn energy(model: &Model, data: &mut Data, pose: &Pose, twist: &Twist) -> Ene
     Energy {
         kinetic_j: kinetic,
         potential_j: potential,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::update_position;
+
+    /// `M_x` by columns: the required wrench of each unit twist rate at zero velocity and
+    /// without gravity (the method the closed form replaced).
+    fn task_mass_matrix_by_columns(model: &Model, pose: &Pose) -> Matrix6<f64> {
+        let mut data = model.data();
+        update_velocity(model, &mut data, pose, &Twist::zeros());
+        let mut m = Matrix6::zeros();
+        for k in 0..6 {
+            let mut e = TwistRate::zeros();
+            e[k] = 1.0;
+            m.set_column(k, &required_wrench(model, &data, &e, &Vector3::zeros()));
+        }
+        m
+    }
+
+    #[test]
+    fn closed_form_mass_matrix_matches_the_columns_of_the_required_wrench() {
+        let model =
+            crate::platform_file::model_from_toml(include_str!("../../../presets/reference.toml"))
+                .unwrap();
+        let mut data = model.data();
+        for k in 0..50 {
+            let t = k as f64 * 0.37;
+            let pose = Pose::from_euler_zxz(
+                [
+                    0.1 * t.sin(),
+                    0.1 * (1.3 * t).cos(),
+                    1.6 + 0.2 * (0.7 * t).sin(),
+                ],
+                [0.4 * t.sin(), 0.15 * (0.9 * t).cos(), -0.3 * t.cos()],
+            );
+            update_position(&model, &mut data, &pose);
+            let fast = task_mass_matrix(&model, &data);
+            let slow = task_mass_matrix_by_columns(&model, &pose);
+            let err = (fast - slow).amax();
+            assert!(err < 1e-9 * slow.amax(), "pose {k}: {err}");
+        }
     }
 }
