@@ -85,3 +85,51 @@ def test_forward_dynamics_matches_mujoco_inverse(mj, platform):
         f_mj, _ = mj.drive_forces(p, r, twist, rate, wrench)
         back = platform.forward_dynamics(p, r, twist, f_mj, wrench)
         assert np.allclose(back, rate, atol=1e-8 * (1 + np.abs(rate).max()))
+
+
+def test_plant_integrator_and_mj_step_give_the_same_trajectory(platform):
+    # Side by side (stewart.validation.side_by_side): the same servoed mechanism, RKMK4 in the
+    # core and RK4 in MuJoCo with stiff connect constraints, 1 s of the paper scenario. The
+    # feedforward is 10 % short, so both platforms leave the reference by millimetres and must
+    # agree on where they go: the dynamics, not the servo, decide it.
+    from stewart.validation.side_by_side import compare
+
+    r = compare(platform, dt=1e-4, duration=1.0)
+    assert r["max_tracking_error_m"] > 1e-4
+    assert r["max_position_difference_m"] < 1e-6
+    assert r["max_gap_m"] < 1e-6
+
+
+def test_without_the_reflected_inertia_mujoco_goes_elsewhere(platform):
+    # The same comparison fails when the machines differ (MuJoCo without the drives' armature):
+    # the agreement above is not the servo forcing both onto one path.
+    from stewart.validation import side_by_side as sbs
+
+    inputs = sbs.paper_inputs(platform, 1e-4, 0.5)
+    original = sbs._mujoco
+    try:
+        sbs._mujoco = lambda p, dt: sbs.MujocoPlatform.build(
+            p,
+            timestep=dt,
+            integrator="RK4",
+            constraint_solref=(2.0 * dt, 1.0),
+            constraint_solimp=(0.9999, 0.9999, 0.001, 0.5, 2.0),
+        )
+        mj = sbs.run_mujoco(platform, inputs, 2e4, 1e3)
+    finally:
+        sbs._mujoco = original
+    core, _ = sbs.simulate_servo_mechanism(
+        platform,
+        inputs.position0,
+        inputs.rotation0,
+        inputs.twist0,
+        inputs.dt,
+        inputs.leg_lengths,
+        inputs.leg_rates,
+        inputs.leg_forces,
+        inputs.wrench,
+        2e4,
+        1e3,
+        np.full(6, platform.reflected_inertia),
+    )
+    assert np.linalg.norm(core - mj["positions"], axis=1).max() > 1e-5

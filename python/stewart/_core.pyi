@@ -22,6 +22,8 @@ __all__ = [
     "angular_velocity_to_euler_zxz_rates",
     "Platform",
     "Simulation",
+    "Batch",
+    "simulate_servo_mechanism",
     "simulation_log_columns",
     "admittance_step_response",
     "impedance_to_second_order",
@@ -146,6 +148,36 @@ class Simulation:
     def events(self) -> list[tuple[float, str, str]]: ...
     def log(self) -> _F: ...
 
+@final
+class Batch:
+    def __new__(
+        cls, platforms: list[Platform], scenario_jsons: list[str], threads: int = 0
+    ) -> Batch: ...
+    @property
+    def total(self) -> int: ...
+    @property
+    def threads(self) -> int: ...
+    @property
+    def finished(self) -> int: ...
+    def wait(self, timeout: float) -> int: ...
+    def take(self, i: int) -> tuple[_F, list[tuple[float, str, str]]] | None: ...
+    def cancel(self) -> None: ...
+    def close(self) -> None: ...
+
+def simulate_servo_mechanism(
+    platform: Platform,
+    position: ArrayLike,
+    rotation: ArrayLike,
+    twist: ArrayLike,
+    dt: float,
+    leg_lengths: ArrayLike,
+    leg_rates: ArrayLike,
+    leg_forces: ArrayLike,
+    wrench: ArrayLike,
+    kp: float,
+    kd: float,
+    reflected_inertia: ArrayLike,
+) -> tuple[_F, _F]: ...
 def simulation_log_columns() -> list[str]: ...
 def admittance_step_response(
     mass: float, damping: float, stiffness: float, force: float, t: float

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from stewart._core import StewartError
+from stewart._core import InputError, StewartError
 from stewart.platform import load_platform
 
 
@@ -123,6 +123,70 @@ def _identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_vary(items: list[str]) -> dict[str, list[object]]:
+    """``FIELD=V1,V2,...`` into a grid axis; values as numbers where they parse."""
+    import json
+
+    axes: dict[str, list[object]] = {}
+    for item in items:
+        name, sep, values = item.partition("=")
+        if not sep or not name or not values:
+            raise InputError(f"--vary {item!r}: expected FIELD=V1,V2,...")
+        parsed: list[object] = []
+        for v in values.split(","):
+            try:
+                parsed.append(json.loads(v))
+            except ValueError:
+                parsed.append(v)
+        axes[name.strip()] = parsed
+    return axes
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    import json
+    import time
+    from pathlib import Path
+
+    from stewart.scenario import load_scenario
+    from stewart.sweep import grid, plot_grid, run_many, table, write_table
+
+    base = load_scenario(args.scenario)
+    axes = _parse_vary(args.vary)
+    points = grid(base, axes)
+    print(f"scenario  {base.source}: {len(points)} runs")
+    start = time.perf_counter()
+    runs = run_many([sc for _, sc in points], threads=args.threads, progress=not args.quiet)
+    wall = time.perf_counter() - start
+    rows = table([p for p, _ in points], runs)
+    out = Path(args.out)
+    write_table(rows, out / "sweep.csv")
+    print(f"wrote     {out / 'sweep.csv'}")
+    record = {
+        "scenario": base.source,
+        "axes": axes,
+        "wall_time_s": wall,
+        "runs": [
+            {"point": p, "summary": r.summary, "events": r.events, "error": r.error}
+            for (p, _), r in zip(points, runs, strict=True)
+        ],
+    }
+    (out / "sweep.json").write_text(json.dumps(record, indent=1, default=str), encoding="utf-8")
+    print(f"wrote     {out / 'sweep.json'}")
+    numeric = [k for k, v in axes.items() if all(isinstance(x, (int, float)) for x in v)]
+    if not args.no_plots and len(axes) == 2 and len(numeric) == 2:
+        plot_grid(rows, numeric[0], numeric[1], out / "sweep.png")
+        print(f"wrote     {out / 'sweep.png'}")
+    failed = [r for r in runs if not r.ok]
+    simulated = sum(float(sc.get("duration", 0.0)) for _, sc in points)
+    print(
+        f"{len(runs) - len(failed)} of {len(runs)} runs completed in {wall:.1f} s wall "
+        f"({simulated / max(wall, 1e-9):.1f} simulated s per wall s)"
+    )
+    for r in failed:
+        print(f"  failed: {r.error}")
+    return 0 if not failed else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of the ``stewart`` command.
 
@@ -168,6 +232,22 @@ def build_parser() -> argparse.ArgumentParser:
     idf.add_argument("--platform", default="reference", help="platform TOML or preset name")
     idf.add_argument("--out", required=True, help="calibrated platform TOML")
     idf.set_defaults(func=_identify)
+    swp = sub.add_parser("sweep", help="run a grid of scenario variants in parallel")
+    swp.add_argument("scenario", help="scenario TOML file or shipped name")
+    swp.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="FIELD=V1,V2,...",
+        help="a grid axis: a dotted scenario field and its values (repeat for more axes); "
+        "impedance.natural_frequency (rad/s) and impedance.damping_ratio set mass and damping "
+        "keeping the stiffness",
+    )
+    swp.add_argument("--threads", type=int, default=0, help="worker threads (0: one per core)")
+    swp.add_argument("--out", required=True, help="output folder")
+    swp.add_argument("--no-plots", action="store_true", help="skip the PNG heat maps")
+    swp.add_argument("--quiet", action="store_true", help="no progress bar")
+    swp.set_defaults(func=_sweep)
     return parser
 
 

@@ -121,6 +121,26 @@ def _max_abs(x: np.ndarray) -> float:
     return float(np.abs(x).max()) if x.size else math.nan
 
 
+def _settling_time(t: np.ndarray, dev: np.ndarray, release_s: float) -> float | None:
+    """Return the settling time after a release, s.
+
+    The time after ``release_s`` until ``|dev|`` stays within 2 % of its peak during and after
+    the push (at least 1 mm) to the end of the run; None if it never does.
+    """
+    after = t >= release_s
+    if not after.any():
+        return None
+    peak = float(np.abs(dev[t >= release_s - 1.0]).max())
+    band = max(0.02 * peak, 1e-3)
+    outside = np.flatnonzero(after & (np.abs(dev) > band))
+    if outside.size == 0:
+        return 0.0
+    last = outside[-1]
+    if last + 1 >= t.size:
+        return None
+    return float(t[last + 1] - release_s)
+
+
 def summarize(result: SimulationResult) -> dict[str, Any]:
     """Compute the summary of a run (every figure from the log; see docs/paper-scenario.md)."""
     sc = result.scenario
@@ -150,6 +170,7 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
             )
             entry[f"{a}_deviation_m"] = float(dev[a][k])
             entry[f"{a}_expected_m"] = expected
+            entry[f"{a}_settling_s"] = _settling_time(t, dev[a], end)
         pushes.append(entry)
     summary["pushes"] = pushes
     last = t >= t[-1] - 2.0

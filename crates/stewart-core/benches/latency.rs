@@ -107,6 +107,7 @@ fn main() {
         |_, _| {},
         |_, _| {},
     )];
+    let settings = FkSettings::default();
     for (name, method) in methods {
         let mut running = 0usize;
         let s = time(
@@ -127,7 +128,6 @@ fn main() {
         series.push(s);
     }
     // The parts, each on the same inputs.
-    let settings = FkSettings::default();
     series.push(time(
         "forward kinematics (warm start)",
         n,
@@ -137,6 +137,23 @@ fn main() {
             *last = forward_kinematics(&model, data, &tick.inputs.leg_lengths_m, last, &settings)
                 .unwrap()
                 .pose;
+        },
+    ));
+    // A control: the same pure computation on the same input every time. Its tail is the
+    // machine's (interrupts, the hypervisor), not the code's.
+    let fixed = {
+        let mut data = model.data();
+        update_position(&model, &mut data, &model.home);
+        data.leg_lengths_m
+    };
+    series.push(time(
+        "control: forward kinematics, same input each time",
+        n,
+        model.data(),
+        |_, _| {},
+        |data, _| {
+            let sol = forward_kinematics(&model, data, black_box(&fixed), &model.home, &settings);
+            black_box(sol.unwrap());
         },
     ));
     for (name, method) in methods {

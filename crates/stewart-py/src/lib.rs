@@ -5,8 +5,10 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod arrays;
+mod batch;
 mod errors;
 mod estimation;
+mod mechanism;
 mod orientation;
 mod platform;
 mod simulation;
@@ -21,6 +23,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<platform::Platform>()?;
     simulation::register(m)?;
     estimation::register(m)?;
+    batch::register(m)?;
+    mechanism::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

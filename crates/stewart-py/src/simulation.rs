@@ -78,7 +78,7 @@ impl Simulation {
 }
 
 /// `ContactForceLimit` -> `contact_force_limit`.
-fn snake(name: &str) -> String {
+pub(crate) fn snake(name: &str) -> String {
     let mut out = String::with_capacity(name.len() + 4);
     for (k, c) in name.chars().enumerate() {
         if c.is_ascii_uppercase() && k > 0 {

@@ -14,7 +14,7 @@ mod clock;
 use std::process::ExitCode;
 
 use args::{Args, USAGE};
-use stewart_core::controller::supervisor::SupervisorState;
+use stewart_core::controller::supervisor::{Cause, SupervisorState};
 use stewart_core::platform_file::model_from_toml;
 use stewart_core::sim::{Scenario, Simulation};
 use stewart_core::timing::{markdown_table, LatencySeries};
@@ -109,12 +109,25 @@ fn run(args: &Args) -> Result<(), String> {
     print!("{}", markdown_table(&series));
     let state = sim.supervisor().state();
     println!("overruns: {overruns}; supervisor state at the end: {state:?}");
-    for e in sim.supervisor().events() {
+    let overrun_events = sim
+        .supervisor()
+        .events()
+        .filter(|e| e.cause == Cause::Overrun)
+        .count();
+    for e in sim
+        .supervisor()
+        .events()
+        .filter(|e| e.cause != Cause::Overrun)
+    {
         println!(
             "  event at {:.4} s: {:?} -> {:?}",
             e.time_s, e.cause, e.state
         );
     }
+    println!(
+        "  ({overrun_events} overrun events kept; {} overruns reported in all)",
+        sim.supervisor().overrun_count()
+    );
     if let Some(path) = &args.json {
         let body: Vec<String> = series.iter().map(|s| s.to_json()).collect();
         let text = format!(

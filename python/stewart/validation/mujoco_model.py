@@ -40,7 +40,14 @@ def _z_to(n: Array) -> Array:
     return q
 
 
-def build_mjcf(platform: Platform, timestep: float = 1e-4, integrator: str = "RK4") -> str:
+def build_mjcf(
+    platform: Platform,
+    timestep: float = 1e-4,
+    integrator: str = "RK4",
+    armature: float = 0.0,
+    constraint_solref: tuple[float, float] | None = None,
+    constraint_solimp: tuple[float, float, float, float, float] | None = None,
+) -> str:
     """Return the MJCF text of a platform, assembled at its home pose.
 
     Parameters
@@ -51,6 +58,11 @@ def build_mjcf(platform: Platform, timestep: float = 1e-4, integrator: str = "RK
         Simulation step, s.
     integrator : str
         MuJoCo integrator name (``"RK4"``, ``"Euler"``, ``"implicitfast"``).
+    armature : float
+        Inertia added to each drive (slide) joint, kg: the drives' reflected inertia.
+    constraint_solref, constraint_solimp : tuple, optional
+        ``solref`` and ``solimp`` of the six spherical-joint constraints (MuJoCo's defaults when
+        None). Stiff values make MuJoCo's soft constraints nearly hard, for simulation.
 
     Returns
     -------
@@ -91,7 +103,8 @@ def build_mjcf(platform: Platform, timestep: float = 1e-4, integrator: str = "RK
             f'      <inertial pos="0 0 {cyl["com_from_joint"]}" mass="{cyl["mass"]}" '
             f'diaginertia="{_vec(cyl["inertia"])}"/>',
             f'      <body name="rod{i + 1}" pos="0 0 {length:.17g}">',
-            f'        <joint name="drive{i + 1}" type="slide" axis="0 0 1"/>',
+            f'        <joint name="drive{i + 1}" type="slide" axis="0 0 1" '
+            f'armature="{float(armature):.17g}"/>',
             f'        <inertial pos="0 0 {-rod["com_from_joint"]}" mass="{rod["mass"]}" '
             f'diaginertia="{_vec(rod["inertia"])}"/>',
             f'        <site name="top{i + 1}" pos="0 0 0"/>',
@@ -100,7 +113,12 @@ def build_mjcf(platform: Platform, timestep: float = 1e-4, integrator: str = "RK
         ]
     lines.append("  </worldbody>")
     lines.append("  <equality>")
-    lines += [f'    <connect site1="top{i + 1}" site2="joint{i + 1}"/>' for i in range(6)]
+    soft = ""
+    if constraint_solref is not None:
+        soft += f' solref="{_vec(constraint_solref)}"'
+    if constraint_solimp is not None:
+        soft += f' solimp="{_vec(constraint_solimp)}"'
+    lines += [f'    <connect site1="top{i + 1}" site2="joint{i + 1}"{soft}/>' for i in range(6)]
     lines.append("  </equality>")
     lines.append("  <actuator>")
     lines += [f'    <motor name="drive{i + 1}" joint="drive{i + 1}"/>' for i in range(6)]

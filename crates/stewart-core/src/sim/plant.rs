@@ -10,6 +10,7 @@
 //! the stages, so RK4 sees a smooth right-hand side.
 
 use super::drive::{DriveParams, DriveState};
+use super::mechanism::rkmk4_step;
 use crate::actuator::{
     leg_length_to_motor_angle, motor_angle_to_leg_length, motor_rad_per_leg_m, reflected_inertia_kg,
 };
@@ -18,9 +19,7 @@ use crate::dynamics::{forward_dynamics, inverse_dynamics};
 use crate::error::Result;
 use crate::kinematics::update_velocity;
 use crate::model::Model;
-use crate::orientation::rotation_exp;
-use crate::pose::{angular, linear, PerLeg, Pose, Twist, TwistRate, Wrench};
-use nalgebra::Vector3;
+use crate::pose::{PerLeg, Pose, Twist, TwistRate, Wrench};
 use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -50,12 +49,6 @@ pub struct Plant {
     rng: ChaCha8Rng,
     current_sum: PerLeg,
     current_steps: u32,
-}
-
-/// `dexp^-1` of the rotation vector `phi` applied to `w` (third order).
-fn dexp_inv(phi: &Vector3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
-    let c = phi.cross(w);
-    w - c * 0.5 + phi.cross(&c) / 12.0
 }
 
 impl Plant {
@@ -225,40 +218,10 @@ impl Plant {
             );
         }
         // RKMK4 on (phi, p, twist), phi the rotation vector relative to the step's start.
-        let p0 = self.pose;
-        let t0 = self.twist;
-        let at =
-            |phi: &Vector3<f64>, p: &Vector3<f64>| Pose::new(*p, rotation_exp(phi) * p0.rotation);
-        let deriv = |plant: &mut Self,
-                     phi: &Vector3<f64>,
-                     p: &Vector3<f64>,
-                     t: &Twist|
-         -> Result<(Vector3<f64>, Vector3<f64>, TwistRate)> {
-            let a = plant.rate(&at(phi, p), t, wrench_ext)?;
-            Ok((dexp_inv(phi, &angular(t)), linear(t), a))
-        };
-        let z = Vector3::zeros();
-        let (f1, v1, a1) = deriv(self, &z, &p0.position_base, &t0)?;
-        let (phi2, p2, t2) = (
-            f1 * (dt / 2.0),
-            p0.position_base + v1 * (dt / 2.0),
-            t0 + a1 * (dt / 2.0),
-        );
-        let (f2, v2, a2) = deriv(self, &phi2, &p2, &t2)?;
-        let (phi3, p3, t3) = (
-            f2 * (dt / 2.0),
-            p0.position_base + v2 * (dt / 2.0),
-            t0 + a2 * (dt / 2.0),
-        );
-        let (f3, v3, a3) = deriv(self, &phi3, &p3, &t3)?;
-        let (phi4, p4, t4) = (f3 * dt, p0.position_base + v3 * dt, t0 + a3 * dt);
-        let (f4, v4, a4) = deriv(self, &phi4, &p4, &t4)?;
-        let phi = (f1 + f2 * 2.0 + f3 * 2.0 + f4) * (dt / 6.0);
-        let p = p0.position_base + (v1 + v2 * 2.0 + v3 * 2.0 + v4) * (dt / 6.0);
-        self.twist = t0 + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (dt / 6.0);
-        let mut pose = at(&phi, &p);
-        pose.rotation.renormalize();
+        let (p0, t0) = (self.pose, self.twist);
+        let (pose, twist) = rkmk4_step(&p0, &t0, dt, |p, t| self.rate(p, t, wrench_ext))?;
         self.pose = pose;
+        self.twist = twist;
         self.current_sum += self.currents_a();
         self.current_steps += 1;
         Ok(())

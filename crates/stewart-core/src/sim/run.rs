@@ -160,6 +160,11 @@ impl Simulation {
         &self.log
     }
 
+    /// The log, consumed (no copy).
+    pub fn into_log(self) -> Vec<f64> {
+        self.log
+    }
+
     /// The number of log columns.
     pub fn columns(&self) -> usize {
         self.columns

@@ -1,0 +1,146 @@
+//! `Batch`: many closed-loop runs on Rust worker threads (`stewart_core::sim::Batch`), waited
+//! on with the Python lock released, results taken one by one.
+
+use std::time::Duration;
+
+use crate::errors::{input, to_py, StewartError};
+use crate::platform::Platform;
+use crate::simulation::snake;
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
+use pyo3::prelude::*;
+use stewart_core::sim::{log_columns, Batch as CoreBatch, Scenario};
+
+/// Closed-loop runs of many scenarios in parallel, on Rust threads.
+///
+/// `Batch(platforms, scenario_jsons, threads=0)`: one platform per scenario (the controller's
+/// nominal model; the machine adds each scenario's mismatch), `threads = 0` for one per core.
+/// Every scenario is checked before anything runs (`PlatformFileError` naming its index). The
+/// runs start at once; `wait(timeout)` blocks with the Python lock released, `take(i)` returns a
+/// finished run's `(log, events)` once (and raises `StewartError` if that run failed).
+#[pyclass(module = "stewart._core")]
+pub struct Batch {
+    inner: Option<CoreBatch>,
+    columns: usize,
+}
+
+#[pymethods]
+impl Batch {
+    #[new]
+    #[pyo3(signature = (platforms, scenario_jsons, threads = 0))]
+    fn new(
+        py: Python<'_>,
+        platforms: Vec<PyRef<'_, Platform>>,
+        scenario_jsons: Vec<String>,
+        threads: usize,
+    ) -> PyResult<Self> {
+        if platforms.len() != scenario_jsons.len() {
+            return Err(input(format!(
+                "need one platform per scenario: {} platforms, {} scenarios",
+                platforms.len(),
+                scenario_jsons.len()
+            )));
+        }
+        let models = platforms.iter().map(|p| p.model().clone()).collect();
+        let mut scenarios = Vec::with_capacity(scenario_jsons.len());
+        for (i, text) in scenario_jsons.iter().enumerate() {
+            scenarios
+                .push(Scenario::from_json(text).map_err(|e| to_py(&e, &format!("scenario {i}")))?);
+        }
+        let inner = py
+            .detach(|| CoreBatch::start(models, scenarios, threads))
+            .map_err(|e| to_py(&e, ""))?;
+        Ok(Self {
+            inner: Some(inner),
+            columns: log_columns().len(),
+        })
+    }
+
+    /// Runs in all.
+    #[getter]
+    fn total(&self) -> usize {
+        self.inner.as_ref().map_or(0, CoreBatch::total)
+    }
+
+    /// Worker threads.
+    #[getter]
+    fn threads(&self) -> usize {
+        self.inner.as_ref().map_or(0, CoreBatch::threads)
+    }
+
+    /// Runs finished so far.
+    #[getter]
+    fn finished(&self) -> usize {
+        self.inner.as_ref().map_or(0, CoreBatch::finished)
+    }
+
+    /// Waits up to `timeout` seconds for every run to finish, the Python lock released;
+    /// returns the runs finished.
+    fn wait(&self, py: Python<'_>, timeout: f64) -> PyResult<usize> {
+        if !(timeout >= 0.0 && timeout.is_finite()) {
+            return Err(input(format!(
+                "timeout must be finite and >= 0, got {timeout}"
+            )));
+        }
+        let Some(b) = self.inner.as_ref() else {
+            return Ok(0);
+        };
+        Ok(py.detach(|| b.wait(Duration::from_secs_f64(timeout))))
+    }
+
+    /// Run `i`'s `(log, events)` if it finished and was not taken yet, else None. The log is a
+    /// (rows, columns) array as `Simulation.log()`, the events as `Simulation.events()`.
+    /// Raises `StewartError` with the run's message if it failed.
+    #[allow(clippy::type_complexity)]
+    fn take<'py>(
+        &self,
+        py: Python<'py>,
+        i: usize,
+    ) -> PyResult<Option<(Bound<'py, PyArrayDyn<f64>>, Vec<(f64, String, String)>)>> {
+        let Some(b) = self.inner.as_ref() else {
+            return Ok(None);
+        };
+        if i >= b.total() {
+            return Err(input(format!(
+                "run {i} out of range: the batch has {}",
+                b.total()
+            )));
+        }
+        match b.take(i) {
+            None => Ok(None),
+            Some(Err(msg)) => Err(StewartError::new_err(format!("run {i}: {msg}"))),
+            Some(Ok((log, events))) => {
+                let rows = log.len() / self.columns;
+                let array = PyArray1::from_vec(py, log).reshape(vec![rows, self.columns])?;
+                let events = events
+                    .iter()
+                    .map(|e| {
+                        (
+                            e.time_s,
+                            snake(&format!("{:?}", e.cause)),
+                            snake(&format!("{:?}", e.state)),
+                        )
+                    })
+                    .collect();
+                Ok(Some((array, events)))
+            }
+        }
+    }
+
+    /// Runs not yet started will not start; those under way finish.
+    fn cancel(&self) {
+        if let Some(b) = self.inner.as_ref() {
+            b.cancel();
+        }
+    }
+
+    /// Cancels and waits for the runs under way, the Python lock released.
+    fn close(&mut self, py: Python<'_>) {
+        if let Some(b) = self.inner.take() {
+            py.detach(move || drop(b));
+        }
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Batch>()
+}
