@@ -296,6 +296,25 @@ def test_a_jerk_limit_smooths_the_commands_and_the_push_yields_as_without():
     assert set(np.unique(res.column("supervisor_state"))) == {1}
 
 
+def test_scenario_infinities_mean_no_limit_and_nan_is_named():
+    sc = load_scenario("paper-1khz").set("duration", 0.2)
+    res = run(sc.copy().set("supervisor.jerk_limit", float("inf")))
+    assert res.data.shape[0] == 201
+    with pytest.raises(stewart.PlatformFileError, match=r"`supervisor\.jerk_limit`: NaN"):
+        run(sc.copy().set("supervisor.jerk_limit", float("nan")))
+    with pytest.raises(stewart.PlatformFileError, match=r"`impedance\.mass\[2\]`: NaN"):
+        run(sc.copy().set("impedance.mass", [20.0, 20.0, float("nan"), 20.0, 20.0, 20.0]))
+
+
+def test_without_the_plausibility_check_an_encoder_glitch_stops_the_platform_safely():
+    sc = load_scenario("paper-1khz").set("wrench", []).set("duration", 2.0)
+    sc.set("faults", [{"kind": "encoder_glitch", "leg": 4, "at": 1.0, "value": 1e-4}])
+    res = run(sc.set("supervisor.measurement_acceleration_limit", float("inf")))
+    assert ("contact_force_limit", "stopping") in [(c, s) for _, c, s in res.events]
+    glitch = run(sc.set("supervisor.measurement_acceleration_limit", 50.0))
+    assert [c for _, c, _ in glitch.events] == ["reset", "implausible_measurement", "reset"]
+
+
 @pytest.mark.parametrize(
     "fault, state",
     [
@@ -303,9 +322,10 @@ def test_a_jerk_limit_smooths_the_commands_and_the_push_yields_as_without():
         ({"kind": "nan_current", "leg": 3, "start": 1.0, "end": 2.0}, {3, 4}),
         ({"kind": "stuck_current", "leg": 2, "start": 1.0, "end": 2.0}, {1}),
         ({"kind": "current_spike", "leg": 1, "at": 1.0, "value": 5.0}, {1}),
-        # One 0.1 mm glitch reads, twice differenced, as ~10 kN of contact force: the contact
-        # limit trips and the platform stops (safe; a glitch filter would keep it running).
-        ({"kind": "encoder_glitch", "leg": 4, "at": 1.0, "value": 1e-4}, {3, 4}),
+        # One 0.1 mm glitch (100 m/s^2 at 1 kHz) is held back as implausible; the commands
+        # coast through it and the platform runs on. (It used to read, twice differenced, as
+        # ~10 kN of contact and stop the platform.)
+        ({"kind": "encoder_glitch", "leg": 4, "at": 1.0, "value": 1e-4}, {1, 2}),
         ({"kind": "dropout", "start": 1.0, "end": 1.02}, {3, 4}),
         ({"kind": "overrun", "start": 1.0, "end": 1.0015}, {1}),
         ({"kind": "overrun", "start": 1.0, "end": 1.05}, {3, 4}),

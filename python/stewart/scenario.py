@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -92,7 +94,17 @@ class Scenario:
         return load_platform(self.platform_path())
 
     def to_json(self) -> str:
-        """Return the scenario as the core reads it: paths resolved, CSV loaded, JSON text."""
+        """Return the scenario as the core reads it: paths resolved, CSV loaded, JSON text.
+
+        JSON has no infinity: ``inf`` (a TOML value, for "no limit") is passed as the largest
+        float, which every limit in the core treats as none. NaN is refused here, naming the
+        field, rather than as a JSON syntax error in the core.
+
+        Raises
+        ------
+        PlatformFileError
+            If a field is NaN, or the reference CSV cannot be read.
+        """
         fields = copy.deepcopy(self.fields)
         fields["platform"] = str(self.platform_path())
         ref = fields.get("reference", {})
@@ -101,7 +113,21 @@ class Scenario:
             if not csv_path.is_absolute():
                 csv_path = self.base_dir / csv_path
             ref["samples"] = read_reference_csv(csv_path).tolist()
-        return json.dumps(fields, allow_nan=True)
+        return json.dumps(_finite(fields, "", self.source))
+
+
+def _finite(node: Any, path: str, source: str) -> Any:
+    """``node`` with infinities as the largest float; NaN refused with its dotted path."""
+    if isinstance(node, dict):
+        return {k: _finite(v, f"{path}.{k}" if path else str(k), source) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_finite(v, f"{path}[{i}]", source) for i, v in enumerate(node)]
+    if isinstance(node, float):
+        if math.isnan(node):
+            raise PlatformFileError(f"{source}: `{path}`: NaN is not a value")
+        if math.isinf(node):
+            return math.copysign(sys.float_info.max, node)
+    return node
 
 
 def read_reference_csv(path: str | os.PathLike[str]) -> np.ndarray:

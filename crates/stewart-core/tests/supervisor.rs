@@ -124,8 +124,9 @@ fn a_nan_current_holds_the_last_command_then_recovers() {
     bad.motor_currents_a[2] = f64::NAN;
     let held = sc.update(&bad, false);
     assert_eq!(held.state, SupervisorState::Holding);
-    assert_eq!(held.leg_position_cmd_m, before.leg_position_cmd_m);
-    assert_eq!(held.leg_velocity_cmd_m_s, PerLeg::zeros());
+    // At rest, coasting on the last motion is standing still.
+    assert!((held.leg_position_cmd_m - before.leg_position_cmd_m).amax() < 1e-9);
+    assert!(held.leg_velocity_cmd_m_s.amax() < 1e-6);
     let back = sc.update(&rest.at(102), false);
     assert_eq!(back.state, SupervisorState::Running);
     assert!(sc
@@ -459,4 +460,77 @@ fn changing_the_impedance_while_yielding_causes_no_jump() {
         }
         last = out.leg_position_cmd_m;
     }
+}
+
+/// A machine moving at constant leg speed along z (no load): encoders, rates and currents.
+fn moving(model: &Model, k: usize) -> ControllerInputs {
+    let t = k as f64 * T;
+    let twist = Twist::new(0.0, 0.0, 0.1, 0.0, 0.0, 0.0);
+    let pose = Pose::from_euler_zxz([0.0, 0.0, 1.55 + 0.1 * t], [0.0; 3]);
+    let mut data = model.data();
+    let f = inverse_dynamics(
+        model,
+        &mut data,
+        &pose,
+        &twist,
+        &TwistRate::zeros(),
+        &Wrench::zeros(),
+    )
+    .unwrap();
+    stewart_core::kinematics::update_velocity(model, &mut data, &pose, &twist);
+    let rates = data.leg_rates_m_s;
+    ControllerInputs {
+        time_s: t,
+        leg_lengths_m: data.leg_lengths_m,
+        motor_currents_a: PerLeg::from_fn(|i, _| model.leg_motor_current(i, f[i], rates[i], 0.0)),
+        leg_rates_m_s: rates,
+        pose_ref: pose,
+        twist_ref: twist,
+        twist_rate_ref: TwistRate::zeros(),
+    }
+}
+
+#[test]
+fn an_encoder_glitch_while_moving_is_held_back_and_the_command_coasts_through_it() {
+    let model = common::reference();
+    let mut sc = supervised(&model);
+    let mut outs = vec![];
+    for k in 0..400 {
+        let mut inputs = moving(&model, k);
+        if k == 200 {
+            inputs.leg_lengths_m[3] += 1e-4; // 0.1 mm for one sample: 100 m/s^2 at 1 kHz
+        }
+        outs.push(sc.update(&inputs, false));
+    }
+    assert_eq!(outs[200].state, SupervisorState::Holding);
+    assert!(outs[201..]
+        .iter()
+        .all(|o| o.state == SupervisorState::Running));
+    assert!(sc
+        .events()
+        .any(|e| e.cause == Cause::ImplausibleMeasurement));
+    // The commands went on moving through the held sample, within the limits.
+    let step = |k: usize| (outs[k].leg_position_cmd_m - outs[k - 1].leg_position_cmd_m).amax();
+    assert!(step(200) > 0.5 * step(199));
+    within_limits(&outs[150..], &SupervisorParams::default().rate);
+}
+
+#[test]
+fn a_lasting_encoder_jump_is_a_persistent_fault_and_stops() {
+    let model = common::reference();
+    let mut sc = supervised(&model);
+    let mut states = vec![];
+    for k in 0..300 {
+        let mut inputs = moving(&model, k);
+        if k >= 200 {
+            inputs.leg_lengths_m[0] += 2e-3; // a 2 mm step that stays (a slipped encoder)
+        }
+        states.push(sc.update(&inputs, false).state);
+    }
+    assert_eq!(states[200..204], [SupervisorState::Holding; 4]);
+    assert!(matches!(
+        states[204],
+        SupervisorState::Stopping | SupervisorState::Stopped
+    ));
+    assert!(sc.events().any(|e| e.cause == Cause::PersistentFault));
 }

@@ -108,7 +108,7 @@ impl LoopEstimator {
         }
     }
 
-    /// One sample, `period_s` after the last: the measured pose, leg lengths (m), the drives'
+    /// One sample, `dt_s` (s) after the last: the measured pose, leg lengths (m), the drives'
     /// leg rates (m/s) and the period-averaged motor currents (A).
     #[allow(clippy::too_many_arguments)]
     pub fn update(
@@ -119,11 +119,19 @@ impl LoopEstimator {
         leg_lengths_m: &PerLeg,
         leg_rates_m_s: &PerLeg,
         currents_a: &PerLeg,
-        period_s: f64,
+        dt_s: f64,
     ) -> Result<LoopEstimate> {
         match self {
             Self::Paper(p) => {
-                let e = p.update(model, data, pose, leg_lengths_m, leg_rates_m_s, currents_a)?;
+                let e = p.update_dt(
+                    model,
+                    data,
+                    pose,
+                    leg_lengths_m,
+                    leg_rates_m_s,
+                    currents_a,
+                    dt_s,
+                )?;
                 Ok(LoopEstimate {
                     wrench_base: e.wrench_base,
                     currents_filtered_a: e.currents_filtered_a,
@@ -138,7 +146,7 @@ impl LoopEstimator {
                     leg_lengths_m,
                     Some(leg_rates_m_s),
                     currents_a,
-                    period_s,
+                    dt_s,
                 )?;
                 Ok(LoopEstimate {
                     wrench_base: e.wrench_base,

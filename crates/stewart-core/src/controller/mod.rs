@@ -257,6 +257,7 @@ pub struct Controller {
     estimator: LoopEstimator,
     admittance: Admittance,
     last_pose: Pose,
+    last_time_s: f64,
 }
 
 impl Controller {
@@ -269,6 +270,7 @@ impl Controller {
             estimator: LoopEstimator::new(&params.estimator, params.period_s)?,
             admittance: Admittance::new(&params.impedance, params.period_s)?,
             last_pose: model.home,
+            last_time_s: f64::NAN,
             model,
             params,
         })
@@ -303,6 +305,7 @@ impl Controller {
         self.estimator.reset();
         self.admittance.reset();
         self.last_pose = *pose;
+        self.last_time_s = f64::NAN;
     }
 
     /// One sample. Errors (forward kinematics not converging, a singular Jacobian) leave the
@@ -317,6 +320,15 @@ impl Controller {
             &self.params.fk,
         )?;
         let pose_measured = fk.pose;
+        // The estimator differences over the real interval since the last accepted sample: a
+        // sample the supervisor held back (a glitch, a NaN) makes it two periods, not one.
+        let period = self.params.period_s;
+        let since = inputs.time_s - self.last_time_s;
+        let dt = if since > 0.0 && since <= 10.0 * period {
+            since
+        } else {
+            period
+        };
         let mut estimator = self.estimator.clone();
         let est = estimator.update(
             model,
@@ -325,7 +337,7 @@ impl Controller {
             &inputs.leg_lengths_m,
             &inputs.leg_rates_m_s,
             &inputs.motor_currents_a,
-            self.params.period_s,
+            dt,
         )?;
         let wrench_est = est.wrench_base;
         let force_norm = linear(&wrench_est).norm();
@@ -416,6 +428,7 @@ impl Controller {
         self.estimator = estimator;
         self.admittance = admittance;
         self.last_pose = pose_measured;
+        self.last_time_s = inputs.time_s;
         Ok(ControllerOutputs {
             leg_position_cmd_m: cmd,
             leg_velocity_cmd_m_s: vel,

@@ -225,6 +225,18 @@ impl RateLimiter {
         self.smooth()
     }
 
+    /// One period of coasting (a sample held back by the supervisor): the first stage keeps
+    /// its rate, as cyclic-synchronous drives extrapolate over a lost frame; its acceleration
+    /// goes to zero. A command at rest stays put.
+    pub fn coast_step(&mut self) -> (PerLeg, PerLeg) {
+        for i in 0..6 {
+            let v = self.velocity_m_s[i];
+            self.advance(i, v);
+        }
+        self.target_m = self.position_m;
+        self.smooth()
+    }
+
     /// Whether the command has come to rest: both stages at rest and the history settled.
     pub fn at_rest(&self) -> bool {
         self.velocity_m_s.amax() == 0.0 && self.output_velocity_m_s.amax() == 0.0

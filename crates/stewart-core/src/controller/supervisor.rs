@@ -5,8 +5,10 @@
 //! `SupervisedController::update` wraps [`Controller::update`]: it checks the inputs first,
 //! runs the controller only while Running, limits the leg commands' velocity and acceleration
 //! always (and their jerk when a limit is set), and reacts (see `docs/safety.md` for the table):
-//! - non-finite input, forward kinematics failing, a controller error: hold the last valid
-//!   command; after `max_consecutive_faults` samples in a row, a controlled stop;
+//! - non-finite input, an implausible encoder jump, forward kinematics failing, a controller
+//!   error: hold, i.e. the command coasts on the last valid motion (at rest it stays put), as
+//!   cyclic-synchronous drives extrapolate over a lost frame; after `max_consecutive_faults`
+//!   samples in a row, a controlled stop;
 //! - a stale measurement (time since the last sample above `watchdog_periods` periods), a
 //!   near-singular pose, an estimated contact force above `contact_force_limit_n`, a stop
 //!   request: a controlled stop (speed ramps to zero within `stop_time_s`, then Stopped);
@@ -28,7 +30,8 @@ pub enum SupervisorState {
     Ready,
     /// The controller runs.
     Running,
-    /// The last valid command is held (a transient fault).
+    /// A transient fault: the controller's sample is skipped and the command coasts on the
+    /// last valid motion.
     Holding,
     /// A controlled stop is under way.
     Stopping,
@@ -43,6 +46,9 @@ pub enum SupervisorState {
 pub enum Cause {
     /// A NaN or infinite input.
     NonFiniteInput,
+    /// Leg lengths that jump further than any real motion could (an encoder glitch): their
+    /// second difference exceeds `measurement_acceleration_limit_m_s2`.
+    ImplausibleMeasurement,
     /// The measurement is older than the watchdog allows (or time went backwards).
     StaleMeasurement,
     /// The controller refused the sample (forward kinematics, a singular Jacobian).
@@ -92,6 +98,11 @@ pub struct SupervisorParams {
     pub stop_time_s: f64,
     /// Condition number of the scaled Jacobian above which the pose counts as near-singular.
     pub condition_limit: f64,
+    /// A measured leg acceleration (second difference of the encoders over the accepted samples)
+    /// above this, m/s^2, marks the sample implausible: held back as a transient fault. Set it
+    /// above what the drives can do (peak force over reflected inertia) and above encoder
+    /// quantization over `T^2`; infinite to switch the check off.
+    pub measurement_acceleration_limit_m_s2: f64,
 }
 
 impl Default for SupervisorParams {
@@ -103,6 +114,7 @@ impl Default for SupervisorParams {
             contact_force_limit_n: 140.0,
             stop_time_s: 0.2,
             condition_limit: 1e3,
+            measurement_acceleration_limit_m_s2: 50.0,
         }
     }
 }
@@ -139,6 +151,13 @@ impl SupervisorParams {
                 "supervisor.stop_time",
                 self.stop_time_s,
                 "too short to stop from the velocity limit: must be >= velocity / acceleration + jerk-stage delay",
+            );
+        }
+        if !(self.measurement_acceleration_limit_m_s2 > 0.0) {
+            return bad(
+                "supervisor.measurement_acceleration_limit",
+                self.measurement_acceleration_limit_m_s2,
+                "must be > 0 (inf: no check)",
             );
         }
         if !(self.condition_limit > 1.0) {
@@ -182,6 +201,11 @@ pub struct SupervisedController {
     overrun_pending: bool,
     overruns_in_a_row: u32,
     overrun_count: u64,
+    /// The last two accepted leg-length samples (newest first) and their times, for the
+    /// plausibility check.
+    accepted_m: [PerLeg; 2],
+    accepted_t: [f64; 2],
+    accepted_count: u8,
 }
 
 impl SupervisedController {
@@ -202,6 +226,9 @@ impl SupervisedController {
             overrun_pending: false,
             overruns_in_a_row: 0,
             overrun_count: 0,
+            accepted_m: [PerLeg::zeros(); 2],
+            accepted_t: [f64::NAN; 2],
+            accepted_count: 0,
         })
     }
 
@@ -330,22 +357,30 @@ impl SupervisedController {
             let home = self.controller.model().home;
             self.controller.reset(&home);
             self.last_time_s = f64::NAN;
+            self.accepted_count = 0;
             self.record(t, Cause::Reset, SupervisorState::Running);
         }
         match self.state {
             SupervisorState::Running | SupervisorState::Holding => {
-                let stale = finite
+                // The watchdog is about samples arriving (a finite, increasing time), whatever
+                // their contents; bad contents are transient faults, counted below.
+                let arrived = t.is_finite();
+                let stale = arrived
                     && self.last_time_s.is_finite()
                     && !(t - self.last_time_s <= self.params.watchdog_periods * period
                         && t > self.last_time_s);
-                if !finite {
-                    self.transient(t, Cause::NonFiniteInput);
-                } else if stale {
+                if arrived && !stale {
+                    self.last_time_s = t;
+                }
+                if stale {
                     self.begin_stop(t, Cause::StaleMeasurement);
+                } else if !finite {
+                    self.transient(t, Cause::NonFiniteInput);
+                } else if !self.plausible(t, &inputs.leg_lengths_m) {
+                    self.transient(t, Cause::ImplausibleMeasurement);
                 } else {
                     match self.controller.update(inputs) {
                         Ok(out) => {
-                            self.last_time_s = t;
                             // Forward kinematics computed it at the measured pose already.
                             let condition = if out.condition_measured.is_nan() {
                                 let model = self.controller.model();
@@ -367,6 +402,7 @@ impl SupervisedController {
                                     self.record(t, Cause::Reset, SupervisorState::Running);
                                 }
                                 self.faults_in_a_row = 0;
+                                self.accept(t, &inputs.leg_lengths_m);
                                 ran = Some(out);
                             }
                         }
@@ -394,6 +430,16 @@ impl SupervisedController {
                     (p, v)
                 }
             }
+            (SupervisorState::Holding, _) => {
+                // Coast on the last motion (at rest: stay), never past the leg bounds.
+                let (mut p, v) = self.limiter.coast_step();
+                let model = self.controller.model();
+                let margin = self.controller.params().leg_margin_m;
+                for l in p.iter_mut() {
+                    *l = l.clamp(model.min_length_m + margin, model.max_length_m - margin);
+                }
+                (p, v)
+            }
             (SupervisorState::Stopping, _) => {
                 let (p, v) = self.limiter.stop_step(self.stop_deceleration);
                 if self.limiter.at_rest() {
@@ -405,9 +451,9 @@ impl SupervisedController {
         };
         if !matches!(
             self.state,
-            SupervisorState::Running | SupervisorState::Stopping
+            SupervisorState::Running | SupervisorState::Stopping | SupervisorState::Holding
         ) {
-            // Hold: the position command stays, the rate is zero.
+            // Stopped, Fault, Ready: the position command stays, the rate is zero.
             self.limiter.reset_at(&pos);
         }
         if !self.overrun_pending {
@@ -420,6 +466,34 @@ impl SupervisedController {
             state: self.state,
             controller: ran,
         }
+    }
+
+    /// Whether `lengths_m` at `t` continue the last two accepted samples within the
+    /// acceleration limit: `|l - l_pred| <= a_max dt (dt + dt_prev) / 2`, with `l_pred` the
+    /// linear extrapolation (the second difference for non-uniform steps).
+    fn plausible(&self, t: f64, lengths_m: &PerLeg) -> bool {
+        let a_max = self.params.measurement_acceleration_limit_m_s2;
+        if self.accepted_count < 2 || !a_max.is_finite() {
+            return true;
+        }
+        let [l1, l2] = &self.accepted_m;
+        let (dt, dt_prev) = (
+            t - self.accepted_t[0],
+            self.accepted_t[0] - self.accepted_t[1],
+        );
+        if !(dt > 0.0 && dt_prev > 0.0) {
+            return true;
+        }
+        let predicted = l1 + (l1 - l2) * (dt / dt_prev);
+        (lengths_m - predicted).amax() <= a_max * dt * (dt + dt_prev) * 0.5
+    }
+
+    fn accept(&mut self, t: f64, lengths_m: &PerLeg) {
+        self.accepted_m[1] = self.accepted_m[0];
+        self.accepted_t[1] = self.accepted_t[0];
+        self.accepted_m[0] = *lengths_m;
+        self.accepted_t[0] = t;
+        self.accepted_count = self.accepted_count.saturating_add(1).min(2);
     }
 
     fn transient(&mut self, t: f64, cause: Cause) {

@@ -224,6 +224,8 @@ pub struct SupervisorSpec {
     pub stop_time: f64,
     /// Near-singular above this condition number.
     pub condition_limit: f64,
+    /// Measured leg accelerations above this mark an encoder glitch, m/s^2 (`inf`: no check).
+    pub measurement_acceleration_limit: f64,
 }
 
 impl Default for SupervisorSpec {
@@ -238,6 +240,7 @@ impl Default for SupervisorSpec {
             contact_force_limit: d.contact_force_limit_n,
             stop_time: d.stop_time_s,
             condition_limit: d.condition_limit,
+            measurement_acceleration_limit: d.measurement_acceleration_limit_m_s2,
         }
     }
 }
@@ -256,6 +259,7 @@ impl SupervisorSpec {
             contact_force_limit_n: self.contact_force_limit,
             stop_time_s: self.stop_time,
             condition_limit: self.condition_limit,
+            measurement_acceleration_limit_m_s2: self.measurement_acceleration_limit,
         }
     }
 }
