@@ -23,6 +23,7 @@ __all__ = [
     "Platform",
     "Simulation",
     "Batch",
+    "Controller",
     "simulate_servo_mechanism",
     "simulation_log_columns",
     "admittance_step_response",
@@ -178,6 +179,33 @@ def simulate_servo_mechanism(
     kd: float,
     reflected_inertia: ArrayLike,
 ) -> tuple[_F, _F]: ...
+
+@final
+class Controller:
+    def __new__(cls, platform: Platform, config_json: str) -> Controller: ...
+    def update(
+        self,
+        time: float,
+        leg_lengths: ArrayLike,
+        motor_currents: ArrayLike,
+        leg_rates: ArrayLike | None = None,
+        position: ArrayLike | None = None,
+        rotation: ArrayLike | None = None,
+        twist: ArrayLike | None = None,
+        twist_rate: ArrayLike | None = None,
+        drive_fault: bool = False,
+    ) -> dict[str, Any]: ...
+    @property
+    def state(self) -> str: ...
+    @property
+    def period(self) -> float: ...
+    @property
+    def overrun_count(self) -> int: ...
+    def events(self) -> list[tuple[float, str, str]]: ...
+    def request_stop(self, time: float) -> None: ...
+    def report_overrun(self, time: float) -> None: ...
+    def reset(self, time: float) -> None: ...
+
 def simulation_log_columns() -> list[str]: ...
 def admittance_step_response(
     mass: float, damping: float, stiffness: float, force: float, t: float

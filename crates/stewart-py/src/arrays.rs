@@ -5,6 +5,19 @@ use crate::errors::input;
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
+/// `obj` as a float64 array (numpy's `asarray`), or an `InputError` naming the argument.
+pub(crate) fn float_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let np = obj.py().import("numpy")?;
+    let arr = np
+        .call_method1("asarray", (obj, "float64"))
+        .map_err(|e| input(format!("`{name}` must be an array of numbers: {e}")))?;
+    arr.cast_into::<PyArrayDyn<f64>>()
+        .map_err(|_| input(format!("`{name}` must be an array of numbers")))
+}
+
 /// One argument, copied into a contiguous buffer.
 pub(crate) struct Arg {
     name: &'static str,
@@ -20,13 +33,7 @@ impl Arg {
         name: &'static str,
         item_shape: &[usize],
     ) -> PyResult<Self> {
-        let np = obj.py().import("numpy")?;
-        let arr = np
-            .call_method1("asarray", (obj, "float64"))
-            .map_err(|e| input(format!("`{name}` must be an array of numbers: {e}")))?;
-        let arr = arr
-            .cast_into::<PyArrayDyn<f64>>()
-            .map_err(|_| input(format!("`{name}` must be an array of numbers")))?;
+        let arr = float_array(obj, name)?;
         let shape = arr.shape().to_vec();
         let k = item_shape.len();
         if shape.len() < k || shape[shape.len() - k..] != *item_shape {

@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use crate::errors::{input, to_py, StewartError};
 use crate::platform::Platform;
-use crate::simulation::snake;
+use crate::simulation::events_py;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 use stewart_core::sim::{log_columns, Batch as CoreBatch, Scenario};
@@ -111,16 +111,7 @@ impl Batch {
             Some(Ok((log, events))) => {
                 let rows = log.len() / self.columns;
                 let array = PyArray1::from_vec(py, log).reshape(vec![rows, self.columns])?;
-                let events = events
-                    .iter()
-                    .map(|e| {
-                        (
-                            e.time_s,
-                            snake(&format!("{:?}", e.cause)),
-                            snake(&format!("{:?}", e.state)),
-                        )
-                    })
-                    .collect();
+                let events = events_py(events.iter());
                 Ok(Some((array, events)))
             }
         }

@@ -6,6 +6,7 @@
 
 mod arrays;
 mod batch;
+mod controller;
 mod errors;
 mod estimation;
 mod mechanism;
@@ -24,6 +25,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     simulation::register(m)?;
     estimation::register(m)?;
     batch::register(m)?;
+    controller::register(m)?;
     mechanism::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

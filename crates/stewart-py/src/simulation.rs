@@ -56,17 +56,7 @@ impl Simulation {
     /// The supervisor's recorded events, oldest first (the last 64): `(time s, cause, state)`,
     /// cause and state as snake_case names (`"contact_force_limit"`, `"stopping"`).
     fn events(&self) -> Vec<(f64, String, String)> {
-        self.inner
-            .supervisor()
-            .events()
-            .map(|e| {
-                (
-                    e.time_s,
-                    snake(&format!("{:?}", e.cause)),
-                    snake(&format!("{:?}", e.state)),
-                )
-            })
-            .collect()
+        events_py(self.inner.supervisor().events())
     }
 
     /// The log so far as a (rows, columns) float array; see `log_columns()`.
@@ -75,6 +65,21 @@ impl Simulation {
         let rows = self.inner.log().len() / n;
         PyArray1::from_slice(py, self.inner.log()).reshape(vec![rows, n])
     }
+}
+
+/// Supervisor events as Python tuples `(time s, cause, state)`, names in snake_case.
+pub(crate) fn events_py<'a>(
+    events: impl Iterator<Item = &'a stewart_core::controller::supervisor::Event>,
+) -> Vec<(f64, String, String)> {
+    events
+        .map(|e| {
+            (
+                e.time_s,
+                snake(&format!("{:?}", e.cause)),
+                snake(&format!("{:?}", e.state)),
+            )
+        })
+        .collect()
 }
 
 /// `ContactForceLimit` -> `contact_force_limit`.

@@ -491,14 +491,7 @@ fn bad(field: &'static str, value: f64, rule: &'static str) -> Error {
 impl Scenario {
     /// Parses JSON text; errors name the dotted path of the field.
     pub fn from_json(text: &str) -> Result<Self> {
-        let mut de = serde_json::Deserializer::from_str(text);
-        serde_path_to_error::deserialize(&mut de).map_err(|e| {
-            let path = e.path().to_string();
-            Error::File {
-                path: if path == "." { String::new() } else { path },
-                message: e.into_inner().to_string(),
-            }
-        })
+        from_json_with_paths(text)
     }
 
     /// Checks every field's range and the consistency of periods, profiles and walls.
@@ -693,50 +686,7 @@ impl Scenario {
 
     /// The controller's parameters.
     pub fn controller_params(&self, nominal: &ModelParams) -> ControllerParams {
-        let i = &self.impedance;
-        let std = nominal.sensing.current_noise_std;
-        let r = self
-            .estimator
-            .current_measurement_noise
-            .unwrap_or((std * std).max(1e-8));
-        ControllerParams {
-            period_s: self.controller.period,
-            impedance: ImpedanceParams {
-                mass: i.mass,
-                damping: i.damping,
-                stiffness: i.stiffness,
-            },
-            wrench_desired: Wrench::from(i.wrench_desired),
-            estimator: EstimatorParams {
-                method: match self.estimator.method {
-                    MethodSpec::Paper => EstimatorMethod::Paper,
-                    MethodSpec::Momentum => EstimatorMethod::Momentum {
-                        bandwidth_rad_s: self.estimator.bandwidth,
-                    },
-                    MethodSpec::Kalman => EstimatorMethod::Kalman {
-                        force_noise_n2_per_s: self.estimator.force_noise,
-                    },
-                },
-                current_process_noise_a2_per_s: self.estimator.current_process_noise,
-                current_measurement_noise_a2: r,
-                contact_threshold_n: self.estimator.contact_threshold,
-                acceleration_source: match self.estimator.accelerations {
-                    AccelerationSpec::Positions => AccelerationSource::Positions,
-                    AccelerationSpec::DriveVelocities => AccelerationSource::DriveVelocities,
-                },
-            },
-            leg_margin_m: self.controller.leg_margin,
-            fk: FkSettings::default(),
-            compliance_enabled: self.controller.compliance,
-            workspace: crate::controller::WorkspaceLimits {
-                box_min_m: self
-                    .controller
-                    .workspace_min
-                    .unwrap_or([f64::NEG_INFINITY; 3]),
-                box_max_m: self.controller.workspace_max.unwrap_or([f64::INFINITY; 3]),
-                max_tilt_rad: self.controller.max_tilt.unwrap_or(core::f64::consts::PI),
-            },
-        }
+        controller_params(&self.controller, &self.impedance, &self.estimator, nominal)
     }
 
     /// Reference pose, twist and twist rate at t; axes left out stay at `home`.
@@ -872,4 +822,66 @@ fn check_axis(a: &AxisReference, name: &'static str) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The controller's parameters from a scenario's (or a controller file's) sections, on the
+/// nominal platform `nominal` (its current noise sets the default measurement noise).
+pub fn controller_params(
+    controller: &ControllerSpec,
+    impedance: &ImpedanceSpec,
+    estimator: &EstimatorSpec,
+    nominal: &ModelParams,
+) -> ControllerParams {
+    let i = &impedance;
+    let std = nominal.sensing.current_noise_std;
+    let r = estimator
+        .current_measurement_noise
+        .unwrap_or((std * std).max(1e-8));
+    ControllerParams {
+        period_s: controller.period,
+        impedance: ImpedanceParams {
+            mass: i.mass,
+            damping: i.damping,
+            stiffness: i.stiffness,
+        },
+        wrench_desired: Wrench::from(i.wrench_desired),
+        estimator: EstimatorParams {
+            method: match estimator.method {
+                MethodSpec::Paper => EstimatorMethod::Paper,
+                MethodSpec::Momentum => EstimatorMethod::Momentum {
+                    bandwidth_rad_s: estimator.bandwidth,
+                },
+                MethodSpec::Kalman => EstimatorMethod::Kalman {
+                    force_noise_n2_per_s: estimator.force_noise,
+                },
+            },
+            current_process_noise_a2_per_s: estimator.current_process_noise,
+            current_measurement_noise_a2: r,
+            contact_threshold_n: estimator.contact_threshold,
+            acceleration_source: match estimator.accelerations {
+                AccelerationSpec::Positions => AccelerationSource::Positions,
+                AccelerationSpec::DriveVelocities => AccelerationSource::DriveVelocities,
+            },
+        },
+        leg_margin_m: controller.leg_margin,
+        fk: FkSettings::default(),
+        compliance_enabled: controller.compliance,
+        workspace: crate::controller::WorkspaceLimits {
+            box_min_m: controller.workspace_min.unwrap_or([f64::NEG_INFINITY; 3]),
+            box_max_m: controller.workspace_max.unwrap_or([f64::INFINITY; 3]),
+            max_tilt_rad: controller.max_tilt.unwrap_or(core::f64::consts::PI),
+        },
+    }
+}
+
+/// Parses JSON text into `T`; errors name the dotted path of the field.
+pub(crate) fn from_json_with_paths<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        Error::File {
+            path: if path == "." { String::new() } else { path },
+            message: e.into_inner().to_string(),
+        }
+    })
 }

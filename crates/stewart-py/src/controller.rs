@@ -1,0 +1,187 @@
+//! `Controller`: the supervised compliance controller, one sample per call, for a machine
+//! driven from Python (or a recording replayed). The supervisor, not this wrapper, reacts to
+//! NaN or implausible measurements: only their shapes are checked here. References are the
+//! caller's own values and are refused (`InputError`) when not finite or not a rotation.
+
+use crate::arrays::{float_array, Arg};
+use crate::errors::{input, to_py};
+use crate::orientation::rotation_row;
+use crate::platform::Platform;
+use crate::simulation::{events_py, snake};
+use nalgebra::{Vector3, Vector6};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use stewart_core::controller::supervisor::SupervisedController;
+use stewart_core::controller::ControllerInputs;
+use stewart_core::sim::ControllerConfig;
+use stewart_core::{PerLeg, Pose};
+
+/// Reads a float array of exactly `shape`; NaN and infinity pass (the supervisor reacts).
+fn values(obj: &Bound<'_, PyAny>, name: &str, shape: &[usize]) -> PyResult<Vec<f64>> {
+    let arr = float_array(obj, name)?;
+    if arr.shape() != shape {
+        return Err(input(format!(
+            "`{name}` must have shape {shape:?}, got {:?}",
+            arr.shape()
+        )));
+    }
+    Ok(arr.readonly().as_array().iter().copied().collect())
+}
+
+/// The supervised compliance controller of a platform, one sample per `update`.
+///
+/// `Controller(platform, config_json)`: `config_json` holds the `controller`, `impedance`,
+/// `estimator` and `supervisor` sections of a scenario (`stewart.controller.load_controller`
+/// reads them from a TOML file). Raises `PlatformFileError` or `ParameterError` naming the
+/// field.
+#[pyclass(module = "stewart._core")]
+pub struct Controller {
+    inner: SupervisedController,
+}
+
+#[pymethods]
+impl Controller {
+    #[new]
+    fn new(platform: &Platform, config_json: &str) -> PyResult<Self> {
+        let config =
+            ControllerConfig::from_json(config_json).map_err(|e| to_py(&e, "controller config"))?;
+        let inner = config
+            .supervised(platform.model())
+            .map_err(|e| to_py(&e, "controller config"))?;
+        Ok(Self { inner })
+    }
+
+    /// One sample. `time` s; `leg_lengths` (6,) m from the encoders; `motor_currents` (6,) A
+    /// averaged over the period; `leg_rates` (6,) m/s from the drives (zeros if absent);
+    /// the reference `position` (3,) m and `rotation` (3, 3) (default: home), `twist` and
+    /// `twist_rate` (6,) (default: zero); `drive_fault` the drives' fault flag.
+    ///
+    /// Returns a dict: `leg_position_cmd` and `leg_velocity_cmd` (6,) for the drives, `state`
+    /// (the supervisor's), `ran` (whether the controller ran this sample), and when it ran
+    /// `wrench_est` (6,) N and N m (base frame, about the platform origin),
+    /// `position_measured` (3,), `rotation_measured` (3, 3), `contact`, `clamped`.
+    #[pyo3(signature = (time, leg_lengths, motor_currents, leg_rates = None, position = None, rotation = None, twist = None, twist_rate = None, drive_fault = false))]
+    #[allow(clippy::too_many_arguments)]
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        time: f64,
+        leg_lengths: &Bound<'py, PyAny>,
+        motor_currents: &Bound<'py, PyAny>,
+        leg_rates: Option<&Bound<'py, PyAny>>,
+        position: Option<&Bound<'py, PyAny>>,
+        rotation: Option<&Bound<'py, PyAny>>,
+        twist: Option<&Bound<'py, PyAny>>,
+        twist_rate: Option<&Bound<'py, PyAny>>,
+        drive_fault: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let reference =
+            |o: Option<&Bound<'py, PyAny>>, name: &'static str| -> PyResult<Vector6<f64>> {
+                Ok(match o {
+                    Some(v) => Vector6::from_column_slice(Arg::new(v, name, &[6])?.row(0)),
+                    None => Vector6::zeros(),
+                })
+            };
+        let home = self.inner.controller().model().home;
+        let pos = match position {
+            Some(p) => Vector3::from_column_slice(Arg::new(p, "position", &[3])?.row(0)),
+            None => home.position_base,
+        };
+        let rot = match rotation {
+            Some(r) => rotation_row(&Arg::new(r, "rotation", &[3, 3])?, 0, false)?,
+            None => home.rotation,
+        };
+        let inputs = ControllerInputs {
+            time_s: time,
+            leg_lengths_m: PerLeg::from_column_slice(&values(leg_lengths, "leg_lengths", &[6])?),
+            motor_currents_a: PerLeg::from_column_slice(&values(
+                motor_currents,
+                "motor_currents",
+                &[6],
+            )?),
+            leg_rates_m_s: match leg_rates {
+                Some(v) => PerLeg::from_column_slice(&values(v, "leg_rates", &[6])?),
+                None => PerLeg::zeros(),
+            },
+            pose_ref: Pose::new(pos, rot),
+            twist_ref: reference(twist, "twist")?,
+            twist_rate_ref: reference(twist_rate, "twist_rate")?,
+        };
+        let out = self.inner.update(&inputs, drive_fault);
+        let d = PyDict::new(py);
+        d.set_item(
+            "leg_position_cmd",
+            PyArray1::from_slice(py, out.leg_position_cmd_m.as_slice()),
+        )?;
+        d.set_item(
+            "leg_velocity_cmd",
+            PyArray1::from_slice(py, out.leg_velocity_cmd_m_s.as_slice()),
+        )?;
+        d.set_item("state", snake(&format!("{:?}", out.state)))?;
+        d.set_item("ran", out.controller.is_some())?;
+        if let Some(c) = out.controller {
+            d.set_item(
+                "wrench_est",
+                PyArray1::from_slice(py, c.wrench_est.as_slice()),
+            )?;
+            d.set_item(
+                "position_measured",
+                PyArray1::from_slice(py, c.pose_measured.position_base.as_slice()),
+            )?;
+            let r = c.pose_measured.rotation.matrix().transpose();
+            let rows: Vec<f64> = r.as_slice().to_vec();
+            d.set_item(
+                "rotation_measured",
+                PyArray1::from_vec(py, rows).reshape(vec![3, 3])?,
+            )?;
+            d.set_item("contact", c.contact)?;
+            d.set_item("clamped", c.clamped)?;
+        }
+        Ok(d)
+    }
+
+    /// The supervisor's state (`"ready"`, `"running"`, `"holding"`, `"stopping"`,
+    /// `"stopped"`, `"fault"`).
+    #[getter]
+    fn state(&self) -> String {
+        snake(&format!("{:?}", self.inner.state()))
+    }
+
+    /// The controller's period, s.
+    #[getter]
+    fn period(&self) -> f64 {
+        self.inner.controller().params().period_s
+    }
+
+    /// Overruns reported in all.
+    #[getter]
+    fn overrun_count(&self) -> u64 {
+        self.inner.overrun_count()
+    }
+
+    /// The recorded events, oldest first (the last 64): `(time s, cause, state)`.
+    fn events(&self) -> Vec<(f64, String, String)> {
+        events_py(self.inner.events())
+    }
+
+    /// Requests a controlled stop at `time` (s).
+    fn request_stop(&mut self, time: f64) {
+        self.inner.request_stop(time);
+    }
+
+    /// Reports that the last cycle overran its deadline (call before the next update).
+    fn report_overrun(&mut self, time: f64) {
+        self.inner.report_overrun(time);
+    }
+
+    /// Explicit reset after a stop or a fault: back to Ready; the next update starts from the
+    /// measured legs.
+    fn reset(&mut self, time: f64) {
+        self.inner.reset(time);
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Controller>()
+}

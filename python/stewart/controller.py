@@ -1,0 +1,58 @@
+"""The supervised compliance controller for a machine driven from Python.
+
+A scenario tuned in simulation configures the machine unchanged: :func:`load_controller` takes
+its ``controller``, ``impedance``, ``estimator`` and ``supervisor`` sections (from a scenario
+or a TOML file holding just those) and builds :class:`stewart._core.Controller`. Each call of
+``update`` is one sample: the encoders, the drives' currents and velocities in, the leg
+commands and the supervisor's state out. The same code runs in the Rust real-time runner; from
+Python it suits prototypes, replays of recordings, and loops up to about 1 kHz
+(docs/realtime.md has an example).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+from stewart._core import Controller, Platform
+from stewart.scenario import Scenario, load_scenario
+
+#: The sections of a scenario that configure the controller.
+SECTIONS = ("controller", "impedance", "estimator", "supervisor")
+
+
+def controller_config(scenario: Scenario) -> str:
+    """Return the controller's sections of a scenario as the JSON the core reads.
+
+    They go through the scenario's own conversion: ``inf`` as the largest float, NaN refused
+    naming the field.
+    """
+    fields = {k: v for k, v in scenario.fields.items() if k in SECTIONS}
+    full = json.loads(Scenario(fields, scenario.base_dir, scenario.source).to_json())
+    return json.dumps({k: v for k, v in full.items() if k in SECTIONS})
+
+
+def load_controller(
+    source: str | os.PathLike[str] | Scenario, platform: Platform | None = None
+) -> Controller:
+    """Build the supervised controller from a scenario (its file, shipped name, or object).
+
+    Parameters
+    ----------
+    source : str, path or Scenario
+        A scenario file or shipped name (``"paper-1khz"``), or a loaded :class:`Scenario`.
+    platform : Platform, optional
+        The controller's nominal platform (default: the scenario's).
+
+    Returns
+    -------
+    Controller
+        Ready: its first ``update`` starts from the measured legs.
+
+    Raises
+    ------
+    StewartError
+        If a section is missing or a value breaks a rule (the message names the field).
+    """
+    scenario = source if isinstance(source, Scenario) else load_scenario(source)
+    return Controller(platform or scenario.platform(), controller_config(scenario))

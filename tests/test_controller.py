@@ -1,0 +1,98 @@
+"""The controller driven from Python: the same commands as in the closed-loop simulation, the
+supervisor's reactions, and bad input refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import stewart
+from stewart.controller import load_controller
+from stewart.scenario import load_scenario
+from stewart.simulate import run
+
+STATES = ["ready", "running", "holding", "stopping", "stopped", "fault"]
+
+
+def _rotation(rotvec: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(rotvec))
+    axis = rotvec / angle if angle > 0 else np.zeros(3)
+    q = np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+    return stewart.quaternion_to_rotation(q)
+
+
+@pytest.mark.parametrize("method", ["paper", "momentum"])
+def test_replaying_a_simulation_through_the_python_controller_gives_its_commands(method):
+    # Two paths to the same controller: inside the Rust simulation, and sample by sample from
+    # Python on what the simulated drives reported (encoders, currents, velocities).
+    sc = load_scenario("paper-1khz").set("duration", 8.5).set("estimator.method", method)
+    sc.set("faults", [{"kind": "encoder_glitch", "leg": 2, "at": 3.0, "value": 1e-4}])
+    res = run(sc)
+    ctl = load_controller(sc)
+    col = res.column
+    lengths = np.column_stack([col(f"leg_length_{i}_m") for i in range(1, 7)])
+    currents = np.column_stack([col(f"current_raw_{i}_a") for i in range(1, 7)])
+    rates = np.column_stack([col(f"leg_rate_{i}_m_s") for i in range(1, 7)])
+    commands = np.column_stack([col(f"leg_cmd_{i}_m") for i in range(1, 7)])
+    ref_pos = np.column_stack([col(f"ref_{a}_m") for a in "xyz"])
+    ref_rot = np.column_stack([col(f"ref_r{a}_rad") for a in "xyz"])
+    worst = 0.0
+    states = []
+    for k, t in enumerate(col("time_s")):
+        out = ctl.update(
+            t,
+            lengths[k],
+            currents[k],
+            rates[k],
+            position=ref_pos[k],
+            rotation=_rotation(ref_rot[k]),
+        )
+        worst = max(worst, float(np.abs(out["leg_position_cmd"] - commands[k]).max()))
+        states.append(STATES.index(out["state"]))
+    assert worst < 1e-9
+    assert states == list(col("supervisor_state").astype(int))
+    assert [c for _, c, _ in ctl.events()] == [c for _, c, _ in res.events]
+
+
+def test_the_supervisor_reacts_to_what_python_passes():
+    ctl = load_controller("paper-1khz")
+    platform = stewart.load_platform("reference")
+    home_p, home_r = platform.home_position, platform.home_rotation
+    lengths = platform.inverse_kinematics(home_p, home_r)["lengths"]
+    forces = platform.inverse_dynamics(home_p, home_r, np.zeros(6), np.zeros(6))
+    currents = platform.motor_current(forces, np.zeros(6), np.zeros(6))
+    assert ctl.state == "ready" and ctl.period == pytest.approx(1e-3)
+    out = ctl.update(0.0, lengths, currents)
+    assert out["state"] == "running" and out["ran"]
+    np.testing.assert_allclose(out["leg_position_cmd"], lengths, atol=1e-9)
+    np.testing.assert_allclose(out["position_measured"], home_p, atol=1e-6)
+    bad = currents.copy()
+    bad[2] = np.nan
+    held = ctl.update(0.001, lengths, bad)
+    assert held["state"] == "holding" and not held["ran"] and "wrench_est" not in held
+    ctl.request_stop(0.002)
+    for k in range(2, 300):
+        out = ctl.update(k * 1e-3, lengths, currents)
+    assert out["state"] == "stopped"
+    ctl.reset(0.3)
+    assert ctl.update(0.301, lengths, currents)["state"] == "running"
+    causes = [c for _, c, _ in ctl.events()]
+    assert causes[:4] == ["reset", "non_finite_input", "stop_request", "stop_complete"]
+    assert causes[-1] == "reset"
+
+
+def test_bad_calls_are_refused_with_the_argument_named():
+    ctl = load_controller("paper-1khz")
+    z6 = np.zeros(6)
+    with pytest.raises(stewart.InputError, match="`leg_lengths` must have shape"):
+        ctl.update(0.0, np.zeros(5), z6)
+    with pytest.raises(stewart.InputError, match="`rotation`"):
+        ctl.update(0.0, np.full(6, 1.7), z6, rotation=np.eye(3) * 2.0)
+    with pytest.raises(stewart.InputError, match="`position` must be finite"):
+        ctl.update(0.0, np.full(6, 1.7), z6, position=[0.0, np.nan, 1.6])
+    sc = load_scenario("paper-1khz").set("impedance.mass", [-1.0] * 6)
+    with pytest.raises(stewart.ParameterError, match="impedance"):
+        load_controller(sc)
+    sc = load_scenario("paper-1khz").set("supervisor.stop_time", float("nan"))
+    with pytest.raises(stewart.PlatformFileError, match="supervisor.stop_time"):
+        load_controller(sc)
