@@ -1,6 +1,6 @@
 """The three estimators inside the closed loop, side by side, on the paper scenario at 1 kHz.
 
-Run: python benches/bench_loop_estimators.py    (prints a markdown table; about 30 s)
+Run: python benches/bench_loop_estimators.py    (prints a markdown table; about 5 s)
 
 Each run is ``scenarios/paper-1khz.toml`` (5 % friction mismatch, noise, drive dynamics) with
 ``estimator.method`` and ``estimator.accelerations`` set; every figure comes from the run's
