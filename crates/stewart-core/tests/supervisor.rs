@@ -534,3 +534,115 @@ fn a_lasting_encoder_jump_is_a_persistent_fault_and_stops() {
     ));
     assert!(sc.events().any(|e| e.cause == Cause::PersistentFault));
 }
+
+/// What a sample's measurements may be made of in [`garbage_never_reaches_the_drives`].
+#[derive(Debug, Clone, Copy)]
+enum Corruption {
+    None,
+    NanCurrent(usize),
+    InfiniteLength(usize),
+    HugeCurrent(usize, f64),
+    LengthJump(usize, f64),
+    NegativeLength(usize),
+    TimeBackwards,
+    Skipped,
+}
+
+fn corruption() -> impl Strategy<Value = Corruption> {
+    prop_oneof![
+        8 => Just(Corruption::None),
+        1 => (0usize..6).prop_map(Corruption::NanCurrent),
+        1 => (0usize..6).prop_map(Corruption::InfiniteLength),
+        1 => ((0usize..6), -1e6..1e6f64).prop_map(|(i, v)| Corruption::HugeCurrent(i, v)),
+        1 => ((0usize..6), -0.5..0.5f64).prop_map(|(i, v)| Corruption::LengthJump(i, v)),
+        1 => (0usize..6).prop_map(Corruption::NegativeLength),
+        1 => Just(Corruption::TimeBackwards),
+        1 => Just(Corruption::Skipped),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Whatever the measurements are made of, the commands stay finite, inside the stroke less
+    /// the margin, and within the velocity and acceleration limits; the supervisor ends in a
+    /// defined state and every sample gives an output.
+    #[test]
+    fn garbage_never_reaches_the_drives(
+        plan in proptest::collection::vec(corruption(), 600),
+        jerk in prop_oneof![Just(f64::INFINITY), 2000.0..1e5f64],
+    ) {
+        let model = common::reference();
+        let params = SupervisorParams {
+            rate: RateLimits { jerk_m_s3: jerk, ..RateLimits::default() },
+            ..SupervisorParams::default()
+        };
+        let mut sc = SupervisedController::new(
+            Controller::new(model.clone(), ControllerParams::paper(T)).unwrap(),
+            params,
+        )
+        .unwrap();
+        let lo = model.min_length_m + 0.01 - 1e-12;
+        let hi = model.max_length_m - 0.01 + 1e-12;
+        let mut outs = vec![];
+        for (k, c) in plan.iter().enumerate() {
+            let mut inputs = moving(&model, k);
+            match *c {
+                Corruption::None => {}
+                Corruption::NanCurrent(i) => inputs.motor_currents_a[i] = f64::NAN,
+                Corruption::InfiniteLength(i) => inputs.leg_lengths_m[i] = f64::INFINITY,
+                Corruption::HugeCurrent(i, v) => inputs.motor_currents_a[i] = v,
+                Corruption::LengthJump(i, v) => inputs.leg_lengths_m[i] += v,
+                Corruption::NegativeLength(i) => inputs.leg_lengths_m[i] = -1.0,
+                Corruption::TimeBackwards => inputs.time_s -= 0.5,
+                Corruption::Skipped => continue,
+            }
+            let out = sc.update(&inputs, false);
+            if !out.commanding {
+                // Only before the first valid measurement, and then nothing to send.
+                prop_assert!(outs.is_empty() && out.state == SupervisorState::Ready);
+                prop_assert!(out.leg_position_cmd_m.iter().all(|l| l.is_nan()));
+                continue;
+            }
+            prop_assert!(out.leg_position_cmd_m.iter().all(|l| l.is_finite() && *l >= lo && *l <= hi),
+                "sample {k}: {:?}", out.leg_position_cmd_m);
+            prop_assert!(out.leg_velocity_cmd_m_s.iter().all(|v| v.is_finite()));
+            outs.push(out);
+        }
+        // Rate limits between consecutive outputs (the jerk stage's bound is checked where it
+        // is set; here velocity and acceleration).
+        let loose = RateLimits { jerk_m_s3: f64::INFINITY, ..params.rate };
+        let commands: Vec<PerLeg> = outs.iter().map(|o| o.leg_position_cmd_m).collect();
+        commands_within_limits(&commands, &loose);
+        prop_assert!(matches!(
+            sc.state(),
+            SupervisorState::Running | SupervisorState::Holding | SupervisorState::Stopping | SupervisorState::Stopped
+        ));
+    }
+}
+
+#[test]
+fn regression_enabling_a_moving_machine_with_the_jerk_stage_keeps_its_history_in_ring_order() {
+    // The history was laid newest-first from index 0 while the ring writes the next sample at
+    // head + 1, which must hold the oldest: the first commands after enabling a moving machine
+    // jumped by twice the acceleration limit (found by `garbage_never_reaches_the_drives`).
+    let model = common::reference();
+    let params = SupervisorParams {
+        rate: RateLimits {
+            jerk_m_s3: 15_000.0, // a 3-sample average at 1 kHz
+            ..RateLimits::default()
+        },
+        ..SupervisorParams::default()
+    };
+    let mut sc = SupervisedController::new(
+        Controller::new(model.clone(), ControllerParams::paper(T)).unwrap(),
+        params,
+    )
+    .unwrap();
+    let outs: Vec<SupervisedOutputs> = (0..50)
+        .map(|k| sc.update(&moving(&model, k), false))
+        .collect();
+    let first = moving(&model, 0).leg_lengths_m;
+    assert!((outs[0].leg_position_cmd_m - first).amax() < 1e-5);
+    within_limits(&outs, &params.rate);
+}

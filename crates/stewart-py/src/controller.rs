@@ -57,7 +57,9 @@ impl Controller {
     /// the reference `position` (3,) m and `rotation` (3, 3) (default: home), `twist` and
     /// `twist_rate` (6,) (default: zero); `drive_fault` the drives' fault flag.
     ///
-    /// Returns a dict: `leg_position_cmd` and `leg_velocity_cmd` (6,) for the drives, `state`
+    /// Returns a dict: `leg_position_cmd` and `leg_velocity_cmd` (6,) for the drives,
+    /// `commanding` (false, and the commands NaN, only before the first valid measurement:
+    /// then send nothing), `state`
     /// (the supervisor's), `ran` (whether the controller ran this sample), and when it ran
     /// `wrench_est` (6,) N and N m (base frame, about the platform origin),
     /// `position_measured` (3,), `rotation_measured` (3, 3), `contact`, `clamped`.
@@ -118,6 +120,7 @@ impl Controller {
             "leg_velocity_cmd",
             PyArray1::from_slice(py, out.leg_velocity_cmd_m_s.as_slice()),
         )?;
+        d.set_item("commanding", out.commanding)?;
         d.set_item("state", snake(&format!("{:?}", out.state)))?;
         d.set_item("ran", out.controller.is_some())?;
         if let Some(c) = out.controller {

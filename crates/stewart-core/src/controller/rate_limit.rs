@@ -168,8 +168,10 @@ impl RateLimiter {
         // The average of the history is one period back along the motion, and the first stage
         // runs (n - 1) / 2 periods ahead of the average.
         let newest = position_m - velocity_m_s * t + velocity_m_s * (t * (n - 1) as f64 / 2.0);
+        // A ring with the newest at `head` = 0: the entry j samples older sits at (n - j) mod n,
+        // so that the next write (at head + 1) replaces the oldest.
         for j in 0..n {
-            self.history_m[j] = newest - velocity_m_s * (t * j as f64);
+            self.history_m[(n - j) % n] = newest - velocity_m_s * (t * j as f64);
         }
         self.head = 0;
         self.target_m = newest;
@@ -235,6 +237,30 @@ impl RateLimiter {
         }
         self.target_m = self.position_m;
         self.smooth()
+    }
+
+    /// Keeps the command inside `[lo, hi]` (m): a leg whose first stage or output is outside is
+    /// put on the bound at rest, its history with it, so the limiter's state never runs on
+    /// beyond what was sent (an output held at a bound while the state moved would later
+    /// jump to the state's speed). Returns the command and its rate.
+    pub fn clamp(&mut self, lo: f64, hi: f64) -> (PerLeg, PerLeg) {
+        for i in 0..6 {
+            let out = self.output_m[i];
+            let stage = self.position_m[i];
+            if !(out >= lo && out <= hi && stage >= lo && stage <= hi) {
+                let b = out.clamp(lo, hi);
+                self.position_m[i] = b;
+                self.target_m[i] = b;
+                self.velocity_m_s[i] = 0.0;
+                self.acceleration_m_s2[i] = 0.0;
+                for h in self.history_m[..self.taps].iter_mut() {
+                    h[i] = b;
+                }
+                self.output_m[i] = b;
+                self.output_velocity_m_s[i] = 0.0;
+            }
+        }
+        (self.output_m, self.output_velocity_m_s)
     }
 
     /// Whether the command has come to rest: both stages at rest and the history settled.

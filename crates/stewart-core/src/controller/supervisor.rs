@@ -174,7 +174,11 @@ impl SupervisorParams {
 /// What the supervised controller sends.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SupervisedOutputs {
-    /// Leg position commands, m (rate limited).
+    /// Whether the commands are valid to send. False only before the first valid measurement
+    /// (Ready, never enabled): there is no position to command yet, the commands are NaN, and
+    /// the drives must stay as they are (disabled, or holding on their own).
+    pub commanding: bool,
+    /// Leg position commands, m (rate limited; NaN when not `commanding`).
     pub leg_position_cmd_m: PerLeg,
     /// Leg velocity commands, m/s.
     pub leg_velocity_cmd_m_s: PerLeg,
@@ -201,6 +205,9 @@ pub struct SupervisedController {
     overrun_pending: bool,
     overruns_in_a_row: u32,
     overrun_count: u64,
+    /// Whether the limiter holds a real position (the machine was enabled once, or a drive
+    /// fault set it to the measured legs).
+    commanding: bool,
     /// The last two accepted leg-length samples (newest first) and their times, for the
     /// plausibility check.
     accepted_m: [PerLeg; 2],
@@ -226,6 +233,7 @@ impl SupervisedController {
             overrun_pending: false,
             overruns_in_a_row: 0,
             overrun_count: 0,
+            commanding: false,
             accepted_m: [PerLeg::zeros(); 2],
             accepted_t: [f64::NAN; 2],
             accepted_count: 0,
@@ -347,13 +355,23 @@ impl SupervisedController {
             );
             if finite {
                 self.limiter.reset_at(&inputs.leg_lengths_m);
+                self.commanding = true;
             }
         }
         let mut ran = None;
-        if self.state == SupervisorState::Ready && finite {
+        // Enable only on legs inside their stroke: anything else is not a measurement to start
+        // from (forward kinematics would refuse it too); stay Ready.
+        let model = self.controller.model();
+        let startable = finite
+            && inputs
+                .leg_lengths_m
+                .iter()
+                .all(|&l| l >= model.min_length_m && l <= model.max_length_m);
+        if self.state == SupervisorState::Ready && startable {
             // Enable: start from where the legs are and how they move, then run at once.
             self.limiter
                 .reset_moving(&inputs.leg_lengths_m, &inputs.leg_rates_m_s);
+            self.commanding = true;
             let home = self.controller.model().home;
             self.controller.reset(&home);
             self.last_time_s = f64::NAN;
@@ -414,14 +432,11 @@ impl SupervisedController {
         }
         let (pos, vel) = match (self.state, ran) {
             (SupervisorState::Running, Some(out)) => {
-                let (mut p, v) = self.limiter.step(&out.leg_position_cmd_m);
+                self.limiter.step(&out.leg_position_cmd_m);
                 // The limiter may brake a few micrometres past a clamped target: never past the
                 // controller's leg bounds.
-                let model = self.controller.model();
-                let margin = self.controller.params().leg_margin_m;
-                for l in p.iter_mut() {
-                    *l = l.clamp(model.min_length_m + margin, model.max_length_m - margin);
-                }
+                let (lo, hi) = self.leg_bounds();
+                let (p, v) = self.limiter.clamp(lo, hi);
                 // Where the limits did not act, pass the controller's own velocity feedforward
                 // (the limiter's rate is the last interval's, not the next one's).
                 if (p - out.leg_position_cmd_m).amax() < 1e-9 {
@@ -432,13 +447,9 @@ impl SupervisedController {
             }
             (SupervisorState::Holding, _) => {
                 // Coast on the last motion (at rest: stay), never past the leg bounds.
-                let (mut p, v) = self.limiter.coast_step();
-                let model = self.controller.model();
-                let margin = self.controller.params().leg_margin_m;
-                for l in p.iter_mut() {
-                    *l = l.clamp(model.min_length_m + margin, model.max_length_m - margin);
-                }
-                (p, v)
+                self.limiter.coast_step();
+                let (lo, hi) = self.leg_bounds();
+                self.limiter.clamp(lo, hi)
             }
             (SupervisorState::Stopping, _) => {
                 let (p, v) = self.limiter.stop_step(self.stop_deceleration);
@@ -460,12 +471,31 @@ impl SupervisedController {
             self.overruns_in_a_row = 0;
         }
         self.overrun_pending = false;
+        if !self.commanding {
+            // Never enabled: nothing is known of where the legs are. NaN rather than a number
+            // a careless caller could send (the limiter's zeros would be 0 m legs).
+            return SupervisedOutputs {
+                commanding: false,
+                leg_position_cmd_m: PerLeg::repeat(f64::NAN),
+                leg_velocity_cmd_m_s: PerLeg::repeat(f64::NAN),
+                state: self.state,
+                controller: None,
+            };
+        }
         SupervisedOutputs {
+            commanding: true,
             leg_position_cmd_m: pos,
             leg_velocity_cmd_m_s: vel,
             state: self.state,
             controller: ran,
         }
+    }
+
+    /// The controller's leg bounds: the stroke less the margin, m.
+    fn leg_bounds(&self) -> (f64, f64) {
+        let model = self.controller.model();
+        let margin = self.controller.params().leg_margin_m;
+        (model.min_length_m + margin, model.max_length_m - margin)
     }
 
     /// Whether `lengths_m` at `t` continue the last two accepted samples within the

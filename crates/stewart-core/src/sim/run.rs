@@ -247,8 +247,13 @@ impl Simulation {
             false
         } else {
             let out = control(&mut self.controller, &inputs, self.drive_fault);
-            self.cmd_pos = out.leg_position_cmd_m;
-            self.cmd_vel = out.leg_velocity_cmd_m_s;
+            if out.commanding {
+                self.cmd_pos = out.leg_position_cmd_m;
+                self.cmd_vel = out.leg_velocity_cmd_m_s;
+            } else {
+                // Not enabled yet: the drives hold where they are.
+                self.cmd_vel = PerLeg::zeros();
+            }
             // Acceleration feedforward only where the limiter passed the controller's command.
             self.cmd_acc = match &out.controller {
                 Some(c) if (c.leg_position_cmd_m - out.leg_position_cmd_m).amax() < 1e-9 => {
