@@ -96,3 +96,43 @@ def test_bad_calls_are_refused_with_the_argument_named():
     sc = load_scenario("paper-1khz").set("supervisor.stop_time", float("nan"))
     with pytest.raises(stewart.PlatformFileError, match="supervisor.stop_time"):
         load_controller(sc)
+
+
+def test_stewart_replay_of_a_recording_gives_the_simulated_commands(tmp_path, capsys):
+    # The simulation writes what its machine measured (recording.csv); replaying that file
+    # through the controller gives what the controller in the loop commanded, up to the
+    # file's 12 significant digits.
+    from stewart.cli import main
+    from stewart.simulate import write_outputs
+
+    sc = load_scenario("paper-1khz").set("duration", 8.5)
+    res = run(sc)
+    write_outputs(res, tmp_path / "sim", plots=False)
+    out = tmp_path / "replay.csv"
+    rc = main(
+        [
+            "replay",
+            str(tmp_path / "sim" / "recording.csv"),
+            "--scenario",
+            "paper-1khz",
+            "--out",
+            str(out),
+        ]
+    )
+    assert rc == 0
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    commands = np.column_stack([res.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
+    assert np.abs(data[:, 1:7] - commands).max() < 1e-7
+    np.testing.assert_array_equal(data[:, -1], res.column("supervisor_state"))
+    text = capsys.readouterr().out
+    assert "8501 of 8501 samples running" in text and "largest command - measured" in text
+
+
+def test_a_replay_at_the_wrong_period_is_refused(tmp_path):
+    from stewart.recording import Recording
+    from stewart.replay import replay
+
+    t = np.arange(10) * 0.02
+    rec = Recording(t, np.full((10, 6), 1.7), np.full((10, 6), 0.5))
+    with pytest.raises(stewart.InputError, match="median interval is 0.02 s"):
+        replay(load_controller("paper-1khz"), rec)

@@ -123,6 +123,33 @@ def _identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _replay(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from stewart.controller import load_controller
+    from stewart.recording import read_recording
+    from stewart.replay import replay, write_replay
+
+    platform = load_platform(args.platform) if args.platform else None
+    rec = read_recording(args.recording)
+    result = replay(load_controller(args.scenario, platform), rec)
+    out = Path(args.out)
+    write_replay(result, out)
+    print(f"wrote     {out}")
+    offset = np.abs(result.offset(rec.leg_lengths))
+    ran = result.state.count("running")
+    print(f"{ran} of {len(result.state)} samples running; final state {result.state[-1]}")
+    if np.isfinite(offset).any():
+        leg = int(np.nanargmax(np.nanmax(offset, axis=0))) + 1
+        print(f"largest command - measured: {np.nanmax(offset) * 1e3:.3f} mm (leg {leg})")
+    force = np.linalg.norm(result.wrench_est[:, :3], axis=1)
+    if np.isfinite(force).any():
+        print(f"largest estimated force: {np.nanmax(force):.1f} N")
+    for t, cause, state in result.events:
+        print(f"supervisor: {t:.3f} s {cause} -> {state}")
+    return 0
+
+
 def _parse_vary(items: list[str]) -> dict[str, list[object]]:
     """``FIELD=V1,V2,...`` into a grid axis; values as numbers where they parse."""
     import json
@@ -232,6 +259,14 @@ def build_parser() -> argparse.ArgumentParser:
     idf.add_argument("--platform", default="reference", help="platform TOML or preset name")
     idf.add_argument("--out", required=True, help="calibrated platform TOML")
     idf.set_defaults(func=_identify)
+    rep = sub.add_parser("replay", help="replay a recording through the compliance controller")
+    rep.add_argument("recording", help="recording CSV (docs/formats.md)")
+    rep.add_argument(
+        "--scenario", required=True, help="scenario whose controller sections configure it"
+    )
+    rep.add_argument("--platform", default=None, help="platform (default: the scenario's)")
+    rep.add_argument("--out", required=True, help="output CSV")
+    rep.set_defaults(func=_replay)
     swp = sub.add_parser("sweep", help="run a grid of scenario variants in parallel")
     swp.add_argument("scenario", help="scenario TOML file or shipped name")
     swp.add_argument(

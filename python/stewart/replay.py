@@ -1,0 +1,124 @@
+"""A recording replayed through the compliance controller: what it would have commanded.
+
+Record the machine in plain position mode (``recording.csv``: encoders, currents, the drives'
+velocities, the pose reference), then replay the supervised controller over it before letting
+it move the machine. The output shows how far the compliance would have moved each leg, what the
+estimator saw, and what the supervisor would have done. The commands are computed, not sent; the
+recorded machine did not react to them, so the replay is faithful while they stay close to the
+recorded motion (the controller's offset is small).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from stewart._core import Controller, InputError, euler_zxz_to_rotation
+from stewart.recording import Recording
+
+_STATES = ("ready", "running", "holding", "stopping", "stopped", "fault")
+
+
+@dataclass
+class Replay:
+    """The controller's outputs over a recording, one row per sample."""
+
+    time: np.ndarray
+    leg_position_cmd: np.ndarray
+    """(n, 6) m; NaN where the supervisor was not yet commanding."""
+    leg_velocity_cmd: np.ndarray
+    wrench_est: np.ndarray
+    """(n, 6) N and N m, base frame, about the platform origin; NaN where the controller did
+    not run."""
+    state: list[str]
+    events: list[tuple[float, str, str]] = field(default_factory=list)
+
+    def offset(self, leg_lengths: np.ndarray) -> np.ndarray:
+        """Return the commands minus the measured legs, (n, 6) m: how far compliance moves."""
+        return np.asarray(self.leg_position_cmd - leg_lengths, dtype=float)
+
+
+def replay(controller: Controller, recording: Recording) -> Replay:
+    """Run ``controller`` over every sample of ``recording``.
+
+    Parameters
+    ----------
+    controller : Controller
+        A fresh controller (see :func:`stewart.controller.load_controller`); its period should
+        be the recording's.
+    recording : Recording
+        The recorded samples; the pose reference is the recording's when it has one, else
+        the platform's home.
+
+    Returns
+    -------
+    Replay
+        Commands, estimates and supervisor states.
+
+    Raises
+    ------
+    InputError
+        If the recording's median interval differs from the controller's period by more than
+        1 % (the supervisor's watchdog and the filters assume that period).
+    """
+    t = recording.time
+    if t.size > 1:
+        median = float(np.median(np.diff(t)))
+        if abs(median - controller.period) > 0.01 * controller.period:
+            raise InputError(
+                f"the recording's median interval is {median:g} s, the controller's period "
+                f"{controller.period:g} s: set controller.period to match"
+            )
+    n = t.size
+    cmd = np.full((n, 6), np.nan)
+    vel = np.full((n, 6), np.nan)
+    wrench = np.full((n, 6), np.nan)
+    states = []
+    rates = recording.leg_rates
+    ref = recording.reference
+    for k in range(n):
+        out = controller.update(
+            float(t[k]),
+            recording.leg_lengths[k],
+            recording.currents[k],
+            None if rates is None else rates[k],
+            position=None if ref is None else ref[k, :3],
+            rotation=None if ref is None else euler_zxz_to_rotation(ref[k, 3:]),
+        )
+        if out["commanding"]:
+            cmd[k] = out["leg_position_cmd"]
+            vel[k] = out["leg_velocity_cmd"]
+        if out["ran"]:
+            wrench[k] = out["wrench_est"]
+        states.append(str(out["state"]))
+    return Replay(t, cmd, vel, wrench, states, controller.events())
+
+
+def write_replay(result: Replay, path: str | os.PathLike[str]) -> None:
+    """Write the replay as CSV, units in the header.
+
+    The supervisor's state is written as its index (ready = 0 .. fault = 5), as in the
+    simulation log.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    header = ["time [s]"]
+    header += [f"leg_cmd_{i} [m]" for i in range(1, 7)]
+    header += [f"leg_vel_cmd_{i} [m/s]" for i in range(1, 7)]
+    header += [f"est_{c} [N]" for c in ("fx", "fy", "fz")]
+    header += [f"est_{c} [N m]" for c in ("mx", "my", "mz")]
+    header += ["supervisor_state"]
+    state = np.array([_STATES.index(s) for s in result.state], dtype=float)[:, None]
+    data = np.hstack(
+        [
+            result.time[:, None],
+            result.leg_position_cmd,
+            result.leg_velocity_cmd,
+            result.wrench_est,
+            state,
+        ]
+    )
+    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
