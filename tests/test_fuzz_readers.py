@@ -120,3 +120,53 @@ def test_recording_reader_refuses_or_accepts_mutated_csv(tmp_path_factory, data)
     except stewart.StewartError:
         return
     assert np.all(np.diff(rec.time) > 0) and np.isfinite(rec.leg_lengths).all()
+
+
+COMMANDED: list[int] = []
+HOME_LEGS = PLATFORM.inverse_kinematics(PLATFORM.home_position, PLATFORM.home_rotation)["lengths"]
+_ANY = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(-1e300, 1e300),
+    st.sampled_from([1.7, 1.75, 0.5, 0.0, -1.0]),
+)
+
+
+@fuzz
+@given(st.data())
+def test_the_controller_entry_point_refuses_or_survives_anything(data):
+    # Any sequence of measurements (numbers of any size, NaN, infinity, wrong shapes, strings)
+    # and references gives either a StewartError or outputs; when commanding, the commands
+    # are finite and inside the stroke less the margin.
+    from stewart.controller import load_controller
+
+    ctl = load_controller("paper-1khz", PLATFORM)
+    lo, hi = PLATFORM.min_length + 0.01 - 1e-12, PLATFORM.max_length - 0.01 + 1e-12
+    t = 0.0
+    commanded = 0
+    for _ in range(data.draw(st.integers(1, 30))):
+        t += data.draw(st.sampled_from([1e-3, 1e-3, 1e-3, 2e-3, -1e-3, float("nan")]))
+        if data.draw(st.booleans()):
+            # Near a real pose: the home legs, perturbed (often enough to enable and run).
+            noise = data.draw(st.lists(st.floats(-1e-3, 1e-3), min_size=6, max_size=6))
+            lengths = HOME_LEGS + np.array(noise)
+        else:
+            shape = data.draw(st.sampled_from([(6,), (6,), (5,), (2, 6), ()]))
+            raw = np.array(data.draw(st.lists(_ANY, min_size=12, max_size=12)))
+            lengths = raw[: int(np.prod(shape))].reshape(shape)
+        currents = data.draw(st.one_of(st.lists(_ANY, min_size=6, max_size=6), st.just("x")))
+        position = data.draw(st.one_of(st.none(), st.lists(_ANY, min_size=3, max_size=3)))
+        try:
+            out = ctl.update(t, lengths, currents, position=position)
+        except stewart.StewartError:
+            continue
+        if out["commanding"]:
+            commanded += 1
+            cmd = out["leg_position_cmd"]
+            assert np.isfinite(cmd).all() and (cmd >= lo).all() and (cmd <= hi).all(), cmd
+    COMMANDED.append(commanded)
+
+
+def test_the_controller_fuzzing_reached_running_controllers():
+    # The fuzzing above must not only ever see refusals: a good share of examples commanded.
+    if COMMANDED:
+        assert sum(c > 0 for c in COMMANDED) > len(COMMANDED) / 4, COMMANDED
