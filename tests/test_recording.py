@@ -208,6 +208,23 @@ def test_contact_flag_has_hysteresis(moving):
     assert falling.any() and est.contact[falling].all()
 
 
+def test_the_contact_filter_cuts_false_contacts_and_still_sees_the_push(moving):
+    rec, applied, platform = moving
+    t = rec.time
+    free = (np.linalg.norm(applied[:, :3], axis=1) < 1e-9) & (t > 1.0)
+    raw = estimate(platform, rec, method="momentum", bandwidth=100.0, contact_filter=0.0)
+    filtered = estimate(platform, rec, method="momentum", bandwidth=100.0, contact_filter=0.02)
+    # The estimate itself is the same; only the flag looks at the low-passed force.
+    np.testing.assert_array_equal(raw.wrench, filtered.wrench)
+    assert filtered.contact[free].mean() < 0.5 * raw.contact[free].mean()
+    # The push (100 N from 6 s) is flagged within 30 ms and held to its end.
+    on = t[np.argmax(filtered.contact & (t >= 6.0))]
+    assert 6.0 <= on < 6.03
+    assert filtered.contact[(t > 6.1) & (t < 8.0)].all()
+    with pytest.raises(stewart.ParameterError, match="contact_time_constant"):
+        estimate(platform, rec, method="momentum", contact_filter=-1.0)
+
+
 def test_estimate_is_invalid_above_the_condition_limit(moving):
     rec, _, platform = moving
     est = estimate(platform, rec, method="momentum", condition_limit=2.0)

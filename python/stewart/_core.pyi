@@ -229,6 +229,7 @@ def estimate_wrench(
     current_noise_std: float | None = None,
     contact_on: float = 10.0,
     contact_off: float = 5.0,
+    contact_filter: float = 0.02,
     condition_limit: float = 1e3,
     gap_factor: float = 5.0,
     tare_at: float | None = None,

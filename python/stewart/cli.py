@@ -66,6 +66,7 @@ def _estimate(args: argparse.Namespace) -> int:
     rec = read_recording(args.recording)
     settings = {"bandwidth": args.bandwidth, "contact_on": args.contact_on}
     settings["contact_off"] = args.contact_off
+    settings["contact_filter"] = args.contact_filter
     if args.tare_at is not None:
         settings["tare_at"] = args.tare_at
     est = estimate(platform, rec, method=args.method, **settings)
@@ -246,10 +247,16 @@ def build_parser() -> argparse.ArgumentParser:
     est = sub.add_parser("estimate", help="estimate the external wrench from a recording (CSV)")
     est.add_argument("recording", help="recording CSV (docs/formats.md)")
     est.add_argument("--platform", default="reference", help="platform TOML or preset name")
-    est.add_argument("--method", choices=["momentum", "paper"], default="momentum")
+    est.add_argument("--method", choices=["momentum", "kalman", "paper"], default="momentum")
     est.add_argument("--bandwidth", type=float, default=50.0, help="momentum observer, rad/s")
     est.add_argument("--contact-on", type=float, default=10.0, help="contact threshold, N")
     est.add_argument("--contact-off", type=float, default=5.0, help="contact release, N")
+    est.add_argument(
+        "--contact-filter",
+        type=float,
+        default=0.02,
+        help="time constant of the low-pass the contact flag looks at, s (0: raw)",
+    )
     est.add_argument("--tare-at", type=float, default=None, help="zero the estimate at t, s")
     est.add_argument("--out", required=True, help="output CSV")
     est.add_argument("--plot", default=None, help="output PNG (default: next to the CSV)")

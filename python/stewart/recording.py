@@ -155,12 +155,14 @@ def estimate(
     recording : Recording
         The recording.
     method : str
-        ``"momentum"`` or ``"paper"``.
+        ``"momentum"``, ``"kalman"`` or ``"paper"``.
     use_leg_rates : bool
         Use the drives' velocities where the recording has them.
     **settings : float
-        ``bandwidth``, ``process_noise``, ``current_noise_std``, ``contact_on``,
-        ``contact_off``, ``condition_limit``, ``gap_factor``, ``tare_at``.
+        ``bandwidth``, ``process_noise``, ``force_noise``, ``current_noise_std``,
+        ``contact_on``, ``contact_off``, ``contact_filter`` (s, the time constant of the
+        low-pass the contact flag looks at; default 0.02), ``condition_limit``,
+        ``gap_factor``, ``tare_at``.
 
     Returns
     -------

@@ -58,12 +58,13 @@ fn samples(
 /// `"kalman"` (external force as a random walk of density `force_noise` N^2/s in the state) or
 /// `"paper"` (Kalman filter on the current residual with `process_noise` A^2/s). Returns a dict of `wrench` (n, 6) N and
 /// N m (base frame, about the platform origin), `sigma` (n, 6) one standard deviation, `contact`
-/// (n,) bool with hysteresis `contact_on` / `contact_off` N, `valid` (n,) bool (false until ready,
+/// (n,) bool with hysteresis `contact_on` / `contact_off` N on the force low-passed with time
+/// constant `contact_filter` s (0: raw), `valid` (n,) bool (false until ready,
 /// after gaps, and above `condition_limit`), and `gaps` (indices after which data was missing).
 /// With `tare_at` (s), the mean estimate over the `tare_window` seconds before it is subtracted
 /// from then on (the platform at rest and unloaded there).
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, force_noise = 3e3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, force_noise = 3e3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate_wrench<'py>(
     py: Python<'py>,
@@ -79,6 +80,7 @@ pub(crate) fn estimate_wrench<'py>(
     current_noise_std: Option<f64>,
     contact_on: f64,
     contact_off: f64,
+    contact_filter: f64,
     condition_limit: f64,
     gap_factor: f64,
     tare_at: Option<f64>,
@@ -115,6 +117,7 @@ pub(crate) fn estimate_wrench<'py>(
                 .unwrap_or(model.params.sensing.current_noise_std.max(1e-6)),
             contact_on_n: contact_on,
             contact_off_n: contact_off,
+            contact_time_constant_s: contact_filter,
             condition_limit,
             use_drive_velocities: rates.is_some(),
         },

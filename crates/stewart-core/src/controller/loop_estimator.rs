@@ -68,6 +68,8 @@ impl LoopEstimator {
             current_noise_std_a: libm::sqrt(params.current_measurement_noise_a2),
             contact_on_n: params.contact_threshold_n,
             contact_off_n: params.contact_threshold_n,
+            // The controller flags contact itself, from the raw estimate.
+            contact_time_constant_s: 0.0,
             // The supervisor watches the condition number itself.
             condition_limit: f64::INFINITY,
             use_drive_velocities: params.acceleration_source == AccelerationSource::DriveVelocities,

@@ -43,6 +43,12 @@ pub struct ObserverParams {
     pub contact_on_n: f64,
     /// ... and cleared when it falls below this, N (<= `contact_on_n`).
     pub contact_off_n: f64,
+    /// Time constant of the first-order low-pass on the estimated force vector that the contact
+    /// flag looks at, s (0: the raw estimate). The force's magnitude is taken after the
+    /// filter, since the magnitude of noise has a positive mean. 20 ms cuts the false contacts of
+    /// the momentum observer at 1 kHz from 42 % to 7 % for 7 ms of detection delay
+    /// (docs/estimation.md). The estimate itself is not filtered.
+    pub contact_time_constant_s: f64,
     /// Above this condition number of the scaled Jacobian the estimate is marked invalid.
     pub condition_limit: f64,
     /// Use the drives' leg velocities (instead of differenced positions) where given.
@@ -85,6 +91,13 @@ impl ObserverParams {
                 "estimator.current_noise_std",
                 self.current_noise_std_a,
                 "must be finite and > 0",
+            );
+        }
+        if !(self.contact_time_constant_s.is_finite() && self.contact_time_constant_s >= 0.0) {
+            return bad(
+                "estimator.contact_time_constant",
+                self.contact_time_constant_s,
+                "must be finite and >= 0",
             );
         }
         if !(self.contact_off_n.is_finite()
@@ -138,6 +151,9 @@ pub struct WrenchObserver {
     offset: Wrench,
     last_raw: Wrench,
     contact: bool,
+    /// The low-passed force the contact flag looks at, N, base frame; NaN before the first
+    /// sample.
+    contact_force_n: nalgebra::Vector3<f64>,
     positions: [PerLeg; 2],
     prev_pose: Pose,
     prev_currents: PerLeg,
@@ -170,6 +186,7 @@ impl WrenchObserver {
             offset: Wrench::zeros(),
             last_raw: Wrench::zeros(),
             contact: false,
+            contact_force_n: nalgebra::Vector3::repeat(f64::NAN),
             positions: [PerLeg::zeros(); 2],
             prev_pose: Pose::new(nalgebra::Vector3::zeros(), nalgebra::Rotation3::identity()),
             prev_currents: PerLeg::zeros(),
@@ -196,6 +213,7 @@ impl WrenchObserver {
         }
         self.samples = 0;
         self.contact = false;
+        self.contact_force_n = nalgebra::Vector3::repeat(f64::NAN);
     }
 
     /// Zero the estimate here: the current raw estimate becomes the offset (at rest, no load).
@@ -302,7 +320,22 @@ impl WrenchObserver {
         };
         self.last_raw = raw;
         let wrench = raw - self.offset;
-        let force = linear(&wrench).norm();
+        let tau = self.params.contact_time_constant_s;
+        let f = linear(&wrench);
+        self.contact_force_n = if self.contact_force_n[0].is_finite() && tau > 0.0 && dt_s > 0.0 {
+            self.contact_force_n + (f - self.contact_force_n) * (dt_s / (tau + dt_s))
+        } else {
+            f
+        };
+        if !ready {
+            // Not yet an estimate: the filter starts on the first real one.
+            self.contact_force_n = nalgebra::Vector3::repeat(f64::NAN);
+        }
+        let force = if ready {
+            self.contact_force_n.norm()
+        } else {
+            0.0
+        };
         if force > self.params.contact_on_n {
             self.contact = true;
         } else if force < self.params.contact_off_n {
