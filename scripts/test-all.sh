@@ -16,6 +16,7 @@ step "Rust tests (unit, property, doc)"
 cargo test -p stewart-core -p stewart-rt
 step "Real-time loop runner runs (0.5 s at 1 kHz; timings are printed, never asserted)"
 cargo run -q --release -p stewart-rt -- --rate 1000 --seconds 0.5
+cargo run -q --release -p stewart-rt -- --scenario crates/stewart-rt/tests/short.toml
 step "Python lint and format"
 ruff check python tests benches
 ruff format --check python tests benches

@@ -39,3 +39,23 @@ fn paper_scenario_yields_and_returns() {
     assert!((fx - 100.0).abs() < 15.0, "fx {fx}");
     assert_eq!(rows, 15001);
 }
+
+#[test]
+fn the_shipped_toml_scenarios_parse_in_rust_as_in_python() {
+    // stewart-rt reads TOML scenarios directly: every shipped one parses and validates.
+    for name in ["paper", "paper-1khz", "push", "identify"] {
+        let path = format!(
+            "{}/../../python/stewart/scenarios/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let text = std::fs::read_to_string(&path).unwrap();
+        let s = Scenario::from_toml(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        s.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    // A CSV reference is the Python front end's: refused by name here.
+    let err = Scenario::from_toml(
+        "duration = 1.0\n[controller]\nperiod = 0.001\n[impedance]\nmass = [1,1,1,1,1,1]\ndamping = [1,1,1,1,1,1]\nstiffness = [1,1,1,1,1,1]\n[reference]\ncsv = \"r.csv\"\n",
+    )
+    .unwrap_err();
+    assert!(format!("{err}").contains("reference"), "{err}");
+}

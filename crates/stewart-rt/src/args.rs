@@ -5,12 +5,18 @@ pub const USAGE: &str = "\
 stewart-rt: the supervised controller at a fixed rate against the simulated machine
 
 usage: stewart-rt [--rate HZ] [--seconds S] [--estimator paper|momentum|kalman]
-                  [--platform FILE.toml] [--fifo PRIORITY] [--mlock] [--json FILE]
+                  [--scenario FILE.toml|FILE.json] [--platform FILE.toml]
+                  [--fifo PRIORITY] [--mlock] [--json FILE]
 
   --rate HZ        control rate, Hz (default 1000; 1-20000)
   --seconds S      length of the run, s (default 10)
   --estimator M    the controller's estimator (default paper)
-  --platform FILE  platform file (default: the shipped reference platform)
+  --scenario FILE  run this scenario instead of the built-in paper scenario: its period,
+                   duration, estimator, faults and all (a TOML scenario as `stewart simulate`
+                   reads it, without CSV references; or its JSON); not with --rate, --seconds
+                   or --estimator
+  --platform FILE  platform file (default: the scenario's `platform`, relative to the
+                   scenario file, else the shipped reference platform)
   --fifo P         run under SCHED_FIFO at priority P (1-99; needs CAP_SYS_NICE)
   --mlock          lock all memory (mlockall; needs CAP_IPC_LOCK or a high memlock limit)
   --json FILE      write the summaries and histograms as JSON
@@ -23,6 +29,7 @@ pub struct Args {
     pub seconds: f64,
     pub estimator: String,
     pub platform: Option<String>,
+    pub scenario: Option<String>,
     pub fifo_priority: Option<i32>,
     pub mlock: bool,
     pub json: Option<String>,
@@ -36,11 +43,14 @@ impl Args {
             seconds: 10.0,
             estimator: "paper".into(),
             platform: None,
+            scenario: None,
             fifo_priority: None,
             mlock: false,
             json: None,
         };
+        let mut timing_flags = false;
         while let Some(flag) = it.next() {
+            timing_flags |= matches!(flag.as_str(), "--rate" | "--seconds" | "--estimator");
             let mut value = |name: &str| it.next().ok_or(format!("{name} needs a value"));
             match flag.as_str() {
                 "-h" | "--help" => return Ok(None),
@@ -48,6 +58,7 @@ impl Args {
                 "--seconds" => a.seconds = number(&value("--seconds")?, "--seconds")?,
                 "--estimator" => a.estimator = value("--estimator")?,
                 "--platform" => a.platform = Some(value("--platform")?),
+                "--scenario" => a.scenario = Some(value("--scenario")?),
                 "--fifo" => {
                     let v = value("--fifo")?;
                     let p: i32 = v
@@ -62,6 +73,12 @@ impl Args {
                 "--json" => a.json = Some(value("--json")?),
                 other => return Err(format!("unknown argument {other:?}")),
             }
+        }
+        if a.scenario.is_some() && timing_flags {
+            return Err(
+                "--scenario sets the period, duration and estimator: drop --rate, --seconds and --estimator"
+                    .into(),
+            );
         }
         if !(a.rate_hz >= 1.0 && a.rate_hz <= 20_000.0) {
             return Err(format!("--rate: {} is outside 1-20000 Hz", a.rate_hz));
@@ -104,6 +121,14 @@ mod tests {
             (8000.0, 2.0, Some(80), true)
         );
         assert_eq!(parse("--help").unwrap(), None);
+        assert_eq!(
+            parse("--scenario s.toml")
+                .unwrap()
+                .unwrap()
+                .scenario
+                .as_deref(),
+            Some("s.toml")
+        );
         for (bad, word) in [
             ("--rate 0", "--rate"),
             ("--rate nan", "--rate"),
@@ -111,6 +136,7 @@ mod tests {
             ("--fifo 100", "--fifo"),
             ("--estimator magic", "--estimator"),
             ("--frobnicate", "unknown"),
+            ("--scenario s.toml --rate 8000", "drop --rate"),
         ] {
             let e = parse(bad).unwrap_err();
             assert!(e.contains(word), "{bad}: {e}");

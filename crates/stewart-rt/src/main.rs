@@ -11,6 +11,7 @@
 mod args;
 mod clock;
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use args::{Args, USAGE};
@@ -44,14 +45,47 @@ fn scenario_json(args: &Args) -> String {
     )
 }
 
+/// The scenario to run and the platform file it names (resolved against the scenario's folder).
+fn load_scenario(args: &Args) -> Result<(Scenario, Option<PathBuf>), String> {
+    let Some(path) = &args.scenario else {
+        let s = Scenario::from_json(&scenario_json(args)).map_err(|e| format!("scenario: {e}"))?;
+        return Ok((s, None));
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let parsed = if path.ends_with(".json") {
+        Scenario::from_json(&text)
+    } else {
+        Scenario::from_toml(&text)
+    };
+    let scenario = parsed.map_err(|e| format!("{path}: {e}"))?;
+    let platform = match scenario.platform.as_deref() {
+        None | Some("reference") => None,
+        Some(p) if p.ends_with(".toml") => {
+            let base = Path::new(path).parent().unwrap_or(Path::new("."));
+            Some(base.join(p))
+        }
+        Some(other) => {
+            return Err(format!(
+                "{path}: platform {other:?}: give a path to a .toml file (or \"reference\")"
+            ))
+        }
+    };
+    Ok((scenario, platform))
+}
+
 fn run(args: &Args) -> Result<(), String> {
-    let platform = match &args.platform {
-        Some(path) => std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?,
-        None => REFERENCE.to_string(),
+    let (scenario, named) = load_scenario(args)?;
+    let platform = match (&args.platform, named) {
+        (Some(path), _) => std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?,
+        (None, Some(path)) => {
+            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?
+        }
+        (None, None) => REFERENCE.to_string(),
     };
     let model = model_from_toml(&platform).map_err(|e| format!("platform: {e}"))?;
-    let scenario =
-        Scenario::from_json(&scenario_json(args)).map_err(|e| format!("scenario: {e}"))?;
+    let period = scenario.controller.period;
+    let seconds = scenario.duration;
+    let estimator = format!("{:?}", scenario.estimator.method).to_lowercase();
     let mut sim = Simulation::new(&model, scenario).map_err(|e| format!("scenario: {e}"))?;
     let (_, samples) = sim.progress();
 
@@ -66,7 +100,7 @@ fn run(args: &Args) -> Result<(), String> {
     let mut wake = LatencySeries::with_capacity("wake-up latency", samples);
     let mut compute = LatencySeries::with_capacity("controller update (while it ran)", samples);
     let mut cycle = LatencySeries::with_capacity("cycle (controller + simulated machine)", samples);
-    let period_ns = (1e9 / args.rate_hz).round() as u64;
+    let period_ns = (1e9 * period).round() as u64;
     let mut overruns = 0usize;
     let mut late = false;
     let mut deadline = clock::now_ns() + period_ns;
@@ -104,7 +138,9 @@ fn run(args: &Args) -> Result<(), String> {
     let series = [wake, compute, cycle];
     println!(
         "{samples} cycles at {} Hz ({} s), estimator {}; times in us",
-        args.rate_hz, args.seconds, args.estimator
+        1.0 / period,
+        seconds,
+        estimator
     );
     print!("{}", markdown_table(&series));
     let state = sim.supervisor().state();
@@ -132,9 +168,9 @@ fn run(args: &Args) -> Result<(), String> {
         let body: Vec<String> = series.iter().map(|s| s.to_json()).collect();
         let text = format!(
             "{{\"rate_hz\": {}, \"seconds\": {}, \"estimator\": \"{}\", \"overruns\": {overruns}, \"final_state\": \"{state:?}\", \"series\": [\n{}\n]}}\n",
-            args.rate_hz,
-            args.seconds,
-            args.estimator,
+            1.0 / period,
+            seconds,
+            estimator,
             body.join(",\n")
         );
         std::fs::write(path, text).map_err(|e| format!("{path}: {e}"))?;

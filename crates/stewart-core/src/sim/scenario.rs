@@ -494,6 +494,23 @@ impl Scenario {
         from_json_with_paths(text)
     }
 
+    /// Parses a TOML scenario file's text, as Rust sees it: the `platform` path is left to the
+    /// caller, and a CSV reference (`reference.csv`, read by the Python front end) is refused as
+    /// an unknown field. Errors name the dotted path of the field.
+    pub fn from_toml(text: &str) -> Result<Self> {
+        let de = toml::Deserializer::parse(text).map_err(|e| Error::File {
+            path: String::new(),
+            message: e.to_string(),
+        })?;
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            Error::File {
+                path: if path == "." { String::new() } else { path },
+                message: e.into_inner().to_string(),
+            }
+        })
+    }
+
     /// Checks every field's range and the consistency of periods, profiles and walls.
     pub fn validate(&self) -> Result<()> {
         if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 1e5) {
