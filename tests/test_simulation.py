@@ -274,6 +274,25 @@ def test_closed_loop_push_above_the_contact_limit_stops_the_platform_in_time():
     assert res.summary["supervisor_events"][-1]["time_s"] == pytest.approx(stopped, abs=0.002)
 
 
+def test_a_wrench_step_ten_times_the_paper_push_stops_the_platform_within_the_limits():
+    # 1000 N along x at once (the paper pushes with 100 N): the contact limit trips as the
+    # estimate crosses 140 N, the stop completes in time, and the commands never exceed the
+    # rate limits on the way.
+    sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
+    sc.set("wrench", [{"start": 1.0, "end": 3.0, "value": [1000.0, 0.0, 0.0, 0.0, 0.0, 0.0]}])
+    res = run(sc.set("duration", 2.0))
+    t = res.column("time_s")
+    state = res.column("supervisor_state")
+    first_stop = t[np.argmax(state == 3)]
+    assert 1.0 < first_stop < 1.03
+    assert t[np.argmax(state == 4)] - first_stop <= 0.2 + 0.002
+    legs = np.column_stack([res.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
+    v = np.diff(legs, axis=0) / 1e-3
+    assert np.abs(v).max() <= 0.5 * (1 + 1e-9)
+    assert np.abs(np.diff(v, axis=0) / 1e-3).max() <= 20.0 * (1 + 1e-6) + 1e-6
+    assert ("contact_force_limit", "stopping") in [(c, s) for _, c, s in res.events]
+
+
 def test_a_jerk_limit_smooths_the_commands_and_the_push_yields_as_without():
     # 100 m/s^3 with 5 m/s^2: a 100-sample average, 49.5 ms of delay at 1 kHz.
     sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
