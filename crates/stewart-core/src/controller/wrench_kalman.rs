@@ -36,8 +36,14 @@ pub struct KalmanEstimate {
     pub variance_n2: PerLeg,
 }
 
-/// Variance of the momentum measurement, (N s)^2: encoder-level velocity noise times ~100 kg.
-const MOMENTUM_VARIANCE: f64 = 1e-6;
+/// Variance of the momentum measurement, (N s)^2. A leg carries about 80 kg (its drive's
+/// reflected inertia and its own mass), and its velocity comes from encoder differences: with a
+/// 2^20-count encoder on a 10 mm lead over 0.1 ms, quantization alone is 4e-5 m/s, and the
+/// difference's timing against the momentum's instant adds more. 1e-4 (0.01 N s, 1.2e-4 m/s)
+/// was 1e-6 until it was measured: that over-trusted the momentum and passed its noise into the
+/// force. At 4 kHz the RMS error fell from 8.7-10.5 N to 5.4-6.9 N, with 1 kHz unchanged to
+/// within 0.2 N and the 1 kHz rise 16-18 ms (docs/estimation.md).
+const MOMENTUM_VARIANCE: f64 = 1e-4;
 /// Initial variance of the external force, N^2 (a recording may start under load).
 const FORCE_PRIOR: f64 = 1e6;
 
@@ -56,7 +62,8 @@ impl WrenchKalman {
 
     /// The external force's initial variance, N^2 (default 1e6: unknown). A loop enabled
     /// without contact knows it is near zero; a small prior keeps the first samples from being
-    /// passed at a high gain (at 8 kHz in the loop: a 270 N start-up spike, 74 N with a 10 N prior).
+    /// passed at a high gain (at 8 kHz in the loop: a 270 N start-up spike; 74 N with a 10 N prior; 27 N once the
+    /// momentum variance was measured).
     pub fn set_force_prior(&mut self, variance_n2: f64) {
         self.force_prior_n2 = variance_n2;
     }
