@@ -15,7 +15,7 @@ pub struct FkSettings {
     pub max_iterations: u32,
     /// Largest accepted condition number of the scaled Jacobian at the solution (see
     /// [`condition_number`]); above it, [`Error::Singular`]. Infinite to skip the check (it
-    /// costs one 6x6 SVD).
+    /// costs one 6x6 symmetric eigenvalue problem, about 1.3 us).
     pub condition_limit: f64,
 }
 
