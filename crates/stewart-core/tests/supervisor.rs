@@ -646,3 +646,29 @@ fn regression_enabling_a_moving_machine_with_the_jerk_stage_keeps_its_history_in
     assert!((outs[0].leg_position_cmd_m - first).amax() < 1e-5);
     within_limits(&outs, &params.rate);
 }
+
+#[test]
+fn with_the_feedforward_the_jerk_stage_lands_on_smooth_targets_without_delay() {
+    let limits = RateLimits {
+        jerk_m_s3: 4000.0,
+        ..RateLimits::default()
+    };
+    let mut lim = RateLimiter::new(limits, T).unwrap();
+    let start = PerLeg::repeat(1.7);
+    lim.reset_at(&start);
+    let w = 2.0;
+    let target = |t: f64| start + PerLeg::repeat(0.01 * (1.0 - (w * t).cos()));
+    let mut worst: f64 = 0.0;
+    for k in 1..2000 {
+        let t = k as f64 * T;
+        let v = PerLeg::repeat(0.01 * w * (w * t).sin());
+        let a = PerLeg::repeat(0.01 * w * w * (w * t).cos());
+        let (p, _) = lim.step_ahead(&target(t), &v, &a);
+        if k > 50 {
+            worst = worst.max((p - target(t)).amax());
+        }
+    }
+    // Residual of the average's curvature term, a (N^2 - 1) T^2 / 24 with a <= 0.04 m/s^2:
+    // 1.7e-7 m; without the feedforward the lag is v D, up to 9e-5 m.
+    assert!(worst < 3e-7, "worst {worst}");
+}

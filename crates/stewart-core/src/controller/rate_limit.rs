@@ -8,7 +8,9 @@
 //! keeps the velocity and acceleration bounds (a convex combination), and its third difference
 //! is `(Δ²x_k - Δ²x_{k-N}) / N`, so with `|Δ²x| <= A T^2` the jerk is at most `2 A / (N T)`.
 //! `N = ceil(2 A / (J T))` makes that at most `J`. The price is a delay of `(N - 1) T / 2`
-//! (about `A / J`); `N = 1` (jerk limit `>= 2 A / T`, or infinite) is no smoothing and no delay.
+//! (about `A / J`), which [`RateLimiter::step_ahead`] compensates by following the target
+//! extrapolated that far ahead; `N = 1` (jerk limit `>= 2 A / T`, or infinite) is no smoothing
+//! and no delay.
 //! (A jerk-limited pursuit without delay was tried first: a deadbeat limiter with a third state
 //! made steps ring.)
 //!
@@ -33,10 +35,10 @@ pub struct RateLimits {
 }
 
 impl Default for RateLimits {
-    /// Generous for the reference platform's drives (0.5 m/s, 20 m/s^2), and no jerk stage: its
-    /// delay would make the platform lag a moving reference (4000 m/s^3 at 1 kHz is a 10-sample
-    /// average, 4.5 ms, 0.7 mm behind the paper's 0.16 m/s sine). Set one where the drives or
-    /// the structure need it.
+    /// Generous for the reference platform's drives (0.5 m/s, 20 m/s^2), and no jerk stage: a
+    /// jerk limit belongs to the drives and the structure, and the samples it needs depend on the
+    /// period (4000 m/s^3 is a 10-sample average at 1 kHz, 80 at 8 kHz). Set one where they need
+    /// it; its delay is compensated (see [`RateLimiter::step_ahead`]).
     fn default() -> Self {
         Self {
             velocity_m_s: 0.5,
@@ -212,6 +214,32 @@ impl RateLimiter {
         }
         self.target_m = *target_m;
         self.smooth()
+    }
+
+    /// [`RateLimiter::step`] with the jerk stage's delay compensated: the first stage follows
+    /// the target extrapolated half the average's length ahead, `target + v D + a D^2 / 2` with
+    /// `D = (N - 1) T / 2`, from the target's rate `velocity_m_s` (m/s) and acceleration
+    /// `acceleration_m_s2` (m/s^2) (the controller's feedforward). A moving average of a smooth
+    /// signal lags it by `D`, so the command then lands on the target itself, to
+    /// `a (N^2 - 1) T^2 / 24` (4 um at 1 m/s^2, N = 10, 1 kHz). The limits hold whatever the
+    /// extrapolation does: they bound the first stage's output and the average keeps them.
+    /// Without a jerk stage (`N = 1`) this is [`RateLimiter::step`].
+    pub fn step_ahead(
+        &mut self,
+        target_m: &PerLeg,
+        velocity_m_s: &PerLeg,
+        acceleration_m_s2: &PerLeg,
+    ) -> (PerLeg, PerLeg) {
+        let d = (self.taps - 1) as f64 * self.period_s / 2.0;
+        if d == 0.0 {
+            return self.step(target_m);
+        }
+        let ahead = target_m + velocity_m_s * d + acceleration_m_s2 * (0.5 * d * d);
+        if ahead.iter().all(|v| v.is_finite()) {
+            self.step(&ahead)
+        } else {
+            self.step(target_m)
+        }
     }
 
     /// One period of a controlled stop: the first stage's rate ramps to zero at the given

@@ -432,7 +432,11 @@ impl SupervisedController {
         }
         let (pos, vel) = match (self.state, ran) {
             (SupervisorState::Running, Some(out)) => {
-                self.limiter.step(&out.leg_position_cmd_m);
+                self.limiter.step_ahead(
+                    &out.leg_position_cmd_m,
+                    &out.leg_velocity_cmd_m_s,
+                    &out.leg_acceleration_cmd_m_s2,
+                );
                 // The limiter may brake a few micrometres past a clamped target: never past the
                 // controller's leg bounds.
                 let (lo, hi) = self.leg_bounds();
