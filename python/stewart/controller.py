@@ -11,7 +11,6 @@ Python it suits prototypes, replays of recordings, and loops up to about 1 kHz
 
 from __future__ import annotations
 
-import json
 import os
 
 from stewart._core import Controller, Platform
@@ -24,12 +23,10 @@ SECTIONS = ("controller", "impedance", "estimator", "supervisor")
 def controller_config(scenario: Scenario) -> str:
     """Return the controller's sections of a scenario as the JSON the core reads.
 
-    They go through the scenario's own conversion: ``inf`` as the largest float, NaN refused
-    naming the field.
+    Through the scenario's own conversion (:meth:`Scenario.to_json`): ``inf`` as the largest
+    float, NaN refused naming the field.
     """
-    fields = {k: v for k, v in scenario.fields.items() if k in SECTIONS}
-    full = json.loads(Scenario(fields, scenario.base_dir, scenario.source).to_json())
-    return json.dumps({k: v for k, v in full.items() if k in SECTIONS})
+    return scenario.to_json(sections=SECTIONS)
 
 
 def load_controller(

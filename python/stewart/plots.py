@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from stewart.simulate import SimulationResult
@@ -19,24 +19,25 @@ def plot_all(result: SimulationResult, out_dir: Path) -> list[Path]:
     t = result.column("time_s")
     paths = []
 
+    def save(fig: Any, path: Path) -> Path:
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        return path
+
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(t, result.column("current_raw_1_a"), lw=0.5, color="0.6", label="measured (raw)")
     ax.plot(t, result.column("current_filtered_1_a"), lw=1.2, label="Kalman-filtered")
     ax.plot(t, result.column("current_model_1_a"), lw=0.8, ls="--", label="model")
     ax.set(xlabel="time [s]", ylabel="motor current, leg 1 [A]", title="Motor current (cf. fig. 5)")
     ax.legend()
-    paths.append(out_dir / "fig5_current.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    paths.append(save(fig, out_dir / "fig5_current.png"))
 
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(t, result.column("ref_z_m"), label="desired z_d")
     ax.plot(t, result.column("true_z_m"), label="actual z")
     ax.set(xlabel="time [s]", ylabel="z [m]", title="Z: desired and actual (cf. fig. 7)")
     ax.legend()
-    paths.append(out_dir / "fig7_z.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    paths.append(save(fig, out_dir / "fig7_z.png"))
 
     fig, ax = plt.subplots(figsize=(8, 4))
     for a in ("x", "z"):
@@ -46,9 +47,7 @@ def plot_all(result: SimulationResult, out_dir: Path) -> list[Path]:
     )
     ax.axhline(0.0, color="0.7", lw=0.5)
     ax.legend()
-    paths.append(out_dir / "fig8_displacement.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    paths.append(save(fig, out_dir / "fig8_displacement.png"))
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for ax, c in zip(axes, ("fx", "fy", "fz"), strict=True):
@@ -58,7 +57,5 @@ def plot_all(result: SimulationResult, out_dir: Path) -> list[Path]:
     axes[0].set_title("External force: estimated from currents vs applied")
     axes[0].legend()
     axes[-1].set_xlabel("time [s]")
-    paths.append(out_dir / "wrench.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    paths.append(save(fig, out_dir / "wrench.png"))
     return paths

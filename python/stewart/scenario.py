@@ -93,18 +93,27 @@ class Scenario:
         """Load the scenario's platform (the controller's nominal model)."""
         return load_platform(self.platform_path())
 
-    def to_json(self) -> str:
+    def to_json(self, sections: tuple[str, ...] | None = None) -> str:
         """Return the scenario as the core reads it: paths resolved, CSV loaded, JSON text.
 
         JSON has no infinity: ``inf`` (a TOML value, for "no limit") is passed as the largest
         float, which every limit in the core treats as none. NaN is refused here, naming the
         field, rather than as a JSON syntax error in the core.
 
+        Parameters
+        ----------
+        sections : tuple of str, optional
+            Only these top-level sections (the controller's, say); nothing else is resolved
+            or read then.
+
         Raises
         ------
         PlatformFileError
             If a field is NaN, or the reference CSV cannot be read.
         """
+        if sections is not None:
+            part = {k: v for k, v in self.fields.items() if k in sections}
+            return json.dumps(_finite(part, "", self.source))
         fields = copy.deepcopy(self.fields)
         fields["platform"] = str(self.platform_path())
         ref = fields.get("reference", {})

@@ -98,19 +98,20 @@ def run(scenario: Scenario, progress: bool = False, chunk_s: float = 0.5) -> Sim
         sim.advance(t)
         if progress:
             done, total = sim.progress
-            width = 30
-            filled = int(width * done / max(total, 1))
-            bar = "#" * filled + "-" * (width - filled)
-            print(
-                f"\r  [{bar}] {min(sim.time, duration):6.2f} / {duration:.2f} s",
-                end="",
-                file=sys.stderr,
-            )
+            progress_bar(done, total, f"{min(sim.time, duration):6.2f} / {duration:.2f} s")
     if progress:
         print(file=sys.stderr)
     result = SimulationResult(scenario, simulation_log_columns(), sim.log(), events=sim.events())
     result.summary = summarize(result)
     return result
+
+
+def progress_bar(done: int, total: int, text: str) -> None:
+    """Redraw a progress bar ``[####----] text`` on standard error (no newline)."""
+    width = 30
+    filled = int(width * done / max(total, 1))
+    bar = "#" * filled + "-" * (width - filled)
+    print(f"\r  [{bar}] {text}", end="", file=sys.stderr)
 
 
 def _rms(x: np.ndarray) -> float:

@@ -31,12 +31,11 @@ from stewart._core import (
     Batch,
     InputError,
     Platform,
-    StewartError,
     impedance_from_second_order,
     simulation_log_columns,
 )
 from stewart.scenario import Scenario
-from stewart.simulate import SimulationResult, summarize
+from stewart.simulate import SimulationResult, progress_bar, summarize
 
 #: Grid keys that set the impedance through its second-order form (equation 41), per axis,
 #: keeping each axis's stiffness (its static compliance).
@@ -105,40 +104,32 @@ def run_many(
     batch = Batch(models, [sc.to_json() for sc in scenarios], threads)
     columns = simulation_log_columns()
     out = [RunSummary(sc) for sc in scenarios]
-    pending = set(range(len(scenarios)))
+    done = 0
     start = time.perf_counter()
     try:
-        while pending:
-            batch.wait(poll_s)
-            for i in sorted(pending):
-                try:
-                    taken = batch.take(i)
-                except StewartError as exc:
-                    out[i].error = str(exc)
-                    pending.discard(i)
-                    continue
-                if taken is None:
-                    continue
-                log, events = taken
-                result = SimulationResult(scenarios[i], columns, log, events=events)
-                out[i].summary = summarize(result)
-                out[i].events = events
-                out[i].result = result if keep_logs else None
-                pending.discard(i)
+        while done < len(scenarios):
+            taken = batch.take_next(poll_s)
+            if taken is not None:
+                i, finished, error = taken
+                done += 1
+                if finished is None:
+                    out[i].error = error
+                else:
+                    log, events = finished
+                    result = SimulationResult(scenarios[i], columns, log, events=events)
+                    out[i].summary = summarize(result)
+                    out[i].events = events
+                    out[i].result = result if keep_logs else None
             if progress:
-                _draw(len(scenarios) - len(pending), len(scenarios), time.perf_counter() - start)
+                elapsed = time.perf_counter() - start
+                progress_bar(
+                    done, len(scenarios), f"{done}/{len(scenarios)} runs, {elapsed:6.1f} s"
+                )
     finally:
         batch.close()
     if progress:
         print(file=sys.stderr)
     return out
-
-
-def _draw(done: int, total: int, elapsed: float) -> None:
-    width = 30
-    filled = int(width * done / max(total, 1))
-    bar = "#" * filled + "-" * (width - filled)
-    print(f"\r  [{bar}] {done}/{total} runs, {elapsed:6.1f} s", end="", file=sys.stderr)
 
 
 def grid(base: Scenario, axes: dict[str, list[Any]]) -> list[tuple[dict[str, Any], Scenario]]:

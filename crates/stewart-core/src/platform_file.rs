@@ -9,6 +9,12 @@ use crate::params::ModelParams;
 /// Syntax errors, missing and unknown fields and wrong types are refused with
 /// [`Error::File`], whose `path` is the dotted path of the field (`legs.rod.mass`).
 pub fn parse_params(text: &str) -> Result<ModelParams> {
+    from_toml_with_paths(text)
+}
+
+/// Parses TOML text into `T`; errors name the dotted path of the field (platform files, and
+/// scenario files read in Rust).
+pub(crate) fn from_toml_with_paths<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
     let de = toml::Deserializer::parse(text).map_err(|e| Error::File {
         path: String::new(),
         message: e.to_string().trim().to_string(),

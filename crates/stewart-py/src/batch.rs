@@ -8,6 +8,7 @@ use crate::platform::Platform;
 use crate::simulation::events_py;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
+use stewart_core::sim::batch::RunResult;
 use stewart_core::sim::{log_columns, Batch as CoreBatch, Scenario};
 
 /// Closed-loop runs of many scenarios in parallel, on Rust threads.
@@ -90,12 +91,7 @@ impl Batch {
     /// Run `i`'s `(log, events)` if it finished and was not taken yet, else None. The log is a
     /// (rows, columns) array as `Simulation.log()`, the events as `Simulation.events()`.
     /// Raises `StewartError` with the run's message if it failed.
-    #[allow(clippy::type_complexity)]
-    fn take<'py>(
-        &self,
-        py: Python<'py>,
-        i: usize,
-    ) -> PyResult<Option<(Bound<'py, PyArrayDyn<f64>>, Vec<(f64, String, String)>)>> {
+    fn take<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Option<Taken<'py>>> {
         let Some(b) = self.inner.as_ref() else {
             return Ok(None);
         };
@@ -105,15 +101,30 @@ impl Batch {
                 b.total()
             )));
         }
-        match b.take(i) {
+        b.take(i).map(|r| self.convert(py, i, r)).transpose()
+    }
+
+    /// The next finished run not yet taken, `(i, (log, events), error)`, waiting up to
+    /// `timeout` seconds (the Python lock released); None if none finished meanwhile. A failed
+    /// run comes as `(i, None, message)`, not raised, so that the caller knows which.
+    #[allow(clippy::type_complexity)]
+    fn take_next<'py>(
+        &self,
+        py: Python<'py>,
+        timeout: f64,
+    ) -> PyResult<Option<(usize, Option<Taken<'py>>, Option<String>)>> {
+        if !(timeout >= 0.0 && timeout.is_finite()) {
+            return Err(input(format!(
+                "timeout must be finite and >= 0, got {timeout}"
+            )));
+        }
+        let Some(b) = self.inner.as_ref() else {
+            return Ok(None);
+        };
+        match py.detach(|| b.take_next(Duration::from_secs_f64(timeout))) {
             None => Ok(None),
-            Some(Err(msg)) => Err(StewartError::new_err(format!("run {i}: {msg}"))),
-            Some(Ok((log, events))) => {
-                let rows = log.len() / self.columns;
-                let array = PyArray1::from_vec(py, log).reshape(vec![rows, self.columns])?;
-                let events = events_py(events.iter());
-                Ok(Some((array, events)))
-            }
+            Some((i, Err(msg))) => Ok(Some((i, None, Some(format!("run {i}: {msg}"))))),
+            Some((i, r)) => Ok(Some((i, Some(self.convert(py, i, r)?), None))),
         }
     }
 
@@ -128,6 +139,22 @@ impl Batch {
     fn close(&mut self, py: Python<'_>) {
         if let Some(b) = self.inner.take() {
             py.detach(move || drop(b));
+        }
+    }
+}
+
+type Taken<'py> = (Bound<'py, PyArrayDyn<f64>>, Vec<(f64, String, String)>);
+
+impl Batch {
+    /// A finished run's result as Python values, or its error.
+    fn convert<'py>(&self, py: Python<'py>, i: usize, r: RunResult) -> PyResult<Taken<'py>> {
+        match r {
+            Err(msg) => Err(StewartError::new_err(format!("run {i}: {msg}"))),
+            Ok((log, events)) => {
+                let rows = log.len() / self.columns;
+                let array = PyArray1::from_vec(py, log).reshape(vec![rows, self.columns])?;
+                Ok((array, events_py(events.iter())))
+            }
         }
     }
 }

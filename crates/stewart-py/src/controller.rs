@@ -57,7 +57,8 @@ impl Controller {
     /// the reference `position` (3,) m and `rotation` (3, 3) (default: home), `twist` and
     /// `twist_rate` (6,) (default: zero); `drive_fault` the drives' fault flag.
     ///
-    /// Returns a dict: `leg_position_cmd` and `leg_velocity_cmd` (6,) for the drives,
+    /// Returns a dict: `leg_position_cmd`, `leg_velocity_cmd` and `leg_acceleration_cmd` (6,)
+    /// for the drives,
     /// `commanding` (false, and the commands NaN, only before the first valid measurement:
     /// then send nothing), `state`
     /// (the supervisor's), `ran` (whether the controller ran this sample), and when it ran
@@ -119,6 +120,10 @@ impl Controller {
         d.set_item(
             "leg_velocity_cmd",
             PyArray1::from_slice(py, out.leg_velocity_cmd_m_s.as_slice()),
+        )?;
+        d.set_item(
+            "leg_acceleration_cmd",
+            PyArray1::from_slice(py, out.leg_acceleration_cmd_m_s2.as_slice()),
         )?;
         d.set_item("commanding", out.commanding)?;
         d.set_item("state", snake(&format!("{:?}", out.state)))?;

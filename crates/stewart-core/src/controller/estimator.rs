@@ -73,7 +73,6 @@ pub struct PaperEstimator {
     pose: Pose,
     rates: PerLeg,
     samples: u32,
-    period_s: f64,
     last_dt_s: f64,
     source: AccelerationSource,
 }
@@ -92,7 +91,6 @@ impl PaperEstimator {
             pose: Pose::new(nalgebra::Vector3::zeros(), nalgebra::Rotation3::identity()),
             rates: PerLeg::zeros(),
             samples: 0,
-            period_s,
             last_dt_s: period_s,
             source,
         }
@@ -105,35 +103,14 @@ impl PaperEstimator {
         self.samples = 0;
     }
 
-    /// One sample. `pose` is the measured pose (forward kinematics of `leg_lengths_m`, m),
-    /// `leg_rates_m_s` the drives' velocities (m/s; used only with
-    /// [`AccelerationSource::DriveVelocities`]), `currents_a` the period-averaged motor currents
-    /// (A). `data` is used as workspace. Refused if the Jacobian is singular.
-    pub fn update(
-        &mut self,
-        model: &Model,
-        data: &mut Data,
-        pose: &Pose,
-        leg_lengths_m: &PerLeg,
-        leg_rates_m_s: &PerLeg,
-        currents_a: &PerLeg,
-    ) -> Result<Estimate> {
-        let dt = self.period_s;
-        self.update_dt(
-            model,
-            data,
-            pose,
-            leg_lengths_m,
-            leg_rates_m_s,
-            currents_a,
-            dt,
-        )
-    }
-
-    /// [`PaperEstimator::update`] for a sample `dt_s` seconds after the previous one
-    /// (recordings with jitter); the differences use the actual intervals.
+    /// One sample, `dt_s` seconds after the previous one (the differences use the actual
+    /// intervals: controller samples held back, recordings with jitter). `pose` is the measured
+    /// pose (forward kinematics of `leg_lengths_m`, m), `leg_rates_m_s` the drives' velocities
+    /// (m/s; used only with [`AccelerationSource::DriveVelocities`]), `currents_a` the
+    /// period-averaged motor currents (A). `data` is used as workspace. Refused if the
+    /// Jacobian is singular.
     #[allow(clippy::too_many_arguments)]
-    pub fn update_dt(
+    pub fn update(
         &mut self,
         model: &Model,
         data: &mut Data,

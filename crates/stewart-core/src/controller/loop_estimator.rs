@@ -125,7 +125,7 @@ impl LoopEstimator {
     ) -> Result<LoopEstimate> {
         match self {
             Self::Paper(p) => {
-                let e = p.update_dt(
+                let e = p.update(
                     model,
                     data,
                     pose,

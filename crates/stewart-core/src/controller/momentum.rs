@@ -112,12 +112,14 @@ pub struct MomentumObserver {
     samples: u32,
 }
 
-/// One step's result.
+/// One step's result of a momentum-type observer (this one, and
+/// [`super::wrench_kalman::WrenchKalman`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MomentumEstimate {
-    /// External force per leg (`J^-T W_ext`), N; zero until two samples were seen.
+pub struct LegForceEstimate {
+    /// External force per leg (`J^-T W_ext`), N; zero until the observer is ready.
     pub leg_forces_n: PerLeg,
-    /// Its variance per leg from the current noise, N^2 (infinite until ready).
+    /// Its variance per leg, N^2 (from the current noise, or the filter's covariance;
+    /// infinite until ready).
     pub variance_n2: PerLeg,
 }
 
@@ -152,9 +154,9 @@ impl MomentumObserver {
         currents_a: &PerLeg,
         current_noise_std_a: f64,
         dt_s: f64,
-    ) -> Result<MomentumEstimate> {
+    ) -> Result<LegForceEstimate> {
         let now = leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
-        let mut out = MomentumEstimate {
+        let mut out = LegForceEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),
         };

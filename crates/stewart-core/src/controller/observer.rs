@@ -272,7 +272,7 @@ impl WrenchObserver {
         let (leg_forces, variance, ready) = match &mut self.state {
             State::Paper(p) => {
                 let rates = drive_rates.unwrap_or_else(PerLeg::zeros);
-                let e = p.update_dt(model, data, pose, leg_lengths_m, &rates, currents_a, dt_s)?;
+                let e = p.update(model, data, pose, leg_lengths_m, &rates, currents_a, dt_s)?;
                 // Back to leg space, where the uncertainty is kept per leg.
                 let legs =
                     crate::kinematics::wrench_to_leg_forces_at(model, data, pose, &e.wrench_base)?;

@@ -311,30 +311,32 @@ impl RateLimiter {
     /// afresh each sample: no drift).
     fn smooth(&mut self) -> (PerLeg, PerLeg) {
         let n = self.taps;
-        let out = if n == 1 {
+        if n == 1 {
+            self.output_m = self.position_m;
+            self.output_velocity_m_s = self.velocity_m_s;
+            return (self.output_m, self.output_velocity_m_s);
+        }
+        self.head = (self.head + 1) % n;
+        self.history_m[self.head] = self.position_m;
+        // One pass: the sum, and whether the history has settled on the newest position (then
+        // the command is at rest to the last bit, not to the average's rounding).
+        let mut sum = PerLeg::zeros();
+        let mut settled = true;
+        for h in &self.history_m[..n] {
+            sum += h;
+            settled &= *h == self.position_m;
+        }
+        let out = if settled {
             self.position_m
         } else {
-            self.head = (self.head + 1) % n;
-            self.history_m[self.head] = self.position_m;
-            let mut sum = PerLeg::zeros();
-            for h in &self.history_m[..n] {
-                sum += h;
-            }
             sum / n as f64
         };
-        let out_v = if n == 1 {
-            self.velocity_m_s
-        } else {
-            (out - self.output_m) / self.period_s
-        };
-        // At rest to the last bit once the history has settled.
-        let settled = n == 1 || self.history_m[..n].iter().all(|h| *h == self.position_m);
-        self.output_m = if settled { self.position_m } else { out };
         self.output_velocity_m_s = if settled && self.velocity_m_s.amax() == 0.0 {
             PerLeg::zeros()
         } else {
-            out_v
+            (out - self.output_m) / self.period_s
         };
+        self.output_m = out;
         (self.output_m, self.output_velocity_m_s)
     }
 }

@@ -182,6 +182,9 @@ pub struct SupervisedOutputs {
     pub leg_position_cmd_m: PerLeg,
     /// Leg velocity commands, m/s.
     pub leg_velocity_cmd_m_s: PerLeg,
+    /// Leg acceleration commands (feedforward for the drives' interpolation), m/s^2: the
+    /// controller's where the limits passed its command unchanged, else zero.
+    pub leg_acceleration_cmd_m_s2: PerLeg,
     /// The state after this sample.
     pub state: SupervisorState,
     /// The controller's outputs, when it ran this sample.
@@ -430,6 +433,9 @@ impl SupervisedController {
             }
             _ => {}
         }
+        // The acceleration feedforward goes with the controller's command only where the limits
+        // did not act; everywhere else it is zero.
+        let mut acc = PerLeg::zeros();
         let (pos, vel) = match (self.state, ran) {
             (SupervisorState::Running, Some(out)) => {
                 self.limiter.step_ahead(
@@ -444,6 +450,7 @@ impl SupervisedController {
                 // Where the limits did not act, pass the controller's own velocity feedforward
                 // (the limiter's rate is the last interval's, not the next one's).
                 if (p - out.leg_position_cmd_m).amax() < 1e-9 {
+                    acc = out.leg_acceleration_cmd_m_s2;
                     (p, out.leg_velocity_cmd_m_s)
                 } else {
                     (p, v)
@@ -482,6 +489,7 @@ impl SupervisedController {
                 commanding: false,
                 leg_position_cmd_m: PerLeg::repeat(f64::NAN),
                 leg_velocity_cmd_m_s: PerLeg::repeat(f64::NAN),
+                leg_acceleration_cmd_m_s2: PerLeg::repeat(f64::NAN),
                 state: self.state,
                 controller: None,
             };
@@ -490,6 +498,7 @@ impl SupervisedController {
             commanding: true,
             leg_position_cmd_m: pos,
             leg_velocity_cmd_m_s: vel,
+            leg_acceleration_cmd_m_s2: acc,
             state: self.state,
             controller: ran,
         }

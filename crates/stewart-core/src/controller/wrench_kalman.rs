@@ -10,6 +10,7 @@
 //! `p = (M_l + M_r) l_dot` from the measured velocities, with a small variance (encoder
 //! quantization).
 
+use super::momentum::LegForceEstimate;
 use crate::data::Data;
 use crate::error::Result;
 use crate::model::Model;
@@ -25,15 +26,6 @@ pub struct WrenchKalman {
     p: [Matrix2<f64>; 6],
     previous: super::momentum::PreviousBalance,
     samples: u32,
-}
-
-/// One step's result: external force per leg and its variance.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct KalmanEstimate {
-    /// External force per leg (`J^-T W_ext`), N; zero until two samples were seen.
-    pub leg_forces_n: PerLeg,
-    /// Its variance per leg (the filter's covariance), N^2 (infinite until ready).
-    pub variance_n2: PerLeg,
 }
 
 /// Variance of the momentum measurement, (N s)^2. A leg carries about 80 kg (its drive's
@@ -62,8 +54,8 @@ impl WrenchKalman {
 
     /// The external force's initial variance, N^2 (default 1e6: unknown). A loop enabled
     /// without contact knows it is near zero; a small prior keeps the first samples from being
-    /// passed at a high gain (at 8 kHz in the loop: a 270 N start-up spike; 74 N with a 10 N prior; 27 N once the
-    /// momentum variance was measured).
+    /// passed at a high gain (at 8 kHz in the loop: a 270 N start-up spike; 74 N with a 10 N
+    /// prior; 27 N once the momentum variance was measured).
     pub fn set_force_prior(&mut self, variance_n2: f64) {
         self.force_prior_n2 = variance_n2;
     }
@@ -84,10 +76,10 @@ impl WrenchKalman {
         currents_a: &PerLeg,
         current_noise_std_a: f64,
         dt_s: f64,
-    ) -> Result<KalmanEstimate> {
+    ) -> Result<LegForceEstimate> {
         let now = super::momentum::leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
         let momentum = now.momentum;
-        let mut out = KalmanEstimate {
+        let mut out = LegForceEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),
         };

@@ -6,6 +6,7 @@
 //! caller that summarizes and drops each log keeps memory bounded by the runs in flight.
 //! Dropping the batch cancels the runs not yet started and waits for those under way.
 
+use std::collections::VecDeque;
 use std::string::{String, ToString};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
@@ -26,10 +27,17 @@ struct Shared {
     models: Vec<Model>,
     scenarios: Vec<Scenario>,
     next: AtomicUsize,
-    done: Mutex<usize>,
-    finished: Condvar,
     cancel: AtomicBool,
-    results: Mutex<Vec<Option<RunResult>>>,
+    /// Finished runs, under one lock with their count; `finished` is signalled on each.
+    progress: Mutex<Progress>,
+    finished: Condvar,
+}
+
+struct Progress {
+    done: usize,
+    results: Vec<Option<RunResult>>,
+    /// Indices of finished runs not yet taken, in the order they finished.
+    ready: VecDeque<usize>,
 }
 
 /// Runs in flight on worker threads.
@@ -76,10 +84,13 @@ impl Batch {
             models,
             scenarios,
             next: AtomicUsize::new(0),
-            done: Mutex::new(0),
-            finished: Condvar::new(),
             cancel: AtomicBool::new(false),
-            results: Mutex::new((0..total).map(|_| None).collect()),
+            progress: Mutex::new(Progress {
+                done: 0,
+                results: (0..total).map(|_| None).collect(),
+                ready: VecDeque::with_capacity(total),
+            }),
+            finished: Condvar::new(),
         });
         let workers = (0..threads)
             .map(|_| {
@@ -106,23 +117,45 @@ impl Batch {
 
     /// Runs finished so far (successfully or not).
     pub fn finished(&self) -> usize {
-        *lock(&self.shared.done)
+        lock(&self.shared.progress).done
     }
 
     /// Waits until every run finished or `timeout` passed; returns the runs finished.
     pub fn wait(&self, timeout: Duration) -> usize {
-        let done = lock(&self.shared.done);
-        let (done, _) = self
+        let progress = lock(&self.shared.progress);
+        let (progress, _) = self
             .shared
             .finished
-            .wait_timeout_while(done, timeout, |d| *d < self.total)
+            .wait_timeout_while(progress, timeout, |p| p.done < self.total)
             .unwrap_or_else(|e| e.into_inner());
-        *done
+        progress.done
     }
 
     /// The result of run `i` if it finished and was not taken yet (it is then released).
     pub fn take(&self, i: usize) -> Option<RunResult> {
-        lock(&self.shared.results).get_mut(i).and_then(Option::take)
+        lock(&self.shared.progress)
+            .results
+            .get_mut(i)
+            .and_then(Option::take)
+    }
+
+    /// The next finished run not yet taken, `(index, result)`, waiting up to `timeout` for
+    /// one; None if none finished meanwhile (or all were taken).
+    pub fn take_next(&self, timeout: Duration) -> Option<(usize, RunResult)> {
+        let progress = lock(&self.shared.progress);
+        let total = self.total;
+        let (mut progress, _) = self
+            .shared
+            .finished
+            .wait_timeout_while(progress, timeout, |p| p.ready.is_empty() && p.done < total)
+            .unwrap_or_else(|e| e.into_inner());
+        while let Some(i) = progress.ready.pop_front() {
+            // Skipped if `take(i)` got it first.
+            if let Some(r) = progress.results[i].take() {
+                return Some((i, r));
+            }
+        }
+        None
     }
 
     /// Runs not yet started will not start.
@@ -163,8 +196,12 @@ fn work(shared: &Shared) {
         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(run))
             .map_err(|_| "the run panicked (a bug: please report it)".to_string())
             .and_then(|r| r.map_err(|e| e.to_string()));
-        lock(&shared.results)[i] = Some(result);
-        *lock(&shared.done) += 1;
+        {
+            let mut progress = lock(&shared.progress);
+            progress.results[i] = Some(result);
+            progress.ready.push_back(i);
+            progress.done += 1;
+        }
         shared.finished.notify_all();
     }
 }
@@ -205,6 +242,24 @@ mod tests {
             assert!(!events.is_empty());
             assert!(batch.take(k).is_none(), "taken once");
         }
+    }
+
+    #[test]
+    fn take_next_hands_out_every_run_once_in_finishing_order() {
+        let scenarios: Vec<Scenario> = (0..4)
+            .map(|_| Scenario::from_json(SHORT).unwrap())
+            .collect();
+        let batch = Batch::start(vec![model(); 4], scenarios, 2).unwrap();
+        let mut seen = std::vec::Vec::new();
+        while seen.len() < 4 {
+            if let Some((i, r)) = batch.take_next(Duration::from_secs(60)) {
+                assert!(r.is_ok());
+                seen.push(i);
+            }
+        }
+        seen.sort_unstable();
+        assert_eq!(seen, [0, 1, 2, 3]);
+        assert!(batch.take_next(Duration::from_millis(1)).is_none());
     }
 
     #[test]

@@ -250,40 +250,42 @@ impl Simulation {
             if out.commanding {
                 self.cmd_pos = out.leg_position_cmd_m;
                 self.cmd_vel = out.leg_velocity_cmd_m_s;
+                self.cmd_acc = out.leg_acceleration_cmd_m_s2;
             } else {
                 // Not enabled yet: the drives hold where they are.
                 self.cmd_vel = PerLeg::zeros();
+                self.cmd_acc = PerLeg::zeros();
             }
-            // Acceleration feedforward only where the limiter passed the controller's command.
-            self.cmd_acc = match &out.controller {
-                Some(c) if (c.leg_position_cmd_m - out.leg_position_cmd_m).amax() < 1e-9 => {
-                    c.leg_acceleration_cmd_m_s2
-                }
-                _ => PerLeg::zeros(),
-            };
             if out.controller.is_some() {
                 self.last = out.controller;
             }
             out.controller.is_some()
         };
-        let applied = self.scenario.profile_wrench(t)
-            + self
-                .scenario
-                .wall_wrench(self.plant.pose(), self.plant.twist());
+        let applied = self.external_wrench(t);
         self.write_row(t, &pose_ref, &meas, &applied, ok);
         for k in 0..self.substeps {
-            let tk = t + k as f64 * self.step_s;
-            let w: Wrench = self.scenario.profile_wrench(tk)
-                + self
-                    .scenario
-                    .wall_wrench(self.plant.pose(), self.plant.twist());
             let dt = k as f64 * self.step_s;
+            // The first step's wrench is the one just logged.
+            let w = if k == 0 {
+                applied
+            } else {
+                self.external_wrench(t + dt)
+            };
             let pos = self.cmd_pos + self.cmd_vel * dt + self.cmd_acc * (0.5 * dt * dt);
             let vel = self.cmd_vel + self.cmd_acc * dt;
             self.plant.step(self.step_s, &pos, &vel, &w)?;
         }
         self.samples_done += 1;
         Ok(())
+    }
+
+    /// The external wrench on the machine at `t` (s): the scenario's profile and its walls at
+    /// the machine's present pose, N and N m, base frame, about the platform origin.
+    fn external_wrench(&self, t: f64) -> Wrench {
+        self.scenario.profile_wrench(t)
+            + self
+                .scenario
+                .wall_wrench(self.plant.pose(), self.plant.twist())
     }
 
     fn write_row(

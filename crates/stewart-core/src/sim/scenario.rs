@@ -498,17 +498,7 @@ impl Scenario {
     /// caller, and a CSV reference (`reference.csv`, read by the Python front end) is refused as
     /// an unknown field. Errors name the dotted path of the field.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let de = toml::Deserializer::parse(text).map_err(|e| Error::File {
-            path: String::new(),
-            message: e.to_string(),
-        })?;
-        serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            Error::File {
-                path: if path == "." { String::new() } else { path },
-                message: e.into_inner().to_string(),
-            }
-        })
+        crate::platform_file::from_toml_with_paths(text)
     }
 
     /// Checks every field's range and the consistency of periods, profiles and walls.
