@@ -425,6 +425,8 @@ def test_a_tilt_limit_holds_the_platform_under_a_moment():
     sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
     sc.set("wrench", [{"start": 1.0, "end": 3.0, "value": [0.0, 0.0, 0.0, 150.0, 0.0, 0.0]}])
     sc.set("controller.max_tilt", 0.1).set("supervisor.contact_force_limit", 1e3)
+    # The 150 N m moment is above the default 100 N m moment limit, which would stop it first.
+    sc.set("supervisor.wrench_limit", [1e3, 1e3, 1e3, 1e3, 1e3, 1e3])
     res = run(sc.set("duration", 4.0))
     tilt = np.hypot(res.column("true_rx_rad"), res.column("true_ry_rad"))
     assert tilt.max() < 0.1 + 2e-3

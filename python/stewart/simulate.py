@@ -27,13 +27,22 @@ from stewart._core import (
 from stewart.recording import Recording, write_recording
 from stewart.scenario import Scenario, describe_error
 
-_UNITS = {"s": "s", "m": "m", "rad": "rad", "n": "N", "nm": "N m", "a": "A", "m_s": "m/s"}
+_UNITS = {
+    "s": "s",
+    "m": "m",
+    "rad": "rad",
+    "n": "N",
+    "nm": "N m",
+    "a": "A",
+    "m_s": "m/s",
+    "m_s2": "m/s^2",
+}
 _AXES = ["x", "y", "z", "rx", "ry", "rz"]
 
 
 def column_unit(name: str) -> str:
     """Return the unit of a log column from its suffix (``"1"`` for flags)."""
-    for suffix in ("_m_s", "_nm", "_rad", "_s", "_m", "_n", "_a"):
+    for suffix in ("_m_s2", "_m_s", "_nm", "_rad", "_s", "_m", "_n", "_a"):
         if name.endswith(suffix):
             return _UNITS[suffix[1:]]
     return "1"
@@ -197,6 +206,11 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         "false_contact_fraction": float(flags[free].mean()) if free.any() else None,
     }
     lengths = np.column_stack([col(f"leg_length_{i}_m") for i in range(1, 7)])
+
+    def legs(name: str, unit: str) -> np.ndarray:
+        return np.column_stack([col(f"{name}_{i}_{unit}") for i in range(1, 7)])
+
+    cmd = legs("leg_cmd", "m")
     platform = sc.platform()
     summary["legs"] = {
         "min_length_m": float(lengths.min()),
@@ -204,7 +218,19 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         "limit_reached": bool(
             lengths.min() <= platform.min_length or lengths.max() >= platform.max_length
         ),
+        "cmd_min_length_m": float(np.nanmin(cmd)),
+        "cmd_max_length_m": float(np.nanmax(cmd)),
+        "cmd_max_speed_m_s": float(np.nanmax(np.abs(legs("leg_vel_cmd", "m_s")))),
+        "cmd_max_acceleration_m_s2": float(np.nanmax(np.abs(legs("leg_acc_cmd", "m_s2")))),
+        # Samples where the controller held the admittance at a soft limit or a leg command
+        # on the stroke less the margin (the reference's own share counted apart).
         "clamped_samples": int(col("clamped").sum()),
+        "reference_unreachable_samples": int(col("reference_unreachable").sum()),
+        # The supervisor's limits: the rate limiter changed the controller's command; the last
+        # stage before the drives had to change one; braking beyond the acceleration limit.
+        "rate_limited_samples": int(col("rate_limited").sum()),
+        "cmd_limited_samples": int(col("cmd_limited").sum()),
+        "emergency_brake_samples": int(col("emergency_brake").sum()),
         "controller_failures": int((col("controller_ok") == 0).sum()),
     }
     summary["supervisor_events"] = [
@@ -301,13 +327,26 @@ def format_summary(summary: dict[str, Any]) -> str:
     )
     g = summary["legs"]
     lines.append(
-        "legs: {:.4f} .. {:.4f} m; limit reached: {}; clamped samples: {}; "
-        "controller failures: {}".format(
+        "legs: {:.4f} .. {:.4f} m; limit reached: {}; clamped samples: {} "
+        "(reference unreachable {}); controller failures: {}".format(
             g["min_length_m"],
             g["max_length_m"],
             "YES" if g["limit_reached"] else "no",
             g["clamped_samples"],
+            g["reference_unreachable_samples"],
             g["controller_failures"],
+        )
+    )
+    lines.append(
+        "leg commands: {:.4f} .. {:.4f} m, speed <= {:.3f} m/s, acceleration <= {:.2f} m/s^2; "
+        "rate-limited samples {}; last-stage limited {}; emergency braking {}".format(
+            g["cmd_min_length_m"],
+            g["cmd_max_length_m"],
+            g["cmd_max_speed_m_s"],
+            g["cmd_max_acceleration_m_s2"],
+            g["rate_limited_samples"],
+            g["cmd_limited_samples"],
+            g["emergency_brake_samples"],
         )
     )
     for ev in summary.get("supervisor_events", []):

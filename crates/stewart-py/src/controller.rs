@@ -126,6 +126,18 @@ impl Controller {
             PyArray1::from_slice(py, out.leg_acceleration_cmd_m_s2.as_slice()),
         )?;
         d.set_item("commanding", out.commanding)?;
+        let limited = PyDict::new(py);
+        let l = out.limited;
+        for (k, v) in [
+            ("rate", l.rate),
+            ("position", l.position),
+            ("velocity", l.velocity),
+            ("acceleration", l.acceleration),
+            ("emergency_brake", l.emergency_brake),
+        ] {
+            limited.set_item(k, v)?;
+        }
+        d.set_item("limited", limited)?;
         d.set_item("state", snake(&format!("{:?}", out.state)))?;
         d.set_item("ran", out.controller.is_some())?;
         if let Some(c) = out.controller {
@@ -166,6 +178,38 @@ impl Controller {
     #[getter]
     fn overrun_count(&self) -> u64 {
         self.inner.overrun_count()
+    }
+
+    /// The bounds every command sent is kept inside: `min_length`, `max_length` (m, the
+    /// stroke less the margin), `velocity` (m/s), `acceleration` (m/s^2).
+    #[getter]
+    fn command_bounds(&self) -> std::collections::HashMap<&'static str, f64> {
+        let b = self.inner.command_bounds();
+        [
+            ("min_length", b.min_length_m),
+            ("max_length", b.max_length_m),
+            ("velocity", b.velocity_m_s),
+            ("acceleration", b.acceleration_m_s2),
+        ]
+        .into_iter()
+        .collect()
+    }
+
+    /// Samples each limit acted on since construction: `rate`, `position`, `velocity`,
+    /// `acceleration`, `emergency_brake`, `reference_unreachable`.
+    #[getter]
+    fn limit_counts(&self) -> std::collections::HashMap<&'static str, u64> {
+        let c = self.inner.limit_counts();
+        [
+            ("rate", c.rate),
+            ("position", c.position),
+            ("velocity", c.velocity),
+            ("acceleration", c.acceleration),
+            ("emergency_brake", c.emergency_brake),
+            ("reference_unreachable", c.reference_unreachable),
+        ]
+        .into_iter()
+        .collect()
     }
 
     /// The recorded events, oldest first (the last 64): `(time s, cause, state)`.

@@ -7,6 +7,7 @@
 //! logs.
 
 pub mod admittance;
+pub mod command_guard;
 pub mod estimator;
 pub mod kalman;
 pub mod loop_estimator;
@@ -246,6 +247,9 @@ pub struct ControllerOutputs {
     /// At least one leg command was clamped to the stroke, or the admittance was held at a
     /// soft limit.
     pub clamped: bool,
+    /// The reference itself put a leg command outside the stroke less the margin (an
+    /// unreachable reference): that command is held on the bound.
+    pub reference_clamped: bool,
 }
 
 /// The compliance controller (params + state).
@@ -442,6 +446,7 @@ impl Controller {
             currents_model_a: est.currents_model_a,
             contact,
             clamped: clamped || at_limit,
+            reference_clamped: clamped,
         })
     }
 }

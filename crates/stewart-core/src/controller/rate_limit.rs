@@ -16,6 +16,13 @@
 //!
 //! The limits hold for the differences of the commands sent, per sample of the period given at
 //! construction: velocity `Δp / T`, acceleration `Δ²p / T²`, jerk `Δ³p / T³`.
+//!
+//! The first stage also never runs past the leg bounds ([`RateLimiter::set_bounds`]): its speed
+//! towards a bound is capped at the largest from which braking at the acceleration limit, one
+//! decrement `A T` a sample, stops on the bound ([`braking_speed`]). A leg already faster than
+//! that (enabled while moving, bounds moved) brakes harder, up to the emergency deceleration,
+//! and the step reports it ([`RateLimiter::emergency_braked`]). Every position the first stage
+//! takes is inside the bounds, so the moving average's are too (a convex combination).
 
 use crate::error::{Error, Result};
 use crate::pose::PerLeg;
@@ -101,6 +108,27 @@ impl RateLimits {
     }
 }
 
+/// The largest speed (m/s) at which a leg `distance_m` from a bound can move this sample and
+/// still stop on the bound decelerating `deceleration_m_s2` at most, one decrement of
+/// `u = a T` a sample, at period `t` (s). This is the exact inverse of the braking distance
+/// `D(v) = T sum_j max(v - j u, 0)` (this sample's step included), so a leg on this curve
+/// brakes by exactly `u` a sample and stops on the bound; 0 at or past the bound.
+pub fn braking_speed(distance_m: f64, deceleration_m_s2: f64, t: f64) -> f64 {
+    if !(distance_m > 0.0) {
+        return 0.0;
+    }
+    if distance_m == f64::INFINITY {
+        return f64::INFINITY;
+    }
+    let u = deceleration_m_s2 * t;
+    // D((m + f) u) = T u (m + 1)(m / 2 + f), f in [0, 1): m from D(m u) <= d, then f.
+    let s = distance_m / (t * u);
+    let m = libm::floor((libm::sqrt(1.0 + 8.0 * s) - 1.0) / 2.0).max(0.0);
+    let f = (s / (m + 1.0) - m / 2.0).clamp(0.0, 1.0);
+    // Rounding can put a hair over the curve: take a part in 1e-12 off.
+    (m + f) * u * (1.0 - 1e-12)
+}
+
 /// The limiter's state: the first stage's last command, rate and acceleration, the jerk
 /// stage's history, and the last command sent.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,6 +145,13 @@ pub struct RateLimiter {
     head: usize,
     output_m: PerLeg,
     output_velocity_m_s: PerLeg,
+    /// Leg bounds the first stage never passes, m.
+    lo_m: f64,
+    hi_m: f64,
+    /// Deceleration allowed beyond the limit to stay inside the bounds, m/s^2.
+    emergency_m_s2: f64,
+    /// Whether the last step braked harder than the acceleration limit.
+    emergency: bool,
 }
 
 impl RateLimiter {
@@ -142,9 +177,28 @@ impl RateLimiter {
             head: 0,
             output_m: PerLeg::zeros(),
             output_velocity_m_s: PerLeg::zeros(),
+            lo_m: f64::NEG_INFINITY,
+            hi_m: f64::INFINITY,
+            emergency_m_s2: limits.acceleration_m_s2,
+            emergency: false,
         };
         lim.reset_at(&PerLeg::zeros());
         Ok(lim)
+    }
+
+    /// The leg bounds `[lo_m, hi_m]` (m) the first stage never passes, and the deceleration
+    /// (m/s^2, at least the acceleration limit) it may use beyond the limit to stay inside them.
+    /// Unbounded until set.
+    pub fn set_bounds(&mut self, lo_m: f64, hi_m: f64, emergency_m_s2: f64) {
+        self.lo_m = lo_m;
+        self.hi_m = hi_m;
+        self.emergency_m_s2 = emergency_m_s2.max(self.limits.acceleration_m_s2);
+    }
+
+    /// Whether the last step had to brake harder than the acceleration limit (up to the
+    /// emergency deceleration) to stay inside the bounds.
+    pub fn emergency_braked(&self) -> bool {
+        self.emergency
     }
 
     /// The limits.
@@ -165,7 +219,18 @@ impl RateLimiter {
     /// For a machine at `position_m` moving at `velocity_m_s` (the measured leg rates), so that
     /// enabling a moving machine causes no jump either: the history is laid along that motion
     /// so that the next command continues it from the measured position.
+    /// The speed taken on is at most the velocity limit (a caller refuses to enable a machine
+    /// moving faster, see the supervisor).
     pub fn reset_moving(&mut self, position_m: &PerLeg, velocity_m_s: &PerLeg) {
+        let vmax = self.limits.velocity_m_s;
+        let velocity_m_s = &velocity_m_s.map(|v| {
+            if v.is_finite() {
+                v.clamp(-vmax, vmax)
+            } else {
+                0.0
+            }
+        });
+        self.emergency = false;
         let (t, n) = (self.period_s, self.taps);
         // The average of the history is one period back along the motion, and the first stage
         // runs (n - 1) / 2 periods ahead of the average.
@@ -201,6 +266,7 @@ impl RateLimiter {
 
     /// One period towards `target_m`; returns the limited command (m) and its rate (m/s).
     pub fn step(&mut self, target_m: &PerLeg) -> (PerLeg, PerLeg) {
+        self.emergency = false;
         let t = self.period_s;
         let (vmax, amax) = (self.limits.velocity_m_s, self.limits.acceleration_m_s2);
         for i in 0..6 {
@@ -245,6 +311,7 @@ impl RateLimiter {
     /// One period of a controlled stop: the first stage's rate ramps to zero at the given
     /// deceleration (m/s^2, at most the acceleration limit), the position follows.
     pub fn stop_step(&mut self, deceleration_m_s2: f64) -> (PerLeg, PerLeg) {
+        self.emergency = false;
         let dv_max = deceleration_m_s2.min(self.limits.acceleration_m_s2) * self.period_s;
         for i in 0..6 {
             let v = self.velocity_m_s[i];
@@ -259,6 +326,7 @@ impl RateLimiter {
     /// its rate, as cyclic-synchronous drives extrapolate over a lost frame; its acceleration
     /// goes to zero. A command at rest stays put.
     pub fn coast_step(&mut self) -> (PerLeg, PerLeg) {
+        self.emergency = false;
         for i in 0..6 {
             let v = self.velocity_m_s[i];
             self.advance(i, v);
@@ -296,12 +364,53 @@ impl RateLimiter {
         self.velocity_m_s.amax() == 0.0 && self.output_velocity_m_s.amax() == 0.0
     }
 
-    /// First stage, leg `i`: the rate moves towards `v_want` within the acceleration limit.
+    /// First stage, leg `i`: the rate moves towards `v_want` within the acceleration limit and
+    /// never faster towards a bound than [`braking_speed`] allows; a leg already too fast for
+    /// that brakes harder, up to the emergency deceleration (flagged), and the position is kept
+    /// on the bound if even that is not enough.
     fn advance(&mut self, i: usize, v_want: f64) {
         let t = self.period_s;
         let amax = self.limits.acceleration_m_s2;
         let v_prev = self.velocity_m_s[i];
-        let v = v_want.clamp(v_prev - amax * t, v_prev + amax * t);
+        let p = self.position_m[i];
+        let (d_hi, d_lo) = (self.hi_m - p, p - self.lo_m);
+        let up = braking_speed(d_hi, amax, t);
+        let down = -braking_speed(d_lo, amax, t);
+        // min/max, not clamp: nothing here may panic, whatever the inputs.
+        let mut v = v_want
+            .min(up)
+            .max(down)
+            .min(v_prev + amax * t)
+            .max(v_prev - amax * t);
+        // (A leg on the braking curve stays on it to rounding: no flag for that.)
+        let tol = 1e-9 * amax * t;
+        if v > up + tol || v < down - tol {
+            // Too fast to stop on the bound at the limit: the constant deceleration that stops
+            // there, v^2 / (2 d), at least the limit and at most the emergency value.
+            let ae = self.emergency_m_s2;
+            let (d, speed) = if v > up {
+                (d_hi, v_prev)
+            } else {
+                (d_lo, -v_prev)
+            };
+            let need = if d > 0.0 {
+                speed * speed / (2.0 * d)
+            } else {
+                ae
+            };
+            let a = need.max(amax).min(ae);
+            let cap = braking_speed(d, a, t).max(speed - ae * t);
+            let limited = (speed - amax * t).min(cap);
+            v = if v > up { limited } else { -limited };
+            self.emergency = true;
+        }
+        let next = p + v * t;
+        if !(next >= self.lo_m && next <= self.hi_m) && p >= self.lo_m && p <= self.hi_m {
+            // Not even the emergency deceleration stops it in time: stop on the bound.
+            let b = next.max(self.lo_m).min(self.hi_m);
+            v = (b - p) / t;
+            self.emergency = true;
+        }
         self.acceleration_m_s2[i] = (v - v_prev) / t;
         self.velocity_m_s[i] = v;
         self.position_m[i] += v * t;

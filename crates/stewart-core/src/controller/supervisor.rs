@@ -17,7 +17,8 @@
 //! Stopped and Fault are left only by an explicit [`SupervisedController::reset`]; the next
 //! update starts from the measured positions, so enabling causes no jump.
 
-use super::rate_limit::{RateLimiter, RateLimits};
+use super::command_guard::{guard, CommandBounds, Limited};
+use super::rate_limit::{braking_speed, RateLimiter, RateLimits};
 use super::{Controller, ControllerInputs, ControllerOutputs};
 use crate::error::{Error, Result};
 use crate::kinematics::{condition_number, update_position};
@@ -57,8 +58,36 @@ pub enum Cause {
     PersistentFault,
     /// The measured pose is near a singularity.
     NearSingular,
-    /// The estimated contact force exceeds the limit.
+    /// The estimated contact force (its magnitude) exceeds the limit.
     ContactForceLimit,
+    /// The estimated force along the base x axis exceeds its limit.
+    ForceXLimit,
+    /// The estimated force along the base y axis exceeds its limit.
+    ForceYLimit,
+    /// The estimated force along the base z axis exceeds its limit.
+    ForceZLimit,
+    /// The estimated moment about the base x axis (through the platform origin) exceeds its
+    /// limit.
+    MomentXLimit,
+    /// The estimated moment about the base y axis exceeds its limit.
+    MomentYLimit,
+    /// The estimated moment about the base z axis exceeds its limit.
+    MomentZLimit,
+    /// Not enabled: a measured leg is outside the stroke less the margin (the commands could not
+    /// start where the leg is). Recorded once while Ready.
+    OutsideStroke,
+    /// Not enabled: a measured leg moves faster than the velocity limit (the commands could not
+    /// take the motion on). Recorded once while Ready.
+    MovingTooFast,
+    /// The reference puts a leg outside the stroke less the margin: the command is held on the
+    /// bound (state unchanged; the first sample of each such run is recorded).
+    ReferenceUnreachable,
+    /// The last stage before the drives had to change a command that the stages before it
+    /// should have kept inside the bounds (state unchanged; first of each run recorded).
+    CommandLimited,
+    /// The rate limiter braked harder than the acceleration limit, up to the emergency
+    /// deceleration, to stay inside the leg bounds (a controlled stop follows while running).
+    EmergencyBrake,
     /// A drive reported a fault.
     DriveFault,
     /// A control cycle overran its deadline (reported by the real-time loop).
@@ -98,6 +127,15 @@ pub struct SupervisorParams {
     pub stop_time_s: f64,
     /// Condition number of the scaled Jacobian above which the pose counts as near-singular.
     pub condition_limit: f64,
+    /// Limits of the estimated wrench's components, `[fx, fy, fz]` N and `[mx, my, mz]` N m,
+    /// base frame, moments about the platform origin: each `|W_k|` above its limit triggers a
+    /// controlled stop with its own cause (`ForceXLimit` .. `MomentZLimit`).
+    pub wrench_component_limits: [f64; 6],
+    /// The deceleration the rate limiter may use beyond the acceleration limit when that is the
+    /// only way to keep a leg inside its bounds (enabled while moving near a bound, a stop near
+    /// the end of the stroke), m/s^2; at least the acceleration limit. Reported as
+    /// `EmergencyBrake`.
+    pub emergency_deceleration_m_s2: f64,
     /// A measured leg acceleration (second difference of the encoders over the accepted samples)
     /// above this, m/s^2, marks the sample implausible: held back as a transient fault. Set it
     /// above what the drives can do (peak force over reflected inertia) and above encoder
@@ -115,6 +153,18 @@ impl Default for SupervisorParams {
             stop_time_s: 0.2,
             condition_limit: 1e3,
             measurement_acceleration_limit_m_s2: 50.0,
+            // Forces: none per axis by default, the magnitude limit bounds every component
+            // (set one to be stricter along an axis). Moments: the magnitude's 140 N at 0.7 m
+            // (the reference platform's joint radius), about 100 N m about each axis.
+            wrench_component_limits: [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+                100.0,
+                100.0,
+                100.0,
+            ],
+            emergency_deceleration_m_s2: 100.0,
         }
     }
 }
@@ -160,6 +210,28 @@ impl SupervisorParams {
                 "must be > 0 (inf: no check)",
             );
         }
+        const AXES: [&str; 6] = [
+            "supervisor.wrench_limit (fx)",
+            "supervisor.wrench_limit (fy)",
+            "supervisor.wrench_limit (fz)",
+            "supervisor.wrench_limit (mx)",
+            "supervisor.wrench_limit (my)",
+            "supervisor.wrench_limit (mz)",
+        ];
+        for (k, &v) in self.wrench_component_limits.iter().enumerate() {
+            if !(v > 0.0) {
+                return bad(AXES[k], v, "must be > 0 (inf: no limit)");
+            }
+        }
+        if !(self.emergency_deceleration_m_s2.is_finite()
+            && self.emergency_deceleration_m_s2 >= r.acceleration_m_s2)
+        {
+            return bad(
+                "supervisor.emergency_deceleration",
+                self.emergency_deceleration_m_s2,
+                "must be finite and >= the acceleration limit",
+            );
+        }
         if !(self.condition_limit > 1.0) {
             return bad(
                 "supervisor.condition_limit",
@@ -185,6 +257,9 @@ pub struct SupervisedOutputs {
     /// Leg acceleration commands (feedforward for the drives' interpolation), m/s^2: the
     /// controller's where the limits passed its command unchanged, else zero.
     pub leg_acceleration_cmd_m_s2: PerLeg,
+    /// What the limits changed this sample (the rate limiter, the last stage, emergency
+    /// braking).
+    pub limited: Limited,
     /// The state after this sample.
     pub state: SupervisorState,
     /// The controller's outputs, when it ran this sample.
@@ -216,6 +291,31 @@ pub struct SupervisedController {
     accepted_m: [PerLeg; 2],
     accepted_t: [f64; 2],
     accepted_count: u8,
+    /// The cause of the refusal to enable recorded while Ready, if any (recorded once).
+    refused: Option<Cause>,
+    /// Whether the last sample was limited by the last stage / held an unreachable reference /
+    /// braked in an emergency (events mark the first of each run).
+    guard_acting: bool,
+    unreachable: bool,
+    emergency: bool,
+    counts: LimitCounts,
+}
+
+/// How many samples each limit acted on since construction.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LimitCounts {
+    /// Samples whose command the rate limiter changed (velocity, acceleration or jerk).
+    pub rate: u64,
+    /// Samples with a position command put on a bound by the last stage.
+    pub position: u64,
+    /// Samples with a velocity command clamped by the last stage.
+    pub velocity: u64,
+    /// Samples with an acceleration command clamped by the last stage.
+    pub acceleration: u64,
+    /// Samples braked beyond the acceleration limit to stay inside the bounds.
+    pub emergency_brake: u64,
+    /// Samples whose reference put a leg outside the bounds (held on the bound).
+    pub reference_unreachable: u64,
 }
 
 impl SupervisedController {
@@ -240,7 +340,37 @@ impl SupervisedController {
             accepted_m: [PerLeg::zeros(); 2],
             accepted_t: [f64::NAN; 2],
             accepted_count: 0,
-        })
+            refused: None,
+            guard_acting: false,
+            unreachable: false,
+            emergency: false,
+            counts: LimitCounts::default(),
+        }
+        .with_bounds())
+    }
+
+    /// The limiter's leg bounds set from the controller's (the stroke less the margin).
+    fn with_bounds(mut self) -> Self {
+        let (lo, hi) = self.leg_bounds();
+        self.limiter
+            .set_bounds(lo, hi, self.params.emergency_deceleration_m_s2);
+        self
+    }
+
+    /// The bounds every command sent is kept inside (the last stage, [`guard`]).
+    pub fn command_bounds(&self) -> CommandBounds {
+        let (lo, hi) = self.leg_bounds();
+        CommandBounds {
+            min_length_m: lo,
+            max_length_m: hi,
+            velocity_m_s: self.params.rate.velocity_m_s,
+            acceleration_m_s2: self.params.rate.acceleration_m_s2,
+        }
+    }
+
+    /// How many samples each limit acted on since construction.
+    pub fn limit_counts(&self) -> &LimitCounts {
+        &self.counts
     }
 
     /// The current state.
@@ -255,7 +385,11 @@ impl SupervisedController {
 
     /// Swaps the controller's params between samples (refused, old ones kept, if invalid).
     pub fn set_controller_params(&mut self, params: super::ControllerParams) -> Result<()> {
-        self.controller.set_params(params)
+        self.controller.set_params(params)?;
+        let (lo, hi) = self.leg_bounds();
+        self.limiter
+            .set_bounds(lo, hi, self.params.emergency_deceleration_m_s2);
+        Ok(())
     }
 
     /// The recorded events, oldest first (the last 64).
@@ -285,6 +419,12 @@ impl SupervisedController {
         self.state = state;
     }
 
+    /// Records an event that leaves the state as it is.
+    fn note(&mut self, time_s: f64, cause: Cause) {
+        let state = self.state;
+        self.record(time_s, cause, state);
+    }
+
     fn begin_stop(&mut self, time_s: f64, cause: Cause) {
         if matches!(
             self.state,
@@ -304,6 +444,7 @@ impl SupervisedController {
     pub fn reset(&mut self, time_s: f64) {
         self.faults_in_a_row = 0;
         self.last_time_s = f64::NAN;
+        self.refused = None;
         self.record(time_s, Cause::Reset, SupervisorState::Ready);
     }
 
@@ -364,13 +505,22 @@ impl SupervisedController {
         let mut ran = None;
         // Enable only on legs inside their stroke: anything else is not a measurement to start
         // from (forward kinematics would refuse it too); stay Ready.
-        let model = self.controller.model();
-        let startable = finite
-            && inputs
-                .leg_lengths_m
-                .iter()
-                .all(|&l| l >= model.min_length_m && l <= model.max_length_m);
-        if self.state == SupervisorState::Ready && startable {
+        // Enable only on legs inside the stroke less the margin (where every command must stay)
+        // and moving no faster than the velocity limit (a motion the commands can take on):
+        // anything else stays Ready, with the reason recorded once.
+        let (lo, hi) = self.leg_bounds();
+        let startable = if !finite || self.state != SupervisorState::Ready {
+            false
+        } else if !inputs.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi) {
+            self.refuse(t, Cause::OutsideStroke);
+            false
+        } else if !self.can_take_on(&inputs.leg_lengths_m, &inputs.leg_rates_m_s) {
+            self.refuse(t, Cause::MovingTooFast);
+            false
+        } else {
+            true
+        };
+        if startable {
             // Enable: start from where the legs are and how they move, then run at once.
             self.limiter
                 .reset_moving(&inputs.leg_lengths_m, &inputs.leg_rates_m_s);
@@ -379,6 +529,7 @@ impl SupervisedController {
             self.controller.reset(&home);
             self.last_time_s = f64::NAN;
             self.accepted_count = 0;
+            self.refused = None;
             self.record(t, Cause::Reset, SupervisorState::Running);
         }
         match self.state {
@@ -418,6 +569,8 @@ impl SupervisedController {
                                 > self.params.contact_force_limit_n
                             {
                                 self.begin_stop(t, Cause::ContactForceLimit);
+                            } else if let Some(cause) = self.wrench_over_limit(&out.wrench_est) {
+                                self.begin_stop(t, cause);
                             } else {
                                 if self.state == SupervisorState::Holding {
                                     self.record(t, Cause::Reset, SupervisorState::Running);
@@ -436,20 +589,26 @@ impl SupervisedController {
         // The acceleration feedforward goes with the controller's command only where the limits
         // did not act; everywhere else it is zero.
         let mut acc = PerLeg::zeros();
+        let mut limited = Limited::default();
         let (pos, vel) = match (self.state, ran) {
             (SupervisorState::Running, Some(out)) => {
-                self.limiter.step_ahead(
+                let (p, v) = self.limiter.step_ahead(
                     &out.leg_position_cmd_m,
                     &out.leg_velocity_cmd_m_s,
                     &out.leg_acceleration_cmd_m_s2,
                 );
-                // The limiter may brake a few micrometres past a clamped target: never past the
-                // controller's leg bounds.
-                let (lo, hi) = self.leg_bounds();
-                let (p, v) = self.limiter.clamp(lo, hi);
-                // Where the limits did not act, pass the controller's own velocity feedforward
-                // (the limiter's rate is the last interval's, not the next one's).
-                if (p - out.leg_position_cmd_m).amax() < 1e-9 {
+                // Where the limits did not act, pass the controller's own feedforward (the
+                // limiter's rate is the last interval's, not the next one's), if it is within
+                // the limits itself: a reference that steps has an impossible rate at the step.
+                let (vmax, amax) = (
+                    self.params.rate.velocity_m_s,
+                    self.params.rate.acceleration_m_s2,
+                );
+                let passed = (p - out.leg_position_cmd_m).amax() < 1e-9;
+                let feedforward_ok = out.leg_velocity_cmd_m_s.amax() <= vmax
+                    && out.leg_acceleration_cmd_m_s2.amax() <= amax;
+                limited.rate = !(passed && feedforward_ok);
+                if passed && feedforward_ok {
                     acc = out.leg_acceleration_cmd_m_s2;
                     (p, out.leg_velocity_cmd_m_s)
                 } else {
@@ -490,18 +649,114 @@ impl SupervisedController {
                 leg_position_cmd_m: PerLeg::repeat(f64::NAN),
                 leg_velocity_cmd_m_s: PerLeg::repeat(f64::NAN),
                 leg_acceleration_cmd_m_s2: PerLeg::repeat(f64::NAN),
+                limited,
                 state: self.state,
                 controller: None,
             };
         }
+        let (pos, vel, acc) = self.finish(t, pos, vel, acc, &mut limited, ran.as_ref());
         SupervisedOutputs {
             commanding: true,
             leg_position_cmd_m: pos,
             leg_velocity_cmd_m_s: vel,
             leg_acceleration_cmd_m_s2: acc,
+            limited,
             state: self.state,
             controller: ran,
         }
+    }
+
+    /// The last stage before the drives, in every state: the commands through [`guard`], the
+    /// limiter's state kept on what was sent, and the limits' counters and events.
+    fn finish(
+        &mut self,
+        t: f64,
+        pos: PerLeg,
+        vel: PerLeg,
+        acc: PerLeg,
+        limited: &mut Limited,
+        ran: Option<&ControllerOutputs>,
+    ) -> (PerLeg, PerLeg, PerLeg) {
+        let bounds = self.command_bounds();
+        let last = *self.limiter.position();
+        let (p, v, a, g) = guard(&bounds, &last, &pos, &vel, &acc);
+        if g.position {
+            // Keep the limiter's state on what is sent, at rest on the bound.
+            self.limiter.clamp(bounds.min_length_m, bounds.max_length_m);
+        }
+        limited.position = g.position;
+        limited.velocity = g.velocity;
+        limited.acceleration = g.acceleration;
+        limited.emergency_brake = self.limiter.emergency_braked();
+        let time = if t.is_finite() { t } else { self.last_time_s };
+        let acting = g.guarded();
+        if acting && !self.guard_acting {
+            self.note(time, Cause::CommandLimited);
+        }
+        self.guard_acting = acting;
+        let unreachable = ran.is_some_and(|o| o.reference_clamped);
+        if unreachable && !self.unreachable {
+            self.note(time, Cause::ReferenceUnreachable);
+        }
+        self.unreachable = unreachable;
+        if limited.emergency_brake && !self.emergency {
+            if matches!(
+                self.state,
+                SupervisorState::Running | SupervisorState::Holding
+            ) {
+                self.begin_stop(time, Cause::EmergencyBrake);
+            } else {
+                self.note(time, Cause::EmergencyBrake);
+            }
+        }
+        self.emergency = limited.emergency_brake;
+        let c = &mut self.counts;
+        c.rate += limited.rate as u64;
+        c.position += limited.position as u64;
+        c.velocity += limited.velocity as u64;
+        c.acceleration += limited.acceleration as u64;
+        c.emergency_brake += limited.emergency_brake as u64;
+        c.reference_unreachable += unreachable as u64;
+        (p, v, a)
+    }
+
+    /// Whether legs at `lengths_m` moving at `rates_m_s` are a motion the commands can take on:
+    /// no faster than the velocity limit, and able to stop before the bounds at the
+    /// acceleration limit.
+    fn can_take_on(&self, lengths_m: &PerLeg, rates_m_s: &PerLeg) -> bool {
+        let (lo, hi) = self.leg_bounds();
+        let (a, t) = (
+            self.params.rate.acceleration_m_s2,
+            self.controller.params().period_s,
+        );
+        rates_m_s.amax() <= self.params.rate.velocity_m_s
+            && (0..6).all(|i| {
+                let (l, v) = (lengths_m[i], rates_m_s[i]);
+                v <= braking_speed(hi - l, a, t) && -v <= braking_speed(l - lo, a, t)
+            })
+    }
+
+    /// Records why the machine is not enabled, once while Ready.
+    fn refuse(&mut self, t: f64, cause: Cause) {
+        if self.refused != Some(cause) {
+            self.refused = Some(cause);
+            self.note(t, cause);
+        }
+    }
+
+    /// The first component of `wrench` (N, N m) beyond its limit, as the cause to stop with.
+    fn wrench_over_limit(&self, wrench: &crate::pose::Wrench) -> Option<Cause> {
+        const CAUSES: [Cause; 6] = [
+            Cause::ForceXLimit,
+            Cause::ForceYLimit,
+            Cause::ForceZLimit,
+            Cause::MomentXLimit,
+            Cause::MomentYLimit,
+            Cause::MomentZLimit,
+        ];
+        (0..6)
+            .find(|&k| !(wrench[k].abs() <= self.params.wrench_component_limits[k]))
+            .map(|k| CAUSES[k])
     }
 
     /// The controller's leg bounds: the stroke less the margin, m.

@@ -38,6 +38,7 @@ pub fn log_columns() -> Vec<String> {
         ("leg_length", "m"),
         ("leg_cmd", "m"),
         ("leg_vel_cmd", "m_s"),
+        ("leg_acc_cmd", "m_s2"),
         ("leg_rate", "m_s"),
         ("current_raw", "a"),
         ("current_filtered", "a"),
@@ -50,6 +51,10 @@ pub fn log_columns() -> Vec<String> {
     c.extend([
         "contact".into(),
         "clamped".into(),
+        "reference_unreachable".into(),
+        "rate_limited".into(),
+        "cmd_limited".into(),
+        "emergency_brake".into(),
         "controller_ok".into(),
         "supervisor_state".into(),
     ]);
@@ -78,6 +83,10 @@ pub struct Simulation {
     cmd_pos: PerLeg,
     cmd_vel: PerLeg,
     cmd_acc: PerLeg,
+    /// This sample's limits (what the supervisor's last stage reported).
+    limited: crate::controller::command_guard::Limited,
+    /// This sample's controller clamp flags (admittance or legs; the reference's own).
+    clamped: (bool, bool),
     log: Vec<f64>,
     columns: usize,
 }
@@ -110,6 +119,17 @@ impl Simulation {
         )?;
         let mut data = nominal.data();
         crate::kinematics::update_position(nominal, &mut data, &pose0);
+        // The machine starts on the reference: one whose legs are outside the stroke less the
+        // margin there is a machine the supervisor would never enable (and a plant outside its
+        // stroke is not a machine).
+        let margin = params.leg_margin_m;
+        let (lo, hi) = (nominal.min_length_m + margin, nominal.max_length_m - margin);
+        if !data.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi) {
+            return Err(crate::error::Error::InvalidInput {
+                what: "reference",
+                rule: "at t = 0 puts a leg outside the stroke less the margin: the machine cannot start there",
+            });
+        }
         let step_s = scenario.plant.step;
         let substeps = libm::round(scenario.controller.period / step_s) as usize;
         let samples_total =
@@ -129,6 +149,8 @@ impl Simulation {
             cmd_pos: data.leg_lengths_m,
             cmd_vel: PerLeg::zeros(),
             cmd_acc: PerLeg::zeros(),
+            limited: Default::default(),
+            clamped: (false, false),
             log: Vec::with_capacity(samples_total * columns),
             columns,
             scenario,
@@ -240,6 +262,8 @@ impl Simulation {
             twist_ref,
             twist_rate_ref,
         };
+        self.limited = Default::default();
+        self.clamped = (false, false);
         let ok = if dropout || overrun {
             // Nothing reaches the controller: the drives hold the last position command.
             self.cmd_vel = PerLeg::zeros();
@@ -256,7 +280,9 @@ impl Simulation {
                 self.cmd_vel = PerLeg::zeros();
                 self.cmd_acc = PerLeg::zeros();
             }
-            if out.controller.is_some() {
+            self.limited = out.limited;
+            if let Some(o) = &out.controller {
+                self.clamped = (o.clamped, o.reference_clamped);
                 self.last = out.controller;
             }
             out.controller.is_some()
@@ -317,12 +343,18 @@ impl Simulation {
         row.extend(meas.leg_lengths_m.iter());
         row.extend(self.cmd_pos.iter());
         row.extend(self.cmd_vel.iter());
+        row.extend(self.cmd_acc.iter());
         row.extend(meas.leg_rates_m_s.iter());
         row.extend(meas.currents_a.iter());
         row.extend(last.map_or(nan6, |o| o.currents_filtered_a.into()).iter());
         row.extend(last.map_or(nan6, |o| o.currents_model_a.into()).iter());
         row.push(last.map_or(0.0, |o| o.contact as u8 as f64));
-        row.push(last.map_or(0.0, |o| o.clamped as u8 as f64));
+        let flag = |b: bool| b as u8 as f64;
+        row.push(flag(self.clamped.0));
+        row.push(flag(self.clamped.1));
+        row.push(flag(self.limited.rate));
+        row.push(flag(self.limited.guarded()));
+        row.push(flag(self.limited.emergency_brake));
         row.push(ok as u8 as f64);
         row.push(match self.controller.state() {
             SupervisorState::Ready => 0.0,

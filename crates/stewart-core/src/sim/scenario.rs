@@ -226,6 +226,12 @@ pub struct SupervisorSpec {
     pub condition_limit: f64,
     /// Measured leg accelerations above this mark an encoder glitch, m/s^2 (`inf`: no check).
     pub measurement_acceleration_limit: f64,
+    /// Limits of the estimated wrench's components `[fx, fy, fz, mx, my, mz]`, N and N m (base
+    /// frame, about the platform origin; `inf`: none).
+    pub wrench_limit: [f64; 6],
+    /// Deceleration allowed beyond the acceleration limit to keep a leg inside its bounds,
+    /// m/s^2.
+    pub emergency_deceleration: f64,
 }
 
 impl Default for SupervisorSpec {
@@ -241,6 +247,8 @@ impl Default for SupervisorSpec {
             stop_time: d.stop_time_s,
             condition_limit: d.condition_limit,
             measurement_acceleration_limit: d.measurement_acceleration_limit_m_s2,
+            wrench_limit: d.wrench_component_limits,
+            emergency_deceleration: d.emergency_deceleration_m_s2,
         }
     }
 }
@@ -260,6 +268,8 @@ impl SupervisorSpec {
             stop_time_s: self.stop_time,
             condition_limit: self.condition_limit,
             measurement_acceleration_limit_m_s2: self.measurement_acceleration_limit,
+            wrench_component_limits: self.wrench_limit,
+            emergency_deceleration_m_s2: self.emergency_deceleration,
         }
     }
 }
