@@ -1,21 +1,161 @@
-//! Batched array arguments: `(..., *item)` float arrays, with the leading shape shared by all
-//! arguments of a call or absent (broadcast).
+//! Arguments: batched `(..., *item)` float arrays, with the leading shape shared by all
+//! arguments of a call or absent (broadcast), and the scalar converters of [`arg`].
 
-use crate::errors::input;
+use crate::errors::{argument_type, input};
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyString;
 
-/// `obj` as a float64 array (numpy's `asarray`), or an `InputError` naming the argument.
+/// The Python type name of `obj`, for messages.
+pub(crate) fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
+/// `obj` as a float64 array (numpy's `asarray`), or an `ArgumentTypeError` naming the argument.
 pub(crate) fn float_array<'py>(
     obj: &Bound<'py, PyAny>,
     name: &str,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let np = obj.py().import("numpy")?;
+    let py = obj.py();
+    let np = py.import("numpy")?;
+    let wrong = || {
+        argument_type(
+            py,
+            format!(
+                "`{name}` must be an array of numbers, got {}",
+                type_name(obj)
+            ),
+        )
+    };
     let arr = np
         .call_method1("asarray", (obj, "float64"))
-        .map_err(|e| input(format!("`{name}` must be an array of numbers: {e}")))?;
-    arr.cast_into::<PyArrayDyn<f64>>()
-        .map_err(|_| input(format!("`{name}` must be an array of numbers")))
+        .map_err(|_| wrong())?;
+    arr.cast_into::<PyArrayDyn<f64>>().map_err(|_| wrong())
+}
+
+/// A number (`float`, `int` or a numpy scalar), or an `ArgumentTypeError` naming it.
+pub(crate) fn number(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(wrong_type(obj, name, "a number"));
+    }
+    obj.extract::<f64>()
+        .map_err(|_| wrong_type(obj, name, "a number"))
+}
+
+/// A non-negative whole number, or an `ArgumentTypeError` (`InputError` when negative).
+pub(crate) fn count(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
+    let v = obj
+        .extract::<i64>()
+        .map_err(|_| wrong_type(obj, name, "a whole number"))?;
+    usize::try_from(v).map_err(|_| input(format!("`{name}` must be >= 0, got {v}")))
+}
+
+/// `True` or `False`, or an `ArgumentTypeError` naming it.
+pub(crate) fn flag(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<bool> {
+    obj.extract::<bool>()
+        .map_err(|_| wrong_type(obj, name, "True or False"))
+}
+
+/// A `str`, or an `ArgumentTypeError` naming it.
+pub(crate) fn text<'a>(obj: &'a Bound<'_, PyAny>, name: &str) -> PyResult<&'a str> {
+    obj.cast::<PyString>()
+        .map_err(|_| wrong_type(obj, name, "a str"))?
+        .to_str()
+}
+
+/// A list (any iterable but a `str`) of items that `item` converts; errors name `name[i]`.
+pub(crate) fn list_of<'py, T>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    what: &str,
+    item: impl Fn(&Bound<'py, PyAny>, &str) -> PyResult<T>,
+) -> PyResult<Vec<T>> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(wrong_type(obj, name, what));
+    }
+    let iter = obj.try_iter().map_err(|_| wrong_type(obj, name, what))?;
+    let mut out = Vec::new();
+    for (i, x) in iter.enumerate() {
+        out.push(item(&x?, &format!("{name}[{i}]"))?);
+    }
+    Ok(out)
+}
+
+/// The `ArgumentTypeError` of `obj` given for `name`, which must be `what`.
+pub(crate) fn wrong_type(obj: &Bound<'_, PyAny>, name: &str, what: &str) -> PyErr {
+    argument_type(
+        obj.py(),
+        format!("`{name}` must be {what}, got {}", type_name(obj)),
+    )
+}
+
+/// Converters for `#[pyo3(from_py_with = arg::KIND::NAME)]`, one per argument name, so that a
+/// wrong type raises `ArgumentTypeError` naming the argument. (PyO3's own extraction raises a
+/// bare `TypeError`, and a `from_py_with` function is not told the argument's name.)
+pub(crate) mod arg {
+    macro_rules! converters {
+        ($kind:ident, $conv:ident -> $t:ty: $($name:ident),* $(,)?) => {
+            pub(crate) mod $kind {
+                use pyo3::prelude::*;
+                $(
+                    // One converter per argument name; a name may be unused for a while when
+                    // a function's arguments change.
+                    #[allow(dead_code)]
+                    pub(crate) fn $name(obj: &Bound<'_, PyAny>) -> PyResult<$t> {
+                        crate::arrays::$conv(obj, stringify!($name))
+                    }
+                )*
+            }
+        };
+    }
+    converters!(num, number -> f64:
+        time, until, timeout, min_sin_theta, tolerance, condition_limit, bandwidth,
+        process_noise, force_noise, contact_on, contact_off, contact_filter, gap_factor,
+        tare_window, mass, damping, stiffness, force, t, natural_frequency, damping_ratio,
+        compliance, dt, kp, kd, reject_sigmas, window, margin, min_kept_fraction, max_vif,
+        max_noise_ratio);
+    converters!(whole, count -> usize: max_iterations, threads, i);
+    converters!(yes_no, flag -> bool: drive_fault);
+
+    /// Optional numbers: `None` passes.
+    pub(crate) mod opt_num {
+        use pyo3::prelude::*;
+        macro_rules! optional {
+            ($($name:ident),*) => {$(
+                pub(crate) fn $name(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+                    if obj.is_none() {
+                        Ok(None)
+                    } else {
+                        crate::arrays::number(obj, stringify!($name)).map(Some)
+                    }
+                }
+            )*};
+        }
+        optional!(current_noise_std, tare_at);
+    }
+
+    /// Strings, borrowed from the argument.
+    pub(crate) mod string {
+        use pyo3::prelude::*;
+        macro_rules! strings {
+            ($($name:ident),*) => {$(
+                pub(crate) fn $name<'a>(obj: &'a Bound<'_, PyAny>) -> PyResult<&'a str> {
+                    crate::arrays::text(obj, stringify!($name))
+                }
+            )*};
+        }
+        strings!(text, config_json, scenario_json, method);
+
+        /// A list of strings.
+        pub(crate) fn scenario_jsons(obj: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
+            crate::arrays::list_of(obj, "scenario_jsons", "a list of str", |x, name| {
+                crate::arrays::text(x, name).map(str::to_owned)
+            })
+        }
+    }
 }
 
 /// One argument, copied into a contiguous buffer.

@@ -3,8 +3,9 @@
 
 use std::time::Duration;
 
+use crate::arrays::arg;
 use crate::errors::{input, to_py, StewartError};
-use crate::platform::Platform;
+use crate::platform::{platforms_arg, Platform};
 use crate::simulation::events_py;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
@@ -30,9 +31,9 @@ impl Batch {
     #[pyo3(signature = (platforms, scenario_jsons, threads = 0))]
     fn new(
         py: Python<'_>,
-        platforms: Vec<PyRef<'_, Platform>>,
-        scenario_jsons: Vec<String>,
-        threads: usize,
+        #[pyo3(from_py_with = platforms_arg)] platforms: Vec<PyRef<'_, Platform>>,
+        #[pyo3(from_py_with = arg::string::scenario_jsons)] scenario_jsons: Vec<String>,
+        #[pyo3(from_py_with = arg::whole::threads)] threads: usize,
     ) -> PyResult<Self> {
         if platforms.len() != scenario_jsons.len() {
             return Err(input(format!(
@@ -76,7 +77,11 @@ impl Batch {
 
     /// Waits up to `timeout` seconds for every run to finish, the Python lock released;
     /// returns the runs finished.
-    fn wait(&self, py: Python<'_>, timeout: f64) -> PyResult<usize> {
+    fn wait(
+        &self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = arg::num::timeout)] timeout: f64,
+    ) -> PyResult<usize> {
         if !(timeout >= 0.0 && timeout.is_finite()) {
             return Err(input(format!(
                 "timeout must be finite and >= 0, got {timeout}"
@@ -91,7 +96,11 @@ impl Batch {
     /// Run `i`'s `(log, events)` if it finished and was not taken yet, else None. The log is a
     /// (rows, columns) array as `Simulation.log()`, the events as `Simulation.events()`.
     /// Raises `StewartError` with the run's message if it failed.
-    fn take<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Option<Taken<'py>>> {
+    fn take<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = arg::whole::i)] i: usize,
+    ) -> PyResult<Option<Taken<'py>>> {
         let Some(b) = self.inner.as_ref() else {
             return Ok(None);
         };
@@ -111,7 +120,7 @@ impl Batch {
     fn take_next<'py>(
         &self,
         py: Python<'py>,
-        timeout: f64,
+        #[pyo3(from_py_with = arg::num::timeout)] timeout: f64,
     ) -> PyResult<Option<(usize, Option<Taken<'py>>, Option<String>)>> {
         if !(timeout >= 0.0 && timeout.is_finite()) {
             return Err(input(format!(

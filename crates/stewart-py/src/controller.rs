@@ -3,10 +3,10 @@
 //! NaN or implausible measurements: only their shapes are checked here. References are the
 //! caller's own values and are refused (`InputError`) when not finite or not a rotation.
 
-use crate::arrays::{float_array, Arg};
+use crate::arrays::{arg, float_array, Arg};
 use crate::errors::{input, to_py};
 use crate::orientation::rotation_row;
-use crate::platform::Platform;
+use crate::platform::{platform_arg, Platform};
 use crate::simulation::{events_py, snake};
 use nalgebra::{Vector3, Vector6};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
@@ -43,7 +43,10 @@ pub struct Controller {
 #[pymethods]
 impl Controller {
     #[new]
-    fn new(platform: &Platform, config_json: &str) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
+        #[pyo3(from_py_with = arg::string::config_json)] config_json: &str,
+    ) -> PyResult<Self> {
         let config =
             ControllerConfig::from_json(config_json).map_err(|e| to_py(&e, "controller config"))?;
         let inner = config
@@ -69,7 +72,7 @@ impl Controller {
     fn update<'py>(
         &mut self,
         py: Python<'py>,
-        time: f64,
+        #[pyo3(from_py_with = arg::num::time)] time: f64,
         leg_lengths: &Bound<'py, PyAny>,
         motor_currents: &Bound<'py, PyAny>,
         leg_rates: Option<&Bound<'py, PyAny>>,
@@ -77,7 +80,7 @@ impl Controller {
         rotation: Option<&Bound<'py, PyAny>>,
         twist: Option<&Bound<'py, PyAny>>,
         twist_rate: Option<&Bound<'py, PyAny>>,
-        drive_fault: bool,
+        #[pyo3(from_py_with = arg::yes_no::drive_fault)] drive_fault: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let reference =
             |o: Option<&Bound<'py, PyAny>>, name: &'static str| -> PyResult<Vector6<f64>> {
@@ -218,18 +221,18 @@ impl Controller {
     }
 
     /// Requests a controlled stop at `time` (s).
-    fn request_stop(&mut self, time: f64) {
+    fn request_stop(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) {
         self.inner.request_stop(time);
     }
 
     /// Reports that the last cycle overran its deadline (call before the next update).
-    fn report_overrun(&mut self, time: f64) {
+    fn report_overrun(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) {
         self.inner.report_overrun(time);
     }
 
     /// Explicit reset after a stop or a fault: back to Ready; the next update starts from the
     /// measured legs.
-    fn reset(&mut self, time: f64) {
+    fn reset(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) {
         self.inner.reset(time);
     }
 }

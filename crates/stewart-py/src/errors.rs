@@ -1,8 +1,10 @@
 //! The Python exception tree, mapped from `stewart_core::Error` in this one place.
 
 use pyo3::create_exception;
-use pyo3::exceptions::PyException;
+use pyo3::exceptions::{PyException, PyTypeError};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyTuple, PyType};
 use stewart_core::Error;
 
 create_exception!(
@@ -42,6 +44,43 @@ create_exception!(
     "An iteration (forward kinematics) did not converge."
 );
 
+/// `ArgumentTypeError(InputError, TypeError)`: an argument of the wrong type, raised by the
+/// bindings' own argument conversion (`crate::arrays::arg`). Both a `StewartError` (every error
+/// a user can cause is one) and a `TypeError` (what Python code expects of a wrong type).
+/// `create_exception!` takes one base, so the class is made with `type(...)` at import.
+static ARGUMENT_TYPE_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+fn argument_type_error(py: Python<'_>) -> PyResult<&Py<PyType>> {
+    ARGUMENT_TYPE_ERROR.get_or_try_init(py, || {
+        let bases = PyTuple::new(
+            py,
+            [
+                py.get_type::<InputError>().into_any(),
+                py.get_type::<PyTypeError>().into_any(),
+            ],
+        )?;
+        let ns = PyDict::new(py);
+        ns.set_item("__module__", "_core")?;
+        ns.set_item(
+            "__doc__",
+            "An argument has the wrong type (names the argument); also a TypeError.",
+        )?;
+        let ty = py
+            .import("builtins")?
+            .getattr("type")?
+            .call1(("ArgumentTypeError", bases, ns))?;
+        Ok(ty.cast_into::<PyType>()?.unbind())
+    })
+}
+
+/// An `ArgumentTypeError` with a message (it names the argument).
+pub(crate) fn argument_type(py: Python<'_>, msg: String) -> PyErr {
+    match argument_type_error(py) {
+        Ok(ty) => PyErr::from_type(ty.bind(py).clone(), msg),
+        Err(e) => e,
+    }
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("StewartError", py.get_type::<StewartError>())?;
@@ -50,6 +89,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InputError", py.get_type::<InputError>())?;
     m.add("SingularityError", py.get_type::<SingularityError>())?;
     m.add("ConvergenceError", py.get_type::<ConvergenceError>())?;
+    m.add("ArgumentTypeError", argument_type_error(py)?.bind(py))?;
     Ok(())
 }
 

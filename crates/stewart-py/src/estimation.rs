@@ -1,8 +1,8 @@
 //! `estimate_wrench`: a wrench observer over recorded arrays, with the Python lock released.
 
-use crate::arrays::Arg;
+use crate::arrays::{arg, Arg};
 use crate::errors::{input, to_py};
-use crate::platform::Platform;
+use crate::platform::{platform_arg, Platform};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -68,23 +68,23 @@ fn samples(
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate_wrench<'py>(
     py: Python<'py>,
-    platform: &Platform,
+    #[pyo3(from_py_with = platform_arg)] platform: PyRef<'py, Platform>,
     time: &Bound<'py, PyAny>,
     leg_lengths: &Bound<'py, PyAny>,
     currents: &Bound<'py, PyAny>,
-    method: &str,
+    #[pyo3(from_py_with = arg::string::method)] method: &str,
     leg_rates: Option<&Bound<'py, PyAny>>,
-    bandwidth: f64,
-    process_noise: f64,
-    force_noise: f64,
-    current_noise_std: Option<f64>,
-    contact_on: f64,
-    contact_off: f64,
-    contact_filter: f64,
-    condition_limit: f64,
-    gap_factor: f64,
-    tare_at: Option<f64>,
-    tare_window: f64,
+    #[pyo3(from_py_with = arg::num::bandwidth)] bandwidth: f64,
+    #[pyo3(from_py_with = arg::num::process_noise)] process_noise: f64,
+    #[pyo3(from_py_with = arg::num::force_noise)] force_noise: f64,
+    #[pyo3(from_py_with = arg::opt_num::current_noise_std)] current_noise_std: Option<f64>,
+    #[pyo3(from_py_with = arg::num::contact_on)] contact_on: f64,
+    #[pyo3(from_py_with = arg::num::contact_off)] contact_off: f64,
+    #[pyo3(from_py_with = arg::num::contact_filter)] contact_filter: f64,
+    #[pyo3(from_py_with = arg::num::condition_limit)] condition_limit: f64,
+    #[pyo3(from_py_with = arg::num::gap_factor)] gap_factor: f64,
+    #[pyo3(from_py_with = arg::opt_num::tare_at)] tare_at: Option<f64>,
+    #[pyo3(from_py_with = arg::num::tare_window)] tare_window: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     if !(tare_window.is_finite() && tare_window >= 0.0) {
         return Err(input(format!(

@@ -1,10 +1,10 @@
 //! `simulate_servo_mechanism`: the bare mechanism under PD-servoed leg forces
 //! (`stewart_core::sim::mechanism::ServoMechanism`), for the side-by-side run against MuJoCo.
 
-use crate::arrays::Arg;
+use crate::arrays::{arg, Arg};
 use crate::errors::{input, to_py};
 use crate::orientation::rotation_row;
-use crate::platform::Platform;
+use crate::platform::{platform_arg, Platform};
 use nalgebra::{Vector3, Vector6};
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
@@ -28,17 +28,17 @@ fn rows6(arg: &Arg, n: usize) -> Vec<Vector6<f64>> {
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn simulate_servo_mechanism<'py>(
     py: Python<'py>,
-    platform: &Platform,
+    #[pyo3(from_py_with = platform_arg)] platform: PyRef<'py, Platform>,
     position: &Bound<'py, PyAny>,
     rotation: &Bound<'py, PyAny>,
     twist: &Bound<'py, PyAny>,
-    dt: f64,
+    #[pyo3(from_py_with = arg::num::dt)] dt: f64,
     leg_lengths: &Bound<'py, PyAny>,
     leg_rates: &Bound<'py, PyAny>,
     leg_forces: &Bound<'py, PyAny>,
     wrench: &Bound<'py, PyAny>,
-    kp: f64,
-    kd: f64,
+    #[pyo3(from_py_with = arg::num::kp)] kp: f64,
+    #[pyo3(from_py_with = arg::num::kd)] kd: f64,
     reflected_inertia: &Bound<'py, PyAny>,
 ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
     if !(dt > 0.0 && dt <= 0.1 && kp >= 0.0 && kd >= 0.0 && kp.is_finite() && kd.is_finite()) {

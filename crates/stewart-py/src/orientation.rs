@@ -1,6 +1,6 @@
 //! Orientation conversions, batched: ZXZ Euler angles, rotation matrices, quaternions, rates.
 
-use crate::arrays::{common_lead, output, rows, Arg};
+use crate::arrays::{arg, common_lead, output, rows, Arg};
 use crate::errors::to_py;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use numpy::PyArrayDyn;
@@ -131,7 +131,7 @@ fn angular_velocity_to_euler_zxz_rates<'py>(
     py: Python<'py>,
     euler: &Bound<'py, PyAny>,
     angular_velocity: &Bound<'py, PyAny>,
-    min_sin_theta: f64,
+    #[pyo3(from_py_with = arg::num::min_sin_theta)] min_sin_theta: f64,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let e = Arg::new(euler, "euler", &[3])?;
     let w = Arg::new(angular_velocity, "angular_velocity", &[3])?;

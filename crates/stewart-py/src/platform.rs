@@ -1,6 +1,6 @@
 //! `Platform`: the model of one platform and its batched algorithms.
 
-use crate::arrays::{common_lead, output, rows, Arg};
+use crate::arrays::{arg, common_lead, output, rows, wrong_type, Arg};
 use crate::errors::{input, to_py};
 use crate::orientation::rotation_row;
 use nalgebra::{Vector3, Vector6};
@@ -112,6 +112,45 @@ impl Platform {
     }
 }
 
+/// The first array of `given` (a platform file as written) whose length differs from the same
+/// field in `read` (the parameters as read back), as a file error naming the field.
+fn array_length_error(given: &toml::Value, read: &toml::Value, path: &str) -> Option<Error> {
+    match (given, read) {
+        (toml::Value::Table(g), toml::Value::Table(r)) => g.iter().find_map(|(k, v)| {
+            let sub = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            r.get(k).and_then(|rv| array_length_error(v, rv, &sub))
+        }),
+        (toml::Value::Array(g), toml::Value::Array(r)) if g.len() != r.len() => Some(Error::File {
+            path: path.to_string(),
+            message: format!("{} values given, the field takes {}", g.len(), r.len()),
+        }),
+        (toml::Value::Array(g), toml::Value::Array(r)) => g
+            .iter()
+            .zip(r)
+            .enumerate()
+            .find_map(|(i, (gv, rv))| array_length_error(gv, rv, &format!("{path}[{i}]"))),
+        _ => None,
+    }
+}
+
+/// The `platform` argument of a function: a `Platform`, or `ArgumentTypeError`.
+pub(crate) fn platform_arg<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, Platform>> {
+    obj.extract::<PyRef<'py, Platform>>()
+        .map_err(|_| wrong_type(obj, "platform", "a Platform"))
+}
+
+/// The `platforms` argument: a list of `Platform`s, or `ArgumentTypeError` naming the item.
+pub(crate) fn platforms_arg<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Vec<PyRef<'py, Platform>>> {
+    crate::arrays::list_of(obj, "platforms", "a list of Platform", |x, name| {
+        x.extract::<PyRef<'py, Platform>>()
+            .map_err(|_| wrong_type(x, name, "a Platform"))
+    })
+}
+
 fn put<'py, V: IntoPyObject<'py>>(dict: &Bound<'py, PyDict>, key: &str, value: V) -> PyResult<()> {
     dict.set_item(key, value)
 }
@@ -122,8 +161,21 @@ impl Platform {
     /// syntax, missing or unknown fields and wrong types, `ParameterError` for values that
     /// break a rule; both name the field.
     #[staticmethod]
-    fn from_toml(text: &str) -> PyResult<Self> {
-        stewart_core::platform_file::model_from_toml(text)
+    fn from_toml(#[pyo3(from_py_with = arg::string::text)] text: &str) -> PyResult<Self> {
+        use stewart_core::platform_file::{params_to_toml, parse_params};
+        let params = parse_params(text).map_err(|e| to_py(&e, ""))?;
+        // The TOML reader fills a fixed-size field from the first values of a longer array
+        // and drops the rest: compare every array with what was read.
+        let canonical = params_to_toml(&params).map_err(|e| to_py(&e, ""))?;
+        if let (Ok(given), Ok(read)) = (
+            text.parse::<toml::Table>(),
+            canonical.parse::<toml::Table>(),
+        ) {
+            if let Some(err) = array_length_error(&given.into(), &read.into(), "") {
+                return Err(to_py(&err, ""));
+            }
+        }
+        Model::new(params)
             .map(|model| Self { model })
             .map_err(|e| to_py(&e, ""))
     }
@@ -340,9 +392,9 @@ impl Platform {
         lengths: &Bound<'py, PyAny>,
         guess_position: Option<&Bound<'py, PyAny>>,
         guess_rotation: Option<&Bound<'py, PyAny>>,
-        tolerance: f64,
-        max_iterations: u32,
-        condition_limit: f64,
+        #[pyo3(from_py_with = arg::num::tolerance)] tolerance: f64,
+        #[pyo3(from_py_with = arg::whole::max_iterations)] max_iterations: usize,
+        #[pyo3(from_py_with = arg::num::condition_limit)] condition_limit: f64,
     ) -> PyResult<(Out<'py>, Out<'py>, Out<'py>)> {
         if !(tolerance > 0.0 && tolerance.is_finite()) {
             return Err(input(format!(
@@ -391,7 +443,7 @@ impl Platform {
         }
         let settings = FkSettings {
             tolerance_m: tolerance,
-            max_iterations,
+            max_iterations: u32::try_from(max_iterations).unwrap_or(u32::MAX),
             condition_limit,
         };
         let model = &self.model;

@@ -1,7 +1,8 @@
 //! `Simulation`: a closed-loop scenario run in chunks, with the Python lock released.
 
+use crate::arrays::arg;
 use crate::errors::to_py;
-use crate::platform::Platform;
+use crate::platform::{platform_arg, Platform};
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 use stewart_core::controller::admittance::{step_response, ImpedanceParams, SecondOrder};
@@ -21,7 +22,10 @@ pub struct Simulation {
 #[pymethods]
 impl Simulation {
     #[new]
-    fn new(platform: &Platform, scenario_json: &str) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
+        #[pyo3(from_py_with = arg::string::scenario_json)] scenario_json: &str,
+    ) -> PyResult<Self> {
         let scenario = Scenario::from_json(scenario_json).map_err(|e| to_py(&e, "scenario"))?;
         let inner =
             CoreSimulation::new(platform.model(), scenario).map_err(|e| to_py(&e, "scenario"))?;
@@ -29,7 +33,11 @@ impl Simulation {
     }
 
     /// Runs controller samples up to simulated time `until` (s) or the end, lock released.
-    fn advance(&mut self, py: Python<'_>, until: f64) -> PyResult<()> {
+    fn advance(
+        &mut self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = arg::num::until)] until: f64,
+    ) -> PyResult<()> {
         let inner = &mut self.inner;
         py.detach(|| inner.advance_to(until))
             .map_err(|e| to_py(&e, "simulation"))
@@ -105,11 +113,11 @@ fn simulation_log_columns() -> Vec<String> {
 /// reference the paper's figures 7-8 are compared with.
 #[pyfunction]
 fn admittance_step_response(
-    mass: f64,
-    damping: f64,
-    stiffness: f64,
-    force: f64,
-    t: f64,
+    #[pyo3(from_py_with = arg::num::mass)] mass: f64,
+    #[pyo3(from_py_with = arg::num::damping)] damping: f64,
+    #[pyo3(from_py_with = arg::num::stiffness)] stiffness: f64,
+    #[pyo3(from_py_with = arg::num::force)] force: f64,
+    #[pyo3(from_py_with = arg::num::t)] t: f64,
 ) -> PyResult<f64> {
     if !(mass > 0.0
         && damping >= 0.0
@@ -126,7 +134,11 @@ fn admittance_step_response(
 /// `(natural frequency rad/s, damping ratio, static compliance m/N)` of one impedance axis
 /// `(M, C, K)` (equation 41). K = 0 gives frequency 0 and infinite ratio and compliance.
 #[pyfunction]
-fn impedance_to_second_order(mass: f64, damping: f64, stiffness: f64) -> PyResult<(f64, f64, f64)> {
+fn impedance_to_second_order(
+    #[pyo3(from_py_with = arg::num::mass)] mass: f64,
+    #[pyo3(from_py_with = arg::num::damping)] damping: f64,
+    #[pyo3(from_py_with = arg::num::stiffness)] stiffness: f64,
+) -> PyResult<(f64, f64, f64)> {
     let p = ImpedanceParams {
         mass: [mass; 6],
         damping: [damping; 6],
@@ -141,9 +153,9 @@ fn impedance_to_second_order(mass: f64, damping: f64, stiffness: f64) -> PyResul
 /// compliance (m/N): `K = 1/Z`, `M = K / w^2`, `C = 2 xi M w` (equation 41).
 #[pyfunction]
 fn impedance_from_second_order(
-    natural_frequency: f64,
-    damping_ratio: f64,
-    compliance: f64,
+    #[pyo3(from_py_with = arg::num::natural_frequency)] natural_frequency: f64,
+    #[pyo3(from_py_with = arg::num::damping_ratio)] damping_ratio: f64,
+    #[pyo3(from_py_with = arg::num::compliance)] compliance: f64,
 ) -> PyResult<(f64, f64, f64)> {
     ImpedanceParams::axis_from_second_order(&SecondOrder {
         natural_frequency_rad_s: natural_frequency,
