@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import stewart
 from stewart.cli import main
-from stewart.recording import estimate, identify, write_recording
+from stewart.recording import Recording, estimate, identify, write_recording
 from stewart.scenario import load_scenario
 from stewart.simulate import recording_from_result, run
 
@@ -87,5 +89,147 @@ def test_cli_identify(identified, tmp_path, capsys):
     out = tmp_path / "cal.toml"
     assert main(["identify", str(path), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "payload" in printed and "R^2" in printed
+    assert "payload" in printed and "R^2" in printed and "used" in printed
     assert stewart.load_platform(out).parameters()["platform"]["mass"] > 140.0
+
+
+# --- Issue 10: calibration that cannot be silently wrong -----------------------------------
+
+
+def _loads(out):
+    """The platform reader on identify's output (it raises what it refuses)."""
+    return stewart.Platform.from_toml(str(out["platform_toml"]))
+
+
+@pytest.fixture(scope="module")
+def paper_run_with_push():
+    # The paper's run at 1 kHz (push 6-8 s, friction x1.05) on a seed of its own.
+    sc = load_scenario("paper-1khz").set("plant.seed", 41)
+    return sc, recording_from_result(run(sc))
+
+
+def test_regression_identify_on_a_run_with_a_push_rejects_the_push(paper_run_with_push):
+    # Before: the push was fitted as payload (+75 kg) and K_t (up to x1.38), exit 0.
+    sc, rec = paper_run_with_push
+    out = identify(sc.platform(), rec)
+    assert any(a <= 6.0 and b >= 8.0 for a, b in out["rejected_spans"]), out["rejected_spans"]
+    assert all(b < 6.0 or a > 8.0 for a, b in out["used_spans"])
+    # Truth: K_t x1, no payload, friction x1.05 (21 N, 210 N s/m); held values are nominal.
+    np.testing.assert_allclose(out["calibration"]["torque_constant_scale"], 1.0, atol=0.03)
+    assert abs(out["payload_mass"]) < 3.0
+    np.testing.assert_allclose(out["calibration"]["coulomb_friction"], 21.0, rtol=0.06)
+    np.testing.assert_allclose(out["calibration"]["viscous_friction"], 210.0, rtol=0.06)
+    _loads(out)
+
+
+def test_regression_identify_on_the_50hz_paper_run_refuses_or_is_right(tmp_path):
+    # The 50 Hz run: differenced accelerations misread the drives' dynamics, the model does
+    # not explain the currents. Refused (exit 2, nothing written) rather than a payload.
+    sc = load_scenario("paper").set("plant.seed", 43)
+    path = tmp_path / "rec.csv"
+    write_recording(recording_from_result(run(sc)), path)
+    out = tmp_path / "cal.toml"
+    code = main(["identify", str(path), "--out", str(out)])
+    if code == 0:
+        cal = stewart.load_platform(out).parameters()
+        assert abs(cal["platform"]["mass"] - 120.0) < 5.0
+        np.testing.assert_allclose(cal["calibration"]["torque_constant_scale"], 1.0, atol=0.05)
+    else:
+        assert code == 2 and not out.exists()
+
+
+def test_regression_identify_never_writes_a_file_the_reader_refuses(tmp_path, capsys):
+    # Before: negative friction, platform mass -385 kg, K_t x-6.1 written; the reader refused
+    # it later. x-only motion cannot tell payload from K_t: refused before writing.
+    sc = load_scenario("identify").set("duration", 8.0).set("plant.seed", 47)
+    sc.set(
+        "reference",
+        {
+            "x": {"kind": "sine", "offset": 0.0, "amplitude": 0.08, "frequency_hz": 0.31},
+            "z": {"kind": "constant", "value": 1.65},
+            "theta": {"kind": "constant", "value": 0.06},
+        },
+    )
+    path = tmp_path / "rec.csv"
+    write_recording(recording_from_result(run(sc)), path)
+    out = tmp_path / "cal.toml"
+    code = main(["identify", str(path), "--out", str(out)])
+    err = capsys.readouterr().err
+    if code == 0:
+        stewart.load_platform(out)
+    else:
+        assert code == 2 and not out.exists()
+        assert len(err.strip().splitlines()) == 1 and "recording" in err
+
+
+def test_regression_a_poorly_excited_parameter_is_held_at_nominal_and_reported():
+    # 3 s of excitation: not every parameter is determined. Those that are not are held at
+    # their nominal values, named with the reason, and have no uncertainty of their own.
+    sc = load_scenario("identify").set("duration", 3.0).set("plant.seed", 53)
+    out = identify(sc.platform(), recording_from_result(run(sc)))
+    held = out["held"]
+    assert held, "3 s should not determine everything"
+    nominal = sc.platform().parameters()
+    for name, (value, why) in held.items():
+        assert "not" in why or "held" in why
+        assert out["std"][name] == 0.0
+        if name.startswith("calibration.torque_constant_scale"):
+            assert value == 1.0
+        if name.startswith("payload_com"):
+            assert value == nominal["platform"]["com"]["xyz".index(name[-1])]
+    for name, v in out["std"].items():
+        assert v >= 0.0 and np.isfinite(v), name
+    _loads(out)
+
+
+def test_regression_uncertainties_are_not_negative_and_cover_the_truth(identified):
+    # Before: std = std(theta) / g went negative with g; the covariance between g and g F_c was
+    # ignored. Now the delta method on the full (cluster-robust) covariance.
+    _, _, out = identified
+    assert all(v >= 0.0 for v in out["std"].values())
+    # Independent check: the errors against the prescribed mismatch, in units of the stated
+    # standard deviation, are not far beyond what the noise explains.
+    cal = out["calibration"]
+    z = [
+        (cal["torque_constant_scale"][i] - 0.97)
+        / out["std"][f"calibration.torque_constant_scale[{i + 1}]"]
+        for i in range(6)
+    ]
+    assert np.max(np.abs(z)) < 4.0, z
+
+
+@pytest.fixture(scope="module")
+def base_recording():
+    sc = load_scenario("identify").set("duration", 6.0).set("plant.seed", 59)
+    return sc.platform(), recording_from_result(run(sc))
+
+
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    start=st.integers(0, 3000),
+    length=st.integers(150, 6000),
+    noise=st.floats(0.0, 0.5),
+    spike=st.floats(-20.0, 20.0),
+    leg=st.integers(0, 5),
+    frozen=st.booleans(),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_identify_on_poor_recordings_refuses_or_returns_what_the_reader_accepts(
+    base_recording, start, length, noise, spike, leg, frozen, seed
+):
+    platform, rec = base_recording
+    rng = np.random.default_rng(seed)
+    sl = slice(start, start + length)
+    time, legs, cur = rec.time[sl], rec.leg_lengths[sl].copy(), rec.currents[sl].copy()
+    cur += rng.normal(0.0, noise, cur.shape)
+    cur[len(cur) // 2 :, leg] += spike  # a step: a load, or a drive gone wrong
+    if frozen:
+        legs[:, leg] = legs[0, leg]  # an encoder that stopped
+    try:
+        out = identify(platform, Recording(time, legs, cur))
+    except stewart.StewartError:
+        return
+    _loads(out)
+    assert all(v >= 0.0 and np.isfinite(v) for v in out["std"].values())

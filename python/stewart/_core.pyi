@@ -245,5 +245,14 @@ def estimate_wrench(
     tare_window: float = 0.2,
 ) -> dict[str, Any]: ...
 def identify(
-    platform: Platform, time: ArrayLike, leg_lengths: ArrayLike, currents: ArrayLike
+    platform: Platform,
+    time: ArrayLike,
+    leg_lengths: ArrayLike,
+    currents: ArrayLike,
+    reject_sigmas: float = 5.0,
+    window: float = 0.1,
+    margin: float = 0.2,
+    min_kept_fraction: float = 0.5,
+    max_vif: float = 1e4,
+    max_noise_ratio: float = 1.5,
 ) -> dict[str, Any]: ...

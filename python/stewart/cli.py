@@ -88,39 +88,20 @@ def _estimate(args: argparse.Namespace) -> int:
 def _identify(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from stewart.identify import report
     from stewart.recording import identify, read_recording
 
     platform = load_platform(args.platform)
-    result = identify(platform, read_recording(args.recording))
+    settings = {"reject_sigmas": args.reject_sigmas, "max_vif": args.max_vif}
+    # Refusals (StewartError) come before anything is written: main prints them, exit 2.
+    result = identify(platform, read_recording(args.recording), **settings)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     text = str(result["platform_toml"])
     header = f"# Calibrated by `stewart identify {args.recording}` from {args.platform}.\n"
     out.write_text(header + text, encoding="utf-8")
     print(f"wrote     {out}")
-    std = dict(result["std"])  # type: ignore[call-overload]
-    cal = dict(result["calibration"])  # type: ignore[call-overload]
-    print("  leg  coulomb [N]      viscous [N s/m]    offset [A]          K_t scale")
-    for i in range(6):
-        cells = []
-        for key, fmt in (
-            ("coulomb_friction", "7.2f"),
-            ("viscous_friction", "7.1f"),
-            ("current_offset", "+.4f"),
-            ("torque_constant_scale", ".4f"),
-        ):
-            sd = std[f"calibration.{key}[{i + 1}]"]
-            cells.append(f"{cal[key][i]:{fmt}} +- {sd:{fmt.lstrip('+')}}")
-        print(f"  {i + 1}    " + "  ".join(cells))
-    com = result["payload_com"]
-    print(
-        f"payload   {result['payload_mass']:+.2f} +- {std['payload_mass']:.2f} kg"
-        f" at {com} m (platform frame)"
-    )
-    print(
-        f"fit       rms residual {result['rms_residual']:.4f} A, R^2 {result['r_squared']:.4f},"
-        f" {result['samples']} samples, condition {result['condition']:.3g}"
-    )
+    print(report(result))
     return 0
 
 
@@ -262,9 +243,23 @@ def build_parser() -> argparse.ArgumentParser:
     est.add_argument("--plot", default=None, help="output PNG (default: next to the CSV)")
     est.set_defaults(func=_estimate)
     idf = sub.add_parser("identify", help="calibrate friction, offsets, K_t and payload")
-    idf.add_argument("recording", help="contact-free recording CSV (docs/formats.md)")
+    idf.add_argument(
+        "recording", help="recording CSV of free motion; spans showing contact are left out"
+    )
     idf.add_argument("--platform", default="reference", help="platform TOML or preset name")
     idf.add_argument("--out", required=True, help="calibrated platform TOML")
+    idf.add_argument(
+        "--reject-sigmas",
+        type=float,
+        default=5.0,
+        help="contact: a windowed leg-force residual beyond this many robust sigmas (MAD)",
+    )
+    idf.add_argument(
+        "--max-vif",
+        type=float,
+        default=1e4,
+        help="hold a parameter whose variance inflation factor exceeds this",
+    )
     idf.set_defaults(func=_identify)
     rep = sub.add_parser("replay", help="replay a recording through the compliance controller")
     rep.add_argument("recording", help="recording CSV (docs/formats.md)")

@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 
 from stewart._core import Platform, PlatformFileError, estimate_wrench
-from stewart._core import identify as _identify
 
 LEGS = [f"leg_length_{i}" for i in range(1, 7)]
 CURRENTS = [f"motor_current_{i}" for i in range(1, 7)]
@@ -218,13 +217,29 @@ def plot_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
     plt.close(fig)
 
 
-def identify(platform: Platform, recording: Recording) -> dict[str, object]:
-    """Calibrate a platform from a contact-free recording (see ``stewart._core.identify``).
+def identify(platform: Platform, recording: Recording, **settings: float) -> dict[str, object]:
+    """Calibrate a platform from a recording of free motion (see :mod:`stewart.identify`).
+
+    Spans showing contact are found and left out; parameters the recording does not excite
+    are held at their nominal values and listed in ``held``.
+
+    Parameters
+    ----------
+    platform : Platform
+        The nominal platform.
+    recording : Recording
+        The recording.
+    **settings : float
+        Passed to :func:`stewart.identify.identify_arrays`.
 
     Returns
     -------
     dict
-        The identified parameters, their standard deviations, the fit, and ``platform_toml``,
-        the text of the calibrated platform file.
+        The identified parameters, their standard deviations, the held ones, the spans used and
+        rejected, the fit, and ``platform_toml``, the text of the calibrated platform file.
     """
-    return dict(_identify(platform, recording.time, recording.leg_lengths, recording.currents))
+    from stewart.identify import identify_arrays
+
+    return identify_arrays(
+        platform, recording.time, recording.leg_lengths, recording.currents, **settings
+    )

@@ -61,6 +61,97 @@ pub const PARAMETER_NAMES: [&str; PARAMETERS] = [
     "payload_com_z",
 ];
 
+/// Settings of [`identify`]: contact rejection and the per-parameter excitation checks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IdentifySettings {
+    /// Window of the centred moving average of each leg's force residual that contact is
+    /// detected on, s.
+    pub window_s: f64,
+    /// A sample shows contact when the windowed residual of any leg lies more than this many
+    /// robust standard deviations (1.4826 times the median absolute deviation over the samples
+    /// kept) from its median.
+    pub reject_sigmas: f64,
+    /// Rejected spans are widened by this on both sides (a push ramps in and out), s.
+    pub margin_s: f64,
+    /// Contact-free spans shorter than this between rejected ones are rejected too, s.
+    pub min_span_s: f64,
+    /// Refused when fewer than this fraction of the samples are kept.
+    pub min_kept_fraction: f64,
+    /// A parameter whose variance inflation factor (the diagonal of the inverse of the
+    /// normal matrix scaled to unit diagonal: 1 / (1 - R^2) of its column on the others)
+    /// exceeds this is held at its nominal value.
+    pub max_vif: f64,
+    /// Largest standard deviation of a fitted torque-constant factor (1).
+    pub max_std_scale: f64,
+    /// Largest standard deviation of a fitted friction coefficient, relative to its nominal.
+    pub max_std_friction: f64,
+    /// Largest standard deviation of a fitted current offset, A.
+    pub max_std_offset_a: f64,
+    /// Largest standard deviation of the payload mass, relative to the platform's mass.
+    pub max_std_payload: f64,
+    /// Largest standard deviation of a payload CoM coordinate, m.
+    pub max_std_com_m: f64,
+    /// Refused when the RMS residual over the samples used exceeds this many times the
+    /// platform's `sensing.current_noise_std`: the model does not explain the recording.
+    pub max_noise_ratio: f64,
+    /// Length of the time blocks of the cluster-robust covariance, s: residuals may be
+    /// correlated within a block (model error is), not between blocks.
+    pub block_s: f64,
+    /// Fit-and-reject rounds before the rejection must have settled.
+    pub max_iterations: usize,
+}
+
+impl Default for IdentifySettings {
+    fn default() -> Self {
+        Self {
+            window_s: 0.1,
+            reject_sigmas: 5.0,
+            margin_s: 0.2,
+            min_span_s: 0.5,
+            min_kept_fraction: 0.5,
+            max_vif: 1e4,
+            max_std_scale: 0.02,
+            max_std_friction: 0.2,
+            max_std_offset_a: 0.01,
+            max_std_payload: 0.05,
+            max_std_com_m: 0.02,
+            max_noise_ratio: 1.5,
+            block_s: 0.5,
+            max_iterations: 20,
+        }
+    }
+}
+
+/// Why a parameter was held at its nominal value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HoldReason {
+    /// Its column is (nearly) a combination of the others: variance inflation factor `vif`.
+    Collinear {
+        /// The variance inflation factor.
+        vif: f64,
+    },
+    /// Fitted, its standard deviation `std` (its unit) exceeds `limit`.
+    Uncertain {
+        /// One standard deviation.
+        std: f64,
+        /// The largest accepted.
+        limit: f64,
+    },
+    /// The payload mass is held, so its CoM is too.
+    PayloadHeld,
+}
+
+/// A parameter held at its nominal value, in [`PARAMETER_NAMES`] order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Held {
+    /// Index into [`PARAMETER_NAMES`].
+    pub parameter: usize,
+    /// The nominal value it is held at (its unit).
+    pub value: f64,
+    /// Why.
+    pub reason: HoldReason,
+}
+
 /// The result of a calibration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Identification {
@@ -68,30 +159,676 @@ pub struct Identification {
     pub calibration: CalibrationParams,
     /// Payload mass added to the platform, kg.
     pub payload_mass_kg: f64,
-    /// Payload CoM in the platform frame, m (zero when the mass is below 0.5 kg).
+    /// Payload CoM in the platform frame, m (the platform's CoM when held).
     pub payload_com_platform_m: [f64; 3],
-    /// One standard deviation of each parameter in its own unit, in [`PARAMETER_NAMES`] order.
+    /// One standard deviation of each parameter in its own unit, in [`PARAMETER_NAMES`] order
+    /// (0 for a held parameter): the cluster-robust (sandwich) covariance over time blocks of
+    /// `block_s`, propagated by the delta method, so residuals correlated in time (model
+    /// error) widen it as they should.
     pub std: Vec<f64>,
-    /// RMS of the current residual, A.
+    /// Variance inflation factor of each parameter (NaN for a held one).
+    pub vif: Vec<f64>,
+    /// The parameters held at their nominal values, and why.
+    pub held: Vec<Held>,
+    /// RMS of the current residual over the samples used, A.
     pub rms_residual_a: f64,
-    /// Fraction of the current's variance explained.
+    /// Robust noise level of the current residual (1.4826 MAD, median over legs), A.
+    pub noise_a: f64,
+    /// Lag-one autocorrelation of the residual.
+    pub residual_autocorrelation: f64,
+    /// Fraction of the current's variance explained (samples used).
     pub r_squared: f64,
     /// Samples used.
     pub samples: usize,
-    /// Condition number of the column-scaled normal matrix.
+    /// Samples in the recording that have a regressor (all but the first two).
+    pub samples_total: usize,
+    /// Condition number of the column-scaled normal matrix of the fitted parameters.
     pub condition: f64,
+    /// Time spans used, `[start, end]` s (sample times).
+    pub used_spans: Vec<[f64; 2]>,
+    /// Time spans rejected as contact (a residual the friction model cannot explain), s.
+    pub rejected_spans: Vec<[f64; 2]>,
+    /// Fit-and-reject rounds run.
+    pub iterations: usize,
 }
 
-/// Identifies the parameters from a contact-free recording (see the module doc). Refused when
-/// the recording does not excite them: fewer than 200 samples, a leg that never moves both ways
-/// faster than 20 times the friction smoothing speed, or a normal matrix whose condition number
-/// exceeds 1e10 (the error's field names the least excited parameter).
+/// One sample's regressor: per leg the drive part `[g, g F_c, g b, F o]` columns and the
+/// payload part `[dm, dm c]` columns (before the K_t factor), and `F_nominal i` (N).
+#[derive(Clone, Copy)]
+struct Sample {
+    t: f64,
+    drive: [[f64; 4]; 6],
+    payload: [[f64; 4]; 6],
+    y: [f64; 6],
+}
+
+/// Nominal values the parameters are held at: the platform file's calibration if it has one,
+/// else its actuator section; no payload, at the platform's CoM.
+#[derive(Clone)]
+struct Nominal {
+    scale: [f64; 6],
+    coulomb: [f64; 6],
+    viscous: [f64; 6],
+    offset: [f64; 6],
+    payload: f64,
+    com: [f64; 3],
+    fpa: f64,
+    platform_mass: f64,
+}
+
+impl Nominal {
+    fn of(p: &ModelParams) -> Self {
+        let a = &p.actuator;
+        let (scale, coulomb, viscous, offset) = match &p.calibration {
+            Some(c) => (
+                c.torque_constant_scale,
+                c.coulomb_friction,
+                c.viscous_friction,
+                c.current_offset,
+            ),
+            None => (
+                [1.0; 6],
+                [a.coulomb_friction; 6],
+                [a.viscous_friction; 6],
+                [0.0; 6],
+            ),
+        };
+        Self {
+            scale,
+            coulomb,
+            viscous,
+            offset,
+            payload: 0.0,
+            com: p.platform.com,
+            fpa: crate::actuator::force_per_amp(a),
+            platform_mass: p.platform.mass,
+        }
+    }
+
+    /// The nominal value of parameter `k` in its own unit.
+    fn value(&self, k: usize) -> f64 {
+        match k {
+            24 => self.payload,
+            25..=27 => self.com[k - 25],
+            _ => {
+                let i = k / 4;
+                [
+                    self.scale[i],
+                    self.coulomb[i],
+                    self.viscous[i],
+                    self.offset[i],
+                ][k % 4]
+            }
+        }
+    }
+
+    /// The same with parameter `k`'s nominal value moved by `d` (its unit).
+    fn moved(&self, k: usize, d: f64) -> Self {
+        let mut n = self.clone();
+        match k {
+            24 => n.payload += d,
+            25..=27 => n.com[k - 25] += d,
+            _ => {
+                let i = k / 4;
+                match k % 4 {
+                    0 => n.scale[i] += d,
+                    1 => n.coulomb[i] += d,
+                    2 => n.viscous[i] += d,
+                    _ => n.offset[i] += d,
+                }
+            }
+        }
+        n
+    }
+
+    /// The largest standard deviation accepted for parameter `k`.
+    fn limit(&self, k: usize, s: &IdentifySettings) -> f64 {
+        match k {
+            24 => s.max_std_payload * self.platform_mass,
+            25..=27 => s.max_std_com_m,
+            _ => match k % 4 {
+                0 => s.max_std_scale,
+                1 => s.max_std_friction * self.coulomb[k / 4].max(1.0),
+                2 => s.max_std_friction * self.viscous[k / 4].max(1.0),
+                _ => s.max_std_offset_a,
+            },
+        }
+    }
+}
+
+/// The linear parameters `theta = M phi + h` with the held ones fixed: `phi` the free ones.
+/// Per leg `theta = [g, g F_c, g b, F o]` (g = 1 / K_t factor), payload `[dm, dm c]`.
+fn constraint(
+    held: &[bool; PARAMETERS],
+    nom: &Nominal,
+) -> (DMatrix<f64>, DVector<f64>, Vec<usize>) {
+    let free: Vec<usize> = (0..PARAMETERS).filter(|&k| !held[k]).collect();
+    let col = |k: usize| free.iter().position(|&f| f == k);
+    let mut m = DMatrix::zeros(PARAMETERS, free.len());
+    let mut h = DVector::zeros(PARAMETERS);
+    for (j, &k) in free.iter().enumerate() {
+        m[(k, j)] = 1.0;
+    }
+    for i in 0..6 {
+        let g = 4 * i;
+        let nominal_g = 1.0 / nom.scale[i];
+        for (k, v) in [(g + 1, nom.coulomb[i]), (g + 2, nom.viscous[i])] {
+            if held[k] {
+                match col(g) {
+                    Some(j) => m[(k, j)] = v,
+                    None => h[k] = nominal_g * v,
+                }
+            }
+        }
+        if held[g] {
+            h[g] = nominal_g;
+        }
+        if held[g + 3] {
+            h[g + 3] = nom.fpa * nom.offset[i];
+        }
+    }
+    match col(24) {
+        Some(j) => {
+            for c in 0..3 {
+                if held[25 + c] {
+                    m[(25 + c, j)] = nom.com[c];
+                }
+            }
+        }
+        None => {
+            h[24] = nom.payload;
+            for c in 0..3 {
+                h[25 + c] = nom.payload * nom.com[c];
+            }
+        }
+    }
+    (m, h, free)
+}
+
+/// Sums over the kept samples, the payload columns of leg i scaled by `gains[i]`.
+struct Sums {
+    ata: DMatrix<f64>,
+    aty: DVector<f64>,
+    yy: f64,
+    ysum: f64,
+    rows: usize,
+}
+
+fn full_row(s: &Sample, i: usize, gains: &[f64; 6]) -> [f64; PARAMETERS] {
+    let mut row = [0.0; PARAMETERS];
+    row[4 * i..4 * i + 4].copy_from_slice(&s.drive[i]);
+    for j in 0..4 {
+        row[24 + j] = s.payload[i][j] * gains[i];
+    }
+    row
+}
+
+fn sums(samples: &[Sample], kept: &[bool], gains: &[f64; 6]) -> Sums {
+    let mut ata = DMatrix::<f64>::zeros(PARAMETERS, PARAMETERS);
+    let mut aty = DVector::<f64>::zeros(PARAMETERS);
+    let (mut yy, mut ysum, mut rows) = (0.0, 0.0, 0);
+    for s in samples.iter().zip(kept).filter(|(_, &k)| k).map(|(s, _)| s) {
+        for i in 0..6 {
+            let row = full_row(s, i, gains);
+            let idx: [usize; 8] = core::array::from_fn(|j| if j < 4 { 4 * i + j } else { 20 + j });
+            let y = s.y[i];
+            for &a in &idx {
+                aty[a] += row[a] * y;
+                for &b in &idx {
+                    ata[(a, b)] += row[a] * row[b];
+                }
+            }
+            yy += y * y;
+            ysum += y;
+            rows += 1;
+        }
+    }
+    Sums {
+        ata,
+        aty,
+        yy,
+        ysum,
+        rows,
+    }
+}
+
+/// Residuals `y - a theta` of every sample (N), the payload columns of leg i scaled by
+/// `gains[i]`.
+fn residuals(samples: &[Sample], theta: &DVector<f64>, gains: &[f64; 6]) -> Vec<[f64; 6]> {
+    samples
+        .iter()
+        .map(|s| {
+            core::array::from_fn(|i| {
+                let mut fit = 0.0;
+                for j in 0..4 {
+                    fit += s.drive[i][j] * theta[4 * i + j]
+                        + s.payload[i][j] * gains[i] * theta[24 + j];
+                }
+                s.y[i] - fit
+            })
+        })
+        .collect()
+}
+
+/// Block scores `sum a e` over consecutive spans of `block_s` (kept samples only), for the
+/// cluster-robust (sandwich) covariance: residuals correlated within a block are allowed.
+fn block_scores(
+    samples: &[Sample],
+    kept: &[bool],
+    res: &[[f64; 6]],
+    gains: &[f64; 6],
+    block_s: f64,
+) -> Vec<DVector<f64>> {
+    let mut out: Vec<DVector<f64>> = Vec::new();
+    let mut current: Option<(f64, DVector<f64>)> = None;
+    for (k, s) in samples.iter().enumerate() {
+        if !kept[k] {
+            continue;
+        }
+        if current.as_ref().is_none_or(|(t0, _)| s.t - t0 >= block_s) {
+            if let Some((_, u)) = current.take() {
+                out.push(u);
+            }
+            current = Some((s.t, DVector::zeros(PARAMETERS)));
+        }
+        if let Some((_, u)) = current.as_mut() {
+            for i in 0..6 {
+                let e = res[k][i];
+                for j in 0..4 {
+                    u[4 * i + j] += s.drive[i][j] * e;
+                    u[24 + j] += s.payload[i][j] * gains[i] * e;
+                }
+            }
+        }
+    }
+    if let Some((_, u)) = current {
+        out.push(u);
+    }
+    out
+}
+
+/// Lag-one autocorrelation of the residuals over consecutive kept samples, clamped to [0, 0.99].
+#[allow(clippy::needless_range_loop)]
+fn autocorrelation(res: &[[f64; 6]], kept: &[bool]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for k in 0..res.len() {
+        if !kept[k] {
+            continue;
+        }
+        for i in 0..6 {
+            den += res[k][i] * res[k][i];
+            if k > 0 && kept[k - 1] {
+                num += res[k][i] * res[k - 1][i];
+            }
+        }
+    }
+    if den > 0.0 {
+        (num / den).clamp(0.0, 0.99)
+    } else {
+        0.0
+    }
+}
+
+/// A fit with the held parameters fixed.
+struct Fit {
+    theta: DVector<f64>,
+    /// Standard deviations of the physical parameters, held ones' effect included.
+    std: Vec<f64>,
+    vif: Vec<f64>,
+    held: Vec<Held>,
+    ss: f64,
+    ss_tot: f64,
+    rows: usize,
+    condition: f64,
+    rho: f64,
+}
+
+/// Symmetric eigen-decomposition of the unit-diagonal scaling of `n`: (scale, eigen).
+fn scaled_eigen(n: &DMatrix<f64>) -> (DVector<f64>, nalgebra::SymmetricEigen<f64, nalgebra::Dyn>) {
+    let d = DVector::from_fn(n.nrows(), |k, _| 1.0 / n[(k, k)].max(1e-300).sqrt());
+    let c = DMatrix::from_fn(n.nrows(), n.ncols(), |r, q| n[(r, q)] * d[r] * d[q]);
+    (d, c.symmetric_eigen())
+}
+
+/// Least squares with the held set grown until every free parameter is excited (VIF) and, when
+/// `full`, determined (standard deviation within its limit); each hold is the worst parameter.
+#[allow(clippy::needless_range_loop)]
+fn fit(
+    samples: &[Sample],
+    kept: &[bool],
+    gains: &[f64; 6],
+    nom: &Nominal,
+    st: &IdentifySettings,
+    full: bool,
+) -> Result<Fit> {
+    let s = sums(samples, kept, gains);
+    let mut held = [false; PARAMETERS];
+    let mut reasons: Vec<Held> = Vec::new();
+    loop {
+        let (m, h, free) = constraint(&held, nom);
+        if free.is_empty() {
+            return Err(Error::InvalidInput {
+                what: "recording",
+                rule: "excites none of the calibration's parameters; move the platform more: all axes, both ways, several poses",
+            });
+        }
+        let nf = free.len();
+        let mt = m.transpose();
+        let gh = &s.ata * &h;
+        let n = &mt * &s.ata * &m;
+        let rhs = &mt * (&s.aty - &gh);
+        let (d, eig) = scaled_eigen(&n);
+        let lmax = eig.eigenvalues.max().max(1e-300);
+        let lmin = eig.eigenvalues.min();
+        let floor = lmax * 1e-15;
+        let vif: Vec<f64> = (0..nf)
+            .map(|j| {
+                (0..nf)
+                    .map(|l| eig.eigenvectors[(j, l)].powi(2) / eig.eigenvalues[l].max(floor))
+                    .sum()
+            })
+            .collect();
+        let hold = |held: &mut [bool; PARAMETERS], reasons: &mut Vec<Held>, k: usize, r| {
+            held[k] = true;
+            reasons.push(Held {
+                parameter: k,
+                value: nom.value(k),
+                reason: r,
+            });
+            if k == 24 {
+                for c in 25..PARAMETERS {
+                    if !held[c] {
+                        held[c] = true;
+                        reasons.push(Held {
+                            parameter: c,
+                            value: nom.value(c),
+                            reason: HoldReason::PayloadHeld,
+                        });
+                    }
+                }
+            }
+        };
+        let worst = (0..nf)
+            .max_by(|&a, &b| vif[a].total_cmp(&vif[b]))
+            .unwrap_or(0);
+        if !(vif[worst] <= st.max_vif) {
+            hold(
+                &mut held,
+                &mut reasons,
+                free[worst],
+                HoldReason::Collinear { vif: vif[worst] },
+            );
+            continue;
+        }
+        // Inverse of n through the scaled eigen-decomposition (well conditioned here).
+        let c_inv = &eig.eigenvectors
+            * DMatrix::from_diagonal(&eig.eigenvalues.map(|l| 1.0 / l.max(floor)))
+            * eig.eigenvectors.transpose();
+        let n_inv = DMatrix::from_fn(nf, nf, |r, q| c_inv[(r, q)] * d[r] * d[q]);
+        let phi = &n_inv * &rhs;
+        let theta = &m * &phi + &h;
+        let res = residuals(samples, &theta, gains);
+        let rho = autocorrelation(&res, kept);
+        let ss: f64 = res
+            .iter()
+            .zip(kept)
+            .filter(|(_, &k)| k)
+            .map(|(r, _)| r.iter().map(|v| v * v).sum::<f64>())
+            .sum();
+        // Cluster-robust covariance over time blocks: N^-1 (sum u u^T) N^-1 B / (B - 1).
+        let scores = block_scores(samples, kept, &res, gains, st.block_s);
+        let blocks = scores.len();
+        if blocks < 2 {
+            return Err(Error::InvalidInput {
+                what: "recording",
+                rule: "is too short for an uncertainty: fewer than two blocks of block_s kept",
+            });
+        }
+        let mut meat = DMatrix::<f64>::zeros(nf, nf);
+        for u in &scores {
+            let v = &mt * u;
+            meat += &v * v.transpose();
+        }
+        meat *= blocks as f64 / (blocks - 1) as f64;
+        let cov_phi = &n_inv * meat * &n_inv;
+        let cov_theta = &m * cov_phi * &mt;
+        let (values, mut std) = physical(&theta, &cov_theta, nom);
+        // A held parameter is assumed within its limit of nominal: what moving it by that does
+        // to the fitted ones is added to their uncertainty (collinear ones absorb it).
+        for r in reasons.iter().filter(|_| full) {
+            let k = r.parameter;
+            let moved = nom.moved(k, nom.limit(k, st));
+            let (m2, h2, _) = constraint(&held, &moved);
+            let mt2 = m2.transpose();
+            let n2 = &mt2 * &s.ata * &m2;
+            let rhs2 = &mt2 * (&s.aty - &s.ata * &h2);
+            let (d2, eig2) = scaled_eigen(&n2);
+            let floor2 = eig2.eigenvalues.max().max(1e-300) * 1e-15;
+            let c2 = &eig2.eigenvectors
+                * DMatrix::from_diagonal(&eig2.eigenvalues.map(|l| 1.0 / l.max(floor2)))
+                * eig2.eigenvectors.transpose();
+            let phi2 = DMatrix::from_fn(nf, nf, |a, b| c2[(a, b)] * d2[a] * d2[b]) * rhs2;
+            let (values2, _) = physical(&(&m2 * phi2 + h2), &cov_theta, &moved);
+            for &j in &free {
+                let shift = values2[j] - values[j];
+                std[j] = std[j].hypot(if shift.is_finite() {
+                    shift
+                } else {
+                    f64::INFINITY
+                });
+            }
+        }
+        let over = free
+            .iter()
+            .enumerate()
+            .map(|(j, &k)| (j, k, std[k] / nom.limit(k, st)))
+            .filter(|&(_, _, r)| full && !(r <= 1.0))
+            .max_by(|a, b| a.2.total_cmp(&b.2));
+        if let Some((_, k, _)) = over {
+            let reason = HoldReason::Uncertain {
+                std: std[k],
+                limit: nom.limit(k, st),
+            };
+            hold(&mut held, &mut reasons, k, reason);
+            continue;
+        }
+        let mut vif_all = vec![f64::NAN; PARAMETERS];
+        for (j, &k) in free.iter().enumerate() {
+            vif_all[k] = vif[j];
+        }
+        return Ok(Fit {
+            theta,
+            std,
+            vif: vif_all,
+            held: reasons,
+            ss,
+            ss_tot: s.yy - s.ysum * s.ysum / s.rows.max(1) as f64,
+            rows: s.rows,
+            condition: lmax / lmin.max(1e-300),
+            rho,
+        });
+    }
+}
+
+/// Physical parameters and their standard deviations (delta method on the full covariance of
+/// `theta`, so always >= 0) in [`PARAMETER_NAMES`] order.
+fn physical(theta: &DVector<f64>, cov: &DMatrix<f64>, nom: &Nominal) -> (Vec<f64>, Vec<f64>) {
+    let mut values = vec![0.0; PARAMETERS];
+    let mut std = vec![0.0; PARAMETERS];
+    let mut put = |k: usize, v: f64, grad: &[(usize, f64)]| {
+        values[k] = v;
+        let mut var = 0.0;
+        for &(a, ga) in grad {
+            for &(b, gb) in grad {
+                var += ga * gb * cov[(a, b)];
+            }
+        }
+        std[k] = if var.is_nan() {
+            f64::INFINITY
+        } else {
+            var.max(0.0).sqrt()
+        };
+    };
+    for i in 0..6 {
+        let (kg, g) = (4 * i, theta[4 * i]);
+        put(kg, 1.0 / g, &[(kg, -1.0 / (g * g))]);
+        for k in [kg + 1, kg + 2] {
+            put(k, theta[k] / g, &[(kg, -theta[k] / (g * g)), (k, 1.0 / g)]);
+        }
+        put(kg + 3, theta[kg + 3] / nom.fpa, &[(kg + 3, 1.0 / nom.fpa)]);
+    }
+    let dm = theta[24];
+    put(24, dm, &[(24, 1.0)]);
+    for c in 0..3 {
+        let k = 25 + c;
+        if dm != 0.0 {
+            put(
+                k,
+                theta[k] / dm,
+                &[(24, -theta[k] / (dm * dm)), (k, 1.0 / dm)],
+            );
+        } else {
+            put(k, nom.com[c], &[(24, f64::INFINITY)]);
+        }
+    }
+    (values, std)
+}
+
+/// Samples whose windowed residual shows contact, widened, with short kept islands removed.
+#[allow(clippy::needless_range_loop)]
+fn contact_free(
+    times: &[f64],
+    res: &[[f64; 6]],
+    kept: &[bool],
+    st: &IdentifySettings,
+) -> Vec<bool> {
+    let m = res.len();
+    let mut dts: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let dt = median(&mut dts).max(1e-12);
+    let samples_of = |s: f64| (s / dt).round().max(0.0) as usize;
+    let half = samples_of(st.window_s) / 2;
+    // Centred moving average of each leg's residual (prefix sums).
+    let mut prefix = vec![[0.0; 6]; m + 1];
+    for k in 0..m {
+        for i in 0..6 {
+            prefix[k + 1][i] = prefix[k][i] + res[k][i];
+        }
+    }
+    let z: Vec<[f64; 6]> = (0..m)
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(half), (k + half + 1).min(m));
+            core::array::from_fn(|i| (prefix[b][i] - prefix[a][i]) / (b - a) as f64)
+        })
+        .collect();
+    let mut contact = vec![false; m];
+    for i in 0..6 {
+        let mut v: Vec<f64> = (0..m).filter(|&k| kept[k]).map(|k| z[k][i]).collect();
+        let med = median(&mut v);
+        let mut dev: Vec<f64> = v.iter().map(|x| (x - med).abs()).collect();
+        let sigma = 1.4826 * median(&mut dev);
+        for k in 0..m {
+            if !((z[k][i] - med).abs() <= st.reject_sigmas * sigma) {
+                contact[k] = true;
+            }
+        }
+    }
+    let widen = half + samples_of(st.margin_s);
+    let mut out = vec![true; m];
+    for k in (0..m).filter(|&k| contact[k]) {
+        for o in out
+            .iter_mut()
+            .take((k + widen + 1).min(m))
+            .skip(k.saturating_sub(widen))
+        {
+            *o = false;
+        }
+    }
+    // Kept islands shorter than min_span between rejected spans (or the ends) go too.
+    let min_len = samples_of(st.min_span_s).max(1);
+    if out.iter().any(|&k| !k) {
+        let mut k = 0;
+        while k < m {
+            if out[k] {
+                let start = k;
+                while k < m && out[k] {
+                    k += 1;
+                }
+                if k - start < min_len {
+                    out[start..k].iter_mut().for_each(|o| *o = false);
+                }
+            } else {
+                k += 1;
+            }
+        }
+    }
+    out
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mid = v.len() / 2;
+    v.select_nth_unstable_by(mid, f64::total_cmp);
+    v[mid]
+}
+
+/// Runs of equal flags as `[start, end]` times, those with the flag `want`.
+fn spans(times: &[f64], kept: &[bool], want: bool) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < kept.len() {
+        if kept[k] == want {
+            let start = k;
+            while k < kept.len() && kept[k] == want {
+                k += 1;
+            }
+            out.push([times[start], times[k - 1]]);
+        } else {
+            k += 1;
+        }
+    }
+    out
+}
+
+/// Identifies the parameters from a recording (see the module doc) with the default
+/// [`IdentifySettings`].
 pub fn identify(
     model: &Model,
     time_s: &[f64],
     leg_lengths_m: &[PerLeg],
     currents_a: &[PerLeg],
     leg_rates_m_s: Option<&[PerLeg]>,
+) -> Result<Identification> {
+    identify_with(
+        model,
+        time_s,
+        leg_lengths_m,
+        currents_a,
+        leg_rates_m_s,
+        &IdentifySettings::default(),
+    )
+}
+
+/// Identifies the parameters from a recording that may contain contact.
+///
+/// Fit, compute each sample's leg-force residuals, reject the samples whose windowed residual
+/// lies beyond the robust noise level (contact: a force the friction model cannot explain),
+/// refit on the rest; until the kept set settles. In each fit a parameter that the kept samples
+/// do not excite (variance inflation above `max_vif`) or determine (standard deviation above
+/// its limit) is held at its nominal value, the worst first, and reported.
+///
+/// Refused: fewer than 200 samples; a leg that never moves both ways faster than 20 times the
+/// friction smoothing speed; fewer than `min_kept_fraction` of the samples contact-free, or a
+/// rejection that does not settle; every parameter held; and a result the platform reader
+/// would refuse (the error names the field).
+pub fn identify_with(
+    model: &Model,
+    time_s: &[f64],
+    leg_lengths_m: &[PerLeg],
+    currents_a: &[PerLeg],
+    leg_rates_m_s: Option<&[PerLeg]>,
+    settings: &IdentifySettings,
 ) -> Result<Identification> {
     let n = time_s.len();
     if n < 200
@@ -111,7 +848,8 @@ pub fn identify(
         });
     }
     let act = model.actuator();
-    let fpa = crate::actuator::force_per_amp(act);
+    let nom = Nominal::of(&model.params);
+    let fpa = nom.fpa;
     let m_r = crate::actuator::reflected_inertia_kg(act);
     let vs = act
         .friction_smoothing_velocity
@@ -127,14 +865,14 @@ pub fn identify(
         last = forward_kinematics(model, &mut data, l, &last, &fk)?.pose;
         poses.push(last);
     }
-    let mut regressors: Vec<(usize, [f64; PARAMETERS], f64)> = Vec::with_capacity(6 * n);
+    let mut samples: Vec<Sample> = Vec::with_capacity(n);
     let (mut vmin, mut vmax) = (
         PerLeg::repeat(f64::INFINITY),
         PerLeg::repeat(f64::NEG_INFINITY),
     );
     let g = model.gravity_base;
     for k in 2..n {
-        let (l_dot, l_ddot, pose, current) = match leg_rates_m_s {
+        let (l_dot, l_ddot, pose, current, t) = match leg_rates_m_s {
             Some(r) => {
                 let dt = time_s[k] - time_s[k - 1];
                 let p = Pose::new(
@@ -146,6 +884,7 @@ pub fn identify(
                     (r[k] - r[k - 1]) / dt,
                     p,
                     currents_a[k],
+                    time_s[k],
                 )
             }
             None => {
@@ -156,6 +895,7 @@ pub fn identify(
                     ((l2 - l1) / h2 - (l1 - l0) / h1) * (2.0 / (h1 + h2)),
                     poses[k - 1],
                     (currents_a[k] * h2 + currents_a[k - 1] * h1) / (h1 + h2),
+                    time_s[k - 1],
                 )
             }
         };
@@ -176,7 +916,6 @@ pub fn identify(
         let a_p = linear(&rate);
         let alpha = angular(&rate);
         let w = angular(&twist);
-        let mut pay = [PerLeg::zeros(); 4];
         let cols: [Wrench; 4] = core::array::from_fn(|j| {
             if j == 0 {
                 six(&(a_p - g), &Vector3::zeros())
@@ -188,19 +927,24 @@ pub fn identify(
                 )
             }
         });
+        let mut pay = [PerLeg::zeros(); 4];
         for j in 0..4 {
             pay[j] = solve_transpose(&data.jacobian, &cols[j])?;
         }
+        samples.push(Sample {
+            t,
+            drive: core::array::from_fn(|i| {
+                [
+                    f_nom[i] + m_r * l_ddot[i],
+                    libm::tanh(l_dot[i] / vs),
+                    l_dot[i],
+                    1.0,
+                ]
+            }),
+            payload: core::array::from_fn(|i| core::array::from_fn(|j| pay[j][i])),
+            y: core::array::from_fn(|i| fpa * current[i]),
+        });
         for i in 0..6 {
-            let mut row = [0.0; PARAMETERS];
-            row[4 * i] = f_nom[i] + m_r * l_ddot[i];
-            row[4 * i + 1] = libm::tanh(l_dot[i] / vs);
-            row[4 * i + 2] = l_dot[i];
-            row[4 * i + 3] = 1.0;
-            for j in 0..4 {
-                row[24 + j] = pay[j][i];
-            }
-            regressors.push((i, row, fpa * current[i]));
             vmin[i] = vmin[i].min(l_dot[i]);
             vmax[i] = vmax[i].max(l_dot[i]);
         }
@@ -214,143 +958,131 @@ pub fn identify(
             });
         }
     }
-    // The payload's force is scaled by each leg's g_i too (a bilinear term): solve the linear
-    // problem with the payload columns scaled by the last estimate of g, a few times.
-    let mut gains = [1.0; 6];
-    let mut solved = None;
-    for _ in 0..4 {
-        let s = solve_normal(&regressors, &gains)?;
-        for (i, g) in gains.iter_mut().enumerate() {
-            *g = s.theta[4 * i];
+    let times: Vec<f64> = samples.iter().map(|s| s.t).collect();
+    let m = samples.len();
+    let mut kept = vec![true; m];
+    let mut result = None;
+    // Rounds hold only what is not excited at all until the rejection settles; then the full
+    // checks, and the rejection must still hold with that fit.
+    let mut full = false;
+    for round in 1..=settings.max_iterations.max(1) {
+        if kept.iter().filter(|&&k| k).count() < 200 {
+            break;
         }
-        solved = Some(s);
-    }
-    let Normal {
-        theta,
-        cov_scaled,
-        ss,
-        ss_tot,
-        rows,
-        condition,
-    } = solved.ok_or(Error::InvalidInput {
-        what: "recording",
-        rule: "no samples",
-    })?;
-    let sigma2 = ss / (rows - PARAMETERS) as f64;
-    let std_theta: Vec<f64> = (0..PARAMETERS)
-        .map(|k| (sigma2 * cov_scaled[(k, k)]).max(0.0).sqrt())
-        .collect();
-    let mut cal = CalibrationParams::default();
-    let mut std = vec![0.0; PARAMETERS];
-    for i in 0..6 {
-        let gi = theta[4 * i];
-        cal.torque_constant_scale[i] = 1.0 / gi;
-        cal.coulomb_friction[i] = theta[4 * i + 1] / gi;
-        cal.viscous_friction[i] = theta[4 * i + 2] / gi;
-        cal.current_offset[i] = theta[4 * i + 3] / fpa;
-        std[4 * i] = std_theta[4 * i] / (gi * gi);
-        std[4 * i + 1] = std_theta[4 * i + 1] / gi;
-        std[4 * i + 2] = std_theta[4 * i + 2] / gi;
-        std[4 * i + 3] = std_theta[4 * i + 3] / fpa;
-    }
-    let dm = theta[24];
-    std[24] = std_theta[24];
-    let mut com = [0.0; 3];
-    for j in 0..3 {
-        if dm.abs() > 0.5 {
-            com[j] = theta[25 + j] / dm;
-            std[25 + j] = std_theta[25 + j] / dm.abs();
+        // The payload's force is scaled by each leg's g_i too (a bilinear term): solve the
+        // linear problem with the payload columns scaled by the last estimate of g, a few times.
+        let mut gains = [1.0; 6];
+        let mut last = None;
+        for _ in 0..4 {
+            let f = fit(&samples, &kept, &gains, &nom, settings, full)?;
+            gains = core::array::from_fn(|i| f.theta[4 * i]);
+            last = Some(f);
+        }
+        let f = last.ok_or(Error::InvalidInput {
+            what: "recording",
+            rule: "no samples",
+        })?;
+        let gains: [f64; 6] = core::array::from_fn(|i| f.theta[4 * i]);
+        let res = residuals(&samples, &f.theta, &gains);
+        let next = contact_free(&times, &res, &kept, settings);
+        // With the full checks, or after half the rounds, a span once rejected stays
+        // rejected: the rounds end (the kept set can only shrink).
+        let next: Vec<bool> = if full || 2 * round > settings.max_iterations {
+            kept.iter().zip(&next).map(|(a, b)| *a && *b).collect()
         } else {
-            std[25 + j] = f64::INFINITY;
-        }
-    }
-    Ok(Identification {
-        calibration: cal,
-        payload_mass_kg: dm,
-        payload_com_platform_m: com,
-        std,
-        rms_residual_a: (ss / rows as f64).sqrt() / fpa,
-        r_squared: if ss_tot > 0.0 { 1.0 - ss / ss_tot } else { 0.0 },
-        samples: rows / 6,
-        condition,
-    })
-}
-
-/// A solved normal-equation system.
-struct Normal {
-    theta: DVector<f64>,
-    cov_scaled: DMatrix<f64>,
-    ss: f64,
-    ss_tot: f64,
-    rows: usize,
-    condition: f64,
-}
-
-/// Least squares over the stacked rows, the payload columns of leg i scaled by `gains[i]`.
-fn solve_normal(
-    regressors: &[(usize, [f64; PARAMETERS], f64)],
-    gains: &[f64; 6],
-) -> Result<Normal> {
-    let mut ata = DMatrix::<f64>::zeros(PARAMETERS, PARAMETERS);
-    let mut aty = DVector::<f64>::zeros(PARAMETERS);
-    let (mut yy, mut ysum) = (0.0, 0.0);
-    for (i, row, y) in regressors {
-        let mut row = *row;
-        for v in row.iter_mut().skip(24) {
-            *v *= gains[*i];
-        }
-        for a in 0..PARAMETERS {
-            if row[a] == 0.0 {
-                continue;
+            next
+        };
+        if next == kept {
+            if full {
+                result = Some((f, res, round));
+                break;
             }
-            aty[a] += row[a] * y;
-            for b in 0..PARAMETERS {
-                ata[(a, b)] += row[a] * row[b];
-            }
+            full = true;
+            continue;
         }
-        yy += y * y;
-        ysum += y;
+        kept = next;
     }
-    let rows = regressors.len();
-    let d = DVector::from_fn(PARAMETERS, |k, _| 1.0 / ata[(k, k)].max(1e-300).sqrt());
-    let b = DMatrix::from_fn(PARAMETERS, PARAMETERS, |r, c| ata[(r, c)] * d[r] * d[c]);
-    let eig = b.clone().symmetric_eigen();
-    let (mut imin, mut emin, mut emax) = (0, f64::INFINITY, 0.0f64);
-    for (k, &e) in eig.eigenvalues.iter().enumerate() {
-        if e < emin {
-            emin = e;
-            imin = k;
-        }
-        emax = emax.max(e);
-    }
-    let condition = emax / emin.max(1e-300);
-    if !(condition < 1e10) {
-        let v = eig.eigenvectors.column(imin);
-        let worst = (0..PARAMETERS)
-            .max_by(|&a, &c| v[a].abs().total_cmp(&v[c].abs()))
-            .unwrap_or(0);
-        return Err(Error::InvalidParameter {
-            field: PARAMETER_NAMES[worst],
-            value: condition,
-            rule: "is not excited by the recording (normal matrix condition, the value, above 1e10); move the platform more: all axes, both ways, several poses",
+    let Some((f, res, iterations)) = result else {
+        return Err(Error::InvalidInput {
+            what: "recording",
+            rule: "the contact rejection did not settle (too much of it shows contact, a leg-force residual the friction model cannot explain); record free motion",
+        });
+    };
+    let used = kept.iter().filter(|&&k| k).count();
+    if (used as f64) < settings.min_kept_fraction * m as f64 {
+        return Err(Error::InvalidInput {
+            what: "recording",
+            rule: "too little of it is contact-free (a leg-force residual the friction model cannot explain in more than min_kept_fraction of the samples); record free motion",
         });
     }
-    let b_inv = b.try_inverse().ok_or(Error::Singular {
-        condition,
-        limit: 1e10,
-    })?;
-    let cov_scaled = DMatrix::from_fn(PARAMETERS, PARAMETERS, |r, c| b_inv[(r, c)] * d[r] * d[c]);
-    let theta = &cov_scaled * &aty;
-    let ss = (yy - 2.0 * theta.dot(&aty) + (theta.transpose() * &ata * &theta)[(0, 0)]).max(0.0);
-    let ss_tot = yy - ysum * ysum / rows as f64;
-    Ok(Normal {
-        theta,
-        cov_scaled,
-        ss,
-        ss_tot,
-        rows,
-        condition,
-    })
+    let (values, _) = physical(&f.theta, &DMatrix::zeros(PARAMETERS, PARAMETERS), &nom);
+    let std = f.std.clone();
+    let mut cal = CalibrationParams::default();
+    for i in 0..6 {
+        cal.torque_constant_scale[i] = values[4 * i];
+        cal.coulomb_friction[i] = values[4 * i + 1];
+        cal.viscous_friction[i] = values[4 * i + 2];
+        cal.current_offset[i] = values[4 * i + 3];
+    }
+    let payload_held = f.held.iter().any(|h| h.parameter == 24);
+    let mut std = std;
+    let mut com = [values[25], values[26], values[27]];
+    for h in &f.held {
+        std[h.parameter] = 0.0;
+        if h.parameter >= 25 {
+            com[h.parameter - 25] = h.value;
+        }
+    }
+    if payload_held {
+        com = nom.com;
+    }
+    let mut noise: Vec<f64> = (0..6)
+        .map(|i| {
+            let mut v: Vec<f64> = (0..m).filter(|&k| kept[k]).map(|k| res[k][i]).collect();
+            let med = median(&mut v);
+            let mut dev: Vec<f64> = v.iter().map(|x| (x - med).abs()).collect();
+            1.4826 * median(&mut dev) / fpa
+        })
+        .collect();
+    let id = Identification {
+        calibration: cal,
+        payload_mass_kg: values[24],
+        payload_com_platform_m: com,
+        std,
+        vif: f.vif,
+        held: f.held,
+        rms_residual_a: (f.ss / f.rows.max(1) as f64).sqrt() / fpa,
+        noise_a: median(&mut noise),
+        residual_autocorrelation: f.rho,
+        r_squared: if f.ss_tot > 0.0 {
+            1.0 - f.ss / f.ss_tot
+        } else {
+            0.0
+        },
+        samples: used,
+        samples_total: m,
+        condition: f.condition,
+        used_spans: spans(&times, &kept, true),
+        rejected_spans: spans(&times, &kept, false),
+        iterations,
+    };
+    let sensor = model.params.sensing.current_noise_std;
+    if sensor > 0.0 && !(id.rms_residual_a <= settings.max_noise_ratio * sensor) {
+        return Err(Error::InvalidParameter {
+            field: "recording",
+            value: id.rms_residual_a / sensor,
+            rule: "its RMS residual over the samples used, the value times sensing.current_noise_std, exceeds max_noise_ratio: the model does not explain the recording (unmodelled dynamics, a sample rate too low for differenced accelerations, or contact throughout); nothing is calibrated",
+        });
+    }
+    if id.std.iter().any(|s| !(*s >= 0.0)) {
+        return Err(Error::InvalidInput {
+            what: "recording",
+            rule: "gives a parameter without a finite uncertainty",
+        });
+    }
+    // What the platform reader would refuse is refused here, before anything is written.
+    Model::new(calibrated_params(&model.params, &id))?;
+    Ok(id)
 }
 
 /// The platform's parameters with an identification applied: payload added to the platform's

@@ -152,35 +152,77 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify, m)?)
 }
 
-/// Calibration from a contact-free recording: per-leg friction, current offset and
-/// torque-constant factor, and the payload's mass and CoM, by linear least squares.
+/// Calibration from a recording of free motion: per-leg friction, current offset and
+/// torque-constant factor, and the payload's mass and CoM, by linear least squares with the
+/// spans showing contact rejected (a leg-force residual beyond the robust noise level) and the
+/// parameters the recording does not excite held at their nominal values.
 ///
 /// Arrays as for `estimate_wrench`, without velocities: the motion comes from centred
 /// differences of the positions (the drives' velocities are noisier at the sample rate, and
 /// noise in the regressor biases least squares). Returns a dict: `calibration` (`coulomb_friction`,
 /// `viscous_friction`, `current_offset`, `torque_constant_scale`, six values each),
 /// `payload_mass` kg, `payload_com` (3,) m in the platform frame, `std` {name: one standard
-/// deviation}, `rms_residual` A, `r_squared`, `samples`, `condition`, and `platform_toml`: the
-/// text of the calibrated platform file. Raises `ParameterError` or `InputError` when the
-/// recording does not excite the parameters (naming the leg or the parameter).
+/// deviation, 0 when held}, `vif` {name: variance inflation factor, NaN when held}, `held`
+/// {name: (nominal value, reason)}, `rms_residual` A, `noise` A (robust), `autocorrelation`,
+/// `r_squared`, `samples` (used), `samples_total`, `condition`, `used_spans` and
+/// `rejected_spans` (lists of `(start, end)` s), `iterations`, and `platform_toml`: the text of
+/// the calibrated platform file, read back by the platform reader before it is returned.
+/// Raises `ParameterError` or `InputError` when the recording does not excite the
+/// parameters, shows contact in too much of it, or gives a result the reader refuses.
 #[pyfunction]
+#[pyo3(signature = (platform, time, leg_lengths, currents, reject_sigmas = 5.0, window = 0.1, margin = 0.2, min_kept_fraction = 0.5, max_vif = 1e4, max_noise_ratio = 1.5))]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn identify<'py>(
     py: Python<'py>,
-    platform: &Platform,
+    #[pyo3(from_py_with = platform_arg)] platform: PyRef<'py, Platform>,
     time: &Bound<'py, PyAny>,
     leg_lengths: &Bound<'py, PyAny>,
     currents: &Bound<'py, PyAny>,
+    #[pyo3(from_py_with = arg::num::reject_sigmas)] reject_sigmas: f64,
+    #[pyo3(from_py_with = arg::num::window)] window: f64,
+    #[pyo3(from_py_with = arg::num::margin)] margin: f64,
+    #[pyo3(from_py_with = arg::num::min_kept_fraction)] min_kept_fraction: f64,
+    #[pyo3(from_py_with = arg::num::max_vif)] max_vif: f64,
+    #[pyo3(from_py_with = arg::num::max_noise_ratio)] max_noise_ratio: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     use stewart_core::calibration::{
-        calibrated_params, identify as core_identify, PARAMETER_NAMES,
+        calibrated_params, identify_with, HoldReason, IdentifySettings, PARAMETER_NAMES,
+    };
+    for (name, v, ok) in [
+        ("reject_sigmas", reject_sigmas, reject_sigmas > 0.0),
+        ("window", window, window >= 0.0),
+        ("margin", margin, margin >= 0.0),
+        (
+            "min_kept_fraction",
+            min_kept_fraction,
+            (0.0..=1.0).contains(&min_kept_fraction),
+        ),
+        ("max_vif", max_vif, max_vif >= 1.0),
+        ("max_noise_ratio", max_noise_ratio, max_noise_ratio > 0.0),
+    ] {
+        if !(ok && v.is_finite()) {
+            return Err(input(format!("identify: `{name}` = {v} is out of range")));
+        }
+    }
+    let settings = IdentifySettings {
+        reject_sigmas,
+        window_s: window,
+        margin_s: margin,
+        min_kept_fraction,
+        max_vif,
+        max_noise_ratio,
+        ..IdentifySettings::default()
     };
     let (times, lengths, cur, _) = samples(time, leg_lengths, currents, None)?;
     let model = platform.model();
     let id = py
-        .detach(|| core_identify(model, &times, &lengths, &cur, None))
+        .detach(|| identify_with(model, &times, &lengths, &cur, None, &settings))
         .map_err(|e| to_py(&e, "identify"))?;
     let params = calibrated_params(&model.params, &id);
     let text = stewart_core::platform_file::params_to_toml(&params).map_err(|e| to_py(&e, ""))?;
+    // Never hand out a file the platform reader would refuse.
+    stewart_core::platform_file::model_from_toml(&text)
+        .map_err(|e| to_py(&e, "identify: the calibrated platform file"))?;
     let dict = PyDict::new(py);
     let cal = PyDict::new(py);
     cal.set_item("coulomb_friction", id.calibration.coulomb_friction.to_vec())?;
@@ -194,14 +236,38 @@ pub(crate) fn identify<'py>(
     dict.set_item("payload_mass", id.payload_mass_kg)?;
     dict.set_item("payload_com", id.payload_com_platform_m.to_vec())?;
     let std = PyDict::new(py);
-    for (name, s) in PARAMETER_NAMES.iter().zip(id.std.iter()) {
-        std.set_item(*name, *s)?;
+    let vif = PyDict::new(py);
+    for (k, name) in PARAMETER_NAMES.iter().enumerate() {
+        std.set_item(*name, id.std[k])?;
+        vif.set_item(*name, id.vif[k])?;
     }
     dict.set_item("std", std)?;
+    dict.set_item("vif", vif)?;
+    let held = PyDict::new(py);
+    for h in &id.held {
+        let why = match h.reason {
+            HoldReason::Collinear { vif } => format!(
+                "not excited: variance inflation {vif:.3e} > {max_vif:.3e} (a combination of the others)"
+            ),
+            HoldReason::Uncertain { std, limit } => {
+                format!("not determined: std {std:.3e} > {limit:.3e}")
+            }
+            HoldReason::PayloadHeld => "the payload mass is held".to_string(),
+        };
+        held.set_item(PARAMETER_NAMES[h.parameter], (h.value, why))?;
+    }
+    dict.set_item("held", held)?;
     dict.set_item("rms_residual", id.rms_residual_a)?;
+    dict.set_item("noise", id.noise_a)?;
+    dict.set_item("autocorrelation", id.residual_autocorrelation)?;
     dict.set_item("r_squared", id.r_squared)?;
     dict.set_item("samples", id.samples)?;
+    dict.set_item("samples_total", id.samples_total)?;
     dict.set_item("condition", id.condition)?;
+    let pairs = |v: &[[f64; 2]]| v.iter().map(|s| (s[0], s[1])).collect::<Vec<_>>();
+    dict.set_item("used_spans", pairs(&id.used_spans))?;
+    dict.set_item("rejected_spans", pairs(&id.rejected_spans))?;
+    dict.set_item("iterations", id.iterations)?;
     dict.set_item("platform_toml", text)?;
     Ok(dict)
 }

@@ -1,0 +1,104 @@
+//! Calibration on simulated recordings (noise, mismatch, the plant's own dynamics): contact is
+//! found and left out, and what cannot be trusted is refused, never written.
+
+mod common;
+
+use stewart_core::calibration::{calibrated_params, identify};
+use stewart_core::sim::{log_columns, Scenario, Simulation};
+use stewart_core::{Model, PerLeg};
+
+/// A free-motion excitation (all axes) with a push in the middle, on a mismatched machine.
+const EXCITATION_WITH_PUSH: &str = r#"{
+  "duration": 12.0,
+  "controller": {"period": 0.001, "compliance": false},
+  "plant": {"step": 0.0001, "seed": 23},
+  "reference": {
+    "x": {"kind": "sine", "offset": 0.0, "amplitude": 0.08, "frequency_hz": 0.37},
+    "y": {"kind": "sine", "offset": 0.0, "amplitude": 0.08, "frequency_hz": 0.29, "phase": 1.0},
+    "z": {"kind": "sine", "offset": 1.65, "amplitude": 0.15, "frequency_hz": 0.21, "phase": 0.5},
+    "phi": {"kind": "sine", "offset": 0.0, "amplitude": 1.0, "frequency_hz": 0.19},
+    "theta": {"kind": "sine", "offset": 0.06, "amplitude": 0.04, "frequency_hz": 0.43},
+    "psi": {"kind": "sine", "offset": 0.0, "amplitude": -1.0, "frequency_hz": 0.19, "phase": 0.2}
+  },
+  "impedance": {"mass": [20,20,20,20,20,20], "damping": [300,300,300,300,300,300], "stiffness": [500,500,500,500,500,500]},
+  "wrench": [{"start": 5.0, "end": 7.0, "value": [120, -40, -60, 0, 0, 15], "ramp": 0.2}],
+  "mismatch": {"payload_mass": 15.0, "friction_scale": 1.3, "torque_constant_scale": 1.04},
+  "supervisor": {"contact_force_limit": 1.0e4}
+}"#;
+
+struct Recorded {
+    time: Vec<f64>,
+    lengths: Vec<PerLeg>,
+    currents: Vec<PerLeg>,
+}
+
+fn record(model: &Model, json: &str) -> Recorded {
+    let mut sim = Simulation::new(model, Scenario::from_json(json).unwrap()).unwrap();
+    sim.advance_to(f64::INFINITY).unwrap();
+    let cols = log_columns();
+    let n = sim.columns();
+    let log = sim.log();
+    let col = |name: &str| cols.iter().position(|c| c == name).unwrap();
+    let per_leg = |prefix: &str, unit: &str, r: usize| {
+        PerLeg::from_fn(|i, _| log[r * n + col(&format!("{prefix}_{}_{unit}", i + 1))])
+    };
+    let rows = log.len() / n;
+    Recorded {
+        time: (0..rows).map(|r| log[r * n + col("time_s")]).collect(),
+        lengths: (0..rows).map(|r| per_leg("leg_length", "m", r)).collect(),
+        currents: (0..rows).map(|r| per_leg("current_raw", "a", r)).collect(),
+    }
+}
+
+#[test]
+fn regression_identify_leaves_out_a_push_instead_of_fitting_it() {
+    // Before: the push was fitted as payload and K_t (payload +75 kg, K_t x1.38 on the paper
+    // run). Now the push's span is rejected by its residual and the rest fits the machine.
+    let model = common::reference();
+    let rec = record(&model, EXCITATION_WITH_PUSH);
+    let id = identify(&model, &rec.time, &rec.lengths, &rec.currents, None).unwrap();
+    let covers = id
+        .rejected_spans
+        .iter()
+        .any(|s| s[0] <= 5.05 && s[1] >= 6.95);
+    assert!(covers, "rejected {:?}", id.rejected_spans);
+    assert!(id.used_spans.iter().all(|s| s[1] < 5.0 || s[0] > 7.0));
+    for i in 0..6 {
+        let s = id.calibration.torque_constant_scale[i];
+        assert!((s - 1.04).abs() < 0.02, "leg {i}: K_t scale {s}");
+        let c = id.calibration.coulomb_friction[i];
+        assert!((c - 26.0).abs() < 2.0, "leg {i}: Coulomb {c}");
+    }
+    assert!(
+        (id.payload_mass_kg - 15.0).abs() < 3.0,
+        "payload {}",
+        id.payload_mass_kg
+    );
+    assert!(id.std.iter().all(|s| *s >= 0.0 && s.is_finite()));
+    Model::new(calibrated_params(&model.params, &id)).unwrap();
+}
+
+#[test]
+fn regression_identify_refuses_a_recording_that_is_contact_throughout() {
+    // A push held over the whole recording cannot be told from the drives: refused, not
+    // written as a heavier payload.
+    let model = common::reference();
+    let json = EXCITATION_WITH_PUSH
+        .replace(
+            r#""start": 5.0, "end": 7.0"#,
+            r#""start": 0.0, "end": 12.0"#,
+        )
+        .replace(r#""duration": 12.0"#, r#""duration": 6.0"#);
+    let rec = record(&model, &json);
+    match identify(&model, &rec.time, &rec.lengths, &rec.currents, None) {
+        Err(e) => assert!(format!("{e}").contains("recording"), "{e}"),
+        Ok(id) => {
+            // If it is accepted, the constant push must not show up as payload.
+            assert!(
+                id.payload_mass_kg.abs() < 3.0,
+                "payload {}",
+                id.payload_mass_kg
+            );
+        }
+    }
+}
