@@ -147,3 +147,128 @@ def test_truncated_and_binary_files_are_refused(tmp_path):
     path.write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(stewart.PlatformFileError, match="cannot read"):
         stewart.load_platform(path)
+
+
+def test_argument_type_error_is_both_a_stewart_error_and_a_type_error():
+    assert issubclass(stewart.ArgumentTypeError, stewart.InputError)
+    assert issubclass(stewart.ArgumentTypeError, TypeError)
+    assert issubclass(stewart.OutputError, StewartError)
+    assert issubclass(stewart.MissingDependencyError, StewartError)
+
+
+_POINTS4 = (
+    "points = ["
+    + ", ".join(f"[{np.cos(a):.3f}, {np.sin(a):.3f}, 0.0, 9.0]" for a in range(6))
+    + "]"
+)
+
+
+@pytest.mark.parametrize(
+    "find, replace, field, given, takes",
+    [
+        ("gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, 0.0, -9.81, 0.0]", "gravity", 4, 3),
+        (
+            "euler_zxz = [0.0, 0.0, 0.0]",
+            "euler_zxz = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+            "home.euler_zxz",
+            7,
+            3,
+        ),
+        ("com = [0.0, 0.0, 0.10]", "com = [0.0, 0.0, 0.10, 5.0]", "platform.com", 4, 3),
+        ("position = [0.0, 0.0, 1.6]", "position = [0.0, 0.0, 1.6, 1.0]", "home.position", 4, 3),
+        (
+            "inertia = [12.0, 12.0, 20.0]",
+            "inertia = [12.0, 12.0, 20.0, 1.0]",
+            "platform.inertia",
+            4,
+            3,
+        ),
+        (
+            "angles_deg = [260.0, 280.0, 20.0, 40.0, 140.0, 160.0]",
+            "angles_deg = [260.0, 280.0, 20.0, 40.0, 140.0, 160.0, 180.0]",
+            "base.joints.angles_deg",
+            7,
+            6,
+        ),
+        (
+            "radius = 1.0                          # m\n"
+            "angles_deg = [260.0, 280.0, 20.0, 40.0, 140.0, 160.0]",
+            _POINTS4,
+            "base.joints.points[0]",
+            4,
+            3,
+        ),
+    ],
+)
+def test_regression_platform_arrays_longer_than_documented_are_refused_not_truncated(
+    tmp_path, find, replace, field, given, takes
+):
+    text = _reference_text()
+    assert find in text
+    path = tmp_path / "long.toml"
+    path.write_text(text.replace(find, replace, 1))
+    with pytest.raises(stewart.PlatformFileError) as info:
+        stewart.load_platform(path)
+    msg = str(info.value)
+    assert f"`{field}`" in msg and f"{given} values given, the field takes {takes}" in msg
+    assert str(path) in msg
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda p: stewart.euler_zxz_to_rotation([0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        lambda p: stewart.quaternion_to_rotation([1.0, 0.0, 0.0, 0.0, 0.0]),
+        lambda p: p.inverse_kinematics([0.0, 0.0, 1.6, 1.0], R),
+        lambda p: p.leg_rates(H, R, [0.0] * 7),
+        lambda p: stewart._core.Controller(
+            p,
+            '{"controller": {"period": 0.001}, "impedance": {"mass": [1,1,1,1,1,1,1],'
+            ' "damping": [0,0,0,0,0,0], "stiffness": [0,0,0,0,0,0]}}',
+        ),
+    ],
+)
+def test_regression_python_arrays_longer_than_documented_are_refused(platform, call):
+    with pytest.raises(StewartError):
+        call(platform)
+
+
+def _recording_text(header_unit_of_time: str) -> str:
+    cols = ["time" + header_unit_of_time]
+    cols += [f"leg_length_{i} [m]" for i in range(1, 7)]
+    cols += [f"motor_current_{i} [A]" for i in range(1, 7)]
+    row = lambda t: ",".join([str(t)] + ["1.7"] * 6 + ["0.1"] * 6)  # noqa: E731
+    return "\n".join([",".join(cols), row(0.0), row(0.001), row(0.002)]) + "\n"
+
+
+@pytest.mark.parametrize("unit", [" [ms]", " [min]", " [S]", " []", " [m]"])
+def test_regression_units_in_recording_headers_are_checked(tmp_path, unit):
+    from stewart.recording import RecordingError, read_recording
+
+    path = tmp_path / "rec.csv"
+    path.write_text(_recording_text(unit))
+    with pytest.raises(RecordingError, match=r"line 1, column 'time': unit \[.*\], expected \[s\]"):
+        read_recording(path)
+
+
+def test_documented_units_and_no_units_are_read(tmp_path):
+    from stewart.recording import read_recording
+
+    for unit in (" [s]", "", "[s]"):
+        path = tmp_path / "rec.csv"
+        path.write_text(_recording_text(unit))
+        assert read_recording(path).time.size == 3
+
+
+def test_regression_units_in_reference_csv_headers_are_checked(tmp_path):
+    from stewart.scenario import read_reference_csv
+
+    path = tmp_path / "ref.csv"
+    path.write_text(
+        "time [s],x [mm],y [m],z [m],phi [rad],theta [rad],psi [rad]\n0,0,0,1.6,0,0,0\n"
+    )
+    with pytest.raises(stewart.PlatformFileError, match=r"column 'x': unit \[mm\], expected \[m\]"):
+        read_reference_csv(path)
+    path.write_text("time [s],x [m],y,z [m],phi [rad],theta [deg],psi\n0,0,0,1.6,0,0,0\n")
+    with pytest.raises(stewart.PlatformFileError, match=r"'theta': unit \[deg\]"):
+        read_reference_csv(path)

@@ -8,6 +8,7 @@ rotation matrix from the platform frame to the base frame; twists ``[v, omega]``
 """
 
 from stewart._core import (
+    ArgumentTypeError,
     ConvergenceError,
     InputError,
     ParameterError,
@@ -26,13 +27,18 @@ from stewart._core import (
     rotation_to_euler_zxz,
     rotation_to_quaternion,
 )
+from stewart.extras import MissingDependencyError
+from stewart.outputs import OutputError
 from stewart.platform import load_platform, preset_path
 from stewart.scenario import Scenario, load_scenario
 from stewart.simulate import SimulationResult, run
 
 __all__ = [
+    "ArgumentTypeError",
     "ConvergenceError",
     "InputError",
+    "MissingDependencyError",
+    "OutputError",
     "ParameterError",
     "Platform",
     "PlatformFileError",

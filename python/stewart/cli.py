@@ -5,11 +5,75 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
 from stewart._core import InputError, StewartError
 from stewart.platform import load_platform
+
+INPUT_ARGUMENTS = ("recording", "scenario", "platform")
+"""Arguments that name files a command reads (a preset or shipped name means its file)."""
+OUTPUT_ARGUMENTS = ("out", "plot")
+"""Arguments that name what a command writes: ``--out`` (a file, or a folder where the command
+sets ``out_kind="folder"``) and ``--plot``."""
+
+
+def _inputs(args: argparse.Namespace) -> list[Path]:
+    """Return the files a command reads, from its arguments (a scenario's own files too)."""
+    from stewart.platform import platform_file
+    from stewart.scenario import load_scenario
+
+    files: list[Path] = []
+    for name in INPUT_ARGUMENTS:
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        if name == "scenario":
+            files += load_scenario(value).files()
+        elif name == "platform":
+            files.append(platform_file(value))
+        else:
+            files.append(Path(value))
+    return files
+
+
+def refuse_overwriting_inputs(args: argparse.Namespace) -> list[Path]:
+    """Refuse, before any work, a command whose output arguments name one of its inputs.
+
+    Run by :func:`main` for every command, so none can forget it; each command's writes go
+    through :mod:`stewart.outputs` as well.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The command's inputs.
+
+    Raises
+    ------
+    OutputError
+        If ``--out`` or ``--plot`` is an input (or, for a folder, holds one), a file output
+        is a folder or goes into a file, or ``--plot`` has an unknown suffix.
+    """
+    from stewart.outputs import check_file, check_image, refuse_inputs
+
+    inputs = _inputs(args)
+    for name in OUTPUT_ARGUMENTS:
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        if name == "plot":
+            check_image(value, inputs)
+        elif getattr(args, "out_kind", "file") == "folder":
+            refuse_inputs(value, inputs, f"--{name}", folder=True)
+        else:
+            check_file(value, inputs, f"--{name}")
+    return inputs
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -42,26 +106,30 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    from stewart.outputs import check_folder
     from stewart.scenario import load_scenario
-    from stewart.simulate import format_summary, run, write_outputs
+    from stewart.simulate import RUN_MARKER, format_summary, run, write_outputs
 
     scenario = load_scenario(args.scenario)
+    inputs = _inputs(args)
+    check_folder(args.out, RUN_MARKER, inputs, force=args.force)
     print(f"scenario  {scenario.source}")
     result = run(scenario, progress=not args.quiet)
-    out = Path(args.out)
-    for path in write_outputs(result, out, plots=not args.no_plots):
+    for path in write_outputs(result, args.out, not args.no_plots, args.force, inputs):
         print(f"wrote     {path}")
     print(format_summary(result.summary))
     return 0
 
 
 def _estimate(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    from stewart.outputs import OutputError, check_file, check_image, same_file
     from stewart.recording import estimate, plot_estimate, read_recording, write_estimate
 
+    inputs = _inputs(args)
+    out = check_file(args.out, inputs)
+    plot = check_image(args.plot if args.plot else out.with_suffix(".png"), inputs)
+    if same_file(out, plot):
+        raise OutputError(f"--plot {plot}: is the --out file")
     platform = load_platform(args.platform)
     rec = read_recording(args.recording)
     settings = {"bandwidth": args.bandwidth, "contact_on": args.contact_on}
@@ -70,11 +138,8 @@ def _estimate(args: argparse.Namespace) -> int:
     if args.tare_at is not None:
         settings["tare_at"] = args.tare_at
     est = estimate(platform, rec, method=args.method, **settings)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     write_estimate(est, out)
     print(f"wrote     {out}")
-    plot = Path(args.plot) if args.plot else out.with_suffix(".png")
     plot_estimate(est, plot)
     print(f"wrote     {plot}")
     ok = est.valid
@@ -106,16 +171,15 @@ def _identify(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from stewart.controller import load_controller
+    from stewart.outputs import check_file
     from stewart.recording import read_recording
     from stewart.replay import replay, write_replay
 
+    out = check_file(args.out, _inputs(args))
     platform = load_platform(args.platform) if args.platform else None
     rec = read_recording(args.recording)
     result = replay(load_controller(args.scenario, platform), rec)
-    out = Path(args.out)
     write_replay(result, out)
     print(f"wrote     {out}")
     offset = np.abs(result.offset(rec.leg_lengths))
@@ -151,15 +215,21 @@ def _parse_vary(items: list[str]) -> dict[str, list[object]]:
     return axes
 
 
+SWEEP_MARKER = "sweep.json"
+"""The file every sweep's folder holds: a folder with it is a previous sweep, replaced whole."""
+
+
 def _sweep(args: argparse.Namespace) -> int:
     import json
     import time
-    from pathlib import Path
 
+    from stewart.outputs import check_folder, replace_folder, write_text
     from stewart.scenario import load_scenario
     from stewart.sweep import grid, plot_grid, run_many, table, write_table
 
     base = load_scenario(args.scenario)
+    inputs = _inputs(args)
+    check_folder(args.out, SWEEP_MARKER, inputs, force=args.force)
     axes = _parse_vary(args.vary)
     points = grid(base, axes)
     print(f"scenario  {base.source}: {len(points)} runs")
@@ -167,9 +237,6 @@ def _sweep(args: argparse.Namespace) -> int:
     runs = run_many([sc for _, sc in points], threads=args.threads, progress=not args.quiet)
     wall = time.perf_counter() - start
     rows = table([p for p, _ in points], runs)
-    out = Path(args.out)
-    write_table(rows, out / "sweep.csv")
-    print(f"wrote     {out / 'sweep.csv'}")
     record = {
         "scenario": base.source,
         "axes": axes,
@@ -179,12 +246,19 @@ def _sweep(args: argparse.Namespace) -> int:
             for (p, _), r in zip(points, runs, strict=True)
         ],
     }
-    (out / "sweep.json").write_text(json.dumps(record, indent=1, default=str), encoding="utf-8")
-    print(f"wrote     {out / 'sweep.json'}")
     numeric = [k for k, v in axes.items() if all(isinstance(x, (int, float)) for x in v)]
-    if not args.no_plots and len(axes) == 2 and len(numeric) == 2:
-        plot_grid(rows, numeric[0], numeric[1], out / "sweep.png")
-        print(f"wrote     {out / 'sweep.png'}")
+
+    def write(folder: Path) -> list[Path]:
+        written = [folder / "sweep.csv", folder / SWEEP_MARKER]
+        write_table(rows, written[0])
+        write_text(written[1], json.dumps(record, indent=1, default=str))
+        if not args.no_plots and len(axes) == 2 and len(numeric) == 2:
+            written.append(folder / "sweep.png")
+            plot_grid(rows, numeric[0], numeric[1], written[-1])
+        return written
+
+    for path in replace_folder(args.out, write, SWEEP_MARKER, inputs, args.force):
+        print(f"wrote     {path}")
     failed = [r for r in runs if not r.ok]
     simulated = sum(float(sc.get("duration", 0.0)) for _, sc in points)
     print(
@@ -194,6 +268,19 @@ def _sweep(args: argparse.Namespace) -> int:
     for r in failed:
         print(f"  failed: {r.error}")
     return 0 if not failed else 1
+
+
+def _folder_output(parser: argparse.ArgumentParser, kind: str) -> None:
+    """Add ``--out FOLDER`` (replaced whole) and ``--force`` to a command that writes a folder."""
+    parser.add_argument(
+        "--out",
+        required=True,
+        help=f"output folder: new, empty, or a previous {kind}'s (replaced whole once complete)",
+    )
+    parser.add_argument(
+        "--force", action="store_true", help=f"replace a non-empty folder that is not a {kind}"
+    )
+    parser.set_defaults(out_kind="folder")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -221,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "scenario", help="scenario TOML file or shipped name (paper, paper-1khz, push)"
     )
-    sim.add_argument("--out", required=True, help="output folder")
+    _folder_output(sim, "run")
     sim.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(func=_simulate)
@@ -240,7 +327,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     est.add_argument("--tare-at", type=float, default=None, help="zero the estimate at t, s")
     est.add_argument("--out", required=True, help="output CSV")
-    est.add_argument("--plot", default=None, help="output PNG (default: next to the CSV)")
+    est.add_argument(
+        "--plot", default=None, help="output PNG, PDF or SVG (default: PNG next to the CSV)"
+    )
     est.set_defaults(func=_estimate)
     idf = sub.add_parser("identify", help="calibrate friction, offsets, K_t and payload")
     idf.add_argument(
@@ -281,7 +370,7 @@ def build_parser() -> argparse.ArgumentParser:
         "keeping the stiffness",
     )
     swp.add_argument("--threads", type=int, default=0, help="worker threads (0: one per core)")
-    swp.add_argument("--out", required=True, help="output folder")
+    _folder_output(swp, "sweep")
     swp.add_argument("--no-plots", action="store_true", help="skip the PNG heat maps")
     swp.add_argument("--quiet", action="store_true", help="no progress bar")
     swp.set_defaults(func=_sweep)
@@ -299,14 +388,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 on success, 2 on an error the user can fix.
+        Exit status: 0 on success, 2 on an error the user can fix (printed on one line, the
+        file, field or argument named; no traceback).
     """
     args = build_parser().parse_args(argv)
     try:
+        refuse_overwriting_inputs(args)
         return int(args.func(args))
     except StewartError as exc:
-        print(f"stewart: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"stewart: error: {type(exc).__name__}: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        # A file written or read outside stewart.outputs and the readers: still the user's to fix.
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"stewart: error: OutputError: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    """Return the message of an error on one line."""
+    return " ".join(str(exc).split())
 
 
 if __name__ == "__main__":

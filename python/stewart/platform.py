@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 from stewart._core import Platform, PlatformFileError, StewartError
+from stewart.outputs import as_path
 
 _PRESETS = Path(__file__).resolve().parent / "presets"
 
@@ -40,6 +41,41 @@ def shipped_file(folder: Path, name: str, kind: str) -> Path:
     return path
 
 
+def named_file(source: str | os.PathLike[str], folder: Path, kind: str) -> Path:
+    """Return the file a source names: the path itself, or a shipped file of that name.
+
+    Parameters
+    ----------
+    source : str or os.PathLike
+        A path, or the name (no suffix) of a file shipped in ``folder``.
+    folder : pathlib.Path
+        Where the shipped files are.
+    kind : str
+        What they are (``"preset"``), for messages.
+
+    Returns
+    -------
+    pathlib.Path
+        The file to read.
+
+    Raises
+    ------
+    ArgumentTypeError
+        If ``source`` is not a str or path.
+    PlatformFileError
+        If it is a name without a suffix that is neither a file nor shipped.
+    """
+    path = as_path(source, "source")
+    if not path.suffix and not path.exists():
+        return shipped_file(folder, str(source), kind)
+    return path
+
+
+def platform_file(source: str | os.PathLike[str]) -> Path:
+    """Return the file a platform source names (see :func:`named_file`): a path or a preset."""
+    return named_file(source, _PRESETS, "preset")
+
+
 def load_platform(source: str | os.PathLike[str]) -> Platform:
     """Load and validate a platform file.
 
@@ -60,6 +96,8 @@ def load_platform(source: str | os.PathLike[str]) -> Platform:
         type; the message starts with the path and names the field.
     ParameterError
         If a value breaks a rule (names the field, the value and the rule).
+    ArgumentTypeError
+        If ``source`` is not a str or path.
 
     Examples
     --------
@@ -68,9 +106,7 @@ def load_platform(source: str | os.PathLike[str]) -> Platform:
     >>> round(float(p.min_length), 2), round(float(p.max_length), 2)
     (1.2, 2.2)
     """
-    path = Path(source)
-    if not path.suffix and not path.exists():
-        path = preset_path(str(source))
+    path = platform_file(source)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:

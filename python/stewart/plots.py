@@ -2,27 +2,60 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from stewart.outputs import check_image, write_file
 
 if TYPE_CHECKING:
     from stewart.simulate import SimulationResult
 
 
+def save_figure(fig: Any, path: str | os.PathLike[str], what: str = "--plot") -> Path:
+    """Save a matplotlib figure whole or not at all, in the format its suffix names.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or os.PathLike
+        Where: ``.png``, ``.pdf`` or ``.svg``.
+    what : str
+        The option that named the path, for messages.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    OutputError
+        For another suffix, or a path that cannot be written.
+    """
+    p = check_image(path, what=what)
+    fmt = p.suffix.lower().lstrip(".")
+    return write_file(
+        p, lambda tmp: fig.savefig(tmp, dpi=110, bbox_inches="tight", format=fmt), what=what
+    )
+
+
 def plot_all(result: SimulationResult, out_dir: Path) -> list[Path]:
     """Write the four figures into ``out_dir``; returns their paths."""
-    import matplotlib
+    from stewart.extras import require
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    require("matplotlib").use("Agg")
+    plt = require("matplotlib.pyplot")
 
     t = result.column("time_s")
     paths = []
 
     def save(fig: Any, path: Path) -> Path:
-        fig.savefig(path, dpi=110, bbox_inches="tight")
-        plt.close(fig)
-        return path
+        try:
+            return save_figure(fig, path, what="--out")
+        finally:
+            plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(t, result.column("current_raw_1_a"), lw=0.5, color="0.6", label="measured (raw)")

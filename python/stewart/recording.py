@@ -4,8 +4,9 @@ Format (docs/formats.md): a header row, then one row per sample. Required column
 (s), ``leg_length_1`` .. ``leg_length_6`` (m, joint centre to joint centre),
 ``motor_current_1`` .. ``motor_current_6`` (A). Optional: ``ref_x, ref_y, ref_z`` (m),
 ``ref_phi, ref_theta, ref_psi`` (rad, ZXZ), ``leg_rate_1`` .. ``leg_rate_6`` (m/s, the drives'
-velocities). Header names may carry a unit in brackets (``time [s]``); other columns are kept
-but not used. Sampling may be non-uniform; short gaps restart the estimator.
+velocities). Header names may carry a unit in brackets (``time [s]``), which must then be the
+documented one (:data:`UNITS`); other columns are kept but not used. Sampling may be
+non-uniform; short gaps restart the estimator.
 """
 
 from __future__ import annotations
@@ -18,13 +19,23 @@ from pathlib import Path
 
 import numpy as np
 
-from stewart._core import Platform, PlatformFileError, estimate_wrench
+from stewart._core import ArgumentTypeError, Platform, PlatformFileError, estimate_wrench
+from stewart.outputs import as_path, write_file
+from stewart.plots import save_figure
 
 LEGS = [f"leg_length_{i}" for i in range(1, 7)]
 CURRENTS = [f"motor_current_{i}" for i in range(1, 7)]
 RATES = [f"leg_rate_{i}" for i in range(1, 7)]
 REFS = ["ref_x", "ref_y", "ref_z", "ref_phi", "ref_theta", "ref_psi"]
 WRENCH = ["fx", "fy", "fz", "mx", "my", "mz"]
+UNITS = (
+    {"time": "s"}
+    | {c: "m" for c in LEGS}
+    | {c: "A" for c in CURRENTS}
+    | {c: "m/s" for c in RATES}
+    | {c: ("m" if c in ("ref_x", "ref_y", "ref_z") else "rad") for c in REFS}
+)
+"""The documented unit of each column a recording is read for (docs/formats.md)."""
 
 
 class RecordingError(PlatformFileError):
@@ -42,8 +53,51 @@ class Recording:
     leg_rates: np.ndarray | None = None
 
 
+def _check_type(value: object, kind: type, name: str) -> None:
+    """Raise ArgumentTypeError unless ``value`` is a ``kind``."""
+    if not isinstance(value, kind):
+        raise ArgumentTypeError(f"`{name}` must be a {kind.__name__}, got {type(value).__name__}")
+
+
 def _name(header: str) -> str:
     return header.split("[")[0].strip().lower()
+
+
+def header_names(path: Path, header: list[str], units: dict[str, str]) -> list[str]:
+    """Return the column names of a CSV header, the units in brackets checked.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file, for messages.
+    header : list of str
+        The header's cells: ``name`` or ``name [unit]``.
+    units : dict
+        The documented unit of each column that is read; other columns are not checked.
+
+    Returns
+    -------
+    list of str
+        The names, lower case, without units.
+
+    Raises
+    ------
+    RecordingError
+        If a column that is read gives a unit other than its documented one.
+    """
+    names = []
+    for cell in header:
+        name = _name(cell)
+        names.append(name)
+        if "[" not in cell or name not in units:
+            continue
+        given = cell.split("[", 1)[1].rstrip().removesuffix("]").strip()
+        if given != units[name]:
+            raise RecordingError(
+                f"{path}: line 1, column {name!r}: unit [{given}], expected [{units[name]}] "
+                "(values are read in SI units; convert the column)"
+            )
+    return names
 
 
 def read_recording(path: str | os.PathLike[str]) -> Recording:
@@ -53,9 +107,12 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
     ------
     RecordingError
         For a missing required column, a value that is not a number, NaN in a required column,
-        time not strictly increasing, or absurd values; the message names line and column.
+        time not strictly increasing, absurd values, or a unit in the header other than the
+        documented one; the message names line and column.
+    ArgumentTypeError
+        If ``path`` is not a str or path.
     """
-    path = Path(path)
+    path = as_path(path, "path")
     try:
         with path.open(newline="", encoding="utf-8") as f:
             rows = list(csv.reader(f))
@@ -63,7 +120,7 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
         raise RecordingError(f"{path}: cannot read: {exc}") from exc
     if len(rows) < 3:
         raise RecordingError(f"{path}: needs a header and at least 2 samples")
-    header = [_name(h) for h in rows[0]]
+    header = header_names(path, rows[0], UNITS)
     missing = [c for c in ["time", *LEGS, *CURRENTS] if c not in header]
     if missing:
         raise RecordingError(f"{path}: line 1: missing column(s): {', '.join(missing)}")
@@ -111,7 +168,12 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
 
 
 def write_recording(recording: Recording, path: str | os.PathLike[str]) -> None:
-    """Write a recording in the documented format (units in the header)."""
+    """Write a recording in the documented format (units in the header).
+
+    Written whole or not at all (:func:`stewart.outputs.write_file`); raises ``OutputError``
+    if the path cannot be written.
+    """
+    _check_type(recording, Recording, "recording")
     cols = [recording.time[:, None], recording.leg_lengths, recording.currents]
     header = ["time [s]", *(f"{c} [m]" for c in LEGS), *(f"{c} [A]" for c in CURRENTS)]
     if recording.reference is not None:
@@ -121,8 +183,12 @@ def write_recording(recording: Recording, path: str | os.PathLike[str]) -> None:
     if recording.leg_rates is not None:
         cols.append(recording.leg_rates)
         header += [f"{c} [m/s]" for c in RATES]
-    np.savetxt(
-        path, np.hstack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.12g"
+    data = np.hstack(cols)
+    write_file(
+        path,
+        lambda p: np.savetxt(
+            p, data, delimiter=",", header=",".join(header), comments="", fmt="%.12g"
+        ),
     )
 
 
@@ -168,6 +234,7 @@ def estimate(
     WrenchEstimate
         Wrench, uncertainty, contact and validity per sample.
     """
+    _check_type(recording, Recording, "recording")
     rates = recording.leg_rates if use_leg_rates else None
     out = estimate_wrench(
         platform,
@@ -184,7 +251,11 @@ def estimate(
 
 
 def write_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
-    """Write ``time, fx..mz, contact, valid, sigma_fx..sigma_mz`` with units in the header."""
+    """Write ``time, fx..mz, contact, valid, sigma_fx..sigma_mz`` with units in the header.
+
+    Written whole or not at all; raises ``OutputError`` if the path cannot be written.
+    """
+    _check_type(est, WrenchEstimate, "est")
     units = ["N", "N", "N", "N m", "N m", "N m"]
     header = ["time [s]", *(f"{c} [{u}]" for c, u in zip(WRENCH, units, strict=True))]
     header += ["contact [1]", "valid [1]"]
@@ -192,15 +263,25 @@ def write_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
     data = np.column_stack(
         [est.time, est.wrench, est.contact.astype(float), est.valid.astype(float), est.sigma]
     )
-    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+    write_file(
+        path,
+        lambda p: np.savetxt(
+            p, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g"
+        ),
+    )
 
 
 def plot_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
-    """Plot the estimated forces with one-sigma bands and the contact flag (PNG)."""
-    import matplotlib
+    """Plot the estimated forces with one-sigma bands and the contact flag.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    The format follows the suffix (``.png``, ``.pdf``, ``.svg``; others raise
+    ``OutputError``); written whole or not at all.
+    """
+    _check_type(est, WrenchEstimate, "est")
+    from stewart.extras import require
+
+    require("matplotlib").use("Agg")
+    plt = require("matplotlib.pyplot")
 
     fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
     for ax, i in zip(axes[:3], range(3), strict=True):
@@ -213,8 +294,10 @@ def plot_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
     axes[3].set(xlabel="time [s]", ylabel="flag")
     axes[3].legend()
     axes[0].set_title("Estimated external force (one-sigma band)")
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        save_figure(fig, path)
+    finally:
+        plt.close(fig)
 
 
 def identify(platform: Platform, recording: Recording, **settings: float) -> dict[str, object]:

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from stewart._core import Controller, InputError, euler_zxz_to_rotation
+from stewart._core import ArgumentTypeError, Controller, InputError, euler_zxz_to_rotation
+from stewart.outputs import write_file
 from stewart.recording import Recording
 
 _STATES = ("ready", "running", "holding", "stopping", "stopped", "fault")
@@ -101,10 +101,11 @@ def write_replay(result: Replay, path: str | os.PathLike[str]) -> None:
     """Write the replay as CSV, units in the header.
 
     The supervisor's state is written as its index (ready = 0 .. fault = 5), as in the
-    simulation log.
+    simulation log. Written whole or not at all (:func:`stewart.outputs.write_file`); raises
+    ``OutputError`` if the path cannot be written.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if not isinstance(result, Replay):
+        raise ArgumentTypeError(f"`result` must be a Replay, got {type(result).__name__}")
     header = ["time [s]"]
     header += [f"leg_cmd_{i} [m]" for i in range(1, 7)]
     header += [f"leg_vel_cmd_{i} [m/s]" for i in range(1, 7)]
@@ -121,4 +122,9 @@ def write_replay(result: Replay, path: str | os.PathLike[str]) -> None:
             state,
         ]
     )
-    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+    write_file(
+        path,
+        lambda p: np.savetxt(
+            p, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g"
+        ),
+    )

@@ -13,17 +13,20 @@ import json
 import math
 import os
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import tomllib
 
-from stewart._core import Platform, PlatformFileError, StewartError
-from stewart.platform import load_platform, shipped_file
+from stewart._core import ArgumentTypeError, Platform, PlatformFileError, StewartError
+from stewart.outputs import as_path
+from stewart.platform import load_platform, named_file, shipped_file
 
 _SCENARIOS = Path(__file__).resolve().parent / "scenarios"
 _CSV_COLUMNS = ["time", "x", "y", "z", "phi", "theta", "psi"]
+_CSV_UNITS = {"time": "s", "x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad"}
 
 
 class Scenario:
@@ -40,8 +43,12 @@ class Scenario:
     """
 
     def __init__(self, fields: dict[str, Any], base_dir: Path, source: str = "<scenario>") -> None:
+        if not isinstance(fields, dict):
+            raise ArgumentTypeError(f"`fields` must be a dict, got {type(fields).__name__}")
+        if not isinstance(source, str):
+            raise ArgumentTypeError(f"`source` must be a str, got {type(source).__name__}")
         self.fields = fields
-        self.base_dir = base_dir
+        self.base_dir = as_path(base_dir, "base_dir")
         self.source = source
 
     def copy(self) -> Scenario:
@@ -64,30 +71,75 @@ class Scenario:
             This scenario, for chaining.
         """
         node = self.fields
-        parts = dotted.split(".")
-        for p in parts[:-1]:
+        parts = _dotted(dotted).split(".")
+        for i, p in enumerate(parts[:-1]):
             node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                where = ".".join(parts[: i + 1])
+                raise PlatformFileError(f"{self.source}: `{where}` is not a table")
         node[parts[-1]] = value
         return self
 
     def get(self, dotted: str, default: Any = None) -> Any:
         """Return a field by its dotted name, or ``default``."""
         node: Any = self.fields
-        for p in dotted.split("."):
+        for p in _dotted(dotted).split("."):
             if not isinstance(node, dict) or p not in node:
                 return default
             node = node[p]
         return node
 
     def platform_path(self) -> Path:
-        """Return the platform file's path (default: the reference preset)."""
-        name = self.fields.get("platform", "reference")
+        """Return the platform file's path (default: the reference preset).
+
+        Raises
+        ------
+        PlatformFileError
+            If ``platform`` is not a string, or names no preset.
+        """
+        name = self._path_field("platform", "reference")
         path = Path(name)
         if not path.suffix:
             from stewart.platform import preset_path
 
             return preset_path(str(name))
         return path if path.is_absolute() else (self.base_dir / path)
+
+    def reference_csv_path(self) -> Path | None:
+        """Return the reference CSV's path, or None when the reference is given per axis.
+
+        Raises
+        ------
+        PlatformFileError
+            If ``reference.csv`` is not a string.
+        """
+        ref = self.fields.get("reference")
+        if not isinstance(ref, dict) or "csv" not in ref:
+            return None
+        path = Path(self._path_field("reference.csv", ""))
+        return path if path.is_absolute() else (self.base_dir / path)
+
+    def files(self) -> list[Path]:
+        """Return the files this scenario reads: its own, the platform's, the reference CSV.
+
+        The command line refuses to write onto any of them (:mod:`stewart.outputs`).
+        """
+        out = [Path(self.source)] if Path(self.source).is_file() else []
+        out.append(self.platform_path())
+        csv_path = self.reference_csv_path()
+        if csv_path is not None:
+            out.append(csv_path)
+        return out
+
+    def _path_field(self, dotted: str, default: str) -> str:
+        """Return a field that names a file: a non-empty string, else PlatformFileError."""
+        value = self.get(dotted, default)
+        if not isinstance(value, str) or not value:
+            raise PlatformFileError(
+                f"{self.source}: `{dotted}`: must be a file path (a string), "
+                f"got {type(value).__name__} {value!r}"
+            )
+        return value
 
     def platform(self) -> Platform:
         """Load the scenario's platform (the controller's nominal model)."""
@@ -112,52 +164,80 @@ class Scenario:
             If a field is NaN, or the reference CSV cannot be read.
         """
         if sections is not None:
+            if isinstance(sections, str | bytes) or not all(
+                isinstance(x, str) for x in _iterable(sections, "sections")
+            ):
+                raise ArgumentTypeError(
+                    f"`sections` must be a tuple of str, got {type(sections).__name__}"
+                )
             part = {k: v for k, v in self.fields.items() if k in sections}
             return json.dumps(_finite(part, "", self.source))
         fields = copy.deepcopy(self.fields)
         fields["platform"] = str(self.platform_path())
         ref = fields.get("reference", {})
-        if isinstance(ref, dict) and "csv" in ref:
-            csv_path = Path(ref.pop("csv"))
-            if not csv_path.is_absolute():
-                csv_path = self.base_dir / csv_path
+        csv_path = self.reference_csv_path()
+        if csv_path is not None:
+            ref.pop("csv")
             ref["samples"] = read_reference_csv(csv_path).tolist()
         return json.dumps(_finite(fields, "", self.source))
 
 
+def _iterable(value: object, name: str) -> list[object]:
+    """``value`` as a list, or ArgumentTypeError naming ``name``."""
+    if not isinstance(value, Iterable):
+        raise ArgumentTypeError(f"`{name}` must be a sequence, got {type(value).__name__}")
+    return list(value)
+
+
+def _dotted(dotted: object) -> str:
+    """Return a dotted field name, or raise ArgumentTypeError."""
+    if not isinstance(dotted, str):
+        raise ArgumentTypeError(f"`dotted` must be a str, got {type(dotted).__name__}")
+    return dotted
+
+
 def _finite(node: Any, path: str, source: str) -> Any:
     """``node`` with infinities as the largest float; NaN refused with its dotted path."""
+    if isinstance(node, np.ndarray | np.generic):
+        node = node.tolist()
     if isinstance(node, dict):
         return {k: _finite(v, f"{path}.{k}" if path else str(k), source) for k, v in node.items()}
-    if isinstance(node, list):
+    if isinstance(node, list | tuple):
         return [_finite(v, f"{path}[{i}]", source) for i, v in enumerate(node)]
     if isinstance(node, float):
         if math.isnan(node):
             raise PlatformFileError(f"{source}: `{path}`: NaN is not a value")
         if math.isinf(node):
             return math.copysign(sys.float_info.max, node)
+    if node is not None and not isinstance(node, str | int | float):
+        raise PlatformFileError(
+            f"{source}: `{path}`: a {type(node).__name__} is not a value a scenario takes"
+        )
     return node
 
 
 def read_reference_csv(path: str | os.PathLike[str]) -> np.ndarray:
     """Read a reference trajectory CSV with columns time, x, y, z, phi, theta, psi.
 
-    The header names the columns (units in brackets are allowed: ``x [m]``); SI units (s, m,
-    rad, ZXZ angles). Returns an (n, 7) array.
+    The header names the columns (units in brackets are allowed, and must be the SI ones:
+    ``time [s]``, ``x [m]``, ``phi [rad]``); ZXZ angles. Returns an (n, 7) array.
 
     Raises
     ------
     PlatformFileError
-        If the file cannot be read, a column is missing, or a value is not a number.
+        If the file cannot be read, a column is missing, a unit is not the column's, or a value
+        is not a number.
     """
-    path = Path(path)
+    path = as_path(path, "path")
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
         raise PlatformFileError(f"{path}: cannot read: {exc}") from exc
     if not lines:
         raise PlatformFileError(f"{path}: empty reference CSV")
-    header = [h.split("[")[0].strip().lower() for h in lines[0].split(",")]
+    from stewart.recording import header_names
+
+    header = header_names(path, lines[0].split(","), _CSV_UNITS)
     missing = [c for c in _CSV_COLUMNS if c not in header]
     if missing:
         raise PlatformFileError(f"{path}: line 1: missing column(s) {', '.join(missing)}")
@@ -179,6 +259,11 @@ def scenario_path(name: str) -> Path:
     return shipped_file(_SCENARIOS, name, "scenario")
 
 
+def scenario_file(source: str | os.PathLike[str]) -> Path:
+    """Return the file a scenario source names (see :func:`stewart.platform.named_file`)."""
+    return named_file(source, _SCENARIOS, "scenario")
+
+
 def load_scenario(source: str | os.PathLike[str]) -> Scenario:
     """Load a scenario file (TOML), or a shipped scenario by name.
 
@@ -196,10 +281,10 @@ def load_scenario(source: str | os.PathLike[str]) -> Scenario:
     ------
     PlatformFileError
         If the file cannot be read or is not valid TOML.
+    ArgumentTypeError
+        If ``source`` is not a str or path.
     """
-    path = Path(source)
-    if not path.suffix and not path.exists():
-        path = scenario_path(str(source))
+    path = scenario_file(source)
     try:
         fields = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as exc:

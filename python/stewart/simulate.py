@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +19,8 @@ from typing import Any
 import numpy as np
 
 from stewart._core import (
+    ArgumentTypeError,
+    InputError,
     Simulation,
     StewartError,
     admittance_step_response,
@@ -24,6 +28,7 @@ from stewart._core import (
     rotation_to_euler_zxz,
     simulation_log_columns,
 )
+from stewart.outputs import as_paths, replace_folder, write_file
 from stewart.recording import Recording, write_recording
 from stewart.scenario import Scenario, describe_error
 
@@ -48,6 +53,13 @@ def column_unit(name: str) -> str:
     return "1"
 
 
+class ColumnError(InputError, KeyError):
+    """No log column of that name; also a ``KeyError``."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
 @dataclass
 class SimulationResult:
     """The log of a run (one row per controller sample) and its summary."""
@@ -60,17 +72,25 @@ class SimulationResult:
     """The supervisor's events, oldest first (the last 64): ``(time s, cause, state)``."""
 
     def column(self, name: str) -> np.ndarray:
-        """Return one column of the log by name (see docs/formats.md)."""
+        """Return one column of the log by name (see docs/formats.md).
+
+        Raises
+        ------
+        ColumnError
+            If there is no column of that name (also a ``KeyError``).
+        """
+        if not isinstance(name, str):
+            raise ArgumentTypeError(f"`name` must be a str, got {type(name).__name__}")
         try:
             return self.data[:, self.columns.index(name)]
         except ValueError:
-            raise KeyError(f"no log column {name!r}") from None
+            raise ColumnError(f"no log column {name!r}") from None
 
     def to_pandas(self) -> Any:
-        """Return the log as a pandas DataFrame (needs pandas)."""
-        import pandas as pd  # type: ignore[import-untyped,unused-ignore]
+        """Return the log as a pandas DataFrame (needs ``pip install 'stewart[pandas]'``)."""
+        from stewart.extras import require
 
-        return pd.DataFrame(self.data, columns=self.columns)
+        return require("pandas", "pandas").DataFrame(self.data, columns=self.columns)
 
 
 def run(scenario: Scenario, progress: bool = False, chunk_s: float = 0.5) -> SimulationResult:
@@ -95,6 +115,12 @@ def run(scenario: Scenario, progress: bool = False, chunk_s: float = 0.5) -> Sim
     StewartError
         If the scenario or its platform is invalid (the message names the file and field).
     """
+    if not isinstance(scenario, Scenario):
+        raise ArgumentTypeError(f"`scenario` must be a Scenario, got {type(scenario).__name__}")
+    if isinstance(chunk_s, bool) or not isinstance(chunk_s, int | float):
+        raise ArgumentTypeError(f"`chunk_s` must be a number, got {type(chunk_s).__name__}")
+    if not chunk_s > 0.0:
+        raise InputError(f"`chunk_s` must be > 0 s, got {chunk_s}")
     platform = scenario.platform()
     try:
         sim = Simulation(platform, scenario.to_json())
@@ -242,11 +268,18 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
 def write_log_csv(result: SimulationResult, path: Path) -> None:
     """Write the log as CSV, the header naming each column with its unit: ``time_s [s]``."""
     header = ",".join(f"{c} [{column_unit(c)}]" for c in result.columns)
-    np.savetxt(path, result.data, delimiter=",", header=header, comments="", fmt="%.10g")
+    write_file(
+        path,
+        lambda p: np.savetxt(
+            p, result.data, delimiter=",", header=header, comments="", fmt="%.10g"
+        ),
+    )
 
 
 def recording_from_result(result: SimulationResult) -> Recording:
     """Return the run's measurements as a recording (the format a real machine writes)."""
+    if not isinstance(result, SimulationResult):
+        raise ArgumentTypeError(f"`result` must be a SimulationResult, got {type(result).__name__}")
     col = result.column
     rotvec = np.column_stack([col(f"ref_{a}_rad") for a in ("rx", "ry", "rz")])
     angle = np.linalg.norm(rotvec, axis=1)
@@ -263,24 +296,71 @@ def recording_from_result(result: SimulationResult) -> Recording:
     )
 
 
-def write_outputs(result: SimulationResult, out_dir: Path, plots: bool = True) -> list[Path]:
-    """Write ``log.csv``, ``recording.csv``, ``run.json`` and the plots into a folder."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = [out_dir / "log.csv", out_dir / "recording.csv", out_dir / "run.json"]
-    write_log_csv(result, written[0])
-    write_recording(recording_from_result(result), written[1])
-    record = {
-        "scenario_file": result.scenario.source,
-        "scenario": json.loads(result.scenario.to_json()),
-        "summary": result.summary,
-        "columns": [{"name": c, "unit": column_unit(c)} for c in result.columns],
-    }
-    written[2].write_text(json.dumps(record, indent=2, default=float) + "\n", encoding="utf-8")
-    if plots:
-        from stewart.plots import plot_all
+RUN_MARKER = "run.json"
+"""The file every run's folder holds: a folder with it is a previous run, replaced whole."""
 
-        written += plot_all(result, out_dir)
-    return written
+
+def write_outputs(
+    result: SimulationResult,
+    out_dir: str | os.PathLike[str],
+    plots: bool = True,
+    force: bool = False,
+    inputs: Iterable[str | os.PathLike[str]] = (),
+) -> list[Path]:
+    """Write ``log.csv``, ``recording.csv``, ``run.json`` and the plots into a run's folder.
+
+    The folder is written whole or not at all (:func:`stewart.outputs.replace_folder`): the
+    files go into a temporary folder beside it, which replaces the folder once complete, so a
+    previous run is replaced only by a complete one and a failure leaves it as it was.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    out_dir : str or os.PathLike
+        The folder: new, empty, or a previous run's (it holds ``run.json``).
+    plots : bool
+        Write the PNG plots too.
+    force : bool
+        Replace a non-empty folder that is not a previous run.
+    inputs : iterable of str or os.PathLike
+        Files the run read (default: the scenario's, :meth:`Scenario.files`); none may be in
+        the folder.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+
+    Raises
+    ------
+    OutputError
+        If the folder is a file, holds an input, is a non-empty folder that is not a previous
+        run (and not ``force``), or cannot be written; nothing is replaced then.
+    """
+    if not isinstance(result, SimulationResult):
+        raise ArgumentTypeError(f"`result` must be a SimulationResult, got {type(result).__name__}")
+    files = [*result.scenario.files(), *as_paths(inputs, "inputs")]
+
+    def write(folder: Path) -> list[Path]:
+        written = [folder / "log.csv", folder / "recording.csv", folder / RUN_MARKER]
+        write_log_csv(result, written[0])
+        write_recording(recording_from_result(result), written[1])
+        record = {
+            "scenario_file": result.scenario.source,
+            "scenario": json.loads(result.scenario.to_json()),
+            "summary": result.summary,
+            "columns": [{"name": c, "unit": column_unit(c)} for c in result.columns],
+        }
+        text = json.dumps(record, indent=2, default=float) + "\n"
+        write_file(written[2], lambda p: p.write_text(text, encoding="utf-8"))
+        if plots:
+            from stewart.plots import plot_all
+
+            written += plot_all(result, folder)
+        return written
+
+    return replace_folder(out_dir, write, RUN_MARKER, files, force)
 
 
 def format_summary(summary: dict[str, Any]) -> str:

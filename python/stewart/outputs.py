@@ -1,0 +1,383 @@
+"""Where the command line writes: never onto an input, whole or not at all, errors not tracebacks.
+
+Every file the ``stewart`` command writes goes through this module:
+
+- :func:`refuse_inputs` refuses an output path that is one of the command's inputs (the same
+  path, or the same file by :func:`os.path.samefile`: links included), or a folder to be
+  replaced that holds one;
+- :func:`write_file` writes a file next to its target and moves it into place when complete
+  (:func:`os.replace`), so a failure leaves the old file as it was;
+- :func:`replace_folder` does the same for a run's folder: it is written as a temporary folder
+  beside the target and swapped in when complete. A non-empty folder that is not a previous
+  run (no marker file, e.g. ``run.json``) is refused unless ``force``.
+
+An output that cannot be written (a folder where a file is expected or the reverse, a parent
+that is a file, a full disk, no permission) raises :class:`OutputError` naming the path.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import stat
+import tempfile
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+from stewart._core import ArgumentTypeError, StewartError
+
+PathLike = str | os.PathLike[str]
+
+
+class OutputError(StewartError):
+    """An output path cannot be written, or writing there would replace an input."""
+
+
+def as_path(value: object, name: str) -> Path:
+    """Return ``value`` as a path, or raise ArgumentTypeError naming the argument ``name``."""
+    if isinstance(value, str | os.PathLike):
+        try:
+            return Path(value)
+        except TypeError:
+            pass
+    raise ArgumentTypeError(
+        f"`{name}` must be a path (str or os.PathLike), got {type(value).__name__}"
+    )
+
+
+def as_paths(values: object, name: str) -> list[Path]:
+    """Return an iterable of paths as a list, or raise ArgumentTypeError naming ``name``."""
+    if isinstance(values, str | bytes | os.PathLike):
+        raise ArgumentTypeError(f"`{name}` must be a list of paths, got {type(values).__name__}")
+    if not isinstance(values, Iterable):
+        raise ArgumentTypeError(f"`{name}` must be a list of paths, got {type(values).__name__}")
+    return [as_path(v, f"{name}[{i}]") for i, v in enumerate(values)]
+
+
+def same_file(a: PathLike, b: PathLike) -> bool:
+    """Return whether two paths name the same file: equal resolved, or the same inode."""
+    pa, pb = Path(a), Path(b)
+    if pa.resolve() == pb.resolve():
+        return True
+    try:
+        return os.path.samefile(pa, pb)
+    except OSError:
+        return False
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    """Return whether ``path`` is in ``folder`` (at any depth) or is it."""
+    p, f = path.resolve(), folder.resolve()
+    return p == f or f in p.parents
+
+
+def refuse_inputs(
+    output: PathLike, inputs: Iterable[PathLike], what: str = "--out", folder: bool = False
+) -> None:
+    """Refuse an output that would replace an input.
+
+    Parameters
+    ----------
+    output : str or os.PathLike
+        The path the command is about to write.
+    inputs : iterable of str or os.PathLike
+        The files the command reads.
+    what : str
+        The option that named ``output``, for the message.
+    folder : bool
+        ``output`` is a folder that will be replaced: an input inside it is refused too.
+
+    Raises
+    ------
+    OutputError
+        If ``output`` is an input, or (``folder``) holds one.
+    """
+    out = as_path(output, what)
+    for s in as_paths(inputs, "inputs"):
+        if same_file(out, s) or (folder and _inside(s, out)):
+            verb = "holds the input" if folder and not same_file(out, s) else "is the input"
+            raise OutputError(f"{what} {out}: {verb} {s}; refusing to overwrite an input")
+
+
+def _parent(path: Path, what: str) -> Path:
+    """Create the folder ``path`` goes into; OutputError if it cannot be."""
+    parent = path.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise OutputError(f"{what} {path}: {parent} is not a folder") from None
+    except OSError as exc:
+        raise OutputError(f"{what} {path}: cannot create {parent}: {exc.strerror}") from None
+    if not parent.is_dir():
+        raise OutputError(f"{what} {path}: {parent} is not a folder")
+    return parent
+
+
+def _os_error(what: str, path: Path, exc: OSError) -> OutputError:
+    reason = exc.strerror or str(exc)
+    return OutputError(f"{what} {path}: cannot write: {reason}")
+
+
+def check_file(path: PathLike, inputs: Iterable[PathLike] = (), what: str = "--out") -> Path:
+    """Check, before any work, that a file can be written at ``path``; return it as a Path.
+
+    Raises
+    ------
+    OutputError
+        If ``path`` is an input, a folder, or goes into something that is not a folder.
+    """
+    p = as_path(path, what)
+    refuse_inputs(p, inputs, what)
+    if p.is_dir():
+        raise OutputError(f"{what} {p}: is a folder; give a file name")
+    _check_parents(p, what)
+    return p
+
+
+def _check_parents(p: Path, what: str) -> None:
+    """Refuse a path whose nearest existing parent is not a folder."""
+    for parent in p.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputError(f"{what} {p}: {parent} is not a folder")
+            return
+
+
+def write_file(
+    path: PathLike,
+    write: Callable[[Path], object],
+    inputs: Iterable[PathLike] = (),
+    what: str = "--out",
+) -> Path:
+    """Write a file whole or not at all: ``write(tmp)`` next to it, then moved into place.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write; its folder is created.
+    write : callable
+        Writes the contents to the path it is given.
+    inputs : iterable of str or os.PathLike
+        Files the command read: ``path`` must not be one of them.
+    what : str
+        The option that named ``path``, for messages.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    OutputError
+        If ``path`` is an input or a folder, its folder cannot be created, or writing fails
+        (the old file, if any, is left as it was).
+    """
+    p = check_file(path, inputs, what)
+    _check_callable(write)
+    parent = _parent(p, what)
+    try:
+        mode = p.stat().st_mode if p.exists() else None
+    except OSError:
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):
+        # A device or a pipe (/dev/stdout): written in place, never replaced.
+        try:
+            write(p)
+        except OSError as exc:
+            raise _os_error(what, p, exc) from None
+        return p
+    fd, tmp_name = _mkstemp(parent, p, what)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        write(tmp)
+        if mode is not None:
+            os.chmod(tmp, stat.S_IMODE(mode))
+        else:
+            _default_mode(tmp)
+        os.replace(tmp, p)
+    except OSError as exc:
+        raise _os_error(what, p, exc) from None
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+    return p
+
+
+def _check_callable(write: object) -> None:
+    if not callable(write):
+        raise ArgumentTypeError(f"`write` must be callable, got {type(write).__name__}")
+
+
+def _mkstemp(parent: Path, p: Path, what: str) -> tuple[int, str]:
+    try:
+        return tempfile.mkstemp(dir=parent, prefix=f".{p.name}.", suffix=".part")
+    except OSError as exc:
+        raise _os_error(what, p, exc) from None
+
+
+def _default_mode(path: Path) -> None:
+    """Give a new file the mode ``open`` would (mkstemp makes it private)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+
+
+def write_text(
+    path: PathLike, text: str, inputs: Iterable[PathLike] = (), what: str = "--out"
+) -> Path:
+    """Write text (UTF-8) whole or not at all; see :func:`write_file`."""
+    if not isinstance(text, str):
+        raise ArgumentTypeError(f"`text` must be a str, got {type(text).__name__}")
+    return write_file(path, lambda p: p.write_text(text, encoding="utf-8"), inputs, what)
+
+
+def check_folder(
+    path: PathLike,
+    marker: str,
+    inputs: Iterable[PathLike] = (),
+    force: bool = False,
+    what: str = "--out",
+) -> Path:
+    """Check, before any work, that a run's folder may be (re)placed at ``path``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The folder.
+    marker : str
+        The file every run's folder holds (``run.json``): a folder with it is a previous run,
+        replaced whole.
+    inputs : iterable of str or os.PathLike
+        Files the command reads: none may be in the folder.
+    force : bool
+        Replace a non-empty folder that is not a previous run.
+    what : str
+        The option that named ``path``, for messages.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    OutputError
+        If ``path`` is a file, holds an input, or is a non-empty folder without ``marker``
+        (and not ``force``).
+    """
+    p = as_path(path, what)
+    if not isinstance(marker, str) or not marker:
+        raise ArgumentTypeError(f"`marker` must be a file name (str), got {type(marker).__name__}")
+    refuse_inputs(p, inputs, what, folder=True)
+    if p.exists() and not p.is_dir():
+        raise OutputError(f"{what} {p}: is a file, not a folder")
+    _check_parents(p, what)
+    if p.is_dir() and not force and not (p / marker).is_file():
+        try:
+            empty = not any(p.iterdir())
+        except OSError as exc:
+            raise OutputError(f"{what} {p}: cannot read the folder: {exc.strerror}") from None
+        if not empty:
+            raise OutputError(
+                f"{what} {p}: the folder is not empty and is not a previous run (no {marker}); "
+                "choose another folder or pass --force to replace it"
+            )
+    return p
+
+
+def replace_folder(
+    path: PathLike,
+    write: Callable[[Path], list[Path]],
+    marker: str,
+    inputs: Iterable[PathLike] = (),
+    force: bool = False,
+    what: str = "--out",
+) -> list[Path]:
+    """Write a run's folder whole: ``write(tmp)`` into a folder beside it, then swapped in.
+
+    A previous run in ``path`` is replaced only once the new one is complete; if writing fails,
+    the previous run is left as it was and the temporary folder is removed.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The folder.
+    write : callable
+        Writes the files into the folder it is given; returns their paths.
+    marker : str
+        The file that marks a run's folder (see :func:`check_folder`); ``write`` must write it.
+    inputs : iterable of str or os.PathLike
+        Files the command read: none may be in the folder.
+    force : bool
+        Replace a non-empty folder that is not a previous run.
+    what : str
+        The option that named ``path``, for messages.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in their final place.
+
+    Raises
+    ------
+    OutputError
+        See :func:`check_folder`; or writing failed (nothing replaced).
+    """
+    p = check_folder(path, marker, inputs, force, what)
+    _check_callable(write)
+    parent = _parent(p, what)
+    try:
+        tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{p.name}.", suffix=".part"))
+    except OSError as exc:
+        raise _os_error(what, p, exc) from None
+    try:
+        written = write(tmp)
+        _default_dir_mode(tmp)
+        old = None
+        if p.exists():
+            old = Path(tempfile.mkdtemp(dir=parent, prefix=f".{p.name}.", suffix=".old"))
+            os.rmdir(old)
+            os.replace(p, old)
+        try:
+            os.replace(tmp, p)
+        except OSError:
+            if old is not None:
+                os.replace(old, p)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except OSError as exc:
+        raise _os_error(what, p, exc) from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return [p / f.relative_to(tmp) for f in written]
+
+
+def _default_dir_mode(path: Path) -> None:
+    """Give a new folder the mode ``mkdir`` would (mkdtemp makes it private)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o777 & ~umask)
+
+
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def check_image(path: PathLike, inputs: Iterable[PathLike] = (), what: str = "--plot") -> Path:
+    """Check an image path: a writable file whose suffix is a format the plots are written in.
+
+    Raises
+    ------
+    OutputError
+        As :func:`check_file`, or for a suffix other than ``.png``, ``.pdf`` or ``.svg``.
+    """
+    p = check_file(path, inputs, what)
+    if p.suffix.lower() not in IMAGE_SUFFIXES:
+        raise OutputError(
+            f"{what} {p}: unknown image format {p.suffix or '(no suffix)'!r}; "
+            f"use {', '.join(IMAGE_SUFFIXES)}"
+        )
+    return p
