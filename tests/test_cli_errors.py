@@ -169,3 +169,23 @@ def test_the_plain_install_has_what_the_main_job_needs():
     meta = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())
     deps = [d.split(">")[0].split("=")[0].strip() for d in meta["project"]["dependencies"]]
     assert "matplotlib" in deps and "numpy" in deps
+
+
+def test_regression_simulate_without_matplotlib_says_so_before_the_run(
+    files, tmp_path, monkeypatch, capsys
+):
+    import stewart.extras
+    from stewart.extras import MissingDependencyError
+
+    def missing(module, extra=None):
+        raise MissingDependencyError(f"{module} is not installed; pip install {module}")
+
+    monkeypatch.setattr(stewart.extras, "require", missing)
+    out = tmp_path / "o"
+    _fails(
+        capsys, ["simulate", str(files["scenario"]), "--out", str(out)], "pip install matplotlib"
+    )
+    assert not out.exists()
+    assert (
+        main(["simulate", str(files["scenario"]), "--out", str(out), "--no-plots", "--quiet"]) == 0
+    )

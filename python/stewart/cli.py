@@ -106,6 +106,7 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from stewart.extras import require
     from stewart.outputs import check_folder
     from stewart.scenario import load_scenario
     from stewart.simulate import RUN_MARKER, format_summary, run, write_outputs
@@ -113,6 +114,8 @@ def _simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     inputs = _inputs(args)
     check_folder(args.out, RUN_MARKER, inputs, force=args.force)
+    if not args.no_plots:
+        require("matplotlib")  # before the run, not after it
     print(f"scenario  {scenario.source}")
     result = run(scenario, progress=not args.quiet)
     for path in write_outputs(result, args.out, not args.no_plots, args.force, inputs):
@@ -122,6 +125,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _estimate(args: argparse.Namespace) -> int:
+    from stewart.extras import require
     from stewart.outputs import OutputError, check_file, check_image, same_file
     from stewart.recording import estimate, plot_estimate, read_recording, write_estimate
 
@@ -130,6 +134,7 @@ def _estimate(args: argparse.Namespace) -> int:
     plot = check_image(args.plot if args.plot else out.with_suffix(".png"), inputs)
     if same_file(out, plot):
         raise OutputError(f"--plot {plot}: is the --out file")
+    require("matplotlib")
     platform = load_platform(args.platform)
     rec = read_recording(args.recording)
     settings = {"bandwidth": args.bandwidth, "contact_on": args.contact_on}
