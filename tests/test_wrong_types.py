@@ -25,7 +25,8 @@ from stewart import _core
 from stewart.controller import load_controller
 from stewart.scenario import load_scenario
 
-WRONG = [None, "x", b"x", object(), {}, {"a": 1}, 1j, [["a"]], ("a",), float("nan"), -1, True]
+WRONG = [None, "x", "1.5", ["1.5"], b"x", object(), {}, {"a": 1}, 1j, [1j], [["a"]], ("a",)]
+WRONG += [[None, 1.0], float("nan"), -1, True]
 """Values of the wrong type for some argument or other (None where an argument is required)."""
 
 
@@ -251,6 +252,11 @@ def test_any_wrong_type_raises_a_stewart_error(calls, data, tmp_path_factory, mo
             "min_sin_theta",
         ),
         (lambda p, c: stewart.run("paper"), "scenario"),
+        (lambda p, c: p.leg_length_to_motor_angle("1.7"), "length"),
+        (lambda p, c: p.leg_length_to_motor_angle(["1.7", "1.8"]), "length"),
+        (lambda p, c: p.friction_force(None), "leg_rate"),
+        (lambda p, c: p.friction_force([1j]), "leg_rate"),
+        (lambda p, c: c.update(0.0, [1.7, None, 1.7, 1.7, 1.7, 1.7], np.zeros(6)), "leg_lengths"),
     ],
 )
 def test_regression_wrong_argument_types_raise_argument_type_error_naming_it(platform, call, name):

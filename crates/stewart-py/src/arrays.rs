@@ -15,6 +15,9 @@ pub(crate) fn type_name(obj: &Bound<'_, PyAny>) -> String {
 }
 
 /// `obj` as a float64 array (numpy's `asarray`), or an `ArgumentTypeError` naming the argument.
+///
+/// Only numbers convert: numpy would also parse strings (`"1.7"`), read `None` as NaN and drop
+/// the imaginary part of complex values; those are wrong types here.
 pub(crate) fn float_array<'py>(
     obj: &Bound<'py, PyAny>,
     name: &str,
@@ -30,8 +33,16 @@ pub(crate) fn float_array<'py>(
             ),
         )
     };
+    if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>() {
+        return Ok(arr.clone());
+    }
+    let raw = np.call_method1("asarray", (obj,)).map_err(|_| wrong())?;
+    let kind: String = raw.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "b" | "i" | "u" | "f") {
+        return Err(wrong());
+    }
     let arr = np
-        .call_method1("asarray", (obj, "float64"))
+        .call_method1("asarray", (raw, "float64"))
         .map_err(|_| wrong())?;
     arr.cast_into::<PyArrayDyn<f64>>().map_err(|_| wrong())
 }
