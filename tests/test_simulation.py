@@ -75,12 +75,14 @@ def test_the_observers_run_in_the_loop_and_yield_as_the_paper_estimator(method):
     assert set(np.unique(res.column("supervisor_state"))) == {1}
 
 
-@pytest.mark.parametrize("method, bound", [("paper", 30.0), ("momentum", 30.0), ("kalman", 40.0)])
+@pytest.mark.parametrize("method, bound", [("paper", 30.0), ("momentum", 30.0), ("kalman", 60.0)])
 def test_regression_the_estimate_starts_without_a_spike_at_8khz(method, bound):
     # The paper filter's residual started with the gain of a fresh filter (about 1/2): at
     # 8 kHz the first samples' current noise read as 130 N and tripped the 140 N contact limit.
     # The Kalman filter's 1000 N prior did the same (270 N); with the unloaded prior it was 74 N,
-    # and with the momentum variance measured instead of 1e-6, 27 N.
+    # and with the momentum variance measured instead of 1e-6, 27 N. With the contact gate
+    # (the admittance no longer moved by the first samples' noise) the Kalman start reads 46 N
+    # at sample 9: the bound keeps the 74 N and 270 N failures out.
     sc = load_scenario("paper-1khz").set("controller.period", 1.25e-4).set("plant.step", 6.25e-5)
     sc.set("estimator.accelerations", "drive_velocities").set("estimator.method", method)
     res = run(sc.set("duration", 0.1))

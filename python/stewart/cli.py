@@ -140,6 +140,7 @@ def _estimate(args: argparse.Namespace) -> int:
     settings = {"bandwidth": args.bandwidth, "contact_on": args.contact_on}
     settings["contact_off"] = args.contact_off
     settings["contact_filter"] = args.contact_filter
+    settings["adapt"] = not args.no_adapt
     if args.tare_at is not None:
         settings["tare_at"] = args.tare_at
     est = estimate(platform, rec, method=args.method, **settings)
@@ -322,6 +323,11 @@ def build_parser() -> argparse.ArgumentParser:
     est.add_argument("--platform", default="reference", help="platform TOML or preset name")
     est.add_argument("--method", choices=["momentum", "kalman", "paper"], default="momentum")
     est.add_argument("--bandwidth", type=float, default=50.0, help="momentum observer, rad/s")
+    est.add_argument(
+        "--no-adapt",
+        action="store_true",
+        help="no online adaptation of friction and offsets (on by default)",
+    )
     est.add_argument("--contact-on", type=float, default=10.0, help="contact threshold, N")
     est.add_argument("--contact-off", type=float, default=5.0, help="contact release, N")
     est.add_argument(

@@ -16,6 +16,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -209,7 +210,7 @@ def estimate(
     recording: Recording,
     method: str = "momentum",
     use_leg_rates: bool = True,
-    **settings: float,
+    **settings: Any,
 ) -> WrenchEstimate:
     """Estimate the external wrench over a recording (see ``stewart._core.estimate_wrench``).
 
@@ -227,7 +228,8 @@ def estimate(
         ``bandwidth``, ``process_noise``, ``force_noise``, ``current_noise_std``,
         ``contact_on``, ``contact_off``, ``contact_filter`` (s, the time constant of the
         low-pass the contact flag looks at; default 0.02), ``condition_limit``,
-        ``gap_factor``, ``tare_at``.
+        ``gap_factor``, ``tare_at``, ``adapt`` (bool, default true: friction and offsets
+        adapted online while free, as in the control loop; docs/estimation.md).
 
     Returns
     -------

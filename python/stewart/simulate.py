@@ -41,13 +41,14 @@ _UNITS = {
     "a": "A",
     "m_s": "m/s",
     "m_s2": "m/s^2",
+    "n_s_m": "N s/m",
 }
 _AXES = ["x", "y", "z", "rx", "ry", "rz"]
 
 
 def column_unit(name: str) -> str:
     """Return the unit of a log column from its suffix (``"1"`` for flags)."""
-    for suffix in ("_m_s2", "_m_s", "_nm", "_rad", "_s", "_m", "_n", "_a"):
+    for suffix in ("_n_s_m", "_m_s2", "_m_s", "_nm", "_rad", "_s", "_m", "_n", "_a"):
         if name.endswith(suffix):
             return _UNITS[suffix[1:]]
     return "1"

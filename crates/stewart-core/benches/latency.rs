@@ -15,7 +15,7 @@ mod common;
 use std::hint::black_box;
 use std::time::Instant;
 use stewart_core::controller::admittance::{Admittance, ImpedanceParams};
-use stewart_core::controller::loop_estimator::{EstimatorMethod, LoopEstimator};
+use stewart_core::controller::observer::{EstimatorInput, Method, WrenchObserver};
 use stewart_core::controller::supervisor::{
     SupervisedController, SupervisorParams, SupervisorState,
 };
@@ -64,7 +64,7 @@ impl Tick {
     }
 }
 
-fn supervised(model: &Model, method: EstimatorMethod) -> SupervisedController {
+fn supervised(model: &Model, method: Method) -> SupervisedController {
     let mut params = ControllerParams::paper(PERIOD);
     params.estimator.method = method;
     SupervisedController::new(
@@ -86,16 +86,21 @@ fn main() {
         .unwrap_or(1_000_000);
     let model = common::reference();
     let methods = [
-        ("paper", EstimatorMethod::Paper),
+        (
+            "paper",
+            Method::Paper {
+                current_process_noise_a2_per_s: 1e-3,
+            },
+        ),
         (
             "momentum",
-            EstimatorMethod::Momentum {
+            Method::Momentum {
                 bandwidth_rad_s: 50.0,
             },
         ),
         (
             "kalman",
-            EstimatorMethod::Kalman {
+            Method::Kalman {
                 force_noise_n2_per_s: 3e3,
             },
         ),
@@ -165,23 +170,19 @@ fn main() {
             (
                 Tick::new(&model),
                 model.data(),
-                LoopEstimator::new(&params.estimator, PERIOD).unwrap(),
+                WrenchObserver::new(params.estimator, PERIOD, &model).unwrap(),
             ),
             |(tick, _, _), k| tick.next(k, n),
             |(tick, data, est), _| {
                 let i = &tick.inputs;
-                black_box(
-                    est.update(
-                        &model,
-                        data,
-                        &i.pose_ref,
-                        &i.leg_lengths_m,
-                        &i.leg_rates_m_s,
-                        &i.motor_currents_a,
-                        PERIOD,
-                    )
-                    .unwrap(),
-                );
+                let input = EstimatorInput {
+                    pose: i.pose_ref,
+                    leg_lengths_m: i.leg_lengths_m,
+                    leg_rates_m_s: Some(i.leg_rates_m_s),
+                    currents_a: i.motor_currents_a,
+                    dt_s: PERIOD,
+                };
+                black_box(est.update(&model, data, &input).unwrap());
             },
         ));
     }

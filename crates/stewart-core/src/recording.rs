@@ -1,7 +1,7 @@
 //! Running a wrench observer over a recording: timestamps (possibly jittery, with gaps), leg
 //! lengths and motor currents, as a real machine logs them.
 
-use crate::controller::observer::{ObserverOutput, ObserverParams, WrenchObserver};
+use crate::controller::observer::{EstimatorInput, ObserverOutput, ObserverParams, WrenchObserver};
 use crate::error::{Error, Result};
 use crate::forward_kinematics::{forward_kinematics, FkSettings};
 use crate::model::Model;
@@ -70,7 +70,7 @@ pub fn estimate_recording(
     let mut dts: Vec<f64> = time_s.windows(2).map(|w| w[1] - w[0]).collect();
     dts.sort_by(|a, b| a.total_cmp(b));
     let median = dts[dts.len() / 2];
-    let mut observer = WrenchObserver::new(settings.observer, median)?;
+    let mut observer = WrenchObserver::new(settings.observer, median, model)?;
     let mut data = model.data();
     let mut last = model.home;
     let fk = FkSettings {
@@ -82,6 +82,10 @@ pub fn estimate_recording(
         sigma_base: Wrench::repeat(f64::NAN),
         contact: false,
         valid: false,
+        leg_forces_n: PerLeg::repeat(f64::NAN),
+        currents_filtered_a: PerLeg::repeat(f64::NAN),
+        currents_model_a: PerLeg::repeat(f64::NAN),
+        adaptation_runaway: false,
     };
     let mut outputs = Vec::with_capacity(n);
     let mut gaps = Vec::new();
@@ -112,15 +116,14 @@ pub fn estimate_recording(
         };
         last = pose;
         let rates = leg_rates_m_s.map(|r| &r[k]);
-        let mut out = observer.update(
-            model,
-            &mut data,
-            &pose,
-            &leg_lengths_m[k],
-            rates,
-            &currents_a[k],
-            dt,
-        )?;
+        let input = EstimatorInput {
+            pose,
+            leg_lengths_m: leg_lengths_m[k],
+            leg_rates_m_s: rates.copied(),
+            currents_a: currents_a[k],
+            dt_s: dt,
+        };
+        let mut out = observer.update(model, &mut data, &input)?;
         let before_tare = tare_index.is_some_and(|i| k < i);
         if before_tare && out.valid && time_s[k] >= tare_start {
             tare_sum += *observer.last_raw();

@@ -131,7 +131,10 @@ fn controller_update_does_not_allocate() {
 
 #[test]
 fn wrench_observers_do_not_allocate() {
-    use stewart_core::controller::observer::{Method, ObserverParams, WrenchObserver};
+    use stewart_core::controller::adaptation::AdaptationParams;
+    use stewart_core::controller::observer::{
+        EstimatorInput, Method, ObserverParams, WrenchObserver,
+    };
     let model = common::reference();
     let mut data = model.data();
     for method in [
@@ -153,8 +156,10 @@ fn wrench_observers_do_not_allocate() {
             contact_time_constant_s: 0.02,
             condition_limit: 1e3,
             use_drive_velocities: false,
+            // Adapting from the first second on.
+            adaptation: AdaptationParams::default(),
         };
-        let mut obs = WrenchObserver::new(params, 1e-3).unwrap();
+        let mut obs = WrenchObserver::new(params, 1e-3, &model).unwrap();
         COUNTING.with(|c| c.set(true));
         let before = allocations();
         let mut sum = 0.0;
@@ -163,17 +168,14 @@ fn wrench_observers_do_not_allocate() {
             let pose = Pose::from_euler_zxz([0.0, 0.0, 1.6 + 0.2 * (0.785 * t).sin()], [0.0; 3]);
             update_position(&model, &mut data, &pose);
             let lengths = data.leg_lengths_m;
-            let out = obs
-                .update(
-                    &model,
-                    &mut data,
-                    &pose,
-                    &lengths,
-                    None,
-                    &PerLeg::repeat(0.5),
-                    1e-3,
-                )
-                .unwrap();
+            let input = EstimatorInput {
+                pose,
+                leg_lengths_m: lengths,
+                leg_rates_m_s: None,
+                currents_a: PerLeg::repeat(0.5),
+                dt_s: 1e-3,
+            };
+            let out = obs.update(&model, &mut data, &input).unwrap();
             if k == 500 {
                 obs.tare();
             }
@@ -204,32 +206,32 @@ fn the_counter_sees_an_allocation() {
 
 #[test]
 fn supervised_controller_with_every_estimator_does_not_allocate_in_100k_updates() {
-    use stewart_core::controller::loop_estimator::EstimatorMethod;
+    use stewart_core::controller::observer::Method;
     use stewart_core::controller::rate_limit::RateLimits;
     use stewart_core::controller::supervisor::{
         SupervisedController, SupervisorParams, SupervisorState,
     };
-    use stewart_core::controller::{AccelerationSource, Controller, ControllerParams};
+    use stewart_core::controller::{Controller, ControllerParams};
     let model = common::reference();
     let mut data = model.data();
     let period = 1e-3;
     let n = 100_000;
     for method in [
-        EstimatorMethod::Paper,
-        EstimatorMethod::Momentum {
+        Method::Paper {
+            current_process_noise_a2_per_s: 1e-3,
+        },
+        Method::Momentum {
             bandwidth_rad_s: 50.0,
         },
-        EstimatorMethod::Kalman {
+        Method::Kalman {
             force_noise_n2_per_s: 3e3,
         },
     ] {
-        for source in [
-            AccelerationSource::Positions,
-            AccelerationSource::DriveVelocities,
-        ] {
+        for drive_velocities in [false, true] {
+            // Adaptation (on by default) and the contact gate run too.
             let mut params = ControllerParams::paper(period);
             params.estimator.method = method;
-            params.estimator.acceleration_source = source;
+            params.estimator.use_drive_velocities = drive_velocities;
             // The jerk stage on as well, with a 10-sample average.
             let supervisor = SupervisorParams {
                 rate: RateLimits {
@@ -263,12 +265,12 @@ fn supervised_controller_with_every_estimator_does_not_allocate_in_100k_updates(
             // estimator and the admittance).
             assert!(
                 running > n - 10,
-                "{method:?} {source:?}: running {running} of {n}"
+                "{method:?} drive velocities {drive_velocities}: running {running} of {n}"
             );
             assert_eq!(
                 after - before,
                 0,
-                "allocations in SupervisedController::update ({method:?}, {source:?})"
+                "allocations in SupervisedController::update ({method:?}, drive velocities {drive_velocities})"
             );
         }
     }

@@ -129,7 +129,7 @@ pub(crate) mod arg {
         compliance, dt, kp, kd, reject_sigmas, window, margin, min_kept_fraction, max_vif,
         max_noise_ratio);
     converters!(whole, count -> usize: max_iterations, threads, i);
-    converters!(yes_no, flag -> bool: drive_fault);
+    converters!(yes_no, flag -> bool: drive_fault, adapt);
 
     /// Optional numbers: `None` passes.
     pub(crate) mod opt_num {

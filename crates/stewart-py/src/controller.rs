@@ -12,6 +12,7 @@ use nalgebra::{Vector3, Vector6};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use stewart_core::controller::adaptation::LegCorrection;
 use stewart_core::controller::supervisor::SupervisedController;
 use stewart_core::controller::ControllerInputs;
 use stewart_core::sim::ControllerConfig;
@@ -66,7 +67,8 @@ impl Controller {
     /// then send nothing), `state`
     /// (the supervisor's), `ran` (whether the controller ran this sample), and when it ran
     /// `wrench_est` (6,) N and N m (base frame, about the platform origin),
-    /// `position_measured` (3,), `rotation_measured` (3, 3), `contact`, `clamped`.
+    /// `position_measured` (3,), `rotation_measured` (3, 3), `contact`, `clamped`, and
+    /// `wrench_gated` (6,): the estimate through the contact gate, what the admittance saw.
     #[pyo3(signature = (time, leg_lengths, motor_currents, leg_rates = None, position = None, rotation = None, twist = None, twist_rate = None, drive_fault = false))]
     #[allow(clippy::too_many_arguments)]
     fn update<'py>(
@@ -160,6 +162,10 @@ impl Controller {
             )?;
             d.set_item("contact", c.contact)?;
             d.set_item("clamped", c.clamped)?;
+            d.set_item(
+                "wrench_gated",
+                PyArray1::from_slice(py, c.wrench_gated.as_slice()),
+            )?;
         }
         Ok(d)
     }
@@ -175,6 +181,22 @@ impl Controller {
     #[getter]
     fn period(&self) -> f64 {
         self.inner.controller().params().period_s
+    }
+
+    /// What the estimator's online adaptation has learnt per leg, beyond the platform file:
+    /// `coulomb` (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force).
+    #[getter]
+    fn adaptation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let learnt = self.inner.controller().estimator().corrections();
+        let d = PyDict::new(py);
+        let column = |f: fn(&LegCorrection) -> f64| -> Vec<f64> { learnt.iter().map(f).collect() };
+        d.set_item("coulomb", PyArray1::from_vec(py, column(|c| c.coulomb_n)))?;
+        d.set_item(
+            "viscous",
+            PyArray1::from_vec(py, column(|c| c.viscous_n_s_m)),
+        )?;
+        d.set_item("offset", PyArray1::from_vec(py, column(|c| c.offset_n)))?;
+        Ok(d)
     }
 
     /// Overruns reported in all.

@@ -6,6 +6,7 @@ use crate::platform::{platform_arg, Platform};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use stewart_core::controller::adaptation::AdaptationParams;
 use stewart_core::controller::observer::{Method, ObserverParams};
 use stewart_core::recording::{estimate_recording, RecordingSettings};
 use stewart_core::PerLeg;
@@ -62,9 +63,10 @@ fn samples(
 /// constant `contact_filter` s (0: raw), `valid` (n,) bool (false until ready,
 /// after gaps, and above `condition_limit`), and `gaps` (indices after which data was missing).
 /// With `tare_at` (s), the mean estimate over the `tare_window` seconds before it is subtracted
-/// from then on (the platform at rest and unloaded there).
+/// from then on (the platform at rest and unloaded there). With `adapt` (default), friction
+/// and offsets are adapted online while free (`controller::adaptation`), as in the loop.
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, force_noise = 3e3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, force_noise = 3e3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = true))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate_wrench<'py>(
     py: Python<'py>,
@@ -85,6 +87,7 @@ pub(crate) fn estimate_wrench<'py>(
     #[pyo3(from_py_with = arg::num::gap_factor)] gap_factor: f64,
     #[pyo3(from_py_with = arg::opt_num::tare_at)] tare_at: Option<f64>,
     #[pyo3(from_py_with = arg::num::tare_window)] tare_window: f64,
+    #[pyo3(from_py_with = arg::yes_no::adapt)] adapt: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     if !(tare_window.is_finite() && tare_window >= 0.0) {
         return Err(input(format!(
@@ -120,6 +123,11 @@ pub(crate) fn estimate_wrench<'py>(
             contact_time_constant_s: contact_filter,
             condition_limit,
             use_drive_velocities: rates.is_some(),
+            adaptation: if adapt {
+                AdaptationParams::default()
+            } else {
+                AdaptationParams::off()
+            },
         },
         gap_factor,
         tare_at_s: tare_at,

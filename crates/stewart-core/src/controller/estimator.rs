@@ -17,19 +17,21 @@
 //! random-walk model of the filter describes), so both terms see the same lag. The filtered
 //! measured current is still computed, for the logs and the paper's figure 5.
 use super::kalman::CurrentFilter;
+use super::observer::EstimatorInput;
 use super::AccelerationSource;
 use crate::data::Data;
 use crate::dynamics::inverse_dynamics;
 use crate::error::Result;
-use crate::kinematics::{leg_accelerations, leg_forces_to_wrench, solve};
+use crate::kinematics::{leg_accelerations, solve};
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose, TwistRate, Wrench};
 
 /// What the estimator reports each sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
-    /// Estimated external wrench on the platform, base frame, about the platform origin, N, N m.
-    pub wrench_base: Wrench,
+    /// Estimated external force along each leg (the share of the drive force the model does
+    /// not explain; positive pushes the leg out), N. The front maps it to the platform.
+    pub leg_forces_n: PerLeg,
     /// Kalman-filtered motor currents, A.
     pub currents_filtered_a: PerLeg,
     /// Motor currents the model predicts for the measured motion without external load, A (one
@@ -103,30 +105,33 @@ impl PaperEstimator {
         self.samples = 0;
     }
 
-    /// One sample, `dt_s` seconds after the previous one (the differences use the actual
-    /// intervals: controller samples held back, recordings with jitter). `pose` is the measured
-    /// pose (forward kinematics of `leg_lengths_m`, m), `leg_rates_m_s` the drives' velocities
-    /// (m/s; used only with [`AccelerationSource::DriveVelocities`]), `currents_a` the
-    /// period-averaged motor currents (A). `data` is used as workspace. Refused if the
-    /// Jacobian is singular.
-    #[allow(clippy::too_many_arguments)]
+    /// One sample, `input.dt_s` seconds after the previous one (the differences use the actual
+    /// intervals: controller samples held back, recordings with jitter). `input.pose` is the
+    /// measured pose (forward kinematics of `input.leg_lengths_m`, m), `input.leg_rates_m_s`
+    /// the drives' velocities (m/s; used only with [`AccelerationSource::DriveVelocities`],
+    /// zero if absent), `input.currents_a` the period-averaged motor currents (A). `data` is
+    /// used as workspace. Refused if the Jacobian is singular.
     pub fn update(
         &mut self,
         model: &Model,
         data: &mut Data,
-        pose: &Pose,
-        leg_lengths_m: &PerLeg,
-        leg_rates_m_s: &PerLeg,
-        currents_a: &PerLeg,
-        dt_s: f64,
+        input: &EstimatorInput,
     ) -> Result<Estimate> {
+        let (pose, leg_lengths_m, currents_a, dt_s) = (
+            &input.pose,
+            &input.leg_lengths_m,
+            &input.currents_a,
+            input.dt_s,
+        );
+        let zero = PerLeg::zeros();
+        let leg_rates_m_s = input.leg_rates_m_s.as_ref().unwrap_or(&zero);
         let filtered = self.filter.update_dt(currents_a, dt_s);
         let ready = match self.source {
             AccelerationSource::Positions => self.samples >= 2,
             AccelerationSource::DriveVelocities => self.samples >= 1,
         };
         let mut out = Estimate {
-            wrench_base: Wrench::zeros(),
+            leg_forces_n: PerLeg::zeros(),
             currents_filtered_a: filtered,
             currents_model_a: *currents_a,
             leg_rates_m_s: PerLeg::zeros(),
@@ -168,7 +173,7 @@ impl PaperEstimator {
             let fpa = PerLeg::from_fn(|k, _| model.leg_drives[k].force_per_amp_n_a);
             let residual = self.residual_filter.update_dt(&(current - i_model), dt_s);
             let delta_f = residual.component_mul(&fpa);
-            out.wrench_base = -leg_forces_to_wrench(data, &delta_f);
+            out.leg_forces_n = -delta_f;
             out.currents_model_a = i_model;
             out.leg_rates_m_s = l_dot;
             out.leg_accelerations_m_s2 = l_ddot;

@@ -1,16 +1,18 @@
 //! The compliance controller: the code a real machine runs once per sample.
 //!
-//! Measured leg positions -> forward kinematics -> a wrench estimator (the paper's, or an
-//! observer: [`loop_estimator::EstimatorMethod`]) -> admittance ->
+//! Measured leg positions -> forward kinematics -> the wrench estimator front
+//! ([`observer::WrenchObserver`]: the paper's method or an observer, with online adaptation)
+//! -> the contact gate ([`gate`]) -> admittance ->
 //! compliant pose -> inverse kinematics -> leg position and velocity commands for position-mode
 //! drives. Params are validated when set; `update` allocates nothing, never panics and never
 //! logs.
 
+pub mod adaptation;
 pub mod admittance;
 pub mod command_guard;
 pub mod estimator;
+pub mod gate;
 pub mod kalman;
-pub mod loop_estimator;
 pub mod momentum;
 pub mod observer;
 pub mod rate_limit;
@@ -25,8 +27,9 @@ use crate::model::Model;
 use crate::orientation::rotation_exp;
 use crate::pose::{angular, linear, six, PerLeg, Pose, Twist, TwistRate, Wrench};
 use admittance::{Admittance, ImpedanceParams};
-use loop_estimator::{EstimatorMethod, LoopEstimator};
+use gate::{ContactGate, GateParams};
 use nalgebra::Vector3;
+use observer::{EstimatorInput, Method, ObserverParams, WrenchObserver};
 
 /// Where the estimator's leg accelerations come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -39,21 +42,6 @@ pub enum AccelerationSource {
     DriveVelocities,
 }
 
-/// Settings of the loop's estimator.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EstimatorParams {
-    /// Which estimator runs.
-    pub method: EstimatorMethod,
-    /// Process noise density of the current filter's random walk, A^2/s.
-    pub current_process_noise_a2_per_s: f64,
-    /// Measurement noise variance of the motor currents, A^2.
-    pub current_measurement_noise_a2: f64,
-    /// Contact is flagged while the estimated force exceeds this, N.
-    pub contact_threshold_n: f64,
-    /// Where the leg accelerations come from.
-    pub acceleration_source: AccelerationSource,
-}
-
 /// Validated parameters of the controller; swapped whole between samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControllerParams {
@@ -63,8 +51,10 @@ pub struct ControllerParams {
     pub impedance: ImpedanceParams,
     /// Desired wrench `W_d`, N and N m, base frame (equation 38's F_d): added to the estimate.
     pub wrench_desired: Wrench,
-    /// The estimator's settings.
-    pub estimator: EstimatorParams,
+    /// The estimator front's settings (method, noise, contact thresholds, adaptation).
+    pub estimator: ObserverParams,
+    /// The gate between the estimate and the admittance.
+    pub gate: GateParams,
     /// Leg commands are kept this far inside the stroke, m.
     pub leg_margin_m: f64,
     /// Forward kinematics settings.
@@ -117,13 +107,21 @@ impl ControllerParams {
             period_s,
             impedance: ImpedanceParams::uniform(20.0, 300.0, 500.0),
             wrench_desired: Wrench::zeros(),
-            estimator: EstimatorParams {
-                method: EstimatorMethod::Paper,
-                current_process_noise_a2_per_s: 1e-3,
-                current_measurement_noise_a2: 9e-4,
-                contact_threshold_n: 10.0,
-                acceleration_source: AccelerationSource::Positions,
+            estimator: ObserverParams {
+                method: Method::Paper {
+                    current_process_noise_a2_per_s: 1e-3,
+                },
+                current_noise_std_a: 0.03,
+                contact_on_n: 10.0,
+                contact_off_n: 10.0,
+                // The contact flag looks at the force low-passed over 20 ms.
+                contact_time_constant_s: 0.02,
+                // The supervisor watches the condition number itself.
+                condition_limit: f64::INFINITY,
+                use_drive_velocities: false,
+                adaptation: adaptation::AdaptationParams::default(),
             },
+            gate: GateParams::default(),
             leg_margin_m: 0.01,
             fk: FkSettings::default(),
             compliance_enabled: true,
@@ -143,30 +141,24 @@ impl ControllerParams {
         if !self.wrench_desired.iter().all(|v| v.is_finite()) {
             return bad("impedance.wrench_desired", f64::NAN, "must be finite");
         }
-        let e = &self.estimator;
-        if !(e.current_process_noise_a2_per_s.is_finite() && e.current_process_noise_a2_per_s > 0.0)
-        {
-            return bad(
-                "estimator.current_process_noise",
-                e.current_process_noise_a2_per_s,
-                "must be finite and > 0",
-            );
+        let on = self.estimator.contact_on_n;
+        if !(on.is_finite() && on >= 0.0) {
+            return bad("estimator.contact_threshold", on, "must be finite and >= 0");
         }
-        if !(e.current_measurement_noise_a2.is_finite() && e.current_measurement_noise_a2 > 0.0) {
-            return bad(
-                "estimator.current_measurement_noise",
-                e.current_measurement_noise_a2,
-                "must be finite and > 0",
-            );
+        self.estimator.validate()?;
+        if let Method::Momentum { bandwidth_rad_s } = self.estimator.method {
+            // Beyond one period's worth, the observer is a one-sample difference: the noise of
+            // each current report passes unfiltered (at 50 Hz and 50 rad/s it tripped the
+            // contact limit in free motion).
+            if !(bandwidth_rad_s * self.period_s <= 1.0) {
+                return bad(
+                    "estimator.bandwidth",
+                    bandwidth_rad_s,
+                    "above what the period allows: needs bandwidth * period <= 1",
+                );
+            }
         }
-        if !(e.contact_threshold_n.is_finite() && e.contact_threshold_n >= 0.0) {
-            return bad(
-                "estimator.contact_threshold",
-                e.contact_threshold_n,
-                "must be finite and >= 0",
-            );
-        }
-        LoopEstimator::validate(e)?;
+        self.gate.validate()?;
         let stroke = model.max_length_m - model.min_length_m;
         if !(self.leg_margin_m.is_finite()
             && self.leg_margin_m >= 0.0
@@ -238,6 +230,10 @@ pub struct ControllerOutputs {
     pub condition_measured: f64,
     /// Estimated external wrench, base frame, about the platform origin, N and N m.
     pub wrench_est: Wrench,
+    /// The estimate through the contact gate: what the admittance saw, N and N m.
+    pub wrench_gated: Wrench,
+    /// The estimator's adaptation has a correction at its bound.
+    pub adaptation_runaway: bool,
     /// Filtered motor currents, A.
     pub currents_filtered_a: PerLeg,
     /// Model motor currents, A.
@@ -258,7 +254,8 @@ pub struct Controller {
     model: Model,
     params: ControllerParams,
     data: Data,
-    estimator: LoopEstimator,
+    estimator: WrenchObserver,
+    gate: ContactGate,
     admittance: Admittance,
     last_pose: Pose,
     last_time_s: f64,
@@ -271,13 +268,27 @@ impl Controller {
         params.validate(&model)?;
         Ok(Self {
             data: model.data(),
-            estimator: LoopEstimator::new(&params.estimator, params.period_s)?,
+            estimator: Self::observer(&params, &model)?,
+            gate: ContactGate::new(params.gate),
             admittance: Admittance::new(&params.impedance, params.period_s)?,
             last_pose: model.home,
             last_time_s: f64::NAN,
             model,
             params,
         })
+    }
+
+    /// The estimator front for `params`, enabled without contact.
+    fn observer(params: &ControllerParams, model: &Model) -> Result<WrenchObserver> {
+        let mut o = WrenchObserver::new(params.estimator, params.period_s, model)?;
+        // Enabled without contact: within the contact threshold (at least 1 N).
+        o.start_unloaded(params.estimator.contact_on_n.max(1.0));
+        Ok(o)
+    }
+
+    /// The estimator front (its adaptation's corrections).
+    pub fn estimator(&self) -> &WrenchObserver {
+        &self.estimator
     }
 
     /// The controller's model.
@@ -297,16 +308,25 @@ impl Controller {
         let mut adm = self.admittance.clone();
         adm.set_params(&params.impedance, params.period_s)?;
         if params.period_s != self.params.period_s || params.estimator != self.params.estimator {
-            self.estimator = LoopEstimator::new(&params.estimator, params.period_s)?;
+            let learnt = self.estimator.corrections();
+            self.estimator = Self::observer(&params, &self.model)?;
+            // What the adaptation learnt is the machine's, not the settings'.
+            self.estimator
+                .start_adaptation_from(&learnt, params.estimator.adaptation.time_constant_s);
+        }
+        if params.gate != self.params.gate {
+            self.gate.set_params(params.gate);
         }
         self.admittance = adm;
         self.params = params;
         Ok(())
     }
 
-    /// Back to the initial state: no offset, estimator history cleared, FK from `pose`.
+    /// Back to the initial state: no offset, estimator history cleared (what its adaptation
+    /// learnt kept), FK from `pose`.
     pub fn reset(&mut self, pose: &Pose) {
         self.estimator.reset();
+        self.gate.reset();
         self.admittance.reset();
         self.last_pose = *pose;
         self.last_time_s = f64::NAN;
@@ -337,22 +357,26 @@ impl Controller {
         let est = estimator.update(
             model,
             &mut self.data,
-            &pose_measured,
-            &inputs.leg_lengths_m,
-            &inputs.leg_rates_m_s,
-            &inputs.motor_currents_a,
-            dt,
+            &EstimatorInput {
+                pose: pose_measured,
+                leg_lengths_m: inputs.leg_lengths_m,
+                leg_rates_m_s: Some(inputs.leg_rates_m_s),
+                currents_a: inputs.motor_currents_a,
+                dt_s: dt,
+            },
         )?;
         let wrench_est = est.wrench_base;
-        let force_norm = linear(&wrench_est).norm();
-        let contact = force_norm > self.params.estimator.contact_threshold_n;
+        let contact = est.contact;
+        // What the admittance sees: the estimate through the contact gate.
+        let mut gate = self.gate.clone();
+        let wrench_gated = gate.update(&wrench_est, dt);
 
         let mut admittance = self.admittance.clone();
         let lo = model.min_length_m + self.params.leg_margin_m;
         let hi = model.max_length_m - self.params.leg_margin_m;
         let mut at_limit = false;
         if self.params.compliance_enabled {
-            admittance.step(&(wrench_est + self.params.wrench_desired));
+            admittance.step(&(wrench_gated + self.params.wrench_desired));
             let workspace = self.params.workspace;
             // Limit-aware admittance with anti-windup: if the compliant pose would take a leg
             // past its soft limit (or leave the workspace box or tilt), the offset is pulled back (by bisection on its scale) to the
@@ -388,7 +412,7 @@ impl Controller {
             [0.0; 6]
         } else {
             admittance.acceleration(
-                &(wrench_est + self.params.wrench_desired),
+                &(wrench_gated + self.params.wrench_desired),
                 self.params.compliance_enabled,
             )
         };
@@ -430,6 +454,7 @@ impl Controller {
         }
         // Commit the state only once everything succeeded.
         self.estimator = estimator;
+        self.gate = gate;
         self.admittance = admittance;
         self.last_pose = pose_measured;
         self.last_time_s = inputs.time_s;
@@ -442,6 +467,8 @@ impl Controller {
             pose_measured,
             condition_measured: fk.condition,
             wrench_est,
+            wrench_gated,
+            adaptation_runaway: est.adaptation_runaway,
             currents_filtered_a: est.currents_filtered_a,
             currents_model_a: est.currents_model_a,
             contact,

@@ -13,6 +13,7 @@
 //! `p_dot`, exactly when the velocities are instantaneous (the drives'); from positions they are
 //! the interval means, good to second order.
 
+use super::observer::EstimatorInput;
 use crate::actuator::reflected_inertia_kg;
 use crate::data::Data;
 use crate::dynamics::joint_space_terms;
@@ -141,20 +142,20 @@ impl MomentumObserver {
         self.residual_n = PerLeg::zeros();
     }
 
-    /// One sample `dt_s` after the previous: measured `pose`, leg velocities (m/s, the drives'
-    /// or from differenced positions), period-averaged currents (A), and the current noise
-    /// standard deviation (A) for the variance. Refused if the Jacobian is singular.
-    #[allow(clippy::too_many_arguments)]
+    /// One sample `input.dt_s` after the previous: the measured `pose` of the instant, its leg
+    /// velocities (`leg_rates_m_s`, m/s: the drives' or from differenced positions; zero if
+    /// absent), the currents averaged over the interval that ends there (A), and the current
+    /// noise standard deviation (A) for the variance. Refused if the Jacobian is singular.
     pub fn update(
         &mut self,
         model: &Model,
         data: &mut Data,
-        pose: &Pose,
-        leg_rates_m_s: &PerLeg,
-        currents_a: &PerLeg,
+        input: &EstimatorInput,
         current_noise_std_a: f64,
-        dt_s: f64,
     ) -> Result<LegForceEstimate> {
+        let zero = PerLeg::zeros();
+        let leg_rates_m_s = input.leg_rates_m_s.as_ref().unwrap_or(&zero);
+        let (pose, currents_a, dt_s) = (&input.pose, &input.currents_a, input.dt_s);
         let now = leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
         let mut out = LegForceEstimate {
             leg_forces_n: PerLeg::zeros(),

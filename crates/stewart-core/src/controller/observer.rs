@@ -1,7 +1,11 @@
-//! One front for every wrench estimator: method selection, tare (offset removal at rest), a
-//! contact flag with hysteresis, an uncertainty per component, and validity near singularities.
-//! Allocation-free per sample; accepts non-uniform sample times (recordings).
+//! One front for every wrench estimator, in the control loop and over recordings: each method
+//! returns external leg forces and their variance from one [`EstimatorInput`]; the front does,
+//! once for all of them, the differencing the observers need, the online adaptation of friction
+//! and offsets ([`super::adaptation`]), the map to the platform (equation 20), tare (offset
+//! removal at rest), a contact flag with hysteresis, an uncertainty per component, and validity
+//! near singularities. Allocation-free per sample; accepts non-uniform sample times.
 
+use super::adaptation::{Adaptation, AdaptationParams, LegCorrection};
 use super::estimator::PaperEstimator;
 use super::momentum::MomentumObserver;
 use super::wrench_kalman::WrenchKalman;
@@ -10,7 +14,7 @@ use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::kinematics::{condition_number, leg_forces_to_wrench, update_position};
 use crate::model::Model;
-use crate::pose::{linear, PerLeg, Pose, Wrench};
+use crate::pose::{angular, linear, PerLeg, Pose, Wrench};
 
 /// Which estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,6 +34,21 @@ pub enum Method {
         /// Random-walk density of the external force, N^2/s.
         force_noise_n2_per_s: f64,
     },
+}
+
+/// One sample for an estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorInput {
+    /// Measured pose (forward kinematics of the encoders), base frame.
+    pub pose: Pose,
+    /// Leg lengths from the encoders, m.
+    pub leg_lengths_m: PerLeg,
+    /// Leg velocities the drives report, m/s, if they do.
+    pub leg_rates_m_s: Option<PerLeg>,
+    /// Motor currents averaged over the interval that ends at this sample, A.
+    pub currents_a: PerLeg,
+    /// Time since the previous sample, s (ignored on the first).
+    pub dt_s: f64,
 }
 
 /// Settings of a [`WrenchObserver`].
@@ -53,6 +72,8 @@ pub struct ObserverParams {
     pub condition_limit: f64,
     /// Use the drives' leg velocities (instead of differenced positions) where given.
     pub use_drive_velocities: bool,
+    /// Online adaptation of friction and offsets while free.
+    pub adaptation: AdaptationParams,
 }
 
 impl ObserverParams {
@@ -118,7 +139,7 @@ impl ObserverParams {
                 "must be > 1",
             );
         }
-        Ok(())
+        self.adaptation.validate()
     }
 }
 
@@ -134,6 +155,14 @@ pub struct ObserverOutput {
     pub contact: bool,
     /// False until the estimator is ready, and near a singular configuration.
     pub valid: bool,
+    /// Estimated external force along each leg, adapted, N.
+    pub leg_forces_n: PerLeg,
+    /// The paper method's Kalman-filtered motor currents, A (NaN for the others).
+    pub currents_filtered_a: PerLeg,
+    /// The paper method's model motor currents, A (NaN for the others).
+    pub currents_model_a: PerLeg,
+    /// An adapted correction sits at its bound.
+    pub adaptation_runaway: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -159,11 +188,18 @@ pub struct WrenchObserver {
     prev_currents: PerLeg,
     prev_dt_s: f64,
     samples: u32,
+    adaptation: Adaptation,
+    /// The wrench the adaptation's freeze looks at, low-passed, N and N m.
+    freeze_wrench: Wrench,
 }
 
+/// Time constant of the low-pass on the wrench that freezes the adaptation, s.
+const FREEZE_FILTER_S: f64 = 0.02;
+
 impl WrenchObserver {
-    /// A validated observer; `nominal_period_s` seeds the paper estimator's first interval.
-    pub fn new(params: ObserverParams, nominal_period_s: f64) -> Result<Self> {
+    /// A validated observer on `model` (the adaptation's friction law); `nominal_period_s`
+    /// seeds the paper estimator's first interval.
+    pub fn new(params: ObserverParams, nominal_period_s: f64, model: &Model) -> Result<Self> {
         params.validate()?;
         let r = params.current_noise_std_a * params.current_noise_std_a;
         let source = if params.use_drive_velocities {
@@ -192,7 +228,25 @@ impl WrenchObserver {
             prev_currents: PerLeg::zeros(),
             prev_dt_s: nominal_period_s,
             samples: 0,
+            adaptation: Adaptation::new(params.adaptation, model)?,
+            freeze_wrench: Wrench::zeros(),
         })
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &ObserverParams {
+        &self.params
+    }
+
+    /// The adaptation's learnt corrections per leg.
+    pub fn corrections(&self) -> [LegCorrection; 6] {
+        self.adaptation.corrections()
+    }
+
+    /// Starts the adaptation from known corrections (e.g. the previous run's), with
+    /// `confidence_s` seconds of excitation behind them.
+    pub fn start_adaptation_from(&mut self, corrections: &[LegCorrection; 6], confidence_s: f64) {
+        self.adaptation.start_from(corrections, confidence_s);
     }
 
     /// Assume the external force starts near zero, within `force_std_n` (N) per leg: for a
@@ -204,7 +258,8 @@ impl WrenchObserver {
         }
     }
 
-    /// Forget the history (after a gap in the data); the tare is kept.
+    /// Forget the history (after a gap in the data); the tare and what the adaptation learnt
+    /// are kept.
     pub fn reset(&mut self) {
         match &mut self.state {
             State::Paper(p) => p.reset(),
@@ -237,20 +292,22 @@ impl WrenchObserver {
         &self.offset
     }
 
-    /// One sample `dt_s` after the previous one (ignored on the first). `data` is workspace.
-    #[allow(clippy::too_many_arguments)]
+    /// One sample (`input.dt_s` after the previous one, ignored on the first). `data` is
+    /// workspace.
     pub fn update(
         &mut self,
         model: &Model,
         data: &mut Data,
-        pose: &Pose,
-        leg_lengths_m: &PerLeg,
-        leg_rates_m_s: Option<&PerLeg>,
-        currents_a: &PerLeg,
-        dt_s: f64,
+        input: &EstimatorInput,
     ) -> Result<ObserverOutput> {
-        let drive_rates = match (leg_rates_m_s, self.params.use_drive_velocities) {
-            (Some(r), true) => Some(*r),
+        let (pose, leg_lengths_m, currents_a, dt_s) = (
+            &input.pose,
+            &input.leg_lengths_m,
+            &input.currents_a,
+            input.dt_s,
+        );
+        let drive_rates = match (input.leg_rates_m_s, self.params.use_drive_velocities) {
+            (Some(r), true) => Some(r),
             _ => None,
         };
         // The instant the momentum-type observers evaluate, with its velocity and the current
@@ -259,43 +316,70 @@ impl WrenchObserver {
         // around it and the previous report (the interval before it), so that the momentum's
         // change and the averaged current cover the same interval.
         let instant = match drive_rates {
-            Some(r) => Some((*pose, r, *currents_a, dt_s)),
-            None if self.samples >= 2 => Some((
-                self.prev_pose,
-                (leg_lengths_m - self.positions[1]) / (dt_s + self.prev_dt_s),
-                self.prev_currents,
-                self.prev_dt_s,
-            )),
+            Some(r) => Some(EstimatorInput {
+                leg_rates_m_s: Some(r),
+                ..*input
+            }),
+            None if self.samples >= 2 => Some(EstimatorInput {
+                pose: self.prev_pose,
+                leg_lengths_m: self.positions[0],
+                leg_rates_m_s: Some((leg_lengths_m - self.positions[1]) / (dt_s + self.prev_dt_s)),
+                currents_a: self.prev_currents,
+                dt_s: self.prev_dt_s,
+            }),
             None => None,
         };
         let noise = self.params.current_noise_std_a;
-        let (leg_forces, variance, ready) = match &mut self.state {
+        let nan = PerLeg::repeat(f64::NAN);
+        let unready = (
+            PerLeg::zeros(),
+            PerLeg::repeat(f64::INFINITY),
+            false,
+            nan,
+            nan,
+        );
+        let (leg_forces, variance, ready, filtered, modelled) = match &mut self.state {
             State::Paper(p) => {
-                let rates = drive_rates.unwrap_or_else(PerLeg::zeros);
-                let e = p.update(model, data, pose, leg_lengths_m, &rates, currents_a, dt_s)?;
-                // Back to leg space, where the uncertainty is kept per leg.
-                let legs =
-                    crate::kinematics::wrench_to_leg_forces_at(model, data, pose, &e.wrench_base)?;
+                let at = EstimatorInput {
+                    leg_rates_m_s: drive_rates,
+                    ..*input
+                };
+                let e = p.update(model, data, &at)?;
+                let ready = e.leg_force_variance_n2[0].is_finite();
+                let v = e.leg_force_variance_n2;
                 (
-                    legs,
-                    e.leg_force_variance_n2,
-                    e.leg_force_variance_n2[0].is_finite(),
+                    e.leg_forces_n,
+                    v,
+                    ready,
+                    e.currents_filtered_a,
+                    e.currents_model_a,
                 )
             }
             State::Momentum(m) => match instant {
-                Some((at, v, i, dt)) => {
-                    let e = m.update(model, data, &at, &v, &i, noise, dt)?;
-                    (e.leg_forces_n, e.variance_n2, e.variance_n2[0].is_finite())
+                Some(at) => {
+                    let e = m.update(model, data, &at, noise)?;
+                    let ready = e.variance_n2[0].is_finite();
+                    (e.leg_forces_n, e.variance_n2, ready, nan, nan)
                 }
-                None => (PerLeg::zeros(), PerLeg::repeat(f64::INFINITY), false),
+                None => unready,
             },
             State::Kalman(kf) => match instant {
-                Some((at, v, i, dt)) => {
-                    let e = kf.update(model, data, &at, &v, &i, noise, dt)?;
-                    (e.leg_forces_n, e.variance_n2, e.variance_n2[0].is_finite())
+                Some(at) => {
+                    let e = kf.update(model, data, &at, noise)?;
+                    let ready = e.variance_n2[0].is_finite();
+                    (e.leg_forces_n, e.variance_n2, ready, nan, nan)
                 }
-                None => (PerLeg::zeros(), PerLeg::repeat(f64::INFINITY), false),
+                None => unready,
             },
+        };
+        // The leg rates the estimate belongs to, for the adaptation's friction law.
+        let rates = match (&instant, drive_rates) {
+            (_, Some(r)) => r,
+            (Some(at), None) => at.leg_rates_m_s.unwrap_or_else(PerLeg::zeros),
+            (None, None) if self.samples >= 1 && dt_s > 0.0 => {
+                (leg_lengths_m - self.positions[0]) / dt_s
+            }
+            _ => PerLeg::zeros(),
         };
         self.positions[1] = self.positions[0];
         self.prev_pose = *pose;
@@ -303,6 +387,11 @@ impl WrenchObserver {
         self.prev_dt_s = dt_s;
         self.positions[0] = *leg_lengths_m;
         self.samples = self.samples.saturating_add(1);
+        let leg_forces = if ready {
+            leg_forces + self.adaptation.correction(&rates)
+        } else {
+            leg_forces
+        };
         update_position(model, data, pose);
         let raw = leg_forces_to_wrench(data, &leg_forces);
         let sigma = Wrench::from_fn(|i, _| {
@@ -341,11 +430,31 @@ impl WrenchObserver {
         } else if force < self.params.contact_off_n {
             self.contact = false;
         }
+        if ready {
+            // Learn only while free: the adapted force below the freeze level.
+            let raw_legs = leg_forces - self.adaptation.correction(&rates);
+            // On the wrench low-passed over 20 ms (its own filter, whatever the contact flag's):
+            // noise peaks are no contact; a moment is one.
+            let k = if self.samples > 1 && dt_s > 0.0 {
+                dt_s / (FREEZE_FILTER_S + dt_s)
+            } else {
+                1.0
+            };
+            self.freeze_wrench += (wrench - self.freeze_wrench) * k;
+            let p = self.adaptation.params();
+            let free = linear(&self.freeze_wrench).norm() < p.freeze_force_n
+                && angular(&self.freeze_wrench).norm() < p.freeze_moment_n_m;
+            self.adaptation.update(&raw_legs, &rates, free, dt_s);
+        }
         Ok(ObserverOutput {
             wrench_base: wrench,
             sigma_base: sigma,
             contact: self.contact && ready,
             valid: ready && condition <= self.params.condition_limit,
+            leg_forces_n: leg_forces,
+            currents_filtered_a: filtered,
+            currents_model_a: modelled,
+            adaptation_runaway: self.adaptation.runaway(),
         })
     }
 }

@@ -85,6 +85,9 @@ pub enum Cause {
     /// The last stage before the drives had to change a command that the stages before it
     /// should have kept inside the bounds (state unchanged; first of each run recorded).
     CommandLimited,
+    /// The estimator's online adaptation has a correction at its bound: it is explaining
+    /// something friction and offsets cannot (a slow contact, a failing drive).
+    AdaptationRunaway,
     /// The rate limiter braked harder than the acceleration limit, up to the emergency
     /// deceleration, to stay inside the leg bounds (a controlled stop follows while running).
     EmergencyBrake,
@@ -571,6 +574,8 @@ impl SupervisedController {
                                 self.begin_stop(t, Cause::ContactForceLimit);
                             } else if let Some(cause) = self.wrench_over_limit(&out.wrench_est) {
                                 self.begin_stop(t, cause);
+                            } else if out.adaptation_runaway {
+                                self.begin_stop(t, Cause::AdaptationRunaway);
                             } else {
                                 if self.state == SupervisorState::Holding {
                                     self.record(t, Cause::Reset, SupervisorState::Running);

@@ -11,10 +11,11 @@
 //! quantization).
 
 use super::momentum::LegForceEstimate;
+use super::observer::EstimatorInput;
 use crate::data::Data;
 use crate::error::Result;
 use crate::model::Model;
-use crate::pose::{PerLeg, Pose};
+use crate::pose::PerLeg;
 use nalgebra::{Matrix2, Vector2};
 
 /// The filter's state.
@@ -65,18 +66,17 @@ impl WrenchKalman {
         self.samples = 0;
     }
 
-    /// One sample `dt_s` after the previous (arguments as [`super::momentum::MomentumObserver`]).
-    #[allow(clippy::too_many_arguments)]
+    /// One sample after the previous (arguments as [`super::momentum::MomentumObserver`]).
     pub fn update(
         &mut self,
         model: &Model,
         data: &mut Data,
-        pose: &Pose,
-        leg_rates_m_s: &PerLeg,
-        currents_a: &PerLeg,
+        input: &EstimatorInput,
         current_noise_std_a: f64,
-        dt_s: f64,
     ) -> Result<LegForceEstimate> {
+        let zero = PerLeg::zeros();
+        let leg_rates_m_s = input.leg_rates_m_s.as_ref().unwrap_or(&zero);
+        let (pose, currents_a, dt_s) = (&input.pose, &input.currents_a, input.dt_s);
         let now = super::momentum::leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
         let momentum = now.momentum;
         let mut out = LegForceEstimate {

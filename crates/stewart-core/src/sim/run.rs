@@ -29,7 +29,7 @@ pub fn log_columns() -> Vec<String> {
             c.push(format!("{prefix}_{a}"));
         }
     }
-    for prefix in ["applied", "est"] {
+    for prefix in ["applied", "est", "gated"] {
         for a in ["fx_n", "fy_n", "fz_n", "mx_nm", "my_nm", "mz_nm"] {
             c.push(format!("{prefix}_{a}"));
         }
@@ -43,6 +43,15 @@ pub fn log_columns() -> Vec<String> {
         ("current_raw", "a"),
         ("current_filtered", "a"),
         ("current_model", "a"),
+    ] {
+        for i in 1..=6 {
+            c.push(format!("{name}_{i}_{unit}"));
+        }
+    }
+    for (name, unit) in [
+        ("adapt_coulomb", "n"),
+        ("adapt_viscous", "n_s_m"),
+        ("adapt_offset", "n"),
     ] {
         for i in 1..=6 {
             c.push(format!("{name}_{i}_{unit}"));
@@ -340,6 +349,7 @@ impl Simulation {
         let nan6 = [f64::NAN; 6];
         let last = self.last;
         row.extend(last.map_or(nan6, |o| o.wrench_est.into()).iter());
+        row.extend(last.map_or(nan6, |o| o.wrench_gated.into()).iter());
         row.extend(meas.leg_lengths_m.iter());
         row.extend(self.cmd_pos.iter());
         row.extend(self.cmd_vel.iter());
@@ -348,6 +358,10 @@ impl Simulation {
         row.extend(meas.currents_a.iter());
         row.extend(last.map_or(nan6, |o| o.currents_filtered_a.into()).iter());
         row.extend(last.map_or(nan6, |o| o.currents_model_a.into()).iter());
+        let learnt = self.controller.controller().estimator().corrections();
+        row.extend(learnt.iter().map(|c| c.coulomb_n));
+        row.extend(learnt.iter().map(|c| c.viscous_n_s_m));
+        row.extend(learnt.iter().map(|c| c.offset_n));
         row.push(last.map_or(0.0, |o| o.contact as u8 as f64));
         let flag = |b: bool| b as u8 as f64;
         row.push(flag(self.clamped.0));

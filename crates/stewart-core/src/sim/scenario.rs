@@ -3,9 +3,11 @@
 //! scenario TOML into it, with file references resolved and CSV trajectories loaded).
 
 use super::drive::DriveParams;
+use crate::controller::adaptation::AdaptationParams;
 use crate::controller::admittance::ImpedanceParams;
-use crate::controller::loop_estimator::EstimatorMethod;
-use crate::controller::{AccelerationSource, ControllerParams, EstimatorParams};
+use crate::controller::gate::GateParams;
+use crate::controller::observer::{Method, ObserverParams};
+use crate::controller::ControllerParams;
 use crate::error::{Error, Result};
 use crate::forward_kinematics::FkSettings;
 use crate::orientation::{angular_velocity_from_euler_zxz_rates, rotation_from_euler_zxz};
@@ -338,12 +340,108 @@ pub struct EstimatorSpec {
     /// `"paper"` (default), `"momentum"` or `"kalman"`.
     #[serde(default)]
     pub method: MethodSpec,
-    /// Momentum observer bandwidth, rad/s.
-    #[serde(default = "default_bandwidth")]
-    pub bandwidth: f64,
+    /// Momentum observer bandwidth, rad/s (default: 50, at most 0.15 / period: 7.5 rad/s at
+    /// 50 Hz, where the current noise of a period's sample would otherwise pass nearly
+    /// unfiltered).
+    #[serde(default)]
+    pub bandwidth: Option<f64>,
     /// Kalman filter's random-walk density of the external leg force, N^2/s.
-    #[serde(default = "default_force_noise")]
-    pub force_noise: f64,
+    /// (Default: 3e3 at 1 kHz and faster, scaled by 1 ms / period below: the same filtering of
+    /// the current noise per second at any rate.)
+    #[serde(default)]
+    pub force_noise: Option<f64>,
+    /// Time constant of the low-pass on the force the contact flag looks at, s.
+    #[serde(default = "default_contact_filter")]
+    pub contact_filter: f64,
+    /// Deadband of the contact gate per axis `[fx, fy, fz, mx, my, mz]`, N and N m
+    /// (`controller::gate`).
+    #[serde(default = "default_deadband")]
+    pub wrench_deadband: [f64; 6],
+    /// The gate closes below this fraction of the deadband.
+    #[serde(default = "default_close_fraction")]
+    pub gate_close_fraction: f64,
+    /// Time constant of the gate's easing, s.
+    #[serde(default = "default_gate_time_constant")]
+    pub gate_time_constant: f64,
+    /// Online adaptation of friction and offsets (`controller::adaptation`).
+    #[serde(default)]
+    pub adaptation: AdaptationSpec,
+}
+
+fn default_deadband() -> [f64; 6] {
+    crate::controller::gate::GateParams::default().deadband
+}
+fn default_close_fraction() -> f64 {
+    crate::controller::gate::GateParams::default().close_fraction
+}
+fn default_gate_time_constant() -> f64 {
+    crate::controller::gate::GateParams::default().time_constant_s
+}
+
+/// The `estimator.adaptation` section (defaults: `AdaptationParams::default()`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdaptationSpec {
+    /// Whether it runs.
+    pub enabled: bool,
+    /// Window time constant, s.
+    pub time_constant: f64,
+    /// Prior information, s of excitation.
+    pub prior: f64,
+    /// Speed the prior's viscous term is weighed at, m/s.
+    pub reference_speed: f64,
+    /// Legs slower than this are not adapted, m/s.
+    pub min_speed: f64,
+    /// Adaptation freezes above this estimated force, N.
+    pub freeze_force: f64,
+    /// ... or above this estimated moment, N m.
+    pub freeze_moment: f64,
+    /// No adaptation for this long after a freeze, s.
+    pub settle: f64,
+    /// Bounds of the corrections: Coulomb N, viscous N s/m, constant leg force N.
+    pub max_coulomb: f64,
+    /// See `max_coulomb`.
+    pub max_viscous: f64,
+    /// See `max_coulomb`.
+    pub max_offset: f64,
+}
+
+impl Default for AdaptationSpec {
+    fn default() -> Self {
+        let d = AdaptationParams::default();
+        Self {
+            enabled: d.enabled,
+            time_constant: d.time_constant_s,
+            prior: d.prior_s,
+            reference_speed: d.reference_speed_m_s,
+            min_speed: d.min_speed_m_s,
+            freeze_force: d.freeze_force_n,
+            freeze_moment: d.freeze_moment_n_m,
+            settle: d.settle_s,
+            max_coulomb: d.max_coulomb_n,
+            max_viscous: d.max_viscous_n_s_m,
+            max_offset: d.max_offset_n,
+        }
+    }
+}
+
+impl AdaptationSpec {
+    /// The adaptation's parameters (validated by the estimator front).
+    pub fn params(&self) -> AdaptationParams {
+        AdaptationParams {
+            enabled: self.enabled,
+            time_constant_s: self.time_constant,
+            prior_s: self.prior,
+            reference_speed_m_s: self.reference_speed,
+            min_speed_m_s: self.min_speed,
+            freeze_force_n: self.freeze_force,
+            freeze_moment_n_m: self.freeze_moment,
+            settle_s: self.settle,
+            max_coulomb_n: self.max_coulomb,
+            max_viscous_n_s_m: self.max_viscous,
+            max_offset_n: self.max_offset,
+        }
+    }
 }
 
 /// Which estimator the controller runs.
@@ -359,11 +457,16 @@ pub enum MethodSpec {
     Kalman,
 }
 
-fn default_bandwidth() -> f64 {
-    50.0
+/// The observers' defaults at period `t` (s): see [`EstimatorSpec::bandwidth`] and
+/// [`EstimatorSpec::force_noise`].
+fn default_bandwidth(t: f64) -> f64 {
+    (0.15 / t).min(50.0)
 }
-fn default_force_noise() -> f64 {
-    3e3
+fn default_force_noise(t: f64) -> f64 {
+    3e3 * (1e-3 / t).min(1.0)
+}
+fn default_contact_filter() -> f64 {
+    0.02
 }
 
 /// Where the estimator's accelerations come from.
@@ -392,8 +495,13 @@ impl Default for EstimatorSpec {
             contact_threshold: default_threshold(),
             accelerations: AccelerationSpec::Positions,
             method: MethodSpec::Paper,
-            bandwidth: default_bandwidth(),
-            force_noise: default_force_noise(),
+            bandwidth: None,
+            force_noise: None,
+            contact_filter: default_contact_filter(),
+            wrench_deadband: default_deadband(),
+            gate_close_fraction: default_close_fraction(),
+            gate_time_constant: default_gate_time_constant(),
+            adaptation: AdaptationSpec::default(),
         }
     }
 }
@@ -862,23 +970,35 @@ pub fn controller_params(
             stiffness: i.stiffness,
         },
         wrench_desired: Wrench::from(i.wrench_desired),
-        estimator: EstimatorParams {
+        estimator: ObserverParams {
             method: match estimator.method {
-                MethodSpec::Paper => EstimatorMethod::Paper,
-                MethodSpec::Momentum => EstimatorMethod::Momentum {
-                    bandwidth_rad_s: estimator.bandwidth,
+                MethodSpec::Paper => Method::Paper {
+                    current_process_noise_a2_per_s: estimator.current_process_noise,
                 },
-                MethodSpec::Kalman => EstimatorMethod::Kalman {
-                    force_noise_n2_per_s: estimator.force_noise,
+                MethodSpec::Momentum => Method::Momentum {
+                    bandwidth_rad_s: estimator
+                        .bandwidth
+                        .unwrap_or(default_bandwidth(controller.period)),
+                },
+                MethodSpec::Kalman => Method::Kalman {
+                    force_noise_n2_per_s: estimator
+                        .force_noise
+                        .unwrap_or(default_force_noise(controller.period)),
                 },
             },
-            current_process_noise_a2_per_s: estimator.current_process_noise,
-            current_measurement_noise_a2: r,
-            contact_threshold_n: estimator.contact_threshold,
-            acceleration_source: match estimator.accelerations {
-                AccelerationSpec::Positions => AccelerationSource::Positions,
-                AccelerationSpec::DriveVelocities => AccelerationSource::DriveVelocities,
-            },
+            current_noise_std_a: libm::sqrt(r),
+            contact_on_n: estimator.contact_threshold,
+            contact_off_n: estimator.contact_threshold,
+            // The supervisor watches the condition number itself.
+            contact_time_constant_s: estimator.contact_filter,
+            condition_limit: f64::INFINITY,
+            use_drive_velocities: estimator.accelerations == AccelerationSpec::DriveVelocities,
+            adaptation: estimator.adaptation.params(),
+        },
+        gate: GateParams {
+            deadband: estimator.wrench_deadband,
+            close_fraction: estimator.gate_close_fraction,
+            time_constant_s: estimator.gate_time_constant,
         },
         leg_margin_m: controller.leg_margin,
         fk: FkSettings::default(),

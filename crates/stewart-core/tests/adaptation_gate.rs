@@ -1,0 +1,172 @@
+//! The estimator front's online adaptation and the contact gate, each checked against what it
+//! promises (docs/estimation.md): the adaptation recovers friction and offsets from noisy
+//! residuals, moves nothing the motion does not excite, freezes when told, stays bounded; the
+//! gate passes nothing below its deadband, opens without a jump, and closes with hysteresis.
+
+mod common;
+
+use proptest::prelude::*;
+use stewart_core::controller::adaptation::{Adaptation, AdaptationParams};
+use stewart_core::controller::gate::{ContactGate, GateParams};
+use stewart_core::{PerLeg, Wrench};
+
+/// A deterministic noise in [-1, 1].
+fn noise(k: usize, i: usize) -> f64 {
+    let x = ((k * 7919 + i * 104729) % 10007) as f64 / 10007.0;
+    2.0 * x - 1.0
+}
+
+/// The raw estimated leg force a machine with `dc`, `db`, `d_o` more friction and constant
+/// force than the model makes, moving at `v`, with `sigma` of noise.
+fn residual(v: f64, dc: f64, db: f64, d_o: f64, sigma: f64, k: usize, i: usize) -> f64 {
+    -(dc * (v / 1e-3).tanh() + db * v + d_o) + sigma * noise(k, i)
+}
+
+#[test]
+fn the_adaptation_recovers_friction_and_offset_from_noisy_free_motion() {
+    let model = common::reference();
+    let mut a = Adaptation::new(AdaptationParams::default(), &model).unwrap();
+    let dt = 1e-3;
+    let (dc, db, d_o) = (3.0, 40.0, -2.0);
+    for k in 0..40_000 {
+        let t = k as f64 * dt;
+        // The paper's sine in z: each leg moves both ways, up to 0.16 m/s.
+        let v = PerLeg::from_fn(|i, _| 0.15 * (0.785 * t + i as f64 * 0.3).cos());
+        let r = PerLeg::from_fn(|i, _| residual(v[i], dc, db, d_o, 5.0, k, i));
+        a.update(&r, &v, true, dt);
+    }
+    for c in a.corrections() {
+        assert!((c.coulomb_n - dc).abs() < 0.1 * dc, "{c:?}");
+        assert!((c.viscous_n_s_m - db).abs() < 0.05 * db, "{c:?}");
+        assert!((c.offset_n - d_o).abs() < 0.15 * d_o.abs(), "{c:?}");
+    }
+    // And the correction cancels the residual it learnt (to the noise).
+    let v = PerLeg::repeat(0.1);
+    let r = PerLeg::from_fn(|i, _| residual(v[i], dc, db, d_o, 0.0, 0, i));
+    assert!((r + a.correction(&v)).amax() < 0.3);
+    assert!(!a.runaway());
+}
+
+#[test]
+fn nothing_is_learnt_at_rest_in_contact_or_while_disabled() {
+    let model = common::reference();
+    let params = AdaptationParams::default();
+    let mut a = Adaptation::new(params, &model).unwrap();
+    let big = PerLeg::repeat(-50.0);
+    // At rest (stiction makes the friction anything): nothing.
+    for _ in 0..5_000 {
+        a.update(&big, &PerLeg::repeat(0.001), true, 1e-3);
+    }
+    assert!(a.corrections().iter().all(|c| c.offset_n == 0.0));
+    // Moving, but not free: nothing either.
+    for _ in 0..5_000 {
+        a.update(&big, &PerLeg::repeat(0.1), false, 1e-3);
+    }
+    assert!(a.corrections().iter().all(|c| c.offset_n == 0.0));
+    // Free again: only after the settle time.
+    let settle = (params.settle_s / 1e-3) as usize;
+    for _ in 0..settle - 10 {
+        a.update(&big, &PerLeg::repeat(0.1), true, 1e-3);
+    }
+    assert!(a.corrections().iter().all(|c| c.offset_n == 0.0));
+    let mut off = Adaptation::new(AdaptationParams::off(), &model).unwrap();
+    for _ in 0..5_000 {
+        off.update(&big, &PerLeg::repeat(0.1), true, 1e-3);
+    }
+    assert_eq!(off.correction(&PerLeg::repeat(0.1)), PerLeg::zeros());
+}
+
+#[test]
+fn a_parameter_the_motion_does_not_excite_is_not_moved() {
+    // Moving one way only at one speed: Coulomb, viscous and offset cannot be told apart. The
+    // sum is learnt (the correction is right for that motion); the parts stay near the prior's
+    // split instead of running off.
+    let model = common::reference();
+    let mut a = Adaptation::new(AdaptationParams::default(), &model).unwrap();
+    let v = PerLeg::repeat(0.1);
+    for k in 0..20_000 {
+        let r = PerLeg::from_fn(|i, _| residual(v[i], 2.0, 10.0, 1.0, 2.0, k, i));
+        a.update(&r, &v, true, 1e-3);
+    }
+    for c in a.corrections() {
+        assert!(c.coulomb_n.abs() < 10.0 && c.offset_n.abs() < 10.0, "{c:?}");
+        let sum = c.coulomb_n + c.viscous_n_s_m * 0.1 + c.offset_n;
+        assert!((sum - 4.0).abs() < 0.2, "{c:?}");
+    }
+}
+
+#[test]
+fn a_correction_is_bounded_and_its_bound_reported() {
+    let model = common::reference();
+    let mut a = Adaptation::new(AdaptationParams::default(), &model).unwrap();
+    let v = PerLeg::from_fn(|i, _| if i % 2 == 0 { 0.1 } else { -0.1 });
+    for _ in 0..20_000 {
+        a.update(&PerLeg::repeat(-1e5), &v, true, 1e-3);
+    }
+    let max = AdaptationParams::default().max_offset_n;
+    assert!(a.corrections().iter().all(|c| c.offset_n.abs() <= max));
+    assert!(a.runaway());
+}
+
+#[test]
+fn the_gate_passes_nothing_below_the_deadband_and_a_push_whole_after_opening() {
+    let params = GateParams::default();
+    let mut g = ContactGate::new(params);
+    let small = Wrench::new(2.9, -2.9, 2.0, 0.4, -0.4, 0.0);
+    for _ in 0..1000 {
+        assert_eq!(g.update(&small, 1e-3), Wrench::zeros());
+    }
+    let push = Wrench::new(100.0, 0.0, -50.0, 0.0, 0.0, 0.0);
+    let mut out = Wrench::zeros();
+    for _ in 0..1000 {
+        out = g.update(&push, 1e-3);
+    }
+    // After 20 time constants the push passes whole on its axes; the others stay closed.
+    assert!((out - Wrench::new(100.0, 0.0, -50.0, 0.0, 0.0, 0.0)).amax() < 1e-6);
+    assert_eq!(g.is_open(), [true, false, true, false, false, false]);
+}
+
+#[test]
+fn the_gate_closes_with_hysteresis() {
+    let params = GateParams::default();
+    let d = params.deadband[0];
+    let mut g = ContactGate::new(params);
+    let fx = |f: f64| Wrench::new(f, 0.0, 0.0, 0.0, 0.0, 0.0);
+    g.update(&fx(d + 1.0), 1e-3);
+    assert!(g.is_open()[0]);
+    // Between the close level and the deadband it stays open...
+    g.update(&fx(0.6 * d), 1e-3);
+    assert!(g.is_open()[0]);
+    // ...and closes below `close_fraction` of it; reopening needs the deadband again.
+    g.update(&fx(0.4 * d), 1e-3);
+    assert!(!g.is_open()[0]);
+    g.update(&fx(0.9 * d), 1e-3);
+    assert!(!g.is_open()[0]);
+}
+
+proptest! {
+    /// No jump when contact begins or ends: from one sample to the next the gate's output moves
+    /// by at most the estimate's change plus what the deadband eases in one sample.
+    #[test]
+    fn the_gate_output_never_jumps(
+        steps in proptest::collection::vec(-2.0..2.0f64, 2000),
+        dt in prop_oneof![Just(0.02), Just(1e-3), Just(1.25e-4)],
+    ) {
+        let params = GateParams::default();
+        let mut g = ContactGate::new(params);
+        let ease = 1.0 - (-dt / params.time_constant_s).exp();
+        let mut w = Wrench::zeros();
+        let mut last = g.update(&w, dt);
+        for s in steps {
+            let before = w;
+            // A random walk through the deadband on every axis (pushes starting and ending).
+            w = Wrench::from_fn(|k, _| (w[k] + s * if k < 3 { 1.0 } else { 0.2 }).clamp(-20.0, 20.0));
+            let out = g.update(&w, dt);
+            for k in 0..6 {
+                let bound = (w[k] - before[k]).abs() + params.deadband[k] * ease + 1e-12;
+                prop_assert!((out[k] - last[k]).abs() <= bound, "axis {k}: {} -> {}", last[k], out[k]);
+            }
+            last = out;
+        }
+    }
+}

@@ -1,0 +1,74 @@
+"""Compliance on a machine the model does not match (issue 11): the online adaptation removes
+the friction mismatch's bias, every method runs the loop at every rate, and a configuration the
+period cannot carry is refused. The shipped scenarios have 5 % more friction in the machine than
+in the platform file; every run starts from the nominal file."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import stewart
+from stewart.scenario import load_scenario
+from stewart.simulate import run
+
+PERIODS = {"50 Hz": (0.02, 1e-4), "1 kHz": (1e-3, 1e-4), "8 kHz": (1.25e-4, 1.25e-4)}
+
+
+def _free_z_deviation(res) -> float:
+    t = res.column("time_s")
+    free = (t > 1.0) & ((t < 6.0) | (t > 12.0))
+    dz = res.column("true_z_m") - res.column("ref_z_m")
+    return float(np.abs(dz[free]).max())
+
+
+@pytest.mark.parametrize("method", ["paper", "momentum", "kalman"])
+@pytest.mark.parametrize("rate", list(PERIODS))
+def test_every_method_runs_the_loop_at_every_rate(method, rate):
+    # Before: at 50 Hz the momentum and kalman methods read 100-170 N of current noise in free
+    # motion and the contact limit stopped the platform at 1.5 s.
+    period, step = PERIODS[rate]
+    sc = load_scenario("paper").set("controller.period", period).set("plant.step", step)
+    sc.set("estimator.method", method).set("duration", 9.0)
+    res = run(sc)
+    assert [e["cause"] for e in res.summary["supervisor_events"]] == ["reset"]
+    push = res.summary["pushes"][0]
+    assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], rel=0.12)
+    assert push["z_deviation_m"] == pytest.approx(push["z_expected_m"], rel=0.15)
+
+
+def test_regression_the_friction_mismatch_moved_the_platform_28_mm_outside_contact():
+    # Before (d67a63d): 46 mm in z outside contact, push z +21 %, false contact 53 %.
+    res = run(load_scenario("paper-1khz"))
+    assert _free_z_deviation(res) < 6e-3
+    push = res.summary["pushes"][0]
+    assert push["z_deviation_m"] == pytest.approx(push["z_expected_m"], rel=0.05)
+    assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], rel=0.05)
+    assert res.summary["outside_contact"]["false_contact_fraction"] < 0.08
+    # The platform file's friction plus what was learnt is the machine's (21 N, 210 N s/m):
+    # within 5 % per leg (the split between Coulomb, viscous and offset is the looser part).
+    coulomb = 20.0 + np.array([res.column(f"adapt_coulomb_{i}_n")[-1] for i in range(1, 7)])
+    viscous = 200.0 + np.array([res.column(f"adapt_viscous_{i}_n_s_m")[-1] for i in range(1, 7)])
+    np.testing.assert_allclose(viscous, 210.0, rtol=0.05)
+    np.testing.assert_allclose(coulomb, 21.0, rtol=0.05)
+
+
+def test_without_adaptation_the_bias_comes_back():
+    # The same run with the adaptation off: the test above can fail.
+    sc = load_scenario("paper-1khz").set("estimator.adaptation.enabled", False)
+    assert _free_z_deviation(run(sc)) > 15e-3
+
+
+def test_a_bandwidth_the_period_cannot_carry_is_refused():
+    sc = load_scenario("paper").set("estimator.method", "momentum").set("estimator.bandwidth", 100)
+    with pytest.raises(stewart.ParameterError, match="estimator.bandwidth"):
+        run(sc.set("duration", 0.1))
+
+
+def test_the_controller_reports_what_it_learnt():
+    from stewart.controller import load_controller
+
+    ctl = load_controller("paper-1khz")
+    learnt = ctl.adaptation
+    assert set(learnt) == {"coulomb", "viscous", "offset"}
+    assert all(v.shape == (6,) and not v.any() for v in learnt.values())
