@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import stewart
+from stewart._core import estimate_wrench
 
 
 def test_single_and_batched_calls_agree(platform):
@@ -99,11 +100,13 @@ def test_actuator_chain_round_trips(platform):
 def test_friction_is_smooth_odd_and_saturates(platform):
     a = platform.parameters()["actuator"]
     v = np.linspace(-0.1, 0.1, 2001)
-    f = platform.friction_force(v)
+    f = platform.friction_force(np.repeat(v[:, None], 6, axis=1))
+    assert f.shape == (2001, 6)
     np.testing.assert_allclose(f, -f[::-1], atol=1e-12)
-    assert f[1000] == 0.0
-    assert np.all(np.diff(f) > 0)
+    assert np.all(f[1000] == 0.0)
+    assert np.all(np.diff(f, axis=0) > 0)
     fast = platform.friction_force(0.05)
+    assert fast.shape == (6,)
     np.testing.assert_allclose(
         fast, a["coulomb_friction"] + a["viscous_friction"] * 0.05, rtol=1e-9
     )
@@ -111,6 +114,7 @@ def test_friction_is_smooth_odd_and_saturates(platform):
 
 def test_motor_current_includes_inertia_and_friction(platform):
     base = platform.motor_current(100.0, 0.0, 0.0)
+    assert base.shape == (6,)
     np.testing.assert_allclose(base, 100.0 / platform.force_per_amp)
     accel = platform.motor_current(100.0, 0.0, 1.0)
     np.testing.assert_allclose(accel - base, platform.reflected_inertia / platform.force_per_amp)
@@ -118,6 +122,88 @@ def test_motor_current_includes_inertia_and_friction(platform):
     assert moving.shape == (6,)
     np.testing.assert_allclose(
         moving - base, platform.friction_force(0.02) / platform.force_per_amp
+    )
+    batch = platform.motor_current(np.full((4, 3, 6), 100.0), 0.02, np.zeros(6))
+    assert batch.shape == (4, 3, 6)
+    np.testing.assert_array_equal(batch[2, 1], moving)
+
+
+LEG3 = {"coulomb": 41.0, "viscous": 130.0, "offset": 0.07, "scale": 0.96}
+
+
+def _calibrated(platform):
+    """The reference platform with a ``[calibration]`` section: nominal legs but leg 3."""
+    a = platform.parameters()["actuator"]
+    nominal = {
+        "coulomb": a["coulomb_friction"],
+        "viscous": a["viscous_friction"],
+        "offset": 0.0,
+        "scale": 1.0,
+    }
+    keys = {
+        "coulomb": "coulomb_friction",
+        "viscous": "viscous_friction",
+        "offset": "current_offset",
+        "scale": "torque_constant_scale",
+    }
+    text = stewart.preset_path("reference").read_text() + "\n[calibration]\n"
+    for name, key in keys.items():
+        values = [nominal[name]] * 6
+        values[2] = LEG3[name]
+        text += f"{key} = [{', '.join(repr(float(x)) for x in values)}]\n"
+    return stewart.Platform.from_toml(text)
+
+
+def test_a_calibrated_file_changes_friction_and_currents_of_its_leg_only(platform):
+    cal = _calibrated(platform)
+    vs = platform.parameters()["actuator"]["friction_smoothing_velocity"]
+    rng = np.random.default_rng(11)
+    v = rng.uniform(-0.05, 0.05, (50, 6))
+    f = rng.uniform(-2e3, 2e3, (50, 6))
+    acc = rng.uniform(-2.0, 2.0, (50, 6))
+    others = [0, 1, 3, 4, 5]
+
+    nominal_friction, friction = platform.friction_force(v), cal.friction_force(v)
+    np.testing.assert_array_equal(friction[:, others], nominal_friction[:, others])
+    expected = LEG3["coulomb"] * np.tanh(v[:, 2] / vs) + LEG3["viscous"] * v[:, 2]
+    np.testing.assert_allclose(friction[:, 2], expected, rtol=1e-12, atol=1e-12)
+    assert np.abs(friction[:, 2] - nominal_friction[:, 2]).min() > 1e-3
+
+    nominal_current, current = platform.motor_current(f, v, acc), cal.motor_current(f, v, acc)
+    np.testing.assert_array_equal(current[:, others], nominal_current[:, others])
+    drive = f[:, 2] + platform.reflected_inertia * acc[:, 2] + expected
+    np.testing.assert_allclose(
+        current[:, 2],
+        LEG3["offset"] + drive / (platform.force_per_amp * LEG3["scale"]),
+        rtol=1e-12,
+        atol=1e-12,
+    )
+
+
+def test_calibrated_currents_are_what_the_core_estimator_expects(platform):
+    # Currents at rest from `motor_current` of the calibrated file read as no external wrench
+    # through the core's estimator on the same file (its own model currents), and as the leg-3
+    # force difference on the nominal file.
+    cal = _calibrated(platform)
+    p, r = platform.home_position, platform.home_rotation
+    forces = cal.inverse_dynamics(p, r, np.zeros(6), np.zeros(6))
+    currents = cal.motor_current(forces, 0.0, 0.0)
+    n = 2000
+    t = np.arange(n) * 1e-3
+    lengths = np.tile(platform.inverse_kinematics(p, r)["lengths"], (n, 1))
+    kw = dict(method="paper", adapt=False, contact_filter=0.0)
+    on_cal = estimate_wrench(cal, t, lengths, np.tile(currents, (n, 1)), **kw)
+    on_nominal = estimate_wrench(platform, t, lengths, np.tile(currents, (n, 1)), **kw)
+    np.testing.assert_allclose(on_cal["wrench"][-1], 0.0, atol=1e-6)
+    residual = np.zeros(6)
+    residual[2] = (currents[2] - platform.motor_current(forces, 0.0, 0.0)[2]) * (
+        platform.force_per_amp
+    )
+    assert abs(residual[2]) > 10.0
+    # The drive pushes `residual` harder than the nominal model explains: an external wrench
+    # against it (inverse_dynamics: leg_forces_to_wrench(f) + wrench_ext = required).
+    np.testing.assert_allclose(
+        on_nominal["wrench"][-1], -platform.leg_forces_to_wrench(p, r, residual), rtol=1e-6
     )
 
 

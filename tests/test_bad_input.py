@@ -53,8 +53,9 @@ def test_error_tree():
         (lambda p: p.forward_kinematics([1.6, 1.6, -1.0, 1.6, 1.6, 1.6]), "leg_lengths"),
         (lambda p: p.forward_kinematics([1.6] * 6, tolerance=0.0), "tolerance"),
         (lambda p: p.forward_dynamics(H, R, Z, Z, None, [-1.0] * 6), "reflected_inertia"),
-        (lambda p: p.friction_force([0.0, np.nan]), "`leg_rate` must be finite"),
-        (lambda p: p.motor_current([1.0, 2.0], [0.0, 0.0, 0.0], 0.0), "leading shape"),
+        (lambda p: p.friction_force([0.0] * 5 + [np.nan]), "`leg_rate` must be finite"),
+        (lambda p: p.friction_force([0.0, 0.0]), r"`leg_rate` must have shape \(\.\.\., 6\)"),
+        (lambda p: p.motor_current(np.ones((2, 6)), np.zeros((3, 6)), 0.0), "leading shape"),
     ],
 )
 def test_bad_arrays_raise_input_error(platform, call, match):

@@ -6,6 +6,10 @@
 //! eta)` (equation 30, whose printed form `2 F pi P eta` is dimensionally wrong; NOTES.md).
 //! Lengths are joint centre to joint centre; the motor angle is zero at `legs.min_length`, so
 //! `l = min_length + P theta_m / (2 pi)` (equation 27 with the stroke origin named).
+//!
+//! These are the nominal actuator's per-parameter conversions. Equation (28) per leg, friction
+//! and current included, is [`Model::leg_motor_current`] and [`Model::leg_friction_force`]: each
+//! leg's own drive, calibrated or nominal, in one place.
 
 use crate::model::Model;
 use crate::params::ActuatorParams;
@@ -68,34 +72,6 @@ pub fn motor_rad_per_leg_m(a: &ActuatorParams) -> f64 {
 pub fn reflected_inertia_kg(a: &ActuatorParams) -> f64 {
     let k = motor_rad_per_leg_m(a);
     (a.motor_inertia + a.screw_inertia) * k * k * a.efficiency
-}
-
-/// Friction force along the leg (N) at a leg rate (m/s), opposing the motion: Coulomb plus
-/// viscous (the paper's refs. 24-26), `F_c tanh(l_dot / v_s) + b l_dot`, with the smooth
-/// zero crossing of width `v_s = friction_smoothing_velocity`.
-#[inline]
-pub fn friction_force(a: &ActuatorParams, leg_rate_m_s: f64) -> f64 {
-    let vs = a
-        .friction_smoothing_velocity
-        .unwrap_or(ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
-    a.coulomb_friction * libm::tanh(leg_rate_m_s / vs) + a.viscous_friction * leg_rate_m_s
-}
-
-/// Motor current (A) that drives a leg with axial force `leg_force_n` (N, from the inverse
-/// dynamics) at leg rate (m/s) and acceleration (m/s^2), through the drive's inertia and
-/// friction: the joint-space model of equation (28) per leg, divided by `K_t`:
-/// `i = [(F + m_r l_ddot + F_f(l_dot)) P / (2 pi eta)] / K_t`.
-#[inline]
-pub fn motor_current(
-    a: &ActuatorParams,
-    leg_force_n: f64,
-    leg_rate_m_s: f64,
-    leg_acceleration_m_s2: f64,
-) -> f64 {
-    let f = leg_force_n
-        + reflected_inertia_kg(a) * leg_acceleration_m_s2
-        + friction_force(a, leg_rate_m_s);
-    motor_torque_to_current(a, leg_force_to_motor_torque(a, f))
 }
 
 /// Armature voltage (V) of equation (21): `u = R i + L di/dt + K_e theta_m_dot`.

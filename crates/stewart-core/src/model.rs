@@ -416,8 +416,11 @@ impl Model {
         &self.params.actuator
     }
 
-    /// Friction force along leg `i` (N) at leg rate `v` (m/s): the leg's own Coulomb and
-    /// viscous coefficients (calibration, or the actuator section), tanh zero crossing.
+    /// Friction force along leg `i` (N) at leg rate `v` (m/s), opposing the motion: Coulomb
+    /// plus viscous (the friction of equation 28, the paper's refs. 24-26),
+    /// `F_c,i tanh(v / v_s) + b_i v`, with the leg's own coefficients (calibration, or the
+    /// actuator section) and the smooth zero crossing of width
+    /// `v_s = actuator.friction_smoothing_velocity`.
     #[inline]
     pub fn leg_friction_force(&self, i: usize, v: f64) -> f64 {
         let d = &self.leg_drives[i];
@@ -429,9 +432,12 @@ impl Model {
         d.coulomb_n * libm::tanh(v / vs) + d.viscous_n_s_m * v
     }
 
-    /// Measured current (A) of leg `i` expected for an axial force (N) at a leg rate (m/s) and
-    /// acceleration (m/s^2): equation (28) per leg with the leg's friction, force per ampere
-    /// and current offset.
+    /// Measured current (A) of leg `i` expected for an axial force (N, from the inverse
+    /// dynamics) at a leg rate (m/s) and acceleration (m/s^2), through the drive's inertia and
+    /// friction: the joint-space model of equation (28) per leg, through equations (22) and (30)
+    /// corrected, `i = o_i + (F + m_r l_ddot + F_f,i(l_dot)) / k_i` with the leg's friction
+    /// [`Self::leg_friction_force`], force per ampere `k_i` (`2 pi eta K_t / P` times the leg's
+    /// torque-constant factor) and current offset `o_i`.
     #[inline]
     pub fn leg_motor_current(&self, i: usize, leg_force_n: f64, v: f64, a: f64) -> f64 {
         let d = &self.leg_drives[i];

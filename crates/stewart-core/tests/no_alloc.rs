@@ -6,7 +6,6 @@ mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use stewart_core::actuator::motor_current;
 use stewart_core::dynamics::{energy, forward_dynamics, inverse_dynamics, joint_space_terms};
 use stewart_core::forward_kinematics::{forward_kinematics, FkSettings};
 use stewart_core::kinematics::{
@@ -87,7 +86,7 @@ fn model_functions_do_not_allocate() {
             .gravity_n
             .sum();
         checksum += energy(&model, &mut data, &pose, &twist).kinetic_j;
-        checksum += motor_current(model.actuator(), f[0], 0.01, 0.1);
+        checksum += model.leg_motor_current(0, f[0], 0.01, 0.1);
     }
     let after = allocations();
     COUNTING.with(|c| c.set(false));
@@ -158,6 +157,7 @@ fn wrench_observers_do_not_allocate() {
             use_drive_velocities: false,
             // Adapting from the first second on.
             adaptation: AdaptationParams::default(),
+            start_tare_s: 0.3,
         };
         let mut obs = WrenchObserver::new(params, 1e-3, &model).unwrap();
         COUNTING.with(|c| c.set(true));

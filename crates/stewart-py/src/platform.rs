@@ -1,10 +1,10 @@
 //! `Platform`: the model of one platform and its batched algorithms.
 
-use crate::arrays::{arg, common_lead, output, rows, wrong_type, Arg};
+use crate::arrays::{arg, common_lead, float_array, output, rows, wrong_type, Arg};
 use crate::errors::{input, to_py};
 use crate::orientation::rotation_row;
 use nalgebra::{Vector3, Vector6};
-use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use stewart_core::forward_kinematics::{forward_kinematics, FkSettings};
@@ -42,6 +42,17 @@ fn context(n: usize, row: usize) -> String {
         format!("row {row}")
     } else {
         String::new()
+    }
+}
+
+/// A per-leg argument (..., 6); a scalar is the same value for every leg.
+fn per_leg(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Arg> {
+    let arr = float_array(obj, name)?;
+    if arr.ndim() == 0 {
+        let every_leg = obj.py().import("numpy")?.call_method1("full", (6, arr))?;
+        Arg::new(&every_leg, name, &[6])
+    } else {
+        Arg::new(obj, name, &[6])
     }
 }
 
@@ -240,7 +251,8 @@ impl Platform {
         actuator::reflected_inertia_kg(self.model.actuator())
     }
 
-    /// Axial force per ampere of motor current, `2 pi eta K_t / P`, N/A (equation 32 corrected).
+    /// Axial force per ampere of motor current, `2 pi eta K_t / P`, N/A (equation 32 corrected):
+    /// the actuator section's; a calibrated file scales it per leg (`motor_current`).
     #[getter]
     fn force_per_amp(&self) -> f64 {
         actuator::force_per_amp(self.model.actuator())
@@ -796,21 +808,31 @@ impl Platform {
         self.elementwise(py, angle, "angle", actuator::motor_angle_to_leg_length)
     }
 
-    /// Friction force along the leg (N) at a leg rate (m/s): Coulomb with a tanh zero crossing
-    /// plus viscous.
+    /// Friction force (..., 6) N along each leg at leg rates (..., 6) m/s, opposing the
+    /// motion: each leg's own Coulomb and viscous friction (the calibration of a calibrated
+    /// platform file, or the actuator section) with a tanh zero crossing (equation 28). A
+    /// scalar is the same rate for every leg.
     fn friction_force<'py>(
         &self,
         py: Python<'py>,
         leg_rate: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        self.elementwise(py, leg_rate, "leg_rate", |m, v| {
-            actuator::friction_force(m.actuator(), v)
-        })
+        let v = per_leg(leg_rate, "leg_rate")?;
+        let lead = v.lead().to_vec();
+        let out = (0..rows(&lead))
+            .flat_map(|r| {
+                let v = v.row(r);
+                (0..6).map(move |i| self.model.leg_friction_force(i, v[i]))
+            })
+            .collect();
+        output(py, out, &lead, &[6])
     }
 
-    /// Motor current (..., 6) A that drives legs with axial forces (N, from the inverse
-    /// dynamics) at leg rates (m/s) and accelerations (m/s^2), through the drive inertia and
-    /// friction (equation 28 per leg, divided by K_t). Arrays of one shape, or scalars.
+    /// Measured motor current (..., 6) A that drives the legs with axial forces (..., 6) N
+    /// (from the inverse dynamics) at leg rates (..., 6) m/s and accelerations (..., 6) m/s^2,
+    /// through the drive inertia and friction: equation (28) per leg with each leg's friction,
+    /// force per ampere and current offset (a calibrated platform file's, or the nominal
+    /// actuator's). A scalar is the same value for every leg.
     fn motor_current<'py>(
         &self,
         py: Python<'py>,
@@ -818,16 +840,17 @@ impl Platform {
         leg_rate: &Bound<'py, PyAny>,
         leg_acceleration: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let f = Arg::new(leg_force, "leg_force", &[])?;
-        let v = Arg::new(leg_rate, "leg_rate", &[])?;
-        let a = Arg::new(leg_acceleration, "leg_acceleration", &[])?;
+        let f = per_leg(leg_force, "leg_force")?;
+        let v = per_leg(leg_rate, "leg_rate")?;
+        let a = per_leg(leg_acceleration, "leg_acceleration")?;
         let lead = common_lead(&[&f, &v, &a])?;
-        let n = rows(&lead);
-        let act = self.model.actuator();
-        let out = (0..n)
-            .map(|r| actuator::motor_current(act, f.row(r)[0], v.row(r)[0], a.row(r)[0]))
+        let out = (0..rows(&lead))
+            .flat_map(|r| {
+                let (f, v, a) = (f.row(r), v.row(r), a.row(r));
+                (0..6).map(move |i| self.model.leg_motor_current(i, f[i], v[i], a[i]))
+            })
             .collect();
-        output(py, out, &lead, &[])
+        output(py, out, &lead, &[6])
     }
 
     fn __repr__(&self) -> String {
