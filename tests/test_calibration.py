@@ -122,6 +122,31 @@ def test_regression_identify_on_a_run_with_a_push_rejects_the_push(paper_run_wit
     _loads(out)
 
 
+@pytest.mark.parametrize(("seed", "adaptation"), [(41, True), (5, True), (8, True), (2, False)])
+def test_regression_z_only_motion_does_not_give_a_confident_payload(seed, adaptation):
+    # The paper's run at 1 kHz without its push: z-only motion, where the payload's gravity
+    # load, the K_t factors and the offsets are nearly collinear and the only other excitation
+    # is the compliant loop's reaction to the current noise. Before: payload -8 to -14 kg
+    # +- 2-3 kg and K_t 0.97-0.98 (truth 0 and 1) on every seed, exit 0; shifting the currents
+    # by one sample moved the payload by 10-20 kg. Now that sensitivity is in the
+    # uncertainty: what is fitted covers the truth, the rest is held at nominal.
+    sc = load_scenario("paper-1khz").set("plant.seed", seed).set("wrench", [])
+    sc.set("estimator.adaptation.enabled", adaptation)
+    out = identify(sc.platform(), recording_from_result(run(sc)))
+    std, held = out["std"], out["held"]
+    if "payload_mass" in held:
+        assert out["payload_mass"] == 0.0
+    else:
+        assert abs(out["payload_mass"]) <= 3.0 * std["payload_mass"]
+    for i, k in enumerate(out["calibration"]["torque_constant_scale"]):
+        name = f"calibration.torque_constant_scale[{i + 1}]"
+        if name in held:
+            assert k == 1.0
+        else:
+            assert abs(k - 1.0) <= max(3.0 * std[name], 0.005), (name, k, std[name])
+    _loads(out)
+
+
 def test_regression_identify_on_the_50hz_paper_run_refuses_or_is_right(tmp_path):
     # The 50 Hz run: differenced accelerations misread the drives' dynamics, the model does
     # not explain the currents. Refused (exit 2, nothing written) rather than a payload.

@@ -99,6 +99,13 @@ pub struct IdentifySettings {
     pub block_s: f64,
     /// Fit-and-reject rounds before the rejection must have settled.
     pub max_iterations: usize,
+    /// Uncertainty of the currents' timing relative to the positions, in sample periods. A
+    /// recording resolves it to no better than one period (each current is an average over
+    /// one; the drive's current sampling and encoder latch, and a logger's pairing of them,
+    /// may differ by as much), so what shifting the currents by this many periods does to the
+    /// fitted parameters is added to their uncertainty: a fit that rests on motion too fast
+    /// for the recording's timing (jitter, a servo's reaction to noise) is not precise.
+    pub timing_uncertainty_samples: f64,
 }
 
 impl Default for IdentifySettings {
@@ -118,6 +125,7 @@ impl Default for IdentifySettings {
             max_noise_ratio: 1.5,
             block_s: 0.5,
             max_iterations: 20,
+            timing_uncertainty_samples: 1.0,
         }
     }
 }
@@ -447,6 +455,31 @@ fn block_scores(
     out
 }
 
+/// `sum a dy` over the kept rows, `dy` the change of the measured current (N) when the
+/// currents are shifted by `periods` samples against the motion: half the central difference
+/// over neighbouring samples (one-sided at the ends), times `periods`.
+fn timing_shift(samples: &[Sample], kept: &[bool], gains: &[f64; 6], periods: f64) -> DVector<f64> {
+    let m = samples.len();
+    let fitted = |k: usize, i: usize| samples[k].y[i];
+    let mut out = DVector::<f64>::zeros(PARAMETERS);
+    if m < 2 {
+        return out;
+    }
+    for (k, s) in samples.iter().enumerate().filter(|(k, _)| kept[*k]) {
+        let (a, b) = (k.saturating_sub(1), (k + 1).min(m - 1));
+        let span = (b - a) as f64;
+        for i in 0..6 {
+            let dy = periods * (fitted(b, i) - fitted(a, i)) / span;
+            let row = full_row(s, i, gains);
+            for j in 0..4 {
+                out[4 * i + j] += row[4 * i + j] * dy;
+                out[24 + j] += row[24 + j] * dy;
+            }
+        }
+    }
+    out
+}
+
 /// Lag-one autocorrelation of the residuals over consecutive kept samples, clamped to [0, 0.99].
 #[allow(clippy::needless_range_loop)]
 fn autocorrelation(res: &[[f64; 6]], kept: &[bool]) -> f64 {
@@ -616,6 +649,17 @@ fn fit(
                 } else {
                     f64::INFINITY
                 });
+            }
+        }
+        // The currents' timing is known to a sample period at best: the fit's sensitivity to
+        // shifting them by `timing_uncertainty_samples` joins the uncertainty.
+        if full && st.timing_uncertainty_samples > 0.0 {
+            let shift = timing_shift(samples, kept, gains, st.timing_uncertainty_samples);
+            let phi2 = &phi + &n_inv * (&mt * shift);
+            let (values2, _) = physical(&(&m * phi2 + &h), &cov_theta, nom);
+            for &j in &free {
+                let d = values2[j] - values[j];
+                std[j] = std[j].hypot(if d.is_finite() { d } else { f64::INFINITY });
             }
         }
         let over = free
