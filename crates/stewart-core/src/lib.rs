@@ -9,9 +9,12 @@
 //! - [`kinematics`]: inverse kinematics, Jacobian, leg rates and accelerations (eqs. 2-6, 20);
 //!   [`forward_kinematics`]: pose from leg lengths.
 //! - [`dynamics`]: inverse and forward dynamics with leg inertia (eqs. 7-17, 28).
-//! - [`actuator`]: motor, ball screw and friction (eqs. 21-30).
+//! - [`actuator`]: the nominal motor and ball screw (eqs. 21-30); each leg's drive with its
+//!   friction (eq. 28) is [`Model::leg_motor_current`].
 //! - [`controller`]: the compliance controller: the paper's estimator (eqs. 28-37) and the
 //!   admittance (eqs. 38-41), allocation-free per sample.
+//! - `config` (feature `config`): the controller's configuration, what a machine's controller
+//!   is set up with (`ControllerConfig` and its JSON sections).
 //! - `sim` (feature `sim`): the simulated machine (plant, drives, sensors) and scenarios.
 //!
 //! Conventions: SI units; base frame B (z up, at the base joint plane), platform frame P; twists
@@ -46,6 +49,8 @@
 pub mod actuator;
 #[cfg(feature = "std")]
 pub mod calibration;
+#[cfg(feature = "config")]
+pub mod config;
 pub mod controller;
 pub mod data;
 pub mod dynamics;

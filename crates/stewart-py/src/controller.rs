@@ -12,10 +12,10 @@ use nalgebra::{Vector3, Vector6};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use stewart_core::config::ControllerConfig;
 use stewart_core::controller::adaptation::LegCorrection;
 use stewart_core::controller::supervisor::SupervisedController;
 use stewart_core::controller::ControllerInputs;
-use stewart_core::sim::ControllerConfig;
 use stewart_core::{PerLeg, Pose};
 
 /// Reads a float array of exactly `shape`; NaN and infinity pass (the supervisor reacts).

@@ -1,7 +1,6 @@
 //! The simulated machine and closed-loop scenarios (feature `sim`, needs std).
 
 pub mod batch;
-pub mod controller_config;
 pub mod drive;
 pub mod mechanism;
 pub mod plant;
@@ -9,7 +8,6 @@ pub mod run;
 pub mod scenario;
 
 pub use batch::Batch;
-pub use controller_config::ControllerConfig;
 pub use drive::DriveParams;
 pub use plant::{Measurement, Plant};
 pub use run::{log_columns, Simulation};

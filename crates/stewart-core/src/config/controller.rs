@@ -4,7 +4,7 @@
 
 use serde::Deserialize;
 
-use super::scenario::{
+use super::{
     controller_params, from_json_with_paths, ControllerSpec, EstimatorSpec, ImpedanceSpec,
     SupervisorSpec,
 };

@@ -1,0 +1,374 @@
+//! The controller's sections of a scenario or a controller file (`controller`, `impedance`,
+//! `estimator`, `supervisor`) and the controller's parameters built from them.
+
+use crate::controller::adaptation::AdaptationParams;
+use crate::controller::admittance::ImpedanceParams;
+use crate::controller::gate::GateParams;
+use crate::controller::observer::{Method, ObserverParams};
+use crate::controller::ControllerParams;
+use crate::forward_kinematics::FkSettings;
+use crate::params::ModelParams;
+use crate::pose::Wrench;
+use serde::Deserialize;
+
+/// The supervisor section (defaults: `SupervisorParams::default()`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SupervisorSpec {
+    /// Leg command speed limit, m/s.
+    pub velocity_limit: f64,
+    /// Leg command acceleration limit, m/s^2.
+    pub acceleration_limit: f64,
+    /// Leg command jerk limit, m/s^3 (absent: none).
+    pub jerk_limit: Option<f64>,
+    /// Stale after this many periods.
+    pub watchdog_periods: f64,
+    /// Transient faults in a row before a stop.
+    pub max_consecutive_faults: u32,
+    /// Contact force that stops the platform, N.
+    pub contact_force_limit: f64,
+    /// Time to bring the legs to rest, s.
+    pub stop_time: f64,
+    /// Near-singular above this condition number.
+    pub condition_limit: f64,
+    /// Measured leg accelerations above this mark an encoder glitch, m/s^2 (`inf`: no check).
+    pub measurement_acceleration_limit: f64,
+    /// Limits of the estimated wrench's components `[fx, fy, fz, mx, my, mz]`, N and N m (base
+    /// frame, about the platform origin; `inf`: none).
+    pub wrench_limit: [f64; 6],
+    /// Deceleration allowed beyond the acceleration limit to keep a leg inside its bounds,
+    /// m/s^2.
+    pub emergency_deceleration: f64,
+}
+
+impl Default for SupervisorSpec {
+    fn default() -> Self {
+        let d = crate::controller::supervisor::SupervisorParams::default();
+        Self {
+            velocity_limit: d.rate.velocity_m_s,
+            acceleration_limit: d.rate.acceleration_m_s2,
+            jerk_limit: None,
+            watchdog_periods: d.watchdog_periods,
+            max_consecutive_faults: d.max_consecutive_faults,
+            contact_force_limit: d.contact_force_limit_n,
+            stop_time: d.stop_time_s,
+            condition_limit: d.condition_limit,
+            measurement_acceleration_limit: d.measurement_acceleration_limit_m_s2,
+            wrench_limit: d.wrench_component_limits,
+            emergency_deceleration: d.emergency_deceleration_m_s2,
+        }
+    }
+}
+
+impl SupervisorSpec {
+    /// The supervisor's parameters (validated by the supervisor).
+    pub fn params(&self) -> crate::controller::supervisor::SupervisorParams {
+        crate::controller::supervisor::SupervisorParams {
+            rate: crate::controller::rate_limit::RateLimits {
+                velocity_m_s: self.velocity_limit,
+                acceleration_m_s2: self.acceleration_limit,
+                jerk_m_s3: self.jerk_limit.unwrap_or(f64::INFINITY),
+            },
+            watchdog_periods: self.watchdog_periods,
+            max_consecutive_faults: self.max_consecutive_faults,
+            contact_force_limit_n: self.contact_force_limit,
+            stop_time_s: self.stop_time,
+            condition_limit: self.condition_limit,
+            measurement_acceleration_limit_m_s2: self.measurement_acceleration_limit,
+            wrench_component_limits: self.wrench_limit,
+            emergency_deceleration_m_s2: self.emergency_deceleration,
+        }
+    }
+}
+
+/// The controller section.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// Controller period, s (a whole multiple of the plant step).
+    pub period: f64,
+    /// Leg command margin inside the stroke, m.
+    #[serde(default = "default_margin")]
+    pub leg_margin: f64,
+    /// Whether the estimate drives the admittance.
+    #[serde(default = "yes")]
+    pub compliance: bool,
+    /// Lower corner of the workspace box for the platform origin, m (default: none).
+    #[serde(default)]
+    pub workspace_min: Option<[f64; 3]>,
+    /// Upper corner of the workspace box, m.
+    #[serde(default)]
+    pub workspace_max: Option<[f64; 3]>,
+    /// Largest tilt of the platform, rad.
+    #[serde(default)]
+    pub max_tilt: Option<f64>,
+}
+
+fn default_margin() -> f64 {
+    0.01
+}
+fn yes() -> bool {
+    true
+}
+
+/// The impedance section (equation 38), per axis x, y, z, rx, ry, rz.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImpedanceSpec {
+    /// Virtual mass, kg (kg m^2 for rotations).
+    pub mass: [f64; 6],
+    /// Virtual damping, N s/m (N m s/rad).
+    pub damping: [f64; 6],
+    /// Virtual stiffness, N/m (N m/rad).
+    pub stiffness: [f64; 6],
+    /// Desired wrench, N and N m, base frame.
+    #[serde(default)]
+    pub wrench_desired: [f64; 6],
+}
+
+/// The estimator section.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorSpec {
+    /// Process noise density of the current filter, A^2/s.
+    #[serde(default = "default_q")]
+    pub current_process_noise: f64,
+    /// Measurement noise variance of the currents, A^2 (default: the platform's noise std squared).
+    pub current_measurement_noise: Option<f64>,
+    /// Contact threshold on the estimated force, N.
+    #[serde(default = "default_threshold")]
+    pub contact_threshold: f64,
+    /// Leg accelerations from `"positions"` (second differences, as the paper) or
+    /// `"drive_velocities"` (differences of the drives' velocities).
+    #[serde(default)]
+    pub accelerations: AccelerationSpec,
+    /// `"paper"` (default), `"momentum"` or `"kalman"`.
+    #[serde(default)]
+    pub method: MethodSpec,
+    /// Momentum observer bandwidth, rad/s (default: 50, at most 0.15 / period: 7.5 rad/s at
+    /// 50 Hz, where the current noise of a period's sample would otherwise pass nearly
+    /// unfiltered).
+    #[serde(default)]
+    pub bandwidth: Option<f64>,
+    /// Kalman filter's random-walk density of the external leg force, N^2/s.
+    /// (Default: 3e3 at 1 kHz and faster, scaled by 1 ms / period below: the same filtering of
+    /// the current noise per second at any rate.)
+    #[serde(default)]
+    pub force_noise: Option<f64>,
+    /// Time constant of the low-pass on the force the contact flag looks at, s.
+    #[serde(default = "default_contact_filter")]
+    pub contact_filter: f64,
+    /// Deadband of the contact gate per axis `[fx, fy, fz, mx, my, mz]`, N and N m
+    /// (`controller::gate`).
+    #[serde(default = "default_deadband")]
+    pub wrench_deadband: [f64; 6],
+    /// The gate closes below this fraction of the deadband.
+    #[serde(default = "default_close_fraction")]
+    pub gate_close_fraction: f64,
+    /// Time constant of the gate's easing, s.
+    #[serde(default = "default_gate_time_constant")]
+    pub gate_time_constant: f64,
+    /// Online adaptation of friction and offsets (`controller::adaptation`).
+    #[serde(default)]
+    pub adaptation: AdaptationSpec,
+}
+
+fn default_deadband() -> [f64; 6] {
+    crate::controller::gate::GateParams::default().deadband
+}
+fn default_close_fraction() -> f64 {
+    crate::controller::gate::GateParams::default().close_fraction
+}
+fn default_gate_time_constant() -> f64 {
+    crate::controller::gate::GateParams::default().time_constant_s
+}
+
+/// The `estimator.adaptation` section (defaults: `AdaptationParams::default()`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdaptationSpec {
+    /// Whether it runs.
+    pub enabled: bool,
+    /// Window time constant, s.
+    pub time_constant: f64,
+    /// Prior information, s of excitation.
+    pub prior: f64,
+    /// Speed the prior's viscous term is weighed at, m/s.
+    pub reference_speed: f64,
+    /// Legs slower than this are not adapted, m/s.
+    pub min_speed: f64,
+    /// Adaptation freezes above this estimated force, N.
+    pub freeze_force: f64,
+    /// ... or above this estimated moment, N m.
+    pub freeze_moment: f64,
+    /// No adaptation for this long after a freeze, s.
+    pub settle: f64,
+    /// Bounds of the corrections: Coulomb N, viscous N s/m, constant leg force N.
+    pub max_coulomb: f64,
+    /// See `max_coulomb`.
+    pub max_viscous: f64,
+    /// See `max_coulomb`.
+    pub max_offset: f64,
+}
+
+impl Default for AdaptationSpec {
+    fn default() -> Self {
+        let d = AdaptationParams::default();
+        Self {
+            enabled: d.enabled,
+            time_constant: d.time_constant_s,
+            prior: d.prior_s,
+            reference_speed: d.reference_speed_m_s,
+            min_speed: d.min_speed_m_s,
+            freeze_force: d.freeze_force_n,
+            freeze_moment: d.freeze_moment_n_m,
+            settle: d.settle_s,
+            max_coulomb: d.max_coulomb_n,
+            max_viscous: d.max_viscous_n_s_m,
+            max_offset: d.max_offset_n,
+        }
+    }
+}
+
+impl AdaptationSpec {
+    /// The adaptation's parameters (validated by the estimator front).
+    pub fn params(&self) -> AdaptationParams {
+        AdaptationParams {
+            enabled: self.enabled,
+            time_constant_s: self.time_constant,
+            prior_s: self.prior,
+            reference_speed_m_s: self.reference_speed,
+            min_speed_m_s: self.min_speed,
+            freeze_force_n: self.freeze_force,
+            freeze_moment_n_m: self.freeze_moment,
+            settle_s: self.settle,
+            max_coulomb_n: self.max_coulomb,
+            max_viscous_n_s_m: self.max_viscous,
+            max_offset_n: self.max_offset,
+        }
+    }
+}
+
+/// Which estimator the controller runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodSpec {
+    /// The paper's.
+    #[default]
+    Paper,
+    /// Generalized-momentum observer.
+    Momentum,
+    /// Kalman filter with the external force in its state.
+    Kalman,
+}
+
+/// The observers' defaults at period `t` (s): see [`EstimatorSpec::bandwidth`] and
+/// [`EstimatorSpec::force_noise`].
+fn default_bandwidth(t: f64) -> f64 {
+    (0.15 / t).min(50.0)
+}
+fn default_force_noise(t: f64) -> f64 {
+    3e3 * (1e-3 / t).min(1.0)
+}
+fn default_contact_filter() -> f64 {
+    0.02
+}
+
+/// Where the estimator's accelerations come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum AccelerationSpec {
+    /// Second differences of positions (the paper).
+    #[default]
+    Positions,
+    /// Differences of the drives' velocities.
+    DriveVelocities,
+}
+
+fn default_q() -> f64 {
+    1e-3
+}
+fn default_threshold() -> f64 {
+    10.0
+}
+
+impl Default for EstimatorSpec {
+    fn default() -> Self {
+        Self {
+            current_process_noise: default_q(),
+            current_measurement_noise: None,
+            contact_threshold: default_threshold(),
+            accelerations: AccelerationSpec::Positions,
+            method: MethodSpec::Paper,
+            bandwidth: None,
+            force_noise: None,
+            contact_filter: default_contact_filter(),
+            wrench_deadband: default_deadband(),
+            gate_close_fraction: default_close_fraction(),
+            gate_time_constant: default_gate_time_constant(),
+            adaptation: AdaptationSpec::default(),
+        }
+    }
+}
+
+/// The controller's parameters from a scenario's (or a controller file's) sections, on the
+/// nominal platform `nominal` (its current noise sets the default measurement noise).
+pub fn controller_params(
+    controller: &ControllerSpec,
+    impedance: &ImpedanceSpec,
+    estimator: &EstimatorSpec,
+    nominal: &ModelParams,
+) -> ControllerParams {
+    let i = &impedance;
+    let std = nominal.sensing.current_noise_std;
+    let r = estimator
+        .current_measurement_noise
+        .unwrap_or((std * std).max(1e-8));
+    ControllerParams {
+        period_s: controller.period,
+        impedance: ImpedanceParams {
+            mass: i.mass,
+            damping: i.damping,
+            stiffness: i.stiffness,
+        },
+        wrench_desired: Wrench::from(i.wrench_desired),
+        estimator: ObserverParams {
+            method: match estimator.method {
+                MethodSpec::Paper => Method::Paper {
+                    current_process_noise_a2_per_s: estimator.current_process_noise,
+                },
+                MethodSpec::Momentum => Method::Momentum {
+                    bandwidth_rad_s: estimator
+                        .bandwidth
+                        .unwrap_or(default_bandwidth(controller.period)),
+                },
+                MethodSpec::Kalman => Method::Kalman {
+                    force_noise_n2_per_s: estimator
+                        .force_noise
+                        .unwrap_or(default_force_noise(controller.period)),
+                },
+            },
+            current_noise_std_a: libm::sqrt(r),
+            contact_on_n: estimator.contact_threshold,
+            contact_off_n: estimator.contact_threshold,
+            // The supervisor watches the condition number itself.
+            contact_time_constant_s: estimator.contact_filter,
+            condition_limit: f64::INFINITY,
+            use_drive_velocities: estimator.accelerations == AccelerationSpec::DriveVelocities,
+            adaptation: estimator.adaptation.params(),
+        },
+        gate: GateParams {
+            deadband: estimator.wrench_deadband,
+            close_fraction: estimator.gate_close_fraction,
+            time_constant_s: estimator.gate_time_constant,
+        },
+        leg_margin_m: controller.leg_margin,
+        fk: FkSettings::default(),
+        compliance_enabled: controller.compliance,
+        workspace: crate::controller::WorkspaceLimits {
+            box_min_m: controller.workspace_min.unwrap_or([f64::NEG_INFINITY; 3]),
+            box_max_m: controller.workspace_max.unwrap_or([f64::INFINITY; 3]),
+            max_tilt_rad: controller.max_tilt.unwrap_or(core::f64::consts::PI),
+        },
+    }
+}
