@@ -72,3 +72,29 @@ def test_the_controller_reports_what_it_learnt():
     learnt = ctl.adaptation
     assert set(learnt) == {"coulomb", "viscous", "offset"}
     assert all(v.shape == (6,) and not v.any() for v in learnt.values())
+
+
+def test_the_warmup_holds_compliance_off_while_it_learns():
+    sc = load_scenario("paper-1khz").set("duration", 8.0).set("estimator.adaptation.warmup", 5.5)
+    res = run(sc)
+    t = res.column("time_s")
+    comp = {a: res.column(f"comp_{a}_m") - res.column(f"ref_{a}_m") for a in "xz"}
+    # Pure position mode while warming up: the compliant pose is the reference.
+    assert max(np.abs(comp[a][t < 5.4]).max() for a in "xz") == 0.0
+    # After it, the push at 6 s yields as the admittance says.
+    push = res.summary["pushes"][0]
+    assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], rel=0.05)
+
+
+def test_the_harder_machine_is_learnt_when_the_contact_limit_lets_it():
+    # scenarios/paper-mismatch.toml (friction x1.5, 20 kg payload, K_t -3 %, 0.05 A offsets):
+    # at the default 140 N limit the platform stops at the first reversal (docs/estimation.md,
+    # the gap); lifted, the adaptation learns the machine's friction (30 N, 300 N s/m).
+    sc = load_scenario("paper-mismatch").set("duration", 10.0).set("wrench", [])
+    sc.set("supervisor.contact_force_limit", 1e4).set("supervisor.wrench_limit", [1e4] * 6)
+    res = run(sc)
+    assert [e["cause"] for e in res.summary["supervisor_events"]] == ["reset"]
+    coulomb = 20.0 + np.array([res.column(f"adapt_coulomb_{i}_n")[-1] for i in range(1, 7)])
+    viscous = 200.0 + np.array([res.column(f"adapt_viscous_{i}_n_s_m")[-1] for i in range(1, 7)])
+    np.testing.assert_allclose(coulomb, 30.0, rtol=0.1)
+    np.testing.assert_allclose(viscous, 300.0, rtol=0.12)

@@ -46,6 +46,10 @@ _UNITS = {
 _AXES = ["x", "y", "z", "rx", "ry", "rz"]
 
 
+def _max_or_none(values: np.ndarray) -> float | None:
+    return float(values.max()) if values.size else None
+
+
 def column_unit(name: str) -> str:
     """Return the unit of a log column from its suffix (``"1"`` for flags)."""
     for suffix in ("_n_s_m", "_m_s2", "_m_s", "_nm", "_rad", "_s", "_m", "_n", "_a"):
@@ -238,6 +242,15 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         return np.column_stack([col(f"{name}_{i}_{unit}") for i in range(1, 7)])
 
     cmd = legs("leg_cmd", "m")
+    # Samples whose commands the supervisor sent and a drive follows: Running, Holding,
+    # Stopping (Ready sends nothing; Fault holds a faulted drive's measured position).
+    state = col("supervisor_state")
+    sent = (state >= 1) & (state <= 3)
+    step = np.diff(cmd, axis=0) / period
+    both = sent[1:] & sent[:-1]
+    speed = step[both]
+    three = both[1:] & both[:-1]
+    accel = (np.diff(step, axis=0) / period)[three]
     platform = sc.platform()
     summary["legs"] = {
         "min_length_m": float(lengths.min()),
@@ -245,10 +258,16 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         "limit_reached": bool(
             lengths.min() <= platform.min_length or lengths.max() >= platform.max_length
         ),
-        "cmd_min_length_m": float(np.nanmin(cmd)),
-        "cmd_max_length_m": float(np.nanmax(cmd)),
-        "cmd_max_speed_m_s": float(np.nanmax(np.abs(legs("leg_vel_cmd", "m_s")))),
-        "cmd_max_acceleration_m_s2": float(np.nanmax(np.abs(legs("leg_acc_cmd", "m_s2")))),
+        "cmd_min_length_m": float(cmd[sent].min()) if sent.any() else None,
+        "cmd_max_length_m": float(cmd[sent].max()) if sent.any() else None,
+        # Of the commands sent, from their differences (what a drive following them sees),
+        # over consecutive samples while the supervisor commanded; and the feedforward.
+        "cmd_max_speed_m_s": _max_or_none(np.abs(speed)),
+        "cmd_max_acceleration_m_s2": _max_or_none(np.abs(accel)),
+        "cmd_max_velocity_feedforward_m_s": _max_or_none(np.abs(legs("leg_vel_cmd", "m_s")[sent])),
+        "cmd_max_acceleration_feedforward_m_s2": _max_or_none(
+            np.abs(legs("leg_acc_cmd", "m_s2")[sent])
+        ),
         # Samples where the controller held the admittance at a soft limit or a leg command
         # on the stroke less the margin (the reference's own share counted apart).
         "clamped_samples": int(col("clamped").sum()),
@@ -419,12 +438,17 @@ def format_summary(summary: dict[str, Any]) -> str:
         )
     )
     lines.append(
-        "leg commands: {:.4f} .. {:.4f} m, speed <= {:.3f} m/s, acceleration <= {:.2f} m/s^2; "
+        "leg commands: {} .. {} m, speed <= {} m/s, acceleration <= {} m/s^2; "
         "rate-limited samples {}; last-stage limited {}; emergency braking {}".format(
-            g["cmd_min_length_m"],
-            g["cmd_max_length_m"],
-            g["cmd_max_speed_m_s"],
-            g["cmd_max_acceleration_m_s2"],
+            *(
+                "-" if g[k] is None else f"{g[k]:.4g}"
+                for k in (
+                    "cmd_min_length_m",
+                    "cmd_max_length_m",
+                    "cmd_max_speed_m_s",
+                    "cmd_max_acceleration_m_s2",
+                )
+            ),
             g["rate_limited_samples"],
             g["cmd_limited_samples"],
             g["emergency_brake_samples"],

@@ -170,3 +170,77 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn the_start_tare_zeroes_a_static_load_the_model_does_not_know_and_hides_nothing_after() {
+    use stewart_core::controller::observer::{
+        EstimatorInput, Method, ObserverParams, WrenchObserver,
+    };
+    // A machine at rest with 0.3 A more current in every drive than the model expects (an
+    // unknown payload, say): the raw estimate reads it; with a start tare it reads zero after
+    // the tare window, and a later push is seen whole.
+    let model = common::reference();
+    let mut data = model.data();
+    let pose = model.home;
+    stewart_core::kinematics::update_position(&model, &mut data, &pose);
+    let legs = data.leg_lengths_m;
+    let zero = stewart_core::Twist::zeros();
+    let f = stewart_core::dynamics::inverse_dynamics(
+        &model,
+        &mut data,
+        &pose,
+        &zero,
+        &zero,
+        &Wrench::zeros(),
+    )
+    .unwrap();
+    let rest = PerLeg::from_fn(|i, _| model.leg_motor_current(i, f[i], 0.0, 0.0) + 0.3);
+    let mut run = |tare: f64, push_from: usize| {
+        let params = ObserverParams {
+            method: Method::Momentum {
+                bandwidth_rad_s: 50.0,
+            },
+            current_noise_std_a: 0.03,
+            contact_on_n: 10.0,
+            contact_off_n: 10.0,
+            contact_time_constant_s: 0.0,
+            condition_limit: f64::INFINITY,
+            use_drive_velocities: true,
+            adaptation: AdaptationParams::off(),
+            start_tare_s: tare,
+        };
+        let mut obs = WrenchObserver::new(params, 1e-3, &model).unwrap();
+        let mut out = vec![];
+        for k in 0..1000 {
+            let extra = if k >= push_from { 0.2 } else { 0.0 };
+            let input = EstimatorInput {
+                pose,
+                leg_lengths_m: legs,
+                leg_rates_m_s: Some(PerLeg::zeros()),
+                currents_a: rest + PerLeg::repeat(extra),
+                dt_s: 1e-3,
+            };
+            out.push(obs.update(&model, &mut data, &input).unwrap());
+        }
+        out
+    };
+    let untared = run(0.0, usize::MAX);
+    let tared = run(0.3, usize::MAX);
+    assert!(
+        untared[999].wrench_base.amax() > 50.0,
+        "the offset reads as a load"
+    );
+    // (What is left is the observer's own rise within the window: 0.06 N of some 1000 N.)
+    assert!(
+        tared[999].wrench_base.amax() < 0.5,
+        "{:?}",
+        tared[999].wrench_base
+    );
+    // During the tare the estimate reads zero and is not valid.
+    assert!(tared[100].wrench_base.amax() == 0.0 && !tared[100].valid);
+    // A push after the tare: the same as without the tare, less its offset.
+    let pushed = run(0.3, 600);
+    let raw_push = run(0.0, 600)[999].wrench_base - untared[999].wrench_base;
+    let seen = pushed[999].wrench_base - tared[999].wrench_base;
+    assert!((seen - raw_push).amax() < 1e-6, "{seen:?} {raw_push:?}");
+}

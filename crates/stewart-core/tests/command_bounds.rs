@@ -242,7 +242,7 @@ fn run(
                 machine.rates_m_s *= 0.9;
             }
             if matches!(out.state, SupervisorState::Stopped | SupervisorState::Fault) {
-                sc.reset(k as f64 * period_s);
+                sc.reset(k as f64 * period_s).unwrap();
             }
             outs.push((k, out));
             k += 1;
@@ -583,4 +583,119 @@ fn the_last_stage_clamps_anything_and_reports_what_it_changed() {
         (ok, PerLeg::repeat(0.5), PerLeg::repeat(-20.0))
     );
     assert!(!l3.guarded());
+}
+
+#[test]
+fn regression_a_reset_while_moving_made_the_command_jump() {
+    // Hostile test: reset() during Running or Stopping re-enabled from the measured legs and
+    // the command's acceleration jumped 12-110 times the limit. Now refused while commanded.
+    let model = common::reference();
+    let mut sc = SupervisedController::new(
+        Controller::new(model.clone(), ControllerParams::paper(0.001)).unwrap(),
+        SupervisorParams::default(),
+    )
+    .unwrap();
+    let home = Pose::from_euler_zxz([0.0, 0.0, 1.6], [0.0; 3]);
+    let mut data = model.data();
+    stewart_core::kinematics::update_position(&model, &mut data, &home);
+    let (i, _) = currents(&model, &data.leg_lengths_m, &home, &[0.0; 6]);
+    let inputs = ControllerInputs {
+        time_s: 0.0,
+        leg_lengths_m: data.leg_lengths_m,
+        motor_currents_a: i,
+        leg_rates_m_s: PerLeg::zeros(),
+        pose_ref: home,
+        twist_ref: Twist::zeros(),
+        twist_rate_ref: TwistRate::zeros(),
+    };
+    assert_eq!(sc.update(&inputs, false).state, SupervisorState::Running);
+    let err = sc.reset(0.001).unwrap_err();
+    assert!(format!("{err}").contains("reset"), "{err}");
+    sc.request_stop(0.001);
+    assert!(sc.reset(0.001).is_err());
+    // Stopped: allowed.
+    for k in 1..400 {
+        let mut later = inputs;
+        later.time_s = k as f64 * 0.001;
+        sc.update(&later, false);
+    }
+    assert_eq!(sc.state(), SupervisorState::Stopped);
+    sc.reset(0.4).unwrap();
+}
+
+#[test]
+fn regression_commands_resumed_at_the_old_speed_after_an_overrun_window() {
+    // Hostile test: after a 50 ms overrun window the drives had held while the supervisor's
+    // plan had not moved; the next command stepped back to the old speed (134 m/s^2).
+    let json = scenario(
+        r#"{"z": {"kind": "sine", "offset": 1.6, "amplitude": 0.2, "frequency_hz": 0.125}}"#,
+        0.001,
+    )
+    .replace(
+        r#""mismatch""#,
+        r#""faults": [{"kind": "overrun", "start": 0.6, "end": 0.65}, {"kind": "overrun", "start": 0.8, "end": 0.802}], "mismatch""#,
+    );
+    let (log, n) = simulate_and_check(&json);
+    let cols = log_columns();
+    let c = |name: &str| cols.iter().position(|x| x == name).unwrap();
+    let (t, state) = (c("time_s"), c("supervisor_state"));
+    let rows: Vec<&[f64]> = log.chunks(n).collect();
+    let b = SupervisorParams::default().rate;
+    let mut worst: f64 = 0.0;
+    // Rows whose command the supervisor sent (outside the windows, where the drives got none).
+    let sent = |r: &[f64]| !((0.6..0.6505).contains(&r[t]) || (0.8..0.8025).contains(&r[t]));
+    for w in rows.windows(3) {
+        if !w.iter().all(|r| (1.0..=3.0).contains(&r[state])) || !sent(w[2]) {
+            continue;
+        }
+        for i in 1..=6 {
+            let p: Vec<f64> = w.iter().map(|r| r[c(&format!("leg_cmd_{i}_m"))]).collect();
+            let acc = (p[2] - 2.0 * p[1] + p[0]) / (1e-3 * 1e-3);
+            worst = worst.max(acc.abs());
+        }
+    }
+    // The drives' own extrapolation and hold within the windows are theirs; what the
+    // supervisor sends, from the first command after them on, stays within the acceleration
+    // limit (servo lag aside: 5 %).
+    assert!(worst <= b.acceleration_m_s2 * 1.05, "worst {worst} m/s^2");
+}
+
+#[test]
+fn regression_enabling_near_a_bound_ignored_the_jerk_stage_delay() {
+    // Hostile test: at 50 Hz with a 100 m/s^3 jerk limit (about 0.19 s of delay), legs 20 mm
+    // from their bound at 0.49 m/s were enabled; the first stage then braked in an emergency
+    // and the last stage had to clamp a position. Such a motion is refused now.
+    let model = common::reference();
+    let t = 0.02;
+    let params = SupervisorParams {
+        rate: RateLimits {
+            jerk_m_s3: 100.0,
+            ..RateLimits::default()
+        },
+        stop_time_s: 1.0,
+        ..SupervisorParams::default()
+    };
+    let mut sc = SupervisedController::new(
+        Controller::new(model.clone(), ControllerParams::paper(t)).unwrap(),
+        params,
+    )
+    .unwrap();
+    let home = Pose::from_euler_zxz([0.0, 0.0, 1.6], [0.0; 3]);
+    let mut data = model.data();
+    stewart_core::kinematics::update_position(&model, &mut data, &home);
+    let (i, _) = currents(&model, &data.leg_lengths_m, &home, &[0.0; 6]);
+    let mut legs = data.leg_lengths_m;
+    legs[0] = model.max_length_m - 0.03;
+    let inputs = ControllerInputs {
+        time_s: 0.0,
+        leg_lengths_m: legs,
+        motor_currents_a: i,
+        leg_rates_m_s: PerLeg::from_fn(|k, _| if k == 0 { 0.49 } else { 0.0 }),
+        pose_ref: home,
+        twist_ref: Twist::zeros(),
+        twist_rate_ref: TwistRate::zeros(),
+    };
+    let out = sc.update(&inputs, false);
+    assert!(!out.commanding);
+    assert!(sc.events().any(|e| e.cause == Cause::MovingTooFast));
 }

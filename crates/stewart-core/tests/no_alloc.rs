@@ -157,6 +157,7 @@ fn wrench_observers_do_not_allocate() {
             use_drive_velocities: false,
             // Adapting from the first second on.
             adaptation: AdaptationParams::default(),
+            start_tare_s: 0.3,
         };
         let mut obs = WrenchObserver::new(params, 1e-3, &model).unwrap();
         COUNTING.with(|c| c.set(true));

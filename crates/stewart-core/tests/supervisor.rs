@@ -192,7 +192,7 @@ fn a_drive_fault_faults_at_once_and_needs_an_explicit_reset() {
     for k in 21..40 {
         assert_eq!(sc.update(&rest.at(k), false).state, SupervisorState::Fault);
     }
-    sc.reset(0.040);
+    sc.reset(0.040).unwrap();
     let out = sc.update(&rest.at(41), false);
     assert_eq!(out.state, SupervisorState::Running);
     assert!((out.leg_position_cmd_m - rest.inputs.leg_lengths_m).amax() < 1e-12);
@@ -585,6 +585,7 @@ proptest! {
         let lo = model.min_length_m + 0.01 - 1e-12;
         let hi = model.max_length_m - 0.01 + 1e-12;
         let mut outs = vec![];
+        let mut runs: Vec<Vec<SupervisedOutputs>> = vec![];
         for (k, c) in plan.iter().enumerate() {
             let mut inputs = moving(&model, k);
             match *c {
@@ -595,12 +596,21 @@ proptest! {
                 Corruption::LengthJump(i, v) => inputs.leg_lengths_m[i] += v,
                 Corruption::NegativeLength(i) => inputs.leg_lengths_m[i] = -1.0,
                 Corruption::TimeBackwards => inputs.time_s -= 0.5,
-                Corruption::Skipped => continue,
+                Corruption::Skipped => {
+                    // A cycle that sent nothing: the differences are checked within runs of
+                    // consecutive cycles (across a gap the drives extrapolated on their own).
+                    runs.push(core::mem::take(&mut outs));
+                    continue;
+                }
             }
             let out = sc.update(&inputs, false);
             if !out.commanding {
                 // Only before the first valid measurement, and then nothing to send.
-                prop_assert!(outs.is_empty() && out.state == SupervisorState::Ready);
+                prop_assert!(
+                    outs.is_empty()
+                        && runs.iter().all(|r| r.is_empty())
+                        && out.state == SupervisorState::Ready
+                );
                 prop_assert!(out.leg_position_cmd_m.iter().all(|l| l.is_nan()));
                 continue;
             }
@@ -612,8 +622,11 @@ proptest! {
         // Rate limits between consecutive outputs (the jerk stage's bound is checked where it
         // is set; here velocity and acceleration).
         let loose = RateLimits { jerk_m_s3: f64::INFINITY, ..params.rate };
-        let commands: Vec<PerLeg> = outs.iter().map(|o| o.leg_position_cmd_m).collect();
-        commands_within_limits(&commands, &loose);
+        runs.push(outs);
+        for run in &runs {
+            let commands: Vec<PerLeg> = run.iter().map(|o| o.leg_position_cmd_m).collect();
+            commands_within_limits(&commands, &loose);
+        }
         prop_assert!(matches!(
             sc.state(),
             SupervisorState::Running | SupervisorState::Holding | SupervisorState::Stopping | SupervisorState::Stopped

@@ -253,9 +253,10 @@ impl Controller {
     }
 
     /// Explicit reset after a stop or a fault: back to Ready; the next update starts from the
-    /// measured legs.
-    fn reset(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) {
-        self.inner.reset(time);
+    /// measured legs. Raises `InputError` while the machine is commanded (running, holding,
+    /// stopping): request a stop first.
+    fn reset(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) -> PyResult<()> {
+        self.inner.reset(time).map_err(|e| to_py(&e, ""))
     }
 }
 

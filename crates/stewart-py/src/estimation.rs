@@ -128,6 +128,8 @@ pub(crate) fn estimate_wrench<'py>(
             } else {
                 AdaptationParams::off()
             },
+            // Offline the tare is `tare_at`'s.
+            start_tare_s: 0.0,
         },
         gap_factor,
         tare_at_s: tare_at,

@@ -171,6 +171,9 @@ pub struct EstimatorSpec {
     /// Online adaptation of friction and offsets (`controller::adaptation`).
     #[serde(default)]
     pub adaptation: AdaptationSpec,
+    /// Tare at enable: the estimate's mean over this long becomes its zero, s.
+    #[serde(default = "default_start_tare")]
+    pub start_tare: f64,
 }
 
 fn default_deadband() -> [f64; 6] {
@@ -203,6 +206,8 @@ pub struct AdaptationSpec {
     pub freeze_moment: f64,
     /// No adaptation for this long after a freeze, s.
     pub settle: f64,
+    /// Warm-up: compliance held off while adapting for this long after the start, s.
+    pub warmup: f64,
     /// Bounds of the corrections: Coulomb N, viscous N s/m, constant leg force N.
     pub max_coulomb: f64,
     /// See `max_coulomb`.
@@ -223,6 +228,7 @@ impl Default for AdaptationSpec {
             freeze_force: d.freeze_force_n,
             freeze_moment: d.freeze_moment_n_m,
             settle: d.settle_s,
+            warmup: d.warmup_s,
             max_coulomb: d.max_coulomb_n,
             max_viscous: d.max_viscous_n_s_m,
             max_offset: d.max_offset_n,
@@ -242,6 +248,7 @@ impl AdaptationSpec {
             freeze_force_n: self.freeze_force,
             freeze_moment_n_m: self.freeze_moment,
             settle_s: self.settle,
+            warmup_s: self.warmup,
             max_coulomb_n: self.max_coulomb,
             max_viscous_n_s_m: self.max_viscous,
             max_offset_n: self.max_offset,
@@ -272,6 +279,9 @@ fn default_force_noise(t: f64) -> f64 {
 }
 fn default_contact_filter() -> f64 {
     0.02
+}
+fn default_start_tare() -> f64 {
+    0.0
 }
 
 /// Where the estimator's accelerations come from.
@@ -307,6 +317,7 @@ impl Default for EstimatorSpec {
             gate_close_fraction: default_close_fraction(),
             gate_time_constant: default_gate_time_constant(),
             adaptation: AdaptationSpec::default(),
+            start_tare: default_start_tare(),
         }
     }
 }
@@ -356,6 +367,7 @@ pub fn controller_params(
             condition_limit: f64::INFINITY,
             use_drive_velocities: estimator.accelerations == AccelerationSpec::DriveVelocities,
             adaptation: estimator.adaptation.params(),
+            start_tare_s: estimator.start_tare,
         },
         gate: GateParams {
             deadband: estimator.wrench_deadband,

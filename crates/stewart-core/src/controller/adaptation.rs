@@ -58,6 +58,11 @@ pub struct AdaptationParams {
     pub freeze_moment_n_m: f64,
     /// After a freeze ends, no adaptation for this long, s.
     pub settle_s: f64,
+    /// Warm-up, s of adaptation after the start: meanwhile nothing freezes it and the
+    /// controller holds compliance off (pure position mode), so that a machine far from its
+    /// platform file (friction 1.5 times, say: errors of 100 N and more) is learnt before the
+    /// estimate moves it. The machine must be free of contact then. 0: none.
+    pub warmup_s: f64,
     /// Bound of the Coulomb correction, N.
     pub max_coulomb_n: f64,
     /// Bound of the viscous correction, N s/m.
@@ -82,6 +87,7 @@ impl Default for AdaptationParams {
             // The force's level at 0.3 m.
             freeze_moment_n_m: 10.0,
             settle_s: 1.0,
+            warmup_s: 0.0,
             max_coulomb_n: 100.0,
             max_viscous_n_s_m: 1000.0,
             max_offset_n: 200.0,
@@ -124,6 +130,7 @@ impl AdaptationParams {
         for (field, v) in [
             ("estimator.adaptation.min_speed", self.min_speed_m_s),
             ("estimator.adaptation.settle", self.settle_s),
+            ("estimator.adaptation.warmup", self.warmup_s),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::InvalidParameter {
@@ -156,8 +163,13 @@ pub struct Adaptation {
     info: [Matrix3<f64>; 6],
     moment: [Vector3<f64>; 6],
     theta: [Vector3<f64>; 6],
+    /// Where the prior holds what the data do not determine (no correction, or a calibration
+    /// started from).
+    prior_mean: [Vector3<f64>; 6],
     since_contact_s: f64,
     smoothing_m_s: f64,
+    /// Time adapted since the start, s.
+    elapsed_s: f64,
 }
 
 impl Adaptation {
@@ -175,8 +187,10 @@ impl Adaptation {
             info: [Matrix3::zeros(); 6],
             moment: [Vector3::zeros(); 6],
             theta: [Vector3::zeros(); 6],
+            prior_mean: [Vector3::zeros(); 6],
             since_contact_s: params.settle_s - STARTUP_S,
             smoothing_m_s,
+            elapsed_s: 0.0,
         })
     }
 
@@ -190,7 +204,14 @@ impl Adaptation {
         self.info = [Matrix3::zeros(); 6];
         self.moment = [Vector3::zeros(); 6];
         self.theta = [Vector3::zeros(); 6];
+        self.prior_mean = [Vector3::zeros(); 6];
         self.since_contact_s = self.params.settle_s - STARTUP_S;
+        self.elapsed_s = 0.0;
+    }
+
+    /// Whether the warm-up is under way (see [`AdaptationParams::warmup_s`]).
+    pub fn warming_up(&self) -> bool {
+        self.params.enabled && self.elapsed_s < self.params.warmup_s
     }
 
     /// Starts from known corrections (a calibration), with `confidence_s` seconds of
@@ -238,6 +259,10 @@ impl Adaptation {
         if !(p.enabled && dt_s > 0.0 && dt_s.is_finite()) {
             return;
         }
+        let warming_up = self.warming_up();
+        self.elapsed_s += dt_s;
+        // During the warm-up the machine is free by assumption: nothing freezes.
+        let free = free || warming_up;
         if !free {
             self.since_contact_s = 0.0;
             return;
@@ -259,10 +284,8 @@ impl Adaptation {
             // The raw estimate reads minus the model's error: learn theta from -r.
             self.info[i] = self.info[i] * forget + phi * phi.transpose() * dt_s;
             self.moment[i] = self.moment[i] * forget + phi * (-r * dt_s);
-            if let Some(th) = (self.info[i] + prior)
-                .cholesky()
-                .map(|c| c.solve(&self.moment[i]))
-            {
+            let b = self.moment[i] + prior * self.prior_mean[i];
+            if let Some(th) = (self.info[i] + prior).cholesky().map(|c| c.solve(&b)) {
                 self.theta[i] = th.zip_map(&max, |t, m| t.clamp(-m, m));
             }
         }

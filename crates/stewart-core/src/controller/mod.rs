@@ -120,6 +120,7 @@ impl ControllerParams {
                 condition_limit: f64::INFINITY,
                 use_drive_velocities: false,
                 adaptation: adaptation::AdaptationParams::default(),
+                start_tare_s: 0.0,
             },
             gate: GateParams::default(),
             leg_margin_m: 0.01,
@@ -326,6 +327,7 @@ impl Controller {
     /// learnt kept), FK from `pose`.
     pub fn reset(&mut self, pose: &Pose) {
         self.estimator.reset();
+        self.estimator.restart_tare();
         self.gate.reset();
         self.admittance.reset();
         self.last_pose = *pose;
@@ -375,7 +377,10 @@ impl Controller {
         let lo = model.min_length_m + self.params.leg_margin_m;
         let hi = model.max_length_m - self.params.leg_margin_m;
         let mut at_limit = false;
-        if self.params.compliance_enabled {
+        // Compliance waits for the tare and the adaptation's warm-up, if one is set.
+        let compliant =
+            self.params.compliance_enabled && !estimator.warming_up() && !estimator.taring();
+        if compliant {
             admittance.step(&(wrench_gated + self.params.wrench_desired));
             let workspace = self.params.workspace;
             // Limit-aware admittance with anti-windup: if the compliant pose would take a leg
@@ -411,10 +416,7 @@ impl Controller {
         let e_ddot = if at_limit {
             [0.0; 6]
         } else {
-            admittance.acceleration(
-                &(wrench_gated + self.params.wrench_desired),
-                self.params.compliance_enabled,
-            )
+            admittance.acceleration(&(wrench_gated + self.params.wrench_desired), compliant)
         };
         let pose_compliant = Pose::new(
             inputs.pose_ref.position_base + Vector3::new(e[0], e[1], e[2]),

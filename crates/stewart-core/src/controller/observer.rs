@@ -74,6 +74,13 @@ pub struct ObserverParams {
     pub use_drive_velocities: bool,
     /// Online adaptation of friction and offsets while free.
     pub adaptation: AdaptationParams,
+    /// Tare at start: for this long after the estimator is first ready (and after each
+    /// [`WrenchObserver::restart_tare`]), s, the raw estimate is averaged (over the second
+    /// half of the window) and then subtracted as the offset; meanwhile the estimate reads
+    /// zero and is not valid. The machine must be
+    /// without contact then (as a force sensor is zeroed). It takes up what the model does not
+    /// know of the static load: an unknown payload, current offsets. 0: no tare at start.
+    pub start_tare_s: f64,
 }
 
 impl ObserverParams {
@@ -139,6 +146,13 @@ impl ObserverParams {
                 "must be > 1",
             );
         }
+        if !(self.start_tare_s.is_finite() && self.start_tare_s >= 0.0) {
+            return bad(
+                "estimator.start_tare",
+                self.start_tare_s,
+                "must be finite and >= 0",
+            );
+        }
         self.adaptation.validate()
     }
 }
@@ -191,6 +205,11 @@ pub struct WrenchObserver {
     adaptation: Adaptation,
     /// The wrench the adaptation's freeze looks at, low-passed, N and N m.
     freeze_wrench: Wrench,
+    /// The start tare: time accumulated (s), sum of raw estimates, their count; done when
+    /// the time reached `start_tare_s`.
+    tare_elapsed_s: f64,
+    tare_sum: Wrench,
+    tare_count: u32,
 }
 
 /// Time constant of the low-pass on the wrench that freezes the adaptation, s.
@@ -230,6 +249,9 @@ impl WrenchObserver {
             samples: 0,
             adaptation: Adaptation::new(params.adaptation, model)?,
             freeze_wrench: Wrench::zeros(),
+            tare_elapsed_s: 0.0,
+            tare_sum: Wrench::zeros(),
+            tare_count: 0,
         })
     }
 
@@ -269,6 +291,24 @@ impl WrenchObserver {
         self.samples = 0;
         self.contact = false;
         self.contact_force_n = nalgebra::Vector3::repeat(f64::NAN);
+    }
+
+    /// Tare again at the next samples, for `start_tare_s` (on enabling a machine: its payload
+    /// may have changed meanwhile).
+    pub fn restart_tare(&mut self) {
+        self.tare_elapsed_s = 0.0;
+        self.tare_sum = Wrench::zeros();
+        self.tare_count = 0;
+    }
+
+    /// Whether the adaptation's warm-up is under way (the controller holds compliance off).
+    pub fn warming_up(&self) -> bool {
+        self.adaptation.warming_up()
+    }
+
+    /// Whether the start tare is under way.
+    pub fn taring(&self) -> bool {
+        self.tare_elapsed_s < self.params.start_tare_s
     }
 
     /// Zero the estimate here: the current raw estimate becomes the offset (at rest, no load).
@@ -408,7 +448,28 @@ impl WrenchObserver {
             0.0
         };
         self.last_raw = raw;
-        let wrench = raw - self.offset;
+        let taring = ready && self.taring();
+        if taring {
+            // The mean over the window's second half: the filters' start (the estimate rising
+            // from zero to a static load the model does not know) is over by then.
+            if self.tare_elapsed_s >= 0.5 * self.params.start_tare_s {
+                self.tare_sum += raw;
+                self.tare_count += 1;
+            }
+            self.tare_elapsed_s += dt_s;
+            if !self.taring() {
+                self.offset = if self.tare_count > 0 {
+                    self.tare_sum / self.tare_count as f64
+                } else {
+                    raw
+                };
+            }
+        }
+        let wrench = if taring {
+            Wrench::zeros()
+        } else {
+            raw - self.offset
+        };
         let tau = self.params.contact_time_constant_s;
         let f = linear(&wrench);
         self.contact_force_n = if self.contact_force_n[0].is_finite() && tau > 0.0 && dt_s > 0.0 {
@@ -430,9 +491,12 @@ impl WrenchObserver {
         } else if force < self.params.contact_off_n {
             self.contact = false;
         }
-        if ready {
+        // The tare's share of each leg force at this pose: what the adaptation must not learn
+        // again.
+        let tare_legs = crate::kinematics::wrench_to_leg_forces(data, &self.offset);
+        if let (true, false, Ok(tare_legs)) = (ready, taring, tare_legs) {
             // Learn only while free: the adapted force below the freeze level.
-            let raw_legs = leg_forces - self.adaptation.correction(&rates);
+            let raw_legs = leg_forces - self.adaptation.correction(&rates) - tare_legs;
             // On the wrench low-passed over 20 ms (its own filter, whatever the contact flag's):
             // noise peaks are no contact; a moment is one.
             let k = if self.samples > 1 && dt_s > 0.0 {
@@ -449,8 +513,8 @@ impl WrenchObserver {
         Ok(ObserverOutput {
             wrench_base: wrench,
             sigma_base: sigma,
-            contact: self.contact && ready,
-            valid: ready && condition <= self.params.condition_limit,
+            contact: self.contact && ready && !taring,
+            valid: ready && !taring && condition <= self.params.condition_limit,
             leg_forces_n: leg_forces,
             currents_filtered_a: filtered,
             currents_model_a: modelled,

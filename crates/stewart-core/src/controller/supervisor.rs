@@ -302,6 +302,9 @@ pub struct SupervisedController {
     unreachable: bool,
     emergency: bool,
     counts: LimitCounts,
+    /// Updates since the last sample whose time was accepted (they sent commands too, even
+    /// with a bad time stamp).
+    calls_since_time: u32,
 }
 
 /// How many samples each limit acted on since construction.
@@ -348,6 +351,7 @@ impl SupervisedController {
             unreachable: false,
             emergency: false,
             counts: LimitCounts::default(),
+            calls_since_time: 0,
         }
         .with_bounds())
     }
@@ -443,12 +447,24 @@ impl SupervisedController {
     }
 
     /// Explicit reset after a stop or a fault: back to Ready; the next sample starts from the
-    /// measured positions.
-    pub fn reset(&mut self, time_s: f64) {
+    /// measured positions. Refused while the machine is commanded (Running, Holding, Stopping):
+    /// a moving machine re-enabled where it is measured would see its command jump; stop it
+    /// first ([`SupervisedController::request_stop`]).
+    pub fn reset(&mut self, time_s: f64) -> Result<()> {
+        if matches!(
+            self.state,
+            SupervisorState::Running | SupervisorState::Holding | SupervisorState::Stopping
+        ) {
+            return Err(Error::InvalidInput {
+                what: "reset",
+                rule: "only from Stopped, Fault or Ready: request a stop first",
+            });
+        }
         self.faults_in_a_row = 0;
         self.last_time_s = f64::NAN;
         self.refused = None;
         self.record(time_s, Cause::Reset, SupervisorState::Ready);
+        Ok(())
     }
 
     /// Reports that the last control cycle overran its deadline (the real-time loop calls this
@@ -485,6 +501,17 @@ impl SupervisedController {
 
     /// One sample. `drive_fault` is the drives' fault flag. Never panics, never allocates.
     pub fn update(&mut self, inputs: &ControllerInputs, drive_fault: bool) -> SupervisedOutputs {
+        let time_before = self.last_time_s;
+        let out = self.update_inner(inputs, drive_fault);
+        self.calls_since_time = if self.last_time_s != time_before && self.last_time_s.is_finite() {
+            0
+        } else {
+            self.calls_since_time.saturating_add(1)
+        };
+        out
+    }
+
+    fn update_inner(&mut self, inputs: &ControllerInputs, drive_fault: bool) -> SupervisedOutputs {
         let t = inputs.time_s;
         let period = self.controller.params().period_s;
         let finite = t.is_finite()
@@ -535,6 +562,38 @@ impl SupervisedController {
             self.refused = None;
             self.record(t, Cause::Reset, SupervisorState::Running);
         }
+        // Cycles that sent nothing (an overrun, samples that did not arrive): the drives
+        // extrapolated the last command meanwhile, as cyclic-synchronous drives do over a lost
+        // frame; so does the limiter, one period for each missed one (at most the watchdog's
+        // worth), so that the next command continues where the drives are instead of jumping
+        // back.
+        if matches!(
+            self.state,
+            SupervisorState::Running | SupervisorState::Holding | SupervisorState::Stopping
+        ) && self.commanding
+            && t.is_finite()
+            && self.last_time_s.is_finite()
+        {
+            let gap = (t - self.last_time_s) / period;
+            let missed = libm::round(gap) - 1.0 - self.calls_since_time as f64;
+            if missed >= 1.0 && gap <= self.params.watchdog_periods + 1.0 {
+                for _ in 0..missed as u32 {
+                    if self.state == SupervisorState::Stopping {
+                        self.limiter.stop_step(self.stop_deceleration);
+                    } else {
+                        self.limiter.coast_step();
+                    }
+                }
+            } else if missed >= 1.0 && finite {
+                // Longer than the watchdog: the drives have stopped extrapolating (their own
+                // communication watchdog); start again from where they are measured.
+                self.limiter
+                    .reset_moving(&inputs.leg_lengths_m, &inputs.leg_rates_m_s);
+            }
+            if self.state == SupervisorState::Stopping && t > self.last_time_s {
+                self.last_time_s = t;
+            }
+        }
         match self.state {
             SupervisorState::Running | SupervisorState::Holding => {
                 // The watchdog is about samples arriving (a finite, increasing time), whatever
@@ -544,6 +603,7 @@ impl SupervisedController {
                     && self.last_time_s.is_finite()
                     && !(t - self.last_time_s <= self.params.watchdog_periods * period
                         && t > self.last_time_s);
+
                 if arrived && !stale {
                     self.last_time_s = t;
                 }
@@ -727,17 +787,21 @@ impl SupervisedController {
 
     /// Whether legs at `lengths_m` moving at `rates_m_s` are a motion the commands can take on:
     /// no faster than the velocity limit, and able to stop before the bounds at the
-    /// acceleration limit.
+    /// acceleration limit, after the jerk stage's delay (the distance covered meanwhile is not
+    /// available for braking).
     fn can_take_on(&self, lengths_m: &PerLeg, rates_m_s: &PerLeg) -> bool {
         let (lo, hi) = self.leg_bounds();
         let (a, t) = (
             self.params.rate.acceleration_m_s2,
             self.controller.params().period_s,
         );
+        let delay = self.params.rate.delay_s(t);
         rates_m_s.amax() <= self.params.rate.velocity_m_s
             && (0..6).all(|i| {
                 let (l, v) = (lengths_m[i], rates_m_s[i]);
-                v <= braking_speed(hi - l, a, t) && -v <= braking_speed(l - lo, a, t)
+                let ahead = v.abs() * (delay + t);
+                v <= braking_speed(hi - l - ahead, a, t)
+                    && -v <= braking_speed(l - lo - ahead, a, t)
             })
     }
 

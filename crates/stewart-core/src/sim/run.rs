@@ -92,6 +92,8 @@ pub struct Simulation {
     cmd_pos: PerLeg,
     cmd_vel: PerLeg,
     cmd_acc: PerLeg,
+    /// Consecutive periods without a command reaching the drives.
+    missed: u32,
     /// This sample's limits (what the supervisor's last stage reported).
     limited: crate::controller::command_guard::Limited,
     /// This sample's controller clamp flags (admittance or legs; the reference's own).
@@ -115,17 +117,6 @@ impl Simulation {
         let e = nominal.params.home.euler_zxz;
         let home = [h[0], h[1], h[2], e[0], e[1], e[2]];
         let (pose0, twist0, rate0) = scenario.reference_at(0.0, &home);
-        let drive: DriveParams = scenario.plant.drive;
-        let plant = Plant::new(
-            plant_model,
-            drive,
-            pose0,
-            twist0,
-            rate0,
-            PerLeg::from(scenario.mismatch.current_offset),
-            scenario.plant.seed,
-            scenario.plant.step,
-        )?;
         let mut data = nominal.data();
         crate::kinematics::update_position(nominal, &mut data, &pose0);
         // The machine starts on the reference: one whose legs are outside the stroke less the
@@ -139,6 +130,17 @@ impl Simulation {
                 rule: "at t = 0 puts a leg outside the stroke less the margin: the machine cannot start there",
             });
         }
+        let drive: DriveParams = scenario.plant.drive;
+        let plant = Plant::new(
+            plant_model,
+            drive,
+            pose0,
+            twist0,
+            rate0,
+            PerLeg::from(scenario.mismatch.current_offset),
+            scenario.plant.seed,
+            scenario.plant.step,
+        )?;
         let step_s = scenario.plant.step;
         let substeps = libm::round(scenario.controller.period / step_s) as usize;
         let samples_total =
@@ -158,6 +160,7 @@ impl Simulation {
             cmd_pos: data.leg_lengths_m,
             cmd_vel: PerLeg::zeros(),
             cmd_acc: PerLeg::zeros(),
+            missed: 0,
             limited: Default::default(),
             clamped: (false, false),
             log: Vec::with_capacity(samples_total * columns),
@@ -274,11 +277,19 @@ impl Simulation {
         self.limited = Default::default();
         self.clamped = (false, false);
         let ok = if dropout || overrun {
-            // Nothing reaches the controller: the drives hold the last position command.
-            self.cmd_vel = PerLeg::zeros();
+            // Nothing reaches the drives: they extrapolate the last command at its velocity, as
+            // cyclic-synchronous drives do over a lost frame, for up to three periods (their
+            // own communication watchdog), then hold.
+            self.missed += 1;
+            if self.missed <= 3 {
+                self.cmd_pos += self.cmd_vel * self.scenario.controller.period;
+            } else {
+                self.cmd_vel = PerLeg::zeros();
+            }
             self.cmd_acc = PerLeg::zeros();
             false
         } else {
+            self.missed = 0;
             let out = control(&mut self.controller, &inputs, self.drive_fault);
             if out.commanding {
                 self.cmd_pos = out.leg_position_cmd_m;
