@@ -14,6 +14,32 @@ use stewart_core::kinematics::{
 };
 use stewart_core::{actuator, dynamics, Data, Error, Model, PerLeg, Pose};
 
+/// A platform file's reading error on one line: the TOML parser's snippet of the text and its
+/// caret left out, the line and column and what the parser says kept.
+fn reading_error(err: &Error) -> PyErr {
+    let Error::File { path, message } = err else {
+        return to_py(err, "");
+    };
+    let snippet = |line: &&str| {
+        let rest = line
+            .trim_start()
+            .trim_start_matches(|c: char| c.is_ascii_digit());
+        line.trim().is_empty() || rest.trim_start().starts_with('|')
+    };
+    let mut lines = message.lines().map(str::trim).filter(|l| !snippet(l));
+    let mut text = lines.next().unwrap_or_default().to_string();
+    let rest: Vec<&str> = lines.collect();
+    if !rest.is_empty() {
+        text = format!("{text}: {}", rest.join("; "));
+    }
+    let field = if path.is_empty() {
+        String::new()
+    } else {
+        format!("`{path}`: ")
+    };
+    crate::errors::PlatformFileError::new_err(format!("platform file: {field}{text}"))
+}
+
 /// The model of one Stewart platform, validated on construction (immutable).
 ///
 /// Build it with `Platform.from_toml(text)` (or `stewart.load_platform(path)`). Poses are given
@@ -174,7 +200,7 @@ impl Platform {
     #[staticmethod]
     fn from_toml(#[pyo3(from_py_with = arg::string::text)] text: &str) -> PyResult<Self> {
         use stewart_core::platform_file::{params_to_toml, parse_params};
-        let params = parse_params(text).map_err(|e| to_py(&e, ""))?;
+        let params = parse_params(text).map_err(|e| reading_error(&e))?;
         // The TOML reader fills a fixed-size field from the first values of a longer array
         // and drops the rest: compare every array with what was read.
         let canonical = params_to_toml(&params).map_err(|e| to_py(&e, ""))?;
