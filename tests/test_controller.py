@@ -8,7 +8,7 @@ import pytest
 
 import stewart
 from stewart.controller import load_controller
-from stewart.scenario import load_scenario
+from stewart.scenario import ScenarioError, load_scenario
 from stewart.simulate import run
 
 STATES = ["ready", "running", "holding", "stopping", "stopped", "fault"]
@@ -94,7 +94,7 @@ def test_bad_calls_are_refused_with_the_argument_named():
     with pytest.raises(stewart.ParameterError, match="impedance"):
         load_controller(sc)
     sc = load_scenario("paper-1khz").set("supervisor.stop_time", float("nan"))
-    with pytest.raises(stewart.PlatformFileError, match="supervisor.stop_time"):
+    with pytest.raises(ScenarioError, match="supervisor.stop_time"):
         load_controller(sc)
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import stewart
-from stewart.scenario import load_scenario
+from stewart.scenario import ScenarioError, load_scenario
 from stewart.simulate import run, write_outputs
 
 
@@ -223,7 +223,7 @@ def test_bad_scenarios_name_the_field(field, value, match):
 
 def test_unknown_scenario_field_is_refused():
     sc = load_scenario("paper-1khz").set("controller.perod", 0.001)
-    with pytest.raises(stewart.PlatformFileError, match="perod"):
+    with pytest.raises(ScenarioError, match="perod"):
         run(sc)
 
 
@@ -321,9 +321,9 @@ def test_scenario_infinities_mean_no_limit_and_nan_is_named():
     sc = load_scenario("paper-1khz").set("duration", 0.2)
     res = run(sc.copy().set("supervisor.jerk_limit", float("inf")))
     assert res.data.shape[0] == 201
-    with pytest.raises(stewart.PlatformFileError, match=r"`supervisor\.jerk_limit`: NaN"):
+    with pytest.raises(ScenarioError, match=r"`supervisor\.jerk_limit`: NaN"):
         run(sc.copy().set("supervisor.jerk_limit", float("nan")))
-    with pytest.raises(stewart.PlatformFileError, match=r"`impedance\.mass\[2\]`: NaN"):
+    with pytest.raises(ScenarioError, match=r"`impedance\.mass\[2\]`: NaN"):
         run(sc.copy().set("impedance.mass", [20.0, 20.0, float("nan"), 20.0, 20.0, 20.0]))
 
 

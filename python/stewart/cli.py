@@ -157,20 +157,19 @@ def _estimate(args: argparse.Namespace) -> int:
 
 
 def _identify(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from stewart.identify import report
+    from stewart.outputs import check_file, write_text
     from stewart.recording import identify, read_recording
 
+    inputs = _inputs(args)
+    out = check_file(args.out, inputs)
     platform = load_platform(args.platform)
     settings = {"reject_sigmas": args.reject_sigmas, "max_vif": args.max_vif}
     # Refusals (StewartError) come before anything is written: main prints them, exit 2.
     result = identify(platform, read_recording(args.recording), **settings)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     text = str(result["platform_toml"])
     header = f"# Calibrated by `stewart identify {args.recording}` from {args.platform}.\n"
-    out.write_text(header + text, encoding="utf-8")
+    write_text(out, header + text, inputs)  # whole or not at all; OutputError names --out
     print(f"wrote     {out}")
     print(report(result))
     return 0

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import os
 
-from stewart._core import Controller, Platform
-from stewart.scenario import Scenario, load_scenario
+from stewart._core import ArgumentTypeError, Controller, Platform, StewartError
+from stewart.scenario import Scenario, describe_error, load_scenario
 
 #: The sections of a scenario that configure the controller.
 SECTIONS = ("controller", "impedance", "estimator", "supervisor")
@@ -48,8 +48,20 @@ def load_controller(
 
     Raises
     ------
-    StewartError
-        If a section is missing or a value breaks a rule (the message names the field).
+    ScenarioError
+        If a section is missing, a field has the wrong type or shape, or a value breaks a rule
+        (the message names the scenario file and the field).
+    ArgumentTypeError
+        If ``source`` is not a str, path or Scenario, or ``platform`` is not a Platform.
     """
+    if platform is not None and not isinstance(platform, Platform):
+        raise ArgumentTypeError(
+            f"`platform` must be a Platform or None, got {type(platform).__name__}"
+        )
     scenario = source if isinstance(source, Scenario) else load_scenario(source)
-    return Controller(platform or scenario.platform(), controller_config(scenario))
+    if platform is None:
+        platform = scenario.platform()
+    try:
+        return Controller(platform, controller_config(scenario))
+    except StewartError as exc:
+        raise describe_error(scenario, exc) from None

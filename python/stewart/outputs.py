@@ -4,7 +4,8 @@ Every file the ``stewart`` command writes goes through this module:
 
 - :func:`refuse_inputs` refuses an output path that is one of the command's inputs (the same
   path, or the same file by :func:`os.path.samefile`: links included), or a folder to be
-  replaced that holds one;
+  replaced that holds one: the input's file, or any entry its path goes through as given (a
+  symbolic link to it, a linked folder on the way; :func:`path_entries`), even with ``force``;
 - :func:`write_file` writes a file next to its target and moves it into place when complete
   (:func:`os.replace`), so a failure leaves the old file as it was;
 - :func:`replace_folder` does the same for a run's folder: it is written as a temporary folder
@@ -72,6 +73,76 @@ def _inside(path: Path, folder: Path) -> bool:
     return p == f or f in p.parents
 
 
+_MAX_LINKS = 40
+"""Links followed in one path, as the kernel does (ELOOP beyond)."""
+
+
+def path_entries(path: PathLike) -> set[Path]:
+    """Return every folder entry that opening ``path`` goes through, by its real location.
+
+    Each component of the path as given (made absolute) is an entry: the component in its real
+    parent folder. A component that is a symbolic link is one entry, and the path it points to
+    is followed the same way, each of its components (links included) an entry too. The path
+    as given (``..`` taken as written) and the file it names at the end (resolved) are in the
+    set as well. Replacing a folder removes an input if it holds any of these.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A path as the user gave it.
+
+    Returns
+    -------
+    set of pathlib.Path
+        Absolute paths, their parent folders resolved.
+    """
+    given = as_path(path, "path")
+    found = {Path(os.path.abspath(given)), given.resolve()}
+    links = [0]
+
+    def walk(cur: Path, parts: tuple[str, ...]) -> Path:
+        for part in parts:
+            if part in ("", "."):
+                continue
+            if part == "..":
+                cur = cur.parent
+                continue
+            entry = cur / part
+            found.add(entry)
+            if links[0] < _MAX_LINKS and entry.is_symlink():
+                links[0] += 1
+                try:
+                    target = Path(os.readlink(entry))
+                except OSError:
+                    cur = entry
+                    continue
+                if target.is_absolute():
+                    cur = walk(Path(target.anchor), target.parts[1:])
+                else:
+                    cur = walk(cur, target.parts)
+            else:
+                cur = entry
+        return cur
+
+    if given.is_absolute():
+        found.add(walk(Path(given.anchor), given.parts[1:]))
+    else:
+        found.add(walk(Path(os.getcwd()), given.parts))
+    return found
+
+
+def _holds(folder: Path, path: Path) -> bool:
+    """Return whether replacing ``folder`` would remove ``path`` or an entry opening it needs.
+
+    ``folder`` counts by every location it has (as given, its link, its target); ``path`` by
+    :func:`path_entries`: the path as given, each component and link, and its target.
+    """
+    absolute = Path(os.path.abspath(folder))
+    places = {folder.resolve(), absolute, absolute.parent.resolve() / absolute.name}
+    entries = path_entries(path)
+    return _inside(path, folder) or any(f in e.parents for e in entries for f in places)
+
+
 def refuse_inputs(
     output: PathLike, inputs: Iterable[PathLike], what: str = "--out", folder: bool = False
 ) -> None:
@@ -86,7 +157,9 @@ def refuse_inputs(
     what : str
         The option that named ``output``, for the message.
     folder : bool
-        ``output`` is a folder that will be replaced: an input inside it is refused too.
+        ``output`` is a folder that will be replaced: an input inside it is refused too, by
+        the input's path as given as well as by the file it names: a link in the folder, or a
+        folder link on the way to the input, is the input's too (:func:`path_entries`).
 
     Raises
     ------
@@ -95,7 +168,7 @@ def refuse_inputs(
     """
     out = as_path(output, what)
     for s in as_paths(inputs, "inputs"):
-        if same_file(out, s) or (folder and _inside(s, out)):
+        if same_file(out, s) or (folder and _holds(out, s)):
             verb = "holds the input" if folder and not same_file(out, s) else "is the input"
             raise OutputError(f"{what} {out}: {verb} {s}; refusing to overwrite an input")
 

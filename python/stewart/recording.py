@@ -84,11 +84,17 @@ def header_names(path: Path, header: list[str], units: dict[str, str]) -> list[s
     Raises
     ------
     RecordingError
-        If a column that is read gives a unit other than its documented one.
+        If a column that is read gives a unit other than its documented one, or a name appears
+        twice (which of them to read would be a guess).
     """
-    names = []
-    for cell in header:
+    names: list[str] = []
+    for k, cell in enumerate(header, start=1):
         name = _name(cell)
+        if name and name in names:
+            raise RecordingError(
+                f"{path}: line 1, column {k}: {name!r} again (first in column "
+                f"{names.index(name) + 1}); give each column once"
+            )
         names.append(name)
         if "[" not in cell or name not in units:
             continue
@@ -101,27 +107,48 @@ def header_names(path: Path, header: list[str], units: dict[str, str]) -> list[s
     return names
 
 
-def read_recording(path: str | os.PathLike[str]) -> Recording:
-    """Read and check a recording CSV.
+def check_row_lengths(path: Path, rows: list[list[str]], width: int, first_line: int = 2) -> None:
+    """Refuse a row with more cells than the header has columns (values of no column).
+
+    Trailing empty cells (a spreadsheet's export) hold nothing and pass.
 
     Raises
     ------
     RecordingError
-        For a missing required column, a value that is not a number, NaN in a required column,
-        time not strictly increasing, absurd values, or a unit in the header other than the
-        documented one; the message names line and column.
+        Naming the line, its number of cells and the header's.
+    """
+    for n, row in enumerate(rows, start=first_line):
+        if len(row) > width and any(c.strip() for c in row[width:]):
+            raise RecordingError(
+                f"{path}: line {n}: {len(row)} cells, the header has {width} columns"
+            )
+
+
+def read_recording(path: str | os.PathLike[str]) -> Recording:
+    """Read and check a recording CSV.
+
+    A UTF-8 byte order mark before the header (a spreadsheet's export) is allowed.
+
+    Raises
+    ------
+    RecordingError
+        For a missing required column, a column named twice, a row with more cells than the
+        header, a value that is not a number, NaN in a required column, time not strictly
+        increasing, absurd values, or a unit in the header other than the documented one; the
+        message names line and column.
     ArgumentTypeError
         If ``path`` is not a str or path.
     """
     path = as_path(path, "path")
     try:
-        with path.open(newline="", encoding="utf-8") as f:
+        with path.open(newline="", encoding="utf-8-sig") as f:
             rows = list(csv.reader(f))
     except (OSError, UnicodeDecodeError) as exc:
         raise RecordingError(f"{path}: cannot read: {exc}") from exc
     if len(rows) < 3:
         raise RecordingError(f"{path}: needs a header and at least 2 samples")
     header = header_names(path, rows[0], UNITS)
+    check_row_lengths(path, rows[1:], len(header))
     missing = [c for c in ["time", *LEGS, *CURRENTS] if c not in header]
     if missing:
         raise RecordingError(f"{path}: line 1: missing column(s): {', '.join(missing)}")
