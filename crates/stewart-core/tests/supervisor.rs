@@ -586,8 +586,17 @@ proptest! {
         let hi = model.max_length_m - 0.01 + 1e-12;
         let mut outs = vec![];
         let mut runs: Vec<Vec<SupervisedOutputs>> = vec![];
+        let mut after_backwards = false;
         for (k, c) in plan.iter().enumerate() {
             let mut inputs = moving(&model, k);
+            if after_backwards {
+                // After a clock that went backwards the next accepted time is far from the
+                // last: the drives have been on their own and the command may start again from
+                // the measured legs (these measurements do not follow the commands; a
+                // machine's would). A new run for the checks.
+                runs.push(core::mem::take(&mut outs));
+                after_backwards = false;
+            }
             match *c {
                 Corruption::None => {}
                 Corruption::NanCurrent(i) => inputs.motor_currents_a[i] = f64::NAN,
@@ -595,7 +604,10 @@ proptest! {
                 Corruption::HugeCurrent(i, v) => inputs.motor_currents_a[i] = v,
                 Corruption::LengthJump(i, v) => inputs.leg_lengths_m[i] += v,
                 Corruption::NegativeLength(i) => inputs.leg_lengths_m[i] = -1.0,
-                Corruption::TimeBackwards => inputs.time_s -= 0.5,
+                Corruption::TimeBackwards => {
+                    inputs.time_s -= 0.5;
+                    after_backwards = true;
+                }
                 Corruption::Skipped => {
                     // A cycle that sent nothing: the differences are checked within runs of
                     // consecutive cycles (across a gap the drives extrapolated on their own).

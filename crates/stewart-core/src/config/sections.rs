@@ -289,9 +289,10 @@ fn default_start_tare() -> f64 {
 #[serde(rename_all = "snake_case")]
 pub enum AccelerationSpec {
     /// Second differences of positions (the paper).
-    #[default]
     Positions,
-    /// Differences of the drives' velocities.
+    /// Differences of the drives' velocities: the default, stable at any rate (with the
+    /// paper's positions the loop oscillates at 50 Hz with m = 20, docs/paper-scenario.md).
+    #[default]
     DriveVelocities,
 }
 
@@ -308,7 +309,7 @@ impl Default for EstimatorSpec {
             current_process_noise: default_q(),
             current_measurement_noise: None,
             contact_threshold: default_threshold(),
-            accelerations: AccelerationSpec::Positions,
+            accelerations: AccelerationSpec::DriveVelocities,
             method: MethodSpec::Paper,
             bandwidth: None,
             force_noise: None,

@@ -493,7 +493,11 @@ impl WrenchObserver {
         }
         // The tare's share of each leg force at this pose: what the adaptation must not learn
         // again.
-        let tare_legs = crate::kinematics::wrench_to_leg_forces(data, &self.offset);
+        let tare_legs = if self.offset == Wrench::zeros() {
+            Ok(PerLeg::zeros())
+        } else {
+            crate::kinematics::wrench_to_leg_forces(data, &self.offset)
+        };
         if let (true, false, Ok(tare_legs)) = (ready, taring, tare_legs) {
             // Learn only while free: the adapted force below the freeze level.
             let raw_legs = leg_forces - self.adaptation.correction(&rates) - tare_legs;

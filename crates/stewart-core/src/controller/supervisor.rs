@@ -584,9 +584,17 @@ impl SupervisedController {
                         self.limiter.coast_step();
                     }
                 }
-            } else if missed >= 1.0 && finite {
+            } else if missed >= 1.0
+                && finite
+                && inputs.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi)
+                && self.can_take_on(&inputs.leg_lengths_m, &inputs.leg_rates_m_s)
+                && (inputs.leg_lengths_m - self.limiter.position()).amax()
+                    <= self.params.rate.velocity_m_s * (t - self.last_time_s)
+            {
                 // Longer than the watchdog: the drives have stopped extrapolating (their own
-                // communication watchdog); start again from where they are measured.
+                // communication watchdog); start again from where they are measured, if that is
+                // a measurement to start from and one the drives could have reached meanwhile
+                // (else the command stays where it was).
                 self.limiter
                     .reset_moving(&inputs.leg_lengths_m, &inputs.leg_rates_m_s);
             }
