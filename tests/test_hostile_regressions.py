@@ -416,3 +416,23 @@ def test_regression_reference_csv_bom_duplicates_and_extra_cells(tmp_path):
     path.write_text("time,x,y,z,phi,theta,psi\n" + rows + "2,0,0,1.6,0,0,0,5\n")
     with pytest.raises(stewart.PlatformFileError, match="line 4: 8 cells"):
         read_reference_csv(path)
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("controller.max_tilt", -0.1),
+        ("supervisor.jerk_limit", -1.0),
+        ("supervisor.velocity_limit", -1.0),
+        ("estimator.contact_filter", -1.0),
+    ],
+)
+def test_regression_core_refusals_named_internal_fields(field, value):
+    # Hostile test 12: these were reported as `controller.workspace`, `supervisor.rate.jerk`,
+    # `supervisor.rate.velocity` and `estimator.contact_time_constant`.
+    from stewart.scenario import load_scenario
+    from stewart.simulate import run
+
+    sc = load_scenario("paper-1khz").set(field, value).set("duration", 0.01)
+    with pytest.raises(stewart.StewartError, match=field.replace(".", r"\.")):
+        run(sc)

@@ -221,7 +221,7 @@ def test_the_contact_filter_cuts_false_contacts_and_still_sees_the_push(moving):
     on = t[np.argmax(filtered.contact & (t >= 6.0))]
     assert 6.0 <= on < 6.03
     assert filtered.contact[(t > 6.1) & (t < 8.0)].all()
-    with pytest.raises(stewart.ParameterError, match="contact_time_constant"):
+    with pytest.raises(stewart.ParameterError, match="contact_filter"):
         estimate(platform, rec, method="momentum", contact_filter=-1.0)
 
 

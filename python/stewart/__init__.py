@@ -30,7 +30,7 @@ from stewart._core import (
 from stewart.extras import MissingDependencyError
 from stewart.outputs import OutputError
 from stewart.platform import load_platform, preset_path
-from stewart.scenario import Scenario, load_scenario
+from stewart.scenario import Scenario, ScenarioError, load_scenario
 from stewart.simulate import SimulationResult, run
 
 __all__ = [
@@ -45,6 +45,7 @@ __all__ = [
     "SingularityError",
     "StewartError",
     "Scenario",
+    "ScenarioError",
     "SimulationResult",
     "__version__",
     "admittance_step_response",

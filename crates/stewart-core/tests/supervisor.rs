@@ -297,7 +297,7 @@ fn a_jerk_limit_the_period_cannot_hold_is_refused() {
     };
     // 2 A / (J T) = 400 samples: more than the stage holds.
     let err = RateLimiter::new(limits, T).unwrap_err();
-    assert!(format!("{err}").contains("supervisor.rate.jerk"), "{err}");
+    assert!(format!("{err}").contains("supervisor.jerk_limit"), "{err}");
     let err = SupervisorParams {
         rate: limits,
         ..SupervisorParams::default()

@@ -172,12 +172,15 @@ impl ControllerParams {
             );
         }
         let w = &self.workspace;
-        if !((0..3).all(|k| w.box_min_m[k] < w.box_max_m[k]) && w.max_tilt_rad > 0.0) {
+        if let Some(k) = (0..3).find(|&k| !(w.box_min_m[k] < w.box_max_m[k])) {
             return bad(
-                "controller.workspace",
-                w.max_tilt_rad,
-                "box needs min < max on every axis and a positive max tilt",
+                "controller.workspace_min",
+                w.box_min_m[k],
+                "must be below controller.workspace_max on every axis",
             );
+        }
+        if !(w.max_tilt_rad > 0.0) {
+            return bad("controller.max_tilt", w.max_tilt_rad, "must be > 0 rad");
         }
         if !(self.fk.tolerance_m.is_finite() && self.fk.tolerance_m > 0.0) {
             return bad(

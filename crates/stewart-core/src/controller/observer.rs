@@ -123,7 +123,7 @@ impl ObserverParams {
         }
         if !(self.contact_time_constant_s.is_finite() && self.contact_time_constant_s >= 0.0) {
             return bad(
-                "estimator.contact_time_constant",
+                "estimator.contact_filter",
                 self.contact_time_constant_s,
                 "must be finite and >= 0",
             );

@@ -60,8 +60,8 @@ impl RateLimits {
     /// limit, and a jerk limit that needs more than [`MAX_JERK_TAPS`] samples at period `t` (s).
     pub fn validate(&self, t: f64) -> Result<()> {
         for (field, v) in [
-            ("supervisor.rate.velocity", self.velocity_m_s),
-            ("supervisor.rate.acceleration", self.acceleration_m_s2),
+            ("supervisor.velocity_limit", self.velocity_m_s),
+            ("supervisor.acceleration_limit", self.acceleration_m_s2),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(Error::InvalidParameter {
@@ -73,14 +73,14 @@ impl RateLimits {
         }
         if !(self.jerk_m_s3 > 0.0) {
             return Err(Error::InvalidParameter {
-                field: "supervisor.rate.jerk",
+                field: "supervisor.jerk_limit",
                 value: self.jerk_m_s3,
                 rule: "must be > 0 (inf: no jerk limit)",
             });
         }
         if self.taps(t) > MAX_JERK_TAPS {
             return Err(Error::InvalidParameter {
-                field: "supervisor.rate.jerk",
+                field: "supervisor.jerk_limit",
                 value: self.jerk_m_s3,
                 rule: "too small for the period: needs jerk >= 2 acceleration / (256 period)",
             });

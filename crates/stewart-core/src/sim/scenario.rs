@@ -454,11 +454,15 @@ impl Scenario {
                     return Err(bad("faults.leg", l as f64, "must be 1..6"));
                 }
             }
-            if !(times[0].is_finite() && times[1].is_finite() && times[1] >= times[0]) {
+            if !(times[0].is_finite()
+                && times[1].is_finite()
+                && times[1] >= times[0]
+                && times[0] >= 0.0)
+            {
                 return Err(bad(
                     "faults.start",
                     times[0],
-                    "need finite times, start <= end",
+                    "need finite times, 0 <= start <= end",
                 ));
             }
         }
