@@ -244,3 +244,64 @@ fn the_start_tare_zeroes_a_static_load_the_model_does_not_know_and_hides_nothing
     let seen = pushed[999].wrench_base - tared[999].wrench_base;
     assert!((seen - raw_push).amax() < 1e-6, "{seen:?} {raw_push:?}");
 }
+
+#[test]
+fn calibrated_params_fold_the_corrections_into_the_platform_exactly() {
+    use stewart_core::controller::adaptation::{calibrated_params, LegCorrection};
+    use stewart_core::params::CalibrationParams;
+    use stewart_core::Model;
+    let corrections: [LegCorrection; 6] = core::array::from_fn(|i| LegCorrection {
+        coulomb_n: 1.0 + 0.3 * i as f64,
+        viscous_n_s_m: 10.0 - 4.0 * i as f64,
+        offset_n: -5.0 + 2.5 * i as f64,
+    });
+    let reference = common::reference();
+    // A file without a calibration (the actuator's drive on every leg) and one with its own
+    // per-leg friction, offsets and torque-constant factors.
+    let mut calibrated_file = reference.params.clone();
+    calibrated_file.calibration = Some(CalibrationParams {
+        coulomb_friction: core::array::from_fn(|i| 18.0 + i as f64),
+        viscous_friction: core::array::from_fn(|i| 190.0 + 5.0 * i as f64),
+        current_offset: core::array::from_fn(|i| 0.02 * i as f64 - 0.05),
+        torque_constant_scale: core::array::from_fn(|i| 0.95 + 0.02 * i as f64),
+    });
+    for nominal_params in [reference.params.clone(), calibrated_file] {
+        let nominal = Model::new(nominal_params).unwrap();
+        let model = Model::new(calibrated_params(&nominal.params, &corrections)).unwrap();
+        let mut adaptation = Adaptation::new(AdaptationParams::default(), &nominal).unwrap();
+        adaptation.start_from(&corrections, 1.0);
+        // Unchanged: what the adaptation does not learn.
+        assert_eq!(model.params.platform, nominal.params.platform);
+        assert_eq!(model.params.actuator, nominal.params.actuator);
+        for (i, (d, d0)) in model.leg_drives.iter().zip(&nominal.leg_drives).enumerate() {
+            assert_eq!(d.force_per_amp_n_a, d0.force_per_amp_n_a, "leg {}", i + 1);
+            assert_eq!(d.coulomb_n, d0.coulomb_n + corrections[i].coulomb_n);
+            assert_eq!(
+                d.viscous_n_s_m,
+                d0.viscous_n_s_m + corrections[i].viscous_n_s_m
+            );
+        }
+        for (force, v, acc) in [
+            (0.0, 0.0, 0.0),
+            (350.0, 0.12, 0.5),
+            (-120.0, -0.07, -2.0),
+            (800.0, 4e-4, 0.0),
+            (10.0, -2e-3, 1.0),
+        ] {
+            let rates = PerLeg::repeat(v);
+            // The force the machine's extra friction and offset make the raw estimate miss,
+            // by the adaptation's own law (its sign included).
+            let learnt = adaptation.correction(&rates);
+            for i in 0..6 {
+                let k = nominal.leg_drives[i].force_per_amp_n_a;
+                let expected = nominal.leg_motor_current(i, force, v, acc) + learnt[i] / k;
+                let got = model.leg_motor_current(i, force, v, acc);
+                assert!(
+                    (got - expected).abs() <= 1e-12 * (1.0 + expected.abs()),
+                    "leg {}: {got} vs {expected}",
+                    i + 1
+                );
+            }
+        }
+    }
+}

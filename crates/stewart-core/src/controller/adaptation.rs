@@ -312,3 +312,39 @@ impl Adaptation {
                 .any(|th| (0..3).any(|k| th[k].abs() >= max[k] * (1.0 - 1e-9)))
     }
 }
+
+/// The platform's parameters with learnt corrections folded in: what the controller would start
+/// from to need no adaptation (a calibrated platform file, the `[calibration]` section that
+/// `stewart identify` writes).
+///
+/// Per leg `i`, from the drive the file gives it (its `[calibration]` section, or the actuator
+/// section with no offset and a unit torque-constant factor):
+/// Coulomb `F_c,i + dc_i` (N), viscous `b_i + db_i` (N s/m) and current offset
+/// `o_i + do_i / k_i` (A), with `k_i` the leg's force per ampere (`2 pi eta K_t / P` times its
+/// torque-constant factor). The sign: the raw estimate is `-k_i (i - i_model)` and the
+/// correction `phi^T theta` is added to it, so the machine draws `(dc s(v) + db v + do) / k`
+/// more current than the file says; with these values [`Model::leg_motor_current`] gives
+/// exactly that much more. Torque-constant factors, payload (mass, CoM) and every other
+/// section are the file's. Not validated here: [`Model::new`] refuses what a reader would
+/// (a friction that the corrections make negative, say).
+pub fn calibrated_params(
+    nominal: &crate::params::ModelParams,
+    corrections: &[LegCorrection; 6],
+) -> crate::params::ModelParams {
+    let mut p = nominal.clone();
+    let a = &p.actuator;
+    let mut cal = p.calibration.unwrap_or(crate::params::CalibrationParams {
+        coulomb_friction: [a.coulomb_friction; 6],
+        viscous_friction: [a.viscous_friction; 6],
+        current_offset: [0.0; 6],
+        torque_constant_scale: [1.0; 6],
+    });
+    let fpa = crate::actuator::force_per_amp(a);
+    for (i, c) in corrections.iter().enumerate() {
+        cal.coulomb_friction[i] += c.coulomb_n;
+        cal.viscous_friction[i] += c.viscous_n_s_m;
+        cal.current_offset[i] += c.offset_n / (fpa * cal.torque_constant_scale[i]);
+    }
+    p.calibration = Some(cal);
+    p
+}
