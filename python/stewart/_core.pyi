@@ -32,6 +32,7 @@ __all__ = [
     "impedance_from_second_order",
     "estimate_wrench",
     "identify",
+    "adapted_platform_toml",
     "__version__",
 ]
 
@@ -259,3 +260,6 @@ def identify(
     max_vif: float = 1e4,
     max_noise_ratio: float = 1.5,
 ) -> dict[str, Any]: ...
+def adapted_platform_toml(
+    platform: Platform, coulomb: ArrayLike, viscous: ArrayLike, offset: ArrayLike
+) -> str: ...

@@ -6,17 +6,18 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from stewart._core import InputError, StewartError
+from stewart._core import InputError, Platform, StewartError
 from stewart.platform import load_platform
 
 INPUT_ARGUMENTS = ("recording", "scenario", "platform")
 """Arguments that name files a command reads (a preset or shipped name means its file)."""
-OUTPUT_ARGUMENTS = ("out", "plot")
+OUTPUT_ARGUMENTS = ("out", "plot", "save_calibration")
 """Arguments that name what a command writes: ``--out`` (a file, or a folder where the command
-sets ``out_kind="folder"``) and ``--plot``."""
+sets ``out_kind="folder"``), ``--plot`` and ``--save-calibration`` (a file)."""
 
 
 def _inputs(args: argparse.Namespace) -> list[Path]:
@@ -57,8 +58,9 @@ def refuse_overwriting_inputs(args: argparse.Namespace) -> list[Path]:
     Raises
     ------
     OutputError
-        If ``--out`` or ``--plot`` is an input (or, for a folder, holds one), a file output
-        is a folder or goes into a file, or ``--plot`` has an unknown suffix.
+        If ``--out``, ``--plot`` or ``--save-calibration`` is an input (or, for a folder,
+        holds one), a file output is a folder or goes into a file, or ``--plot`` has an unknown
+        suffix.
     """
     from stewart.outputs import check_file, check_image, refuse_inputs
 
@@ -69,10 +71,10 @@ def refuse_overwriting_inputs(args: argparse.Namespace) -> list[Path]:
             continue
         if name == "plot":
             check_image(value, inputs)
-        elif getattr(args, "out_kind", "file") == "folder":
+        elif name == "out" and getattr(args, "out_kind", "file") == "folder":
             refuse_inputs(value, inputs, f"--{name}", folder=True)
         else:
-            check_file(value, inputs, f"--{name}")
+            check_file(value, inputs, "--" + name.replace("_", "-"))
     return inputs
 
 
@@ -105,6 +107,51 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_save_calibration(args: argparse.Namespace, inputs: list[Path]) -> Path | None:
+    """Check ``--save-calibration FILE`` before any work: not an input nor the other output."""
+    from stewart.outputs import OutputError, check_file, same_file
+
+    if args.save_calibration is None:
+        return None
+    save = check_file(args.save_calibration, inputs, "--save-calibration")
+    out = Path(args.out)
+    if getattr(args, "out_kind", "file") == "folder":
+        if out.resolve() in save.resolve().parents:
+            raise OutputError(
+                f"--save-calibration {save}: is inside the --out folder {out}, which is "
+                "replaced whole; give a file outside it"
+            )
+    elif same_file(save, out):
+        raise OutputError(f"--save-calibration {save}: is the --out file")
+    return save
+
+
+def _save_calibration(
+    save: Path,
+    platform: Platform,
+    adaptation: dict[str, Any],
+    header: str,
+    inputs: list[Path],
+) -> None:
+    """Write what the online adaptation learnt as a calibrated platform file, or refuse.
+
+    The file's text is the core's (``_core.adapted_platform_toml``: the platform's
+    ``[calibration]`` plus the corrections), read back as :func:`stewart.load_platform` reads
+    it before it is written; a file the reader would refuse raises ``StewartError`` naming the
+    field, and nothing is written.
+    """
+    from stewart._core import adapted_platform_toml
+    from stewart.outputs import write_text
+
+    text = adapted_platform_toml(
+        platform, adaptation["coulomb"], adaptation["viscous"], adaptation["offset"]
+    )
+    text = header + text
+    Platform.from_toml(text)  # what load_platform does with the file
+    write_text(save, text, inputs, "--save-calibration")
+    print(f"wrote     {save}")
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from stewart.extras import require
     from stewart.outputs import check_folder
@@ -114,6 +161,7 @@ def _simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     inputs = _inputs(args)
     check_folder(args.out, RUN_MARKER, inputs, force=args.force)
+    save = _check_save_calibration(args, inputs)
     if not args.no_plots:
         require("matplotlib")  # before the run, not after it
     print(f"scenario  {scenario.source}")
@@ -121,6 +169,12 @@ def _simulate(args: argparse.Namespace) -> int:
     for path in write_outputs(result, args.out, not args.no_plots, args.force, inputs):
         print(f"wrote     {path}")
     print(format_summary(result.summary))
+    if save is not None:
+        header = (
+            f"# Calibrated online (the adaptation's corrections) by `stewart simulate "
+            f"{args.scenario}` from {scenario.platform_path()}.\n"
+        )
+        _save_calibration(save, scenario.platform(), result.adaptation(), header, inputs)
     return 0
 
 
@@ -180,11 +234,15 @@ def _replay(args: argparse.Namespace) -> int:
     from stewart.outputs import check_file
     from stewart.recording import read_recording
     from stewart.replay import replay, write_replay
+    from stewart.scenario import load_scenario
 
-    out = check_file(args.out, _inputs(args))
+    inputs = _inputs(args)
+    out = check_file(args.out, inputs)
+    save = _check_save_calibration(args, inputs)
     platform = load_platform(args.platform) if args.platform else None
     rec = read_recording(args.recording)
-    result = replay(load_controller(args.scenario, platform), rec)
+    controller = load_controller(args.scenario, platform)
+    result = replay(controller, rec)
     write_replay(result, out)
     print(f"wrote     {out}")
     offset = np.abs(result.offset(rec.leg_lengths))
@@ -198,6 +256,14 @@ def _replay(args: argparse.Namespace) -> int:
         print(f"largest estimated force: {np.nanmax(force):.1f} N")
     for t, cause, state in result.events:
         print(f"supervisor: {t:.3f} s {cause} -> {state}")
+    if save is not None:
+        if platform is None:
+            platform = load_scenario(args.scenario).platform()
+        header = (
+            f"# Calibrated online (the adaptation's corrections) by `stewart replay "
+            f"{args.recording}` from {args.platform or args.scenario + ' (its platform)'}.\n"
+        )
+        _save_calibration(save, platform, controller.adaptation, header, inputs)
     return 0
 
 
@@ -316,6 +382,12 @@ def build_parser() -> argparse.ArgumentParser:
     _folder_output(sim, "run")
     sim.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
+    sim.add_argument(
+        "--save-calibration",
+        default=None,
+        metavar="FILE",
+        help="write what the online adaptation learnt as a calibrated platform file",
+    )
     sim.set_defaults(func=_simulate)
     est = sub.add_parser("estimate", help="estimate the external wrench from a recording (CSV)")
     est.add_argument("recording", help="recording CSV (docs/formats.md)")
@@ -367,6 +439,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--platform", default=None, help="platform (default: the scenario's)")
     rep.add_argument("--out", required=True, help="output CSV")
+    rep.add_argument(
+        "--save-calibration",
+        default=None,
+        metavar="FILE",
+        help="write what the online adaptation learnt as a calibrated platform file",
+    )
     rep.set_defaults(func=_replay)
     swp = sub.add_parser("sweep", help="run a grid of scenario variants in parallel")
     swp.add_argument("scenario", help="scenario TOML file or shipped name")

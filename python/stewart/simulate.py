@@ -91,6 +91,25 @@ class SimulationResult:
         except ValueError:
             raise ColumnError(f"no log column {name!r}") from None
 
+    def adaptation(self) -> dict[str, np.ndarray]:
+        """Return what the online adaptation had learnt at the end of the run.
+
+        Returns
+        -------
+        dict
+            ``coulomb`` (6,) N, ``viscous`` (6,) N s/m and ``offset`` (6,) N (a constant leg
+            force) beyond the controller's platform file, from the last row of the
+            ``adapt_*`` log columns (zeros with adaptation off), as ``Controller.adaptation``
+            gives them.
+        """
+        last = self.data[-1]
+        return {
+            key: np.array(
+                [last[self.columns.index(f"adapt_{key}_{i}_{unit}")] for i in range(1, 7)]
+            )
+            for key, unit in (("coulomb", "n"), ("viscous", "n_s_m"), ("offset", "n"))
+        }
+
     def to_pandas(self) -> Any:
         """Return the log as a pandas DataFrame (needs ``pip install 'stewart[pandas]'``)."""
         from stewart.extras import require

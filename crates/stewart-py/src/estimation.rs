@@ -159,7 +159,56 @@ pub(crate) fn estimate_wrench<'py>(
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(estimate_wrench, m)?)?;
-    m.add_function(wrap_pyfunction!(identify, m)?)
+    m.add_function(wrap_pyfunction!(identify, m)?)?;
+    m.add_function(wrap_pyfunction!(adapted_platform_toml, m)?)
+}
+
+/// The text of a calibrated platform file holding what an online adaptation learnt beyond
+/// `platform`: its `[calibration]` section with per-leg Coulomb and viscous friction and current
+/// offset the file's plus the corrections (`controller::adaptation::calibrated_params`), K_t
+/// factors and payload the file's.
+///
+/// `coulomb` (6,) N, `viscous` (6,) N s/m and `offset` (6,) N (a constant leg force, entered
+/// as a current offset through each leg's force per ampere), as `Controller.adaptation` and
+/// the `adapt_*` log columns give them. The text is read back by the platform reader before it
+/// is returned. Raises `InputError` for an argument of the wrong shape or not finite,
+/// `ParameterError` naming the field (`calibration.coulomb_friction`, leg 3, say) for a result
+/// the reader would refuse.
+#[pyfunction]
+pub(crate) fn adapted_platform_toml(
+    #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
+    coulomb: &Bound<'_, PyAny>,
+    viscous: &Bound<'_, PyAny>,
+    offset: &Bound<'_, PyAny>,
+) -> PyResult<String> {
+    use stewart_core::controller::adaptation::{calibrated_params, LegCorrection};
+    let mut columns = [[0.0; 6]; 3];
+    for (column, (obj, name)) in columns.iter_mut().zip([
+        (coulomb, "coulomb"),
+        (viscous, "viscous"),
+        (offset, "offset"),
+    ]) {
+        let a = Arg::new(obj, name, &[6])?;
+        if !a.lead().is_empty() {
+            return Err(input(format!(
+                "`{name}` must have shape (6,), not a batch of shape {:?}",
+                a.lead()
+            )));
+        }
+        column.copy_from_slice(a.row(0));
+    }
+    let corrections: [LegCorrection; 6] = core::array::from_fn(|i| LegCorrection {
+        coulomb_n: columns[0][i],
+        viscous_n_s_m: columns[1][i],
+        offset_n: columns[2][i],
+    });
+    let params = calibrated_params(&platform.model().params, &corrections);
+    let context = "adapted calibration: the calibrated platform file";
+    let text =
+        stewart_core::platform_file::params_to_toml(&params).map_err(|e| to_py(&e, context))?;
+    // Never hand out a file the platform reader would refuse.
+    stewart_core::platform_file::model_from_toml(&text).map_err(|e| to_py(&e, context))?;
+    Ok(text)
 }
 
 /// Calibration from a recording of free motion: per-leg friction, current offset and
