@@ -9,9 +9,10 @@ Metrics over the contact phase: RMS error and bias of the
 force (N) and moment (N m) vectors' components, 10-90 % rise time of the step (fx), the fraction
 of false contact outside contact (10 N on, 5 N off), and the cost per sample.
 
-"Before and after calibration": the controller's nominal model, and the model calibrated by
+"Before and after calibration": the controller's nominal model, the model calibrated by
 ``identify`` from the shipped excitation scenario (``scenarios/identify.toml``, seed 3) run on the
-same mismatched machine. The table uses seed 100; the tests use other seeds.
+same mismatched machine, and the nominal model with the online adaptation (``adapt=True``, no
+separate calibration). The table uses seed 100; the tests use other seeds.
 
 Run: python benches/bench_estimators.py [--write docs/estimation.md]
 """
@@ -111,9 +112,13 @@ def main() -> None:
             for profile in PROFILES:
                 rec, applied, platform = simulate(rate, motion, profile, seed=100)
                 for name, kw in METHODS.items():
-                    for model_name, model in (("nominal", platform), ("calibrated", calibrated)):
+                    for model_name, model, adapt in (
+                        ("nominal", platform, False),
+                        ("calibrated", calibrated, False),
+                        ("adapted online", platform, True),
+                    ):
                         t0 = time.perf_counter()
-                        est = estimate(model, rec, **kw)
+                        est = estimate(model, rec, adapt=adapt, **kw)
                         m = metrics(rec, applied, est, time.perf_counter() - t0)
                         rows.append((rate, motion, profile, name, model_name, m))
     head = (
