@@ -16,6 +16,8 @@
 //! - `config` (feature `config`): the controller's configuration, what a machine's controller
 //!   is set up with (`ControllerConfig` and its JSON sections).
 //! - `sim` (feature `sim`): the simulated machine (plant, drives, sensors) and scenarios.
+//! - [`cia402`]: the drive layer, servo drives with the CiA 402 profile (state machine, units,
+//!   process images, the master; a simulated drive under feature `sim`).
 //!
 //! Conventions: SI units; base frame B (z up, at the base joint plane), platform frame P; twists
 //! `[v; omega]` and wrenches `[force; moment about the platform origin]` in B. Per-sample
@@ -49,6 +51,7 @@
 pub mod actuator;
 #[cfg(feature = "std")]
 pub mod calibration;
+pub mod cia402;
 #[cfg(feature = "config")]
 pub mod config;
 pub mod controller;

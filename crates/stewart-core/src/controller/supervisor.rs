@@ -112,6 +112,10 @@ pub struct Event {
     pub cause: Cause,
     /// The state entered.
     pub state: SupervisorState,
+    /// What the cause reported beyond its name, 0 when nothing: for `DriveFault` through
+    /// [`SupervisedController::update_with_drive_fault`], the drive layer's
+    /// `cia402::DriveFaultReport::detail` (`kind << 24 | leg << 16 | error code 0x603F`).
+    pub detail: u32,
 }
 
 /// Supervisor settings; validated when set.
@@ -421,6 +425,7 @@ impl SupervisedController {
             time_s,
             cause,
             state,
+            detail: 0,
         });
         self.event_count += 1;
         self.state = state;
@@ -486,6 +491,7 @@ impl SupervisedController {
                 time_s,
                 cause: Cause::Overrun,
                 state,
+                detail: 0,
             });
             self.event_count += 1;
         }
@@ -501,6 +507,17 @@ impl SupervisedController {
 
     /// One sample. `drive_fault` is the drives' fault flag. Never panics, never allocates.
     pub fn update(&mut self, inputs: &ControllerInputs, drive_fault: bool) -> SupervisedOutputs {
+        self.update_with_drive_fault(inputs, drive_fault.then_some(0))
+    }
+
+    /// One sample, as [`SupervisedController::update`], with the drive fault's detail (a
+    /// nonzero number the event records: the drive layer's `DriveFaultReport::detail`, leg and
+    /// error code) instead of a flag; `None`: no drive fault.
+    pub fn update_with_drive_fault(
+        &mut self,
+        inputs: &ControllerInputs,
+        drive_fault: Option<u32>,
+    ) -> SupervisedOutputs {
         let time_before = self.last_time_s;
         let out = self.update_inner(inputs, drive_fault);
         self.calls_since_time = if self.last_time_s != time_before && self.last_time_s.is_finite() {
@@ -511,7 +528,11 @@ impl SupervisedController {
         out
     }
 
-    fn update_inner(&mut self, inputs: &ControllerInputs, drive_fault: bool) -> SupervisedOutputs {
+    fn update_inner(
+        &mut self,
+        inputs: &ControllerInputs,
+        drive_fault: Option<u32>,
+    ) -> SupervisedOutputs {
         let t = inputs.time_s;
         let period = self.controller.params().period_s;
         let finite = t.is_finite()
@@ -521,12 +542,15 @@ impl SupervisedController {
             && inputs.pose_ref.is_finite()
             && inputs.twist_ref.iter().all(|v| v.is_finite())
             && inputs.twist_rate_ref.iter().all(|v| v.is_finite());
-        if drive_fault && self.state != SupervisorState::Fault {
+        if let (Some(detail), true) = (drive_fault, self.state != SupervisorState::Fault) {
             self.record(
                 if t.is_finite() { t } else { self.last_time_s },
                 Cause::DriveFault,
                 SupervisorState::Fault,
             );
+            if let Some(Some(e)) = self.events.get_mut((self.event_count - 1) % EVENTS) {
+                e.detail = detail;
+            }
             if finite {
                 self.limiter.reset_at(&inputs.leg_lengths_m);
                 self.commanding = true;
