@@ -146,3 +146,37 @@ fn both_joint_forms_at_once_are_refused() {
     ));
     assert!(msg.contains("base.joints"), "{msg}");
 }
+
+#[test]
+fn regression_an_array_longer_than_its_field_was_read_truncated() {
+    // The TOML reader filled `gravity` (3 values) from the first three of four and dropped the
+    // fourth without a word; the Python bindings caught it, stewart-rt did not.
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../python/stewart/presets/reference.toml"
+    ))
+    .unwrap();
+    for (field, from, to) in [
+        (
+            "gravity",
+            "gravity = [0.0, 0.0, -9.81]",
+            "gravity = [0.0, 0.0, -9.81, 1.0]",
+        ),
+        (
+            "home.position",
+            "position = [0.0, 0.0, 1.6]",
+            "position = [0.0, 0.0, 1.6, 2.0]",
+        ),
+    ] {
+        assert!(text.contains(from), "{from}");
+        let err =
+            stewart_core::platform_file::parse_params(&text.replacen(from, to, 1)).unwrap_err();
+        let msg = format!("{err}");
+        assert!(
+            msg.contains(field) && msg.contains("has 4 values, expected 3"),
+            "{msg}"
+        );
+    }
+    // The file as shipped still reads.
+    stewart_core::platform_file::model_from_toml(&text).unwrap();
+}
