@@ -59,3 +59,18 @@ fn the_shipped_toml_scenarios_parse_in_rust_as_in_python() {
     .unwrap_err();
     assert!(format!("{err}").contains("reference"), "{err}");
 }
+
+#[test]
+fn regression_a_toml_scenario_array_longer_than_its_field_was_read_truncated() {
+    // Scenario::from_toml (stewart-rt's reader) kept the first six of seven impedance masses.
+    let path = format!(
+        "{}/../../python/stewart/scenarios/paper-1khz.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let from = "mass = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]";
+    assert!(text.contains(from));
+    let long = text.replacen(from, "mass = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0, 20.0]", 1);
+    let err = Scenario::from_toml(&long).unwrap_err();
+    assert!(format!("{err}").contains("impedance.mass"), "{err}");
+}

@@ -316,8 +316,19 @@ impl Scenario {
     /// Parses a TOML scenario file's text, as Rust sees it: the `platform` path is left to the
     /// caller, and a CSV reference (`reference.csv`, read by the Python front end) is refused as
     /// an unknown field. Errors name the dotted path of the field.
+    ///
+    /// Read through JSON values: the TOML reader fills a fixed-size array from its first values
+    /// and drops the rest, JSON's refuses an array of the wrong length (naming the field).
     pub fn from_toml(text: &str) -> Result<Self> {
-        crate::platform_file::from_toml_with_paths(text)
+        let value: toml::Value = toml::from_str(text).map_err(|e| Error::File {
+            path: String::new(),
+            message: e.to_string().trim().to_string(),
+        })?;
+        let json = serde_json::to_string(&value).map_err(|e| Error::File {
+            path: String::new(),
+            message: e.to_string(),
+        })?;
+        crate::config::from_json_with_paths(&json)
     }
 
     /// Checks every field's range and the consistency of periods, profiles and walls.
