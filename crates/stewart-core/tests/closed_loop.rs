@@ -73,4 +73,10 @@ fn regression_a_toml_scenario_array_longer_than_its_field_was_read_truncated() {
     let long = text.replacen(from, "mass = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0, 20.0]", 1);
     let err = Scenario::from_toml(&long).unwrap_err();
     assert!(format!("{err}").contains("impedance.mass"), "{err}");
+    // `inf` still means no limit, as from Python; NaN is refused by name.
+    let inf = format!("{text}\n[supervisor]\nmeasurement_acceleration_limit = inf\n");
+    Scenario::from_toml(&inf).unwrap().validate().unwrap();
+    let nan = format!("{text}\n[supervisor]\nstop_time = nan\n");
+    let err = Scenario::from_toml(&nan).unwrap_err();
+    assert!(format!("{err}").contains("supervisor.stop_time"), "{err}");
 }

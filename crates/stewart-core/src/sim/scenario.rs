@@ -320,10 +320,21 @@ impl Scenario {
     /// Read through JSON values: the TOML reader fills a fixed-size array from its first values
     /// and drops the rest, JSON's refuses an array of the wrong length (naming the field).
     pub fn from_toml(text: &str) -> Result<Self> {
-        let value: toml::Value = toml::from_str(text).map_err(|e| Error::File {
+        let mut value: toml::Value = toml::from_str(text).map_err(|e| Error::File {
             path: String::new(),
             message: e.to_string().trim().to_string(),
         })?;
+        // JSON has no infinity: `inf` ("no limit") becomes the largest float, as the Python
+        // front end passes it; a NaN becomes null and is refused by name.
+        fn finite_inf(v: &mut toml::Value) {
+            match v {
+                toml::Value::Float(f) if f.is_infinite() => *f = f64::MAX.copysign(*f),
+                toml::Value::Array(a) => a.iter_mut().for_each(finite_inf),
+                toml::Value::Table(t) => t.iter_mut().for_each(|(_, v)| finite_inf(v)),
+                _ => {}
+            }
+        }
+        finite_inf(&mut value);
         let json = serde_json::to_string(&value).map_err(|e| Error::File {
             path: String::new(),
             message: e.to_string(),
