@@ -158,6 +158,7 @@ fn wrench_observers_do_not_allocate() {
             // Adapting from the first second on.
             adaptation: AdaptationParams::default(),
             start_tare_s: 0.3,
+            detect_changes: true,
         };
         let mut obs = WrenchObserver::new(params, 1e-3, &model).unwrap();
         COUNTING.with(|c| c.set(true));

@@ -130,6 +130,7 @@ pub(crate) fn estimate_wrench<'py>(
             },
             // Offline the tare is `tare_at`'s.
             start_tare_s: 0.0,
+            detect_changes: true,
         },
         gap_factor,
         tare_at_s: tare_at,

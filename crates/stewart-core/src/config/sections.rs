@@ -369,6 +369,7 @@ pub fn controller_params(
             use_drive_velocities: estimator.accelerations == AccelerationSpec::DriveVelocities,
             adaptation: estimator.adaptation.params(),
             start_tare_s: estimator.start_tare,
+            detect_changes: false,
         },
         gate: GateParams {
             deadband: estimator.wrench_deadband,

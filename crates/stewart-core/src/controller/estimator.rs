@@ -98,6 +98,13 @@ impl PaperEstimator {
         }
     }
 
+    /// With the residual filter's change detector ([`CurrentFilter::with_change_detection`]).
+    pub fn with_change_detection(mut self) -> Self {
+        self.residual_filter = self.residual_filter.clone().with_change_detection();
+        self.residual_filter.start_at_steady_state(&PerLeg::zeros());
+        self
+    }
+
     /// Forget the history and the filters.
     pub fn reset(&mut self) {
         self.filter.reset();

@@ -15,7 +15,26 @@ pub struct CurrentFilter {
     estimate: PerLeg,
     covariance: PerLeg,
     started: bool,
+    /// Two-sided CUSUM of each channel's normalized innovation (up, down), when the change
+    /// detector is on.
+    cusum: [[f64; 2]; 6],
+    /// Each channel's innovation variance as measured (a 1 s exponential mean), A^2: the
+    /// detector's scale, so that noise the model does not know (encoder quantization through
+    /// second differences at kHz rates, say) is not read as steps.
+    innovation_var: PerLeg,
+    /// Weight of a sample in the innovation variance (its interval over the time constant).
+    var_weight: f64,
+    detect: bool,
 }
+
+/// Time constant of the measured innovation variance, s.
+const INNOVATION_VAR_S: f64 = 1.0;
+
+/// The change detector's drift and threshold on the normalized innovation (in standard
+/// deviations): a step of 2 sigma a sample is found in about 4 samples; noise alone crosses it
+/// about once in 10^5 samples (Page's CUSUM, average run length for k = 0.5, h = 10).
+const CUSUM_DRIFT: f64 = 0.5;
+const CUSUM_THRESHOLD: f64 = 10.0;
 
 impl CurrentFilter {
     /// A filter for process noise density `q_a2_per_s` (A^2/s), measurement variance `r_a2`
@@ -28,11 +47,27 @@ impl CurrentFilter {
             estimate: PerLeg::zeros(),
             covariance: PerLeg::repeat(r_a2),
             started: false,
+            cusum: [[0.0; 2]; 6],
+            innovation_var: PerLeg::repeat(f64::NAN),
+            var_weight: (period_s / INNOVATION_VAR_S).clamp(0.0, 1.0),
+            detect: false,
         }
+    }
+
+    /// With a change detector: when a channel's innovations say its value has stepped (a
+    /// CUSUM of the normalized innovation crosses its threshold), the filter reopens that
+    /// channel (its covariance set to the measurement variance, as fresh), so it follows the
+    /// step in a few samples instead of at its steady-state bandwidth; without a step it is the
+    /// plain filter.
+    pub fn with_change_detection(mut self) -> Self {
+        self.detect = true;
+        self
     }
 
     /// Forget the state: the next measurement initializes the estimate.
     pub fn reset(&mut self) {
+        self.cusum = [[0.0; 2]; 6];
+        self.innovation_var = PerLeg::repeat(f64::NAN);
         self.started = false;
         self.estimate = PerLeg::zeros();
         self.covariance = PerLeg::repeat(self.r);
@@ -41,6 +76,8 @@ impl CurrentFilter {
     /// Start from `value` (with the measurement variance as covariance) instead of from the
     /// first measurement.
     pub fn start_at(&mut self, value: &PerLeg) {
+        self.cusum = [[0.0; 2]; 6];
+        self.innovation_var = PerLeg::repeat(f64::NAN);
         self.estimate = *value;
         self.covariance = PerLeg::repeat(self.r);
         self.started = true;
@@ -52,6 +89,8 @@ impl CurrentFilter {
     /// let the current noise through as a 130 N spike and tripped the contact limit). The
     /// steady state of `P- = P + Q`, `P = P- r / (P- + r)`: `P- = (Q + sqrt(Q^2 + 4 Q r)) / 2`.
     pub fn start_at_steady_state(&mut self, value: &PerLeg) {
+        self.cusum = [[0.0; 2]; 6];
+        self.innovation_var = PerLeg::repeat(f64::NAN);
         let q = self.q_per_sample;
         let prior = 0.5 * (q + libm::sqrt(q * q + 4.0 * q * self.r));
         self.estimate = *value;
@@ -63,6 +102,7 @@ impl CurrentFilter {
     /// filtered currents (A).
     pub fn update_dt(&mut self, measured_a: &PerLeg, dt_s: f64) -> PerLeg {
         self.q_per_sample = self.q_density * dt_s;
+        self.var_weight = (dt_s / INNOVATION_VAR_S).clamp(0.0, 1.0);
         self.update(measured_a)
     }
 
@@ -78,8 +118,28 @@ impl CurrentFilter {
             // (33)-(34) predict: x- = x, P- = P + Q.
             let p_pred = self.covariance[i] + self.q_per_sample;
             // (35) gain, (36) correct, (37) covariance.
+            let mut p_pred = p_pred;
+            let innovation = measured_a[i] - self.estimate[i];
+            if self.detect {
+                let model = p_pred + self.r;
+                let v = &mut self.innovation_var[i];
+                let scale = if v.is_finite() { v.max(model) } else { model };
+                let z = innovation / libm::sqrt(scale);
+                *v = if v.is_finite() {
+                    *v + (innovation * innovation - *v) * self.var_weight
+                } else {
+                    model
+                };
+                let g = &mut self.cusum[i];
+                g[0] = (g[0] + z - CUSUM_DRIFT).max(0.0);
+                g[1] = (g[1] - z - CUSUM_DRIFT).max(0.0);
+                if g[0] > CUSUM_THRESHOLD || g[1] > CUSUM_THRESHOLD {
+                    p_pred = p_pred.max(self.r);
+                    *g = [0.0; 2];
+                }
+            }
             let k = p_pred / (p_pred + self.r);
-            self.estimate[i] += k * (measured_a[i] - self.estimate[i]);
+            self.estimate[i] += k * innovation;
             self.covariance[i] = (1.0 - k) * p_pred;
         }
         self.estimate

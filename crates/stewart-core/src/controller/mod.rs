@@ -121,6 +121,7 @@ impl ControllerParams {
                 use_drive_velocities: false,
                 adaptation: adaptation::AdaptationParams::default(),
                 start_tare_s: 0.0,
+                detect_changes: false,
             },
             gate: GateParams::default(),
             leg_margin_m: 0.01,

@@ -74,6 +74,11 @@ pub struct ObserverParams {
     pub use_drive_velocities: bool,
     /// Online adaptation of friction and offsets while free.
     pub adaptation: AdaptationParams,
+    /// The paper method's change detector (`CurrentFilter::with_change_detection`): a step is
+    /// followed in a few samples instead of at the filter's bandwidth. On for recordings; off
+    /// in the loop by default, where it also passes the start transients of aggressive motions
+    /// (they tripped the contact limit, docs/estimation.md).
+    pub detect_changes: bool,
     /// Tare at start: for this long after the estimator is first ready (and after each
     /// [`WrenchObserver::restart_tare`]), s, the raw estimate is averaged (over the second
     /// half of the window) and then subtracted as the offset; meanwhile the estimate reads
@@ -229,7 +234,14 @@ impl WrenchObserver {
         let state = match params.method {
             Method::Paper {
                 current_process_noise_a2_per_s: q,
-            } => State::Paper(PaperEstimator::new(q, r, nominal_period_s, source)),
+            } => {
+                let p = PaperEstimator::new(q, r, nominal_period_s, source);
+                State::Paper(if params.detect_changes {
+                    p.with_change_detection()
+                } else {
+                    p
+                })
+            }
             Method::Momentum { bandwidth_rad_s: k } => State::Momentum(MomentumObserver::new(k)),
             Method::Kalman {
                 force_noise_n2_per_s: q,
