@@ -1,5 +1,6 @@
 """Type stubs of the compiled core ``stewart._core`` (checked by ``mypy.stubtest``)."""
 
+from collections.abc import Sequence
 from typing import Any, TypedDict, final, type_check_only
 
 import numpy as np
@@ -8,6 +9,8 @@ from numpy.typing import ArrayLike, NDArray
 _F = NDArray[np.float64]
 
 __all__ = [
+    "Cia402Master",
+    "SimulatedCia402Drives",
     "StewartError",
     "ParameterError",
     "PlatformFileError",
@@ -263,3 +266,67 @@ def identify(
 def adapted_platform_toml(
     platform: Platform, coulomb: ArrayLike, viscous: ArrayLike, offset: ArrayLike
 ) -> str: ...
+
+@final
+class Cia402Master:
+    RX_BYTES: int
+    TX_BYTES: int
+    def __new__(
+        cls,
+        platform: Platform,
+        period: float,
+        *,
+        rated_current: float | None = None,
+        offsets: ArrayLike | None = None,
+        following_error_limit: float | None = None,
+        max_missed_cycles: int | None = None,
+        enable_timeout: float | None = None,
+        max_step: float | None = None,
+        watchdog_periods: float | None = None,
+    ) -> Cia402Master: ...
+    @staticmethod
+    def rx_mapping() -> list[tuple[int, int, int]]: ...
+    @staticmethod
+    def tx_mapping() -> list[tuple[int, int, int]]: ...
+    def receive(self, time: float, tx_images: Sequence[bytes | None]) -> tuple[_F, _F, _F]: ...
+    def send(
+        self, leg_positions: ArrayLike | None = None, leg_velocities: ArrayLike | None = None
+    ) -> list[bytes]: ...
+    def enable(self) -> None: ...
+    def fault_reset(self) -> None: ...
+    def quick_stop(self) -> None: ...
+    def disable(self) -> None: ...
+    @property
+    def state(self) -> str: ...
+    @property
+    def fault(self) -> tuple[int, str, int, float] | None: ...
+    @property
+    def drive_states(self) -> list[str | None]: ...
+    @property
+    def targets(self) -> _F: ...
+
+@final
+class SimulatedCia402Drives:
+    def __new__(
+        cls,
+        platform: Platform,
+        period: float,
+        *,
+        seed: int | None = None,
+        step: float | None = None,
+        rated_current: float | None = None,
+        offsets: ArrayLike | None = None,
+    ) -> SimulatedCia402Drives: ...
+    def step(self, rx_images: Sequence[bytes | None]) -> list[bytes | None]: ...
+    def inject_fault(self, leg: int, error_code: int) -> None: ...
+    def inject_following_error(self, leg: int, counts: int) -> None: ...
+    def silence(self, leg: int) -> None: ...
+    def clear(self, leg: int) -> None: ...
+    @property
+    def drive_states(self) -> list[str]: ...
+    @property
+    def error_codes(self) -> list[int]: ...
+    @property
+    def position(self) -> _F: ...
+    @property
+    def time(self) -> float: ...

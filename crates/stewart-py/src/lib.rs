@@ -6,6 +6,7 @@
 
 mod arrays;
 mod batch;
+mod cia402;
 mod controller;
 mod errors;
 mod estimation;
@@ -27,6 +28,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     batch::register(m)?;
     controller::register(m)?;
     mechanism::register(m)?;
+    cia402::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
