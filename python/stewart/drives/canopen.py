@@ -1,0 +1,395 @@
+"""Six CiA 402 servo drives over CANopen, the drive layer being the core's ``Cia402Master``.
+
+The bus is configured as in python-can (``interface``, ``channel``, ``bitrate``), or given as an
+already connected ``canopen.Network``. :meth:`CanopenDrives.configure` reads each node's identity
+(0x1018), device type (0x1000), supported modes (0x6502) and rated current (0x6075) by SDO,
+maps the core's process images onto PDOs of at most 8 bytes (RPDOs: controlword, target
+position, velocity offset, mode; TPDOs: statusword, mode display, position, velocity, current,
+torque, following error, error code), sets cyclic synchronous position mode (0x6060 = 8) and
+starts the nodes by NMT. A cycle is :meth:`CanopenDrives.receive` (the TPDOs that answered the
+last SYNC, checked by the core), the controller, then :meth:`CanopenDrives.send` (the RPDOs,
+then SYNC). Python only moves bytes: the state machine, the units and the checks are the core's.
+"""
+
+from __future__ import annotations
+
+import struct
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from stewart._core import Cia402Master, Platform, StewartError
+from stewart.extras import require
+
+canopen: Any = require("canopen", "canopen")
+require("can", "canopen")
+
+#: Bytes a CAN frame (one PDO) carries.
+PDO_BYTES = 8
+#: The default COB-IDs (CiA 301 predefined connection set) of RPDO1-4 and TPDO1-4, without
+#: the node id.
+RPDO_COB_IDS = (0x200, 0x300, 0x400, 0x500)
+TPDO_COB_IDS = (0x180, 0x280, 0x380, 0x480)
+#: Transmission type: synchronous, every SYNC (TPDO); actuated at the next SYNC (RPDO).
+SYNCHRONOUS = 1
+#: 0x1000 device type, low 16 bits: the device profile (402).
+PROFILE_402 = 402
+#: 0x6502 bit 7: cyclic synchronous position mode supported.
+CSP_SUPPORTED = 1 << 7
+
+Entry = tuple[int, int, int]
+Vector = npt.NDArray[np.float64]
+
+
+class CanopenError(StewartError):
+    """A CANopen node refused or did not answer what the backend needs (names the node)."""
+
+
+@dataclass(frozen=True)
+class Identity:
+    """A node's identity object 0x1018 and what else the backend read from it by SDO."""
+
+    node_id: int
+    vendor_id: int
+    product_code: int
+    revision: int
+    serial: int
+    device_type: int
+    supported_modes: int
+    rated_current_a: float
+
+
+def split(mapping: Sequence[Entry], limit: int = PDO_BYTES) -> list[list[Entry]]:
+    """Split an image's mapping, in order, over PDOs of at most ``limit`` bytes.
+
+    Parameters
+    ----------
+    mapping : sequence of (int, int, int)
+        ``(index, subindex, bits)`` in the image's byte order.
+    limit : int, optional
+        Bytes per PDO.
+
+    Returns
+    -------
+    list of list of (int, int, int)
+        The entries of each PDO; their bytes concatenated are the image.
+    """
+    pdos: list[list[Entry]] = [[]]
+    used = 0
+    for entry in mapping:
+        size = entry[2] // 8
+        if used + size > limit:
+            pdos.append([])
+            used = 0
+        pdos[-1].append(entry)
+        used += size
+    return pdos
+
+
+def _size(entries: Sequence[Entry]) -> int:
+    return sum(e[2] // 8 for e in entries)
+
+
+class CanopenDrives:
+    """Six CiA 402 drives on a CANopen bus, leg ``i`` on ``node_ids[i]``.
+
+    Parameters
+    ----------
+    platform : stewart.Platform
+        The platform (its encoder and screw give the drives' units).
+    node_ids : sequence of int
+        The six node ids (1-127), leg 1 first.
+    period : float
+        The cycle, s (the SYNC period).
+    network : canopen.Network, optional
+        An already connected network; otherwise one is connected with ``interface``,
+        ``channel`` and ``bitrate`` as python-can takes them (and disconnected by
+        :meth:`close`).
+    interface, channel : str, optional
+        python-can's bus settings (e.g. ``"socketcan"``, ``"can0"``; ``"virtual"`` for tests).
+    bitrate : int, optional
+        Bit rate, bit/s.
+    sdo_timeout : float, optional
+        Seconds to wait for each SDO answer.
+    **master : float or int or sequence of float
+        ``Cia402Master``'s settings (``offsets``, ``following_error_limit``,
+        ``max_missed_cycles``, ``enable_timeout``, ``max_step``, ``watchdog_periods``,
+        ``rated_current`` to override 0x6075).
+    """
+
+    def __init__(
+        self,
+        platform: Platform,
+        node_ids: Sequence[int],
+        period: float,
+        *,
+        network: Any = None,
+        interface: str | None = None,
+        channel: str | None = None,
+        bitrate: int | None = None,
+        sdo_timeout: float = 1.0,
+        **master: Any,
+    ) -> None:
+        ids = [int(n) for n in node_ids]
+        if len(ids) != 6 or len(set(ids)) != 6 or not all(1 <= n <= 127 for n in ids):
+            raise CanopenError(f"need six distinct node ids in 1-127, got {list(node_ids)}")
+        self.platform = platform
+        self.node_ids = ids
+        self.period = float(period)
+        self._settings = master
+        self._own = network is None
+        if network is None:
+            bus = {"interface": interface, "channel": channel, "bitrate": bitrate}
+            network = canopen.Network()
+            network.connect(**{k: v for k, v in bus.items() if v is not None})
+        self.network = network
+        self.nodes = []
+        for n in ids:
+            node = canopen.RemoteNode(n, canopen.ObjectDictionary())
+            node.sdo.RESPONSE_TIMEOUT = sdo_timeout
+            network.add_node(node)
+            self.nodes.append(node)
+        self.master: Cia402Master | None = None
+        self.identities: list[Identity] = []
+        self._rx_pdos = split(Cia402Master.rx_mapping())
+        self._tx_pdos = split(Cia402Master.tx_mapping())
+        if len(self._rx_pdos) > len(RPDO_COB_IDS) or len(self._tx_pdos) > len(TPDO_COB_IDS):
+            raise CanopenError("the process images need more than four PDOs per direction")
+        self._lock = threading.Lock()
+        self._frames: list[list[bytes | None]] = [[None] * len(self._tx_pdos) for _ in ids]
+        self._subscribed: list[tuple[int, Callable[[int, bytes, float], None]]] = []
+        self._start = 0.0
+        self._last_sync = 0.0
+
+    # ------------------------------------------------------------------ SDO
+
+    def _upload(self, k: int, index: int, sub: int, fmt: str) -> int:
+        try:
+            data = self.nodes[k].sdo.upload(index, sub)
+            value: int = struct.unpack("<" + fmt, data[: struct.calcsize(fmt)])[0]
+        except (canopen.SdoError, struct.error) as exc:
+            raise CanopenError(
+                f"node {self.node_ids[k]}: reading 0x{index:04X}:{sub:02X} failed: {exc}"
+            ) from None
+        return value
+
+    def _download(self, k: int, index: int, sub: int, fmt: str, value: int) -> None:
+        try:
+            self.nodes[k].sdo.download(index, sub, struct.pack("<" + fmt, value))
+        except canopen.SdoError as exc:
+            raise CanopenError(
+                f"node {self.node_ids[k]}: writing 0x{index:04X}:{sub:02X} = {value:#x} "
+                f"failed: {exc}"
+            ) from None
+
+    def _map(self, k: int, comm: int, pdos: list[list[Entry]], tx: bool) -> None:
+        node_id = self.node_ids[k]
+        for p in range(4):
+            cob_id = (TPDO_COB_IDS if tx else RPDO_COB_IDS)[p] + node_id
+            # CiA 301: disable (COB-ID bit 31), clear the mapping, map, count, enable.
+            self._download(k, comm + p, 1, "I", 0x8000_0000 | cob_id)
+            if p >= len(pdos):
+                continue
+            self._download(k, comm + 0x200 + p, 0, "B", 0)
+            for s, (index, sub, bits) in enumerate(pdos[p], start=1):
+                self._download(k, comm + 0x200 + p, s, "I", index << 16 | sub << 8 | bits)
+            self._download(k, comm + 0x200 + p, 0, "B", len(pdos[p]))
+            self._download(k, comm + p, 2, "B", SYNCHRONOUS)
+            self._download(k, comm + p, 1, "I", cob_id)
+
+    def configure(self) -> list[Identity]:
+        """Read the nodes' identities, map the PDOs, set mode 8 and start the nodes by NMT.
+
+        Returns
+        -------
+        list of Identity
+            Each node's, leg 1 first.
+
+        Raises
+        ------
+        CanopenError
+            A node does not answer, is not a CiA 402 drive, lacks cyclic synchronous position
+            mode, refuses a mapping, or the rated currents differ and none is given.
+        """
+        idents = []
+        for k, node in enumerate(self.nodes):
+            node.nmt.send_command(0x80)  # enter pre-operational: PDOs configurable
+            device = self._upload(k, 0x1000, 0, "I")
+            if device & 0xFFFF != PROFILE_402:
+                raise CanopenError(
+                    f"node {self.node_ids[k]}: device type 0x{device:08X} is not a CiA 402 drive"
+                )
+            modes = self._upload(k, 0x6502, 0, "I")
+            if not modes & CSP_SUPPORTED:
+                raise CanopenError(
+                    f"node {self.node_ids[k]}: no cyclic synchronous position mode "
+                    f"(0x6502 = 0x{modes:08X})"
+                )
+            idents.append(
+                Identity(
+                    node_id=self.node_ids[k],
+                    vendor_id=self._upload(k, 0x1018, 1, "I"),
+                    product_code=self._upload(k, 0x1018, 2, "I"),
+                    revision=self._upload(k, 0x1018, 3, "I"),
+                    serial=self._upload(k, 0x1018, 4, "I"),
+                    device_type=device,
+                    supported_modes=modes,
+                    rated_current_a=self._upload(k, 0x6075, 0, "I") / 1000.0,
+                )
+            )
+        settings = dict(self._settings)
+        if settings.get("rated_current") is None:
+            rated = {i.rated_current_a for i in idents}
+            if len(rated) != 1:
+                raise CanopenError(
+                    f"the drives' rated currents 0x6075 differ ({sorted(rated)} A): "
+                    "give rated_current"
+                )
+            settings["rated_current"] = rated.pop()
+        self.master = Cia402Master(self.platform, self.period, **settings)
+        for k in range(6):
+            self._map(k, 0x1400, self._rx_pdos, tx=False)
+            self._map(k, 0x1800, self._tx_pdos, tx=True)
+            self._download(k, 0x6060, 0, "b", 8)
+        self._subscribe()
+        for node in self.nodes:
+            node.nmt.send_command(0x01)  # start: operational
+        self.identities = idents
+        self._start = time.perf_counter()
+        return idents
+
+    # ------------------------------------------------------------------ cycle
+
+    def _subscribe(self) -> None:
+        for k, n in enumerate(self.node_ids):
+            for p in range(len(self._tx_pdos)):
+                cb = self._on_tpdo(k, p, _size(self._tx_pdos[p]))
+                self.network.subscribe(TPDO_COB_IDS[p] + n, cb)
+                self._subscribed.append((TPDO_COB_IDS[p] + n, cb))
+
+    def _on_tpdo(self, k: int, p: int, size: int) -> Callable[[int, bytes, float], None]:
+        def on_frame(can_id: int, data: bytes, timestamp: float) -> None:
+            if len(data) == size:
+                with self._lock:
+                    self._frames[k][p] = bytes(data)
+
+        return on_frame
+
+    def _need_master(self) -> Cia402Master:
+        if self.master is None:
+            raise CanopenError("call configure() first")
+        return self.master
+
+    @property
+    def time(self) -> float:
+        """Seconds since :meth:`configure`."""
+        return time.perf_counter() - self._start
+
+    def receive(self) -> tuple[Vector, Vector, Vector]:
+        """Take the TPDOs that answered the last SYNC through the core's checks.
+
+        A drive whose TPDOs did not all arrive since the last call is missing this cycle.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(leg_lengths m, leg_rates m/s, motor_currents A)``, (6,) each, NaN for a
+            missing drive.
+        """
+        master = self._need_master()
+        with self._lock:
+            images: list[bytes | None] = []
+            for frames in self._frames:
+                images.append(None if None in frames else b"".join(f or b"" for f in frames))
+                frames[:] = [None] * len(frames)
+        return master.receive(self.time, images)
+
+    def send(
+        self,
+        leg_positions: npt.ArrayLike | None = None,
+        leg_velocities: npt.ArrayLike | None = None,
+    ) -> None:
+        """Send the RPDOs (the core's images of this cycle), then SYNC.
+
+        Parameters
+        ----------
+        leg_positions, leg_velocities : array_like, optional
+            (6,) m and m/s, the supervised controller's commands; None holds the targets.
+        """
+        images = self._need_master().send(leg_positions, leg_velocities)
+        for n, image in zip(self.node_ids, images, strict=True):
+            at = 0
+            for p, entries in enumerate(self._rx_pdos):
+                size = _size(entries)
+                self.network.send_message(RPDO_COB_IDS[p] + n, image[at : at + size])
+                at += size
+        self.network.sync.transmit()
+        self._last_sync = time.perf_counter()
+
+    def run(
+        self,
+        duration: float,
+        on_cycle: Callable[[float, tuple[Vector, Vector, Vector]], Any] | None = None,
+        until: Callable[[], bool] | None = None,
+    ) -> bool:
+        """Cycle at the period for up to ``duration`` s of real time.
+
+        Parameters
+        ----------
+        duration : float
+            Seconds.
+        on_cycle : callable, optional
+            ``on_cycle(time, measurement)`` each cycle; it returns ``None`` (hold) or
+            ``(leg_positions, leg_velocities)``.
+        until : callable, optional
+            Stop early once it returns True (checked after each cycle).
+
+        Returns
+        -------
+        bool
+            Whether ``until`` became true (True when none is given and the time ran out).
+        """
+        end = time.perf_counter() + duration
+        # The first receive comes a period after the last SYNC, when its TPDOs are in.
+        next_t = self._last_sync + self.period
+        while True:
+            now = time.perf_counter()
+            if next_t > now:
+                time.sleep(next_t - now)
+            else:
+                next_t = now
+            measured = self.receive()
+            command = on_cycle(self.time, measured) if on_cycle is not None else None
+            if command is None:
+                self.send()
+            else:
+                self.send(*command)
+            if until is not None and until():
+                return True
+            next_t += self.period
+            if time.perf_counter() >= end:
+                return until is None
+
+    def close(self) -> None:
+        """Stop the nodes by NMT, unsubscribe, and disconnect a network this opened."""
+        for cob_id, cb in self._subscribed:
+            self.network.unsubscribe(cob_id, cb)
+        self._subscribed.clear()
+        for node in self.nodes:
+            node.nmt.send_command(0x02)
+            del self.network[node.id]
+        if self._own:
+            self.network.disconnect()
+
+    def __enter__(self) -> CanopenDrives:
+        """Return self."""
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Close."""
+        self.close()

@@ -1,0 +1,196 @@
+"""Six simulated CiA 402 drives as CANopen nodes (``canopen.LocalNode``) on a bus.
+
+Node ``node_ids[i]`` is drive ``i + 1`` of the core's ``SimulatedCia402Drives`` (leg ``i + 1``
+of a simulated platform). Each node's object dictionary is the shipped EDS
+(``stewart-sim-drive.eds``); it answers SDO from it, takes the PDO mapping written there when
+it is started by NMT, and on each SYNC steps the simulated drives with the RPDOs received
+since the last SYNC and sends its TPDOs (transmission type 1) from the values they report.
+"""
+
+from __future__ import annotations
+
+import struct
+import threading
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from stewart._core import Cia402Master, Platform, SimulatedCia402Drives
+from stewart.extras import require
+
+canopen: Any = require("canopen", "canopen")
+require("can", "canopen")
+
+#: The simulated drive's object dictionary (CiA 306).
+EDS_PATH = Path(__file__).with_name("stewart-sim-drive.eds")
+#: COB-ID bit 31: the PDO does not exist (is off).
+PDO_OFF = 1 << 31
+
+Entry = tuple[int, int, int]
+
+
+def _u32(data: bytes) -> int:
+    value: int = struct.unpack("<I", data)[0]
+    return value
+
+
+class SimulatedCanopenDrives:
+    """Six simulated CiA 402 drives answering on a CANopen bus.
+
+    Parameters
+    ----------
+    platform : stewart.Platform
+        The simulated platform (at home, at rest).
+    period : float
+        The cycle, s: the time the plant advances at each SYNC.
+    node_ids : sequence of int, optional
+        The six nodes, leg 1 first.
+    network : canopen.Network, optional
+        A connected network; otherwise one is connected with ``interface`` and ``channel``.
+    interface, channel : str, optional
+        python-can's bus (default: the ``virtual`` interface, channel ``"stewart"``).
+    **drives : Any
+        ``SimulatedCia402Drives``'s settings (``seed``, ``step``, ``rated_current``,
+        ``offsets``); ``rated_current`` is also written to 0x6075.
+    """
+
+    def __init__(
+        self,
+        platform: Platform,
+        period: float,
+        node_ids: Sequence[int] = (1, 2, 3, 4, 5, 6),
+        *,
+        network: Any = None,
+        interface: str = "virtual",
+        channel: str = "stewart",
+        **drives: Any,
+    ) -> None:
+        self.drives = SimulatedCia402Drives(platform, period, **drives)
+        self._own = network is None
+        if network is None:
+            network = canopen.Network()
+            network.connect(interface=interface, channel=channel)
+        self.network = network
+        self.node_ids = [int(n) for n in node_ids]
+        self.nodes: list[Any] = []
+        rated = drives.get("rated_current")
+        for n in self.node_ids:
+            node = canopen.LocalNode(n, str(EDS_PATH))
+            network.add_node(node)
+            if rated is not None:
+                node.set_data(0x6075, 0, struct.pack("<I", round(rated * 1000)))
+            node.nmt.send_command(0x80)  # boot done: pre-operational
+            self.nodes.append(node)
+        self._rx_mapping = Cia402Master.rx_mapping()
+        self._tx_mapping = Cia402Master.tx_mapping()
+        self._lock = threading.Lock()
+        self._fresh = [False] * 6
+        self._rpdos: list[list[tuple[int, Callable[[int, bytes, float], None]]]] = [
+            [] for _ in self.node_ids
+        ]
+        self._tpdos: list[list[tuple[int, int, list[Entry]]]] = [[] for _ in self.node_ids]
+        self._syncs = 0
+        network.subscribe(0, self._on_nmt)
+        network.subscribe(0x80, self._on_sync)
+
+    def _operational(self, k: int) -> bool:
+        state: str = self.nodes[k].nmt.state
+        return state == "OPERATIONAL"
+
+    def _mapped(self, k: int, mapping: int) -> list[Entry]:
+        node = self.nodes[k]
+        count = node.get_data(mapping, 0)[0]
+        out = []
+        for s in range(1, count + 1):
+            m = _u32(node.get_data(mapping, s))
+            out.append((m >> 16, (m >> 8) & 0xFF, m & 0xFF))
+        return out
+
+    def _on_nmt(self, can_id: int, data: bytes, timestamp: float) -> None:
+        # The LocalNode's own handler (subscribed first) has changed its state already.
+        if len(data) < 2:
+            return
+        for k, n in enumerate(self.node_ids):
+            if data[1] in (0, n):
+                self._take_pdo_config(k)
+
+    def _take_pdo_config(self, k: int) -> None:
+        node = self.nodes[k]
+        for cob_id, cb in self._rpdos[k]:
+            self.network.unsubscribe(cob_id, cb)
+        self._rpdos[k] = []
+        self._tpdos[k] = []
+        if not self._operational(k):
+            return
+        for p in range(4):
+            cob = _u32(node.get_data(0x1400 + p, 1))
+            if not cob & PDO_OFF:
+                cb = self._on_rpdo(k, self._mapped(k, 0x1600 + p))
+                self.network.subscribe(cob & 0x7FF, cb)
+                self._rpdos[k].append((cob & 0x7FF, cb))
+            cob = _u32(node.get_data(0x1800 + p, 1))
+            kind = node.get_data(0x1800 + p, 2)[0]
+            if not cob & PDO_OFF and 1 <= kind <= 240:
+                self._tpdos[k].append((cob & 0x7FF, kind, self._mapped(k, 0x1A00 + p)))
+
+    def _on_rpdo(self, k: int, entries: list[Entry]) -> Callable[[int, bytes, float], None]:
+        node = self.nodes[k]
+
+        def on_frame(can_id: int, data: bytes, timestamp: float) -> None:
+            if not self._operational(k):
+                return
+            at = 0
+            with self._lock:
+                for index, sub, bits in entries:
+                    node.set_data(index, sub, bytes(data[at : at + bits // 8]))
+                    at += bits // 8
+                self._fresh[k] = True
+
+        return on_frame
+
+    def _on_sync(self, can_id: int, data: bytes, timestamp: float) -> None:
+        with self._lock:
+            rx: list[bytes | None] = []
+            for k, node in enumerate(self.nodes):
+                fresh = self._fresh[k] and self._operational(k)
+                rx.append(
+                    b"".join(node.get_data(i, s) for i, s, _ in self._rx_mapping) if fresh else None
+                )
+                self._fresh[k] = False
+            tx = self.drives.step(rx)
+            self._syncs += 1
+            frames = []
+            for k, node in enumerate(self.nodes):
+                image = tx[k]
+                if image is None or not self._operational(k):
+                    continue
+                at = 0
+                for index, sub, bits in self._tx_mapping:
+                    node.set_data(index, sub, image[at : at + bits // 8])
+                    at += bits // 8
+                for cob_id, kind, entries in self._tpdos[k]:
+                    if self._syncs % kind == 0:
+                        payload = b"".join(node.get_data(i, s) for i, s, _ in entries)
+                        frames.append((cob_id, payload))
+        for cob_id, payload in frames:
+            self.network.send_message(cob_id, payload)
+
+    def close(self) -> None:
+        """Unsubscribe, and disconnect a network this opened."""
+        self.network.unsubscribe(0, self._on_nmt)
+        self.network.unsubscribe(0x80, self._on_sync)
+        for k in range(6):
+            for cob_id, cb in self._rpdos[k]:
+                self.network.unsubscribe(cob_id, cb)
+        for node in self.nodes:
+            del self.network[node.id]
+        if self._own:
+            self.network.disconnect()
+
+    def __enter__(self) -> SimulatedCanopenDrives:
+        """Return self."""
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Close."""
+        self.close()

@@ -1,0 +1,147 @@
+"""The CANopen backend against six simulated CiA 402 nodes over python-can's virtual bus.
+
+Real CANopen frames (SDO, PDO, NMT, SYNC) between two ``canopen.Network``s on one virtual
+channel; no timing assertions (the virtual bus runs in real time on a shared machine).
+"""
+
+from __future__ import annotations
+
+import itertools
+import struct
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+import stewart
+
+pytest.importorskip("canopen")
+pytest.importorskip("can")
+
+from stewart.drives.canopen import CanopenDrives  # noqa: E402
+from stewart.drives.sim import SimulatedCanopenDrives  # noqa: E402
+
+PERIOD = 0.005  # 200 Hz
+NODES = (11, 12, 13, 14, 15, 16)
+_channels = itertools.count()
+
+
+@pytest.fixture
+def bus(platform: stewart.Platform) -> Iterator[tuple[SimulatedCanopenDrives, CanopenDrives]]:
+    channel = f"stewart-test-{next(_channels)}"
+    sim = SimulatedCanopenDrives(platform, PERIOD, NODES, channel=channel, seed=3)
+    # Generous watchdog and SDO timeout: a shared CI machine may stall a cycle.
+    master = CanopenDrives(
+        platform,
+        NODES,
+        PERIOD,
+        interface="virtual",
+        channel=channel,
+        sdo_timeout=5.0,
+        watchdog_periods=40,
+        max_missed_cycles=5,
+    )
+    try:
+        yield sim, master
+    finally:
+        master.close()
+        sim.close()
+
+
+def enable(drives: CanopenDrives) -> None:
+    m = drives.master
+    assert m is not None
+    m.enable()
+    assert drives.run(10.0, until=lambda: m.state in ("enabled", "fault")), m.drive_states
+    assert m.state == "enabled", m.fault
+
+
+def test_configures_six_nodes_by_sdo_and_reads_their_identity(bus) -> None:
+    sim, drives = bus
+    idents = drives.configure()
+    assert [i.node_id for i in idents] == list(NODES)
+    for i in idents:
+        assert i.product_code == 0x53544557 and i.revision == 0x00010000
+        assert i.device_type & 0xFFFF == 402 and i.supported_modes & 0x80
+        assert i.rated_current_a == 10.0
+    # The nodes now hold the core's images split over 8-byte PDOs (the EDS ships only the
+    # controlword in RPDO1 and the statusword in TPDO1).
+    node = sim.nodes[2]
+    u32 = lambda i, s: struct.unpack("<I", node.get_data(i, s))[0]  # noqa: E731
+    assert [u32(0x1600, s) for s in (1, 2)] == [0x60400010, 0x607A0020]
+    assert [u32(0x1601, s) for s in (1, 2)] == [0x60B10020, 0x60600008]
+    assert [u32(0x1A00, s) for s in (1, 2, 3)] == [0x60410010, 0x60610008, 0x60640020]
+    assert [u32(0x1A01, s) for s in (1, 2, 3)] == [0x606C0020, 0x60780010, 0x60770010]
+    assert [u32(0x1A02, s) for s in (1, 2)] == [0x60F40020, 0x603F0010]
+    assert u32(0x1800, 1) == 0x180 + NODES[2] and u32(0x1803, 1) & 1 << 31
+    assert node.get_data(0x6060, 0) == b"\x08"
+    drives.run(0.05)  # the NMT start frame is on its way
+    assert all(n.nmt.state == "OPERATIONAL" for n in sim.nodes)
+
+
+def test_enables_at_the_measured_positions_and_holds_without_a_jump(bus) -> None:
+    sim, drives = bus
+    drives.configure()
+    m = drives.master
+    assert m is not None
+    lengths: list[np.ndarray] = []
+    drives.run(0.1, on_cycle=lambda t, meas: lengths.append(meas[0]))
+    before = np.nanmedian(np.array(lengths), axis=0)
+    assert np.all(np.isfinite(before))
+    enable(drives)
+    assert sim.drives.drive_states == ["operation_enabled"] * 6
+    # Enabling commanded no jump: every target is at the measured position.
+    assert np.max(np.abs(m.targets - before)) < 1e-6
+    held: list[np.ndarray] = []
+    drives.run(0.5, on_cycle=lambda t, meas: held.append(meas[0]))
+    assert m.state == "enabled" and m.fault is None
+    h = np.array(held)
+    assert len(h) > 20
+    assert np.nanmax(np.abs(h - before)) < 1e-5  # 10 um: the servo's standstill
+
+
+def test_a_drive_fault_reaches_the_master_and_nothing_reenables_until_reset(bus) -> None:
+    sim, drives = bus
+    drives.configure()
+    m = drives.master
+    assert m is not None
+    enable(drives)
+    sim.drives.inject_fault(3, 0x2310)
+    assert drives.run(5.0, until=lambda: m.fault is not None)
+    leg, kind, code, _ = m.fault
+    assert (leg, kind, code) == (3, "drive_fault", 0x2310)
+
+    # The others quick-stop and end disabled; nothing re-enables by itself.
+    def others_off() -> bool:
+        states = sim.drives.drive_states
+        return all(s == "switch_on_disabled" for i, s in enumerate(states) if i != 2)
+
+    assert drives.run(5.0, until=others_off)
+    drives.run(0.3)
+    states = sim.drives.drive_states
+    assert states[2] == "fault"
+    assert all(s == "switch_on_disabled" for i, s in enumerate(states) if i != 2), states
+    assert m.state == "fault"
+    with pytest.raises(stewart.StewartError):
+        m.enable()
+    # The cause gone, the operator's reset leaves the drives disabled, then enable works.
+    sim.drives.clear(3)
+    m.fault_reset()
+    assert drives.run(5.0, until=lambda: m.state == "disabled")
+    assert m.fault is None
+    drives.run(0.1)
+    assert m.state == "disabled"
+    assert all(s != "operation_enabled" for s in sim.drives.drive_states)
+    enable(drives)
+
+
+def test_without_the_extra_the_import_says_what_to_install(monkeypatch) -> None:
+    import importlib
+    import sys
+
+    monkeypatch.setitem(sys.modules, "canopen", None)
+    monkeypatch.delitem(sys.modules, "stewart.drives.canopen", raising=False)
+    from stewart.extras import MissingDependencyError
+
+    with pytest.raises(MissingDependencyError, match=r"stewart\[canopen\]"):
+        importlib.import_module("stewart.drives.canopen")
