@@ -46,7 +46,7 @@ fn same_lengths(raw: &toml::Value, read: &toml::Value, path: &str) -> Result<()>
             if r.len() != p.len() {
                 return Err(Error::File {
                     path: path.to_string(),
-                    message: format!("has {} values, expected {}", r.len(), p.len()),
+                    message: format!("{} values given, the field takes {}", r.len(), p.len()),
                 });
             }
             for (k, (a, b)) in r.iter().zip(p).enumerate() {

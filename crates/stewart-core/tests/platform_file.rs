@@ -173,7 +173,7 @@ fn regression_an_array_longer_than_its_field_was_read_truncated() {
             stewart_core::platform_file::parse_params(&text.replacen(from, to, 1)).unwrap_err();
         let msg = format!("{err}");
         assert!(
-            msg.contains(field) && msg.contains("has 4 values, expected 3"),
+            msg.contains(field) && msg.contains("4 values given, the field takes 3"),
             "{msg}"
         );
     }
