@@ -699,3 +699,91 @@ fn regression_enabling_near_a_bound_ignored_the_jerk_stage_delay() {
     assert!(!out.commanding);
     assert!(sc.events().any(|e| e.cause == Cause::MovingTooFast));
 }
+
+#[test]
+fn regression_a_gap_of_a_few_samples_while_moving_made_the_stop_jump() {
+    // Second hostile test: 2 or 3 missing samples while the legs moved at 0.24 m/s; the sample
+    // after the gap began the stop (stale) having coasted the missed cycles, and the next one
+    // coasted them again: 236 m/s^2 back and forth, or a dead stop. The drives here extrapolate
+    // the last command over up to three missing periods, then hold (as the simulated ones).
+    let model = common::reference();
+    let t = 0.001;
+    for gap in 1..=8usize {
+        let mut sc = SupervisedController::new(
+            Controller::new(
+                model.clone(),
+                ControllerParams {
+                    compliance_enabled: false,
+                    ..ControllerParams::paper(t)
+                },
+            )
+            .unwrap(),
+            SupervisorParams {
+                contact_force_limit_n: 1e12,
+                wrench_component_limits: [f64::INFINITY; 6],
+                ..SupervisorParams::default()
+            },
+        )
+        .unwrap();
+        let mut data = model.data();
+        let (mut legs, mut rates) = (PerLeg::zeros(), PerLeg::zeros());
+        let mut sent: Vec<(usize, PerLeg, bool)> = vec![];
+        let mut guess = Pose::from_euler_zxz([0.0, 0.0, 1.6], [0.0; 3]);
+        let mut held = 0;
+        for k in 0..1500 {
+            let z = 1.6 + 0.2 * (k as f64 * t * 1.2).sin();
+            let pose_ref = Pose::from_euler_zxz([0.0, 0.0, z], [0.0; 3]);
+            if k == 0 {
+                stewart_core::kinematics::update_position(&model, &mut data, &pose_ref);
+                legs = data.leg_lengths_m;
+            }
+            if (600..600 + gap).contains(&k) {
+                // Nothing reaches the drives: they extrapolate, then hold.
+                held += 1;
+                if held <= 3 {
+                    legs += rates * t;
+                } else {
+                    rates = PerLeg::zeros();
+                }
+                sent.push((k, legs, false));
+                continue;
+            }
+            held = 0;
+            let (i, pose) = currents(&model, &legs, &guess, &[0.0; 6]);
+            guess = pose;
+            let inputs = ControllerInputs {
+                time_s: k as f64 * t,
+                leg_lengths_m: legs,
+                motor_currents_a: i,
+                leg_rates_m_s: rates,
+                pose_ref,
+                twist_ref: Twist::new(0.0, 0.0, 0.24 * (k as f64 * t * 1.2).cos(), 0.0, 0.0, 0.0),
+                twist_rate_ref: TwistRate::zeros(),
+            };
+            let out = sc.update(&inputs, false);
+            assert!(out.commanding);
+            legs = out.leg_position_cmd_m;
+            rates = out.leg_velocity_cmd_m_s;
+            let moving = matches!(
+                out.state,
+                SupervisorState::Running | SupervisorState::Holding | SupervisorState::Stopping
+            );
+            sent.push((k, legs, moving));
+        }
+        let a_max = SupervisorParams::default().rate.acceleration_m_s2;
+        for w in sent.windows(3) {
+            // Windows the supervisor sent the last command of (the drives' own extrapolation
+            // and hold within the gap are theirs).
+            if !w[2].2 {
+                continue;
+            }
+            let acc = (w[2].1 - 2.0 * w[1].1 + w[0].1) / (t * t);
+            assert!(
+                acc.amax() <= a_max * 1.05,
+                "gap {gap}: sample {}: {} m/s^2",
+                w[2].0,
+                acc.amax()
+            );
+        }
+    }
+}

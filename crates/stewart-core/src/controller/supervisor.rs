@@ -600,7 +600,7 @@ impl SupervisedController {
         {
             let gap = (t - self.last_time_s) / period;
             let missed = libm::round(gap) - 1.0 - self.calls_since_time as f64;
-            if missed >= 1.0 && gap <= self.params.watchdog_periods + 1.0 {
+            if missed >= 1.0 && gap <= self.params.watchdog_periods + 1.0 + 1e-6 {
                 for _ in 0..missed as u32 {
                     if self.state == SupervisorState::Stopping {
                         self.limiter.stop_step(self.stop_deceleration);
@@ -608,10 +608,16 @@ impl SupervisedController {
                         self.limiter.coast_step();
                     }
                 }
+                // Accounted for: a sample whose time is not accepted (stale: the stop begins)
+                // must not make the next one count them again.
+                self.calls_since_time += missed as u32;
             } else if missed >= 1.0
-                && finite
-                && inputs.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi)
-                && self.can_take_on(&inputs.leg_lengths_m, &inputs.leg_rates_m_s)
+                // (The legs are what it needs: a NaN current does not stop it.)
+                && inputs.leg_rates_m_s.iter().all(|v| v.is_finite())
+                && inputs.leg_lengths_m.iter().all(|&l| {
+                    l >= self.controller.model().min_length_m
+                        && l <= self.controller.model().max_length_m
+                })
                 && (inputs.leg_lengths_m - self.limiter.position()).amax()
                     <= self.params.rate.velocity_m_s * (t - self.last_time_s)
             {
@@ -619,8 +625,17 @@ impl SupervisedController {
                 // communication watchdog); start again from where they are measured, if that is
                 // a measurement to start from and one the drives could have reached meanwhile
                 // (else the command stays where it was).
-                self.limiter
-                    .reset_moving(&inputs.leg_lengths_m, &inputs.leg_rates_m_s);
+                // The next command one period on from where they are, along their motion.
+                // (A leg held on its bound may be measured a hair past it: the command stays
+                // inside.)
+                let ahead =
+                    (inputs.leg_lengths_m + inputs.leg_rates_m_s * period).map(|l| l.clamp(lo, hi));
+                self.limiter.reset_moving(&ahead, &inputs.leg_rates_m_s);
+                self.calls_since_time += missed as u32;
+            } else if missed >= 1.0 {
+                // Not a measurement to start from: the command goes on from where it was, and
+                // these cycles are not counted again by the next sample.
+                self.calls_since_time += missed as u32;
             }
             if self.state == SupervisorState::Stopping && t > self.last_time_s {
                 self.last_time_s = t;
