@@ -145,3 +145,20 @@ def test_without_the_extra_the_import_says_what_to_install(monkeypatch) -> None:
 
     with pytest.raises(MissingDependencyError, match=r"stewart\[canopen\]"):
         importlib.import_module("stewart.drives.canopen")
+
+
+def test_regression_no_node_answering_raised_attribute_error():
+    # Second hostile pass: python-canopen 2.x has no `SdoError`; a node that did not answer
+    # raised AttributeError instead of CanopenError, and a bad interface a raw python-can error.
+    from stewart.drives.canopen import CanopenDrives, CanopenError
+
+    platform = stewart.load_platform("reference")
+    with (
+        CanopenDrives(
+            platform, range(1, 7), 0.005, interface="virtual", channel="nobody", sdo_timeout=0.2
+        ) as drives,
+        pytest.raises(CanopenError, match="node 1"),
+    ):
+        drives.configure()
+    with pytest.raises(CanopenError, match="cannot open the CAN bus"):
+        CanopenDrives(platform, range(1, 7), 0.005, interface="nonexistent", channel="x")

@@ -27,7 +27,7 @@ from stewart._core import Cia402Master, Platform, StewartError
 from stewart.extras import require
 
 canopen: Any = require("canopen", "canopen")
-require("can", "canopen")
+can: Any = require("can", "canopen")
 
 #: Bytes a CAN frame (one PDO) carries.
 PDO_BYTES = 8
@@ -48,6 +48,10 @@ Vector = npt.NDArray[np.float64]
 
 class CanopenError(StewartError):
     """A CANopen node refused or did not answer what the backend needs (names the node)."""
+
+
+# What python-canopen raises when an SDO is refused or not answered (2.x has no common base).
+_SDO_ERRORS = (canopen.SdoAbortedError, canopen.SdoCommunicationError)
 
 
 @dataclass(frozen=True)
@@ -146,7 +150,10 @@ class CanopenDrives:
         if network is None:
             bus = {"interface": interface, "channel": channel, "bitrate": bitrate}
             network = canopen.Network()
-            network.connect(**{k: v for k, v in bus.items() if v is not None})
+            try:
+                network.connect(**{k: v for k, v in bus.items() if v is not None})
+            except (OSError, ValueError, can.CanError) as exc:
+                raise CanopenError(f"cannot open the CAN bus {bus}: {exc}") from None
         self.network = network
         self.nodes = []
         for n in ids:
@@ -172,7 +179,7 @@ class CanopenDrives:
         try:
             data = self.nodes[k].sdo.upload(index, sub)
             value: int = struct.unpack("<" + fmt, data[: struct.calcsize(fmt)])[0]
-        except (canopen.SdoError, struct.error) as exc:
+        except (*_SDO_ERRORS, struct.error) as exc:
             raise CanopenError(
                 f"node {self.node_ids[k]}: reading 0x{index:04X}:{sub:02X} failed: {exc}"
             ) from None
@@ -181,7 +188,7 @@ class CanopenDrives:
     def _download(self, k: int, index: int, sub: int, fmt: str, value: int) -> None:
         try:
             self.nodes[k].sdo.download(index, sub, struct.pack("<" + fmt, value))
-        except canopen.SdoError as exc:
+        except _SDO_ERRORS as exc:
             raise CanopenError(
                 f"node {self.node_ids[k]}: writing 0x{index:04X}:{sub:02X} = {value:#x} "
                 f"failed: {exc}"
