@@ -162,3 +162,22 @@ def test_regression_no_node_answering_raised_attribute_error():
         drives.configure()
     with pytest.raises(CanopenError, match="cannot open the CAN bus"):
         CanopenDrives(platform, range(1, 7), 0.005, interface="nonexistent", channel="x")
+
+
+def test_regression_bad_constructor_arguments_were_accepted_or_hung():
+    # Second hostile pass: sdo_timeout=nan hung, node ids of 6.7 were truncated to 6, and
+    # platform=None / period=0 failed only later.
+    from stewart.drives.canopen import CanopenDrives
+
+    platform = stewart.load_platform("reference")
+    kw = {"interface": "virtual", "channel": "args"}
+    with pytest.raises(stewart.ArgumentTypeError, match="node_ids"):
+        CanopenDrives(platform, [1, 2, 3, 4, 5, 6.7], 0.005, **kw)
+    with pytest.raises(stewart.ArgumentTypeError, match="node_ids"):
+        CanopenDrives(platform, "abcdef", 0.005, **kw)
+    with pytest.raises(stewart.ArgumentTypeError, match="platform"):
+        CanopenDrives(None, range(1, 7), 0.005, **kw)
+    for bad in ({"period": 0.0}, {"sdo_timeout": float("nan")}):
+        args = {"period": 0.005, **bad}
+        with pytest.raises(stewart.InputError):
+            CanopenDrives(platform, range(1, 7), args.pop("period"), **args, **kw)

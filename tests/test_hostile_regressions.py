@@ -436,3 +436,20 @@ def test_regression_core_refusals_named_internal_fields(field, value):
     sc = load_scenario("paper-1khz").set(field, value).set("duration", 0.01)
     with pytest.raises(stewart.StewartError, match=field.replace(".", r"\.")):
         run(sc)
+
+
+@pytest.mark.parametrize(
+    "flags, named",
+    [
+        (["--contact-on", "-1"], "--contact-on -1.0"),
+        (["--bandwidth", "-5"], "--bandwidth -5.0"),
+    ],
+)
+def test_regression_estimate_errors_named_the_field_not_the_flag(
+    recording_csv, tmp_path, capsys, flags, named
+):
+    # Second hostile pass: `--contact-on -1` was reported as `estimator.contact_off` = 5.
+    out = tmp_path / "e.csv"
+    assert main(["estimate", str(recording_csv), "--out", str(out), *flags]) == 2
+    assert named in capsys.readouterr().err
+    assert not out.exists()

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from stewart._core import InputError, Platform, StewartError
+from stewart._core import InputError, ParameterError, Platform, StewartError
 from stewart.platform import load_platform
 
 INPUT_ARGUMENTS = ("recording", "scenario", "platform")
@@ -178,6 +178,25 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+# The estimator's fields as `stewart estimate` takes them.
+_ESTIMATE_FLAGS = {
+    "estimator.bandwidth": ("--bandwidth",),
+    "estimator.contact_on": ("--contact-on",),
+    "estimator.contact_off": ("--contact-on", "--contact-off"),
+    "estimator.contact_filter": ("--contact-filter",),
+    "estimator.tare_at": ("--tare-at",),
+}
+
+
+def _flags_named(message: str, args: argparse.Namespace) -> str:
+    """Add the flags that set the estimator field the core names, and their values."""
+    for field, flags in _ESTIMATE_FLAGS.items():
+        if f"`{field}`" in message:
+            given = ", ".join(f"{f} {getattr(args, f[2:].replace('-', '_'))}" for f in flags)
+            return f"{message} (given: {given})"
+    return message
+
+
 def _estimate(args: argparse.Namespace) -> int:
     from stewart.extras import require
     from stewart.outputs import OutputError, check_file, check_image, same_file
@@ -197,7 +216,10 @@ def _estimate(args: argparse.Namespace) -> int:
     settings["adapt"] = not args.no_adapt
     if args.tare_at is not None:
         settings["tare_at"] = args.tare_at
-    est = estimate(platform, rec, method=args.method, **settings)
+    try:
+        est = estimate(platform, rec, method=args.method, **settings)
+    except ParameterError as err:
+        raise ParameterError(_flags_named(str(err), args)) from None
     write_estimate(est, out)
     print(f"wrote     {out}")
     plot_estimate(est, plot)

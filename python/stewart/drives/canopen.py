@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from stewart._core import Cia402Master, Platform, StewartError
+from stewart._core import ArgumentTypeError, Cia402Master, InputError, Platform, StewartError
 from stewart.extras import require
 
 canopen: Any = require("canopen", "canopen")
@@ -139,9 +139,17 @@ class CanopenDrives:
         sdo_timeout: float = 1.0,
         **master: Any,
     ) -> None:
-        ids = [int(n) for n in node_ids]
+        given = list(node_ids) if not isinstance(node_ids, (str, bytes)) else [node_ids]
+        if not all(isinstance(n, (int, np.integer)) and not isinstance(n, bool) for n in given):
+            raise ArgumentTypeError(f"`node_ids` must be six integers, got {given!r}")
+        ids = [int(n) for n in given]
         if len(ids) != 6 or len(set(ids)) != 6 or not all(1 <= n <= 127 for n in ids):
-            raise CanopenError(f"need six distinct node ids in 1-127, got {list(node_ids)}")
+            raise CanopenError(f"need six distinct node ids in 1-127, got {given}")
+        if not (isinstance(platform, Platform)):
+            raise ArgumentTypeError(f"`platform` must be a Platform, got {type(platform).__name__}")
+        for name, value in (("period", period), ("sdo_timeout", sdo_timeout)):
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise InputError(f"`{name}` must be a finite number > 0 s, got {value!r}")
         self.platform = platform
         self.node_ids = ids
         self.period = float(period)
