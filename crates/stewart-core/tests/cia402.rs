@@ -4,10 +4,10 @@
 //! through them against the plain simulation, each injected fault reaching the supervisor, and
 //! no allocation per cycle.
 
+mod alloc_count;
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use alloc_count::{allocations, COUNTING};
 
 use stewart_core::cia402::master::{FaultKind, ERROR_NO_RESPONSE};
 use stewart_core::cia402::od::{ERROR_FOLLOWING, MODE_CSP};
@@ -24,28 +24,6 @@ use stewart_core::sim::{log_columns, Plant, Scenario, Simulation};
 use stewart_core::{Model, PerLeg};
 
 // ---------------------------------------------------------------- allocation counting
-
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(|c| c.get()) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 // ---------------------------------------------------------------- the profile's tables
 
@@ -915,11 +893,11 @@ fn the_master_and_the_supervisor_allocate_nothing_per_cycle() {
         let t = b.t;
         let tx = b.drives.read();
         COUNTING.with(|c| c.set(true));
-        let before = COUNT.with(|c| c.get());
+        let before = allocations();
         let rx = b.control(t, &tx);
         let bytes: [[u8; RX_BYTES]; 6] = core::array::from_fn(|i| rx[i].encode());
         let back: [TxPdo; 6] = core::array::from_fn(|i| TxPdo::decode(&tx[i].unwrap().encode()));
-        count += COUNT.with(|c| c.get()) - before;
+        count += allocations() - before;
         COUNTING.with(|c| c.set(false));
         assert_eq!(back[0], tx[0].unwrap());
         assert_eq!(RxPdo::decode(&bytes[0]), rx[0]);

@@ -104,6 +104,23 @@ fn currents(model: &Model, legs: &PerLeg, guess: &Pose, push: &[f64; 6]) -> (Per
     (i, fk.pose)
 }
 
+/// A machine at rest at home, as its sensors report it, with the reference there: t = 0.
+fn at_home(model: &Model) -> ControllerInputs {
+    let home = Pose::from_euler_zxz([0.0, 0.0, 1.6], [0.0; 3]);
+    let mut data = model.data();
+    stewart_core::kinematics::update_position(model, &mut data, &home);
+    let (i, _) = currents(model, &data.leg_lengths_m, &home, &[0.0; 6]);
+    ControllerInputs {
+        time_s: 0.0,
+        leg_lengths_m: data.leg_lengths_m,
+        motor_currents_a: i,
+        leg_rates_m_s: PerLeg::zeros(),
+        pose_ref: home,
+        twist_ref: Twist::zeros(),
+        twist_rate_ref: TwistRate::zeros(),
+    }
+}
+
 /// Asserts the guarantee on one run of outputs (`t` the period, s).
 fn check(outs: &[(usize, SupervisedOutputs)], sc: &SupervisedController, t: f64) {
     let b = sc.command_bounds();
@@ -336,19 +353,8 @@ fn a_machine_outside_the_margin_or_too_fast_is_not_enabled_and_says_why() {
         SupervisorParams::default(),
     )
     .unwrap();
-    let home = Pose::from_euler_zxz([0.0, 0.0, 1.6], [0.0; 3]);
-    let mut data = model.data();
-    stewart_core::kinematics::update_position(&model, &mut data, &home);
-    let (i, _) = currents(&model, &data.leg_lengths_m, &home, &[0.0; 6]);
-    let mut inputs = ControllerInputs {
-        time_s: 0.0,
-        leg_lengths_m: data.leg_lengths_m,
-        motor_currents_a: i,
-        leg_rates_m_s: PerLeg::zeros(),
-        pose_ref: home,
-        twist_ref: Twist::zeros(),
-        twist_rate_ref: TwistRate::zeros(),
-    };
+    let mut inputs = at_home(&model);
+    let home_legs = inputs.leg_lengths_m;
     // Inside the stroke but within the margin (5 mm from the end, margin 10 mm).
     inputs.leg_lengths_m[2] = model.max_length_m - 0.005;
     for k in 0..5 {
@@ -357,7 +363,7 @@ fn a_machine_outside_the_margin_or_too_fast_is_not_enabled_and_says_why() {
         assert!(!out.commanding && out.state == SupervisorState::Ready);
     }
     // Faster than the velocity limit.
-    inputs.leg_lengths_m = data.leg_lengths_m;
+    inputs.leg_lengths_m = home_legs;
     inputs.leg_rates_m_s[4] = 0.8;
     let out = sc.update(&inputs, false);
     assert!(!out.commanding);
@@ -370,7 +376,7 @@ fn a_machine_outside_the_margin_or_too_fast_is_not_enabled_and_says_why() {
     let causes: Vec<Cause> = sc.events().map(|e| e.cause).collect();
     assert_eq!(causes, vec![Cause::OutsideStroke, Cause::MovingTooFast]);
     // At rest at home it enables.
-    inputs.leg_lengths_m = data.leg_lengths_m;
+    inputs.leg_lengths_m = home_legs;
     inputs.leg_rates_m_s = PerLeg::zeros();
     assert!(sc.update(&inputs, false).commanding);
 }
@@ -595,19 +601,7 @@ fn regression_a_reset_while_moving_made_the_command_jump() {
         SupervisorParams::default(),
     )
     .unwrap();
-    let home = Pose::from_euler_zxz([0.0, 0.0, 1.6], [0.0; 3]);
-    let mut data = model.data();
-    stewart_core::kinematics::update_position(&model, &mut data, &home);
-    let (i, _) = currents(&model, &data.leg_lengths_m, &home, &[0.0; 6]);
-    let inputs = ControllerInputs {
-        time_s: 0.0,
-        leg_lengths_m: data.leg_lengths_m,
-        motor_currents_a: i,
-        leg_rates_m_s: PerLeg::zeros(),
-        pose_ref: home,
-        twist_ref: Twist::zeros(),
-        twist_rate_ref: TwistRate::zeros(),
-    };
+    let inputs = at_home(&model);
     assert_eq!(sc.update(&inputs, false).state, SupervisorState::Running);
     let err = sc.reset(0.001).unwrap_err();
     assert!(format!("{err}").contains("reset"), "{err}");
@@ -680,21 +674,9 @@ fn regression_enabling_near_a_bound_ignored_the_jerk_stage_delay() {
         params,
     )
     .unwrap();
-    let home = Pose::from_euler_zxz([0.0, 0.0, 1.6], [0.0; 3]);
-    let mut data = model.data();
-    stewart_core::kinematics::update_position(&model, &mut data, &home);
-    let (i, _) = currents(&model, &data.leg_lengths_m, &home, &[0.0; 6]);
-    let mut legs = data.leg_lengths_m;
-    legs[0] = model.max_length_m - 0.03;
-    let inputs = ControllerInputs {
-        time_s: 0.0,
-        leg_lengths_m: legs,
-        motor_currents_a: i,
-        leg_rates_m_s: PerLeg::from_fn(|k, _| if k == 0 { 0.49 } else { 0.0 }),
-        pose_ref: home,
-        twist_ref: Twist::zeros(),
-        twist_rate_ref: TwistRate::zeros(),
-    };
+    let mut inputs = at_home(&model);
+    inputs.leg_lengths_m[0] = model.max_length_m - 0.03;
+    inputs.leg_rates_m_s[0] = 0.49;
     let out = sc.update(&inputs, false);
     assert!(!out.commanding);
     assert!(sc.events().any(|e| e.cause == Cause::MovingTooFast));

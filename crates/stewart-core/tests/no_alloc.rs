@@ -1,10 +1,10 @@
 //! The per-sample model functions allocate nothing: counted by a global allocator over many
 //! calls (this test binary only).
 
+mod alloc_count;
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use alloc_count::{allocations, COUNTING};
 
 use stewart_core::dynamics::{energy, forward_dynamics, inverse_dynamics, joint_space_terms};
 use stewart_core::forward_kinematics::{forward_kinematics, FkSettings};
@@ -12,35 +12,6 @@ use stewart_core::kinematics::{
     condition_number, leg_accelerations, update_position, update_velocity, wrench_to_leg_forces,
 };
 use stewart_core::{PerLeg, Pose, Twist, TwistRate, Wrench};
-
-struct Counting;
-
-thread_local! {
-    // Only the measuring thread counts, and each thread has its own count: the harness and the
-    // other tests allocate on their own threads.
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-/// This thread's allocations while counting.
-fn allocations() -> usize {
-    COUNT.with(|c| c.get())
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(|c| c.get()) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 #[test]
 fn model_functions_do_not_allocate() {

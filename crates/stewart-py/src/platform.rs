@@ -149,31 +149,6 @@ impl Platform {
     }
 }
 
-/// The first array of `given` (a platform file as written) whose length differs from the same
-/// field in `read` (the parameters as read back), as a file error naming the field.
-fn array_length_error(given: &toml::Value, read: &toml::Value, path: &str) -> Option<Error> {
-    match (given, read) {
-        (toml::Value::Table(g), toml::Value::Table(r)) => g.iter().find_map(|(k, v)| {
-            let sub = if path.is_empty() {
-                k.clone()
-            } else {
-                format!("{path}.{k}")
-            };
-            r.get(k).and_then(|rv| array_length_error(v, rv, &sub))
-        }),
-        (toml::Value::Array(g), toml::Value::Array(r)) if g.len() != r.len() => Some(Error::File {
-            path: path.to_string(),
-            message: format!("{} values given, the field takes {}", g.len(), r.len()),
-        }),
-        (toml::Value::Array(g), toml::Value::Array(r)) => g
-            .iter()
-            .zip(r)
-            .enumerate()
-            .find_map(|(i, (gv, rv))| array_length_error(gv, rv, &format!("{path}[{i}]"))),
-        _ => None,
-    }
-}
-
 /// The `platform` argument of a function: a `Platform`, or `ArgumentTypeError`.
 pub(crate) fn platform_arg<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, Platform>> {
     obj.extract::<PyRef<'py, Platform>>()
@@ -199,19 +174,9 @@ impl Platform {
     /// break a rule; both name the field.
     #[staticmethod]
     fn from_toml(#[pyo3(from_py_with = arg::string::text)] text: &str) -> PyResult<Self> {
-        use stewart_core::platform_file::{params_to_toml, parse_params};
-        let params = parse_params(text).map_err(|e| reading_error(&e))?;
-        // The TOML reader fills a fixed-size field from the first values of a longer array
-        // and drops the rest: compare every array with what was read.
-        let canonical = params_to_toml(&params).map_err(|e| to_py(&e, ""))?;
-        if let (Ok(given), Ok(read)) = (
-            text.parse::<toml::Table>(),
-            canonical.parse::<toml::Table>(),
-        ) {
-            if let Some(err) = array_length_error(&given.into(), &read.into(), "") {
-                return Err(to_py(&err, ""));
-            }
-        }
+        // The core's reader refuses an array longer or shorter than its field, naming it.
+        let params =
+            stewart_core::platform_file::parse_params(text).map_err(|e| reading_error(&e))?;
         Model::new(params)
             .map(|model| Self { model })
             .map_err(|e| to_py(&e, ""))

@@ -439,11 +439,14 @@ impl WrenchObserver {
         self.prev_dt_s = dt_s;
         self.positions[0] = *leg_lengths_m;
         self.samples = self.samples.saturating_add(1);
-        let leg_forces = if ready {
-            leg_forces + self.adaptation.correction(&rates)
+        // What the adaptation has learnt, at these leg rates (zero until the estimate is ready).
+        let correction = if ready {
+            self.adaptation.correction(&rates)
         } else {
-            leg_forces
+            PerLeg::zeros()
         };
+        let raw_legs = leg_forces;
+        let leg_forces = raw_legs + correction;
         update_position(model, data, pose);
         let raw = leg_forces_to_wrench(data, &leg_forces);
         let sigma = Wrench::from_fn(|i, _| {
@@ -512,7 +515,7 @@ impl WrenchObserver {
         };
         if let (true, false, Ok(tare_legs)) = (ready, taring, tare_legs) {
             // Learn only while free: the adapted force below the freeze level.
-            let raw_legs = leg_forces - self.adaptation.correction(&rates) - tare_legs;
+            let raw_legs = raw_legs - tare_legs;
             // On the wrench low-passed over 20 ms (its own filter, whatever the contact flag's):
             // noise peaks are no contact; a moment is one.
             let k = if self.samples > 1 && dt_s > 0.0 {
