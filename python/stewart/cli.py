@@ -162,11 +162,16 @@ def _simulate(args: argparse.Namespace) -> int:
     inputs = _inputs(args)
     check_folder(args.out, RUN_MARKER, inputs, force=args.force)
     save = _check_save_calibration(args, inputs)
-    if not args.no_plots:
+    if not args.no_plots or args.animate:
         require("matplotlib")  # before the run, not after it
+    if args.animate:
+        from stewart.view.commands import check_animation
+
+        check_animation(f"animation.{args.animate}")
     print(f"scenario  {scenario.source}")
     result = run(scenario, progress=not args.quiet)
-    for path in write_outputs(result, args.out, not args.no_plots, args.force, inputs):
+    outputs = write_outputs(result, args.out, not args.no_plots, args.force, inputs, args.animate)
+    for path in outputs:
         print(f"wrote     {path}")
     print(format_summary(result.summary))
     if save is not None:
@@ -410,6 +415,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="write what the online adaptation learnt as a calibrated platform file",
     )
+    from stewart.view.commands import add_animate_flag, add_commands
+
+    add_animate_flag(sim)
     sim.set_defaults(func=_simulate)
     est = sub.add_parser("estimate", help="estimate the external wrench from a recording (CSV)")
     est.add_argument("recording", help="recording CSV (docs/formats.md)")
@@ -484,6 +492,7 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--no-plots", action="store_true", help="skip the PNG heat maps")
     swp.add_argument("--quiet", action="store_true", help="no progress bar")
     swp.set_defaults(func=_sweep)
+    add_commands(sub)
     return parser
 
 

@@ -345,6 +345,7 @@ def write_outputs(
     plots: bool = True,
     force: bool = False,
     inputs: Iterable[str | os.PathLike[str]] = (),
+    animate: str | None = None,
 ) -> list[Path]:
     """Write ``log.csv``, ``recording.csv``, ``run.json`` and the plots into a run's folder.
 
@@ -365,6 +366,9 @@ def write_outputs(
     inputs : iterable of str or os.PathLike
         Files the run read (default: the scenario's, :meth:`Scenario.files`); none may be in
         the folder.
+    animate : str, optional
+        ``"gif"`` or ``"mp4"``: also ``animation.gif`` (``.mp4``) of the run
+        (:func:`stewart.view.animate.write_animation`).
 
     Returns
     -------
@@ -397,6 +401,11 @@ def write_outputs(
             from stewart.plots import plot_all
 
             written += plot_all(result, folder)
+        if animate:
+            from stewart.view.animate import write_animation
+
+            gif = folder / f"animation.{animate}"
+            written.append(write_animation(result, gif, what="--animate"))
         return written
 
     return replace_folder(out_dir, write, RUN_MARKER, files, force)

@@ -1,0 +1,275 @@
+"""The run in Rerun: the platform in 3D, its legs, wrenches, supervisor and time series.
+
+Entities (docs/formats.md, "Rerun recordings"): ``world`` (base frame, z up) holds the base's
+joints and outline, ``world/platform`` (the measured pose) the platform's, ``world/reference``
+(the reference pose) a grey ghost of it, ``world/legs`` the six legs as segments,
+``world/wrench/estimated`` and ``world/wrench/applied`` the forces as arrows at the platform
+origin; ``supervisor/state`` and ``supervisor/events``; ``series/<group>/<column>`` every column
+of the log. One timeline, ``time`` (s from the log's clock).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from stewart._core import InputError, Platform, StewartError
+from stewart.extras import require
+from stewart.outputs import write_file
+from stewart.view.geometry import STATES, Motion, hexagon_order, leg_colors, load_motion
+
+APP_ID = "stewart"
+
+
+class ViewerError(StewartError):
+    """The Rerun viewer cannot be opened or reached (no display, say)."""
+
+
+ARROW_SCALE = 0.004
+"""Length of a force arrow per newton, m/N (100 N: 0.4 m)."""
+
+
+def _rerun() -> Any:
+    return require("rerun", "view")
+
+
+def _outline(points: np.ndarray) -> np.ndarray:
+    """Return a closed polygon through six joints (7, 3)."""
+    order = hexagon_order(points)
+    return np.asarray(points[np.r_[order, order[0]]])
+
+
+def _xyzw(quat: np.ndarray) -> np.ndarray:
+    return np.asarray(quat[:, [1, 2, 3, 0]])
+
+
+def series_group(name: str) -> str:
+    """Return the group of a column under ``series/``.
+
+    The name before a leg number, else its first word; 0/1 flags together (``flags``).
+    """
+    from stewart.simulate import column_unit
+
+    words = name.split("_")
+    digits = [i for i, w in enumerate(words) if w.isdigit()]
+    if digits:
+        return "_".join(words[: digits[0]])
+    if column_unit(name) == "1" and name != "supervisor_state":
+        return "flags"
+    return words[0]
+
+
+def log_motion(rec: Any, motion: Motion, legs_by: str = "force") -> None:
+    """Send a motion to a Rerun recording stream.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+        The stream (a file or a viewer).
+    motion : Motion
+        The motion (:func:`stewart.view.geometry.load_motion`).
+    legs_by : str
+        Leg colours: ``"force"`` (the estimated external force on each leg, N: red pulling,
+        blue pushing) or ``"stroke"`` (distance to the stroke's ends: green mid-stroke, red at
+        an end).
+    """
+    rr = _rerun()
+    colors = leg_colors(motion, legs_by)
+    n = len(motion)
+    times = [rr.TimeColumn("time", duration=motion.time)]
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    base = motion.base_joints
+    rec.log(
+        "world/base/outline", rr.LineStrips3D([_outline(base)], colors=[[90, 90, 90]]), static=True
+    )
+    rec.log("world/base/joints", rr.Points3D(base, radii=0.02, colors=[[60, 60, 60]]), static=True)
+    local = motion.platform_joints_local
+    rec.log(
+        "world/platform/outline",
+        rr.LineStrips3D([_outline(local)], colors=[[30, 30, 30]], radii=0.008),
+        static=True,
+    )
+    rec.log("world/platform/joints", rr.Points3D(local, radii=0.02), static=True)
+    rec.send_columns(
+        "world/platform",
+        indexes=times,
+        columns=rr.Transform3D.columns(
+            translation=motion.position, quaternion=_xyzw(motion.quaternion)
+        ),
+    )
+    if motion.reference_position is not None and motion.reference_quaternion is not None:
+        rec.log(
+            "world/reference/outline",
+            rr.LineStrips3D([_outline(local)], colors=[[160, 160, 160, 110]], radii=0.004),
+            static=True,
+        )
+        rec.send_columns(
+            "world/reference",
+            indexes=times,
+            columns=rr.Transform3D.columns(
+                translation=motion.reference_position,
+                quaternion=_xyzw(motion.reference_quaternion),
+            ),
+        )
+    strips = np.stack(
+        [np.broadcast_to(base, motion.platform_joints.shape), motion.platform_joints], axis=2
+    )
+    rec.send_columns(
+        "world/legs",
+        indexes=times,
+        columns=rr.LineStrips3D.columns(
+            strips=strips.reshape(n * 6, 2, 3),
+            colors=colors.reshape(n * 6, 3),
+            radii=np.full(n * 6, 0.012, dtype=np.float32),
+        ).partition([6] * n),
+    )
+    for name, wrench, color in (
+        ("estimated", motion.wrench_estimated, [230, 120, 20]),
+        ("applied", motion.wrench_applied, [40, 160, 60]),
+    ):
+        if wrench is None:
+            continue
+        rec.send_columns(
+            f"world/wrench/{name}",
+            indexes=times,
+            columns=rr.Arrows3D.columns(
+                origins=motion.position,
+                vectors=np.nan_to_num(wrench[:, :3]) * ARROW_SCALE,
+                colors=np.tile(color, (n, 1)),
+            ),
+        )
+    if motion.supervisor_state is not None:
+        rec.send_columns(
+            "supervisor/state",
+            indexes=times,
+            columns=rr.Scalars.columns(scalars=motion.supervisor_state.astype(float)),
+        )
+    for t, cause, state in motion.events:
+        rec.set_time("time", duration=t)
+        level = "INFO" if cause == "reset" else "WARN"
+        rec.log("supervisor/events", rr.TextLog(f"{cause} -> {state}", level=level))
+    for name, values in motion.series.items():
+        if name in ("time_s", "time"):
+            continue
+        rec.send_columns(
+            f"series/{series_group(name)}/{name}",
+            indexes=times,
+            columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)),
+        )
+    rec.log(
+        "supervisor/legend",
+        rr.TextDocument(", ".join(f"{i} {s}" for i, s in enumerate(STATES))),
+        static=True,
+    )
+
+
+def blueprint() -> Any:
+    """Return the default layout: the 3D view beside the wrench, pose and supervisor panels."""
+    rrb = require("rerun.blueprint", "view")
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="world", name="platform"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="series/est", name="estimated wrench"),
+                rrb.TimeSeriesView(origin="series/applied", name="applied wrench"),
+                rrb.TimeSeriesView(origin="series/meas", name="measured pose"),
+                rrb.TimeSeriesView(origin="supervisor/state", name="supervisor state"),
+                rrb.TextLogView(origin="supervisor/events", name="events"),
+            ),
+            column_shares=[3, 2],
+        )
+    )
+
+
+def _stream(motion: Motion) -> Any:
+    rr = _rerun()
+    return rr.RecordingStream(APP_ID, recording_id=f"stewart:{motion.source}")
+
+
+def save_rrd(
+    source: Any,
+    path: str | os.PathLike[str],
+    platform: Platform | str | os.PathLike[str] | None = None,
+    legs_by: str = "force",
+    what: str = "--save",
+) -> Path:
+    """Write a run or a recording as a Rerun file (``.rrd``), whole or not at all.
+
+    Parameters
+    ----------
+    source : str, os.PathLike, Motion, SimulationResult or Log
+        A run's folder, its ``log.csv``, a ``recording.csv``, or one in memory
+        (:func:`stewart.view.geometry.load_motion`).
+    path : str or os.PathLike
+        The ``.rrd`` file; never one of the inputs.
+    platform : Platform, str or os.PathLike, optional
+        The platform (default: the run's; the ``reference`` preset for a recording).
+    legs_by : str
+        ``"force"`` or ``"stroke"`` (see :func:`log_motion`).
+    what : str
+        The option that named ``path``, for messages.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    MissingDependencyError
+        Without ``rerun-sdk`` (``pip install 'stewart[view]'``).
+    LogError, RecordingError, OutputError
+        For a missing or malformed input, or a path that cannot be written.
+    """
+    _rerun()
+    if Path(path).suffix.lower() != ".rrd":
+        raise InputError(f"{what} {path}: a Rerun file ends in .rrd")
+    motion, inputs = load_motion(source, platform)
+
+    def write(tmp: Path) -> None:
+        rec = _stream(motion)
+        rec.save(tmp, default_blueprint=blueprint())
+        log_motion(rec, motion, legs_by)
+        rec.flush()
+        rec.disconnect()
+
+    return write_file(path, write, inputs, what)
+
+
+def show(
+    source: Any,
+    platform: Platform | str | os.PathLike[str] | None = None,
+    legs_by: str = "force",
+) -> None:
+    """Open a run or a recording in the Rerun viewer (spawned; needs a display).
+
+    Parameters are those of :func:`save_rrd` without the file.
+
+    Raises
+    ------
+    MissingDependencyError
+        Without ``rerun-sdk`` (``pip install 'stewart[view]'``).
+    ViewerError
+        Without a display (Linux: neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` set), or if the
+        viewer could not be reached.
+    """
+    _rerun()
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise ViewerError(
+            "no display to open the Rerun viewer on (DISPLAY and WAYLAND_DISPLAY unset); "
+            "write a file with --save FILE.rrd and open it where there is one: rerun FILE.rrd"
+        )
+    motion, _ = load_motion(source, platform)
+    rec = _stream(motion)
+    try:
+        rec.spawn(default_blueprint=blueprint())
+        log_motion(rec, motion, legs_by)
+        rec.flush(timeout_sec=30.0)
+    except RuntimeError as exc:
+        raise ViewerError(f"the Rerun viewer could not be reached: {exc}") from None
