@@ -7,6 +7,8 @@ once; each format is read back with its own reader and checked against ``log.csv
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -258,14 +260,26 @@ def test_bad_sources_are_named(run, tmp_path, capsys):
 
 
 def test_mp4_without_ffmpeg_is_refused_before_any_work(run, tmp_path, monkeypatch, capsys):
-    import shutil
-
     monkeypatch.setattr(shutil, "which", lambda name: None)
     _fails(capsys, ["animate", str(run), "--out", str(tmp_path / "a.mp4")], "ffmpeg")
     out = tmp_path / "sim"
     argv = ["simulate", str(run.parent / "short.toml"), "--out", str(out), "--animate", "mp4"]
     _fails(capsys, argv, "ffmpeg")
     assert not out.exists()
+
+
+@pytest.mark.skipif(
+    shutil.which("ffmpeg") is None or shutil.which("ffprobe") is None, reason="needs ffmpeg"
+)
+def test_mp4_where_ffmpeg_is(run, tmp_path):
+    mp4 = tmp_path / "run.mp4"
+    assert main(["animate", str(run), "--out", str(mp4), "--max-frames", "8"]) == 0
+    probe = ["ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0"]
+    probe += ["-show_entries", "stream=nb_read_frames,duration", "-of", "default=nw=1", str(mp4)]
+    out = subprocess.run(probe, capture_output=True, text=True, check=True).stdout
+    assert "nb_read_frames=8" in out, out
+    duration = float(out.split("duration=")[1].split()[0])
+    assert abs(duration - DURATION) < 0.3 * DURATION  # real time, to a frame
 
 
 def test_the_python_api_takes_a_run_in_memory(run, tmp_path):

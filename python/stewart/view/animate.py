@@ -106,15 +106,20 @@ def frames(
     (ghost,) = ax.plot([], [], [], color="0.6", lw=1.0, ls="--", animated=True)
     legs = [ax.plot([], [], [], lw=3.0, animated=True)[0] for _ in range(6)]
     label = fig.text(0.02, 0.97, "", family="monospace", fontsize=9, va="top", animated=True)
+    legend = (
+        "legs: red pulled, blue pushed by the estimated external force"
+        if legs_by == "force"
+        else "legs: green mid-stroke, red at an end of the stroke"
+    )
     fig.text(
         0.02,
         0.02,
-        "arrows: estimated (orange) and applied (green) force; dashed: reference",
+        f"{legend}\narrows: estimated (orange), applied (green) force; dashed: reference",
         fontsize=7,
         color="0.3",
     )
     fig.text(0.98, 0.92, motion.source[-40:], fontsize=7, color="0.4", ha="right", va="top")
-    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.04, top=0.95)
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.1, top=0.95)
     # The fixed view drawn once; each frame draws only what moves on a copy of it.
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)

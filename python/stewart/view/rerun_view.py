@@ -84,16 +84,24 @@ def log_motion(rec: Any, motion: Motion, legs_by: str = "force") -> None:
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     base = motion.base_joints
     rec.log(
-        "world/base/outline", rr.LineStrips3D([_outline(base)], colors=[[90, 90, 90]]), static=True
+        "world/base/outline",
+        rr.LineStrips3D([_outline(base)], colors=[[170, 170, 170]], radii=0.008),
+        static=True,
     )
-    rec.log("world/base/joints", rr.Points3D(base, radii=0.02, colors=[[60, 60, 60]]), static=True)
+    rec.log(
+        "world/base/joints", rr.Points3D(base, radii=0.025, colors=[[200, 200, 200]]), static=True
+    )
     local = motion.platform_joints_local
     rec.log(
         "world/platform/outline",
-        rr.LineStrips3D([_outline(local)], colors=[[30, 30, 30]], radii=0.008),
+        rr.LineStrips3D([_outline(local)], colors=[[235, 235, 235]], radii=0.012),
         static=True,
     )
-    rec.log("world/platform/joints", rr.Points3D(local, radii=0.02), static=True)
+    rec.log(
+        "world/platform/joints",
+        rr.Points3D(local, radii=0.025, colors=[[235, 235, 235]]),
+        static=True,
+    )
     rec.send_columns(
         "world/platform",
         indexes=times,
@@ -104,7 +112,7 @@ def log_motion(rec: Any, motion: Motion, legs_by: str = "force") -> None:
     if motion.reference_position is not None and motion.reference_quaternion is not None:
         rec.log(
             "world/reference/outline",
-            rr.LineStrips3D([_outline(local)], colors=[[160, 160, 160, 110]], radii=0.004),
+            rr.LineStrips3D([_outline(local)], colors=[[140, 170, 255, 120]], radii=0.006),
             static=True,
         )
         rec.send_columns(
@@ -140,6 +148,7 @@ def log_motion(rec: Any, motion: Motion, legs_by: str = "force") -> None:
                 origins=motion.position,
                 vectors=np.nan_to_num(wrench[:, :3]) * ARROW_SCALE,
                 colors=np.tile(color, (n, 1)),
+                radii=np.full(n, 0.015 if name == "estimated" else 0.025, dtype=np.float32),
             ),
         )
     if motion.supervisor_state is not None:
@@ -167,12 +176,26 @@ def log_motion(rec: Any, motion: Motion, legs_by: str = "force") -> None:
     )
 
 
-def blueprint() -> Any:
-    """Return the default layout: the 3D view beside the wrench, pose and supervisor panels."""
+def blueprint(motion: Motion | None = None) -> Any:
+    """Return the default layout: the 3D view beside the wrench, pose and supervisor panels.
+
+    The 3D view looks at the platform's mid-height from the front right, its eye far enough
+    to hold the base (from ``motion``'s joints; a 1.5 m base if None).
+    """
     rrb = require("rerun.blueprint", "view")
+    if motion is not None:
+        radius = float(np.linalg.norm(motion.base_joints[:, :2], axis=1).max())
+        height = float(np.nanmax(motion.platform_joints[:, :, 2]))
+    else:
+        radius, height = 0.75, 1.6
+    eye = rrb.EyeControls3D(
+        position=(1.7 * radius + 0.8, -2.1 * radius - 0.9, 0.7 * height + 0.5),
+        look_target=(0.0, 0.0, 0.45 * height),
+        eye_up=(0.0, 0.0, 1.0),
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="world", name="platform"),
+            rrb.Spatial3DView(origin="world", name="platform", eye_controls=eye),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="series/est", name="estimated wrench"),
                 rrb.TimeSeriesView(origin="series/applied", name="applied wrench"),
@@ -181,7 +204,10 @@ def blueprint() -> Any:
                 rrb.TextLogView(origin="supervisor/events", name="events"),
             ),
             column_shares=[3, 2],
-        )
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed"),
     )
 
 
@@ -232,7 +258,7 @@ def save_rrd(
 
     def write(tmp: Path) -> None:
         rec = _stream(motion)
-        rec.save(tmp, default_blueprint=blueprint())
+        rec.save(tmp, default_blueprint=blueprint(motion))
         log_motion(rec, motion, legs_by)
         rec.flush()
         rec.disconnect()
@@ -268,7 +294,7 @@ def show(
     motion, _ = load_motion(source, platform)
     rec = _stream(motion)
     try:
-        rec.spawn(default_blueprint=blueprint())
+        rec.spawn(default_blueprint=blueprint(motion))
         log_motion(rec, motion, legs_by)
         rec.flush(timeout_sec=30.0)
     except RuntimeError as exc:
