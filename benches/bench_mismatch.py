@@ -1,6 +1,11 @@
 """The compliance loop on a machine the model does not match (issue 11's table).
 
-Run: python benches/bench_mismatch.py [SCENARIO ...]   (markdown table; about 30 s)
+Run: python benches/bench_mismatch.py [--seeds N] [--set KEY=VALUE ...] [SCENARIO ...]
+(markdown table; about 30 s per seed). With ``--seeds N`` each figure is the worst over the
+noise seeds 1..N for the deviations and false contacts, and the push figures are given as
+their range over the seeds: at 50 Hz the current noise alone moves the push's end by a few
+percent from seed to seed, so one seed says little. ``--set`` overrides a scenario key (the
+value parsed as TOML), e.g. ``--set estimator.noise_sigmas=2``.
 
 Each shipped scenario as it is (``paper`` at 50 Hz, ``paper-1khz``: 5 % more friction in the
 machine than in the platform file, noise, drive dynamics), run with every estimator method.
@@ -14,10 +19,11 @@ Figures from the run's log and summary:
 
 from __future__ import annotations
 
-import sys
+import argparse
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from stewart.scenario import load_scenario
 from stewart.simulate import run
@@ -25,9 +31,16 @@ from stewart.simulate import run
 METHODS = ("paper", "momentum", "kalman")
 
 
-def measure(name: str, method: str) -> dict[str, Any]:
-    """Run scenario ``name`` with ``method`` and return the table's figures."""
-    res = run(load_scenario(name).set("estimator.method", method))
+def measure(
+    name: str, method: str, seed: int | None = None, overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Run scenario ``name`` with ``method`` (and noise ``seed``) and return the figures."""
+    scenario = load_scenario(name).set("estimator.method", method)
+    if seed is not None:
+        scenario = scenario.set("plant.seed", seed)
+    for key, value in (overrides or {}).items():
+        scenario = scenario.set(key, value)
+    res = run(scenario)
     col = res.column
     t = col("time_s")
     applied = np.column_stack([col(f"applied_{a}_n") for a in ("fx", "fy", "fz")])
@@ -54,22 +67,44 @@ def measure(name: str, method: str) -> dict[str, Any]:
     return out
 
 
-def main(names: list[str]) -> None:
-    """Print the table for ``names`` (default: the two paper scenarios)."""
+def _range(values: list[float]) -> str:
+    lo, hi = min(values), max(values)
+    return f"{lo:+.1f} %" if len(values) == 1 else f"{lo:+.1f} .. {hi:+.1f} %"
+
+
+def main() -> None:
+    """Print the table for the scenarios named (default: the two paper scenarios)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenarios", nargs="*", default=["paper", "paper-1khz"])
+    parser.add_argument("--seeds", type=int, default=0, help="noise seeds 1..N (0: as shipped)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    args = parser.parse_args()
+    overrides = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        overrides[key] = tomllib.loads(f"v = {value}")["v"]
+    seeds: list[int | None] = list(range(1, args.seeds + 1)) if args.seeds > 0 else [None]
     print(
         "| scenario | method | max free dev x / z mm | push x / z vs 2nd order "
         "| false contact | stops |"
     )
     print("|---|---|---|---|---|---|")
-    for name in names:
+    for name in args.scenarios:
         for method in METHODS:
-            m = measure(name, method)
+            runs = [measure(name, method, seed, overrides) for seed in seeds]
+            worst = {
+                k: max(float(r[k]) for r in runs)
+                for k in ("free_x_mm", "free_z_mm", "false_contact_pct")
+            }
+            push = {
+                a: _range([float(r.get(f"push_{a}_pct", np.nan)) for r in runs]) for a in ("x", "z")
+            }
+            stops = "; ".join(sorted({r["stops"] for r in runs}))
             print(
-                f"| {name} | {method} | {m['free_x_mm']:.1f} / {m['free_z_mm']:.1f} "
-                f"| {m.get('push_x_pct', np.nan):+.1f} % / {m.get('push_z_pct', np.nan):+.1f} % "
-                f"| {m['false_contact_pct']:.1f} % | {m['stops']} |"
+                f"| {name} | {method} | {worst['free_x_mm']:.1f} / {worst['free_z_mm']:.1f} "
+                f"| {push['x']} / {push['z']} | {worst['false_contact_pct']:.1f} % | {stops} |"
             )
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:] or ["paper", "paper-1khz"])
+    main()

@@ -53,9 +53,23 @@ def test_regression_the_friction_mismatch_moved_the_platform_28_mm_outside_conta
     np.testing.assert_allclose(coulomb, 21.0, rtol=0.05)
 
 
+def _free_fz_against_motion(res) -> float:
+    """The estimate's fz outside contact, signed along the z motion: the friction error."""
+    t = res.column("time_s")
+    free = (t > 3.0) & ((t < 6.0) | (t > 12.0))
+    v = np.gradient(res.column("true_z_m"), t)
+    return float(np.mean(res.column("est_fz_n")[free] * np.sign(v[free])))
+
+
 def test_without_adaptation_the_bias_comes_back():
-    # The same run with the adaptation off: the test above can fail.
-    sc = load_scenario("paper-1khz").set("estimator.adaptation.enabled", False)
+    # The same run with the adaptation off: the test above can fail. The estimate then carries
+    # the friction error against the motion (~10 N; with adaptation under 1 N), and with the
+    # noise gate off as well it moves the platform.
+    sc = load_scenario("paper-1khz")
+    assert abs(_free_fz_against_motion(run(sc))) < 1.0
+    sc.set("estimator.adaptation.enabled", False)
+    assert _free_fz_against_motion(run(sc)) < -8.0
+    sc.set("estimator.noise_sigmas", 0.0)
     assert _free_z_deviation(run(sc)) > 15e-3
 
 
@@ -98,3 +112,18 @@ def test_the_harder_machine_is_learnt_when_the_contact_limit_lets_it():
     viscous = 200.0 + np.array([res.column(f"adapt_viscous_{i}_n_s_m")[-1] for i in range(1, 7)])
     np.testing.assert_allclose(coulomb, 30.0, rtol=0.1)
     np.testing.assert_allclose(viscous, 300.0, rtol=0.12)
+
+
+def test_regression_at_50_hz_the_current_noise_moved_the_platform_25_mm_outside_contact():
+    # Before: the gate's fixed 3 N deadband and the 10 N contact threshold sat inside the
+    # estimate's noise at 50 Hz (fz about 10 N rms: 0.03 A per sample, 50 samples a second),
+    # open 88 % of the time: 25 mm in z outside contact, false contact 34 %. Now both are at
+    # least three of the estimate's own standard deviations (logged as sigma_*).
+    res = run(load_scenario("paper"))
+    assert _free_z_deviation(res) < 2e-3
+    assert res.summary["outside_contact"]["false_contact_fraction"] < 0.02
+    sigma = res.column("sigma_fz_n")[res.column("time_s") > 1.0]
+    assert np.all(np.isfinite(sigma)) and 5.0 < float(np.median(sigma)) < 30.0
+    push = res.summary["pushes"][0]
+    assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], rel=0.08)
+    assert push["z_deviation_m"] == pytest.approx(push["z_expected_m"], rel=0.05)

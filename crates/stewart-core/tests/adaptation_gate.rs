@@ -114,12 +114,12 @@ fn the_gate_passes_nothing_below_the_deadband_and_a_push_whole_after_opening() {
     let mut g = ContactGate::new(params);
     let small = Wrench::new(2.9, -2.9, 2.0, 0.4, -0.4, 0.0);
     for _ in 0..1000 {
-        assert_eq!(g.update(&small, 1e-3), Wrench::zeros());
+        assert_eq!(g.update(&small, &Wrench::zeros(), 1e-3), Wrench::zeros());
     }
     let push = Wrench::new(100.0, 0.0, -50.0, 0.0, 0.0, 0.0);
     let mut out = Wrench::zeros();
     for _ in 0..1000 {
-        out = g.update(&push, 1e-3);
+        out = g.update(&push, &Wrench::zeros(), 1e-3);
     }
     // After 20 time constants the push passes whole on its axes; the others stay closed.
     assert!((out - Wrench::new(100.0, 0.0, -50.0, 0.0, 0.0, 0.0)).amax() < 1e-6);
@@ -132,15 +132,15 @@ fn the_gate_closes_with_hysteresis() {
     let d = params.deadband[0];
     let mut g = ContactGate::new(params);
     let fx = |f: f64| Wrench::new(f, 0.0, 0.0, 0.0, 0.0, 0.0);
-    g.update(&fx(d + 1.0), 1e-3);
+    g.update(&fx(d + 1.0), &Wrench::zeros(), 1e-3);
     assert!(g.is_open()[0]);
     // Between the close level and the deadband it stays open...
-    g.update(&fx(0.6 * d), 1e-3);
+    g.update(&fx(0.6 * d), &Wrench::zeros(), 1e-3);
     assert!(g.is_open()[0]);
     // ...and closes below `close_fraction` of it; reopening needs the deadband again.
-    g.update(&fx(0.4 * d), 1e-3);
+    g.update(&fx(0.4 * d), &Wrench::zeros(), 1e-3);
     assert!(!g.is_open()[0]);
-    g.update(&fx(0.9 * d), 1e-3);
+    g.update(&fx(0.9 * d), &Wrench::zeros(), 1e-3);
     assert!(!g.is_open()[0]);
 }
 
@@ -156,12 +156,12 @@ proptest! {
         let mut g = ContactGate::new(params);
         let ease = 1.0 - (-dt / params.time_constant_s).exp();
         let mut w = Wrench::zeros();
-        let mut last = g.update(&w, dt);
+        let mut last = g.update(&w, &Wrench::zeros(), dt);
         for s in steps {
             let before = w;
             // A random walk through the deadband on every axis (pushes starting and ending).
             w = Wrench::from_fn(|k, _| (w[k] + s * if k < 3 { 1.0 } else { 0.2 }).clamp(-20.0, 20.0));
-            let out = g.update(&w, dt);
+            let out = g.update(&w, &Wrench::zeros(), dt);
             for k in 0..6 {
                 let bound = (w[k] - before[k]).abs() + params.deadband[k] * ease + 1e-12;
                 prop_assert!((out[k] - last[k]).abs() <= bound, "axis {k}: {} -> {}", last[k], out[k]);
@@ -169,6 +169,66 @@ proptest! {
             last = out;
         }
     }
+}
+
+proptest! {
+    /// The same with a deadband that follows a changing noise level (the estimate's sigma):
+    /// the output moves by at most the estimate's change plus one sample's easing of the
+    /// largest deadband, never by the deadband's own change.
+    #[test]
+    fn the_gate_output_never_jumps_when_the_noise_level_changes(
+        steps in proptest::collection::vec((-2.0..2.0f64, -1.0..1.0f64), 2000),
+        dt in prop_oneof![Just(0.02), Just(1e-3)],
+    ) {
+        let params = GateParams::default();
+        let mut g = ContactGate::new(params);
+        let ease = 1.0 - (-dt / params.time_constant_s).exp();
+        let (mut w, mut sigma) = (Wrench::zeros(), Wrench::repeat(2.0));
+        let mut last = g.update(&w, &sigma, dt);
+        let mut largest = g.deadband(&sigma);
+        for (s, ds) in steps {
+            let before = w;
+            w = Wrench::from_fn(|k, _| (w[k] + s).clamp(-60.0, 60.0));
+            sigma = Wrench::from_fn(|k, _| (sigma[k] + ds).clamp(0.0, 15.0));
+            let d = g.deadband(&sigma);
+            for k in 0..6 {
+                largest[k] = largest[k].max(d[k]);
+            }
+            let out = g.update(&w, &sigma, dt);
+            for k in 0..6 {
+                let bound = (w[k] - before[k]).abs() + largest[k] * ease + 1e-12;
+                prop_assert!((out[k] - last[k]).abs() <= bound, "axis {k}: {} -> {}", last[k], out[k]);
+            }
+            last = out;
+        }
+    }
+}
+
+#[test]
+fn the_gate_passes_nothing_the_estimate_cannot_tell_from_its_noise() {
+    // A noisy estimate (sigma 10 N, e.g. at 50 Hz) at 2.9 sigma passes nothing, though it is
+    // ten times the configured 3 N; at 3.1 sigma the axis opens. Without the noise rule the
+    // configured deadband alone applies.
+    let params = GateParams::default();
+    let sigma = Wrench::new(10.0, 10.0, 10.0, 1.0, 1.0, 1.0);
+    let mut g = ContactGate::new(params);
+    let below = Wrench::new(29.0, -29.0, 29.0, 2.9, -2.9, 2.9);
+    for _ in 0..200 {
+        assert_eq!(g.update(&below, &sigma, 0.02), Wrench::zeros());
+    }
+    g.update(&(below * (31.0 / 29.0)), &sigma, 0.02);
+    assert_eq!(g.is_open(), [true; 6]);
+    let mut fixed = ContactGate::new(GateParams {
+        noise_sigmas: 0.0,
+        ..params
+    });
+    let out = fixed.update(&below, &sigma, 0.02);
+    // Open at once, the 3 N deadband easing off over its 50 ms.
+    assert_eq!(fixed.is_open(), [true; 6]);
+    assert!(
+        (out[0] - (29.0 - 3.0 * (-0.4f64).exp())).abs() < 1e-12,
+        "{out}"
+    );
 }
 
 #[test]
@@ -203,6 +263,7 @@ fn the_start_tare_zeroes_a_static_load_the_model_does_not_know_and_hides_nothing
             current_noise_std_a: 0.03,
             contact_on_n: 10.0,
             contact_off_n: 10.0,
+            contact_noise_sigmas: 0.0,
             contact_time_constant_s: 0.0,
             condition_limit: f64::INFINITY,
             use_drive_velocities: true,

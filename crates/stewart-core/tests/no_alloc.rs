@@ -123,6 +123,7 @@ fn wrench_observers_do_not_allocate() {
             current_noise_std_a: 0.03,
             contact_on_n: 10.0,
             contact_off_n: 5.0,
+            contact_noise_sigmas: 0.0,
             contact_time_constant_s: 0.02,
             condition_limit: 1e3,
             use_drive_velocities: false,

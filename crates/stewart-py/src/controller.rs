@@ -68,7 +68,8 @@ impl Controller {
     /// (the supervisor's), `ran` (whether the controller ran this sample), and when it ran
     /// `wrench_est` (6,) N and N m (base frame, about the platform origin),
     /// `position_measured` (3,), `rotation_measured` (3, 3), `contact`, `clamped`, and
-    /// `wrench_gated` (6,): the estimate through the contact gate, what the admittance saw.
+    /// `wrench_gated` (6,): the estimate through the contact gate, what the admittance saw, and
+    /// `wrench_sigma` (6,): one standard deviation of the estimate (inf until it is ready).
     #[pyo3(signature = (time, leg_lengths, motor_currents, leg_rates = None, position = None, rotation = None, twist = None, twist_rate = None, drive_fault = false))]
     #[allow(clippy::too_many_arguments)]
     fn update<'py>(
@@ -165,6 +166,10 @@ impl Controller {
             d.set_item(
                 "wrench_gated",
                 PyArray1::from_slice(py, c.wrench_gated.as_slice()),
+            )?;
+            d.set_item(
+                "wrench_sigma",
+                PyArray1::from_slice(py, c.wrench_sigma.as_slice()),
             )?;
         }
         Ok(d)

@@ -120,6 +120,7 @@ pub(crate) fn estimate_wrench<'py>(
                 .unwrap_or(model.params.sensing.current_noise_std.max(1e-6)),
             contact_on_n: contact_on,
             contact_off_n: contact_off,
+            contact_noise_sigmas: 0.0,
             contact_time_constant_s: contact_filter,
             condition_limit,
             use_drive_velocities: rates.is_some(),

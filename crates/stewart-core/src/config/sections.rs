@@ -168,6 +168,10 @@ pub struct EstimatorSpec {
     /// Time constant of the gate's easing, s.
     #[serde(default = "default_gate_time_constant")]
     pub gate_time_constant: f64,
+    /// The gate's deadband and the contact threshold are at least this many standard
+    /// deviations of the estimate (its own uncertainty; 0: the fixed values only).
+    #[serde(default = "default_noise_sigmas")]
+    pub noise_sigmas: f64,
     /// Online adaptation of friction and offsets (`controller::adaptation`).
     #[serde(default)]
     pub adaptation: AdaptationSpec,
@@ -181,6 +185,9 @@ fn default_deadband() -> [f64; 6] {
 }
 fn default_close_fraction() -> f64 {
     crate::controller::gate::GateParams::default().close_fraction
+}
+fn default_noise_sigmas() -> f64 {
+    crate::controller::gate::DEFAULT_NOISE_SIGMAS
 }
 fn default_gate_time_constant() -> f64 {
     crate::controller::gate::GateParams::default().time_constant_s
@@ -317,6 +324,7 @@ impl Default for EstimatorSpec {
             wrench_deadband: default_deadband(),
             gate_close_fraction: default_close_fraction(),
             gate_time_constant: default_gate_time_constant(),
+            noise_sigmas: default_noise_sigmas(),
             adaptation: AdaptationSpec::default(),
             start_tare: default_start_tare(),
         }
@@ -363,6 +371,7 @@ pub fn controller_params(
             current_noise_std_a: libm::sqrt(r),
             contact_on_n: estimator.contact_threshold,
             contact_off_n: estimator.contact_threshold,
+            contact_noise_sigmas: estimator.noise_sigmas,
             // The supervisor watches the condition number itself.
             contact_time_constant_s: estimator.contact_filter,
             condition_limit: f64::INFINITY,
@@ -375,6 +384,7 @@ pub fn controller_params(
             deadband: estimator.wrench_deadband,
             close_fraction: estimator.gate_close_fraction,
             time_constant_s: estimator.gate_time_constant,
+            noise_sigmas: estimator.noise_sigmas,
         },
         leg_margin_m: controller.leg_margin,
         fk: FkSettings::default(),

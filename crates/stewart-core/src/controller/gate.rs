@@ -9,11 +9,21 @@
 //! hysteresis). The output is continuous in the estimate and in time: no jump in the
 //! admittance's input, so none in its command, when contact begins or ends.
 //!
+//! The deadband is the larger of the configured one and `noise_sigmas` standard deviations of
+//! the estimate on that axis (the estimator's own uncertainty, which grows with the current
+//! noise per sample and so at low rates): an estimate that cannot be told from its noise moves
+//! nothing, on any machine and at any rate, without tuning the deadband to either.
+//!
 //! The trade-off: a push below the deadband is not felt at all, and for about a time constant
 //! after a push begins the admittance sees up to the deadband less than the estimate.
 
 use crate::error::{Error, Result};
 use crate::pose::Wrench;
+
+/// Default of [`GateParams::noise_sigmas`] (and of the contact flag's): an estimate within
+/// three of its standard deviations of zero is noise (docs/estimation.md, measured: the
+/// estimators' own deviations bound 99.7-100 % of their errors outside contact).
+pub const DEFAULT_NOISE_SIGMAS: f64 = 3.0;
 
 /// Settings of the gate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,17 +34,21 @@ pub struct GateParams {
     pub close_fraction: f64,
     /// Time constant of the deadband easing to zero on opening and back on closing, s.
     pub time_constant_s: f64,
+    /// The deadband on each axis is at least this many standard deviations of the estimate
+    /// there (0: the configured deadband only).
+    pub noise_sigmas: f64,
 }
 
 impl Default for GateParams {
-    /// 3 N and 0.5 N m: above the estimate's noise outside contact with adaptation (about 1 N
-    /// rms on the reference platform, docs/estimation.md), well below a deliberate push;
-    /// closing at half of it; easing over 50 ms.
+    /// 3 N and 0.5 N m as a floor, raised to three of the estimate's standard deviations (on
+    /// the reference platform fz 20 N at 1 kHz, 40 N at 50 Hz: docs/estimation.md); closing at
+    /// half of it; easing over 50 ms.
     fn default() -> Self {
         Self {
             deadband: [3.0, 3.0, 3.0, 0.5, 0.5, 0.5],
             close_fraction: 0.5,
             time_constant_s: 0.05,
+            noise_sigmas: DEFAULT_NOISE_SIGMAS,
         }
     }
 }
@@ -68,6 +82,13 @@ impl GateParams {
                 rule: "must be in [0, 1)",
             });
         }
+        if !(self.noise_sigmas.is_finite() && self.noise_sigmas >= 0.0) {
+            return Err(Error::InvalidParameter {
+                field: "estimator.noise_sigmas",
+                value: self.noise_sigmas,
+                rule: "must be finite and >= 0",
+            });
+        }
         if !(self.time_constant_s.is_finite() && self.time_constant_s >= 0.0) {
             return Err(Error::InvalidParameter {
                 field: "estimator.gate_time_constant",
@@ -85,6 +106,9 @@ pub struct ContactGate {
     params: GateParams,
     open: [bool; 6],
     subtracted: [f64; 6],
+    /// Whether an estimate with a known deviation has been seen (the first one sets the
+    /// subtracted deadband whole: a new gate starts closed at the noise's level, not below).
+    primed: bool,
 }
 
 impl ContactGate {
@@ -94,6 +118,7 @@ impl ContactGate {
             params,
             open: [false; 6],
             subtracted: params.deadband,
+            primed: false,
         }
     }
 
@@ -112,9 +137,28 @@ impl ContactGate {
         self.open
     }
 
-    /// One sample `dt_s` (s) after the last: the estimate `wrench` (N, N m) in, what the
-    /// admittance sees out.
-    pub fn update(&mut self, wrench: &Wrench, dt_s: f64) -> Wrench {
+    /// The deadband on each axis for an estimate of standard deviation `sigma` (N, N m; a
+    /// non-finite one counts as unknown: the configured deadband).
+    pub fn deadband(&self, sigma: &Wrench) -> [f64; 6] {
+        let p = &self.params;
+        core::array::from_fn(|k| {
+            let s = sigma[k];
+            if s.is_finite() && s > 0.0 {
+                p.deadband[k].max(p.noise_sigmas * s)
+            } else {
+                p.deadband[k]
+            }
+        })
+    }
+
+    /// One sample `dt_s` (s) after the last: the estimate `wrench` (N, N m) with its standard
+    /// deviation `sigma` in, what the admittance sees out.
+    pub fn update(&mut self, wrench: &Wrench, sigma: &Wrench, dt_s: f64) -> Wrench {
+        let deadband = self.deadband(sigma);
+        if !self.primed && sigma.iter().all(|s| s.is_finite()) {
+            self.primed = true;
+            self.subtracted = deadband;
+        }
         let p = &self.params;
         let tau = p.time_constant_s;
         let ease = if tau > 0.0 && dt_s > 0.0 {
@@ -124,16 +168,17 @@ impl ContactGate {
         };
         let mut out = Wrench::zeros();
         for k in 0..6 {
-            let (w, d) = (wrench[k], p.deadband[k]);
+            let (w, d) = (wrench[k], deadband[k]);
             if self.open[k] {
                 self.open[k] = !(w.abs() < p.close_fraction * d);
             } else {
                 self.open[k] = w.abs() > d;
             }
             let target = if self.open[k] { 0.0 } else { d };
+            // Eased both ways, also when the deadband itself changes (with the noise, or new
+            // settings): the output never jumps.
             self.subtracted[k] += (target - self.subtracted[k]) * ease;
-            // Never more than the deadband (after a change of settings, say).
-            self.subtracted[k] = self.subtracted[k].clamp(0.0, d);
+            self.subtracted[k] = self.subtracted[k].max(0.0);
             out[k] = if w.is_finite() {
                 w.signum() * (w.abs() - self.subtracted[k]).max(0.0)
             } else {

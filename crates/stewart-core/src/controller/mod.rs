@@ -114,6 +114,7 @@ impl ControllerParams {
                 current_noise_std_a: 0.03,
                 contact_on_n: 10.0,
                 contact_off_n: 10.0,
+                contact_noise_sigmas: gate::DEFAULT_NOISE_SIGMAS,
                 // The contact flag looks at the force low-passed over 20 ms.
                 contact_time_constant_s: 0.02,
                 // The supervisor watches the condition number itself.
@@ -237,6 +238,9 @@ pub struct ControllerOutputs {
     pub wrench_est: Wrench,
     /// The estimate through the contact gate: what the admittance saw, N and N m.
     pub wrench_gated: Wrench,
+    /// One standard deviation of the estimate from the estimator's own noise model (legs
+    /// independent), base frame, N and N m; infinite until the estimate is ready.
+    pub wrench_sigma: Wrench,
     /// The estimator's adaptation has a correction at its bound.
     pub adaptation_runaway: bool,
     /// Filtered motor currents, A.
@@ -375,7 +379,7 @@ impl Controller {
         let contact = est.contact;
         // What the admittance sees: the estimate through the contact gate.
         let mut gate = self.gate.clone();
-        let wrench_gated = gate.update(&wrench_est, dt);
+        let wrench_gated = gate.update(&wrench_est, &est.sigma_base, dt);
 
         let mut admittance = self.admittance.clone();
         let lo = model.min_length_m + self.params.leg_margin_m;
@@ -474,6 +478,7 @@ impl Controller {
             condition_measured: fk.condition,
             wrench_est,
             wrench_gated,
+            wrench_sigma: est.sigma_base,
             adaptation_runaway: est.adaptation_runaway,
             currents_filtered_a: est.currents_filtered_a,
             currents_model_a: est.currents_model_a,

@@ -62,6 +62,11 @@ pub struct ObserverParams {
     pub contact_on_n: f64,
     /// ... and cleared when it falls below this, N (<= `contact_on_n`).
     pub contact_off_n: f64,
+    /// Both contact levels are raised to at least this many times the rms magnitude of the
+    /// force estimate's noise (`sqrt(sigma_fx^2 + sigma_fy^2 + sigma_fz^2)` from its own
+    /// uncertainty), keeping their ratio: a force the estimate cannot tell from its noise is no
+    /// contact, whatever the rate and the machine (0: the fixed levels only).
+    pub contact_noise_sigmas: f64,
     /// Time constant of the first-order low-pass on the estimated force vector that the contact
     /// flag looks at, s (0: the raw estimate). The force's magnitude is taken after the
     /// filter, since the magnitude of noise has a positive mean. 20 ms cuts the false contacts of
@@ -124,6 +129,13 @@ impl ObserverParams {
                 "estimator.current_noise_std",
                 self.current_noise_std_a,
                 "must be finite and > 0",
+            );
+        }
+        if !(self.contact_noise_sigmas.is_finite() && self.contact_noise_sigmas >= 0.0) {
+            return bad(
+                "estimator.noise_sigmas",
+                self.contact_noise_sigmas,
+                "must be finite and >= 0",
             );
         }
         if !(self.contact_time_constant_s.is_finite() && self.contact_time_constant_s >= 0.0) {
@@ -501,9 +513,22 @@ impl WrenchObserver {
         } else {
             0.0
         };
-        if force > self.params.contact_on_n {
+        let noise = libm::sqrt(sigma[0] * sigma[0] + sigma[1] * sigma[1] + sigma[2] * sigma[2]);
+        let on = if noise.is_finite() {
+            self.params
+                .contact_on_n
+                .max(self.params.contact_noise_sigmas * noise)
+        } else {
+            self.params.contact_on_n
+        };
+        let off = if self.params.contact_on_n > 0.0 {
+            on * (self.params.contact_off_n / self.params.contact_on_n)
+        } else {
+            self.params.contact_off_n
+        };
+        if force > on {
             self.contact = true;
-        } else if force < self.params.contact_off_n {
+        } else if force < off {
             self.contact = false;
         }
         // The tare's share of each leg force at this pose: what the adaptation must not learn

@@ -29,7 +29,7 @@ pub fn log_columns() -> Vec<String> {
             c.push(format!("{prefix}_{a}"));
         }
     }
-    for prefix in ["applied", "est", "gated"] {
+    for prefix in ["applied", "est", "gated", "sigma"] {
         for a in ["fx_n", "fy_n", "fz_n", "mx_nm", "my_nm", "mz_nm"] {
             c.push(format!("{prefix}_{a}"));
         }
@@ -361,6 +361,7 @@ impl Simulation {
         let last = self.last;
         row.extend(last.map_or(nan6, |o| o.wrench_est.into()).iter());
         row.extend(last.map_or(nan6, |o| o.wrench_gated.into()).iter());
+        row.extend(last.map_or(nan6, |o| o.wrench_sigma.into()).iter());
         row.extend(meas.leg_lengths_m.iter());
         row.extend(self.cmd_pos.iter());
         row.extend(self.cmd_vel.iter());
