@@ -123,7 +123,7 @@ def test_mcap_of_a_run_has_foxglove_and_ros_channels_matching_the_log(run, log, 
     np.testing.assert_allclose(
         lengths, [log[f"leg_length_{i}_m"][k] for i in range(1, 7)], atol=1e-6
     )
-    from stewart.view.mcap_export import ARROW_SCALE
+    from stewart.view.geometry import ARROW_SCALE
 
     arrow = markers[k]["entities"][2]["arrows"][0]
     magnitude = np.linalg.norm([log[f"applied_f{c}_n"][k] for c in "xyz"])

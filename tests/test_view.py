@@ -115,7 +115,7 @@ def test_rrd_holds_the_platform_legs_wrenches_and_series_of_the_log(run, log, tm
     arrows = chunks["/world/wrench/applied"]
     vectors = _first(arrows, "Arrows3D:vectors")
     origins = _first(arrows, "Arrows3D:origins")
-    from stewart.view.rerun_view import ARROW_SCALE
+    from stewart.view.geometry import ARROW_SCALE
 
     np.testing.assert_allclose(vectors[:, 0], log["applied_fx_n"] * ARROW_SCALE, atol=1e-5)
     np.testing.assert_allclose(origins[:, 0], log["meas_x_m"], atol=1e-6)

@@ -20,6 +20,7 @@ from stewart._core import InputError, Platform
 from stewart.extras import MissingDependencyError, require
 from stewart.outputs import write_file
 from stewart.view.geometry import (
+    ARROW_SCALE,
     STATES,
     Motion,
     force_colors,
@@ -30,8 +31,6 @@ from stewart.view.geometry import (
     margin_colors,
 )
 
-ARROW_SCALE = 0.004
-"""Length of a force arrow per newton, m/N (as in the Rerun view and the MCAP markers)."""
 FORMATS = (".gif", ".mp4")
 ARROW_COLORS = {"estimated": "#e67814", "applied": "#28a03c"}
 

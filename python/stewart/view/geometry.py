@@ -30,6 +30,10 @@ if TYPE_CHECKING:
 
 STATES = ("ready", "running", "holding", "stopping", "stopped", "fault")
 """The supervisor's states by their code in the log's ``supervisor_state`` column."""
+ARROW_SCALE = 0.004
+"""Length of a force arrow per newton, m/N (100 N: 0.4 m), in every view."""
+FORCE_COLOR_MIN = 50.0
+"""Leg force of full colour, N, at the least: a free run's noise stays pale."""
 
 
 @dataclass
@@ -317,10 +321,11 @@ def load_motion(
 def force_colors(force: np.ndarray, scale: float | None = None) -> np.ndarray:
     """Return RGB colours (..., 3) uint8 for leg forces, N: blue pushing, grey none, red pulling.
 
-    ``scale`` (N) is the force of full colour; default the largest finite ``|force|``.
+    ``scale`` (N) is the force of full colour; default the largest finite ``|force|``, at
+    least :data:`FORCE_COLOR_MIN`.
     """
     f = np.nan_to_num(np.asarray(force, dtype=float))
-    s = scale if scale else max(float(np.abs(f).max()), 1e-9)
+    s = scale if scale else max(float(np.abs(f).max()), FORCE_COLOR_MIN)
     u = np.clip(f / s, -1.0, 1.0)[..., None]
     grey, red, blue = (
         np.array([150.0, 150, 150]),

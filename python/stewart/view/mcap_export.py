@@ -20,11 +20,16 @@ import numpy as np
 from stewart._core import InputError, Platform
 from stewart.extras import require
 from stewart.outputs import write_file
-from stewart.view.geometry import STATES, Motion, hexagon_order, leg_colors, load_motion
+from stewart.view.geometry import (
+    ARROW_SCALE,
+    STATES,
+    Motion,
+    hexagon_order,
+    leg_colors,
+    load_motion,
+)
 from stewart.view.schemas import SCHEMAS
 
-ARROW_SCALE = 0.004
-"""Length of a force arrow per newton, m/N (as in the Rerun view)."""
 LEG_NAMES = [f"leg_{i}" for i in range(1, 7)]
 
 TOPICS = {

@@ -20,17 +20,20 @@ import numpy as np
 from stewart._core import InputError, Platform, StewartError
 from stewart.extras import require
 from stewart.outputs import write_file
-from stewart.view.geometry import STATES, Motion, hexagon_order, leg_colors, load_motion
+from stewart.view.geometry import (
+    ARROW_SCALE,
+    STATES,
+    Motion,
+    hexagon_order,
+    leg_colors,
+    load_motion,
+)
 
 APP_ID = "stewart"
 
 
 class ViewerError(StewartError):
     """The Rerun viewer cannot be opened or reached (no display, say)."""
-
-
-ARROW_SCALE = 0.004
-"""Length of a force arrow per newton, m/N (100 N: 0.4 m)."""
 
 
 def _rerun() -> Any:
