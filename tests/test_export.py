@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_view import DURATION, read_log, short_run
+from test_view import read_log, short_run
 
 import stewart
 from stewart.cli import main
@@ -182,7 +182,6 @@ def test_write_mcap_takes_a_run_in_memory(run, tmp_path):
     counts = summary.statistics.channel_message_counts
     tf = next(c for c, ch in summary.channels.items() if ch.topic == "/tf")
     assert counts[tf] == result.data.shape[0] == 11
-    assert DURATION > 0.2
 
 
 def test_without_mcap_the_export_says_what_to_install(run, tmp_path, monkeypatch, capsys):

@@ -290,4 +290,22 @@ def test_the_python_api_takes_a_run_in_memory(run, tmp_path):
     result = simulate(load_scenario(run.parent / "short.toml").set("duration", 0.4))
     gif = write_animation(result, tmp_path / "mem.gif", max_frames=3)
     assert len(_gif_frames(gif)[0]) == 3
-    assert stewart.view.Motion is not None
+
+
+def test_legs_coloured_by_stroke_follow_the_distance_to_its_ends(run, log, tmp_path):
+    # --legs stroke: green at mid-stroke, red at an end; from the log's lengths and the
+    # platform's stroke, independently of the view's code.
+    rrd = tmp_path / "stroke.rrd"
+    assert main(["view", str(run), "--save", str(rrd), "--legs", "stroke"]) == 0
+    packed = np.array(_column(_chunks(rrd)["/world/legs"], "LineStrips3D:colors"), dtype=np.uint64)
+    rgb = np.stack([(packed >> s) & 0xFF for s in (24, 16, 8)], axis=-1).astype(float)
+    p = stewart.load_platform("reference")
+    lengths = np.column_stack([log[f"leg_length_{i}_m"] for i in range(1, 7)])
+    margin = np.minimum(lengths - p.min_length, p.max_length - lengths)
+    half = (p.max_length - p.min_length) / 2
+    greenness = rgb[..., 1] - rgb[..., 0]
+    # The nearer a leg to an end, the redder: colour ranks follow the margin's.
+    order = np.argsort(margin.ravel())
+    assert np.corrcoef(margin.ravel()[order], greenness.ravel()[order])[0, 1] > 0.95
+    assert margin.min() > 0.1 * half  # this run stays well inside: never full red
+    assert (rgb[..., 0] < 230).all()
