@@ -151,6 +151,28 @@ def test_every_message_is_valid_against_its_schema(run, tmp_path):
     assert len(checked) == 8
 
 
+def _foxglove_readable(schema: dict, where: str) -> None:
+    """Foxglove's JSON schema reader: one type per field, objects with their properties."""
+    assert schema["type"] == "object" and isinstance(schema.get("properties"), dict), where
+    for name, field in schema["properties"].items():
+        kind = field["type"]
+        assert kind in ("boolean", "string", "number", "integer", "object", "array"), where + name
+        if kind == "object":
+            _foxglove_readable(field, f"{where}.{name}")
+        if kind == "array":
+            item = field["items"]
+            assert item["type"] in ("boolean", "string", "number", "integer", "object")
+            if item["type"] == "object":
+                _foxglove_readable(item, f"{where}.{name}[]")
+
+
+def test_every_schema_is_one_foxglove_can_read():
+    from stewart.view.schemas import SCHEMAS
+
+    for name, schema in SCHEMAS.items():
+        _foxglove_readable(schema, name)
+
+
 def test_mcap_of_a_recording_leaves_out_what_a_machine_does_not_know(run, log, tmp_path):
     path = tmp_path / "rec.mcap"
     assert main(["export", str(run / "recording.csv"), "--mcap", str(path)]) == 0

@@ -3,15 +3,19 @@
 Written here from the messages' published definitions (``foxglove.FrameTransforms`` of
 ``foxglove.FrameTransform``, ``foxglove.SceneUpdate`` with the primitives it uses,
 ``foxglove.Log``; ROS 2's ``geometry_msgs/msg/WrenchStamped``, ``sensor_msgs/msg/JointState``)
-and one of our own, ``stewart/msg/SupervisorState``. A value a sample lacks (NaN) is ``null``
-in the messages, which the schemas allow.
+and one of our own, ``stewart/msg/SupervisorState``. Each field has one type and each object its
+properties, as Foxglove's JSON schema reader requires (it refuses ``"type": [...]`` and objects
+without ``properties``). A value a sample lacks (NaN) is ``null`` in the messages: JSON has no
+NaN; a strict validator refuses those messages, Foxglove reads them.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-_NUMBER = {"type": ["number", "null"]}
+_NUMBER = {"type": "number"}
+_ANY_OBJECT = {"type": "object", "properties": {}}
+"""A primitive kind the export never fills (its array is always empty)."""
 
 
 def _object(title: str | None = None, **properties: Any) -> dict[str, Any]:
@@ -81,13 +85,13 @@ _ENTITY = _object(
         _object("foxglove.KeyValuePair", key={"type": "string"}, value={"type": "string"})
     ),
     arrows=_array(_ARROW),
-    cubes=_array({"type": "object"}),
-    spheres=_array({"type": "object"}),
-    cylinders=_array({"type": "object"}),
+    cubes=_array(_ANY_OBJECT),
+    spheres=_array(_ANY_OBJECT),
+    cylinders=_array(_ANY_OBJECT),
     lines=_array(_LINE),
-    triangles=_array({"type": "object"}),
-    texts=_array({"type": "object"}),
-    models=_array({"type": "object"}),
+    triangles=_array(_ANY_OBJECT),
+    texts=_array(_ANY_OBJECT),
+    models=_array(_ANY_OBJECT),
 )
 SCENE_UPDATE = _object(
     "foxglove.SceneUpdate",
