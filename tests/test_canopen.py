@@ -89,7 +89,7 @@ def test_enables_at_the_measured_positions_and_holds_without_a_jump(bus) -> None
     before = np.nanmedian(np.array(lengths), axis=0)
     assert np.all(np.isfinite(before))
     enable(drives)
-    assert sim.drives.drive_states == ["operation_enabled"] * 6
+    assert sim.drive_states == ["operation_enabled"] * 6
     # Enabling commanded no jump: every target is at the measured position.
     assert np.max(np.abs(m.targets - before)) < 1e-6
     held: list[np.ndarray] = []
@@ -106,32 +106,32 @@ def test_a_drive_fault_reaches_the_master_and_nothing_reenables_until_reset(bus)
     m = drives.master
     assert m is not None
     enable(drives)
-    sim.drives.inject_fault(3, 0x2310)
+    sim.inject_fault(3, 0x2310)
     assert drives.run(5.0, until=lambda: m.fault is not None)
     leg, kind, code, _ = m.fault
     assert (leg, kind, code) == (3, "drive_fault", 0x2310)
 
     # The others quick-stop and end disabled; nothing re-enables by itself.
     def others_off() -> bool:
-        states = sim.drives.drive_states
+        states = sim.drive_states
         return all(s == "switch_on_disabled" for i, s in enumerate(states) if i != 2)
 
     assert drives.run(5.0, until=others_off)
     drives.run(0.3)
-    states = sim.drives.drive_states
+    states = sim.drive_states
     assert states[2] == "fault"
     assert all(s == "switch_on_disabled" for i, s in enumerate(states) if i != 2), states
     assert m.state == "fault"
     with pytest.raises(stewart.StewartError):
         m.enable()
     # The cause gone, the operator's reset leaves the drives disabled, then enable works.
-    sim.drives.clear(3)
+    sim.clear(3)
     m.fault_reset()
     assert drives.run(5.0, until=lambda: m.state == "disabled")
     assert m.fault is None
     drives.run(0.1)
     assert m.state == "disabled"
-    assert all(s != "operation_enabled" for s in sim.drives.drive_states)
+    assert all(s != "operation_enabled" for s in sim.drive_states)
     enable(drives)
 
 

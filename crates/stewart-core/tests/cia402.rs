@@ -865,6 +865,44 @@ fn a_drive_that_stops_answering_reaches_the_supervisor_as_a_drive_fault() {
 }
 
 #[test]
+fn a_drive_faulted_by_its_own_watchdog_is_reset_once_it_hears_the_master_again() {
+    let mut b = injected(
+        InjectedFault::Silent,
+        FaultKind::NoResponse,
+        ERROR_NO_RESPONSE,
+        SimDriveParams::default(),
+    );
+    // Its frames back, the drive reports the fault its watchdog latched (0x8130).
+    b.drives.clear(3);
+    b.run_until(1.1);
+    assert_eq!(b.drives.drive(3).state(), DriveState::Fault);
+    assert_eq!(b.drives.drive(3).error_code(), ERROR_NO_RESPONSE);
+    assert_eq!(b.master.state(), MasterState::Fault);
+    // The operator's reset clears it (the cause is gone), and nothing enables.
+    b.master.fault_reset().unwrap();
+    b.run_until(1.2);
+    assert_eq!(b.master.state(), MasterState::Disabled);
+    assert_eq!(b.drives.drive(3).state(), DriveState::SwitchOnDisabled);
+    assert_eq!(b.drives.drive(3).error_code(), 0);
+    b.run_until(1.4);
+    assert_eq!(b.master.state(), MasterState::Disabled);
+}
+
+#[test]
+fn a_reset_is_refused_while_an_injected_fault_is_present() {
+    let mut b = injected(
+        InjectedFault::Fault { error_code: 0x2310 },
+        FaultKind::DriveFault,
+        0x2310,
+        SimDriveParams::default(),
+    );
+    b.master.fault_reset().unwrap();
+    b.run_until(1.3);
+    assert_eq!(b.drives.drive(3).state(), DriveState::Fault);
+    assert_eq!(b.master.state(), MasterState::Fault);
+}
+
+#[test]
 fn a_controlled_stop_ends_with_the_drives_quick_stop() {
     let mut b = Bench::new(PAPER_AT_REST, SimDriveParams::default());
     b.bring_up();

@@ -12,8 +12,9 @@ use pyo3::types::{PyBytes, PyString};
 use stewart_core::cia402::pdo::{RX_BYTES, RX_MAPPING, TX_BYTES, TX_MAPPING};
 use stewart_core::cia402::sim_drive::{InjectedFault, SimDriveParams, SimDrives};
 use stewart_core::cia402::{Master, MasterParams, RxPdo, TxPdo, Units, UnitsParams};
-use stewart_core::sim::Plant;
-use stewart_core::{Model, PerLeg};
+use stewart_core::controller::supervisor::SupervisorState;
+use stewart_core::sim::{Plant, Scenario};
+use stewart_core::{Model, PerLeg, Wrench};
 
 /// The drives' units: the platform's encoder and screw, current actual 0x6078 at
 /// `rated_current` A, and the offsets (count 0 at `legs.min_length` when `None`).
@@ -248,6 +249,27 @@ impl Cia402Master {
         self.inner.quick_stop();
     }
 
+    /// After the supervised controller's sample: its `state` (`Controller.update`'s
+    /// `"state"`, e.g. `"running"`); when its controlled stop has completed (`"stopped"`), the
+    /// drives' quick stop. Raises `InputError` for an unknown state.
+    fn follow_supervisor(&mut self, state: &str) -> PyResult<()> {
+        use SupervisorState as S;
+        let known = [
+            S::Ready,
+            S::Running,
+            S::Holding,
+            S::Stopping,
+            S::Stopped,
+            S::Fault,
+        ];
+        let s = known
+            .into_iter()
+            .find(|k| name(*k) == state)
+            .ok_or_else(|| input(format!("`state`: unknown supervisor state {state:?}")))?;
+        self.inner.follow_supervisor(s);
+        Ok(())
+    }
+
     /// Operator: disable voltage on every drive (not in `"fault"`).
     fn disable(&mut self) {
         self.inner.disable();
@@ -291,19 +313,38 @@ impl Cia402Master {
 /// on drive `i`, answering RxPDO images with TxPDO images, for a bus test without hardware.
 ///
 /// `SimulatedCia402Drives(platform, period, seed=0, step=1e-4, rated_current=10.0,
-/// offsets=None)`: the cycle `period` s (a whole number of plant steps `step` s), the plant's
-/// noise seed, the drives' rated current A and offsets m (as `Cia402Master`'s).
+/// offsets=None, scenario=None)`: the cycle `period` s (a whole number of plant steps `step`
+/// s), the plant's noise seed, the drives' rated current A and offsets m (as `Cia402Master`'s).
+/// With `scenario` (a scenario's JSON, `Scenario.to_json()`), the plant is the scenario's
+/// machine as `Simulation` builds it (its mismatch, drive gains, noise seed and step unless
+/// given, starting on the reference at t = 0), pushed by its walls and, at each `step` given
+/// a time, its wrench profile.
 #[pyclass(module = "stewart._core")]
 pub struct SimulatedCia402Drives {
     inner: SimDrives,
+    scenario: Option<Scenario>,
     period_s: f64,
     cycles: u64,
+}
+
+/// A scenario's JSON, checked as `Simulation` checks it.
+fn scenario_arg(json: &str) -> PyResult<Scenario> {
+    let scenario = Scenario::from_json(json).map_err(|e| to_py(&e, "scenario"))?;
+    scenario.validate().map_err(|e| to_py(&e, "scenario"))?;
+    Ok(scenario)
+}
+
+/// The home pose as the scenario's axes: position m, ZXZ angles rad.
+fn home_axes(model: &Model) -> [f64; 6] {
+    let (h, e) = (model.params.home.position, model.params.home.euler_zxz);
+    [h[0], h[1], h[2], e[0], e[1], e[2]]
 }
 
 #[pymethods]
 impl SimulatedCia402Drives {
     #[new]
-    #[pyo3(signature = (platform, period, *, seed = None, step = None, rated_current = None, offsets = None))]
+    #[pyo3(signature = (platform, period, *, seed = None, step = None, rated_current = None, offsets = None, scenario = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
         period: &Bound<'_, PyAny>,
@@ -311,6 +352,7 @@ impl SimulatedCia402Drives {
         step: Option<&Bound<'_, PyAny>>,
         rated_current: Option<&Bound<'_, PyAny>>,
         offsets: Option<&Bound<'_, PyAny>>,
+        scenario: Option<&str>,
     ) -> PyResult<Self> {
         let model = platform.model();
         let units = units(
@@ -318,26 +360,46 @@ impl SimulatedCia402Drives {
             or(rated_current, "rated_current", RATED_CURRENT_A)?,
             offsets,
         )?;
+        let scenario = scenario.map(scenario_arg).transpose()?;
         let seed = match seed.filter(|o| !o.is_none()) {
             Some(o) => count(o, "seed")? as u64,
-            None => 0,
+            None => scenario.as_ref().map_or(0, |s| s.plant.seed),
         };
-        let (period_s, step_s) = (number(period, "period")?, or(step, "step", 1e-4)?);
-        let plant = Plant::new(
-            model.clone(),
-            Default::default(),
-            model.home,
-            Default::default(),
-            Default::default(),
-            PerLeg::zeros(),
-            seed,
-            step_s,
-        )
+        let default_step = scenario.as_ref().map_or(1e-4, |s| s.plant.step);
+        let (period_s, step_s) = (number(period, "period")?, or(step, "step", default_step)?);
+        let plant = match &scenario {
+            None => Plant::new(
+                model.clone(),
+                Default::default(),
+                model.home,
+                Default::default(),
+                Default::default(),
+                PerLeg::zeros(),
+                seed,
+                step_s,
+            ),
+            Some(sc) => {
+                let machine = Model::new(sc.plant_params(&model.params))
+                    .map_err(|e| to_py(&e, "scenario"))?;
+                let (pose0, twist0, rate0) = sc.reference_at(0.0, &home_axes(model));
+                Plant::new(
+                    machine,
+                    sc.plant.drive,
+                    pose0,
+                    twist0,
+                    rate0,
+                    PerLeg::from(sc.mismatch.current_offset),
+                    seed,
+                    step_s,
+                )
+            }
+        }
         .map_err(|e| to_py(&e, "sim_drive"))?;
         let inner = SimDrives::new(plant, SimDriveParams::default(), units, period_s, step_s)
             .map_err(|e| to_py(&e, ""))?;
         Ok(Self {
             inner,
+            scenario,
             period_s,
             cycles: 0,
         })
@@ -346,19 +408,35 @@ impl SimulatedCia402Drives {
     /// One cycle at a SYNC: the six TxPDO images sampled now (`None` for a silent drive), then
     /// the RxPDO images received before it (`bytes` of `Cia402Master.RX_BYTES`, `None` for a
     /// frame that did not arrive) taken on, then the plant over one period (lock released).
+    /// With a scenario, its walls push the platform, and its wrench profile too when `time`
+    /// (s, the scenario's time at this SYNC) is given.
+    #[pyo3(signature = (rx_images, time = None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         rx_images: &Bound<'py, PyAny>,
+        time: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Vec<Option<Bound<'py, PyBytes>>>> {
         let raw = images::<RX_BYTES>(rx_images, "rx_images")?;
         let rx: [Option<RxPdo>; 6] = core::array::from_fn(|i| raw[i].as_ref().map(RxPdo::decode));
-        let inner = &mut self.inner;
+        let t0 = match time.filter(|o| !o.is_none()) {
+            Some(o) => Some(number(o, "time")?),
+            None => None,
+        };
+        let (inner, scenario) = (&mut self.inner, self.scenario.as_ref());
         let tx = py
             .detach(|| {
                 let tx = inner.read();
                 inner.write(&rx);
-                inner.advance(|_, _| Default::default()).map(|()| tx)
+                inner
+                    .advance(|dt, plant| match scenario {
+                        None => Wrench::zeros(),
+                        Some(s) => {
+                            let walls = s.wall_wrench(plant.pose(), plant.twist());
+                            t0.map_or(walls, |t| walls + s.profile_wrench(t + dt))
+                        }
+                    })
+                    .map(|()| tx)
             })
             .map_err(|e| to_py(&e, "sim_drive"))?;
         self.cycles += 1;
@@ -422,8 +500,52 @@ impl SimulatedCia402Drives {
     }
 }
 
+/// A scenario's reference as a machine follows it: `ScenarioReference(platform,
+/// scenario_json)`, `at(time)`. Axes the scenario leaves out stay at the platform's home.
+#[pyclass(module = "stewart._core")]
+pub struct ScenarioReference {
+    scenario: Scenario,
+    home: [f64; 6],
+}
+
+#[pymethods]
+impl ScenarioReference {
+    #[new]
+    fn new(
+        #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
+        scenario_json: &str,
+    ) -> PyResult<Self> {
+        Ok(Self {
+            scenario: scenario_arg(scenario_json)?,
+            home: home_axes(platform.model()),
+        })
+    }
+
+    /// The reference at `time` s: `(position (3,) m, rotation (3, 3), twist (6,) m/s and
+    /// rad/s, twist_rate (6,) m/s^2 and rad/s^2)`, base frame, as `Controller.update` takes
+    /// them.
+    #[allow(clippy::type_complexity)]
+    fn at<'py>(
+        &self,
+        py: Python<'py>,
+        time: &Bound<'py, PyAny>,
+    ) -> PyResult<(Array<'py>, Bound<'py, PyAny>, Array<'py>, Array<'py>)> {
+        let t = number(time, "time")?;
+        let (pose, twist, rate) = self.scenario.reference_at(t, &self.home);
+        let r = pose.rotation.matrix().transpose();
+        let rot = PyArray1::from_slice(py, r.as_slice()).reshape(vec![3, 3])?;
+        Ok((
+            PyArray1::from_slice(py, pose.position_base.as_slice()),
+            rot.into_any(),
+            PyArray1::from_slice(py, twist.as_slice()),
+            PyArray1::from_slice(py, rate.as_slice()),
+        ))
+    }
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Cia402Master>()?;
     m.add_class::<SimulatedCia402Drives>()?;
+    m.add_class::<ScenarioReference>()?;
     Ok(())
 }

@@ -13,6 +13,7 @@ then SYNC). Python only moves bytes: the state machine, the units and the checks
 
 from __future__ import annotations
 
+import math
 import struct
 import threading
 import time
@@ -120,6 +121,10 @@ class CanopenDrives:
         Bit rate, bit/s.
     sdo_timeout : float, optional
         Seconds to wait for each SDO answer.
+    receive_window : float, optional
+        In :meth:`run`, the fraction of the period after each SYNC within which the TPDOs
+        answering it must come (they are taken as soon as all have); what comes later is
+        missing this cycle.
     **master : float or int or sequence of float
         ``Cia402Master``'s settings (``offsets``, ``following_error_limit``,
         ``max_missed_cycles``, ``enable_timeout``, ``max_step``, ``watchdog_periods``,
@@ -137,6 +142,7 @@ class CanopenDrives:
         channel: str | None = None,
         bitrate: int | None = None,
         sdo_timeout: float = 1.0,
+        receive_window: float = 0.7,
         **master: Any,
     ) -> None:
         given = list(node_ids) if not isinstance(node_ids, (str, bytes)) else [node_ids]
@@ -150,6 +156,9 @@ class CanopenDrives:
         for name, value in (("period", period), ("sdo_timeout", sdo_timeout)):
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise InputError(f"`{name}` must be a finite number > 0 s, got {value!r}")
+        if not (isinstance(receive_window, (int, float)) and 0 < receive_window < 1):
+            raise InputError(f"`receive_window` must be in (0, 1) periods, got {receive_window!r}")
+        self.receive_window = float(receive_window)
         self.platform = platform
         self.node_ids = ids
         self.period = float(period)
@@ -175,11 +184,18 @@ class CanopenDrives:
         self._tx_pdos = split(Cia402Master.tx_mapping())
         if len(self._rx_pdos) > len(RPDO_COB_IDS) or len(self._tx_pdos) > len(TPDO_COB_IDS):
             raise CanopenError("the process images need more than four PDOs per direction")
-        self._lock = threading.Lock()
+        self._lock = threading.Condition()
         self._frames: list[list[bytes | None]] = [[None] * len(self._tx_pdos) for _ in ids]
         self._subscribed: list[tuple[int, Callable[[int, bytes, float], None]]] = []
         self._start = 0.0
         self._last_sync = 0.0
+        #: Whether each drive's TPDOs all came in the last :meth:`receive`.
+        self.answered = [False] * 6
+        self._syncs = 0
+        #: The SYNC the last :meth:`receive` took the answers of: its number (counted from
+        #: :meth:`configure`) and when it was sent (s since :meth:`configure`), the instant
+        #: the drives sampled what it returned.
+        self.sampled_sync: tuple[int, float] = (0, math.nan)
 
     # ------------------------------------------------------------------ SDO
 
@@ -292,6 +308,7 @@ class CanopenDrives:
             if len(data) == size:
                 with self._lock:
                     self._frames[k][p] = bytes(data)
+                    self._lock.notify()
 
         return on_frame
 
@@ -322,6 +339,8 @@ class CanopenDrives:
             for frames in self._frames:
                 images.append(None if None in frames else b"".join(f or b"" for f in frames))
                 frames[:] = [None] * len(frames)
+        self.answered = [image is not None for image in images]
+        self.sampled_sync = (self._syncs, self._last_sync - self._start)
         return master.receive(self.time, images)
 
     def send(
@@ -336,6 +355,12 @@ class CanopenDrives:
         leg_positions, leg_velocities : array_like, optional
             (6,) m and m/s, the supervised controller's commands; None holds the targets.
         """
+        self._send_rpdos(leg_positions, leg_velocities)
+        self._sync()
+
+    def _send_rpdos(
+        self, leg_positions: npt.ArrayLike | None, leg_velocities: npt.ArrayLike | None
+    ) -> None:
         images = self._need_master().send(leg_positions, leg_velocities)
         for n, image in zip(self.node_ids, images, strict=True):
             at = 0
@@ -343,8 +368,23 @@ class CanopenDrives:
                 size = _size(entries)
                 self.network.send_message(RPDO_COB_IDS[p] + n, image[at : at + size])
                 at += size
+
+    def _sync(self) -> None:
+        # Only the answers to this SYNC count for its cycle: an older frame is stale.
+        with self._lock:
+            for frames in self._frames:
+                frames[:] = [None] * len(frames)
         self.network.sync.transmit()
         self._last_sync = time.perf_counter()
+        self._syncs += 1
+
+    def _wait_for_answers(self, deadline: float) -> None:
+        """Wait until every drive's TPDOs have come, or until ``deadline`` (perf_counter)."""
+        with self._lock:
+            while any(None in frames for frames in self._frames):
+                left = deadline - time.perf_counter()
+                if left <= 0 or not self._lock.wait(left):
+                    return
 
     def run(
         self,
@@ -353,6 +393,11 @@ class CanopenDrives:
         until: Callable[[], bool] | None = None,
     ) -> bool:
         """Cycle at the period for up to ``duration`` s of real time.
+
+        Each cycle: SYNC (on the schedule; a late cycle starts at once, the missed ones are
+        not made up), the TPDOs answering it (as soon as all have come, at the latest
+        ``receive_window`` periods after it), ``on_cycle``, the RPDOs (which the drives take
+        on at the next SYNC).
 
         Parameters
         ----------
@@ -370,23 +415,28 @@ class CanopenDrives:
             Whether ``until`` became true (True when none is given and the time ran out).
         """
         end = time.perf_counter() + duration
-        # The first receive comes a period after the last SYNC, when its TPDOs are in.
-        next_t = self._last_sync + self.period
+        window = self.receive_window * self.period
+        # SYNC on the schedule; the TPDOs answering it are taken once all have come, at the
+        # latest `receive_window` periods later; then the controller and the RPDOs, which the
+        # drives take on at the next SYNC.
+        next_sync = max(time.perf_counter(), self._last_sync + self.period)
         while True:
             now = time.perf_counter()
-            if next_t > now:
-                time.sleep(next_t - now)
+            if next_sync > now:
+                time.sleep(next_sync - now)
             else:
-                next_t = now
+                next_sync = now
+            self._sync()
+            self._wait_for_answers(self._last_sync + window)
             measured = self.receive()
             command = on_cycle(self.time, measured) if on_cycle is not None else None
             if command is None:
-                self.send()
+                self._send_rpdos(None, None)
             else:
-                self.send(*command)
+                self._send_rpdos(*command)
             if until is not None and until():
                 return True
-            next_t += self.period
+            next_sync += self.period
             if time.perf_counter() >= end:
                 return until is None
 

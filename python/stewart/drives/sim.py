@@ -5,10 +5,15 @@ of a simulated platform). Each node's object dictionary is the shipped EDS
 (``stewart-sim-drive.eds``); it answers SDO from it, takes the PDO mapping written there when
 it is started by NMT, and on each SYNC steps the simulated drives with the RPDOs received
 since the last SYNC and sends its TPDOs (transmission type 1) from the values they report.
+Given a scenario, the plant is the scenario's machine, pushed by its walls and, from
+:meth:`SimulatedCanopenDrives.start_scenario` on, by its wrench profile (the scenario's clock
+advances one period per SYNC). Faults are injected through the methods here, which wait for
+the SYNC under way (the drives step on the bus's thread).
 """
 
 from __future__ import annotations
 
+import math
 import struct
 import threading
 from collections.abc import Callable, Sequence
@@ -27,6 +32,24 @@ EDS_PATH = Path(__file__).with_name("stewart-sim-drive.eds")
 PDO_OFF = 1 << 31
 
 Entry = tuple[int, int, int]
+
+
+def _load(node: Any, index: int, sub: int) -> bytes:
+    """Return a value of the node's dictionary: its store, else the EDS default."""
+    try:
+        value: bytes = node.data_store[index][sub]
+    except KeyError:
+        value = node.get_data(index, sub)
+    return value
+
+
+def _store(node: Any, index: int, sub: int, data: bytes) -> None:
+    """Store a value in the node's dictionary, where SDO reads it.
+
+    ``set_data`` minus its checks, on the cycle's path: the values are the core's images', of
+    the mapped sizes.
+    """
+    node.data_store.setdefault(index, {})[sub] = data
 
 
 def _u32(data: bytes) -> int:
@@ -51,7 +74,8 @@ class SimulatedCanopenDrives:
         python-can's bus (default: the ``virtual`` interface, channel ``"stewart"``).
     **drives : Any
         ``SimulatedCia402Drives``'s settings (``seed``, ``step``, ``rated_current``,
-        ``offsets``); ``rated_current`` is also written to 0x6075.
+        ``offsets``, ``scenario``: a scenario's JSON); ``rated_current`` is also written to
+        0x6075.
     """
 
     def __init__(
@@ -66,6 +90,8 @@ class SimulatedCanopenDrives:
         **drives: Any,
     ) -> None:
         self.drives = SimulatedCia402Drives(platform, period, **drives)
+        self.period = float(period)
+        self._scenario_time: float | None = None
         self._own = network is None
         if network is None:
             network = canopen.Network()
@@ -142,7 +168,7 @@ class SimulatedCanopenDrives:
             at = 0
             with self._lock:
                 for index, sub, bits in entries:
-                    node.set_data(index, sub, bytes(data[at : at + bits // 8]))
+                    _store(node, index, sub, bytes(data[at : at + bits // 8]))
                     at += bits // 8
                 self._fresh[k] = True
 
@@ -154,10 +180,12 @@ class SimulatedCanopenDrives:
             for k, node in enumerate(self.nodes):
                 fresh = self._fresh[k] and self._operational(k)
                 rx.append(
-                    b"".join(node.get_data(i, s) for i, s, _ in self._rx_mapping) if fresh else None
+                    b"".join(_load(node, i, s) for i, s, _ in self._rx_mapping) if fresh else None
                 )
                 self._fresh[k] = False
-            tx = self.drives.step(rx)
+            tx = self.drives.step(rx, self._scenario_time)
+            if self._scenario_time is not None:
+                self._scenario_time += self.period
             self._syncs += 1
             frames = []
             for k, node in enumerate(self.nodes):
@@ -166,14 +194,67 @@ class SimulatedCanopenDrives:
                     continue
                 at = 0
                 for index, sub, bits in self._tx_mapping:
-                    node.set_data(index, sub, image[at : at + bits // 8])
+                    _store(node, index, sub, image[at : at + bits // 8])
                     at += bits // 8
                 for cob_id, kind, entries in self._tpdos[k]:
                     if self._syncs % kind == 0:
-                        payload = b"".join(node.get_data(i, s) for i, s, _ in entries)
+                        payload = b"".join(_load(node, i, s) for i, s, _ in entries)
                         frames.append((cob_id, payload))
         for cob_id, payload in frames:
             self.network.send_message(cob_id, payload)
+
+    def start_scenario(self, time: float = 0.0) -> None:
+        """Start the scenario's clock: the next SYNC is at ``time`` s of its wrench profile."""
+        with self._lock:
+            self._scenario_time = float(time)
+
+    def inject_fault(self, leg: int, error_code: int) -> None:
+        """Drive ``leg`` (1-6) faults with the 0x603F ``error_code`` until :meth:`clear`."""
+        with self._lock:
+            self.drives.inject_fault(leg, error_code)
+
+    def inject_following_error(self, leg: int, counts: int) -> None:
+        """Drive ``leg`` (1-6) reports ``counts`` more following error 0x60F4 (counts)."""
+        with self._lock:
+            self.drives.inject_following_error(leg, counts)
+
+    def silence(self, leg: int) -> None:
+        """Drive ``leg`` (1-6) stops answering (no TPDO) and ignores its RPDOs."""
+        with self._lock:
+            self.drives.silence(leg)
+
+    def clear(self, leg: int) -> None:
+        """Remove drive ``leg``'s injected fault (a latched Fault stays until reset)."""
+        with self._lock:
+            self.drives.clear(leg)
+
+    def sample(self) -> tuple[float, Any]:
+        """Return the scenario's clock and the platform's true position, (3,) m, at once.
+
+        The clock (s) is the next SYNC's (NaN before :meth:`start_scenario`): the plant has
+        advanced to it.
+        """
+        with self._lock:
+            t = math.nan if self._scenario_time is None else self._scenario_time
+            return t, self.drives.position
+
+    @property
+    def position(self) -> Any:
+        """The simulated platform's true position, (3,) m (base frame)."""
+        with self._lock:
+            return self.drives.position
+
+    @property
+    def drive_states(self) -> list[str]:
+        """Each simulated drive's CiA 402 state, snake_case."""
+        with self._lock:
+            return self.drives.drive_states
+
+    @property
+    def error_codes(self) -> list[int]:
+        """Each simulated drive's error code 0x603F."""
+        with self._lock:
+            return self.drives.error_codes
 
     def close(self) -> None:
         """Unsubscribe, and disconnect a network this opened."""

@@ -7,7 +7,8 @@
 //! - a fault (injected, or its own following-error window 0x6065 exceeded for 0x6066) goes
 //!   through Fault reaction active (13, `fault_reaction_cycles`) to Fault (14) and latches
 //!   until a rising edge of controlword bit 7 in Fault (15), refused while an injected fault is
-//!   still present;
+//!   still present (its own faults, the watchdog's and the window's, are reset by the edge and
+//!   latch again if their condition persists);
 //! - quick stop (11) decelerates the demand at `quick_stop_deceleration_m_s2` to rest, then
 //!   goes to Switch on disabled (12; quick stop option code 2), or stays in Quick stop active
 //!   (option codes 5-8, `quick_stop_stays`) until enable operation (16) or disable voltage (12);
@@ -215,11 +216,11 @@ impl SimDrive {
         let period_s = self.period_s;
         // Continue from where the last cycle's demand ended.
         let start = self.demand_m + self.demand_m_s * period_s;
-        let cause = match self.injected {
+        let injected = match self.injected {
             Some(InjectedFault::Fault { error_code }) => Some(error_code),
             _ => None,
-        }
-        .or(self.internal_fault);
+        };
+        let cause = injected.or(self.internal_fault);
         let rx = match rx {
             Some(rx) if !self.silent() => {
                 self.lost = 0;
@@ -295,7 +296,10 @@ impl SimDrive {
             }
             _ => {}
         }
-        let reset = edge && cause.is_none();
+        // A reset is refused while an injected fault is present; the drive's own faults
+        // (its watchdog, its following-error window) are latched events: the reset clears
+        // them, and they latch again if their condition persists.
+        let reset = edge && injected.is_none();
         let want = commanded(self.state, command, reset, self.params.quick_stop_stays).or(auto);
         let delay = |t: &Transition| match t.number {
             4 | 16 => self.params.enable_cycles,
