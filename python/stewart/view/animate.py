@@ -18,7 +18,7 @@ import numpy as np
 
 from stewart._core import InputError, Platform
 from stewart.extras import MissingDependencyError, require
-from stewart.outputs import write_file
+from stewart.outputs import as_path, write_file
 from stewart.view.geometry import (
     ARROW_SCALE,
     STATES,
@@ -259,7 +259,7 @@ def write_animation(
     LogError, RecordingError, OutputError
         For a missing or malformed input, or a path that cannot be written.
     """
-    suffix = Path(path).suffix.lower()
+    suffix = as_path(path, "path").suffix.lower()
     if suffix not in FORMATS:
         raise InputError(f"{what} {path}: an animation is {' or '.join(FORMATS)}, not {suffix!r}")
     if isinstance(fps, bool) or not isinstance(fps, int | float) or not 0 < fps <= 50:

@@ -19,7 +19,7 @@ import numpy as np
 
 from stewart._core import InputError, Platform
 from stewart.extras import require
-from stewart.outputs import write_file
+from stewart.outputs import as_path, write_file
 from stewart.view.geometry import (
     ARROW_SCALE,
     STATES,
@@ -359,7 +359,7 @@ def write_mcap(
         For a missing or malformed input, or a path that cannot be written.
     """
     require("mcap.writer", "mcap")
-    if Path(path).suffix.lower() != ".mcap":
+    if as_path(path, "path").suffix.lower() != ".mcap":
         raise InputError(f"{what} {path}: an MCAP file ends in .mcap")
     motion, inputs = load_motion(source, platform)
 

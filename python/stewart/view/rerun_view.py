@@ -19,7 +19,7 @@ import numpy as np
 
 from stewart._core import InputError, Platform, StewartError
 from stewart.extras import require
-from stewart.outputs import write_file
+from stewart.outputs import as_path, write_file
 from stewart.view.geometry import (
     ARROW_SCALE,
     STATES,
@@ -255,7 +255,7 @@ def save_rrd(
         For a missing or malformed input, or a path that cannot be written.
     """
     _rerun()
-    if Path(path).suffix.lower() != ".rrd":
+    if as_path(path, "path").suffix.lower() != ".rrd":
         raise InputError(f"{what} {path}: a Rerun file ends in .rrd")
     motion, inputs = load_motion(source, platform)
 
