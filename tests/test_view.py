@@ -309,3 +309,19 @@ def test_legs_coloured_by_stroke_follow_the_distance_to_its_ends(run, log, tmp_p
     assert np.corrcoef(margin.ravel()[order], greenness.ravel()[order])[0, 1] > 0.95
     assert margin.min() > 0.1 * half  # this run stays well inside: never full red
     assert (rgb[..., 0] < 230).all()
+
+
+@pytest.mark.parametrize("bad", [None, 5, object(), 1j, b"x", ["a"]])
+def test_wrong_types_raise_a_stewart_error_naming_the_argument(run, tmp_path, bad):
+    from stewart.view import load_motion, save_rrd, write_animation, write_mcap
+
+    for fn, suffix in ((save_rrd, "rrd"), (write_animation, "gif"), (write_mcap, "mcap")):
+        with pytest.raises(stewart.StewartError, match="source"):
+            fn(bad, tmp_path / f"x.{suffix}")
+        with pytest.raises(stewart.StewartError, match="path"):
+            fn(run, bad)
+        wrong = {"platform": bad} if bad is not None else {"legs_by": bad}  # None: the default
+        with pytest.raises(stewart.StewartError):
+            fn(run, tmp_path / f"x.{suffix}", **wrong)
+    with pytest.raises(stewart.StewartError, match="source"):
+        load_motion(bad)
