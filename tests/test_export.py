@@ -204,6 +204,14 @@ def test_write_mcap_takes_a_run_in_memory(run, tmp_path):
     counts = summary.statistics.channel_message_counts
     tf = next(c for c, ch in summary.channels.items() if ch.topic == "/tf")
     assert counts[tf] == result.data.shape[0] == 11
+    # A machine's recording in memory, on its platform: the same channels as from its file.
+    from stewart.recording import read_recording
+
+    rec = read_recording(run / "recording.csv")
+    path = stewart.view.write_mcap(rec, tmp_path / "rec.mcap", platform="reference")
+    _, messages = _read(path)
+    assert len(messages["/legs/joint_states"]) == rec.time.size
+    assert "/supervisor/state" not in messages
 
 
 def test_without_mcap_the_export_says_what_to_install(run, tmp_path, monkeypatch, capsys):

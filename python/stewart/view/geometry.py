@@ -266,16 +266,16 @@ def from_recording(recording: Recording, platform: Platform, source: str = "reco
 
 
 def load_motion(
-    source: str | os.PathLike[str] | Motion | SimulationResult | Log,
+    source: str | os.PathLike[str] | Motion | SimulationResult | Log | Recording,
     platform: Platform | str | os.PathLike[str] | None = None,
 ) -> tuple[Motion, list[str]]:
     """Return the motion of a run's folder, a ``log.csv``, a recording or a run in memory.
 
     Parameters
     ----------
-    source : str, os.PathLike, Motion, SimulationResult or Log
+    source : str, os.PathLike, Motion, SimulationResult, Log or Recording
         A run's folder, its ``log.csv``, a ``recording.csv`` (any CSV whose first column is
-        not ``time_s``), or what those are read into.
+        not ``time_s``), or what those are read into (a machine's run: its ``Recording``).
     platform : Platform, str or os.PathLike, optional
         The platform (file or preset name): a run's own (``run.json``) by default, the
         ``reference`` preset for a recording.
@@ -293,9 +293,16 @@ def load_motion(
         If a file is missing or malformed (named with what is wrong).
     """
     from stewart.platform import load_platform
-    from stewart.recording import read_recording
+    from stewart.recording import Recording, read_recording
     from stewart.simulate import SimulationResult
 
+    def model() -> Platform:
+        if isinstance(platform, Platform):
+            return platform
+        return load_platform(platform or "reference")
+
+    if isinstance(source, Recording):
+        return from_recording(source, model(), "recording"), []
     if isinstance(source, Motion):
         return source, []
     if isinstance(source, SimulationResult):
@@ -310,10 +317,7 @@ def load_motion(
 
     path = Path(source)
     if path.is_file() and not is_log(path):
-        model = (
-            platform if isinstance(platform, Platform) else load_platform(platform or "reference")
-        )
-        return from_recording(read_recording(path), model, str(path)), [str(path)]
+        return from_recording(read_recording(path), model(), str(path)), [str(path)]
     log = load_log(path, platform)
     return from_log(log), [str(f) for f in log.files]
 
