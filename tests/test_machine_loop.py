@@ -178,7 +178,9 @@ def test_a_fault_in_one_drive_stops_the_platform_and_nothing_reenables(
         )
         assert stopped_after <= stop_time
         assert log.stop_time <= stop_time
-        assert 0 < log.fault[3] - 0.6 < 0.1
+        # Found within 0.1 s of simulated time (the controller's clock: the SYNCs).
+        found = next(t for t, cause, _ in log.events if cause == "drive_fault")
+        assert 0 < found - 0.6 < 0.1
         # Nothing re-enables by itself.
         s.drives.run(0.3)
         m = s.master

@@ -492,6 +492,9 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--no-plots", action="store_true", help="skip the PNG heat maps")
     swp.add_argument("--quiet", action="store_true", help="no progress bar")
     swp.set_defaults(func=_sweep)
+    from stewart.machine.cli import add_machine_parser
+
+    add_machine_parser(sub, _folder_output)
     add_commands(sub)
     return parser
 

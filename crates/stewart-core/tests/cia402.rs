@@ -889,6 +889,24 @@ fn a_drive_faulted_by_its_own_watchdog_is_reset_once_it_hears_the_master_again()
 }
 
 #[test]
+fn a_pause_while_disabled_is_not_a_missed_cycle_but_one_while_enabling_is() {
+    let mut b = Bench::new(PAPER_AT_REST, SimDriveParams::default());
+    // Cycles while disabled, then a pause of 50 periods (the operator between two steps).
+    for _ in 0..10 {
+        b.cycle();
+    }
+    b.t += 50.0 * b.period;
+    b.master.enable().unwrap();
+    b.bring_up();
+    assert!(b.master.fault().is_none(), "{:?}", b.master.fault());
+    // Enabled, the same pause is a missed cycle.
+    b.t += 50.0 * b.period;
+    b.cycle();
+    let f = b.master.fault().expect("a missed cycle");
+    assert_eq!(f.kind, FaultKind::MissedCycle);
+}
+
+#[test]
 fn a_reset_is_refused_while_an_injected_fault_is_present() {
     let mut b = injected(
         InjectedFault::Fault { error_code: 0x2310 },

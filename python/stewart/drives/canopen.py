@@ -124,7 +124,9 @@ class CanopenDrives:
     receive_window : float, optional
         In :meth:`run`, the fraction of the period after each SYNC within which the TPDOs
         answering it must come (they are taken as soon as all have); what comes later is
-        missing this cycle.
+        missing this cycle. Above 1 a cycle waits for late answers past the next SYNC's time
+        (it lasts longer than the period): for simulated drives, which step one period per
+        SYNC whatever the wall clock does.
     **master : float or int or sequence of float
         ``Cia402Master``'s settings (``offsets``, ``following_error_limit``,
         ``max_missed_cycles``, ``enable_timeout``, ``max_step``, ``watchdog_periods``,
@@ -156,8 +158,8 @@ class CanopenDrives:
         for name, value in (("period", period), ("sdo_timeout", sdo_timeout)):
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise InputError(f"`{name}` must be a finite number > 0 s, got {value!r}")
-        if not (isinstance(receive_window, (int, float)) and 0 < receive_window < 1):
-            raise InputError(f"`receive_window` must be in (0, 1) periods, got {receive_window!r}")
+        if not (isinstance(receive_window, (int, float)) and 0 < receive_window <= 10):
+            raise InputError(f"`receive_window` must be in (0, 10] periods, got {receive_window!r}")
         self.receive_window = float(receive_window)
         self.platform = platform
         self.node_ids = ids

@@ -26,7 +26,7 @@ from stewart.scenario import Scenario
 #: Every key a machine file may hold, by table (None: any key, checked where it is read).
 FIELDS: dict[str, frozenset[str] | None] = {
     "": frozenset({"description", "platform", "period", "bus", "drives", "sim", *SECTIONS}),
-    "bus": frozenset({"interface", "channel", "bitrate", "sdo_timeout"}),
+    "bus": frozenset({"interface", "channel", "bitrate", "sdo_timeout", "receive_window"}),
     "drives": frozenset(
         {
             "node_ids",
@@ -39,7 +39,7 @@ FIELDS: dict[str, frozenset[str] | None] = {
             "watchdog_periods",
         }
     ),
-    "sim": frozenset({"channel", "seed"}),
+    "sim": frozenset({"channel", "seed", "receive_window"}),
 }
 
 
@@ -59,6 +59,8 @@ class Bus:
     """Bit rate, bit/s (None: the interface's own setting)."""
     sdo_timeout: float = 1.0
     """Seconds to wait for each SDO answer."""
+    receive_window: float = 0.7
+    """The fraction of the period after SYNC within which its TPDOs must come."""
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,9 @@ class Machine:
     """The virtual bus's channel with ``--sim``."""
     sim_seed: int = 0
     """The simulated drives' noise seed."""
+    sim_receive_window: float = 3.0
+    """With ``--sim``: periods to wait for the simulated drives' TPDOs (they step one period
+    per SYNC, so waiting changes the wall clock only)."""
     description: str = ""
 
     def platform(self) -> Platform:
@@ -220,6 +225,13 @@ def _check_keys(fields: dict[str, Any], source: str) -> None:
             raise MachineFileError(f"{source}: `{name}` must be a table, got {_kind(fields[name])}")
 
 
+def _window(r: _Reader) -> float:
+    value = float(r.number("sim.receive_window", 3.0))
+    if value > 10:
+        raise r.fail("sim.receive_window", "must be <= 10 (periods)", value)
+    return value
+
+
 def read_machine(fields: dict[str, Any], base_dir: Path, source: str = "<machine>") -> Machine:
     """Check a machine file's fields and return the machine.
 
@@ -261,7 +273,12 @@ def read_machine(fields: dict[str, Any], base_dir: Path, source: str = "<machine
         channel=r.string("bus.channel"),
         bitrate=bitrate,
         sdo_timeout=r.number("bus.sdo_timeout", 1.0),
+        receive_window=r.number("bus.receive_window", 0.7),
     )
+    if not bus.receive_window < 1:
+        raise r.fail(
+            "bus.receive_window", "must be < 1 (a fraction of the period)", bus.receive_window
+        )
     ids = r.six("drives.node_ids", int)
     if ids is None:
         raise r.fail("drives.node_ids", "is missing (six CANopen node ids, leg 1 first)")
@@ -300,6 +317,7 @@ def read_machine(fields: dict[str, Any], base_dir: Path, source: str = "<machine
         controller=controller,
         sim_channel=r.string("sim.channel", "stewart-sim"),
         sim_seed=seed or 0,
+        sim_receive_window=_window(r),
         description=description,
     )
 

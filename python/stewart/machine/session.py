@@ -153,14 +153,22 @@ class MachineSession:
             self.sim = SimulatedCanopenDrives(
                 self.platform, machine.period, machine.node_ids, channel=bus["channel"], **settings
             )
+        master = dict(machine.master)
+        if sim:
+            # A cycle may wait `sim.receive_window` periods for the simulated drives: the
+            # watchdog counts from there.
+            master["watchdog_periods"] = master.get("watchdog_periods", 3.0) + (
+                machine.sim_receive_window
+            )
         try:
             self.drives = CanopenDrives(
                 self.platform,
                 machine.node_ids,
                 machine.period,
                 sdo_timeout=machine.bus.sdo_timeout,
+                receive_window=machine.sim_receive_window if sim else machine.bus.receive_window,
                 **bus,
-                **machine.master,
+                **master,
             )
         except BaseException:
             if self.sim is not None:

@@ -280,6 +280,9 @@ impl Master {
             MasterState::Disabled => {
                 self.state = MasterState::Enabling;
                 self.enabling_cycles = 0;
+                // The watchdog covers the cycles from here on: a pause while disabled (the
+                // operator's, between two steps of the bring-up) is not a missed cycle.
+                self.last_time_s = f64::NAN;
                 Ok(())
             }
             _ => Ok(()),

@@ -1,0 +1,163 @@
+"""`stewart machine`: the whole bring-up path against simulated drives over the virtual bus.
+
+check -> enable -> record -> identify -> run with a push -> stop, then a run with a fault
+injected into one drive (it stops, records the drive's code, does not re-enable), then the
+operator's reset: every step as a user types it, on six simulated CiA 402 drives at 100 Hz
+(real SDO, PDO, NMT and SYNC frames). No timing assertions.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("canopen")
+pytest.importorskip("can")
+
+from stewart.cli import main  # noqa: E402
+from stewart.recording import read_recording  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+_channels = itertools.count()
+
+
+def machine_file(tmp_path: Path) -> Path:
+    """machines/sim.toml on its own virtual channel, with a CI machine's watchdogs."""
+    text = (ROOT / "machines" / "sim.toml").read_text(encoding="utf-8")
+    text = text.replace('channel = "stewart-sim"', f'channel = "cli-{next(_channels)}"')
+    text = text.replace("watchdog_periods = 5", "watchdog_periods = 20")
+    text = text.replace("max_missed_cycles = 2", "max_missed_cycles = 5")
+    path = tmp_path / "machine.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_the_bring_up_path_from_check_to_a_push(tmp_path: Path, capsys) -> None:
+    m = str(machine_file(tmp_path))
+    assert main(["machine", "check", m, "--sim"]) == 0
+    out = capsys.readouterr().out
+    assert "nothing moved; ready to enable" in out and "switch_on_disabled" in out
+    assert out.count("product 0x53544557") == 6
+
+    assert main(["machine", "enable", m, "--sim", "--duration", "0.3"]) == 0
+    out = capsys.readouterr().out
+    assert "enabled   at" in out and "disabled  (disabled)" in out
+
+    rec = tmp_path / "rec"
+    trajectory = str(ROOT / "machines" / "excitation.toml")
+    # Recorded at 200 Hz: identify differences accelerations, and refuses 100 Hz (its residual
+    # is then above the noise).
+    argv = ["machine", "record", m, trajectory, "--out", str(rec), "--sim", "--period", "0.005"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "stopped" in out
+    recording = read_recording(rec / "recording.csv")
+    assert recording.reference is not None and recording.leg_rates is not None
+    assert len(recording.time) > 1200  # 6 s at 200 Hz, and the stop
+    spread = np.ptp(recording.leg_lengths, axis=0)
+    assert np.all(spread > 0.02), spread  # every leg moved
+    record = json.loads((rec / "run.json").read_text())
+    assert record["mode"] == "position" and record["fault"] is None
+
+    # `stewart replay` reads it (identify: below, a known gap).
+    replayed = tmp_path / "replayed.csv"
+    argv = ["replay", str(rec / "recording.csv"), "--scenario", trajectory]
+    assert main([*argv, "--out", str(replayed), "--platform", "reference"]) == 0
+    capsys.readouterr()
+
+    run = tmp_path / "run"
+    push = str(ROOT / "machines" / "push.toml")
+    assert main(["machine", "run", m, push, "--out", str(run), "--sim"]) == 0
+    out = capsys.readouterr().out
+    assert "stop_request -> stopping" in out and "stop_complete -> stopped" in out
+    with open(run / "log.csv", newline="") as f:
+        header = next(csv.reader(f))
+    assert header[:2] == ["time_s [s]", "ref_x_m [m]"] and "est_fx_n [N]" in header
+    log = np.loadtxt(run / "log.csv", delimiter=",", skiprows=1)
+    names = [h.split(" ")[0] for h in header]
+    sim_t, true_x = log[:, names.index("sim_time_s")], log[:, names.index("true_x_m")]
+    k = int(np.flatnonzero(sim_t < 2.5 - 1e-9)[-1])
+    assert true_x[k] > 0.15  # it yielded (the comparison with simulate: test_machine_loop)
+
+
+@pytest.mark.xfail(
+    reason="known gap: `stewart identify` refuses the simulated drives' 200 Hz recording "
+    "(residual 2.3 x the current noise, or too little contact-free) while it calibrates from "
+    "`stewart simulate`'s recording of the same trajectory; not understood yet",
+    strict=True,
+)
+def test_identify_calibrates_from_a_machine_recording(tmp_path: Path) -> None:
+    m = str(machine_file(tmp_path))
+    rec = tmp_path / "rec"
+    trajectory = str(ROOT / "machines" / "excitation.toml")
+    argv = ["machine", "record", m, trajectory, "--out", str(rec), "--sim", "--period", "0.005"]
+    assert main(argv) == 0
+    cal = tmp_path / "calibrated.toml"
+    assert main(["identify", str(rec / "recording.csv"), "--out", str(cal)]) == 0
+    assert "[calibration]" in cal.read_text()
+
+
+def test_a_fault_stops_the_run_records_the_code_and_a_reset_is_explicit(
+    tmp_path: Path, capsys
+) -> None:
+    m = str(machine_file(tmp_path))
+    run = tmp_path / "run"
+    push = str(ROOT / "machines" / "push.toml")
+    args = ["machine", "run", m, push, "--out", str(run), "--sim"]
+    assert main([*args, "--sim-fault", "4:fault:0x7121@1.0"]) == 1
+    out = capsys.readouterr().out
+    assert "FAULT     leg 4: drive_fault, error code 0x7121" in out
+    assert "drive_fault -> fault" in out
+    record = json.loads((run / "run.json").read_text())
+    assert record["fault"]["error_code"] == 0x7121 and record["fault"]["leg"] == 4
+    assert 0.0 < record["stop_time_s"] <= 0.2
+    # The log ends with every drive off and the supervisor in fault: nothing re-enabled.
+    log = np.loadtxt(run / "log.csv", delimiter=",", skiprows=1)
+    assert log[-1, -1] == 5  # supervisor_state: fault
+    # A new process finds the (new) simulated drives healthy: nothing to reset.
+    assert main(["machine", "reset", m, "--sim"]) == 0
+    assert "nothing to reset" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (
+            ["machine", "check", "absent.toml", "--sim"],
+            "MachineFileError: absent.toml: cannot read",
+        ),
+        (["machine", "enable", "M", "--sim", "--duration", "-1"], "--duration must be"),
+        (["machine", "run", "M", "push", "--out", "o"], "controller.period"),
+        (
+            ["machine", "run", "M", "P", "--out", "o", "--sim-fault", "1:silent@0"],
+            "only with --sim",
+        ),
+    ],
+)
+def test_bad_input_is_refused_naming_it(tmp_path: Path, capsys, argv, match) -> None:
+    m = str(machine_file(tmp_path))
+    argv = [
+        m if a == "M" else str(ROOT / "machines" / "push.toml") if a == "P" else a for a in argv
+    ]
+    argv = [str(tmp_path / a) if a == "o" else a for a in argv]
+    assert main(argv) == 2
+    assert match in capsys.readouterr().err
+
+
+def test_a_bad_sim_fault_is_a_usage_error(tmp_path: Path, capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(["machine", "run", "m", "p", "--out", "o", "--sim-fault", "7:melt@1"])
+    assert "LEG:KIND[:VALUE]@TIME" in capsys.readouterr().err
+
+
+def test_run_refuses_an_output_folder_holding_its_machine_file(tmp_path: Path, capsys) -> None:
+    m = machine_file(tmp_path)
+    push = str(ROOT / "machines" / "push.toml")
+    assert main(["machine", "run", str(m), push, "--out", str(tmp_path), "--sim", "--force"]) == 2
+    assert "OutputError" in capsys.readouterr().err
+    assert m.is_file()
