@@ -112,12 +112,26 @@ def test_paper_50hz_as_shipped_yields_and_returns():
 
 def test_positions_at_50hz_with_m20_oscillates_but_m100_does_not():
     # Pins the finding of docs/paper-scenario.md: second differences of positions at 50 Hz
-    # misread the drives' own dynamics by more than the 20 kg virtual mass.
+    # misread the drives' own dynamics by more than the 20 kg virtual mass. The loop is
+    # unstable; with the gate open (no deadband) it oscillates from the start.
     sc = load_scenario("paper").set("estimator.accelerations", "positions").set("duration", 5.0)
+    sc.set("estimator.noise_sigmas", 0.0).set("estimator.wrench_deadband", [0.0] * 6)
     unstable = run(sc)
     assert unstable.summary["outside_contact"]["servo_tracking_max_m"]["z"] > 5e-3
     stable = run(sc.copy().set("impedance.mass", [100.0] * 6))
     assert stable.summary["outside_contact"]["servo_tracking_max_m"]["z"] < 1e-3
+
+
+def test_the_gate_hides_the_50hz_positions_instability_only_until_a_push():
+    # With the gate at its defaults the unstable loop is quiet in free motion (the gate passes
+    # nothing below three sigma, so the oscillation does not start), but the push opens the
+    # gate and it oscillates until the contact limit stops it: the gate is no cure.
+    sc = load_scenario("paper").set("estimator.accelerations", "positions")
+    quiet = run(sc.copy().set("duration", 5.0))
+    assert quiet.summary["outside_contact"]["servo_tracking_max_m"]["z"] < 1e-3
+    pushed = run(sc)
+    causes = [e["cause"] for e in pushed.summary["supervisor_events"]]
+    assert "contact_force_limit" in causes
 
 
 def test_quarter_millisecond_period_yields_as_at_1khz():

@@ -1,4 +1,9 @@
-"""Plots of a run after the paper's figures 5, 7 and 8, and the estimated wrench (PNG)."""
+"""Plots of a run after the paper's figures 5, 7 and 8, and the estimated wrench (PNG).
+
+With a compliance centre away from the platform origin (``impedance.center``), a fifth figure,
+``compliance_center.png``: the centre's and the origin's displacement from the reference, and
+the platform's rotation, so a rotation about the centre shows as the centre standing still.
+"""
 
 from __future__ import annotations
 
@@ -91,4 +96,20 @@ def plot_all(result: SimulationResult, out_dir: Path) -> list[Path]:
     axes[0].legend()
     axes[-1].set_xlabel("time [s]")
     paths.append(save(fig, out_dir / "wrench.png"))
+
+    if any(float(v) != 0.0 for v in result.scenario.get("impedance.center", [0.0] * 3)):
+        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        for a in ("x", "y", "z"):
+            dc = result.column(f"true_center_{a}_m") - result.column(f"ref_center_{a}_m")
+            do = result.column(f"true_{a}_m") - result.column(f"ref_{a}_m")
+            axes[0].plot(t, dc * 1e3, label=f"centre {a}")
+            axes[0].plot(t, do * 1e3, lw=0.8, ls="--", label=f"origin {a}")
+        axes[0].set(ylabel="displacement [mm]", title="Compliance centre and platform origin")
+        axes[0].legend(ncol=2, fontsize="small")
+        for a in ("rx", "ry", "rz"):
+            rot = result.column(f"true_{a}_rad") - result.column(f"ref_{a}_rad")
+            axes[1].plot(t, rot * 1e3, label=a)
+        axes[1].set(xlabel="time [s]", ylabel="rotation [mrad]")
+        axes[1].legend()
+        paths.append(save(fig, out_dir / "compliance_center.png"))
     return paths

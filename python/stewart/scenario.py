@@ -64,6 +64,8 @@ FIELD_SHAPES: dict[str, tuple[str, int, int]] = {
         for f in (
             "controller.workspace_min",
             "controller.workspace_max",
+            "impedance.center",
+            "wrench[].point",
             *(f"walls[].{k}" for k in ("point", "normal", "tool_point")),
         )
     },
@@ -73,6 +75,7 @@ FIELD_SHAPES: dict[str, tuple[str, int, int]] = {
         for a in _AXES
         for k in ("value", "offset", "amplitude", "frequency_hz", "phase")
     },
+    "impedance.selected_axes": ("bools", 6, 6),
     "plant.seed": ("integer", 0, _I64),
     "supervisor.max_consecutive_faults": ("integer", 0, _U32),
     "supervisor.watchdog_periods": ("periods", 1, _U32),
@@ -84,12 +87,13 @@ FIELD_SHAPES: dict[str, tuple[str, int, int]] = {
 """The shape of each scenario field whose type or length is checked before the core reads it.
 
 ``("numbers", n, n)``: an array of ``n`` numbers (the core would read a longer one as a JSON
-syntax error); ``("pairs", 2, 2)``: an array of ``[t, v]`` pairs; ``("number", 0, 0)``: a
-number; ``("integer", lo, hi)``: a TOML integer in ``[lo, hi]``; ``("periods", 1, hi)``: a
-whole number of periods in ``[1, hi]``, written as an integer or a float (``3.0``), not
-``2.5``; ``("time", 0, 0)``: a time, s, a number ``>= 0``. Paths with ``[]`` apply to every
-table of an array of tables (``[[faults]]``). Every other field is checked by the core, whose
-messages are mapped back to the field as written (:func:`describe_error`).
+syntax error); ``("bools", n, n)``: an array of ``n`` booleans; ``("pairs", 2, 2)``: an array
+of ``[t, v]`` pairs; ``("number", 0, 0)``: a number; ``("integer", lo, hi)``: a TOML integer
+in ``[lo, hi]``; ``("periods", 1, hi)``: a whole number of periods in ``[1, hi]``, written as
+an integer or a float (``3.0``), not ``2.5``; ``("time", 0, 0)``: a time, s, a number
+``>= 0``. Paths with ``[]`` apply to every table of an array of tables (``[[faults]]``). Every
+other field is checked by the core, whose messages are mapped back to the field as written
+(:func:`describe_error`).
 """
 
 
@@ -479,6 +483,13 @@ def _check_shape(where: str, value: Any, kind: str, lo: int, hi: int) -> str | N
                     return problem
             elif not _is_number(v):
                 return f"`{where}[{i}]` must be a number, got {_kind(v)}"
+        return None
+    if kind == "bools":
+        if not isinstance(value, list | tuple) or len(value) != lo:
+            return f"`{where}` must be an array of {lo} booleans, got {_kind(value)}"
+        for i, v in enumerate(value):
+            if not isinstance(v, bool):
+                return f"`{where}[{i}]` must be true or false, got {_kind(v)}"
         return None
     if kind == "number":
         return None if _is_number(value) else f"`{where}` must be a number, got {_kind(value)}"

@@ -216,6 +216,13 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
     summary: dict[str, Any] = {"samples": int(t.size), "period_s": period}
     dev = {a: col(f"true_{a}_m") - col(f"ref_{a}_m") for a in ("x", "y", "z")}
     segments = sc.get("wrench", []) or []
+    # The second-order response is the platform origin's only when the impedance acts there,
+    # on base axes, every axis compliant, and the push is applied there.
+    at_origin = (
+        list(sc.get("impedance.center", [0.0] * 3)) == [0.0] * 3
+        and sc.get("impedance.frame", "base") == "base"
+        and all(sc.get("impedance.selected_axes", [True] * 6))
+    )
     pushes = []
     for seg in segments:
         start, end = float(seg["start"]), float(seg["end"])
@@ -223,7 +230,8 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         entry: dict[str, Any] = {"start_s": start, "end_s": end, "at_s": float(t[k])}
         for i, a in enumerate(("x", "y", "z")):
             force = float(seg["value"][i])
-            if force == 0.0 or seg.get("ramp", 0.0):
+            pointed = list(seg.get("point", [0.0] * 3)) != [0.0] * 3
+            if force == 0.0 or seg.get("ramp", 0.0) or not at_origin or pointed:
                 continue
             expected = admittance_step_response(
                 mass[i], damping[i], stiffness[i], force, float(t[k]) - start

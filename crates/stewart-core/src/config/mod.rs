@@ -9,7 +9,7 @@ mod sections;
 
 pub use controller::ControllerConfig;
 pub use sections::{
-    controller_params, AccelerationSpec, AdaptationSpec, ControllerSpec, EstimatorSpec,
+    controller_params, AccelerationSpec, AdaptationSpec, ControllerSpec, EstimatorSpec, FrameSpec,
     ImpedanceSpec, MethodSpec, SupervisorSpec,
 };
 

@@ -121,9 +121,35 @@ pub struct ImpedanceSpec {
     pub damping: [f64; 6],
     /// Virtual stiffness, N/m (N m/rad).
     pub stiffness: [f64; 6],
-    /// Desired wrench, N and N m, base frame.
+    /// Desired wrench, N and N m, about the compliance centre in the compliance axes (the
+    /// base frame about the platform origin by default).
     #[serde(default)]
     pub wrench_desired: [f64; 6],
+    /// The compliance centre, m, in the platform frame (default: the platform origin).
+    #[serde(default)]
+    pub center: [f64; 3],
+    /// The impedance's axes: `"base"` (default) or `"platform"` (the platform's axes at the
+    /// reference pose: tool axes).
+    #[serde(default)]
+    pub frame: FrameSpec,
+    /// Which axes comply (`[x, y, z, rx, ry, rz]`, default all); the others are held stiff.
+    #[serde(default = "all_axes")]
+    pub selected_axes: [bool; 6],
+}
+
+fn all_axes() -> [bool; 6] {
+    [true; 6]
+}
+
+/// `impedance.frame`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameSpec {
+    /// The base frame's axes.
+    #[default]
+    Base,
+    /// The platform's axes at the reference pose.
+    Platform,
 }
 
 /// The estimator section.
@@ -352,6 +378,16 @@ pub fn controller_params(
             stiffness: i.stiffness,
         },
         wrench_desired: Wrench::from(i.wrench_desired),
+        compliance: crate::controller::compliance_frame::ComplianceFrame {
+            center_platform_m: i.center,
+            axes: match i.frame {
+                FrameSpec::Base => crate::controller::compliance_frame::ComplianceAxes::Base,
+                FrameSpec::Platform => {
+                    crate::controller::compliance_frame::ComplianceAxes::Platform
+                }
+            },
+            selected: i.selected_axes,
+        },
         estimator: ObserverParams {
             method: match estimator.method {
                 MethodSpec::Paper => Method::Paper {

@@ -10,6 +10,7 @@
 pub mod adaptation;
 pub mod admittance;
 pub mod command_guard;
+pub mod compliance_frame;
 pub mod estimator;
 pub mod gate;
 pub mod kalman;
@@ -24,9 +25,9 @@ use crate::error::{Error, Result};
 use crate::forward_kinematics::{forward_kinematics, FkSettings};
 use crate::kinematics::{leg_accelerations, update_velocity};
 use crate::model::Model;
-use crate::orientation::rotation_exp;
-use crate::pose::{angular, linear, six, PerLeg, Pose, Twist, TwistRate, Wrench};
+use crate::pose::{PerLeg, Pose, Twist, TwistRate, Wrench};
 use admittance::{Admittance, ImpedanceParams};
+use compliance_frame::ComplianceFrame;
 use gate::{ContactGate, GateParams};
 use nalgebra::Vector3;
 use observer::{EstimatorInput, Method, ObserverParams, WrenchObserver};
@@ -47,9 +48,13 @@ pub enum AccelerationSource {
 pub struct ControllerParams {
     /// Sample period T, s (1e-5 .. 1).
     pub period_s: f64,
-    /// The impedance (equation 38).
+    /// The impedance (equation 38), at the compliance centre in the compliance axes.
     pub impedance: ImpedanceParams,
-    /// Desired wrench `W_d`, N and N m, base frame (equation 38's F_d): added to the estimate.
+    /// Where the impedance acts: its centre, axes and selected axes.
+    pub compliance: ComplianceFrame,
+    /// Desired wrench `W_d`, N and N m, about the compliance centre in the compliance axes
+    /// (equation 38's F_d; the base frame about the platform origin by default): added to the
+    /// estimate.
     pub wrench_desired: Wrench,
     /// The estimator front's settings (method, noise, contact thresholds, adaptation).
     pub estimator: ObserverParams,
@@ -106,6 +111,7 @@ impl ControllerParams {
         Self {
             period_s,
             impedance: ImpedanceParams::uniform(20.0, 300.0, 500.0),
+            compliance: ComplianceFrame::default(),
             wrench_desired: Wrench::zeros(),
             estimator: ObserverParams {
                 method: Method::Paper {
@@ -162,6 +168,7 @@ impl ControllerParams {
             }
         }
         self.gate.validate()?;
+        self.compliance.validate()?;
         let stroke = model.max_length_m - model.min_length_m;
         if !(self.leg_margin_m.is_finite()
             && self.leg_margin_m >= 0.0
@@ -236,7 +243,9 @@ pub struct ControllerOutputs {
     pub condition_measured: f64,
     /// Estimated external wrench, base frame, about the platform origin, N and N m.
     pub wrench_est: Wrench,
-    /// The estimate through the contact gate: what the admittance saw, N and N m.
+    /// The estimate moved to the compliance centre, in the compliance axes, through the
+    /// contact gate: what the admittance saw (before the desired wrench and the axis
+    /// selection), N and N m. The base frame about the platform origin by default.
     pub wrench_gated: Wrench,
     /// One standard deviation of the estimate from the estimator's own noise model (legs
     /// independent), base frame, N and N m; infinite until the estimate is ready.
@@ -377,9 +386,21 @@ impl Controller {
         )?;
         let wrench_est = est.wrench_base;
         let contact = est.contact;
-        // What the admittance sees: the estimate through the contact gate.
+        // What the admittance sees: the estimate moved to the compliance centre and turned
+        // into its axes, through the contact gate, plus the desired wrench; the axes not
+        // selected see nothing.
+        let frame = self.params.compliance;
+        let pose_ref = &inputs.pose_ref;
+        let wrench_center = frame.wrench_at_center(&wrench_est, &pose_measured, pose_ref);
+        let sigma_center = frame.sigma_at_center(&est.sigma_base, &pose_measured, pose_ref);
         let mut gate = self.gate.clone();
-        let wrench_gated = gate.update(&wrench_est, &est.sigma_base, dt);
+        let wrench_gated = gate.update(&wrench_center, &sigma_center, dt);
+        let mut input = wrench_gated + self.params.wrench_desired;
+        for k in 0..6 {
+            if !frame.selected[k] {
+                input[k] = 0.0;
+            }
+        }
 
         let mut admittance = self.admittance.clone();
         let lo = model.min_length_m + self.params.leg_margin_m;
@@ -389,19 +410,16 @@ impl Controller {
         let compliant =
             self.params.compliance_enabled && !estimator.warming_up() && !estimator.taring();
         if compliant {
-            admittance.step(&(wrench_gated + self.params.wrench_desired));
+            admittance.step(&input);
             let workspace = self.params.workspace;
             // Limit-aware admittance with anti-windup: if the compliant pose would take a leg
-            // past its soft limit (or leave the workspace box or tilt), the offset is pulled back (by bisection on its scale) to the
-            // largest that keeps every leg inside, and its rate is zeroed; the admittance does
-            // not integrate beyond the limit, so it leaves the limit as soon as the push ends.
+            // past its soft limit (or leave the workspace box or tilt), the offset is pulled
+            // back (by bisection on its scale) to the largest that keeps every leg inside, and
+            // its rate is zeroed; the admittance does not integrate beyond the limit, so it
+            // leaves the limit as soon as the push ends.
             let inside = |data: &mut Data, scale: f64| {
-                let e = admittance.offset();
-                let pose = Pose::new(
-                    inputs.pose_ref.position_base + Vector3::new(e[0], e[1], e[2]) * scale,
-                    rotation_exp(&(Vector3::new(e[3], e[4], e[5]) * scale))
-                        * inputs.pose_ref.rotation,
-                );
+                let e = admittance.offset().map(|v| v * scale);
+                let pose = frame.pose(pose_ref, &e);
                 crate::kinematics::update_position(model, data, &pose);
                 data.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi) && workspace.contains(&pose)
             };
@@ -424,19 +442,17 @@ impl Controller {
         let e_ddot = if at_limit {
             [0.0; 6]
         } else {
-            admittance.acceleration(&(wrench_gated + self.params.wrench_desired), compliant)
+            admittance.acceleration(&input, compliant)
         };
-        let pose_compliant = Pose::new(
-            inputs.pose_ref.position_base + Vector3::new(e[0], e[1], e[2]),
-            rotation_exp(&Vector3::new(e[3], e[4], e[5])) * inputs.pose_ref.rotation,
-        );
-        let twist_compliant = six(
-            &(linear(&inputs.twist_ref) + Vector3::new(e_dot[0], e_dot[1], e_dot[2])),
-            &(angular(&inputs.twist_ref) + Vector3::new(e_dot[3], e_dot[4], e_dot[5])),
-        );
-        let twist_rate_compliant = six(
-            &(linear(&inputs.twist_rate_ref) + Vector3::new(e_ddot[0], e_ddot[1], e_ddot[2])),
-            &(angular(&inputs.twist_rate_ref) + Vector3::new(e_ddot[3], e_ddot[4], e_ddot[5])),
+        let pose_compliant = frame.pose(pose_ref, &e);
+        let twist_compliant = frame.twist(pose_ref, &pose_compliant, &inputs.twist_ref, &e_dot);
+        let twist_rate_compliant = frame.twist_rate(
+            pose_ref,
+            &pose_compliant,
+            &inputs.twist_ref,
+            &inputs.twist_rate_ref,
+            &twist_compliant,
+            &e_ddot,
         );
         update_velocity(model, &mut self.data, &pose_compliant, &twist_compliant);
         let mut acc = leg_accelerations(&self.data, &twist_rate_compliant);

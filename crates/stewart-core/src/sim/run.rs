@@ -18,6 +18,7 @@ use crate::controller::{Controller, ControllerInputs, ControllerOutputs};
 use crate::error::Result;
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose, Wrench};
+use nalgebra::Vector3;
 
 /// Names of the log columns, with their units after the last underscore group (`_m`, `_rad`,
 /// `_n`, `_nm`, `_a`, `_m_s`, `_s`; flags are 0/1). Orientations are rotation vectors (rad, base
@@ -26,6 +27,12 @@ pub fn log_columns() -> Vec<String> {
     let mut c = vec!["time_s".to_string()];
     for prefix in ["ref", "meas", "comp", "true"] {
         for a in ["x_m", "y_m", "z_m", "rx_rad", "ry_rad", "rz_rad"] {
+            c.push(format!("{prefix}_{a}"));
+        }
+    }
+    // The compliance centre (impedance.center; the platform origin by default).
+    for prefix in ["ref_center", "true_center"] {
+        for a in ["x_m", "y_m", "z_m"] {
             c.push(format!("{prefix}_{a}"));
         }
     }
@@ -328,7 +335,7 @@ impl Simulation {
     /// The external wrench on the machine at `t` (s): the scenario's profile and its walls at
     /// the machine's present pose, N and N m, base frame, about the platform origin.
     fn external_wrench(&self, t: f64) -> Wrench {
-        self.scenario.profile_wrench(t)
+        self.scenario.profile_wrench_on(self.plant.pose(), t)
             + self
                 .scenario
                 .wall_wrench(self.plant.pose(), self.plant.twist())
@@ -356,6 +363,10 @@ impl Simulation {
             }
         }
         push_pose(row, self.plant.pose());
+        let center = Vector3::from(self.scenario.impedance.center);
+        for pose in [pose_ref, self.plant.pose()] {
+            row.extend((pose.position_base + pose.rotation * center).iter());
+        }
         row.extend(applied.iter());
         let nan6 = [f64::NAN; 6];
         let last = self.last;

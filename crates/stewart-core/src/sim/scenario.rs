@@ -114,11 +114,16 @@ pub struct WrenchSegment {
     pub start: f64,
     /// End, s.
     pub end: f64,
-    /// Wrench `[fx, fy, fz, mx, my, mz]`, N and N m, base frame, about the platform origin.
+    /// Wrench `[fx, fy, fz, mx, my, mz]`, N and N m, base frame, about `point` (the platform
+    /// origin by default).
     pub value: [f64; 6],
     /// Ramp time at each end, s.
     #[serde(default)]
     pub ramp: f64,
+    /// Where the force acts: a point fixed in the platform, m, platform frame (a tool tip);
+    /// its moment about the platform origin is added. Default: the origin.
+    #[serde(default)]
+    pub point: [f64; 3],
 }
 
 /// A flat wall the platform can press on: a spring-damper pushing along `normal` while the tool
@@ -423,6 +428,17 @@ impl Scenario {
                     "must be >= 0 and at most half the segment",
                 ));
             }
+            if !w.point.iter().all(|v| v.is_finite() && v.abs() <= 100.0) {
+                return Err(bad(
+                    "wrench.point",
+                    w.point
+                        .iter()
+                        .copied()
+                        .find(|v| !(v.is_finite() && v.abs() <= 100.0))
+                        .unwrap_or(f64::NAN),
+                    "must be finite, within 100 m of the platform origin",
+                ));
+            }
             if !w.value.iter().all(|v| v.is_finite() && v.abs() <= 1e6) {
                 return Err(bad(
                     "wrench.value",
@@ -594,8 +610,19 @@ impl Scenario {
         )
     }
 
-    /// The profile's external wrench at t (walls not included).
+    /// The profile's external wrench at t (walls not included), N and N m, base frame, about
+    /// the platform origin, with the platform at its home orientation (a segment's `point`
+    /// unturned); [`Self::profile_wrench_on`] takes the platform's pose.
     pub fn profile_wrench(&self, t: f64) -> Wrench {
+        self.profile_wrench_on(
+            &Pose::new(Vector3::zeros(), nalgebra::Rotation3::identity()),
+            t,
+        )
+    }
+
+    /// The profile's external wrench at t (walls not included) on the platform at `pose`, N and
+    /// N m, base frame, about the platform origin: each segment's force acts at its `point`.
+    pub fn profile_wrench_on(&self, pose: &Pose, t: f64) -> Wrench {
         let mut w = Wrench::zeros();
         for s in &self.wrench {
             let gain = if t < s.start || t >= s.end {
@@ -605,7 +632,10 @@ impl Scenario {
             } else {
                 1.0
             };
-            w += Wrench::from(s.value) * gain;
+            let value = Wrench::from(s.value);
+            let arm = pose.rotation * Vector3::from(s.point);
+            let force = crate::pose::linear(&value);
+            w += (value + six(&Vector3::zeros(), &arm.cross(&force))) * gain;
         }
         w
     }

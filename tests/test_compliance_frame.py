@@ -1,0 +1,87 @@
+"""The compliance centre, axes and selected axes in closed loop (issue 13): the impedance acts
+at a tool tip, a pure moment turns the platform about the tip, an axis that is not selected
+holds stiff, and the defaults are the paper's controller."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stewart.scenario import ScenarioError, load_scenario
+from stewart.simulate import run
+
+
+def _at_rest(duration: float = 4.0):
+    sc = load_scenario("tool-push").set("duration", duration)
+    return sc
+
+
+def _at(res, t_s: float, name: str) -> float:
+    k = int(np.searchsorted(res.column("time_s"), t_s))
+    return float(res.column(name)[k])
+
+
+def _dev(res, t_s: float, what: str) -> float:
+    return _at(res, t_s, f"true_{what}") - _at(res, t_s, f"ref_{what}")
+
+
+@pytest.mark.parametrize("frame", ["base", "platform"])
+def test_a_moment_turns_the_platform_about_the_compliance_centre(frame):
+    # 20 N m about y for 2 s: the platform turns by ~30 mrad. About the tool tip 0.3 m above
+    # the platform the tip stays (to the servo's tracking and the estimate's noise) and the
+    # origin swings by 0.3 m * sin(ry); about the origin the origin stays.
+    moment = [{"start": 1.0, "end": 3.0, "value": [0.0, 0.0, 0.0, 0.0, 20.0, 0.0]}]
+    tip = run(_at_rest().set("wrench", moment).set("impedance.frame", frame))
+    ry = _dev(tip, 2.99, "ry_rad")
+    assert ry > 0.02
+    for a in "xyz":
+        assert abs(_dev(tip, 2.99, f"center_{a}_m")) < 1e-3, a
+    assert _dev(tip, 2.99, "x_m") == pytest.approx(-0.3 * np.sin(ry), rel=0.05)
+    origin = run(_at_rest().set("wrench", moment).set("impedance.center", [0.0, 0.0, 0.0]))
+    assert _dev(origin, 2.99, "ry_rad") == pytest.approx(ry, rel=0.05)
+    assert abs(_dev(origin, 2.99, "x_m")) < 1e-3
+
+
+def test_a_force_through_the_centre_moves_it_without_turning():
+    res = run(_at_rest())  # the shipped scenario's first push: 50 N along x at the tip
+    assert _dev(res, 2.99, "center_x_m") > 0.06
+    assert abs(_dev(res, 2.99, "ry_rad")) < 1e-3
+    # About the origin the same push (15 N m about it) also turns the platform.
+    origin = run(_at_rest().set("impedance.center", [0.0, 0.0, 0.0]))
+    assert _dev(origin, 2.99, "ry_rad") > 0.015
+
+
+def test_an_axis_that_is_not_selected_holds_stiff():
+    sc = load_scenario("paper-1khz").set("duration", 9.0)
+    sc.set("impedance.selected_axes", [False, True, True, True, True, True])
+    res = run(sc)
+    push = res.summary["pushes"]
+    assert push and "x_expected_m" not in push[0]  # no second-order claim for a held axis
+    t = res.column("time_s")
+    dev_x = res.column("true_x_m") - res.column("ref_x_m")
+    assert np.abs(dev_x[(t > 6.0) & (t < 8.0)]).max() < 1e-3  # 100 N along x: nothing moves
+    assert _dev(res, 7.99, "z_m") < -0.07  # the z push still yields
+
+
+def test_the_defaults_are_the_paper_controller():
+    base = load_scenario("paper-1khz").set("duration", 3.0)
+    explicit = load_scenario("paper-1khz").set("duration", 3.0)
+    explicit.set("impedance.center", [0.0, 0.0, 0.0]).set("impedance.frame", "base")
+    explicit.set("impedance.selected_axes", [True] * 6)
+    a, b = run(base), run(explicit)
+    np.testing.assert_array_equal(a.data, b.data)
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "words"),
+    [
+        ("impedance.center", [0.0, 0.3], "impedance.center"),
+        ("impedance.center", [0.0, 0.0, float("nan")], "impedance.center"),
+        ("impedance.selected_axes", [1, 1, 1, 1, 1, 1], "impedance.selected_axes"),
+        ("impedance.frame", "tool", "impedance.frame"),
+        ("wrench", [{"start": 1, "end": 2, "value": [0.0] * 6, "point": [0.0]}], "point"),
+    ],
+)
+def test_a_bad_compliance_field_is_refused_by_name(key, value, words):
+    with pytest.raises(ScenarioError, match=words.replace(".", r"\.")):
+        run(load_scenario("paper-1khz").set("duration", 0.1).set(key, value))
