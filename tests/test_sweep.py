@@ -117,6 +117,7 @@ def test_stewart_sweep_writes_the_table_the_record_and_the_heat_maps(tmp_path, c
             "--out",
             str(out),
             "--quiet",
+            "--plot",
         ]
     )
     assert rc == 0

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from stewart._core import InputError, ParameterError, Platform, StewartError
+from stewart._core import ParameterError, Platform, StewartError
 from stewart.platform import load_platform
 
 INPUT_ARGUMENTS = ("recording", "scenario", "platform")
@@ -294,78 +294,10 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_vary(items: list[str]) -> dict[str, list[object]]:
-    """``FIELD=V1,V2,...`` into a grid axis; values as numbers where they parse."""
-    import json
-
-    axes: dict[str, list[object]] = {}
-    for item in items:
-        name, sep, values = item.partition("=")
-        if not sep or not name or not values:
-            raise InputError(f"--vary {item!r}: expected FIELD=V1,V2,...")
-        parsed: list[object] = []
-        for v in values.split(","):
-            try:
-                parsed.append(json.loads(v))
-            except ValueError:
-                parsed.append(v)
-        axes[name.strip()] = parsed
-    return axes
-
-
-SWEEP_MARKER = "sweep.json"
-"""The file every sweep's folder holds: a folder with it is a previous sweep, replaced whole."""
-
-
 def _sweep(args: argparse.Namespace) -> int:
-    import json
-    import time
+    from stewart.sweep.command import run_command
 
-    from stewart.outputs import check_folder, replace_folder, write_text
-    from stewart.scenario import load_scenario
-    from stewart.sweep import grid, plot_grid, run_many, table, write_table
-
-    base = load_scenario(args.scenario)
-    inputs = _inputs(args)
-    check_folder(args.out, SWEEP_MARKER, inputs, force=args.force)
-    axes = _parse_vary(args.vary)
-    points = grid(base, axes)
-    print(f"scenario  {base.source}: {len(points)} runs")
-    start = time.perf_counter()
-    runs = run_many([sc for _, sc in points], threads=args.threads, progress=not args.quiet)
-    wall = time.perf_counter() - start
-    rows = table([p for p, _ in points], runs)
-    record = {
-        "scenario": base.source,
-        "axes": axes,
-        "wall_time_s": wall,
-        "runs": [
-            {"point": p, "summary": r.summary, "events": r.events, "error": r.error}
-            for (p, _), r in zip(points, runs, strict=True)
-        ],
-    }
-    numeric = [k for k, v in axes.items() if all(isinstance(x, (int, float)) for x in v)]
-
-    def write(folder: Path) -> list[Path]:
-        written = [folder / "sweep.csv", folder / SWEEP_MARKER]
-        write_table(rows, written[0])
-        write_text(written[1], json.dumps(record, indent=1, default=str))
-        if not args.no_plots and len(axes) == 2 and len(numeric) == 2:
-            written.append(folder / "sweep.png")
-            plot_grid(rows, numeric[0], numeric[1], written[-1])
-        return written
-
-    for path in replace_folder(args.out, write, SWEEP_MARKER, inputs, args.force):
-        print(f"wrote     {path}")
-    failed = [r for r in runs if not r.ok]
-    simulated = sum(float(sc.get("duration", 0.0)) for _, sc in points)
-    print(
-        f"{len(runs) - len(failed)} of {len(runs)} runs completed in {wall:.1f} s wall "
-        f"({simulated / max(wall, 1e-9):.1f} simulated s per wall s)"
-    )
-    for r in failed:
-        print(f"  failed: {r.error}")
-    return 0 if not failed else 1
+    return run_command(args, _inputs(args))
 
 
 def _folder_output(parser: argparse.ArgumentParser, kind: str) -> None:
@@ -476,26 +408,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="write what the online adaptation learnt as a calibrated platform file",
     )
     rep.set_defaults(func=_replay)
-    swp = sub.add_parser("sweep", help="run a grid of scenario variants in parallel")
-    swp.add_argument("scenario", help="scenario TOML file or shipped name")
-    swp.add_argument(
-        "--vary",
-        action="append",
-        required=True,
-        metavar="FIELD=V1,V2,...",
-        help="a grid axis: a dotted scenario field and its values (repeat for more axes); "
-        "impedance.natural_frequency (rad/s) and impedance.damping_ratio set mass and damping "
-        "keeping the stiffness",
+    swp = sub.add_parser(
+        "sweep", help="run a grid, a sample or a list of scenario variants in parallel"
     )
-    swp.add_argument("--threads", type=int, default=0, help="worker threads (0: one per core)")
+    swp.add_argument("scenario", help="scenario TOML file or shipped name")
+    from stewart.sweep.command import add_arguments
+
+    add_arguments(swp)
     _folder_output(swp, "sweep")
-    swp.add_argument("--no-plots", action="store_true", help="skip the PNG heat maps")
-    swp.add_argument("--quiet", action="store_true", help="no progress bar")
     swp.set_defaults(func=_sweep)
     from stewart.machine.cli import add_machine_parser
 
     add_machine_parser(sub, _folder_output)
     add_commands(sub)
+    from stewart.workspace.cli import add_commands as add_workspace_commands
+
+    add_workspace_commands(sub, _folder_output)
     return parser
 
 

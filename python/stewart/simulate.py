@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ from stewart._core import (
     simulation_log_columns,
 )
 from stewart.outputs import as_paths, replace_folder, write_file
+from stewart.progress import Progress
 from stewart.recording import Recording, write_recording
 from stewart.scenario import Scenario, describe_error
 
@@ -152,25 +152,14 @@ def run(scenario: Scenario, progress: bool = False, chunk_s: float = 0.5) -> Sim
         raise describe_error(scenario, exc) from None
     duration = float(scenario.get("duration", 0.0))
     t = 0.0
-    while not sim.done:
-        t += chunk_s
-        sim.advance(t)
-        if progress:
-            done, total = sim.progress
-            progress_bar(done, total, f"{min(sim.time, duration):6.2f} / {duration:.2f} s")
-    if progress:
-        print(file=sys.stderr)
+    with Progress(duration, "s simulated", enabled=progress) as bar:
+        while not sim.done:
+            t += chunk_s
+            sim.advance(t)
+            bar.advance_to(min(sim.time, duration))
     result = SimulationResult(scenario, simulation_log_columns(), sim.log(), events=sim.events())
     result.summary = summarize(result)
     return result
-
-
-def progress_bar(done: int, total: int, text: str) -> None:
-    """Redraw a progress bar ``[####----] text`` on standard error (no newline)."""
-    width = 30
-    filled = int(width * done / max(total, 1))
-    bar = "#" * filled + "-" * (width - filled)
-    print(f"\r  [{bar}] {text}", end="", file=sys.stderr)
 
 
 def _rms(x: np.ndarray) -> float:

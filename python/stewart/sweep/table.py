@@ -1,0 +1,181 @@
+"""A sweep's results as a table: one row per run, written as CSV or Parquet; logs as Parquet.
+
+Units are in the column names' suffixes (``_m``, ``_s``, ``_n``); Parquet also carries each
+column's unit in its field metadata (``unit``). Parquet needs the extra ``parquet``
+(``pip install 'stewart[parquet]'``: pyarrow).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from stewart._core import simulation_log_columns
+from stewart.extras import require
+from stewart.simulate import column_unit
+from stewart.sweep.runs import RunSummary
+
+#: The summary figures of a row, after the point's values and ``ok``: name, unit, where in
+#: the summary (first push for the push figures).
+FIGURES = (
+    ("x_deviation_m", "m", "x deviation from the reference at the end of the first push"),
+    ("x_expected_m", "m", "the admittance's own response there"),
+    ("x_deviation_error_m", "m", "their difference"),
+    ("x_settling_s", "s", "settling of x after the release: within 2 % of the peak (>= 1 mm)"),
+    ("fx_rms_error_n", "N", "RMS error of the fx estimate during contact"),
+    ("false_contact_fraction", "1", "fraction of the samples outside contact flagged contact"),
+    ("final_state", "", "the supervisor's last state"),
+    ("error", "", "why the run failed (empty if it completed)"),
+    ("fz_rms_error_n", "N", "RMS error of the fz estimate during contact"),
+    ("fx_bias_n", "N", "mean error of the fx estimate during contact"),
+    ("x_final_deviation_m", "m", "x deviation from the reference at the end of the run"),
+    ("z_final_deviation_m", "m", "z deviation from the reference at the end of the run"),
+    ("x_servo_rms_m", "m", "RMS of x true - commanded (compliant) pose outside contact"),
+    ("min_leg_length_m", "m", "shortest leg length of the run"),
+    ("max_leg_length_m", "m", "longest leg length of the run"),
+    ("limit_reached", "", "a leg reached its stroke's end"),
+    ("samples", "1", "controller samples logged"),
+)
+
+
+def table(points: list[dict[str, Any]], runs: list[RunSummary]) -> list[dict[str, Any]]:
+    """One flat row per run: the point's values, ``ok``, and the figures of :data:`FIGURES`.
+
+    A figure a run does not have (no push, no contact, a failed run) is NaN.
+    """
+    rows = []
+    for point, run in zip(points, runs, strict=True):
+        row: dict[str, Any] = dict(point)
+        row["ok"] = run.ok
+        s = run.summary
+        push = (s.get("pushes") or [{}])[0]
+        dev, exp = push.get("x_deviation_m", math.nan), push.get("x_expected_m", math.nan)
+        est = s.get("estimate_during_contact", {})
+        outside = s.get("outside_contact", {})
+        back = s.get("return", {})
+        legs = s.get("legs", {})
+        row["x_deviation_m"] = dev
+        row["x_expected_m"] = exp
+        row["x_deviation_error_m"] = dev - exp
+        row["x_settling_s"] = push.get("x_settling_s", math.nan)
+        row["fx_rms_error_n"] = est.get("fx_rms_n", math.nan)
+        row["false_contact_fraction"] = outside.get("false_contact_fraction", math.nan)
+        row["final_state"] = run.events[-1][2] if run.events else ("error" if run.error else "")
+        row["error"] = run.error or ""
+        row["fz_rms_error_n"] = est.get("fz_rms_n", math.nan)
+        row["fx_bias_n"] = est.get("fx_bias_n", math.nan)
+        row["x_final_deviation_m"] = back.get("x_final_deviation_m", math.nan)
+        row["z_final_deviation_m"] = back.get("z_final_deviation_m", math.nan)
+        row["x_servo_rms_m"] = outside.get("servo_tracking_rms_m", {}).get("x", math.nan)
+        row["min_leg_length_m"] = legs.get("min_length_m", math.nan)
+        row["max_leg_length_m"] = legs.get("max_length_m", math.nan)
+        row["limit_reached"] = legs.get("limit_reached", False)
+        row["samples"] = s.get("samples", 0)
+        rows.append({k: (math.nan if v is None else v) for k, v in row.items()})
+    return rows
+
+
+def write_table(rows: list[dict[str, Any]], path: Path) -> None:
+    """Write the rows as CSV, units in the column names' suffixes."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    keys = _keys(rows)
+    lines = [",".join(keys)]
+    for r in rows:
+        lines.append(",".join(_cell(r.get(k, "")) for k in keys))
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _keys(rows: list[dict[str, Any]]) -> list[str]:
+    """Every column of the rows, in first-seen order (overrides may set different fields)."""
+    keys: dict[str, None] = {}
+    for r in rows:
+        keys.update(dict.fromkeys(r))
+    return list(keys)
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    text = json.dumps(v) if isinstance(v, (list, dict)) else str(v)
+    return '"' + text.replace('"', '""') + '"' if ("," in text or '"' in text) else text
+
+
+def _unit(name: str) -> str:
+    for key, unit, _ in FIGURES:
+        if key == name:
+            return unit
+    return column_unit(name) if "." not in name else ""
+
+
+def write_parquet(rows: list[dict[str, Any]], path: Path) -> None:
+    """Write the rows as one Parquet file, a column's unit in its field metadata ``unit``.
+
+    A column of mixed or nested values (an override that sets a list, say) is written as its
+    values' JSON text.
+
+    Raises
+    ------
+    MissingDependencyError
+        If pyarrow is not installed.
+    """
+    pa = require("pyarrow", "parquet")
+    pq = require("pyarrow.parquet", "parquet")
+    arrays, fields = [], []
+    runs = list(range(len(rows)))
+    for name in ["run", *_keys(rows)]:
+        values = runs if name == "run" else [r.get(name) for r in rows]
+        try:
+            array = pa.array(values)
+        except (pa.ArrowInvalid, pa.ArrowTypeError):
+            array = pa.array([None if v is None else json.dumps(v) for v in values], pa.string())
+        if pa.types.is_null(array.type):
+            array = array.cast(pa.string())
+        arrays.append(array)
+        fields.append(pa.field(name, array.type, metadata={"unit": _unit(name)}))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(pa.Table.from_arrays(arrays, schema=pa.schema(fields)), path)
+
+
+class LogWriter:
+    """Every run's log into one Parquet file, a row group per run, as the runs finish.
+
+    Columns: ``run`` (the run's index in the sweep) and the log's columns
+    (:func:`stewart._core.simulation_log_columns`, docs/formats.md), units in metadata.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file.
+
+    Raises
+    ------
+    MissingDependencyError
+        If pyarrow is not installed.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self._pa = require("pyarrow", "parquet")
+        pq = require("pyarrow.parquet", "parquet")
+        self.columns = simulation_log_columns()
+        fields = [self._pa.field("run", self._pa.int32(), metadata={"unit": ""})]
+        fields += [
+            self._pa.field(c, self._pa.float64(), metadata={"unit": column_unit(c)})
+            for c in self.columns
+        ]
+        self._schema = self._pa.schema(fields)
+        self._writer = pq.ParquetWriter(path, self._schema, compression="zstd")
+
+    def write(self, run: int, log: np.ndarray) -> None:
+        """Append one run's log (rows x the log's columns)."""
+        pa = self._pa
+        arrays = [pa.array(np.full(log.shape[0], run, dtype=np.int32))]
+        arrays += [pa.array(np.ascontiguousarray(log[:, j])) for j in range(log.shape[1])]
+        self._writer.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
+
+    def close(self) -> None:
+        """Finish the file (its footer)."""
+        self._writer.close()

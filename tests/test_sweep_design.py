@@ -1,0 +1,198 @@
+"""Sweep designs (Latin hypercube, overrides), the Parquet outputs, and the command's refusals."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+import pytest
+
+import stewart
+from stewart._core import simulation_log_columns
+from stewart.cli import main
+from stewart.extras import MissingDependencyError
+from stewart.scenario import load_scenario
+from stewart.sweep import latin_hypercube, latin_hypercube_unit, overrides
+
+pq = pytest.importorskip("pyarrow.parquet")
+
+
+def short(duration: float = 0.3):
+    sc = load_scenario("paper-1khz").set("duration", duration)
+    return sc.set("wrench", [{"start": 0.05, "end": 0.2, "value": [100.0, 0, 0, 0, 0, 0]}])
+
+
+@pytest.mark.parametrize(("n", "d", "seed"), [(1, 1, 0), (7, 3, 1), (50, 4, 2), (64, 1, 3)])
+def test_latin_hypercube_has_one_point_in_each_stratum_of_each_dimension(n, d, seed):
+    u = latin_hypercube_unit(n, d, seed)
+    assert u.shape == (n, d) and (u >= 0).all() and (u < 1).all()
+    for j in range(d):
+        assert sorted(np.floor(u[:, j] * n).astype(int)) == list(range(n))
+    np.testing.assert_array_equal(u, latin_hypercube_unit(n, d, seed))  # same seed, same points
+    if n > 1:
+        assert not np.array_equal(u, latin_hypercube_unit(n, d, seed + 1))
+
+
+def test_latin_hypercube_points_cover_the_ranges_and_set_the_fields():
+    base = short()
+    points = latin_hypercube(base, {"plant.seed": (1, 5), "impedance.damping_ratio": (0.5, 2)}, 8)
+    assert len(points) == 8
+    for p, sc in points:
+        assert 1 <= p["plant.seed"] < 5 and sc.get("plant.seed") == p["plant.seed"]
+        k, m, c = (np.asarray(sc.get(f"impedance.{f}")) for f in ("stiffness", "mass", "damping"))
+        np.testing.assert_allclose(c / (2 * np.sqrt(k * m)), p["impedance.damping_ratio"])
+    strata = sorted(int((p["impedance.damping_ratio"] - 0.5) / 1.5 * 8) for p, _ in points)
+    assert strata == list(range(8))
+    with pytest.raises(stewart.InputError, match="low <= high"):
+        latin_hypercube(base, {"plant.seed": (5, 1)}, 3)
+
+
+def test_overrides_set_each_run_s_own_fields():
+    base = short()
+    items = [{"plant.seed": 3}, {"impedance.stiffness": [400.0] * 6, "plant.seed": 4}]
+    (p0, s0), (p1, s1) = overrides(base, items)
+    assert p0 == items[0] and s0.get("plant.seed") == 3
+    assert s1.get("impedance.stiffness") == [400.0] * 6 and s1.get("plant.seed") == 4
+    assert base.get("impedance.stiffness") != [400.0] * 6
+    with pytest.raises(stewart.InputError, match="non-empty"):
+        overrides(base, [])
+
+
+@pytest.fixture()
+def scenario_file(tmp_path):
+    path = tmp_path / "s.toml"
+    text = stewart.scenario.scenario_path("paper-1khz").read_text()
+    text = text.replace("duration = 15.0", "duration = 0.3")
+    platform = stewart.preset_path("reference")
+    path.write_text(
+        f'platform = "{platform}"\n'
+        + "\n".join(line for line in text.splitlines() if not line.startswith("platform"))
+    )
+    return path
+
+
+def test_a_sample_sweep_writes_parquet_rows_and_logs_and_its_figures(scenario_file, tmp_path):
+    out = tmp_path / "lhs"
+    argv = ["sweep", str(scenario_file), "--sample", "impedance.damping_ratio=0.6:1.6"]
+    argv += ["--sample", "impedance.natural_frequency=3:8", "--samples", "5", "--seed", "4"]
+    rc = main([*argv, "--logs", "--plot", "--quiet", "--out", str(out)])
+    assert rc == 0
+    rows = pq.read_table(out / "sweep.parquet")
+    assert rows.num_rows == 5
+    assert rows.column("run").to_pylist() == list(range(5))
+    assert rows.schema.field("x_deviation_m").metadata[b"unit"] == b"m"
+    assert rows.schema.field("x_settling_s").metadata[b"unit"] == b"s"
+    assert all(rows.column("ok").to_pylist())
+    csv = (out / "sweep.csv").read_text().splitlines()
+    assert len(csv) == 6 and csv[0].startswith("impedance.damping_ratio,impedance.natural_freq")
+    logs = pq.read_table(out / "logs.parquet")
+    assert logs.num_rows == 5 * 301 and logs.num_columns == 1 + len(simulation_log_columns())
+    assert sorted(set(logs.column("run").to_pylist())) == list(range(5))
+    assert logs.schema.field("time_s").metadata[b"unit"] == b"s"
+    # The logs are the runs' own: run 2's against running its scenario alone.
+    record = json.loads((out / "sweep.json").read_text())
+    point = record["runs"][2]["point"]
+    sc = stewart.sweep.apply_point(load_scenario(scenario_file), point)
+    alone = stewart.simulate.run(sc)
+    import pyarrow.compute as pc
+
+    mine = logs.filter(pc.equal(logs.column("run"), 2))
+    np.testing.assert_array_equal(mine.column("true_x_m").to_numpy(), alone.column("true_x_m"))
+    assert record["runs"][2]["summary"] == json.loads(json.dumps(alone.summary))
+    for name in ("distributions.png", "samples.png"):
+        assert (out / name).stat().st_size > 10_000
+    assert not list(tmp_path.glob(".stewart-logs.*"))  # the temporary log file moved in
+
+
+def test_an_overrides_file_gives_one_run_per_table(scenario_file, tmp_path):
+    spec = tmp_path / "runs.toml"
+    spec.write_text('[[run]]\nplant.seed = 2\n\n[[run]]\n"plant.seed" = 3\nduration = 0.2\n')
+    out = tmp_path / "ov"
+    rc = main(["sweep", str(scenario_file), "--overrides", str(spec), "--quiet", "--out", str(out)])
+    assert rc == 0
+    rows = pq.read_table(out / "sweep.parquet").to_pylist()
+    assert [r["plant.seed"] for r in rows] == [2, 3]
+    assert [r["duration"] for r in rows] == [None, 0.2] and [r["samples"] for r in rows] == [
+        301,
+        201,
+    ]
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--vary", "impedance.natral_frequency=1,2"], "--vary impedance.natral_frequency"),
+        (["--vary", "plant.sed=1,2"], "unknown field `sed`"),
+        (["--sample", "plant.seed=3:1", "--samples", "2"], "--sample 'plant.seed=3:1'"),
+        (["--sample", "plant.seed=1:3"], "--samples must be > 0"),
+        (["--vary", "plant.seed=1", "--sample", "plant.seed=1:2"], "give one design"),
+        ([], "give one design"),
+        (["--vary", "plant.seed=1", "--workers", "0"], "--workers must be > 0"),
+        (["--vary", "plant.seed=1", "--workers", "-2"], "--workers must be > 0"),
+        (["--vary", "plant.seed=1", "--scheduler", "localhost"], "--scheduler 'localhost'"),
+        (["--vary", "plant.seed=1", "--scheduler", "tcp://h:99999"], "tcp://HOST:PORT"),
+        (["--vary", "plant.seed=1", "--scheduler", "tcp://a:1", "--workers", "2"], "one of"),
+        (["--vary", "plant.seed=1", "--chunk", "2"], "--chunk is for a cluster"),
+        (["--vary", "plant.seed=1", "--threads", "-1"], "--threads must be >= 0"),
+        (["--overrides", "missing.json"], "--overrides missing.json: cannot read"),
+    ],
+)
+def test_bad_sweep_options_are_refused_naming_them(scenario_file, tmp_path, capsys, extra, message):
+    out = tmp_path / "bad"
+    assert main(["sweep", str(scenario_file), *extra, "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_a_scheduler_that_does_not_answer_is_named(scenario_file, tmp_path, capsys):
+    pytest.importorskip("distributed")
+    import socket
+
+    with socket.socket() as s:  # a free port on the loopback: nobody listens there
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    argv = ["sweep", str(scenario_file), "--vary", "plant.seed=1", "--quiet"]
+    address = f"tcp://127.0.0.1:{port}"
+    assert main([*argv, "--scheduler", address, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert f"--scheduler {address}: no scheduler answered" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("module", "option", "extra"),
+    [("distributed", ["--workers", "2"], "dask"), ("pyarrow", ["--logs"], "parquet")],
+)
+def test_a_missing_extra_is_named_with_what_to_install(
+    scenario_file, tmp_path, capsys, monkeypatch, module, option, extra
+):
+    for name in list(sys.modules):
+        if name == module or name.startswith(module + "."):
+            monkeypatch.setitem(sys.modules, name, None)
+    monkeypatch.setitem(sys.modules, module, None)
+    out = tmp_path / "o"
+    argv = ["sweep", str(scenario_file), "--vary", "plant.seed=1", *option, "--quiet"]
+    assert main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "MissingDependencyError" in err and f"pip install 'stewart[{extra}]'" in err
+    assert "Traceback" not in err and not out.exists()
+    with pytest.raises(MissingDependencyError, match=extra):
+        if module == "pyarrow":
+            stewart.sweep.write_parquet([], tmp_path / "x.parquet")
+        else:
+            from stewart.sweep.cluster import connect
+
+            with connect(workers=1):
+                pass
+
+
+def test_without_pyarrow_the_csv_is_still_written(scenario_file, tmp_path, capsys, monkeypatch):
+    for name in [n for n in sys.modules if n == "pyarrow" or n.startswith("pyarrow.")]:
+        monkeypatch.setitem(sys.modules, name, None)
+    monkeypatch.setitem(sys.modules, "pyarrow", None)
+    out = tmp_path / "o"
+    argv = ["sweep", str(scenario_file), "--vary", "plant.seed=1,2", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    assert (out / "sweep.csv").is_file() and not (out / "sweep.parquet").exists()
+    assert "pip install 'stewart[parquet]'" in capsys.readouterr().out
