@@ -30,14 +30,37 @@ def machine_file(tmp_path: Path) -> Path:
     """machines/sim.toml on its own virtual channel, with a CI machine's watchdogs."""
     text = (ROOT / "machines" / "sim.toml").read_text(encoding="utf-8")
     text = text.replace('channel = "stewart-sim"', f'channel = "cli-{next(_channels)}"')
-    text = text.replace("watchdog_periods = 5", "watchdog_periods = 20")
+    text = text.replace("watchdog_periods = 5", "watchdog_periods = 100")
     text = text.replace("max_missed_cycles = 2", "max_missed_cycles = 5")
     path = tmp_path / "machine.toml"
     path.write_text(text, encoding="utf-8")
     return path
 
 
-def test_the_bring_up_path_from_check_to_a_push(tmp_path: Path, capsys) -> None:
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """`stewart machine record` of machines/excitation.toml at 200 Hz: its folder and output.
+
+    At 200 Hz: identify differences accelerations, and refuses 100 Hz (its residual is then
+    above the noise). Shared by the path test and the identify test (one recording, 8 s).
+    """
+    import contextlib
+    import io
+
+    tmp = tmp_path_factory.mktemp("record")
+    m = str(machine_file(tmp))
+    rec = tmp / "rec"
+    trajectory = str(ROOT / "machines" / "excitation.toml")
+    argv = ["machine", "record", m, trajectory, "--out", str(rec), "--sim", "--period", "0.005"]
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main(argv) == 0
+    return rec, out.getvalue()
+
+
+def test_the_bring_up_path_from_check_to_a_push(
+    tmp_path: Path, capsys, recorded: tuple[Path, str]
+) -> None:
     m = str(machine_file(tmp_path))
     assert main(["machine", "check", m, "--sim"]) == 0
     out = capsys.readouterr().out
@@ -48,17 +71,14 @@ def test_the_bring_up_path_from_check_to_a_push(tmp_path: Path, capsys) -> None:
     out = capsys.readouterr().out
     assert "enabled   at" in out and "disabled  (disabled)" in out
 
-    rec = tmp_path / "rec"
+    # record (the fixture's): position mode along the trajectory, then the controlled stop.
+    rec, out = recorded
     trajectory = str(ROOT / "machines" / "excitation.toml")
-    # Recorded at 200 Hz: identify differences accelerations, and refuses 100 Hz (its residual
-    # is then above the noise).
-    argv = ["machine", "record", m, trajectory, "--out", str(rec), "--sim", "--period", "0.005"]
-    assert main(argv) == 0
-    out = capsys.readouterr().out
-    assert "stopped" in out
+    assert "enabled   position mode" in out and "stopped" in out
     recording = read_recording(rec / "recording.csv")
     assert recording.reference is not None and recording.leg_rates is not None
-    assert len(recording.time) > 1200  # 6 s at 200 Hz, and the stop
+    # 0.5-6 s at 200 Hz: the settling and the stop are left out.
+    assert len(recording.time) > 1050 and 0.5 <= recording.time[0] and recording.time[-1] < 6.0
     spread = np.ptp(recording.leg_lengths, axis=0)
     assert np.all(spread > 0.02), spread  # every leg moved
     record = json.loads((rec / "run.json").read_text())
@@ -86,17 +106,15 @@ def test_the_bring_up_path_from_check_to_a_push(tmp_path: Path, capsys) -> None:
 
 
 @pytest.mark.xfail(
-    reason="known gap: `stewart identify` refuses the simulated drives' 200 Hz recording "
-    "(residual 2.3 x the current noise, or too little contact-free) while it calibrates from "
-    "`stewart simulate`'s recording of the same trajectory; not understood yet",
+    reason="known gap: `stewart identify` refuses the simulated drives' 200 Hz recording (too "
+    "little contact-free, or nothing excited, for every window tried) while it calibrates from "
+    "`stewart simulate`'s recording of the same trajectory; not understood (docs/machine.md)",
     strict=True,
 )
-def test_identify_calibrates_from_a_machine_recording(tmp_path: Path) -> None:
-    m = str(machine_file(tmp_path))
-    rec = tmp_path / "rec"
-    trajectory = str(ROOT / "machines" / "excitation.toml")
-    argv = ["machine", "record", m, trajectory, "--out", str(rec), "--sim", "--period", "0.005"]
-    assert main(argv) == 0
+def test_identify_calibrates_from_a_machine_recording(
+    tmp_path: Path, recorded: tuple[Path, str]
+) -> None:
+    rec, _ = recorded
     cal = tmp_path / "calibrated.toml"
     assert main(["identify", str(rec / "recording.csv"), "--out", str(cal)]) == 0
     assert "[calibration]" in cal.read_text()

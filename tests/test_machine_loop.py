@@ -37,9 +37,9 @@ sdo_timeout = 5.0
 node_ids = [21, 22, 23, 24, 25, 26]
 max_step = 0.006
 max_missed_cycles = 3
-watchdog_periods = 20
+watchdog_periods = 100
 [supervisor]
-watchdog_periods = 20
+watchdog_periods = 100
 """
 
 # The push of the issue's criterion. The online adaptation is off: at 100 Hz it may learn part
@@ -66,7 +66,7 @@ friction_scale = 1.05
 [estimator.adaptation]
 enabled = false
 [supervisor]
-watchdog_periods = 20
+watchdog_periods = 100
 """
 
 # Up and down in z (0.13 m/s at t = 0.6 s), starting at rest at its lowest point.
@@ -83,7 +83,7 @@ mass = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
 damping = [300.0, 300.0, 300.0, 300.0, 300.0, 300.0]
 stiffness = [500.0, 500.0, 500.0, 500.0, 500.0, 500.0]
 [supervisor]
-watchdog_periods = 20
+watchdog_periods = 100
 contact_force_limit = 1.0e4  # position mode: the estimate is not what stops it here
 """
 

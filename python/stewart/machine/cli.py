@@ -132,6 +132,7 @@ def _hold(args: argparse.Namespace) -> int:
 
 def _follow(args: argparse.Namespace, position_mode: bool) -> int:
     from stewart.controller import load_controller
+    from stewart.machine.session import STATES
     from stewart.outputs import check_folder, replace_folder
     from stewart.recording import Recording, write_recording
     from stewart.scenario import load_scenario
@@ -163,6 +164,8 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
     reference_cols = np.column_stack([col("ref_x_m"), col("ref_y_m"), col("ref_z_m")])
     ok = np.all(np.isfinite(legs), axis=1) & np.all(np.isfinite(currents), axis=1)
     ok &= col("time_s") >= args.settle  # the platform joining the reference: not free motion
+    # Only while the controller ran: not the stop, nor the drives off (no current, braked).
+    ok &= col("supervisor_state") == STATES.index("running")
     recording = Recording(
         time=col("time_s")[ok],
         leg_lengths=legs[ok],
