@@ -221,3 +221,31 @@ def test_a_leg_outside_its_stroke_is_refused_before_enabling(tmp_path: Path) -> 
             s.enable()
         s.drives.run(0.1)
         assert s.sim is not None and s.sim.drive_states == ["switch_on_disabled"] * 6
+
+
+def test_a_stalled_cycle_reaches_the_supervisor_as_a_drive_fault(tmp_path: Path) -> None:
+    import dataclasses
+    import time
+
+    machine, scenario = files(tmp_path, MOVING)
+    # The master's watchdog at 5 periods (the simulated drives' wait added: 8 periods, 80 ms).
+    machine = dataclasses.replace(machine, master={**machine.master, "watchdog_periods": 5})
+    stalled: list[float] = []
+
+    def on_cycle(t: float, s: MachineSession) -> None:
+        if t >= 0.5 and not stalled:
+            stalled.append(t)
+            time.sleep(0.3)  # the computer stalls: no SYNC for 30 periods
+
+    with session(machine, scenario) as s:
+        s.configure()
+        s.enable()
+        controller = load_controller(machine.controller_scenario(scenario), s.platform)
+        log = s.follow(controller, reference_of(scenario, s.platform), 5.0, on_cycle=on_cycle)
+        assert log.fault is not None and log.fault[:3] == (0, "missed_cycle", 0)
+        assert controller.state == "fault"
+        assert "drive_fault" in [cause for _, cause, _ in log.events]
+        s.drives.run(0.2)
+        assert s.master.state == "fault"
+        assert s.sim is not None
+        assert not any(st == "operation_enabled" for st in s.sim.drive_states)
