@@ -3,6 +3,7 @@ worker killed mid-sweep whose runs Dask runs again."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -89,3 +90,18 @@ def test_a_worker_killed_mid_sweep_has_its_runs_run_again():
     assert sorted(o.index for o in got) == list(range(16))
     assert all(o.error is None for o in got), [o.error for o in got if o.error]
     assert all(o.summary == expected[o.index].summary for o in got)
+
+
+def test_stewart_sweep_on_a_local_cluster_writes_what_the_threads_write(tmp_path, capsys):
+    from stewart.cli import main
+
+    argv = ["sweep", "paper-1khz", "--vary", "plant.seed=1,2,3", "--vary", "duration=0.3"]
+    assert main([*argv, "--quiet", "--out", str(tmp_path / "threads")]) == 0
+    assert main([*argv, "--workers", "2", "--chunk", "2", "--out", str(tmp_path / "dask")]) == 0
+    out = capsys.readouterr()
+    assert "3 runs (grid, dask)" in out.out and "3 of 3 runs completed" in out.out
+    assert "3/3 runs" in out.err  # the progress bar
+    csv = (tmp_path / "dask" / "sweep.csv").read_text()
+    assert csv == (tmp_path / "threads" / "sweep.csv").read_text()
+    record = json.loads((tmp_path / "dask" / "sweep.json").read_text())
+    assert record["backend"] == "dask" and len(record["runs"]) == 3

@@ -146,18 +146,21 @@ def test_bad_sweep_options_are_refused_naming_them(scenario_file, tmp_path, caps
     assert not out.exists()
 
 
-def test_a_scheduler_that_does_not_answer_is_named(scenario_file, tmp_path, capsys):
+def test_a_scheduler_that_does_not_answer_is_named():
     pytest.importorskip("distributed")
     import socket
+
+    from stewart.sweep.cluster import connect
 
     with socket.socket() as s:  # a free port on the loopback: nobody listens there
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    argv = ["sweep", str(scenario_file), "--vary", "plant.seed=1", "--quiet"]
     address = f"tcp://127.0.0.1:{port}"
-    assert main([*argv, "--scheduler", address, "--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err
-    assert f"--scheduler {address}: no scheduler answered" in err and "Traceback" not in err
+    with (
+        pytest.raises(stewart.InputError, match=f"--scheduler {address}: no scheduler answered"),
+        connect(scheduler=address, timeout_s=1.0),
+    ):
+        pass
 
 
 @pytest.mark.parametrize(

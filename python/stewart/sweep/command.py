@@ -252,6 +252,9 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
     if args.logs:
         fd, name = tempfile.mkstemp(dir=out_parent, prefix=".stewart-logs.", suffix=".part")
         os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(name, 0o666 & ~umask)  # the mode a new file gets (mkstemp's is private)
         logs_tmp = Path(name)
         writer = LogWriter(logs_tmp)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -111,7 +112,7 @@ def _unit(name: str) -> str:
     return column_unit(name) if "." not in name else ""
 
 
-def write_parquet(rows: list[dict[str, Any]], path: Path) -> None:
+def write_parquet(rows: list[dict[str, Any]], path: str | os.PathLike[str]) -> None:
     """Write the rows as one Parquet file, a column's unit in its field metadata ``unit``.
 
     A column of mixed or nested values (an override that sets a list, say) is written as its
@@ -136,7 +137,7 @@ def write_parquet(rows: list[dict[str, Any]], path: Path) -> None:
             array = array.cast(pa.string())
         arrays.append(array)
         fields.append(pa.field(name, array.type, metadata={"unit": _unit(name)}))
-    path.parent.mkdir(parents=True, exist_ok=True)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     pq.write_table(pa.Table.from_arrays(arrays, schema=pa.schema(fields)), path)
 
 
