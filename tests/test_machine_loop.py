@@ -249,3 +249,23 @@ def test_a_stalled_cycle_reaches_the_supervisor_as_a_drive_fault(tmp_path: Path)
         assert s.master.state == "fault"
         assert s.sim is not None
         assert not any(st == "operation_enabled" for st in s.sim.drive_states)
+
+
+def test_ctrl_c_is_the_supervisors_controlled_stop(tmp_path: Path) -> None:
+    machine, scenario = files(tmp_path, MOVING)
+    pressed: list[float] = []
+
+    def on_cycle(t: float, s: MachineSession) -> None:
+        if t >= 0.3 and not pressed:
+            pressed.append(t)
+            raise KeyboardInterrupt
+
+    with session(machine, scenario) as s:
+        s.configure()
+        s.enable()
+        controller = load_controller(machine.controller_scenario(scenario), s.platform)
+        log = s.follow(controller, reference_of(scenario, s.platform), 5.0, on_cycle=on_cycle)
+        causes = [cause for _, cause, _ in log.events]
+        assert "stop_request" in causes and "stop_complete" in causes, log.events
+        assert log.fault is None and s.master.state == "disabled"
+        assert log.column("time_s")[-1] < 1.5

@@ -346,10 +346,10 @@ class MachineSession:
 
         The drives must be enabled (:meth:`enable`). Time 0 is the first cycle; with simulated
         drives of a scenario, its wrench profile starts then. At ``duration`` the supervisor's
-        controlled stop is requested; once stopped, the drives quick-stop (the core's
-        ``follow_supervisor``). A drive fault reaches the supervisor through the master's
-        report (and stops it); the loop ends once no drive is powered, ``linger`` s later,
-        the drives left disabled or in fault, never re-enabled.
+        controlled stop is requested (Ctrl-C requests it too); once stopped, the drives
+        quick-stop (the core's ``follow_supervisor``). A drive fault reaches the supervisor
+        through the master's report (and stops it); the loop ends once no drive is powered,
+        ``linger`` s later, the drives left disabled or in fault, never re-enabled.
 
         Parameters
         ----------
@@ -440,7 +440,16 @@ class MachineSession:
             return False
 
         try:
-            self.drives.run(duration + 30.0, on_cycle=cycle, until=done)
+            try:
+                self.drives.run(duration + 30.0, on_cycle=cycle, until=done)
+            except KeyboardInterrupt:
+                # The operator's stop (Ctrl-C): the supervisor's controlled stop, then the
+                # drives' quick stop, as at the end; a second Ctrl-C quick-stops at once.
+                t = rows[-1][0] if rows else 0.0
+                if state["stop"] is None:
+                    controller.request_stop(t)
+                    state["stop"] = t
+                self.drives.run(5.0, on_cycle=cycle, until=done)
         finally:
             if m.state in ("enabled", "enabling"):
                 m.quick_stop()
