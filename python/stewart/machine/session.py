@@ -150,9 +150,20 @@ class MachineSession:
                 settings["scenario"] = scenario.to_json()
             else:
                 settings["seed"] = machine.sim_seed
-            self.sim = SimulatedCanopenDrives(
-                self.platform, machine.period, machine.node_ids, channel=bus["channel"], **settings
-            )
+            try:
+                self.sim = SimulatedCanopenDrives(
+                    self.platform,
+                    machine.period,
+                    machine.node_ids,
+                    channel=bus["channel"],
+                    **settings,
+                )
+            except StewartError as exc:
+                if scenario is None:
+                    raise
+                from stewart.scenario import describe_error
+
+                raise describe_error(scenario, exc) from None
         master = dict(machine.master)
         if sim:
             # A cycle may wait `sim.receive_window` periods for the simulated drives: the
