@@ -223,6 +223,23 @@ class Controller:
     def reset(self, time: float) -> None: ...
 
 def simulation_log_columns() -> list[str]: ...
+def check_poses(platform: Platform, position: ArrayLike, rotation: ArrayLike) -> dict[str, Any]: ...
+def validate_move(
+    platform: Platform,
+    from_position: ArrayLike,
+    from_rotation: ArrayLike,
+    to_position: ArrayLike,
+    to_rotation: ArrayLike,
+    duration: float,
+    step: float = 1e-3,
+) -> dict[str, Any]: ...
+def max_travel(
+    platform: Platform,
+    position: ArrayLike,
+    rotation: ArrayLike,
+    direction: ArrayLike,
+    max_travel: float = 2.0,
+) -> float: ...
 def admittance_step_response(
     mass: float, damping: float, stiffness: float, force: float, t: float
 ) -> float: ...

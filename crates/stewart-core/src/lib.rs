@@ -72,6 +72,7 @@ pub mod recording;
 pub mod sim;
 #[cfg(feature = "std")]
 pub mod timing;
+pub mod workspace;
 
 pub use data::Data;
 pub use error::{Error, Result};

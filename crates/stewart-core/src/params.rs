@@ -179,6 +179,38 @@ pub struct CalibrationParams {
     pub torque_constant_scale: [f64; 6],
 }
 
+/// The machine's hard limits beyond the legs' strokes (the `[limits]` section, every field
+/// optional: a limit not given is not checked). Used by the move and workspace checks
+/// (`workspace`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
+pub struct LimitParams {
+    /// Largest angle of a leg from its direction at the home pose at the base's (universal)
+    /// joint, rad, in the base frame (the joint's cone half-angle).
+    #[cfg_attr(feature = "toml", serde(default))]
+    pub base_joint_max_angle: Option<f64>,
+    /// The same at the platform's (spherical) joint, rad, in the platform frame.
+    #[cfg_attr(feature = "toml", serde(default))]
+    pub platform_joint_max_angle: Option<f64>,
+    /// Smallest distance between the axes of two legs (joint centre to joint centre segments),
+    /// m: the legs' diameter, as capsules.
+    #[cfg_attr(feature = "toml", serde(default))]
+    pub leg_min_distance: Option<f64>,
+    /// Largest leg speed, m/s (the motor's top speed times the lead).
+    #[cfg_attr(feature = "toml", serde(default))]
+    pub max_leg_speed: Option<f64>,
+    /// Largest axial leg force, N (the drive's peak current through the screw).
+    #[cfg_attr(feature = "toml", serde(default))]
+    pub max_leg_force: Option<f64>,
+    /// Largest condition number of the scaled Jacobian (`kinematics::condition_number`).
+    #[cfg_attr(feature = "toml", serde(default))]
+    pub max_condition: Option<f64>,
+}
+
 /// Every parameter of a platform: the content of one platform file.
 #[derive(Debug, Clone, PartialEq, Default)]
 #[cfg_attr(
@@ -204,6 +236,19 @@ pub struct ModelParams {
     /// Identified per-leg drive parameters (optional).
     #[cfg_attr(feature = "toml", serde(default))]
     pub calibration: Option<CalibrationParams>,
+    /// The machine's hard limits beyond the strokes (optional).
+    #[cfg_attr(
+        feature = "toml",
+        serde(default, skip_serializing_if = "LimitParams::is_empty")
+    )]
+    pub limits: LimitParams,
+}
+
+impl LimitParams {
+    /// Whether no limit is given.
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 impl ActuatorParams {

@@ -127,7 +127,7 @@ pub(crate) mod arg {
         process_noise, force_noise, contact_on, contact_off, contact_filter, gap_factor,
         tare_window, mass, damping, stiffness, force, t, natural_frequency, damping_ratio,
         compliance, dt, kp, kd, reject_sigmas, window, margin, min_kept_fraction, max_vif,
-        max_noise_ratio);
+        max_noise_ratio, duration, step, max_travel);
     converters!(whole, count -> usize: max_iterations, threads, i);
     converters!(yes_no, flag -> bool: drive_fault, adapt);
 

@@ -14,6 +14,7 @@ mod mechanism;
 mod orientation;
 mod platform;
 mod simulation;
+mod workspace;
 
 use pyo3::prelude::*;
 
@@ -29,6 +30,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     controller::register(m)?;
     mechanism::register(m)?;
     cia402::register(m)?;
+    workspace::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

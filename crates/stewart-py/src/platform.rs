@@ -83,7 +83,11 @@ fn per_leg(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Arg> {
 }
 
 /// Poses of a batch and the common leading shape of all arguments.
-fn poses(position: &Arg, rotation: &Arg, others: &[&Arg]) -> PyResult<(Vec<Pose>, Vec<usize>)> {
+pub(crate) fn poses(
+    position: &Arg,
+    rotation: &Arg,
+    others: &[&Arg],
+) -> PyResult<(Vec<Pose>, Vec<usize>)> {
     let mut all = vec![position, rotation];
     all.extend_from_slice(others);
     let lead = common_lead(&all)?;

@@ -1,0 +1,155 @@
+//! The workspace checks (`stewart_core::workspace`) over arrays, with the Python lock released.
+
+use crate::arrays::{arg, output, Arg};
+use crate::errors::to_py;
+use crate::platform::{platform_arg, poses};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use stewart_core::pose::Twist;
+use stewart_core::workspace::{check_pose, validate_move, Reach, CHECKS};
+use stewart_core::Pose;
+
+/// The names of the checks, in the order of the arrays below.
+fn names() -> Vec<&'static str> {
+    CHECKS.iter().map(|c| c.name()).collect()
+}
+
+/// The pose checks at a batch of poses (`position` (..., 3) m, `rotation` (..., 3, 3), base
+/// frame). Returns a dict: `checks` (the names, 7), `failed` (..., 7) bool as float 0/1 and
+/// `value` (..., 7) the worst value of each check (stroke: largest excess beyond the stroke,
+/// m, negative inside; joint angles rad; leg distance m; condition number; speed and force
+/// NaN: they need a motion), `ok` (...,) 0/1.
+#[pyfunction]
+fn check_poses<'py>(
+    py: Python<'py>,
+    platform: &Bound<'py, PyAny>,
+    position: &Bound<'py, PyAny>,
+    rotation: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let platform = platform_arg(platform)?;
+    let model = platform.model();
+    let pos = Arg::new(position, "position", &[3])?;
+    let rot = Arg::new(rotation, "rotation", &[3, 3])?;
+    let (poses, lead) = poses(&pos, &rot, &[])?;
+    let (failed, value, ok) = py.detach(|| {
+        let reach = Reach::new(model);
+        let mut data = model.data();
+        let (mut failed, mut value, mut ok) = (vec![], vec![], vec![]);
+        for p in &poses {
+            let r = check_pose(model, &reach, &mut data, p);
+            failed.extend(r.failed.iter().map(|&f| f as u8 as f64));
+            value.extend(r.value.iter());
+            ok.push(r.ok() as u8 as f64);
+        }
+        (failed, value, ok)
+    });
+    let d = PyDict::new(py);
+    d.set_item("checks", PyList::new(py, names())?)?;
+    d.set_item("failed", output(py, failed, &lead, &[7])?)?;
+    d.set_item("value", output(py, value, &lead, &[7])?)?;
+    d.set_item("ok", output(py, ok, &lead, &[])?)?;
+    Ok(d)
+}
+
+fn one_pose(
+    position: &Bound<'_, PyAny>,
+    rotation: &Bound<'_, PyAny>,
+    what: &str,
+) -> PyResult<Pose> {
+    let pos = Arg::new(position, "position", &[3])?;
+    let rot = Arg::new(rotation, "rotation", &[3, 3])?;
+    let (p, lead) = poses(&pos, &rot, &[])?;
+    if !lead.is_empty() {
+        return Err(crate::errors::input(format!(
+            "{what}: one pose, not a batch"
+        )));
+    }
+    Ok(p[0])
+}
+
+/// Checks the move from one pose to another (`from_position` (3,) m, `from_rotation` (3, 3),
+/// the same for `to_`) in `duration` s (minimum-jerk timing), every `step` s: stroke, joint
+/// angles, leg distance, condition number, leg speed, leg force. Returns a dict: `ok`,
+/// `samples`, and `checks`: a list of dicts `name`, `unit`, `first_failure_s` (None if it
+/// never failed), `worst` (the worst value along the move), `legs` (the leg or the pair,
+/// 1-based; 0 for none).
+#[pyfunction]
+#[pyo3(name = "validate_move", signature = (platform, from_position, from_rotation, to_position, to_rotation, duration, step = 1e-3))]
+#[allow(clippy::too_many_arguments)]
+fn validate_move_between<'py>(
+    py: Python<'py>,
+    platform: &Bound<'py, PyAny>,
+    from_position: &Bound<'py, PyAny>,
+    from_rotation: &Bound<'py, PyAny>,
+    to_position: &Bound<'py, PyAny>,
+    to_rotation: &Bound<'py, PyAny>,
+    #[pyo3(from_py_with = arg::num::duration)] duration: f64,
+    #[pyo3(from_py_with = arg::num::step)] step: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let platform = platform_arg(platform)?;
+    let model = platform.model();
+    let from = one_pose(from_position, from_rotation, "from")?;
+    let to = one_pose(to_position, to_rotation, "to")?;
+    let report = py
+        .detach(|| {
+            let reach = Reach::new(model);
+            let mut data = model.data();
+            validate_move(model, &reach, &mut data, &from, &to, duration, step)
+        })
+        .map_err(|e| to_py(&e, ""))?;
+    let d = PyDict::new(py);
+    d.set_item("ok", report.ok())?;
+    d.set_item("samples", report.samples)?;
+    let checks = PyList::empty(py);
+    for (k, c) in CHECKS.iter().enumerate() {
+        let e = PyDict::new(py);
+        e.set_item("name", c.name())?;
+        e.set_item("unit", c.unit())?;
+        e.set_item("first_failure_s", report.first_failure_s[k])?;
+        e.set_item("worst", report.worst.value[k])?;
+        e.set_item("legs", report.worst.legs[k])?;
+        checks.append(e)?;
+    }
+    d.set_item("checks", checks)?;
+    Ok(d)
+}
+
+/// How far the platform can go from a pose (`position` (3,) m, `rotation` (3, 3)) along
+/// `direction` (6,) `[v; omega]` (the pose at `s`: origin moved by `s v`, turned by
+/// `exp(s omega)`, base frame) with every pose check passing, up to `max_travel`; 0 if the pose
+/// itself fails.
+#[pyfunction]
+#[pyo3(name = "max_travel", signature = (platform, position, rotation, direction, max_travel = 2.0))]
+fn travel<'py>(
+    py: Python<'py>,
+    platform: &Bound<'py, PyAny>,
+    position: &Bound<'py, PyAny>,
+    rotation: &Bound<'py, PyAny>,
+    direction: &Bound<'py, PyAny>,
+    #[pyo3(from_py_with = arg::num::max_travel)] max_travel: f64,
+) -> PyResult<f64> {
+    let platform = platform_arg(platform)?;
+    let model = platform.model();
+    let pose = one_pose(position, rotation, "position")?;
+    let dir = Arg::new(direction, "direction", &[6])?;
+    if !dir.lead().is_empty() {
+        return Err(crate::errors::input(
+            "direction: one (6,) vector".to_string(),
+        ));
+    }
+    let d = Twist::from_column_slice(dir.flat());
+    py.detach(|| {
+        let reach = Reach::new(model);
+        let mut data = model.data();
+        stewart_core::workspace::max_travel(model, &reach, &mut data, &pose, &d, max_travel)
+    })
+    .map_err(|e| to_py(&e, ""))
+}
+
+/// Registers the functions.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(check_poses, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_move_between, m)?)?;
+    m.add_function(wrap_pyfunction!(travel, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,80 @@
+"""``stewart check-move`` and ``stewart workspace``."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from stewart.outputs import replace_folder
+from stewart.platform import load_platform
+from stewart.workspace import validate_move
+
+
+def _pose(values: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    a = np.asarray(values, dtype=float)
+    return a[:3], a[3:]
+
+
+def _check_move(args: argparse.Namespace) -> int:
+    platform = load_platform(args.platform)
+    start = _pose(args.start)
+    end = _pose(args.end)
+    result = validate_move(platform, start, end, args.duration, args.step)
+    print(f"move of {args.duration:g} s, {result.samples} poses checked every {args.step:g} s")
+    print("  check                 first failure   worst          legs")
+    for c in result.checks:
+        when = "-" if c.first_failure_s is None else f"{c.first_failure_s:.3f} s"
+        legs = "-".join(str(i) for i in c.legs if i) or "-"
+        print(f"  {c.name:<21} {when:>13}   {c.worst:>10.4g} {c.unit:<4} {legs}")
+    if result.ok:
+        print("ok: every check passes")
+        return 0
+    print(
+        "refused: " + ", ".join(f"{c.name} at {c.first_failure_s:.3f} s" for c in result.reasons())
+    )
+    return 1
+
+
+def _workspace(args: argparse.Namespace) -> int:
+    from stewart.workspace.maps import write_maps
+
+    platform = load_platform(args.platform)
+    zs = args.z if args.z else [float(platform.home_position[2])]
+
+    def write(tmp: Path) -> list[Path]:
+        paths = write_maps(platform, tmp, zs, args.euler, args.resolution, args.volume_resolution)
+        return paths
+
+    for p in replace_folder(args.out, write, "workspace.json", force=args.force):
+        print(f"wrote     {p}")
+    return 0
+
+
+def add_commands(
+    sub: argparse._SubParsersAction[argparse.ArgumentParser],
+    folder_output: Callable[[argparse.ArgumentParser, str], None],
+) -> None:
+    """Add ``check-move`` and ``workspace`` to the ``stewart`` command's sub-commands."""
+    pose_help = "X Y Z PHI THETA PSI: position (m) and ZXZ Euler angles (rad), base frame"
+    chk = sub.add_parser(
+        "check-move", help="check a move between two poses against the platform's limits"
+    )
+    chk.add_argument("platform", help="platform TOML or preset name")
+    chk.add_argument("--from", dest="start", type=float, nargs=6, required=True, help=pose_help)
+    chk.add_argument("--to", dest="end", type=float, nargs=6, required=True, help=pose_help)
+    chk.add_argument("--duration", type=float, required=True, help="s, minimum-jerk timing")
+    chk.add_argument("--step", type=float, default=1e-3, help="s between checked poses")
+    chk.set_defaults(func=_check_move)
+    ws = sub.add_parser("workspace", help="workspace sections, volume and orientation range")
+    ws.add_argument("platform", help="platform TOML or preset name")
+    ws.add_argument("--z", type=float, nargs="+", help="heights of the sections, m (default home)")
+    ws.add_argument(
+        "--euler", type=float, nargs=3, default=[0.0, 0.0, 0.0], help="orientation, ZXZ rad"
+    )
+    ws.add_argument("--resolution", type=float, default=0.02, help="section grid, m")
+    ws.add_argument("--volume-resolution", type=float, default=0.04, help="volume grid, m")
+    folder_output(ws, "workspace")
+    ws.set_defaults(func=_workspace)

@@ -1,0 +1,211 @@
+"""Workspace maps of a platform (``stewart workspace``).
+
+Constant-orientation sections, the reachable volume and the orientation range at a point, as
+arrays, CSV, JSON and PNG.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from stewart import _core
+from stewart._core import InputError, Platform
+from stewart.outputs import write_text
+from stewart.workspace import max_travel, rotation
+
+CHECK_NAMES = (
+    "stroke",
+    "base_joint_angle",
+    "platform_joint_angle",
+    "leg_distance",
+    "condition",
+    "leg_speed",
+    "leg_force",
+)
+
+
+@dataclass(frozen=True)
+class Section:
+    """The platform origin's reachable set in one horizontal plane at a fixed orientation.
+
+    Attributes
+    ----------
+    z : float
+        Height of the plane, m (base frame).
+    x, y : numpy.ndarray
+        Grid coordinates (nx,), (ny,), m.
+    ok : numpy.ndarray
+        (ny, nx) bool: every pose check passes.
+    first_failure : numpy.ndarray
+        (ny, nx) int: index into ``CHECK_NAMES`` of the first check that fails, -1 where none.
+    """
+
+    z: float
+    x: np.ndarray
+    y: np.ndarray
+    ok: np.ndarray
+    first_failure: np.ndarray
+
+    def area(self) -> float:
+        """Return the reachable area, m^2 (cells times their area)."""
+        dx, dy = float(self.x[1] - self.x[0]), float(self.y[1] - self.y[0])
+        return float(self.ok.sum()) * dx * dy
+
+
+def _check_resolution(resolution: float) -> float:
+    r = float(resolution)
+    if not (np.isfinite(r) and 1e-3 <= r <= 1.0):
+        raise InputError(f"resolution must be in [0.001, 1] m, got {resolution!r}")
+    return r
+
+
+def _half_width(platform: Platform) -> float:
+    """Return the base joints' radius plus the longest leg: no reachable point lies beyond."""
+    return float(np.linalg.norm(platform.base_joints[:, :2], axis=1).max() + platform.max_length)
+
+
+def _evaluate(platform: Platform, points: np.ndarray, rot: np.ndarray) -> tuple[Any, Any]:
+    out = _core.check_poses(platform, points, rot)
+    failed = np.asarray(out["failed"]).astype(bool)
+    first = np.where(failed.any(axis=-1), failed.argmax(axis=-1), -1)
+    return np.asarray(out["ok"]).astype(bool), first
+
+
+def section(
+    platform: Platform, z: float, euler_zxz: ArrayLike = (0.0, 0.0, 0.0), resolution: float = 0.02
+) -> Section:
+    """Return the constant-orientation section at height ``z`` (m) on a grid of ``resolution`` m."""
+    r = _check_resolution(resolution)
+    if not np.isfinite(z):
+        raise InputError(f"z must be finite, got {z!r}")
+    rot = rotation(euler_zxz)
+    wx, wy, _, _ = _bounds(platform, rot)
+    x = np.arange(-wx, wx + r / 2, r)
+    y = np.arange(-wy, wy + r / 2, r)
+    gx, gy = np.meshgrid(x, y)
+    pts = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, float(z))])
+    ok, first = _evaluate(platform, pts, rot)
+    return Section(float(z), x, y, ok.reshape(gx.shape), first.reshape(gx.shape))
+
+
+def _bounds(platform: Platform, rot: np.ndarray) -> tuple[float, float, float, float]:
+    """Return a box (x, y half-widths and z range, m) holding every reachable origin position.
+
+    A coarse pass (0.1 m) over the widest possible box, widened by two of its cells.
+    """
+    w, c = _half_width(platform), 0.1
+    axis = np.arange(-w, w + c / 2, c)
+    zs = np.arange(c / 2, platform.max_length, c)
+    gx, gy, gz = np.meshgrid(axis, axis, zs, indexing="ij")
+    pts = np.column_stack([gx.ravel(), gy.ravel(), gz.ravel()])
+    ok, _ = _evaluate(platform, pts, rot)
+    if not ok.any():
+        return 0.0, 0.0, 0.0, 0.0
+    inside = pts[ok]
+    wx = float(np.abs(inside[:, 0]).max()) + 2 * c
+    wy = float(np.abs(inside[:, 1]).max()) + 2 * c
+    return wx, wy, max(float(inside[:, 2].min()) - 2 * c, 0.0), float(inside[:, 2].max()) + 2 * c
+
+
+def volume(
+    platform: Platform, euler_zxz: ArrayLike = (0.0, 0.0, 0.0), resolution: float = 0.04
+) -> float:
+    """Return the constant-orientation workspace volume, m^3.
+
+    The cells of a 3-D grid of ``resolution`` m whose centre passes every pose check, times
+    their volume (over the box of a coarse first pass: a reachable island smaller than 0.1 m
+    could be missed).
+    """
+    r = _check_resolution(resolution)
+    rot = rotation(euler_zxz)
+    wx, wy, z_lo, z_hi = _bounds(platform, rot)
+    if z_hi <= z_lo:
+        return 0.0
+    gx, gy = np.meshgrid(np.arange(-wx + r / 2, wx, r), np.arange(-wy + r / 2, wy, r))
+    count = 0
+    for z in np.arange(z_lo + r / 2, z_hi, r):
+        pts = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)])
+        ok, _ = _evaluate(platform, pts, rot)
+        count += int(ok.sum())
+    return count * r**3
+
+
+def orientation_range(
+    platform: Platform, position: ArrayLike, euler_zxz: ArrayLike = (0.0, 0.0, 0.0)
+) -> dict[str, float]:
+    """Return the largest rotation (rad) about each base axis, both ways, from a pose.
+
+    Every pose check passes all the way: ``{"rx+": ..., "rx-": ..., ...}``.
+    """
+    out = {}
+    for k, a in enumerate(("rx", "ry", "rz")):
+        for sign, tag in ((1.0, "+"), (-1.0, "-")):
+            d = np.zeros(6)
+            d[3 + k] = sign
+            out[a + tag] = max_travel(platform, position, euler_zxz, d, limit=np.pi)
+    return out
+
+
+def write_maps(
+    platform: Platform,
+    out_dir: Path,
+    zs: list[float],
+    euler_zxz: ArrayLike = (0.0, 0.0, 0.0),
+    resolution: float = 0.02,
+    volume_resolution: float = 0.04,
+) -> list[Path]:
+    """Write ``sections.csv``, ``sections.png`` and ``workspace.json`` into ``out_dir``.
+
+    The JSON holds the volume (m^3), the sections' areas (m^2) and the orientation range at the
+    home position (rad).
+    """
+    from stewart.extras import require
+
+    require("matplotlib").use("Agg")
+    plt = require("matplotlib.pyplot")
+    from stewart.plots import save_figure
+
+    sections = [section(platform, z, euler_zxz, resolution) for z in zs]
+    rows = ["x_m,y_m,z_m,ok,first_failure"]
+    for s in sections:
+        gx, gy = np.meshgrid(s.x, s.y)
+        for xv, yv, okv, ff in zip(
+            gx.ravel(), gy.ravel(), s.ok.ravel(), s.first_failure.ravel(), strict=True
+        ):
+            name = CHECK_NAMES[ff] if ff >= 0 else ""
+            rows.append(f"{xv:.6g},{yv:.6g},{s.z:.6g},{int(okv)},{name}")
+    paths = [write_text(out_dir / "sections.csv", "\n".join(rows) + "\n")]
+    fig, axes = plt.subplots(1, len(sections), figsize=(4 * len(sections), 4), squeeze=False)
+    for ax, s in zip(axes[0], sections, strict=True):
+        ax.imshow(
+            np.where(s.ok, 1.0, np.nan),
+            origin="lower",
+            extent=(s.x[0], s.x[-1], s.y[0], s.y[-1]),
+            cmap="Greens",
+            vmin=0,
+            vmax=1.5,
+        )
+        ax.set(title=f"z = {s.z:.3f} m: {s.area():.3f} m^2", xlabel="x [m]", ylabel="y [m]")
+        ax.set_aspect("equal")
+    fig.suptitle("Reachable positions of the platform origin (constant orientation)")
+    try:
+        paths.append(save_figure(fig, out_dir / "sections.png", what="--out"))
+    finally:
+        plt.close(fig)
+    home = np.asarray(platform.home_position)
+    summary = {
+        "euler_zxz_rad": [float(v) for v in np.asarray(euler_zxz, dtype=float)],
+        "resolution_m": resolution,
+        "volume_m3": volume(platform, euler_zxz, volume_resolution),
+        "volume_resolution_m": volume_resolution,
+        "sections": [{"z_m": s.z, "area_m2": s.area()} for s in sections],
+        "orientation_range_at_home_rad": orientation_range(platform, home, euler_zxz),
+    }
+    paths.append(write_text(out_dir / "workspace.json", json.dumps(summary, indent=2) + "\n"))
+    return paths

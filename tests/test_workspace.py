@@ -1,0 +1,118 @@
+"""Workspace and move checks from Python and the CLI (issue 13): `stewart check-move`, `stewart
+workspace`, `stewart.workspace`; the figures cross-checked against the platform's own
+inverse kinematics and against each other."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stewart._core import InputError, ParameterError
+from stewart.cli import main
+from stewart.platform import load_platform
+from stewart.workspace import check_pose, max_travel, validate_move
+from stewart.workspace.maps import orientation_range, section, volume
+
+HOME = ([0.0, 0.0, 1.6], [0.0, 0.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def platform():
+    return load_platform("reference")
+
+
+def test_a_move_up_is_refused_where_the_longest_leg_reaches_its_stroke(platform):
+    up = max_travel(platform, *HOME, [0, 0, 1, 0, 0, 0])
+    ik = platform.inverse_kinematics(np.array([0.0, 0.0, 1.6 + up]), np.eye(3))
+    assert float(np.max(ik["lengths"])) == pytest.approx(platform.max_length, abs=1e-9)
+    result = validate_move(platform, HOME, ([0.0, 0.0, 1.6 + up + 0.05], [0, 0, 0]), 2.0)
+    assert not result.ok
+    assert [c.name for c in result.reasons()][0] == "stroke"
+    inside = validate_move(platform, HOME, ([0.0, 0.0, 1.6 + 0.5 * up], [0, 0, 0]), 2.0)
+    assert inside.ok and inside.samples == 2001
+
+
+def test_a_fast_move_is_refused_for_its_leg_speed(platform):
+    # The same 0.3 m move in 0.5 s needs 1.1 m/s of leg (> 0.5 m/s), in 2 s 0.28 m/s.
+    end = ([0.3, 0.0, 1.6], [0.0, 0.0, 0.0])
+    fast = validate_move(platform, HOME, end, 0.5)
+    assert [c.name for c in fast.reasons()] == ["leg_speed"]
+    assert validate_move(platform, HOME, end, 2.0).ok
+
+
+def test_home_passes_and_the_pose_report_names_values(platform):
+    r = check_pose(platform, *HOME)
+    assert r["ok"] and r["failed"] == []
+    assert r["value"]["base_joint_angle"] == pytest.approx(0.0, abs=1e-7)
+    assert r["value"]["stroke"] < 0  # inside, by that margin
+
+
+def test_the_volume_converges_and_the_section_matches_the_pose_checks(platform):
+    coarse, fine = volume(platform, resolution=0.08), volume(platform, resolution=0.04)
+    assert fine == pytest.approx(coarse, rel=0.02)
+    s = section(platform, 1.6, resolution=0.05)
+    assert s.area() > 1.0
+    # A cell the map calls reachable passes the pose check, one it does not fails it.
+    iy, ix = np.argwhere(s.ok)[0]
+    assert check_pose(platform, [s.x[ix], s.y[iy], 1.6], [0, 0, 0])["ok"]
+    iy, ix = np.argwhere(~s.ok)[0]
+    assert not check_pose(platform, [s.x[ix], s.y[iy], 1.6], [0, 0, 0])["ok"]
+
+
+def test_the_orientation_range_is_symmetric_where_the_platform_is(platform):
+    r = orientation_range(platform, [0.0, 0.0, 1.6])
+    # The reference layout is symmetric about the x-z plane: turning about y and about z reach
+    # as far either way.
+    assert r["ry+"] == pytest.approx(r["ry-"], rel=1e-6)
+    assert r["rz+"] == pytest.approx(r["rz-"], rel=1e-6)
+    assert all(0.1 < v < np.pi for v in r.values())
+
+
+def test_check_move_and_workspace_from_the_command_line(tmp_path: Path, capsys):
+    ok = ["check-move", "reference", "--from", "0", "0", "1.6", "0", "0", "0", "--duration", "4"]
+    assert main([*ok, "--to", "0.1", "0", "1.6", "0", "0", "0"]) == 0
+    assert "ok: every check passes" in capsys.readouterr().out
+    assert main([*ok, "--to", "0", "0", "2.3", "0", "0", "0"]) == 1
+    assert "stroke at" in capsys.readouterr().out.splitlines()[-1]
+    out = tmp_path / "ws"
+    argv = ["workspace", "reference", "--out", str(out), "--z", "1.5", "1.7"]
+    assert main([*argv, "--resolution", "0.05", "--volume-resolution", "0.08"]) == 0
+    summary = json.loads((out / "workspace.json").read_text())
+    assert summary["volume_m3"] == pytest.approx(
+        volume(load_platform("reference"), resolution=0.08)
+    )
+    assert [s["z_m"] for s in summary["sections"]] == [1.5, 1.7]
+    rows = (out / "sections.csv").read_text().splitlines()
+    assert rows[0] == "x_m,y_m,z_m,ok,first_failure"
+    assert (out / "sections.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "words"),
+    [
+        (lambda p: validate_move(p, HOME, HOME, 0.0), ParameterError, "duration"),
+        (lambda p: validate_move(p, HOME, HOME, 1.0, step=-1.0), ParameterError, "step"),
+        (lambda p: validate_move(p, ([0, 0], [0, 0, 0]), HOME, 1.0), InputError, "position"),
+        (lambda p: check_pose(p, [0, 0, 1.6], [0, 0]), InputError, "euler"),
+        (lambda p: max_travel(p, *HOME, [0] * 6), InputError, "direction"),
+        (lambda p: section(p, 1.6, resolution=0.0), InputError, "resolution"),
+    ],
+)
+def test_bad_input_is_refused_by_name(platform, call, error, words):
+    with pytest.raises(error, match=words):
+        call(platform)
+
+
+def test_a_bad_limit_in_the_platform_file_is_refused_by_name(tmp_path: Path):
+    text = (
+        Path("presets/reference.toml")
+        .read_text()
+        .replace("max_leg_speed = 0.5", "max_leg_speed = -0.5")
+    )
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    with pytest.raises(ParameterError, match="limits.max_leg_speed"):
+        load_platform(bad)
