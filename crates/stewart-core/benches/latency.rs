@@ -3,11 +3,18 @@
 //! as median, p99, p99.9 and max and as a histogram.
 //!
 //! Run: `cargo bench -p stewart-core --bench latency` (add `-- --json out.json` to keep the
-//! histograms). The inputs are a machine following the paper's z sine at 1 kHz, pushed by
+//! histograms, `-- --only TEXT` to run only the series whose name contains TEXT, e.g. under
+//! `perf record`). The inputs are a machine following the paper's z sine at 1 kHz, pushed by
 //! 100 N in x for the middle third (`tests/common`): encoders and currents consistent with the
 //! dynamics, so the estimator, the admittance and the supervisor do their real work. Each
 //! sample is timed with `Instant` around the call; the clock's own cost is measured and
 //! reported, not subtracted.
+//!
+//! The stages of the update are timed on their own over the same inputs, in the same run, so
+//! that their ratios to the full update are comparable: the controller without its supervisor,
+//! forward kinematics with and without its condition check, the three condition numbers
+//! (exact, bound, estimate), each estimator front, the clone of its state the controller
+//! commits, the admittance and inverse kinematics.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -22,7 +29,8 @@ use stewart_core::controller::supervisor::{
 use stewart_core::controller::{Controller, ControllerInputs, ControllerParams};
 use stewart_core::forward_kinematics::{forward_kinematics, FkSettings};
 use stewart_core::kinematics::{
-    condition_number, leg_accelerations, update_position, update_velocity,
+    condition_bound, condition_estimate, condition_number, leg_accelerations, update_position,
+    update_velocity,
 };
 use stewart_core::timing::{markdown_table, LatencySeries};
 use stewart_core::{Model, Wrench};
@@ -64,14 +72,14 @@ impl Tick {
     }
 }
 
-fn supervised(model: &Model, method: Method) -> SupervisedController {
+fn controller(model: &Model, method: Method) -> Controller {
     let mut params = ControllerParams::paper(PERIOD);
     params.estimator.method = method;
-    SupervisedController::new(
-        Controller::new(model.clone(), params).unwrap(),
-        SupervisorParams::default(),
-    )
-    .unwrap()
+    Controller::new(model.clone(), params).unwrap()
+}
+
+fn supervised(model: &Model, method: Method) -> SupervisedController {
+    SupervisedController::new(controller(model, method), SupervisorParams::default()).unwrap()
 }
 
 fn main() {
@@ -80,6 +88,11 @@ fn main() {
         .iter()
         .position(|a| a == "--json")
         .and_then(|i| args.get(i + 1).cloned());
+    let only = args
+        .iter()
+        .position(|a| a == "--only")
+        .and_then(|i| args.get(i + 1).cloned());
+    let want = |name: &str| only.as_ref().is_none_or(|o| name.contains(o.as_str()));
     let n: usize = std::env::var("STEWART_LATENCY_SAMPLES")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -113,10 +126,18 @@ fn main() {
         |_, _| {},
     )];
     let settings = FkSettings::default();
+    let unchecked = FkSettings {
+        condition_limit: f64::INFINITY,
+        ..settings
+    };
     for (name, method) in methods {
+        let label = format!("full update, {name}");
+        if !want(&label) {
+            continue;
+        }
         let mut running = 0usize;
         let s = time(
-            &format!("full update, {name}"),
+            &label,
             n,
             (Tick::new(&model), supervised(&model, method)),
             |(tick, _), k| tick.next(k, n),
@@ -132,18 +153,46 @@ fn main() {
         );
         series.push(s);
     }
-    // The parts, each on the same inputs.
-    series.push(time(
-        "forward kinematics (warm start)",
-        n,
-        (Tick::new(&model), model.data(), model.home),
-        |(tick, _, _), k| tick.next(k, n),
-        |(tick, data, last), _| {
-            *last = forward_kinematics(&model, data, &tick.inputs.leg_lengths_m, last, &settings)
-                .unwrap()
-                .pose;
-        },
-    ));
+    // The stages, each on the same inputs. The controller without its supervisor: the
+    // difference to the full update is the supervisor's share.
+    for (name, method) in methods {
+        let label = format!("controller update (no supervisor), {name}");
+        if want(&label) {
+            series.push(time(
+                &label,
+                n,
+                (Tick::new(&model), controller(&model, method)),
+                |(tick, _), k| tick.next(k, n),
+                |(tick, c), _| {
+                    black_box(c.update(black_box(&tick.inputs)).unwrap());
+                },
+            ));
+        }
+    }
+    for (label, fk) in [
+        (
+            "forward kinematics (warm start, condition check as in the loop)",
+            settings,
+        ),
+        (
+            "forward kinematics (warm start, no condition check)",
+            unchecked,
+        ),
+    ] {
+        if want(label) {
+            series.push(time(
+                label,
+                n,
+                (Tick::new(&model), model.data(), model.home),
+                |(tick, _, _), k| tick.next(k, n),
+                |(tick, data, last), _| {
+                    *last = forward_kinematics(&model, data, &tick.inputs.leg_lengths_m, last, &fk)
+                        .unwrap()
+                        .pose;
+                },
+            ));
+        }
+    }
     // A control: the same pure computation on the same input every time. Its tail is the
     // machine's (interrupts, the hypervisor), not the code's.
     let fixed = {
@@ -151,75 +200,115 @@ fn main() {
         update_position(&model, &mut data, &model.home);
         data.leg_lengths_m
     };
-    series.push(time(
-        "control: forward kinematics, same input each time",
-        n,
-        model.data(),
-        |_, _| {},
-        |data, _| {
-            let sol = forward_kinematics(&model, data, black_box(&fixed), &model.home, &settings);
-            black_box(sol.unwrap());
-        },
-    ));
-    for (name, method) in methods {
-        let mut params = ControllerParams::paper(PERIOD);
-        params.estimator.method = method;
+    let label = "control: forward kinematics, same input each time";
+    if want(label) {
         series.push(time(
-            &format!("estimator, {name}"),
+            label,
             n,
-            (
-                Tick::new(&model),
-                model.data(),
-                WrenchObserver::new(params.estimator, PERIOD, &model).unwrap(),
-            ),
-            |(tick, _, _), k| tick.next(k, n),
-            |(tick, data, est), _| {
-                let i = &tick.inputs;
-                let input = EstimatorInput {
-                    pose: i.pose_ref,
-                    leg_lengths_m: i.leg_lengths_m,
-                    leg_rates_m_s: Some(i.leg_rates_m_s),
-                    currents_a: i.motor_currents_a,
-                    dt_s: PERIOD,
-                };
-                black_box(est.update(&model, data, &input).unwrap());
+            model.data(),
+            |_, _| {},
+            |data, _| {
+                let sol =
+                    forward_kinematics(&model, data, black_box(&fixed), &model.home, &settings);
+                black_box(sol.unwrap());
             },
         ));
     }
-    series.push(time(
-        "admittance step",
-        n,
-        Admittance::new(&ImpedanceParams::uniform(20.0, 300.0, 500.0), PERIOD).unwrap(),
-        |_, _| {},
-        |adm, k| {
-            let f = if k % 2000 < 1000 { 100.0 } else { 0.0 };
-            adm.step(black_box(&Wrench::new(f, 0.0, -f / 2.0, 0.0, 0.0, 0.0)));
-        },
-    ));
-    series.push(time(
-        "inverse kinematics (legs, rates, accelerations)",
-        n,
-        (Tick::new(&model), model.data()),
-        |(tick, _), k| tick.next(k, n),
-        |(tick, data), _| {
-            let i = &tick.inputs;
-            update_position(&model, data, &i.pose_ref);
-            update_velocity(&model, data, &i.pose_ref, &i.twist_ref);
-            black_box(leg_accelerations(data, &i.twist_rate_ref));
-        },
-    ));
-    series.push(time(
-        "supervisor's condition number (eigenvalues of J^T J)",
-        n,
-        (Tick::new(&model), model.data()),
-        |(tick, data), k| {
-            tick.next(k, n);
-            update_position(&model, data, &tick.inputs.pose_ref);
-        },
-        |(_, data), _| {
-            black_box(condition_number(&model, data));
-        },
-    ));
+    type Condition = fn(&Model, &stewart_core::Data) -> f64;
+    let conditions: [(&str, Condition); 3] = [
+        (
+            "condition number, exact (eigenvalues of J^T J)",
+            condition_number,
+        ),
+        (
+            "condition bound (LU, ||A||_F ||A^-1||_F; the guard's)",
+            condition_bound,
+        ),
+        (
+            "condition estimate (LU, Hager-Higham 1-norm)",
+            condition_estimate,
+        ),
+    ];
+    for (label, f) in conditions {
+        if want(label) {
+            series.push(time(
+                label,
+                n,
+                (Tick::new(&model), model.data()),
+                |(tick, data), k| {
+                    tick.next(k, n);
+                    update_position(&model, data, &tick.inputs.pose_ref);
+                },
+                |(_, data), _| {
+                    black_box(f(&model, black_box(data)));
+                },
+            ));
+        }
+    }
+    for (name, method) in methods {
+        let mut params = ControllerParams::paper(PERIOD);
+        params.estimator.method = method;
+        let observer = WrenchObserver::new(params.estimator, PERIOD, &model).unwrap();
+        let label = format!("estimator front, {name}");
+        if want(&label) {
+            series.push(time(
+                &label,
+                n,
+                (Tick::new(&model), model.data(), observer.clone()),
+                |(tick, _, _), k| tick.next(k, n),
+                |(tick, data, est), _| {
+                    let i = &tick.inputs;
+                    let input = EstimatorInput {
+                        pose: i.pose_ref,
+                        leg_lengths_m: i.leg_lengths_m,
+                        leg_rates_m_s: Some(i.leg_rates_m_s),
+                        currents_a: i.motor_currents_a,
+                        dt_s: PERIOD,
+                    };
+                    black_box(est.update(&model, data, &input).unwrap());
+                },
+            ));
+        }
+        let label = format!("clone of the estimator front's state, {name}");
+        if want(&label) {
+            series.push(time(
+                &label,
+                n,
+                observer,
+                |_, _| {},
+                |est, _| {
+                    black_box(black_box(&*est).clone());
+                },
+            ));
+        }
+    }
+    let label = "admittance step";
+    if want(label) {
+        series.push(time(
+            label,
+            n,
+            Admittance::new(&ImpedanceParams::uniform(20.0, 300.0, 500.0), PERIOD).unwrap(),
+            |_, _| {},
+            |adm, k| {
+                let f = if k % 2000 < 1000 { 100.0 } else { 0.0 };
+                adm.step(black_box(&Wrench::new(f, 0.0, -f / 2.0, 0.0, 0.0, 0.0)));
+            },
+        ));
+    }
+    let label = "inverse kinematics (legs, rates, accelerations)";
+    if want(label) {
+        series.push(time(
+            label,
+            n,
+            (Tick::new(&model), model.data()),
+            |(tick, _), k| tick.next(k, n),
+            |(tick, data), _| {
+                let i = &tick.inputs;
+                update_velocity(&model, data, &i.pose_ref, &i.twist_ref);
+                black_box(leg_accelerations(data, &i.twist_rate_ref));
+            },
+        ));
+    }
 
     println!("samples per series: {n}; period {PERIOD} s; times in us");
     print!("{}", markdown_table(&series));

@@ -2,7 +2,7 @@
 
 use crate::data::Data;
 use crate::error::{Error, Result};
-use crate::kinematics::{condition_number, solve, update_position};
+use crate::kinematics::{condition_bound, solve, update_position};
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose};
 
@@ -13,9 +13,12 @@ pub struct FkSettings {
     pub tolerance_m: f64,
     /// Most Newton iterations before [`Error::NoConvergence`].
     pub max_iterations: u32,
-    /// Largest accepted condition number of the scaled Jacobian at the solution (see
-    /// [`condition_number`]); above it, [`Error::Singular`]. Infinite to skip the check (it
-    /// costs one 6x6 symmetric eigenvalue problem, about 1.3 us).
+    /// Largest accepted condition number of the scaled Jacobian at the solution, checked on
+    /// the upper bound [`condition_bound`] (`kappa_F >= kappa_2`; one 6x6 LU and the inverse
+    /// from it, about 0.1-0.2 us): above it, [`Error::Singular`]. Never weaker than the same
+    /// limit on the exact 2-norm value ([`crate::kinematics::condition_number`]); stricter by
+    /// at most 6, by 1.35-1.54 near a singularity of the reference platform. Infinite to skip
+    /// the check.
     pub condition_limit: f64,
 }
 
@@ -38,7 +41,8 @@ pub struct FkSolution {
     pub iterations: u32,
     /// Largest leg-length residual at the solution, m.
     pub residual_m: f64,
-    /// Condition number of the scaled Jacobian at the solution (NaN when the check is off).
+    /// Upper bound of the scaled Jacobian's 2-norm condition number at the solution,
+    /// [`condition_bound`] (NaN when the check is off).
     pub condition: f64,
 }
 
@@ -85,7 +89,7 @@ pub fn forward_kinematics(
         if residual <= settings.tolerance_m {
             let mut condition = f64::NAN;
             if settings.condition_limit.is_finite() {
-                condition = condition_number(model, data);
+                condition = condition_bound(model, data);
                 if !(condition <= settings.condition_limit) {
                     return Err(Error::Singular {
                         condition,
@@ -104,7 +108,7 @@ pub fn forward_kinematics(
             break;
         }
         let mut step = solve(&data.jacobian, &err).map_err(|_| Error::Singular {
-            condition: condition_number(model, data),
+            condition: condition_bound(model, data),
             limit: settings.condition_limit,
         })?;
         let size = step.fixed_rows::<3>(0).norm()

@@ -4,7 +4,7 @@ use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::pose::{angular, linear, PerLeg, Pose, Twist, TwistRate, Wrench};
-use nalgebra::{Matrix6, Vector3};
+use nalgebra::{Matrix6, Vector3, Vector6};
 
 /// Where a leg stands against its stroke.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -95,17 +95,31 @@ pub fn limit_states(model: &Model, data: &Data) -> [LimitState; 6] {
     out
 }
 
-/// Condition number (2-norm) of the leg Jacobian with its rotational columns divided by the
-/// model's characteristic length, so that both blocks are dimensionless. Infinite when singular
-/// or not finite. Needs the position stage.
-pub fn condition_number(model: &Model, data: &Data) -> f64 {
+/// The leg Jacobian with its rotational columns divided by the model's characteristic length
+/// `L_c` (m): `A = J diag(1, 1, 1, 1/L_c, 1/L_c, 1/L_c)`, dimensionless in both blocks (a unit
+/// leg rate per m/s of translation and per rad/s of rotation times `L_c`). The matrix whose
+/// condition number every singularity check of the crate uses. Needs the position stage.
+pub fn scaled_jacobian(model: &Model, data: &Data) -> Matrix6<f64> {
     let mut j = data.jacobian;
     let s = 1.0 / model.characteristic_length_m;
-    for i in 0..6 {
-        for k in 3..6 {
+    for k in 3..6 {
+        for i in 0..6 {
             j[(i, k)] *= s;
         }
     }
+    j
+}
+
+/// Exact condition number in the 2-norm, `kappa_2(A) = sigma_max / sigma_min`, of the scaled
+/// Jacobian `A` ([`scaled_jacobian`]). Infinite when singular or not finite. Needs the position
+/// stage.
+///
+/// One 6x6 symmetric eigenvalue problem (about 1.3 us): for tests, offline checks (the
+/// workspace, the model's home) and the user. The control tick's singularity guard uses the
+/// O(n^2) estimate [`condition_estimate`] instead, which bounds this value within a stated
+/// factor.
+pub fn condition_number(model: &Model, data: &Data) -> f64 {
+    let j = scaled_jacobian(model, data);
     if !j.iter().all(|v| v.is_finite()) {
         return f64::INFINITY;
     }
@@ -121,6 +135,317 @@ pub fn condition_number(model: &Model, data: &Data) -> f64 {
         libm::sqrt(max / min)
     } else {
         f64::INFINITY
+    }
+}
+
+/// Dimension of the matrices [`Lu6`] factors.
+const N: usize = 6;
+
+/// LU factorization with partial pivoting of a 6x6 matrix, `P A = L U` (LAPACK's `dgetrf`):
+/// `L` unit lower triangular with `|l_ij| <= 1`, `U` upper triangular, `P` the row swaps.
+/// Fixed size, on the stack; solves with `A` and with `A^T` (what the condition estimate
+/// needs), each O(n^2) = 36 multiply-adds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lu6 {
+    /// Row-major: `L` below the diagonal (its unit diagonal implied), `U` on and above it.
+    lu: [[f64; N]; N],
+    /// `1 / u_kk`.
+    inv_diag: [f64; N],
+    /// Row `k` was swapped with row `swaps[k] >= k` at step `k`.
+    swaps: [usize; N],
+}
+
+impl Lu6 {
+    /// Factors `a`; `None` when an entry is not finite or a pivot is exactly zero (singular).
+    /// A matrix near singular factors, with a small pivot: its condition is what
+    /// [`Lu6::condition_bound`] and [`Lu6::condition_estimate`] measure.
+    pub fn new(a: &Matrix6<f64>) -> Option<Self> {
+        let mut lu = [[0.0; N]; N];
+        for (i, row) in lu.iter_mut().enumerate() {
+            for (k, v) in row.iter_mut().enumerate() {
+                *v = a[(i, k)];
+            }
+        }
+        if !lu.iter().flatten().all(|v| v.is_finite()) {
+            return None;
+        }
+        let mut swaps = [0; N];
+        let mut inv_diag = [0.0; N];
+        for k in 0..N {
+            let mut p = k;
+            for i in k + 1..N {
+                if lu[i][k].abs() > lu[p][k].abs() {
+                    p = i;
+                }
+            }
+            swaps[k] = p;
+            lu.swap(k, p);
+            if lu[k][k] == 0.0 {
+                return None;
+            }
+            let inv = 1.0 / lu[k][k];
+            inv_diag[k] = inv;
+            // U's row k right of the pivot, zero elsewhere: the update below runs over whole
+            // rows (fixed length, so it unrolls) and leaves L's entries left of k as they are.
+            let mut u = [0.0; N];
+            for c in 0..N {
+                u[c] = if c > k { lu[k][c] } else { 0.0 };
+            }
+            for row in lu.iter_mut().skip(k + 1) {
+                let l = row[k] * inv;
+                for c in 0..N {
+                    row[c] -= l * u[c];
+                }
+                row[k] = l;
+            }
+        }
+        Some(Self {
+            lu,
+            inv_diag,
+            swaps,
+        })
+    }
+
+    /// `x` with `A x = b`.
+    pub fn solve(&self, b: &Vector6<f64>) -> Vector6<f64> {
+        let lu = &self.lu;
+        let mut x = [0.0; N];
+        x.copy_from_slice(b.as_slice());
+        for k in 0..N {
+            x.swap(k, self.swaps[k]);
+        }
+        // L y = P b (unit diagonal), then U x = y.
+        for i in 1..N {
+            let mut s = x[i];
+            for k in 0..i {
+                s -= lu[i][k] * x[k];
+            }
+            x[i] = s;
+        }
+        for i in (0..N).rev() {
+            let mut s = x[i];
+            for k in i + 1..N {
+                s -= lu[i][k] * x[k];
+            }
+            x[i] = s * self.inv_diag[i];
+        }
+        Vector6::from(x)
+    }
+
+    /// `x` with `A^T x = b`: `A^T = U^T L^T P`, so `U^T w = b`, `L^T v = w`, `x = P^T v`.
+    pub fn solve_transpose(&self, b: &Vector6<f64>) -> Vector6<f64> {
+        let lu = &self.lu;
+        let mut x = [0.0; N];
+        x.copy_from_slice(b.as_slice());
+        for i in 0..N {
+            let mut s = x[i];
+            for k in 0..i {
+                s -= lu[k][i] * x[k];
+            }
+            x[i] = s * self.inv_diag[i];
+        }
+        for i in (0..N - 1).rev() {
+            let mut s = x[i];
+            for k in i + 1..N {
+                s -= lu[k][i] * x[k];
+            }
+            x[i] = s;
+        }
+        for k in (0..N).rev() {
+            x.swap(k, self.swaps[k]);
+        }
+        Vector6::from(x)
+    }
+
+    /// The Frobenius norm of `A^-1`, exactly (up to rounding): `||A^-1||_F = ||U^-1 L^-1||_F`
+    /// (`P` only permutes columns), `L^-1` by forward and `U^-1 L^-1` by back substitution,
+    /// row by row over all six columns at once (about 150 multiply-adds, independent across
+    /// columns).
+    pub fn inverse_frobenius_norm(&self) -> f64 {
+        let lu = &self.lu;
+        // y = L^-1, row by row: y_i = e_i - sum_{k<i} l_ik y_k.
+        let mut y = [[0.0; N]; N];
+        for i in 0..N {
+            let mut row = [0.0; N];
+            row[i] = 1.0;
+            for k in 0..i {
+                let l = lu[i][k];
+                for c in 0..N {
+                    row[c] -= l * y[k][c];
+                }
+            }
+            y[i] = row;
+        }
+        // x = U^-1 y, from the last row up: x_i = (y_i - sum_{k>i} u_ik x_k) / u_ii.
+        let mut sum = 0.0;
+        for i in (0..N).rev() {
+            let mut row = y[i];
+            for k in i + 1..N {
+                let u = lu[i][k];
+                for c in 0..N {
+                    row[c] -= u * y[k][c];
+                }
+            }
+            for v in row.iter_mut() {
+                *v *= self.inv_diag[i];
+                sum += *v * *v;
+            }
+            y[i] = row;
+        }
+        libm::sqrt(sum)
+    }
+
+    /// A lower bound `gamma <= ||A^-1||_1` from a few solves with the factors (Hager 1984, with
+    /// Higham's 1988 refinements: LAPACK's `dlacn2`, as `dgecon` uses it).
+    ///
+    /// `||A^-1||_1 = max over ||x||_1 = 1 of ||A^-1 x||_1` is a convex function's maximum over
+    /// the unit 1-ball, reached at a vertex `e_j`. From `x = e / n`, each step takes the
+    /// subgradient `z = A^-T sign(A^-1 x)` and moves to the vertex `e_j` of `z`'s largest
+    /// entry, until the signs repeat, the estimate stops growing, `z` points back to the same
+    /// vertex or five steps are done; then Higham's extra vector `b_i = (-1)^i (1 + i/(n-1))`
+    /// (i from 0) guards against the matrices the steps are blind to. Usually 4 solves, at
+    /// most 11.
+    ///
+    /// Every candidate is `||A^-1 v||_1 / ||v||_1` for some `v` (`||e/n||_1 = ||e_j||_1 = 1`,
+    /// `||b||_1 = 3n/2`), so the result never exceeds `||A^-1||_1` (up to the solves'
+    /// rounding). It may fall below it: no a-priori factor holds for every matrix, though it is
+    /// usually exact or within a factor 3 (Higham 1988; Higham, *Accuracy and Stability of
+    /// Numerical Algorithms*, 2nd ed., chapter 15). [`condition_estimate`] gives the factors
+    /// measured on the reference platform.
+    pub fn inverse_one_norm_estimate(&self) -> f64 {
+        const ITMAX: usize = 5;
+        let ones = Vector6::repeat(1.0 / N as f64);
+        let y = self.solve(&ones);
+        let mut est = y.lp_norm(1);
+        let mut signs = y.map(sign);
+        let mut z = self.solve_transpose(&signs);
+        let mut j = z.iamax();
+        for _ in 1..ITMAX {
+            let y = self.solve(&unit(j));
+            let old = est;
+            est = est.max(y.lp_norm(1));
+            let new_signs = y.map(sign);
+            if new_signs == signs || !(est > old) {
+                break;
+            }
+            signs = new_signs;
+            z = self.solve_transpose(&signs);
+            let last = j;
+            j = z.iamax();
+            if z[last].abs() >= z[j].abs() {
+                break;
+            }
+        }
+        let alt = Vector6::from_fn(|i, _| {
+            let m = 1.0 + i as f64 / (N - 1) as f64;
+            if i % 2 == 0 {
+                m
+            } else {
+                -m
+            }
+        });
+        let temp = 2.0 * self.solve(&alt).lp_norm(1) / (3 * N) as f64;
+        let est = est.max(temp);
+        if est.is_finite() {
+            est
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The Frobenius condition number `||A||_F ||A^-1||_F` of the factored matrix `a`: an
+    /// upper bound of its 2-norm condition number (see [`condition_bound`]); infinite when not
+    /// finite.
+    pub fn condition_bound(&self, a: &Matrix6<f64>) -> f64 {
+        let c = a.norm() * self.inverse_frobenius_norm();
+        if c.is_finite() {
+            c
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Estimate of the 1-norm condition number `kappa_1(A) = ||A||_1 ||A^-1||_1` of the
+    /// factored matrix, given its 1-norm `a_one_norm` (largest column sum of `|a_ij|`, exact:
+    /// [`one_norm`]). As LAPACK's `dgecon`; see [`Lu6::inverse_one_norm_estimate`] for how it
+    /// bounds the true value.
+    pub fn condition_estimate(&self, a_one_norm: f64) -> f64 {
+        let c = a_one_norm * self.inverse_one_norm_estimate();
+        if c.is_finite() {
+            c
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// The sign with `sign(0) = +1`, as `dlacn2` takes it.
+fn sign(v: f64) -> f64 {
+    if v >= 0.0 {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
+/// The unit vector `e_j`.
+fn unit(j: usize) -> Vector6<f64> {
+    let mut e = Vector6::zeros();
+    e[j] = 1.0;
+    e
+}
+
+/// The 1-norm of a matrix: its largest column sum of absolute values.
+pub fn one_norm(a: &Matrix6<f64>) -> f64 {
+    (0..N).map(|k| a.column(k).lp_norm(1)).fold(0.0, f64::max)
+}
+
+/// An upper bound of the exact 2-norm condition number of the scaled Jacobian
+/// ([`scaled_jacobian`]) in O(n^3) = 360 multiply-adds after its 6x6 LU factorization: the
+/// Frobenius condition number `kappa_F(A) = ||A||_F ||A^-1||_F`, `||A^-1||_F` from the six
+/// columns of `A^-1` ([`Lu6::inverse_frobenius_norm`]). Infinite when singular or not finite.
+/// Needs the position stage.
+///
+/// `kappa_2 <= kappa_F <= n kappa_2` (`n = 6`), for every matrix: the singular values
+/// `s_1 >= .. >= s_n > 0` of `A` give `||A||_F^2 = sum s_i^2`, between `s_1^2` and `n s_1^2`,
+/// and `||A^-1||_F^2 = sum 1 / s_i^2`, between `1 / s_n^2` and `n / s_n^2`; multiply. So a
+/// check `condition_bound <= limit` passes only poses with `kappa_2 <= limit`: never weaker
+/// than the exact check ([`condition_number`]) with the same limit. Near a singularity
+/// `||A^-1||_F -> 1 / s_n`, and the bound tends to `kappa_2 ||A||_F / s_1`: on the reference
+/// platform 1.35-1.54 `kappa_2` beyond `kappa_2 = 100` (`tests/condition.rs`).
+pub fn condition_bound(model: &Model, data: &Data) -> f64 {
+    let a = scaled_jacobian(model, data);
+    match Lu6::new(&a) {
+        Some(lu) => lu.condition_bound(&a),
+        None => f64::INFINITY,
+    }
+}
+
+/// Estimate of the 1-norm condition number `kappa_1(A) = ||A||_1 ||A^-1||_1` of the scaled
+/// Jacobian ([`scaled_jacobian`]), LAPACK-style: `||A||_1` exact, `||A^-1||_1` by Hager's and
+/// Higham's estimator from a few O(n^2) solves with one LU factorization
+/// ([`Lu6::inverse_one_norm_estimate`]; Hager 1984, Higham 1988, LAPACK `dgecon`). Infinite
+/// when singular or not finite. Needs the position stage.
+///
+/// How it relates to the exact 2-norm condition number `kappa_2` ([`condition_number`]), for
+/// `n = 6`:
+/// - `kappa_2 / n <= kappa_1 <= n kappa_2`, because `||x||_2 <= ||x||_1 <= sqrt(n) ||x||_2`
+///   gives `||B||_1 <= sqrt(n) ||B||_2` and `||B||_2 <= sqrt(n) ||B||_1` for `B = A` and
+///   `B = A^-1`;
+/// - `estimate <= kappa_1` always: the estimator returns `||A^-1 v||_1 / ||v||_1` for some `v`;
+/// - `estimate >= kappa_1 / c` holds with no a-priori `c` for every matrix. On the reference
+///   platform (200,000 random poses, `tests/condition.rs`): exact in half of them, within 1.08
+///   wherever `kappa_2 >= 100`, and at worst 5.0 times low, at well-conditioned poses.
+///
+/// So `estimate > limit` proves `kappa_2 > limit / n`, but a low estimate proves nothing: it is
+/// a lower bound, the wrong side for a singularity guard, and it costs more here than the
+/// upper bound [`condition_bound`] (4-11 dependent solves against one inverse). The guards use
+/// [`condition_bound`]; this is kept for comparison and offline use.
+pub fn condition_estimate(model: &Model, data: &Data) -> f64 {
+    let a = scaled_jacobian(model, data);
+    match Lu6::new(&a) {
+        Some(lu) => lu.condition_estimate(one_norm(&a)),
+        None => f64::INFINITY,
     }
 }
 

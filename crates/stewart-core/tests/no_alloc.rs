@@ -9,7 +9,8 @@ use alloc_count::{allocations, COUNTING};
 use stewart_core::dynamics::{energy, forward_dynamics, inverse_dynamics, joint_space_terms};
 use stewart_core::forward_kinematics::{forward_kinematics, FkSettings};
 use stewart_core::kinematics::{
-    condition_number, leg_accelerations, update_position, update_velocity, wrench_to_leg_forces,
+    condition_bound, condition_estimate, condition_number, leg_accelerations, update_position,
+    update_velocity, wrench_to_leg_forces,
 };
 use stewart_core::{PerLeg, Pose, Twist, TwistRate, Wrench};
 
@@ -37,6 +38,7 @@ fn model_functions_do_not_allocate() {
             .unwrap()
             .pose;
         checksum += condition_number(&model, &data);
+        checksum += condition_bound(&model, &data) + condition_estimate(&model, &data);
         update_velocity(&model, &mut data, &pose, &twist);
         checksum += leg_accelerations(&data, &accel).sum();
         checksum += wrench_to_leg_forces(&data, &wrench).unwrap().sum();

@@ -21,7 +21,7 @@ use super::command_guard::{guard, CommandBounds, Limited};
 use super::rate_limit::{braking_speed, RateLimiter, RateLimits};
 use super::{Controller, ControllerInputs, ControllerOutputs};
 use crate::error::{Error, Result};
-use crate::kinematics::{condition_number, update_position};
+use crate::kinematics::{condition_bound, update_position};
 use crate::pose::{linear, PerLeg};
 
 /// The supervisor's states.
@@ -132,7 +132,12 @@ pub struct SupervisorParams {
     pub contact_force_limit_n: f64,
     /// A controlled stop brings the legs to rest within this time, s.
     pub stop_time_s: f64,
-    /// Condition number of the scaled Jacobian above which the pose counts as near-singular.
+    /// Condition number of the scaled Jacobian above which the pose counts as near-singular,
+    /// checked on the upper bound [`crate::kinematics::condition_bound`] of its 2-norm value
+    /// (`kappa_2 <= kappa_F <= 6 kappa_2`), which forward kinematics computes at the measured
+    /// pose: every pose the exact check with this limit stopped at is still stopped at (never
+    /// weaker); near a singularity of the reference platform the stop comes at a 2-norm
+    /// condition of limit / 1.54 to limit / 1.35 (`tests/condition.rs`).
     pub condition_limit: f64,
     /// Limits of the estimated wrench's components, `[fx, fy, fz]` N and `[mx, my, mz]` N m,
     /// base frame, moments about the platform origin: each `|W_k|` above its limit triggers a
@@ -668,7 +673,7 @@ impl SupervisedController {
                                 let model = self.controller.model();
                                 let mut data = model.data();
                                 update_position(model, &mut data, &out.pose_measured);
-                                condition_number(model, &data)
+                                condition_bound(model, &data)
                             } else {
                                 out.condition_measured
                             };
