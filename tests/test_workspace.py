@@ -116,3 +116,32 @@ def test_a_bad_limit_in_the_platform_file_is_refused_by_name(tmp_path: Path):
     bad.write_text(text)
     with pytest.raises(ParameterError, match="limits.max_leg_speed"):
         load_platform(bad)
+
+
+def test_a_push_cannot_take_the_compliant_pose_past_a_joint_cone(tmp_path: Path):
+    # The controller holds the compliant pose inside the platform file's limits as a move is
+    # checked: with cones of 0.08 rad the paper's 100 N push (0.19 m of yield along x) stops
+    # where a leg reaches its cone, and the platform returns when the push ends.
+    from stewart.scenario import load_scenario
+    from stewart.simulate import run
+
+    text = Path("presets/reference.toml").read_text()
+    text = text.replace("base_joint_max_angle = 0.6", "base_joint_max_angle = 0.08")
+    tight = tmp_path / "tight.toml"
+    tight.write_text(text)
+    sc = load_scenario("paper-1khz").set("duration", 9.0).set("platform", str(tight))
+    sc.set("reference.z", {"kind": "constant", "value": 1.6})
+    res = run(sc)
+    t = res.column("time_s")
+    platform = load_platform(tight)
+    angles = [
+        check_pose(platform, [res.column(f"comp_{a}_m")[k] for a in "xyz"], [0, 0, 0])["value"][
+            "base_joint_angle"
+        ]
+        for k in range(0, t.size, 50)
+    ]
+    assert max(angles) <= 0.08 + 1e-3
+    push = (t > 6.5) & (t < 8.0)
+    assert res.column("clamped")[push].mean() > 0.5
+    dev = res.column("true_x_m") - res.column("ref_x_m")
+    assert 0.02 < dev[push].max() < 0.19  # it yields, up to the cone

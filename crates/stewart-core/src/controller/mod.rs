@@ -275,6 +275,8 @@ pub struct Controller {
     estimator: WrenchObserver,
     gate: ContactGate,
     admittance: Admittance,
+    /// The platform file's joint and leg limits, for the compliant pose.
+    reach: crate::workspace::Reach,
     last_pose: Pose,
     last_time_s: f64,
 }
@@ -289,6 +291,7 @@ impl Controller {
             estimator: Self::observer(&params, &model)?,
             gate: ContactGate::new(params.gate),
             admittance: Admittance::new(&params.impedance, params.period_s)?,
+            reach: crate::workspace::Reach::new(&model),
             last_pose: model.home,
             last_time_s: f64::NAN,
             model,
@@ -413,15 +416,19 @@ impl Controller {
             admittance.step(&input);
             let workspace = self.params.workspace;
             // Limit-aware admittance with anti-windup: if the compliant pose would take a leg
-            // past its soft limit (or leave the workspace box or tilt), the offset is pulled
-            // back (by bisection on its scale) to the largest that keeps every leg inside, and
-            // its rate is zeroed; the admittance does not integrate beyond the limit, so it
-            // leaves the limit as soon as the push ends.
+            // past its soft limit (or leave the workspace box or tilt, or take a leg beyond its
+            // joint cones or too close to another: the platform file's limits, as a move is
+            // checked), the offset is pulled back (by bisection on its scale) to the largest
+            // that keeps every leg inside, and its rate is zeroed; the admittance does not
+            // integrate beyond the limit, so it leaves the limit as soon as the push ends.
+            let reach = &self.reach;
             let inside = |data: &mut Data, scale: f64| {
                 let e = admittance.offset().map(|v| v * scale);
                 let pose = frame.pose(pose_ref, &e);
                 crate::kinematics::update_position(model, data, &pose);
-                data.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi) && workspace.contains(&pose)
+                data.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi)
+                    && workspace.contains(&pose)
+                    && crate::workspace::joints_and_legs_clear(model, reach, data)
             };
             if !inside(&mut self.data, 1.0) && inside(&mut self.data, 0.0) {
                 let (mut ok, mut bad) = (0.0, 1.0);

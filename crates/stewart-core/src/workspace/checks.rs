@@ -124,6 +124,44 @@ impl PoseReport {
     }
 }
 
+/// Whether the position stage in `data` (after `update_position`) keeps every leg within its
+/// joint cones and away from the others by the limits the platform file gives (the stroke and
+/// the condition number not included): what the controller checks of each compliant pose.
+/// Cheap when no such limit is given.
+pub fn joints_and_legs_clear(model: &Model, reach: &Reach, data: &Data) -> bool {
+    let lim = &reach.limits;
+    if let Some(max) = lim.base_joint_max_angle {
+        let cos_max = libm::cos(max);
+        if (0..6)
+            .any(|i| !(data.unit_vectors_base[i].dot(&reach.home_directions_base[i]) >= cos_max))
+        {
+            return false;
+        }
+    }
+    if let Some(max) = lim.platform_joint_max_angle {
+        let cos_max = libm::cos(max);
+        let rt = data.pose.rotation.inverse();
+        if (0..6).any(|i| {
+            !((rt * data.unit_vectors_base[i]).dot(&reach.home_directions_platform[i]) >= cos_max)
+        }) {
+            return false;
+        }
+    }
+    if let Some(min) = lim.leg_min_distance {
+        for i in 0..6 {
+            let b_i = model.base_joints_base[i];
+            let a_i = b_i + data.leg_vectors_base[i];
+            for j in (i + 1)..6 {
+                let b_j = model.base_joints_base[j];
+                if !(segment_distance(&b_i, &a_i, &b_j, &(b_j + data.leg_vectors_base[j])) >= min) {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
+
 /// Checks the pose `pose` (stroke, joint angles, leg-leg distance, condition number; the limits
 /// the platform file does not give are skipped, their value still reported). `data` is
 /// workspace; it holds the pose's position stage after.
