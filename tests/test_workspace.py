@@ -145,3 +145,39 @@ def test_a_push_cannot_take_the_compliant_pose_past_a_joint_cone(tmp_path: Path)
     assert res.column("clamped")[push].mean() > 0.5
     dev = res.column("true_x_m") - res.column("ref_x_m")
     assert 0.02 < dev[push].max() < 0.19  # it yields, up to the cone
+
+
+def _moves_scenario(moves):
+    from stewart.scenario import load_scenario
+
+    sc = load_scenario("paper-1khz").set("duration", 4.0).set("wrench", [])
+    sc.fields["reference"] = {"moves": moves}
+    return sc
+
+
+def test_a_point_to_point_move_is_a_reference_and_is_checked_before_it_starts():
+    from stewart.scenario import ScenarioError
+    from stewart.simulate import run
+
+    to = [0.1, -0.05, 1.7, 0.0, 0.05, 0.0]
+    res = run(_moves_scenario([{"start": 0.5, "duration": 2.0, "to": to}]))
+    t = res.column("time_s")
+    end = t > 2.6
+    for a, v in zip("xyz", to[:3], strict=False):
+        assert np.allclose(res.column(f"ref_{a}_m")[end], v, atol=1e-12)
+        assert np.abs(res.column(f"true_{a}_m")[end] - v).max() < 2e-3
+    start = t < 0.5
+    assert np.allclose(res.column("ref_z_m")[start], 1.6)
+    # Out of the stroke, or too fast for the legs: refused before anything runs, naming why.
+    too_high = [{"start": 0.5, "duration": 6.0, "to": [0.0, 0.0, 2.3, 0.0, 0.0, 0.0]}]
+    with pytest.raises(ScenarioError, match=r"reference\.moves.*stroke"):
+        run(_moves_scenario(too_high))
+    too_fast = [{"start": 0.5, "duration": 0.2, "to": to}]
+    with pytest.raises(ScenarioError, match=r"reference\.moves.*max_leg_speed"):
+        run(_moves_scenario(too_fast))
+    overlapping = [
+        {"start": 0.5, "duration": 2.0, "to": to},
+        {"start": 1.0, "duration": 1.0, "to": to},
+    ]
+    with pytest.raises(ScenarioError, match=r"reference\.moves\.start"):
+        run(_moves_scenario(overlapping))

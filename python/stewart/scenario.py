@@ -57,6 +57,7 @@ FIELD_SHAPES: dict[str, tuple[str, int, int]] = {
             "supervisor.wrench_limit",
             "mismatch.current_offset",
             "wrench[].value",
+            "reference.moves[].to",
         )
     },
     **{
@@ -80,6 +81,8 @@ FIELD_SHAPES: dict[str, tuple[str, int, int]] = {
     "supervisor.max_consecutive_faults": ("integer", 0, _U32),
     "supervisor.watchdog_periods": ("periods", 1, _U32),
     "faults[].leg": ("integer", 1, 6),
+    "reference.moves[].start": ("time", 0, 0),
+    "reference.moves[].duration": ("time", 0, 0),
     "faults[].at": ("time", 0, 0),
     "faults[].start": ("time", 0, 0),
     "faults[].end": ("time", 0, 0),

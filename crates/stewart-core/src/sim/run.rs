@@ -123,6 +123,8 @@ impl Simulation {
         let h = nominal.params.home.position;
         let e = nominal.params.home.euler_zxz;
         let home = [h[0], h[1], h[2], e[0], e[1], e[2]];
+        // Point-to-point moves are checked before they start, as on a machine.
+        scenario.check_moves(nominal, &home, scenario.controller.period)?;
         let (pose0, twist0, rate0) = scenario.reference_at(0.0, &home);
         let mut data = nominal.data();
         crate::kinematics::update_position(nominal, &mut data, &pose0);

@@ -103,6 +103,22 @@ pub struct ReferenceSpec {
     pub psi: Option<AxisReference>,
     /// Samples `[t, x, y, z, phi, theta, psi]` (instead of the axes).
     pub samples: Option<Vec<[f64; 7]>>,
+    /// Point-to-point moves (instead of the axes and samples): from home, each from where the
+    /// last ended, held between them; minimum-jerk (`workspace::move_sample`), each checked
+    /// with `workspace::validate_move` against the platform file's limits before the run.
+    pub moves: Option<Vec<MoveSpec>>,
+}
+
+/// One point-to-point move of the reference.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MoveSpec {
+    /// When it starts, s (not before the previous move ends).
+    pub start: f64,
+    /// How long it takes, s.
+    pub duration: f64,
+    /// Where to: `[x, y, z, phi, theta, psi]`, m and ZXZ rad, base frame.
+    pub to: [f64; 6],
 }
 
 /// A segment of the external wrench profile: `value` from `start` to `end`, ramped in and out
@@ -376,6 +392,36 @@ impl Scenario {
             "reference.theta",
             "reference.psi",
         ];
+        if let Some(moves) = &r.moves {
+            if r.samples.is_some() || axes.iter().any(|a| a.is_some()) {
+                return Err(bad(
+                    "reference.moves",
+                    f64::NAN,
+                    "give either moves, samples or axes, not two of them",
+                ));
+            }
+            let mut free_from = 0.0;
+            for m in moves {
+                if !(m.start.is_finite() && m.start >= free_from) {
+                    return Err(bad(
+                        "reference.moves.start",
+                        m.start,
+                        "must be finite, >= 0 and not before the previous move ends",
+                    ));
+                }
+                if !(m.duration.is_finite() && m.duration > 0.0 && m.duration <= 1e6) {
+                    return Err(bad(
+                        "reference.moves.duration",
+                        m.duration,
+                        "must be finite and in (0, 1e6] s",
+                    ));
+                }
+                if let Some(&v) = m.to.iter().find(|v| !v.is_finite()) {
+                    return Err(bad("reference.moves.to", v, "must be finite"));
+                }
+                free_from = m.start + m.duration;
+            }
+        }
         if r.samples.is_some() && axes.iter().any(|a| a.is_some()) {
             return Err(bad(
                 "reference.samples",
@@ -560,6 +606,10 @@ impl Scenario {
     /// Reference pose, twist and twist rate at t; axes left out stay at `home`.
     pub fn reference_at(&self, t: f64, home: &[f64; 6]) -> (Pose, Twist, TwistRate) {
         let r = &self.reference;
+        if let Some(moves) = &r.moves {
+            let m = self.move_at(moves, t, home);
+            return (m.pose, m.twist, m.twist_rate);
+        }
         let mut q = [(0.0, 0.0, 0.0); 6];
         if let Some(s) = &r.samples {
             let k = s.partition_point(|row| row[0] <= t).clamp(1, s.len() - 1);
@@ -610,6 +660,61 @@ impl Scenario {
         )
     }
 
+    /// The pose of `[x, y, z, phi, theta, psi]` (m, ZXZ rad).
+    fn pose_of(q: &[f64; 6]) -> Pose {
+        Pose::new(
+            Vector3::new(q[0], q[1], q[2]),
+            rotation_from_euler_zxz(q[3], q[4], q[5]),
+        )
+    }
+
+    /// The reference of point-to-point `moves` at `t` (s), from `home`.
+    fn move_at(&self, moves: &[MoveSpec], t: f64, home: &[f64; 6]) -> crate::workspace::MoveSample {
+        let mut from = Self::pose_of(home);
+        for (k, m) in moves.iter().enumerate() {
+            let to = Self::pose_of(&m.to);
+            let next_start = moves.get(k + 1).map_or(f64::INFINITY, |n| n.start);
+            if t < m.start {
+                return crate::workspace::move_sample(&from, &from, 1.0, 0.0);
+            }
+            if t < next_start {
+                return crate::workspace::move_sample(&from, &to, m.duration, t - m.start);
+            }
+            from = to;
+        }
+        crate::workspace::move_sample(&from, &from, 1.0, 0.0)
+    }
+
+    /// Checks each of the reference's moves with `workspace::validate_move` on `model` (the
+    /// controller's platform file and its limits) every `step_s`: the first that fails is
+    /// refused as `reference.moves`, the value its first failure's time in the scenario (s),
+    /// the rule naming the check.
+    pub fn check_moves(&self, model: &crate::Model, home: &[f64; 6], step_s: f64) -> Result<()> {
+        let Some(moves) = &self.reference.moves else {
+            return Ok(());
+        };
+        let reach = crate::workspace::Reach::new(model);
+        let mut data = model.data();
+        let mut from = Self::pose_of(home);
+        for m in moves {
+            let to = Self::pose_of(&m.to);
+            let r = crate::workspace::validate_move(
+                model, &reach, &mut data, &from, &to, m.duration, step_s,
+            )?;
+            let first = r
+                .first_failure_s
+                .iter()
+                .enumerate()
+                .filter_map(|(k, t)| t.map(|t| (k, t)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((k, t)) = first {
+                return Err(bad("reference.moves", m.start + t, MOVE_RULES[k]));
+            }
+            from = to;
+        }
+        Ok(())
+    }
+
     /// The profile's external wrench at t (walls not included), N and N m, base frame, about
     /// the platform origin, with the platform at its home orientation (a segment's `point`
     /// unturned); [`Self::profile_wrench_on`] takes the platform's pose.
@@ -658,6 +763,17 @@ impl Scenario {
         w
     }
 }
+
+/// Why a move was refused, per check (`workspace::CHECKS` order); the value is the time (s).
+const MOVE_RULES: [&str; 7] = [
+    "a move takes a leg out of its stroke at this time, s (stewart check-move shows why)",
+    "a move takes a leg past its base joint's cone at this time, s (stewart check-move)",
+    "a move takes a leg past its platform joint's cone at this time, s (stewart check-move)",
+    "a move brings two legs closer than limits.leg_min_distance at this time, s",
+    "a move comes near a singularity (limits.max_condition) at this time, s",
+    "a move needs a leg faster than limits.max_leg_speed at this time, s (make it longer)",
+    "a move needs a leg force beyond limits.max_leg_force at this time, s (make it longer)",
+];
 
 fn check_axis(a: &AxisReference, name: &'static str) -> Result<()> {
     match a {
