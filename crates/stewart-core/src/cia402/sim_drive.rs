@@ -13,8 +13,9 @@
 //!   goes to Switch on disabled (12; quick stop option code 2), or stays in Quick stop active
 //!   (option codes 5-8, `quick_stop_stays`) until enable operation (16) or disable voltage (12);
 //! - in Operation enabled with mode 8 it follows target position 0x607A with velocity offset
-//!   0x60B1 as its feedforward, interpolating linearly over the cycle; in any other mode it
-//!   holds.
+//!   0x60B1 as its feedforward, interpolating over the cycle with the acceleration the velocity
+//!   offset's change from the last cycle gives (quadratic: no velocity step at each SYNC); in
+//!   any other mode it holds.
 //!
 //! The plant has no brake: with the power stage off (every state but Operation enabled, Quick
 //! stop active, Fault reaction active) the simulated drive holds the position where the power
@@ -107,6 +108,9 @@ pub struct SimDrive {
     /// The demand at the cycle's start, m, and its rate over the cycle, m/s.
     demand_m: f64,
     demand_m_s: f64,
+    /// The demand's acceleration over the cycle, m/s^2: the change of the velocity offset from
+    /// the last cycle's (the drive's interpolation; a CSP RxPDO carries no acceleration).
+    demand_m_s2: f64,
     injected: Option<InjectedFault>,
     internal_fault: Option<u16>,
     following_error: i32,
@@ -129,6 +133,7 @@ impl SimDrive {
             error_code: 0,
             demand_m: position_m,
             demand_m_s: 0.0,
+            demand_m_s2: 0.0,
             injected: None,
             internal_fault: None,
             following_error: 0,
@@ -206,7 +211,17 @@ impl SimDrive {
     }
 
     fn demand_m_end(&self) -> f64 {
-        self.demand_m + self.demand_m_s * self.period_s
+        self.demand_at(self.period_s)
+    }
+
+    /// The demand `dt` s into the cycle, m.
+    fn demand_at(&self, dt: f64) -> f64 {
+        self.demand_m + self.demand_m_s * dt + 0.5 * self.demand_m_s2 * dt * dt
+    }
+
+    /// The demand's rate `dt` s into the cycle, m/s.
+    fn demand_rate_at(&self, dt: f64) -> f64 {
+        self.demand_m_s + self.demand_m_s2 * dt
     }
 
     /// The cycle's RxPDO (`None`: the frame did not arrive) at the measured `length_m`: the
@@ -215,7 +230,9 @@ impl SimDrive {
         use DriveState as S;
         let period_s = self.period_s;
         // Continue from where the last cycle's demand ended.
-        let start = self.demand_m + self.demand_m_s * period_s;
+        let (start, rate_end) = (self.demand_at(period_s), self.demand_rate_at(period_s));
+        let following = self.state == S::OperationEnabled && self.mode_display == MODE_CSP;
+        self.demand_m_s2 = 0.0;
         let injected = match self.injected {
             Some(InjectedFault::Fault { error_code }) => Some(error_code),
             _ => None,
@@ -283,7 +300,7 @@ impl SimDrive {
             S::QuickStopActive => {
                 // Decelerate the demand to rest on the quick-stop ramp.
                 let dv = self.params.quick_stop_deceleration_m_s2 * period_s;
-                let v = self.demand_m_s;
+                let v = rate_end;
                 self.demand_m = start;
                 self.demand_m_s = if v.abs() <= dv {
                     0.0
@@ -332,8 +349,14 @@ impl SimDrive {
         match self.state {
             S::OperationEnabled if self.lost > 0 => {}
             S::OperationEnabled if self.mode_display == MODE_CSP => {
+                let v = units.velocity_m_s(rx.velocity_offset);
+                // Following already: the velocity offset's change since the last cycle is the
+                // acceleration it goes on with (quadratic interpolation, no step at each SYNC).
+                if following {
+                    self.demand_m_s2 = (v - self.demand_m_s) / period_s;
+                }
                 self.demand_m = units.length_m(self.leg, rx.target_position);
-                self.demand_m_s = units.velocity_m_s(rx.velocity_offset);
+                self.demand_m_s = v;
             }
             S::OperationEnabled => {
                 self.demand_m = start;
@@ -444,9 +467,8 @@ impl SimDrives {
     pub fn advance<F: FnMut(f64, &Plant) -> Wrench>(&mut self, mut wrench: F) -> Result<()> {
         for k in 0..self.substeps {
             let dt = k as f64 * self.step_s;
-            let pos =
-                PerLeg::from_fn(|i, _| self.drives[i].demand_m + self.drives[i].demand_m_s * dt);
-            let vel = PerLeg::from_fn(|i, _| self.drives[i].demand_m_s);
+            let pos = PerLeg::from_fn(|i, _| self.drives[i].demand_at(dt));
+            let vel = PerLeg::from_fn(|i, _| self.drives[i].demand_rate_at(dt));
             let w = wrench(dt, &self.plant);
             self.plant.step(self.step_s, &pos, &vel, &w)?;
         }
