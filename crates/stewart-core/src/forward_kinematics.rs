@@ -5,6 +5,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::{condition_bound, solve, update_position};
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose};
+use nalgebra::{Matrix3, Rotation3};
 
 /// Settings of [`forward_kinematics`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,10 +118,20 @@ pub fn forward_kinematics(
             step *= max_step / size;
         }
         pose = pose.integrated(&step, 1.0);
-        pose.rotation.renormalize();
+        pose.rotation = orthonormalized(&pose.rotation);
     }
     Err(Error::NoConvergence {
         iterations: settings.max_iterations,
         residual_m: residual,
     })
+}
+
+/// `R` made orthonormal again after `exp(d omega) R` rounded: one step of the Newton (Björck)
+/// iteration to the polar factor, `R (3 I - R^T R) / 2`, which squares the distance from
+/// orthonormality (1e-16 -> rounding). Replaces nalgebra's `renormalize` (a quaternion and an
+/// iterative fit, about twice the cost of a Newton step's solve); the poses agree to rounding.
+fn orthonormalized(r: &Rotation3<f64>) -> Rotation3<f64> {
+    let m = r.matrix();
+    let e = m.transpose() * m;
+    Rotation3::from_matrix_unchecked(m * (Matrix3::identity() * 1.5 - e * 0.5))
 }

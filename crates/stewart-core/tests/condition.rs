@@ -249,3 +249,30 @@ fn over_50k_poses_the_bound_holds_with_the_stated_factors() {
     assert!(worst_est_near <= 1.1, "{worst_est_near}");
     assert!(worst_est <= 6.0, "{worst_est}");
 }
+
+#[test]
+fn forward_kinematics_keeps_the_rotation_orthonormal_over_a_long_warm_started_run() {
+    // 100,000 samples, each started from the last solution: the rotation stays a rotation to
+    // rounding (one Björck step per Newton step).
+    let model = reference();
+    let mut data = model.data();
+    let mut last = model.home;
+    let mut worst = 0.0f64;
+    for k in 0..100_000 {
+        let t = k as f64 * 1e-3;
+        let pose = Pose::from_euler_zxz(
+            [0.1 * t.sin(), 0.05 * t.cos(), 1.6 + 0.2 * (0.8 * t).sin()],
+            [0.3 * t, 0.1 + 0.05 * (0.3 * t).sin(), -0.3 * t],
+        );
+        update_position(&model, &mut data, &pose);
+        let lengths = data.leg_lengths_m;
+        last = forward_kinematics(&model, &mut data, &lengths, &last, &FkSettings::default())
+            .expect("converges")
+            .pose;
+        let r = last.rotation.matrix();
+        worst = worst.max((r.transpose() * r - nalgebra::Matrix3::identity()).amax());
+        assert!((last.position_base - pose.position_base).amax() < 1e-9);
+    }
+    assert!(worst < 1e-14, "largest |R^T R - I| {worst}");
+    assert!((last.rotation.matrix().determinant() - 1.0).abs() < 1e-14);
+}
