@@ -85,3 +85,38 @@ def test_the_defaults_are_the_paper_controller():
 def test_a_bad_compliance_field_is_refused_by_name(key, value, words):
     with pytest.raises(ScenarioError, match=words.replace(".", r"\.")):
         run(load_scenario("paper-1khz").set("duration", 0.1).set(key, value))
+
+
+def test_a_reference_for_the_tool_in_the_work_frame(tmp_path):
+    # W is 0.1 m along x from B and turned 90 degrees about z; the tool 0.3 m above P. A tool
+    # reference in W (x a 50 mm sine, z = 1.9 m) puts the platform origin at B's y = the
+    # tool's W x and z 0.3 m lower; W's y is not given, so it holds the tool where home puts it
+    # (W y = 0.1 m), which is B's x = 0.
+    from pathlib import Path
+
+    text = Path("presets/reference.toml").read_text() + (
+        "\n[frames]\n"
+        "work = { position = [0.1, 0.0, 0.0], euler_zxz = [1.5707963267948966, 0.0, 0.0] }\n"
+        "tool = { position = [0.0, 0.0, 0.3], euler_zxz = [0.0, 0.0, 0.0] }\n"
+    )
+    platform = tmp_path / "framed.toml"
+    platform.write_text(text)
+    sc = load_scenario("paper-1khz").set("platform", str(platform)).set("duration", 3.0)
+    sc.set("wrench", [])
+    sc.fields["reference"] = {
+        "frame": "work",
+        "tool": True,
+        "x": {"kind": "sine", "offset": 0.0, "amplitude": 0.05, "frequency_hz": 0.5},
+        "z": {"kind": "constant", "value": 1.9},
+    }
+    res = run(sc)
+    t = res.column("time_s")
+    tool_x = 0.05 * np.sin(2 * np.pi * 0.5 * t)
+    np.testing.assert_allclose(res.column("ref_y_m"), tool_x, atol=1e-12)
+    np.testing.assert_allclose(res.column("ref_x_m"), 0.0, atol=1e-12)
+    np.testing.assert_allclose(res.column("ref_z_m"), 1.6, atol=1e-12)
+    assert np.abs(res.column("true_y_m") - tool_x).max() < 1e-3
+    # Without the frames in the platform file there is nothing to refer to: W = B, T = P.
+    plain = load_scenario("paper-1khz").set("duration", 0.5).set("wrench", [])
+    plain.fields["reference"] = {"frame": "work", "z": {"kind": "constant", "value": 1.6}}
+    np.testing.assert_allclose(run(plain).column("ref_z_m"), 1.6, atol=1e-12)

@@ -59,6 +59,7 @@ pub mod data;
 pub mod dynamics;
 pub mod error;
 pub mod forward_kinematics;
+pub mod frames;
 pub mod kinematics;
 pub mod model;
 pub mod orientation;

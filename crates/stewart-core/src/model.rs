@@ -324,6 +324,7 @@ impl Model {
                 rule: "platform joints must not all lie at the origin",
             });
         }
+        crate::frames::Frames::from_params(&p.frames)?;
         let l = &p.limits;
         for (field, v, hi) in [
             (

@@ -71,6 +71,24 @@ pub struct HomeParams {
     pub euler_zxz: [f64; 3],
 }
 
+/// Named frames (the `[frames]` section, optional): the work frame W on the bench and the tool
+/// frame T on the platform, each a position and ZXZ angles (as `home`). Default: both the
+/// identity (W = B, T = P).
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(
+    feature = "toml",
+    derive(Deserialize, serde::Serialize),
+    serde(deny_unknown_fields)
+)]
+pub struct FramesParams {
+    /// W in B: its origin (m) and ZXZ angles (rad).
+    #[cfg_attr(feature = "toml", serde(default))]
+    pub work: Option<HomeParams>,
+    /// T in P: the tool point (m, in P) and ZXZ angles (rad).
+    #[cfg_attr(feature = "toml", serde(default))]
+    pub tool: Option<HomeParams>,
+}
+
 /// One of the two moving bodies of a leg.
 #[derive(Debug, Clone, PartialEq, Default)]
 #[cfg_attr(
@@ -236,12 +254,25 @@ pub struct ModelParams {
     /// Identified per-leg drive parameters (optional).
     #[cfg_attr(feature = "toml", serde(default))]
     pub calibration: Option<CalibrationParams>,
+    /// Named work and tool frames (optional).
+    #[cfg_attr(
+        feature = "toml",
+        serde(default, skip_serializing_if = "FramesParams::is_empty")
+    )]
+    pub frames: FramesParams,
     /// The machine's hard limits beyond the strokes (optional).
     #[cfg_attr(
         feature = "toml",
         serde(default, skip_serializing_if = "LimitParams::is_empty")
     )]
     pub limits: LimitParams,
+}
+
+impl FramesParams {
+    /// Whether neither frame is given.
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 impl LimitParams {

@@ -112,7 +112,8 @@ pub struct Simulation {
 impl Simulation {
     /// Validates the scenario, builds the machine (the nominal model with the mismatch) and the
     /// controller (on the nominal model), both starting at the reference pose at t = 0.
-    pub fn new(nominal: &Model, scenario: Scenario) -> Result<Self> {
+    pub fn new(nominal: &Model, mut scenario: Scenario) -> Result<Self> {
+        scenario.bind_frames(nominal)?;
         scenario.validate()?;
         let plant_model = Model::new(scenario.plant_params(&nominal.params))?;
         let params = scenario.controller_params(&nominal.params);

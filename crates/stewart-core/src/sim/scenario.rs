@@ -103,10 +103,29 @@ pub struct ReferenceSpec {
     pub psi: Option<AxisReference>,
     /// Samples `[t, x, y, z, phi, theta, psi]` (instead of the axes).
     pub samples: Option<Vec<[f64; 7]>>,
+    /// What the reference is of: `"base"` (the platform origin in B, default) or `"work"` (in
+    /// the platform file's work frame W).
+    #[serde(default)]
+    pub frame: ReferenceFrame,
+    /// Whether the reference is of the tool frame T (the platform file's `[frames] tool`)
+    /// rather than of the platform frame P.
+    #[serde(default)]
+    pub tool: bool,
     /// Point-to-point moves (instead of the axes and samples): from home, each from where the
     /// last ended, held between them; minimum-jerk (`workspace::move_sample`), each checked
     /// with `workspace::validate_move` against the platform file's limits before the run.
     pub moves: Option<Vec<MoveSpec>>,
+}
+
+/// `reference.frame`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReferenceFrame {
+    /// The base frame.
+    #[default]
+    Base,
+    /// The work frame.
+    Work,
 }
 
 /// One point-to-point move of the reference.
@@ -322,6 +341,10 @@ pub struct Scenario {
     /// Injected faults.
     #[serde(default)]
     pub faults: Vec<FaultSpec>,
+    /// The platform file's work and tool frames, for a reference given in them: set by
+    /// [`Scenario::bind_frames`] (the simulation does), not read from the scenario.
+    #[serde(skip)]
+    pub frames: Option<crate::frames::Frames>,
 }
 
 fn bad(field: &'static str, value: f64, rule: &'static str) -> Error {
@@ -329,6 +352,13 @@ fn bad(field: &'static str, value: f64, rule: &'static str) -> Error {
 }
 
 impl Scenario {
+    /// Takes the work and tool frames from the platform file (the controller's model), for a
+    /// reference given in them (`reference.frame`, `reference.tool`).
+    pub fn bind_frames(&mut self, model: &crate::Model) -> Result<()> {
+        self.frames = Some(crate::frames::Frames::from_params(&model.params.frames)?);
+        Ok(())
+    }
+
     /// Parses JSON text; errors name the dotted path of the field.
     pub fn from_json(text: &str) -> Result<Self> {
         from_json_with_paths(text)
@@ -392,7 +422,20 @@ impl Scenario {
             "reference.theta",
             "reference.psi",
         ];
+        if (r.frame != ReferenceFrame::Base || r.tool) && self.frames.is_none() {
+            return Err(Error::InvalidInput {
+                what: "reference.frame",
+                rule: "a reference in the work or tool frame needs the platform file's frames (Scenario::bind_frames)",
+            });
+        }
         if let Some(moves) = &r.moves {
+            if r.frame != ReferenceFrame::Base || r.tool {
+                return Err(bad(
+                    "reference.moves",
+                    f64::NAN,
+                    "moves are of the platform origin in the base frame (reference.frame = \"base\", reference.tool = false)",
+                ));
+            }
             if r.samples.is_some() || axes.iter().any(|a| a.is_some()) {
                 return Err(bad(
                     "reference.moves",
@@ -605,6 +648,39 @@ impl Scenario {
 
     /// Reference pose, twist and twist rate at t; axes left out stay at `home`.
     pub fn reference_at(&self, t: f64, home: &[f64; 6]) -> (Pose, Twist, TwistRate) {
+        let r = &self.reference;
+        match (&self.frames, r.frame, r.tool) {
+            (Some(f), frame, tool) if frame != ReferenceFrame::Base || tool => {
+                let frames = crate::frames::Frames {
+                    work_base: if frame == ReferenceFrame::Work {
+                        f.work_base
+                    } else {
+                        crate::frames::Frames::default().work_base
+                    },
+                    tool_platform: if tool {
+                        f.tool_platform
+                    } else {
+                        crate::frames::Frames::default().tool_platform
+                    },
+                };
+                // An axis not given holds the tool where the platform's home puts it, in W.
+                let home_tool = frames.tool_pose(&Self::pose_of(home));
+                let p = home_tool.position_base;
+                let e = crate::orientation::euler_zxz_from_rotation(&home_tool.rotation);
+                let (pose, twist, rate) =
+                    self.reference_in_frame(t, &[p.x, p.y, p.z, e[0], e[1], e[2]]);
+                let platform = frames.platform_pose(&pose);
+                let twist_p = frames.platform_twist(&platform, &twist);
+                let rate_p = frames.platform_twist_rate(&platform, &twist_p, &rate);
+                (platform, twist_p, rate_p)
+            }
+            _ => self.reference_in_frame(t, home),
+        }
+    }
+
+    /// The reference as the scenario gives it: of the platform origin in B, or of the tool in
+    /// W (`reference.frame`, `reference.tool`); `home` is used where an axis is not given.
+    fn reference_in_frame(&self, t: f64, home: &[f64; 6]) -> (Pose, Twist, TwistRate) {
         let r = &self.reference;
         if let Some(moves) = &r.moves {
             let m = self.move_at(moves, t, home);
