@@ -88,16 +88,7 @@ def plot_distributions(rows: list[dict[str, Any]], path: Path) -> Path:
         if finite.size:
             ax.hist(finite, bins=min(40, max(5, int(np.sqrt(finite.size)))), color="tab:blue")
         ax.set_title(title)
-        ax.set_ylabel("runs")
-        ax.text(
-            0.98,
-            0.95,
-            f"{finite.size} of {len(rows)} runs",
-            ha="right",
-            va="top",
-            transform=ax.transAxes,
-            fontsize=8,
-        )
+        ax.set_ylabel(f"runs (of {finite.size} with the figure, {len(rows)} in all)")
     try:
         return save_figure(fig, path)
     finally:
