@@ -2,8 +2,8 @@
 
 check -> enable -> record -> identify -> run with a push -> stop, then a run with a fault
 injected into one drive (it stops, records the drive's code, does not re-enable), then the
-operator's reset: every step as a user types it, on six simulated CiA 402 drives at 100 Hz
-(real SDO, PDO, NMT and SYNC frames). No timing assertions.
+operator's reset: every step as a user types it, on six simulated CiA 402 drives at 100 Hz (the
+recording at 200 Hz), with real SDO, PDO, NMT and SYNC frames. No timing assertions.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import pytest
 pytest.importorskip("canopen")
 pytest.importorskip("can")
 
+import stewart  # noqa: E402
 from stewart.cli import main  # noqa: E402
 from stewart.recording import read_recording  # noqa: E402
 
@@ -42,7 +43,7 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
     """`stewart machine record` of machines/excitation.toml at 200 Hz: its folder and output.
 
     At 200 Hz: identify differences accelerations, and refuses 100 Hz (its residual is then
-    above the noise). Shared by the path test and the identify test (one recording, 8 s).
+    above the noise).
     """
     import contextlib
     import io
@@ -77,14 +78,20 @@ def test_the_bring_up_path_from_check_to_a_push(
     assert "enabled   position mode" in out and "stopped" in out
     recording = read_recording(rec / "recording.csv")
     assert recording.reference is not None and recording.leg_rates is not None
-    # 0.5-6 s at 200 Hz: the settling and the stop are left out.
-    assert len(recording.time) > 1050 and 0.5 <= recording.time[0] and recording.time[-1] < 6.0
+    # 0.5-10 s at 200 Hz: the settling and the stop are left out.
+    assert len(recording.time) > 1850 and 0.5 <= recording.time[0] and recording.time[-1] < 10.0
     spread = np.ptp(recording.leg_lengths, axis=0)
     assert np.all(spread > 0.02), spread  # every leg moved
     record = json.loads((rec / "run.json").read_text())
     assert record["mode"] == "position" and record["fault"] is None
 
-    # `stewart replay` reads it (identify: below, a known gap).
+    # identify calibrates from it: the simulated machine's current offsets (+-0.05 A) found.
+    cal = tmp_path / "calibrated.toml"
+    assert main(["identify", str(rec / "recording.csv"), "--out", str(cal)]) == 0
+    assert "[calibration]" in cal.read_text()
+    offsets = stewart.load_platform(cal).parameters()["calibration"]["current_offset"]
+    assert np.allclose(offsets, [0.05, -0.05, 0.05, -0.05, 0.05, -0.05], atol=0.02), offsets
+    # and `stewart replay` reads it.
     replayed = tmp_path / "replayed.csv"
     argv = ["replay", str(rec / "recording.csv"), "--scenario", trajectory]
     assert main([*argv, "--out", str(replayed), "--platform", "reference"]) == 0
@@ -103,21 +110,6 @@ def test_the_bring_up_path_from_check_to_a_push(
     sim_t, true_x = log[:, names.index("sim_time_s")], log[:, names.index("true_x_m")]
     k = int(np.flatnonzero(sim_t < 2.5 - 1e-9)[-1])
     assert true_x[k] > 0.15  # it yielded (the comparison with simulate: test_machine_loop)
-
-
-@pytest.mark.xfail(
-    reason="known gap: `stewart identify` refuses the simulated drives' 200 Hz recording (too "
-    "little contact-free, or nothing excited, for every window tried) while it calibrates from "
-    "`stewart simulate`'s recording of the same trajectory; not understood (docs/machine.md)",
-    strict=True,
-)
-def test_identify_calibrates_from_a_machine_recording(
-    tmp_path: Path, recorded: tuple[Path, str]
-) -> None:
-    rec, _ = recorded
-    cal = tmp_path / "calibrated.toml"
-    assert main(["identify", str(rec / "recording.csv"), "--out", str(cal)]) == 0
-    assert "[calibration]" in cal.read_text()
 
 
 def test_a_fault_stops_the_run_records_the_code_and_a_reset_is_explicit(
