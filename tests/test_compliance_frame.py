@@ -116,6 +116,9 @@ def test_a_reference_for_the_tool_in_the_work_frame(tmp_path):
     np.testing.assert_allclose(res.column("ref_x_m"), 0.0, atol=1e-12)
     np.testing.assert_allclose(res.column("ref_z_m"), 1.6, atol=1e-12)
     assert np.abs(res.column("true_y_m") - tool_x).max() < 1e-3
+    # The log reports the tool point too: 0.3 m above the origin, at the tool's W x along B's y.
+    np.testing.assert_allclose(res.column("ref_tool_z_m"), 1.9, atol=1e-12)
+    np.testing.assert_allclose(res.column("ref_tool_y_m"), tool_x, atol=1e-12)
     # Without the frames in the platform file there is nothing to refer to: W = B, T = P.
     plain = load_scenario("paper-1khz").set("duration", 0.5).set("wrench", [])
     plain.fields["reference"] = {"frame": "work", "z": {"kind": "constant", "value": 1.6}}

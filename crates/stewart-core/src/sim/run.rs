@@ -30,8 +30,9 @@ pub fn log_columns() -> Vec<String> {
             c.push(format!("{prefix}_{a}"));
         }
     }
-    // The compliance centre (impedance.center; the platform origin by default).
-    for prefix in ["ref_center", "true_center"] {
+    // The compliance centre (impedance.center) and the tool point (the platform file's
+    // [frames] tool), base frame; the platform origin by default.
+    for prefix in ["ref_center", "true_center", "ref_tool", "true_tool"] {
         for a in ["x_m", "y_m", "z_m"] {
             c.push(format!("{prefix}_{a}"));
         }
@@ -367,8 +368,14 @@ impl Simulation {
         }
         push_pose(row, self.plant.pose());
         let center = Vector3::from(self.scenario.impedance.center);
-        for pose in [pose_ref, self.plant.pose()] {
-            row.extend((pose.position_base + pose.rotation * center).iter());
+        let tool = self
+            .scenario
+            .frames
+            .map_or(Vector3::zeros(), |f| f.tool_platform.position_base);
+        for point in [center, tool] {
+            for pose in [pose_ref, self.plant.pose()] {
+                row.extend((pose.position_base + pose.rotation * point).iter());
+            }
         }
         row.extend(applied.iter());
         let nan6 = [f64::NAN; 6];
