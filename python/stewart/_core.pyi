@@ -37,6 +37,9 @@ __all__ = [
     "estimate_wrench",
     "identify",
     "adapted_platform_toml",
+    "check_poses",
+    "validate_move",
+    "max_travel",
     "__version__",
 ]
 

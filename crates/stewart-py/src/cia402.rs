@@ -2,7 +2,7 @@
 //! from Python (`stewart.drives.canopen`). Python moves the process images as `bytes` (the
 //! core's byte layout, `pdo.rs`); the state machine, units and checks are the core's.
 
-use crate::arrays::{count, float_array, number, wrong_type};
+use crate::arrays::{arg, count, float_array, number, text, wrong_type};
 use crate::errors::{input, to_py};
 use crate::platform::{platform_arg, Platform};
 use crate::simulation::snake;
@@ -328,8 +328,12 @@ pub struct SimulatedCia402Drives {
 }
 
 /// A scenario's JSON, checked as `Simulation` checks it.
-fn scenario_arg(json: &str) -> PyResult<Scenario> {
-    let scenario = Scenario::from_json(json).map_err(|e| to_py(&e, "scenario"))?;
+fn scenario_arg(json: &str, model: &Model) -> PyResult<Scenario> {
+    let mut scenario = Scenario::from_json(json).map_err(|e| to_py(&e, "scenario"))?;
+    // A reference in the platform file's work or tool frame needs them.
+    scenario
+        .bind_frames(model)
+        .map_err(|e| to_py(&e, "scenario"))?;
     scenario.validate().map_err(|e| to_py(&e, "scenario"))?;
     Ok(scenario)
 }
@@ -352,7 +356,7 @@ impl SimulatedCia402Drives {
         step: Option<&Bound<'_, PyAny>>,
         rated_current: Option<&Bound<'_, PyAny>>,
         offsets: Option<&Bound<'_, PyAny>>,
-        scenario: Option<&str>,
+        scenario: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let model = platform.model();
         let units = units(
@@ -360,7 +364,9 @@ impl SimulatedCia402Drives {
             or(rated_current, "rated_current", RATED_CURRENT_A)?,
             offsets,
         )?;
-        let scenario = scenario.map(scenario_arg).transpose()?;
+        let scenario = scenario
+            .map(|j| scenario_arg(text(j, "scenario")?, model))
+            .transpose()?;
         let seed = match seed.filter(|o| !o.is_none()) {
             Some(o) => count(o, "seed")? as u64,
             None => scenario.as_ref().map_or(0, |s| s.plant.seed),
@@ -513,10 +519,10 @@ impl ScenarioReference {
     #[new]
     fn new(
         #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
-        scenario_json: &str,
+        #[pyo3(from_py_with = arg::string::scenario_json)] scenario_json: &str,
     ) -> PyResult<Self> {
         Ok(Self {
-            scenario: scenario_arg(scenario_json)?,
+            scenario: scenario_arg(scenario_json, platform.model())?,
             home: home_axes(platform.model()),
         })
     }
