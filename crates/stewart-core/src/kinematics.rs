@@ -4,7 +4,7 @@ use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::pose::{angular, linear, PerLeg, Pose, Twist, TwistRate, Wrench};
-use nalgebra::{Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix6, Vector3, Vector6, U6};
 
 /// Where a leg stands against its stroke.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -475,7 +475,13 @@ pub(crate) fn solve_transpose(j: &Matrix6<f64>, b: &Wrench) -> Result<PerLeg> {
 
 /// Solves `J x = b` by LU with partial pivoting.
 pub(crate) fn solve(j: &Matrix6<f64>, b: &PerLeg) -> Result<Twist> {
-    match j.lu().solve(b) {
+    solve_factored(&j.lu(), b)
+}
+
+/// Solves `J x = b` with `J`'s LU factors (nalgebra's, as [`solve`]: the same result bit for
+/// bit), for several right-hand sides at one pose.
+pub(crate) fn solve_factored(lu: &nalgebra::LU<f64, U6, U6>, b: &PerLeg) -> Result<Twist> {
+    match lu.solve(b) {
         Some(x) if x.iter().all(|v| v.is_finite()) => Ok(x),
         _ => Err(Error::Singular {
             condition: f64::INFINITY,

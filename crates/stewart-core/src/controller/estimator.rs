@@ -22,7 +22,7 @@ use super::AccelerationSource;
 use crate::data::Data;
 use crate::dynamics::inverse_dynamics;
 use crate::error::Result;
-use crate::kinematics::{leg_accelerations, solve};
+use crate::kinematics::{leg_accelerations, solve_factored};
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose, TwistRate, Wrench};
 
@@ -167,10 +167,12 @@ impl PaperEstimator {
                 ),
             };
             crate::kinematics::update_position(model, data, &at);
-            let twist = solve(&data.jacobian, &l_dot)?;
+            // One factorization for both solves: the velocity stage is at the same pose.
+            let lu = data.jacobian.lu();
+            let twist = solve_factored(&lu, &l_dot)?;
             crate::kinematics::update_velocity(model, data, &at, &twist);
             let jdot_twist = leg_accelerations(data, &TwistRate::zeros());
-            let twist_rate = solve(&data.jacobian, &(l_ddot - jdot_twist))?;
+            let twist_rate = solve_factored(&lu, &(l_ddot - jdot_twist))?;
             let f_model =
                 inverse_dynamics(model, data, &at, &twist, &twist_rate, &Wrench::zeros())?;
             let mut i_model = PerLeg::zeros();
