@@ -238,8 +238,9 @@ pub struct ControllerOutputs {
     pub twist_compliant: Twist,
     /// The measured pose (forward kinematics of the encoders).
     pub pose_measured: Pose,
-    /// Condition number of the scaled Jacobian at the measured pose (from forward kinematics;
-    /// NaN when its check is off).
+    /// Upper bound of the scaled Jacobian's 2-norm condition number at the measured pose
+    /// ([`crate::kinematics::condition_bound`], from forward kinematics; NaN when its check is
+    /// off).
     pub condition_measured: f64,
     /// Estimated external wrench, base frame, about the platform origin, N and N m.
     pub wrench_est: Wrench,
