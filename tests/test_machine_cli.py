@@ -110,6 +110,15 @@ def test_the_bring_up_path_from_check_to_a_push(
     sim_t, true_x = log[:, names.index("sim_time_s")], log[:, names.index("true_x_m")]
     k = int(np.flatnonzero(sim_t < 2.5 - 1e-9)[-1])
     assert true_x[k] > 0.15  # it yielded (the comparison with simulate: test_machine_loop)
+    # The machine's run folder is one the view and the exports read (its platform from the
+    # machine file, its orientations logged), as a simulation's is.
+    pytest.importorskip("mcap")
+    from mcap.reader import make_reader
+
+    assert main(["export", str(run), "--mcap", str(tmp_path / "run.mcap")]) == 0
+    with open(tmp_path / "run.mcap", "rb") as f:
+        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    assert "/platform/wrench_estimated" in topics and "/tf" in topics
 
 
 def test_a_fault_stops_the_run_records_the_code_and_a_reset_is_explicit(

@@ -101,6 +101,22 @@ fn rotation_to_quaternion<'py>(
     output(py, out, rot.lead(), &[4])
 }
 
+/// Rotation vectors (..., 3) rad (axis times angle, the log's orientation columns) of rotation
+/// matrices (..., 3, 3).
+#[pyfunction]
+fn rotation_to_vector<'py>(
+    py: Python<'py>,
+    rotation: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let rot = Arg::new(rotation, "rotation", &[3, 3])?;
+    let n = rows(rot.lead());
+    let mut out = Vec::with_capacity(3 * n);
+    for r in 0..n {
+        out.extend(rotation_row(&rot, r, n > 1)?.scaled_axis().iter());
+    }
+    output(py, out, rot.lead(), &[3])
+}
+
 /// Angular velocity (..., 3) rad/s, base frame, from ZXZ angles (..., 3) rad and their rates
 /// (..., 3) rad/s: `omega = E(phi, theta) rates` (equation 4). Defined everywhere.
 #[pyfunction]
@@ -165,6 +181,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rotation_to_euler_zxz, m)?)?;
     m.add_function(wrap_pyfunction!(quaternion_to_rotation, m)?)?;
     m.add_function(wrap_pyfunction!(rotation_to_quaternion, m)?)?;
+    m.add_function(wrap_pyfunction!(rotation_to_vector, m)?)?;
     m.add_function(wrap_pyfunction!(euler_zxz_rates_to_angular_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(angular_velocity_to_euler_zxz_rates, m)?)?;
     Ok(())

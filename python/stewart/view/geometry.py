@@ -22,7 +22,7 @@ from stewart._core import (
     quaternion_to_rotation,
     rotation_to_quaternion,
 )
-from stewart.view.source import POSE, WRENCH, Log, check_columns, is_log, load_log
+from stewart.view.source import POSE, WRENCH, Log, LogError, check_columns, is_log, load_log
 
 if TYPE_CHECKING:
     from stewart.recording import Recording
@@ -167,12 +167,20 @@ def from_columns(
         If a column the view needs is missing (each named).
     """
     check_columns(columns, source)
+    # Samples without a measured pose (a machine's before it enables or after it stops: the
+    # controller did not run) have nothing to draw.
+    meas = [columns.index(f"meas_{a}") for a in POSE]
+    data = data[np.all(np.isfinite(data[:, meas]), axis=1)]
+    if data.shape[0] == 0:
+        raise LogError(f"{source}: no sample with a measured pose")
     get = {c: np.asarray(data[:, j], dtype=float) for j, c in enumerate(columns)}
     position, quat, rotation = _pose(get, "meas")
     ref_pos, ref_quat, ref_rot = _pose(get, "ref")
     legs = np.column_stack([get[f"leg_length_{i}_m"] for i in range(1, 7)])
     est = np.column_stack([get[f"est_{a}"] for a in WRENCH])
-    currents = np.column_stack([get[f"current_filtered_{i}_a"] for i in range(1, 7)])
+    kind = "filtered" if "current_filtered_1_a" in get else "raw"
+    currents = np.column_stack([get[f"current_{kind}_{i}_a"] for i in range(1, 7)])
+    nan = np.full(get["time_s"].shape, np.nan)
     return Motion(
         source=source,
         platform=platform,
@@ -189,7 +197,7 @@ def from_columns(
         reference_quaternion=ref_quat,
         reference_joints=joints_at(platform, ref_pos, ref_rot),
         wrench_estimated=est,
-        wrench_applied=np.column_stack([get[f"applied_{a}"] for a in WRENCH]),
+        wrench_applied=np.column_stack([get.get(f"applied_{a}", nan) for a in WRENCH]),
         supervisor_state=get["supervisor_state"].astype(int),
         events=list(events or []),
         series=get,

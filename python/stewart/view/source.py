@@ -27,12 +27,13 @@ WRENCH = ("fx_n", "fy_n", "fz_n", "mx_nm", "my_nm", "mz_nm")
 REQUIRED = (
     ["time_s", "supervisor_state"]
     + [f"{k}_{a}" for k in ("meas", "ref") for a in POSE]
-    + [f"{k}_{a}" for k in ("est", "applied") for a in WRENCH]
+    + [f"est_{a}" for a in WRENCH]
     + [f"leg_length_{i}_m" for i in range(1, 7)]
     + [f"leg_rate_{i}_m_s" for i in range(1, 7)]
-    + [f"current_filtered_{i}_a" for i in range(1, 7)]
 )
-"""The log columns a view needs (docs/formats.md); a log without one is refused, naming it."""
+"""The log columns a view needs (docs/formats.md); a log without one is refused, naming it.
+The applied wrench (``applied_*``: a simulation's) is drawn where the log has it; the drives'
+force comes from ``current_filtered_*``, or ``current_raw_*`` in a machine's log."""
 
 
 class LogError(InputError):
@@ -95,6 +96,8 @@ def check_columns(columns: list[str], where: str) -> None:
         If a column of :data:`REQUIRED` is missing (a log of an older version, say).
     """
     missing = [c for c in REQUIRED if c not in columns]
+    if not {"current_filtered_1_a", "current_raw_1_a"} & set(columns):
+        missing.append("current_filtered_1_a (or current_raw_1_a)")
     if missing:
         raise LogError(
             f"{where}: missing log column(s) {', '.join(missing)}; a log of an older stewart? "
@@ -147,7 +150,18 @@ def _events(run: Path, record: dict[str, object]) -> list[tuple[float, str, str]
 
 
 def _run_platform(run: Path, record: dict[str, object]) -> Platform:
-    """Return the platform a run's record names (``scenario.platform``)."""
+    """Return the platform a run's record names.
+
+    That is ``scenario.platform``, or for a machine's run its ``machine_file``'s platform.
+    """
+    machine = record.get("machine_file")
+    if isinstance(machine, str):
+        from stewart.machine.file import load_machine
+
+        try:
+            return load_machine(machine).platform()
+        except StewartError as exc:
+            raise LogError(f"{run}: its machine file: {exc}; give --platform") from None
     scenario = record.get("scenario")
     source = scenario.get("platform") if isinstance(scenario, dict) else None
     if not isinstance(source, str):
