@@ -181,3 +181,48 @@ def test_a_point_to_point_move_is_a_reference_and_is_checked_before_it_starts():
     ]
     with pytest.raises(ScenarioError, match=r"reference\.moves\.start"):
         run(_moves_scenario(overlapping))
+
+
+def test_limit_layers_combine_as_their_intersection_and_name_the_one_that_refused(platform):
+    end = ([0.3, 0.0, 1.6], [0.0, 0.0, 0.0])
+    # 0.13 m/s of leg: the platform file's 0.5 m/s passes it, a session's 0.1 m/s refuses it
+    # and is named; a session's looser 2 m/s changes nothing (the tighter holds).
+    assert validate_move(platform, HOME, end, 2.0).ok
+    tight = validate_move(platform, HOME, end, 2.0, limits={"max_leg_speed": 0.1})
+    (why,) = tight.reasons()
+    assert (why.name, why.layer) == ("leg_speed", "session")
+    loose = validate_move(platform, HOME, end, 0.5, limits={"max_leg_speed": 2.0})
+    (why,) = loose.reasons()
+    assert (why.name, why.layer) == ("leg_speed", "platform file")
+    # The same from a scenario (controller.limits): its moves and its compliant pose.
+    from stewart.scenario import ScenarioError
+
+    sc = _moves_scenario([{"start": 0.5, "duration": 2.0, "to": [0.3, 0, 1.6, 0, 0, 0]}])
+    sc.set("controller.limits", {"max_leg_speed": 0.1})
+    with pytest.raises(ScenarioError, match=r"scenario's controller\.limits\.max_leg_speed"):
+        run_scenario(sc)
+    with pytest.raises(InputError, match="unknown limit"):
+        validate_move(platform, HOME, end, 2.0, limits={"max_speed": 0.1})
+    with pytest.raises(ParameterError, match="max_leg_speed"):
+        validate_move(platform, HOME, end, 2.0, limits={"max_leg_speed": -1.0})
+
+
+def run_scenario(sc):
+    from stewart.simulate import run
+
+    return run(sc)
+
+
+def test_a_scenario_limit_holds_the_compliant_pose_as_the_platform_file_s_does():
+    # controller.limits (the scenario's layer): cones of 0.08 rad stop the paper's push there too.
+    from stewart.scenario import load_scenario
+    from stewart.simulate import run
+
+    sc = load_scenario("paper-1khz").set("duration", 8.0)
+    sc.set("reference.z", {"kind": "constant", "value": 1.6})
+    sc.set("controller.limits", {"base_joint_max_angle": 0.08})
+    res = run(sc)
+    t = res.column("time_s")
+    dev = res.column("true_x_m") - res.column("ref_x_m")
+    assert 0.02 < dev[(t > 6.5) & (t < 8.0)].max() < 0.19
+    assert res.column("clamped")[(t > 6.5) & (t < 8.0)].mean() > 0.5

@@ -228,7 +228,12 @@ class Controller:
     def reset(self, time: float) -> None: ...
 
 def simulation_log_columns() -> list[str]: ...
-def check_poses(platform: Platform, position: ArrayLike, rotation: ArrayLike) -> dict[str, Any]: ...
+def check_poses(
+    platform: Platform,
+    position: ArrayLike,
+    rotation: ArrayLike,
+    limits: dict[str, float | None] | None = None,
+) -> dict[str, Any]: ...
 def validate_move(
     platform: Platform,
     from_position: ArrayLike,
@@ -237,6 +242,7 @@ def validate_move(
     to_rotation: ArrayLike,
     duration: float,
     step: float = 1e-3,
+    limits: dict[str, float | None] | None = None,
 ) -> dict[str, Any]: ...
 def max_travel(
     platform: Platform,
@@ -244,6 +250,7 @@ def max_travel(
     rotation: ArrayLike,
     direction: ArrayLike,
     max_travel: float = 2.0,
+    limits: dict[str, float | None] | None = None,
 ) -> float: ...
 def admittance_step_response(
     mass: float, damping: float, stiffness: float, force: float, t: float

@@ -325,33 +325,7 @@ impl Model {
             });
         }
         crate::frames::Frames::from_params(&p.frames)?;
-        let l = &p.limits;
-        for (field, v, hi) in [
-            (
-                "limits.base_joint_max_angle",
-                l.base_joint_max_angle,
-                core::f64::consts::PI,
-            ),
-            (
-                "limits.platform_joint_max_angle",
-                l.platform_joint_max_angle,
-                core::f64::consts::PI,
-            ),
-            ("limits.leg_min_distance", l.leg_min_distance, 10.0),
-            ("limits.max_leg_speed", l.max_leg_speed, 100.0),
-            ("limits.max_leg_force", l.max_leg_force, 1e8),
-            ("limits.max_condition", l.max_condition, 1e12),
-        ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0 && v <= hi) {
-                    return Err(Error::InvalidParameter {
-                        field,
-                        value: v,
-                        rule: "must be finite, > 0 and within its range (angles <= pi rad, distance <= 10 m, speed <= 100 m/s, force <= 1e8 N, condition <= 1e12)",
-                    });
-                }
-            }
-        }
+        p.limits.validate()?;
         let a = &p.actuator;
         let fpa = crate::actuator::force_per_amp(a);
         let mut leg_drives = [LegDrive {

@@ -5,8 +5,52 @@ use crate::errors::to_py;
 use crate::platform::{platform_arg, poses};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use stewart_core::params::LimitParams;
 use stewart_core::pose::Twist;
-use stewart_core::workspace::{check_pose, validate_move, Reach, CHECKS};
+use stewart_core::workspace::{check_pose, validate_move, Layer, Reach, CHECKS};
+
+/// Session limits: a dict of the platform file's `[limits]` names to numbers (or None), the
+/// session's layer on top of the platform file's.
+fn session_limits(obj: Option<&Bound<'_, PyAny>>) -> PyResult<LimitParams> {
+    let mut l = LimitParams::default();
+    let Some(obj) = obj else { return Ok(l) };
+    if obj.is_none() {
+        return Ok(l);
+    }
+    let dict = obj.cast::<PyDict>().map_err(|_| {
+        crate::arrays::wrong_type(obj, "limits", "a dict of limit names to numbers")
+    })?;
+    for (k, v) in dict.iter() {
+        let name: String = k
+            .extract()
+            .map_err(|_| crate::arrays::wrong_type(&k, "limits", "a dict with str keys"))?;
+        let value = if v.is_none() {
+            None
+        } else {
+            Some(crate::arrays::number(&v, &format!("limits[{name:?}]"))?)
+        };
+        let slot = match name.as_str() {
+            "base_joint_max_angle" => &mut l.base_joint_max_angle,
+            "platform_joint_max_angle" => &mut l.platform_joint_max_angle,
+            "leg_min_distance" => &mut l.leg_min_distance,
+            "max_leg_speed" => &mut l.max_leg_speed,
+            "max_leg_force" => &mut l.max_leg_force,
+            "max_condition" => &mut l.max_condition,
+            other => {
+                return Err(crate::errors::input(format!(
+                    "limits: unknown limit {other:?}; use base_joint_max_angle, platform_joint_max_angle, leg_min_distance, max_leg_speed, max_leg_force or max_condition"
+                )))
+            }
+        };
+        *slot = value;
+    }
+    l.validate().map_err(|e| to_py(&e, "session"))?;
+    Ok(l)
+}
+
+fn reach_for(model: &stewart_core::Model, session: &LimitParams) -> Reach {
+    Reach::layered(model, &[(Layer::Session, *session)])
+}
 use stewart_core::Pose;
 
 /// The names of the checks, in the order of the arrays below.
@@ -20,19 +64,22 @@ fn names() -> Vec<&'static str> {
 /// m, negative inside; joint angles rad; leg distance m; condition number; speed and force
 /// NaN: they need a motion), `ok` (...,) 0/1.
 #[pyfunction]
+#[pyo3(signature = (platform, position, rotation, limits = None))]
 fn check_poses<'py>(
     py: Python<'py>,
     platform: &Bound<'py, PyAny>,
     position: &Bound<'py, PyAny>,
     rotation: &Bound<'py, PyAny>,
+    limits: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let session = session_limits(limits)?;
     let platform = platform_arg(platform)?;
     let model = platform.model();
     let pos = Arg::new(position, "position", &[3])?;
     let rot = Arg::new(rotation, "rotation", &[3, 3])?;
     let (poses, lead) = poses(&pos, &rot, &[])?;
     let (failed, value, ok) = py.detach(|| {
-        let reach = Reach::new(model);
+        let reach = reach_for(model, &session);
         let mut data = model.data();
         let (mut failed, mut value, mut ok) = (vec![], vec![], vec![]);
         for p in &poses {
@@ -72,9 +119,11 @@ fn one_pose(
 /// angles, leg distance, condition number, leg speed, leg force. Returns a dict: `ok`,
 /// `samples`, and `checks`: a list of dicts `name`, `unit`, `first_failure_s` (None if it
 /// never failed), `worst` (the worst value along the move), `legs` (the leg or the pair,
-/// 1-based; 0 for none).
+/// 1-based; 0 for none), `layer` (the limit layer it is held to: "platform file" or
+/// "session"). `limits`: a dict of session limits (names as the platform file's `[limits]`),
+/// intersected with the platform file's.
 #[pyfunction]
-#[pyo3(name = "validate_move", signature = (platform, from_position, from_rotation, to_position, to_rotation, duration, step = 1e-3))]
+#[pyo3(name = "validate_move", signature = (platform, from_position, from_rotation, to_position, to_rotation, duration, step = 1e-3, limits = None))]
 #[allow(clippy::too_many_arguments)]
 fn validate_move_between<'py>(
     py: Python<'py>,
@@ -85,14 +134,16 @@ fn validate_move_between<'py>(
     to_rotation: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = arg::num::duration)] duration: f64,
     #[pyo3(from_py_with = arg::num::step)] step: f64,
+    limits: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let session = session_limits(limits)?;
     let platform = platform_arg(platform)?;
     let model = platform.model();
     let from = one_pose(from_position, from_rotation, "from")?;
     let to = one_pose(to_position, to_rotation, "to")?;
+    let reach = reach_for(model, &session);
     let report = py
         .detach(|| {
-            let reach = Reach::new(model);
             let mut data = model.data();
             validate_move(model, &reach, &mut data, &from, &to, duration, step)
         })
@@ -108,6 +159,7 @@ fn validate_move_between<'py>(
         e.set_item("first_failure_s", report.first_failure_s[k])?;
         e.set_item("worst", report.worst.value[k])?;
         e.set_item("legs", report.worst.legs[k])?;
+        e.set_item("layer", reach.layers[k].name())?;
         checks.append(e)?;
     }
     d.set_item("checks", checks)?;
@@ -119,7 +171,7 @@ fn validate_move_between<'py>(
 /// `exp(s omega)`, base frame) with every pose check passing, up to `max_travel`; 0 if the pose
 /// itself fails.
 #[pyfunction]
-#[pyo3(name = "max_travel", signature = (platform, position, rotation, direction, max_travel = 2.0))]
+#[pyo3(name = "max_travel", signature = (platform, position, rotation, direction, max_travel = 2.0, limits = None))]
 fn travel<'py>(
     py: Python<'py>,
     platform: &Bound<'py, PyAny>,
@@ -127,7 +179,9 @@ fn travel<'py>(
     rotation: &Bound<'py, PyAny>,
     direction: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = arg::num::max_travel)] max_travel: f64,
+    limits: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<f64> {
+    let session = session_limits(limits)?;
     let platform = platform_arg(platform)?;
     let model = platform.model();
     let pose = one_pose(position, rotation, "position")?;
@@ -139,7 +193,7 @@ fn travel<'py>(
     }
     let d = Twist::from_column_slice(dir.flat());
     py.detach(|| {
-        let reach = Reach::new(model);
+        let reach = reach_for(model, &session);
         let mut data = model.data();
         stewart_core::workspace::max_travel(model, &reach, &mut data, &pose, &d, max_travel)
     })

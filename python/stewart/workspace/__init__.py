@@ -43,6 +43,8 @@ class CheckResult:
         inside it; leg distance: the smallest).
     legs : tuple of int
         The leg (1-6) of the worst value, or the pair for the distance; 0 for none.
+    layer : str
+        The limit layer the check is held to: ``platform file`` or ``session``.
     """
 
     name: str
@@ -50,6 +52,7 @@ class CheckResult:
     first_failure_s: float | None
     worst: float
     legs: tuple[int, int]
+    layer: str = "platform file"
 
 
 @dataclass(frozen=True)
@@ -76,7 +79,12 @@ class MoveCheck:
         return sorted(failed, key=lambda c: float(c.first_failure_s or 0.0))
 
 
-def check_pose(platform: Platform, position: ArrayLike, euler_zxz: ArrayLike) -> dict[str, object]:
+def check_pose(
+    platform: Platform,
+    position: ArrayLike,
+    euler_zxz: ArrayLike,
+    limits: dict[str, float | None] | None = None,
+) -> dict[str, object]:
     """Check one pose (position m, ZXZ angles rad, base frame) against the platform's limits.
 
     Returns
@@ -85,7 +93,9 @@ def check_pose(platform: Platform, position: ArrayLike, euler_zxz: ArrayLike) ->
         ``ok`` (bool), ``failed`` (list of check names), ``value`` (check name -> its worst
         value at the pose; speed and force need a motion and are NaN).
     """
-    out = _core.check_poses(platform, np.asarray(position, dtype=float), rotation(euler_zxz))
+    out = _core.check_poses(
+        platform, np.asarray(position, dtype=float), rotation(euler_zxz), limits
+    )
     names = list(out["checks"])
     failed = [n for n, f in zip(names, np.asarray(out["failed"]), strict=True) if f]
     value = dict(zip(names, (float(v) for v in np.asarray(out["value"])), strict=True))
@@ -98,11 +108,14 @@ def validate_move(
     end: tuple[ArrayLike, ArrayLike],
     duration: float,
     step: float = 1e-3,
+    limits: dict[str, float | None] | None = None,
 ) -> MoveCheck:
     """Check a move of the platform origin from ``start`` to ``end``.
 
     Each pose is ``(position m, ZXZ angles rad)``, base frame; the move takes ``duration`` s,
-    minimum-jerk timed, checked every ``step`` s.
+    minimum-jerk timed, checked every ``step`` s. ``limits`` are the session's (names as the
+    platform file's ``[limits]``), intersected with the platform file's: each check is held to
+    the tighter, and reports which.
 
     Raises
     ------
@@ -118,6 +131,7 @@ def validate_move(
         rotation(e1, "end euler"),
         duration,
         step,
+        limits,
     )
     checks = [
         CheckResult(
@@ -126,6 +140,7 @@ def validate_move(
             first_failure_s=None if c["first_failure_s"] is None else float(c["first_failure_s"]),
             worst=float(c["worst"]),
             legs=(int(c["legs"][0]), int(c["legs"][1])),
+            layer=str(c["layer"]),
         )
         for c in out["checks"]
     ]
@@ -138,6 +153,7 @@ def max_travel(
     euler_zxz: ArrayLike,
     direction: ArrayLike,
     limit: float = 2.0,
+    limits: dict[str, float | None] | None = None,
 ) -> float:
     """Return how far the platform can go from a pose along ``direction``.
 
@@ -152,5 +168,6 @@ def max_travel(
             rotation(euler_zxz),
             np.asarray(direction, dtype=float),
             limit,
+            limits,
         )
     )

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stewart._core import InputError
 from stewart.outputs import replace_folder
 from stewart.platform import load_platform
 from stewart.workspace import validate_move
@@ -18,22 +19,37 @@ def _pose(values: list[float]) -> tuple[np.ndarray, np.ndarray]:
     return a[:3], a[3:]
 
 
+def _limits(items: list[str]) -> dict[str, float | None]:
+    out: dict[str, float | None] = {}
+    for item in items:
+        name, eq, value = item.partition("=")
+        if not eq:
+            raise InputError(f"--limit {item!r}: give NAME=VALUE (e.g. max_leg_speed=0.2)")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise InputError(f"--limit {item!r}: {value!r} is not a number") from None
+    return out
+
+
 def _check_move(args: argparse.Namespace) -> int:
     platform = load_platform(args.platform)
+    limits = _limits(args.limit)
     start = _pose(args.start)
     end = _pose(args.end)
-    result = validate_move(platform, start, end, args.duration, args.step)
+    result = validate_move(platform, start, end, args.duration, args.step, limits)
     print(f"move of {args.duration:g} s, {result.samples} poses checked every {args.step:g} s")
-    print("  check                 first failure   worst          legs")
+    print("  check                 first failure   worst          legs  limit from")
     for c in result.checks:
         when = "-" if c.first_failure_s is None else f"{c.first_failure_s:.3f} s"
         legs = "-".join(str(i) for i in c.legs if i) or "-"
-        print(f"  {c.name:<21} {when:>13}   {c.worst:>10.4g} {c.unit:<4} {legs}")
+        print(f"  {c.name:<21} {when:>13}   {c.worst:>10.4g} {c.unit:<4} {legs:<5} {c.layer}")
     if result.ok:
         print("ok: every check passes")
         return 0
     print(
-        "refused: " + ", ".join(f"{c.name} at {c.first_failure_s:.3f} s" for c in result.reasons())
+        "refused: "
+        + ", ".join(f"{c.name} at {c.first_failure_s:.3f} s ({c.layer})" for c in result.reasons())
     )
     return 1
 
@@ -67,6 +83,13 @@ def add_commands(
     chk.add_argument("--to", dest="end", type=float, nargs=6, required=True, help=pose_help)
     chk.add_argument("--duration", type=float, required=True, help="s, minimum-jerk timing")
     chk.add_argument("--step", type=float, default=1e-3, help="s between checked poses")
+    chk.add_argument(
+        "--limit",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a session limit on top of the platform file's (e.g. max_leg_speed=0.2)",
+    )
     chk.set_defaults(func=_check_move)
     ws = sub.add_parser("workspace", help="workspace sections, volume and orientation range")
     ws.add_argument("platform", help="platform TOML or preset name")

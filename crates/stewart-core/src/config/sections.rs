@@ -102,6 +102,10 @@ pub struct ControllerSpec {
     /// Largest tilt of the platform, rad.
     #[serde(default)]
     pub max_tilt: Option<f64>,
+    /// The scenario's (the user's) limits, fields as the platform file's `[limits]`: combined
+    /// with the platform file's as their intersection (docs/workspace.md).
+    #[serde(default)]
+    pub limits: crate::params::LimitParams,
 }
 
 fn default_margin() -> f64 {
@@ -423,6 +427,7 @@ pub fn controller_params(
             noise_sigmas: estimator.noise_sigmas,
         },
         leg_margin_m: controller.leg_margin,
+        user_limits: controller.limits,
         fk: FkSettings::default(),
         compliance_enabled: controller.compliance,
         workspace: crate::controller::WorkspaceLimits {

@@ -62,6 +62,9 @@ pub struct ControllerParams {
     pub gate: GateParams,
     /// Leg commands are kept this far inside the stroke, m.
     pub leg_margin_m: f64,
+    /// The scenario's (user's) limits on top of the platform file's (their intersection holds
+    /// the compliant pose: joint cones and leg distance).
+    pub user_limits: crate::params::LimitParams,
     /// Forward kinematics settings.
     pub fk: FkSettings,
     /// Whether the estimate drives the admittance (false: pure position control).
@@ -132,6 +135,7 @@ impl ControllerParams {
             },
             gate: GateParams::default(),
             leg_margin_m: 0.01,
+            user_limits: crate::params::LimitParams::default(),
             fk: FkSettings::default(),
             compliance_enabled: true,
             workspace: WorkspaceLimits::default(),
@@ -169,6 +173,7 @@ impl ControllerParams {
         }
         self.gate.validate()?;
         self.compliance.validate()?;
+        self.user_limits.validate()?;
         let stroke = model.max_length_m - model.min_length_m;
         if !(self.leg_margin_m.is_finite()
             && self.leg_margin_m >= 0.0
@@ -292,12 +297,20 @@ impl Controller {
             estimator: Self::observer(&params, &model)?,
             gate: ContactGate::new(params.gate),
             admittance: Admittance::new(&params.impedance, params.period_s)?,
-            reach: crate::workspace::Reach::new(&model),
+            reach: Self::reach(&model, &params),
             last_pose: model.home,
             last_time_s: f64::NAN,
             model,
             params,
         })
+    }
+
+    /// The limits the compliant pose is held to: the platform file's and the user's.
+    fn reach(model: &Model, params: &ControllerParams) -> crate::workspace::Reach {
+        crate::workspace::Reach::layered(
+            model,
+            &[(crate::workspace::Layer::Scenario, params.user_limits)],
+        )
     }
 
     /// The estimator front for `params`, enabled without contact.
@@ -338,6 +351,9 @@ impl Controller {
         }
         if params.gate != self.params.gate {
             self.gate.set_params(params.gate);
+        }
+        if params.user_limits != self.params.user_limits {
+            self.reach = Self::reach(&self.model, &params);
         }
         self.admittance = adm;
         self.params = params;

@@ -769,7 +769,10 @@ impl Scenario {
         let Some(moves) = &self.reference.moves else {
             return Ok(());
         };
-        let reach = crate::workspace::Reach::new(model);
+        let reach = crate::workspace::Reach::layered(
+            model,
+            &[(crate::workspace::Layer::Scenario, self.controller.limits)],
+        );
         let mut data = model.data();
         let mut from = Self::pose_of(home);
         for m in moves {
@@ -784,7 +787,12 @@ impl Scenario {
                 .filter_map(|(k, t)| t.map(|t| (k, t)))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             if let Some((k, t)) = first {
-                return Err(bad("reference.moves", m.start + t, MOVE_RULES[k]));
+                let rules = if reach.layers[k] == crate::workspace::Layer::Scenario {
+                    &MOVE_RULES_SCENARIO
+                } else {
+                    &MOVE_RULES
+                };
+                return Err(bad("reference.moves", m.start + t, rules[k]));
             }
             from = to;
         }
@@ -849,6 +857,17 @@ const MOVE_RULES: [&str; 7] = [
     "a move comes near a singularity (limits.max_condition) at this time, s",
     "a move needs a leg faster than limits.max_leg_speed at this time, s (make it longer)",
     "a move needs a leg force beyond limits.max_leg_force at this time, s (make it longer)",
+];
+
+/// The same where the scenario's own `controller.limits` refused.
+const MOVE_RULES_SCENARIO: [&str; 7] = [
+    MOVE_RULES[0],
+    "a move takes a leg past the scenario's controller.limits.base_joint_max_angle at this time, s",
+    "a move takes a leg past the scenario's controller.limits.platform_joint_max_angle at this time, s",
+    "a move brings two legs closer than the scenario's controller.limits.leg_min_distance at this time, s",
+    "a move comes nearer a singularity than the scenario's controller.limits.max_condition at this time, s",
+    "a move needs a leg faster than the scenario's controller.limits.max_leg_speed at this time, s",
+    "a move needs a leg force beyond the scenario's controller.limits.max_leg_force at this time, s",
 ];
 
 fn check_axis(a: &AxisReference, name: &'static str) -> Result<()> {

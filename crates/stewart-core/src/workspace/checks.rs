@@ -67,11 +67,55 @@ impl Check {
     }
 }
 
+/// Where a limit comes from: the layers are combined as their intersection (the tightest of
+/// each), and a refusal names the layer whose limit refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layer {
+    /// The platform file's `[limits]`: the machine's hard limits (and the stroke).
+    PlatformFile,
+    /// A machine file's limits.
+    Machine,
+    /// A scenario's (`controller.limits`).
+    Scenario,
+    /// A session's (given at the command line or from the API).
+    Session,
+}
+
+impl Layer {
+    /// Its name in messages.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Layer::PlatformFile => "platform file",
+            Layer::Machine => "machine file",
+            Layer::Scenario => "scenario",
+            Layer::Session => "session",
+        }
+    }
+}
+
+/// The tightest of `a` and `b` for one limit: the smaller maximum (or the larger minimum when
+/// `larger_is_tighter`), with the layer it came from.
+fn tighter(
+    a: (Option<f64>, Layer),
+    b: (Option<f64>, Layer),
+    larger_is_tighter: bool,
+) -> (Option<f64>, Layer) {
+    match (a.0, b.0) {
+        (Some(x), Some(y)) if (y > x) == larger_is_tighter && y != x => b,
+        (None, Some(_)) => b,
+        _ => a,
+    }
+}
+
 /// What the checks need of a model, computed once: the limits and each leg's home direction.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reach {
-    /// The platform file's limits.
+    /// The limits: the platform file's, intersected with the layers given
+    /// ([`Reach::layered`]).
     pub limits: LimitParams,
+    /// The layer each check's limit comes from (`CHECKS` order; the stroke's is the platform
+    /// file's).
+    pub layers: [Layer; 7],
     /// Each leg's unit vector at the home pose, base frame (the base joints' cone axes).
     pub home_directions_base: [Vector3<f64>; 6],
     /// The same in the platform frame (the platform joints' cone axes).
@@ -87,9 +131,58 @@ impl Reach {
         let rt = model.home.rotation.inverse();
         Self {
             limits: model.params.limits,
+            layers: [Layer::PlatformFile; 7],
             home_directions_base,
             home_directions_platform: core::array::from_fn(|i| rt * home_directions_base[i]),
         }
+    }
+}
+
+impl Reach {
+    /// The platform file's limits intersected with `layers` (each a layer and its limits):
+    /// per limit the tightest, and which layer it came from.
+    pub fn layered(model: &Model, layers: &[(Layer, LimitParams)]) -> Self {
+        let mut r = Self::new(model);
+        for (layer, l) in layers {
+            let mut out = r.limits;
+            let fields: [(usize, Option<f64>, Option<f64>, bool); 6] = [
+                (
+                    1,
+                    r.limits.base_joint_max_angle,
+                    l.base_joint_max_angle,
+                    false,
+                ),
+                (
+                    2,
+                    r.limits.platform_joint_max_angle,
+                    l.platform_joint_max_angle,
+                    false,
+                ),
+                (3, r.limits.leg_min_distance, l.leg_min_distance, true),
+                (4, r.limits.max_condition, l.max_condition, false),
+                (5, r.limits.max_leg_speed, l.max_leg_speed, false),
+                (6, r.limits.max_leg_force, l.max_leg_force, false),
+            ];
+            for (k, old, new, larger) in fields {
+                let (v, from) = tighter((old, r.layers[k]), (new, *layer), larger);
+                r.layers[k] = from;
+                match k {
+                    1 => out.base_joint_max_angle = v,
+                    2 => out.platform_joint_max_angle = v,
+                    3 => out.leg_min_distance = v,
+                    4 => out.max_condition = v,
+                    5 => out.max_leg_speed = v,
+                    _ => out.max_leg_force = v,
+                }
+            }
+            r.limits = out;
+        }
+        r
+    }
+
+    /// The layer whose limit a check is held to.
+    pub fn layer(&self, check: Check) -> Layer {
+        self.layers[check.index()]
     }
 }
 

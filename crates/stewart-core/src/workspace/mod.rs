@@ -19,6 +19,6 @@ mod checks;
 mod moves;
 mod segment;
 
-pub use checks::{check_pose, joints_and_legs_clear, Check, PoseReport, Reach, CHECKS};
+pub use checks::{check_pose, joints_and_legs_clear, Check, Layer, PoseReport, Reach, CHECKS};
 pub use moves::{max_travel, move_sample, validate_move, MoveReport, MoveSample};
 pub use segment::segment_distance;
