@@ -21,17 +21,7 @@ const PERIOD: f64 = 1e-3;
 fn enabled() -> (SimDrives, Master, u32) {
     let model = model_from_toml(REFERENCE).unwrap();
     let units = Units::new(UnitsParams::from_model(&model, 10.0)).unwrap();
-    let plant = Plant::new(
-        model.clone(),
-        Default::default(),
-        model.home,
-        Default::default(),
-        Default::default(),
-        PerLeg::zeros(),
-        1,
-        1e-4,
-    )
-    .unwrap();
+    let plant = Plant::at_home(model.clone(), 1, 1e-4).unwrap();
     let mut drives = SimDrives::new(plant, SimDriveParams::default(), units, PERIOD, 1e-4).unwrap();
     let params = MasterParams {
         period_s: PERIOD,

@@ -311,17 +311,7 @@ fn units_match_hand_computations_on_the_reference_platform_and_round_trip() {
 fn drives_at_home(params: SimDriveParams) -> (SimDrives, Units) {
     let model = common::reference();
     let units = drive_units(&model);
-    let plant = Plant::new(
-        model.clone(),
-        Default::default(),
-        model.home,
-        Default::default(),
-        Default::default(),
-        PerLeg::zeros(),
-        1,
-        1e-4,
-    )
-    .unwrap();
+    let plant = Plant::at_home(model.clone(), 1, 1e-4).unwrap();
     (
         SimDrives::new(plant, params, units, 1e-3, 1e-4).unwrap(),
         units,

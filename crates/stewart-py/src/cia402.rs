@@ -374,16 +374,7 @@ impl SimulatedCia402Drives {
         let default_step = scenario.as_ref().map_or(1e-4, |s| s.plant.step);
         let (period_s, step_s) = (number(period, "period")?, or(step, "step", default_step)?);
         let plant = match &scenario {
-            None => Plant::new(
-                model.clone(),
-                Default::default(),
-                model.home,
-                Default::default(),
-                Default::default(),
-                PerLeg::zeros(),
-                seed,
-                step_s,
-            ),
+            None => Plant::at_home(model.clone(), seed, step_s),
             Some(sc) => {
                 let machine = Model::new(sc.plant_params(&model.params))
                     .map_err(|e| to_py(&e, "scenario"))?;

@@ -52,6 +52,22 @@ pub struct Plant {
 }
 
 impl Plant {
+    /// The machine exactly as `model` with the default drive tuning, at rest at its home pose,
+    /// without current offsets (the simulated drives' and the benches' bench).
+    pub fn at_home(model: Model, seed: u64, step_s: f64) -> Result<Self> {
+        let home = model.home;
+        Self::new(
+            model,
+            DriveParams::default(),
+            home,
+            Twist::zeros(),
+            TwistRate::zeros(),
+            PerLeg::zeros(),
+            seed,
+            step_s,
+        )
+    }
+
     /// The machine at `pose` moving with `twist` and `twist_rate` (base frame), its drives
     /// already carrying that motion (the velocity loops primed for steps of `step_s`) (integrators preloaded with the currents of the inverse
     /// dynamics, so there is no start-up transient). `model` is the true machine (mismatch
