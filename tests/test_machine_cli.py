@@ -137,7 +137,9 @@ def test_a_fault_stops_the_run_records_the_code_and_a_reset_is_explicit(
     assert 0.0 < record["stop_time_s"] <= 0.2
     # The log ends with every drive off and the supervisor in fault: nothing re-enabled.
     log = np.loadtxt(run / "log.csv", delimiter=",", skiprows=1)
-    assert log[-1, -1] == 5  # supervisor_state: fault
+    with open(run / "log.csv", newline="") as f:
+        names = [h.split(" ")[0] for h in next(csv.reader(f))]
+    assert log[-1, names.index("supervisor_state")] == 5  # fault
     # A new process finds the (new) simulated drives healthy: nothing to reset.
     assert main(["machine", "reset", m, "--sim"]) == 0
     assert "nothing to reset" in capsys.readouterr().out

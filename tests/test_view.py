@@ -325,3 +325,16 @@ def test_wrong_types_raise_a_stewart_error_naming_the_argument(run, tmp_path, ba
             fn(run, tmp_path / f"x.{suffix}", **wrong)
     with pytest.raises(stewart.StewartError, match="source"):
         load_motion(bad)
+
+
+def test_the_force_arrows_start_at_the_compliance_centre(tmp_path):
+    # scenarios/tool-push.toml: the impedance acts at a tool tip 0.3 m above the platform;
+    # the views draw the wrench there (issue 14: "or the compliance centre, once it exists").
+    from stewart.scenario import load_scenario
+    from stewart.simulate import run
+    from stewart.view.geometry import from_result
+
+    res = run(load_scenario("tool-push").set("duration", 0.5))
+    motion = from_result(res)
+    lift = motion.arrows_from - motion.position
+    assert np.allclose(lift[:, 2], 0.3, atol=1e-3) and np.allclose(lift[:, :2], 0.0, atol=1e-3)

@@ -145,7 +145,7 @@ def frames(
                 [base[i, 0], joints[i, 0]], [base[i, 1], joints[i, 1]], [base[i, 2], joints[i, 2]]
             )
             leg.set_color(colors[k, i])
-        origin = motion.position[k]
+        origin = motion.arrows_from[k]
         arrows = []
         for wrench, color, width in wrenches:
             v = np.nan_to_num(wrench[k, :3]) * ARROW_SCALE

@@ -70,6 +70,10 @@ class Motion:
     wrench_estimated, wrench_applied : numpy.ndarray or None
         (n, 6) ``fx, fy, fz`` N, ``mx, my, mz`` N m about the platform origin (applied: only
         a simulation knows it).
+    arrow_origin : numpy.ndarray or None
+        (n, 3) where the force arrows start, m: the compliance centre (``impedance.center``,
+        from the log's ``*_center_*`` columns) on the measured pose; the platform origin
+        where the source has none (``None``).
     supervisor_state : numpy.ndarray or None
         (n,) codes, see :data:`STATES`.
     events : list of tuple
@@ -97,6 +101,12 @@ class Motion:
     supervisor_state: np.ndarray | None = None
     events: list[tuple[float, str, str]] = field(default_factory=list)
     series: dict[str, np.ndarray] = field(default_factory=dict)
+    arrow_origin: np.ndarray | None = None
+
+    @property
+    def arrows_from(self) -> np.ndarray:
+        """(n, 3) where the force arrows start, m (see ``arrow_origin``)."""
+        return self.position if self.arrow_origin is None else self.arrow_origin
 
     @property
     def base_joints(self) -> np.ndarray:
@@ -201,7 +211,23 @@ def from_columns(
         supervisor_state=get["supervisor_state"].astype(int),
         events=list(events or []),
         series=get,
+        arrow_origin=_center(get, position),
     )
+
+
+def _center(get: dict[str, np.ndarray], position: np.ndarray) -> np.ndarray | None:
+    """Return the compliance centre on the measured pose, or None.
+
+    Its offset from the origin as the log has it (``true_center_* - true_*``, base frame) added
+    to the measured position; None without those columns or with the centre at the origin.
+    """
+    names = [f"{k}_{a}_m" for k in ("true_center", "true") for a in "xyz"]
+    if not all(n in get for n in names):
+        return None
+    offset = np.column_stack([get[f"true_center_{a}_m"] - get[f"true_{a}_m"] for a in "xyz"])
+    if not np.any(np.abs(offset) > 1e-12):
+        return None
+    return np.asarray(position + offset)
 
 
 def _leg_forces(

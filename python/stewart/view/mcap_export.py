@@ -183,6 +183,7 @@ def messages(motion: Motion, legs_by: str = "force") -> Iterator[Message]:
     base = _plain(motion.base_joints)
     leg_q = _plain(_rotation_onto(2, units))
     position, quaternion = _plain(motion.position), _plain(motion.quaternion)
+    arrows_from = _plain(motion.arrows_from)
     has_ref = motion.reference_position is not None and motion.reference_quaternion is not None
     ref = (
         (_plain(motion.reference_position), _plain(motion.reference_quaternion))
@@ -253,7 +254,7 @@ def messages(motion: Motion, legs_by: str = "force") -> Iterator[Message]:
                 },
             )
             arrow = {
-                "pose": {"position": _vec(position[k]), "orientation": _quat(orient[k])},
+                "pose": {"position": _vec(arrows_from[k]), "orientation": _quat(orient[k])},
                 "shaft_length": 0.8 * length[k],
                 "shaft_diameter": 0.015,
                 "head_length": 0.2 * length[k],

@@ -148,7 +148,7 @@ def log_motion(rec: Any, motion: Motion, legs_by: str = "force") -> None:
             f"world/wrench/{name}",
             indexes=times,
             columns=rr.Arrows3D.columns(
-                origins=motion.position,
+                origins=motion.arrows_from,
                 vectors=np.nan_to_num(wrench[:, :3]) * ARROW_SCALE,
                 colors=np.tile(color, (n, 1)),
                 radii=np.full(n, 0.015 if name == "estimated" else 0.025, dtype=np.float32),
