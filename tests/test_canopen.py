@@ -30,7 +30,9 @@ _channels = itertools.count()
 def bus(platform: stewart.Platform) -> Iterator[tuple[SimulatedCanopenDrives, CanopenDrives]]:
     channel = f"stewart-test-{next(_channels)}"
     sim = SimulatedCanopenDrives(platform, PERIOD, NODES, channel=channel, seed=3)
-    # Generous watchdog and SDO timeout: a shared CI machine may stall a cycle.
+    # Generous watchdog and SDO timeout: a shared CI machine may stall a cycle. The simulated
+    # drives step on a thread of this process: wait up to 3 periods for their answers, as
+    # `[sim] receive_window` does (an answer later than its cycle is stale, not used).
     master = CanopenDrives(
         platform,
         NODES,
@@ -38,6 +40,7 @@ def bus(platform: stewart.Platform) -> Iterator[tuple[SimulatedCanopenDrives, Ca
         interface="virtual",
         channel=channel,
         sdo_timeout=5.0,
+        receive_window=3.0,
         watchdog_periods=40,
         max_missed_cycles=5,
     )
@@ -133,6 +136,72 @@ def test_a_drive_fault_reaches_the_master_and_nothing_reenables_until_reset(bus)
     assert m.state == "disabled"
     assert all(s != "operation_enabled" for s in sim.drive_states)
     enable(drives)
+
+
+def test_the_simulated_drives_answer_each_sync_at_once_not_on_a_thread_of_their_own(
+    bus,
+) -> None:
+    # Issue 12: the simulated drives answered on a receiving thread of their own, which a
+    # loaded computer left waiting for periods. A real drive answers within its cycle: here
+    # the answers are on the bus before sending the SYNC returns, stamped with its time.
+    import can
+
+    sim, drives = bus
+    drives.configure()
+    drives.run(0.05)
+    probe = can.Bus(interface="virtual", channel=sim.network.bus.channel_id)
+    try:
+        drives.network.sync.transmit()
+        frames = []
+        while (msg := probe.recv(timeout=0)) is not None:
+            frames.append(msg)
+    finally:
+        probe.shutdown()
+    # (A third end on the channel may get the SYNC after the answers: the virtual bus hands
+    # it over to the drives before it reaches the ends after them; the master is not one.)
+    tpdos = sorted(f.arbitration_id for f in frames if f.arbitration_id != 0x80)
+    assert tpdos == sorted(cob + n for n in NODES for cob in (0x180, 0x280, 0x380))
+    (sync,) = (f for f in frames if f.arbitration_id == 0x80)
+    assert all(f.timestamp == sync.timestamp for f in frames)
+
+
+def test_recording_under_load_marks_or_avoids_stale_pdos(bus) -> None:
+    # Issue 12: on a loaded computer the simulated drives' thread answered a SYNC only after
+    # the master had sent the next one; the master took those answers as the next SYNC's, so
+    # a sample held the data of one period earlier at the later time (identify failed on the
+    # recording). Here two drives answer three SYNCs each one SYNC late, on purpose, while
+    # the legs ramp: every sample the master reads must be its SYNC's, the late ones missing.
+    sim, drives = bus
+    drives.configure()
+    m = drives.master
+    assert m is not None
+    enable(drives)
+    start = np.asarray(m.targets)
+    step = 2e-5  # m per cycle: 4 mm/s
+    samples: list[tuple[int, np.ndarray]] = []
+
+    def on_cycle(t: float, meas: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+        k = len(samples)
+        samples.append((drives.sampled_sync[0], meas[0]))
+        if k == 40:
+            sim.delay(2, 3)
+            sim.delay(5, 3)
+        return start + step * (k + 1), np.full(6, step / PERIOD)
+
+    assert drives.run(10.0, on_cycle=on_cycle, until=lambda: len(samples) >= 80)
+    assert m.fault is None, m.fault
+    syncs = np.array([n for n, _ in samples[20:]])
+    legs = np.array([x for _, x in samples[20:]])
+    assert np.all(np.diff(syncs) == 1)
+    for i in range(6):
+        fresh = np.flatnonzero(np.isfinite(legs[:, i]))
+        # Between any two samples the leg moved one step per SYNC: no sample is an older
+        # SYNC's data at a later SYNC's number.
+        per_sync = np.diff(legs[fresh, i]) / np.diff(syncs[fresh])
+        assert np.allclose(per_sync, step, rtol=0.2), (i + 1, per_sync / step)
+        if i in (1, 4):
+            assert len(fresh) <= len(syncs) - 3, i + 1  # the late answers were not used
+    assert drives.stale_frames >= 2 * 3 * 3  # two drives, three SYNCs, three TPDOs each
 
 
 def test_without_the_extra_the_import_says_what_to_install(monkeypatch) -> None:

@@ -32,6 +32,8 @@ can: Any = require("can", "canopen")
 
 #: Bytes a CAN frame (one PDO) carries.
 PDO_BYTES = 8
+#: python-can buses that stamp received frames with the host's wall clock (``time.time()``).
+WALL_CLOCK_BUSES = ("SocketcanBus", "VirtualBus")
 #: The default COB-IDs (CiA 301 predefined connection set) of RPDO1-4 and TPDO1-4, without
 #: the node id.
 RPDO_COB_IDS = (0x200, 0x300, 0x400, 0x500)
@@ -127,6 +129,13 @@ class CanopenDrives:
         missing this cycle. Above 1 a cycle waits for late answers past the next SYNC's time
         (it lasts longer than the period): for simulated drives, which step one period per
         SYNC whatever the wall clock does.
+    wall_clock_stamps : bool, optional
+        Whether the bus stamps received frames with the host's wall clock (``time.time()``),
+        as python-can's ``socketcan`` and ``virtual`` interfaces do. Then a TPDO received
+        before the SYNC of the cycle was sent answers an earlier SYNC and is stale, however
+        late it is handled: it is not used, and counted in :attr:`stale_frames`. Default:
+        true for those two interfaces; on others a frame counts as this cycle's when it is
+        handled after its SYNC was sent.
     **master : float or int or sequence of float
         ``Cia402Master``'s settings (``offsets``, ``following_error_limit``,
         ``max_missed_cycles``, ``enable_timeout``, ``max_step``, ``watchdog_periods``,
@@ -145,6 +154,7 @@ class CanopenDrives:
         bitrate: int | None = None,
         sdo_timeout: float = 1.0,
         receive_window: float = 0.7,
+        wall_clock_stamps: bool | None = None,
         **master: Any,
     ) -> None:
         given = list(node_ids) if not isinstance(node_ids, (str, bytes)) else [node_ids]
@@ -174,6 +184,9 @@ class CanopenDrives:
             except (OSError, ValueError, can.CanError) as exc:
                 raise CanopenError(f"cannot open the CAN bus {bus}: {exc}") from None
         self.network = network
+        if wall_clock_stamps is None:
+            wall_clock_stamps = type(network.bus).__name__ in WALL_CLOCK_BUSES
+        self.wall_clock_stamps = bool(wall_clock_stamps)
         self.nodes = []
         for n in ids:
             node = canopen.RemoteNode(n, canopen.ObjectDictionary())
@@ -191,6 +204,10 @@ class CanopenDrives:
         self._subscribed: list[tuple[int, Callable[[int, bytes, float], None]]] = []
         self._start = 0.0
         self._last_sync = 0.0
+        self._sync_stamp = -math.inf
+        #: TPDO frames not used because they were received before the SYNC of the cycle
+        #: they were handled in (they answer an earlier one), since :meth:`configure`.
+        self.stale_frames = 0
         #: Whether each drive's TPDOs all came in the last :meth:`receive`.
         self.answered = [False] * 6
         self._syncs = 0
@@ -309,6 +326,9 @@ class CanopenDrives:
         def on_frame(can_id: int, data: bytes, timestamp: float) -> None:
             if len(data) == size:
                 with self._lock:
+                    if self.wall_clock_stamps and timestamp < self._sync_stamp:
+                        self.stale_frames += 1  # on the bus before this cycle's SYNC
+                        return
                     self._frames[k][p] = bytes(data)
                     self._lock.notify()
 
@@ -372,10 +392,13 @@ class CanopenDrives:
                 at += size
 
     def _sync(self) -> None:
-        # Only the answers to this SYNC count for its cycle: an older frame is stale.
+        # Only the answers to this SYNC count for its cycle: an older frame is stale, also one
+        # received before the SYNC went out but handled after (by its stamp, where the bus
+        # stamps frames with the wall clock).
         with self._lock:
             for frames in self._frames:
                 frames[:] = [None] * len(frames)
+            self._sync_stamp = time.time()
         self.network.sync.transmit()
         self._last_sync = time.perf_counter()
         self._syncs += 1

@@ -8,23 +8,35 @@ since the last SYNC and sends its TPDOs (transmission type 1) from the values th
 Given a scenario, the plant is the scenario's machine, pushed by its walls and, from
 :meth:`SimulatedCanopenDrives.start_scenario` on, by its wrench profile (the scenario's clock
 advances one period per SYNC). Faults are injected through the methods here, which wait for
-the SYNC under way (the drives step on the bus's thread).
+the SYNC under way (the drives step in the thread that sends the SYNC, or on the bus's
+receiving thread).
+
+A real drive answers each SYNC within its cycle, whatever the master's computer does. On the
+``virtual`` bus these drives connect themselves, they do too: what they receive is handled at
+once in the sender's thread (the master's), not on a receiving thread of their own that a
+loaded computer may leave waiting for several periods (their answers then came after the
+master's next SYNC). Each TPDO carries the time of the SYNC it answers, so that an answer the
+master handles late is seen as what it is, an answer to an earlier SYNC (``CanopenDrives``
+drops it as stale). :meth:`SimulatedCanopenDrives.delay` makes a drive answer late on purpose.
 """
 
 from __future__ import annotations
 
 import math
+import queue
 import struct
 import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from stewart._core import Cia402Master, Platform, SimulatedCia402Drives
+from stewart._core import Cia402Master, InputError, Platform, SimulatedCia402Drives
 from stewart.extras import require
 
 canopen: Any = require("canopen", "canopen")
-require("can", "canopen")
+can: Any = require("can", "canopen")
+virtual: Any = require("can.interfaces.virtual", "canopen")
 
 #: The simulated drive's object dictionary (CiA 306).
 EDS_PATH = Path(__file__).with_name("stewart-sim-drive.eds")
@@ -32,6 +44,61 @@ EDS_PATH = Path(__file__).with_name("stewart-sim-drive.eds")
 PDO_OFF = 1 << 31
 
 Entry = tuple[int, int, int]
+
+
+class _StampingNetwork(canopen.Network):  # type: ignore[misc]
+    """A network whose frames carry a given timestamp (on a bus that keeps them).
+
+    Each frame is stamped with ``timestamp``, else the wall clock when it is sent (what a bus
+    that stamps its frames itself would give).
+    """
+
+    def send_message(
+        self, can_id: int, data: bytes, remote: bool = False, timestamp: float | None = None
+    ) -> None:
+        """Send a frame stamped ``timestamp`` (s since the epoch; default: now)."""
+        if not self.bus:
+            raise RuntimeError("Not connected to CAN bus")
+        msg = can.Message(
+            is_extended_id=can_id > 0x7FF,
+            arbitration_id=can_id,
+            data=data,
+            is_remote_frame=remote,
+            timestamp=time.time() if timestamp is None else timestamp,
+        )
+        with self.send_lock:
+            self.bus.send(msg)
+        self.check()
+
+
+class _Inbox:
+    """Where a virtual bus puts the frames for this end: each is handled on arrival.
+
+    In the sender's thread, as a network's listener would on its receiving thread.
+    """
+
+    def __init__(self, network: Any) -> None:
+        self._listener = canopen.network.MessageListener(network)
+
+    def put(self, msg: Any, block: bool = True, timeout: float | None = None) -> None:
+        self._listener.on_message_received(msg)
+
+    def get(self, block: bool = True, timeout: float | None = None) -> Any:
+        raise queue.Empty  # nothing is left to receive: every frame was handled on arrival
+
+
+def _answering_bus(channel: str, network: Any) -> Any:
+    """Return a python-can ``virtual`` bus whose frames ``network`` handles on arrival.
+
+    No receiving thread: each frame is handled in its sender's thread. The frames sent on it
+    keep their timestamps.
+    """
+    bus = virtual.VirtualBus(channel=channel, preserve_timestamps=True)
+    inbox = _Inbox(network)
+    with virtual.channels_lock:
+        bus.channel[bus.channel.index(bus.queue)] = inbox
+        bus.queue = inbox  # what shutdown() removes from the channel
+    return bus
 
 
 def _load(node: Any, index: int, sub: int) -> bytes:
@@ -71,7 +138,9 @@ class SimulatedCanopenDrives:
     network : canopen.Network, optional
         A connected network; otherwise one is connected with ``interface`` and ``channel``.
     interface, channel : str, optional
-        python-can's bus (default: the ``virtual`` interface, channel ``"stewart"``).
+        python-can's bus (default: the ``virtual`` interface, channel ``"stewart"``). On a
+        ``virtual`` bus this connects, the drives answer each frame in its sender's thread
+        and each TPDO carries the time of the SYNC it answers.
     **drives : Any
         ``SimulatedCia402Drives``'s settings (``seed``, ``step``, ``rated_current``,
         ``offsets``, ``scenario``: a scenario's JSON); ``rated_current`` is also written to
@@ -93,9 +162,16 @@ class SimulatedCanopenDrives:
         self.period = float(period)
         self._scenario_time: float | None = None
         self._own = network is None
+        #: Whether the TPDOs carry the time of the SYNC they answer.
+        self.stamps_answers = network is None and interface == "virtual"
         if network is None:
-            network = canopen.Network()
-            network.connect(interface=interface, channel=channel)
+            if self.stamps_answers:
+                # Not connected: no receiving thread, the bus hands each frame over on arrival.
+                network = _StampingNetwork()
+                network.bus = _answering_bus(channel, network)
+            else:
+                network = canopen.Network()
+                network.connect(interface=interface, channel=channel)
         self.network = network
         self.node_ids = [int(n) for n in node_ids]
         self.nodes: list[Any] = []
@@ -116,6 +192,9 @@ class SimulatedCanopenDrives:
         ]
         self._tpdos: list[list[tuple[int, int, list[Entry]]]] = [[] for _ in self.node_ids]
         self._syncs = 0
+        # Per drive: SYNCs still to answer late, and the frames held for the next SYNC.
+        self._late = [0] * len(self.node_ids)
+        self._held: list[list[tuple[int, bytes, float]]] = [[] for _ in self.node_ids]
         network.subscribe(0, self._on_nmt)
         network.subscribe(0x80, self._on_sync)
 
@@ -187,8 +266,10 @@ class SimulatedCanopenDrives:
             if self._scenario_time is not None:
                 self._scenario_time += self.period
             self._syncs += 1
-            frames = []
+            # A late drive's answers to the last SYNC go out first, now, after this one.
+            frames = [f for held in self._held for f in held]
             for k, node in enumerate(self.nodes):
+                self._held[k] = []
                 image = tx[k]
                 if image is None or not self._operational(k):
                     continue
@@ -196,12 +277,21 @@ class SimulatedCanopenDrives:
                 for index, sub, bits in self._tx_mapping:
                     _store(node, index, sub, image[at : at + bits // 8])
                     at += bits // 8
-                for cob_id, kind, entries in self._tpdos[k]:
-                    if self._syncs % kind == 0:
-                        payload = b"".join(_load(node, i, s) for i, s, _ in entries)
-                        frames.append((cob_id, payload))
-        for cob_id, payload in frames:
-            self.network.send_message(cob_id, payload)
+                answers = [
+                    (cob_id, b"".join(_load(node, i, s) for i, s, _ in entries), timestamp)
+                    for cob_id, kind, entries in self._tpdos[k]
+                    if self._syncs % kind == 0
+                ]
+                if self._late[k] > 0:
+                    self._late[k] -= 1
+                    self._held[k] = answers
+                else:
+                    frames += answers
+        for cob_id, payload, stamp in frames:
+            if self.stamps_answers:
+                self.network.send_message(cob_id, payload, timestamp=stamp)
+            else:
+                self.network.send_message(cob_id, payload)
 
     def start_scenario(self, time: float = 0.0) -> None:
         """Start the scenario's clock: the next SYNC is at ``time`` s of its wrench profile."""
@@ -222,6 +312,23 @@ class SimulatedCanopenDrives:
         """Drive ``leg`` (1-6) stops answering (no TPDO) and ignores its RPDOs."""
         with self._lock:
             self.drives.silence(leg)
+
+    def delay(self, leg: int, cycles: int = 1) -> None:
+        """Drive ``leg`` (1-6) answers each of the next ``cycles`` SYNCs one SYNC late.
+
+        Its TPDOs answering SYNC ``n`` go out just after SYNC ``n + 1`` came (before that
+        one's answers), stamped with SYNC ``n``'s time: what the master sees when the drives'
+        thread falls behind (as on a loaded computer). The drive itself steps on time.
+        """
+        if not (isinstance(cycles, int) and not isinstance(cycles, bool) and cycles >= 0):
+            raise InputError(f"`cycles` must be an integer >= 0, got {cycles!r}")
+        with self._lock:
+            self._late[self._leg(leg)] = cycles
+
+    def _leg(self, leg: int) -> int:
+        if not (isinstance(leg, int) and 1 <= leg <= len(self.node_ids)):
+            raise InputError(f"`leg` must be 1-{len(self.node_ids)}, got {leg!r}")
+        return leg - 1
 
     def clear(self, leg: int) -> None:
         """Remove drive ``leg``'s injected fault (a latched Fault stays until reset)."""
