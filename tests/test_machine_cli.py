@@ -145,6 +145,64 @@ def test_a_fault_stops_the_run_records_the_code_and_a_reset_is_explicit(
     assert "nothing to reset" in capsys.readouterr().out
 
 
+def second_differences(time: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The legs' accelerations by second differences over the (uneven) sample times, m/s^2."""
+    h1, h2 = np.diff(time)[:-1, None], np.diff(time)[1:, None]
+    v1, v2 = np.diff(x, axis=0)[:-1] / h1, np.diff(x, axis=0)[1:] / h2
+    return np.asarray(2 * (v2 - v1) / (h1 + h2))
+
+
+def test_a_recording_with_late_drive_answers_holds_only_fresh_samples(
+    tmp_path: Path, capsys
+) -> None:
+    # Issue 12: under load the simulated drives answered some SYNCs after the next one went
+    # out, and those answers were recorded at the next SYNC's time (one period off: identify
+    # refused the recording). Four drives answer late on purpose here: the recording holds
+    # each sample at its SYNC's time, those cycles left out, and the log and run.json say so.
+    m = str(machine_file(tmp_path))
+    text = (ROOT / "machines" / "excitation.toml").read_text(encoding="utf-8")
+    trajectory = tmp_path / "excitation.toml"
+    trajectory.write_text(text.replace("duration = 10.0", "duration = 3.0"), encoding="utf-8")
+    rec = tmp_path / "rec"
+    late = ["2:late:3@1.0", "5:late:3@1.0", "1:late:2@1.6", "3:late:1@2.2", "6:late:2@2.5"]
+    argv = ["machine", "record", m, str(trajectory), "--out", str(rec), "--sim"]
+    argv += ["--period", "0.005", *(a for f in late for a in ("--sim-fault", f))]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    # Each sample at its SYNC's time: the legs' accelerations stay those of the trajectory (a
+    # sample one period old at a later time is a spike of v / period, about 30 m/s^2).
+    recording = read_recording(rec / "recording.csv")
+    acc = second_differences(recording.time, recording.leg_lengths)
+    assert np.max(np.abs(acc)) < 3.0, np.max(np.abs(acc))
+    # The cycles without every drive's fresh answer are marked in the log and left out.
+    log = np.loadtxt(rec / "log.csv", delimiter=",", skiprows=1)
+    with open(rec / "log.csv", newline="") as f:
+        names = [h.split(" ")[0] for h in next(csv.reader(f))]
+    answered = log[:, names.index("drives_answered")]
+    legs = log[:, [names.index(f"leg_length_{i}_m") for i in range(1, 7)]]
+    assert np.array_equal(answered < 6, np.any(np.isnan(legs), axis=1))
+    incomplete = log[answered < 6, names.index("time_s")]
+    assert not np.any(np.isin(np.round(recording.time, 9), np.round(incomplete, 9)))
+    tpdos = json.loads((rec / "run.json").read_text())["tpdos"]
+    assert tpdos["stale_frames"] >= 3 * (3 + 3 + 2 + 1 + 2), tpdos  # three TPDOs a drive
+    assert tpdos["cycles_incomplete"] >= 3 + 2 + 1 + 2, tpdos
+    assert np.sum(log[:, names.index("stale_tpdos")]) == tpdos["stale_frames"]
+    assert "late TPDOs dropped as stale); not in recording.csv" in out
+
+
+def test_a_drive_answering_late_for_longer_than_allowed_is_a_fault_in_run(
+    tmp_path: Path, capsys
+) -> None:
+    # A late answer is stale, not this cycle's: the drive is missing, and after
+    # `drives.max_missed_cycles` (5 in this file) the master reports it as not answering.
+    m = str(machine_file(tmp_path))
+    push = str(ROOT / "machines" / "push.toml")
+    argv = ["machine", "run", m, push, "--out", str(tmp_path / "run"), "--sim"]
+    assert main([*argv, "--sim-fault", "2:late:8@1.0"]) == 1
+    out = capsys.readouterr().out
+    assert "FAULT     leg 2: no_response, error code 0x8130" in out
+
+
 @pytest.mark.parametrize(
     ("argv", "match"),
     [
@@ -174,6 +232,9 @@ def test_a_bad_sim_fault_is_a_usage_error(tmp_path: Path, capsys) -> None:
     with pytest.raises(SystemExit):
         main(["machine", "run", "m", "p", "--out", "o", "--sim-fault", "7:melt@1"])
     assert "LEG:KIND[:VALUE]@TIME" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["machine", "run", "m", "p", "--out", "o", "--sim-fault", "2:late:0@1"])
+    assert "late takes 1-1000 SYNCs" in capsys.readouterr().err
 
 
 def test_run_refuses_an_output_folder_holding_its_machine_file(tmp_path: Path, capsys) -> None:

@@ -25,7 +25,8 @@ from stewart.machine.file import load_machine as _load_machine
 
 #: ``--sim-fault LEG:KIND[:VALUE]@TIME``: a fault injected into a simulated drive.
 _SIM_FAULT = re.compile(
-    r"^(?P<leg>[1-6]):(?P<kind>fault|following_error|silent)(?::(?P<value>0x[0-9a-fA-F]+|-?\d+))?"
+    r"^(?P<leg>[1-6]):(?P<kind>fault|following_error|silent|late)"
+    r"(?::(?P<value>0x[0-9a-fA-F]+|-?\d+))?"
     r"@(?P<at>\d+(?:\.\d*)?)$"
 )
 
@@ -46,13 +47,17 @@ def _sim_fault(text: str) -> tuple[int, str, int, float]:
     if not m:
         raise argparse.ArgumentTypeError(
             f"{text!r}: expected LEG:KIND[:VALUE]@TIME, LEG 1-6, KIND fault (VALUE its 0x603F "
-            "code, default 0x2310), following_error (VALUE counts, default 2000000) or silent, "
-            "TIME s (e.g. 3:fault:0x2310@1.0)"
+            "code, default 0x2310), following_error (VALUE counts, default 2000000), silent "
+            "or late (VALUE SYNCs answered one SYNC late, default 3), TIME s "
+            "(e.g. 3:fault:0x2310@1.0)"
         )
-    default = {"fault": 0x2310, "following_error": 2_000_000, "silent": 0}[m["kind"]]
+    kind = m["kind"]
+    default = {"fault": 0x2310, "following_error": 2_000_000, "silent": 0, "late": 3}[kind]
     value = int(m["value"], 0) if m["value"] else default
-    if m["kind"] == "fault" and not 0 < value <= 0xFFFF:
+    if kind == "fault" and not 0 < value <= 0xFFFF:
         raise argparse.ArgumentTypeError(f"{text!r}: the error code must be 0x0001-0xFFFF")
+    if kind == "late" and not 0 < value <= 1000:
+        raise argparse.ArgumentTypeError(f"{text!r}: late takes 1-1000 SYNCs")
     return int(m["leg"]), m["kind"], value, float(m["at"])
 
 
@@ -166,6 +171,14 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
     ok &= col("time_s") >= args.settle  # the platform joining the reference: not free motion
     # Only while the controller ran: not the stop, nor the drives off (no current, braked).
     ok &= col("supervisor_state") == STATES.index("running")
+    # Only cycles whose six drives all answered their SYNC: a stale answer is never used (it
+    # reads NaN), so such a cycle is a gap in the recording, its samples at their SYNC's time.
+    tpdos = {
+        "cycles": len(log.data),
+        "cycles_incomplete": int(np.sum(col("drives_answered") < 6)),
+        "stale_frames": int(np.sum(col("stale_tpdos"))),
+        "recorded": int(np.sum(ok)),
+    }
     recording = Recording(
         time=col("time_s")[ok],
         leg_lengths=legs[ok],
@@ -184,6 +197,7 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
         if log.fault is None
         else dict(zip(("leg", "kind", "error_code", "time_s"), log.fault, strict=True)),
         "stop_time_s": log.stop_time,
+        "tpdos": tpdos,
         "supervisor_events": [
             {"time_s": t, "cause": cause, "state": state} for t, cause, state in log.events
         ],
@@ -207,6 +221,12 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
 
     for path in replace_folder(args.out, write, RUN_MARKER, inputs, args.force):
         print(f"wrote     {path}")
+    if tpdos["cycles_incomplete"] or tpdos["stale_frames"]:
+        print(
+            f"tpdos     {tpdos['cycles_incomplete']} of {tpdos['cycles']} cycles without every "
+            f"drive's answer to its SYNC ({tpdos['stale_frames']} late TPDOs dropped as stale); "
+            "not in recording.csv"
+        )
     for t, cause, state in log.events:
         if cause != "reset" or t > 0.0:
             print(f"supervisor: {t:.3f} s {cause} -> {state}")
@@ -236,6 +256,8 @@ def _injector(
                 sim.inject_fault(leg, value)
             elif kind == "following_error":
                 sim.inject_following_error(leg, value)
+            elif kind == "late":
+                sim.delay(leg, value)
             else:
                 sim.silence(leg)
             print(f"injected  {kind} into simulated drive {leg} at {t:.3f} s")
@@ -327,7 +349,8 @@ def add_machine_parser(
             type=_sim_fault,
             action="append",
             metavar="LEG:KIND[:VALUE]@TIME",
-            help="with --sim: inject a fault into a simulated drive at TIME s (repeatable)",
+            help="with --sim: inject a fault into a simulated drive at TIME s (repeatable; "
+            "late:N: it answers the next N SYNCs one SYNC late)",
         )
         p.set_defaults(func=func)
     rst = cmds.add_parser("reset", help="the operator's fault reset (drives stay disabled)")

@@ -44,8 +44,10 @@ def columns(sim: bool) -> list[str]:
 
     With ``sim`` only: ``sim_time_s`` (the simulated drives' clock, which the scenario's
     pushes follow: one period per SYNC, whatever the wall clock did) and ``true_x_m`` ..
-    ``true_z_m`` (the simulated platform's position then). The orientations (``ref_r*``,
-    ``meas_r*``: rotation vectors, rad, base frame) come last.
+    ``true_z_m`` (the simulated platform's position then). ``drives_answered`` counts the
+    drives whose TPDOs all answered the cycle's SYNC (the others read NaN), ``stale_tpdos``
+    the TPDO frames dropped in the cycle as answers to an earlier SYNC. The orientations
+    (``ref_r*``, ``meas_r*``: rotation vectors, rad, base frame) come last.
     """
 
     def legs(name: str) -> list[str]:
@@ -60,7 +62,7 @@ def columns(sim: bool) -> list[str]:
     cols += legs("leg_length_{}_m") + legs("leg_cmd_{}_m") + legs("leg_vel_cmd_{}_m_s")
     cols += legs("leg_acc_cmd_{}_m_s2") + legs("leg_rate_{}_m_s") + legs("current_raw_{}_a")
     cols += ["contact", "clamped", "rate_limited", "cmd_limited", "emergency_brake"]
-    cols += ["controller_ok", "supervisor_state"]
+    cols += ["controller_ok", "supervisor_state", "drives_answered", "stale_tpdos"]
     cols += [f"{k}_{a}_rad" for k in ("ref", "meas") for a in ("rx", "ry", "rz")]
     return cols
 
@@ -387,7 +389,7 @@ class MachineSession:
         rows: list[list[float]] = []
         eulers: list[np.ndarray] = []
         state: dict[str, Any] = {"t0": None, "stop": None, "off": None, "fault_t": None}
-        state.update(n0=0, bus0=0.0)
+        state.update(n0=0, bus0=0.0, stale=self.drives.stale_frames)
         from stewart._core import rotation_to_euler_zxz, rotation_to_vector
 
         period = self.machine.period
@@ -433,6 +435,9 @@ class MachineSession:
             row += [float(out.get("contact", False)), float(out.get("clamped", False))]
             row += [float(lim["rate"]), float(guarded), float(lim["emergency_brake"])]
             row += [float(ran), float(STATES.index(out["state"]))]
+            stale = self.drives.stale_frames - state["stale"]
+            state["stale"] = self.drives.stale_frames
+            row += [float(sum(self.drives.answered)), float(stale)]
             row += list(rotation_to_vector(rot))
             row += list(rotation_to_vector(out["rotation_measured"])) if ran else nan3
             rows.append(row)
