@@ -18,6 +18,7 @@ import stewart
 pytest.importorskip("canopen")
 pytest.importorskip("can")
 
+from stewart._core import Cia402Master  # noqa: E402
 from stewart.drives.canopen import CanopenDrives  # noqa: E402
 from stewart.drives.sim import SimulatedCanopenDrives  # noqa: E402
 
@@ -57,6 +58,17 @@ def enable(drives: CanopenDrives) -> None:
     m.enable()
     assert drives.run(10.0, until=lambda: m.state in ("enabled", "fault")), m.drive_states
     assert m.state == "enabled", m.fault
+
+
+def enabled(
+    bus: tuple[SimulatedCanopenDrives, CanopenDrives],
+) -> tuple[SimulatedCanopenDrives, CanopenDrives, Cia402Master]:
+    """Configure the drives, walk them to Operation enabled; return them and the master."""
+    sim, drives = bus
+    drives.configure()
+    assert drives.master is not None
+    enable(drives)
+    return sim, drives, drives.master
 
 
 def test_configures_six_nodes_by_sdo_and_reads_their_identity(bus) -> None:
@@ -104,11 +116,7 @@ def test_enables_at_the_measured_positions_and_holds_without_a_jump(bus) -> None
 
 
 def test_a_drive_fault_reaches_the_master_and_nothing_reenables_until_reset(bus) -> None:
-    sim, drives = bus
-    drives.configure()
-    m = drives.master
-    assert m is not None
-    enable(drives)
+    sim, drives, m = enabled(bus)
     sim.inject_fault(3, 0x2310)
     assert drives.run(5.0, until=lambda: m.fault is not None)
     leg, kind, code, _ = m.fault
@@ -171,11 +179,7 @@ def test_recording_under_load_marks_or_avoids_stale_pdos(bus) -> None:
     # a sample held the data of one period earlier at the later time (identify failed on the
     # recording). Here two drives answer three SYNCs each one SYNC late, on purpose, while
     # the legs ramp: every sample the master reads must be its SYNC's, the late ones missing.
-    sim, drives = bus
-    drives.configure()
-    m = drives.master
-    assert m is not None
-    enable(drives)
+    sim, drives, m = enabled(bus)
     start = np.asarray(m.targets)
     step = 2e-5  # m per cycle: 4 mm/s
     samples: list[tuple[int, np.ndarray]] = []
