@@ -100,18 +100,56 @@ def test_the_warmup_holds_compliance_off_while_it_learns():
     assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], rel=0.05)
 
 
-def test_the_harder_machine_is_learnt_when_the_contact_limit_lets_it():
+def test_regression_the_harder_machine_stopped_at_its_first_reversal_in_the_warmup():
     # scenarios/paper-mismatch.toml (friction x1.5, 20 kg payload, K_t -3 %, 0.05 A offsets):
-    # at the default 140 N limit the platform stops at the first reversal (docs/estimation.md,
-    # the gap); lifted, the adaptation learns the machine's friction (30 N, 300 N s/m).
+    # the supervisor stopped the platform at 2.02 s on a 140 N "contact" at the sine's first
+    # reversal, in the warm-up, where the Coulomb error the adaptation could not yet know flips.
+    # The estimate's limits now wait for the warm-up's end; the adaptation learns the machine's
+    # friction (30 N, 300 N s/m) at the default limits.
     sc = load_scenario("paper-mismatch").set("duration", 10.0).set("wrench", [])
-    sc.set("supervisor.contact_force_limit", 1e4).set("supervisor.wrench_limit", [1e4] * 6)
     res = run(sc)
     assert [e["cause"] for e in res.summary["supervisor_events"]] == ["reset"]
     coulomb = 20.0 + np.array([res.column(f"adapt_coulomb_{i}_n")[-1] for i in range(1, 7)])
     viscous = 200.0 + np.array([res.column(f"adapt_viscous_{i}_n_s_m")[-1] for i in range(1, 7)])
     np.testing.assert_allclose(coulomb, 30.0, rtol=0.1)
     np.testing.assert_allclose(viscous, 300.0, rtol=0.12)
+
+
+def _push(start: float, end: float, fx: float) -> list[dict]:
+    return [{"start": start, "end": end, "value": [fx, 0.0, 0.0, 0.0, 0.0, 0.0]}]
+
+
+def test_the_contact_force_limit_acts_once_the_warmup_is_over():
+    sc = load_scenario("paper-1khz").set("duration", 4.0)
+    sc.set("estimator.adaptation.warmup", 2.0).set("wrench", _push(3.0, 3.5, 200.0))
+    causes = [(e["cause"], e["time_s"]) for e in run(sc).summary["supervisor_events"]]
+    assert causes[0][0] == "reset"
+    assert causes[1][0] == "contact_force_limit" and 3.0 < causes[1][1] < 3.2
+
+
+def test_during_the_warmup_a_push_is_neither_followed_nor_stopped_on():
+    # The warm-up's contract (docs/safety.md): the machine is free of contact meanwhile; the
+    # platform holds its reference in position mode and the estimate is not acted on.
+    sc = load_scenario("paper-1khz").set("duration", 3.0)
+    sc.set("estimator.adaptation.warmup", 2.5).set("wrench", _push(0.5, 1.5, 200.0))
+    res = run(sc)
+    assert [e["cause"] for e in res.summary["supervisor_events"]] == ["reset"]
+    t = res.column("time_s")
+    comp = res.column("comp_x_m") - res.column("ref_x_m")
+    assert np.abs(comp[t < 2.4]).max() == 0.0
+
+
+def test_regression_a_tare_taken_moving_mapped_its_friction_share_as_a_fixed_wrench():
+    # friction x1.5 alone, start tare at 0.14 m/s: the tare holds 24 N per leg of friction
+    # error, which was kept as a wrench fixed in the base frame; 0.18 m away, at the push, its
+    # leg forces were wrong by tens of newtons: push x -12 %. Now the friction share moves with
+    # the legs (WrenchObserver::offset_at): within 6 %.
+    sc = load_scenario("paper-mismatch").set("duration", 16.0)
+    sc.set("supervisor.contact_force_limit", 1e4).set("supervisor.wrench_limit", [1e4] * 6)
+    sc.set("mismatch.payload_mass", 0.0).set("mismatch.torque_constant_scale", 1.0)
+    sc.set("mismatch.current_offset", [0.0] * 6)
+    push = run(sc).summary["pushes"][0]
+    assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], rel=0.06)
 
 
 def test_regression_at_50_hz_the_current_noise_moved_the_platform_25_mm_outside_contact():

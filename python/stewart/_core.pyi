@@ -280,6 +280,7 @@ def estimate_wrench(
     tare_at: float | None = None,
     tare_window: float = 0.2,
     adapt: bool = True,
+    warmup: float = 0.0,
 ) -> dict[str, Any]: ...
 def identify(
     platform: Platform,

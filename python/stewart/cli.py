@@ -190,6 +190,7 @@ _ESTIMATE_FLAGS = {
     "estimator.contact_off": ("--contact-on", "--contact-off"),
     "estimator.contact_filter": ("--contact-filter",),
     "estimator.tare_at": ("--tare-at",),
+    "estimator.adaptation.warmup": ("--warmup",),
 }
 
 
@@ -219,6 +220,7 @@ def _estimate(args: argparse.Namespace) -> int:
     settings["contact_off"] = args.contact_off
     settings["contact_filter"] = args.contact_filter
     settings["adapt"] = not args.no_adapt
+    settings["warmup"] = args.warmup
     if args.tare_at is not None:
         settings["tare_at"] = args.tare_at
     try:
@@ -370,6 +372,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="time constant of the low-pass the contact flag looks at, s (0: raw)",
     )
     est.add_argument("--tare-at", type=float, default=None, help="zero the estimate at t, s")
+    est.add_argument(
+        "--warmup",
+        type=float,
+        default=0.0,
+        help="the recording's first seconds are free of contact: the adaptation learns "
+        "without freezing meanwhile, s (default 0)",
+    )
     est.add_argument("--out", required=True, help="output CSV")
     est.add_argument(
         "--plot", default=None, help="output PNG, PDF or SVG (default: PNG next to the CSV)"

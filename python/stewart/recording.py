@@ -256,7 +256,9 @@ def estimate(
         ``contact_on``, ``contact_off``, ``contact_filter`` (s, the time constant of the
         low-pass the contact flag looks at; default 0.02), ``condition_limit``,
         ``gap_factor``, ``tare_at``, ``adapt`` (bool, default true: friction and offsets
-        adapted online while free, as in the control loop; docs/estimation.md).
+        adapted online while free, as in the control loop; docs/estimation.md), ``warmup``
+        (s, default 0: the recording's first seconds are free of contact, and the adaptation
+        learns without freezing then).
 
     Returns
     -------

@@ -16,7 +16,9 @@ pub struct RecordingSettings {
     /// restarts after it (its output is invalid until ready again).
     pub gap_factor: f64,
     /// Tare at this time (s), if given: from then on the mean raw estimate over the
-    /// `tare_window_s` before it is subtracted (the platform must be at rest and unloaded then).
+    /// `tare_window_s` before it is subtracted (the platform must be unloaded then; if it
+    /// moved, the share of the friction error the tare took is carried with the legs as the
+    /// adaptation learns it: `WrenchObserver::offset_at`).
     pub tare_at_s: Option<f64>,
     /// Length of the tare window, s.
     pub tare_window_s: f64,
@@ -95,7 +97,6 @@ pub fn estimate_recording(
     let tare_start = settings
         .tare_at_s
         .map_or(f64::INFINITY, |t| t - settings.tare_window_s);
-    let (mut tare_sum, mut tare_count) = (Wrench::zeros(), 0u32);
     for k in 0..n {
         let dt = if k == 0 {
             median
@@ -126,20 +127,17 @@ pub fn estimate_recording(
         let mut out = observer.update(model, &mut data, &input)?;
         let before_tare = tare_index.is_some_and(|i| k < i);
         if before_tare && out.valid && time_s[k] >= tare_start {
-            tare_sum += *observer.last_raw();
-            tare_count += 1;
+            observer.add_to_tare(&data);
         }
         if tare_index.is_some_and(|i| i >= 1 && k + 1 == i) {
-            if tare_count == 0 {
+            if !observer.finish_tare() {
                 return Err(Error::InvalidParameter {
                     field: "tare_at",
                     value: settings.tare_at_s.unwrap_or(f64::NAN),
                     rule: "no valid sample in the tare window before it",
                 });
             }
-            let offset = tare_sum / tare_count as f64;
-            observer.set_offset(offset);
-            out.wrench_base = *observer.last_raw() - offset;
+            out.wrench_base = *observer.last_raw() - observer.offset_at(&data);
         }
         outputs.push(out);
     }

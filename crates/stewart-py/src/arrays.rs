@@ -125,7 +125,7 @@ pub(crate) mod arg {
     converters!(num, number -> f64:
         time, until, timeout, min_sin_theta, tolerance, condition_limit, bandwidth,
         process_noise, force_noise, contact_on, contact_off, contact_filter, gap_factor,
-        tare_window, mass, damping, stiffness, force, t, natural_frequency, damping_ratio,
+        tare_window, warmup, mass, damping, stiffness, force, t, natural_frequency, damping_ratio,
         compliance, dt, kp, kd, reject_sigmas, window, margin, min_kept_fraction, max_vif,
         max_noise_ratio, duration, step, max_travel);
     converters!(whole, count -> usize: max_iterations, threads, i);

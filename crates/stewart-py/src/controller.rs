@@ -67,7 +67,8 @@ impl Controller {
     /// then send nothing), `state`
     /// (the supervisor's), `ran` (whether the controller ran this sample), and when it ran
     /// `wrench_est` (6,) N and N m (base frame, about the platform origin),
-    /// `position_measured` (3,), `rotation_measured` (3, 3), `contact`, `clamped`, and
+    /// `position_measured` (3,), `rotation_measured` (3, 3), `contact`, `warming_up` (the
+    /// adaptation's warm-up: compliance off, the estimate's limits not yet acting), `clamped`, and
     /// `wrench_gated` (6,): the estimate through the contact gate, what the admittance saw, and
     /// `wrench_sigma` (6,): one standard deviation of the estimate (inf until it is ready).
     #[pyo3(signature = (time, leg_lengths, motor_currents, leg_rates = None, position = None, rotation = None, twist = None, twist_rate = None, drive_fault = false))]
@@ -162,6 +163,7 @@ impl Controller {
                 PyArray1::from_vec(py, rows).reshape(vec![3, 3])?,
             )?;
             d.set_item("contact", c.contact)?;
+            d.set_item("warming_up", c.warming_up)?;
             d.set_item("clamped", c.clamped)?;
             d.set_item(
                 "wrench_gated",

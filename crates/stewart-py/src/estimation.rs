@@ -64,9 +64,13 @@ fn samples(
 /// after gaps, and above `condition_limit`), and `gaps` (indices after which data was missing).
 /// With `tare_at` (s), the mean estimate over the `tare_window` seconds before it is subtracted
 /// from then on (the platform at rest and unloaded there). With `adapt` (default), friction
-/// and offsets are adapted online while free (`controller::adaptation`), as in the loop.
+/// and offsets are adapted online while free (`controller::adaptation`), as in the loop; for
+/// the first `warmup` seconds (default 0) nothing freezes it: the recording must be free of
+/// contact then (a machine far from its file reads its model error as a force above the freeze
+/// level, and would otherwise never adapt). A tare taken while the legs move keeps the share of
+/// the friction error it took with the legs, as the adaptation learns it.
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, force_noise = 3e3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = true))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, force_noise = 3e3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = true, warmup = 0.0))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate_wrench<'py>(
     py: Python<'py>,
@@ -88,6 +92,7 @@ pub(crate) fn estimate_wrench<'py>(
     #[pyo3(from_py_with = arg::opt_num::tare_at)] tare_at: Option<f64>,
     #[pyo3(from_py_with = arg::num::tare_window)] tare_window: f64,
     #[pyo3(from_py_with = arg::yes_no::adapt)] adapt: bool,
+    #[pyo3(from_py_with = arg::num::warmup)] warmup: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     if !(tare_window.is_finite() && tare_window >= 0.0) {
         return Err(input(format!(
@@ -125,7 +130,10 @@ pub(crate) fn estimate_wrench<'py>(
             condition_limit,
             use_drive_velocities: rates.is_some(),
             adaptation: if adapt {
-                AdaptationParams::default()
+                AdaptationParams {
+                    warmup_s: warmup,
+                    ..AdaptationParams::default()
+                }
             } else {
                 AdaptationParams::off()
             },

@@ -246,6 +246,24 @@ impl Adaptation {
         PerLeg::from_fn(|i, _| self.regressor(leg_rates_m_s[i]).dot(&self.theta[i]))
     }
 
+    /// The friction share of the correction (N per leg), `dc_i s_i + db_i v_i`, for the
+    /// friction law's direction terms `s_i` (the mean of `tanh(v / v_s)` over a window,
+    /// [`Adaptation::coulomb_direction`]) and mean leg rates `v_i` (m/s): what the model's friction
+    /// error made the raw estimate read over that window, negated (the offset term left out).
+    pub fn friction_correction(&self, direction: &PerLeg, leg_rates_m_s: &PerLeg) -> PerLeg {
+        if !self.params.enabled {
+            return PerLeg::zeros();
+        }
+        PerLeg::from_fn(|i, _| {
+            self.theta[i][0] * direction[i] + self.theta[i][1] * leg_rates_m_s[i]
+        })
+    }
+
+    /// The Coulomb term's direction at a leg rate (m/s): `tanh(v / v_s)`, dimensionless.
+    pub fn coulomb_direction(&self, leg_rate_m_s: f64) -> f64 {
+        libm::tanh(leg_rate_m_s / self.smoothing_m_s)
+    }
+
     /// One sample of `dt_s` (s): learns from the raw estimated external leg forces (N) at the
     /// leg rates (m/s) if `free` (no contact now) and long enough since the last contact.
     pub fn update(

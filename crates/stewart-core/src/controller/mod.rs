@@ -258,6 +258,10 @@ pub struct ControllerOutputs {
     pub wrench_sigma: Wrench,
     /// The estimator's adaptation has a correction at its bound.
     pub adaptation_runaway: bool,
+    /// The adaptation's warm-up is under way (`estimator.adaptation.warmup`): compliance is
+    /// held off and the estimate is still being learnt (errors of 100 N and more on a machine
+    /// far from its file), so the supervisor does not stop on it (docs/safety.md).
+    pub warming_up: bool,
     /// Filtered motor currents, A.
     pub currents_filtered_a: PerLeg,
     /// Model motor currents, A.
@@ -520,6 +524,7 @@ impl Controller {
             wrench_gated,
             wrench_sigma: est.sigma_base,
             adaptation_runaway: est.adaptation_runaway,
+            warming_up: self.estimator.warming_up(),
             currents_filtered_a: est.currents_filtered_a,
             currents_model_a: est.currents_model_a,
             contact,

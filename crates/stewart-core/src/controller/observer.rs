@@ -222,11 +222,54 @@ pub struct WrenchObserver {
     adaptation: Adaptation,
     /// The wrench the adaptation's freeze looks at, low-passed, N and N m.
     freeze_wrench: Wrench,
-    /// The start tare: time accumulated (s), sum of raw estimates, their count; done when
-    /// the time reached `start_tare_s`.
+    /// The start tare's time accumulated, s; done when it reached `start_tare_s`.
     tare_elapsed_s: f64,
-    tare_sum: Wrench,
-    tare_count: u32,
+    /// The samples of the tare under way (the start tare's, or a caller's:
+    /// [`WrenchObserver::add_to_tare`]).
+    tare_window: TareWindow,
+    /// What the legs did over the last tare's window, for the share of the model's friction
+    /// error the tare took if they moved ([`WrenchObserver::offset_at`]): the means of the leg
+    /// Jacobian, of the Coulomb direction `tanh(v / v_s)` and of the leg rates (m/s). Zero for
+    /// a tare at rest or set by hand.
+    tare_legs: TareLegs,
+    /// The leg rates of the last sample, m/s (those the adaptation's friction law took).
+    last_rates_m_s: PerLeg,
+}
+
+/// Sums over a tare's window: raw estimates (N and N m) and what the legs did, and the count.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct TareWindow {
+    raw: Wrench,
+    legs: TareLegs,
+    count: u32,
+}
+
+impl TareWindow {
+    fn empty() -> Self {
+        Self {
+            raw: Wrench::zeros(),
+            legs: TareLegs::zeros(),
+            count: 0,
+        }
+    }
+}
+
+/// What the legs did over a tare's window (sums, or means).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct TareLegs {
+    jacobian: nalgebra::Matrix6<f64>,
+    direction: PerLeg,
+    rates_m_s: PerLeg,
+}
+
+impl TareLegs {
+    fn zeros() -> Self {
+        Self {
+            jacobian: nalgebra::Matrix6::zeros(),
+            direction: PerLeg::zeros(),
+            rates_m_s: PerLeg::zeros(),
+        }
+    }
 }
 
 /// Time constant of the low-pass on the wrench that freezes the adaptation, s.
@@ -274,8 +317,9 @@ impl WrenchObserver {
             adaptation: Adaptation::new(params.adaptation, model)?,
             freeze_wrench: Wrench::zeros(),
             tare_elapsed_s: 0.0,
-            tare_sum: Wrench::zeros(),
-            tare_count: 0,
+            tare_window: TareWindow::empty(),
+            tare_legs: TareLegs::zeros(),
+            last_rates_m_s: PerLeg::zeros(),
         })
     }
 
@@ -321,8 +365,42 @@ impl WrenchObserver {
     /// may have changed meanwhile).
     pub fn restart_tare(&mut self) {
         self.tare_elapsed_s = 0.0;
-        self.tare_sum = Wrench::zeros();
-        self.tare_count = 0;
+        self.tare_window = TareWindow::empty();
+        self.tare_legs = TareLegs::zeros();
+    }
+
+    /// Adds the last sample to the tare window: its raw estimate, and the leg Jacobian in
+    /// `data` (the pose of that sample: [`WrenchObserver::update`] leaves it there) and leg
+    /// rates. [`WrenchObserver::finish_tare`] makes their mean the offset. The start tare uses
+    /// it; so do offline tares (`recording`).
+    pub fn add_to_tare(&mut self, data: &Data) {
+        let w = &mut self.tare_window;
+        w.raw += self.last_raw;
+        w.legs.jacobian += data.jacobian;
+        w.legs.direction += self
+            .last_rates_m_s
+            .map(|v| self.adaptation.coulomb_direction(v));
+        w.legs.rates_m_s += self.last_rates_m_s;
+        w.count += 1;
+    }
+
+    /// Ends the tare window: the mean raw estimate over it becomes the offset, with what the
+    /// legs did ([`WrenchObserver::offset_at`]). Returns false (and changes nothing) if the
+    /// window is empty.
+    pub fn finish_tare(&mut self) -> bool {
+        let w = self.tare_window;
+        self.tare_window = TareWindow::empty();
+        if w.count == 0 {
+            return false;
+        }
+        let n = w.count as f64;
+        self.offset = w.raw / n;
+        self.tare_legs = TareLegs {
+            jacobian: w.legs.jacobian / n,
+            direction: w.legs.direction / n,
+            rates_m_s: w.legs.rates_m_s / n,
+        };
+        true
     }
 
     /// Whether the adaptation's warm-up is under way (the controller holds compliance off).
@@ -338,12 +416,14 @@ impl WrenchObserver {
     /// Zero the estimate here: the current raw estimate becomes the offset (at rest, no load).
     pub fn tare(&mut self) {
         self.offset = self.last_raw;
+        self.tare_legs = TareLegs::zeros();
     }
 
     /// Sets the tare offset (N and N m; base frame), e.g. the mean raw estimate over a window at
     /// rest.
     pub fn set_offset(&mut self, offset: Wrench) {
         self.offset = offset;
+        self.tare_legs = TareLegs::zeros();
     }
 
     /// The raw estimate of the last sample, before the tare, N and N m.
@@ -351,9 +431,31 @@ impl WrenchObserver {
         &self.last_raw
     }
 
-    /// The tare offset, N and N m.
+    /// The tare offset, N and N m: the mean raw estimate over the tare's window.
     pub fn offset(&self) -> &Wrench {
         &self.offset
+    }
+
+    /// The tare offset at the pose whose leg Jacobian `data` holds (N and N m, base frame).
+    ///
+    /// A tare taken while the legs move holds, besides the static load (payload, offsets), the
+    /// model's friction error at those rates, `e_i = -(dc_i s_i + db_i v_i)` per leg: a force
+    /// along each leg, not a wrench fixed in the base frame. Once the adaptation has learnt
+    /// `dc` and `db`, that share is carried with the legs: `W_0 + (J - J_0)^T e`, with `W_0`
+    /// the tare and `J_0` the mean Jacobian over its window. At the tare's pose it is the tare;
+    /// at rest (`s = v = 0`) it is the tare everywhere. Without this, away from the tare's
+    /// pose the friction share mapped as a fixed wrench is wrong by `(J^-T J_0^T - I) e`
+    /// (at friction 1.5 times the file's, 24 N per leg while the paper's platform moves at
+    /// 0.14 m/s: tens of newtons once a push has moved it 0.15 m).
+    pub fn offset_at(&self, data: &Data) -> Wrench {
+        let t = &self.tare_legs;
+        if t.jacobian == nalgebra::Matrix6::zeros() {
+            return self.offset;
+        }
+        let error = -self
+            .adaptation
+            .friction_correction(&t.direction, &t.rates_m_s);
+        self.offset + (data.jacobian - t.jacobian).transpose() * error
     }
 
     /// One sample (`input.dt_s` after the previous one, ignored on the first). `data` is
@@ -475,27 +577,29 @@ impl WrenchObserver {
             0.0
         };
         self.last_raw = raw;
+        self.last_rates_m_s = rates;
         let taring = ready && self.taring();
         if taring {
             // The mean over the window's second half: the filters' start (the estimate rising
             // from zero to a static load the model does not know) is over by then.
             if self.tare_elapsed_s >= 0.5 * self.params.start_tare_s {
-                self.tare_sum += raw;
-                self.tare_count += 1;
+                self.add_to_tare(data);
             }
             self.tare_elapsed_s += dt_s;
-            if !self.taring() {
-                self.offset = if self.tare_count > 0 {
-                    self.tare_sum / self.tare_count as f64
-                } else {
-                    raw
-                };
+            if !self.taring() && !self.finish_tare() {
+                self.offset = raw;
+                self.tare_legs = TareLegs::zeros();
             }
         }
+        let offset = if taring {
+            Wrench::zeros()
+        } else {
+            self.offset_at(data)
+        };
         let wrench = if taring {
             Wrench::zeros()
         } else {
-            raw - self.offset
+            raw - offset
         };
         let tau = self.params.contact_time_constant_s;
         let f = linear(&wrench);
@@ -533,10 +637,10 @@ impl WrenchObserver {
         }
         // The tare's share of each leg force at this pose: what the adaptation must not learn
         // again.
-        let tare_legs = if self.offset == Wrench::zeros() {
+        let tare_legs = if offset == Wrench::zeros() {
             Ok(PerLeg::zeros())
         } else {
-            crate::kinematics::wrench_to_leg_forces(data, &self.offset)
+            crate::kinematics::wrench_to_leg_forces(data, &offset)
         };
         if let (true, false, Ok(tare_legs)) = (ready, taring, tare_legs) {
             // Learn only while free: the adapted force below the freeze level.

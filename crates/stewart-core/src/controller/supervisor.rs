@@ -10,8 +10,11 @@
 //!   cyclic-synchronous drives extrapolate over a lost frame; after `max_consecutive_faults`
 //!   samples in a row, a controlled stop;
 //! - a stale measurement (time since the last sample above `watchdog_periods` periods), a
-//!   near-singular pose, an estimated contact force above `contact_force_limit_n`, a stop
-//!   request: a controlled stop (speed ramps to zero within `stop_time_s`, then Stopped);
+//!   near-singular pose, an estimated contact force above `contact_force_limit_n` (or a
+//!   wrench component above its limit), a stop request: a controlled stop (speed ramps to zero
+//!   within `stop_time_s`, then Stopped). The estimate's limits wait for the end of the
+//!   adaptation's warm-up, if one is set: during it the machine runs in position mode, free of
+//!   contact by the user's declaration, and the estimate is still being learnt;
 //! - a drive fault: Fault at once (commands hold the measured positions).
 //!
 //! Stopped and Fault are left only by an explicit [`SupervisedController::reset`]; the next
@@ -680,11 +683,15 @@ impl SupervisedController {
                             let near_singular = !(condition <= self.params.condition_limit);
                             if near_singular {
                                 self.begin_stop(t, Cause::NearSingular);
-                            } else if linear(&out.wrench_est).norm()
-                                > self.params.contact_force_limit_n
+                            } else if !out.warming_up
+                                && linear(&out.wrench_est).norm()
+                                    > self.params.contact_force_limit_n
                             {
                                 self.begin_stop(t, Cause::ContactForceLimit);
-                            } else if let Some(cause) = self.wrench_over_limit(&out.wrench_est) {
+                            } else if let Some(cause) = self
+                                .wrench_over_limit(&out.wrench_est)
+                                .filter(|_| !out.warming_up)
+                            {
                                 self.begin_stop(t, cause);
                             } else if out.adaptation_runaway {
                                 self.begin_stop(t, Cause::AdaptationRunaway);
