@@ -120,3 +120,88 @@ impl Frames {
         )
     }
 }
+
+impl Frames {
+    /// The frames a pose is given in: W if `work` (else B), T if `tool` (else P's origin and
+    /// axes): the identity for what is not chosen.
+    pub fn select(&self, work: bool, tool: bool) -> Self {
+        let d = Self::default();
+        Self {
+            work_base: if work { self.work_base } else { d.work_base },
+            tool_platform: if tool {
+                self.tool_platform
+            } else {
+                d.tool_platform
+            },
+        }
+    }
+
+    /// The platform's pose, twist and twist rate (B, of its origin) for the tool's `tool_in_work`
+    /// (a pose in W), twist and twist rate (of the tool point, W's axes): the three maps at once.
+    pub fn platform_motion(
+        &self,
+        tool_in_work: &Pose,
+        tool_twist_work: &Twist,
+        tool_twist_rate_work: &TwistRate,
+    ) -> (Pose, Twist, TwistRate) {
+        let pose = self.platform_pose(tool_in_work);
+        let twist = self.platform_twist(&pose, tool_twist_work);
+        let rate = self.platform_twist_rate(&pose, &twist, tool_twist_rate_work);
+        (pose, twist, rate)
+    }
+}
+
+/// The frames a reference is given in, bound once to a platform: the frames chosen
+/// ([`Frames::select`]) and where the platform's home puts the tool in them (the axes a
+/// reference leaves out hold it there), so a reference sample maps without recomputing it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceFrames {
+    /// The chosen frames (W or B, T or P).
+    pub frames: Frames,
+    /// The tool's pose at the platform's home, in the chosen frame: position m, ZXZ angles
+    /// rad (the axes of a scenario's reference).
+    pub home_axes: [f64; 6],
+}
+
+impl ReferenceFrames {
+    /// `frames` chosen by `work` and `tool`, with the platform's `home` (in B).
+    pub fn new(frames: &Frames, work: bool, tool: bool, home: &Pose) -> Self {
+        let frames = frames.select(work, tool);
+        let h = frames.tool_pose(home);
+        let e = crate::orientation::euler_zxz_from_rotation(&h.rotation);
+        let p = h.position_base;
+        Self {
+            frames,
+            home_axes: [p.x, p.y, p.z, e[0], e[1], e[2]],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bound_home_axes_put_the_platform_at_home() {
+        let f = Frames {
+            work_base: Pose::from_euler_zxz([0.2, -0.1, 0.05], [0.3, 0.2, -0.4]),
+            tool_platform: Pose::from_euler_zxz([0.02, 0.0, 0.3], [0.1, 0.15, 0.0]),
+        };
+        let home = Pose::from_euler_zxz([0.0, 0.01, 1.5], [0.05, 0.1, -0.05]);
+        for (work, tool) in [(true, true), (true, false), (false, true)] {
+            let rf = ReferenceFrames::new(&f, work, tool, &home);
+            let h = rf.home_axes;
+            let at = Pose::from_euler_zxz([h[0], h[1], h[2]], [h[3], h[4], h[5]]);
+            let (p, twist, rate) =
+                rf.frames
+                    .platform_motion(&at, &Twist::zeros(), &TwistRate::zeros());
+            assert!((p.position_base - home.position_base).norm() < 1e-12);
+            assert!((p.rotation.matrix() - home.rotation.matrix()).abs().max() < 1e-12);
+            assert_eq!((twist, rate), (Twist::zeros(), TwistRate::zeros()));
+            // What is not chosen is the identity.
+            let d = Frames::default();
+            assert_eq!(rf.frames.work_base == d.work_base, !work);
+            assert_eq!(rf.frames.tool_platform == d.tool_platform, !tool);
+        }
+    }
+}

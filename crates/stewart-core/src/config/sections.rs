@@ -106,6 +106,10 @@ pub struct ControllerSpec {
     /// with the platform file's as their intersection (docs/workspace.md).
     #[serde(default)]
     pub limits: crate::params::LimitParams,
+    /// The machine file's `[limits]` (set by `stewart.machine` from the machine file, not
+    /// written in a scenario): a layer between the platform file's and the scenario's.
+    #[serde(default)]
+    pub machine_limits: crate::params::LimitParams,
 }
 
 fn default_margin() -> f64 {
@@ -132,8 +136,9 @@ pub struct ImpedanceSpec {
     /// The compliance centre, m, in the platform frame (default: the platform origin).
     #[serde(default)]
     pub center: [f64; 3],
-    /// The impedance's axes: `"base"` (default) or `"platform"` (the platform's axes at the
-    /// reference pose: tool axes).
+    /// The impedance's axes: `"base"` (default), `"work"` (the work frame's, the platform
+    /// file's `[frames] work`) or `"platform"` (the platform's axes at the reference pose: tool
+    /// axes).
     #[serde(default)]
     pub frame: FrameSpec,
     /// Which axes comply (`[x, y, z, rx, ry, rz]`, default all); the others are held stiff.
@@ -152,6 +157,8 @@ pub enum FrameSpec {
     /// The base frame's axes.
     #[default]
     Base,
+    /// The work frame's axes.
+    Work,
     /// The platform's axes at the reference pose.
     Platform,
 }
@@ -386,6 +393,14 @@ pub fn controller_params(
             center_platform_m: i.center,
             axes: match i.frame {
                 FrameSpec::Base => crate::controller::compliance_frame::ComplianceAxes::Base,
+                // The nominal model's frames were checked by `Model::new`.
+                FrameSpec::Work => crate::controller::compliance_frame::ComplianceAxes::Work(
+                    crate::frames::Frames::from_params(&nominal.frames)
+                        .unwrap_or_default()
+                        .work_base
+                        .rotation
+                        .into_inner(),
+                ),
                 FrameSpec::Platform => {
                     crate::controller::compliance_frame::ComplianceAxes::Platform
                 }
@@ -428,6 +443,7 @@ pub fn controller_params(
         },
         leg_margin_m: controller.leg_margin,
         user_limits: controller.limits,
+        machine_limits: controller.machine_limits,
         fk: FkSettings::default(),
         compliance_enabled: controller.compliance,
         workspace: crate::controller::WorkspaceLimits {

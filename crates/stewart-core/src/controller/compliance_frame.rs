@@ -4,7 +4,8 @@
 //! The admittance (equation 38) acts on a six-vector offset `e = [d; phi]` of the compliance
 //! centre `c` (a point fixed in the platform, m in the platform frame P): `d` its displacement
 //! (m) and `phi` a rotation vector (rad) about it, both in the compliance axes: the base
-//! frame's, or the platform's at the reference pose (tool axes, which turn with the reference).
+//! frame's, the work frame's (fixed in B), or the platform's at the reference pose (tool axes,
+//! which turn with the reference).
 //! Its input is the estimated wrench moved to the centre and turned into those axes: the force
 //! unchanged, the moment about the centre `M_c = M_o - (R c) x F` (the moment of the force about
 //! the centre, not the origin). So M, C and K are the impedance at the centre: a pure moment
@@ -21,11 +22,14 @@ use crate::pose::{angular, linear, six, Pose, Twist, TwistRate, Wrench};
 use nalgebra::{Matrix3, Vector3};
 
 /// The axes the impedance's six components are in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum ComplianceAxes {
-    /// The base frame's axes (the paper's; the work frame's, which is the base here).
+    /// The base frame's axes (the paper's).
     #[default]
     Base,
+    /// The work frame W's axes: the rotation from W's axes to B's (the platform file's
+    /// `[frames] work`; fixed, they do not turn with the platform).
+    Work(Matrix3<f64>),
     /// The platform's axes at the reference pose (tool axes: they turn with the reference).
     Platform,
 }
@@ -54,8 +58,19 @@ impl Default for ComplianceFrame {
 }
 
 impl ComplianceFrame {
-    /// Refuses a centre that is not finite or farther than 100 m from the origin.
+    /// Refuses a centre that is not finite or farther than 100 m from the origin, and work
+    /// axes that are not a rotation (orthonormal to 1e-9, determinant 1).
     pub fn validate(&self) -> Result<()> {
+        if let ComplianceAxes::Work(w) = self.axes {
+            let err = (w.transpose() * w - Matrix3::identity()).abs().max();
+            if !(err <= 1e-9 && w.determinant() > 0.0) {
+                return Err(Error::InvalidParameter {
+                    field: "impedance.frame",
+                    value: err,
+                    rule: "the work axes must be a rotation (the platform file's frames.work)",
+                });
+            }
+        }
         if let Some(&v) = self
             .center_platform_m
             .iter()
@@ -78,6 +93,7 @@ impl ComplianceFrame {
     fn axes_base(&self, pose_ref: &Pose) -> Matrix3<f64> {
         match self.axes {
             ComplianceAxes::Base => Matrix3::identity(),
+            ComplianceAxes::Work(w) => w,
             ComplianceAxes::Platform => *pose_ref.rotation.matrix(),
         }
     }

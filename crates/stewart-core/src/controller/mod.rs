@@ -65,6 +65,8 @@ pub struct ControllerParams {
     /// The scenario's (user's) limits on top of the platform file's (their intersection holds
     /// the compliant pose: joint cones and leg distance).
     pub user_limits: crate::params::LimitParams,
+    /// The machine file's limits, a layer between the platform file's and the user's.
+    pub machine_limits: crate::params::LimitParams,
     /// Forward kinematics settings.
     pub fk: FkSettings,
     /// Whether the estimate drives the admittance (false: pure position control).
@@ -136,6 +138,7 @@ impl ControllerParams {
             gate: GateParams::default(),
             leg_margin_m: 0.01,
             user_limits: crate::params::LimitParams::default(),
+            machine_limits: crate::params::LimitParams::default(),
             fk: FkSettings::default(),
             compliance_enabled: true,
             workspace: WorkspaceLimits::default(),
@@ -174,6 +177,7 @@ impl ControllerParams {
         self.gate.validate()?;
         self.compliance.validate()?;
         self.user_limits.validate()?;
+        self.machine_limits.validate()?;
         let stroke = model.max_length_m - model.min_length_m;
         if !(self.leg_margin_m.is_finite()
             && self.leg_margin_m >= 0.0
@@ -309,11 +313,16 @@ impl Controller {
         })
     }
 
-    /// The limits the compliant pose is held to: the platform file's and the user's.
+    /// The limits the compliant pose is held to: the platform file's, the machine file's and
+    /// the user's.
     fn reach(model: &Model, params: &ControllerParams) -> crate::workspace::Reach {
+        use crate::workspace::Layer;
         crate::workspace::Reach::layered(
             model,
-            &[(crate::workspace::Layer::Scenario, params.user_limits)],
+            &[
+                (Layer::Machine, params.machine_limits),
+                (Layer::Scenario, params.user_limits),
+            ],
         )
     }
 
@@ -356,7 +365,9 @@ impl Controller {
         if params.gate != self.params.gate {
             self.gate.set_params(params.gate);
         }
-        if params.user_limits != self.params.user_limits {
+        if params.user_limits != self.params.user_limits
+            || params.machine_limits != self.params.machine_limits
+        {
             self.reach = Self::reach(&self.model, &params);
         }
         self.admittance = adm;

@@ -345,6 +345,10 @@ pub struct Scenario {
     /// [`Scenario::bind_frames`] (the simulation does), not read from the scenario.
     #[serde(skip)]
     pub frames: Option<crate::frames::Frames>,
+    /// The frames the reference is given in with the tool's home in them, bound once by
+    /// [`Scenario::bind_frames`] (None for a reference of the platform origin in B).
+    #[serde(skip)]
+    pub reference_frames: Option<crate::frames::ReferenceFrames>,
 }
 
 fn bad(field: &'static str, value: f64, rule: &'static str) -> Error {
@@ -355,7 +359,14 @@ impl Scenario {
     /// Takes the work and tool frames from the platform file (the controller's model), for a
     /// reference given in them (`reference.frame`, `reference.tool`).
     pub fn bind_frames(&mut self, model: &crate::Model) -> Result<()> {
-        self.frames = Some(crate::frames::Frames::from_params(&model.params.frames)?);
+        let f = crate::frames::Frames::from_params(&model.params.frames)?;
+        let (work, tool) = (
+            self.reference.frame == ReferenceFrame::Work,
+            self.reference.tool,
+        );
+        self.frames = Some(f);
+        self.reference_frames = (work || tool)
+            .then(|| crate::frames::ReferenceFrames::new(&f, work, tool, &model.home));
         Ok(())
     }
 
@@ -429,13 +440,6 @@ impl Scenario {
             });
         }
         if let Some(moves) = &r.moves {
-            if r.frame != ReferenceFrame::Base || r.tool {
-                return Err(bad(
-                    "reference.moves",
-                    f64::NAN,
-                    "moves are of the platform origin in the base frame (reference.frame = \"base\", reference.tool = false)",
-                ));
-            }
             if r.samples.is_some() || axes.iter().any(|a| a.is_some()) {
                 return Err(bad(
                     "reference.moves",
@@ -646,35 +650,15 @@ impl Scenario {
         controller_params(&self.controller, &self.impedance, &self.estimator, nominal)
     }
 
-    /// Reference pose, twist and twist rate at t; axes left out stay at `home`.
+    /// Reference pose, twist and twist rate at t; axes left out stay at `home` (for a reference
+    /// in the work or tool frame, at the tool's home bound by [`Self::bind_frames`]).
     pub fn reference_at(&self, t: f64, home: &[f64; 6]) -> (Pose, Twist, TwistRate) {
-        let r = &self.reference;
-        match (&self.frames, r.frame, r.tool) {
-            (Some(f), frame, tool) if frame != ReferenceFrame::Base || tool => {
-                let frames = crate::frames::Frames {
-                    work_base: if frame == ReferenceFrame::Work {
-                        f.work_base
-                    } else {
-                        crate::frames::Frames::default().work_base
-                    },
-                    tool_platform: if tool {
-                        f.tool_platform
-                    } else {
-                        crate::frames::Frames::default().tool_platform
-                    },
-                };
-                // An axis not given holds the tool where the platform's home puts it, in W.
-                let home_tool = frames.tool_pose(&Self::pose_of(home));
-                let p = home_tool.position_base;
-                let e = crate::orientation::euler_zxz_from_rotation(&home_tool.rotation);
-                let (pose, twist, rate) =
-                    self.reference_in_frame(t, &[p.x, p.y, p.z, e[0], e[1], e[2]]);
-                let platform = frames.platform_pose(&pose);
-                let twist_p = frames.platform_twist(&platform, &twist);
-                let rate_p = frames.platform_twist_rate(&platform, &twist_p, &rate);
-                (platform, twist_p, rate_p)
+        match &self.reference_frames {
+            Some(rf) => {
+                let (pose, twist, rate) = self.reference_in_frame(t, &rf.home_axes);
+                rf.frames.platform_motion(&pose, &twist, &rate)
             }
-            _ => self.reference_in_frame(t, home),
+            None => self.reference_in_frame(t, home),
         }
     }
 
@@ -771,14 +755,26 @@ impl Scenario {
         };
         let reach = crate::workspace::Reach::layered(
             model,
-            &[(crate::workspace::Layer::Scenario, self.controller.limits)],
+            &[
+                (
+                    crate::workspace::Layer::Machine,
+                    self.controller.machine_limits,
+                ),
+                (crate::workspace::Layer::Scenario, self.controller.limits),
+            ],
         );
         let mut data = model.data();
-        let mut from = Self::pose_of(home);
+        // Moves of the tool in W are checked as such, from the tool's home.
+        let (frames, home) = self
+            .reference_frames
+            .map_or((crate::frames::Frames::default(), *home), |rf| {
+                (rf.frames, rf.home_axes)
+            });
+        let mut from = Self::pose_of(&home);
         for m in moves {
             let to = Self::pose_of(&m.to);
-            let r = crate::workspace::validate_move(
-                model, &reach, &mut data, &from, &to, m.duration, step_s,
+            let r = crate::workspace::validate_move_in(
+                model, &reach, &mut data, &frames, &from, &to, m.duration, step_s,
             )?;
             let first = r
                 .first_failure_s

@@ -4,7 +4,7 @@ use super::segment::segment_distance;
 use crate::kinematics::{condition_number, update_position};
 use crate::params::LimitParams;
 use crate::{Data, Model, Pose};
-use nalgebra::Vector3;
+use nalgebra::{Rotation3, Vector3};
 
 /// One kind of limit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -93,17 +93,44 @@ impl Layer {
     }
 }
 
-/// The tightest of `a` and `b` for one limit: the smaller maximum (or the larger minimum when
-/// `larger_is_tighter`), with the layer it came from.
-fn tighter(
-    a: (Option<f64>, Layer),
-    b: (Option<f64>, Layer),
-    larger_is_tighter: bool,
-) -> (Option<f64>, Layer) {
-    match (a.0, b.0) {
-        (Some(x), Some(y)) if (y > x) == larger_is_tighter && y != x => b,
-        (None, Some(_)) => b,
-        _ => a,
+impl Check {
+    /// The name of its limit in a `[limits]` table (platform file, machine file, scenario's
+    /// `controller.limits`, a session's); `None` for the stroke (`legs.min_length`,
+    /// `legs.max_length`).
+    pub fn limit_name(&self) -> Option<&'static str> {
+        match self {
+            Check::Stroke => None,
+            Check::BaseJointAngle => Some("base_joint_max_angle"),
+            Check::PlatformJointAngle => Some("platform_joint_max_angle"),
+            Check::LegDistance => Some("leg_min_distance"),
+            Check::Condition => Some("max_condition"),
+            Check::LegSpeed => Some("max_leg_speed"),
+            Check::LegForce => Some("max_leg_force"),
+        }
+    }
+
+    /// Its limit's field in `limits` (`None` for the stroke): the one map from checks to
+    /// the fields of [`LimitParams`].
+    pub fn limit_mut<'a>(&self, limits: &'a mut LimitParams) -> Option<&'a mut Option<f64>> {
+        match self {
+            Check::Stroke => None,
+            Check::BaseJointAngle => Some(&mut limits.base_joint_max_angle),
+            Check::PlatformJointAngle => Some(&mut limits.platform_joint_max_angle),
+            Check::LegDistance => Some(&mut limits.leg_min_distance),
+            Check::Condition => Some(&mut limits.max_condition),
+            Check::LegSpeed => Some(&mut limits.max_leg_speed),
+            Check::LegForce => Some(&mut limits.max_leg_force),
+        }
+    }
+
+    /// Whether a larger limit is the tighter (a smallest distance), not a smaller (a maximum).
+    fn larger_is_tighter(&self) -> bool {
+        *self == Check::LegDistance
+    }
+
+    /// The check whose limit is called `name` in a `[limits]` table.
+    pub fn from_limit_name(name: &str) -> Option<Check> {
+        CHECKS.into_iter().find(|c| c.limit_name() == Some(name))
     }
 }
 
@@ -139,43 +166,28 @@ impl Reach {
 }
 
 impl Reach {
-    /// The platform file's limits intersected with `layers` (each a layer and its limits):
-    /// per limit the tightest, and which layer it came from.
+    /// The platform file's limits intersected with `layers` (each a layer and its limits, in
+    /// order): per limit the tightest (the smaller maximum, the larger leg distance), and the
+    /// layer it came from (on a tie the earlier layer keeps it).
     pub fn layered(model: &Model, layers: &[(Layer, LimitParams)]) -> Self {
         let mut r = Self::new(model);
         for (layer, l) in layers {
-            let mut out = r.limits;
-            let fields: [(usize, Option<f64>, Option<f64>, bool); 6] = [
-                (
-                    1,
-                    r.limits.base_joint_max_angle,
-                    l.base_joint_max_angle,
-                    false,
-                ),
-                (
-                    2,
-                    r.limits.platform_joint_max_angle,
-                    l.platform_joint_max_angle,
-                    false,
-                ),
-                (3, r.limits.leg_min_distance, l.leg_min_distance, true),
-                (4, r.limits.max_condition, l.max_condition, false),
-                (5, r.limits.max_leg_speed, l.max_leg_speed, false),
-                (6, r.limits.max_leg_force, l.max_leg_force, false),
-            ];
-            for (k, old, new, larger) in fields {
-                let (v, from) = tighter((old, r.layers[k]), (new, *layer), larger);
-                r.layers[k] = from;
-                match k {
-                    1 => out.base_joint_max_angle = v,
-                    2 => out.platform_joint_max_angle = v,
-                    3 => out.leg_min_distance = v,
-                    4 => out.max_condition = v,
-                    5 => out.max_leg_speed = v,
-                    _ => out.max_leg_force = v,
+            let mut given = *l;
+            for c in CHECKS {
+                let (Some(held), Some(&mut Some(new))) =
+                    (c.limit_mut(&mut r.limits), c.limit_mut(&mut given))
+                else {
+                    continue;
+                };
+                let tighter = match *held {
+                    None => true,
+                    Some(old) => new != old && (new > old) == c.larger_is_tighter(),
+                };
+                if tighter {
+                    *held = Some(new);
+                    r.layers[c.index()] = *layer;
                 }
             }
-            r.limits = out;
         }
         r
     }
@@ -217,46 +229,78 @@ impl PoseReport {
     }
 }
 
+/// The cosine of leg `i`'s angle from its home direction at the joint of `check` (the base
+/// joint's in B, the platform joint's in P; `rt` the platform's rotation transposed), the
+/// position stage in `data`.
+fn joint_cos(reach: &Reach, data: &Data, rt: &Rotation3<f64>, check: Check, i: usize) -> f64 {
+    let u = data.unit_vectors_base[i];
+    if check == Check::BaseJointAngle {
+        u.dot(&reach.home_directions_base[i])
+    } else {
+        (rt * u).dot(&reach.home_directions_platform[i])
+    }
+}
+
+/// The distance between legs `i` and `j`'s axes (joint centre to joint centre segments, m),
+/// the position stage in `data`.
+fn leg_distance(model: &Model, data: &Data, i: usize, j: usize) -> f64 {
+    let (b_i, b_j) = (model.base_joints_base[i], model.base_joints_base[j]);
+    segment_distance(
+        &b_i,
+        &(b_i + data.leg_vectors_base[i]),
+        &b_j,
+        &(b_j + data.leg_vectors_base[j]),
+    )
+}
+
+/// The 15 pairs of legs, `(i, j)` with `i < j`, 0-based.
+const PAIRS: [(usize, usize); 15] = [
+    (0, 1),
+    (0, 2),
+    (0, 3),
+    (0, 4),
+    (0, 5),
+    (1, 2),
+    (1, 3),
+    (1, 4),
+    (1, 5),
+    (2, 3),
+    (2, 4),
+    (2, 5),
+    (3, 4),
+    (3, 5),
+    (4, 5),
+];
+
 /// Whether the position stage in `data` (after `update_position`) keeps every leg within its
-/// joint cones and away from the others by the limits the platform file gives (the stroke and
-/// the condition number not included): what the controller checks of each compliant pose.
-/// Cheap when no such limit is given.
+/// joint cones and away from the others by the limits in `reach` (the stroke and the condition
+/// number not included): what the controller checks of each compliant pose. The hot-path form
+/// of [`check_pose`]'s joint and distance checks (the same per-leg terms, stopping at the first
+/// failure, no worst value); cheap when no such limit is given. Allocates nothing.
 pub fn joints_and_legs_clear(model: &Model, reach: &Reach, data: &Data) -> bool {
     let lim = &reach.limits;
-    if let Some(max) = lim.base_joint_max_angle {
-        let cos_max = libm::cos(max);
-        if (0..6)
-            .any(|i| !(data.unit_vectors_base[i].dot(&reach.home_directions_base[i]) >= cos_max))
-        {
-            return false;
-        }
-    }
-    if let Some(max) = lim.platform_joint_max_angle {
-        let cos_max = libm::cos(max);
-        let rt = data.pose.rotation.inverse();
-        if (0..6).any(|i| {
-            !((rt * data.unit_vectors_base[i]).dot(&reach.home_directions_platform[i]) >= cos_max)
-        }) {
-            return false;
-        }
-    }
-    if let Some(min) = lim.leg_min_distance {
-        for i in 0..6 {
-            let b_i = model.base_joints_base[i];
-            let a_i = b_i + data.leg_vectors_base[i];
-            for j in (i + 1)..6 {
-                let b_j = model.base_joints_base[j];
-                if !(segment_distance(&b_i, &a_i, &b_j, &(b_j + data.leg_vectors_base[j])) >= min) {
-                    return false;
-                }
+    let rt = data.pose.rotation.inverse();
+    for (check, limit) in [
+        (Check::BaseJointAngle, lim.base_joint_max_angle),
+        (Check::PlatformJointAngle, lim.platform_joint_max_angle),
+    ] {
+        if let Some(max) = limit {
+            let cos_max = libm::cos(max);
+            if (0..6).any(|i| !(joint_cos(reach, data, &rt, check, i) >= cos_max)) {
+                return false;
             }
         }
     }
-    true
+    match lim.leg_min_distance {
+        Some(min) => PAIRS
+            .iter()
+            .all(|&(i, j)| leg_distance(model, data, i, j) >= min),
+        None => true,
+    }
 }
 
 /// Checks the pose `pose` (stroke, joint angles, leg-leg distance, condition number; the limits
-/// the platform file does not give are skipped, their value still reported). `data` is
+/// in `reach` that are not given are skipped, their value still reported). `data` is
 /// workspace; it holds the pose's position stage after.
 pub fn check_pose(model: &Model, reach: &Reach, data: &mut Data, pose: &Pose) -> PoseReport {
     let mut r = PoseReport::empty();
@@ -289,13 +333,7 @@ pub fn check_pose(model: &Model, reach: &Reach, data: &mut Data, pose: &Pose) ->
     ] {
         let (mut worst, mut largest) = (0, f64::NEG_INFINITY);
         for i in 0..6 {
-            let u = data.unit_vectors_base[i];
-            let cos = if check == Check::BaseJointAngle {
-                u.dot(&reach.home_directions_base[i])
-            } else {
-                (rt * u).dot(&reach.home_directions_platform[i])
-            };
-            let angle = libm::acos(cos.clamp(-1.0, 1.0));
+            let angle = libm::acos(joint_cos(reach, data, &rt, check, i).clamp(-1.0, 1.0));
             if angle > largest {
                 (worst, largest) = (i, angle);
             }
@@ -307,16 +345,10 @@ pub fn check_pose(model: &Model, reach: &Reach, data: &mut Data, pose: &Pose) ->
     }
     // Leg-leg distance: the 15 pairs of joint-centre segments.
     let (mut pair, mut smallest) = ((0, 0), f64::INFINITY);
-    for i in 0..6 {
-        let b_i = model.base_joints_base[i];
-        let a_i = b_i + data.leg_vectors_base[i];
-        for j in (i + 1)..6 {
-            let b_j = model.base_joints_base[j];
-            let a_j = b_j + data.leg_vectors_base[j];
-            let d = segment_distance(&b_i, &a_i, &b_j, &a_j);
-            if d < smallest {
-                (pair, smallest) = ((i as u8 + 1, j as u8 + 1), d);
-            }
+    for &(i, j) in &PAIRS {
+        let d = leg_distance(model, data, i, j);
+        if d < smallest {
+            (pair, smallest) = ((i as u8 + 1, j as u8 + 1), d);
         }
     }
     let k = Check::LegDistance.index();
@@ -329,4 +361,127 @@ pub fn check_pose(model: &Model, reach: &Reach, data: &mut Data, pose: &Pose) ->
     r.value[k] = kappa;
     r.failed[k] = lim.max_condition.is_some_and(|m| !(kappa <= m));
     r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> Model {
+        crate::platform_file::model_from_toml(include_str!("../../../../presets/reference.toml"))
+            .unwrap()
+    }
+
+    #[test]
+    fn every_limit_has_one_name_and_one_field() {
+        let mut l = LimitParams::default();
+        for (k, c) in CHECKS.iter().enumerate() {
+            match c.limit_name() {
+                None => assert_eq!(*c, Check::Stroke),
+                Some(name) => {
+                    assert_eq!(Check::from_limit_name(name), Some(*c));
+                    *c.limit_mut(&mut l).unwrap() = Some(k as f64);
+                }
+            }
+        }
+        assert_eq!(
+            l,
+            LimitParams {
+                base_joint_max_angle: Some(1.0),
+                platform_joint_max_angle: Some(2.0),
+                leg_min_distance: Some(3.0),
+                max_condition: Some(4.0),
+                max_leg_speed: Some(5.0),
+                max_leg_force: Some(6.0),
+            }
+        );
+        assert_eq!(Check::from_limit_name("stroke"), None);
+    }
+
+    #[test]
+    fn the_layers_combine_as_their_intersection_naming_the_tightest() {
+        let m = model();
+        let p = m.params.limits;
+        let machine = LimitParams {
+            max_leg_speed: Some(0.3),
+            leg_min_distance: Some(0.05),
+            max_condition: p.max_condition,
+            ..LimitParams::default()
+        };
+        let scenario = LimitParams {
+            max_leg_speed: Some(0.4),
+            leg_min_distance: Some(0.1),
+            base_joint_max_angle: Some(0.5),
+            ..LimitParams::default()
+        };
+        let session = LimitParams {
+            max_leg_force: Some(5000.0),
+            ..LimitParams::default()
+        };
+        let r = Reach::layered(
+            &m,
+            &[
+                (Layer::Machine, machine),
+                (Layer::Scenario, scenario),
+                (Layer::Session, session),
+            ],
+        );
+        let expect = [
+            (Check::Stroke, Layer::PlatformFile, None),
+            (Check::BaseJointAngle, Layer::Scenario, Some(0.5)),
+            (
+                Check::PlatformJointAngle,
+                Layer::PlatformFile,
+                p.platform_joint_max_angle,
+            ),
+            // The larger distance is the tighter.
+            (Check::LegDistance, Layer::Scenario, Some(0.1)),
+            // A tie keeps the earlier layer.
+            (Check::Condition, Layer::PlatformFile, p.max_condition),
+            (Check::LegSpeed, Layer::Machine, Some(0.3)),
+            (Check::LegForce, Layer::Session, Some(5000.0)),
+        ];
+        for (c, layer, value) in expect {
+            assert_eq!(r.layer(c), layer, "{}", c.name());
+            let mut l = r.limits;
+            assert_eq!(c.limit_mut(&mut l).and_then(|v| *v), value, "{}", c.name());
+        }
+    }
+
+    #[test]
+    fn the_clear_test_agrees_with_the_pose_check() {
+        let m = model();
+        let tight = LimitParams {
+            base_joint_max_angle: Some(0.3),
+            platform_joint_max_angle: Some(0.35),
+            leg_min_distance: Some(0.2),
+            ..LimitParams::default()
+        };
+        let r = Reach::layered(&m, &[(Layer::Session, tight)]);
+        let mut data = m.data();
+        let (mut clear, mut not) = (0, 0);
+        for k in 0..400 {
+            let a = k as f64 * 0.37;
+            let pose = Pose::new(
+                m.home.position_base
+                    + nalgebra::Vector3::new(0.3 * libm::sin(a), 0.3 * libm::cos(1.3 * a), 0.1),
+                crate::orientation::rotation_exp(&nalgebra::Vector3::new(
+                    0.3 * libm::sin(2.1 * a),
+                    0.2 * libm::cos(a),
+                    0.4 * libm::sin(0.7 * a),
+                )),
+            );
+            let rep = check_pose(&m, &r, &mut data, &pose);
+            let expected = !rep.failed[Check::BaseJointAngle.index()]
+                && !rep.failed[Check::PlatformJointAngle.index()]
+                && !rep.failed[Check::LegDistance.index()];
+            assert_eq!(joints_and_legs_clear(&m, &r, &data), expected, "pose {k}");
+            if expected {
+                clear += 1
+            } else {
+                not += 1
+            }
+        }
+        assert!(clear > 20 && not > 20, "{clear} clear, {not} not");
+    }
 }

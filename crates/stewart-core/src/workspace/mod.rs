@@ -14,11 +14,16 @@
 //! - condition number of the scaled Jacobian at most `limits.max_condition`;
 //! - along a move also leg speed (`limits.max_leg_speed`) and axial leg force from the inverse
 //!   dynamics with leg inertia (`limits.max_leg_force`).
+//!
+//! Poses and moves are of the platform origin in B, or (`*_in`, with [`crate::frames::Frames`])
+//! of the tool frame T in the work frame W, mapped to the platform's by the frames' maps.
 
 mod checks;
 mod moves;
 mod segment;
 
 pub use checks::{check_pose, joints_and_legs_clear, Check, Layer, PoseReport, Reach, CHECKS};
-pub use moves::{max_travel, move_sample, validate_move, MoveReport, MoveSample};
+pub use moves::{
+    max_travel, max_travel_in, move_sample, validate_move, validate_move_in, MoveReport, MoveSample,
+};
 pub use segment::segment_distance;

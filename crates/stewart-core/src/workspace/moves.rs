@@ -3,6 +3,7 @@
 use super::checks::{check_pose, Check, PoseReport, Reach};
 use crate::dynamics::inverse_dynamics;
 use crate::error::{Error, Result};
+use crate::frames::Frames;
 use crate::orientation::rotation_exp;
 use crate::pose::{angular, linear, six};
 use crate::{Data, Model, Pose, Twist, TwistRate, Wrench};
@@ -70,15 +71,44 @@ impl MoveReport {
     }
 }
 
-/// Checks the move from `from` to `to` in `duration_s` (s, [`move_sample`]) every `dt_s` (s)
-/// and at its end: at each sample the pose checks ([`check_pose`]), the leg speeds
-/// `l_dot = J [v; omega]` against `limits.max_leg_speed` and the axial leg forces of the inverse
-/// dynamics with leg inertia (equations 7-17) against `limits.max_leg_force`. Refuses a
-/// duration or step that is not finite and positive, or more than 10^7 samples.
+/// Checks the move of the platform origin from `from` to `to` (base frame) in `duration_s` (s,
+/// [`move_sample`]) every `dt_s` (s) and at its end: at each sample the pose checks
+/// ([`check_pose`]), the leg speeds `l_dot = J [v; omega]` against `limits.max_leg_speed` and
+/// the axial leg forces of the inverse dynamics with leg inertia (equations 7-17) against
+/// `limits.max_leg_force`. Refuses a duration or step that is not finite and positive, or more
+/// than 10^7 samples. [`validate_move_in`] with the default frames (the same to the bit).
 pub fn validate_move(
     model: &Model,
     reach: &Reach,
     data: &mut Data,
+    from: &Pose,
+    to: &Pose,
+    duration_s: f64,
+    dt_s: f64,
+) -> Result<MoveReport> {
+    validate_move_in(
+        model,
+        reach,
+        data,
+        &Frames::default(),
+        from,
+        to,
+        duration_s,
+        dt_s,
+    )
+}
+
+/// [`validate_move`] of a move given in `frames` (docs/frames.md): `from` and `to` are the
+/// tool frame T's poses in the work frame W (position m, W's axes), the move is of T (its
+/// point on a straight line in W, its rotation about one fixed axis, minimum-jerk timed), and
+/// each sample is checked at the platform's pose, twist and twist rate that put T there
+/// ([`Frames::platform_motion`]). Choose W or B and T or P with [`Frames::select`].
+#[allow(clippy::too_many_arguments)]
+pub fn validate_move_in(
+    model: &Model,
+    reach: &Reach,
+    data: &mut Data,
+    frames: &Frames,
     from: &Pose,
     to: &Pose,
     duration_s: f64,
@@ -108,24 +138,20 @@ pub fn validate_move(
     for k in 0..=n {
         let t = (k as f64 * dt_s).min(duration_s);
         let m = move_sample(from, to, duration_s, t);
-        let mut r = check_pose(model, reach, data, &m.pose);
+        let (pose, twist, twist_rate) = frames.platform_motion(&m.pose, &m.twist, &m.twist_rate);
+        let mut r = check_pose(model, reach, data, &pose);
         // Speed and force, only where the pose itself is inside the stroke (elsewhere the
         // dynamics are of a machine that cannot be there).
         if !r.failed[Check::Stroke.index()] {
-            let rates = data.jacobian * m.twist;
+            let rates = data.jacobian * twist;
             let (i, v) = largest(&rates);
             let k = Check::LegSpeed.index();
             r.value[k] = v;
             r.legs[k] = (i as u8 + 1, 0);
             r.failed[k] = lim.max_leg_speed.is_some_and(|m| v > m);
-            if let Ok(f) = inverse_dynamics(
-                model,
-                data,
-                &m.pose,
-                &m.twist,
-                &m.twist_rate,
-                &Wrench::zeros(),
-            ) {
+            if let Ok(f) =
+                inverse_dynamics(model, data, &pose, &twist, &twist_rate, &Wrench::zeros())
+            {
                 let (i, v) = largest(&f);
                 let k = Check::LegForce.index();
                 r.value[k] = v;
@@ -179,11 +205,34 @@ fn merge(report: &mut MoveReport, r: &PoseReport, t: f64) {
 /// pose check passing all the way, up to `max_s`: the largest such `s` (in the direction's
 /// units per unit of `s`; with a unit `v` and zero `omega`, metres). 0 if `pose` itself fails.
 /// A scan in 256 steps finds the first failing step, bisection (50 halvings) the boundary; a
-/// region thinner than a step may be missed.
+/// region thinner than a step may be missed. [`max_travel_in`] with the default frames.
 pub fn max_travel(
     model: &Model,
     reach: &Reach,
     data: &mut Data,
+    pose: &Pose,
+    direction: &Twist,
+    max_s: f64,
+) -> Result<f64> {
+    max_travel_in(
+        model,
+        reach,
+        data,
+        &Frames::default(),
+        pose,
+        direction,
+        max_s,
+    )
+}
+
+/// [`max_travel`] of the tool in the work frame (`frames`): `pose` is T's pose in W, and the
+/// pose at `s` has T's point moved by `s v` and T turned by `exp(s omega)`, both in W's axes;
+/// each is checked at the platform's pose that puts T there ([`Frames::platform_pose`]).
+pub fn max_travel_in(
+    model: &Model,
+    reach: &Reach,
+    data: &mut Data,
+    frames: &Frames,
     pose: &Pose,
     direction: &Twist,
     max_s: f64,
@@ -207,7 +256,7 @@ pub fn max_travel(
             pose.position_base + v * s,
             rotation_exp(&(w * s)) * pose.rotation,
         );
-        check_pose(model, reach, data, &p).ok()
+        check_pose(model, reach, data, &frames.platform_pose(&p)).ok()
     };
     if !at(0.0) {
         return Ok(0.0);
@@ -232,4 +281,149 @@ pub fn max_travel(
         ok = s;
     }
     Ok(max_s)
+}
+
+#[cfg(test)]
+mod tests {
+    //! Moves and travel of the tool in the work frame against the same motion converted to the
+    //! platform in the base frame.
+    use super::*;
+    use crate::params::LimitParams;
+    use crate::workspace::Layer;
+    use nalgebra::Vector3;
+
+    fn model() -> Model {
+        crate::platform_file::model_from_toml(include_str!("../../../../presets/reference.toml"))
+            .unwrap()
+    }
+
+    /// W turned and shifted in B; T turned in P, at `tool_offset` (m, in P).
+    fn frames(tool_offset: [f64; 3]) -> Frames {
+        Frames {
+            work_base: Pose::from_euler_zxz([0.1, -0.2, 0.05], [0.4, 0.1, -0.3]),
+            tool_platform: Pose::from_euler_zxz(tool_offset, [0.2, 0.05, 0.0]),
+        }
+    }
+
+    /// The session's slow legs, so that a check other than the stroke fails along the moves.
+    fn reach(model: &Model) -> Reach {
+        let slow = LimitParams {
+            max_leg_speed: Some(0.2),
+            ..LimitParams::default()
+        };
+        Reach::layered(model, &[(Layer::Session, slow)])
+    }
+
+    fn assert_same(a: &MoveReport, b: &MoveReport) {
+        assert_eq!(a.samples, b.samples);
+        assert_eq!(a.first_failure_s, b.first_failure_s);
+        for k in 0..7 {
+            let (x, y) = (a.worst.value[k], b.worst.value[k]);
+            assert!(
+                (x - y).abs() <= 1e-9 * (1.0 + x.abs()),
+                "check {k}: {x} against {y}"
+            );
+            assert_eq!(a.worst.legs[k], b.worst.legs[k], "check {k}");
+        }
+    }
+
+    #[test]
+    fn a_translation_of_the_tool_in_w_is_the_platform_s_translation_in_b() {
+        // A tool 0.3 m off the platform: the platform's path is the tool's, shifted.
+        let (m, f) = (model(), frames([0.05, -0.02, 0.3]));
+        let r = reach(&m);
+        let start = f.tool_pose(&m.home);
+        let end = Pose::new(
+            start.position_base + Vector3::new(0.4, -0.3, 0.6),
+            start.rotation,
+        );
+        let mut data = m.data();
+        let tool = validate_move_in(&m, &r, &mut data, &f, &start, &end, 1.0, 1e-3).unwrap();
+        let (from, to) = (f.platform_pose(&start), f.platform_pose(&end));
+        let platform = validate_move(&m, &r, &mut data, &from, &to, 1.0, 1e-3).unwrap();
+        assert!(
+            !tool.ok(),
+            "the move must fail somewhere to compare its failures"
+        );
+        assert!(tool.first_failure_s[Check::LegSpeed.index()].is_some());
+        assert!(tool.first_failure_s[Check::Stroke.index()].is_some());
+        assert_same(&tool, &platform);
+        // The tool's move is not the platform origin's with the same numbers.
+        let naive = validate_move(&m, &r, &mut data, &start, &end, 1.0, 1e-3).unwrap();
+        assert_ne!(naive.first_failure_s, tool.first_failure_s);
+    }
+
+    #[test]
+    fn a_turn_of_the_tool_in_w_is_the_platform_s_turn_in_b() {
+        // T turned but at P's origin: a geodesic of T in W is one of P in B.
+        let (m, f) = (model(), frames([0.0; 3]));
+        let r = reach(&m);
+        let start = f.tool_pose(&m.home);
+        let end = Pose::new(
+            start.position_base + Vector3::new(0.1, 0.05, -0.1),
+            rotation_exp(&Vector3::new(0.3, -0.2, 0.4)) * start.rotation,
+        );
+        let mut data = m.data();
+        let tool = validate_move_in(&m, &r, &mut data, &f, &start, &end, 0.8, 1e-3).unwrap();
+        let (from, to) = (f.platform_pose(&start), f.platform_pose(&end));
+        let platform = validate_move(&m, &r, &mut data, &from, &to, 0.8, 1e-3).unwrap();
+        assert!(!tool.ok());
+        assert_same(&tool, &platform);
+    }
+
+    #[test]
+    fn the_tool_s_travel_in_w_is_the_platform_s_along_the_mapped_direction() {
+        let m = model();
+        let r = Reach::new(&m);
+        let mut data = m.data();
+        for (offset, dir_w) in [
+            (
+                [0.05, -0.02, 0.3],
+                six(&Vector3::new(0.6, -0.8, 0.0), &Vector3::zeros()),
+            ),
+            (
+                [0.0; 3],
+                six(&Vector3::new(0.0, 0.6, 0.8), &Vector3::new(0.5, 0.0, 1.0)),
+            ),
+        ] {
+            let f = frames(offset);
+            let start = f.tool_pose(&m.home);
+            let s_tool = max_travel_in(&m, &r, &mut data, &f, &start, &dir_w, 2.0).unwrap();
+            let rw = f.work_base.rotation;
+            let dir_b = six(&(rw * linear(&dir_w)), &(rw * angular(&dir_w)));
+            let from = f.platform_pose(&start);
+            let s_platform = max_travel(&m, &r, &mut data, &from, &dir_b, 2.0).unwrap();
+            assert!(s_tool > 0.05 && s_tool < 2.0, "{s_tool}");
+            assert!(
+                (s_tool - s_platform).abs() < 1e-9,
+                "{s_tool} against {s_platform}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_machine_layer_refuses_a_move_and_is_named() {
+        let m = model();
+        let machine = LimitParams {
+            max_leg_speed: Some(0.1),
+            ..LimitParams::default()
+        };
+        let looser = LimitParams {
+            max_leg_speed: Some(0.3),
+            ..LimitParams::default()
+        };
+        let r = Reach::layered(&m, &[(Layer::Machine, machine), (Layer::Session, looser)]);
+        assert_eq!(r.layer(Check::LegSpeed), Layer::Machine);
+        assert_eq!(r.limits.max_leg_speed, Some(0.1));
+        let to = Pose::new(
+            m.home.position_base + Vector3::new(0.0, 0.0, 0.1),
+            m.home.rotation,
+        );
+        let mut data = m.data();
+        let rep = validate_move(&m, &r, &mut data, &m.home, &to, 1.0, 1e-3).unwrap();
+        // 0.1 m in 1 s, minimum-jerk: 0.1875 m/s of the platform at mid-move.
+        assert!(rep.first_failure_s[Check::LegSpeed.index()].is_some());
+        let free = validate_move(&m, &Reach::new(&m), &mut data, &m.home, &to, 1.0, 1e-3).unwrap();
+        assert!(free.ok());
+    }
 }
