@@ -79,6 +79,7 @@ def test_the_defaults_are_the_paper_controller():
         ("impedance.center", [0.0, 0.0, float("nan")], "impedance.center"),
         ("impedance.selected_axes", [1, 1, 1, 1, 1, 1], "impedance.selected_axes"),
         ("impedance.frame", "tool", "impedance.frame"),
+        ("impedance.frame", "Work", "impedance.frame"),
         ("wrench", [{"start": 1, "end": 2, "value": [0.0] * 6, "point": [0.0]}], "point"),
     ],
 )
@@ -123,3 +124,50 @@ def test_a_reference_for_the_tool_in_the_work_frame(tmp_path):
     plain = load_scenario("paper-1khz").set("duration", 0.5).set("wrench", [])
     plain.fields["reference"] = {"frame": "work", "z": {"kind": "constant", "value": 1.6}}
     np.testing.assert_allclose(run(plain).column("ref_z_m"), 1.6, atol=1e-12)
+
+
+def test_work_axes_hold_a_work_axis_that_is_not_selected(tmp_path):
+    # W turned 30 degrees about z and tilted 0.3 rad about its x; the impedance in W's axes
+    # with W's x not selected. 100 N along W's x moves nothing; the same force along W's y
+    # yields. In base axes with B's x not selected the W-x push yields (its B y part).
+    from pathlib import Path
+
+    from stewart._core import euler_zxz_to_rotation
+
+    euler = [np.pi / 6, 0.3, 0.0]
+    text = Path("presets/reference.toml").read_text() + (
+        "\n[frames]\n"
+        f"work = {{ position = [0.2, -0.1, 0.0], euler_zxz = [{euler[0]!r}, 0.3, 0.0] }}\n"
+    )
+    platform = tmp_path / "work.toml"
+    platform.write_text(text)
+    rw = np.asarray(euler_zxz_to_rotation(np.asarray(euler)))
+    wx, wy = 100.0 * rw[:, 0], 100.0 * rw[:, 1]
+    pushes = [
+        {"start": 1.0, "end": 3.0, "value": [*wx, 0.0, 0.0, 0.0]},
+        {"start": 4.0, "end": 6.0, "value": [*wy, 0.0, 0.0, 0.0]},
+    ]
+
+    def run_with(frame):
+        sc = load_scenario("paper-1khz").set("duration", 6.0).set("platform", str(platform))
+        sc.set("reference.z", {"kind": "constant", "value": 1.6}).set("wrench", pushes)
+        sc.set("impedance.frame", frame)
+        sc.set("impedance.selected_axes", [False, True, True, True, True, True])
+        return run(sc)
+
+    def offset(res, t0, t1):
+        t = res.column("time_s")
+        k = (t > t0) & (t < t1)
+        return np.column_stack(
+            [res.column(f"true_{a}_m")[k] - res.column(f"ref_{a}_m")[k] for a in "xyz"]
+        )
+
+    work = run_with("work")
+    held = offset(work, 1.5, 3.0)
+    assert np.abs(held @ rw[:, 0]).max() < 1e-3  # nothing along W's x
+    assert np.linalg.norm(held, axis=1).max() < 2e-3  # nor elsewhere: no force there
+    pushed = offset(work, 5.5, 6.0)
+    assert (pushed @ rw[:, 1]).mean() > 0.05  # W's y yields (~0.19 m at 100 N)
+    assert np.abs(pushed @ rw[:, 0]).max() < 1e-3
+    base = run_with("base")
+    assert (offset(base, 2.5, 3.0) @ np.array([0.0, 1.0, 0.0])).mean() > 0.03

@@ -115,3 +115,66 @@ def test_controller_sections_are_a_scenarios_and_refused_by_field(tmp_path: Path
     assert merged.get("controller.period") == 0.01
     push.set("supervisor.contact_force_limit", 120.0)
     assert m.controller_scenario(push).get("supervisor.contact_force_limit") == 120.0
+
+
+LIMITS = "[limits]\nmax_leg_speed = 0.1\nbase_joint_max_angle = 0.5\n"
+
+
+def test_the_limits_are_the_machine_s_layer_and_a_refusal_names_it(tmp_path: Path, capsys) -> None:
+    # [limits] takes the platform file's keys: a move the platform file passes is refused by
+    # the machine file's 0.1 m/s, named as its layer; a session's tighter limit takes over.
+    from stewart.cli import main
+    from stewart.workspace import validate_move
+
+    m = load_machine(write(tmp_path, GOOD + LIMITS))
+    assert m.limits == {"max_leg_speed": 0.1, "base_joint_max_angle": 0.5}
+    home, end = ([0.0, 0.0, 1.6], [0.0, 0.0, 0.0]), ([0.3, 0.0, 1.6], [0.0, 0.0, 0.0])
+    platform = m.platform()
+    assert validate_move(platform, home, end, 2.0).ok
+    move = validate_move(platform, home, end, 2.0, machine_limits=m.limits)
+    (why,) = move.reasons()
+    assert (why.name, why.layer) == ("leg_speed", "machine file")
+    layers = {c.name: c.layer for c in move.checks}
+    assert layers["base_joint_angle"] == "machine file"  # 0.5 rad, tighter than 0.6
+    assert layers["platform_joint_angle"] == "platform file"
+    tighter = validate_move(
+        platform, home, end, 2.0, limits={"max_leg_speed": 0.05}, machine_limits=m.limits
+    )
+    assert [(c.name, c.layer) for c in tighter.reasons()] == [("leg_speed", "session")]
+    argv = ["check-move", "--machine", str(m.source), "--duration", "2"]
+    argv += ["--from", "0", "0", "1.6", "0", "0", "0", "--to", "0.3", "0", "1.6", "0", "0", "0"]
+    assert main(argv) == 1
+    out = capsys.readouterr().out
+    assert out.splitlines()[-1].startswith("refused: leg_speed at ")
+    assert out.splitlines()[-1].endswith("(machine file)")
+    # The controller's sections carry them as the machine's layer, not the scenario's.
+    push = load_scenario("push").set("controller.period", 0.01)
+    merged = m.controller_scenario(push)
+    assert merged.get("controller.machine_limits") == m.limits
+    assert merged.get("controller.limits") is None
+    from stewart.controller import load_controller
+
+    load_controller(merged, platform)  # the core takes them
+
+
+@pytest.mark.parametrize(
+    ("line", "match"),
+    [
+        ("max_speed = 0.1", "unknown field `limits.max_speed`"),
+        ("max_leg_speed = -0.1", r"`limits.max_leg_speed` must be > 0"),
+        ("max_leg_speed = 'fast'", r"`limits.max_leg_speed` must be a finite number"),
+    ],
+)
+def test_bad_limits_are_named(tmp_path: Path, line: str, match: str) -> None:
+    with pytest.raises(MachineFileError, match=match):
+        load_machine(write(tmp_path, GOOD + "[limits]\n" + line + "\n"))
+
+
+def test_a_limit_out_of_the_core_s_range_is_refused_by_name(tmp_path: Path) -> None:
+    from stewart._core import ParameterError
+    from stewart.controller import load_controller
+
+    m = load_machine(write(tmp_path, GOOD + "[limits]\nbase_joint_max_angle = 4.0\n"))
+    push = load_scenario("push").set("controller.period", 0.01)
+    with pytest.raises(ParameterError, match="base_joint_max_angle"):
+        load_controller(m.controller_scenario(push), m.platform())

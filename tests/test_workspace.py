@@ -99,6 +99,13 @@ def test_check_move_and_workspace_from_the_command_line(tmp_path: Path, capsys):
         (lambda p: check_pose(p, [0, 0, 1.6], [0, 0]), InputError, "euler"),
         (lambda p: max_travel(p, *HOME, [0] * 6), InputError, "direction"),
         (lambda p: section(p, 1.6, resolution=0.0), InputError, "resolution"),
+        (lambda p: validate_move(p, HOME, HOME, 1.0, frame="tool"), InputError, "frame"),
+        (lambda p: check_pose(p, *HOME, tool="yes"), InputError, "tool"),
+        (
+            lambda p: max_travel(p, *HOME, [1, 0, 0, 0, 0, 0], machine_limits=[]),
+            InputError,
+            "machine",
+        ),
     ],
 )
 def test_bad_input_is_refused_by_name(platform, call, error, words):
@@ -226,3 +233,157 @@ def test_a_scenario_limit_holds_the_compliant_pose_as_the_platform_file_s_does()
     dev = res.column("true_x_m") - res.column("ref_x_m")
     assert 0.02 < dev[(t > 6.5) & (t < 8.0)].max() < 0.19
     assert res.column("clamped")[(t > 6.5) & (t < 8.0)].mean() > 0.5
+
+
+# W 0.1 m along x from B, turned 90 degrees about z and tilted 0.2 rad; the tool 0.3 m above P,
+# turned 0.3 rad about z (docs/frames.md).
+FRAMES = (
+    "\n[frames]\n"
+    "work = { position = [0.1, 0.0, 0.0], euler_zxz = [1.5707963267948966, 0.2, 0.0] }\n"
+    "tool = { position = [0.02, 0.0, 0.3], euler_zxz = [0.3, 0.0, 0.0] }\n"
+)
+
+
+@pytest.fixture(scope="module")
+def framed(tmp_path_factory):
+    path = tmp_path_factory.mktemp("framed") / "framed.toml"
+    path.write_text(Path("presets/reference.toml").read_text() + FRAMES)
+    return path
+
+
+def _rot(e):
+    from stewart._core import euler_zxz_to_rotation
+
+    return np.asarray(euler_zxz_to_rotation(np.asarray(e, dtype=float)))
+
+
+def _platform_of_tool(position, euler):
+    """The platform's pose in B for the tool's in W: P = W X T^-1, by hand (numpy)."""
+    from stewart._core import rotation_to_euler_zxz
+
+    rw, rt = _rot([np.pi / 2, 0.2, 0.0]), _rot([0.3, 0.0, 0.0])
+    rx = _rot(euler)
+    r = rw @ rx @ rt.T
+    p = (
+        np.array([0.1, 0, 0])
+        + rw @ np.asarray(position, dtype=float)
+        - r @ np.array([0.02, 0, 0.3])
+    )
+    return p, np.asarray(rotation_to_euler_zxz(r))
+
+
+def _tool_of_platform(position, euler):
+    """The tool's pose in W for the platform's in B: X = W^-1 P T, by hand (numpy)."""
+    from stewart._core import rotation_to_euler_zxz
+
+    rw, rt = _rot([np.pi / 2, 0.2, 0.0]), _rot([0.3, 0.0, 0.0])
+    r = _rot(euler)
+    p = rw.T @ (np.asarray(position, dtype=float) + r @ np.array([0.02, 0, 0.3]) - [0.1, 0, 0])
+    return p, np.asarray(rotation_to_euler_zxz(rw.T @ r @ rt))
+
+
+def test_a_move_of_the_tool_in_the_work_frame_is_the_platform_s_move_in_the_base_frame(
+    framed, capsys
+):
+    # A translation of the tool in W (its point on a straight line, not turning) is a
+    # translation of the platform in B: the same checks fail at the same times, the same
+    # worst values. The tool's home in W: the platform at home, the tool where it puts it.
+    platform = load_platform(framed)
+    tool_home = _tool_of_platform(*HOME)
+    p0 = _platform_of_tool(*tool_home)
+    assert np.allclose(p0[0], HOME[0], atol=1e-12)
+    assert np.allclose(_rot(p0[1]), np.eye(3), atol=1e-12)
+    tool_end = (tool_home[0] + [0.35, -0.2, 0.4], tool_home[1])
+    limits = {"max_leg_speed": 0.25}
+    tool = validate_move(platform, tool_home, tool_end, 1.5, limits=limits, frame="work", tool=True)
+    base = validate_move(platform, p0, _platform_of_tool(*tool_end), 1.5, limits=limits)
+    assert not tool.ok and {c.name for c in tool.reasons()} >= {"stroke", "leg_speed"}
+    for a, b in zip(tool.checks, base.checks, strict=True):
+        assert a.first_failure_s == b.first_failure_s, a.name
+        assert a.worst == pytest.approx(b.worst, rel=1e-9, abs=1e-12), a.name
+    # The same numbers as a move of the platform origin in B are another move.
+    naive = validate_move(platform, tool_home, tool_end, 1.5, limits=limits)
+    assert [c.first_failure_s for c in naive.checks] != [c.first_failure_s for c in tool.checks]
+    # How far the tool can go along W's x: the platform's along B's image of it.
+    s_tool = max_travel(platform, *tool_home, [1, 0, 0, 0, 0, 0], frame="work", tool=True)
+    d = np.concatenate([_rot([np.pi / 2, 0.2, 0.0])[:, 0], np.zeros(3)])
+    assert 0.05 < s_tool < 2.0
+    assert s_tool == pytest.approx(max_travel(platform, *p0, d), abs=1e-9)
+    # The pose check of the tool in W at its home is the platform's at home.
+    at_home = check_pose(platform, *tool_home, frame="work", tool=True)
+    expected = check_pose(platform, *p0)["value"]
+    assert at_home["value"] == pytest.approx(expected, rel=1e-9, nan_ok=True)
+    # From the command line: the same refusal line.
+    argv = ["check-move", str(framed), "--duration", "1.5", "--limit", "max_leg_speed=0.25"]
+    flat = [f"{v:.15f}" for v in [*tool_home[0], *tool_home[1]]]
+    end = [f"{v:.15f}" for v in [*tool_end[0], *tool_end[1]]]
+    assert main([*argv, "--frame", "work", "--tool", "--from", *flat, "--to", *end]) == 1
+    out = capsys.readouterr().out
+    assert "the tool in the work frame" in out
+    p1 = _platform_of_tool(*tool_end)
+    b_from = [f"{v:.15f}" for v in [*p0[0], *p0[1]]]
+    b_to = [f"{v:.15f}" for v in [*p1[0], *p1[1]]]
+    assert main([*argv, "--from", *b_from, "--to", *b_to]) == 1
+    assert out.splitlines()[-1] == capsys.readouterr().out.splitlines()[-1]
+
+
+def test_a_point_to_point_move_of_the_tool_in_the_work_frame(framed):
+    # reference.frame = "work", reference.tool = true: the moves are of the tool in W, from
+    # the tool's home, checked as such before the run (the platform file's FRAMES above).
+    from stewart.scenario import ScenarioError
+    from stewart.simulate import run
+
+    tool_home = _tool_of_platform(*HOME)
+    to = tool_home[0] + [0.1, 0.05, 0.05]
+    sc = _moves_scenario([{"start": 0.5, "duration": 2.0, "to": [*to, *tool_home[1]]}])
+    sc.set("platform", str(framed))
+    sc.fields["reference"].update({"frame": "work", "tool": True})
+    res = run(sc)
+    t = res.column("time_s")
+    end, start = t > 2.6, t < 0.5
+    platform_end = _platform_of_tool(to, tool_home[1])[0]
+    tool_end = np.array([0.1, 0, 0]) + _rot([np.pi / 2, 0.2, 0.0]) @ to  # the tool point in B
+    for k, a in enumerate("xyz"):
+        assert np.allclose(res.column(f"ref_{a}_m")[end], platform_end[k], atol=1e-9), a
+        assert np.allclose(res.column(f"ref_tool_{a}_m")[end], tool_end[k], atol=1e-9), a
+        assert np.allclose(res.column(f"ref_{a}_m")[start], HOME[0][k], atol=1e-9), a
+    far = tool_home[0] + [0.4, 0.1, 0.0]
+    sc.fields["reference"]["moves"] = [{"start": 0.5, "duration": 0.2, "to": [*far, *tool_home[1]]}]
+    with pytest.raises(ScenarioError, match=r"reference\.moves.*max_leg_speed"):
+        run(sc)
+
+
+def test_a_machine_file_limit_holds_the_compliant_pose():
+    # The machine file's [limits] reach the controller built from its sections (the layer
+    # between the platform file's and the scenario's): cones of 0.08 rad stop the paper's push.
+    from stewart.machine.file import read_machine
+    from stewart.scenario import load_scenario
+    from stewart.simulate import run
+
+    fields = {
+        "platform": "reference",
+        "period": 0.001,
+        "bus": {"interface": "virtual", "channel": "x"},
+        "drives": {"node_ids": [1, 2, 3, 4, 5, 6]},
+        "limits": {"base_joint_max_angle": 0.08},
+    }
+    machine = read_machine(fields, Path("."), "m.toml")
+    sc = load_scenario("paper-1khz").set("duration", 8.0)
+    sc.set("reference.z", {"kind": "constant", "value": 1.6})
+    sc.set("controller", machine.controller_scenario(sc).get("controller"))
+    assert sc.get("controller.machine_limits") == {"base_joint_max_angle": 0.08}
+    res = run(sc)
+    t = res.column("time_s")
+    push = (t > 6.5) & (t < 8.0)
+    dev = res.column("true_x_m") - res.column("ref_x_m")
+    assert 0.02 < dev[push].max() < 0.19
+    assert res.column("clamped")[push].mean() > 0.5
+
+
+def test_the_frames_figure_is_drawn(tmp_path: Path):
+    from stewart.workspace.figure import main as figure
+
+    out = tmp_path / "img" / "frames.png"
+    assert figure([str(out)]) == 0
+    head = out.read_bytes()[:8]
+    assert head == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000

@@ -233,6 +233,10 @@ def check_poses(
     position: ArrayLike,
     rotation: ArrayLike,
     limits: dict[str, float | None] | None = None,
+    *,
+    machine_limits: dict[str, float | None] | None = None,
+    frame: str | None = None,
+    tool: bool | None = None,
 ) -> dict[str, Any]: ...
 def validate_move(
     platform: Platform,
@@ -243,6 +247,10 @@ def validate_move(
     duration: float,
     step: float = 1e-3,
     limits: dict[str, float | None] | None = None,
+    *,
+    machine_limits: dict[str, float | None] | None = None,
+    frame: str | None = None,
+    tool: bool | None = None,
 ) -> dict[str, Any]: ...
 def max_travel(
     platform: Platform,
@@ -251,6 +259,10 @@ def max_travel(
     direction: ArrayLike,
     max_travel: float = 2.0,
     limits: dict[str, float | None] | None = None,
+    *,
+    machine_limits: dict[str, float | None] | None = None,
+    frame: str | None = None,
+    tool: bool | None = None,
 ) -> float: ...
 def admittance_step_response(
     mass: float, damping: float, stiffness: float, force: float, t: float

@@ -4,7 +4,10 @@ A machine file says what a real machine is made of, so that ``stewart machine`` 
 up (docs/machine.md has every field). Its ``[controller]``, ``[impedance]``, ``[estimator]``
 and ``[supervisor]`` sections are a scenario's (:mod:`stewart.controller` reads them, errors
 naming the machine file and the field); a scenario run on the machine lays its own sections
-over them, field by field.
+over them, field by field. Its ``[limits]`` (the platform file's keys) are the machine's own
+limit layer, between the platform file's hard limits and a scenario's or session's
+(docs/workspace.md): the controller holds the compliant pose to them, ``stewart check-move
+--machine`` checks moves against them, a refusal names the machine file.
 """
 
 from __future__ import annotations
@@ -23,9 +26,22 @@ from stewart.outputs import as_path
 from stewart.platform import load_platform
 from stewart.scenario import Scenario
 
+#: The keys of a ``[limits]`` table (the platform file's, docs/workspace.md): their units.
+LIMITS: dict[str, str] = {
+    "base_joint_max_angle": "rad",
+    "platform_joint_max_angle": "rad",
+    "leg_min_distance": "m",
+    "max_leg_speed": "m/s",
+    "max_leg_force": "N",
+    "max_condition": "",
+}
+
 #: Every key a machine file may hold, by table (None: any key, checked where it is read).
 FIELDS: dict[str, frozenset[str] | None] = {
-    "": frozenset({"description", "platform", "period", "bus", "drives", "sim", *SECTIONS}),
+    "": frozenset(
+        {"description", "platform", "period", "bus", "drives", "sim", "limits", *SECTIONS}
+    ),
+    "limits": frozenset(LIMITS),
     "bus": frozenset({"interface", "channel", "bitrate", "sdo_timeout", "receive_window"}),
     "drives": frozenset(
         {
@@ -82,6 +98,9 @@ class Machine:
     (m), ``watchdog_periods``; the ones left out are the core's defaults."""
     controller: dict[str, Any] = field(default_factory=dict)
     """The controller's sections as in a scenario (may be empty)."""
+    limits: dict[str, float] = field(default_factory=dict)
+    """The machine file's ``[limits]`` (names as the platform file's; rad, m, m/s, N): its
+    layer of limits, intersected with the platform file's and a scenario's or session's."""
     sim_channel: str = "stewart-sim"
     """The virtual bus's channel with ``--sim``."""
     sim_seed: int = 0
@@ -129,6 +148,9 @@ class Machine:
                 )
         sc = Scenario(fields, Path(self.source).parent, source)
         sc.set("controller.period", self.period)
+        # The machine's limit layer: the core names it "machine file" (a scenario's own
+        # controller.limits stay the scenario's layer).
+        sc.set("controller.machine_limits", dict(self.limits))
         return sc
 
 
@@ -304,6 +326,9 @@ def read_machine(fields: dict[str, Any], base_dir: Path, source: str = "<machine
     if not isinstance(description, str):
         raise r.fail("description", "must be a string", description)
     seed = r.integer("sim.seed", 0, 2**63 - 1)
+    # Finite and > 0 here; each limit's range is the core's (LimitParams::validate), refused
+    # naming `limits.NAME` when the controller or a check is built.
+    limits = {k: float(r.number(f"limits.{k}")) for k in LIMITS if r.get(f"limits.{k}") is not None}
     controller = {k: fields[k] for k in SECTIONS if k in fields}
     # The sections as a scenario's: a wrong type or shape is refused now, naming the field.
     Scenario(dict(controller), base_dir, source).to_json(sections=SECTIONS)
@@ -315,6 +340,7 @@ def read_machine(fields: dict[str, Any], base_dir: Path, source: str = "<machine
         node_ids=tuple(ids),
         master=master,
         controller=controller,
+        limits=limits,
         sim_channel=r.string("sim.channel", "stewart-sim"),
         sim_seed=seed or 0,
         sim_receive_window=_window(r),

@@ -2,6 +2,12 @@
 
 Every check runs in the core (``stewart_core::workspace``, docs/workspace.md); this module
 converts poses given as position and ZXZ Euler angles and shapes the results.
+
+Poses are the platform origin's in the base frame B, or with ``frame="work"`` in the platform
+file's work frame W and with ``tool=True`` the tool frame T's (its ``[frames]``,
+docs/frames.md): the core maps them to the platform's. Limits come in layers: the platform
+file's, a machine file's (``machine_limits``) and a session's (``limits``), combined as their
+intersection; each check names the layer it is held to.
 """
 
 from __future__ import annotations
@@ -44,7 +50,8 @@ class CheckResult:
     legs : tuple of int
         The leg (1-6) of the worst value, or the pair for the distance; 0 for none.
     layer : str
-        The limit layer the check is held to: ``platform file`` or ``session``.
+        The limit layer the check is held to: ``platform file``, ``machine file`` or
+        ``session``.
     """
 
     name: str
@@ -79,13 +86,24 @@ class MoveCheck:
         return sorted(failed, key=lambda c: float(c.first_failure_s or 0.0))
 
 
+Limits = dict[str, float | None]
+
+
 def check_pose(
     platform: Platform,
     position: ArrayLike,
     euler_zxz: ArrayLike,
-    limits: dict[str, float | None] | None = None,
+    limits: Limits | None = None,
+    *,
+    machine_limits: Limits | None = None,
+    frame: str = "base",
+    tool: bool = False,
 ) -> dict[str, object]:
-    """Check one pose (position m, ZXZ angles rad, base frame) against the platform's limits.
+    """Check one pose (position m, ZXZ angles rad) against the platform's limits.
+
+    The pose is the platform's in the base frame, or in ``frame="work"`` and of the tool
+    (``tool=True``); ``limits`` and ``machine_limits`` are the session's and the machine file's
+    layers.
 
     Returns
     -------
@@ -94,7 +112,13 @@ def check_pose(
         value at the pose; speed and force need a motion and are NaN).
     """
     out = _core.check_poses(
-        platform, np.asarray(position, dtype=float), rotation(euler_zxz), limits
+        platform,
+        np.asarray(position, dtype=float),
+        rotation(euler_zxz),
+        limits,
+        machine_limits=machine_limits,
+        frame=frame,
+        tool=tool,
     )
     names = list(out["checks"])
     failed = [n for n, f in zip(names, np.asarray(out["failed"]), strict=True) if f]
@@ -108,14 +132,21 @@ def validate_move(
     end: tuple[ArrayLike, ArrayLike],
     duration: float,
     step: float = 1e-3,
-    limits: dict[str, float | None] | None = None,
+    limits: Limits | None = None,
+    *,
+    machine_limits: Limits | None = None,
+    frame: str = "base",
+    tool: bool = False,
 ) -> MoveCheck:
-    """Check a move of the platform origin from ``start`` to ``end``.
+    """Check a move of the platform origin (or of the tool) from ``start`` to ``end``.
 
-    Each pose is ``(position m, ZXZ angles rad)``, base frame; the move takes ``duration`` s,
-    minimum-jerk timed, checked every ``step`` s. ``limits`` are the session's (names as the
+    Each pose is ``(position m, ZXZ angles rad)``, base frame; with ``frame="work"`` in the
+    work frame, with ``tool=True`` of the tool frame (the platform file's ``[frames]``): the
+    move is then of the tool, a straight line of its point and a turn about one axis in that
+    frame. The move takes ``duration`` s, minimum-jerk timed, checked every ``step`` s.
+    ``limits`` are the session's and ``machine_limits`` the machine file's (names as the
     platform file's ``[limits]``), intersected with the platform file's: each check is held to
-    the tighter, and reports which.
+    the tightest, and reports which layer.
 
     Raises
     ------
@@ -132,6 +163,9 @@ def validate_move(
         duration,
         step,
         limits,
+        machine_limits=machine_limits,
+        frame=frame,
+        tool=tool,
     )
     checks = [
         CheckResult(
@@ -153,13 +187,18 @@ def max_travel(
     euler_zxz: ArrayLike,
     direction: ArrayLike,
     limit: float = 2.0,
-    limits: dict[str, float | None] | None = None,
+    limits: Limits | None = None,
+    *,
+    machine_limits: Limits | None = None,
+    frame: str = "base",
+    tool: bool = False,
 ) -> float:
-    """Return how far the platform can go from a pose along ``direction``.
+    """Return how far the platform (or the tool) can go from a pose along ``direction``.
 
     ``direction`` (6,) is ``[v; omega]``: the pose at ``s`` has the origin moved by ``s v`` and
-    is turned by ``exp(s omega)``, base frame. The result is the largest ``s`` up to ``limit``
-    with every pose check passing all the way; 0 if the pose itself fails.
+    is turned by ``exp(s omega)``, base frame; with ``frame="work"`` and ``tool=True`` the
+    tool's point moved and the tool turned in the work frame's axes. The result is the largest
+    ``s`` up to ``limit`` with every pose check passing all the way; 0 if the pose itself fails.
     """
     return float(
         _core.max_travel(
@@ -169,5 +208,8 @@ def max_travel(
             np.asarray(direction, dtype=float),
             limit,
             limits,
+            machine_limits=machine_limits,
+            frame=frame,
+            tool=tool,
         )
     )

@@ -33,12 +33,40 @@ def _limits(items: list[str]) -> dict[str, float | None]:
 
 
 def _check_move(args: argparse.Namespace) -> int:
-    platform = load_platform(args.platform)
+    machine_limits: dict[str, float | None] | None = None
+    if args.machine is not None:
+        from stewart.machine.file import load_machine
+
+        machine = load_machine(args.machine)
+        if args.platform is not None:
+            raise InputError(
+                f"give a platform or --machine, not both (the machine file {args.machine} "
+                f"names its platform, {machine.platform_path})"
+            )
+        platform = machine.platform()
+        machine_limits = dict(machine.limits)
+    elif args.platform is None:
+        raise InputError("check-move: give a platform file (or preset) or --machine FILE")
+    else:
+        platform = load_platform(args.platform)
     limits = _limits(args.limit)
     start = _pose(args.start)
     end = _pose(args.end)
-    result = validate_move(platform, start, end, args.duration, args.step, limits)
-    print(f"move of {args.duration:g} s, {result.samples} poses checked every {args.step:g} s")
+    result = validate_move(
+        platform,
+        start,
+        end,
+        args.duration,
+        args.step,
+        limits,
+        machine_limits=machine_limits,
+        frame=args.frame,
+        tool=args.tool,
+    )
+    of = ("the tool" if args.tool else "the platform origin") + f" in the {args.frame} frame"
+    print(
+        f"move of {of}, {args.duration:g} s, {result.samples} poses checked every {args.step:g} s"
+    )
     print("  check                 first failure   worst          legs  limit from")
     for c in result.checks:
         when = "-" if c.first_failure_s is None else f"{c.first_failure_s:.3f} s"
@@ -74,11 +102,30 @@ def add_commands(
     folder_output: Callable[[argparse.ArgumentParser, str], None],
 ) -> None:
     """Add ``check-move`` and ``workspace`` to the ``stewart`` command's sub-commands."""
-    pose_help = "X Y Z PHI THETA PSI: position (m) and ZXZ Euler angles (rad), base frame"
+    pose_help = (
+        "X Y Z PHI THETA PSI: position (m) and ZXZ Euler angles (rad), of the platform origin "
+        "(or with --tool the tool frame) in the base frame (or with --frame work the work frame)"
+    )
     chk = sub.add_parser(
         "check-move", help="check a move between two poses against the platform's limits"
     )
-    chk.add_argument("platform", help="platform TOML or preset name")
+    chk.add_argument("platform", nargs="?", help="platform TOML or preset name (or give --machine)")
+    chk.add_argument(
+        "--machine",
+        metavar="FILE",
+        help="a machine file: its platform, and its [limits] as the machine's layer",
+    )
+    chk.add_argument(
+        "--frame",
+        choices=("base", "work"),
+        default="base",
+        help="the frame the poses are in: base B (default) or the platform file's work frame W",
+    )
+    chk.add_argument(
+        "--tool",
+        action="store_true",
+        help="the poses are of the tool frame T (the platform file's [frames] tool), not P",
+    )
     chk.add_argument("--from", dest="start", type=float, nargs=6, required=True, help=pose_help)
     chk.add_argument("--to", dest="end", type=float, nargs=6, required=True, help=pose_help)
     chk.add_argument("--duration", type=float, required=True, help="s, minimum-jerk timing")
