@@ -165,3 +165,42 @@ def test_regression_at_50_hz_the_current_noise_moved_the_platform_25_mm_outside_
     push = res.summary["pushes"][0]
     assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], rel=0.08)
     assert push["z_deviation_m"] == pytest.approx(push["z_expected_m"], rel=0.05)
+
+
+def test_offline_a_tare_and_a_warmup_let_the_adaptation_learn_a_machine_far_from_its_file():
+    # The recording of a machine with 20 % more payload, friction x1.5, 0.05 A offsets and K_t
+    # -3 %, free motion both ways, then a 100 N step; the nominal platform file. Without the
+    # declarations the model error (240 N) keeps the adaptation frozen from the first sample.
+    from stewart.recording import estimate
+    from stewart.simulate import recording_from_result
+
+    sc = load_scenario("paper-1khz").set("controller.compliance", False)
+    sc.set("duration", 12.5).set("plant.seed", 7).set("supervisor.contact_force_limit", 1e4)
+    sc.set(
+        "mismatch",
+        {
+            "payload_mass": 24.0,
+            "friction_scale": 1.5,
+            "torque_constant_scale": 0.97,
+            "current_offset": [0.05, -0.05, 0.05, -0.05, 0.05, -0.05],
+        },
+    )
+    sc.set("wrench", [{"start": 8.5, "end": 11.0, "value": [100.0, 0.0, -50.0, 0, 0, 30.0]}])
+    res = run(sc)
+    rec = recording_from_result(res)
+    applied = np.column_stack(
+        [res.column(f"applied_{c}") for c in ("fx_n", "fy_n", "fz_n", "mx_nm", "my_nm", "mz_nm")]
+    )
+    contact = np.linalg.norm(applied[:, :3], axis=1) > 0
+
+    def errors(**kw):
+        est = estimate(sc.platform(), rec, method="kalman", force_noise=3e3, **kw)
+        err = (est.wrench - applied)[contact & est.valid, :3]
+        return float(np.sqrt(np.mean(np.sum(err**2, axis=1) / 3))), float(
+            np.abs(err.mean(axis=0)).max()
+        )
+
+    rms, bias = errors(tare_at=0.3, tare_window=0.15, warmup=8.0)
+    assert rms < 8.0 and bias < 4.0
+    rms_frozen, bias_frozen = errors()
+    assert bias_frozen > 100.0

@@ -241,6 +241,8 @@ def test_bad_arguments_are_refused(moving):
         estimate(platform, rec, method="momentum", bandwidth=-1.0)
     with pytest.raises(stewart.ParameterError, match="contact_off"):
         estimate(platform, rec, contact_on=5.0, contact_off=10.0)
+    with pytest.raises(stewart.ParameterError, match="warmup"):
+        estimate(platform, rec, warmup=-1.0)
 
 
 def test_cli_estimate_writes_csv_and_plot(tmp_path, moving, capsys):
@@ -254,3 +256,13 @@ def test_cli_estimate_writes_csv_and_plot(tmp_path, moving, capsys):
     assert "sigma_fz [N]" in header and "contact [1]" in header
     assert out.with_suffix(".png").is_file()
     assert "samples valid" in capsys.readouterr().out
+
+
+def test_cli_estimate_names_the_warmup_flag_it_refuses(tmp_path, moving, capsys):
+    rec, _, _ = moving
+    path = tmp_path / "rec.csv"
+    write_recording(rec, path)
+    out = tmp_path / "est.csv"
+    assert main(["estimate", str(path), "--out", str(out), "--warmup", "1.0"]) == 0
+    assert main(["estimate", str(path), "--out", str(out), "--warmup", "-1"]) != 0
+    assert "--warmup -1" in capsys.readouterr().err
