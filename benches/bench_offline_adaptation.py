@@ -1,5 +1,7 @@
-"""Issue 11's offline target: a recording of a machine the model does not match, estimated with
-the online adaptation and no separate calibration.
+"""Issue 11's offline target: the online adaptation on a recording of a mismatched machine.
+
+A recording of a machine the model does not match, estimated with the online adaptation and no
+separate calibration.
 
 The machine is ``bench_estimators``' (payload +20 %, friction x1.5, current offsets 0.05 A,
 torque constant -3 %), in position mode; a 100 N / -50 N / 30 N m step of 2.5 s. The nominal
@@ -29,7 +31,7 @@ CASES = (("static", 2.0), ("moving", 2.0), ("moving", 8.5))
 
 
 def simulate(rate: str, motion: str, push_s: float, seed: int):
-    """The recording, the applied wrench and the nominal platform of one case."""
+    """Simulate one case: its recording, the applied wrench and the nominal platform."""
     period, step = RATES[rate]
     sc = load_scenario("paper-1khz")
     sc.set("controller.compliance", False).set("controller.period", period)
