@@ -7,6 +7,8 @@ stewart-rt: the supervised controller at a fixed rate against the simulated mach
 usage: stewart-rt [--rate HZ] [--seconds S] [--estimator paper|momentum|kalman]
                   [--scenario FILE.toml|FILE.json] [--platform FILE.toml]
                   [--fifo PRIORITY] [--mlock] [--json FILE]
+       stewart-rt --ethercat IFACE --scenario FILE [--platform FILE.toml]
+                  [--rated-current A] [--offsets L1,L2,L3,L4,L5,L6] [--fifo P] [--mlock]
 
   --rate HZ        control rate, Hz (default 1000; 1-20000)
   --seconds S      length of the run, s (default 10)
@@ -19,7 +21,13 @@ usage: stewart-rt [--rate HZ] [--seconds S] [--estimator paper|momentum|kalman]
                    scenario file, else the shipped reference platform)
   --fifo P         run under SCHED_FIFO at priority P (1-99; needs CAP_SYS_NICE)
   --mlock          lock all memory (mlockall; needs CAP_IPC_LOCK or a high memlock limit)
-  --json FILE      write the summaries and histograms as JSON
+  --json FILE      write the summaries and histograms as JSON (not with --ethercat)
+  --ethercat IFACE the scenario's supervised loop on six CiA 402 drives on EtherCAT at
+                   network interface IFACE (needs the `ethercat` feature and raw sockets:
+                   root or CAP_NET_RAW; docs/machine.md, section EtherCAT); needs --scenario
+  --rated-current A  with --ethercat: the motors' rated current (default: read from 0x6075)
+  --offsets L,..   with --ethercat: each leg's length at position count 0, m, six values
+                   (default: legs.min_length)
 ";
 
 /// Parsed arguments.
@@ -33,6 +41,9 @@ pub struct Args {
     pub fifo_priority: Option<i32>,
     pub mlock: bool,
     pub json: Option<String>,
+    pub ethercat: Option<String>,
+    pub rated_current: Option<f64>,
+    pub offsets: Option<[f64; 6]>,
 }
 
 impl Args {
@@ -47,6 +58,9 @@ impl Args {
             fifo_priority: None,
             mlock: false,
             json: None,
+            ethercat: None,
+            rated_current: None,
+            offsets: None,
         };
         let mut timing_flags = false;
         while let Some(flag) = it.next() {
@@ -71,6 +85,15 @@ impl Args {
                 }
                 "--mlock" => a.mlock = true,
                 "--json" => a.json = Some(value("--json")?),
+                "--ethercat" => a.ethercat = Some(value("--ethercat")?),
+                "--rated-current" => {
+                    let v = number(&value("--rated-current")?, "--rated-current")?;
+                    if v <= 0.0 {
+                        return Err(format!("--rated-current: {v} must be > 0 (A)"));
+                    }
+                    a.rated_current = Some(v);
+                }
+                "--offsets" => a.offsets = Some(offsets(&value("--offsets")?)?),
                 other => return Err(format!("unknown argument {other:?}")),
             }
         }
@@ -79,6 +102,25 @@ impl Args {
                 "--scenario sets the period, duration and estimator: drop --rate, --seconds and --estimator"
                     .into(),
             );
+        }
+        if a.ethercat.is_some() {
+            if !cfg!(feature = "ethercat") {
+                return Err(
+                    "--ethercat: stewart-rt was built without the `ethercat` feature \
+                     (cargo build --release -p stewart-rt --features ethercat)"
+                        .into(),
+                );
+            }
+            if a.scenario.is_none() {
+                return Err(
+                    "--ethercat needs --scenario (the reference, period and sections)".into(),
+                );
+            }
+            if a.json.is_some() {
+                return Err("--json is not written with --ethercat".into());
+            }
+        } else if a.rated_current.is_some() || a.offsets.is_some() {
+            return Err("--rated-current and --offsets go with --ethercat".into());
         }
         if !(a.rate_hz >= 1.0 && a.rate_hz <= 20_000.0) {
             return Err(format!("--rate: {} is outside 1-20000 Hz", a.rate_hz));
@@ -101,6 +143,21 @@ fn number(v: &str, flag: &str) -> Result<f64, String> {
         .ok()
         .filter(|x| x.is_finite())
         .ok_or(format!("{flag}: {v:?} is not a finite number"))
+}
+
+/// Six comma-separated finite lengths, m.
+fn offsets(v: &str) -> Result<[f64; 6], String> {
+    let parts: Vec<&str> = v.split(',').collect();
+    if parts.len() != 6 {
+        return Err(format!(
+            "--offsets: {v:?} is not six comma-separated lengths (m)"
+        ));
+    }
+    let mut out = [0.0; 6];
+    for (o, p) in out.iter_mut().zip(parts) {
+        *o = number(p.trim(), "--offsets")?;
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -137,9 +194,55 @@ mod tests {
             ("--estimator magic", "--estimator"),
             ("--frobnicate", "unknown"),
             ("--scenario s.toml --rate 8000", "drop --rate"),
+            ("--offsets 1,1,1,1,1,1", "--ethercat"),
+            ("--rated-current 10", "--ethercat"),
         ] {
             let e = parse(bad).unwrap_err();
             assert!(e.contains(word), "{bad}: {e}");
         }
+    }
+}
+
+#[cfg(test)]
+mod ethercat_tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<Option<Args>, String> {
+        Args::parse(s.split_whitespace().map(String::from))
+    }
+
+    #[cfg(feature = "ethercat")]
+    #[test]
+    fn the_ethercat_flags_parse_and_need_a_scenario() {
+        let a =
+            parse("--ethercat eth0 --scenario s.toml --rated-current 9.5 --offsets 1,1,1,1,1,1.25")
+                .unwrap()
+                .unwrap();
+        assert_eq!(a.ethercat.as_deref(), Some("eth0"));
+        assert_eq!(a.rated_current, Some(9.5));
+        assert_eq!(a.offsets, Some([1.0, 1.0, 1.0, 1.0, 1.0, 1.25]));
+        for (bad, word) in [
+            ("--ethercat eth0", "needs --scenario"),
+            ("--ethercat eth0 --scenario s.toml --json x.json", "--json"),
+            ("--ethercat eth0 --scenario s.toml --rated-current 0", "> 0"),
+            (
+                "--ethercat eth0 --scenario s.toml --offsets 1,1,1,1,1",
+                "six",
+            ),
+            (
+                "--ethercat eth0 --scenario s.toml --offsets 1,1,1,1,1,x",
+                "finite",
+            ),
+        ] {
+            let e = parse(bad).unwrap_err();
+            assert!(e.contains(word), "{bad}: {e}");
+        }
+    }
+
+    #[cfg(not(feature = "ethercat"))]
+    #[test]
+    fn without_the_feature_ethercat_is_refused_naming_it() {
+        let e = parse("--ethercat eth0 --scenario s.toml").unwrap_err();
+        assert!(e.contains("`ethercat` feature"), "{e}");
     }
 }

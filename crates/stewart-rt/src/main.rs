@@ -5,11 +5,16 @@
 //! that ends after the next deadline is an overrun: reported to the supervisor before the next
 //! update (five in a row stop the platform) and counted.
 //!
+//! With the `ethercat` feature, `--ethercat IFACE` runs a scenario's supervised loop on six
+//! CiA 402 drives on EtherCAT instead (the `ethercat` module; docs/machine.md, "EtherCAT").
+//!
 //! Run `stewart-rt --help`; docs/realtime.md says how to use it with cyclictest on a
 //! PREEMPT_RT kernel. Timings are reported, never asserted.
 
 mod args;
 mod clock;
+#[cfg(feature = "ethercat")]
+mod ethercat;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -83,6 +88,9 @@ fn run(args: &Args) -> Result<(), String> {
         (None, None) => REFERENCE.to_string(),
     };
     let model = model_from_toml(&platform).map_err(|e| format!("platform: {e}"))?;
+    if let Some(interface) = &args.ethercat {
+        return run_ethercat(args, interface, &model, scenario);
+    }
     let period = scenario.controller.period;
     let seconds = scenario.duration;
     let estimator = format!("{:?}", scenario.estimator.method).to_lowercase();
@@ -180,6 +188,38 @@ fn run(args: &Args) -> Result<(), String> {
         println!("note: the supervisor left Running (see the events above)");
     }
     Ok(())
+}
+
+/// The scenario on six EtherCAT drives (real-time settings first, as for the simulation).
+#[cfg(feature = "ethercat")]
+fn run_ethercat(
+    args: &Args,
+    interface: &str,
+    model: &stewart_core::Model,
+    scenario: Scenario,
+) -> Result<(), String> {
+    if args.mlock {
+        println!("mlockall: {}", clock::lock_memory());
+    }
+    if let Some(priority) = args.fifo_priority {
+        println!("SCHED_FIFO {priority}: {}", clock::set_fifo(priority));
+    }
+    let machine = ethercat::machine::MachineArgs {
+        interface: interface.to_string(),
+        rated_current_a: args.rated_current,
+        offsets_m: args.offsets,
+    };
+    match ethercat::machine::run(model, scenario, &machine) {
+        Ok(true) => Ok(()),
+        Ok(false) => Err("the run ended in a fault (see above)".into()),
+        Err(e) => Err(format!("ethercat: {e}")),
+    }
+}
+
+/// Without the feature `Args::parse` refuses `--ethercat`.
+#[cfg(not(feature = "ethercat"))]
+fn run_ethercat(_: &Args, _: &str, _: &stewart_core::Model, _: Scenario) -> Result<(), String> {
+    Err("built without the `ethercat` feature".into())
 }
 
 fn main() -> ExitCode {
