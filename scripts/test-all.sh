@@ -10,10 +10,12 @@ step "Rust format"
 cargo fmt --all -- --check
 step "Rust lints (clippy -D warnings, core and bindings)"
 cargo clippy --workspace --all-targets -- -D warnings
+cargo clippy -p stewart-rt --all-targets --features ethercat -- -D warnings
 step "Rust core without std (no_std path)"
 cargo build -p stewart-core --no-default-features
 step "Rust tests (unit, property, doc)"
 cargo test -p stewart-core -p stewart-rt
+cargo test -p stewart-rt --features ethercat
 step "Real-time loop runner runs (0.5 s at 1 kHz; timings are printed, never asserted)"
 cargo run -q --release -p stewart-rt -- --rate 1000 --seconds 0.5
 cargo run -q --release -p stewart-rt -- --scenario crates/stewart-rt/tests/short.toml
