@@ -304,7 +304,8 @@ async fn bring_up_and_cycle(
     let mut give_up_s: Option<f64> = None;
     let origin = clock::now_ns();
     let mut summary_counts = (0u64, 0u64, 0u64, 0u64); // cycles, lost, short, overruns
-    let expected = (cycle.duration_s() + 10.0) / settings.period_s;
+                                                       // Room for the run's cycles, up to about an hour at 1 kHz (beyond, the series grows).
+    let expected = ((cycle.duration_s() + 10.0) / settings.period_s).min(4e6);
     let mut periods = LatencySeries::with_capacity("cycle period", expected as usize);
     let mut last_start: Option<u64> = None;
     let mut stop_sent = false;
