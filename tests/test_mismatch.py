@@ -108,7 +108,10 @@ def test_regression_the_harder_machine_stopped_at_its_first_reversal_in_the_warm
     # friction (30 N, 300 N s/m) at the default limits.
     sc = load_scenario("paper-mismatch").set("duration", 10.0).set("wrench", [])
     res = run(sc)
-    assert [e["cause"] for e in res.summary["supervisor_events"]] == ["reset"]
+    events = [(e["cause"], e["time_s"]) for e in res.summary["supervisor_events"]]
+    assert [c for c, _ in events] == ["reset", "warmup_over"]
+    # 5 s of adaptation, which begins after the 0.3 s start tare.
+    assert events[1][1] == pytest.approx(5.3, abs=0.05)
     coulomb = 20.0 + np.array([res.column(f"adapt_coulomb_{i}_n")[-1] for i in range(1, 7)])
     viscous = 200.0 + np.array([res.column(f"adapt_viscous_{i}_n_s_m")[-1] for i in range(1, 7)])
     np.testing.assert_allclose(coulomb, 30.0, rtol=0.1)
@@ -123,8 +126,8 @@ def test_the_contact_force_limit_acts_once_the_warmup_is_over():
     sc = load_scenario("paper-1khz").set("duration", 4.0)
     sc.set("estimator.adaptation.warmup", 2.0).set("wrench", _push(3.0, 3.5, 200.0))
     causes = [(e["cause"], e["time_s"]) for e in run(sc).summary["supervisor_events"]]
-    assert causes[0][0] == "reset"
-    assert causes[1][0] == "contact_force_limit" and 3.0 < causes[1][1] < 3.2
+    assert [c for c, _ in causes[:2]] == ["reset", "warmup_over"]
+    assert causes[2][0] == "contact_force_limit" and 3.0 < causes[2][1] < 3.2
 
 
 def test_during_the_warmup_a_push_is_neither_followed_nor_stopped_on():
@@ -133,7 +136,7 @@ def test_during_the_warmup_a_push_is_neither_followed_nor_stopped_on():
     sc = load_scenario("paper-1khz").set("duration", 3.0)
     sc.set("estimator.adaptation.warmup", 2.5).set("wrench", _push(0.5, 1.5, 200.0))
     res = run(sc)
-    assert [e["cause"] for e in res.summary["supervisor_events"]] == ["reset"]
+    assert [e["cause"] for e in res.summary["supervisor_events"]] == ["reset", "warmup_over"]
     t = res.column("time_s")
     comp = res.column("comp_x_m") - res.column("ref_x_m")
     assert np.abs(comp[t < 2.4]).max() == 0.0

@@ -98,6 +98,9 @@ pub enum Cause {
     DriveFault,
     /// A control cycle overran its deadline (reported by the real-time loop).
     Overrun,
+    /// The adaptation's warm-up ended (`estimator.adaptation.warmup`): compliance and the
+    /// estimate's limits act from here (state unchanged).
+    WarmupOver,
     /// A stop was requested.
     StopRequest,
     /// The controlled stop completed.
@@ -317,6 +320,8 @@ pub struct SupervisedController {
     /// Updates since the last sample whose time was accepted (they sent commands too, even
     /// with a bad time stamp).
     calls_since_time: u32,
+    /// Whether the last controller output was in the adaptation's warm-up.
+    warming_up: bool,
 }
 
 /// How many samples each limit acted on since construction.
@@ -364,6 +369,7 @@ impl SupervisedController {
             emergency: false,
             counts: LimitCounts::default(),
             calls_since_time: 0,
+            warming_up: false,
         }
         .with_bounds())
     }
@@ -681,6 +687,10 @@ impl SupervisedController {
                                 out.condition_measured
                             };
                             let near_singular = !(condition <= self.params.condition_limit);
+                            if self.warming_up && !out.warming_up {
+                                self.note(t, Cause::WarmupOver);
+                            }
+                            self.warming_up = out.warming_up;
                             if near_singular {
                                 self.begin_stop(t, Cause::NearSingular);
                             } else if !out.warming_up
