@@ -117,6 +117,34 @@ impl DriveState {
         encoder_position_m: f64,
         motor_speed_rad_s: f64,
     ) -> f64 {
+        let decay = armature_decay(act, dt);
+        self.step_with_decay(
+            p,
+            act,
+            dt,
+            decay,
+            position_cmd_m,
+            velocity_cmd_m_s,
+            encoder_position_m,
+            motor_speed_rad_s,
+        )
+    }
+
+    /// [`DriveState::step`] with the armature's decay over the step, [`armature_decay`]`(act,
+    /// dt)`, computed once by the caller for many steps of the same `dt` (the same result bit
+    /// for bit).
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_with_decay(
+        &mut self,
+        p: &DriveParams,
+        act: &ActuatorParams,
+        dt: f64,
+        decay: f64,
+        position_cmd_m: f64,
+        velocity_cmd_m_s: f64,
+        encoder_position_m: f64,
+        motor_speed_rad_s: f64,
+    ) -> f64 {
         let rad_per_m = crate::actuator::motor_rad_per_leg_m(act);
         let v_meas = (encoder_position_m - self.last_position_m) / dt;
         self.last_position_m = encoder_position_m;
@@ -143,9 +171,14 @@ impl DriveState {
             self.current_integral_v += act.resistance * w * i_err * dt;
         }
         // Armature, exact for the voltage held over the step: L di/dt = u - R i - K_e w_m.
-        let decay = libm::exp(-act.resistance * dt / act.inductance);
         let i_inf = (u - act.back_emf_constant * motor_speed_rad_s) / act.resistance;
         self.current_a = i_inf + (self.current_a - i_inf) * decay;
         self.current_a
     }
+}
+
+/// The armature current's decay over a step of `dt` seconds with the voltage held,
+/// `exp(-R dt / L)` (equation 21 with the back-EMF held).
+pub fn armature_decay(act: &ActuatorParams, dt: f64) -> f64 {
+    libm::exp(-act.resistance * dt / act.inductance)
 }

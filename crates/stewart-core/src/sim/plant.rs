@@ -8,21 +8,41 @@
 //! step (it is stiff: `L/R` = 3.9 ms, a 1 kHz loop), then held while the mechanism moves, like a
 //! zero-order hold. Coulomb friction (tanh, 1 mm/s) and the servo loops are evaluated inside
 //! the stages, so RK4 sees a smooth right-hand side.
+//!
+//! That is the `"fine"` integrator ([`Integrator::Fine`]), the reference. The `"fast"` one
+//! ([`Plant::with_fast_integrator`]) runs the drives exactly as it does, at every step, and
+//! integrates the mechanism in leg coordinates at the same step by RK4,
+//! `l_ddot = (M_l + m_r I)^-1 (k i - F_f(l_dot) + J^-T W_ext - Q_l l_dot - G_l)` (eq. 28 with
+//! the drive's inertia), with the configuration terms `M_l`, `Q_l l_dot + G_l` and `J^-T` from
+//! the rigid body once per body step (1 ms by default; `Q_l l_dot + G_l` extrapolated linearly
+//! in time over it), where forward kinematics puts the pose back on the legs (docs/model.md,
+//! "Integrators").
 
-use super::drive::{DriveParams, DriveState};
+use super::drive::{armature_decay, DriveParams, DriveState};
 use super::mechanism::rkmk4_step;
+pub use super::scenario::Integrator;
 use crate::actuator::{
     leg_length_to_motor_angle, motor_angle_to_leg_length, motor_rad_per_leg_m, reflected_inertia_kg,
 };
 use crate::data::Data;
-use crate::dynamics::{forward_dynamics, inverse_dynamics};
-use crate::error::Result;
-use crate::kinematics::update_velocity;
+use crate::dynamics::{forward_dynamics, inverse_dynamics, joint_space_terms};
+use crate::error::{Error, Result};
+use crate::forward_kinematics::{forward_kinematics, FkSettings};
+use crate::kinematics::{update_velocity, Lu6};
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose, Twist, TwistRate, Wrench};
+use nalgebra::Matrix6;
 use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
+
+/// A singular Jacobian or mass matrix on the way.
+fn singular() -> Error {
+    Error::Singular {
+        condition: f64::INFINITY,
+        limit: f64::INFINITY,
+    }
+}
 
 /// What the drives report at a sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,6 +69,63 @@ pub struct Plant {
     rng: ChaCha8Rng,
     current_sum: PerLeg,
     current_steps: u32,
+    /// The fast integrator's state; `None` for the fine one.
+    fast: Option<Box<LegSpace>>,
+}
+
+/// The mechanism in leg coordinates between two body steps (the `"fast"` integrator).
+#[derive(Debug, Clone)]
+struct LegSpace {
+    /// Plant steps per body step.
+    body_ticks: usize,
+    /// Plant steps done since the last body step.
+    tick: usize,
+    /// Leg lengths, m, and rates, m/s: the mechanism's state.
+    lengths_m: PerLeg,
+    rates_m_s: PerLeg,
+    /// The configuration terms at the last body step and their rates over it (per second;
+    /// zero before the second body step), extrapolated linearly in time to the next.
+    /// `(M_l + m_r I)^-1`, 1/kg.
+    inv_mass: Matrix6<f64>,
+    inv_mass_rate: Matrix6<f64>,
+    /// `Q_l l_dot + G_l`, N.
+    bias_n: PerLeg,
+    bias_rate_n_s: PerLeg,
+    /// The pose and leg lengths at the last body step, and `J`'s factors there and at the
+    /// body step before (`J^-T` maps a wrench, base frame, about the platform origin, to leg
+    /// forces).
+    body_pose: Pose,
+    body_lengths_m: PerLeg,
+    lu: Lu6,
+    previous_lu: Option<Lu6>,
+    /// The last body step's length, s.
+    body_s: f64,
+    /// Whether [`Plant::pose`] and [`Plant::twist`] follow every plant step (to first order
+    /// from the last body step) or only the body steps.
+    track_pose: bool,
+    /// The drives' armature decay for `decay_dt` s, [`armature_decay`].
+    decay: f64,
+    decay_dt: f64,
+    /// Per leg: Coulomb friction, N, viscous friction, N s/m, and force per ampere, N/A (the
+    /// true machine's, [`Model::leg_friction_force`]); one over the friction's smoothing
+    /// velocity, s/m.
+    coulomb_n: PerLeg,
+    viscous_n_s_m: PerLeg,
+    force_per_amp_n_a: PerLeg,
+    inv_smoothing_s_m: f64,
+}
+
+/// `tanh x` from one exponential, `(1 - e^-2|x|) / (1 + e^-2|x|)` with the sign of `x`: within a
+/// few units in the last place of `libm::tanh` (the friction it gives differs by less than
+/// 1e-14 N), about half its cost; exactly +-1 beyond |x| = 20, as `tanh` rounds there.
+#[inline]
+fn tanh_from_exp(x: f64) -> f64 {
+    let a = x.abs();
+    if a > 20.0 {
+        return 1.0f64.copysign(x);
+    }
+    let e = libm::exp(-2.0 * a);
+    ((1.0 - e) / (1.0 + e)).copysign(x)
 }
 
 impl Plant {
@@ -113,6 +190,7 @@ impl Plant {
             rng: ChaCha8Rng::seed_from_u64(seed),
             current_sum: PerLeg::zeros(),
             current_steps: 0,
+            fast: None,
         };
         // The velocity loop differences the encoder: start it one step behind, on the motion.
         let enc = plant.encoder();
@@ -122,6 +200,94 @@ impl Plant {
             plant.drives[i].velocity_m_s = rates[i];
         }
         Ok(plant)
+    }
+
+    /// This plant, integrated by the `"fast"` integrator with a body step of `body_ticks` plant
+    /// steps (docs/model.md, "Integrators"), from its present state; `Integrator::Fine` leaves
+    /// it as it is. With `track_pose`, [`Plant::pose`] and [`Plant::twist`] follow every plant
+    /// step (to first order from the last body step: for wrenches that depend on the pose);
+    /// without, they change at the body steps only (where they are exact).
+    pub fn with_integrator(
+        mut self,
+        integrator: Integrator,
+        body_ticks: usize,
+        track_pose: bool,
+    ) -> Result<Self> {
+        if integrator == Integrator::Fine {
+            self.fast = None;
+            return Ok(self);
+        }
+        if body_ticks == 0 {
+            return Err(Error::InvalidParameter {
+                field: "plant.body_step",
+                value: 0.0,
+                rule: "must be at least one plant step",
+            });
+        }
+        update_velocity(&self.model, &mut self.data, &self.pose, &self.twist);
+        let lu = Lu6::new(&self.data.jacobian).ok_or_else(singular)?;
+        let mut legs = Box::new(LegSpace {
+            body_ticks,
+            tick: 0,
+            lengths_m: self.data.leg_lengths_m,
+            rates_m_s: self.data.leg_rates_m_s,
+            inv_mass: Matrix6::zeros(),
+            inv_mass_rate: Matrix6::zeros(),
+            bias_n: PerLeg::zeros(),
+            bias_rate_n_s: PerLeg::zeros(),
+            body_pose: self.pose,
+            body_lengths_m: self.data.leg_lengths_m,
+            lu,
+            previous_lu: None,
+            body_s: 0.0,
+            track_pose,
+            decay: f64::NAN,
+            decay_dt: f64::NAN,
+            coulomb_n: PerLeg::from_fn(|i, _| self.model.leg_drives[i].coulomb_n),
+            viscous_n_s_m: PerLeg::from_fn(|i, _| self.model.leg_drives[i].viscous_n_s_m),
+            force_per_amp_n_a: PerLeg::from_fn(|i, _| self.model.leg_drives[i].force_per_amp_n_a),
+            inv_smoothing_s_m: 1.0
+                / self
+                    .model
+                    .params
+                    .actuator
+                    .friction_smoothing_velocity
+                    .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY),
+        });
+        self.body_terms(&mut legs, lu, 0.0)?;
+        self.fast = Some(legs);
+        Ok(self)
+    }
+
+    /// Which integrator steps this plant.
+    pub fn integrator(&self) -> Integrator {
+        match self.fast {
+            Some(_) => Integrator::Fast,
+            None => Integrator::Fine,
+        }
+    }
+
+    /// The configuration terms at the present pose and twist (a body step, `J`'s factors `lu`
+    /// there): `(M_l + m_r I)^-1` and `Q_l l_dot + G_l`, and their rates over the last `body_s`
+    /// seconds (none for the first, `body_s = 0`).
+    fn body_terms(&mut self, legs: &mut LegSpace, lu: Lu6, body_s: f64) -> Result<()> {
+        let terms = joint_space_terms(&self.model, &mut self.data, &self.pose, &self.twist)?;
+        let mass = terms.mass_kg + Matrix6::from_diagonal(&self.reflected);
+        let inv_mass = mass.cholesky().ok_or_else(singular)?.inverse();
+        let bias = terms.velocity_n + terms.gravity_n;
+        if body_s > 0.0 {
+            legs.inv_mass_rate = (inv_mass - legs.inv_mass) / body_s;
+            legs.bias_rate_n_s = (bias - legs.bias_n) / body_s;
+            legs.previous_lu = Some(legs.lu);
+        }
+        legs.inv_mass = inv_mass;
+        legs.bias_n = bias;
+        legs.body_pose = self.pose;
+        legs.body_lengths_m = self.data.leg_lengths_m;
+        legs.lu = lu;
+        legs.body_s = body_s;
+        legs.tick = 0;
+        Ok(())
     }
 
     /// The true pose.
@@ -146,13 +312,25 @@ impl Plant {
 
     /// Leg lengths through the encoders (quantized to one count of the motor), m.
     pub fn encoder(&mut self) -> PerLeg {
-        update_velocity(&self.model, &mut self.data, &self.pose, &self.twist);
+        let lengths = match &self.fast {
+            Some(legs) => legs.lengths_m,
+            None => {
+                update_velocity(&self.model, &mut self.data, &self.pose, &self.twist);
+                self.data.leg_lengths_m
+            }
+        };
+        self.quantize(&lengths)
+    }
+
+    /// Leg lengths (m) through the encoders: to one count of the motor, rounded down.
+    fn quantize(&self, lengths_m: &PerLeg) -> PerLeg {
         let counts = self.model.params.sensing.encoder_counts_per_rev as f64;
         let quantum = core::f64::consts::TAU / counts;
         let model = &self.model;
         PerLeg::from_fn(|i, _| {
-            let angle = leg_length_to_motor_angle(model, self.data.leg_lengths_m[i]);
-            motor_angle_to_leg_length(model, libm::floor(angle / quantum) * quantum)
+            let angle = leg_length_to_motor_angle(model, lengths_m[i]);
+            // std's floor (one instruction) is libm's, value for value.
+            motor_angle_to_leg_length(model, (angle / quantum).floor() * quantum)
         })
     }
 
@@ -218,6 +396,11 @@ impl Plant {
         velocity_cmd_m_s: &PerLeg,
         wrench_ext: &Wrench,
     ) -> Result<()> {
+        if let Some(mut legs) = self.fast.take() {
+            let r = self.step_fast(&mut legs, dt, position_cmd_m, velocity_cmd_m_s, wrench_ext);
+            self.fast = Some(legs);
+            return r;
+        }
         let act = *self.model.actuator();
         let enc = self.encoder();
         let rates = self.data.leg_rates_m_s;
@@ -241,5 +424,111 @@ impl Plant {
         self.current_sum += self.currents_a();
         self.current_steps += 1;
         Ok(())
+    }
+
+    /// [`Plant::step`] by the fast integrator: the drives as in the fine one (from the leg
+    /// state's encoders and true rates), then the legs by one RK4 step of `dt` with the
+    /// currents and the external wrench held and the configuration terms of the last body step
+    /// (`Q_l l_dot + G_l` extrapolated to the stage's time); every `body_ticks` steps a body
+    /// step.
+    fn step_fast(
+        &mut self,
+        legs: &mut LegSpace,
+        dt: f64,
+        position_cmd_m: &PerLeg,
+        velocity_cmd_m_s: &PerLeg,
+        wrench_ext: &Wrench,
+    ) -> Result<()> {
+        let act = *self.model.actuator();
+        let enc = self.quantize(&legs.lengths_m);
+        let k = motor_rad_per_leg_m(&act);
+        if legs.decay_dt != dt {
+            legs.decay = armature_decay(&act, dt);
+            legs.decay_dt = dt;
+        }
+        for i in 0..6 {
+            self.drives[i].step_with_decay(
+                &self.drive,
+                &act,
+                dt,
+                legs.decay,
+                position_cmd_m[i],
+                velocity_cmd_m_s[i],
+                enc[i],
+                legs.rates_m_s[i] * k,
+            );
+        }
+        // The leg forces that do not depend on the leg rates over the step: the drives'
+        // (current held) and the external wrench's, N.
+        // The configuration terms at the step's middle (second order over the step), the
+        // bias at each stage's time.
+        let t0 = legs.tick as f64 * dt;
+        let mid = t0 + dt / 2.0;
+        let mut held = PerLeg::from_fn(|i, _| self.drives[i].current_a * legs.force_per_amp_n_a[i]);
+        if wrench_ext.iter().any(|&w| w != 0.0) {
+            // J^-T W at the step's middle, from the last two body steps' J.
+            let f = legs.lu.solve_transpose(wrench_ext);
+            held += match legs.previous_lu {
+                Some(lu) => f + (f - lu.solve_transpose(wrench_ext)) * (mid / legs.body_s),
+                None => f,
+            };
+        }
+        let g = legs.inv_mass + legs.inv_mass_rate * mid;
+        let (bias, rate) = (legs.bias_n, legs.bias_rate_n_s);
+        let (fc, fv, inv_vs) = (legs.coulomb_n, legs.viscous_n_s_m, legs.inv_smoothing_s_m);
+        // Friction as Model::leg_friction_force, F_c tanh(v / v_s) + b v.
+        let accel = |v: &PerLeg, t: f64| -> PerLeg {
+            let f = PerLeg::from_fn(|i, _| {
+                let friction = fc[i] * tanh_from_exp(v[i] * inv_vs) + fv[i] * v[i];
+                held[i] - friction - bias[i] - rate[i] * t
+            });
+            g * f
+        };
+        let (l0, v0) = (legs.lengths_m, legs.rates_m_s);
+        let a1 = accel(&v0, t0);
+        let v2 = v0 + a1 * (dt / 2.0);
+        let a2 = accel(&v2, t0 + dt / 2.0);
+        let v3 = v0 + a2 * (dt / 2.0);
+        let a3 = accel(&v3, t0 + dt / 2.0);
+        let v4 = v0 + a3 * dt;
+        let a4 = accel(&v4, t0 + dt);
+        legs.lengths_m = l0 + (v0 + v2 * 2.0 + v3 * 2.0 + v4) * (dt / 6.0);
+        legs.rates_m_s = v0 + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (dt / 6.0);
+        legs.tick += 1;
+        self.current_sum += self.currents_a();
+        self.current_steps += 1;
+        if legs.tick >= legs.body_ticks {
+            self.body_step(legs, dt * legs.tick as f64)
+        } else {
+            if legs.track_pose {
+                let dq = legs.lu.solve(&(legs.lengths_m - legs.body_lengths_m));
+                self.pose = legs.body_pose.integrated(&dq, 1.0);
+                self.twist = legs.lu.solve(&legs.rates_m_s);
+            }
+            Ok(())
+        }
+    }
+
+    /// A body step after `body_s` seconds: the pose from the leg lengths (forward kinematics
+    /// from the pose the last twist predicts, to 1e-12 m), the twist from the leg rates, the
+    /// configuration terms there.
+    fn body_step(&mut self, legs: &mut LegSpace, body_s: f64) -> Result<()> {
+        let guess = legs.body_pose.integrated(&self.twist, body_s);
+        let settings = FkSettings {
+            tolerance_m: 1e-12,
+            max_iterations: 20,
+            condition_limit: f64::INFINITY,
+        };
+        let fk = forward_kinematics(
+            &self.model,
+            &mut self.data,
+            &legs.lengths_m,
+            &guess,
+            &settings,
+        )?;
+        self.pose = fk.pose;
+        let lu = Lu6::new(&self.data.jacobian).ok_or_else(singular)?;
+        self.twist = lu.solve(&legs.rates_m_s);
+        self.body_terms(legs, lu, body_s)
     }
 }

@@ -151,6 +151,11 @@ impl Simulation {
             PerLeg::from(scenario.mismatch.current_offset),
             scenario.plant.seed,
             scenario.plant.step,
+        )?
+        .with_integrator(
+            scenario.plant.integrator,
+            scenario.plant.body_ticks(scenario.controller.period),
+            scenario.wrench_depends_on_pose(),
         )?;
         let step_s = scenario.plant.step;
         let substeps = libm::round(scenario.controller.period / step_s) as usize;

@@ -260,6 +260,26 @@ pub struct PlantSpec {
     /// Drive tuning.
     #[serde(default)]
     pub drive: DriveParams,
+    /// How the machine is integrated (`"fast"`, the default, or `"fine"`, the reference).
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// With the `"fast"` integrator: the rigid body's step, s, at which its configuration terms
+    /// (leg-space inertia, velocity and gravity forces) are evaluated; a whole multiple of
+    /// `step` that divides `controller.period`. Default: the longest such step up to 1 ms.
+    #[serde(default)]
+    pub body_step: Option<f64>,
+}
+
+/// `plant.integrator`: how the machine is integrated (docs/model.md, "Integrators").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// The drives at every `plant.step` as with `Fine`; the mechanism in leg coordinates at the
+    /// same step with its configuration terms from the rigid body every `plant.body_step`.
+    #[default]
+    Fast,
+    /// The reference: the full rigid body (RKMK4) at every `plant.step`.
+    Fine,
 }
 
 fn default_step() -> f64 {
@@ -272,6 +292,24 @@ impl Default for PlantSpec {
             step: default_step(),
             seed: 0,
             drive: DriveParams::default(),
+            integrator: Integrator::default(),
+            body_step: None,
+        }
+    }
+}
+
+impl PlantSpec {
+    /// The rigid body's step in plant steps for a controller period of `period_s`: the scenario's
+    /// `body_step`, or the largest divisor of the period's plant steps whose step is at most
+    /// 1 ms. Assumes a validated scenario (`body_step` a multiple of `step` dividing the period).
+    pub fn body_ticks(&self, period_s: f64) -> usize {
+        let substeps = (libm::round(period_s / self.step) as usize).max(1);
+        match self.body_step {
+            Some(b) => (libm::round(b / self.step) as usize).max(1),
+            None => (1..=substeps)
+                .rev()
+                .find(|&n| substeps % n == 0 && n as f64 * self.step <= 1e-3 * (1.0 + 1e-9))
+                .unwrap_or(1),
         }
     }
 }
@@ -422,6 +460,22 @@ impl Scenario {
                 t,
                 "must be a whole multiple of plant.step",
             ));
+        }
+        if let Some(b) = self.plant.body_step {
+            let n = b / h;
+            let m = t / b;
+            if !(b.is_finite()
+                && b >= h
+                && b <= t * (1.0 + 1e-9)
+                && (n - libm::round(n)).abs() < 1e-6 * n
+                && (m - libm::round(m)).abs() < 1e-6 * m)
+            {
+                return Err(bad(
+                    "plant.body_step",
+                    b,
+                    "must be a whole multiple of plant.step that divides controller.period",
+                ));
+            }
         }
         let r = &self.reference;
         let axes = [&r.x, &r.y, &r.z, &r.phi, &r.theta, &r.psi];
@@ -823,6 +877,12 @@ impl Scenario {
             w += (value + six(&Vector3::zeros(), &arm.cross(&force))) * gain;
         }
         w
+    }
+
+    /// Whether the external wrench depends on the platform's pose or twist (walls, or a segment
+    /// whose force acts away from the platform origin).
+    pub fn wrench_depends_on_pose(&self) -> bool {
+        !self.walls.is_empty() || self.wrench.iter().any(|s| s.point != [0.0; 3])
     }
 
     /// Wrench of the walls on the platform at a pose and twist (base frame, about the origin).
