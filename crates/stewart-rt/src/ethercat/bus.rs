@@ -14,7 +14,7 @@ use ethercrab::subdevice_group::DcConfiguration;
 use ethercrab::{
     DcSync, MainDevice, MainDeviceConfig, PduStorage, RegisterAddress, SubDeviceState, Timeouts,
 };
-use stewart_core::cia402::{DriveFaultReport, RxPdo, TxPdo};
+use stewart_core::cia402::{od, DriveFaultReport, RxPdo, TxPdo};
 use stewart_core::controller::supervisor::{Event, SupervisorState};
 use stewart_core::timing::LatencySeries;
 
@@ -154,7 +154,6 @@ pub fn run(
             ..MainDeviceConfig::default()
         },
     );
-    catch_sigint();
     futures_lite::future::block_on(bring_up_and_cycle(&maindevice, settings, timing, build))
 }
 
@@ -189,13 +188,13 @@ async fn bring_up_and_cycle(
                 .await
                 .map_err(sdo_error(leg, device::DEVICE_TYPE, 0))?,
             supported_modes: sd
-                .sdo_read::<u32>(0x6502, 0)
+                .sdo_read::<u32>(od::SUPPORTED_DRIVE_MODES.index, 0)
                 .await
-                .map_err(sdo_error(leg, 0x6502, 0))?,
+                .map_err(sdo_error(leg, od::SUPPORTED_DRIVE_MODES.index, 0))?,
             rated_current_ma: sd
-                .sdo_read::<u32>(0x6075, 0)
+                .sdo_read::<u32>(od::MOTOR_RATED_CURRENT.index, 0)
                 .await
-                .map_err(sdo_error(leg, 0x6075, 0))?,
+                .map_err(sdo_error(leg, od::MOTOR_RATED_CURRENT.index, 0))?,
         };
         device::check_drive(leg, &infos[i])?;
     }
@@ -270,7 +269,7 @@ async fn bring_up_and_cycle(
         .await
         .map_err(bus_error("SAFE-OP -> OP"))?;
     let idle = RxPdo {
-        modes_of_operation: stewart_core::cia402::od::MODE_CSP,
+        modes_of_operation: od::MODE_CSP,
         ..RxPdo::default()
     };
     let start = clock::now_ns();
@@ -298,7 +297,9 @@ async fn bring_up_and_cycle(
         clock::sleep_until(t + response.extra.next_cycle_wait.as_nanos() as u64);
     }
 
-    // The cycle.
+    // The cycle. From here Ctrl-C is the operator's stop (before, it ends the process: nothing
+    // is enabled yet).
+    catch_sigint();
     let period_ns = timing.sync0_period.as_nanos() as u64;
     // Set once the run starts: its duration and the grace for the stop after it.
     let mut give_up_s: Option<f64> = None;
