@@ -190,6 +190,27 @@ def test_a_recording_with_late_drive_answers_holds_only_fresh_samples(
     assert "late TPDOs dropped as stale); not in recording.csv" in out
 
 
+def test_regression_a_late_answer_at_start_up_read_as_a_moment_and_stopped(
+    tmp_path: Path, capsys
+) -> None:
+    # The platform, at rest, joins the excitation in its first tenths of a second; one drive
+    # answering late at 0.005 s made the sample after the held one span two periods while the
+    # drives' currents cover the last only, which in that acceleration read as over 100 N m:
+    # moment_x_limit at 0.015 s (3 runs in 3). The estimators start their differences again
+    # there and hold the last estimate meanwhile.
+    m = str(machine_file(tmp_path))
+    text = (ROOT / "machines" / "excitation.toml").read_text(encoding="utf-8")
+    trajectory = tmp_path / "excitation.toml"
+    trajectory.write_text(text.replace("duration = 10.0", "duration = 1.0"), encoding="utf-8")
+    rec = tmp_path / "rec"
+    argv = ["machine", "record", m, str(trajectory), "--out", str(rec), "--sim"]
+    argv += ["--period", "0.005", "--settle", "0.2", "--sim-fault", "1:late:1@0.005"]
+    assert main(argv) == 0
+    events = json.loads((rec / "run.json").read_text())["supervisor_events"]
+    assert not any(e["cause"].endswith("_limit") for e in events), events
+    capsys.readouterr()
+
+
 def test_a_drive_answering_late_for_longer_than_allowed_is_a_fault_in_run(
     tmp_path: Path, capsys
 ) -> None:

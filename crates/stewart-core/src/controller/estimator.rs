@@ -105,6 +105,14 @@ impl PaperEstimator {
         self
     }
 
+    /// Drop the history, keep the filters: the differences start again at the next sample and
+    /// the estimate goes on from where the filter is once they can be formed. For a sample
+    /// whose interval the drives' period-averaged currents no longer cover (one the supervisor
+    /// held back): its windows would not match.
+    pub fn resync(&mut self) {
+        self.samples = 0;
+    }
+
     /// Forget the history and the filters.
     pub fn reset(&mut self) {
         self.filter.reset();

@@ -408,6 +408,10 @@ impl Controller {
             period
         };
         let mut estimator = self.estimator.clone();
+        if self.last_time_s.is_finite() && !(since > 0.0 && since <= 1.5 * period) {
+            // A sample held back in between: the drives' currents cover the last period only.
+            estimator.resync();
+        }
         let est = estimator.update(
             model,
             &mut self.data,

@@ -111,6 +111,8 @@ pub struct MomentumObserver {
     momentum: PerLeg,
     previous: PreviousBalance,
     samples: u32,
+    /// The residual carries on after a [`MomentumObserver::resync`] (not restarted from zero).
+    warm: bool,
 }
 
 /// One step's result of a momentum-type observer (this one, and
@@ -133,13 +135,23 @@ impl MomentumObserver {
             momentum: PerLeg::zeros(),
             previous: PreviousBalance::zero(),
             samples: 0,
+            warm: false,
         }
+    }
+
+    /// Drop the history, keep the residual: the next sample starts the momentum's differences
+    /// again and the one after goes on from the residual (a sample whose interval the drives'
+    /// period-averaged currents no longer cover: [`super::estimator::PaperEstimator::resync`]).
+    pub fn resync(&mut self) {
+        self.samples = 0;
+        self.warm = true;
     }
 
     /// Forget the state.
     pub fn reset(&mut self) {
         self.samples = 0;
         self.residual_n = PerLeg::zeros();
+        self.warm = false;
     }
 
     /// One sample `input.dt_s` after the previous: the measured `pose` of the instant, its leg
@@ -165,11 +177,12 @@ impl MomentumObserver {
             let known = self.previous.interval_known(&now, leg_rates_m_s, dt_s);
             let raw = (now.momentum - self.momentum) / dt_s - known;
             let a = libm::exp(-self.bandwidth_rad_s * dt_s);
-            self.residual_n = if self.samples == 1 {
+            self.residual_n = if self.samples == 1 && !self.warm {
                 raw * (1.0 - a)
             } else {
                 self.residual_n * a + raw * (1.0 - a)
             };
+            self.warm = false;
             out.leg_forces_n = self.residual_n;
             out.variance_n2 = PerLeg::from_fn(|i, _| {
                 let s = model.leg_drives[i].force_per_amp_n_a * current_noise_std_a;

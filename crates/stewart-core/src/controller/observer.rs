@@ -234,6 +234,13 @@ pub struct WrenchObserver {
     tare_legs: TareLegs,
     /// The leg rates of the last sample, m/s (those the adaptation's friction law took).
     last_rates_m_s: PerLeg,
+    /// After a [`WrenchObserver::resync`], until the estimate is ready again: the last ready
+    /// sample's wrench and sigma (N and N m) are reported meanwhile, marked invalid.
+    holding: bool,
+    held_wrench: Wrench,
+    held_sigma: Wrench,
+    /// Whether a ready sample was seen since the start or the last reset.
+    seen_ready: bool,
 }
 
 /// Sums over a tare's window: raw estimates (N and N m) and what the legs did, and the count.
@@ -320,6 +327,10 @@ impl WrenchObserver {
             tare_window: TareWindow::empty(),
             tare_legs: TareLegs::zeros(),
             last_rates_m_s: PerLeg::zeros(),
+            holding: false,
+            held_wrench: Wrench::zeros(),
+            held_sigma: Wrench::repeat(f64::INFINITY),
+            seen_ready: false,
         })
     }
 
@@ -359,6 +370,25 @@ impl WrenchObserver {
         self.samples = 0;
         self.contact = false;
         self.contact_force_n = nalgebra::Vector3::repeat(f64::NAN);
+        self.holding = false;
+        self.seen_ready = false;
+    }
+
+    /// Drop the sample history, keep everything else (filters, contact, tare, adaptation): the
+    /// differences start again at the next sample, and until the estimate is ready again the
+    /// last one is reported (marked invalid). For a sample whose interval the drives'
+    /// period-averaged currents no longer cover: after the supervisor held one back (a NaN,
+    /// an encoder glitch), the interval is two periods and the currents only the last, so the
+    /// windows of motion and current would not match; during a fast acceleration that reads
+    /// as a force (on the reference platform at start-up, above the 100 N m moment limit).
+    pub fn resync(&mut self) {
+        match &mut self.state {
+            State::Paper(p) => p.resync(),
+            State::Momentum(m) => m.resync(),
+            State::Kalman(k) => k.resync(),
+        }
+        self.samples = 0;
+        self.holding = self.seen_ready;
     }
 
     /// Tare again at the next samples, for `start_tare_s` (on enabling a machine: its payload
@@ -596,11 +626,23 @@ impl WrenchObserver {
         } else {
             self.offset_at(data)
         };
-        let wrench = if taring {
+        // Until ready: nothing known (zero), or after a resync the last estimate, held.
+        let hold = !ready && self.holding;
+        let live = ready || hold;
+        let wrench = if hold {
+            self.held_wrench
+        } else if taring || !ready {
             Wrench::zeros()
         } else {
             raw - offset
         };
+        let sigma = if hold { self.held_sigma } else { sigma };
+        if ready {
+            self.holding = false;
+            self.seen_ready = true;
+            self.held_wrench = wrench;
+            self.held_sigma = sigma;
+        }
         let tau = self.params.contact_time_constant_s;
         let f = linear(&wrench);
         self.contact_force_n = if self.contact_force_n[0].is_finite() && tau > 0.0 && dt_s > 0.0 {
@@ -608,11 +650,11 @@ impl WrenchObserver {
         } else {
             f
         };
-        if !ready {
+        if !live {
             // Not yet an estimate: the filter starts on the first real one.
             self.contact_force_n = nalgebra::Vector3::repeat(f64::NAN);
         }
-        let force = if ready {
+        let force = if live {
             self.contact_force_n.norm()
         } else {
             0.0
@@ -661,7 +703,7 @@ impl WrenchObserver {
         Ok(ObserverOutput {
             wrench_base: wrench,
             sigma_base: sigma,
-            contact: self.contact && ready && !taring,
+            contact: self.contact && live && !taring,
             valid: ready && !taring && condition <= self.params.condition_limit,
             leg_forces_n: leg_forces,
             currents_filtered_a: filtered,

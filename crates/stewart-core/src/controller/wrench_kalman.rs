@@ -27,6 +27,8 @@ pub struct WrenchKalman {
     p: [Matrix2<f64>; 6],
     previous: super::momentum::PreviousBalance,
     samples: u32,
+    /// The force estimate carries on after a [`WrenchKalman::resync`].
+    warm: bool,
 }
 
 /// Variance of the momentum measurement, (N s)^2. A leg carries about 80 kg (its drive's
@@ -50,7 +52,16 @@ impl WrenchKalman {
             p: [Matrix2::identity(); 6],
             previous: super::momentum::PreviousBalance::zero(),
             samples: 0,
+            warm: false,
         }
+    }
+
+    /// Drop the history, keep the force and its variance: the next sample re-anchors the
+    /// momentum (a sample whose interval the drives' period-averaged currents no longer cover:
+    /// [`super::estimator::PaperEstimator::resync`]).
+    pub fn resync(&mut self) {
+        self.samples = 0;
+        self.warm = true;
     }
 
     /// The external force's initial variance, N^2 (default 1e6: unknown). A loop enabled
@@ -64,6 +75,7 @@ impl WrenchKalman {
     /// Forget the state.
     pub fn reset(&mut self) {
         self.samples = 0;
+        self.warm = false;
     }
 
     /// One sample after the previous (arguments as [`super::momentum::MomentumObserver`]).
@@ -85,9 +97,15 @@ impl WrenchKalman {
         };
         if self.samples == 0 {
             for i in 0..6 {
-                self.x[i] = Vector2::new(momentum[i], 0.0);
-                self.p[i] = Matrix2::new(MOMENTUM_VARIANCE, 0.0, 0.0, self.force_prior_n2);
+                let (force, variance) = if self.warm {
+                    (self.x[i][1], self.p[i][(1, 1)])
+                } else {
+                    (0.0, self.force_prior_n2)
+                };
+                self.x[i] = Vector2::new(momentum[i], force);
+                self.p[i] = Matrix2::new(MOMENTUM_VARIANCE, 0.0, 0.0, variance);
             }
+            self.warm = false;
         } else {
             let u = self.previous.interval_known(&now, leg_rates_m_s, dt_s);
             let f = Matrix2::new(1.0, dt_s, 0.0, 1.0);
