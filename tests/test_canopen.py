@@ -115,6 +115,27 @@ def test_enables_at_the_measured_positions_and_holds_without_a_jump(bus) -> None
     assert np.nanmax(np.abs(h - before)) < 1e-5  # 10 um: the servo's standstill
 
 
+def test_regression_a_full_garbage_collection_stalled_the_cycle_past_the_watchdog(bus) -> None:
+    # `stewart machine record` at 200 Hz faulted with missed_cycle about 7.6 s in, every run at
+    # the same cycle: Python's full collections come at fixed counts of allocations. The
+    # cycle runs with the collector off, and gives it back as it found it.
+    import gc
+
+    _, drives = bus
+    drives.configure()
+    seen: list[bool] = []
+    assert gc.isenabled()
+    drives.run(0.05, on_cycle=lambda t, meas: seen.append(gc.isenabled()))
+    assert seen and not any(seen)
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        drives.run(0.02)
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+
+
 def test_a_drive_fault_reaches_the_master_and_nothing_reenables_until_reset(bus) -> None:
     sim, drives, m = enabled(bus)
     sim.inject_fault(3, 0x2310)

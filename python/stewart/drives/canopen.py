@@ -13,6 +13,7 @@ then SYNC). Python only moves bytes: the state machine, the units and the checks
 
 from __future__ import annotations
 
+import gc
 import math
 import struct
 import threading
@@ -422,7 +423,11 @@ class CanopenDrives:
         Each cycle: SYNC (on the schedule; a late cycle starts at once, the missed ones are
         not made up), the TPDOs answering it (as soon as all have come, at the latest
         ``receive_window`` periods after it), ``on_cycle``, the RPDOs (which the drives take
-        on at the next SYNC).
+        on at the next SYNC). Python's cyclic garbage collector is off meanwhile (after one
+        collection before the first cycle): its full collections, which come at fixed counts
+        of allocations, stalled the loop by more than the watchdog's five periods (200 Hz,
+        ~7.6 s into a recording: a ``missed_cycle`` fault). Reference counting still frees
+        what the cycles allocate.
 
         Parameters
         ----------
@@ -439,6 +444,22 @@ class CanopenDrives:
         bool
             Whether ``until`` became true (True when none is given and the time ran out).
         """
+        collecting = gc.isenabled()
+        gc.collect()
+        gc.disable()
+        try:
+            return self._cycle(duration, on_cycle, until)
+        finally:
+            if collecting:
+                gc.enable()
+
+    def _cycle(
+        self,
+        duration: float,
+        on_cycle: Callable[[float, tuple[Vector, Vector, Vector]], Any] | None,
+        until: Callable[[], bool] | None,
+    ) -> bool:
+        """Cycle as ``run`` describes, the collector left as the caller has it."""
         end = time.perf_counter() + duration
         window = self.receive_window * self.period
         # SYNC on the schedule; the TPDOs answering it are taken once all have come, at the
