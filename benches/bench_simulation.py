@@ -1,7 +1,8 @@
 """Time closed-loop runs of the shipped paper scenarios (release build from pip install).
 
 Run: python benches/bench_simulation.py. Prints wall time and real-time factor (simulated
-seconds per wall second, one core) as the median of 3 runs.
+seconds per wall second, one core) as the median of 3 runs, with each plant integrator
+(``plant.integrator``, docs/model.md).
 """
 
 from __future__ import annotations
@@ -18,11 +19,11 @@ def main() -> None:
     """Run the timings and print a Markdown table."""
     print(
         "| scenario | controller period | plant step | simulated | wall, median of 3"
-        " | real-time factor |"
+        " | real-time factor | integrator |"
     )
-    print("|---|---|---|---|---|---|")
-    for name in ("paper", "paper-1khz"):
-        sc = load_scenario(name)
+    print("|---|---|---|---|---|---|---|")
+    for name, integrator in ((n, i) for n in ("paper", "paper-1khz") for i in ("fast", "fine")):
+        sc = load_scenario(name).set("plant.integrator", integrator)
         times = []
         for _ in range(3):
             t0 = time.perf_counter()
@@ -32,7 +33,7 @@ def main() -> None:
         dur = float(sc.get("duration"))
         print(
             f"| {name} | {sc.get('controller.period')} s | {sc.get('plant.step')} s | {dur:g} s"
-            f" | {wall:.2f} s | {dur / wall:.1f} |"
+            f" | {wall:.3f} s | {dur / wall:.1f} | {integrator} |"
         )
 
 
