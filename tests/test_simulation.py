@@ -226,6 +226,9 @@ def test_log_columns_as_arrays_and_pandas():
         ("estimator.contact_threshold", -1.0, "estimator.contact_threshold"),
         ("mismatch.friction_scale", -1.0, "mismatch.friction_scale"),
         ("reference.z", {"kind": "wobble"}, "reference.z"),
+        ("plant.integrator", "rk45", "plant.integrator"),
+        ("plant.integrator", 1, "plant.integrator"),
+        ("plant.body_step", 3e-4, "plant.body_step"),
     ],
 )
 def test_bad_scenarios_name_the_field(field, value, match):
@@ -233,6 +236,26 @@ def test_bad_scenarios_name_the_field(field, value, match):
     with pytest.raises(stewart.StewartError, match=match) as info:
         run(sc)
     assert "paper-1khz.toml" in str(info.value)
+
+
+def test_the_fast_plant_follows_the_fine_one_through_the_python_front_end():
+    # Issue 15: "fast" is the default; against "fine" (the reference) on 9 s of paper-1khz with
+    # its push, the same seed. With the shipped sensors' quantization the runs part by what a
+    # reading one current step (1 mA) or one encoder count apart does (docs/model.md,
+    # "Integrators"): millimetres and newtons at most; tests/plant_integrators.rs checks 1e-5 m
+    # and 0.1 N with the quantization off.
+    sc = load_scenario("paper-1khz").set("duration", 9.0)
+    assert "integrator" not in sc.fields.get("plant", {})
+    fast, fine = run(sc), run(sc.copy().set("plant.integrator", "fine"))
+    pos = ["true_x_m", "true_y_m", "true_z_m"]
+    est = ["est_fx_n", "est_fy_n", "est_fz_n"]
+    dp = max(float(np.abs(fast.column(c) - fine.column(c)).max()) for c in pos)
+    de = max(float(np.nanmax(np.abs(fast.column(c) - fine.column(c)))) for c in est)
+    assert dp < 1e-3
+    assert de < 1.0
+    assert fast.summary["pushes"][0]["x_deviation_m"] == pytest.approx(
+        fine.summary["pushes"][0]["x_deviation_m"], abs=1e-3
+    )
 
 
 def test_unknown_scenario_field_is_refused():

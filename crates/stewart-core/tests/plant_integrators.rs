@@ -210,3 +210,16 @@ fn differences_against_the_body_step() {
         }
     }
 }
+
+/// One run of paper-1khz with the default integrator, for a profiler (`valgrind --tool=callgrind
+/// <test binary> one_paper_1khz_run --ignored --exact`).
+#[test]
+#[ignore]
+fn one_paper_1khz_run() {
+    let (log, n) = run(
+        &common::reference(),
+        shipped("paper-1khz"),
+        Integrator::Fast,
+    );
+    assert_eq!(log.len() / n, 15001);
+}

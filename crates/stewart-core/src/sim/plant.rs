@@ -203,8 +203,8 @@ impl Plant {
     }
 
     /// This plant, integrated by the `"fast"` integrator with a body step of `body_ticks` plant
-    /// steps (docs/model.md, "Integrators"), from its present state; `Integrator::Fine` leaves
-    /// it as it is. With `track_pose`, [`Plant::pose`] and [`Plant::twist`] follow every plant
+    /// steps (docs/model.md, "Integrators"), from its present state; `Integrator::Fine` gives
+    /// it the fine one (the reference, as [`Plant::new`] builds it). With `track_pose`, [`Plant::pose`] and [`Plant::twist`] follow every plant
     /// step (to first order from the last body step: for wrenches that depend on the pose);
     /// without, they change at the body steps only (where they are exact).
     pub fn with_integrator(

@@ -308,7 +308,9 @@ impl PlantSpec {
             Some(b) => (libm::round(b / self.step) as usize).max(1),
             None => (1..=substeps)
                 .rev()
-                .find(|&n| substeps % n == 0 && n as f64 * self.step <= 1e-3 * (1.0 + 1e-9))
+                .find(|&n| {
+                    substeps.is_multiple_of(n) && n as f64 * self.step <= 1e-3 * (1.0 + 1e-9)
+                })
                 .unwrap_or(1),
         }
     }
@@ -837,10 +839,10 @@ impl Scenario {
                 .filter_map(|(k, t)| t.map(|t| (k, t)))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             if let Some((k, t)) = first {
-                let rules = if reach.layers[k] == crate::workspace::Layer::Scenario {
-                    &MOVE_RULES_SCENARIO
-                } else {
-                    &MOVE_RULES
+                let rules = match reach.layers[k] {
+                    crate::workspace::Layer::Scenario => &MOVE_RULES_SCENARIO,
+                    crate::workspace::Layer::Machine => &MOVE_RULES_MACHINE,
+                    _ => &MOVE_RULES,
                 };
                 return Err(bad("reference.moves", m.start + t, rules[k]));
             }
@@ -913,6 +915,17 @@ const MOVE_RULES: [&str; 7] = [
     "a move comes near a singularity (limits.max_condition) at this time, s",
     "a move needs a leg faster than limits.max_leg_speed at this time, s (make it longer)",
     "a move needs a leg force beyond limits.max_leg_force at this time, s (make it longer)",
+];
+
+/// The same where the machine file's `[limits]` refused (`controller.machine_limits`).
+const MOVE_RULES_MACHINE: [&str; 7] = [
+    MOVE_RULES[0],
+    "a move takes a leg past the machine file's limits.base_joint_max_angle at this time, s",
+    "a move takes a leg past the machine file's limits.platform_joint_max_angle at this time, s",
+    "a move brings two legs closer than the machine file's limits.leg_min_distance at this time, s",
+    "a move comes nearer a singularity than the machine file's limits.max_condition at this time, s",
+    "a move needs a leg faster than the machine file's limits.max_leg_speed at this time, s",
+    "a move needs a leg force beyond the machine file's limits.max_leg_force at this time, s",
 ];
 
 /// The same where the scenario's own `controller.limits` refused.
