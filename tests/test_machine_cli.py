@@ -211,6 +211,43 @@ def test_regression_a_late_answer_at_start_up_read_as_a_moment_and_stopped(
     capsys.readouterr()
 
 
+MOVE = """
+description = "one point-to-point move, 0.38 m/s of leg"
+platform = "reference"
+duration = 1.5
+[controller]
+period = 0.01
+compliance = false
+[[reference.moves]]
+start = 0.2
+duration = 0.8
+to = [0.1, -0.05, 1.7, 0.0, 0.05, 0.0]
+[impedance]
+mass = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
+damping = [300.0, 300.0, 300.0, 300.0, 300.0, 300.0]
+stiffness = [500.0, 500.0, 500.0, 500.0, 500.0, 500.0]
+"""
+
+
+def test_machine_run_checks_a_scenarios_moves_against_the_machine_files_limits(
+    tmp_path: Path, capsys
+) -> None:
+    # The move passes the platform file's 0.5 m/s (the simulation runs it) and not
+    # machines/sim.toml's 0.3 m/s: refused before the drives are enabled, naming the layer.
+    m = machine_file(tmp_path)
+    move = tmp_path / "move.toml"
+    move.write_text(MOVE, encoding="utf-8")
+    assert main(["simulate", str(move), "--out", str(tmp_path / "sim")]) == 0
+    capsys.readouterr()
+    assert main(["machine", "run", str(m), str(move), "--out", str(tmp_path / "run"), "--sim"]) == 2
+    err = capsys.readouterr().err
+    assert "reference.moves" in err and "machine file's limits.max_leg_speed" in err, err
+    assert not (tmp_path / "run").exists()
+    text = m.read_text(encoding="utf-8").replace("max_leg_speed = 0.3 ", "max_leg_speed = 0.45")
+    m.write_text(text, encoding="utf-8")
+    assert main(["machine", "run", str(m), str(move), "--out", str(tmp_path / "run"), "--sim"]) == 0
+
+
 def test_a_drive_answering_late_for_longer_than_allowed_is_a_fault_in_run(
     tmp_path: Path, capsys
 ) -> None:

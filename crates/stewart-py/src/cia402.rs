@@ -498,7 +498,10 @@ impl SimulatedCia402Drives {
 }
 
 /// A scenario's reference as a machine follows it: `ScenarioReference(platform,
-/// scenario_json)`, `at(time)`. Axes the scenario leaves out stay at the platform's home.
+/// scenario_json)`, `at(time)`. Axes the scenario leaves out stay at the platform's home. Its
+/// point-to-point moves (`[[reference.moves]]`) are checked when it is built, as the
+/// simulation checks them (`validate_move` against the platform file's, the machine's and the
+/// scenario's limits): a move that would be refused raises before the machine is enabled.
 #[pyclass(module = "stewart._core")]
 pub struct ScenarioReference {
     scenario: Scenario,
@@ -512,10 +515,13 @@ impl ScenarioReference {
         #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
         #[pyo3(from_py_with = arg::string::scenario_json)] scenario_json: &str,
     ) -> PyResult<Self> {
-        Ok(Self {
-            scenario: scenario_arg(scenario_json, platform.model())?,
-            home: home_axes(platform.model()),
-        })
+        let model = platform.model();
+        let scenario = scenario_arg(scenario_json, model)?;
+        let home = home_axes(model);
+        scenario
+            .check_moves(model, &home, scenario.controller.period)
+            .map_err(|e| to_py(&e, "scenario"))?;
+        Ok(Self { scenario, home })
     }
 
     /// The reference at `time` s: `(position (3,) m, rotation (3, 3), twist (6,) m/s and

@@ -158,7 +158,12 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
         from stewart.machine.session import reference_of
 
         controller = load_controller(config, s.platform)
-        reference = reference_of(scenario, s.platform)
+        # The moves are checked against the machine file's limits too (the controller's).
+        moves = scenario.copy()
+        limits = config.get("controller.machine_limits")
+        if limits is not None:
+            moves.set("controller.machine_limits", limits)
+        reference = reference_of(moves, s.platform)
         s.enable()
         print(f"enabled   {'position mode' if position_mode else 'compliance'}, {duration:g} s")
         log = s.follow(controller, reference, duration, on_cycle=on_cycle)
