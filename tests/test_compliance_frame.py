@@ -120,6 +120,15 @@ def test_a_reference_for_the_tool_in_the_work_frame(tmp_path):
     # The log reports the tool point too: 0.3 m above the origin, at the tool's W x along B's y.
     np.testing.assert_allclose(res.column("ref_tool_z_m"), 1.9, atol=1e-12)
     np.testing.assert_allclose(res.column("ref_tool_y_m"), tool_x, atol=1e-12)
+    # and the tool's pose in W, which round-trips to what the reference gave (W x, W z) and,
+    # for the axes it left out, to where the home puts the tool in W: W y = 0.1 m (B's origin
+    # is 0.1 m along W's y), turned -90 degrees about W's z (W is turned +90 degrees).
+    np.testing.assert_allclose(res.column("ref_tool_w_x_m"), tool_x, atol=1e-12)
+    np.testing.assert_allclose(res.column("ref_tool_w_y_m"), 0.1, atol=1e-12)
+    np.testing.assert_allclose(res.column("ref_tool_w_z_m"), 1.9, atol=1e-12)
+    for r, v in (("rx", 0.0), ("ry", 0.0), ("rz", -np.pi / 2)):
+        np.testing.assert_allclose(res.column(f"ref_tool_w_{r}_rad"), v, atol=1e-12)
+    assert np.abs(res.column("true_tool_w_x_m") - tool_x).max() < 1e-3
     # Without the frames in the platform file there is nothing to refer to: W = B, T = P.
     plain = load_scenario("paper-1khz").set("duration", 0.5).set("wrench", [])
     plain.fields["reference"] = {"frame": "work", "z": {"kind": "constant", "value": 1.6}}

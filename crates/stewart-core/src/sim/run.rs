@@ -37,6 +37,13 @@ pub fn log_columns() -> Vec<String> {
             c.push(format!("{prefix}_{a}"));
         }
     }
+    // The tool frame T's pose in the work frame W (position m and rotation vector rad, in W's
+    // axes): what a reference of the tool in W commands; the platform's pose by default.
+    for prefix in ["ref_tool_w", "true_tool_w"] {
+        for a in ["x_m", "y_m", "z_m", "rx_rad", "ry_rad", "rz_rad"] {
+            c.push(format!("{prefix}_{a}"));
+        }
+    }
     for prefix in ["applied", "est", "gated", "sigma"] {
         for a in ["fx_n", "fy_n", "fz_n", "mx_nm", "my_nm", "mz_nm"] {
             c.push(format!("{prefix}_{a}"));
@@ -382,6 +389,9 @@ impl Simulation {
                 row.extend((pose.position_base + pose.rotation * point).iter());
             }
         }
+        let frames = self.scenario.frames.unwrap_or_default();
+        push_pose(row, &frames.tool_pose(pose_ref));
+        push_pose(row, &frames.tool_pose(self.plant.pose()));
         row.extend(applied.iter());
         let nan6 = [f64::NAN; 6];
         let last = self.last;
