@@ -152,6 +152,14 @@ def second_differences(time: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.asarray(2 * (v2 - v1) / (h1 + h2))
 
 
+def short_excitation(tmp_path: Path, seconds: float) -> Path:
+    """machines/excitation.toml cut to ``seconds`` s, in ``tmp_path``."""
+    text = (ROOT / "machines" / "excitation.toml").read_text(encoding="utf-8")
+    trajectory = tmp_path / "excitation.toml"
+    trajectory.write_text(text.replace("duration = 10.0", f"duration = {seconds}"), "utf-8")
+    return trajectory
+
+
 def test_a_recording_with_late_drive_answers_holds_only_fresh_samples(
     tmp_path: Path, capsys
 ) -> None:
@@ -160,9 +168,7 @@ def test_a_recording_with_late_drive_answers_holds_only_fresh_samples(
     # refused the recording). Four drives answer late on purpose here: the recording holds
     # each sample at its SYNC's time, those cycles left out, and the log and run.json say so.
     m = str(machine_file(tmp_path))
-    text = (ROOT / "machines" / "excitation.toml").read_text(encoding="utf-8")
-    trajectory = tmp_path / "excitation.toml"
-    trajectory.write_text(text.replace("duration = 10.0", "duration = 3.0"), encoding="utf-8")
+    trajectory = short_excitation(tmp_path, 3.0)
     rec = tmp_path / "rec"
     late = ["2:late:3@1.0", "5:late:3@1.0", "1:late:2@1.6", "3:late:1@2.2", "6:late:2@2.5"]
     argv = ["machine", "record", m, str(trajectory), "--out", str(rec), "--sim"]
@@ -199,9 +205,7 @@ def test_regression_a_late_answer_at_start_up_read_as_a_moment_and_stopped(
     # moment_x_limit at 0.015 s (3 runs in 3). The estimators start their differences again
     # there and hold the last estimate meanwhile.
     m = str(machine_file(tmp_path))
-    text = (ROOT / "machines" / "excitation.toml").read_text(encoding="utf-8")
-    trajectory = tmp_path / "excitation.toml"
-    trajectory.write_text(text.replace("duration = 10.0", "duration = 1.0"), encoding="utf-8")
+    trajectory = short_excitation(tmp_path, 1.0)
     rec = tmp_path / "rec"
     argv = ["machine", "record", m, str(trajectory), "--out", str(rec), "--sim"]
     argv += ["--period", "0.005", "--settle", "0.2", "--sim-fault", "1:late:1@0.005"]

@@ -256,13 +256,7 @@ def test_cli_estimate_writes_csv_and_plot(tmp_path, moving, capsys):
     assert "sigma_fz [N]" in header and "contact [1]" in header
     assert out.with_suffix(".png").is_file()
     assert "samples valid" in capsys.readouterr().out
-
-
-def test_cli_estimate_names_the_warmup_flag_it_refuses(tmp_path, moving, capsys):
-    rec, _, _ = moving
-    path = tmp_path / "rec.csv"
-    write_recording(rec, path)
-    out = tmp_path / "est.csv"
+    # --warmup: taken, and a bad one refused naming the flag.
     assert main(["estimate", str(path), "--out", str(out), "--warmup", "1.0"]) == 0
     assert main(["estimate", str(path), "--out", str(out), "--warmup", "-1"]) != 0
     assert "--warmup -1" in capsys.readouterr().err
