@@ -152,12 +152,18 @@ def second_differences(time: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.asarray(2 * (v2 - v1) / (h1 + h2))
 
 
-def short_excitation(tmp_path: Path, seconds: float) -> Path:
-    """machines/excitation.toml cut to ``seconds`` s, in ``tmp_path``."""
+def record_short(tmp_path: Path, seconds: float, *flags: str) -> Path:
+    """`stewart machine record --sim` of machines/excitation.toml cut to ``seconds`` s at 200 Hz.
+
+    ``flags`` are added to the command; it must succeed. Returns the run's folder.
+    """
     text = (ROOT / "machines" / "excitation.toml").read_text(encoding="utf-8")
     trajectory = tmp_path / "excitation.toml"
     trajectory.write_text(text.replace("duration = 10.0", f"duration = {seconds}"), "utf-8")
-    return trajectory
+    rec = tmp_path / "rec"
+    argv = ["machine", "record", str(machine_file(tmp_path)), str(trajectory), "--sim"]
+    assert main([*argv, "--out", str(rec), "--period", "0.005", *flags]) == 0
+    return rec
 
 
 def test_a_recording_with_late_drive_answers_holds_only_fresh_samples(
@@ -167,13 +173,8 @@ def test_a_recording_with_late_drive_answers_holds_only_fresh_samples(
     # out, and those answers were recorded at the next SYNC's time (one period off: identify
     # refused the recording). Four drives answer late on purpose here: the recording holds
     # each sample at its SYNC's time, those cycles left out, and the log and run.json say so.
-    m = str(machine_file(tmp_path))
-    trajectory = short_excitation(tmp_path, 3.0)
-    rec = tmp_path / "rec"
     late = ["2:late:3@1.0", "5:late:3@1.0", "1:late:2@1.6", "3:late:1@2.2", "6:late:2@2.5"]
-    argv = ["machine", "record", m, str(trajectory), "--out", str(rec), "--sim"]
-    argv += ["--period", "0.005", *(a for f in late for a in ("--sim-fault", f))]
-    assert main(argv) == 0
+    rec = record_short(tmp_path, 3.0, *(a for f in late for a in ("--sim-fault", f)))
     out = capsys.readouterr().out
     # Each sample at its SYNC's time: the legs' accelerations stay those of the trajectory (a
     # sample one period old at a later time is a spike of v / period, about 30 m/s^2).
@@ -204,12 +205,7 @@ def test_regression_a_late_answer_at_start_up_read_as_a_moment_and_stopped(
     # drives' currents cover the last only, which in that acceleration read as over 100 N m:
     # moment_x_limit at 0.015 s (3 runs in 3). The estimators start their differences again
     # there and hold the last estimate meanwhile.
-    m = str(machine_file(tmp_path))
-    trajectory = short_excitation(tmp_path, 1.0)
-    rec = tmp_path / "rec"
-    argv = ["machine", "record", m, str(trajectory), "--out", str(rec), "--sim"]
-    argv += ["--period", "0.005", "--settle", "0.2", "--sim-fault", "1:late:1@0.005"]
-    assert main(argv) == 0
+    rec = record_short(tmp_path, 1.0, "--settle", "0.2", "--sim-fault", "1:late:1@0.005")
     events = json.loads((rec / "run.json").read_text())["supervisor_events"]
     assert not any(e["cause"].endswith("_limit") for e in events), events
     capsys.readouterr()

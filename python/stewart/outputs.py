@@ -47,6 +47,20 @@ def as_path(value: object, name: str) -> Path:
     )
 
 
+def read_text(
+    path: Path, error: type[Exception], label: str | None = None, encoding: str = "utf-8"
+) -> str:
+    """Return a file's text, or raise ``error`` saying ``LABEL: cannot read: WHY``.
+
+    ``label`` defaults to the path; a file that is not text in ``encoding`` cannot be read
+    either.
+    """
+    try:
+        return path.read_text(encoding=encoding)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{path if label is None else label}: cannot read: {exc}") from exc
+
+
 def as_paths(values: object, name: str) -> list[Path]:
     """Return an iterable of paths as a list, or raise ArgumentTypeError naming ``name``."""
     if isinstance(values, str | bytes | os.PathLike):

@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 
 from stewart._core import Platform, PlatformFileError, StewartError
-from stewart.outputs import as_path
+from stewart.outputs import as_path, read_text
 
 _PRESETS = Path(__file__).resolve().parent / "presets"
 
@@ -107,10 +107,7 @@ def load_platform(source: str | os.PathLike[str]) -> Platform:
     (1.2, 2.2)
     """
     path = platform_file(source)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PlatformFileError(f"{path}: cannot read: {exc}") from exc
+    text = read_text(path, PlatformFileError)
     try:
         return Platform.from_toml(text)
     except StewartError as exc:

@@ -28,7 +28,7 @@ from stewart._core import (
     PlatformFileError,
     StewartError,
 )
-from stewart.outputs import as_path
+from stewart.outputs import as_path, read_text
 from stewart.platform import load_platform, named_file, shipped_file
 
 _SCENARIOS = Path(__file__).resolve().parent / "scenarios"
@@ -308,10 +308,7 @@ def read_reference_csv(path: str | os.PathLike[str]) -> np.ndarray:
         column's, a row has more cells than the header, or a value is not a number.
     """
     path = as_path(path, "path")
-    try:
-        lines = path.read_text(encoding="utf-8-sig").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PlatformFileError(f"{path}: cannot read: {exc}") from exc
+    lines = read_text(path, PlatformFileError, encoding="utf-8-sig").splitlines()
     if not lines:
         raise PlatformFileError(f"{path}: empty reference CSV")
     from stewart.recording import check_row_lengths, header_names
@@ -367,10 +364,9 @@ def load_scenario(source: str | os.PathLike[str]) -> Scenario:
         If ``source`` is not a str or path.
     """
     path = scenario_file(source)
+    text = read_text(path, ScenarioError)
     try:
-        fields = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc}") from exc
+        fields = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
     return Scenario(fields, path.resolve().parent, str(path))

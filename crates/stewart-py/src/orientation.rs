@@ -25,6 +25,22 @@ pub(crate) fn rotation_row(arg: &Arg, row: usize, many: bool) -> PyResult<Rotati
     })
 }
 
+/// Each row of a `(..., 3, 3)` argument `rotation`, validated, mapped by `f` to `width` numbers:
+/// the `(..., width)` result.
+fn from_rotations<'py, const W: usize>(
+    py: Python<'py>,
+    rotation: &Bound<'py, PyAny>,
+    f: impl Fn(&Rotation3<f64>) -> [f64; W],
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let rot = Arg::new(rotation, "rotation", &[3, 3])?;
+    let n = rows(rot.lead());
+    let mut out = Vec::with_capacity(W * n);
+    for r in 0..n {
+        out.extend(f(&rotation_row(&rot, r, n > 1)?));
+    }
+    output(py, out, rot.lead(), &[W])
+}
+
 fn rotation_out(r: &Rotation3<f64>, out: &mut Vec<f64>) {
     let m = r.matrix();
     for i in 0..3 {
@@ -59,13 +75,7 @@ fn rotation_to_euler_zxz<'py>(
     py: Python<'py>,
     rotation: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let rot = Arg::new(rotation, "rotation", &[3, 3])?;
-    let n = rows(rot.lead());
-    let mut out = Vec::with_capacity(3 * n);
-    for r in 0..n {
-        out.extend(o::euler_zxz_from_rotation(&rotation_row(&rot, r, n > 1)?));
-    }
-    output(py, out, rot.lead(), &[3])
+    from_rotations(py, rotation, o::euler_zxz_from_rotation)
 }
 
 /// Rotation matrices (..., 3, 3) of quaternions (..., 4) in (w, x, y, z) order (normalized).
@@ -92,13 +102,7 @@ fn rotation_to_quaternion<'py>(
     py: Python<'py>,
     rotation: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let rot = Arg::new(rotation, "rotation", &[3, 3])?;
-    let n = rows(rot.lead());
-    let mut out = Vec::with_capacity(4 * n);
-    for r in 0..n {
-        out.extend(o::quaternion_from_rotation(&rotation_row(&rot, r, n > 1)?));
-    }
-    output(py, out, rot.lead(), &[4])
+    from_rotations(py, rotation, o::quaternion_from_rotation)
 }
 
 /// Rotation vectors (..., 3) rad (axis times angle, the log's orientation columns) of rotation
@@ -108,13 +112,7 @@ fn rotation_to_vector<'py>(
     py: Python<'py>,
     rotation: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let rot = Arg::new(rotation, "rotation", &[3, 3])?;
-    let n = rows(rot.lead());
-    let mut out = Vec::with_capacity(3 * n);
-    for r in 0..n {
-        out.extend(rotation_row(&rot, r, n > 1)?.scaled_axis().iter());
-    }
-    output(py, out, rot.lead(), &[3])
+    from_rotations(py, rotation, |r| r.scaled_axis().into())
 }
 
 /// Angular velocity (..., 3) rad/s, base frame, from ZXZ angles (..., 3) rad and their rates

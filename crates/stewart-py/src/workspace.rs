@@ -103,6 +103,19 @@ fn frames_arg(
 
 use stewart_core::Pose;
 
+/// What every check here takes besides its poses: the limit layers (the platform file's, then
+/// `machine_limits` and the session's `limits`) and the frames the poses are in.
+fn setting(
+    model: &stewart_core::Model,
+    machine_limits: Option<&Bound<'_, PyAny>>,
+    limits: Option<&Bound<'_, PyAny>>,
+    frame: Option<&Bound<'_, PyAny>>,
+    tool: Option<&Bound<'_, PyAny>>,
+) -> PyResult<(Reach, Frames)> {
+    let layers = Layers::from_args(machine_limits, limits)?;
+    Ok((layers.reach(model), frames_arg(model, frame, tool)?))
+}
+
 /// The names of the checks, in the order of the arrays below.
 fn names() -> Vec<&'static str> {
     CHECKS.iter().map(|c| c.name()).collect()
@@ -128,15 +141,13 @@ fn check_poses<'py>(
     frame: Option<&Bound<'py, PyAny>>,
     tool: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let layers = Layers::from_args(machine_limits, limits)?;
     let platform = platform_arg(platform)?;
     let model = platform.model();
-    let frames = frames_arg(model, frame, tool)?;
+    let (reach, frames) = setting(model, machine_limits, limits, frame, tool)?;
     let pos = Arg::new(position, "position", &[3])?;
     let rot = Arg::new(rotation, "rotation", &[3, 3])?;
     let (poses, lead) = poses(&pos, &rot, &[])?;
     let (failed, value, ok) = py.detach(|| {
-        let reach = layers.reach(model);
         let mut data = model.data();
         let (mut failed, mut value, mut ok) = (vec![], vec![], vec![]);
         for p in &poses {
@@ -198,13 +209,11 @@ fn validate_move_between<'py>(
     frame: Option<&Bound<'py, PyAny>>,
     tool: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let layers = Layers::from_args(machine_limits, limits)?;
     let platform = platform_arg(platform)?;
     let model = platform.model();
-    let frames = frames_arg(model, frame, tool)?;
+    let (reach, frames) = setting(model, machine_limits, limits, frame, tool)?;
     let from = one_pose(from_position, from_rotation, "from")?;
     let to = one_pose(to_position, to_rotation, "to")?;
-    let reach = layers.reach(model);
     let report = py
         .detach(|| {
             let mut data = model.data();
@@ -252,10 +261,9 @@ fn travel<'py>(
     frame: Option<&Bound<'py, PyAny>>,
     tool: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<f64> {
-    let layers = Layers::from_args(machine_limits, limits)?;
     let platform = platform_arg(platform)?;
     let model = platform.model();
-    let frames = frames_arg(model, frame, tool)?;
+    let (reach, frames) = setting(model, machine_limits, limits, frame, tool)?;
     let pose = one_pose(position, rotation, "position")?;
     let dir = Arg::new(direction, "direction", &[6])?;
     if !dir.lead().is_empty() {
@@ -265,7 +273,6 @@ fn travel<'py>(
     }
     let d = Twist::from_column_slice(dir.flat());
     py.detach(|| {
-        let reach = layers.reach(model);
         let mut data = model.data();
         max_travel_in(model, &reach, &mut data, &frames, &pose, &d, max_travel)
     })

@@ -22,7 +22,7 @@ import tomllib
 
 from stewart._core import ParameterError, Platform
 from stewart.controller import SECTIONS
-from stewart.outputs import as_path
+from stewart.outputs import as_path, read_text
 from stewart.platform import load_platform
 from stewart.scenario import Scenario
 
@@ -369,10 +369,9 @@ def load_machine(source: str | os.PathLike[str]) -> Machine:
         If ``source`` is not a str or path.
     """
     path = as_path(source, "machine")
+    text = read_text(path, MachineFileError)
     try:
-        fields = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MachineFileError(f"{path}: cannot read: {exc}") from None
+        fields = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise MachineFileError(f"{path}: {exc}") from None
     return read_machine(fields, path.resolve().parent, str(path))

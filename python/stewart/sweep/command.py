@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from stewart._core import InputError, Platform, Simulation, StewartError
+from stewart.outputs import read_text
 from stewart.scenario import Scenario
 from stewart.sweep.design import SECOND_ORDER_KEYS, Point, grid, latin_hypercube, overrides
 
@@ -129,10 +130,7 @@ def _flatten(table: dict[str, Any], prefix: str = "") -> Point:
 def read_overrides(path: str) -> list[Point]:
     """Read a JSON list of tables, or a TOML file's ``[[run]]`` tables, as dotted points."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"--overrides {p}: cannot read: {exc}") from None
+    text = read_text(p, InputError, f"--overrides {p}")
     try:
         if p.suffix.lower() == ".toml":
             import tomllib
