@@ -316,7 +316,7 @@ pub enum MethodSpec {
 /// The observers' defaults at period `t` (s): see [`EstimatorSpec::bandwidth`] and
 /// [`EstimatorSpec::force_noise`].
 fn default_bandwidth(t: f64) -> f64 {
-    (0.15 / t).min(50.0)
+    (crate::controller::observer::LOOP_BANDWIDTH_PER_SAMPLE / t).min(50.0)
 }
 fn default_force_noise(t: f64) -> f64 {
     3e3 * (1e-3 / t).min(1.0)

@@ -32,6 +32,10 @@ use gate::{ContactGate, GateParams};
 use nalgebra::Vector3;
 use observer::{EstimatorInput, Method, ObserverParams, WrenchObserver};
 
+/// The largest momentum-observer bandwidth a loop is built with, times the period (rad per
+/// sample): above it the controller is refused (`estimator.bandwidth`).
+pub const MAX_MOMENTUM_BANDWIDTH_PER_SAMPLE: f64 = 0.5;
+
 /// Where the estimator's leg accelerations come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AccelerationSource {
@@ -163,14 +167,16 @@ impl ControllerParams {
         }
         self.estimator.validate()?;
         if let Method::Momentum { bandwidth_rad_s } = self.estimator.method {
-            // Beyond one period's worth, the observer is a one-sample difference: the noise of
+            // Near one period's worth, the observer is a one-sample difference: the noise of
             // each current report passes unfiltered (at 50 Hz and 50 rad/s it tripped the
-            // contact limit in free motion).
-            if !(bandwidth_rad_s * self.period_s <= 1.0) {
+            // contact limit in free motion), and with a quiet current sensor the loop itself
+            // diverges (measured at bandwidth * period = 1 at 50 Hz and 1 kHz; 0.4 rings at
+            // 50 Hz, 0.15 is the default's bound: docs/estimation.md).
+            if !(bandwidth_rad_s * self.period_s <= MAX_MOMENTUM_BANDWIDTH_PER_SAMPLE) {
                 return bad(
                     "estimator.bandwidth",
                     bandwidth_rad_s,
-                    "above what the period allows: needs bandwidth * period <= 1",
+                    "above what the period allows: needs bandwidth * period <= 0.5",
                 );
             }
         }
@@ -328,7 +334,11 @@ impl Controller {
 
     /// The estimator front for `params`, enabled without contact.
     fn observer(params: &ControllerParams, model: &Model) -> Result<WrenchObserver> {
-        let mut o = WrenchObserver::new(params.estimator, params.period_s, model)?;
+        let mut o = WrenchObserver::new(
+            params.estimator.in_loop(params.period_s, model),
+            params.period_s,
+            model,
+        )?;
         // Enabled without contact: within the contact threshold (at least 1 N).
         o.start_unloaded(params.estimator.contact_on_n.max(1.0));
         Ok(o)

@@ -172,7 +172,60 @@ impl ObserverParams {
         }
         self.adaptation.validate()
     }
+
+    /// These settings for an estimator in a loop closed every `period_s` seconds on `model`:
+    /// the current noise the filters assume is raised where needed so that no filter is faster
+    /// than [`LOOP_BANDWIDTH_PER_SAMPLE`] / `period_s`, whatever the sensor.
+    ///
+    /// The filters' speed follows from their process noise against the current noise: with a
+    /// quiet current sensor (a drive with a fine, filtered current measurement, or a simulation
+    /// without noise) the paper method's residual filter and the Kalman method's force state
+    /// would pass each sample almost whole, and with them every start transient and whatever
+    /// of the drives' dynamics the model does not have. Measured on the reference platform with
+    /// no current noise: the paper method stopped on a false contact at 100 Hz to 1 kHz (within
+    /// 2 ms of the start at 1 kHz), the Kalman method diverged at 50 Hz (and did at 0.003 A);
+    /// with the floor every method ran stable at 50 Hz to 1 kHz (docs/estimation.md). The floor
+    /// is that of a scalar random-walk Kalman filter whose steady-state gain is
+    /// `K = 1 - exp(-LOOP_BANDWIDTH_PER_SAMPLE)`: `R = q T (1 - K) / K^2` (from the steady
+    /// Riccati equation `P^2 = Q P + Q R`, `K = P / (P + R)`, `Q = q T`). The Kalman method's
+    /// force is seen through a momentum difference, `R_f = (F sigma)^2 + 2 var_p / T^2` per leg
+    /// (F the leg's force per ampere, `var_p` its momentum variance), so its current noise is
+    /// raised until `R_f` meets the floor on every leg. The momentum observer's bandwidth is a
+    /// setting of its own (its default is at most the same `0.15 / period`). The reported
+    /// uncertainty is then that of the slower filter: an upper bound, never an underestimate.
+    /// Offline over a recording there is no loop, and the settings are used as given.
+    pub fn in_loop(mut self, period_s: f64, model: &Model) -> Self {
+        let k = 1.0 - libm::exp(-LOOP_BANDWIDTH_PER_SAMPLE);
+        let floor = |q_per_s: f64| q_per_s * period_s * (1.0 - k) / (k * k);
+        let std = match self.method {
+            Method::Paper {
+                current_process_noise_a2_per_s: q,
+            } => libm::sqrt(floor(q)),
+            Method::Kalman {
+                force_noise_n2_per_s: q,
+            } => {
+                let momentum =
+                    2.0 * super::wrench_kalman::MOMENTUM_VARIANCE / (period_s * period_s);
+                let mut std: f64 = 0.0;
+                for leg in &model.leg_drives {
+                    let needed = (floor(q) - momentum).max(0.0);
+                    std = std.max(libm::sqrt(needed) / leg.force_per_amp_n_a.abs());
+                }
+                std
+            }
+            Method::Momentum { .. } => 0.0,
+        };
+        if std.is_finite() && std > self.current_noise_std_a {
+            self.current_noise_std_a = std;
+        }
+        self
+    }
 }
+
+/// The fastest estimator filter a loop closed through the estimate is given, in radians per
+/// sample (bandwidth times period): [`ObserverParams::in_loop`]. The momentum observer's default
+/// bandwidth has the same bound.
+pub const LOOP_BANDWIDTH_PER_SAMPLE: f64 = 0.15;
 
 /// One sample's estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -38,7 +38,7 @@ pub struct WrenchKalman {
 /// was 1e-6 until it was measured: that over-trusted the momentum and passed its noise into the
 /// force. At 4 kHz the RMS error fell from 8.7-10.5 N to 5.4-6.9 N, with 1 kHz unchanged to
 /// within 0.2 N and the 1 kHz rise 16-18 ms (docs/estimation.md).
-const MOMENTUM_VARIANCE: f64 = 1e-4;
+pub(crate) const MOMENTUM_VARIANCE: f64 = 1e-4;
 /// Initial variance of the external force, N^2 (a recording may start under load).
 const FORCE_PRIOR: f64 = 1e6;
 
