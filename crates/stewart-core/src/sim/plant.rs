@@ -20,7 +20,7 @@
 
 use super::drive::{armature_decay, DriveParams, DriveState};
 use super::mechanism::rkmk4_step;
-pub use super::scenario::Integrator;
+pub use super::scenario::{CurrentReport, Integrator};
 use crate::actuator::{
     leg_length_to_motor_angle, motor_angle_to_leg_length, motor_rad_per_leg_m, reflected_inertia_kg,
 };
@@ -69,6 +69,8 @@ pub struct Plant {
     rng: ChaCha8Rng,
     current_sum: PerLeg,
     current_steps: u32,
+    /// What [`Plant::measure`] reports of the current.
+    current_report: CurrentReport,
     /// The fast integrator's state; `None` for the fine one.
     fast: Option<Box<LegSpace>>,
 }
@@ -190,6 +192,7 @@ impl Plant {
             rng: ChaCha8Rng::seed_from_u64(seed),
             current_sum: PerLeg::zeros(),
             current_steps: 0,
+            current_report: CurrentReport::PeriodMean,
             fast: None,
         };
         // The velocity loop differences the encoder: start it one step behind, on the motion.
@@ -334,12 +337,19 @@ impl Plant {
         })
     }
 
+    /// This plant with drives that report `report` of their current (the period's mean by
+    /// default).
+    pub fn with_current_report(mut self, report: CurrentReport) -> Self {
+        self.current_report = report;
+        self
+    }
+
     /// What the drives report now: quantized encoders, and the currents averaged over the steps
     /// since the last report (a cycle-synchronous current filter; the instantaneous current on
-    /// the first call) with Gaussian noise of the platform's `current_noise_std`, the scenario's
-    /// offset, and the platform's resolution.
+    /// the first call, and always with [`CurrentReport::Sample`]) with Gaussian noise of the
+    /// platform's `current_noise_std`, the scenario's offset, and the platform's resolution.
     pub fn measure(&mut self) -> Measurement {
-        let mean = if self.current_steps > 0 {
+        let mean = if self.current_steps > 0 && self.current_report == CurrentReport::PeriodMean {
             self.current_sum / self.current_steps as f64
         } else {
             self.currents_a()

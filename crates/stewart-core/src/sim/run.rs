@@ -163,7 +163,8 @@ impl Simulation {
             scenario.plant.integrator,
             scenario.plant.body_ticks(scenario.controller.period),
             scenario.wrench_depends_on_pose(),
-        )?;
+        )?
+        .with_current_report(scenario.plant.current_report);
         let step_s = scenario.plant.step;
         let substeps = libm::round(scenario.controller.period / step_s) as usize;
         let samples_total =

@@ -268,6 +268,27 @@ pub struct PlantSpec {
     /// `step` that divides `controller.period`. Default: the longest such step up to 1 ms.
     #[serde(default)]
     pub body_step: Option<f64>,
+    /// What current the simulated drives report each cycle (`"period_mean"`, the default, or
+    /// `"sample"`).
+    #[serde(default)]
+    pub current_report: CurrentReport,
+}
+
+/// `plant.current_report`: the current the simulated drives report each controller cycle.
+///
+/// The estimators compare the current with the motion over the cycle (docs/estimation.md,
+/// "What the drives must report"): a drive that averages its current over the cycle (a
+/// cycle-synchronous current filter) gives what they need at any rate; one that reports the
+/// current sampled at the cycle's instant aliases the drives' own dynamics (their velocity loop
+/// near 50 Hz) below about 500 Hz.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CurrentReport {
+    /// The current averaged over the plant steps since the last report.
+    #[default]
+    PeriodMean,
+    /// The current at the report's instant.
+    Sample,
 }
 
 /// `plant.integrator`: how the machine is integrated (docs/model.md, "Integrators").
@@ -294,6 +315,7 @@ impl Default for PlantSpec {
             drive: DriveParams::default(),
             integrator: Integrator::default(),
             body_step: None,
+            current_report: CurrentReport::default(),
         }
     }
 }
