@@ -122,7 +122,7 @@ class Motion:
     def stroke_margin(self) -> np.ndarray:
         """(n, 6) each leg's distance to the nearer end of its stroke, m (< 0 beyond it)."""
         p = self.platform
-        return np.minimum(self.lengths - p.min_length, p.max_length - self.lengths)
+        return np.asarray(np.minimum(self.lengths - p.min_length, p.max_length - self.lengths))
 
     def __len__(self) -> int:
         """Return the number of samples."""
