@@ -769,3 +769,38 @@ fn regression_a_gap_of_a_few_samples_while_moving_made_the_stop_jump() {
         }
     }
 }
+
+#[test]
+fn regression_enabled_at_rest_under_a_moving_reference_the_velocity_feedforward_stepped() {
+    // An outside plant at rest at home, the paper's reference moving up at 0.3 m/s from there:
+    // the first command sent the reference's leg velocity (0.28 m/s) from legs measured at
+    // rest, and the next one 0.02 m/s: a step of 280 m/s^2 against the 20 m/s^2 limit, which
+    // the drives' velocity loops took at once (7 A). Every velocity command now continues the
+    // last one (at enable: the measured rates) within the acceleration limit.
+    let model = common::reference();
+    let t = 0.001;
+    let mut sc = SupervisedController::new(
+        Controller::new(model.clone(), ControllerParams::paper(t)).unwrap(),
+        SupervisorParams::default(),
+    )
+    .unwrap();
+    let amax = SupervisorParams::default().rate.acceleration_m_s2;
+    let mut inputs = at_home(&model);
+    let home = inputs.pose_ref;
+    let mut last = inputs.leg_rates_m_s;
+    for k in 0..50 {
+        inputs.time_s = k as f64 * t;
+        inputs.pose_ref = Pose::new(
+            home.position_base + nalgebra::Vector3::new(0.0, 0.0, 0.3 * inputs.time_s),
+            home.rotation,
+        );
+        inputs.twist_ref = Twist::new(0.0, 0.0, 0.3, 0.0, 0.0, 0.0);
+        let out = sc.update(&inputs, false);
+        assert!(out.commanding, "sample {k}");
+        let step = (out.leg_velocity_cmd_m_s - last).amax() / t;
+        assert!(step <= amax * (1.0 + 1e-6), "sample {k}: {step} m/s^2");
+        last = out.leg_velocity_cmd_m_s;
+    }
+    // It does reach the reference's motion, through the limiter.
+    assert!(last.amax() > 0.2);
+}

@@ -311,6 +311,10 @@ pub struct SupervisedController {
     accepted_count: u8,
     /// The cause of the refusal to enable recorded while Ready, if any (recorded once).
     refused: Option<Cause>,
+    /// The last leg velocity command sent, m/s (at enable: the measured leg rates): the
+    /// controller's velocity feedforward passes only if it continues it within the
+    /// acceleration limit.
+    last_velocity_cmd_m_s: PerLeg,
     /// Whether the last sample was limited by the last stage / held an unreachable reference /
     /// braked in an emergency (events mark the first of each run).
     guard_acting: bool,
@@ -364,6 +368,7 @@ impl SupervisedController {
             accepted_t: [f64::NAN; 2],
             accepted_count: 0,
             refused: None,
+            last_velocity_cmd_m_s: PerLeg::zeros(),
             guard_acting: false,
             unreachable: false,
             emergency: false,
@@ -592,6 +597,7 @@ impl SupervisedController {
             // Enable: start from where the legs are and how they move, then run at once.
             self.limiter
                 .reset_moving(&inputs.leg_lengths_m, &inputs.leg_rates_m_s);
+            self.last_velocity_cmd_m_s = inputs.leg_rates_m_s;
             self.commanding = true;
             let home = self.controller.model().home;
             self.controller.reset(&home);
@@ -645,6 +651,7 @@ impl SupervisedController {
                 let ahead =
                     (inputs.leg_lengths_m + inputs.leg_rates_m_s * period).map(|l| l.clamp(lo, hi));
                 self.limiter.reset_moving(&ahead, &inputs.leg_rates_m_s);
+                self.last_velocity_cmd_m_s = inputs.leg_rates_m_s;
                 self.calls_since_time += missed as u32;
             } else if missed >= 1.0 {
                 // Not a measurement to start from: the command goes on from where it was, and
@@ -733,14 +740,19 @@ impl SupervisedController {
                 );
                 // Where the limits did not act, pass the controller's own feedforward (the
                 // limiter's rate is the last interval's, not the next one's), if it is within
-                // the limits itself: a reference that steps has an impossible rate at the step.
+                // the limits itself (a reference that steps has an impossible rate at the step)
+                // and continues the last velocity sent within the acceleration limit (enabled
+                // on legs at rest under a moving reference, the reference's velocity would be
+                // a step the drives' velocity loops take at once: 7 A on an outside plant).
                 let (vmax, amax) = (
                     self.params.rate.velocity_m_s,
                     self.params.rate.acceleration_m_s2,
                 );
                 let passed = (p - out.leg_position_cmd_m).amax() < 1e-9;
                 let feedforward_ok = out.leg_velocity_cmd_m_s.amax() <= vmax
-                    && out.leg_acceleration_cmd_m_s2.amax() <= amax;
+                    && out.leg_acceleration_cmd_m_s2.amax() <= amax
+                    && (out.leg_velocity_cmd_m_s - self.last_velocity_cmd_m_s).amax()
+                        <= amax * period * (1.0 + 1e-9);
                 limited.rate = !(passed && feedforward_ok);
                 if passed && feedforward_ok {
                     acc = out.leg_acceleration_cmd_m_s2;
@@ -789,6 +801,7 @@ impl SupervisedController {
             };
         }
         let (pos, vel, acc) = self.finish(t, pos, vel, acc, &mut limited, ran.as_ref());
+        self.last_velocity_cmd_m_s = vel;
         SupervisedOutputs {
             commanding: true,
             leg_position_cmd_m: pos,
