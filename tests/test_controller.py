@@ -98,6 +98,23 @@ def test_bad_calls_are_refused_with_the_argument_named():
         load_controller(sc)
 
 
+def test_regression_a_missing_leg_rates_read_as_legs_at_rest_by_the_estimator():
+    # With accelerations from the drives' velocities, leg_rates left out were zeros: every
+    # motion read as a force, and an outside plant's loop stopped at the first sample.
+    ctl = load_controller("paper")
+    z6 = np.zeros(6)
+    with pytest.raises(stewart.InputError, match="leg_rates: required"):
+        ctl.update(0.0, np.full(6, 1.7), z6)
+    # The paper's differenced positions do without them.
+    load_controller("paper-1khz").update(0.0, np.full(6, 1.7), z6)
+
+
+def test_a_time_that_is_not_finite_is_refused_naming_it():
+    ctl = load_controller("paper-1khz")
+    with pytest.raises(stewart.InputError, match="time: must be finite"):
+        ctl.update(float("nan"), np.full(6, 1.7), np.zeros(6), np.zeros(6))
+
+
 def test_stewart_replay_of_a_recording_gives_the_simulated_commands(tmp_path, capsys):
     # The simulation writes what its machine measured (recording.csv); replaying that file
     # through the controller gives what the controller in the loop commanded, up to the

@@ -51,6 +51,9 @@ def load_controller(
     ScenarioError
         If a section is missing, a field has the wrong type or shape, or a value breaks a rule
         (the message names the scenario file and the field).
+    PlatformFileError
+        If ``source`` is a name without a suffix that is neither a file nor shipped (as
+        :func:`stewart.scenario.load_scenario`; the message lists the shipped scenarios).
     ArgumentTypeError
         If ``source`` is not a str, path or Scenario, or ``platform`` is not a Platform.
     """

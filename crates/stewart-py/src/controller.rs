@@ -57,7 +57,9 @@ impl Controller {
     }
 
     /// One sample. `time` s; `leg_lengths` (6,) m from the encoders; `motor_currents` (6,) A
-    /// averaged over the period; `leg_rates` (6,) m/s from the drives (zeros if absent);
+    /// averaged over the period; `leg_rates` (6,) m/s, the drives' velocities at the sample
+    /// (required with `estimator.accelerations = "drive_velocities"`; else zeros if absent,
+    /// read as legs at rest by the enable check);
     /// the reference `position` (3,) m and `rotation` (3, 3) (default: home), `twist` and
     /// `twist_rate` (6,) (default: zero); `drive_fault` the drives' fault flag.
     ///
@@ -86,6 +88,11 @@ impl Controller {
         twist_rate: Option<&Bound<'py, PyAny>>,
         #[pyo3(from_py_with = arg::yes_no::drive_fault)] drive_fault: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
+        // (The core takes a non-finite time as a sample that did not arrive, as a machine's
+        // clock fault would be; from Python it is a mistake to name.)
+        if !time.is_finite() {
+            return Err(input(format!("time: must be finite (s), got {time}")));
+        }
         let reference =
             |o: Option<&Bound<'py, PyAny>>, name: &'static str| -> PyResult<Vector6<f64>> {
                 Ok(match o {
@@ -112,6 +119,21 @@ impl Controller {
             )?),
             leg_rates_m_s: match leg_rates {
                 Some(v) => PerLeg::from_column_slice(&values(v, "leg_rates", &[6])?),
+                // The estimator would read zeros as the drives' velocities, and every motion
+                // as a force.
+                None if self
+                    .inner
+                    .controller()
+                    .params()
+                    .estimator
+                    .use_drive_velocities =>
+                {
+                    return Err(input(
+                        "leg_rates: required: the estimator takes its accelerations from the \
+                         drives' velocities (estimator.accelerations = \"drive_velocities\")"
+                            .to_string(),
+                    ))
+                }
                 None => PerLeg::zeros(),
             },
             pose_ref: Pose::new(pos, rot),
