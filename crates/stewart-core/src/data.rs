@@ -1,5 +1,6 @@
 //! The mutable workspace of the kinematic and dynamic algorithms.
 
+use crate::kinematics::Lu6;
 use crate::pose::{PerLeg, Pose, Twist};
 use nalgebra::{Matrix6, Vector3};
 
@@ -33,6 +34,44 @@ pub struct Data {
     /// Angular velocities of the legs (rod and cylinder together) `n_i x v_ai / l_i`, base
     /// frame, rad/s; perpendicular to the leg (no spin about its axis).
     pub leg_angular_velocities_base: [Vector3<f64>; 6],
+    /// The last two factorizations of a Jacobian made on this workspace, each with its matrix
+    /// ([`crate::kinematics::factor_jacobian`]).
+    pub(crate) factors: JacobianFactors,
+}
+
+/// A memo of Jacobian factorizations: the last two, each with the matrix it factors, so that
+/// solves at a pose seen again reuse them (the estimators solve at the last sample's pose,
+/// where the last forward kinematics checked the condition). A factorization is a function of
+/// the matrix alone, compared bit for bit, so the memo never changes a result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct JacobianFactors {
+    slots: [Option<(Matrix6<f64>, Lu6)>; 2],
+    /// The slot the next factorization replaces (the older).
+    next: usize,
+}
+
+impl JacobianFactors {
+    const fn new() -> Self {
+        Self {
+            slots: [None, None],
+            next: 0,
+        }
+    }
+
+    /// The factors of `j`, if held.
+    pub(crate) fn get(&self, j: &Matrix6<f64>) -> Option<Lu6> {
+        self.slots
+            .iter()
+            .flatten()
+            .find(|(m, _)| m.as_slice() == j.as_slice())
+            .map(|(_, lu)| *lu)
+    }
+
+    /// Keeps the factors `lu` of `j`, in place of the older held.
+    pub(crate) fn put(&mut self, j: &Matrix6<f64>, lu: Lu6) {
+        self.slots[self.next] = Some((*j, lu));
+        self.next = 1 - self.next;
+    }
 }
 
 impl Data {
@@ -48,6 +87,7 @@ impl Data {
             joint_velocities_base: [Vector3::zeros(); 6],
             leg_rates_m_s: PerLeg::zeros(),
             leg_angular_velocities_base: [Vector3::zeros(); 6],
+            factors: JacobianFactors::new(),
         }
     }
 }

@@ -18,7 +18,10 @@
 
 use crate::data::Data;
 use crate::error::Result;
-use crate::kinematics::{joint_acceleration, leg_accelerations, solve_transpose, update_velocity};
+use crate::kinematics::{
+    factor_jacobian, joint_acceleration, leg_accelerations, solve_transpose, update_position,
+    update_velocity, update_velocity_stage, Lu6,
+};
 use crate::model::Model;
 use crate::pose::{angular, linear, six, PerLeg, Pose, Twist, TwistRate, Wrench};
 use nalgebra::{Matrix3, Matrix6, Vector3};
@@ -95,6 +98,49 @@ pub(crate) fn required_wrench(
     force += f_p;
     moment += inertia_base * alpha + w.cross(&(inertia_base * w)) + c.cross(&f_p);
     six(&force, &moment)
+}
+
+/// [`required_wrench`] at rest (zero twist and twist rate) under gravity `g`: the same terms
+/// without those that vanish at rest, so the same value (bar the sign of an exact zero) from
+/// the position stage alone, without a velocity stage at zero twist.
+fn gravity_wrench(model: &Model, data: &Data, g: &Vector3<f64>) -> Wrench {
+    let rod = &model.rod;
+    let cyl = &model.cylinder;
+    let mut force = Vector3::zeros();
+    let mut moment = Vector3::zeros();
+    let minus_g = -g;
+    for i in 0..6 {
+        let n = data.unit_vectors_base[i];
+        let l = data.leg_lengths_m[i];
+        let s_rod = l - rod.com_from_joint_m;
+        // Equation 11 at rest: the legs' weights' moment about the lower joint.
+        let m_leg = n.cross(&minus_g) * (cyl.mass_kg * cyl.com_from_joint_m)
+            + n.cross(&minus_g) * (rod.mass_kg * s_rod);
+        // Equations 8 and 17 at rest.
+        let p_i = m_leg.cross(&n) / l + n * (rod.mass_kg * minus_g.dot(&n));
+        force += p_i;
+        moment += data.arms_base[i].cross(&p_i);
+    }
+    // Equations 13-14 at rest.
+    let c = data.pose.rotation * model.platform_com_platform;
+    let f_p = minus_g * model.platform_mass_kg;
+    force += f_p;
+    moment += c.cross(&f_p);
+    six(&force, &moment)
+}
+
+/// Inverse dynamics as [`inverse_dynamics`] on the velocity stage already in `data`, with `J`'s
+/// factors `lu` there ([`crate::kinematics::factor_jacobian`]): for a caller that solves with
+/// `J` at the same pose anyway (one factorization for all its solves).
+pub(crate) fn inverse_dynamics_factored(
+    model: &Model,
+    data: &Data,
+    lu: &Lu6,
+    accel: &TwistRate,
+    wrench_ext: &Wrench,
+) -> Result<PerLeg> {
+    let w = required_wrench(model, data, accel, &model.gravity_base);
+    lu.solve_transpose_finite(&(w - wrench_ext))
 }
 
 /// Axial drive forces of the six legs (N, positive extending the leg) for a motion and an
@@ -217,19 +263,32 @@ pub fn joint_space_terms(
     pose: &Pose,
     twist: &Twist,
 ) -> Result<JointSpaceTerms> {
-    let mut scratch = data.clone();
-    update_velocity(model, &mut scratch, pose, &Twist::zeros());
-    let m_x = task_mass_matrix(model, &scratch);
-    // Gravity alone: the required wrench at rest.
-    let b_g = required_wrench(model, &scratch, &TwistRate::zeros(), &model.gravity_base);
-    update_velocity(model, data, pose, twist);
+    update_position(model, data, pose);
+    let lu = factor_jacobian(data)?;
+    joint_space_terms_factored(model, data, &lu, twist)
+}
+
+/// [`joint_space_terms`] at the position stage already in `data`, with `J`'s factors `lu`
+/// there ([`crate::kinematics::factor_jacobian`]): for callers that factored `J` for their own
+/// solves (the twist from the leg rates). Leaves the velocity stage at `twist` in `data`.
+pub fn joint_space_terms_factored(
+    model: &Model,
+    data: &mut Data,
+    lu: &Lu6,
+    twist: &Twist,
+) -> Result<JointSpaceTerms> {
+    // The mass matrix and gravity need the position stage only.
+    let m_x = task_mass_matrix(model, data);
+    let b_g = gravity_wrench(model, data, &model.gravity_base);
+    update_velocity_stage(data, twist);
     let b_v = required_wrench(model, data, &TwistRate::zeros(), &Vector3::zeros());
-    let j = data.jacobian;
-    let lu = j.lu();
-    let j_inv = lu.try_inverse().ok_or(crate::Error::Singular {
-        condition: f64::INFINITY,
-        limit: f64::INFINITY,
-    })?;
+    let j_inv = lu.inverse();
+    if !j_inv.iter().all(|v| v.is_finite()) {
+        return Err(crate::Error::Singular {
+            condition: f64::INFINITY,
+            limit: f64::INFINITY,
+        });
+    }
     let j_inv_t = j_inv.transpose();
     let mass_kg = j_inv_t * m_x * j_inv;
     let jdot_twist = leg_accelerations(data, &TwistRate::zeros());

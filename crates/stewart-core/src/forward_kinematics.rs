@@ -2,7 +2,9 @@
 
 use crate::data::Data;
 use crate::error::{Error, Result};
-use crate::kinematics::{condition_bound, solve, update_position};
+use crate::kinematics::{
+    condition_bound, condition_bound_factored, factor_jacobian, update_position, Lu6,
+};
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose};
 use nalgebra::{Matrix3, Rotation3};
@@ -90,7 +92,12 @@ pub fn forward_kinematics(
         if residual <= settings.tolerance_m {
             let mut condition = f64::NAN;
             if settings.condition_limit.is_finite() {
-                condition = condition_bound(model, data);
+                // From the Jacobian's factors, kept in `data` for the solves at this pose
+                // (the estimators', at the next sample).
+                condition = match factor_jacobian(data) {
+                    Ok(lu) => condition_bound_factored(model, data, &lu),
+                    Err(_) => f64::INFINITY,
+                };
                 if !(condition <= settings.condition_limit) {
                     return Err(Error::Singular {
                         condition,
@@ -108,10 +115,14 @@ pub fn forward_kinematics(
         if iteration == settings.max_iterations {
             break;
         }
-        let mut step = solve(&data.jacobian, &err).map_err(|_| Error::Singular {
+        let singular = |data: &Data| Error::Singular {
             condition: condition_bound(model, data),
             limit: settings.condition_limit,
-        })?;
+        };
+        let mut step = match Lu6::new(&data.jacobian) {
+            Some(lu) => lu.solve_finite(&err).map_err(|_| singular(data))?,
+            None => return Err(singular(data)),
+        };
         let size = step.fixed_rows::<3>(0).norm()
             + step.fixed_rows::<3>(3).norm() * model.characteristic_length_m;
         if size > max_step {
@@ -130,7 +141,7 @@ pub fn forward_kinematics(
 /// iteration to the polar factor, `R (3 I - R^T R) / 2`, which squares the distance from
 /// orthonormality (1e-16 -> rounding). Replaces nalgebra's `renormalize` (a quaternion and an
 /// iterative fit, about twice the cost of a Newton step's solve); the poses agree to rounding.
-fn orthonormalized(r: &Rotation3<f64>) -> Rotation3<f64> {
+pub(crate) fn orthonormalized(r: &Rotation3<f64>) -> Rotation3<f64> {
     let m = r.matrix();
     let e = m.transpose() * m;
     Rotation3::from_matrix_unchecked(m * (Matrix3::identity() * 1.5 - e * 0.5))

@@ -46,6 +46,13 @@ pub fn update_position(model: &Model, data: &mut Data, pose: &Pose) {
 /// velocities and the legs' angular velocities.
 pub fn update_velocity(model: &Model, data: &mut Data, pose: &Pose, twist: &Twist) {
     update_position(model, data, pose);
+    update_velocity_stage(data, twist);
+}
+
+/// The velocity stage alone at `twist`, on the position stage already in `data` (the same
+/// result, bit for bit, as [`update_velocity`] at that stage's pose, without recomputing the
+/// position stage): for callers that just filled it.
+pub fn update_velocity_stage(data: &mut Data, twist: &Twist) {
     data.twist = *twist;
     let v = linear(twist);
     let w = angular(twist);
@@ -232,6 +239,26 @@ impl Lu6 {
         Vector6::from(x)
     }
 
+    /// `A^-1`, column by column from [`Lu6::solve`] (the same columns bit for bit).
+    pub fn inverse(&self) -> Matrix6<f64> {
+        let mut inv = Matrix6::zeros();
+        for k in 0..N {
+            inv.set_column(k, &self.solve(&unit(k)));
+        }
+        inv
+    }
+
+    /// [`Lu6::solve`], refused with [`Error::Singular`] when the solution is not finite (a
+    /// tiny pivot): the check [`solve`] makes, for several solves with one factorization.
+    pub fn solve_finite(&self, b: &Vector6<f64>) -> Result<Vector6<f64>> {
+        finite(self.solve(b))
+    }
+
+    /// [`Lu6::solve_transpose`], refused with [`Error::Singular`] when not finite.
+    pub fn solve_transpose_finite(&self, b: &Vector6<f64>) -> Result<Vector6<f64>> {
+        finite(self.solve_transpose(b))
+    }
+
     /// `x` with `A^T x = b`: `A^T = U^T L^T P`, so `U^T w = b`, `L^T v = w`, `x = P^T v`.
     pub fn solve_transpose(&self, b: &Vector6<f64>) -> Vector6<f64> {
         let lu = &self.lu;
@@ -262,6 +289,13 @@ impl Lu6 {
     /// row by row over all six columns at once (about 150 multiply-adds, independent across
     /// columns).
     pub fn inverse_frobenius_norm(&self) -> f64 {
+        self.inverse_frobenius_norm_rows_weighted(&[1.0; N])
+    }
+
+    /// `||S A^-1||_F` with `S = diag(s_i)`, given the weights `w_i = s_i^2`: the Frobenius norm
+    /// of the inverse of `A S^-1` (`A` with its columns divided by `s_i`) from the factors of
+    /// `A`. As [`Lu6::inverse_frobenius_norm`], which is this with unit weights (bit for bit).
+    pub fn inverse_frobenius_norm_rows_weighted(&self, row_weight: &[f64; N]) -> f64 {
         let lu = &self.lu;
         // y = L^-1, row by row: y_i = e_i - sum_{k<i} l_ik y_k.
         let mut y = [[0.0; N]; N];
@@ -288,7 +322,7 @@ impl Lu6 {
             }
             for v in row.iter_mut() {
                 *v *= self.inv_diag[i];
-                sum += *v * *v;
+                sum += row_weight[i] * *v * *v;
             }
             y[i] = row;
         }
@@ -379,6 +413,35 @@ impl Lu6 {
     }
 }
 
+/// `x`, or [`Error::Singular`] when an entry is not finite.
+fn finite(x: Vector6<f64>) -> Result<Vector6<f64>> {
+    if x.iter().all(|v| v.is_finite()) {
+        Ok(x)
+    } else {
+        Err(Error::Singular {
+            condition: f64::INFINITY,
+            limit: f64::INFINITY,
+        })
+    }
+}
+
+/// The factors of the Jacobian in `data` (its position stage), or [`Error::Singular`]: one
+/// factorization for every solve with `J` and `J^T` at one pose. Kept in `data` with the
+/// matrix (the last two): a Jacobian factored before, bit for bit the same, is not factored
+/// again (the estimators' solves at the last sample's pose, whose factors the last forward
+/// kinematics made for its condition check).
+pub fn factor_jacobian(data: &mut Data) -> Result<Lu6> {
+    if let Some(lu) = data.factors.get(&data.jacobian) {
+        return Ok(lu);
+    }
+    let lu = Lu6::new(&data.jacobian).ok_or(Error::Singular {
+        condition: f64::INFINITY,
+        limit: f64::INFINITY,
+    })?;
+    data.factors.put(&data.jacobian, lu);
+    Ok(lu)
+}
+
 /// The sign with `sign(0) = +1`, as `dlacn2` takes it.
 fn sign(v: f64) -> f64 {
     if v >= 0.0 {
@@ -401,10 +464,11 @@ pub fn one_norm(a: &Matrix6<f64>) -> f64 {
 }
 
 /// An upper bound of the exact 2-norm condition number of the scaled Jacobian
-/// ([`scaled_jacobian`]) in O(n^3) = 360 multiply-adds after its 6x6 LU factorization: the
+/// ([`scaled_jacobian`]) in O(n^3) = 360 multiply-adds after a 6x6 LU factorization: the
 /// Frobenius condition number `kappa_F(A) = ||A||_F ||A^-1||_F`, `||A^-1||_F` from the six
-/// columns of `A^-1` ([`Lu6::inverse_frobenius_norm`]). Infinite when singular or not finite.
-/// Needs the position stage.
+/// columns of `A^-1 = D^-1 J^-1` (`A = J D`), from the factors of `J`
+/// ([`Lu6::inverse_frobenius_norm_rows_weighted`]; those [`factor_jacobian`] kept in `data`, if
+/// it holds them). Infinite when singular or not finite. Needs the position stage.
 ///
 /// `kappa_2 <= kappa_F <= n kappa_2` (`n = 6`), for every matrix: the singular values
 /// `s_1 >= .. >= s_n > 0` of `A` give `||A||_F^2 = sum s_i^2`, between `s_1^2` and `n s_1^2`,
@@ -414,10 +478,28 @@ pub fn one_norm(a: &Matrix6<f64>) -> f64 {
 /// `||A^-1||_F -> 1 / s_n`, and the bound tends to `kappa_2 ||A||_F / s_1`: on the reference
 /// platform 1.35-1.54 `kappa_2` beyond `kappa_2 = 100` (`tests/condition.rs`).
 pub fn condition_bound(model: &Model, data: &Data) -> f64 {
-    let a = scaled_jacobian(model, data);
-    match Lu6::new(&a) {
-        Some(lu) => lu.condition_bound(&a),
+    match data
+        .factors
+        .get(&data.jacobian)
+        .or_else(|| Lu6::new(&data.jacobian))
+    {
+        Some(lu) => condition_bound_factored(model, data, &lu),
         None => f64::INFINITY,
+    }
+}
+
+/// [`condition_bound`] from the factors `lu` of the Jacobian in `data`: `A = J D` with
+/// `D = diag(1, 1, 1, 1/L_c, 1/L_c, 1/L_c)`, so `A^-1 = D^-1 J^-1`, the rows of `J^-1` for the
+/// rotation scaled by `L_c` ([`Lu6::inverse_frobenius_norm_rows_weighted`]): the bound at a
+/// pose whose Jacobian is factored anyway, with no factorization of its own.
+pub(crate) fn condition_bound_factored(model: &Model, data: &Data, lu: &Lu6) -> f64 {
+    let a = scaled_jacobian(model, data);
+    let w = model.characteristic_length_m * model.characteristic_length_m;
+    let c = a.norm() * lu.inverse_frobenius_norm_rows_weighted(&[1.0, 1.0, 1.0, w, w, w]);
+    if c.is_finite() {
+        c
+    } else {
+        f64::INFINITY
     }
 }
 

@@ -20,9 +20,9 @@ use super::kalman::CurrentFilter;
 use super::observer::EstimatorInput;
 use super::AccelerationSource;
 use crate::data::Data;
-use crate::dynamics::inverse_dynamics;
+use crate::dynamics::inverse_dynamics_factored;
 use crate::error::Result;
-use crate::kinematics::{leg_accelerations, solve_factored};
+use crate::kinematics::{factor_jacobian, leg_accelerations, update_velocity_stage};
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose, TwistRate, Wrench};
 
@@ -175,14 +175,15 @@ impl PaperEstimator {
                 ),
             };
             crate::kinematics::update_position(model, data, &at);
-            // One factorization for both solves: the velocity stage is at the same pose.
-            let lu = data.jacobian.lu();
-            let twist = solve_factored(&lu, &l_dot)?;
-            crate::kinematics::update_velocity(model, data, &at, &twist);
+            // One factorization for the three solves (twist, twist rate, inverse dynamics):
+            // the velocity stage is at the same pose.
+            let lu = factor_jacobian(data)?;
+            let twist = lu.solve_finite(&l_dot)?;
+            update_velocity_stage(data, &twist);
             let jdot_twist = leg_accelerations(data, &TwistRate::zeros());
-            let twist_rate = solve_factored(&lu, &(l_ddot - jdot_twist))?;
+            let twist_rate = lu.solve_finite(&(l_ddot - jdot_twist))?;
             let f_model =
-                inverse_dynamics(model, data, &at, &twist, &twist_rate, &Wrench::zeros())?;
+                inverse_dynamics_factored(model, data, &lu, &twist_rate, &Wrench::zeros())?;
             let mut i_model = PerLeg::zeros();
             for k in 0..6 {
                 i_model[k] = model.leg_motor_current(k, f_model[k], l_dot[k], l_ddot[k]);

@@ -23,7 +23,7 @@ pub mod wrench_kalman;
 use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::forward_kinematics::{forward_kinematics, FkSettings};
-use crate::kinematics::{leg_accelerations, update_velocity};
+use crate::kinematics::{leg_accelerations, update_velocity, update_velocity_stage};
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose, Twist, TwistRate, Wrench};
 use admittance::{Admittance, ImpedanceParams};
@@ -292,6 +292,11 @@ pub struct Controller {
     /// The platform file's joint and leg limits, for the compliant pose.
     reach: crate::workspace::Reach,
     last_pose: Pose,
+    /// The measured pose's motion over the last interval, if it was a regular one (one period,
+    /// no sample held back): its translation, m, and rotation `R_k R_(k-1)^T`, base frame. The
+    /// next forward kinematics starts from it carried on once more, a warm start to second
+    /// order in the period (same tolerance, fewer Newton steps).
+    last_motion: Option<(Vector3<f64>, nalgebra::Matrix3<f64>)>,
     last_time_s: f64,
 }
 
@@ -307,6 +312,7 @@ impl Controller {
             admittance: Admittance::new(&params.impedance, params.period_s)?,
             reach: Self::reach(&model, &params),
             last_pose: model.home,
+            last_motion: None,
             last_time_s: f64::NAN,
             model,
             params,
@@ -383,25 +389,44 @@ impl Controller {
         self.gate.reset();
         self.admittance.reset();
         self.last_pose = *pose;
+        self.last_motion = None;
         self.last_time_s = f64::NAN;
+    }
+
+    /// Where forward kinematics starts: the last measured pose, carried on by its last motion
+    /// when the sample follows the last one by about a period (a linear extrapolation: its
+    /// error is of order `a T^2` instead of `v T`, so a Newton step less at 1 kHz).
+    fn fk_guess(&self, since_s: f64) -> Pose {
+        match self.last_motion {
+            Some((dp, rd)) if since_s > 0.0 && since_s <= 1.5 * self.params.period_s => {
+                let rotation = crate::forward_kinematics::orthonormalized(
+                    &nalgebra::Rotation3::from_matrix_unchecked(
+                        rd * self.last_pose.rotation.matrix(),
+                    ),
+                );
+                Pose::new(self.last_pose.position_base + dp, rotation)
+            }
+            _ => self.last_pose,
+        }
     }
 
     /// One sample. Errors (forward kinematics not converging, a singular Jacobian) leave the
     /// state as it was, so the caller can hold the last command.
     pub fn update(&mut self, inputs: &ControllerInputs) -> Result<ControllerOutputs> {
+        let since = inputs.time_s - self.last_time_s;
+        let guess = self.fk_guess(since);
         let model = &self.model;
         let fk = forward_kinematics(
             model,
             &mut self.data,
             &inputs.leg_lengths_m,
-            &self.last_pose,
+            &guess,
             &self.params.fk,
         )?;
         let pose_measured = fk.pose;
         // The estimator differences over the real interval since the last accepted sample: a
         // sample the supervisor held back (a glitch, a NaN) makes it two periods, not one.
         let period = self.params.period_s;
-        let since = inputs.time_s - self.last_time_s;
         let dt = if since > 0.0 && since <= 10.0 * period {
             since
         } else {
@@ -445,6 +470,8 @@ impl Controller {
         let lo = model.min_length_m + self.params.leg_margin_m;
         let hi = model.max_length_m - self.params.leg_margin_m;
         let mut at_limit = false;
+        // Whether `self.data` holds the position stage at the compliant pose already.
+        let mut at_compliant = false;
         // Compliance waits for the tare and the adaptation's warm-up, if one is set.
         let compliant =
             self.params.compliance_enabled && !estimator.warming_up() && !estimator.taring();
@@ -466,7 +493,9 @@ impl Controller {
                     && workspace.contains(&pose)
                     && crate::workspace::joints_and_legs_clear(model, reach, data)
             };
-            if !inside(&mut self.data, 1.0) && inside(&mut self.data, 0.0) {
+            // Inside as it is: `data` holds the position stage at the compliant pose.
+            at_compliant = inside(&mut self.data, 1.0);
+            if !at_compliant && inside(&mut self.data, 0.0) {
                 let (mut ok, mut bad) = (0.0, 1.0);
                 for _ in 0..30 {
                     let mid = 0.5 * (ok + bad);
@@ -497,7 +526,13 @@ impl Controller {
             &twist_compliant,
             &e_ddot,
         );
-        update_velocity(model, &mut self.data, &pose_compliant, &twist_compliant);
+        if at_compliant {
+            // The limit check just filled the position stage at this very pose (the offset
+            // scaled by 1.0: the same pose bit for bit).
+            update_velocity_stage(&mut self.data, &twist_compliant);
+        } else {
+            update_velocity(model, &mut self.data, &pose_compliant, &twist_compliant);
+        }
         let mut acc = leg_accelerations(&self.data, &twist_rate_compliant);
         let mut cmd = self.data.leg_lengths_m;
         let mut vel = self.data.leg_rates_m_s;
@@ -525,6 +560,13 @@ impl Controller {
         self.estimator = estimator;
         self.gate = gate;
         self.admittance = admittance;
+        let regular = self.last_time_s.is_finite() && since > 0.0 && since <= 1.5 * period;
+        self.last_motion = regular.then(|| {
+            (
+                pose_measured.position_base - self.last_pose.position_base,
+                pose_measured.rotation.matrix() * self.last_pose.rotation.matrix().transpose(),
+            )
+        });
         self.last_pose = pose_measured;
         self.last_time_s = inputs.time_s;
         Ok(ControllerOutputs {

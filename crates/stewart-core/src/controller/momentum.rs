@@ -16,7 +16,7 @@
 use super::observer::EstimatorInput;
 use crate::actuator::reflected_inertia_kg;
 use crate::data::Data;
-use crate::dynamics::joint_space_terms;
+use crate::dynamics::joint_space_terms_factored;
 use crate::error::Result;
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose};
@@ -43,10 +43,12 @@ pub(crate) fn leg_balance(
     leg_rates_m_s: &PerLeg,
     currents_a: &PerLeg,
 ) -> Result<LegBalance> {
-    // The joint-space terms take the platform twist: from the leg rates through J^-1.
+    // The joint-space terms take the platform twist: from the leg rates through J^-1 (one
+    // factorization of J for that solve and the terms' J^-1).
     crate::kinematics::update_position(model, data, pose);
-    let twist = crate::kinematics::twist_from_leg_rates(data, leg_rates_m_s)?;
-    let terms = joint_space_terms(model, data, pose, &twist)?;
+    let lu = crate::kinematics::factor_jacobian(data)?;
+    let twist = lu.solve_finite(leg_rates_m_s)?;
+    let terms = joint_space_terms_factored(model, data, &lu, &twist)?;
     let mass =
         terms.mass_kg + Matrix6::from_diagonal_element(reflected_inertia_kg(model.actuator()));
     let known = PerLeg::from_fn(|i, _| -model.leg_friction_force(i, leg_rates_m_s[i]))

@@ -479,7 +479,7 @@ impl WrenchObserver {
     /// 0.14 m/s: tens of newtons once a push has moved it 0.15 m).
     pub fn offset_at(&self, data: &Data) -> Wrench {
         let t = &self.tare_legs;
-        if t.jacobian == nalgebra::Matrix6::zeros() {
+        if t.jacobian.as_slice().iter().all(|&v| v == 0.0) {
             return self.offset;
         }
         let error = -self

@@ -25,7 +25,7 @@ use crate::actuator::{
     leg_length_to_motor_angle, motor_angle_to_leg_length, motor_rad_per_leg_m, reflected_inertia_kg,
 };
 use crate::data::Data;
-use crate::dynamics::{forward_dynamics, inverse_dynamics, joint_space_terms};
+use crate::dynamics::{forward_dynamics, inverse_dynamics, joint_space_terms_factored};
 use crate::error::{Error, Result};
 use crate::forward_kinematics::{forward_kinematics, FkSettings};
 use crate::kinematics::{update_velocity, Lu6};
@@ -126,6 +126,25 @@ fn tanh_from_exp(x: f64) -> f64 {
     }
     let e = libm::exp(-2.0 * a);
     ((1.0 - e) / (1.0 + e)).copysign(x)
+}
+
+/// `floor(x)`, value for value (for finite `x`; the sign of a zero aside): by truncation to an
+/// integer below 2^52, where every such `f64` is exact; `f64::floor` beyond (already an
+/// integer) and for non-finite `x`. Without SSE4.1 (x86-64's baseline) `f64::floor` is a call
+/// into libm's software floor, about 40 instructions; this is a few.
+#[inline]
+fn floor(x: f64) -> f64 {
+    const EXACT: f64 = 4_503_599_627_370_496.0; // 2^52
+    if x.abs() < EXACT {
+        let t = x as i64 as f64;
+        if t > x {
+            t - 1.0
+        } else {
+            t
+        }
+    } else {
+        x.floor()
+    }
 }
 
 impl Plant {
@@ -267,11 +286,11 @@ impl Plant {
         }
     }
 
-    /// The configuration terms at the present pose and twist (a body step, `J`'s factors `lu`
-    /// there): `(M_l + m_r I)^-1` and `Q_l l_dot + G_l`, and their rates over the last `body_s`
-    /// seconds (none for the first, `body_s = 0`).
+    /// The configuration terms at the present pose and twist (a body step, the position stage
+    /// there in `self.data` and `J`'s factors `lu`): `(M_l + m_r I)^-1` and `Q_l l_dot + G_l`,
+    /// and their rates over the last `body_s` seconds (none for the first, `body_s = 0`).
     fn body_terms(&mut self, legs: &mut LegSpace, lu: Lu6, body_s: f64) -> Result<()> {
-        let terms = joint_space_terms(&self.model, &mut self.data, &self.pose, &self.twist)?;
+        let terms = joint_space_terms_factored(&self.model, &mut self.data, &lu, &self.twist)?;
         let mass = terms.mass_kg + Matrix6::from_diagonal(&self.reflected);
         let inv_mass = mass.cholesky().ok_or_else(singular)?.inverse();
         let bias = terms.velocity_n + terms.gravity_n;
@@ -329,8 +348,7 @@ impl Plant {
         let model = &self.model;
         PerLeg::from_fn(|i, _| {
             let angle = leg_length_to_motor_angle(model, lengths_m[i]);
-            // std's floor (one instruction) is libm's, value for value.
-            motor_angle_to_leg_length(model, (angle / quantum).floor() * quantum)
+            motor_angle_to_leg_length(model, floor(angle / quantum) * quantum)
         })
     }
 
@@ -530,5 +548,41 @@ impl Plant {
         let lu = Lu6::new(&self.data.jacobian).ok_or_else(singular)?;
         self.twist = lu.solve(&legs.rates_m_s);
         self.body_terms(legs, lu, body_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor;
+
+    #[test]
+    fn floor_by_truncation_matches_f64_floor() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1.0 - f64::EPSILON,
+            -1.0 + f64::EPSILON,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        // Encoder angles in counts, either side of whole counts (2^20 and 2^40 per revolution).
+        for k in 0..2000 {
+            let x = (k as f64 - 1000.0) * 1_234.567_89 + 0.1 * (k % 7) as f64;
+            values.extend([x, x.floor(), x.floor() - 1e-9, x * 1048576.0]);
+        }
+        for x in values {
+            let (a, b) = (floor(x), x.floor());
+            assert!(a == b, "{x}: {a} against {b}");
+        }
+        assert!(floor(f64::NAN).is_nan());
     }
 }
