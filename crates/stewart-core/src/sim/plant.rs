@@ -494,13 +494,20 @@ impl Plant {
         let g = legs.inv_mass + legs.inv_mass_rate * mid;
         let (bias, rate) = (legs.bias_n, legs.bias_rate_n_s);
         let (fc, fv, inv_vs) = (legs.coulomb_n, legs.viscous_n_s_m, legs.inv_smoothing_s_m);
-        // Friction as Model::leg_friction_force, F_c tanh(v / v_s) + b v.
+        // Friction as Model::leg_friction_force, F_c tanh(v / v_s) + b v; `g f` column by
+        // column as nalgebra's product sums it, on plain arrays (a quarter of the plant's
+        // instructions are these four stages).
         let accel = |v: &PerLeg, t: f64| -> PerLeg {
-            let f = PerLeg::from_fn(|i, _| {
-                let friction = fc[i] * tanh_from_exp(v[i] * inv_vs) + fv[i] * v[i];
-                held[i] - friction - bias[i] - rate[i] * t
-            });
-            g * f
+            let mut out = [0.0; 6];
+            for c in 0..6 {
+                let friction = fc[c] * tanh_from_exp(v[c] * inv_vs) + fv[c] * v[c];
+                let f = held[c] - friction - bias[c] - rate[c] * t;
+                let column = g.fixed_view::<6, 1>(0, c);
+                for (o, gc) in out.iter_mut().zip(column.iter()) {
+                    *o += gc * f;
+                }
+            }
+            PerLeg::from(out)
         };
         let (l0, v0) = (legs.lengths_m, legs.rates_m_s);
         let a1 = accel(&v0, t0);
