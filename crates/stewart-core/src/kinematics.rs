@@ -587,3 +587,34 @@ pub fn wrench_to_leg_forces_at(
     update_position(model, data, pose);
     wrench_to_leg_forces(data, wrench)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The memo of factorizations in `Data` gives what a fresh factorization gives, whichever
+    /// poses came in between: a stale entry would solve at another pose.
+    #[test]
+    fn factor_jacobian_memo_returns_the_factors_of_the_present_jacobian() {
+        let model =
+            crate::platform_file::model_from_toml(include_str!("../../../presets/reference.toml"))
+                .unwrap();
+        let mut data = model.data();
+        let poses: [Pose; 8] = core::array::from_fn(|k| {
+            let t = k as f64 * 0.7;
+            Pose::from_euler_zxz(
+                [0.05 * t.sin(), 0.05 * t.cos(), 1.6 + 0.1 * (0.3 * t).sin()],
+                [0.2 * t.sin(), 0.1 * t.cos(), -0.1 * t.sin()],
+            )
+        });
+        let b = Vector6::from_fn(|i, _| 1.0 + i as f64);
+        // Poses still held, poses already replaced, the same pose twice in a row.
+        for k in [0, 1, 0, 2, 1, 3, 3, 0, 4, 5, 4, 6, 7, 5] {
+            update_position(&model, &mut data, &poses[k]);
+            let fresh = Lu6::new(&data.jacobian).unwrap();
+            let memo = factor_jacobian(&mut data).unwrap();
+            assert_eq!(memo, fresh, "pose {k}");
+            assert_eq!(memo.solve(&b), fresh.solve(&b), "pose {k}");
+        }
+    }
+}
