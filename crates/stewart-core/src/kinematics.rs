@@ -592,21 +592,23 @@ pub fn wrench_to_leg_forces_at(
 mod tests {
     use super::*;
 
+    /// Eight poses of the reference platform about its home, a few cm and degrees apart.
+    fn poses_about_home() -> (Model, [Pose; 8]) {
+        let text = include_str!("../../../presets/reference.toml");
+        let model = crate::platform_file::model_from_toml(text).unwrap();
+        let poses = core::array::from_fn(|k| {
+            let step = Twist::from_fn(|i, _| 0.03 * ((6 * k + i) as f64).sin());
+            model.home.integrated(&step, 1.0)
+        });
+        (model, poses)
+    }
+
     /// The memo of factorizations in `Data` gives what a fresh factorization gives, whichever
     /// poses came in between: a stale entry would solve at another pose.
     #[test]
     fn factor_jacobian_memo_returns_the_factors_of_the_present_jacobian() {
-        let model =
-            crate::platform_file::model_from_toml(include_str!("../../../presets/reference.toml"))
-                .unwrap();
+        let (model, poses) = poses_about_home();
         let mut data = model.data();
-        let poses: [Pose; 8] = core::array::from_fn(|k| {
-            let t = k as f64 * 0.7;
-            Pose::from_euler_zxz(
-                [0.05 * t.sin(), 0.05 * t.cos(), 1.6 + 0.1 * (0.3 * t).sin()],
-                [0.2 * t.sin(), 0.1 * t.cos(), -0.1 * t.sin()],
-            )
-        });
         let b = Vector6::from_fn(|i, _| 1.0 + i as f64);
         // Poses still held, poses already replaced, the same pose twice in a row.
         for k in [0, 1, 0, 2, 1, 3, 3, 0, 4, 5, 4, 6, 7, 5] {
