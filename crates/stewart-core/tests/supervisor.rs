@@ -135,6 +135,27 @@ fn a_nan_current_holds_the_last_command_then_recovers() {
 }
 
 #[test]
+fn regression_a_nan_current_from_the_first_sample_kept_the_machine_ready_silently() {
+    // A drive reporting NaN current from the start: the machine is not enabled (nothing to
+    // start the estimate from), and now says why, once; a finite sample then enables it.
+    let model = common::reference();
+    let rest = Rest::new(&model);
+    let mut sc = supervised(&model);
+    for k in 0..5 {
+        let mut bad = rest.at(k);
+        bad.motor_currents_a[0] = f64::NAN;
+        let out = sc.update(&bad, false);
+        assert!(!out.commanding && out.state == SupervisorState::Ready);
+    }
+    let causes: Vec<Cause> = sc.events().map(|e| e.cause).collect();
+    assert_eq!(causes, vec![Cause::NonFiniteInput]);
+    assert_eq!(
+        sc.update(&rest.at(5), false).state,
+        SupervisorState::Running
+    );
+}
+
+#[test]
 fn a_current_stuck_at_nan_stops_after_five_samples() {
     let model = common::reference();
     let rest = Rest::new(&model);

@@ -582,7 +582,14 @@ impl SupervisedController {
         // and moving no faster than the velocity limit (a motion the commands can take on):
         // anything else stays Ready, with the reason recorded once.
         let (lo, hi) = self.leg_bounds();
-        let startable = if !finite || self.state != SupervisorState::Ready {
+        let startable = if self.state != SupervisorState::Ready {
+            false
+        } else if !finite {
+            // A measurement to start from is finite throughout: say so once, as for the
+            // other refusals (a drive reporting NaN current kept the machine Ready silently).
+            if t.is_finite() {
+                self.refuse(t, Cause::NonFiniteInput);
+            }
             false
         } else if !inputs.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi) {
             self.refuse(t, Cause::OutsideStroke);
