@@ -9,6 +9,7 @@ rotation matrix from the platform frame to the base frame; twists ``[v, omega]``
 
 from stewart._core import (
     ArgumentTypeError,
+    Controller,
     ConvergenceError,
     InputError,
     ParameterError,
@@ -26,6 +27,7 @@ from stewart._core import (
     quaternion_to_rotation,
     rotation_to_euler_zxz,
     rotation_to_quaternion,
+    rotation_to_vector,
 )
 from stewart.extras import MissingDependencyError
 from stewart.outputs import OutputError
@@ -35,6 +37,7 @@ from stewart.simulate import SimulationResult, run
 
 __all__ = [
     "ArgumentTypeError",
+    "Controller",
     "ConvergenceError",
     "InputError",
     "MissingDependencyError",
@@ -60,5 +63,6 @@ __all__ = [
     "quaternion_to_rotation",
     "rotation_to_euler_zxz",
     "rotation_to_quaternion",
+    "rotation_to_vector",
     "run",
 ]
