@@ -373,7 +373,7 @@ def load_scenario(source: str | os.PathLike[str]) -> Scenario:
 
 
 _CORE_FILE_ERROR = re.compile(
-    r"^(?:[a-z ]+: )?platform file: `(?P<field>[^`]*)`: (?P<message>.*?)"
+    r"^(?:[a-z ]+: )?(?:platform file|controller config): `(?P<field>[^`]*)`: (?P<message>.*?)"
     r"(?: at line \d+ column \d+)?$",
     re.DOTALL,
 )
@@ -433,7 +433,7 @@ def describe_error(scenario: Scenario, exc: StewartError) -> StewartError:
         return exc  # raised here, in Python: the file is named already
     text = " ".join(str(exc).split())
     m = _CORE_FILE_ERROR.match(text)
-    if isinstance(exc, PlatformFileError) and m:
+    if isinstance(exc, ParameterError) and m:
         return ScenarioError(f"{scenario.source}: {_core_message(m['field'], m['message'])}")
     if isinstance(exc, ParameterError):
         return ScenarioError(f"{scenario.source}: {_CORE_PARAMETER_ERROR.sub('', text)}")

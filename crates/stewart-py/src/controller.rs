@@ -4,7 +4,7 @@
 //! caller's own values and are refused (`InputError`) when not finite or not a rotation.
 
 use crate::arrays::{arg, float_array, Arg};
-use crate::errors::{input, to_py};
+use crate::errors::{input, to_py, ParameterError};
 use crate::orientation::rotation_row;
 use crate::platform::{platform_arg, Platform};
 use crate::simulation::{events_py, snake};
@@ -48,8 +48,16 @@ impl Controller {
         #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
         #[pyo3(from_py_with = arg::string::config_json)] config_json: &str,
     ) -> PyResult<Self> {
-        let config =
-            ControllerConfig::from_json(config_json).map_err(|e| to_py(&e, "controller config"))?;
+        // A field the reader could not take is the configuration's, not a platform file's.
+        let config = ControllerConfig::from_json(config_json).map_err(|e| match &e {
+            stewart_core::Error::File { path, message } if path.is_empty() => {
+                ParameterError::new_err(format!("controller config: {message}"))
+            }
+            stewart_core::Error::File { path, message } => {
+                ParameterError::new_err(format!("controller config: `{path}`: {message}"))
+            }
+            _ => to_py(&e, "controller config"),
+        })?;
         let inner = config
             .supervised(platform.model())
             .map_err(|e| to_py(&e, "controller config"))?;
