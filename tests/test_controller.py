@@ -109,6 +109,25 @@ def test_regression_a_missing_leg_rates_read_as_legs_at_rest_by_the_estimator():
     load_controller("paper-1khz").update(0.0, np.full(6, 1.7), z6)
 
 
+def test_the_sample_a_force_limit_stops_on_says_what_tripped_it():
+    # The stopping sample's controller output is refused (`ran` false, no `wrench_est`): the
+    # estimate that tripped the limit comes as `stop_wrench`.
+    platform = stewart.load_platform("reference")
+    hp, hr = platform.home_position, platform.home_rotation
+    legs = platform.inverse_kinematics(hp, hr)["lengths"]
+    z6 = np.zeros(6)
+    held = platform.motor_current(platform.inverse_dynamics(hp, hr, z6, z6), z6, z6)
+    ctl = load_controller("paper-1khz", platform)
+    for k in range(300):
+        pushed = held + (0.6 if k >= 100 else 0.0)  # a load well beyond the 140 N limit
+        out = ctl.update(k * ctl.period, legs, pushed, z6, position=hp, rotation=hr)
+        if out["state"] == "stopping":
+            break
+    assert out["state"] == "stopping" and not out["ran"] and "wrench_est" not in out
+    assert np.linalg.norm(out["stop_wrench"][:3]) > 140.0
+    assert [e for e in ctl.events() if e[2] == "stopping"][0][1] == "contact_force_limit"
+
+
 def test_a_time_that_is_not_finite_is_refused_naming_it():
     ctl = load_controller("paper-1khz")
     with pytest.raises(stewart.InputError, match="time: must be finite"):

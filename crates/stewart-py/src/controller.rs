@@ -80,7 +80,9 @@ impl Controller {
     /// `position_measured` (3,), `rotation_measured` (3, 3), `contact`, `warming_up` (the
     /// adaptation's warm-up: compliance off, the estimate's limits not yet acting), `clamped`, and
     /// `wrench_gated` (6,): the estimate through the contact gate, what the admittance saw, and
-    /// `wrench_sigma` (6,): one standard deviation of the estimate (inf until it is ready).
+    /// `wrench_sigma` (6,): one standard deviation of the estimate (inf until it is ready);
+    /// on the sample an estimate limit stopped the platform, `stop_wrench` (6,) N and N m: the
+    /// estimate that tripped it (`ran` is false then).
     #[pyo3(signature = (time, leg_lengths, motor_currents, leg_rates = None, position = None, rotation = None, twist = None, twist_rate = None, drive_fault = false))]
     #[allow(clippy::too_many_arguments)]
     fn update<'py>(
@@ -177,6 +179,9 @@ impl Controller {
         d.set_item("limited", limited)?;
         d.set_item("state", snake(&format!("{:?}", out.state)))?;
         d.set_item("ran", out.controller.is_some())?;
+        if let Some(w) = out.stop_wrench {
+            d.set_item("stop_wrench", PyArray1::from_slice(py, w.as_slice()))?;
+        }
         if let Some(c) = out.controller {
             d.set_item(
                 "wrench_est",

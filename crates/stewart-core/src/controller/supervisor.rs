@@ -282,6 +282,10 @@ pub struct SupervisedOutputs {
     pub state: SupervisorState,
     /// The controller's outputs, when it ran this sample.
     pub controller: Option<ControllerOutputs>,
+    /// The estimated wrench (N, N m; base frame, about the platform origin) that made the
+    /// supervisor stop at this sample, when an estimate limit did (`contact_force_limit`, a
+    /// force or moment limit): what tripped it, which `controller` (None then) cannot show.
+    pub stop_wrench: Option<crate::pose::Wrench>,
 }
 
 const EVENTS: usize = 64;
@@ -576,6 +580,7 @@ impl SupervisedController {
             }
         }
         let mut ran = None;
+        let mut stop_wrench = None;
         // Enable only on legs inside their stroke: anything else is not a measurement to start
         // from (forward kinematics would refuse it too); stay Ready.
         // Enable only on legs inside the stroke less the margin (where every command must stay)
@@ -712,11 +717,13 @@ impl SupervisedController {
                                     > self.params.contact_force_limit_n
                             {
                                 self.begin_stop(t, Cause::ContactForceLimit);
+                                stop_wrench = Some(out.wrench_est);
                             } else if let Some(cause) = self
                                 .wrench_over_limit(&out.wrench_est)
                                 .filter(|_| !out.warming_up)
                             {
                                 self.begin_stop(t, cause);
+                                stop_wrench = Some(out.wrench_est);
                             } else if out.adaptation_runaway {
                                 self.begin_stop(t, Cause::AdaptationRunaway);
                             } else {
@@ -805,6 +812,7 @@ impl SupervisedController {
                 limited,
                 state: self.state,
                 controller: None,
+                stop_wrench,
             };
         }
         let (pos, vel, acc) = self.finish(t, pos, vel, acc, &mut limited, ran.as_ref());
@@ -817,6 +825,7 @@ impl SupervisedController {
             limited,
             state: self.state,
             controller: ran,
+            stop_wrench,
         }
     }
 
