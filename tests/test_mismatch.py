@@ -207,3 +207,35 @@ def test_offline_a_tare_and_a_warmup_let_the_adaptation_learn_a_machine_far_from
     assert rms < 8.0 and bias < 4.0
     rms_frozen, bias_frozen = errors()
     assert bias_frozen > 100.0
+
+
+@pytest.mark.parametrize("method", ["paper", "momentum"])
+def test_regression_at_friction_x1_5_the_adaptation_swung_the_estimate_at_each_reversal(method):
+    # friction x1.5 alone, compliance on after the 5 s warm-up, limits lifted, no push. The
+    # adaptation added its correction at the sample's own leg rates to an estimate that reaches
+    # the friction error through its filter (the paper method's residual filter, the momentum
+    # observer's first order): at each reversal the Coulomb correction flipped at once and the
+    # estimate tens of ms later, a swing of -70 to +110 N in fz; the prior (0.2 s at a fixed
+    # 0.05 m/s) split the friction into too little Coulomb and too much viscous (negative
+    # damping). The platform oscillated through the reversals: 38 mm in z (paper). Now the
+    # correction and the fit go through the estimate's own filter (controller::adaptation,
+    # Response) and the prior pulls each parameter by the same share of its own excitation.
+    sc = load_scenario("paper-mismatch").set("estimator.method", method).set("duration", 12.0)
+    sc.set("wrench", []).set("supervisor.contact_force_limit", 1e4)
+    sc.set("supervisor.wrench_limit", [1e4] * 6)
+    sc.set("mismatch.payload_mass", 0.0).set("mismatch.torque_constant_scale", 1.0)
+    sc.set("mismatch.current_offset", [0.0] * 6)
+    res = run(sc)
+    t = res.column("time_s")
+    after = t > 5.3
+    dz = res.column("true_z_m") - res.column("ref_z_m")
+    assert float(np.abs(dz[after]).max()) < 2e-3
+    # The reversals at 6 s and 10 s: the estimate stays within the gate's reach of zero.
+    assert float(np.abs(res.column("est_fz_n")[after]).max()) < 40.0
+    # At the warm-up's end the friction is split right already (machine: 30 N, 300 N s/m;
+    # before, Coulomb 26-28 N and viscous 320-337 N s/m).
+    k = int(np.searchsorted(t, 5.3))
+    coulomb = 20.0 + np.array([res.column(f"adapt_coulomb_{i}_n")[k] for i in range(1, 7)])
+    viscous = 200.0 + np.array([res.column(f"adapt_viscous_{i}_n_s_m")[k] for i in range(1, 7)])
+    np.testing.assert_allclose(coulomb, 30.0, rtol=0.05)
+    np.testing.assert_allclose(viscous, 300.0, rtol=0.05)

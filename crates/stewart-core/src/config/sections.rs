@@ -238,9 +238,9 @@ pub struct AdaptationSpec {
     pub enabled: bool,
     /// Window time constant, s.
     pub time_constant: f64,
-    /// Prior information, s of excitation.
+    /// Prior information, s of each parameter's own excitation over the window.
     pub prior: f64,
-    /// Speed the prior's viscous term is weighed at, m/s.
+    /// Speed a calibration started from is weighed at (its viscous term), m/s.
     pub reference_speed: f64,
     /// Legs slower than this are not adapted, m/s.
     pub min_speed: f64,

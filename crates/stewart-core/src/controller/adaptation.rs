@@ -11,8 +11,11 @@
 //! weighted window of free, moving samples: `theta = (S + L)^-1 b`, with
 //! `S = sum w_k dt_k phi phi^T`, `b = sum w_k dt_k phi (-r)`, `phi = [s(v), v, 1]`, weights
 //! `w = exp(-age / tau)` over the time the leg was moving (a time constant in seconds, so the
-//! same at any period), and `L` the prior information (`prior_s` seconds of excitation at the
-//! reference speed) that holds a parameter the motion does not excite at zero correction.
+//! same at any period), and `L` the prior information (`prior_s` seconds of each parameter's
+//! own excitation over the window, `prior_s diag(S) / T`, [`Adaptation`]'s `prior`) that holds
+//! what the motion cannot tell apart (one way at one speed: Coulomb, viscous and offset are one
+//! regressor) at zero correction, or at a calibration started from, and pulls every parameter
+//! by the same share of its data.
 //!
 //! Rules:
 //! - only while free: the observer passes `free = false` while the estimated force or moment
@@ -23,12 +26,57 @@
 //! - the corrections are bounded (`max_*`); one at its bound is reported as runaway
 //!   ([`Adaptation::runaway`]), for the supervisor.
 //!
+//! The estimate's lag (issue 11, the harder machine): every method filters what it reads along
+//! a leg (the paper method's residual filter, ~30 ms at its default; the momentum observer's
+//! first order; the kalman method's filter of the momentum), so a leg-force error reaches the
+//! raw estimate through that filter, `r = F(-phi^T theta)`. Fitting that `r` against the
+//! regressor at the sample's own leg rates `phi(v)`, and adding `phi(v)^T theta` back
+//! unfiltered, is wrong wherever `phi` changes fast: at each reversal the Coulomb term flips
+//! within a few ms, the raw estimate follows over tens, and the correction, flipped at once,
+//! reads as a swing of twice the learnt Coulomb force per leg (measured: -70 to +110 N in fz at
+//! friction x1.5) that the admittance turns into motion. So the observer passes each sample's filter
+//! ([`Response`], [`Adaptation::follow`]) and the adaptation runs its regressors through the
+//! same recursion, `psi = F(phi)`: it fits `-r` against `psi` and corrects by `psi^T theta`
+//! ([`Adaptation::update_filtered`], [`Adaptation::filtered_correction`]), the correction
+//! lagging exactly as the error it cancels. [`Adaptation::update`] and
+//! [`Adaptation::correction`] are the same for an estimate without lag (`psi = phi`).
+//!
 //! Allocation-free: fixed 3x3 systems per leg.
 
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::pose::PerLeg;
 use nalgebra::{Matrix3, Vector3};
+
+/// How a method's leg-force estimate followed a leg-force error over one sample: the linear
+/// recursion [`Adaptation::follow`] runs the regressors through.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Response {
+    /// First order, `y_k = y_{k-1} + g_k (u_k - y_{k-1})` with each leg's weight `g_k` of the
+    /// sample (in [0, 1]): the paper method's residual filter (its Kalman gain, equation 35),
+    /// the momentum observer (`1 - exp(-K dt)`). `midpoint`: `u` is the interval's mean (the
+    /// mean of the regressor at this and the previous sample's leg rates: the momentum-type
+    /// observers take the known forces at the interval's middle), else at this sample's rates.
+    FirstOrder {
+        /// The weight of this sample per leg.
+        gain: PerLeg,
+        /// Whether the input is the interval's mean.
+        midpoint: bool,
+    },
+    /// A Kalman filter of the leg momentum with the force as a random walk (the kalman
+    /// method): with the momentum's error `e` (measured, which integrates the error force `u`
+    /// at the interval's middle, less predicted) and the force estimate `y`,
+    /// `e- = e + dt (u - y)`, `y += k_f e-`, `e = (1 - k_p) e-`, with the filter's gains
+    /// of the sample, `k_p` (momentum, dimensionless) and `k_f` (force, 1/s).
+    Momentum {
+        /// The momentum state's gain per leg.
+        momentum_gain: PerLeg,
+        /// The force state's gain per leg, 1/s.
+        force_gain: PerLeg,
+        /// The interval, s.
+        dt_s: f64,
+    },
+}
 
 /// After a start or a reset, adaptation begins this soon, s: long enough for the estimators'
 /// filters to settle (tens of ms), short against the error a mismatched model makes meanwhile
@@ -42,10 +90,11 @@ pub struct AdaptationParams {
     pub enabled: bool,
     /// Time constant of the window, s (of moving time).
     pub time_constant_s: f64,
-    /// Prior information, s of excitation at `reference_speed_m_s` (regularizes towards no
-    /// correction).
+    /// Prior information, s of each parameter's own excitation over the window (regularizes
+    /// towards no correction, or the calibration started from).
     pub prior_s: f64,
-    /// Speed at which the prior's viscous term is weighed, m/s.
+    /// Speed at which a calibration's viscous term is weighed when the adaptation starts from
+    /// one ([`Adaptation::start_from`]: `confidence_s` seconds of motion at this speed), m/s.
     pub reference_speed_m_s: f64,
     /// A leg slower than this is not adapted, m/s.
     pub min_speed_m_s: f64,
@@ -162,6 +211,8 @@ pub struct Adaptation {
     params: AdaptationParams,
     info: [Matrix3<f64>; 6],
     moment: [Vector3<f64>; 6],
+    /// The weighted time of the samples in `info`, per leg, s.
+    time_s: [f64; 6],
     theta: [Vector3<f64>; 6],
     /// Where the prior holds what the data do not determine (no correction, or a calibration
     /// started from).
@@ -170,6 +221,14 @@ pub struct Adaptation {
     smoothing_m_s: f64,
     /// Time adapted since the start, s.
     elapsed_s: f64,
+    /// The regressors through the estimate's filter, per leg (`psi`, [`Adaptation::follow`]).
+    filtered: [Vector3<f64>; 6],
+    /// For [`Response::Momentum`]: the momentum error's share of each regressor, per leg.
+    momentum_error: [Vector3<f64>; 6],
+    /// The regressors at the previous sample's leg rates (the interval's start).
+    previous: [Vector3<f64>; 6],
+    /// The friction terms a moving tare took, per leg (`[s, v, 0]`, [`Adaptation::set_tare`]).
+    tare: [Vector3<f64>; 6],
 }
 
 impl Adaptation {
@@ -186,11 +245,16 @@ impl Adaptation {
             params,
             info: [Matrix3::zeros(); 6],
             moment: [Vector3::zeros(); 6],
+            time_s: [0.0; 6],
             theta: [Vector3::zeros(); 6],
             prior_mean: [Vector3::zeros(); 6],
             since_contact_s: params.settle_s - STARTUP_S,
             smoothing_m_s,
             elapsed_s: 0.0,
+            filtered: [Vector3::zeros(); 6],
+            momentum_error: [Vector3::zeros(); 6],
+            previous: [Vector3::zeros(); 6],
+            tare: [Vector3::zeros(); 6],
         })
     }
 
@@ -203,10 +267,76 @@ impl Adaptation {
     pub fn reset(&mut self) {
         self.info = [Matrix3::zeros(); 6];
         self.moment = [Vector3::zeros(); 6];
+        self.time_s = [0.0; 6];
         self.theta = [Vector3::zeros(); 6];
         self.prior_mean = [Vector3::zeros(); 6];
         self.since_contact_s = self.params.settle_s - STARTUP_S;
         self.elapsed_s = 0.0;
+        self.tare = [Vector3::zeros(); 6];
+        self.restart_response();
+    }
+
+    /// The estimate's filter starts again from zero (the method was reset): so do the
+    /// filtered regressors. What was learnt is kept.
+    pub fn restart_response(&mut self) {
+        self.filtered = [Vector3::zeros(); 6];
+        self.momentum_error = [Vector3::zeros(); 6];
+    }
+
+    /// The friction law's terms over a tare's window, per leg (`direction`: the mean Coulomb
+    /// direction; `leg_rates_m_s`: the mean rate, m/s; both as the estimate's filter passed
+    /// them), or zeros for a tare at rest or none: the share of the friction error the tare
+    /// took, `dc s + db v`, is then a constant per leg in what the adaptation learns from (the
+    /// observer carries it with the legs, `WrenchObserver::offset_at`). The prior holds the
+    /// constant beyond it at zero, `do + dc s + db v`, not `do` (see [`Adaptation`]'s `learn`).
+    pub fn set_tare(&mut self, direction: &PerLeg, leg_rates_m_s: &PerLeg) {
+        for i in 0..6 {
+            self.tare[i] = Vector3::new(direction[i], leg_rates_m_s[i], 0.0);
+        }
+    }
+
+    /// The estimate's filter re-anchored its momentum to the measured one (a resync of the
+    /// kalman method): the momentum error's share starts again from zero; the rest is kept.
+    pub fn resync_response(&mut self) {
+        self.momentum_error = [Vector3::zeros(); 6];
+    }
+
+    /// One sample of the estimate's filter at leg rates `leg_rates_m_s` (m/s): the regressors
+    /// `phi(v)` through `response` into `psi` (see the module's text). `None`: the method gave
+    /// no estimate this sample (not ready); only the rates are kept, as the next interval's
+    /// start.
+    pub fn follow(&mut self, leg_rates_m_s: &PerLeg, response: Option<&Response>) {
+        for i in 0..6 {
+            let phi = self.regressor(leg_rates_m_s[i]);
+            let mid = (phi + self.previous[i]) * 0.5;
+            self.previous[i] = phi;
+            if !phi.iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            match response {
+                None => {}
+                Some(Response::FirstOrder { gain, midpoint }) => {
+                    let u = if *midpoint { mid } else { phi };
+                    let g = gain[i].clamp(0.0, 1.0);
+                    self.filtered[i] += (u - self.filtered[i]) * g;
+                }
+                Some(Response::Momentum {
+                    momentum_gain,
+                    force_gain,
+                    dt_s,
+                }) => {
+                    let e = self.momentum_error[i] + (mid - self.filtered[i]) * *dt_s;
+                    self.filtered[i] += e * force_gain[i];
+                    self.momentum_error[i] = e * (1.0 - momentum_gain[i]);
+                }
+            }
+        }
+    }
+
+    /// The filtered regressor of leg `i` (`psi`: its Coulomb direction, its rate in m/s and the
+    /// constant, each as the estimate's filter passed it).
+    pub fn filtered_regressor(&self, i: usize) -> Vector3<f64> {
+        self.filtered[i]
     }
 
     /// Whether the warm-up is under way (see [`AdaptationParams::warmup_s`]).
@@ -217,19 +347,38 @@ impl Adaptation {
     /// Starts from known corrections (a calibration), with `confidence_s` seconds of
     /// excitation's worth of information behind them.
     pub fn start_from(&mut self, corrections: &[LegCorrection; 6], confidence_s: f64) {
+        let v = self.params.reference_speed_m_s;
+        let time = confidence_s.max(0.0);
+        let info = Matrix3::from_diagonal(&Vector3::new(1.0, v * v, 1.0)) * time;
         for (i, c) in corrections.iter().enumerate() {
             let th = Vector3::new(c.coulomb_n, c.viscous_n_s_m, c.offset_n);
-            let info = self.prior() * (confidence_s / self.params.prior_s).max(0.0);
             self.info[i] = info;
-            self.moment[i] = (info + self.prior()) * th;
+            self.time_s[i] = time;
+            self.moment[i] = info * th;
+            // What the data do not determine stays at the calibration.
+            self.prior_mean[i] = th;
             self.theta[i] = th;
         }
     }
 
-    fn prior(&self) -> Matrix3<f64> {
-        let p = &self.params;
-        let v = p.reference_speed_m_s;
-        Matrix3::from_diagonal(&Vector3::new(p.prior_s, p.prior_s * v * v, p.prior_s))
+    /// The prior information for a leg's window information `info` (`S`) over its weighted
+    /// time `time_s` (`T`): `prior_s` seconds of each parameter's own excitation,
+    /// `prior_s S_jj / T` (the mean of `phi_j^2` over the window), on the diagonal.
+    ///
+    /// Scaled by each parameter's own excitation, not at a fixed reference speed: the pull is
+    /// then the same share of the data for every parameter. At a fixed reference (0.05 m/s,
+    /// the default before) the viscous term of a motion at 0.1-0.16 m/s was held 4-10 times
+    /// more weakly than the Coulomb term and the offset; with the Coulomb and viscous
+    /// regressors 0.9 correlated (a sine's `sign(v)` and `v`), the fit moved Coulomb's share
+    /// into the viscous term: at the harder machine's warm-up end Coulomb 7.7-9.3 N of 10.9,
+    /// viscous 129-143 N s/m of 109, an over-learnt viscous term that reads as negative
+    /// damping, and the Coulomb error flipping at each reversal.
+    fn prior(&self, info: &Matrix3<f64>, time_s: f64) -> Matrix3<f64> {
+        if time_s > 0.0 {
+            Matrix3::from_diagonal(&(info.diagonal() * (self.params.prior_s / time_s)))
+        } else {
+            Matrix3::zeros()
+        }
     }
 
     fn regressor(&self, v: f64) -> Vector3<f64> {
@@ -244,6 +393,16 @@ impl Adaptation {
             return PerLeg::zeros();
         }
         PerLeg::from_fn(|i, _| self.regressor(leg_rates_m_s[i]).dot(&self.theta[i]))
+    }
+
+    /// The correction (N) to add to the raw estimated external force of each leg, for an
+    /// estimate that lags: `psi^T theta`, the filtered regressors of [`Adaptation::follow`]
+    /// (the model's error as the estimate's filter passed it).
+    pub fn filtered_correction(&self) -> PerLeg {
+        if !self.params.enabled {
+            return PerLeg::zeros();
+        }
+        PerLeg::from_fn(|i, _| self.filtered[i].dot(&self.theta[i]))
     }
 
     /// The friction share of the correction (N per leg), `dc_i s_i + db_i v_i`, for the
@@ -273,6 +432,31 @@ impl Adaptation {
         free: bool,
         dt_s: f64,
     ) {
+        let phi: [Vector3<f64>; 6] = core::array::from_fn(|i| self.regressor(leg_rates_m_s[i]));
+        self.learn(raw_leg_forces_n, &phi, leg_rates_m_s, free, dt_s);
+    }
+
+    /// As [`Adaptation::update`], for an estimate that lags: the fit on the filtered
+    /// regressors of [`Adaptation::follow`] (called for this sample first).
+    pub fn update_filtered(
+        &mut self,
+        raw_leg_forces_n: &PerLeg,
+        leg_rates_m_s: &PerLeg,
+        free: bool,
+        dt_s: f64,
+    ) {
+        let psi = self.filtered;
+        self.learn(raw_leg_forces_n, &psi, leg_rates_m_s, free, dt_s);
+    }
+
+    fn learn(
+        &mut self,
+        raw_leg_forces_n: &PerLeg,
+        regressors: &[Vector3<f64>; 6],
+        leg_rates_m_s: &PerLeg,
+        free: bool,
+        dt_s: f64,
+    ) {
         let p = self.params;
         if !(p.enabled && dt_s > 0.0 && dt_s.is_finite()) {
             return;
@@ -290,20 +474,35 @@ impl Adaptation {
             return;
         }
         let forget = libm::exp(-dt_s / p.time_constant_s);
-        let prior = self.prior();
         let max = Vector3::new(p.max_coulomb_n, p.max_viscous_n_s_m, p.max_offset_n);
         for i in 0..6 {
             let v = leg_rates_m_s[i];
             let r = raw_leg_forces_n[i];
-            if !(v.abs() > p.min_speed_m_s) || !r.is_finite() || !v.is_finite() {
+            let phi = regressors[i];
+            if !(v.abs() > p.min_speed_m_s) || !r.is_finite() || !phi.iter().all(|x| x.is_finite())
+            {
                 continue;
             }
-            let phi = self.regressor(v);
             // The raw estimate reads minus the model's error: learn theta from -r.
             self.info[i] = self.info[i] * forget + phi * phi.transpose() * dt_s;
             self.moment[i] = self.moment[i] * forget + phi * (-r * dt_s);
-            let b = self.moment[i] + prior * self.prior_mean[i];
-            if let Some(th) = (self.info[i] + prior).cholesky().map(|c| c.solve(&b)) {
+            self.time_s[i] = self.time_s[i] * forget + dt_s;
+            // Solved in the coordinates the prior holds at zero: with a moving tare, the
+            // constant beyond the friction share it took, `phi' = A phi`,
+            // `A = [[1, 0, -s], [0, 1, -v], [0, 0, 1]]`, `theta = A^T theta'`. Without, A = I.
+            // The tare's share is 25-28 N per leg at friction x1.5 and 0.14 m/s: held at zero
+            // as `do`, the prior's pull on it (its share of the data) left 0.5 N per leg.
+            let r = self.tare[i];
+            let a = Matrix3::new(1.0, 0.0, -r[0], 0.0, 1.0, -r[1], 0.0, 0.0, 1.0);
+            let info = a * self.info[i] * a.transpose();
+            // Each parameter's own excitation, as it moves (not centred: a Coulomb term the
+            // motion has not yet reversed has little centred information, and needs the prior).
+            let prior = self.prior(&self.info[i], self.time_s[i]);
+            let mean = self.prior_mean[i];
+            let mean = Vector3::new(mean[0], mean[1], mean[2] + r[0] * mean[0] + r[1] * mean[1]);
+            let b = a * self.moment[i] + prior * mean;
+            if let Some(th) = (info + prior).cholesky().map(|c| c.solve(&b)) {
+                let th = a.transpose() * th;
                 self.theta[i] = th.zip_map(&max, |t, m| t.clamp(-m, m));
             }
         }

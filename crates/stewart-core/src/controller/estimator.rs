@@ -113,6 +113,12 @@ impl PaperEstimator {
         self.samples = 0;
     }
 
+    /// The residual filter's gain of the last sample per leg (equation 35): how a leg-force
+    /// error reaches the estimate (for the adaptation, [`super::adaptation::Response`]).
+    pub fn residual_gain(&self) -> PerLeg {
+        self.residual_filter.gain()
+    }
+
     /// Forget the history and the filters.
     pub fn reset(&mut self) {
         self.filter.reset();

@@ -154,4 +154,11 @@ impl CurrentFilter {
     pub fn variance(&self) -> &PerLeg {
         &self.covariance
     }
+
+    /// The last sample's gain per leg (equation 35, dimensionless): the weight of the
+    /// measurement in the estimate, `x += k (z - x)`. After (37), `P = (1 - k) P- = k r`, so
+    /// it is `P / r` (1 on the first sample, which takes the measurement whole).
+    pub fn gain(&self) -> PerLeg {
+        self.covariance / self.r
+    }
 }

@@ -5,7 +5,7 @@
 //! removal at rest), a contact flag with hysteresis, an uncertainty per component, and validity
 //! near singularities. Allocation-free per sample; accepts non-uniform sample times.
 
-use super::adaptation::{Adaptation, AdaptationParams, LegCorrection};
+use super::adaptation::{Adaptation, AdaptationParams, LegCorrection, Response};
 use super::estimator::PaperEstimator;
 use super::momentum::MomentumObserver;
 use super::wrench_kalman::WrenchKalman;
@@ -232,8 +232,6 @@ pub struct WrenchObserver {
     /// Jacobian, of the Coulomb direction `tanh(v / v_s)` and of the leg rates (m/s). Zero for
     /// a tare at rest or set by hand.
     tare_legs: TareLegs,
-    /// The leg rates of the last sample, m/s (those the adaptation's friction law took).
-    last_rates_m_s: PerLeg,
     /// After a [`WrenchObserver::resync`], until the estimate is ready again: the last ready
     /// sample's wrench and sigma (N and N m) are reported meanwhile, marked invalid.
     holding: bool,
@@ -326,7 +324,6 @@ impl WrenchObserver {
             tare_elapsed_s: 0.0,
             tare_window: TareWindow::empty(),
             tare_legs: TareLegs::zeros(),
-            last_rates_m_s: PerLeg::zeros(),
             holding: false,
             held_wrench: Wrench::zeros(),
             held_sigma: Wrench::repeat(f64::INFINITY),
@@ -367,6 +364,7 @@ impl WrenchObserver {
             State::Momentum(m) => m.reset(),
             State::Kalman(k) => k.reset(),
         }
+        self.adaptation.restart_response();
         self.samples = 0;
         self.contact = false;
         self.contact_force_n = nalgebra::Vector3::repeat(f64::NAN);
@@ -385,7 +383,10 @@ impl WrenchObserver {
         match &mut self.state {
             State::Paper(p) => p.resync(),
             State::Momentum(m) => m.resync(),
-            State::Kalman(k) => k.resync(),
+            State::Kalman(k) => {
+                k.resync();
+                self.adaptation.resync_response();
+            }
         }
         self.samples = 0;
         self.holding = self.seen_ready;
@@ -396,7 +397,14 @@ impl WrenchObserver {
     pub fn restart_tare(&mut self) {
         self.tare_elapsed_s = 0.0;
         self.tare_window = TareWindow::empty();
-        self.tare_legs = TareLegs::zeros();
+        self.set_tare_legs(TareLegs::zeros());
+    }
+
+    /// What the legs did over the tare's window, for [`WrenchObserver::offset_at`] and the
+    /// adaptation ([`Adaptation::set_tare`]).
+    fn set_tare_legs(&mut self, legs: TareLegs) {
+        self.tare_legs = legs;
+        self.adaptation.set_tare(&legs.direction, &legs.rates_m_s);
     }
 
     /// Adds the last sample to the tare window: its raw estimate, and the leg Jacobian in
@@ -407,10 +415,9 @@ impl WrenchObserver {
         let w = &mut self.tare_window;
         w.raw += self.last_raw;
         w.legs.jacobian += data.jacobian;
-        w.legs.direction += self
-            .last_rates_m_s
-            .map(|v| self.adaptation.coulomb_direction(v));
-        w.legs.rates_m_s += self.last_rates_m_s;
+        // The friction law's terms as the estimate saw them (through its filter).
+        w.legs.direction += PerLeg::from_fn(|i, _| self.adaptation.filtered_regressor(i)[0]);
+        w.legs.rates_m_s += PerLeg::from_fn(|i, _| self.adaptation.filtered_regressor(i)[1]);
         w.count += 1;
     }
 
@@ -425,11 +432,11 @@ impl WrenchObserver {
         }
         let n = w.count as f64;
         self.offset = w.raw / n;
-        self.tare_legs = TareLegs {
+        self.set_tare_legs(TareLegs {
             jacobian: w.legs.jacobian / n,
             direction: w.legs.direction / n,
             rates_m_s: w.legs.rates_m_s / n,
-        };
+        });
         true
     }
 
@@ -446,14 +453,14 @@ impl WrenchObserver {
     /// Zero the estimate here: the current raw estimate becomes the offset (at rest, no load).
     pub fn tare(&mut self) {
         self.offset = self.last_raw;
-        self.tare_legs = TareLegs::zeros();
+        self.set_tare_legs(TareLegs::zeros());
     }
 
     /// Sets the tare offset (N and N m; base frame), e.g. the mean raw estimate over a window at
     /// rest.
     pub fn set_offset(&mut self, offset: Wrench) {
         self.offset = offset;
-        self.tare_legs = TareLegs::zeros();
+        self.set_tare_legs(TareLegs::zeros());
     }
 
     /// The raw estimate of the last sample, before the tare, N and N m.
@@ -568,6 +575,31 @@ impl WrenchObserver {
                 None => unready,
             },
         };
+        // How a leg-force error reached this estimate: the adaptation runs its regressors
+        // through the same filter (super::adaptation, the estimate's lag).
+        let response = match (&self.state, instant) {
+            _ if !ready => None,
+            (State::Paper(p), _) => Some(Response::FirstOrder {
+                gain: p.residual_gain(),
+                midpoint: false,
+            }),
+            (State::Momentum(_), Some(at)) => match self.params.method {
+                Method::Momentum { bandwidth_rad_s } => Some(Response::FirstOrder {
+                    gain: PerLeg::repeat(1.0 - libm::exp(-bandwidth_rad_s * at.dt_s)),
+                    midpoint: true,
+                }),
+                _ => None,
+            },
+            (State::Kalman(k), Some(at)) => {
+                let (momentum_gain, force_gain) = k.gains();
+                Some(Response::Momentum {
+                    momentum_gain,
+                    force_gain,
+                    dt_s: at.dt_s,
+                })
+            }
+            _ => None,
+        };
         // The leg rates the estimate belongs to, for the adaptation's friction law.
         let rates = match (&instant, drive_rates) {
             (_, Some(r)) => r,
@@ -583,9 +615,11 @@ impl WrenchObserver {
         self.prev_dt_s = dt_s;
         self.positions[0] = *leg_lengths_m;
         self.samples = self.samples.saturating_add(1);
-        // What the adaptation has learnt, at these leg rates (zero until the estimate is ready).
+        self.adaptation.follow(&rates, response.as_ref());
+        // What the adaptation has learnt, through the estimate's filter (zero until the
+        // estimate is ready).
         let correction = if ready {
-            self.adaptation.correction(&rates)
+            self.adaptation.filtered_correction()
         } else {
             PerLeg::zeros()
         };
@@ -607,7 +641,6 @@ impl WrenchObserver {
             0.0
         };
         self.last_raw = raw;
-        self.last_rates_m_s = rates;
         let taring = ready && self.taring();
         if taring {
             // The mean over the window's second half: the filters' start (the estimate rising
@@ -618,7 +651,7 @@ impl WrenchObserver {
             self.tare_elapsed_s += dt_s;
             if !self.taring() && !self.finish_tare() {
                 self.offset = raw;
-                self.tare_legs = TareLegs::zeros();
+                self.set_tare_legs(TareLegs::zeros());
             }
         }
         let offset = if taring {
@@ -698,7 +731,8 @@ impl WrenchObserver {
             let p = self.adaptation.params();
             let free = linear(&self.freeze_wrench).norm() < p.freeze_force_n
                 && angular(&self.freeze_wrench).norm() < p.freeze_moment_n_m;
-            self.adaptation.update(&raw_legs, &rates, free, dt_s);
+            self.adaptation
+                .update_filtered(&raw_legs, &rates, free, dt_s);
         }
         Ok(ObserverOutput {
             wrench_base: wrench,

@@ -29,6 +29,8 @@ pub struct WrenchKalman {
     samples: u32,
     /// The force estimate carries on after a [`WrenchKalman::resync`].
     warm: bool,
+    /// The last correction's gains per leg: momentum (dimensionless), force (1/s).
+    gains: (PerLeg, PerLeg),
 }
 
 /// Variance of the momentum measurement, (N s)^2. A leg carries about 80 kg (its drive's
@@ -53,7 +55,15 @@ impl WrenchKalman {
             previous: super::momentum::PreviousBalance::zero(),
             samples: 0,
             warm: false,
+            gains: (PerLeg::zeros(), PerLeg::zeros()),
         }
+    }
+
+    /// The last sample's gains per leg, momentum (dimensionless) and force (1/s): how a
+    /// leg-force error reached the estimate (for the adaptation,
+    /// [`super::adaptation::Response::Momentum`]).
+    pub fn gains(&self) -> (PerLeg, PerLeg) {
+        self.gains
     }
 
     /// Drop the history, keep the force and its variance: the next sample re-anchors the
@@ -118,6 +128,8 @@ impl WrenchKalman {
                 // Correct with the measured momentum.
                 let s = p[(0, 0)] + MOMENTUM_VARIANCE;
                 let k = Vector2::new(p[(0, 0)] / s, p[(1, 0)] / s);
+                self.gains.0[i] = k[0];
+                self.gains.1[i] = k[1];
                 let innovation = momentum[i] - x[0];
                 self.x[i] = x + k * innovation;
                 let ikh = Matrix2::new(1.0 - k[0], 0.0, -k[1], 1.0);
