@@ -238,9 +238,11 @@ pub struct AdaptationSpec {
     pub enabled: bool,
     /// Window time constant, s.
     pub time_constant: f64,
-    /// Prior information, s of each parameter's own excitation over the window.
+    /// Prior information, s of each parameter's own excitation over the window (at least at
+    /// `reference_speed`).
     pub prior: f64,
-    /// Speed a calibration started from is weighed at (its viscous term), m/s.
+    /// Slowest speed the prior's viscous term is weighed at (the window's RMS leg speed if
+    /// faster), and that of a calibration started from, m/s.
     pub reference_speed: f64,
     /// Legs slower than this are not adapted, m/s.
     pub min_speed: f64,

@@ -12,7 +12,8 @@
 //! `S = sum w_k dt_k phi phi^T`, `b = sum w_k dt_k phi (-r)`, `phi = [s(v), v, 1]`, weights
 //! `w = exp(-age / tau)` over the time the leg was moving (a time constant in seconds, so the
 //! same at any period), and `L` the prior information (`prior_s` seconds of each parameter's
-//! own excitation over the window, `prior_s diag(S) / T`, [`Adaptation`]'s `prior`) that holds
+//! own excitation over the window, `prior_s diag(S) / T`, at least that at the reference
+//! speed: [`Adaptation`]'s `prior`) that holds
 //! what the motion cannot tell apart (one way at one speed: Coulomb, viscous and offset are one
 //! regressor) at zero correction, or at a calibration started from, and pulls every parameter
 //! by the same share of its data.
@@ -90,11 +91,13 @@ pub struct AdaptationParams {
     pub enabled: bool,
     /// Time constant of the window, s (of moving time).
     pub time_constant_s: f64,
-    /// Prior information, s of each parameter's own excitation over the window (regularizes
-    /// towards no correction, or the calibration started from).
+    /// Prior information, s of each parameter's own excitation over the window, at least at
+    /// `reference_speed_m_s` (regularizes towards no correction, or the calibration started
+    /// from).
     pub prior_s: f64,
-    /// Speed at which a calibration's viscous term is weighed when the adaptation starts from
-    /// one ([`Adaptation::start_from`]: `confidence_s` seconds of motion at this speed), m/s.
+    /// The slowest speed the prior's viscous term is weighed at (it is weighed at the window's
+    /// RMS leg speed if faster), and that of a calibration started from
+    /// ([`Adaptation::start_from`]: `confidence_s` seconds of motion at this speed), m/s.
     pub reference_speed_m_s: f64,
     /// A leg slower than this is not adapted, m/s.
     pub min_speed_m_s: f64,
@@ -362,23 +365,33 @@ impl Adaptation {
     }
 
     /// The prior information for a leg's window information `info` (`S`) over its weighted
-    /// time `time_s` (`T`): `prior_s` seconds of each parameter's own excitation,
-    /// `prior_s S_jj / T` (the mean of `phi_j^2` over the window), on the diagonal.
+    /// time `time_s` (`T`), on the diagonal: `prior_s` seconds of each parameter's own
+    /// excitation, `prior_s S_jj / T` (the mean of `phi_j^2` over the window), but at least
+    /// that of a leg at `reference_speed_m_s` (`prior_s [1, v_ref^2, 1]`). In effect the
+    /// viscous term is held at the window's RMS leg speed, or at the reference speed if the
+    /// legs moved slower (the Coulomb direction's mean square is at most 1, the constant's 1).
     ///
-    /// Scaled by each parameter's own excitation, not at a fixed reference speed: the pull is
+    /// Scaled by the parameter's own excitation, not at a fixed reference speed: the pull is
     /// then the same share of the data for every parameter. At a fixed reference (0.05 m/s,
     /// the default before) the viscous term of a motion at 0.1-0.16 m/s was held 4-10 times
     /// more weakly than the Coulomb term and the offset; with the Coulomb and viscous
     /// regressors 0.9 correlated (a sine's `sign(v)` and `v`), the fit moved Coulomb's share
     /// into the viscous term: at the harder machine's warm-up end Coulomb 7.7-9.3 N of 10.9,
     /// viscous 129-143 N s/m of 109, an over-learnt viscous term that reads as negative
-    /// damping, and the Coulomb error flipping at each reversal.
+    /// damping, and the Coulomb error flipping at each reversal. The floor: with the own
+    /// excitation alone, a few slow samples (the first 20 ms of a push, before the freeze
+    /// filter sees it) held the viscous term 25 times more weakly than before, and it learnt
+    /// the push (`tests/test_simulation.py`, the sustained push to the edge).
     fn prior(&self, info: &Matrix3<f64>, time_s: f64) -> Matrix3<f64> {
-        if time_s > 0.0 {
-            Matrix3::from_diagonal(&(info.diagonal() * (self.params.prior_s / time_s)))
+        let p = &self.params;
+        let v = p.reference_speed_m_s;
+        let floor = Vector3::new(1.0, v * v, 1.0);
+        let own = if time_s > 0.0 {
+            info.diagonal() / time_s
         } else {
-            Matrix3::zeros()
-        }
+            Vector3::zeros()
+        };
+        Matrix3::from_diagonal(&(own.zip_map(&floor, f64::max) * p.prior_s))
     }
 
     fn regressor(&self, v: f64) -> Vector3<f64> {
