@@ -506,16 +506,24 @@ impl Adaptation {
             // The tare's share is 25-28 N per leg at friction x1.5 and 0.14 m/s: held at zero
             // as `do`, the prior's pull on it (its share of the data) left 0.5 N per leg.
             let r = self.tare[i];
-            let a = Matrix3::new(1.0, 0.0, -r[0], 0.0, 1.0, -r[1], 0.0, 0.0, 1.0);
-            let info = a * self.info[i] * a.transpose();
             // Each parameter's own excitation, as it moves (not centred: a Coulomb term the
             // motion has not yet reversed has little centred information, and needs the prior).
             let prior = self.prior(&self.info[i], self.time_s[i]);
             let mean = self.prior_mean[i];
-            let mean = Vector3::new(mean[0], mean[1], mean[2] + r[0] * mean[0] + r[1] * mean[1]);
-            let b = a * self.moment[i] + prior * mean;
-            if let Some(th) = (info + prior).cholesky().map(|c| c.solve(&b)) {
-                let th = a.transpose() * th;
+            let th = if r == Vector3::zeros() {
+                let b = self.moment[i] + prior * mean;
+                (self.info[i] + prior).cholesky().map(|c| c.solve(&b))
+            } else {
+                let a = Matrix3::new(1.0, 0.0, -r[0], 0.0, 1.0, -r[1], 0.0, 0.0, 1.0);
+                let info = a * self.info[i] * a.transpose();
+                let mean =
+                    Vector3::new(mean[0], mean[1], mean[2] + r[0] * mean[0] + r[1] * mean[1]);
+                let b = a * self.moment[i] + prior * mean;
+                (info + prior)
+                    .cholesky()
+                    .map(|c| a.transpose() * c.solve(&b))
+            };
+            if let Some(th) = th {
                 self.theta[i] = th.zip_map(&max, |t, m| t.clamp(-m, m));
             }
         }
