@@ -13,10 +13,11 @@
 //! `w = exp(-age / tau)` over the time the leg was moving (a time constant in seconds, so the
 //! same at any period), and `L` the prior information (`prior_s` seconds of each parameter's
 //! own excitation over the window, `prior_s diag(S) / T`, at least that at the reference
-//! speed: [`Adaptation`]'s `prior`) that holds
-//! what the motion cannot tell apart (one way at one speed: Coulomb, viscous and offset are one
-//! regressor) at zero correction, or at a calibration started from, and pulls every parameter
-//! by the same share of its data.
+//! speed: [`Adaptation`]'s `prior`) that holds what the motion cannot tell apart (one way at
+//! one speed: Coulomb, viscous and offset are one regressor) at zero correction, or at a
+//! calibration started from, and pulls every parameter by the same share of its data. After a
+//! tare taken while the legs moved, the constant it holds at zero is the one beyond the
+//! friction share the tare took ([`Adaptation::set_tare`]).
 //!
 //! Rules:
 //! - only while free: the observer passes `free = false` while the estimated force or moment
@@ -35,9 +36,9 @@
 //! unfiltered, is wrong wherever `phi` changes fast: at each reversal the Coulomb term flips
 //! within a few ms, the raw estimate follows over tens, and the correction, flipped at once,
 //! reads as a swing of twice the learnt Coulomb force per leg (measured: -70 to +110 N in fz at
-//! friction x1.5) that the admittance turns into motion. So the observer passes each sample's filter
-//! ([`Response`], [`Adaptation::follow`]) and the adaptation runs its regressors through the
-//! same recursion, `psi = F(phi)`: it fits `-r` against `psi` and corrects by `psi^T theta`
+//! friction x1.5) that the admittance turns into motion. So the observer passes each sample's
+//! filter ([`Response`], [`Adaptation::follow`]) and the adaptation runs its regressors through
+//! the same recursion, `psi = F(phi)`: it fits `-r` against `psi` and corrects by `psi^T theta`
 //! ([`Adaptation::update_filtered`], [`Adaptation::filtered_correction`]), the correction
 //! lagging exactly as the error it cancels. [`Adaptation::update`] and
 //! [`Adaptation::correction`] are the same for an estimate without lag (`psi = phi`).
@@ -420,8 +421,10 @@ impl Adaptation {
 
     /// The friction share of the correction (N per leg), `dc_i s_i + db_i v_i`, for the
     /// friction law's direction terms `s_i` (the mean of `tanh(v / v_s)` over a window,
-    /// [`Adaptation::coulomb_direction`]) and mean leg rates `v_i` (m/s): what the model's friction
-    /// error made the raw estimate read over that window, negated (the offset term left out).
+    /// [`Adaptation::coulomb_direction`], or of the filtered regressor's first term,
+    /// [`Adaptation::filtered_regressor`]) and mean leg rates `v_i` (m/s, or the second term's):
+    /// what the model's friction error made the raw estimate read over that window, negated
+    /// (the offset term left out).
     pub fn friction_correction(&self, direction: &PerLeg, leg_rates_m_s: &PerLeg) -> PerLeg {
         if !self.params.enabled {
             return PerLeg::zeros();
