@@ -172,3 +172,15 @@ def test_a_replay_at_the_wrong_period_is_refused(tmp_path):
     rec = Recording(t, np.full((10, 6), 1.7), np.full((10, 6), 0.5))
     with pytest.raises(stewart.InputError, match="median interval is 0.02 s"):
         replay(load_controller("paper-1khz"), rec)
+
+
+def test_a_replay_without_leg_rates_for_a_controller_that_needs_them_is_refused_naming_them():
+    from stewart.recording import Recording
+    from stewart.replay import replay
+
+    t = np.arange(10) * 0.02
+    rec = Recording(t, np.full((10, 6), 1.7), np.full((10, 6), 0.5))
+    ctl = load_controller("paper")
+    assert ctl.needs_leg_rates and not load_controller("paper-1khz").needs_leg_rates
+    with pytest.raises(stewart.InputError, match="no leg_rate_1..6 columns"):
+        replay(ctl, rec)

@@ -62,7 +62,8 @@ def replay(controller: Controller, recording: Recording) -> Replay:
     ------
     InputError
         If the recording's median interval differs from the controller's period by more than
-        1 % (the supervisor's watchdog and the filters assume that period).
+        1 % (the supervisor's watchdog and the filters assume that period), or it has no leg
+        rates and the controller needs them (``Controller.needs_leg_rates``).
     """
     t = recording.time
     if t.size > 1:
@@ -72,6 +73,12 @@ def replay(controller: Controller, recording: Recording) -> Replay:
                 f"the recording's median interval is {median:g} s, the controller's period "
                 f"{controller.period:g} s: set controller.period to match"
             )
+    if recording.leg_rates is None and controller.needs_leg_rates:
+        raise InputError(
+            "the recording has no leg_rate_1..6 columns, and the controller's estimator takes "
+            "its accelerations from the drives' velocities (estimator.accelerations = "
+            '"drive_velocities"): record them, or use accelerations = "positions"'
+        )
     n = t.size
     cmd = np.full((n, 6), np.nan)
     vel = np.full((n, 6), np.nan)

@@ -225,6 +225,17 @@ impl Controller {
         self.inner.controller().params().period_s
     }
 
+    /// Whether `update` needs `leg_rates`: the estimator takes its accelerations from the
+    /// drives' velocities (`estimator.accelerations = "drive_velocities"`).
+    #[getter]
+    fn needs_leg_rates(&self) -> bool {
+        self.inner
+            .controller()
+            .params()
+            .estimator
+            .use_drive_velocities
+    }
+
     /// What the estimator's online adaptation has learnt per leg, beyond the platform file:
     /// `coulomb` (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force).
     #[getter]
