@@ -176,41 +176,50 @@ impl Lu6 {
         if !lu.iter().flatten().all(|v| v.is_finite()) {
             return None;
         }
-        let mut swaps = [0; N];
-        let mut inv_diag = [0.0; N];
-        for k in 0..N {
-            let mut p = k;
-            for i in k + 1..N {
-                if lu[i][k].abs() > lu[p][k].abs() {
-                    p = i;
-                }
-            }
-            swaps[k] = p;
-            lu.swap(k, p);
-            if lu[k][k] == 0.0 {
-                return None;
-            }
-            let inv = 1.0 / lu[k][k];
-            inv_diag[k] = inv;
-            // U's row k right of the pivot, zero elsewhere: the update below runs over whole
-            // rows (fixed length, so it unrolls) and leaves L's entries left of k as they are.
-            let mut u = [0.0; N];
-            for c in 0..N {
-                u[c] = if c > k { lu[k][c] } else { 0.0 };
-            }
-            for row in lu.iter_mut().skip(k + 1) {
-                let l = row[k] * inv;
-                for c in 0..N {
-                    row[c] -= l * u[c];
-                }
-                row[k] = l;
+        let mut f = Self {
+            lu,
+            inv_diag: [0.0; N],
+            swaps: [0; N],
+        };
+        // Step by step with the step a constant, so that every loop has fixed bounds (and
+        // unrolls) and runs over U's part of the rows only.
+        f.eliminate::<0>()?;
+        f.eliminate::<1>()?;
+        f.eliminate::<2>()?;
+        f.eliminate::<3>()?;
+        f.eliminate::<4>()?;
+        f.eliminate::<5>()?;
+        Some(f)
+    }
+
+    /// Step `K` of the elimination: the pivot of column `K` (the largest magnitude on or below
+    /// the diagonal), the swap, `L`'s column `K`, and the update of the rows below right of
+    /// the pivot (`L`'s entries left of `K` are not touched). `None` on a zero pivot.
+    #[inline(always)]
+    fn eliminate<const K: usize>(&mut self) -> Option<()> {
+        let lu = &mut self.lu;
+        let mut p = K;
+        for i in K + 1..N {
+            if lu[i][K].abs() > lu[p][K].abs() {
+                p = i;
             }
         }
-        Some(Self {
-            lu,
-            inv_diag,
-            swaps,
-        })
+        self.swaps[K] = p;
+        lu.swap(K, p);
+        if lu[K][K] == 0.0 {
+            return None;
+        }
+        let inv = 1.0 / lu[K][K];
+        self.inv_diag[K] = inv;
+        let u = lu[K];
+        for row in lu[K + 1..].iter_mut() {
+            let l = row[K] * inv;
+            for c in K + 1..N {
+                row[c] -= l * u[c];
+            }
+            row[K] = l;
+        }
+        Some(())
     }
 
     /// `x` with `A x = b`.
