@@ -179,10 +179,11 @@ fn task_mass_matrix(model: &Model, data: &Data) -> Matrix6<f64> {
     let i_legs = rod.inertia_transverse + cyl.inertia_transverse;
     let mut m = Matrix6::zeros();
     let mut add = |l3: &Matrix3<f64>, r: &Vector3<f64>| {
-        // [[L, -L R], [R L, -R L R]] with R = [r]x.
-        let rx = r.cross_matrix();
-        let lr = l3 * rx;
-        let rl = rx * l3;
+        // [[L, -L R], [R L, -R L R]] with R = [r]x; the products with R by its two non-zero
+        // terms per entry (`skew_right`, `skew_left`: the full products' values, whose third
+        // term is an exact zero).
+        let lr = skew_right(l3, r);
+        let rl = skew_left(r, l3);
         let mut tl = m.fixed_view_mut::<3, 3>(0, 0);
         tl += l3;
         let mut tr = m.fixed_view_mut::<3, 3>(0, 3);
@@ -190,7 +191,7 @@ fn task_mass_matrix(model: &Model, data: &Data) -> Matrix6<f64> {
         let mut bl = m.fixed_view_mut::<3, 3>(3, 0);
         bl += rl;
         let mut br = m.fixed_view_mut::<3, 3>(3, 3);
-        br -= rl * rx;
+        br -= skew_right(&rl, r);
     };
     for i in 0..6 {
         let n = data.unit_vectors_base[i];
@@ -213,6 +214,25 @@ fn task_mass_matrix(model: &Model, data: &Data) -> Matrix6<f64> {
     br += inertia_base;
     // Symmetric by construction up to rounding; make it exactly so for Cholesky.
     (m + m.transpose()) * 0.5
+}
+
+/// `A [r]x` (`[r]x v = r x v`): row `i` is `a_i x r`, the two non-zero terms of each entry of
+/// the full product (the third is `a_ij 0`), so the same value bar the sign of an exact zero.
+fn skew_right(a: &Matrix3<f64>, r: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| match j {
+        0 => a[(i, 1)] * r.z - a[(i, 2)] * r.y,
+        1 => a[(i, 2)] * r.x - a[(i, 0)] * r.z,
+        _ => a[(i, 0)] * r.y - a[(i, 1)] * r.x,
+    })
+}
+
+/// `[r]x A`: column `j` is `r x a_j`, as [`skew_right`] the two non-zero terms of each entry.
+fn skew_left(r: &Vector3<f64>, a: &Matrix3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| match i {
+        0 => r.y * a[(2, j)] - r.z * a[(1, j)],
+        1 => r.z * a[(0, j)] - r.x * a[(2, j)],
+        _ => r.x * a[(1, j)] - r.y * a[(0, j)],
+    })
 }
 
 /// Platform twist rate `[v_dot; alpha]` (base frame) from the axial leg forces (N) and the
@@ -354,6 +374,33 @@ mod tests {
             m.set_column(k, &required_wrench(model, &data, &e, &Vector3::zeros()));
         }
         m
+    }
+
+    #[test]
+    fn skew_products_equal_the_full_products_with_the_cross_matrix() {
+        // Entries of many signs and magnitudes, some exactly zero (the platform's diagonal L).
+        for k in 0..200 {
+            let t = k as f64 * 0.731;
+            let a = Matrix3::from_fn(|i, j| {
+                let v = (t * (1.0 + i as f64) + 0.37 * j as f64).sin() * 10f64.powi(k % 7 - 3);
+                if (i + j + k as usize) % 5 == 0 {
+                    0.0
+                } else {
+                    v
+                }
+            });
+            let r = Vector3::new((1.1 * t).cos(), -(0.3 * t).sin(), 0.2 * (2.0 * t).cos());
+            let rx = r.cross_matrix();
+            // The same values; an exact zero may differ in sign only.
+            assert_eq!(skew_right(&a, &r), a * rx, "A [r]x, case {k}");
+            assert_eq!(skew_left(&r, &a), rx * a, "[r]x A, case {k}");
+            for (x, y) in skew_right(&a, &r).iter().zip((a * rx).iter()) {
+                assert!(x.to_bits() == y.to_bits() || *x == 0.0, "case {k}: {x} {y}");
+            }
+            for (x, y) in skew_left(&r, &a).iter().zip((rx * a).iter()) {
+                assert!(x.to_bits() == y.to_bits() || *x == 0.0, "case {k}: {x} {y}");
+            }
+        }
     }
 
     #[test]
