@@ -1,6 +1,6 @@
 //! The limits at one pose.
 
-use super::segment::segment_distance;
+use super::segment::{segment_distance, segment_distance_spanned};
 use crate::kinematics::{condition_number, update_position};
 use crate::params::LimitParams;
 use crate::{Data, Model, Pose};
@@ -253,6 +253,16 @@ fn leg_distance(model: &Model, data: &Data, i: usize, j: usize) -> f64 {
     )
 }
 
+/// Each leg's span from joint to joint as [`leg_distance`] forms it, `(b + v) - b`, and its
+/// squared length: once per leg for its five pairs (the same distances bit for bit).
+fn leg_spans(model: &Model, data: &Data) -> ([Vector3<f64>; 6], [f64; 6]) {
+    let b = &model.base_joints_base;
+    let span: [Vector3<f64>; 6] =
+        core::array::from_fn(|i| (b[i] + data.leg_vectors_base[i]) - b[i]);
+    let sq = core::array::from_fn(|i| span[i].dot(&span[i]));
+    (span, sq)
+}
+
 /// The 15 pairs of legs, `(i, j)` with `i < j`, 0-based.
 const PAIRS: [(usize, usize); 15] = [
     (0, 1),
@@ -292,9 +302,13 @@ pub fn joints_and_legs_clear(model: &Model, reach: &Reach, data: &Data) -> bool 
         }
     }
     match lim.leg_min_distance {
-        Some(min) => PAIRS
-            .iter()
-            .all(|&(i, j)| leg_distance(model, data, i, j) >= min),
+        Some(min) => {
+            let (span, sq) = leg_spans(model, data);
+            let b = &model.base_joints_base;
+            PAIRS.iter().all(|&(i, j)| {
+                segment_distance_spanned(&b[i], &span[i], sq[i], &b[j], &span[j], sq[j]) >= min
+            })
+        }
         None => true,
     }
 }
@@ -445,6 +459,32 @@ mod tests {
             assert_eq!(r.layer(c), layer, "{}", c.name());
             let mut l = r.limits;
             assert_eq!(c.limit_mut(&mut l).and_then(|v| *v), value, "{}", c.name());
+        }
+    }
+
+    #[test]
+    fn the_clear_tests_leg_distances_from_spans_equal_the_pose_checks() {
+        let m = model();
+        let mut data = m.data();
+        for k in 0..200 {
+            let a = k as f64 * 0.53;
+            let pose = Pose::new(
+                m.home.position_base
+                    + nalgebra::Vector3::new(0.2 * libm::sin(a), 0.2 * libm::cos(1.7 * a), 0.05),
+                crate::orientation::rotation_exp(&nalgebra::Vector3::new(
+                    0.4 * libm::sin(1.9 * a),
+                    0.3 * libm::cos(a),
+                    0.5 * libm::sin(0.6 * a),
+                )),
+            );
+            update_position(&m, &mut data, &pose);
+            let (span, sq) = leg_spans(&m, &data);
+            let b = &m.base_joints_base;
+            for &(i, j) in &PAIRS {
+                let hot = segment_distance_spanned(&b[i], &span[i], sq[i], &b[j], &span[j], sq[j]);
+                let checked = leg_distance(&m, &data, i, j);
+                assert_eq!(hot.to_bits(), checked.to_bits(), "pose {k}, legs {i} {j}");
+            }
         }
     }
 

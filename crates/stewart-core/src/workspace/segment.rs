@@ -13,9 +13,22 @@ pub fn segment_distance(
 ) -> f64 {
     let d1 = p1 - p0;
     let d2 = q1 - q0;
+    segment_distance_spanned(p0, &d1, d1.dot(&d1), q0, &d2, d2.dot(&d2))
+}
+
+/// [`segment_distance`] of the segments `p0 (p0 + d1)` and `q0 (q0 + d2)` given their spans
+/// `d1 = p1 - p0`, `d2 = q1 - q0` and squared lengths `a = d1 . d1`, `e = d2 . d2` (each leg's,
+/// once for its five pairs): the same value bit for bit.
+#[inline]
+pub(crate) fn segment_distance_spanned(
+    p0: &Vector3<f64>,
+    d1: &Vector3<f64>,
+    a: f64,
+    q0: &Vector3<f64>,
+    d2: &Vector3<f64>,
+    e: f64,
+) -> f64 {
     let r = p0 - q0;
-    let a = d1.dot(&d1);
-    let e = d2.dot(&d2);
     let f = d2.dot(&r);
     let eps = 1e-18;
     let (s, t) = if a <= eps && e <= eps {
