@@ -57,6 +57,25 @@ pub(crate) fn required_wrench(
     accel: &TwistRate,
     g: &Vector3<f64>,
 ) -> Wrench {
+    wrench_terms::<false>(model, data, accel, g)
+}
+
+/// [`required_wrench`] at zero twist rate and without gravity, `b(q, twist)`'s velocity
+/// products: the same terms without those that vanish there (the twist rate's, gravity's), so
+/// the same value bar the sign of an exact zero.
+fn velocity_wrench(model: &Model, data: &Data) -> Wrench {
+    wrench_terms::<true>(model, data, &TwistRate::zeros(), &Vector3::zeros())
+}
+
+/// [`required_wrench`]'s terms; with `VELOCITY_ONLY` those of `accel` and `g` left out (both
+/// must then be zero).
+#[inline(always)]
+fn wrench_terms<const VELOCITY_ONLY: bool>(
+    model: &Model,
+    data: &Data,
+    accel: &TwistRate,
+    g: &Vector3<f64>,
+) -> Wrench {
     let rod = &model.rod;
     let cyl = &model.cylinder;
     let i_legs = rod.inertia_transverse + cyl.inertia_transverse;
@@ -67,7 +86,13 @@ pub(crate) fn required_wrench(
         let l = data.leg_lengths_m[i];
         let l_dot = data.leg_rates_m_s[i];
         let wl = data.leg_angular_velocities_base[i];
-        let aa = joint_acceleration(data, accel, i);
+        let aa = if VELOCITY_ONLY {
+            let w = angular(&data.twist);
+            let r = data.arms_base[i];
+            w.cross(&w.cross(&r))
+        } else {
+            joint_acceleration(data, accel, i)
+        };
         let l_ddot = n.dot(&aa) + l * wl.norm_squared();
         // Angular acceleration of the leg: from omega_i l_i = n_i x v_ai.
         let al = (n.cross(&aa) - wl * (2.0 * l_dot)) / l;
@@ -77,12 +102,17 @@ pub(crate) fn required_wrench(
         let s_rod = l - rod.com_from_joint_m;
         let a_rod = n * l_ddot + wl.cross(&n) * (2.0 * l_dot) + n_ddot * s_rod;
         // Moment of the leg's inertial and gravity forces about the lower joint (eq. 11).
-        let m_leg = n.cross(&(a_cyl - g)) * (cyl.mass_kg * cyl.com_from_joint_m)
-            + n.cross(&(a_rod - g)) * (rod.mass_kg * s_rod)
+        let (a_cyl_g, a_rod_g) = if VELOCITY_ONLY {
+            (a_cyl, a_rod)
+        } else {
+            (a_cyl - g, a_rod - g)
+        };
+        let m_leg = n.cross(&a_cyl_g) * (cyl.mass_kg * cyl.com_from_joint_m)
+            + n.cross(&a_rod_g) * (rod.mass_kg * s_rod)
             + al * i_legs;
         // Force the platform must put on the leg at the upper joint, normal part (eq. 8) plus
         // the rod's axial inertia and weight (eq. 17), without the drive force.
-        let p_i = m_leg.cross(&n) / l + n * (rod.mass_kg * (a_rod - g).dot(&n));
+        let p_i = m_leg.cross(&n) / l + n * (rod.mass_kg * a_rod_g.dot(&n));
         force += p_i;
         moment += data.arms_base[i].cross(&p_i);
     }
@@ -90,13 +120,19 @@ pub(crate) fn required_wrench(
     let rot = data.pose.rotation;
     let c = rot * model.platform_com_platform;
     let w = angular(&data.twist);
-    let alpha = angular(accel);
-    let a_c = linear(accel) + alpha.cross(&c) + w.cross(&w.cross(&c));
     let inertia_base: Matrix3<f64> =
         rot.matrix() * model.platform_inertia_platform * rot.matrix().transpose();
-    let f_p = (a_c - g) * model.platform_mass_kg;
-    force += f_p;
-    moment += inertia_base * alpha + w.cross(&(inertia_base * w)) + c.cross(&f_p);
+    if VELOCITY_ONLY {
+        let f_p = w.cross(&w.cross(&c)) * model.platform_mass_kg;
+        force += f_p;
+        moment += w.cross(&(inertia_base * w)) + c.cross(&f_p);
+    } else {
+        let alpha = angular(accel);
+        let a_c = linear(accel) + alpha.cross(&c) + w.cross(&w.cross(&c));
+        let f_p = (a_c - g) * model.platform_mass_kg;
+        force += f_p;
+        moment += inertia_base * alpha + w.cross(&(inertia_base * w)) + c.cross(&f_p);
+    }
     six(&force, &moment)
 }
 
@@ -301,7 +337,7 @@ pub fn joint_space_terms_factored(
     let m_x = task_mass_matrix(model, data);
     let b_g = gravity_wrench(model, data, &model.gravity_base);
     update_velocity_stage(data, twist);
-    let b_v = required_wrench(model, data, &TwistRate::zeros(), &Vector3::zeros());
+    let b_v = velocity_wrench(model, data);
     let j_inv = lu.inverse();
     if !j_inv.iter().all(|v| v.is_finite()) {
         return Err(crate::Error::Singular {
@@ -374,6 +410,35 @@ mod tests {
             m.set_column(k, &required_wrench(model, &data, &e, &Vector3::zeros()));
         }
         m
+    }
+
+    #[test]
+    fn the_velocity_wrench_is_the_required_wrench_at_zero_twist_rate_without_gravity() {
+        let model =
+            crate::platform_file::model_from_toml(include_str!("../../../presets/reference.toml"))
+                .unwrap();
+        let mut data = model.data();
+        for k in 0..100 {
+            let t = k as f64 * 0.61;
+            let pose = Pose::from_euler_zxz(
+                [
+                    0.1 * t.sin(),
+                    0.1 * (1.1 * t).cos(),
+                    1.6 + 0.2 * (0.5 * t).sin(),
+                ],
+                [0.4 * t.sin(), 0.15 * (0.8 * t).cos(), -0.3 * t.cos()],
+            );
+            let twist = Twist::from_fn(|i, _| (t * (1.0 + 0.3 * i as f64)).sin() * 0.5);
+            update_velocity(&model, &mut data, &pose, &twist);
+            let fast = velocity_wrench(&model, &data);
+            let full = required_wrench(&model, &data, &TwistRate::zeros(), &Vector3::zeros());
+            for (x, y) in fast.iter().zip(full.iter()) {
+                assert!(
+                    x.to_bits() == y.to_bits() || (*x == 0.0 && *y == 0.0),
+                    "{k}: {x} {y}"
+                );
+            }
+        }
     }
 
     #[test]
