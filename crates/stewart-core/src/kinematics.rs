@@ -173,7 +173,8 @@ impl Lu6 {
                 *v = a[(i, k)];
             }
         }
-        if !lu.iter().flatten().all(|v| v.is_finite()) {
+        // Without stopping at the first (all finite on the hot path): no branch per entry.
+        if !lu.iter().flatten().fold(true, |ok, v| ok & v.is_finite()) {
             return None;
         }
         let mut f = Self {
