@@ -448,7 +448,7 @@ mod tests {
             let t = k as f64 * 0.731;
             let a = Matrix3::from_fn(|i, j| {
                 let v = (t * (1.0 + i as f64) + 0.37 * j as f64).sin() * 10f64.powi(k % 7 - 3);
-                if (i + j + k as usize) % 5 == 0 {
+                if (i + j + k as usize).is_multiple_of(5) {
                     0.0
                 } else {
                     v

@@ -40,7 +40,7 @@ pub(crate) fn segment_distance_spanned(
         if e <= eps {
             ((-c / a).clamp(0.0, 1.0), 0.0)
         } else {
-            let b = d1.dot(&d2);
+            let b = d1.dot(d2);
             let denom = a * e - b * b;
             let mut s = if denom > eps * a * e {
                 ((b * f - c * e) / denom).clamp(0.0, 1.0)
