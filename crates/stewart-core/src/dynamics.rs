@@ -398,6 +398,25 @@ mod tests {
     use super::*;
     use crate::kinematics::update_position;
 
+    /// The reference platform.
+    fn reference() -> Model {
+        crate::platform_file::model_from_toml(include_str!("../../../presets/reference.toml"))
+            .unwrap()
+    }
+
+    /// The `k`-th of a sweep of poses around the reference platform's workspace.
+    fn swept_pose(k: usize) -> Pose {
+        let t = k as f64 * 0.37;
+        Pose::from_euler_zxz(
+            [
+                0.1 * t.sin(),
+                0.1 * (1.3 * t).cos(),
+                1.6 + 0.2 * (0.7 * t).sin(),
+            ],
+            [0.4 * t.sin(), 0.15 * (0.9 * t).cos(), -0.3 * t.cos()],
+        )
+    }
+
     /// `M_x` by columns: the required wrench of each unit twist rate at zero velocity and
     /// without gravity (the method the closed form replaced).
     fn task_mass_matrix_by_columns(model: &Model, pose: &Pose) -> Matrix6<f64> {
@@ -414,20 +433,11 @@ mod tests {
 
     #[test]
     fn the_velocity_wrench_is_the_required_wrench_at_zero_twist_rate_without_gravity() {
-        let model =
-            crate::platform_file::model_from_toml(include_str!("../../../presets/reference.toml"))
-                .unwrap();
+        let model = reference();
         let mut data = model.data();
         for k in 0..100 {
             let t = k as f64 * 0.61;
-            let pose = Pose::from_euler_zxz(
-                [
-                    0.1 * t.sin(),
-                    0.1 * (1.1 * t).cos(),
-                    1.6 + 0.2 * (0.5 * t).sin(),
-                ],
-                [0.4 * t.sin(), 0.15 * (0.8 * t).cos(), -0.3 * t.cos()],
-            );
+            let pose = swept_pose(k);
             let twist = Twist::from_fn(|i, _| (t * (1.0 + 0.3 * i as f64)).sin() * 0.5);
             update_velocity(&model, &mut data, &pose, &twist);
             let fast = velocity_wrench(&model, &data);
@@ -470,20 +480,10 @@ mod tests {
 
     #[test]
     fn closed_form_mass_matrix_matches_the_columns_of_the_required_wrench() {
-        let model =
-            crate::platform_file::model_from_toml(include_str!("../../../presets/reference.toml"))
-                .unwrap();
+        let model = reference();
         let mut data = model.data();
         for k in 0..50 {
-            let t = k as f64 * 0.37;
-            let pose = Pose::from_euler_zxz(
-                [
-                    0.1 * t.sin(),
-                    0.1 * (1.3 * t).cos(),
-                    1.6 + 0.2 * (0.7 * t).sin(),
-                ],
-                [0.4 * t.sin(), 0.15 * (0.9 * t).cos(), -0.3 * t.cos()],
-            );
+            let pose = swept_pose(k);
             update_position(&model, &mut data, &pose);
             let fast = task_mass_matrix(&model, &data);
             let slow = task_mass_matrix_by_columns(&model, &pose);

@@ -381,6 +381,20 @@ pub fn check_pose(model: &Model, reach: &Reach, data: &mut Data, pose: &Pose) ->
 mod tests {
     use super::*;
 
+    /// The `k`-th of a sweep of poses around home, some beyond the tight limits of the tests.
+    fn swept_pose(m: &Model, k: usize) -> Pose {
+        let a = k as f64 * 0.37;
+        Pose::new(
+            m.home.position_base
+                + nalgebra::Vector3::new(0.3 * libm::sin(a), 0.3 * libm::cos(1.3 * a), 0.1),
+            crate::orientation::rotation_exp(&nalgebra::Vector3::new(
+                0.3 * libm::sin(2.1 * a),
+                0.2 * libm::cos(a),
+                0.4 * libm::sin(0.7 * a),
+            )),
+        )
+    }
+
     fn model() -> Model {
         crate::platform_file::model_from_toml(include_str!("../../../../presets/reference.toml"))
             .unwrap()
@@ -466,17 +480,8 @@ mod tests {
     fn the_clear_tests_leg_distances_from_spans_equal_the_pose_checks() {
         let m = model();
         let mut data = m.data();
-        for k in 0..200 {
-            let a = k as f64 * 0.53;
-            let pose = Pose::new(
-                m.home.position_base
-                    + nalgebra::Vector3::new(0.2 * libm::sin(a), 0.2 * libm::cos(1.7 * a), 0.05),
-                crate::orientation::rotation_exp(&nalgebra::Vector3::new(
-                    0.4 * libm::sin(1.9 * a),
-                    0.3 * libm::cos(a),
-                    0.5 * libm::sin(0.6 * a),
-                )),
-            );
+        for k in 0..400 {
+            let pose = swept_pose(&m, k);
             update_position(&m, &mut data, &pose);
             let (span, sq) = leg_spans(&m, &data);
             let b = &m.base_joints_base;
@@ -501,16 +506,7 @@ mod tests {
         let mut data = m.data();
         let (mut clear, mut not) = (0, 0);
         for k in 0..400 {
-            let a = k as f64 * 0.37;
-            let pose = Pose::new(
-                m.home.position_base
-                    + nalgebra::Vector3::new(0.3 * libm::sin(a), 0.3 * libm::cos(1.3 * a), 0.1),
-                crate::orientation::rotation_exp(&nalgebra::Vector3::new(
-                    0.3 * libm::sin(2.1 * a),
-                    0.2 * libm::cos(a),
-                    0.4 * libm::sin(0.7 * a),
-                )),
-            );
+            let pose = swept_pose(&m, k);
             let rep = check_pose(&m, &r, &mut data, &pose);
             let expected = !rep.failed[Check::BaseJointAngle.index()]
                 && !rep.failed[Check::PlatformJointAngle.index()]
