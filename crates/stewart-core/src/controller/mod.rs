@@ -442,12 +442,14 @@ impl Controller {
         } else {
             period
         };
-        let mut estimator = self.estimator.clone();
+        // The estimator is updated in place, its state before this sample kept to be put back
+        // if anything below fails: the state changes only when the whole update succeeds.
+        let saved = self.estimator.clone();
         if self.last_time_s.is_finite() && !(since > 0.0 && since <= 1.5 * period) {
             // A sample held back in between: the drives' currents cover the last period only.
-            estimator.resync();
+            self.estimator.resync();
         }
-        let est = estimator.update(
+        let est = match self.estimator.update(
             model,
             &mut self.data,
             &EstimatorInput {
@@ -457,7 +459,13 @@ impl Controller {
                 currents_a: inputs.motor_currents_a,
                 dt_s: dt,
             },
-        )?;
+        ) {
+            Ok(est) => est,
+            Err(e) => {
+                self.estimator = saved;
+                return Err(e);
+            }
+        };
         let wrench_est = est.wrench_base;
         let contact = est.contact;
         // What the admittance sees: the estimate moved to the compliance centre and turned
@@ -484,7 +492,9 @@ impl Controller {
         let mut at_compliant = false;
         // Compliance waits for the tare and the adaptation's warm-up, if one is set.
         let compliant =
-            self.params.compliance_enabled && !estimator.warming_up() && !estimator.taring();
+            self.params.compliance_enabled
+                && !self.estimator.warming_up()
+                && !self.estimator.taring();
         if compliant {
             admittance.step(&input);
             let workspace = self.params.workspace;
@@ -561,13 +571,13 @@ impl Controller {
             .chain(acc.iter())
             .all(|v| v.is_finite())
         {
+            self.estimator = saved;
             return Err(Error::InvalidInput {
                 what: "pose_ref",
                 rule: "gives non-finite leg commands",
             });
         }
-        // Commit the state only once everything succeeded.
-        self.estimator = estimator;
+        // Commit the rest of the state only once everything succeeded.
         self.gate = gate;
         self.admittance = admittance;
         let regular = self.last_time_s.is_finite() && since > 0.0 && since <= 1.5 * period;
