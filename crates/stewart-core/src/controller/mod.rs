@@ -491,10 +491,9 @@ impl Controller {
         // Whether `self.data` holds the position stage at the compliant pose already.
         let mut at_compliant = false;
         // Compliance waits for the tare and the adaptation's warm-up, if one is set.
-        let compliant =
-            self.params.compliance_enabled
-                && !self.estimator.warming_up()
-                && !self.estimator.taring();
+        let compliant = self.params.compliance_enabled
+            && !self.estimator.warming_up()
+            && !self.estimator.taring();
         if compliant {
             admittance.step(&input);
             let workspace = self.params.workspace;
