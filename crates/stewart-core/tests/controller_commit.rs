@@ -34,17 +34,7 @@ fn outputs(method: Method, n: usize, fail_at: &[usize]) -> Vec<ControllerOutputs
 
 #[test]
 fn a_refused_update_after_the_estimator_leaves_the_controller_as_it_was() {
-    for method in [
-        Method::Paper {
-            current_process_noise_a2_per_s: 1e-3,
-        },
-        Method::Momentum {
-            bandwidth_rad_s: 50.0,
-        },
-        Method::Kalman {
-            force_noise_n2_per_s: 3e3,
-        },
-    ] {
+    for method in common::every_method() {
         let n = 1500;
         // Failures while warming up, in the push (contact) and after it.
         let fails = [3, 400, 700, 1001, 1002, 1300];

@@ -181,7 +181,6 @@ fn the_counter_sees_an_allocation() {
 
 #[test]
 fn supervised_controller_with_every_estimator_does_not_allocate_in_100k_updates() {
-    use stewart_core::controller::observer::Method;
     use stewart_core::controller::rate_limit::RateLimits;
     use stewart_core::controller::supervisor::{
         SupervisedController, SupervisorParams, SupervisorState,
@@ -191,17 +190,7 @@ fn supervised_controller_with_every_estimator_does_not_allocate_in_100k_updates(
     let mut data = model.data();
     let period = 1e-3;
     let n = 100_000;
-    for method in [
-        Method::Paper {
-            current_process_noise_a2_per_s: 1e-3,
-        },
-        Method::Momentum {
-            bandwidth_rad_s: 50.0,
-        },
-        Method::Kalman {
-            force_noise_n2_per_s: 3e3,
-        },
-    ] {
+    for method in common::every_method() {
         for drive_velocities in [false, true] {
             // Adaptation (on by default) and the contact gate run too.
             let mut params = ControllerParams::paper(period);

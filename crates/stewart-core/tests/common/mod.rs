@@ -81,3 +81,20 @@ pub fn moving_machine_inputs(
         twist_rate_ref: accel,
     }
 }
+
+/// The three estimator methods with the settings the tests run them at (the latency
+/// benchmark's).
+pub fn every_method() -> [stewart_core::controller::observer::Method; 3] {
+    use stewart_core::controller::observer::Method;
+    [
+        Method::Paper {
+            current_process_noise_a2_per_s: 1e-3,
+        },
+        Method::Momentum {
+            bandwidth_rad_s: 50.0,
+        },
+        Method::Kalman {
+            force_noise_n2_per_s: 3e3,
+        },
+    ]
+}
