@@ -57,6 +57,25 @@ pub(crate) fn required_wrench(
     accel: &TwistRate,
     g: &Vector3<f64>,
 ) -> Wrench {
+    wrench_terms::<false>(model, data, accel, g)
+}
+
+/// [`required_wrench`] at zero twist rate and without gravity, `b(q, twist)`'s velocity
+/// products: the same terms without those that vanish there (the twist rate's, gravity's), so
+/// the same value bar the sign of an exact zero.
+fn velocity_wrench(model: &Model, data: &Data) -> Wrench {
+    wrench_terms::<true>(model, data, &TwistRate::zeros(), &Vector3::zeros())
+}
+
+/// [`required_wrench`]'s terms; with `VELOCITY_ONLY` those of `accel` and `g` left out (both
+/// must then be zero).
+#[inline(always)]
+fn wrench_terms<const VELOCITY_ONLY: bool>(
+    model: &Model,
+    data: &Data,
+    accel: &TwistRate,
+    g: &Vector3<f64>,
+) -> Wrench {
     let rod = &model.rod;
     let cyl = &model.cylinder;
     let i_legs = rod.inertia_transverse + cyl.inertia_transverse;
@@ -67,7 +86,13 @@ pub(crate) fn required_wrench(
         let l = data.leg_lengths_m[i];
         let l_dot = data.leg_rates_m_s[i];
         let wl = data.leg_angular_velocities_base[i];
-        let aa = joint_acceleration(data, accel, i);
+        let aa = if VELOCITY_ONLY {
+            let w = angular(&data.twist);
+            let r = data.arms_base[i];
+            w.cross(&w.cross(&r))
+        } else {
+            joint_acceleration(data, accel, i)
+        };
         let l_ddot = n.dot(&aa) + l * wl.norm_squared();
         // Angular acceleration of the leg: from omega_i l_i = n_i x v_ai.
         let al = (n.cross(&aa) - wl * (2.0 * l_dot)) / l;
@@ -77,12 +102,17 @@ pub(crate) fn required_wrench(
         let s_rod = l - rod.com_from_joint_m;
         let a_rod = n * l_ddot + wl.cross(&n) * (2.0 * l_dot) + n_ddot * s_rod;
         // Moment of the leg's inertial and gravity forces about the lower joint (eq. 11).
-        let m_leg = n.cross(&(a_cyl - g)) * (cyl.mass_kg * cyl.com_from_joint_m)
-            + n.cross(&(a_rod - g)) * (rod.mass_kg * s_rod)
+        let (a_cyl_g, a_rod_g) = if VELOCITY_ONLY {
+            (a_cyl, a_rod)
+        } else {
+            (a_cyl - g, a_rod - g)
+        };
+        let m_leg = n.cross(&a_cyl_g) * (cyl.mass_kg * cyl.com_from_joint_m)
+            + n.cross(&a_rod_g) * (rod.mass_kg * s_rod)
             + al * i_legs;
         // Force the platform must put on the leg at the upper joint, normal part (eq. 8) plus
         // the rod's axial inertia and weight (eq. 17), without the drive force.
-        let p_i = m_leg.cross(&n) / l + n * (rod.mass_kg * (a_rod - g).dot(&n));
+        let p_i = m_leg.cross(&n) / l + n * (rod.mass_kg * a_rod_g.dot(&n));
         force += p_i;
         moment += data.arms_base[i].cross(&p_i);
     }
@@ -90,13 +120,19 @@ pub(crate) fn required_wrench(
     let rot = data.pose.rotation;
     let c = rot * model.platform_com_platform;
     let w = angular(&data.twist);
-    let alpha = angular(accel);
-    let a_c = linear(accel) + alpha.cross(&c) + w.cross(&w.cross(&c));
     let inertia_base: Matrix3<f64> =
         rot.matrix() * model.platform_inertia_platform * rot.matrix().transpose();
-    let f_p = (a_c - g) * model.platform_mass_kg;
-    force += f_p;
-    moment += inertia_base * alpha + w.cross(&(inertia_base * w)) + c.cross(&f_p);
+    if VELOCITY_ONLY {
+        let f_p = w.cross(&w.cross(&c)) * model.platform_mass_kg;
+        force += f_p;
+        moment += w.cross(&(inertia_base * w)) + c.cross(&f_p);
+    } else {
+        let alpha = angular(accel);
+        let a_c = linear(accel) + alpha.cross(&c) + w.cross(&w.cross(&c));
+        let f_p = (a_c - g) * model.platform_mass_kg;
+        force += f_p;
+        moment += inertia_base * alpha + w.cross(&(inertia_base * w)) + c.cross(&f_p);
+    }
     six(&force, &moment)
 }
 
@@ -179,10 +215,11 @@ fn task_mass_matrix(model: &Model, data: &Data) -> Matrix6<f64> {
     let i_legs = rod.inertia_transverse + cyl.inertia_transverse;
     let mut m = Matrix6::zeros();
     let mut add = |l3: &Matrix3<f64>, r: &Vector3<f64>| {
-        // [[L, -L R], [R L, -R L R]] with R = [r]x.
-        let rx = r.cross_matrix();
-        let lr = l3 * rx;
-        let rl = rx * l3;
+        // [[L, -L R], [R L, -R L R]] with R = [r]x; the products with R by its two non-zero
+        // terms per entry (`skew_right`, `skew_left`: the full products' values, whose third
+        // term is an exact zero).
+        let lr = skew_right(l3, r);
+        let rl = skew_left(r, l3);
         let mut tl = m.fixed_view_mut::<3, 3>(0, 0);
         tl += l3;
         let mut tr = m.fixed_view_mut::<3, 3>(0, 3);
@@ -190,7 +227,7 @@ fn task_mass_matrix(model: &Model, data: &Data) -> Matrix6<f64> {
         let mut bl = m.fixed_view_mut::<3, 3>(3, 0);
         bl += rl;
         let mut br = m.fixed_view_mut::<3, 3>(3, 3);
-        br -= rl * rx;
+        br -= skew_right(&rl, r);
     };
     for i in 0..6 {
         let n = data.unit_vectors_base[i];
@@ -213,6 +250,25 @@ fn task_mass_matrix(model: &Model, data: &Data) -> Matrix6<f64> {
     br += inertia_base;
     // Symmetric by construction up to rounding; make it exactly so for Cholesky.
     (m + m.transpose()) * 0.5
+}
+
+/// `A [r]x` (`[r]x v = r x v`): row `i` is `a_i x r`, the two non-zero terms of each entry of
+/// the full product (the third is `a_ij 0`), so the same value bar the sign of an exact zero.
+fn skew_right(a: &Matrix3<f64>, r: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| match j {
+        0 => a[(i, 1)] * r.z - a[(i, 2)] * r.y,
+        1 => a[(i, 2)] * r.x - a[(i, 0)] * r.z,
+        _ => a[(i, 0)] * r.y - a[(i, 1)] * r.x,
+    })
+}
+
+/// `[r]x A`: column `j` is `r x a_j`, as [`skew_right`] the two non-zero terms of each entry.
+fn skew_left(r: &Vector3<f64>, a: &Matrix3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| match i {
+        0 => r.y * a[(2, j)] - r.z * a[(1, j)],
+        1 => r.z * a[(0, j)] - r.x * a[(2, j)],
+        _ => r.x * a[(1, j)] - r.y * a[(0, j)],
+    })
 }
 
 /// Platform twist rate `[v_dot; alpha]` (base frame) from the axial leg forces (N) and the
@@ -281,7 +337,7 @@ pub fn joint_space_terms_factored(
     let m_x = task_mass_matrix(model, data);
     let b_g = gravity_wrench(model, data, &model.gravity_base);
     update_velocity_stage(data, twist);
-    let b_v = required_wrench(model, data, &TwistRate::zeros(), &Vector3::zeros());
+    let b_v = velocity_wrench(model, data);
     let j_inv = lu.inverse();
     if !j_inv.iter().all(|v| v.is_finite()) {
         return Err(crate::Error::Singular {
@@ -342,6 +398,25 @@ mod tests {
     use super::*;
     use crate::kinematics::update_position;
 
+    /// The reference platform.
+    fn reference() -> Model {
+        crate::platform_file::model_from_toml(include_str!("../../../presets/reference.toml"))
+            .unwrap()
+    }
+
+    /// The `k`-th of a sweep of poses around the reference platform's workspace.
+    fn swept_pose(k: usize) -> Pose {
+        let t = k as f64 * 0.37;
+        Pose::from_euler_zxz(
+            [
+                0.1 * t.sin(),
+                0.1 * (1.3 * t).cos(),
+                1.6 + 0.2 * (0.7 * t).sin(),
+            ],
+            [0.4 * t.sin(), 0.15 * (0.9 * t).cos(), -0.3 * t.cos()],
+        )
+    }
+
     /// `M_x` by columns: the required wrench of each unit twist rate at zero velocity and
     /// without gravity (the method the closed form replaced).
     fn task_mass_matrix_by_columns(model: &Model, pose: &Pose) -> Matrix6<f64> {
@@ -357,21 +432,58 @@ mod tests {
     }
 
     #[test]
+    fn the_velocity_wrench_is_the_required_wrench_at_zero_twist_rate_without_gravity() {
+        let model = reference();
+        let mut data = model.data();
+        for k in 0..100 {
+            let t = k as f64 * 0.61;
+            let pose = swept_pose(k);
+            let twist = Twist::from_fn(|i, _| (t * (1.0 + 0.3 * i as f64)).sin() * 0.5);
+            update_velocity(&model, &mut data, &pose, &twist);
+            let fast = velocity_wrench(&model, &data);
+            let full = required_wrench(&model, &data, &TwistRate::zeros(), &Vector3::zeros());
+            for (x, y) in fast.iter().zip(full.iter()) {
+                assert!(
+                    x.to_bits() == y.to_bits() || (*x == 0.0 && *y == 0.0),
+                    "{k}: {x} {y}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn skew_products_equal_the_full_products_with_the_cross_matrix() {
+        // Entries of many signs and magnitudes, some exactly zero (the platform's diagonal L).
+        for k in 0..200 {
+            let t = k as f64 * 0.731;
+            let a = Matrix3::from_fn(|i, j| {
+                let v = (t * (1.0 + i as f64) + 0.37 * j as f64).sin() * 10f64.powi(k % 7 - 3);
+                if (i + j + k as usize).is_multiple_of(5) {
+                    0.0
+                } else {
+                    v
+                }
+            });
+            let r = Vector3::new((1.1 * t).cos(), -(0.3 * t).sin(), 0.2 * (2.0 * t).cos());
+            let rx = r.cross_matrix();
+            // The same values; an exact zero may differ in sign only.
+            assert_eq!(skew_right(&a, &r), a * rx, "A [r]x, case {k}");
+            assert_eq!(skew_left(&r, &a), rx * a, "[r]x A, case {k}");
+            for (x, y) in skew_right(&a, &r).iter().zip((a * rx).iter()) {
+                assert!(x.to_bits() == y.to_bits() || *x == 0.0, "case {k}: {x} {y}");
+            }
+            for (x, y) in skew_left(&r, &a).iter().zip((rx * a).iter()) {
+                assert!(x.to_bits() == y.to_bits() || *x == 0.0, "case {k}: {x} {y}");
+            }
+        }
+    }
+
+    #[test]
     fn closed_form_mass_matrix_matches_the_columns_of_the_required_wrench() {
-        let model =
-            crate::platform_file::model_from_toml(include_str!("../../../presets/reference.toml"))
-                .unwrap();
+        let model = reference();
         let mut data = model.data();
         for k in 0..50 {
-            let t = k as f64 * 0.37;
-            let pose = Pose::from_euler_zxz(
-                [
-                    0.1 * t.sin(),
-                    0.1 * (1.3 * t).cos(),
-                    1.6 + 0.2 * (0.7 * t).sin(),
-                ],
-                [0.4 * t.sin(), 0.15 * (0.9 * t).cos(), -0.3 * t.cos()],
-            );
+            let pose = swept_pose(k);
             update_position(&model, &mut data, &pose);
             let fast = task_mass_matrix(&model, &data);
             let slow = task_mass_matrix_by_columns(&model, &pose);

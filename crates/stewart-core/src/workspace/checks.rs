@@ -1,6 +1,6 @@
 //! The limits at one pose.
 
-use super::segment::segment_distance;
+use super::segment::{segment_distance, segment_distance_spanned};
 use crate::kinematics::{condition_number, update_position};
 use crate::params::LimitParams;
 use crate::{Data, Model, Pose};
@@ -253,6 +253,16 @@ fn leg_distance(model: &Model, data: &Data, i: usize, j: usize) -> f64 {
     )
 }
 
+/// Each leg's span from joint to joint as [`leg_distance`] forms it, `(b + v) - b`, and its
+/// squared length: once per leg for its five pairs (the same distances bit for bit).
+fn leg_spans(model: &Model, data: &Data) -> ([Vector3<f64>; 6], [f64; 6]) {
+    let b = &model.base_joints_base;
+    let span: [Vector3<f64>; 6] =
+        core::array::from_fn(|i| (b[i] + data.leg_vectors_base[i]) - b[i]);
+    let sq = core::array::from_fn(|i| span[i].dot(&span[i]));
+    (span, sq)
+}
+
 /// The 15 pairs of legs, `(i, j)` with `i < j`, 0-based.
 const PAIRS: [(usize, usize); 15] = [
     (0, 1),
@@ -292,9 +302,13 @@ pub fn joints_and_legs_clear(model: &Model, reach: &Reach, data: &Data) -> bool 
         }
     }
     match lim.leg_min_distance {
-        Some(min) => PAIRS
-            .iter()
-            .all(|&(i, j)| leg_distance(model, data, i, j) >= min),
+        Some(min) => {
+            let (span, sq) = leg_spans(model, data);
+            let b = &model.base_joints_base;
+            PAIRS.iter().all(|&(i, j)| {
+                segment_distance_spanned(&b[i], &span[i], sq[i], &b[j], &span[j], sq[j]) >= min
+            })
+        }
         None => true,
     }
 }
@@ -366,6 +380,20 @@ pub fn check_pose(model: &Model, reach: &Reach, data: &mut Data, pose: &Pose) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The `k`-th of a sweep of poses around home, some beyond the tight limits of the tests.
+    fn swept_pose(m: &Model, k: usize) -> Pose {
+        let a = k as f64 * 0.37;
+        Pose::new(
+            m.home.position_base
+                + nalgebra::Vector3::new(0.3 * libm::sin(a), 0.3 * libm::cos(1.3 * a), 0.1),
+            crate::orientation::rotation_exp(&nalgebra::Vector3::new(
+                0.3 * libm::sin(2.1 * a),
+                0.2 * libm::cos(a),
+                0.4 * libm::sin(0.7 * a),
+            )),
+        )
+    }
 
     fn model() -> Model {
         crate::platform_file::model_from_toml(include_str!("../../../../presets/reference.toml"))
@@ -449,6 +477,23 @@ mod tests {
     }
 
     #[test]
+    fn the_clear_tests_leg_distances_from_spans_equal_the_pose_checks() {
+        let m = model();
+        let mut data = m.data();
+        for k in 0..400 {
+            let pose = swept_pose(&m, k);
+            update_position(&m, &mut data, &pose);
+            let (span, sq) = leg_spans(&m, &data);
+            let b = &m.base_joints_base;
+            for &(i, j) in &PAIRS {
+                let hot = segment_distance_spanned(&b[i], &span[i], sq[i], &b[j], &span[j], sq[j]);
+                let checked = leg_distance(&m, &data, i, j);
+                assert_eq!(hot.to_bits(), checked.to_bits(), "pose {k}, legs {i} {j}");
+            }
+        }
+    }
+
+    #[test]
     fn the_clear_test_agrees_with_the_pose_check() {
         let m = model();
         let tight = LimitParams {
@@ -461,16 +506,7 @@ mod tests {
         let mut data = m.data();
         let (mut clear, mut not) = (0, 0);
         for k in 0..400 {
-            let a = k as f64 * 0.37;
-            let pose = Pose::new(
-                m.home.position_base
-                    + nalgebra::Vector3::new(0.3 * libm::sin(a), 0.3 * libm::cos(1.3 * a), 0.1),
-                crate::orientation::rotation_exp(&nalgebra::Vector3::new(
-                    0.3 * libm::sin(2.1 * a),
-                    0.2 * libm::cos(a),
-                    0.4 * libm::sin(0.7 * a),
-                )),
-            );
+            let pose = swept_pose(&m, k);
             let rep = check_pose(&m, &r, &mut data, &pose);
             let expected = !rep.failed[Check::BaseJointAngle.index()]
                 && !rep.failed[Check::PlatformJointAngle.index()]
