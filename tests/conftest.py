@@ -1,6 +1,10 @@
-"""Shared fixtures: the reference platform and random poses inside its workspace."""
+"""Shared fixtures: the reference platform, random poses inside its workspace, and the reference
+platform with another current sensor."""
 
 from __future__ import annotations
+
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,3 +27,15 @@ def random_poses(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarr
     phi = rng.uniform(-np.pi, np.pi, n)
     euler = np.column_stack([phi, rng.uniform(0.0, 0.2, n), -phi + rng.uniform(-0.3, 0.3, n)])
     return pos, stewart.euler_zxz_to_rotation(euler)
+
+
+def reference_with_current_sensor(folder: Path, noise_a: float) -> Path:
+    """The reference platform file with a current sensor of ``noise_a`` (A) rms and no
+    quantization, written to ``folder``; its path."""
+    text = (Path(__file__).resolve().parents[1] / "presets" / "reference.toml").read_text()
+    text, n = re.subn(r"(?m)^current_noise_std = .*$", f"current_noise_std = {noise_a}", text)
+    text, m = re.subn(r"(?m)^current_resolution = .*$", "current_resolution = 0.0", text)
+    assert n == 1 and m == 1
+    path = folder / "quiet.toml"
+    path.write_text(text)
+    return path

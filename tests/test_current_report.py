@@ -8,21 +8,19 @@ where it does not hold (50 Hz) the supervisor stops the platform inside its stro
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import reference_with_current_sensor
 
 import stewart
 from stewart.scenario import load_scenario
-from stewart.simulate import run
-
-REPO = Path(__file__).resolve().parents[1]
+from stewart.simulate import SimulationResult, run
 
 
-def _push_errors(res: object) -> tuple[float, float]:
-    push = res.summary["pushes"][0]  # type: ignore[attr-defined]
+def _push_errors(res: SimulationResult) -> tuple[float, float]:
+    push = res.summary["pushes"][0]
     return (
         push["x_deviation_m"] / push["x_expected_m"] - 1.0,
         push["z_deviation_m"] / push["z_expected_m"] - 1.0,
@@ -33,15 +31,12 @@ def test_the_report_changes_what_the_drives_say_not_what_the_machine_does(tmp_pa
     # Free motion with a quiet sensor: the gate is shut, the admittance sees zero, and the
     # commands are the reference whatever the estimate, so both runs move the machine alike; only
     # the reported currents differ, by the servo's ripple within each cycle, and agree on average.
-    text = (REPO / "presets" / "reference.toml").read_text()
-    text = re.sub(r"(?m)^current_noise_std = .*$", "current_noise_std = 0.0", text)
-    text = re.sub(r"(?m)^current_resolution = .*$", "current_resolution = 0.0", text)
-    (tmp_path / "quiet.toml").write_text(text)
+    quiet = reference_with_current_sensor(tmp_path, 0.0)
     runs = {
         report: run(
             load_scenario("paper")
             .set("duration", 3.0)
-            .set("platform", str(tmp_path / "quiet.toml"))
+            .set("platform", str(quiet))
             .set("plant.current_report", report)
         )
         for report in ("period_mean", "sample")

@@ -10,28 +10,15 @@ is refused.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import reference_with_current_sensor
 
 import stewart
 from stewart.scenario import load_scenario
 from stewart.simulate import SimulationResult, run
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def _quiet_platform(tmp_path: Path, noise_a: float) -> Path:
-    """The reference platform with a current sensor of `noise_a` (A) rms and no quantization."""
-    text = (REPO / "presets" / "reference.toml").read_text()
-    text, n = re.subn(r"(?m)^current_noise_std = .*$", f"current_noise_std = {noise_a}", text)
-    text, m = re.subn(r"(?m)^current_resolution = .*$", "current_resolution = 0.0", text)
-    assert n == 1 and m == 1
-    path = tmp_path / "quiet.toml"
-    path.write_text(text)
-    return path
 
 
 def _figures(res: SimulationResult) -> tuple[list[str], float, float]:
@@ -53,7 +40,7 @@ def test_regression_a_quiet_current_sensor_made_the_loop_unstable(
 ) -> None:
     sc = (
         load_scenario("paper")
-        .set("platform", str(_quiet_platform(tmp_path, noise)))
+        .set("platform", str(reference_with_current_sensor(tmp_path, noise)))
         .set("controller.period", period)
         .set("mismatch.friction_scale", 1.0)
         .set("estimator.method", method)

@@ -396,7 +396,7 @@ impl Adaptation {
     }
 
     fn regressor(&self, v: f64) -> Vector3<f64> {
-        Vector3::new(libm::tanh(v / self.smoothing_m_s), v, 1.0)
+        Vector3::new(self.coulomb_direction(v), v, 1.0)
     }
 
     /// The correction (N) to add to the raw estimated external force of each leg moving at

@@ -206,12 +206,10 @@ impl ObserverParams {
             } => {
                 let momentum =
                     2.0 * super::wrench_kalman::MOMENTUM_VARIANCE / (period_s * period_s);
-                let mut std: f64 = 0.0;
-                for leg in &model.leg_drives {
-                    let needed = (floor(q) - momentum).max(0.0);
-                    std = std.max(libm::sqrt(needed) / leg.force_per_amp_n_a.abs());
-                }
-                std
+                let needed_n = libm::sqrt((floor(q) - momentum).max(0.0));
+                model.leg_drives.iter().fold(0.0_f64, |std, leg| {
+                    std.max(needed_n / leg.force_per_amp_n_a.abs())
+                })
             }
             Method::Momentum { .. } => 0.0,
         };
