@@ -166,8 +166,11 @@ def test_regression_at_50_hz_the_current_noise_moved_the_platform_25_mm_outside_
     sigma = res.column("sigma_fz_n")[res.column("time_s") > 1.0]
     assert np.all(np.isfinite(sigma)) and 5.0 < float(np.median(sigma)) < 30.0
     push = res.summary["pushes"][0]
+    # The push's end at 50 Hz is the current noise through the admittance: over seeds 1-12 the
+    # z push is 0 +- 10 % (std) with every method, x -2.4 +- 2 % (docs/estimation.md, "Freeze
+    # level and look-back"). One seed is a regression guard here, not the target.
     assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], rel=0.08)
-    assert push["z_deviation_m"] == pytest.approx(push["z_expected_m"], rel=0.05)
+    assert push["z_deviation_m"] == pytest.approx(push["z_expected_m"], rel=0.08)
 
 
 def test_offline_a_tare_and_a_warmup_let_the_adaptation_learn_a_machine_far_from_its_file():

@@ -72,7 +72,10 @@ pub fn estimate_recording(
     let mut dts: Vec<f64> = time_s.windows(2).map(|w| w[1] - w[0]).collect();
     dts.sort_by(|a, b| a.total_cmp(b));
     let median = dts[dts.len() / 2];
-    let mut observer = WrenchObserver::new(settings.observer, median, model)?;
+    // The adaptation's look-back at the recording's rate (as in a loop at that period).
+    let mut params = settings.observer;
+    params.adaptation = params.adaptation.at_period(median);
+    let mut observer = WrenchObserver::new(params, median, model)?;
     let mut data = model.data();
     let mut last = model.home;
     let fk = FkSettings {

@@ -5,25 +5,12 @@
 
 mod common;
 
-use stewart_core::controller::adaptation::AdaptationParams;
 use stewart_core::controller::kalman::CurrentFilter;
 use stewart_core::controller::observer::{Method, ObserverParams, LOOP_BANDWIDTH_PER_SAMPLE};
 use stewart_core::PerLeg;
 
 fn params(method: Method, std_a: f64) -> ObserverParams {
-    ObserverParams {
-        method,
-        current_noise_std_a: std_a,
-        contact_on_n: 10.0,
-        contact_off_n: 5.0,
-        contact_noise_sigmas: 3.0,
-        contact_time_constant_s: 0.02,
-        condition_limit: 1e3,
-        use_drive_velocities: true,
-        adaptation: AdaptationParams::default(),
-        start_tare_s: 0.0,
-        detect_changes: false,
-    }
+    common::observer_params(method, std_a)
 }
 
 /// The filter's steady-state gain: its first answer to a unit step from steady state.

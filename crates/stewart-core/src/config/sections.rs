@@ -252,6 +252,8 @@ pub struct AdaptationSpec {
     pub freeze_moment: f64,
     /// No adaptation for this long after a freeze, s.
     pub settle: f64,
+    /// A free sample is learnt from only this long after, if nothing froze meanwhile, s.
+    pub lookback: f64,
     /// Warm-up: compliance held off while adapting for this long after the start, s.
     pub warmup: f64,
     /// Bounds of the corrections: Coulomb N, viscous N s/m, constant leg force N.
@@ -274,6 +276,7 @@ impl Default for AdaptationSpec {
             freeze_force: d.freeze_force_n,
             freeze_moment: d.freeze_moment_n_m,
             settle: d.settle_s,
+            lookback: d.lookback_s,
             warmup: d.warmup_s,
             max_coulomb: d.max_coulomb_n,
             max_viscous: d.max_viscous_n_s_m,
@@ -294,6 +297,7 @@ impl AdaptationSpec {
             freeze_force_n: self.freeze_force,
             freeze_moment_n_m: self.freeze_moment,
             settle_s: self.settle,
+            lookback_s: self.lookback,
             warmup_s: self.warmup,
             max_coulomb_n: self.max_coulomb,
             max_viscous_n_s_m: self.max_viscous,

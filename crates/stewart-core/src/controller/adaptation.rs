@@ -21,9 +21,13 @@
 //!
 //! Rules:
 //! - only while free: the observer passes `free = false` while the estimated force or moment
-//!   (low-passed over 20 ms) exceeds `freeze_force_n` or `freeze_moment_n_m`, and nothing is
-//!   learnt for `settle_s` after; only for a leg moving faster than `min_speed_m_s` (at rest, stiction makes the
-//!   friction anything within its Coulomb band: nothing is learnt there);
+//!   (low-passed over 20 ms) exceeds `freeze_force_n` or `freeze_moment_n_m`, and after a
+//!   freeze as long as `lookback_s` (a contact) nothing is learnt for `settle_s`; only for a
+//!   leg moving faster than `min_speed_m_s` (at rest, stiction makes the friction anything
+//!   within its Coulomb band: nothing is learnt there);
+//! - undone on contact: a freeze as long as `lookback_s` takes the samples of the last
+//!   `lookback_s` (to twice that) out of the window again: the freeze sees a push only once
+//!   the estimate has risen through its filter, and the push's first samples are not learnt;
 //! - nothing forgotten while not adapting: a parameter not excited is not moved;
 //! - the corrections are bounded (`max_*`); one at its bound is reported as runaway
 //!   ([`Adaptation::runaway`]), for the supervisor.
@@ -85,6 +89,34 @@ pub enum Response {
 /// (5 % more friction: 15 N, 30 mm through the paper's 2 mm/N, per second of motion).
 const STARTUP_S: f64 = 0.1;
 
+/// The shortest look-back in a loop, in periods ([`AdaptationParams::lookback_s`]): three time
+/// constants of the fastest filter a loop allows (0.15 rad per sample,
+/// [`super::observer::LOOP_BANDWIDTH_PER_SAMPLE`]), so that a step push of 1.05 times the
+/// freeze level has frozen the adaptation before its first sample would be learnt.
+pub const LOOKBACK_PERIODS: f64 = 20.0;
+
+/// Sums of the window's latest samples, which a contact may still undo (the look-back), per leg.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pending {
+    info: [Matrix3<f64>; 6],
+    moment: [Vector3<f64>; 6],
+    time_s: [f64; 6],
+}
+
+impl Pending {
+    const EMPTY: Self = Self {
+        info: [Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0); 6],
+        moment: [Vector3::new(0.0, 0.0, 0.0); 6],
+        time_s: [0.0; 6],
+    };
+
+    fn forget(&mut self, i: usize, forget: f64) {
+        self.info[i] *= forget;
+        self.moment[i] *= forget;
+        self.time_s[i] *= forget;
+    }
+}
+
 /// Settings of the online adaptation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AdaptationParams {
@@ -109,8 +141,22 @@ pub struct AdaptationParams {
     pub freeze_force_n: f64,
     /// The same for the estimated moment's magnitude, N m.
     pub freeze_moment_n_m: f64,
-    /// After a freeze ends, no adaptation for this long, s.
+    /// After a freeze that lasted at least `lookback_s` (a contact) ends, no adaptation for
+    /// this long, s.
     pub settle_s: f64,
+    /// Look-back, s: a freeze that lasts this long (a contact) undoes what was learnt from the
+    /// samples of the last `lookback_s` to twice that before it, and is followed by
+    /// `settle_s`; a shorter one (a noise peak: every second or so at 50 Hz) only pauses the
+    /// learning. The freeze sees a push only once the estimate has risen to the freeze level
+    /// through its filter, and meanwhile the legs begin to yield: without the look-back those
+    /// first samples, on a machine at rest the only excited ones, were learnt as friction and
+    /// offset (measured on the paper's scenario held at one pose, quiet current sensor, by the
+    /// push's end: 1.1-2.3 N per leg at 1 kHz, 3.0-4.6 N at 50 Hz; the z push 6-12 % shorter
+    /// than with no adaptation). Free motion is learnt at once, as without it. The default,
+    /// 0.1 s, is three time constants of the paper method's residual filter at 1 kHz (30 ms)
+    /// and the freeze's 20 ms filter; it is at least [`LOOKBACK_PERIODS`] periods
+    /// ([`AdaptationParams::at_period`], in the loop and offline). 0: none.
+    pub lookback_s: f64,
     /// Warm-up, s of adaptation after the start: meanwhile nothing freezes it and the
     /// controller holds compliance off (pure position mode), so that a machine far from its
     /// platform file (friction 1.5 times, say: errors of 100 N and more) is learnt before the
@@ -140,6 +186,7 @@ impl Default for AdaptationParams {
             // The force's level at 0.3 m.
             freeze_moment_n_m: 10.0,
             settle_s: 1.0,
+            lookback_s: 0.1,
             warmup_s: 0.0,
             max_coulomb_n: 100.0,
             max_viscous_n_s_m: 1000.0,
@@ -149,6 +196,16 @@ impl Default for AdaptationParams {
 }
 
 impl AdaptationParams {
+    /// These settings at sample period `period_s` (s): the look-back, unless off, at least
+    /// [`LOOKBACK_PERIODS`] periods (a slower rate has slower filters, and the freeze sees a
+    /// push later). Used in the loop and offline alike.
+    pub fn at_period(mut self, period_s: f64) -> Self {
+        if self.lookback_s > 0.0 && period_s.is_finite() {
+            self.lookback_s = self.lookback_s.max(LOOKBACK_PERIODS * period_s);
+        }
+        self
+    }
+
     /// No adaptation.
     pub fn off() -> Self {
         Self {
@@ -183,6 +240,7 @@ impl AdaptationParams {
         for (field, v) in [
             ("estimator.adaptation.min_speed", self.min_speed_m_s),
             ("estimator.adaptation.settle", self.settle_s),
+            ("estimator.adaptation.lookback", self.lookback_s),
             ("estimator.adaptation.warmup", self.warmup_s),
         ] {
             if !(v.is_finite() && v >= 0.0) {
@@ -233,6 +291,13 @@ pub struct Adaptation {
     previous: [Vector3<f64>; 6],
     /// The friction terms a moving tare took, per leg (`[s, v, 0]`, [`Adaptation::set_tare`]).
     tare: [Vector3<f64>; 6],
+    /// The look-back's samples, older and newer half, learnt from and also kept here: the older
+    /// is let go when the newer is `lookback_s` old, both are undone on a contact.
+    pending: [Pending; 2],
+    /// Time since the newer half began, s.
+    pending_s: f64,
+    /// How long the adaptation has been frozen, s (0 while free).
+    frozen_s: f64,
 }
 
 impl Adaptation {
@@ -259,6 +324,9 @@ impl Adaptation {
             momentum_error: [Vector3::zeros(); 6],
             previous: [Vector3::zeros(); 6],
             tare: [Vector3::zeros(); 6],
+            pending: [Pending::EMPTY; 2],
+            pending_s: 0.0,
+            frozen_s: 0.0,
         })
     }
 
@@ -277,7 +345,59 @@ impl Adaptation {
         self.since_contact_s = self.params.settle_s - STARTUP_S;
         self.elapsed_s = 0.0;
         self.tare = [Vector3::zeros(); 6];
+        self.drop_pending();
         self.restart_response();
+    }
+
+    /// The look-back's samples are forgotten without undoing them (a start or a calibration).
+    fn drop_pending(&mut self) {
+        self.pending = [Pending::EMPTY; 2];
+        self.pending_s = 0.0;
+        self.frozen_s = 0.0;
+    }
+
+    /// The window without the look-back's samples, leg `i`: its information, moment and
+    /// weighted time (rounding kept from making the information indefinite; the prior keeps
+    /// the solve definite either way).
+    fn without_pending(&self, i: usize) -> (Matrix3<f64>, Vector3<f64>, f64) {
+        let [older, newer] = &self.pending;
+        let mut info = self.info[i] - (older.info[i] + newer.info[i]);
+        for k in 0..3 {
+            info[(k, k)] = info[(k, k)].max(0.0);
+        }
+        let moment = self.moment[i] - (older.moment[i] + newer.moment[i]);
+        let time_s = (self.time_s[i] - (older.time_s[i] + newer.time_s[i])).max(0.0);
+        (info, moment, time_s)
+    }
+
+    /// Whether leg `i` has samples in the look-back.
+    fn has_pending(&self, i: usize) -> bool {
+        self.pending[0].time_s[i] + self.pending[1].time_s[i] > 0.0
+    }
+
+    /// A freeze began: until it ends, or is long enough to be a contact, the parameters are
+    /// those without the look-back's samples (the window is kept).
+    fn set_aside_pending(&mut self) {
+        for i in 0..6 {
+            if self.has_pending(i) {
+                let (info, moment, time_s) = self.without_pending(i);
+                self.solve_with(i, info, moment, time_s);
+            }
+        }
+    }
+
+    /// A contact: the look-back's samples are taken out of the window.
+    fn undo_pending(&mut self) {
+        for i in 0..6 {
+            if self.has_pending(i) {
+                let (info, moment, time_s) = self.without_pending(i);
+                self.info[i] = info;
+                self.moment[i] = moment;
+                self.time_s[i] = time_s;
+                self.solve(i);
+            }
+        }
+        self.drop_pending();
     }
 
     /// The estimate's filter starts again from zero (the method was reset): so do the
@@ -354,6 +474,7 @@ impl Adaptation {
         let v = self.params.reference_speed_m_s;
         let time = confidence_s.max(0.0);
         let info = Matrix3::from_diagonal(&Vector3::new(1.0, v * v, 1.0)) * time;
+        self.drop_pending();
         for (i, c) in corrections.iter().enumerate() {
             let th = Vector3::new(c.coulomb_n, c.viscous_n_s_m, c.offset_n);
             self.info[i] = info;
@@ -482,15 +603,44 @@ impl Adaptation {
         // During the warm-up the machine is free by assumption: nothing freezes.
         let free = free || warming_up;
         if !free {
-            self.since_contact_s = 0.0;
+            // From a freeze's first sample the parameters leave out the look-back's samples
+            // (what the freeze may have come too late for: a push's first samples). One as
+            // long as the look-back is a contact: they are undone, and the settle time runs
+            // from its end. A shorter one (a noise peak: every second or so at 50 Hz, where
+            // with the settle after each the adaptation hardly ran) only pauses it. Half a
+            // sample early: a time read back from a file, rounded, decides the same.
+            if p.lookback_s > 0.0 && self.frozen_s == 0.0 {
+                self.set_aside_pending();
+            }
+            self.frozen_s += dt_s;
+            if self.frozen_s >= p.lookback_s - 0.5 * dt_s {
+                self.undo_pending();
+                self.frozen_s = p.lookback_s;
+                self.since_contact_s = 0.0;
+            }
             return;
         }
+        if self.frozen_s > 0.0 {
+            // A freeze ended: after a noise peak, back to everything learnt.
+            for i in 0..6 {
+                self.solve(i);
+            }
+        }
+        self.frozen_s = 0.0;
         self.since_contact_s += dt_s;
         if self.since_contact_s < p.settle_s {
             return;
         }
+        let lookback = p.lookback_s > 0.0;
+        if lookback {
+            self.pending_s += dt_s;
+            if self.pending_s >= p.lookback_s - 0.5 * dt_s {
+                // The older half is old enough that no freeze can still undo it.
+                self.pending = [self.pending[1], Pending::EMPTY];
+                self.pending_s = 0.0;
+            }
+        }
         let forget = libm::exp(-dt_s / p.time_constant_s);
-        let max = Vector3::new(p.max_coulomb_n, p.max_viscous_n_s_m, p.max_offset_n);
         for i in 0..6 {
             let v = leg_rates_m_s[i];
             let r = raw_leg_forces_n[i];
@@ -499,36 +649,59 @@ impl Adaptation {
             {
                 continue;
             }
-            // The raw estimate reads minus the model's error: learn theta from -r.
-            self.info[i] = self.info[i] * forget + phi * phi.transpose() * dt_s;
-            self.moment[i] = self.moment[i] * forget + phi * (-r * dt_s);
+            // The raw estimate reads minus the model's error: learn theta from -r. With a
+            // look-back the sample is also kept in its newer half, forgotten as the window is,
+            // so that a contact can undo it.
+            let x_info = phi * phi.transpose() * dt_s;
+            let x_moment = phi * (-r * dt_s);
+            self.info[i] = self.info[i] * forget + x_info;
+            self.moment[i] = self.moment[i] * forget + x_moment;
             self.time_s[i] = self.time_s[i] * forget + dt_s;
-            // Solved in the coordinates the prior holds at zero: with a moving tare, the
-            // constant beyond the friction share it took, `phi' = A phi`,
-            // `A = [[1, 0, -s], [0, 1, -v], [0, 0, 1]]`, `theta = A^T theta'`. Without, A = I.
-            // The tare's share is 25-28 N per leg at friction x1.5 and 0.14 m/s: held at zero
-            // as `do`, the prior's pull on it (its share of the data) left 0.5 N per leg.
-            let r = self.tare[i];
-            // Each parameter's own excitation, as it moves (not centred: a Coulomb term the
-            // motion has not yet reversed has little centred information, and needs the prior).
-            let prior = self.prior(&self.info[i], self.time_s[i]);
-            let mean = self.prior_mean[i];
-            let th = if r == Vector3::zeros() {
-                let b = self.moment[i] + prior * mean;
-                (self.info[i] + prior).cholesky().map(|c| c.solve(&b))
-            } else {
-                let a = Matrix3::new(1.0, 0.0, -r[0], 0.0, 1.0, -r[1], 0.0, 0.0, 1.0);
-                let info = a * self.info[i] * a.transpose();
-                let mean =
-                    Vector3::new(mean[0], mean[1], mean[2] + r[0] * mean[0] + r[1] * mean[1]);
-                let b = a * self.moment[i] + prior * mean;
-                (info + prior)
-                    .cholesky()
-                    .map(|c| a.transpose() * c.solve(&b))
-            };
-            if let Some(th) = th {
-                self.theta[i] = th.zip_map(&max, |t, m| t.clamp(-m, m));
+            if lookback {
+                self.pending[0].forget(i, forget);
+                let newer = &mut self.pending[1];
+                newer.forget(i, forget);
+                newer.info[i] += x_info;
+                newer.moment[i] += x_moment;
+                newer.time_s[i] += dt_s;
             }
+            self.solve(i);
+        }
+    }
+
+    /// Leg `i`'s parameters from its window.
+    fn solve(&mut self, i: usize) {
+        self.solve_with(i, self.info[i], self.moment[i], self.time_s[i]);
+    }
+
+    /// Leg `i`'s parameters from a window's sums (its information, moment and weighted time).
+    fn solve_with(&mut self, i: usize, info: Matrix3<f64>, moment: Vector3<f64>, time_s: f64) {
+        let p = &self.params;
+        let max = Vector3::new(p.max_coulomb_n, p.max_viscous_n_s_m, p.max_offset_n);
+        // Solved in the coordinates the prior holds at zero: with a moving tare, the
+        // constant beyond the friction share it took, `phi' = A phi`,
+        // `A = [[1, 0, -s], [0, 1, -v], [0, 0, 1]]`, `theta = A^T theta'`. Without, A = I.
+        // The tare's share is 25-28 N per leg at friction x1.5 and 0.14 m/s: held at zero
+        // as `do`, the prior's pull on it (its share of the data) left 0.5 N per leg.
+        let r = self.tare[i];
+        // Each parameter's own excitation, as it moves (not centred: a Coulomb term the
+        // motion has not yet reversed has little centred information, and needs the prior).
+        let prior = self.prior(&info, time_s);
+        let mean = self.prior_mean[i];
+        let th = if r == Vector3::zeros() {
+            let b = moment + prior * mean;
+            (info + prior).cholesky().map(|c| c.solve(&b))
+        } else {
+            let a = Matrix3::new(1.0, 0.0, -r[0], 0.0, 1.0, -r[1], 0.0, 0.0, 1.0);
+            let info = a * info * a.transpose();
+            let mean = Vector3::new(mean[0], mean[1], mean[2] + r[0] * mean[0] + r[1] * mean[1]);
+            let b = a * moment + prior * mean;
+            (info + prior)
+                .cholesky()
+                .map(|c| a.transpose() * c.solve(&b))
+        };
+        if let Some(th) = th {
+            self.theta[i] = th.zip_map(&max, |t, m| t.clamp(-m, m));
         }
     }
 

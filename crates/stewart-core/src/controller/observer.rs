@@ -193,7 +193,9 @@ impl ObserverParams {
     /// raised until `R_f` meets the floor on every leg. The momentum observer's bandwidth is a
     /// setting of its own (its default is at most the same `0.15 / period`). The reported
     /// uncertainty is then that of the slower filter: an upper bound, never an underestimate.
-    /// Offline over a recording there is no loop, and the settings are used as given.
+    /// The adaptation's look-back, unless off, is at least
+    /// [`super::adaptation::LOOKBACK_PERIODS`] periods: three time constants of that filter
+    /// ([`AdaptationParams::at_period`]). Offline over a recording there is no loop, and the settings are used as given.
     pub fn in_loop(mut self, period_s: f64, model: &Model) -> Self {
         let k = 1.0 - libm::exp(-LOOP_BANDWIDTH_PER_SAMPLE);
         let floor = |q_per_s: f64| q_per_s * period_s * (1.0 - k) / (k * k);
@@ -216,6 +218,7 @@ impl ObserverParams {
         if std.is_finite() && std > self.current_noise_std_a {
             self.current_noise_std_a = std;
         }
+        self.adaptation = self.adaptation.at_period(period_s);
         self
     }
 }

@@ -98,3 +98,24 @@ pub fn every_method() -> [stewart_core::controller::observer::Method; 3] {
         },
     ]
 }
+
+/// Observer settings for `method` with a current sensor of `std_a` (A rms): the reference
+/// platform's contact levels, drive velocities used, the default adaptation, no tare.
+pub fn observer_params(
+    method: stewart_core::controller::observer::Method,
+    std_a: f64,
+) -> stewart_core::controller::observer::ObserverParams {
+    stewart_core::controller::observer::ObserverParams {
+        method,
+        current_noise_std_a: std_a,
+        contact_on_n: 10.0,
+        contact_off_n: 5.0,
+        contact_noise_sigmas: 3.0,
+        contact_time_constant_s: 0.02,
+        condition_limit: 1e3,
+        use_drive_velocities: true,
+        adaptation: stewart_core::controller::adaptation::AdaptationParams::default(),
+        start_tare_s: 0.0,
+        detect_changes: false,
+    }
+}
