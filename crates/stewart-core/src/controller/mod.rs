@@ -19,6 +19,7 @@ pub mod observer;
 pub mod rate_limit;
 pub mod supervisor;
 pub mod wrench_kalman;
+pub mod wrench_map;
 
 use crate::data::Data;
 use crate::error::{Error, Result};

@@ -9,10 +9,11 @@ use super::adaptation::{Adaptation, AdaptationParams, LegCorrection, Response};
 use super::estimator::PaperEstimator;
 use super::momentum::MomentumObserver;
 use super::wrench_kalman::WrenchKalman;
+use super::wrench_map::WrenchMap;
 use super::AccelerationSource;
 use crate::data::Data;
 use crate::error::{Error, Result};
-use crate::kinematics::{condition_number, leg_forces_to_wrench, update_position};
+use crate::kinematics::{condition_number, update_position};
 use crate::model::Model;
 use crate::pose::{angular, linear, PerLeg, Pose, Wrench};
 
@@ -274,6 +275,8 @@ pub struct WrenchObserver {
     prev_dt_s: f64,
     samples: u32,
     adaptation: Adaptation,
+    /// The leg forces' map to the wrench through the estimate's filter.
+    map: WrenchMap,
     /// The wrench the adaptation's freeze looks at, low-passed, N and N m.
     freeze_wrench: Wrench,
     /// The start tare's time accumulated, s; done when it reached `start_tare_s`.
@@ -374,6 +377,7 @@ impl WrenchObserver {
             prev_dt_s: nominal_period_s,
             samples: 0,
             adaptation: Adaptation::new(params.adaptation, model)?,
+            map: WrenchMap::new(),
             freeze_wrench: Wrench::zeros(),
             tare_elapsed_s: 0.0,
             tare_window: TareWindow::empty(),
@@ -419,6 +423,7 @@ impl WrenchObserver {
             State::Kalman(k) => k.reset(),
         }
         self.adaptation.restart_response();
+        self.map.restart();
         self.samples = 0;
         self.contact = false;
         self.contact_force_n = nalgebra::Vector3::repeat(f64::NAN);
@@ -440,6 +445,7 @@ impl WrenchObserver {
             State::Kalman(k) => {
                 k.resync();
                 self.adaptation.resync_response();
+                self.map.resync_response();
             }
         }
         self.samples = 0;
@@ -680,7 +686,10 @@ impl WrenchObserver {
         let raw_legs = leg_forces;
         let leg_forces = raw_legs + correction;
         update_position(model, data, pose);
-        let raw = leg_forces_to_wrench(data, &leg_forces);
+        // Through the estimate's filter (super::wrench_map): a constant push on a moving
+        // platform reads as it is.
+        self.map.follow(data, response.as_ref());
+        let raw = self.map.wrench(data, &leg_forces);
         let sigma = Wrench::from_fn(|i, _| {
             let mut v = 0.0;
             for k in 0..6 {
