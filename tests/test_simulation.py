@@ -215,6 +215,30 @@ def test_log_columns_as_arrays_and_pandas():
     assert isinstance(res.to_pandas(), pd.DataFrame)
 
 
+def test_the_log_moved_out_chunk_by_chunk_is_the_log_of_one_advance():
+    # The binding moves the core's rows into one array after each advance (the core then
+    # writes one chunk's worth of its buffer, not the whole log's pages): uneven chunks, a
+    # chunk without a sample, and the log read in between must give the rows of one advance.
+    from stewart._core import Simulation, simulation_log_columns
+
+    sc = load_scenario("paper-1khz").set("duration", 0.5).set("plant.seed", 5)
+    whole = Simulation(sc.platform(), sc.to_json())
+    whole.advance(1.0)
+    expected = whole.log()
+    assert expected.shape == (501, len(simulation_log_columns()))
+    chunked = Simulation(sc.platform(), sc.to_json())
+    assert chunked.log().shape == (0, expected.shape[1])
+    for until in (0.0, 0.0004, 0.0004, 0.1234, 0.3, 0.3001, 2.0):
+        chunked.advance(until)
+        part = chunked.log()
+        assert part.shape[0] == chunked.progress[0]
+        assert np.array_equal(part, expected[: part.shape[0]], equal_nan=True)
+    first = chunked.log()
+    assert np.array_equal(first, expected, equal_nan=True)
+    first[:] = 0.0  # each call gives its own array
+    assert np.array_equal(chunked.log(), expected, equal_nan=True)
+
+
 @pytest.mark.parametrize(
     "field, value, match",
     [

@@ -3,7 +3,7 @@
 use crate::arrays::arg;
 use crate::errors::to_py;
 use crate::platform::{platform_arg, Platform};
-use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use stewart_core::controller::admittance::{step_response, ImpedanceParams, SecondOrder};
 use stewart_core::sim::{log_columns, Scenario, Simulation as CoreSimulation};
@@ -17,6 +17,12 @@ use stewart_core::sim::{log_columns, Scenario, Simulation as CoreSimulation};
 #[pyclass(module = "stewart._core")]
 pub struct Simulation {
     inner: CoreSimulation,
+    /// The log's rows, moved out of `inner` after each `advance`: a (samples in all, columns)
+    /// array in numpy's memory, filled to `rows`. Numpy advises huge pages for large arrays,
+    /// so the whole log costs a few page faults instead of one per 4 kB page; `inner` then
+    /// writes only one chunk's worth of its own buffer, again and again.
+    log: Option<Py<PyArray2<f64>>>,
+    rows: usize,
 }
 
 #[pymethods]
@@ -29,7 +35,11 @@ impl Simulation {
         let scenario = Scenario::from_json(scenario_json).map_err(|e| to_py(&e, "scenario"))?;
         let inner =
             CoreSimulation::new(platform.model(), scenario).map_err(|e| to_py(&e, "scenario"))?;
-        Ok(Self { inner })
+        Ok(Self {
+            inner,
+            log: None,
+            rows: 0,
+        })
     }
 
     /// Runs controller samples up to simulated time `until` (s) or the end, lock released.
@@ -39,8 +49,10 @@ impl Simulation {
         #[pyo3(from_py_with = arg::num::until)] until: f64,
     ) -> PyResult<()> {
         let inner = &mut self.inner;
-        py.detach(|| inner.advance_to(until))
-            .map_err(|e| to_py(&e, "simulation"))
+        let result = py.detach(|| inner.advance_to(until));
+        // The rows logged before an error are the log so far too.
+        self.collect_log(py)?;
+        result.map_err(|e| to_py(&e, "simulation"))
     }
 
     /// Simulated time of the next sample, s.
@@ -67,11 +79,57 @@ impl Simulation {
         events_py(self.inner.supervisor().events())
     }
 
-    /// The log so far as a (rows, columns) float array; see `log_columns()`.
+    /// The log so far as a (rows, columns) float array (a new one each call); see
+    /// `log_columns()`.
     fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let n = self.inner.columns();
-        let rows = self.inner.log().len() / n;
-        PyArray1::from_slice(py, self.inner.log()).reshape(vec![rows, n])
+        let rows = match &self.log {
+            Some(log) => {
+                let log = log.bind(py).try_readonly()?;
+                let filled = log.as_slice()?.get(..self.rows * n).ok_or_else(|| {
+                    crate::errors::input(
+                        "the simulation's log is shorter than its rows".to_string(),
+                    )
+                })?;
+                PyArray1::from_slice(py, filled)
+            }
+            None => PyArray1::from_slice(py, self.inner.log()),
+        };
+        let len = rows.len();
+        rows.reshape(vec![len / n, n])
+    }
+}
+
+impl Simulation {
+    /// Moves the rows `inner` logged since the last call into `self.log` (made on the first
+    /// call, as large as the whole run), and clears `inner`'s.
+    fn collect_log(&mut self, py: Python<'_>) -> PyResult<()> {
+        let new = self.inner.log();
+        if new.is_empty() {
+            return Ok(());
+        }
+        let n = self.inner.columns();
+        let log = match &self.log {
+            Some(log) => log.bind(py).clone(),
+            None => {
+                let total = self.inner.progress().1;
+                let log = PyArray2::<f64>::zeros(py, [total, n], false);
+                self.log = Some(log.clone().unbind());
+                log
+            }
+        };
+        let mut log = log.try_readwrite()?;
+        let start = self.rows * n;
+        let slot = log
+            .as_slice_mut()?
+            .get_mut(start..start + new.len())
+            .ok_or_else(|| {
+                crate::errors::input("the simulation logged more rows than samples".to_string())
+            })?;
+        slot.copy_from_slice(new);
+        self.rows += new.len() / n;
+        self.inner.clear_log();
+        Ok(())
     }
 }
 

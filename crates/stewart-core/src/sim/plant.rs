@@ -18,7 +18,7 @@
 //! in time over it), where forward kinematics puts the pose back on the legs (docs/model.md,
 //! "Integrators").
 
-use super::drive::{armature_decay, DriveParams, DriveState};
+use super::drive::{armature_decay, DriveCoefficients, DriveParams, DriveState};
 use super::mechanism::rkmk4_step;
 pub use super::scenario::{CurrentReport, Integrator};
 use crate::actuator::{
@@ -105,9 +105,15 @@ struct LegSpace {
     /// Whether [`Plant::pose`] and [`Plant::twist`] follow every plant step (to first order
     /// from the last body step) or only the body steps.
     track_pose: bool,
-    /// The drives' armature decay for `decay_dt` s, [`armature_decay`].
+    /// The drives' armature decay for `decay_dt` s, [`armature_decay`], and their coefficients
+    /// for steps of `decay_dt`.
     decay: f64,
     decay_dt: f64,
+    drive: Option<DriveCoefficients>,
+    /// `J^-T W` at the last body step and the one before (N; `None` before the second body
+    /// step) for the external wrench `W` (N, N m), kept while `W` stays the same bit for bit
+    /// (a constant push is solved once per body step, not twice per plant step).
+    wrench_legs: Option<(Wrench, PerLeg, Option<PerLeg>)>,
     /// Per leg: Coulomb friction, N, viscous friction, N s/m, and force per ampere, N/A (the
     /// true machine's, [`Model::leg_friction_force`]); one over the friction's smoothing
     /// velocity, s/m.
@@ -128,6 +134,14 @@ fn tanh_from_exp(x: f64) -> f64 {
     }
     let e = libm::exp(-2.0 * a);
     ((1.0 - e) / (1.0 + e)).copysign(x)
+}
+
+/// Whether two wrenches are the same bit for bit (`+0` and `-0` differ).
+#[inline]
+fn same_bits(a: &Wrench, b: &Wrench) -> bool {
+    a.iter()
+        .zip(b.iter())
+        .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// `floor(x)`, value for value (for finite `x`; the sign of a zero aside): by truncation to an
@@ -265,6 +279,8 @@ impl Plant {
             track_pose,
             decay: f64::NAN,
             decay_dt: f64::NAN,
+            drive: None,
+            wrench_legs: None,
             coulomb_n: PerLeg::from_fn(|i, _| self.model.leg_drives[i].coulomb_n),
             viscous_n_s_m: PerLeg::from_fn(|i, _| self.model.leg_drives[i].viscous_n_s_m),
             force_per_amp_n_a: PerLeg::from_fn(|i, _| self.model.leg_drives[i].force_per_amp_n_a),
@@ -309,6 +325,7 @@ impl Plant {
         legs.lu = lu;
         legs.body_s = body_s;
         legs.tick = 0;
+        legs.wrench_legs = None;
         Ok(())
     }
 
@@ -467,18 +484,22 @@ impl Plant {
         velocity_cmd_m_s: &PerLeg,
         wrench_ext: &Wrench,
     ) -> Result<()> {
-        let act = *self.model.actuator();
         let enc = self.quantize(&legs.lengths_m);
-        let k = motor_rad_per_leg_m(&act);
-        if legs.decay_dt != dt {
-            legs.decay = armature_decay(&act, dt);
-            legs.decay_dt = dt;
-        }
+        let coefficients = match legs.drive {
+            Some(c) if legs.decay_dt == dt => c,
+            _ => {
+                let act = self.model.actuator();
+                legs.decay = armature_decay(act, dt);
+                legs.decay_dt = dt;
+                *legs
+                    .drive
+                    .insert(DriveCoefficients::new(&self.drive, act, dt))
+            }
+        };
+        let k = coefficients.rad_per_m();
         for i in 0..6 {
-            self.drives[i].step_with_decay(
-                &self.drive,
-                &act,
-                dt,
+            self.drives[i].step_with(
+                &coefficients,
                 legs.decay,
                 position_cmd_m[i],
                 velocity_cmd_m_s[i],
@@ -495,13 +516,24 @@ impl Plant {
         let mut held = PerLeg::from_fn(|i, _| self.drives[i].current_a * legs.force_per_amp_n_a[i]);
         if wrench_ext.iter().any(|&w| w != 0.0) {
             // J^-T W at the step's middle, from the last two body steps' J.
-            let f = legs.lu.solve_transpose(wrench_ext);
-            held += match legs.previous_lu {
-                Some(lu) => f + (f - lu.solve_transpose(wrench_ext)) * (mid / legs.body_s),
+            let (f, previous) = match legs.wrench_legs {
+                Some((w, f, previous)) if same_bits(&w, wrench_ext) => (f, previous),
+                _ => {
+                    let f = legs.lu.solve_transpose(wrench_ext);
+                    let previous = legs.previous_lu.map(|lu| lu.solve_transpose(wrench_ext));
+                    legs.wrench_legs = Some((*wrench_ext, f, previous));
+                    (f, previous)
+                }
+            };
+            held += match previous {
+                Some(fp) => f + (f - fp) * (mid / legs.body_s),
                 None => f,
             };
         }
-        let g = legs.inv_mass + legs.inv_mass_rate * mid;
+        // `(M_l + m_r I)^-1` at the step's middle, by columns.
+        let g: [[f64; 6]; 6] = core::array::from_fn(|c| {
+            core::array::from_fn(|r| legs.inv_mass[(r, c)] + legs.inv_mass_rate[(r, c)] * mid)
+        });
         let (bias, rate) = (legs.bias_n, legs.bias_rate_n_s);
         let (fc, fv, inv_vs) = (legs.coulomb_n, legs.viscous_n_s_m, legs.inv_smoothing_s_m);
         // Friction as Model::leg_friction_force, F_c tanh(v / v_s) + b v; `g f` column by
@@ -509,11 +541,10 @@ impl Plant {
         // instructions are these four stages).
         let accel = |v: &PerLeg, t: f64| -> PerLeg {
             let mut out = [0.0; 6];
-            for c in 0..6 {
+            for (c, column) in g.iter().enumerate() {
                 let friction = fc[c] * tanh_from_exp(v[c] * inv_vs) + fv[c] * v[c];
                 let f = held[c] - friction - bias[c] - rate[c] * t;
-                let column = g.fixed_view::<6, 1>(0, c);
-                for (o, gc) in out.iter_mut().zip(column.iter()) {
+                for (o, gc) in out.iter_mut().zip(column) {
                     *o += gc * f;
                 }
             }

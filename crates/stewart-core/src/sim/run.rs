@@ -213,9 +213,19 @@ impl Simulation {
         (self.samples_done, self.samples_total)
     }
 
-    /// The log so far: rows of [`log_columns`], row-major.
+    /// The log so far (since the last [`Simulation::clear_log`]): rows of [`log_columns`],
+    /// row-major.
     pub fn log(&self) -> &[f64] {
         &self.log
+    }
+
+    /// Forgets the rows logged so far, keeping the buffer: for a caller that moves the rows
+    /// elsewhere after each chunk of samples (the Python binding moves them into one numpy
+    /// array), so that only one chunk's worth of this buffer is ever written. A run's whole log
+    /// here is 1.2 kB a sample (17.6 MB for 15 s at 1 kHz), and each of its pages, written
+    /// the first time, costs the process a page fault.
+    pub fn clear_log(&mut self) {
+        self.log.clear();
     }
 
     /// The log, consumed (no copy).
@@ -395,7 +405,7 @@ impl Simulation {
         push_pose(row, &frames.tool_pose(self.plant.pose()));
         row.extend(applied.iter());
         let nan6 = [f64::NAN; 6];
-        let last = self.last;
+        let last = self.last.as_ref();
         row.extend(last.map_or(nan6, |o| o.wrench_est.into()).iter());
         row.extend(last.map_or(nan6, |o| o.wrench_gated.into()).iter());
         row.extend(last.map_or(nan6, |o| o.wrench_sigma.into()).iter());

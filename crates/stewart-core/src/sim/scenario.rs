@@ -888,8 +888,10 @@ impl Scenario {
     pub fn profile_wrench_on(&self, pose: &Pose, t: f64) -> Wrench {
         let mut w = Wrench::zeros();
         for s in &self.wrench {
+            // A segment outside its time adds zeros (the same sum bit for bit: `w + 0 = w`,
+            // and `w` starts at +0, so a -0 never survives): skipped.
             let gain = if t < s.start || t >= s.end {
-                0.0
+                continue;
             } else if s.ramp > 0.0 {
                 ((t - s.start) / s.ramp).min((s.end - t) / s.ramp).min(1.0)
             } else {
