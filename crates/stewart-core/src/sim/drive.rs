@@ -158,7 +158,7 @@ impl DriveState {
     /// [`DriveState::step_with_decay`] with the step's coefficients computed once by the
     /// caller ([`DriveCoefficients::new`]): the same result bit for bit, without the divisions
     /// and products that do not change from step to step.
-    #[inline]
+    #[inline(always)]
     pub fn step_with(
         &mut self,
         c: &DriveCoefficients,

@@ -123,6 +123,43 @@ struct LegSpace {
     inv_smoothing_s_m: f64,
 }
 
+/// What the fast plant's leg accelerations need over one plant step (the drives' currents
+/// and the external wrench held): `l_ddot = g (held - F_f(l_dot) - bias - rate t)`.
+struct StageTerms {
+    /// `(M_l + m_r I)^-1` at the step's middle, by columns, 1/kg.
+    g: [[f64; 6]; 6],
+    /// The drives' and the external wrench's leg forces, N.
+    held: PerLeg,
+    /// `Q_l l_dot + G_l` at the last body step, N, and its rate, N/s (`t` from that step).
+    bias: PerLeg,
+    rate: PerLeg,
+    /// The friction, [`Model::leg_friction_force`]: Coulomb, N, viscous, N s/m, and one over
+    /// the smoothing velocity, s/m.
+    coulomb_n: PerLeg,
+    viscous_n_s_m: PerLeg,
+    inv_smoothing_s_m: f64,
+}
+
+impl StageTerms {
+    /// The leg accelerations (m/s^2) at leg rates `v` (m/s), `t` s after the last body step.
+    /// Friction as [`Model::leg_friction_force`], `F_c tanh(v / v_s) + b v`; `g f` column by
+    /// column as nalgebra's product sums it, on plain arrays (a quarter of the plant's
+    /// instructions are its four stages a step).
+    #[inline]
+    fn accel(&self, v: &PerLeg, t: f64) -> PerLeg {
+        let mut out = [0.0; 6];
+        for (c, column) in self.g.iter().enumerate() {
+            let friction = self.coulomb_n[c] * tanh_from_exp(v[c] * self.inv_smoothing_s_m)
+                + self.viscous_n_s_m[c] * v[c];
+            let f = self.held[c] - friction - self.bias[c] - self.rate[c] * t;
+            for (o, gc) in out.iter_mut().zip(column) {
+                *o += gc * f;
+            }
+        }
+        PerLeg::from(out)
+    }
+}
+
 /// `tanh x` from one exponential, `(1 - e^-2|x|) / (1 + e^-2|x|)` with the sign of `x`: within a
 /// few units in the last place of `libm::tanh` (the friction it gives differs by less than
 /// 1e-14 N), about half its cost; exactly +-1 beyond |x| = 20, as `tanh` rounds there.
@@ -132,6 +169,15 @@ fn tanh_from_exp(x: f64) -> f64 {
     if a > 20.0 {
         return 1.0f64.copysign(x);
     }
+    tanh_from_exp_below_20(x, a)
+}
+
+/// [`tanh_from_exp`] for `|x| <= 20`, apart: the fast plant's legs are mostly faster than 20
+/// smoothing velocities, and a call to the exponential on the common path would make the
+/// leg stages keep their sums on the stack around it.
+#[cold]
+#[inline(never)]
+fn tanh_from_exp_below_20(x: f64, a: f64) -> f64 {
     let e = libm::exp(-2.0 * a);
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
@@ -536,20 +582,16 @@ impl Plant {
         });
         let (bias, rate) = (legs.bias_n, legs.bias_rate_n_s);
         let (fc, fv, inv_vs) = (legs.coulomb_n, legs.viscous_n_s_m, legs.inv_smoothing_s_m);
-        // Friction as Model::leg_friction_force, F_c tanh(v / v_s) + b v; `g f` column by
-        // column as nalgebra's product sums it, on plain arrays (a quarter of the plant's
-        // instructions are these four stages).
-        let accel = |v: &PerLeg, t: f64| -> PerLeg {
-            let mut out = [0.0; 6];
-            for (c, column) in g.iter().enumerate() {
-                let friction = fc[c] * tanh_from_exp(v[c] * inv_vs) + fv[c] * v[c];
-                let f = held[c] - friction - bias[c] - rate[c] * t;
-                for (o, gc) in out.iter_mut().zip(column) {
-                    *o += gc * f;
-                }
-            }
-            PerLeg::from(out)
+        let stage = StageTerms {
+            g,
+            held,
+            bias,
+            rate,
+            coulomb_n: fc,
+            viscous_n_s_m: fv,
+            inv_smoothing_s_m: inv_vs,
         };
+        let accel = |v: &PerLeg, t: f64| stage.accel(v, t);
         let (l0, v0) = (legs.lengths_m, legs.rates_m_s);
         let a1 = accel(&v0, t0);
         let v2 = v0 + a1 * (dt / 2.0);
