@@ -237,6 +237,14 @@ def test_the_log_moved_out_chunk_by_chunk_is_the_log_of_one_advance():
     assert np.array_equal(first, expected, equal_nan=True)
     first[:] = 0.0  # each call gives its own array
     assert np.array_equal(chunked.log(), expected, equal_nan=True)
+    # take_log hands the whole log over once the run is done, and leaves none behind.
+    taken = chunked.take_log()
+    assert np.array_equal(taken, expected, equal_nan=True)
+    assert chunked.log().shape == (0, expected.shape[1])
+    unfinished = Simulation(sc.platform(), sc.to_json())
+    unfinished.advance(0.1)
+    with pytest.raises(stewart.InputError, match="not done"):
+        unfinished.take_log()
 
 
 @pytest.mark.parametrize(

@@ -157,7 +157,9 @@ def run(scenario: Scenario, progress: bool = False, chunk_s: float = 0.5) -> Sim
             t += chunk_s
             sim.advance(t)
             bar.advance_to(min(sim.time, duration))
-    result = SimulationResult(scenario, simulation_log_columns(), sim.log(), events=sim.events())
+    # The whole log handed over, not copied (17.6 MB for 15 s at 1 kHz).
+    log = sim.take_log()
+    result = SimulationResult(scenario, simulation_log_columns(), log, events=sim.events())
     result.summary = summarize(result)
     return result
 

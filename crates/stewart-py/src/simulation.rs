@@ -98,6 +98,32 @@ impl Simulation {
         let len = rows.len();
         rows.reshape(vec![len / n, n])
     }
+
+    /// The whole log as a (rows, columns) float array, handed over without a copy once the
+    /// run is done (`log()` copies: 17.6 MB for 15 s at 1 kHz); the simulation's log is empty
+    /// after. Raises `InputError` before the run is done.
+    fn take_log<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        if !self.inner.done() {
+            return Err(crate::errors::input(
+                "take_log: the run is not done (advance it to the end first)".to_string(),
+            ));
+        }
+        let n = self.inner.columns();
+        match self.log.take() {
+            Some(log) if self.rows == log.bind(py).shape()[0] => {
+                self.rows = 0;
+                Ok(log.into_bound(py).to_dyn().clone())
+            }
+            Some(log) => {
+                self.log = Some(log);
+                let whole = self.log(py)?;
+                self.log = None;
+                self.rows = 0;
+                Ok(whole)
+            }
+            None => PyArray1::from_slice(py, &[]).reshape(vec![0, n]),
+        }
+    }
 }
 
 impl Simulation {
