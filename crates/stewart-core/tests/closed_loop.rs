@@ -80,3 +80,32 @@ fn regression_a_toml_scenario_array_longer_than_its_field_was_read_truncated() {
     let err = Scenario::from_toml(&nan).unwrap_err();
     assert!(format!("{err}").contains("supervisor.stop_time"), "{err}");
 }
+
+#[test]
+fn a_log_moved_out_chunk_by_chunk_holds_the_rows_of_one_run() {
+    // `Simulation::clear_log` after each chunk (what the Python binding does, so that the core
+    // writes one chunk's worth of its buffer): the rows moved out, put together, are the log
+    // of one uninterrupted run, bit for bit, across the push's start at 6 s.
+    let model = common::reference();
+    let mut scenario = Scenario::from_json(PAPER_1KHZ).unwrap();
+    scenario.duration = 6.5;
+    let mut whole = Simulation::new(&model, scenario.clone()).unwrap();
+    whole.advance_to(f64::INFINITY).unwrap();
+    let mut chunked = Simulation::new(&model, scenario).unwrap();
+    let mut rows = Vec::new();
+    for until in [0.0, 0.0004, 0.0004, 1.2345, 5.9995, 6.0, 6.25, 100.0] {
+        chunked.advance_to(until).unwrap();
+        assert_eq!(
+            rows.len() + chunked.log().len(),
+            chunked.progress().0 * chunked.columns()
+        );
+        rows.extend_from_slice(chunked.log());
+        chunked.clear_log();
+        assert!(chunked.log().is_empty());
+    }
+    assert!(chunked.done());
+    assert_eq!(rows.len(), whole.log().len());
+    for (k, (a, b)) in rows.iter().zip(whole.log()).enumerate() {
+        assert_eq!(a.to_bits(), b.to_bits(), "entry {k}: {a} against {b}");
+    }
+}
