@@ -18,7 +18,7 @@
 //! in time over it), where forward kinematics puts the pose back on the legs (docs/model.md,
 //! "Integrators").
 
-use super::drive::{armature_decay, DriveParams, DriveState};
+use super::drive::{armature_decay, DriveCoefficients, DriveParams, DriveState};
 use super::mechanism::rkmk4_step;
 pub use super::scenario::{CurrentReport, Integrator};
 use crate::actuator::{
@@ -105,9 +105,15 @@ struct LegSpace {
     /// Whether [`Plant::pose`] and [`Plant::twist`] follow every plant step (to first order
     /// from the last body step) or only the body steps.
     track_pose: bool,
-    /// The drives' armature decay for `decay_dt` s, [`armature_decay`].
+    /// The drives' armature decay for `decay_dt` s, [`armature_decay`], and their coefficients
+    /// for steps of `decay_dt`.
     decay: f64,
     decay_dt: f64,
+    drive: Option<DriveCoefficients>,
+    /// `J^-T W` at the last body step and the one before (N; `None` before the second body
+    /// step) for the external wrench `W` (N, N m), kept while `W` stays the same bit for bit
+    /// (a constant push is solved once per body step, not twice per plant step).
+    wrench_legs: Option<(Wrench, PerLeg, Option<PerLeg>)>,
     /// Per leg: Coulomb friction, N, viscous friction, N s/m, and force per ampere, N/A (the
     /// true machine's, [`Model::leg_friction_force`]); one over the friction's smoothing
     /// velocity, s/m.
@@ -115,6 +121,43 @@ struct LegSpace {
     viscous_n_s_m: PerLeg,
     force_per_amp_n_a: PerLeg,
     inv_smoothing_s_m: f64,
+}
+
+/// What the fast plant's leg accelerations need over one plant step (the drives' currents
+/// and the external wrench held): `l_ddot = g (held - F_f(l_dot) - bias - rate t)`.
+struct StageTerms {
+    /// `(M_l + m_r I)^-1` at the step's middle, by columns, 1/kg.
+    g: [[f64; 6]; 6],
+    /// The drives' and the external wrench's leg forces, N.
+    held: PerLeg,
+    /// `Q_l l_dot + G_l` at the last body step, N, and its rate, N/s (`t` from that step).
+    bias: PerLeg,
+    rate: PerLeg,
+    /// The friction, [`Model::leg_friction_force`]: Coulomb, N, viscous, N s/m, and one over
+    /// the smoothing velocity, s/m.
+    coulomb_n: PerLeg,
+    viscous_n_s_m: PerLeg,
+    inv_smoothing_s_m: f64,
+}
+
+impl StageTerms {
+    /// The leg accelerations (m/s^2) at leg rates `v` (m/s), `t` s after the last body step.
+    /// Friction as [`Model::leg_friction_force`], `F_c tanh(v / v_s) + b v`; `g f` column by
+    /// column as nalgebra's product sums it, on plain arrays (a quarter of the plant's
+    /// instructions are its four stages a step).
+    #[inline]
+    fn accel(&self, v: &PerLeg, t: f64) -> PerLeg {
+        let mut out = [0.0; 6];
+        for (c, column) in self.g.iter().enumerate() {
+            let friction = self.coulomb_n[c] * tanh_from_exp(v[c] * self.inv_smoothing_s_m)
+                + self.viscous_n_s_m[c] * v[c];
+            let f = self.held[c] - friction - self.bias[c] - self.rate[c] * t;
+            for (o, gc) in out.iter_mut().zip(column) {
+                *o += gc * f;
+            }
+        }
+        PerLeg::from(out)
+    }
 }
 
 /// `tanh x` from one exponential, `(1 - e^-2|x|) / (1 + e^-2|x|)` with the sign of `x`: within a
@@ -126,8 +169,25 @@ fn tanh_from_exp(x: f64) -> f64 {
     if a > 20.0 {
         return 1.0f64.copysign(x);
     }
+    tanh_from_exp_below_20(x, a)
+}
+
+/// [`tanh_from_exp`] for `|x| <= 20`, apart: the fast plant's legs are mostly faster than 20
+/// smoothing velocities, and a call to the exponential on the common path would make the
+/// leg stages keep their sums on the stack around it.
+#[cold]
+#[inline(never)]
+fn tanh_from_exp_below_20(x: f64, a: f64) -> f64 {
     let e = libm::exp(-2.0 * a);
     ((1.0 - e) / (1.0 + e)).copysign(x)
+}
+
+/// Whether two wrenches are the same bit for bit (`+0` and `-0` differ).
+#[inline]
+fn same_bits(a: &Wrench, b: &Wrench) -> bool {
+    a.iter()
+        .zip(b.iter())
+        .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// `floor(x)`, value for value (for finite `x`; the sign of a zero aside): by truncation to an
@@ -265,6 +325,8 @@ impl Plant {
             track_pose,
             decay: f64::NAN,
             decay_dt: f64::NAN,
+            drive: None,
+            wrench_legs: None,
             coulomb_n: PerLeg::from_fn(|i, _| self.model.leg_drives[i].coulomb_n),
             viscous_n_s_m: PerLeg::from_fn(|i, _| self.model.leg_drives[i].viscous_n_s_m),
             force_per_amp_n_a: PerLeg::from_fn(|i, _| self.model.leg_drives[i].force_per_amp_n_a),
@@ -309,6 +371,7 @@ impl Plant {
         legs.lu = lu;
         legs.body_s = body_s;
         legs.tick = 0;
+        legs.wrench_legs = None;
         Ok(())
     }
 
@@ -467,18 +530,22 @@ impl Plant {
         velocity_cmd_m_s: &PerLeg,
         wrench_ext: &Wrench,
     ) -> Result<()> {
-        let act = *self.model.actuator();
         let enc = self.quantize(&legs.lengths_m);
-        let k = motor_rad_per_leg_m(&act);
-        if legs.decay_dt != dt {
-            legs.decay = armature_decay(&act, dt);
-            legs.decay_dt = dt;
-        }
+        let coefficients = match legs.drive {
+            Some(c) if legs.decay_dt == dt => c,
+            _ => {
+                let act = self.model.actuator();
+                legs.decay = armature_decay(act, dt);
+                legs.decay_dt = dt;
+                *legs
+                    .drive
+                    .insert(DriveCoefficients::new(&self.drive, act, dt))
+            }
+        };
+        let k = coefficients.rad_per_m();
         for i in 0..6 {
-            self.drives[i].step_with_decay(
-                &self.drive,
-                &act,
-                dt,
+            self.drives[i].step_with(
+                &coefficients,
                 legs.decay,
                 position_cmd_m[i],
                 velocity_cmd_m_s[i],
@@ -495,30 +562,36 @@ impl Plant {
         let mut held = PerLeg::from_fn(|i, _| self.drives[i].current_a * legs.force_per_amp_n_a[i]);
         if wrench_ext.iter().any(|&w| w != 0.0) {
             // J^-T W at the step's middle, from the last two body steps' J.
-            let f = legs.lu.solve_transpose(wrench_ext);
-            held += match legs.previous_lu {
-                Some(lu) => f + (f - lu.solve_transpose(wrench_ext)) * (mid / legs.body_s),
+            let (f, previous) = match legs.wrench_legs {
+                Some((w, f, previous)) if same_bits(&w, wrench_ext) => (f, previous),
+                _ => {
+                    let f = legs.lu.solve_transpose(wrench_ext);
+                    let previous = legs.previous_lu.map(|lu| lu.solve_transpose(wrench_ext));
+                    legs.wrench_legs = Some((*wrench_ext, f, previous));
+                    (f, previous)
+                }
+            };
+            held += match previous {
+                Some(fp) => f + (f - fp) * (mid / legs.body_s),
                 None => f,
             };
         }
-        let g = legs.inv_mass + legs.inv_mass_rate * mid;
+        // `(M_l + m_r I)^-1` at the step's middle, by columns.
+        let g: [[f64; 6]; 6] = core::array::from_fn(|c| {
+            core::array::from_fn(|r| legs.inv_mass[(r, c)] + legs.inv_mass_rate[(r, c)] * mid)
+        });
         let (bias, rate) = (legs.bias_n, legs.bias_rate_n_s);
         let (fc, fv, inv_vs) = (legs.coulomb_n, legs.viscous_n_s_m, legs.inv_smoothing_s_m);
-        // Friction as Model::leg_friction_force, F_c tanh(v / v_s) + b v; `g f` column by
-        // column as nalgebra's product sums it, on plain arrays (a quarter of the plant's
-        // instructions are these four stages).
-        let accel = |v: &PerLeg, t: f64| -> PerLeg {
-            let mut out = [0.0; 6];
-            for c in 0..6 {
-                let friction = fc[c] * tanh_from_exp(v[c] * inv_vs) + fv[c] * v[c];
-                let f = held[c] - friction - bias[c] - rate[c] * t;
-                let column = g.fixed_view::<6, 1>(0, c);
-                for (o, gc) in out.iter_mut().zip(column.iter()) {
-                    *o += gc * f;
-                }
-            }
-            PerLeg::from(out)
+        let stage = StageTerms {
+            g,
+            held,
+            bias,
+            rate,
+            coulomb_n: fc,
+            viscous_n_s_m: fv,
+            inv_smoothing_s_m: inv_vs,
         };
+        let accel = |v: &PerLeg, t: f64| stage.accel(v, t);
         let (l0, v0) = (legs.lengths_m, legs.rates_m_s);
         let a1 = accel(&v0, t0);
         let v2 = v0 + a1 * (dt / 2.0);
