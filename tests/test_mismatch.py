@@ -84,7 +84,7 @@ def test_the_controller_reports_what_it_learnt():
 
     ctl = load_controller("paper-1khz")
     learnt = ctl.adaptation
-    assert set(learnt) == {"coulomb", "viscous", "offset"}
+    assert set(learnt) == {"coulomb", "viscous", "offset", "static_split"}
     assert all(v.shape == (6,) and not v.any() for v in learnt.values())
 
 

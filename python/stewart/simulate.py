@@ -98,16 +98,22 @@ class SimulationResult:
         -------
         dict
             ``coulomb`` (6,) N, ``viscous`` (6,) N s/m and ``offset`` (6,) N (a constant leg
-            force) beyond the controller's platform file, from the last row of the
-            ``adapt_*`` log columns (zeros with adaptation off), as ``Controller.adaptation``
-            gives them.
+            force) beyond the controller's platform file, and ``static_split`` (6,) N (the
+            tare's share that is a constant leg force, with ``adaptation.static_split``), from
+            the last row of the ``adapt_*`` log columns (zeros with adaptation off), as
+            ``Controller.adaptation`` gives them.
         """
         last = self.data[-1]
         return {
-            key: np.array(
+            name: np.array(
                 [last[self.columns.index(f"adapt_{key}_{i}_{unit}")] for i in range(1, 7)]
             )
-            for key, unit in (("coulomb", "n"), ("viscous", "n_s_m"), ("offset", "n"))
+            for name, key, unit in (
+                ("coulomb", "coulomb", "n"),
+                ("viscous", "viscous", "n_s_m"),
+                ("offset", "offset", "n"),
+                ("static_split", "split", "n"),
+            )
         }
 
     def to_pandas(self) -> Any:

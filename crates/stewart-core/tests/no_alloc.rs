@@ -109,7 +109,7 @@ fn wrench_observers_do_not_allocate() {
     };
     let model = common::reference();
     let mut data = model.data();
-    for method in [
+    for (method, static_split) in [
         Method::Paper {
             current_process_noise_a2_per_s: 1e-3,
         },
@@ -119,7 +119,10 @@ fn wrench_observers_do_not_allocate() {
         Method::Kalman {
             force_noise_n2_per_s: 3e3,
         },
-    ] {
+    ]
+    .into_iter()
+    .flat_map(|m| [(m, false), (m, true)])
+    {
         let params = ObserverParams {
             method,
             current_noise_std_a: 0.03,
@@ -130,7 +133,11 @@ fn wrench_observers_do_not_allocate() {
             condition_limit: 1e3,
             use_drive_velocities: false,
             // Adapting from the first second on.
-            adaptation: AdaptationParams::default(),
+            // With the static split: learning on the start tare's split (no tare by hand).
+            adaptation: AdaptationParams {
+                static_split,
+                ..AdaptationParams::default()
+            },
             start_tare_s: 0.3,
             detect_changes: true,
         };
@@ -138,7 +145,7 @@ fn wrench_observers_do_not_allocate() {
         COUNTING.with(|c| c.set(true));
         let before = allocations();
         let mut sum = 0.0;
-        for k in 0..2_000 {
+        for k in 0..3_000 {
             let t = k as f64 * 1e-3;
             let pose = Pose::from_euler_zxz([0.0, 0.0, 1.6 + 0.2 * (0.785 * t).sin()], [0.0; 3]);
             update_position(&model, &mut data, &pose);
@@ -151,7 +158,7 @@ fn wrench_observers_do_not_allocate() {
                 dt_s: 1e-3,
             };
             let out = obs.update(&model, &mut data, &input).unwrap();
-            if k == 500 {
+            if k == 500 && !static_split {
                 obs.tare();
             }
             sum += out.wrench_base.sum();
@@ -162,8 +169,10 @@ fn wrench_observers_do_not_allocate() {
         assert_eq!(
             after - before,
             0,
-            "allocations in WrenchObserver::update ({method:?})"
+            "allocations in WrenchObserver::update ({method:?}, split {static_split})"
         );
+        // The split's path ran.
+        assert_eq!(obs.static_split().amax() > 0.0, static_split);
     }
 }
 

@@ -237,7 +237,8 @@ impl Controller {
     }
 
     /// What the estimator's online adaptation has learnt per leg, beyond the platform file:
-    /// `coulomb` (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force).
+    /// `coulomb` (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force), and
+    /// `static_split` (6,) N (the tare's share that is a constant leg force, not a wrench).
     #[getter]
     fn adaptation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let learnt = self.inner.controller().estimator().corrections();
@@ -249,6 +250,11 @@ impl Controller {
             PyArray1::from_vec(py, column(|c| c.viscous_n_s_m)),
         )?;
         d.set_item("offset", PyArray1::from_vec(py, column(|c| c.offset_n)))?;
+        let split = self.inner.controller().estimator().static_split();
+        d.set_item(
+            "static_split",
+            PyArray1::from_vec(py, split.iter().copied().collect()),
+        )?;
         Ok(d)
     }
 

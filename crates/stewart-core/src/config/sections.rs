@@ -260,6 +260,8 @@ pub struct AdaptationSpec {
     pub max_viscous: f64,
     /// See `max_coulomb`.
     pub max_offset: f64,
+    /// Tell a tare's current offsets (leg space) from its payload (wrench) while moving.
+    pub static_split: bool,
 }
 
 impl Default for AdaptationSpec {
@@ -278,6 +280,7 @@ impl Default for AdaptationSpec {
             max_coulomb: d.max_coulomb_n,
             max_viscous: d.max_viscous_n_s_m,
             max_offset: d.max_offset_n,
+            static_split: d.static_split,
         }
     }
 }
@@ -298,6 +301,7 @@ impl AdaptationSpec {
             max_coulomb_n: self.max_coulomb,
             max_viscous_n_s_m: self.max_viscous,
             max_offset_n: self.max_offset,
+            static_split: self.static_split,
         }
     }
 }

@@ -43,12 +43,20 @@
 //! lagging exactly as the error it cancels. [`Adaptation::update`] and
 //! [`Adaptation::correction`] are the same for an estimate without lag (`psi = phi`).
 //!
-//! Allocation-free: fixed 3x3 systems per leg.
+//! The static split ([`StaticSplit`], `static_split`, off by default): a tare is one wrench at
+//! one pose, and cannot tell per-leg current offsets from a payload; away from the tare's pose
+//! they differ, and the adaptation can fit the leg-space share jointly with the per-leg terms.
+//! On the paper's reference (one sine in z) it cannot do so reliably: the acceleration moves
+//! with the pose, so a payload's inertia reads as the split (docs/estimation.md, "Offsets or
+//! payload").
+//!
+//! Allocation-free: fixed 3x3 systems per leg (with the split, 3x6 couplings and a 6x6 Schur
+//! complement).
 
 use crate::error::{Error, Result};
 use crate::model::Model;
-use crate::pose::PerLeg;
-use nalgebra::{Matrix3, Vector3};
+use crate::pose::{PerLeg, Wrench};
+use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
 
 /// How a method's leg-force estimate followed a leg-force error over one sample: the linear
 /// recursion [`Adaptation::follow`] runs the regressors through.
@@ -120,8 +128,13 @@ pub struct AdaptationParams {
     pub max_coulomb_n: f64,
     /// Bound of the viscous correction, N s/m.
     pub max_viscous_n_s_m: f64,
-    /// Bound of the constant leg-force correction, N.
+    /// Bound of the constant leg-force correction, N (and of the static split's share).
     pub max_offset_n: f64,
+    /// Whether the adaptation also tells the leg-space share of a tare (current offsets) from
+    /// its platform-fixed rest (a payload), [`StaticSplit`]. Off by default: on the paper's
+    /// reference (one sine in z) the pose moves with the acceleration, and an unknown payload's
+    /// inertia reads as the split (docs/estimation.md, "A harder machine").
+    pub static_split: bool,
 }
 
 impl Default for AdaptationParams {
@@ -144,6 +157,7 @@ impl Default for AdaptationParams {
             max_coulomb_n: 100.0,
             max_viscous_n_s_m: 1000.0,
             max_offset_n: 200.0,
+            static_split: false,
         }
     }
 }
@@ -233,6 +247,65 @@ pub struct Adaptation {
     previous: [Vector3<f64>; 6],
     /// The friction terms a moving tare took, per leg (`[s, v, 0]`, [`Adaptation::set_tare`]).
     tare: [Vector3<f64>; 6],
+    /// The static load's leg-space share behind a tare ([`StaticSplit`]).
+    split: StaticSplit,
+}
+
+/// How much of a tare is a constant force along each leg (a current offset) rather than a
+/// wrench fixed to the platform (a payload): the leg-space share `a` (N per leg, in the
+/// corrections' sign: the raw estimate reads `-a` along the legs), learnt from how the static
+/// load changes with the pose, jointly with the per-leg friction and offset.
+///
+/// A tare at the mean leg Jacobian `J0` measures `W0 = -J0^T a + b` (the legs' constants and a
+/// platform-fixed wrench `b`, plus a moving tare's friction share): one wrench, which at one pose
+/// cannot tell the two apart (each spans all six components). Away from `J0` they differ: the
+/// static load is `-J^T a + b = W0 - (J - J0)^T a`, along the legs `J^-T W0 - B a` with
+/// `B = J^-T (J - J0)^T = I - J^-T J0^T` (zero at the tare's pose). So the observer removes
+/// `W0 - (J - J0)^T a` ([`Adaptation::split_offset`]) and the adaptation fits, per leg `i`, the
+/// residual after the fixed tare as `psi_i^T theta_i + B_i a` (`B_i` the row of leg `i`): one
+/// least-squares problem over the same window, priors and gates as the per-leg fit, solved
+/// each sample through the per-leg 3x3 systems and a 6x6 Schur complement for `a`. Its prior:
+/// `prior_s` seconds of `a`'s own excitation over the window (all legs' rows), at least
+/// `prior_s SPLIT_FLOOR^2`, towards no split (the whole tare a fixed wrench, as without it): a
+/// direction the motion does not excite is not moved. Bounded by `max_offset_n` (a bound
+/// reached is runaway). Measured on the paper's reference (a z sine only, the current noise
+/// alone, docs/estimation.md "A harder machine"): over 12 s the fit predicts the static load
+/// at a pose 0.2 m off in x to 3.7 N (one sigma), where a wrench tare is 20 N off with 0.05 A
+/// offsets on every leg.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StaticSplit {
+    /// The tare's mean leg Jacobian (zero: no tare with legs, nothing learnt).
+    jacobian0: Matrix6<f64>,
+    /// Per leg, `sum w dt psi B_i` (3x6).
+    coupling: [SMatrix<f64, 3, 6>; 6],
+    /// Per leg, `sum w dt B_i^T B_i`.
+    gram: [Matrix6<f64>; 6],
+    /// Per leg, `sum w dt B_i^T (-r)`.
+    moment: [PerLeg; 6],
+    share_n: PerLeg,
+}
+
+/// The least excitation the static split's prior assumes, as the share of a leg's constant
+/// force that a pose change moves to the other legs (dimensionless, the size of `B`): the prior
+/// holds at least as firmly as `prior_s` seconds at this excitation. The paper's z sine
+/// (+-0.2 m about the tare's pose) has 0.036 RMS; 0.02 holds the split while the platform has
+/// hardly left the tare's pose, where a fit would extrapolate noise.
+pub const SPLIT_FLOOR: f64 = 0.02;
+
+impl StaticSplit {
+    fn new() -> Self {
+        Self {
+            jacobian0: Matrix6::zeros(),
+            coupling: [SMatrix::zeros(); 6],
+            gram: [Matrix6::zeros(); 6],
+            moment: [PerLeg::zeros(); 6],
+            share_n: PerLeg::zeros(),
+        }
+    }
+
+    fn active(&self) -> bool {
+        self.jacobian0.iter().any(|&v| v != 0.0)
+    }
 }
 
 impl Adaptation {
@@ -259,6 +332,7 @@ impl Adaptation {
             momentum_error: [Vector3::zeros(); 6],
             previous: [Vector3::zeros(); 6],
             tare: [Vector3::zeros(); 6],
+            split: StaticSplit::new(),
         })
     }
 
@@ -277,6 +351,7 @@ impl Adaptation {
         self.since_contact_s = self.params.settle_s - STARTUP_S;
         self.elapsed_s = 0.0;
         self.tare = [Vector3::zeros(); 6];
+        self.split = StaticSplit::new();
         self.restart_response();
     }
 
@@ -297,6 +372,63 @@ impl Adaptation {
         for i in 0..6 {
             self.tare[i] = Vector3::new(direction[i], leg_rates_m_s[i], 0.0);
         }
+    }
+
+    /// A tare's mean leg Jacobian (dimensionless and m, `kinematics` rows `[n, r x n]`), or
+    /// zeros for none (a tare set by hand, or none): the static split ([`StaticSplit`]) starts
+    /// again from none, relative to this tare.
+    pub fn set_tare_jacobian(&mut self, jacobian0: &Matrix6<f64>) {
+        self.split = StaticSplit::new();
+        self.split.jacobian0 = *jacobian0;
+    }
+
+    /// The static load's leg-space share behind the tare, N per leg ([`StaticSplit`]; zeros
+    /// without a tare or before it has learnt).
+    pub fn static_split(&self) -> PerLeg {
+        if !(self.params.enabled && self.params.static_split) {
+            return PerLeg::zeros();
+        }
+        self.split.share_n
+    }
+
+    /// What the static split changes in the tare at the pose whose leg Jacobian is `jacobian`
+    /// (N and N m, base frame): `-(J - J0)^T a` (see [`StaticSplit`]), to add to the tare.
+    pub fn split_offset(&self, jacobian: &Matrix6<f64>) -> Wrench {
+        if !(self.params.enabled && self.params.static_split && self.split.active()) {
+            return Wrench::zeros();
+        }
+        -(jacobian - self.split.jacobian0).transpose() * self.split.share_n
+    }
+
+    /// The static split's regressor at the pose whose leg Jacobian is `jacobian`:
+    /// `B = I - J^-T J0^T` ([`StaticSplit`]), or `None` without a tare with legs (or at a
+    /// singular `J`).
+    pub fn split_regressor(&self, jacobian: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+        if !(self.params.enabled && self.params.static_split && self.split.active()) {
+            return None;
+        }
+        let m = jacobian
+            .transpose()
+            .lu()
+            .solve(&self.split.jacobian0.transpose())?;
+        let b = Matrix6::identity() - m;
+        b.iter().all(|v| v.is_finite()).then_some(b)
+    }
+
+    /// As [`Adaptation::update_filtered`], with the static split learnt jointly: `split` is
+    /// [`Adaptation::split_regressor`] at this sample's pose, and `raw_leg_forces_n` the raw
+    /// estimate less the tare without the split's share (`W0` and a moving tare's friction
+    /// share, along the legs).
+    pub fn update_with_split(
+        &mut self,
+        raw_leg_forces_n: &PerLeg,
+        leg_rates_m_s: &PerLeg,
+        free: bool,
+        dt_s: f64,
+        split: Option<&Matrix6<f64>>,
+    ) {
+        let psi = self.filtered;
+        self.learn_with(raw_leg_forces_n, &psi, leg_rates_m_s, free, dt_s, split);
     }
 
     /// The estimate's filter re-anchored its momentum to the measured one (a resync of the
@@ -473,6 +605,25 @@ impl Adaptation {
         free: bool,
         dt_s: f64,
     ) {
+        self.learn_with(
+            raw_leg_forces_n,
+            regressors,
+            leg_rates_m_s,
+            free,
+            dt_s,
+            None,
+        );
+    }
+
+    fn learn_with(
+        &mut self,
+        raw_leg_forces_n: &PerLeg,
+        regressors: &[Vector3<f64>; 6],
+        leg_rates_m_s: &PerLeg,
+        free: bool,
+        dt_s: f64,
+        split: Option<&Matrix6<f64>>,
+    ) {
         let p = self.params;
         if !(p.enabled && dt_s > 0.0 && dt_s.is_finite()) {
             return;
@@ -489,8 +640,9 @@ impl Adaptation {
         if self.since_contact_s < p.settle_s {
             return;
         }
+        let split = split.filter(|_| self.split.active());
         let forget = libm::exp(-dt_s / p.time_constant_s);
-        let max = Vector3::new(p.max_coulomb_n, p.max_viscous_n_s_m, p.max_offset_n);
+        let mut moved = false;
         for i in 0..6 {
             let v = leg_rates_m_s[i];
             let r = raw_leg_forces_n[i];
@@ -499,36 +651,103 @@ impl Adaptation {
             {
                 continue;
             }
+            moved = true;
             // The raw estimate reads minus the model's error: learn theta from -r.
             self.info[i] = self.info[i] * forget + phi * phi.transpose() * dt_s;
             self.moment[i] = self.moment[i] * forget + phi * (-r * dt_s);
             self.time_s[i] = self.time_s[i] * forget + dt_s;
-            // Solved in the coordinates the prior holds at zero: with a moving tare, the
-            // constant beyond the friction share it took, `phi' = A phi`,
-            // `A = [[1, 0, -s], [0, 1, -v], [0, 0, 1]]`, `theta = A^T theta'`. Without, A = I.
-            // The tare's share is 25-28 N per leg at friction x1.5 and 0.14 m/s: held at zero
-            // as `do`, the prior's pull on it (its share of the data) left 0.5 N per leg.
-            let r = self.tare[i];
-            // Each parameter's own excitation, as it moves (not centred: a Coulomb term the
-            // motion has not yet reversed has little centred information, and needs the prior).
-            let prior = self.prior(&self.info[i], self.time_s[i]);
-            let mean = self.prior_mean[i];
-            let th = if r == Vector3::zeros() {
-                let b = self.moment[i] + prior * mean;
-                (self.info[i] + prior).cholesky().map(|c| c.solve(&b))
+            if let Some(b) = split {
+                let row = b.row(i).transpose();
+                let s = &mut self.split;
+                s.coupling[i] = s.coupling[i] * forget + phi * row.transpose() * dt_s;
+                s.gram[i] = s.gram[i] * forget + row * row.transpose() * dt_s;
+                s.moment[i] = s.moment[i] * forget + row * (-r * dt_s);
             } else {
-                let a = Matrix3::new(1.0, 0.0, -r[0], 0.0, 1.0, -r[1], 0.0, 0.0, 1.0);
-                let info = a * self.info[i] * a.transpose();
-                let mean =
-                    Vector3::new(mean[0], mean[1], mean[2] + r[0] * mean[0] + r[1] * mean[1]);
-                let b = a * self.moment[i] + prior * mean;
-                (info + prior)
-                    .cholesky()
-                    .map(|c| a.transpose() * c.solve(&b))
-            };
-            if let Some(th) = th {
-                self.theta[i] = th.zip_map(&max, |t, m| t.clamp(-m, m));
+                self.solve_leg(i);
             }
+        }
+        if moved && split.is_some() {
+            self.solve_with_split();
+        }
+    }
+
+    /// Leg `i`'s system in the coordinates the prior holds at zero: `(A S A^T + P, A m + P mu',
+    /// A)`. With a moving tare, the constant beyond the friction share it took, `phi' = A phi`,
+    /// `A = [[1, 0, -s], [0, 1, -v], [0, 0, 1]]`, `theta = A^T theta'`. Without, A = I.
+    /// The tare's share is 25-28 N per leg at friction x1.5 and 0.14 m/s: held at zero as `do`,
+    /// the prior's pull on it (its share of the data) left 0.5 N per leg.
+    fn leg_system(&self, i: usize) -> (Matrix3<f64>, Vector3<f64>, Matrix3<f64>) {
+        let r = self.tare[i];
+        // Each parameter's own excitation, as it moves (not centred: a Coulomb term the motion
+        // has not yet reversed has little centred information, and needs the prior).
+        let prior = self.prior(&self.info[i], self.time_s[i]);
+        let mean = self.prior_mean[i];
+        let a = Matrix3::new(1.0, 0.0, -r[0], 0.0, 1.0, -r[1], 0.0, 0.0, 1.0);
+        let mean = Vector3::new(mean[0], mean[1], mean[2] + r[0] * mean[0] + r[1] * mean[1]);
+        (
+            a * self.info[i] * a.transpose() + prior,
+            a * self.moment[i] + prior * mean,
+            a,
+        )
+    }
+
+    fn clamp_leg(&self, th: Vector3<f64>) -> Vector3<f64> {
+        let p = &self.params;
+        let max = Vector3::new(p.max_coulomb_n, p.max_viscous_n_s_m, p.max_offset_n);
+        th.zip_map(&max, |t, m| t.clamp(-m, m))
+    }
+
+    fn solve_leg(&mut self, i: usize) {
+        let (h, g, a) = self.leg_system(i);
+        if let Some(c) = h.cholesky() {
+            self.theta[i] = self.clamp_leg(a.transpose() * c.solve(&g));
+        }
+    }
+
+    /// The joint fit of every leg's `theta` and the static split's `a` ([`StaticSplit`]): per
+    /// leg `H theta' + K a = g` (`K = A C`), and for `a` `sum K^T theta' + (G + P_a) a = h`;
+    /// `theta'` eliminated leg by leg, `a` from the 6x6 Schur complement.
+    fn solve_with_split(&mut self) {
+        let p = self.params;
+        let mut schur = Matrix6::zeros();
+        let mut rhs = PerLeg::zeros();
+        let mut gram = Matrix6::zeros();
+        let mut time_s = 0.0;
+        let mut legs: [(SMatrix<f64, 3, 6>, Vector3<f64>, Matrix3<f64>); 6] =
+            [(SMatrix::zeros(), Vector3::zeros(), Matrix3::identity()); 6];
+        for (i, leg) in legs.iter_mut().enumerate() {
+            let (h, g, a) = self.leg_system(i);
+            let Some(c) = h.cholesky() else {
+                return;
+            };
+            let k = a * self.split.coupling[i];
+            let x = c.solve(&k);
+            let y = c.solve(&g);
+            schur += k.transpose() * x;
+            rhs += self.split.moment[i] - k.transpose() * y;
+            gram += self.split.gram[i];
+            time_s += self.time_s[i];
+            *leg = (x, y, a);
+        }
+        // `prior_s` seconds of every leg's rows at their mean excitation, at least the floor.
+        let floor = p.prior_s * SPLIT_FLOOR * SPLIT_FLOOR;
+        let own = if time_s > 0.0 {
+            gram.diagonal() * (6.0 / time_s)
+        } else {
+            PerLeg::zeros()
+        };
+        let prior = Matrix6::from_diagonal(&own.map(|v| (v * p.prior_s).max(floor)));
+        let Some(c) = (gram + prior - schur).cholesky() else {
+            return;
+        };
+        let share = c.solve(&rhs);
+        if !share.iter().all(|v| v.is_finite()) {
+            return;
+        }
+        let share = share.map(|v| v.clamp(-p.max_offset_n, p.max_offset_n));
+        self.split.share_n = share;
+        for (i, (x, y, a)) in legs.iter().enumerate() {
+            self.theta[i] = self.clamp_leg(a.transpose() * (y - x * share));
         }
     }
 
@@ -541,16 +760,22 @@ impl Adaptation {
         })
     }
 
-    /// Whether a correction sits at its bound: the adaptation is explaining something the
-    /// friction and offset model cannot (a contact below the threshold, a broken drive).
+    /// Whether a correction (or the static split's share, [`StaticSplit`]) sits at its bound:
+    /// the adaptation is explaining something the friction and offset model cannot (a contact
+    /// below the threshold, a broken drive).
     pub fn runaway(&self) -> bool {
         let p = &self.params;
         let max = [p.max_coulomb_n, p.max_viscous_n_s_m, p.max_offset_n];
         p.enabled
-            && self
+            && (self
                 .theta
                 .iter()
                 .any(|th| (0..3).any(|k| th[k].abs() >= max[k] * (1.0 - 1e-9)))
+                || self
+                    .split
+                    .share_n
+                    .iter()
+                    .any(|a| a.abs() >= p.max_offset_n * (1.0 - 1e-9)))
     }
 }
 

@@ -392,6 +392,13 @@ impl WrenchObserver {
         self.adaptation.corrections()
     }
 
+    /// The static load's leg-space share the adaptation has told from the rest of the tare, N
+    /// per leg (`adaptation::StaticSplit`: in the corrections' sign; zeros without a tare taken
+    /// by the observer).
+    pub fn static_split(&self) -> PerLeg {
+        self.adaptation.static_split()
+    }
+
     /// Starts the adaptation from known corrections (e.g. the previous run's), with
     /// `confidence_s` seconds of excitation behind them.
     pub fn start_adaptation_from(&mut self, corrections: &[LegCorrection; 6], confidence_s: f64) {
@@ -456,6 +463,7 @@ impl WrenchObserver {
     fn set_tare_legs(&mut self, legs: TareLegs) {
         self.tare_legs = legs;
         self.adaptation.set_tare(&legs.direction, &legs.rates_m_s);
+        self.adaptation.set_tare_jacobian(&legs.jacobian);
     }
 
     /// Adds the last sample to the tare window: its raw estimate, and the leg Jacobian in
@@ -534,7 +542,9 @@ impl WrenchObserver {
     /// at rest (`s = v = 0`) it is the tare everywhere. Without this, away from the tare's
     /// pose the friction share mapped as a fixed wrench is wrong by `(J^-T J_0^T - I) e`
     /// (at friction 1.5 times the file's, 24 N per leg while the paper's platform moves at
-    /// 0.14 m/s: tens of newtons once a push has moved it 0.15 m).
+    /// 0.14 m/s: tens of newtons once a push has moved it 0.15 m). The same for the static
+    /// load's leg-space share the adaptation has told from the platform-fixed rest (current
+    /// offsets against a payload: `- (J - J0)^T a`, `adaptation::StaticSplit`).
     pub fn offset_at(&self, data: &Data) -> Wrench {
         let t = &self.tare_legs;
         if t.jacobian.as_slice().iter().all(|&v| v == 0.0) {
@@ -543,7 +553,9 @@ impl WrenchObserver {
         let error = -self
             .adaptation
             .friction_correction(&t.direction, &t.rates_m_s);
-        self.offset + (data.jacobian - t.jacobian).transpose() * error
+        self.offset
+            + (data.jacobian - t.jacobian).transpose() * error
+            + self.adaptation.split_offset(&data.jacobian)
     }
 
     /// One sample (`input.dt_s` after the previous one, ignored on the first). `data` is
@@ -782,8 +794,15 @@ impl WrenchObserver {
             let p = self.adaptation.params();
             let free = linear(&self.freeze_wrench).norm() < p.freeze_force_n
                 && angular(&self.freeze_wrench).norm() < p.freeze_moment_n_m;
+            // With the static split learnt jointly (adaptation::StaticSplit): the residual after
+            // the tare without the split's share, and the split's regressor here.
+            let split = self.adaptation.split_regressor(&data.jacobian);
+            let raw_legs = match &split {
+                Some(b) => raw_legs - b * self.adaptation.static_split(),
+                None => raw_legs,
+            };
             self.adaptation
-                .update_filtered(&raw_legs, &rates, free, dt_s);
+                .update_with_split(&raw_legs, &rates, free, dt_s, split.as_ref());
         }
         Ok(ObserverOutput {
             wrench_base: wrench,

@@ -67,6 +67,7 @@ pub fn log_columns() -> Vec<String> {
         ("adapt_coulomb", "n"),
         ("adapt_viscous", "n_s_m"),
         ("adapt_offset", "n"),
+        ("adapt_split", "n"),
     ] {
         for i in 1..=6 {
             c.push(format!("{name}_{i}_{unit}"));
@@ -411,6 +412,13 @@ impl Simulation {
         row.extend(learnt.iter().map(|c| c.coulomb_n));
         row.extend(learnt.iter().map(|c| c.viscous_n_s_m));
         row.extend(learnt.iter().map(|c| c.offset_n));
+        row.extend(
+            self.controller
+                .controller()
+                .estimator()
+                .static_split()
+                .iter(),
+        );
         row.push(last.map_or(0.0, |o| o.contact as u8 as f64));
         let flag = |b: bool| b as u8 as f64;
         row.push(flag(self.clamped.0));
