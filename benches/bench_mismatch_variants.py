@@ -1,7 +1,9 @@
 """The harder machine's targets on machines the shipped scenario does not describe.
 
 Run: python benches/bench_mismatch_variants.py [--seeds 1,2,3] [--friction 1.2,1.5,1.8]
-[--payload 0,20,40] [--kt 0.97,1.03] [--methods paper,momentum,kalman]   (markdown table)
+[--payload 0,20,40] [--kt 0.97,1.03] [--methods paper,momentum,kalman] [--set KEY=VALUE ...]
+(markdown table; ``--set`` overrides a scenario key, the value parsed as TOML, e.g.
+``--set estimator.adaptation.static_split=true``)
 
 ``scenarios/paper-mismatch.toml`` (warm-up 5 s, start tare 0.3 s, push at 12 s) with its
 machine's friction scale, payload and torque-constant factor replaced by every combination
@@ -20,6 +22,7 @@ import itertools
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from stewart.scenario import load_scenario
 from stewart.simulate import run
@@ -29,9 +32,18 @@ def _floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",")]
 
 
-def measure(method: str, seed: int, friction: float, payload: float, kt: float) -> dict[str, Any]:
+def measure(
+    method: str,
+    seed: int,
+    friction: float,
+    payload: float,
+    kt: float,
+    overrides: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """One run's figures against the targets."""
     sc = load_scenario("paper-mismatch").set("estimator.method", method).set("plant.seed", seed)
+    for key, value in (overrides or {}).items():
+        sc.set(key, value)
     sc.set("mismatch.friction_scale", friction).set("mismatch.payload_mass", payload)
     sc.set("mismatch.torque_constant_scale", kt)
     res = run(sc)
@@ -74,7 +86,12 @@ def main() -> None:
     parser.add_argument("--kt", type=_floats, default=[0.97, 1.03])
     parser.add_argument("--methods", default="paper,momentum,kalman")
     parser.add_argument("--rows", action="store_true", help="also print every run")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args()
+    overrides = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        overrides[key] = tomllib.loads(f"v = {value}")["v"]
     print(
         "| method | runs meeting all | worst free z mm | push x | push z "
         "| worst Coulomb / viscous error | stops |"
@@ -83,7 +100,7 @@ def main() -> None:
     for method in args.methods.split(","):
         runs = []
         for seed, f, m, kt in itertools.product(args.seeds, args.friction, args.payload, args.kt):
-            r = measure(method, seed, f, m, kt)
+            r = measure(method, seed, f, m, kt, overrides)
             runs.append(r)
             if args.rows:
                 print(f"<!-- {method} seed {seed} friction x{f} payload {m} kg K_t x{kt}: {r} -->")
