@@ -254,7 +254,7 @@ fn main() {
             series.push(time(
                 &label,
                 n,
-                (Tick::new(&model), model.data(), observer.clone()),
+                (Tick::new(&model), model.data(), observer),
                 |(tick, _, _), k| tick.next(k, n),
                 |(tick, data, est), _| {
                     let i = &tick.inputs;
@@ -277,7 +277,7 @@ fn main() {
                 observer,
                 |_, _| {},
                 |est, _| {
-                    black_box(black_box(&*est).clone());
+                    black_box(*black_box(&*est));
                 },
             ));
         }

@@ -210,7 +210,7 @@ pub struct LegCorrection {
 }
 
 /// The adaptation's state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Adaptation {
     params: AdaptationParams,
     info: [Matrix3<f64>; 6],

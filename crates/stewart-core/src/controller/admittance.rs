@@ -196,7 +196,7 @@ pub fn discretize_axis(
 }
 
 /// The admittance filter: six axes, each `[e, e_dot]`, advanced exactly per sample.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Admittance {
     params: ImpedanceParams,
     phi: [Matrix2<f64>; 6],

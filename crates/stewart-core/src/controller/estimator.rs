@@ -66,7 +66,7 @@ pub struct Estimate {
 /// estimator evaluates the last period instead, with its mean acceleration
 /// `(v_k - v_{k-1}) / T` from the drives' velocities and its mean rate `(l_k - l_{k-1}) / T`:
 /// the same box as the current, exact for the inertial part at any rate, without the delay.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaperEstimator {
     filter: CurrentFilter,
     residual_filter: CurrentFilter,
@@ -100,7 +100,7 @@ impl PaperEstimator {
 
     /// With the residual filter's change detector ([`CurrentFilter::with_change_detection`]).
     pub fn with_change_detection(mut self) -> Self {
-        self.residual_filter = self.residual_filter.clone().with_change_detection();
+        self.residual_filter = self.residual_filter.with_change_detection();
         self.residual_filter.start_at_steady_state(&PerLeg::zeros());
         self
     }

@@ -101,7 +101,7 @@ impl GateParams {
 }
 
 /// The gate's state: per axis, open or closed, and the deadband now subtracted.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactGate {
     params: GateParams,
     open: [bool; 6],

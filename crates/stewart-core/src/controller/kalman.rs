@@ -7,7 +7,7 @@
 use crate::pose::PerLeg;
 
 /// Six independent scalar Kalman filters, one per motor current.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CurrentFilter {
     q_density: f64,
     q_per_sample: f64,

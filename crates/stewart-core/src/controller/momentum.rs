@@ -106,7 +106,7 @@ impl PreviousBalance {
 }
 
 /// The momentum observer's state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MomentumObserver {
     bandwidth_rad_s: f64,
     residual_n: PerLeg,

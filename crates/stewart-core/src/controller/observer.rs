@@ -247,7 +247,7 @@ pub struct ObserverOutput {
     pub adaptation_runaway: bool,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum State {
     Paper(PaperEstimator),
     Momentum(MomentumObserver),
@@ -255,7 +255,7 @@ enum State {
 }
 
 /// A wrench estimator with tare, contact hysteresis, uncertainty and validity.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WrenchObserver {
     params: ObserverParams,
     state: State,

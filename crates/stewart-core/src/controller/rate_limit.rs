@@ -266,6 +266,13 @@ impl RateLimiter {
 
     /// One period towards `target_m`; returns the limited command (m) and its rate (m/s).
     pub fn step(&mut self, target_m: &PerLeg) -> (PerLeg, PerLeg) {
+        self.step_with::<true>(target_m)
+    }
+
+    /// [`RateLimiter::step`], with (`FAST`) or without the shortcut of [`RateLimiter::advance`]
+    /// far from the bounds (the same result bit for bit; without, for the test that says so).
+    #[inline(always)]
+    fn step_with<const FAST: bool>(&mut self, target_m: &PerLeg) -> (PerLeg, PerLeg) {
         self.emergency = false;
         let t = self.period_s;
         let (vmax, amax) = (self.limits.velocity_m_s, self.limits.acceleration_m_s2);
@@ -276,7 +283,7 @@ impl RateLimiter {
             let gap = target_m[i] - self.position_m[i] - v_target * t;
             let cap = libm::sqrt(2.0 * amax * gap.abs());
             let v_want = (v_target + (gap / t).clamp(-cap, cap)).clamp(-vmax, vmax);
-            self.advance(i, v_want);
+            self.advance_with::<FAST>(i, v_want);
         }
         self.target_m = *target_m;
         self.smooth()
@@ -369,11 +376,39 @@ impl RateLimiter {
     /// that brakes harder, up to the emergency deceleration (flagged), and the position is kept
     /// on the bound if even that is not enough.
     fn advance(&mut self, i: usize, v_want: f64) {
+        self.advance_with::<true>(i, v_want)
+    }
+
+    /// [`RateLimiter::advance`]; with `FAST`, a leg far enough from both bounds skips the two
+    /// [`braking_speed`]s (a square root, a floor and four divisions each: most of the
+    /// limiter's cost) when neither can bind: the same result bit for bit.
+    ///
+    /// Whatever the braking curve, the rate taken lies within `V = max(|v_want|, |v_prev| +
+    /// a T)`. The braking distance of a speed `v = (m + f) u` (`u = a T`, m whole, f in
+    /// [0, 1)), `D(v) = T u (m + 1)(m / 2 + f)`, is at most `T (v^2 / (2 u) + v)` (the
+    /// difference is `T u (f^2 + m) / 2 >= 0`). So where `T (V'^2 / (2 u) + V') <= d` for
+    /// both distances d to the bounds, with `V'` V raised by a part in 1e9 (more than
+    /// `braking_speed`'s part in 1e12 taken off and every rounding on the way), both braking
+    /// speeds are at least V: the `min(up)` and `max(down)` below change nothing, and no leg
+    /// is too fast for them. Non-finite rates take the full path.
+    #[inline(always)]
+    fn advance_with<const FAST: bool>(&mut self, i: usize, v_want: f64) {
         let t = self.period_s;
         let amax = self.limits.acceleration_m_s2;
         let v_prev = self.velocity_m_s[i];
         let p = self.position_m[i];
         let (d_hi, d_lo) = (self.hi_m - p, p - self.lo_m);
+        if FAST && v_want.is_finite() && v_prev.is_finite() {
+            let u = amax * t;
+            let speed = v_want.abs().max(v_prev.abs() + u) * (1.0 + 1e-9);
+            let distance = t * (speed * speed / (2.0 * u) + speed);
+            // (False for NaN distances: the full path.)
+            if distance <= d_hi.min(d_lo) * (1.0 - 1e-9) {
+                let v = v_want.min(v_prev + amax * t).max(v_prev - amax * t);
+                self.finish_advance(i, p, v, v_prev);
+                return;
+            }
+        }
         let up = braking_speed(d_hi, amax, t);
         let down = -braking_speed(d_lo, amax, t);
         // min/max, not clamp: nothing here may panic, whatever the inputs.
@@ -404,6 +439,14 @@ impl RateLimiter {
             v = if v > up { limited } else { -limited };
             self.emergency = true;
         }
+        self.finish_advance(i, p, v, v_prev);
+    }
+
+    /// The end of [`RateLimiter::advance`] at the rate `v` chosen for leg `i` (at `p`, from
+    /// `v_prev`): kept on the bounds, and the first stage moved on.
+    #[inline(always)]
+    fn finish_advance(&mut self, i: usize, p: f64, mut v: f64, v_prev: f64) {
+        let t = self.period_s;
         let next = p + v * t;
         if !(next >= self.lo_m && next <= self.hi_m) && p >= self.lo_m && p <= self.hi_m {
             // Not even the emergency deceleration stops it in time: stop on the bound.
@@ -447,5 +490,85 @@ impl RateLimiter {
         };
         self.output_m = out;
         (self.output_m, self.output_velocity_m_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A uniform number in [0, 1) from a 64-bit LCG (no dependency, the same sequence on every
+    /// machine).
+    fn uniform(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The shortcut far from the bounds (`advance_with::<true>`) gives what the full braking
+    /// curve gives, bit for bit: targets that jump, sweep and sit on and beyond the bounds, at
+    /// several periods and limits, legs near the bounds and far from them, and bounds moved
+    /// under a moving leg (the emergency braking).
+    #[test]
+    fn the_shortcut_far_from_the_bounds_changes_no_command() {
+        let mut rng = 7u64;
+        let (mut shortcuts, mut near, mut emergencies) = (0usize, 0usize, 0usize);
+        for case in 0..60 {
+            let t = [1e-3, 2e-4, 0.02][case % 3];
+            let limits = RateLimits {
+                velocity_m_s: 0.05 + uniform(&mut rng),
+                acceleration_m_s2: 0.5 + 40.0 * uniform(&mut rng),
+                jerk_m_s3: f64::INFINITY,
+            };
+            let mut fast = RateLimiter::new(limits, t).unwrap();
+            let (lo, hi) = (0.4, 0.4 + 0.05 + 0.3 * uniform(&mut rng));
+            fast.set_bounds(lo, hi, 3.0 * limits.acceleration_m_s2);
+            let mid = PerLeg::repeat(0.5 * (lo + hi));
+            fast.reset_moving(&mid, &PerLeg::from_fn(|i, _| 0.1 * i as f64 - 0.25));
+            let mut full = fast;
+            for k in 0..3000 {
+                if k == 1500 {
+                    // Bounds moved in while the legs move: some are now too fast to stop.
+                    let (lo2, hi2) = (lo + 0.3 * (hi - lo), hi - 0.3 * (hi - lo));
+                    fast.set_bounds(lo2, hi2, 3.0 * limits.acceleration_m_s2);
+                    full.set_bounds(lo2, hi2, 3.0 * limits.acceleration_m_s2);
+                }
+                let target = PerLeg::from_fn(|i, _| {
+                    let phase = 1e-3 * k as f64 * (1.0 + i as f64);
+                    match (k / 400 + i) % 3 {
+                        0 => lo - 0.02 + (hi - lo + 0.04) * uniform(&mut rng),
+                        1 => 0.5 * (lo + hi) + 0.6 * (hi - lo) * libm::sin(phase * 20.0),
+                        _ => hi + 0.01 * libm::cos(phase),
+                    }
+                });
+                for i in 0..6 {
+                    let u = limits.acceleration_m_s2 * t;
+                    let v = fast.velocity_m_s[i].abs() + u;
+                    let d = (fast.hi_m - fast.position_m[i]).min(fast.position_m[i] - fast.lo_m);
+                    if t * (v * v / (2.0 * u) + v) <= d {
+                        shortcuts += 1;
+                    } else {
+                        near += 1;
+                    }
+                }
+                let a = fast.step_with::<true>(&target);
+                let b = full.step_with::<false>(&target);
+                assert_eq!(
+                    fast.emergency_braked(),
+                    full.emergency_braked(),
+                    "{case} {k}"
+                );
+                emergencies += usize::from(full.emergency_braked());
+                for i in 0..6 {
+                    assert_eq!(a.0[i].to_bits(), b.0[i].to_bits(), "case {case}, step {k}");
+                    assert_eq!(a.1[i].to_bits(), b.1[i].to_bits(), "case {case}, step {k}");
+                }
+                assert_eq!(fast, full, "case {case}, step {k}");
+            }
+        }
+        // Both paths taken, and the bounds' braking in play.
+        assert!(shortcuts > 10_000 && near > 10_000, "{shortcuts} / {near}");
+        assert!(emergencies > 10, "{emergencies}");
     }
 }

@@ -19,7 +19,7 @@ use crate::pose::PerLeg;
 use nalgebra::{Matrix2, Vector2};
 
 /// The filter's state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WrenchKalman {
     force_noise_n2_per_s: f64,
     force_prior_n2: f64,
