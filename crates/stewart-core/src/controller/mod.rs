@@ -297,6 +297,9 @@ pub struct Controller {
     admittance: Admittance,
     /// The platform file's joint and leg limits, for the compliant pose.
     reach: crate::workspace::Reach,
+    /// What the limit check of the compliant pose remembers from the last (a cache: the leg
+    /// distances, computed again only where they may have come near the limit).
+    clearance: crate::workspace::Clearance,
     last_pose: Pose,
     /// The measured pose's motion over the last interval, if it was a regular one (one period,
     /// no sample held back): its translation, m, and rotation `R_k R_(k-1)^T`, base frame. The
@@ -317,6 +320,7 @@ impl Controller {
             gate: ContactGate::new(params.gate),
             admittance: Admittance::new(&params.impedance, params.period_s)?,
             reach: Self::reach(&model, &params),
+            clearance: crate::workspace::Clearance::new(),
             last_pose: model.home,
             last_motion: None,
             last_time_s: f64::NAN,
@@ -506,13 +510,16 @@ impl Controller {
             // that keeps every leg inside, and its rate is zeroed; the admittance does not
             // integrate beyond the limit, so it leaves the limit as soon as the push ends.
             let reach = &self.reach;
-            let inside = |data: &mut Data, scale: f64| {
+            let clearance = &mut self.clearance;
+            let mut inside = |data: &mut Data, scale: f64| {
                 let e = admittance.offset().map(|v| v * scale);
                 let pose = frame.pose(pose_ref, &e);
                 crate::kinematics::update_position(model, data, &pose);
                 data.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi)
                     && workspace.contains(&pose)
-                    && crate::workspace::joints_and_legs_clear(model, reach, data)
+                    && crate::workspace::joints_and_legs_clear_remembered(
+                        model, reach, data, clearance,
+                    )
             };
             // Inside as it is: `data` holds the position stage at the compliant pose.
             at_compliant = inside(&mut self.data, 1.0);

@@ -313,6 +313,104 @@ pub fn joints_and_legs_clear(model: &Model, reach: &Reach, data: &Data) -> bool 
     }
 }
 
+/// What [`joints_and_legs_clear_remembered`] keeps from one call to the next: each joint cone
+/// limit with its cosine, and the 15 leg-leg distances with the upper joints' positions they
+/// were computed at. A cache: it changes no result, only what is computed again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clearance {
+    /// The base and platform joints' cone limits (rad) the cosines below belong to.
+    cone_limits_rad: [f64; 2],
+    /// Their cosines.
+    cone_cos: [f64; 2],
+    /// The upper joints `b_i + L_i` (base frame, m) where `distances_m` were computed.
+    upper_joints_base: [Vector3<f64>; 6],
+    /// The leg-leg distances there, in [`PAIRS`] order, m (NaN: none yet).
+    distances_m: [f64; 15],
+}
+
+impl Default for Clearance {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Clearance {
+    /// Nothing computed yet.
+    pub const fn new() -> Self {
+        Self {
+            cone_limits_rad: [f64::NAN; 2],
+            cone_cos: [f64::NAN; 2],
+            upper_joints_base: [Vector3::new(f64::NAN, f64::NAN, f64::NAN); 6],
+            distances_m: [f64::NAN; 15],
+        }
+    }
+
+    /// `cos(max)` for cone `k`, computed again only when the limit changed.
+    fn cone_cos(&mut self, k: usize, max: f64) -> f64 {
+        if self.cone_limits_rad[k].to_bits() != max.to_bits() {
+            self.cone_limits_rad[k] = max;
+            self.cone_cos[k] = libm::cos(max);
+        }
+        self.cone_cos[k]
+    }
+}
+
+/// [`joints_and_legs_clear`], the same answer for every pose, with what `memo` remembers of
+/// earlier calls (the controller checks a compliant pose a period on from the last: 1.6k of its
+/// 2.5k instructions were the 15 distances).
+///
+/// A leg's axis runs from its base joint `b_i`, fixed, to its upper joint `u_i = b_i + L_i`;
+/// moving `u_i` by `d_i` moves every point of the axis by at most `d_i`. So the distance of
+/// legs i and j is at least the remembered one less `d_i + d_j`, the upper joints' moves since
+/// then: where that is above the limit (by 1e-9 (1 + L_c) m, far more than the distances'
+/// rounding) for every pair, the legs are clear without a distance computed. Otherwise the 15
+/// are computed afresh at this pose and remembered. Non-finite stages compute afresh (and
+/// answer false, as [`joints_and_legs_clear`]).
+pub fn joints_and_legs_clear_remembered(
+    model: &Model,
+    reach: &Reach,
+    data: &Data,
+    memo: &mut Clearance,
+) -> bool {
+    let lim = &reach.limits;
+    let rt = data.pose.rotation.inverse();
+    for (k, (check, limit)) in [
+        (Check::BaseJointAngle, lim.base_joint_max_angle),
+        (Check::PlatformJointAngle, lim.platform_joint_max_angle),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        if let Some(max) = limit {
+            let cos_max = memo.cone_cos(k, max);
+            if (0..6).any(|i| !(joint_cos(reach, data, &rt, check, i) >= cos_max)) {
+                return false;
+            }
+        }
+    }
+    let Some(min) = lim.leg_min_distance else {
+        return true;
+    };
+    let b = &model.base_joints_base;
+    let upper: [Vector3<f64>; 6] = core::array::from_fn(|i| b[i] + data.leg_vectors_base[i]);
+    let moved: [f64; 6] = core::array::from_fn(|i| (upper[i] - memo.upper_joints_base[i]).norm());
+    let above = min + 1e-9 * (1.0 + model.characteristic_length_m);
+    // (False for NaN: computed afresh.)
+    if PAIRS
+        .iter()
+        .zip(memo.distances_m.iter())
+        .all(|(&(i, j), &d)| d - moved[i] - moved[j] > above)
+    {
+        return true;
+    }
+    let (span, sq) = leg_spans(model, data);
+    memo.upper_joints_base = upper;
+    for (d, &(i, j)) in memo.distances_m.iter_mut().zip(PAIRS.iter()) {
+        *d = segment_distance_spanned(&b[i], &span[i], sq[i], &b[j], &span[j], sq[j]);
+    }
+    memo.distances_m.iter().all(|&d| d >= min)
+}
+
 /// Checks the pose `pose` (stroke, joint angles, leg-leg distance, condition number; the limits
 /// in `reach` that are not given are skipped, their value still reported). `data` is
 /// workspace; it holds the pose's position stage after.
@@ -491,6 +589,70 @@ mod tests {
                 assert_eq!(hot.to_bits(), checked.to_bits(), "pose {k}, legs {i} {j}");
             }
         }
+    }
+
+    /// The remembered leg distances give the answer of the plain check at every pose: poses a
+    /// step apart (as the controller's compliant pose moves), jumps, limits that change between
+    /// calls, a NaN pose in between, and legs that come near the distance limit and cross it.
+    #[test]
+    fn the_remembered_clear_test_agrees_with_the_plain_one() {
+        let m = model();
+        let mut data = m.data();
+        let mut memo = Clearance::new();
+        let (mut kept, mut computed, mut clear, mut not, mut too_close) = (0, 0, 0, 0, 0);
+        for k in 0..20_000 {
+            // Slow sweeps (1e-4 .. 1e-3 of the sweep's parameter a sample), a jump every 2000.
+            let s = 1e-4 * (1 + (k / 500) % 10) as f64;
+            let a = (k % 2000) as f64 * s + (k / 2000) as f64 * 0.9;
+            let pose = Pose::new(
+                m.home.position_base
+                    + Vector3::new(0.3 * libm::sin(a), 0.3 * libm::cos(1.3 * a), 0.1),
+                crate::orientation::rotation_exp(&Vector3::new(
+                    0.3 * libm::sin(2.1 * a),
+                    0.2 * libm::cos(a),
+                    0.4 * libm::sin(0.7 * a),
+                )),
+            );
+            let pose = if k % 3001 == 3000 {
+                Pose::new(Vector3::repeat(f64::NAN), pose.rotation)
+            } else {
+                pose
+            };
+            let limits = LimitParams {
+                base_joint_max_angle: Some(if k % 4000 < 2000 { 0.5 } else { 0.7 }),
+                platform_joint_max_angle: Some(0.7),
+                // About the sweep's smallest leg distances, 0.237-0.243 m.
+                leg_min_distance: Some(if k % 6000 < 3000 { 0.239 } else { 0.2428 }),
+                ..LimitParams::default()
+            };
+            let r = Reach::layered(&m, &[(Layer::Session, limits)]);
+            update_position(&m, &mut data, &pose);
+            let before = memo;
+            let remembered = joints_and_legs_clear_remembered(&m, &r, &data, &mut memo);
+            assert_eq!(remembered, joints_and_legs_clear(&m, &r, &data), "pose {k}");
+            if memo.distances_m == before.distances_m {
+                kept += 1;
+            } else {
+                computed += 1;
+            }
+            if remembered {
+                clear += 1;
+            } else {
+                not += 1;
+                let cones_only = LimitParams {
+                    leg_min_distance: None,
+                    ..limits
+                };
+                let r = Reach::layered(&m, &[(Layer::Session, cones_only)]);
+                too_close += usize::from(joints_and_legs_clear(&m, &r, &data));
+            }
+        }
+        assert!(
+            kept > 2000 && computed > 100,
+            "{kept} kept, {computed} computed"
+        );
+        assert!(too_close > 100, "{too_close} refused for the distance");
+        assert!(clear > 2000 && not > 2000, "{clear} clear, {not} not");
     }
 
     #[test]

@@ -22,7 +22,10 @@ mod checks;
 mod moves;
 mod segment;
 
-pub use checks::{check_pose, joints_and_legs_clear, Check, Layer, PoseReport, Reach, CHECKS};
+pub use checks::{
+    check_pose, joints_and_legs_clear, joints_and_legs_clear_remembered, Check, Clearance, Layer,
+    PoseReport, Reach, CHECKS,
+};
 pub use moves::{
     max_travel, max_travel_in, move_sample, validate_move, validate_move_in, MoveReport, MoveSample,
 };
