@@ -41,6 +41,35 @@ pub fn update_position(model: &Model, data: &mut Data, pose: &Pose) {
     }
 }
 
+/// [`update_position`], skipped when `reuse` is set and `data` holds the position stage at
+/// `pose` already: its pose equal to `pose` bit for bit. The stage is a function of the pose
+/// alone and only [`update_position`] writes it with the pose, so the stage is then the one it
+/// would compute. For workspaces the caller owns and fills only through this module (the
+/// controller's: the stage forward kinematics left at the measured pose is used again by the
+/// estimator front, and at the next sample by the estimator at that pose); with `reuse` false
+/// (a caller's `Data`, whose public fields may have been changed) it always fills.
+#[inline]
+pub(crate) fn update_position_reusing(model: &Model, data: &mut Data, pose: &Pose, reuse: bool) {
+    if !(reuse && same_pose(&data.pose, pose)) {
+        update_position(model, data, pose);
+    }
+}
+
+/// Whether two poses are equal bit for bit (NaN is never equal).
+fn same_pose(a: &Pose, b: &Pose) -> bool {
+    let (pa, pb) = (a.position_base.as_slice(), b.position_base.as_slice());
+    let (ra, rb) = (
+        a.rotation.matrix().as_slice(),
+        b.rotation.matrix().as_slice(),
+    );
+    pa.iter()
+        .zip(pb)
+        .chain(ra.iter().zip(rb))
+        .fold(true, |same, (x, y)| {
+            same & (x.to_bits() == y.to_bits() && x == x)
+        })
+}
+
 /// Position and velocity stages at `pose` and `twist`: leg rates `l_dot = J1^-1 [v; omega]`
 /// (equation 2, with angular velocity rather than Euler rates, so no E is inverted), upper joint
 /// velocities and the legs' angular velocities.

@@ -138,6 +138,19 @@ impl PaperEstimator {
         data: &mut Data,
         input: &EstimatorInput,
     ) -> Result<Estimate> {
+        self.update_reusing(model, data, input, false)
+    }
+
+    /// [`PaperEstimator::update`]; with `reuse`, the position stage `data` holds is used if it
+    /// is at the pose the estimator evaluates (the controller's workspaces:
+    /// [`crate::kinematics::update_position_reusing`]).
+    pub(crate) fn update_reusing(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        input: &EstimatorInput,
+        reuse: bool,
+    ) -> Result<Estimate> {
         let (pose, leg_lengths_m, currents_a, dt_s) = (
             &input.pose,
             &input.leg_lengths_m,
@@ -180,7 +193,7 @@ impl PaperEstimator {
                     *currents_a,
                 ),
             };
-            crate::kinematics::update_position(model, data, &at);
+            crate::kinematics::update_position_reusing(model, data, &at, reuse);
             // One factorization for the three solves (twist, twist rate, inverse dynamics):
             // the velocity stage is at the same pose.
             let lu = factor_jacobian(data)?;

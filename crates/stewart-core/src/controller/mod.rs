@@ -291,7 +291,14 @@ pub struct ControllerOutputs {
 pub struct Controller {
     model: Model,
     params: ControllerParams,
-    data: Data,
+    /// Two workspaces, used in turn: forward kinematics fills `data[current]` at the measured
+    /// pose, and the estimator front uses that stage as it is; the method evaluates at the last
+    /// sample's pose in the other, which holds that sample's stage (and its Jacobian's
+    /// factors) from then, and the compliant pose is worked out there after. A successful
+    /// update swaps them (`current`).
+    data: [Data; 2],
+    /// Which of `data` the next forward kinematics fills.
+    current: usize,
     estimator: WrenchObserver,
     gate: ContactGate,
     admittance: Admittance,
@@ -315,7 +322,8 @@ impl Controller {
     pub fn new(model: Model, params: ControllerParams) -> Result<Self> {
         params.validate(&model)?;
         Ok(Self {
-            data: model.data(),
+            data: [model.data(), model.data()],
+            current: 0,
             estimator: Self::observer(&params, &model)?,
             gate: ContactGate::new(params.gate),
             admittance: Admittance::new(&params.impedance, params.period_s)?,
@@ -430,13 +438,15 @@ impl Controller {
         let since = inputs.time_s - self.last_time_s;
         let guess = self.fk_guess(since);
         let model = &self.model;
-        let fk = forward_kinematics(
-            model,
-            &mut self.data,
-            &inputs.leg_lengths_m,
-            &guess,
-            &self.params.fk,
-        )?;
+        let (now, work) = {
+            let (a, b) = self.data.split_at_mut(1);
+            if self.current == 0 {
+                (&mut a[0], &mut b[0])
+            } else {
+                (&mut b[0], &mut a[0])
+            }
+        };
+        let fk = forward_kinematics(model, now, &inputs.leg_lengths_m, &guess, &self.params.fk)?;
         let pose_measured = fk.pose;
         // The estimator differences over the real interval since the last accepted sample: a
         // sample the supervisor held back (a glitch, a NaN) makes it two periods, not one.
@@ -455,9 +465,10 @@ impl Controller {
             // A sample held back in between: the drives' currents cover the last period only.
             self.estimator.resync();
         }
-        let est = match self.estimator.update(
+        let est = match self.estimator.update_staged(
             model,
-            &mut self.data,
+            now,
+            Some(&mut *work),
             &EstimatorInput {
                 pose: pose_measured,
                 leg_lengths_m: inputs.leg_lengths_m,
@@ -494,7 +505,7 @@ impl Controller {
         let lo = model.min_length_m + self.params.leg_margin_m;
         let hi = model.max_length_m - self.params.leg_margin_m;
         let mut at_limit = false;
-        // Whether `self.data` holds the position stage at the compliant pose already.
+        // Whether `work` holds the position stage at the compliant pose already.
         let mut at_compliant = false;
         // Compliance waits for the tare and the adaptation's warm-up, if one is set.
         let compliant = self.params.compliance_enabled
@@ -522,12 +533,12 @@ impl Controller {
                     )
             };
             // Inside as it is: `data` holds the position stage at the compliant pose.
-            at_compliant = inside(&mut self.data, 1.0);
-            if !at_compliant && inside(&mut self.data, 0.0) {
+            at_compliant = inside(work, 1.0);
+            if !at_compliant && inside(work, 0.0) {
                 let (mut ok, mut bad) = (0.0, 1.0);
                 for _ in 0..30 {
                     let mid = 0.5 * (ok + bad);
-                    if inside(&mut self.data, mid) {
+                    if inside(work, mid) {
                         ok = mid;
                     } else {
                         bad = mid;
@@ -557,13 +568,13 @@ impl Controller {
         if at_compliant {
             // The limit check just filled the position stage at this very pose (the offset
             // scaled by 1.0: the same pose bit for bit).
-            update_velocity_stage(&mut self.data, &twist_compliant);
+            update_velocity_stage(work, &twist_compliant);
         } else {
-            update_velocity(model, &mut self.data, &pose_compliant, &twist_compliant);
+            update_velocity(model, work, &pose_compliant, &twist_compliant);
         }
-        let mut acc = leg_accelerations(&self.data, &twist_rate_compliant);
-        let mut cmd = self.data.leg_lengths_m;
-        let mut vel = self.data.leg_rates_m_s;
+        let mut acc = leg_accelerations(work, &twist_rate_compliant);
+        let mut cmd = work.leg_lengths_m;
+        let mut vel = work.leg_rates_m_s;
         let mut clamped = false;
         for i in 0..6 {
             if !(cmd[i] >= lo && cmd[i] <= hi) {
@@ -586,6 +597,7 @@ impl Controller {
             });
         }
         // Commit the rest of the state only once everything succeeded.
+        self.current = 1 - self.current;
         self.gate = gate;
         self.admittance = admittance;
         let regular = self.last_time_s.is_finite() && since > 0.0 && since <= 1.5 * period;

@@ -42,10 +42,12 @@ pub(crate) fn leg_balance(
     pose: &Pose,
     leg_rates_m_s: &PerLeg,
     currents_a: &PerLeg,
+    reuse: bool,
 ) -> Result<LegBalance> {
     // The joint-space terms take the platform twist: from the leg rates through J^-1 (one
-    // factorization of J for that solve and the terms' J^-1).
-    crate::kinematics::update_position(model, data, pose);
+    // factorization of J for that solve and the terms' J^-1). With `reuse`, the position stage
+    // in `data` if it is at `pose` (`update_position_reusing`).
+    crate::kinematics::update_position_reusing(model, data, pose, reuse);
     let lu = crate::kinematics::factor_jacobian(data)?;
     let twist = lu.solve_finite(leg_rates_m_s)?;
     let terms = joint_space_terms_factored(model, data, &lu, &twist)?;
@@ -167,10 +169,23 @@ impl MomentumObserver {
         input: &EstimatorInput,
         current_noise_std_a: f64,
     ) -> Result<LegForceEstimate> {
+        self.update_reusing(model, data, input, current_noise_std_a, false)
+    }
+
+    /// [`MomentumObserver::update`]; with `reuse`, the position stage in `data` if it is at
+    /// `input.pose` ([`crate::kinematics::update_position_reusing`]).
+    pub(crate) fn update_reusing(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        input: &EstimatorInput,
+        current_noise_std_a: f64,
+        reuse: bool,
+    ) -> Result<LegForceEstimate> {
         let zero = PerLeg::zeros();
         let leg_rates_m_s = input.leg_rates_m_s.as_ref().unwrap_or(&zero);
         let (pose, currents_a, dt_s) = (&input.pose, &input.currents_a, input.dt_s);
-        let now = leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
+        let now = leg_balance(model, data, pose, leg_rates_m_s, currents_a, reuse)?;
         let mut out = LegForceEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),

@@ -12,7 +12,7 @@ use super::wrench_kalman::WrenchKalman;
 use super::AccelerationSource;
 use crate::data::Data;
 use crate::error::{Error, Result};
-use crate::kinematics::{condition_number, leg_forces_to_wrench, update_position};
+use crate::kinematics::{condition_number, leg_forces_to_wrench};
 use crate::model::Model;
 use crate::pose::{angular, linear, PerLeg, Pose, Wrench};
 
@@ -554,6 +554,26 @@ impl WrenchObserver {
         data: &mut Data,
         input: &EstimatorInput,
     ) -> Result<ObserverOutput> {
+        self.update_staged(model, data, None, input)
+    }
+
+    /// [`WrenchObserver::update`] on the controller's workspaces: with `work`, `data` holds the
+    /// position stage at `input.pose` (forward kinematics left it) and is used as it is, and
+    /// the method evaluates in `work`, whose position stage is used if it is at the method's
+    /// instant (the last sample's pose: `work` is the last sample's `data`). Without, as
+    /// `update`. The same results either way (`update_position_reusing`).
+    pub(crate) fn update_staged(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        work: Option<&mut Data>,
+        input: &EstimatorInput,
+    ) -> Result<ObserverOutput> {
+        let reuse = work.is_some();
+        let method_data: &mut Data = match work {
+            Some(w) => w,
+            None => &mut *data,
+        };
         let (pose, leg_lengths_m, currents_a, dt_s) = (
             &input.pose,
             &input.leg_lengths_m,
@@ -598,7 +618,7 @@ impl WrenchObserver {
                     leg_rates_m_s: drive_rates,
                     ..*input
                 };
-                let e = p.update(model, data, &at)?;
+                let e = p.update_reusing(model, method_data, &at, reuse)?;
                 let ready = e.leg_force_variance_n2[0].is_finite();
                 let v = e.leg_force_variance_n2;
                 (
@@ -611,7 +631,7 @@ impl WrenchObserver {
             }
             State::Momentum(m) => match instant {
                 Some(at) => {
-                    let e = m.update(model, data, &at, noise)?;
+                    let e = m.update_reusing(model, method_data, &at, noise, reuse)?;
                     let ready = e.variance_n2[0].is_finite();
                     (e.leg_forces_n, e.variance_n2, ready, nan, nan)
                 }
@@ -619,7 +639,7 @@ impl WrenchObserver {
             },
             State::Kalman(kf) => match instant {
                 Some(at) => {
-                    let e = kf.update(model, data, &at, noise)?;
+                    let e = kf.update_reusing(model, method_data, &at, noise, reuse)?;
                     let ready = e.variance_n2[0].is_finite();
                     (e.leg_forces_n, e.variance_n2, ready, nan, nan)
                 }
@@ -676,7 +696,7 @@ impl WrenchObserver {
         };
         let raw_legs = leg_forces;
         let leg_forces = raw_legs + correction;
-        update_position(model, data, pose);
+        crate::kinematics::update_position_reusing(model, data, pose, reuse);
         let raw = leg_forces_to_wrench(data, &leg_forces);
         let sigma = Wrench::from_fn(|i, _| {
             let mut v = 0.0;

@@ -96,10 +96,24 @@ impl WrenchKalman {
         input: &EstimatorInput,
         current_noise_std_a: f64,
     ) -> Result<LegForceEstimate> {
+        self.update_reusing(model, data, input, current_noise_std_a, false)
+    }
+
+    /// [`WrenchKalman::update`]; with `reuse`, the position stage in `data` if it is at
+    /// `input.pose` ([`crate::kinematics::update_position_reusing`]).
+    pub(crate) fn update_reusing(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        input: &EstimatorInput,
+        current_noise_std_a: f64,
+        reuse: bool,
+    ) -> Result<LegForceEstimate> {
         let zero = PerLeg::zeros();
         let leg_rates_m_s = input.leg_rates_m_s.as_ref().unwrap_or(&zero);
         let (pose, currents_a, dt_s) = (&input.pose, &input.currents_a, input.dt_s);
-        let now = super::momentum::leg_balance(model, data, pose, leg_rates_m_s, currents_a)?;
+        let now =
+            super::momentum::leg_balance(model, data, pose, leg_rates_m_s, currents_a, reuse)?;
         let momentum = now.momentum;
         let mut out = LegForceEstimate {
             leg_forces_n: PerLeg::zeros(),
