@@ -3,7 +3,7 @@
 use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::kinematics::{
-    condition_bound, condition_bound_factored, factor_jacobian, update_position, Lu6,
+    condition_bound, condition_bound_factored, factor_jacobian_afresh, update_position, Lu6,
 };
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose};
@@ -93,8 +93,9 @@ pub fn forward_kinematics(
             let mut condition = f64::NAN;
             if settings.condition_limit.is_finite() {
                 // From the Jacobian's factors, kept in `data` for the solves at this pose
-                // (the estimators', at the next sample).
-                condition = match factor_jacobian(data) {
+                // (the estimators', at the next sample). Not looked up first: in the loop the
+                // solution is a new pose every sample (a lookup would find the same factors).
+                condition = match factor_jacobian_afresh(data) {
                     Ok(lu) => condition_bound_factored(model, data, &lu),
                     Err(_) => f64::INFINITY,
                 };

@@ -336,14 +336,17 @@ impl Lu6 {
     /// `A`. As [`Lu6::inverse_frobenius_norm`], which is this with unit weights (bit for bit).
     pub fn inverse_frobenius_norm_rows_weighted(&self, row_weight: &[f64; N]) -> f64 {
         let lu = &self.lu;
-        // y = L^-1, row by row: y_i = e_i - sum_{k<i} l_ik y_k.
+        // y = L^-1, row by row: y_i = e_i - sum_{k<i} l_ik y_k. Row k of the unit lower
+        // triangular L^-1 is zero right of its diagonal, so only columns c <= k are updated:
+        // the others would take `- l * 0`, which leaves their +0 and the diagonal's 1 as they
+        // are (the same values bit for bit as the full loop, in half the multiply-adds).
         let mut y = [[0.0; N]; N];
         for i in 0..N {
             let mut row = [0.0; N];
             row[i] = 1.0;
             for k in 0..i {
                 let l = lu[i][k];
-                for c in 0..N {
+                for c in 0..=k {
                     row[c] -= l * y[k][c];
                 }
             }
@@ -473,6 +476,13 @@ pub fn factor_jacobian(data: &mut Data) -> Result<Lu6> {
     if let Some(lu) = data.factors.get(&data.jacobian) {
         return Ok(lu);
     }
+    factor_jacobian_afresh(data)
+}
+
+/// [`factor_jacobian`] without looking in the memo first (the same factors: a factorization is
+/// a function of the matrix alone), kept there: for a Jacobian that cannot have been factored
+/// before on this workspace (forward kinematics' solution, a pose just found).
+pub(crate) fn factor_jacobian_afresh(data: &mut Data) -> Result<Lu6> {
     let lu = Lu6::new(&data.jacobian).ok_or(Error::Singular {
         condition: f64::INFINITY,
         limit: f64::INFINITY,
@@ -640,6 +650,79 @@ mod tests {
             model.home.integrated(&step, 1.0)
         });
         (model, poses)
+    }
+
+    /// `||S A^-1||_F` as it was computed before the triangular shortcut: `L^-1` with every
+    /// column updated, then `U^-1 L^-1` (the reference for the test below).
+    fn inverse_frobenius_full_loops(lu: &Lu6, row_weight: &[f64; N]) -> f64 {
+        let f = &lu.lu;
+        let mut y = [[0.0; N]; N];
+        for i in 0..N {
+            let mut row = [0.0; N];
+            row[i] = 1.0;
+            for k in 0..i {
+                for c in 0..N {
+                    row[c] -= f[i][k] * y[k][c];
+                }
+            }
+            y[i] = row;
+        }
+        let mut sum = 0.0;
+        for i in (0..N).rev() {
+            let mut row = y[i];
+            for k in i + 1..N {
+                for c in 0..N {
+                    row[c] -= f[i][k] * y[k][c];
+                }
+            }
+            for v in row.iter_mut() {
+                *v *= lu.inv_diag[i];
+                sum += row_weight[i] * *v * *v;
+            }
+            y[i] = row;
+        }
+        libm::sqrt(sum)
+    }
+
+    /// The inverse's Frobenius norm from the triangular loops equals the full loops' bit for
+    /// bit, on Jacobians about home and on random matrices with negative and tiny pivots.
+    #[test]
+    fn the_inverse_frobenius_norm_skips_only_exact_zeros() {
+        let (model, poses) = poses_about_home();
+        let mut data = model.data();
+        let w = [1.0, 1.0, 1.0, 0.3, 0.3, 0.3];
+        let mut seed = 3u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut matrices: [Matrix6<f64>; 208] = [Matrix6::zeros(); 208];
+        for (k, p) in poses.iter().enumerate() {
+            update_position(&model, &mut data, p);
+            matrices[k] = data.jacobian;
+        }
+        for (k, m) in matrices.iter_mut().enumerate().skip(8) {
+            *m = Matrix6::from_fn(|_, _| next());
+            if k % 4 == 0 {
+                // Nearly singular: a row almost the sum of two others.
+                let r = m.row(0) + m.row(1) + m.row(2) * 1e-6;
+                m.set_row(5, &r);
+            }
+        }
+        let mut factored = 0;
+        for (k, m) in matrices.iter().enumerate() {
+            // (4 of the 200 random ones have an exactly zero pivot: skipped.)
+            let Some(lu) = Lu6::new(m) else { continue };
+            factored += 1;
+            for weights in [[1.0; N], w] {
+                let fast = lu.inverse_frobenius_norm_rows_weighted(&weights);
+                let full = inverse_frobenius_full_loops(&lu, &weights);
+                assert_eq!(fast.to_bits(), full.to_bits(), "matrix {k}");
+            }
+        }
+        assert!(factored > 150, "{factored}");
     }
 
     /// The memo of factorizations in `Data` gives what a fresh factorization gives, whichever
