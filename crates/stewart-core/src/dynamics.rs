@@ -339,7 +339,11 @@ pub fn joint_space_terms_factored(
     update_velocity_stage(data, twist);
     let b_v = velocity_wrench(model, data);
     let j_inv = lu.inverse();
-    if !j_inv.iter().all(|v| v.is_finite()) {
+    if !j_inv
+        .as_slice()
+        .iter()
+        .fold(true, |ok, v| ok & v.is_finite())
+    {
         return Err(crate::Error::Singular {
             condition: f64::INFINITY,
             limit: f64::INFINITY,

@@ -65,7 +65,11 @@ pub fn forward_kinematics(
     guess: &Pose,
     settings: &FkSettings,
 ) -> Result<FkSolution> {
-    if !leg_lengths_m.iter().all(|l| l.is_finite() && *l > 0.0) {
+    if !leg_lengths_m
+        .as_slice()
+        .iter()
+        .all(|l| l.is_finite() && *l > 0.0)
+    {
         return Err(Error::InvalidInput {
             what: "leg_lengths",
             rule: "must be finite and > 0",

@@ -457,7 +457,7 @@ impl Lu6 {
 
 /// `x`, or [`Error::Singular`] when an entry is not finite.
 fn finite(x: Vector6<f64>) -> Result<Vector6<f64>> {
-    if x.iter().all(|v| v.is_finite()) {
+    if x.as_slice().iter().fold(true, |ok, v| ok & v.is_finite()) {
         Ok(x)
     } else {
         Err(Error::Singular {
@@ -596,7 +596,7 @@ pub fn wrench_to_leg_forces(data: &Data, wrench: &Wrench) -> Result<PerLeg> {
 pub(crate) fn solve_transpose(j: &Matrix6<f64>, b: &Wrench) -> Result<PerLeg> {
     let lu = j.transpose().lu();
     match lu.solve(b) {
-        Some(x) if x.iter().all(|v| v.is_finite()) => Ok(x),
+        Some(x) if x.as_slice().iter().all(|v| v.is_finite()) => Ok(x),
         _ => Err(Error::Singular {
             condition: f64::INFINITY,
             limit: f64::INFINITY,
@@ -613,7 +613,7 @@ pub(crate) fn solve(j: &Matrix6<f64>, b: &PerLeg) -> Result<Twist> {
 /// bit), for several right-hand sides at one pose.
 pub(crate) fn solve_factored(lu: &nalgebra::LU<f64, U6, U6>, b: &PerLeg) -> Result<Twist> {
     match lu.solve(b) {
-        Some(x) if x.iter().all(|v| v.is_finite()) => Ok(x),
+        Some(x) if x.as_slice().iter().all(|v| v.is_finite()) => Ok(x),
         _ => Err(Error::Singular {
             condition: f64::INFINITY,
             limit: f64::INFINITY,

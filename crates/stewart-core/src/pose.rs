@@ -58,8 +58,14 @@ impl Pose {
 
     /// Whether every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.position_base.iter().all(|v| v.is_finite())
-            && self.rotation.matrix().iter().all(|v| v.is_finite())
+        // Over the slices (nalgebra's iterators cost some 10 instructions an entry).
+        self.position_base.as_slice().iter().all(|v| v.is_finite())
+            && self
+                .rotation
+                .matrix()
+                .as_slice()
+                .iter()
+                .all(|v| v.is_finite())
     }
 }
 

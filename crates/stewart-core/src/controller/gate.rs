@@ -155,7 +155,7 @@ impl ContactGate {
     /// deviation `sigma` in, what the admittance sees out.
     pub fn update(&mut self, wrench: &Wrench, sigma: &Wrench, dt_s: f64) -> Wrench {
         let deadband = self.deadband(sigma);
-        if !self.primed && sigma.iter().all(|s| s.is_finite()) {
+        if !self.primed && sigma.as_slice().iter().all(|s| s.is_finite()) {
             self.primed = true;
             self.subtracted = deadband;
         }

@@ -526,7 +526,10 @@ impl Controller {
                 let e = admittance.offset().map(|v| v * scale);
                 let pose = frame.pose(pose_ref, &e);
                 crate::kinematics::update_position(model, data, &pose);
-                data.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi)
+                data.leg_lengths_m
+                    .as_slice()
+                    .iter()
+                    .all(|&l| l >= lo && l <= hi)
                     && workspace.contains(&pose)
                     && crate::workspace::joints_and_legs_clear_remembered(
                         model, reach, data, clearance,
@@ -584,12 +587,12 @@ impl Controller {
                 clamped = true;
             }
         }
-        if !cmd
-            .iter()
-            .chain(vel.iter())
-            .chain(acc.iter())
-            .all(|v| v.is_finite())
-        {
+        // (Over the arrays, without a branch per entry: nalgebra's iterators and a chain of
+        // them cost some 10 instructions an entry here.)
+        let finite = (0..6).fold(true, |ok, i| {
+            ok & cmd[i].is_finite() & vel[i].is_finite() & acc[i].is_finite()
+        });
+        if !finite {
             self.estimator = saved;
             return Err(Error::InvalidInput {
                 what: "pose_ref",

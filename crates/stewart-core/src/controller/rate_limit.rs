@@ -308,7 +308,7 @@ impl RateLimiter {
             return self.step(target_m);
         }
         let ahead = target_m + velocity_m_s * d + acceleration_m_s2 * (0.5 * d * d);
-        if ahead.iter().all(|v| v.is_finite()) {
+        if ahead.as_slice().iter().all(|v| v.is_finite()) {
             self.step(&ahead)
         } else {
             self.step(target_m)

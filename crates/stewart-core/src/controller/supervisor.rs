@@ -558,13 +558,17 @@ impl SupervisedController {
     ) -> SupervisedOutputs {
         let t = inputs.time_s;
         let period = self.controller.params().period_s;
+        // Over the arrays, without a branch per entry (nalgebra's iterators cost some 10
+        // instructions an entry).
+        let all_finite = |v: &[f64]| v.iter().fold(true, |ok, x| ok & x.is_finite());
         let finite = t.is_finite()
-            && inputs.leg_lengths_m.iter().all(|v| v.is_finite())
-            && inputs.motor_currents_a.iter().all(|v| v.is_finite())
-            && inputs.leg_rates_m_s.iter().all(|v| v.is_finite())
-            && inputs.pose_ref.is_finite()
-            && inputs.twist_ref.iter().all(|v| v.is_finite())
-            && inputs.twist_rate_ref.iter().all(|v| v.is_finite());
+            & all_finite(inputs.leg_lengths_m.as_slice())
+            & all_finite(inputs.motor_currents_a.as_slice())
+            & all_finite(inputs.leg_rates_m_s.as_slice())
+            & all_finite(inputs.pose_ref.position_base.as_slice())
+            & all_finite(inputs.pose_ref.rotation.matrix().as_slice())
+            & all_finite(inputs.twist_ref.as_slice())
+            & all_finite(inputs.twist_rate_ref.as_slice());
         if let (Some(detail), true) = (drive_fault, self.state != SupervisorState::Fault) {
             self.record(
                 if t.is_finite() { t } else { self.last_time_s },
@@ -596,7 +600,12 @@ impl SupervisedController {
                 self.refuse(t, Cause::NonFiniteInput);
             }
             false
-        } else if !inputs.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi) {
+        } else if !inputs
+            .leg_lengths_m
+            .as_slice()
+            .iter()
+            .all(|&l| l >= lo && l <= hi)
+        {
             self.refuse(t, Cause::OutsideStroke);
             false
         } else if !self.can_take_on(&inputs.leg_lengths_m, &inputs.leg_rates_m_s) {
