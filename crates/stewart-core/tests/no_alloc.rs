@@ -22,6 +22,9 @@ fn model_functions_do_not_allocate() {
     let accel = TwistRate::new(0.5, 0.2, -0.4, 0.3, 0.1, -0.2);
     let wrench = Wrench::new(100.0, 0.0, -50.0, 5.0, -3.0, 1.0);
     let settings = FkSettings::default();
+    let reach = stewart_core::workspace::Reach::new(&model);
+    let mut clearance = stewart_core::workspace::Clearance::new();
+    let mut clear = 0usize;
     COUNTING.with(|c| c.set(true));
     let before = allocations();
     let mut last = model.home;
@@ -39,6 +42,12 @@ fn model_functions_do_not_allocate() {
             .pose;
         checksum += condition_number(&model, &data);
         checksum += condition_bound(&model, &data) + condition_estimate(&model, &data);
+        clear += usize::from(stewart_core::workspace::joints_and_legs_clear_remembered(
+            &model,
+            &reach,
+            &data,
+            &mut clearance,
+        ));
         update_velocity(&model, &mut data, &pose, &twist);
         checksum += leg_accelerations(&data, &accel).sum();
         checksum += wrench_to_leg_forces(&data, &wrench).unwrap().sum();
@@ -64,6 +73,7 @@ fn model_functions_do_not_allocate() {
     let after = allocations();
     COUNTING.with(|c| c.set(false));
     assert!(checksum.is_finite());
+    assert!(clear > 0);
     assert_eq!(after - before, 0, "allocations in per-sample functions");
 }
 
