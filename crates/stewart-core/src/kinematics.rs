@@ -66,7 +66,7 @@ fn same_pose(a: &Pose, b: &Pose) -> bool {
         .zip(pb)
         .chain(ra.iter().zip(rb))
         .fold(true, |same, (x, y)| {
-            same & (x.to_bits() == y.to_bits() && x == x)
+            same & (x.to_bits() == y.to_bits() && !x.is_nan())
         })
 }
 
