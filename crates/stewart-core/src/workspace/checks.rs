@@ -322,6 +322,9 @@ pub struct Clearance {
     cone_limits_rad: [f64; 2],
     /// Their cosines.
     cone_cos: [f64; 2],
+    /// The base joints `b_i` (base frame, m) of the model `distances_m` were computed on: a
+    /// memo used with another model computes afresh.
+    base_joints_base: [Vector3<f64>; 6],
     /// The upper joints `b_i + L_i` (base frame, m) where `distances_m` were computed.
     upper_joints_base: [Vector3<f64>; 6],
     /// The leg-leg distances there, in [`PAIRS`] order, m (NaN: none yet).
@@ -340,6 +343,7 @@ impl Clearance {
         Self {
             cone_limits_rad: [f64::NAN; 2],
             cone_cos: [f64::NAN; 2],
+            base_joints_base: [Vector3::new(f64::NAN, f64::NAN, f64::NAN); 6],
             upper_joints_base: [Vector3::new(f64::NAN, f64::NAN, f64::NAN); 6],
             distances_m: [f64::NAN; 15],
         }
@@ -365,7 +369,8 @@ impl Clearance {
 /// then: where that is above the limit (by 1e-9 (1 + L_c) m, far more than the distances'
 /// rounding) for every pair, the legs are clear without a distance computed. Otherwise the 15
 /// are computed afresh at this pose and remembered. Non-finite stages compute afresh (and
-/// answer false, as [`joints_and_legs_clear`]).
+/// answer false, as [`joints_and_legs_clear`]), and so does a memo last used on a model with
+/// other base joints.
 pub fn joints_and_legs_clear_remembered(
     model: &Model,
     reach: &Reach,
@@ -395,15 +400,18 @@ pub fn joints_and_legs_clear_remembered(
     let upper: [Vector3<f64>; 6] = core::array::from_fn(|i| b[i] + data.leg_vectors_base[i]);
     let moved: [f64; 6] = core::array::from_fn(|i| (upper[i] - memo.upper_joints_base[i]).norm());
     let above = min + 1e-9 * (1.0 + model.characteristic_length_m);
+    let same_model = memo.base_joints_base == *b;
     // (False for NaN: computed afresh.)
-    if PAIRS
-        .iter()
-        .zip(memo.distances_m.iter())
-        .all(|(&(i, j), &d)| d - moved[i] - moved[j] > above)
+    if same_model
+        && PAIRS
+            .iter()
+            .zip(memo.distances_m.iter())
+            .all(|(&(i, j), &d)| d - moved[i] - moved[j] > above)
     {
         return true;
     }
     let (span, sq) = leg_spans(model, data);
+    memo.base_joints_base = *b;
     memo.upper_joints_base = upper;
     for (d, &(i, j)) in memo.distances_m.iter_mut().zip(PAIRS.iter()) {
         *d = segment_distance_spanned(&b[i], &span[i], sq[i], &b[j], &span[j], sq[j]);
@@ -653,6 +661,45 @@ mod tests {
         );
         assert!(too_close > 100, "{too_close} refused for the distance");
         assert!(clear > 2000 && not > 2000, "{clear} clear, {not} not");
+    }
+
+    /// A memo used on another model (base joints elsewhere, the upper joints where they were)
+    /// does not answer from the first model's distances: a limit between the two models' leg
+    /// distances at one pose, clear on the first, not on the second.
+    #[test]
+    fn a_remembered_clear_test_on_another_model_computes_afresh() {
+        let m = model();
+        let mut p = m.params.clone();
+        // Each pair of base joints 16 degrees closer together (4 degrees apart): the legs of a
+        // pair closer.
+        let j = &mut p.base.joints;
+        j.angles_deg = j
+            .angles_deg
+            .map(|a| core::array::from_fn(|i| a[i] + if i % 2 == 0 { 8.0 } else { -8.0 }));
+        let closer = Model::new(p).unwrap();
+        let pose = m.home;
+        let smallest = |model: &Model| {
+            let mut data = model.data();
+            check_pose(model, &Reach::new(model), &mut data, &pose).value[3]
+        };
+        let (far, near) = (smallest(&m), smallest(&closer));
+        assert!(near < far - 0.01, "{near} {far}");
+        let limits = LimitParams {
+            leg_min_distance: Some(0.5 * (far + near)),
+            ..LimitParams::default()
+        };
+        let mut memo = Clearance::new();
+        for model in [&m, &closer, &m] {
+            let r = Reach::layered(model, &[(Layer::Session, limits)]);
+            let mut data = model.data();
+            update_position(model, &mut data, &pose);
+            let plain = joints_and_legs_clear(model, &r, &data);
+            assert_eq!(plain, core::ptr::eq(model, &m));
+            assert_eq!(
+                joints_and_legs_clear_remembered(model, &r, &data, &mut memo),
+                plain
+            );
+        }
     }
 
     #[test]
