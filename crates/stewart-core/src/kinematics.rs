@@ -41,6 +41,35 @@ pub fn update_position(model: &Model, data: &mut Data, pose: &Pose) {
     }
 }
 
+/// [`update_position`], skipped when `reuse` is set and `data` holds the position stage at
+/// `pose` already: its pose equal to `pose` bit for bit. The stage is a function of the pose
+/// alone and only [`update_position`] writes it with the pose, so the stage is then the one it
+/// would compute. For workspaces the caller owns and fills only through this module (the
+/// controller's: the stage forward kinematics left at the measured pose is used again by the
+/// estimator front, and at the next sample by the estimator at that pose); with `reuse` false
+/// (a caller's `Data`, whose public fields may have been changed) it always fills.
+#[inline]
+pub(crate) fn update_position_reusing(model: &Model, data: &mut Data, pose: &Pose, reuse: bool) {
+    if !(reuse && same_pose(&data.pose, pose)) {
+        update_position(model, data, pose);
+    }
+}
+
+/// Whether two poses are equal bit for bit (NaN is never equal).
+fn same_pose(a: &Pose, b: &Pose) -> bool {
+    let (pa, pb) = (a.position_base.as_slice(), b.position_base.as_slice());
+    let (ra, rb) = (
+        a.rotation.matrix().as_slice(),
+        b.rotation.matrix().as_slice(),
+    );
+    pa.iter()
+        .zip(pb)
+        .chain(ra.iter().zip(rb))
+        .fold(true, |same, (x, y)| {
+            same & (x.to_bits() == y.to_bits() && !x.is_nan())
+        })
+}
+
 /// Position and velocity stages at `pose` and `twist`: leg rates `l_dot = J1^-1 [v; omega]`
 /// (equation 2, with angular velocity rather than Euler rates, so no E is inverted), upper joint
 /// velocities and the legs' angular velocities.
@@ -307,14 +336,17 @@ impl Lu6 {
     /// `A`. As [`Lu6::inverse_frobenius_norm`], which is this with unit weights (bit for bit).
     pub fn inverse_frobenius_norm_rows_weighted(&self, row_weight: &[f64; N]) -> f64 {
         let lu = &self.lu;
-        // y = L^-1, row by row: y_i = e_i - sum_{k<i} l_ik y_k.
+        // y = L^-1, row by row: y_i = e_i - sum_{k<i} l_ik y_k. Row k of the unit lower
+        // triangular L^-1 is zero right of its diagonal, so only columns c <= k are updated:
+        // the others would take `- l * 0`, which leaves their +0 and the diagonal's 1 as they
+        // are (the same values bit for bit as the full loop, in half the multiply-adds).
         let mut y = [[0.0; N]; N];
         for i in 0..N {
             let mut row = [0.0; N];
             row[i] = 1.0;
             for k in 0..i {
                 let l = lu[i][k];
-                for c in 0..N {
+                for c in 0..=k {
                     row[c] -= l * y[k][c];
                 }
             }
@@ -425,7 +457,7 @@ impl Lu6 {
 
 /// `x`, or [`Error::Singular`] when an entry is not finite.
 fn finite(x: Vector6<f64>) -> Result<Vector6<f64>> {
-    if x.iter().all(|v| v.is_finite()) {
+    if x.as_slice().iter().fold(true, |ok, v| ok & v.is_finite()) {
         Ok(x)
     } else {
         Err(Error::Singular {
@@ -444,6 +476,13 @@ pub fn factor_jacobian(data: &mut Data) -> Result<Lu6> {
     if let Some(lu) = data.factors.get(&data.jacobian) {
         return Ok(lu);
     }
+    factor_jacobian_afresh(data)
+}
+
+/// [`factor_jacobian`] without looking in the memo first (the same factors: a factorization is
+/// a function of the matrix alone), kept there: for a Jacobian that cannot have been factored
+/// before on this workspace (forward kinematics' solution, a pose just found).
+pub(crate) fn factor_jacobian_afresh(data: &mut Data) -> Result<Lu6> {
     let lu = Lu6::new(&data.jacobian).ok_or(Error::Singular {
         condition: f64::INFINITY,
         limit: f64::INFINITY,
@@ -557,7 +596,7 @@ pub fn wrench_to_leg_forces(data: &Data, wrench: &Wrench) -> Result<PerLeg> {
 pub(crate) fn solve_transpose(j: &Matrix6<f64>, b: &Wrench) -> Result<PerLeg> {
     let lu = j.transpose().lu();
     match lu.solve(b) {
-        Some(x) if x.iter().all(|v| v.is_finite()) => Ok(x),
+        Some(x) if x.as_slice().iter().all(|v| v.is_finite()) => Ok(x),
         _ => Err(Error::Singular {
             condition: f64::INFINITY,
             limit: f64::INFINITY,
@@ -574,7 +613,7 @@ pub(crate) fn solve(j: &Matrix6<f64>, b: &PerLeg) -> Result<Twist> {
 /// bit), for several right-hand sides at one pose.
 pub(crate) fn solve_factored(lu: &nalgebra::LU<f64, U6, U6>, b: &PerLeg) -> Result<Twist> {
     match lu.solve(b) {
-        Some(x) if x.iter().all(|v| v.is_finite()) => Ok(x),
+        Some(x) if x.as_slice().iter().all(|v| v.is_finite()) => Ok(x),
         _ => Err(Error::Singular {
             condition: f64::INFINITY,
             limit: f64::INFINITY,
@@ -611,6 +650,79 @@ mod tests {
             model.home.integrated(&step, 1.0)
         });
         (model, poses)
+    }
+
+    /// `||S A^-1||_F` as it was computed before the triangular shortcut: `L^-1` with every
+    /// column updated, then `U^-1 L^-1` (the reference for the test below).
+    fn inverse_frobenius_full_loops(lu: &Lu6, row_weight: &[f64; N]) -> f64 {
+        let f = &lu.lu;
+        let mut y = [[0.0; N]; N];
+        for i in 0..N {
+            let mut row = [0.0; N];
+            row[i] = 1.0;
+            for k in 0..i {
+                for c in 0..N {
+                    row[c] -= f[i][k] * y[k][c];
+                }
+            }
+            y[i] = row;
+        }
+        let mut sum = 0.0;
+        for i in (0..N).rev() {
+            let mut row = y[i];
+            for k in i + 1..N {
+                for c in 0..N {
+                    row[c] -= f[i][k] * y[k][c];
+                }
+            }
+            for v in row.iter_mut() {
+                *v *= lu.inv_diag[i];
+                sum += row_weight[i] * *v * *v;
+            }
+            y[i] = row;
+        }
+        libm::sqrt(sum)
+    }
+
+    /// The inverse's Frobenius norm from the triangular loops equals the full loops' bit for
+    /// bit, on Jacobians about home and on random matrices with negative and tiny pivots.
+    #[test]
+    fn the_inverse_frobenius_norm_skips_only_exact_zeros() {
+        let (model, poses) = poses_about_home();
+        let mut data = model.data();
+        let w = [1.0, 1.0, 1.0, 0.3, 0.3, 0.3];
+        let mut seed = 3u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut matrices: [Matrix6<f64>; 208] = [Matrix6::zeros(); 208];
+        for (k, p) in poses.iter().enumerate() {
+            update_position(&model, &mut data, p);
+            matrices[k] = data.jacobian;
+        }
+        for (k, m) in matrices.iter_mut().enumerate().skip(8) {
+            *m = Matrix6::from_fn(|_, _| next());
+            if k % 4 == 0 {
+                // Nearly singular: a row almost the sum of two others.
+                let r = m.row(0) + m.row(1) + m.row(2) * 1e-6;
+                m.set_row(5, &r);
+            }
+        }
+        let mut factored = 0;
+        for (k, m) in matrices.iter().enumerate() {
+            // (4 of the 200 random ones have an exactly zero pivot: skipped.)
+            let Some(lu) = Lu6::new(m) else { continue };
+            factored += 1;
+            for weights in [[1.0; N], w] {
+                let fast = lu.inverse_frobenius_norm_rows_weighted(&weights);
+                let full = inverse_frobenius_full_loops(&lu, &weights);
+                assert_eq!(fast.to_bits(), full.to_bits(), "matrix {k}");
+            }
+        }
+        assert!(factored > 150, "{factored}");
     }
 
     /// The memo of factorizations in `Data` gives what a fresh factorization gives, whichever

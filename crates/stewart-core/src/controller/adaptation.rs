@@ -284,7 +284,7 @@ pub struct LegCorrection {
 }
 
 /// The adaptation's state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Adaptation {
     params: AdaptationParams,
     info: [Matrix3<f64>; 6],
@@ -339,7 +339,7 @@ pub struct Adaptation {
 /// alone, docs/estimation.md "A harder machine"): over 12 s the fit predicts the static load
 /// at a pose 0.2 m off in x to 3.7 N (one sigma), where a wrench tare is 20 N off with 0.05 A
 /// offsets on every leg.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StaticSplit {
     /// The tare's mean leg Jacobian (zero: no tare with legs, nothing learnt).
     jacobian0: Matrix6<f64>,

@@ -66,7 +66,7 @@ pub struct Estimate {
 /// estimator evaluates the last period instead, with its mean acceleration
 /// `(v_k - v_{k-1}) / T` from the drives' velocities and its mean rate `(l_k - l_{k-1}) / T`:
 /// the same box as the current, exact for the inertial part at any rate, without the delay.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaperEstimator {
     filter: CurrentFilter,
     residual_filter: CurrentFilter,
@@ -100,7 +100,7 @@ impl PaperEstimator {
 
     /// With the residual filter's change detector ([`CurrentFilter::with_change_detection`]).
     pub fn with_change_detection(mut self) -> Self {
-        self.residual_filter = self.residual_filter.clone().with_change_detection();
+        self.residual_filter = self.residual_filter.with_change_detection();
         self.residual_filter.start_at_steady_state(&PerLeg::zeros());
         self
     }
@@ -137,6 +137,19 @@ impl PaperEstimator {
         model: &Model,
         data: &mut Data,
         input: &EstimatorInput,
+    ) -> Result<Estimate> {
+        self.update_reusing(model, data, input, false)
+    }
+
+    /// [`PaperEstimator::update`]; with `reuse`, the position stage `data` holds is used if it
+    /// is at the pose the estimator evaluates (the controller's workspaces:
+    /// [`crate::kinematics::update_position_reusing`]).
+    pub(crate) fn update_reusing(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        input: &EstimatorInput,
+        reuse: bool,
     ) -> Result<Estimate> {
         let (pose, leg_lengths_m, currents_a, dt_s) = (
             &input.pose,
@@ -180,7 +193,7 @@ impl PaperEstimator {
                     *currents_a,
                 ),
             };
-            crate::kinematics::update_position(model, data, &at);
+            crate::kinematics::update_position_reusing(model, data, &at, reuse);
             // One factorization for the three solves (twist, twist rate, inverse dynamics):
             // the velocity stage is at the same pose.
             let lu = factor_jacobian(data)?;

@@ -292,12 +292,22 @@ pub struct ControllerOutputs {
 pub struct Controller {
     model: Model,
     params: ControllerParams,
-    data: Data,
+    /// Two workspaces, used in turn: forward kinematics fills `data[current]` at the measured
+    /// pose, and the estimator front uses that stage as it is; the method evaluates at the last
+    /// sample's pose in the other, which holds that sample's stage (and its Jacobian's
+    /// factors) from then, and the compliant pose is worked out there after. A successful
+    /// update swaps them (`current`).
+    data: [Data; 2],
+    /// Which of `data` the next forward kinematics fills.
+    current: usize,
     estimator: WrenchObserver,
     gate: ContactGate,
     admittance: Admittance,
     /// The platform file's joint and leg limits, for the compliant pose.
     reach: crate::workspace::Reach,
+    /// What the limit check of the compliant pose remembers from the last (a cache: the leg
+    /// distances, computed again only where they may have come near the limit).
+    clearance: crate::workspace::Clearance,
     last_pose: Pose,
     /// The measured pose's motion over the last interval, if it was a regular one (one period,
     /// no sample held back): its translation, m, and rotation `R_k R_(k-1)^T`, base frame. The
@@ -313,11 +323,13 @@ impl Controller {
     pub fn new(model: Model, params: ControllerParams) -> Result<Self> {
         params.validate(&model)?;
         Ok(Self {
-            data: model.data(),
+            data: [model.data(), model.data()],
+            current: 0,
             estimator: Self::observer(&params, &model)?,
             gate: ContactGate::new(params.gate),
             admittance: Admittance::new(&params.impedance, params.period_s)?,
             reach: Self::reach(&model, &params),
+            clearance: crate::workspace::Clearance::new(),
             last_pose: model.home,
             last_motion: None,
             last_time_s: f64::NAN,
@@ -370,7 +382,7 @@ impl Controller {
     /// admittance keeps its offset and rate, so the change causes no jump.
     pub fn set_params(&mut self, params: ControllerParams) -> Result<()> {
         params.validate(&self.model)?;
-        let mut adm = self.admittance.clone();
+        let mut adm = self.admittance;
         adm.set_params(&params.impedance, params.period_s)?;
         if params.period_s != self.params.period_s || params.estimator != self.params.estimator {
             let learnt = self.estimator.corrections();
@@ -427,13 +439,15 @@ impl Controller {
         let since = inputs.time_s - self.last_time_s;
         let guess = self.fk_guess(since);
         let model = &self.model;
-        let fk = forward_kinematics(
-            model,
-            &mut self.data,
-            &inputs.leg_lengths_m,
-            &guess,
-            &self.params.fk,
-        )?;
+        let (now, work) = {
+            let (a, b) = self.data.split_at_mut(1);
+            if self.current == 0 {
+                (&mut a[0], &mut b[0])
+            } else {
+                (&mut b[0], &mut a[0])
+            }
+        };
+        let fk = forward_kinematics(model, now, &inputs.leg_lengths_m, &guess, &self.params.fk)?;
         let pose_measured = fk.pose;
         // The estimator differences over the real interval since the last accepted sample: a
         // sample the supervisor held back (a glitch, a NaN) makes it two periods, not one.
@@ -444,15 +458,18 @@ impl Controller {
             period
         };
         // The estimator is updated in place, its state before this sample kept to be put back
-        // if anything below fails: the state changes only when the whole update succeeds.
-        let saved = self.estimator.clone();
+        // if anything below fails: the state changes only when the whole update succeeds. (A
+        // plain copy: the estimator's state is `Copy`, a few kB of fixed-size arrays, so this is
+        // one `memcpy` instead of a field-by-field clone, 1.4k -> 0.2k instructions a tick.)
+        let saved = self.estimator;
         if self.last_time_s.is_finite() && !(since > 0.0 && since <= 1.5 * period) {
             // A sample held back in between: the drives' currents cover the last period only.
             self.estimator.resync();
         }
-        let est = match self.estimator.update(
+        let est = match self.estimator.update_staged(
             model,
-            &mut self.data,
+            now,
+            Some(&mut *work),
             &EstimatorInput {
                 pose: pose_measured,
                 leg_lengths_m: inputs.leg_lengths_m,
@@ -476,7 +493,7 @@ impl Controller {
         let pose_ref = &inputs.pose_ref;
         let wrench_center = frame.wrench_at_center(&wrench_est, &pose_measured, pose_ref);
         let sigma_center = frame.sigma_at_center(&est.sigma_base, &pose_measured, pose_ref);
-        let mut gate = self.gate.clone();
+        let mut gate = self.gate;
         let wrench_gated = gate.update(&wrench_center, &sigma_center, dt);
         let mut input = wrench_gated + self.params.wrench_desired;
         for k in 0..6 {
@@ -485,11 +502,11 @@ impl Controller {
             }
         }
 
-        let mut admittance = self.admittance.clone();
+        let mut admittance = self.admittance;
         let lo = model.min_length_m + self.params.leg_margin_m;
         let hi = model.max_length_m - self.params.leg_margin_m;
         let mut at_limit = false;
-        // Whether `self.data` holds the position stage at the compliant pose already.
+        // Whether `work` holds the position stage at the compliant pose already.
         let mut at_compliant = false;
         // Compliance waits for the tare and the adaptation's warm-up, if one is set.
         let compliant = self.params.compliance_enabled
@@ -505,21 +522,27 @@ impl Controller {
             // that keeps every leg inside, and its rate is zeroed; the admittance does not
             // integrate beyond the limit, so it leaves the limit as soon as the push ends.
             let reach = &self.reach;
-            let inside = |data: &mut Data, scale: f64| {
+            let clearance = &mut self.clearance;
+            let mut inside = |data: &mut Data, scale: f64| {
                 let e = admittance.offset().map(|v| v * scale);
                 let pose = frame.pose(pose_ref, &e);
                 crate::kinematics::update_position(model, data, &pose);
-                data.leg_lengths_m.iter().all(|&l| l >= lo && l <= hi)
+                data.leg_lengths_m
+                    .as_slice()
+                    .iter()
+                    .all(|&l| l >= lo && l <= hi)
                     && workspace.contains(&pose)
-                    && crate::workspace::joints_and_legs_clear(model, reach, data)
+                    && crate::workspace::joints_and_legs_clear_remembered(
+                        model, reach, data, clearance,
+                    )
             };
             // Inside as it is: `data` holds the position stage at the compliant pose.
-            at_compliant = inside(&mut self.data, 1.0);
-            if !at_compliant && inside(&mut self.data, 0.0) {
+            at_compliant = inside(work, 1.0);
+            if !at_compliant && inside(work, 0.0) {
                 let (mut ok, mut bad) = (0.0, 1.0);
                 for _ in 0..30 {
                     let mid = 0.5 * (ok + bad);
-                    if inside(&mut self.data, mid) {
+                    if inside(work, mid) {
                         ok = mid;
                     } else {
                         bad = mid;
@@ -549,13 +572,13 @@ impl Controller {
         if at_compliant {
             // The limit check just filled the position stage at this very pose (the offset
             // scaled by 1.0: the same pose bit for bit).
-            update_velocity_stage(&mut self.data, &twist_compliant);
+            update_velocity_stage(work, &twist_compliant);
         } else {
-            update_velocity(model, &mut self.data, &pose_compliant, &twist_compliant);
+            update_velocity(model, work, &pose_compliant, &twist_compliant);
         }
-        let mut acc = leg_accelerations(&self.data, &twist_rate_compliant);
-        let mut cmd = self.data.leg_lengths_m;
-        let mut vel = self.data.leg_rates_m_s;
+        let mut acc = leg_accelerations(work, &twist_rate_compliant);
+        let mut cmd = work.leg_lengths_m;
+        let mut vel = work.leg_rates_m_s;
         let mut clamped = false;
         for i in 0..6 {
             if !(cmd[i] >= lo && cmd[i] <= hi) {
@@ -565,12 +588,12 @@ impl Controller {
                 clamped = true;
             }
         }
-        if !cmd
-            .iter()
-            .chain(vel.iter())
-            .chain(acc.iter())
-            .all(|v| v.is_finite())
-        {
+        // (Over the arrays, without a branch per entry: nalgebra's iterators and a chain of
+        // them cost some 10 instructions an entry here.)
+        let finite = (0..6).fold(true, |ok, i| {
+            ok & cmd[i].is_finite() & vel[i].is_finite() & acc[i].is_finite()
+        });
+        if !finite {
             self.estimator = saved;
             return Err(Error::InvalidInput {
                 what: "pose_ref",
@@ -578,6 +601,7 @@ impl Controller {
             });
         }
         // Commit the rest of the state only once everything succeeded.
+        self.current = 1 - self.current;
         self.gate = gate;
         self.admittance = admittance;
         let regular = self.last_time_s.is_finite() && since > 0.0 && since <= 1.5 * period;

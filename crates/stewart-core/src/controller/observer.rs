@@ -13,7 +13,7 @@ use super::wrench_map::WrenchMap;
 use super::AccelerationSource;
 use crate::data::Data;
 use crate::error::{Error, Result};
-use crate::kinematics::{condition_number, update_position};
+use crate::kinematics::condition_number;
 use crate::model::Model;
 use crate::pose::{angular, linear, PerLeg, Pose, Wrench};
 
@@ -251,7 +251,7 @@ pub struct ObserverOutput {
     pub adaptation_runaway: bool,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum State {
     Paper(PaperEstimator),
     Momentum(MomentumObserver),
@@ -259,7 +259,7 @@ enum State {
 }
 
 /// A wrench estimator with tare, contact hysteresis, uncertainty and validity.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WrenchObserver {
     params: ObserverParams,
     state: State,
@@ -575,6 +575,26 @@ impl WrenchObserver {
         data: &mut Data,
         input: &EstimatorInput,
     ) -> Result<ObserverOutput> {
+        self.update_staged(model, data, None, input)
+    }
+
+    /// [`WrenchObserver::update`] on the controller's workspaces: with `work`, `data` holds the
+    /// position stage at `input.pose` (forward kinematics left it) and is used as it is, and
+    /// the method evaluates in `work`, whose position stage is used if it is at the method's
+    /// instant (the last sample's pose: `work` is the last sample's `data`). Without, as
+    /// `update`. The same results either way (`update_position_reusing`).
+    pub(crate) fn update_staged(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        work: Option<&mut Data>,
+        input: &EstimatorInput,
+    ) -> Result<ObserverOutput> {
+        let reuse = work.is_some();
+        let method_data: &mut Data = match work {
+            Some(w) => w,
+            None => &mut *data,
+        };
         let (pose, leg_lengths_m, currents_a, dt_s) = (
             &input.pose,
             &input.leg_lengths_m,
@@ -619,7 +639,7 @@ impl WrenchObserver {
                     leg_rates_m_s: drive_rates,
                     ..*input
                 };
-                let e = p.update(model, data, &at)?;
+                let e = p.update_reusing(model, method_data, &at, reuse)?;
                 let ready = e.leg_force_variance_n2[0].is_finite();
                 let v = e.leg_force_variance_n2;
                 (
@@ -632,7 +652,7 @@ impl WrenchObserver {
             }
             State::Momentum(m) => match instant {
                 Some(at) => {
-                    let e = m.update(model, data, &at, noise)?;
+                    let e = m.update_reusing(model, method_data, &at, noise, reuse)?;
                     let ready = e.variance_n2[0].is_finite();
                     (e.leg_forces_n, e.variance_n2, ready, nan, nan)
                 }
@@ -640,7 +660,7 @@ impl WrenchObserver {
             },
             State::Kalman(kf) => match instant {
                 Some(at) => {
-                    let e = kf.update(model, data, &at, noise)?;
+                    let e = kf.update_reusing(model, method_data, &at, noise, reuse)?;
                     let ready = e.variance_n2[0].is_finite();
                     (e.leg_forces_n, e.variance_n2, ready, nan, nan)
                 }
@@ -697,7 +717,7 @@ impl WrenchObserver {
         };
         let raw_legs = leg_forces;
         let leg_forces = raw_legs + correction;
-        update_position(model, data, pose);
+        crate::kinematics::update_position_reusing(model, data, pose, reuse);
         // Through the estimate's filter (super::wrench_map): a constant push on a moving
         // platform reads as it is.
         self.map.follow(data, response.as_ref());
