@@ -11,23 +11,30 @@
 //! friction error: -0.9 N of a 100 N push along x while z follows its sine, -1.1 N at the
 //! push's end, where the sine is fastest).
 //!
-//! So the rows of `J^-T` go through each leg's filter too (the same recursion as the
-//! adaptation's regressors, [`Response`]): `G = F(J^-T)` row by row, and the wrench is
-//! `W = G^-1 f`, exact for any constant wrench and any linear filter, and `J^T f` when the
-//! pose stands still (`G = J^-T`). Allocation-free: 6x6 matrices on the stack.
+//! The exact map is `F(J^-T)^-1`. To first order in the change of `J` over the filter's lag
+//! it is the map with each leg's row of `J` through that leg's filter, `W = F(J)^T f`: a
+//! filter that passes a slowly changing signal late by `d` passes `J^-T` as `J^-T(t - d)`,
+//! whose inverse is `J^T(t - d)`, which is what it passes `J` as. So leg `i`'s row of `J`
+//! goes through leg `i`'s filter (the same recursion as the adaptation's regressors,
+//! [`Response`]), with no inverse and no factorization a sample (the exact map cost 2.5k
+//! instructions a tick, this one about 0.2k). What is left is second order when every leg has
+//! the same filter (the methods' filters differ between legs only through a per-leg force per
+//! ampere): measured on the paper's sine with a tilt (`crates/stewart-core/tests/wrench_map.rs`),
+//! 0.06-1.1 % of the error `J^T` makes (at 50 Hz 0.012 of 1.02 N); with gains that differ by
+//! half from leg to leg, 23 %. `J^T f` when the pose stands still. Allocation-free: 6x6
+//! matrices on the stack.
 
 use super::adaptation::Response;
-use crate::kinematics::{factor_jacobian, Lu6};
 use crate::pose::{PerLeg, Wrench};
 use crate::Data;
 use nalgebra::Matrix6;
 
-/// The filtered inverse transposed Jacobian, row `i` through leg `i`'s filter.
+/// The leg Jacobian with row `i` through leg `i`'s filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WrenchMap {
-    /// `G = F(J^-T)`, rows per leg, 1/m and 1 (a leg force per unit wrench component).
+    /// `F(J)`, rows per leg (leg rate per unit twist component: 1 and m).
     filtered: Matrix6<f64>,
-    /// The previous sample's `J^-T` (the interval's start, for the filters that take its mean).
+    /// The previous sample's `J` (the interval's start, for the filters that take its mean).
     previous: Matrix6<f64>,
     /// For [`Response::Momentum`]: the momentum error's share of each row.
     momentum_error: Matrix6<f64>,
@@ -64,22 +71,16 @@ impl WrenchMap {
         self.momentum_error = Matrix6::zeros();
     }
 
-    /// One sample of the estimate's filter at the pose whose Jacobian `data` holds: its
-    /// `J^-T`'s rows through `response` (`None`: the method gave no estimate; the map starts
-    /// again when it does). A Jacobian that cannot be inverted restarts the map.
-    pub fn follow(&mut self, data: &mut Data, response: Option<&Response>) {
+    /// One sample of the estimate's filter at the pose whose Jacobian `data` holds: its rows
+    /// through `response` (`None`: the method gave no estimate; the map starts again when it
+    /// does). A Jacobian that is not finite restarts the map.
+    pub fn follow(&mut self, data: &Data, response: Option<&Response>) {
         let Some(response) = response else {
             self.started = false;
             return;
         };
-        let rows = match factor_jacobian(data) {
-            Ok(lu) => lu.inverse().transpose(),
-            Err(_) => {
-                self.started = false;
-                return;
-            }
-        };
-        if !rows.iter().all(|x| x.is_finite()) {
+        let rows = data.jacobian;
+        if !rows.as_slice().iter().all(|x| x.is_finite()) {
             self.started = false;
             return;
         }
@@ -120,17 +121,13 @@ impl WrenchMap {
     }
 
     /// The wrench (N and N m, base frame, about the platform origin) whose leg forces, through
-    /// the estimate's filter, read `leg_forces_n` (N): `G^-1 f`. `J^T f` at the pose `data`
-    /// holds until the map has started, or if `G` cannot be inverted.
+    /// the estimate's filter, read `leg_forces_n` (N): `F(J)^T f`. `J^T f` at the pose `data`
+    /// holds until the map has started.
     pub fn wrench(&self, data: &Data, leg_forces_n: &PerLeg) -> Wrench {
         if self.started {
-            if let Some(lu) = Lu6::new(&self.filtered) {
-                let w = lu.solve(leg_forces_n);
-                if w.iter().all(|x| x.is_finite()) {
-                    return w;
-                }
-            }
+            self.filtered.transpose() * leg_forces_n
+        } else {
+            crate::kinematics::leg_forces_to_wrench(data, leg_forces_n)
         }
-        crate::kinematics::leg_forces_to_wrench(data, leg_forces_n)
     }
 }
