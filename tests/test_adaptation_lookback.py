@@ -58,3 +58,49 @@ def test_regression_a_push_on_a_machine_at_rest_was_learnt_as_friction_and_offse
     # So the push reads as it does with no adaptation at all, and closer to the truth.
     assert abs(_push_z(with_lookback) - _push_z(off)) < 0.01
     assert abs(_push_z(with_lookback)) < abs(_push_z(without))
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "says"),
+    [
+        ("reference_speed", float("inf"), "= inf: must be <= 10 m/s"),
+        ("warmup", float("inf"), "= inf: must be < 1e9 s"),
+        ("settle", float("inf"), "= inf: must be < 1e9 s"),
+        ("lookback", 6.0, "must be <= time_constant / 10"),
+    ],
+)
+def test_regression_settings_that_are_no_value_here_ran_silently(
+    key: str, value: float, says: str
+) -> None:
+    # Hostile review: `reference_speed = inf` gave NaN corrections and a supervisor that reset
+    # every sample, exit 0; `warmup = inf` kept compliance off for the whole run; a 6 s
+    # look-back (at the 10 s window) stopped paper-mismatch at its push.
+    import stewart
+
+    sc = load_scenario("paper").set(f"estimator.adaptation.{key}", value)
+    with pytest.raises(stewart.StewartError, match=f"estimator.adaptation.{key}") as err:
+        run(sc)
+    assert says in str(err.value)
+
+
+def test_regression_a_tap_on_a_machine_at_rest_was_learnt_from_its_tail() -> None:
+    # A 0.2 s tap at 50 Hz was shorter than the 0.4 s look-back there and counted as a noise
+    # peak: no settle time after it, and the estimate's tail after it was learnt (hostile
+    # review: 33-93 N s/m and 5-8 N per leg). Now a freeze shorter than the look-back is
+    # followed by a pause as long as itself and the look-back (0.7 s here): nothing is learnt
+    # until the tail has decayed. (What the tap's onset taught stays: at 50 Hz the noise alone
+    # freezes the adaptation for up to 260 ms, so a tap this short is not told from it: here
+    # up to 3.1 N of offset.)
+    sc = load_scenario("paper").set("reference.z", AT_REST)
+    sc.set("wrench", [{"start": 6.0, "end": 6.2, "value": [100.0, 0.0, -50.0, 0.0, 0.0, 0.0]}])
+    res = run(sc.set("duration", 7.0))
+    names = [n for n in res.columns if n.startswith("adapt_")]
+    t = res.column("time_s")
+    paused = (t > 6.0) & (t < 6.75)
+    assert paused.any()
+
+    def most(kind: str) -> float:
+        return max(float(np.abs(res.column(n)[paused]).max()) for n in names if kind in n)
+
+    # Before: 54 N s/m and 5.5 N on this seed and method.
+    assert most("viscous") < 10.0 and most("offset") < 4.0

@@ -167,8 +167,8 @@ def test_regression_at_50_hz_the_current_noise_moved_the_platform_25_mm_outside_
     assert np.all(np.isfinite(sigma)) and 5.0 < float(np.median(sigma)) < 30.0
     push = res.summary["pushes"][0]
     # The push's end at 50 Hz is the current noise through the admittance: over seeds 1-12 the
-    # z push is 0 +- 10 % (std) with every method, x -2.4 +- 2 % (docs/estimation.md, "Freeze
-    # level and look-back"). One seed is a regression guard here, not the target.
+    # z push is -2.3 .. -0.7 % +- 9-10 % (std) by method, x -1.3 .. -2.3 % +- 2 %
+    # (docs/estimation.md, "Look-back"). One seed is a regression guard here, not the target.
     assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], rel=0.08)
     assert push["z_deviation_m"] == pytest.approx(push["z_expected_m"], rel=0.08)
 

@@ -11,7 +11,7 @@ use thiserror::Error;
 #[non_exhaustive]
 pub enum Error {
     /// A model or controller parameter breaks a rule.
-    #[error("invalid parameter `{field}` = {value}: {rule}")]
+    #[error("invalid parameter `{field}` = {}: {rule}", shown(*.value))]
     InvalidParameter {
         /// Dotted name of the parameter, as in the platform file (`legs.rod.mass`).
         field: &'static str,
@@ -75,3 +75,24 @@ pub enum Error {
 
 /// Result type of the crate.
 pub type Result<T> = core::result::Result<T, Error>;
+
+/// A parameter's value as an error shows it: `inf` for the largest float, which is how a
+/// scenario's `inf` ("no limit") reaches the core through JSON.
+fn shown(value: f64) -> ShownValue {
+    ShownValue(value)
+}
+
+/// See [`shown`].
+struct ShownValue(f64);
+
+impl core::fmt::Display for ShownValue {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.0 >= f64::MAX {
+            f.write_str("inf")
+        } else if self.0 <= f64::MIN {
+            f.write_str("-inf")
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}

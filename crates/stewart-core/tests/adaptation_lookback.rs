@@ -135,3 +135,102 @@ fn in_a_loop_the_lookback_is_at_least_twenty_periods_unless_off() {
     .validate()
     .is_err());
 }
+
+#[test]
+fn regression_a_tap_shorter_than_the_lookback_was_learnt_from_its_tail() {
+    // 50 Hz, a look-back of 0.4 s (its floor there): a machine at rest, a 0.2 s tap (frozen),
+    // then the platform's return with the estimate's tail still decaying through its filter.
+    // A freeze shorter than the look-back counted as a noise peak: no settle time, and the
+    // tail was learnt (hostile review: 33-93 N s/m per leg on 0.2 s taps at 50 Hz).
+    let model = common::reference();
+    let params = AdaptationParams {
+        lookback_s: 0.4,
+        ..AdaptationParams::default()
+    };
+    let mut a = Adaptation::new(params, &model).unwrap();
+    let dt = 0.02;
+    for _ in 0..150 {
+        a.update(&PerLeg::repeat(0.5), &PerLeg::zeros(), true, dt);
+    }
+    for _ in 0..10 {
+        a.update(&PerLeg::repeat(100.0), &PerLeg::repeat(0.02), false, dt);
+    }
+    for k in 0..25 {
+        let tail = 60.0 * (-(k as f64) * dt / 0.13).exp();
+        a.update(&PerLeg::repeat(tail), &PerLeg::repeat(-0.02), true, dt);
+    }
+    assert!(a
+        .corrections()
+        .iter()
+        .all(|c| c.coulomb_n == 0.0 && c.viscous_n_s_m == 0.0 && c.offset_n == 0.0));
+}
+
+#[test]
+fn settings_that_are_no_value_here_are_refused_naming_the_field() {
+    let d = AdaptationParams::default();
+    // "No limit" in a scenario arrives as the largest float.
+    for (p, field) in [
+        (
+            AdaptationParams {
+                reference_speed_m_s: f64::MAX,
+                ..d
+            },
+            "reference_speed",
+        ),
+        (
+            AdaptationParams {
+                warmup_s: f64::MAX,
+                ..d
+            },
+            "warmup",
+        ),
+        (
+            AdaptationParams {
+                settle_s: f64::MAX,
+                ..d
+            },
+            "settle",
+        ),
+        (
+            AdaptationParams {
+                prior_s: f64::MAX,
+                ..d
+            },
+            "prior",
+        ),
+        (
+            AdaptationParams {
+                time_constant_s: f64::MAX,
+                ..d
+            },
+            "time_constant",
+        ),
+        (
+            AdaptationParams {
+                min_speed_m_s: 20.0,
+                ..d
+            },
+            "min_speed",
+        ),
+        // A contact undoes up to twice the look-back: at most a tenth of the window.
+        (
+            AdaptationParams {
+                lookback_s: 6.0,
+                ..d
+            },
+            "lookback",
+        ),
+    ] {
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains(field), "{field}: {e}");
+    }
+    assert!(AdaptationParams {
+        lookback_s: 1.0,
+        ..d
+    }
+    .validate()
+    .is_ok());
+    // The 20-period floor stays within a tenth of the window at any rate.
+    let slow = d.at_period(1.0);
+    assert!((slow.lookback_s - 1.0).abs() < 1e-12 && slow.validate().is_ok());
+}

@@ -252,7 +252,8 @@ pub struct AdaptationSpec {
     pub freeze_moment: f64,
     /// No adaptation for this long after a freeze, s.
     pub settle: f64,
-    /// A free sample is learnt from only this long after, if nothing froze meanwhile, s.
+    /// Look-back, s: a contact undoes what the samples of the last look-back taught (at
+    /// least 20 periods, at most `time_constant / 10`; 0: none).
     pub lookback: f64,
     /// Warm-up: compliance held off while adapting for this long after the start, s.
     pub warmup: f64,

@@ -22,7 +22,8 @@
 //! Rules:
 //! - only while free: the observer passes `free = false` while the estimated force or moment
 //!   (low-passed over 20 ms) exceeds `freeze_force_n` or `freeze_moment_n_m`, and after a
-//!   freeze as long as `lookback_s` (a contact) nothing is learnt for `settle_s`; only for a
+//!   contact (a freeze as long as `lookback_s`) nothing is learnt for `settle_s`, after a
+//!   shorter freeze for its length and `lookback_s`; only for a
 //!   leg moving faster than `min_speed_m_s` (at rest, stiction makes the friction anything
 //!   within its Coulomb band: nothing is learnt there);
 //! - undone on contact: a freeze as long as `lookback_s` takes the samples of the last
@@ -103,6 +104,18 @@ const STARTUP_S: f64 = 0.1;
 /// freeze level has frozen the adaptation before its first sample would be learnt.
 pub const LOOKBACK_PERIODS: f64 = 20.0;
 
+/// The longest look-back, as a share of the window's time constant: a contact undoes up to
+/// twice the look-back of the window, and with more the correction falls back towards the
+/// prior at every push (measured: a 6 s look-back at the 10 s window stopped paper-mismatch
+/// at its push, the estimate 54 N short).
+pub const MAX_LOOKBACK_SHARE: f64 = 0.1;
+
+/// The largest time-like adaptation setting, s.
+const MAX_TIME_S: f64 = 1e9;
+
+/// The largest speed-like adaptation setting, m/s.
+const MAX_SPEED_M_S: f64 = 10.0;
+
 /// Sums of the window's latest samples, which a contact may still undo (the look-back), per leg.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Pending {
@@ -149,13 +162,15 @@ pub struct AdaptationParams {
     pub freeze_force_n: f64,
     /// The same for the estimated moment's magnitude, N m.
     pub freeze_moment_n_m: f64,
-    /// After a freeze that lasted at least `lookback_s` (a contact) ends, no adaptation for
-    /// this long, s.
+    /// After a contact (a freeze as long as `lookback_s`) ends, no adaptation for this long, s
+    /// (after a shorter freeze: for its length and `lookback_s`, at most this).
     pub settle_s: f64,
-    /// Look-back, s: a freeze that lasts this long (a contact) undoes what was learnt from the
+    /// Look-back, s: a freeze as long as this (a contact) undoes what was learnt from the
     /// samples of the last `lookback_s` to twice that before it, and is followed by
-    /// `settle_s`; a shorter one (a noise peak: every second or so at 50 Hz) only pauses the
-    /// learning. The freeze sees a push only once the estimate has risen to the freeze level
+    /// `settle_s`; a shorter one (a noise peak: at 50 Hz the noise alone freezes the
+    /// adaptation every second or so, for up to 260 ms; or a short tap) only pauses the
+    /// learning, for its length and the look-back (the estimate's tail after a tap). At most a tenth of `time_constant_s`
+    /// ([`MAX_LOOKBACK_SHARE`]). The freeze sees a push only once the estimate has risen to the freeze level
     /// through its filter, and meanwhile the legs begin to yield: without the look-back those
     /// first samples, on a machine at rest the only excited ones, were learnt as friction and
     /// offset (measured on the paper's scenario held at one pose, quiet current sensor, by the
@@ -217,7 +232,10 @@ impl AdaptationParams {
     /// push later). Used in the loop and offline alike.
     pub fn at_period(mut self, period_s: f64) -> Self {
         if self.lookback_s > 0.0 && period_s.is_finite() {
-            self.lookback_s = self.lookback_s.max(LOOKBACK_PERIODS * period_s);
+            // At most a tenth of the window, whatever the rate (below 5 Hz at the 10 s window).
+            let floor =
+                (LOOKBACK_PERIODS * period_s).min(MAX_LOOKBACK_SHARE * self.time_constant_s);
+            self.lookback_s = self.lookback_s.max(floor);
         }
         self
     }
@@ -266,6 +284,61 @@ impl AdaptationParams {
                     rule: "must be finite and >= 0",
                 });
             }
+        }
+        // Not limits: "no limit" (`inf` in a scenario, passed on as the largest float) is no
+        // value for these. The speeds are weighed squared.
+        for (field, v, max, rule) in [
+            (
+                "estimator.adaptation.time_constant",
+                self.time_constant_s,
+                MAX_TIME_S,
+                "must be < 1e9 s (inf is not a value here)",
+            ),
+            (
+                "estimator.adaptation.prior",
+                self.prior_s,
+                MAX_TIME_S,
+                "must be < 1e9 s (inf is not a value here)",
+            ),
+            (
+                "estimator.adaptation.settle",
+                self.settle_s,
+                MAX_TIME_S,
+                "must be < 1e9 s (inf is not a value here)",
+            ),
+            (
+                "estimator.adaptation.warmup",
+                self.warmup_s,
+                MAX_TIME_S,
+                "must be < 1e9 s (inf is not a value here)",
+            ),
+            (
+                "estimator.adaptation.reference_speed",
+                self.reference_speed_m_s,
+                MAX_SPEED_M_S,
+                "must be <= 10 m/s",
+            ),
+            (
+                "estimator.adaptation.min_speed",
+                self.min_speed_m_s,
+                MAX_SPEED_M_S,
+                "must be <= 10 m/s",
+            ),
+        ] {
+            if !(v <= max) {
+                return Err(Error::InvalidParameter {
+                    field,
+                    value: v,
+                    rule,
+                });
+            }
+        }
+        if !(self.lookback_s <= MAX_LOOKBACK_SHARE * self.time_constant_s) {
+            return Err(Error::InvalidParameter {
+                field: "estimator.adaptation.lookback",
+                value: self.lookback_s,
+                rule: "must be <= time_constant / 10 (a contact undoes up to twice the look-back of the window)",
+            });
         }
         Ok(())
     }
@@ -761,20 +834,29 @@ impl Adaptation {
             // long as the look-back is a contact: they are undone, and the settle time runs
             // from its end. A shorter one (a noise peak: every second or so at 50 Hz, where
             // with the settle after each the adaptation hardly ran) only pauses it. Half a
-            // sample early: a time read back from a file, rounded, decides the same.
+            // sample early: a time read back from a file, rounded, decides the same. Without
+            // a look-back, every freeze is a contact, as before it.
             if p.lookback_s > 0.0 && self.frozen_s == 0.0 {
                 self.set_aside_pending();
             }
             self.frozen_s += dt_s;
             if self.frozen_s >= p.lookback_s - 0.5 * dt_s {
                 self.undo_pending();
-                self.frozen_s = p.lookback_s;
+                // (Saturated: the undo is done once; while it lasts the settle restarts.)
+                self.frozen_s = f64::INFINITY;
                 self.since_contact_s = 0.0;
             }
             return;
         }
         if self.frozen_s > 0.0 {
-            // A freeze ended: after a noise peak, back to everything learnt.
+            if self.frozen_s.is_finite() {
+                // A freeze shorter than the look-back ended (a noise peak, or a tap): back to
+                // everything learnt, and a pause as long as the freeze and the look-back, so
+                // that the estimate's tail after a tap is not learnt either (at most the
+                // settle time).
+                let pause = (self.frozen_s + p.lookback_s).min(p.settle_s);
+                self.since_contact_s = self.since_contact_s.min(p.settle_s - pause);
+            }
             if p.static_split && self.split.active() {
                 self.solve_with_split();
             } else {

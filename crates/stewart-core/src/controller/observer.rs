@@ -196,7 +196,8 @@ impl ObserverParams {
     /// uncertainty is then that of the slower filter: an upper bound, never an underestimate.
     /// The adaptation's look-back, unless off, is at least
     /// [`super::adaptation::LOOKBACK_PERIODS`] periods: three time constants of that filter
-    /// ([`AdaptationParams::at_period`]). Offline over a recording there is no loop, and the settings are used as given.
+    /// ([`AdaptationParams::at_period`]; offline, `recording` applies that floor too). Offline
+    /// over a recording there is no loop, and the filter settings are used as given.
     pub fn in_loop(mut self, period_s: f64, model: &Model) -> Self {
         let k = 1.0 - libm::exp(-LOOP_BANDWIDTH_PER_SAMPLE);
         let floor = |q_per_s: f64| q_per_s * period_s * (1.0 - k) / (k * k);
