@@ -311,7 +311,7 @@ impl Controller {
         self.inner.report_overrun(time);
     }
 
-    /// Explicit reset after a stop or a fault: back to Ready; the next update starts from the
+    /// Explicit reset at `time` (s) after a stop or a fault: back to Ready; the next update starts from the
     /// measured legs. Raises `InputError` while the machine is commanded (running, holding,
     /// stopping): request a stop first.
     fn reset(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) -> PyResult<()> {
