@@ -7,7 +7,7 @@ mod common;
 
 use nalgebra::{Rotation3, Vector3};
 use stewart_core::controller::adaptation::{Adaptation, AdaptationParams, Response};
-use stewart_core::kinematics::{update_position, wrench_to_leg_forces};
+use stewart_core::kinematics::{update_position, wrench_to_leg_forces, Lu6};
 use stewart_core::{Model, PerLeg, Pose, Wrench};
 
 /// Per-leg current offsets as the estimate reads them (N; 0.05 A is 26.9 N on the reference
@@ -72,7 +72,7 @@ fn learn(
                 midpoint: false,
             }),
         );
-        let split = a.split_regressor(&j);
+        let split = a.split_regressor(&Lu6::new(&j).unwrap());
         // The tare's fixed wrench along the legs at this pose.
         let fixed = j.transpose().lu().solve(&w0).unwrap();
         a.update_with_split(&(legs - fixed), &rates, true, dt, split.as_ref());
@@ -145,7 +145,7 @@ fn a_split_the_motion_does_not_excite_is_not_moved() {
                 midpoint: false,
             }),
         );
-        let split = a.split_regressor(&j);
+        let split = a.split_regressor(&Lu6::new(&j).unwrap());
         assert!(split.unwrap().amax() < 1e-9);
         a.update_with_split(&(legs - fixed), &rates, true, 1e-3, split.as_ref());
     }
@@ -178,7 +178,7 @@ fn the_static_split_is_bounded_and_its_bound_is_runaway() {
                 midpoint: false,
             }),
         );
-        let split = a.split_regressor(&j).unwrap();
+        let split = a.split_regressor(&Lu6::new(&j).unwrap()).unwrap();
         let residual = -(split * PerLeg::repeat(3.0e4));
         a.update_with_split(&residual, &rates, true, 1e-3, Some(&split));
     }
@@ -194,6 +194,6 @@ fn off_the_split_leaves_the_tare_a_fixed_wrench() {
     let (a, _, _) = learn(&model, false, 10.0);
     let (_, j) = raw(&model, &pose(3.0));
     assert_eq!(a.static_split(), PerLeg::zeros());
-    assert!(a.split_regressor(&j).is_none());
+    assert!(a.split_regressor(&Lu6::new(&j).unwrap()).is_none());
     assert_eq!(a.split_offset(&j), Wrench::zeros());
 }

@@ -59,6 +59,7 @@
 //! complement).
 
 use crate::error::{Error, Result};
+use crate::kinematics::Lu6;
 use crate::model::Model;
 use crate::pose::{PerLeg, Wrench};
 use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
@@ -93,6 +94,38 @@ pub enum Response {
     },
 }
 
+impl Response {
+    /// One sample of leg `i`'s recursion on a quantity `u` the estimate's filter passes (`mid`:
+    /// its mean over the interval, for the filters that take it), with the filter's output `y`
+    /// and, for [`Response::Momentum`], the momentum error's share `e`. The one place the
+    /// methods' filters are written for what follows them: the adaptation's regressors
+    /// ([`Adaptation::follow`]) and the wrench map's rows (`super::wrench_map`).
+    pub(crate) fn step<V>(&self, i: usize, u: V, mid: V, y: &mut V, e: &mut V)
+    where
+        V: Copy
+            + core::ops::Add<Output = V>
+            + core::ops::Sub<Output = V>
+            + core::ops::Mul<f64, Output = V>,
+    {
+        match self {
+            Response::FirstOrder { gain, midpoint } => {
+                let u = if *midpoint { mid } else { u };
+                let g = gain[i].clamp(0.0, 1.0);
+                *y = *y + (u - *y) * g;
+            }
+            Response::Momentum {
+                momentum_gain,
+                force_gain,
+                dt_s,
+            } => {
+                let m = *e + (mid - *y) * *dt_s;
+                *y = *y + m * force_gain[i];
+                *e = m * (1.0 - momentum_gain[i]);
+            }
+        }
+    }
+}
+
 /// After a start or a reset, adaptation begins this soon, s: long enough for the estimators'
 /// filters to settle (tens of ms), short against the error a mismatched model makes meanwhile
 /// (5 % more friction: 15 N, 30 mm through the paper's 2 mm/N, per second of motion).
@@ -115,6 +148,10 @@ const MAX_TIME_S: f64 = 1e9;
 
 /// The largest speed-like adaptation setting, m/s.
 const MAX_SPEED_M_S: f64 = 10.0;
+
+/// The rules [`MAX_TIME_S`] and [`MAX_SPEED_M_S`] state.
+const NO_INF_TIME: &str = "must be < 1e9 s (inf is not a value here)";
+const NO_INF_SPEED: &str = "must be <= 10 m/s";
 
 /// Sums of the window's latest samples, which a contact may still undo (the look-back), per leg.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -292,37 +329,37 @@ impl AdaptationParams {
                 "estimator.adaptation.time_constant",
                 self.time_constant_s,
                 MAX_TIME_S,
-                "must be < 1e9 s (inf is not a value here)",
+                NO_INF_TIME,
             ),
             (
                 "estimator.adaptation.prior",
                 self.prior_s,
                 MAX_TIME_S,
-                "must be < 1e9 s (inf is not a value here)",
+                NO_INF_TIME,
             ),
             (
                 "estimator.adaptation.settle",
                 self.settle_s,
                 MAX_TIME_S,
-                "must be < 1e9 s (inf is not a value here)",
+                NO_INF_TIME,
             ),
             (
                 "estimator.adaptation.warmup",
                 self.warmup_s,
                 MAX_TIME_S,
-                "must be < 1e9 s (inf is not a value here)",
+                NO_INF_TIME,
             ),
             (
                 "estimator.adaptation.reference_speed",
                 self.reference_speed_m_s,
                 MAX_SPEED_M_S,
-                "must be <= 10 m/s",
+                NO_INF_SPEED,
             ),
             (
                 "estimator.adaptation.min_speed",
                 self.min_speed_m_s,
                 MAX_SPEED_M_S,
-                "must be <= 10 m/s",
+                NO_INF_SPEED,
             ),
         ] {
             if !(v <= max) {
@@ -586,26 +623,32 @@ impl Adaptation {
         self.split.share_n
     }
 
+    /// Whether the static split is learnt: on, and a tare with legs taken ([`StaticSplit`]).
+    pub fn learns_split(&self) -> bool {
+        self.params.enabled && self.params.static_split && self.split.active()
+    }
+
     /// What the static split changes in the tare at the pose whose leg Jacobian is `jacobian`
     /// (N and N m, base frame): `-(J - J0)^T a` (see [`StaticSplit`]), to add to the tare.
     pub fn split_offset(&self, jacobian: &Matrix6<f64>) -> Wrench {
-        if !(self.params.enabled && self.params.static_split && self.split.active()) {
+        if !self.learns_split() {
             return Wrench::zeros();
         }
         -(jacobian - self.split.jacobian0).transpose() * self.split.share_n
     }
 
-    /// The static split's regressor at the pose whose leg Jacobian is `jacobian`:
-    /// `B = I - J^-T J0^T` ([`StaticSplit`]), or `None` without a tare with legs (or at a
-    /// singular `J`).
-    pub fn split_regressor(&self, jacobian: &Matrix6<f64>) -> Option<Matrix6<f64>> {
-        if !(self.params.enabled && self.params.static_split && self.split.active()) {
+    /// The static split's regressor at the pose whose leg Jacobian `lu` factors
+    /// ([`crate::kinematics::factor_jacobian`], the pose's one LU): `B = I - J^-T J0^T`
+    /// ([`StaticSplit`]), or `None` without a tare with legs (or where it is not finite).
+    pub fn split_regressor(&self, lu: &Lu6) -> Option<Matrix6<f64>> {
+        if !self.learns_split() {
             return None;
         }
-        let m = jacobian
-            .transpose()
-            .lu()
-            .solve(&self.split.jacobian0.transpose())?;
+        let j0 = &self.split.jacobian0;
+        let mut m = Matrix6::zeros();
+        for k in 0..6 {
+            m.set_column(k, &lu.solve_transpose(&j0.row(k).transpose()));
+        }
         let b = Matrix6::identity() - m;
         b.iter().all(|v| v.is_finite()).then_some(b)
     }
@@ -623,7 +666,7 @@ impl Adaptation {
         split: Option<&Matrix6<f64>>,
     ) {
         let psi = self.filtered;
-        self.learn_with(raw_leg_forces_n, &psi, leg_rates_m_s, free, dt_s, split);
+        self.learn(raw_leg_forces_n, &psi, leg_rates_m_s, free, dt_s, split);
     }
 
     /// The estimate's filter re-anchored its momentum to the measured one (a resync of the
@@ -644,22 +687,14 @@ impl Adaptation {
             if !phi.iter().all(|x| x.is_finite()) {
                 continue;
             }
-            match response {
-                None => {}
-                Some(Response::FirstOrder { gain, midpoint }) => {
-                    let u = if *midpoint { mid } else { phi };
-                    let g = gain[i].clamp(0.0, 1.0);
-                    self.filtered[i] += (u - self.filtered[i]) * g;
-                }
-                Some(Response::Momentum {
-                    momentum_gain,
-                    force_gain,
-                    dt_s,
-                }) => {
-                    let e = self.momentum_error[i] + (mid - self.filtered[i]) * *dt_s;
-                    self.filtered[i] += e * force_gain[i];
-                    self.momentum_error[i] = e * (1.0 - momentum_gain[i]);
-                }
+            if let Some(r) = response {
+                r.step(
+                    i,
+                    phi,
+                    mid,
+                    &mut self.filtered[i],
+                    &mut self.momentum_error[i],
+                );
             }
         }
     }
@@ -777,7 +812,7 @@ impl Adaptation {
         dt_s: f64,
     ) {
         let phi: [Vector3<f64>; 6] = core::array::from_fn(|i| self.regressor(leg_rates_m_s[i]));
-        self.learn(raw_leg_forces_n, &phi, leg_rates_m_s, free, dt_s);
+        self.learn(raw_leg_forces_n, &phi, leg_rates_m_s, free, dt_s, None);
     }
 
     /// As [`Adaptation::update`], for an estimate that lags: the fit on the filtered
@@ -790,28 +825,10 @@ impl Adaptation {
         dt_s: f64,
     ) {
         let psi = self.filtered;
-        self.learn(raw_leg_forces_n, &psi, leg_rates_m_s, free, dt_s);
+        self.learn(raw_leg_forces_n, &psi, leg_rates_m_s, free, dt_s, None);
     }
 
     fn learn(
-        &mut self,
-        raw_leg_forces_n: &PerLeg,
-        regressors: &[Vector3<f64>; 6],
-        leg_rates_m_s: &PerLeg,
-        free: bool,
-        dt_s: f64,
-    ) {
-        self.learn_with(
-            raw_leg_forces_n,
-            regressors,
-            leg_rates_m_s,
-            free,
-            dt_s,
-            None,
-        );
-    }
-
-    fn learn_with(
         &mut self,
         raw_leg_forces_n: &PerLeg,
         regressors: &[Vector3<f64>; 6],
@@ -841,9 +858,11 @@ impl Adaptation {
             }
             self.frozen_s += dt_s;
             if self.frozen_s >= p.lookback_s - 0.5 * dt_s {
-                self.undo_pending();
-                // (Saturated: the undo is done once; while it lasts the settle restarts.)
-                self.frozen_s = f64::INFINITY;
+                if self.frozen_s.is_finite() {
+                    self.undo_pending();
+                    // A contact from here on (infinite: the undo is done once).
+                    self.frozen_s = f64::INFINITY;
+                }
                 self.since_contact_s = 0.0;
             }
             return;
@@ -857,7 +876,7 @@ impl Adaptation {
                 let pause = (self.frozen_s + p.lookback_s).min(p.settle_s);
                 self.since_contact_s = self.since_contact_s.min(p.settle_s - pause);
             }
-            if p.static_split && self.split.active() {
+            if self.learns_split() {
                 self.solve_with_split();
             } else {
                 for i in 0..6 {

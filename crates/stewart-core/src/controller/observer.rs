@@ -829,7 +829,13 @@ impl WrenchObserver {
                 && angular(&self.freeze_wrench).norm() < p.freeze_moment_n_m;
             // With the static split learnt jointly (adaptation::StaticSplit): the residual after
             // the tare without the split's share, and the split's regressor here.
-            let split = self.adaptation.split_regressor(&data.jacobian);
+            let split = if self.adaptation.learns_split() {
+                crate::kinematics::factor_jacobian(data)
+                    .ok()
+                    .and_then(|lu| self.adaptation.split_regressor(&lu))
+            } else {
+                None
+            };
             let raw_legs = match &split {
                 Some(b) => raw_legs - b * self.adaptation.static_split(),
                 None => raw_legs,

@@ -93,30 +93,19 @@ impl WrenchMap {
         }
         let mid = (rows + self.previous) * 0.5;
         self.previous = rows;
-        match response {
-            Response::FirstOrder { gain, midpoint } => {
-                let u = if *midpoint { &mid } else { &rows };
-                for i in 0..6 {
-                    let g = gain[i].clamp(0.0, 1.0);
-                    for j in 0..6 {
-                        self.filtered[(i, j)] += (u[(i, j)] - self.filtered[(i, j)]) * g;
-                    }
-                }
-            }
-            Response::Momentum {
-                momentum_gain,
-                force_gain,
-                dt_s,
-            } => {
-                for i in 0..6 {
-                    for j in 0..6 {
-                        let e = self.momentum_error[(i, j)]
-                            + (mid[(i, j)] - self.filtered[(i, j)]) * *dt_s;
-                        self.filtered[(i, j)] += e * force_gain[i];
-                        self.momentum_error[(i, j)] = e * (1.0 - momentum_gain[i]);
-                    }
-                }
-            }
+        // Leg i's row through leg i's filter (the recursion the adaptation's regressors take).
+        for i in 0..6 {
+            let mut y = self.filtered.row(i).into_owned();
+            let mut e = self.momentum_error.row(i).into_owned();
+            response.step(
+                i,
+                rows.row(i).into_owned(),
+                mid.row(i).into_owned(),
+                &mut y,
+                &mut e,
+            );
+            self.filtered.set_row(i, &y);
+            self.momentum_error.set_row(i, &e);
         }
     }
 
