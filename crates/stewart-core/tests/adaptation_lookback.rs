@@ -234,3 +234,30 @@ fn settings_that_are_no_value_here_are_refused_naming_the_field() {
     let slow = d.at_period(1.0);
     assert!((slow.lookback_s - 1.0).abs() < 1e-12 && slow.validate().is_ok());
 }
+
+#[test]
+fn regression_a_contact_right_after_the_warmup_undid_what_the_warmup_taught() {
+    // The warm-up is free by the user's word (nothing freezes it). A push soon after it undid
+    // its last look-back's samples: offline at 50 Hz the estimate's bias after free motion
+    // both ways went from 1.1-3.6 to 1.8-8.2 N (benches/bench_offline_adaptation.py).
+    let model = common::reference();
+    let params = AdaptationParams {
+        warmup_s: 2.0,
+        lookback_s: 0.4,
+        ..AdaptationParams::default()
+    };
+    let mut a = Adaptation::new(params, &model).unwrap();
+    let dt = 0.02;
+    let mut k = 0;
+    while a.warming_up() {
+        let v = PerLeg::repeat(0.15 * (0.785 * k as f64 * dt).cos());
+        let r = PerLeg::from_fn(|_, _| -(3.0 * (v[0] / 1e-3).tanh() + 40.0 * v[0] - 2.0));
+        a.update(&r, &v, false, dt);
+        k += 1;
+    }
+    let learnt = a.corrections();
+    for _ in 0..50 {
+        a.update(&PerLeg::repeat(100.0), &PerLeg::repeat(0.02), false, dt);
+    }
+    assert_eq!(a.corrections(), learnt);
+}

@@ -891,8 +891,11 @@ impl Adaptation {
         }
         let split = split.filter(|_| self.split.active());
         // The static split's sums have no look-back (docs/estimation.md): with the split on,
-        // the per-leg sums have none either, so that the joint fit sees one window.
-        let lookback = p.lookback_s > 0.0 && !p.static_split;
+        // the per-leg sums have none either, so that the joint fit sees one window. Nor has
+        // the warm-up: the machine is free then by the user's word, and nothing it taught is
+        // undone (undoing its last samples at a push soon after moved the offline estimate's
+        // bias at 50 Hz from 1.1-3.6 to 1.8-8.2 N).
+        let lookback = p.lookback_s > 0.0 && !p.static_split && !warming_up;
         if lookback {
             self.pending_s += dt_s;
             if self.pending_s >= p.lookback_s - 0.5 * dt_s {
