@@ -121,9 +121,87 @@ fn the_gate_passes_nothing_below_the_deadband_and_a_push_whole_after_opening() {
     for _ in 0..1000 {
         out = g.update(&push, &Wrench::zeros(), 1e-3);
     }
-    // After 20 time constants the push passes whole on its axes; the others stay closed.
+    // After 20 time constants the push passes whole. It is a clear contact (above twice the
+    // deadband): every axis is open.
     assert!((out - Wrench::new(100.0, 0.0, -50.0, 0.0, 0.0, 0.0)).amax() < 1e-6);
-    assert_eq!(g.is_open(), [true, false, true, false, false, false]);
+    assert_eq!(g.is_open(), [true; 6]);
+    // With each axis on its own, the axes without a force stay closed.
+    let mut each = ContactGate::new(GateParams {
+        join: f64::INFINITY,
+        ..params
+    });
+    for _ in 0..1000 {
+        out = each.update(&push, &Wrench::zeros(), 1e-3);
+    }
+    assert!((out - Wrench::new(100.0, 0.0, -50.0, 0.0, 0.0, 0.0)).amax() < 1e-6);
+    assert_eq!(each.is_open(), [true, false, true, false, false, false]);
+}
+
+/// Regression: a push's share on a noisier axis was never felt. With the deadband at three of
+/// the estimate's deviations per axis, a push of 50 N along x and -25 N along z on a platform
+/// whose fz is four times noisier than fx (steep legs: sigma 2.8 N and 11.7 N, measured on the
+/// reference platform scaled by one half, at 50 Hz) moved the platform along x only: the z
+/// share stayed below its 35 N deadband.
+#[test]
+fn a_clear_push_is_felt_along_all_of_its_direction_also_on_a_noisier_axis() {
+    let sigma = Wrench::new(2.8, 2.8, 11.7, 0.5, 0.5, 0.5);
+    let push = Wrench::new(50.0, 0.0, -25.0, 0.0, 0.0, 0.0);
+    let run = |join: f64| {
+        let mut g = ContactGate::new(GateParams {
+            join,
+            ..GateParams::default()
+        });
+        let mut out = Wrench::zeros();
+        for _ in 0..100 {
+            out = g.update(&push, &sigma, 0.02);
+        }
+        out
+    };
+    let joined = run(GateParams::default().join);
+    assert!((joined - push).amax() < 1e-6, "{joined}");
+    let each = run(f64::INFINITY);
+    assert_eq!(each[2], 0.0, "{each}");
+    assert!((each[0] - 50.0).abs() < 1e-6);
+}
+
+#[test]
+fn a_noise_peak_on_one_axis_opens_only_that_axis_and_a_contact_closes_whole() {
+    let params = GateParams::default();
+    let d = params.deadband;
+    let mut g = ContactGate::new(params);
+    // Above its deadband, below twice it: that axis alone.
+    let peak = Wrench::new(1.5 * d[0], 0.9 * d[1], -0.9 * d[2], 0.0, 0.0, 0.0);
+    g.update(&peak, &Wrench::zeros(), 1e-3);
+    assert_eq!(g.is_open(), [true, false, false, false, false, false]);
+    // Above twice: every axis, and they stay open while any axis is above its closing level.
+    let push = Wrench::new(2.5 * d[0], 0.9 * d[1], 0.0, 0.0, 0.0, 0.0);
+    g.update(&push, &Wrench::zeros(), 1e-3);
+    assert_eq!(g.is_open(), [true; 6]);
+    let fading = Wrench::new(0.3 * d[0], 0.6 * d[1], 0.0, 0.0, 0.0, 0.0);
+    g.update(&fading, &Wrench::zeros(), 1e-3);
+    assert_eq!(g.is_open(), [true; 6]);
+    let gone = Wrench::new(0.3 * d[0], 0.3 * d[1], 0.0, 0.0, 0.0, 0.0);
+    g.update(&gone, &Wrench::zeros(), 1e-3);
+    assert_eq!(g.is_open(), [false; 6]);
+}
+
+#[test]
+fn a_join_below_one_is_refused_naming_the_field() {
+    for join in [0.5, f64::NAN, -1.0] {
+        let err = GateParams {
+            join,
+            ..GateParams::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(err.to_string().contains("estimator.gate_join"), "{err}");
+    }
+    assert!(GateParams {
+        join: f64::INFINITY,
+        ..GateParams::default()
+    }
+    .validate()
+    .is_ok());
 }
 
 #[test]

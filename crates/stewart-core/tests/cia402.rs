@@ -584,7 +584,7 @@ impl Bench {
         let params = scenario.controller_params(&nominal.params);
         let sup = SupervisedController::new(
             Controller::new(nominal.clone(), params).unwrap(),
-            scenario.supervisor.params(),
+            scenario.supervisor_params(&nominal.params),
         )
         .unwrap();
         let h = nominal.params.home.position;

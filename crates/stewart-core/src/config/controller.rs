@@ -46,7 +46,10 @@ impl ControllerConfig {
         );
         SupervisedController::new(
             Controller::new(model.clone(), params)?,
-            self.supervisor.params(),
+            self.supervisor
+                .params(&crate::controller::machine_scale::MachineScale::of(
+                    &model.params,
+                )),
         )
     }
 }

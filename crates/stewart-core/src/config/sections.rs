@@ -4,6 +4,7 @@
 use crate::controller::adaptation::AdaptationParams;
 use crate::controller::admittance::ImpedanceParams;
 use crate::controller::gate::GateParams;
+use crate::controller::machine_scale::MachineScale;
 use crate::controller::observer::{Method, ObserverParams};
 use crate::controller::ControllerParams;
 use crate::forward_kinematics::FkSettings;
@@ -25,8 +26,9 @@ pub struct SupervisorSpec {
     pub watchdog_periods: f64,
     /// Transient faults in a row before a stop.
     pub max_consecutive_faults: u32,
-    /// Contact force that stops the platform, N.
-    pub contact_force_limit: f64,
+    /// Contact force that stops the platform, N (absent: `7 F` of the machine's force scale,
+    /// `controller::machine_scale`: 140 N on the reference platform).
+    pub contact_force_limit: Option<f64>,
     /// Time to bring the legs to rest, s.
     pub stop_time: f64,
     /// Near-singular above this condition number.
@@ -34,8 +36,9 @@ pub struct SupervisorSpec {
     /// Measured leg accelerations above this mark an encoder glitch, m/s^2 (`inf`: no check).
     pub measurement_acceleration_limit: f64,
     /// Limits of the estimated wrench's components `[fx, fy, fz, mx, my, mz]`, N and N m (base
-    /// frame, about the platform origin; `inf`: none).
-    pub wrench_limit: [f64; 6],
+    /// frame, about the platform origin; `inf`: none; absent: none on the forces, `15 M` of the
+    /// machine's moment scale on the moments, 100 N m on the reference platform).
+    pub wrench_limit: Option<[f64; 6]>,
     /// Deceleration allowed beyond the acceleration limit to keep a leg inside its bounds,
     /// m/s^2.
     pub emergency_deceleration: f64,
@@ -50,19 +53,19 @@ impl Default for SupervisorSpec {
             jerk_limit: None,
             watchdog_periods: d.watchdog_periods,
             max_consecutive_faults: d.max_consecutive_faults,
-            contact_force_limit: d.contact_force_limit_n,
+            contact_force_limit: None,
             stop_time: d.stop_time_s,
             condition_limit: d.condition_limit,
             measurement_acceleration_limit: d.measurement_acceleration_limit_m_s2,
-            wrench_limit: d.wrench_component_limits,
+            wrench_limit: None,
             emergency_deceleration: d.emergency_deceleration_m_s2,
         }
     }
 }
 
 impl SupervisorSpec {
-    /// The supervisor's parameters (validated by the supervisor).
-    pub fn params(&self) -> crate::controller::supervisor::SupervisorParams {
+    /// The supervisor's parameters on a machine of these scales (validated by the supervisor).
+    pub fn params(&self, scale: &MachineScale) -> crate::controller::supervisor::SupervisorParams {
         crate::controller::supervisor::SupervisorParams {
             rate: crate::controller::rate_limit::RateLimits {
                 velocity_m_s: self.velocity_limit,
@@ -71,11 +74,13 @@ impl SupervisorSpec {
             },
             watchdog_periods: self.watchdog_periods,
             max_consecutive_faults: self.max_consecutive_faults,
-            contact_force_limit_n: self.contact_force_limit,
+            contact_force_limit_n: self
+                .contact_force_limit
+                .unwrap_or(scale.contact_force_limit_n()),
             stop_time_s: self.stop_time,
             condition_limit: self.condition_limit,
             measurement_acceleration_limit_m_s2: self.measurement_acceleration_limit,
-            wrench_component_limits: self.wrench_limit,
+            wrench_component_limits: self.wrench_limit.unwrap_or(scale.wrench_component_limits()),
             emergency_deceleration_m_s2: self.emergency_deceleration,
         }
     }
@@ -167,14 +172,17 @@ pub enum FrameSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EstimatorSpec {
-    /// Process noise density of the current filter, A^2/s.
-    #[serde(default = "default_q")]
-    pub current_process_noise: f64,
+    /// Process noise density of the current filter, A^2/s (absent: the reference platform's
+    /// 1e-3 in force terms, scaled with the machine's force scale:
+    /// `MachineScale::current_process_noise_a2_per_s`).
+    #[serde(default)]
+    pub current_process_noise: Option<f64>,
     /// Measurement noise variance of the currents, A^2 (default: the platform's noise std squared).
     pub current_measurement_noise: Option<f64>,
-    /// Contact threshold on the estimated force, N.
-    #[serde(default = "default_threshold")]
-    pub contact_threshold: f64,
+    /// Contact threshold on the estimated force, N (absent: `F / 2` of the machine's force
+    /// scale, `controller::machine_scale`: 10 N on the reference platform).
+    #[serde(default)]
+    pub contact_threshold: Option<f64>,
     /// Leg accelerations from `"positions"` (second differences, as the paper) or
     /// `"drive_velocities"` (differences of the drives' velocities).
     #[serde(default)]
@@ -189,22 +197,28 @@ pub struct EstimatorSpec {
     pub bandwidth: Option<f64>,
     /// Kalman filter's random-walk density of the external leg force, N^2/s.
     /// (Default: 3e3 at 1 kHz and faster, scaled by 1 ms / period below: the same filtering of
-    /// the current noise per second at any rate.)
+    /// the current noise per second at any rate; and by the square of the machine's force
+    /// scale over the reference platform's, `MachineScale::force_ratio`.)
     #[serde(default)]
     pub force_noise: Option<f64>,
     /// Time constant of the low-pass on the force the contact flag looks at, s.
     #[serde(default = "default_contact_filter")]
     pub contact_filter: f64,
     /// Deadband of the contact gate per axis `[fx, fy, fz, mx, my, mz]`, N and N m
-    /// (`controller::gate`).
-    #[serde(default = "default_deadband")]
-    pub wrench_deadband: [f64; 6],
+    /// (`controller::gate`; absent: `0.15 F` and `0.075 M` of the machine's scales, 3 N and
+    /// 0.5 N m on the reference platform).
+    #[serde(default)]
+    pub wrench_deadband: Option<[f64; 6]>,
     /// The gate closes below this fraction of the deadband.
     #[serde(default = "default_close_fraction")]
     pub gate_close_fraction: f64,
     /// Time constant of the gate's easing, s.
     #[serde(default = "default_gate_time_constant")]
     pub gate_time_constant: f64,
+    /// Every axis of the gate opens once any is above this many times its deadband (a clear
+    /// contact: a push is felt along all of its direction); `inf`: each axis on its own.
+    #[serde(default = "default_gate_join")]
+    pub gate_join: f64,
     /// The gate's deadband and the contact threshold are at least this many standard
     /// deviations of the estimate (its own uncertainty; 0: the fixed values only).
     #[serde(default = "default_noise_sigmas")]
@@ -217,8 +231,8 @@ pub struct EstimatorSpec {
     pub start_tare: f64,
 }
 
-fn default_deadband() -> [f64; 6] {
-    crate::controller::gate::GateParams::default().deadband
+fn default_gate_join() -> f64 {
+    crate::controller::gate::DEFAULT_JOIN
 }
 fn default_close_fraction() -> f64 {
     crate::controller::gate::GateParams::default().close_fraction
@@ -230,7 +244,8 @@ fn default_gate_time_constant() -> f64 {
     crate::controller::gate::GateParams::default().time_constant_s
 }
 
-/// The `estimator.adaptation` section (defaults: `AdaptationParams::default()`).
+/// The `estimator.adaptation` section (defaults: `AdaptationParams::for_machine`; an absent
+/// force, moment or speed is that multiple of the machine's scales, `controller::machine_scale`).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AdaptationSpec {
@@ -242,14 +257,16 @@ pub struct AdaptationSpec {
     /// `reference_speed`).
     pub prior: f64,
     /// Slowest speed the prior's viscous term is weighed at (the window's RMS leg speed if
-    /// faster), and that of a calibration started from, m/s.
-    pub reference_speed: f64,
-    /// Legs slower than this are not adapted, m/s.
-    pub min_speed: f64,
-    /// Adaptation freezes above this estimated force, N.
-    pub freeze_force: f64,
-    /// ... or above this estimated moment, N m.
-    pub freeze_moment: f64,
+    /// faster), and that of a calibration started from, m/s (absent: a tenth of the speed
+    /// scale, 0.05 m/s on the reference platform).
+    pub reference_speed: Option<f64>,
+    /// Legs slower than this are not adapted, m/s (absent: a hundredth of the speed scale).
+    pub min_speed: Option<f64>,
+    /// Adaptation freezes above this estimated force, N (absent: `1.5 F`, 30 N on the
+    /// reference platform).
+    pub freeze_force: Option<f64>,
+    /// ... or above this estimated moment, N m (absent: `1.5 M`, 10 N m on the reference).
+    pub freeze_moment: Option<f64>,
     /// No adaptation for this long after a freeze, s.
     pub settle: f64,
     /// Look-back, s: a contact undoes what the samples of the last look-back taught (at
@@ -257,12 +274,14 @@ pub struct AdaptationSpec {
     pub lookback: f64,
     /// Warm-up: compliance held off while adapting for this long after the start, s.
     pub warmup: f64,
-    /// Bounds of the corrections: Coulomb N, viscous N s/m, constant leg force N.
-    pub max_coulomb: f64,
+    /// Bounds of the corrections: Coulomb N (absent: `5 F`, 100 N on the reference), viscous
+    /// N s/m (absent: five times the file's, or `F` at a fifth of the speed scale if more),
+    /// constant leg force N (absent: `10 F`).
+    pub max_coulomb: Option<f64>,
     /// See `max_coulomb`.
-    pub max_viscous: f64,
+    pub max_viscous: Option<f64>,
     /// See `max_coulomb`.
-    pub max_offset: f64,
+    pub max_offset: Option<f64>,
     /// Tell a tare's current offsets (leg space) from its payload (wrench) while moving.
     pub static_split: bool,
 }
@@ -274,38 +293,40 @@ impl Default for AdaptationSpec {
             enabled: d.enabled,
             time_constant: d.time_constant_s,
             prior: d.prior_s,
-            reference_speed: d.reference_speed_m_s,
-            min_speed: d.min_speed_m_s,
-            freeze_force: d.freeze_force_n,
-            freeze_moment: d.freeze_moment_n_m,
+            reference_speed: None,
+            min_speed: None,
+            freeze_force: None,
+            freeze_moment: None,
             settle: d.settle_s,
             lookback: d.lookback_s,
             warmup: d.warmup_s,
-            max_coulomb: d.max_coulomb_n,
-            max_viscous: d.max_viscous_n_s_m,
-            max_offset: d.max_offset_n,
+            max_coulomb: None,
+            max_viscous: None,
+            max_offset: None,
             static_split: d.static_split,
         }
     }
 }
 
 impl AdaptationSpec {
-    /// The adaptation's parameters (validated by the estimator front).
-    pub fn params(&self) -> AdaptationParams {
+    /// The adaptation's parameters on a machine of these scales (validated by the estimator
+    /// front).
+    pub fn params(&self, scale: &MachineScale) -> AdaptationParams {
+        let d = AdaptationParams::for_machine(scale);
         AdaptationParams {
             enabled: self.enabled,
             time_constant_s: self.time_constant,
             prior_s: self.prior,
-            reference_speed_m_s: self.reference_speed,
-            min_speed_m_s: self.min_speed,
-            freeze_force_n: self.freeze_force,
-            freeze_moment_n_m: self.freeze_moment,
+            reference_speed_m_s: self.reference_speed.unwrap_or(d.reference_speed_m_s),
+            min_speed_m_s: self.min_speed.unwrap_or(d.min_speed_m_s),
+            freeze_force_n: self.freeze_force.unwrap_or(d.freeze_force_n),
+            freeze_moment_n_m: self.freeze_moment.unwrap_or(d.freeze_moment_n_m),
             settle_s: self.settle,
             lookback_s: self.lookback,
             warmup_s: self.warmup,
-            max_coulomb_n: self.max_coulomb,
-            max_viscous_n_s_m: self.max_viscous,
-            max_offset_n: self.max_offset,
+            max_coulomb_n: self.max_coulomb.unwrap_or(d.max_coulomb_n),
+            max_viscous_n_s_m: self.max_viscous.unwrap_or(d.max_viscous_n_s_m),
+            max_offset_n: self.max_offset.unwrap_or(d.max_offset_n),
             static_split: self.static_split,
         }
     }
@@ -351,27 +372,21 @@ pub enum AccelerationSpec {
     DriveVelocities,
 }
 
-fn default_q() -> f64 {
-    1e-3
-}
-fn default_threshold() -> f64 {
-    10.0
-}
-
 impl Default for EstimatorSpec {
     fn default() -> Self {
         Self {
-            current_process_noise: default_q(),
+            current_process_noise: None,
             current_measurement_noise: None,
-            contact_threshold: default_threshold(),
+            contact_threshold: None,
             accelerations: AccelerationSpec::DriveVelocities,
             method: MethodSpec::Paper,
             bandwidth: None,
             force_noise: None,
             contact_filter: default_contact_filter(),
-            wrench_deadband: default_deadband(),
+            wrench_deadband: None,
             gate_close_fraction: default_close_fraction(),
             gate_time_constant: default_gate_time_constant(),
+            gate_join: default_gate_join(),
             noise_sigmas: default_noise_sigmas(),
             adaptation: AdaptationSpec::default(),
             start_tare: default_start_tare(),
@@ -388,7 +403,11 @@ pub fn controller_params(
     nominal: &ModelParams,
 ) -> ControllerParams {
     let i = &impedance;
+    let scale = MachineScale::of(nominal);
     let std = nominal.sensing.current_noise_std;
+    let contact_threshold = estimator
+        .contact_threshold
+        .unwrap_or(scale.contact_threshold_n());
     let r = estimator
         .current_measurement_noise
         .unwrap_or((std * std).max(1e-8));
@@ -421,7 +440,9 @@ pub fn controller_params(
         estimator: ObserverParams {
             method: match estimator.method {
                 MethodSpec::Paper => Method::Paper {
-                    current_process_noise_a2_per_s: estimator.current_process_noise,
+                    current_process_noise_a2_per_s: estimator
+                        .current_process_noise
+                        .unwrap_or(scale.current_process_noise_a2_per_s()),
                 },
                 MethodSpec::Momentum => Method::Momentum {
                     bandwidth_rad_s: estimator
@@ -429,28 +450,31 @@ pub fn controller_params(
                         .unwrap_or(default_bandwidth(controller.period)),
                 },
                 MethodSpec::Kalman => Method::Kalman {
-                    force_noise_n2_per_s: estimator
-                        .force_noise
-                        .unwrap_or(default_force_noise(controller.period)),
+                    force_noise_n2_per_s: estimator.force_noise.unwrap_or(
+                        default_force_noise(controller.period)
+                            * scale.force_ratio()
+                            * scale.force_ratio(),
+                    ),
                 },
             },
             current_noise_std_a: libm::sqrt(r),
-            contact_on_n: estimator.contact_threshold,
-            contact_off_n: estimator.contact_threshold,
+            contact_on_n: contact_threshold,
+            contact_off_n: contact_threshold,
             contact_noise_sigmas: estimator.noise_sigmas,
             // The supervisor watches the condition number itself.
             contact_time_constant_s: estimator.contact_filter,
             condition_limit: f64::INFINITY,
             use_drive_velocities: estimator.accelerations == AccelerationSpec::DriveVelocities,
-            adaptation: estimator.adaptation.params(),
+            adaptation: estimator.adaptation.params(&scale),
             start_tare_s: estimator.start_tare,
             detect_changes: false,
         },
         gate: GateParams {
-            deadband: estimator.wrench_deadband,
+            deadband: estimator.wrench_deadband.unwrap_or(scale.gate_deadband()),
             close_fraction: estimator.gate_close_fraction,
             time_constant_s: estimator.gate_time_constant,
             noise_sigmas: estimator.noise_sigmas,
+            join: estimator.gate_join,
         },
         leg_margin_m: controller.leg_margin,
         user_limits: controller.limits,

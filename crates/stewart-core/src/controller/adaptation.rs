@@ -58,6 +58,7 @@
 //! Allocation-free: fixed 3x3 systems per leg (with the split, 3x6 couplings and a 6x6 Schur
 //! complement).
 
+use crate::controller::machine_scale::MachineScale;
 use crate::error::{Error, Result};
 use crate::kinematics::Lu6;
 use crate::model::Model;
@@ -238,32 +239,43 @@ pub struct AdaptationParams {
 }
 
 impl Default for AdaptationParams {
-    /// On, with a 10 s window: longer than the half period of slow motions (so both
-    /// directions of motion are in it), short against the warm-up of a machine (minutes).
-    /// Bounds: 100 N Coulomb, 1000 N s/m viscous, 200 N constant, several times what a model
-    /// error of the reference platform's drives could be.
+    /// [`AdaptationParams::for_machine`] on the reference platform's scales: 30 N and 10 N m
+    /// freeze levels; 0.05 and 0.005 m/s; bounds 100 N Coulomb, 1000 N s/m viscous, 200 N
+    /// constant.
     fn default() -> Self {
-        Self {
-            enabled: true,
-            time_constant_s: 10.0,
-            prior_s: 0.2,
-            reference_speed_m_s: 0.05,
-            min_speed_m_s: 0.005,
-            freeze_force_n: 30.0,
-            // The force's level at 0.3 m.
-            freeze_moment_n_m: 10.0,
-            settle_s: 1.0,
-            lookback_s: 0.1,
-            warmup_s: 0.0,
-            max_coulomb_n: 100.0,
-            max_viscous_n_s_m: 1000.0,
-            max_offset_n: 200.0,
-            static_split: false,
-        }
+        Self::for_machine(&MachineScale::REFERENCE)
     }
 }
 
 impl AdaptationParams {
+    /// The defaults on a machine of these scales (`controller::machine_scale`, `F`, `M`, the
+    /// legs' speed `v` and viscous friction `c`): on, with a 10 s window (longer than the half
+    /// period of slow motions, so both directions of motion are in it; short against the
+    /// warm-up of a machine, minutes); freezing above `1.5 F` and `1.5 M` (above the contact
+    /// level `F / 2` on purpose: a model error the adaptation is there to remove reads as a
+    /// force too); legs adapted above `v / 100`, the prior weighed at `v / 10`; bounds `5 F`
+    /// Coulomb, `5 max(c, F / (0.2 v))` viscous and `10 F` constant, several times what a
+    /// model error of the drives could be.
+    pub fn for_machine(scale: &MachineScale) -> Self {
+        let (f, m, v) = (scale.force_n, scale.moment_n_m, scale.speed_m_s);
+        Self {
+            enabled: true,
+            time_constant_s: 10.0,
+            prior_s: 0.2,
+            reference_speed_m_s: 0.1 * v,
+            min_speed_m_s: 0.01 * v,
+            freeze_force_n: 1.5 * f,
+            freeze_moment_n_m: 1.5 * m,
+            settle_s: 1.0,
+            lookback_s: 0.1,
+            warmup_s: 0.0,
+            max_coulomb_n: 5.0 * f,
+            max_viscous_n_s_m: 5.0 * scale.viscous_n_s_m.max(f / (0.2 * v)),
+            max_offset_n: 10.0 * f,
+            static_split: false,
+        }
+    }
+
     /// These settings at sample period `period_s` (s): the look-back, unless off, at least
     /// [`LOOKBACK_PERIODS`] periods (a slower rate has slower filters, and the freeze sees a
     /// push later). Used in the loop and offline alike.

@@ -25,6 +25,9 @@ use crate::pose::Wrench;
 /// estimators' own deviations bound 99.7-100 % of their errors outside contact).
 pub const DEFAULT_NOISE_SIGMAS: f64 = 3.0;
 
+/// Default of [`GateParams::join`].
+pub const DEFAULT_JOIN: f64 = 2.0;
+
 /// Settings of the gate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GateParams {
@@ -37,6 +40,13 @@ pub struct GateParams {
     /// The deadband on each axis is at least this many standard deviations of the estimate
     /// there (0: the configured deadband only).
     pub noise_sigmas: f64,
+    /// A clear contact opens every axis: once any axis is above this many times its deadband
+    /// (six standard deviations of the estimate at the defaults), every axis opens, so that a
+    /// push is felt along all of its direction, also where its share on a noisier axis is below
+    /// that axis' deadband; they close together once every axis is below its closing level.
+    /// Below it each axis opens on its own (a noise peak on one axis opens only that one).
+    /// `inf`: never together.
+    pub join: f64,
 }
 
 impl Default for GateParams {
@@ -49,6 +59,7 @@ impl Default for GateParams {
             close_fraction: 0.5,
             time_constant_s: 0.05,
             noise_sigmas: DEFAULT_NOISE_SIGMAS,
+            join: DEFAULT_JOIN,
         }
     }
 }
@@ -89,6 +100,13 @@ impl GateParams {
                 rule: "must be finite and >= 0",
             });
         }
+        if !(self.join >= 1.0) {
+            return Err(Error::InvalidParameter {
+                field: "estimator.gate_join",
+                value: self.join,
+                rule: "must be >= 1 (inf: each axis on its own)",
+            });
+        }
         if !(self.time_constant_s.is_finite() && self.time_constant_s >= 0.0) {
             return Err(Error::InvalidParameter {
                 field: "estimator.gate_time_constant",
@@ -105,6 +123,8 @@ impl GateParams {
 pub struct ContactGate {
     params: GateParams,
     open: [bool; 6],
+    /// Every axis open together (a clear contact, [`GateParams::join`]).
+    joined: bool,
     subtracted: [f64; 6],
     /// Whether an estimate with a known deviation has been seen (the first one sets the
     /// subtracted deadband whole: a new gate starts closed at the noise's level, not below).
@@ -117,6 +137,7 @@ impl ContactGate {
         Self {
             params,
             open: [false; 6],
+            joined: false,
             subtracted: params.deadband,
             primed: false,
         }
@@ -134,7 +155,7 @@ impl ContactGate {
 
     /// Whether each axis is open.
     pub fn is_open(&self) -> [bool; 6] {
-        self.open
+        core::array::from_fn(|k| self.open[k] || self.joined)
     }
 
     /// The deadband on each axis for an estimate of standard deviation `sigma` (N, N m; a
@@ -166,15 +187,24 @@ impl ContactGate {
         } else {
             1.0
         };
+        let above = |k: usize, times: f64| wrench[k].abs() > times * deadband[k];
+        let below = |k: usize| wrench[k].abs() < p.close_fraction * deadband[k];
+        for k in 0..6 {
+            self.open[k] = if self.open[k] {
+                !below(k)
+            } else {
+                above(k, 1.0)
+            };
+        }
+        self.joined = if self.joined {
+            !(0..6).all(below)
+        } else {
+            (0..6).any(|k| above(k, p.join))
+        };
         let mut out = Wrench::zeros();
         for k in 0..6 {
             let (w, d) = (wrench[k], deadband[k]);
-            if self.open[k] {
-                self.open[k] = !(w.abs() < p.close_fraction * d);
-            } else {
-                self.open[k] = w.abs() > d;
-            }
-            let target = if self.open[k] { 0.0 } else { d };
+            let target = if self.open[k] || self.joined { 0.0 } else { d };
             // Eased both ways, also when the deadband itself changes (with the noise, or new
             // settings): the output never jumps.
             self.subtracted[k] += (target - self.subtracted[k]) * ease;

@@ -14,6 +14,7 @@ pub mod compliance_frame;
 pub mod estimator;
 pub mod gate;
 pub mod kalman;
+pub mod machine_scale;
 pub mod momentum;
 pub mod observer;
 pub mod rate_limit;

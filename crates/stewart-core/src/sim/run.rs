@@ -128,7 +128,7 @@ impl Simulation {
         let params = scenario.controller_params(&nominal.params);
         let controller = SupervisedController::new(
             Controller::new(nominal.clone(), params)?,
-            scenario.supervisor.params(),
+            scenario.supervisor_params(&nominal.params),
         )?;
         let h = nominal.params.home.position;
         let e = nominal.params.home.euler_zxz;

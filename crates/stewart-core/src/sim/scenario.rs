@@ -675,7 +675,10 @@ impl Scenario {
                 ));
             }
         }
-        self.supervisor.params().validate(t)?;
+        // The values it sets (an absent one is the machine's scale's, checked with the model).
+        self.supervisor
+            .params(&crate::controller::machine_scale::MachineScale::REFERENCE)
+            .validate(t)?;
         let m = &self.mismatch;
         if !(m.payload_mass.is_finite()) {
             return Err(bad(
@@ -726,6 +729,16 @@ impl Scenario {
     /// The controller's parameters.
     pub fn controller_params(&self, nominal: &ModelParams) -> ControllerParams {
         controller_params(&self.controller, &self.impedance, &self.estimator, nominal)
+    }
+
+    /// The supervisor's parameters on the nominal platform (its scales set the defaults of
+    /// the force limits, `controller::machine_scale`).
+    pub fn supervisor_params(
+        &self,
+        nominal: &ModelParams,
+    ) -> crate::controller::supervisor::SupervisorParams {
+        self.supervisor
+            .params(&crate::controller::machine_scale::MachineScale::of(nominal))
     }
 
     /// Reference pose, twist and twist rate at t; axes left out stay at `home` (for a reference

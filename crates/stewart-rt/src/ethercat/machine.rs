@@ -57,7 +57,7 @@ pub fn build_cycle(
     )?;
     let supervisor = SupervisedController::new(
         Controller::new(model.clone(), scenario.controller_params(&model.params))?,
-        scenario.supervisor.params(),
+        scenario.supervisor_params(&model.params),
     )?;
     Ok(DriveCycle::new(
         master, supervisor, scenario, home, LINGER_S,
