@@ -12,7 +12,11 @@ moved one way (their Coulomb error cannot be told from a constant before they re
 8.5 s, after two reversals. Metrics during contact as in ``bench_estimators``: RMS of the force
 components' error (onset included), the largest component's bias, the 10-90 % rise of fx.
 
-Run: python benches/bench_offline_adaptation.py [--seeds N]
+``--parts``: where the bias comes from. The 1 kHz moving case with the push at 8.5 s, with
+each part of the mismatch switched off in the recording (and each alone): the signed bias of
+fx, fy, fz (N) against what a torque-constant factor alone would give, ``(1 / s - 1) F``.
+
+Run: python benches/bench_offline_adaptation.py [--seeds N] [--parts]
 """
 
 from __future__ import annotations
@@ -30,13 +34,13 @@ STEP = [100.0, 0.0, -50.0, 0.0, 0.0, 30.0]
 CASES = (("static", 2.0), ("moving", 2.0), ("moving", 8.5))
 
 
-def simulate(rate: str, motion: str, push_s: float, seed: int):
+def simulate(rate: str, motion: str, push_s: float, seed: int, mismatch: dict | None = None):
     """Simulate one case: its recording, the applied wrench and the nominal platform."""
     period, step = RATES[rate]
     sc = load_scenario("paper-1khz")
     sc.set("controller.compliance", False).set("controller.period", period)
     sc.set("plant.step", step).set("plant.seed", seed).set("duration", push_s + 4.0)
-    sc.set("mismatch", dict(MISMATCH))
+    sc.set("mismatch", dict(MISMATCH if mismatch is None else mismatch))
     sc.set("wrench", [{"start": push_s, "end": push_s + 2.5, "value": STEP}])
     sc.set("supervisor.contact_force_limit", 1e4)
     if motion == "static":
@@ -61,11 +65,59 @@ def metrics(time: np.ndarray, applied: np.ndarray, est, push_s: float) -> tuple[
     return rms, bias, rise
 
 
+NEUTRAL = {
+    "payload_mass": 0.0,
+    "friction_scale": 1.0,
+    "torque_constant_scale": 1.0,
+    "current_offset": [0.0] * 6,
+}
+
+
+def parts(seeds: int) -> None:
+    """Print the signed force bias with each part of the mismatch off, and each alone."""
+    push_s = 8.5
+    cases = [("all", dict(MISMATCH))]
+    cases += [(f"without {k}", dict(MISMATCH) | {k: NEUTRAL[k]}) for k in MISMATCH]
+    cases += [(f"{k} alone", dict(NEUTRAL) | {k: MISMATCH[k]}) for k in MISMATCH]
+    print("| mismatch | method | bias fx / fy / fz [N] (seeds) | K_t's share fx / fz [N] ", end="")
+    print("| rms F [N] |")
+    print("|---|---|---|---|---|")
+    for label, mismatch in cases:
+        runs = [simulate("1 kHz", "moving", push_s, 100 + s, mismatch) for s in range(seeds)]
+        scale = float(mismatch["torque_constant_scale"])
+        share = (1.0 / scale - 1.0) * np.array(STEP[:3])
+        for name, kw in METHODS.items():
+            biases, rmss = [], []
+            for rec, applied, platform in runs:
+                est = estimate(
+                    platform,
+                    rec,
+                    adapt=True,
+                    tare_at=0.3,
+                    tare_window=0.15,
+                    warmup=push_s - 0.5,
+                    **kw,
+                )
+                c = (np.linalg.norm(applied[:, :3], axis=1) > 1e-9) & est.valid
+                err = (est.wrench - applied)[c, :3]
+                biases.append(err.mean(axis=0))
+                rmss.append(float(np.sqrt(np.mean(np.sum(err**2, axis=1) / 3))))
+            cells = " ; ".join(" / ".join(f"{v:+.2f}" for v in b) for b in biases)
+            print(
+                f"| {label} | {name} | {cells} | {share[0]:+.2f} / {share[2]:+.2f} | "
+                f"{min(rmss):.1f}-{max(rmss):.1f} |"
+            )
+
+
 def main() -> None:
     """Print the table: each figure the range over the seeds."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3, help="seeds 100 .. 100 + N - 1")
+    parser.add_argument("--parts", action="store_true", help="the bias's parts (above)")
     args = parser.parse_args()
+    if args.parts:
+        parts(args.seeds)
+        return
     print("| rate | motion | push at | method | rms F [N] | bias F [N] | rise [ms] |")
     print("|---|---|---|---|---|---|---|")
     for rate in ("50 Hz", "1 kHz"):

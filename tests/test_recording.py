@@ -212,8 +212,12 @@ def test_the_contact_filter_cuts_false_contacts_and_still_sees_the_push(moving):
     rec, applied, platform = moving
     t = rec.time
     free = (np.linalg.norm(applied[:, :3], axis=1) < 1e-9) & (t > 1.0)
-    raw = estimate(platform, rec, method="momentum", bandwidth=100.0, contact_filter=0.0)
-    filtered = estimate(platform, rec, method="momentum", bandwidth=100.0, contact_filter=0.02)
+    # The filter's own effect, at the fixed 10 / 5 N levels (`noise_sigmas = 0`; the default
+    # raises them to 3 sigma of the estimate, which leaves the noise little to cross either
+    # way: tests/test_offline_settings.py).
+    kw = {"method": "momentum", "bandwidth": 100.0, "noise_sigmas": 0.0}
+    raw = estimate(platform, rec, contact_filter=0.0, **kw)
+    filtered = estimate(platform, rec, contact_filter=0.02, **kw)
     # The estimate itself is the same; only the flag looks at the low-passed force.
     np.testing.assert_array_equal(raw.wrench, filtered.wrench)
     assert filtered.contact[free].mean() < 0.5 * raw.contact[free].mean()

@@ -1,6 +1,6 @@
 """Type stubs of the compiled core ``stewart._core`` (checked by ``mypy.stubtest``)."""
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, TypedDict, final, type_check_only
 
 import numpy as np
@@ -294,8 +294,10 @@ def estimate_wrench(
     gap_factor: float = 5.0,
     tare_at: float | None = None,
     tare_window: float = 0.2,
-    adapt: bool = True,
-    warmup: float = 0.0,
+    adapt: bool | None = None,
+    warmup: float | None = None,
+    noise_sigmas: float | None = None,
+    adaptation: Mapping[str, float | bool] | None = None,
 ) -> dict[str, Any]: ...
 def identify(
     platform: Platform,

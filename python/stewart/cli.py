@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from stewart._core import ParameterError, Platform, StewartError
+from stewart._core import InputError, ParameterError, Platform, StewartError
 from stewart.platform import load_platform
 
 INPUT_ARGUMENTS = ("recording", "scenario", "platform")
@@ -191,13 +191,44 @@ _ESTIMATE_FLAGS = {
     "estimator.contact_filter": ("--contact-filter",),
     "estimator.tare_at": ("--tare-at",),
     "estimator.adaptation.warmup": ("--warmup",),
+    "estimator.noise_sigmas": ("--noise-sigmas",),
+    "estimator.adaptation": ("--adaptation",),
 }
+
+
+def _adaptation_settings(items: list[str]) -> dict[str, object]:
+    """``--adaptation KEY=VALUE`` items as the ``estimator.adaptation`` section's keys.
+
+    Each value is read as a TOML value (``0.2``, ``true``), as in a scenario file; the keys
+    and values are checked by the core's reader of that section.
+
+    Raises
+    ------
+    InputError
+        For an item without ``=``, a key given twice, or a value that is not a TOML value.
+    """
+    import tomllib
+
+    out: dict[str, object] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise InputError(f"--adaptation {item!r}: expected KEY=VALUE, e.g. lookback=0.2")
+        if key in out:
+            raise InputError(f"--adaptation {key}: given twice")
+        try:
+            out[key] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError as err:
+            raise InputError(f"--adaptation {item!r}: {value!r} is not a value ({err})") from None
+    return out
 
 
 def _flags_named(message: str, args: argparse.Namespace) -> str:
     """Add the flags that set the estimator field the core names, and their values."""
     for field, flags in _ESTIMATE_FLAGS.items():
-        if f"`{field}`" in message:
+        section = field == "estimator.adaptation" and f"`{field}." in message
+        if f"`{field}`" in message or section:
             given = ", ".join(f"{f} {getattr(args, f[2:].replace('-', '_'))}" for f in flags)
             return f"{message} (given: {given})"
     return message
@@ -219,8 +250,14 @@ def _estimate(args: argparse.Namespace) -> int:
     settings = {"bandwidth": args.bandwidth, "contact_on": args.contact_on}
     settings["contact_off"] = args.contact_off
     settings["contact_filter"] = args.contact_filter
-    settings["adapt"] = not args.no_adapt
-    settings["warmup"] = args.warmup
+    settings["noise_sigmas"] = args.noise_sigmas
+    adaptation = _adaptation_settings(args.adaptation)
+    if args.no_adapt:
+        settings["adapt"] = False
+    if args.warmup is not None:
+        settings["warmup"] = args.warmup
+    if adaptation:
+        settings["adaptation"] = adaptation
     if args.tare_at is not None:
         settings["tare_at"] = args.tare_at
     try:
@@ -363,6 +400,22 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="no online adaptation of friction and offsets (on by default)",
     )
+    est.add_argument(
+        "--adaptation",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a setting of the online adaptation, any key of the controller's "
+        "estimator.adaptation section (docs/formats.md), e.g. lookback=0.2 or "
+        "static_split=true; repeat for several",
+    )
+    est.add_argument(
+        "--noise-sigmas",
+        type=float,
+        default=None,
+        help="the contact levels are at least this many standard deviations of the estimate, "
+        "as in the loop (default: the loop's, estimator.noise_sigmas; 0: the fixed levels)",
+    )
     est.add_argument("--contact-on", type=float, default=10.0, help="contact threshold, N")
     est.add_argument("--contact-off", type=float, default=5.0, help="contact release, N")
     est.add_argument(
@@ -375,7 +428,7 @@ def build_parser() -> argparse.ArgumentParser:
     est.add_argument(
         "--warmup",
         type=float,
-        default=0.0,
+        default=None,
         help="the recording's first seconds are free of contact: the adaptation learns "
         "without freezing meanwhile, s (default 0)",
     )

@@ -14,7 +14,7 @@ from __future__ import annotations
 import csv
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -222,7 +222,12 @@ def write_recording(recording: Recording, path: str | os.PathLike[str]) -> None:
 
 @dataclass
 class WrenchEstimate:
-    """The estimated wrench per sample (base frame, about the platform origin)."""
+    """The estimated wrench per sample (base frame, about the platform origin).
+
+    ``adaptation`` is what the online adaptation had learnt by the last sample, as
+    ``Controller.adaptation`` gives it: ``coulomb`` (N), ``viscous`` (N s/m), ``offset`` (N)
+    and ``static_split`` (N), one value per leg.
+    """
 
     time: np.ndarray
     wrench: np.ndarray
@@ -230,6 +235,7 @@ class WrenchEstimate:
     contact: np.ndarray
     valid: np.ndarray
     gaps: list[int]
+    adaptation: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def estimate(
@@ -251,14 +257,21 @@ def estimate(
         ``"momentum"``, ``"kalman"`` or ``"paper"``.
     use_leg_rates : bool
         Use the drives' velocities where the recording has them.
-    **settings : float
+    **settings : float, bool or dict
         ``bandwidth``, ``process_noise``, ``force_noise``, ``current_noise_std``,
         ``contact_on``, ``contact_off``, ``contact_filter`` (s, the time constant of the
-        low-pass the contact flag looks at; default 0.02), ``condition_limit``,
-        ``gap_factor``, ``tare_at``, ``adapt`` (bool, default true: friction and offsets
-        adapted online while free, as in the control loop; docs/estimation.md), ``warmup``
-        (s, default 0: the recording's first seconds are free of contact, and the adaptation
-        learns without freezing then).
+        low-pass the contact flag looks at; default 0.02), ``noise_sigmas`` (the contact
+        levels are at least this many times the rms magnitude of the force estimate's own
+        deviation, as in the loop; default the loop's ``estimator.noise_sigmas``, 3; 0: the
+        fixed levels only), ``condition_limit``, ``gap_factor``, ``tare_at``,
+        ``tare_window``, ``adaptation`` (a dict of any keys of the controller's
+        ``estimator.adaptation`` section, read by the same reader: ``lookback``,
+        ``static_split``, ``time_constant``, ...; docs/formats.md), ``adapt`` (bool, that
+        section's ``enabled``, default true: friction and offsets adapted online while free,
+        as in the control loop; docs/estimation.md), ``warmup`` (s, the section's
+        ``warmup``, default 0: the recording's first seconds are free of contact, and the
+        adaptation learns without freezing then). A setting given both as ``adapt`` or
+        ``warmup`` and in ``adaptation`` is refused.
 
     Returns
     -------
@@ -277,7 +290,13 @@ def estimate(
         **settings,
     )
     return WrenchEstimate(
-        recording.time, out["wrench"], out["sigma"], out["contact"], out["valid"], out["gaps"]
+        recording.time,
+        out["wrench"],
+        out["sigma"],
+        out["contact"],
+        out["valid"],
+        out["gaps"],
+        out["adaptation"],
     )
 
 

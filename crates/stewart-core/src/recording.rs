@@ -1,6 +1,7 @@
 //! Running a wrench observer over a recording: timestamps (possibly jittery, with gaps), leg
 //! lengths and motor currents, as a real machine logs them.
 
+use crate::controller::adaptation::LegCorrection;
 use crate::controller::observer::{EstimatorInput, ObserverOutput, ObserverParams, WrenchObserver};
 use crate::error::{Error, Result};
 use crate::forward_kinematics::{forward_kinematics, FkSettings};
@@ -24,6 +25,46 @@ pub struct RecordingSettings {
     pub tare_window_s: f64,
 }
 
+#[cfg(feature = "config")]
+impl RecordingSettings {
+    /// The observer's settings for a recording from the controller's `estimator` section, the
+    /// same front as the loop's ([`crate::config::EstimatorSpec::observer_params`]: every
+    /// adaptation setting, the contact levels raised to `noise_sigmas` of the estimate's own
+    /// deviation, the same defaults). `period_s` is the recording's
+    /// ([`median_interval_s`]; it sets the defaults the section leaves to the period). What
+    /// has no meaning over a recording is changed here, and only this: the contact flag's
+    /// release level `contact_off_n` (N, at most the threshold: there is no admittance to
+    /// chatter, so the flag gets a hysteresis of its own), the estimate marked invalid above
+    /// `condition_limit` (no supervisor watches it), the paper method's change detector on,
+    /// and no tare at start (the tare is `tare_at_s`'s).
+    pub fn from_estimator(
+        spec: &crate::config::EstimatorSpec,
+        period_s: f64,
+        nominal: &crate::params::ModelParams,
+        contact_off_n: f64,
+        condition_limit: f64,
+    ) -> ObserverParams {
+        ObserverParams {
+            contact_off_n,
+            condition_limit,
+            detect_changes: true,
+            start_tare_s: 0.0,
+            ..spec.observer_params(period_s, nominal)
+        }
+    }
+}
+
+/// The median interval between a recording's samples, s (NaN with fewer than two samples):
+/// the period its observer is set up at.
+pub fn median_interval_s(time_s: &[f64]) -> f64 {
+    if time_s.len() < 2 {
+        return f64::NAN;
+    }
+    let mut dts: Vec<f64> = time_s.windows(2).map(|w| w[1] - w[0]).collect();
+    dts.sort_by(|a, b| a.total_cmp(b));
+    dts[dts.len() / 2]
+}
+
 /// The observer's output for every sample, and where gaps were found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordingEstimate {
@@ -31,6 +72,11 @@ pub struct RecordingEstimate {
     pub outputs: Vec<ObserverOutput>,
     /// Indices of the samples after which a gap was found.
     pub gaps: Vec<usize>,
+    /// What the online adaptation had learnt per leg by the last sample (zeros when off).
+    pub corrections: [LegCorrection; 6],
+    /// The static split's leg-space share of the tare by the last sample, N per leg (zeros
+    /// unless `static_split` and a tare).
+    pub static_split: PerLeg,
 }
 
 /// Runs the observer over a recording. `time_s` strictly increasing; `leg_lengths_m`,
@@ -69,9 +115,7 @@ pub fn estimate_recording(
             rule: "must be > 1",
         });
     }
-    let mut dts: Vec<f64> = time_s.windows(2).map(|w| w[1] - w[0]).collect();
-    dts.sort_by(|a, b| a.total_cmp(b));
-    let median = dts[dts.len() / 2];
+    let median = median_interval_s(time_s);
     // The adaptation's look-back at the recording's rate (as in a loop at that period).
     let mut params = settings.observer;
     params.adaptation = params.adaptation.at_period(median);
@@ -144,5 +188,10 @@ pub fn estimate_recording(
         }
         outputs.push(out);
     }
-    Ok(RecordingEstimate { outputs, gaps })
+    Ok(RecordingEstimate {
+        outputs,
+        gaps,
+        corrections: observer.corrections(),
+        static_split: observer.static_split(),
+    })
 }

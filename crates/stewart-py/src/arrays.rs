@@ -125,11 +125,11 @@ pub(crate) mod arg {
     converters!(num, number -> f64:
         time, until, timeout, min_sin_theta, tolerance, condition_limit, bandwidth,
         process_noise, force_noise, contact_on, contact_off, contact_filter, gap_factor,
-        tare_window, warmup, mass, damping, stiffness, force, t, natural_frequency, damping_ratio,
+        tare_window, mass, damping, stiffness, force, t, natural_frequency, damping_ratio,
         compliance, dt, kp, kd, reject_sigmas, window, margin, min_kept_fraction, max_vif,
         max_noise_ratio, duration, step, max_travel);
     converters!(whole, count -> usize: max_iterations, threads, i);
-    converters!(yes_no, flag -> bool: drive_fault, adapt);
+    converters!(yes_no, flag -> bool: drive_fault);
 
     /// Optional numbers: `None` passes.
     pub(crate) mod opt_num {
@@ -145,7 +145,19 @@ pub(crate) mod arg {
                 }
             )*};
         }
-        optional!(current_noise_std, tare_at);
+        optional!(current_noise_std, tare_at, warmup, noise_sigmas);
+    }
+
+    /// Optional flags: `None` passes.
+    pub(crate) mod opt_flag {
+        use pyo3::prelude::*;
+        pub(crate) fn adapt(obj: &Bound<'_, PyAny>) -> PyResult<Option<bool>> {
+            if obj.is_none() {
+                Ok(None)
+            } else {
+                crate::arrays::flag(obj, "adapt").map(Some)
+            }
+        }
     }
 
     /// Strings, borrowed from the argument.

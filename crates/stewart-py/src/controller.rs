@@ -13,7 +13,6 @@ use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use stewart_core::config::ControllerConfig;
-use stewart_core::controller::adaptation::LegCorrection;
 use stewart_core::controller::supervisor::SupervisedController;
 use stewart_core::controller::ControllerInputs;
 use stewart_core::{PerLeg, Pose};
@@ -241,21 +240,8 @@ impl Controller {
     /// `static_split` (6,) N (the tare's share that is a constant leg force, not a wrench).
     #[getter]
     fn adaptation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let learnt = self.inner.controller().estimator().corrections();
-        let d = PyDict::new(py);
-        let column = |f: fn(&LegCorrection) -> f64| -> Vec<f64> { learnt.iter().map(f).collect() };
-        d.set_item("coulomb", PyArray1::from_vec(py, column(|c| c.coulomb_n)))?;
-        d.set_item(
-            "viscous",
-            PyArray1::from_vec(py, column(|c| c.viscous_n_s_m)),
-        )?;
-        d.set_item("offset", PyArray1::from_vec(py, column(|c| c.offset_n)))?;
-        let split = self.inner.controller().estimator().static_split();
-        d.set_item(
-            "static_split",
-            PyArray1::from_vec(py, split.iter().copied().collect()),
-        )?;
-        Ok(d)
+        let estimator = self.inner.controller().estimator();
+        crate::estimation::adaptation_dict(py, &estimator.corrections(), &estimator.static_split())
     }
 
     /// Overruns reported in all.

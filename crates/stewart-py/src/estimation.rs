@@ -1,15 +1,15 @@
 //! `estimate_wrench`: a wrench observer over recorded arrays, with the Python lock released.
 
 use crate::arrays::{arg, Arg};
-use crate::errors::{input, to_py};
+use crate::errors::{input, to_py, ParameterError};
 use crate::platform::{platform_arg, Platform};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use stewart_core::controller::adaptation::AdaptationParams;
-use stewart_core::controller::observer::{Method, ObserverParams};
-use stewart_core::recording::{estimate_recording, RecordingSettings};
-use stewart_core::PerLeg;
+use stewart_core::config::{AccelerationSpec, AdaptationSpec, EstimatorSpec, MethodSpec};
+use stewart_core::controller::adaptation::LegCorrection;
+use stewart_core::recording::{estimate_recording, median_interval_s, RecordingSettings};
+use stewart_core::{Error, PerLeg};
 
 fn rows6(a: &Arg, n: usize) -> Vec<PerLeg> {
     (0..n)
@@ -61,16 +61,24 @@ fn samples(
 /// N m (base frame, about the platform origin), `sigma` (n, 6) one standard deviation, `contact`
 /// (n,) bool with hysteresis `contact_on` / `contact_off` N on the force low-passed with time
 /// constant `contact_filter` s (0: raw), `valid` (n,) bool (false until ready,
-/// after gaps, and above `condition_limit`), and `gaps` (indices after which data was missing).
+/// after gaps, and above `condition_limit`), `gaps` (indices after which data was missing), and
+/// `adaptation`: what the online adaptation had learnt by the last sample, as
+/// `Controller.adaptation` gives it (`coulomb`, `viscous`, `offset`, `static_split`, (6,) each).
 /// With `tare_at` (s), the mean estimate over the `tare_window` seconds before it is subtracted
 /// from then on (the platform at rest and unloaded there). With `adapt` (default), friction
 /// and offsets are adapted online while free (`controller::adaptation`), as in the loop; for
 /// the first `warmup` seconds (default 0) nothing freezes it: the recording must be free of
 /// contact then (a machine far from its file reads its model error as a force above the freeze
 /// level, and would otherwise never adapt). A tare taken while the legs move keeps the share of
-/// the friction error it took with the legs, as the adaptation learns it.
+/// the friction error it took with the legs, as the adaptation learns it. `adaptation` (a
+/// dict) sets any key of the controller's `estimator.adaptation` section (docs/formats.md:
+/// `lookback`, `static_split`, `time_constant`, ...), read by the same reader as the loop's;
+/// `adapt` and `warmup` are its `enabled` and `warmup`, and giving one both ways is refused.
+/// The contact levels are raised to `noise_sigmas` times the rms magnitude of the force
+/// estimate's own deviation, as in the loop (`None`: the loop's default, the section's
+/// `estimator.noise_sigmas`; 0: the fixed levels only).
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, force_noise = 3e3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = true, warmup = 0.0))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = 1e-3, force_noise = 3e3, current_noise_std = None, contact_on = 10.0, contact_off = 5.0, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = None, warmup = None, noise_sigmas = None, adaptation = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate_wrench<'py>(
     py: Python<'py>,
@@ -91,8 +99,10 @@ pub(crate) fn estimate_wrench<'py>(
     #[pyo3(from_py_with = arg::num::gap_factor)] gap_factor: f64,
     #[pyo3(from_py_with = arg::opt_num::tare_at)] tare_at: Option<f64>,
     #[pyo3(from_py_with = arg::num::tare_window)] tare_window: f64,
-    #[pyo3(from_py_with = arg::yes_no::adapt)] adapt: bool,
-    #[pyo3(from_py_with = arg::num::warmup)] warmup: f64,
+    #[pyo3(from_py_with = arg::opt_flag::adapt)] adapt: Option<bool>,
+    #[pyo3(from_py_with = arg::opt_num::warmup)] warmup: Option<f64>,
+    #[pyo3(from_py_with = arg::opt_num::noise_sigmas)] noise_sigmas: Option<f64>,
+    adaptation: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     if !(tare_window.is_finite() && tare_window >= 0.0) {
         return Err(input(format!(
@@ -103,44 +113,43 @@ pub(crate) fn estimate_wrench<'py>(
     let n = times.len();
     let model = platform.model();
     let method = match method {
-        "momentum" => Method::Momentum {
-            bandwidth_rad_s: bandwidth,
-        },
-        "kalman" => Method::Kalman {
-            force_noise_n2_per_s: force_noise,
-        },
-        "paper" => Method::Paper {
-            current_process_noise_a2_per_s: process_noise,
-        },
+        "momentum" => MethodSpec::Momentum,
+        "kalman" => MethodSpec::Kalman,
+        "paper" => MethodSpec::Paper,
         other => {
             return Err(input(format!(
                 "unknown method {other:?}; use \"momentum\", \"kalman\" or \"paper\""
             )))
         }
     };
-    let settings = RecordingSettings {
-        observer: ObserverParams {
-            method,
-            current_noise_std_a: current_noise_std
-                .unwrap_or(model.params.sensing.current_noise_std.max(1e-6)),
-            contact_on_n: contact_on,
-            contact_off_n: contact_off,
-            contact_noise_sigmas: 0.0,
-            contact_time_constant_s: contact_filter,
-            condition_limit,
-            use_drive_velocities: rates.is_some(),
-            adaptation: if adapt {
-                AdaptationParams {
-                    warmup_s: warmup,
-                    ..AdaptationParams::default()
-                }
-            } else {
-                AdaptationParams::off()
-            },
-            // Offline the tare is `tare_at`'s.
-            start_tare_s: 0.0,
-            detect_changes: true,
+    let adaptation = adaptation_spec(adaptation, adapt, warmup)?;
+    let defaults = EstimatorSpec::default();
+    let noise_std = current_noise_std.unwrap_or(model.params.sensing.current_noise_std.max(1e-6));
+    let spec = EstimatorSpec {
+        method,
+        current_process_noise: process_noise,
+        bandwidth: Some(bandwidth),
+        force_noise: Some(force_noise),
+        current_measurement_noise: Some(noise_std * noise_std),
+        contact_threshold: contact_on,
+        contact_filter,
+        noise_sigmas: noise_sigmas.unwrap_or(defaults.noise_sigmas),
+        accelerations: if rates.is_some() {
+            AccelerationSpec::DriveVelocities
+        } else {
+            AccelerationSpec::Positions
         },
+        adaptation,
+        ..defaults
+    };
+    let settings = RecordingSettings {
+        observer: RecordingSettings::from_estimator(
+            &spec,
+            median_interval_s(&times),
+            &model.params,
+            contact_off,
+            condition_limit,
+        ),
         gap_factor,
         tare_at_s: tare_at,
         tare_window_s: tare_window,
@@ -164,7 +173,97 @@ pub(crate) fn estimate_wrench<'py>(
     dict.set_item("contact", PyArray1::from_vec(py, contact))?;
     dict.set_item("valid", PyArray1::from_vec(py, valid))?;
     dict.set_item("gaps", est.gaps)?;
+    dict.set_item(
+        "adaptation",
+        adaptation_dict(py, &est.corrections, &est.static_split)?,
+    )?;
     Ok(dict)
+}
+
+/// What an online adaptation learnt per leg, beyond the platform file, as a dict: `coulomb`
+/// (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force), and `static_split`
+/// (6,) N (the tare's share that is a constant leg force, not a wrench). `Controller.adaptation`
+/// and `estimate_wrench`'s `adaptation`.
+pub(crate) fn adaptation_dict<'py>(
+    py: Python<'py>,
+    learnt: &[LegCorrection; 6],
+    split: &PerLeg,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let column = |f: fn(&LegCorrection) -> f64| -> Vec<f64> { learnt.iter().map(f).collect() };
+    d.set_item("coulomb", PyArray1::from_vec(py, column(|c| c.coulomb_n)))?;
+    d.set_item(
+        "viscous",
+        PyArray1::from_vec(py, column(|c| c.viscous_n_s_m)),
+    )?;
+    d.set_item("offset", PyArray1::from_vec(py, column(|c| c.offset_n)))?;
+    d.set_item(
+        "static_split",
+        PyArray1::from_vec(py, split.iter().copied().collect()),
+    )?;
+    Ok(d)
+}
+
+/// The `estimator.adaptation` section for a recording: the dict `adaptation` read by the
+/// section's reader (its JSON, as a scenario's), with `adapt` as `enabled` and `warmup` as
+/// `warmup` if given (a key given both ways is refused, naming both).
+fn adaptation_spec(
+    adaptation: Option<&Bound<'_, PyAny>>,
+    adapt: Option<bool>,
+    warmup: Option<f64>,
+) -> PyResult<AdaptationSpec> {
+    let mut spec = match adaptation {
+        None => AdaptationSpec::default(),
+        Some(obj) if obj.is_none() => AdaptationSpec::default(),
+        Some(obj) => {
+            let dict = obj
+                .cast::<PyDict>()
+                .map_err(|_| crate::arrays::wrong_type(obj, "adaptation", "a dict"))?;
+            for (key, given) in [("enabled", "adapt"), ("warmup", "warmup")] {
+                let shorthand = if key == "enabled" {
+                    adapt.is_some()
+                } else {
+                    warmup.is_some()
+                };
+                if shorthand && dict.contains(key)? {
+                    return Err(input(format!(
+                        "`{given}` and `adaptation[\"{key}\"]` set the same setting: give one"
+                    )));
+                }
+            }
+            let json: String = obj
+                .py()
+                .import("json")?
+                .call_method1("dumps", (dict,))
+                .map_err(|e| {
+                    crate::arrays::wrong_type(
+                        obj,
+                        "adaptation",
+                        &format!("a dict of numbers and booleans ({e})"),
+                    )
+                })?
+                .extract()?;
+            AdaptationSpec::from_json(&json).map_err(|e| match e {
+                // Not a platform file: name the section's field as a scenario's would be.
+                Error::File { path, message } => {
+                    let field = if path.is_empty() {
+                        "estimator.adaptation".to_string()
+                    } else {
+                        format!("estimator.adaptation.{path}")
+                    };
+                    ParameterError::new_err(format!("`{field}`: {message}"))
+                }
+                other => to_py(&other, "estimator.adaptation"),
+            })?
+        }
+    };
+    if let Some(a) = adapt {
+        spec.enabled = a;
+    }
+    if let Some(w) = warmup {
+        spec.warmup = w;
+    }
+    Ok(spec)
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

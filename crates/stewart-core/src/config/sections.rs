@@ -290,6 +290,12 @@ impl Default for AdaptationSpec {
 }
 
 impl AdaptationSpec {
+    /// Parses the section's JSON text (as a scenario's `estimator.adaptation`, for a recording:
+    /// `stewart estimate --adaptation`); errors name the field.
+    pub fn from_json(text: &str) -> crate::error::Result<Self> {
+        super::from_json_with_paths(text)
+    }
+
     /// The adaptation's parameters (validated by the estimator front).
     pub fn params(&self) -> AdaptationParams {
         AdaptationParams {
@@ -379,6 +385,45 @@ impl Default for EstimatorSpec {
     }
 }
 
+impl EstimatorSpec {
+    /// The estimator front's parameters from this section, in a loop of period `period_s` (s;
+    /// the defaults of `bandwidth` and `force_noise` follow it) on the nominal platform
+    /// `nominal` (its current noise sets the default measurement noise). The one place that
+    /// turns the section into [`ObserverParams`], in the loop (`controller_params`) and over a
+    /// recording (`stewart estimate`, which changes only what has no meaning there: the change
+    /// detector on, a release level of its own, a condition limit, the tare at `tare_at`).
+    pub fn observer_params(&self, period_s: f64, nominal: &ModelParams) -> ObserverParams {
+        let std = nominal.sensing.current_noise_std;
+        let r = self
+            .current_measurement_noise
+            .unwrap_or((std * std).max(1e-8));
+        ObserverParams {
+            method: match self.method {
+                MethodSpec::Paper => Method::Paper {
+                    current_process_noise_a2_per_s: self.current_process_noise,
+                },
+                MethodSpec::Momentum => Method::Momentum {
+                    bandwidth_rad_s: self.bandwidth.unwrap_or(default_bandwidth(period_s)),
+                },
+                MethodSpec::Kalman => Method::Kalman {
+                    force_noise_n2_per_s: self.force_noise.unwrap_or(default_force_noise(period_s)),
+                },
+            },
+            current_noise_std_a: libm::sqrt(r),
+            contact_on_n: self.contact_threshold,
+            contact_off_n: self.contact_threshold,
+            contact_noise_sigmas: self.noise_sigmas,
+            contact_time_constant_s: self.contact_filter,
+            // The supervisor watches the condition number itself.
+            condition_limit: f64::INFINITY,
+            use_drive_velocities: self.accelerations == AccelerationSpec::DriveVelocities,
+            adaptation: self.adaptation.params(),
+            start_tare_s: self.start_tare,
+            detect_changes: false,
+        }
+    }
+}
+
 /// The controller's parameters from a scenario's (or a controller file's) sections, on the
 /// nominal platform `nominal` (its current noise sets the default measurement noise).
 pub fn controller_params(
@@ -388,10 +433,6 @@ pub fn controller_params(
     nominal: &ModelParams,
 ) -> ControllerParams {
     let i = &impedance;
-    let std = nominal.sensing.current_noise_std;
-    let r = estimator
-        .current_measurement_noise
-        .unwrap_or((std * std).max(1e-8));
     ControllerParams {
         period_s: controller.period,
         impedance: ImpedanceParams {
@@ -418,34 +459,7 @@ pub fn controller_params(
             },
             selected: i.selected_axes,
         },
-        estimator: ObserverParams {
-            method: match estimator.method {
-                MethodSpec::Paper => Method::Paper {
-                    current_process_noise_a2_per_s: estimator.current_process_noise,
-                },
-                MethodSpec::Momentum => Method::Momentum {
-                    bandwidth_rad_s: estimator
-                        .bandwidth
-                        .unwrap_or(default_bandwidth(controller.period)),
-                },
-                MethodSpec::Kalman => Method::Kalman {
-                    force_noise_n2_per_s: estimator
-                        .force_noise
-                        .unwrap_or(default_force_noise(controller.period)),
-                },
-            },
-            current_noise_std_a: libm::sqrt(r),
-            contact_on_n: estimator.contact_threshold,
-            contact_off_n: estimator.contact_threshold,
-            contact_noise_sigmas: estimator.noise_sigmas,
-            // The supervisor watches the condition number itself.
-            contact_time_constant_s: estimator.contact_filter,
-            condition_limit: f64::INFINITY,
-            use_drive_velocities: estimator.accelerations == AccelerationSpec::DriveVelocities,
-            adaptation: estimator.adaptation.params(),
-            start_tare_s: estimator.start_tare,
-            detect_changes: false,
-        },
+        estimator: estimator.observer_params(controller.period, nominal),
         gate: GateParams {
             deadband: estimator.wrench_deadband,
             close_fraction: estimator.gate_close_fraction,
