@@ -7,7 +7,8 @@ Cases: 50 Hz, 1 kHz and 4 kHz; static and moving (the paper's z trajectory); ste
 sine wrenches up to 150 N and 30 N m; momentum at K = 100 rad/s, Kalman at q = 3e3 N^2/s.
 Metrics over the contact phase: RMS error and bias of the
 force (N) and moment (N m) vectors' components, 10-90 % rise time of the step (fx), the fraction
-of false contact outside contact (10 N on, 5 N off), and the cost per sample.
+of false contact outside contact (10 N on, 5 N off, raised to 3 sigma of the estimate as in
+the loop), and the cost per sample.
 
 "Before and after calibration": the controller's nominal model, the model calibrated by
 ``identify`` from the shipped excitation scenario (``scenarios/identify.toml``, seed 3) run on the
