@@ -1,6 +1,6 @@
 """Type stubs of the compiled core ``stewart._core`` (checked by ``mypy.stubtest``)."""
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, TypedDict, final, type_check_only
 
 import numpy as np
@@ -284,18 +284,20 @@ def estimate_wrench(
     method: str = "momentum",
     leg_rates: ArrayLike | None = None,
     bandwidth: float = 50.0,
-    process_noise: float = 1e-3,
-    force_noise: float = 3e3,
+    process_noise: float | None = None,
+    force_noise: float | None = None,
     current_noise_std: float | None = None,
-    contact_on: float = 10.0,
-    contact_off: float = 5.0,
+    contact_on: float | None = None,
+    contact_off: float | None = None,
     contact_filter: float = 0.02,
     condition_limit: float = 1e3,
     gap_factor: float = 5.0,
     tare_at: float | None = None,
     tare_window: float = 0.2,
-    adapt: bool = True,
-    warmup: float = 0.0,
+    adapt: bool | None = None,
+    warmup: float | None = None,
+    noise_sigmas: float | None = None,
+    adaptation: Mapping[str, float | bool] | None = None,
 ) -> dict[str, Any]: ...
 def identify(
     platform: Platform,
