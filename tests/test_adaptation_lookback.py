@@ -104,3 +104,27 @@ def test_regression_a_tap_on_a_machine_at_rest_was_learnt_from_its_tail() -> Non
 
     # Before: 54 N s/m and 5.5 N on this seed and method.
     assert most("viscous") < 10.0 and most("offset") < 4.0
+
+
+def test_regression_at_50_hz_the_noise_froze_the_adaptation_offline() -> None:
+    # The freeze level was a fixed 30 N. Offline at 50 Hz the momentum and Kalman estimates'
+    # own noise (fz about 25 N rms) crossed it every few samples, and each freeze paused the
+    # learning for its length and the look-back (0.4 s there): on paper.toml in position mode
+    # the push read as with the adaptation off (momentum 11.2 N of bias against 11.2 N, Kalman
+    # 10.1 against 10.2). The freeze levels are now, like the contact level, at least three of
+    # the estimate's own deviations.
+    from stewart.recording import estimate
+    from stewart.simulate import recording_from_result
+
+    sc = load_scenario("paper").set("controller.compliance", False)
+    res = run(sc)
+    rec = recording_from_result(res)
+    applied = np.column_stack([res.column(f"applied_{c}_n") for c in ("fx", "fy", "fz")])
+    for method in ("momentum", "kalman"):
+        bias = {}
+        for name, kw in (("adapted", {}), ("off", {"adapt": False})):
+            est = estimate(sc.platform(), rec, method=method, **kw)
+            push = (np.linalg.norm(applied, axis=1) > 1e-9) & est.valid
+            bias[name] = float(np.abs((est.wrench[:, :3] - applied)[push].mean(axis=0)).max())
+        # Measured after: 4.8 / 11.2 N (momentum), 5.8 / 10.2 N (Kalman).
+        assert bias["adapted"] < 0.7 * bias["off"], (method, bias)

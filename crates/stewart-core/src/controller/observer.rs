@@ -335,6 +335,10 @@ impl TareLegs {
     }
 }
 
+/// The adaptation's freeze levels are at least this many standard deviations of the estimate
+/// (the force's and the moment's rms magnitude of their noise).
+pub const FREEZE_NOISE_SIGMAS: f64 = 2.0;
+
 /// Time constant of the low-pass on the wrench that freezes the adaptation, s.
 const FREEZE_FILTER_S: f64 = 0.02;
 
@@ -825,8 +829,28 @@ impl WrenchObserver {
             };
             self.freeze_wrench += (wrench - self.freeze_wrench) * k;
             let p = self.adaptation.params();
-            let free = linear(&self.freeze_wrench).norm() < p.freeze_force_n
-                && angular(&self.freeze_wrench).norm() < p.freeze_moment_n_m;
+            // The freeze levels at least [`FREEZE_NOISE_SIGMAS`] of the estimate's own noise: a
+            // noise peak is no contact (offline at 50 Hz the estimate's noise alone crossed a
+            // fixed 30 N every few samples and paused the learning). Fewer sigmas than the
+            // contact flag's: a freeze on noise only pauses the learning, a push not frozen is
+            // learnt.
+            let (force_level, moment_level) = if noise.is_finite() {
+                let noise_m =
+                    libm::sqrt(sigma[3] * sigma[3] + sigma[4] * sigma[4] + sigma[5] * sigma[5]);
+                let k = FREEZE_NOISE_SIGMAS;
+                (
+                    p.freeze_force_n.max(k * noise),
+                    if noise_m.is_finite() {
+                        p.freeze_moment_n_m.max(k * noise_m)
+                    } else {
+                        p.freeze_moment_n_m
+                    },
+                )
+            } else {
+                (p.freeze_force_n, p.freeze_moment_n_m)
+            };
+            let free = linear(&self.freeze_wrench).norm() < force_level
+                && angular(&self.freeze_wrench).norm() < moment_level;
             // With the static split learnt jointly (adaptation::StaticSplit): the residual after
             // the tare without the split's share, and the split's regressor here.
             let split = if self.adaptation.learns_split() {
