@@ -21,6 +21,9 @@ pub mod supervisor;
 pub mod wrench_kalman;
 pub mod wrench_map;
 
+#[cfg(test)]
+mod commit_tests;
+
 use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::forward_kinematics::{forward_kinematics, FkSettings};
@@ -301,6 +304,9 @@ pub struct Controller {
     /// Which of `data` the next forward kinematics fills.
     current: usize,
     estimator: WrenchObserver,
+    /// What an update may change of `estimator`, kept at its start to be put back if it fails
+    /// (a workspace: its value between updates means nothing).
+    saved: crate::controller::observer::Saved,
     gate: ContactGate,
     admittance: Admittance,
     /// The platform file's joint and leg limits, for the compliant pose.
@@ -322,10 +328,12 @@ impl Controller {
     /// machine). Refuses invalid params.
     pub fn new(model: Model, params: ControllerParams) -> Result<Self> {
         params.validate(&model)?;
+        let estimator = Self::observer(&params, &model)?;
         Ok(Self {
             data: [model.data(), model.data()],
             current: 0,
-            estimator: Self::observer(&params, &model)?,
+            saved: estimator.save(),
+            estimator,
             gate: ContactGate::new(params.gate),
             admittance: Admittance::new(&params.impedance, params.period_s)?,
             reach: Self::reach(&model, &params),
@@ -457,11 +465,12 @@ impl Controller {
         } else {
             period
         };
-        // The estimator is updated in place, its state before this sample kept to be put back
-        // if anything below fails: the state changes only when the whole update succeeds. (A
-        // plain copy: the estimator's state is `Copy`, a few kB of fixed-size arrays, so this is
-        // one `memcpy` instead of a field-by-field clone, 1.4k -> 0.2k instructions a tick.)
-        let saved = self.estimator;
+        // The estimator is updated in place, what this sample may change of it kept to be put
+        // back if anything below fails: the state changes only when the whole update
+        // succeeds. (Not the whole observer, 9 kB, but the parts a sample can change: without
+        // its settings, and the tare's window and the static split's sums only while they are
+        // in use, `WrenchObserver::save`.)
+        self.estimator.save_to(&mut self.saved);
         if self.last_time_s.is_finite() && !(since > 0.0 && since <= 1.5 * period) {
             // A sample held back in between: the drives' currents cover the last period only.
             self.estimator.resync();
@@ -480,7 +489,7 @@ impl Controller {
         ) {
             Ok(est) => est,
             Err(e) => {
-                self.estimator = saved;
+                self.estimator.restore(&self.saved);
                 return Err(e);
             }
         };
@@ -594,7 +603,7 @@ impl Controller {
             ok & cmd[i].is_finite() & vel[i].is_finite() & acc[i].is_finite()
         });
         if !finite {
-            self.estimator = saved;
+            self.estimator.restore(&self.saved);
             return Err(Error::InvalidInput {
                 what: "pose_ref",
                 rule: "gives non-finite leg commands",
