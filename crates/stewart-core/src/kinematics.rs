@@ -278,8 +278,49 @@ impl Lu6 {
         Vector6::from(x)
     }
 
-    /// `A^-1`, column by column from [`Lu6::solve`] (the same columns bit for bit).
+    /// `A^-1`: [`Lu6::solve`] of each unit vector, the six at once, row by row over the
+    /// columns: per column the same operations in the same order (the swaps, `s -= l x` over
+    /// `k` ascending, then `s -= u x` and the scaling by the inverse pivot), so the same columns
+    /// bit for bit, with the solves' loop overhead once and the columns side by side (half the
+    /// instructions of six solves, [`Lu6::inverse_by_solves`]).
     pub fn inverse(&self) -> Matrix6<f64> {
+        let lu = &self.lu;
+        // x[i][c]: entry i of column c, from P e_c.
+        let mut x = [[0.0; N]; N];
+        for (i, row) in x.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        for k in 0..N {
+            x.swap(k, self.swaps[k]);
+        }
+        for i in 1..N {
+            for k in 0..i {
+                let l = lu[i][k];
+                let xk = x[k];
+                for c in 0..N {
+                    x[i][c] -= l * xk[c];
+                }
+            }
+        }
+        for i in (0..N).rev() {
+            for k in i + 1..N {
+                let u = lu[i][k];
+                let xk = x[k];
+                for c in 0..N {
+                    x[i][c] -= u * xk[c];
+                }
+            }
+            let d = self.inv_diag[i];
+            for v in x[i].iter_mut() {
+                *v *= d;
+            }
+        }
+        Matrix6::from_fn(|i, c| x[i][c])
+    }
+
+    /// `A^-1` column by column from [`Lu6::solve`]: what [`Lu6::inverse`] computes, kept as
+    /// its reference.
+    pub fn inverse_by_solves(&self) -> Matrix6<f64> {
         let mut inv = Matrix6::zeros();
         for k in 0..N {
             inv.set_column(k, &self.solve(&unit(k)));

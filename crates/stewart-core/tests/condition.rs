@@ -82,6 +82,26 @@ proptest! {
     }
 
     #[test]
+    fn lu6_inverse_is_its_six_solves_bit_for_bit(
+        pose in pose_strategy(),
+        twist in 0.0..1.2f64,
+        scale in proptest::array::uniform6(0.01..100.0f64),
+    ) {
+        // Rows scaled apart, so that the pivots come from every row (the swaps differ).
+        let model = reference();
+        let data = at(&model, &twisted(&pose, twist, [0.0; 2]));
+        let mut a = data.jacobian;
+        for (i, s) in scale.iter().enumerate() {
+            a.row_mut(i).scale_mut(*s);
+        }
+        let lu = Lu6::new(&a).expect("factors");
+        let (fast, reference) = (lu.inverse(), lu.inverse_by_solves());
+        for (x, y) in fast.iter().zip(reference.iter()) {
+            prop_assert_eq!(x.to_bits(), y.to_bits());
+        }
+    }
+
+    #[test]
     fn lu6_solves_as_nalgebra_does(
         pose in pose_strategy(),
         twist in 0.0..1.2f64,
