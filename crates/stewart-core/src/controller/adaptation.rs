@@ -485,104 +485,38 @@ impl StaticSplit {
     }
 }
 
-/// What one sample of the observer may change in an [`Adaptation`] ([`Adaptation::follow`],
-/// the learning step, and a tare that ends: [`Adaptation::set_tare`],
-/// [`Adaptation::set_tare_jacobian`]), kept to put back ([`Adaptation::restore`]): the
-/// controller's commit-on-success. The settings and the prior's mean do not change in a sample;
-/// the tare's terms and the static split's state (3 kB, most of the state) only while a tare
-/// is under way or the split is learnt, and are kept only then. Written in place by
-/// [`Adaptation::save_to`], only what it keeps (a copy of the whole would cost what this saves).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Saved {
-    info: [Matrix3<f64>; 6],
-    moment: [Vector3<f64>; 6],
-    time_s: [f64; 6],
-    theta: [Vector3<f64>; 6],
-    since_contact_s: f64,
-    elapsed_s: f64,
-    filtered: [Vector3<f64>; 6],
-    momentum_error: [Vector3<f64>; 6],
-    previous: [Vector3<f64>; 6],
-    pending: [Pending; 2],
-    pending_s: f64,
-    frozen_s: f64,
-    /// Whether `tare` and `split` are kept.
-    tare_kept: bool,
-    tare: [Vector3<f64>; 6],
-    split_kept: bool,
-    split: StaticSplit,
-}
-
 impl Adaptation {
-    /// Everything a sample may change, kept (`Saved`'s first value, before any
-    /// [`Adaptation::save_to`]).
-    pub(crate) fn save(&self) -> Saved {
-        Saved {
-            info: self.info,
-            moment: self.moment,
-            time_s: self.time_s,
-            theta: self.theta,
-            since_contact_s: self.since_contact_s,
-            elapsed_s: self.elapsed_s,
-            filtered: self.filtered,
-            momentum_error: self.momentum_error,
-            previous: self.previous,
-            pending: self.pending,
-            pending_s: self.pending_s,
-            frozen_s: self.frozen_s,
-            tare_kept: true,
-            tare: self.tare,
-            split_kept: true,
-            split: self.split,
+    /// Copies from `from` into `to` what one sample of the observer may change
+    /// ([`Adaptation::follow`], the learning step, and a tare that ends: [`Adaptation::set_tare`],
+    /// [`Adaptation::set_tare_jacobian`]): the controller's commit-on-success, which saves
+    /// with it and puts back with it. Not the settings and the prior's mean, which do not
+    /// change in a sample; the tare's terms and the static split's state (3 kB, half of the
+    /// whole) only with `tare_and_split`, to be set when a tare is under way or the split is
+    /// learnt ([`Adaptation::changes_tare_or_split`], before the sample).
+    pub(crate) fn copy_changing(from: &Self, to: &mut Self, tare_and_split: bool) {
+        to.info = from.info;
+        to.moment = from.moment;
+        to.time_s = from.time_s;
+        to.theta = from.theta;
+        to.since_contact_s = from.since_contact_s;
+        to.elapsed_s = from.elapsed_s;
+        to.filtered = from.filtered;
+        to.momentum_error = from.momentum_error;
+        to.previous = from.previous;
+        to.pending = from.pending;
+        to.pending_s = from.pending_s;
+        to.frozen_s = from.frozen_s;
+        if tare_and_split {
+            to.tare = from.tare;
+            to.split = from.split;
         }
     }
 
-    /// What a sample may change, into `to`, to put back with [`Adaptation::restore`];
-    /// `taring`: a tare is under way and may end in the sample (its terms and the split's start
-    /// change then).
-    pub(crate) fn save_to(&self, taring: bool, to: &mut Saved) {
-        to.info = self.info;
-        to.moment = self.moment;
-        to.time_s = self.time_s;
-        to.theta = self.theta;
-        to.since_contact_s = self.since_contact_s;
-        to.elapsed_s = self.elapsed_s;
-        to.filtered = self.filtered;
-        to.momentum_error = self.momentum_error;
-        to.previous = self.previous;
-        to.pending = self.pending;
-        to.pending_s = self.pending_s;
-        to.frozen_s = self.frozen_s;
-        to.tare_kept = taring;
-        if taring {
-            to.tare = self.tare;
-        }
-        to.split_kept = taring || self.learns_split();
-        if to.split_kept {
-            to.split = self.split;
-        }
-    }
-
-    /// Back to the state [`Adaptation::save_to`] kept.
-    pub(crate) fn restore(&mut self, saved: &Saved) {
-        self.info = saved.info;
-        self.moment = saved.moment;
-        self.time_s = saved.time_s;
-        self.theta = saved.theta;
-        self.since_contact_s = saved.since_contact_s;
-        self.elapsed_s = saved.elapsed_s;
-        self.filtered = saved.filtered;
-        self.momentum_error = saved.momentum_error;
-        self.previous = saved.previous;
-        self.pending = saved.pending;
-        self.pending_s = saved.pending_s;
-        self.frozen_s = saved.frozen_s;
-        if saved.tare_kept {
-            self.tare = saved.tare;
-        }
-        if saved.split_kept {
-            self.split = saved.split;
-        }
+    /// Whether a sample may change the tare's terms or the static split's state
+    /// ([`Adaptation::copy_changing`]): `taring`, a tare is under way (it may end in the
+    /// sample), or the split is learnt.
+    pub(crate) fn changes_tare_or_split(&self, taring: bool) -> bool {
+        taring || self.learns_split()
     }
 }
 

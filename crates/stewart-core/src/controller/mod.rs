@@ -305,8 +305,9 @@ pub struct Controller {
     current: usize,
     estimator: WrenchObserver,
     /// What an update may change of `estimator`, kept at its start to be put back if it fails
-    /// (a workspace: its value between updates means nothing).
-    saved: crate::controller::observer::Saved,
+    /// (`WrenchObserver::copy_changing`; a workspace: its value between updates means
+    /// nothing).
+    saved: WrenchObserver,
     gate: ContactGate,
     admittance: Admittance,
     /// The platform file's joint and leg limits, for the compliant pose.
@@ -332,7 +333,7 @@ impl Controller {
         Ok(Self {
             data: [model.data(), model.data()],
             current: 0,
-            saved: estimator.save(),
+            saved: estimator,
             estimator,
             gate: ContactGate::new(params.gate),
             admittance: Admittance::new(&params.impedance, params.period_s)?,
@@ -469,8 +470,9 @@ impl Controller {
         // back if anything below fails: the state changes only when the whole update
         // succeeds. (Not the whole observer, 9 kB, but the parts a sample can change: without
         // its settings, and the tare's window and the static split's sums only while they are
-        // in use, `WrenchObserver::save`.)
-        self.estimator.save_to(&mut self.saved);
+        // in use: `WrenchObserver::copy_changing`.)
+        let changing = self.estimator.changing();
+        WrenchObserver::copy_changing(&self.estimator, &mut self.saved, changing);
         if self.last_time_s.is_finite() && !(since > 0.0 && since <= 1.5 * period) {
             // A sample held back in between: the drives' currents cover the last period only.
             self.estimator.resync();
@@ -489,7 +491,7 @@ impl Controller {
         ) {
             Ok(est) => est,
             Err(e) => {
-                self.estimator.restore(&self.saved);
+                WrenchObserver::copy_changing(&self.saved, &mut self.estimator, changing);
                 return Err(e);
             }
         };
@@ -603,7 +605,7 @@ impl Controller {
             ok & cmd[i].is_finite() & vel[i].is_finite() & acc[i].is_finite()
         });
         if !finite {
-            self.estimator.restore(&self.saved);
+            WrenchObserver::copy_changing(&self.saved, &mut self.estimator, changing);
             return Err(Error::InvalidInput {
                 what: "pose_ref",
                 rule: "gives non-finite leg commands",

@@ -335,36 +335,14 @@ impl TareLegs {
     }
 }
 
-/// What one [`WrenchObserver::update`] may change, kept to put back
-/// ([`WrenchObserver::restore`]): the controller's commit-on-success, for a failure after the
-/// estimator (an update that fails leaves the observer as it was by itself). Without the
-/// settings, and without the parts a sample changes only in a tare (its window) or while the
-/// static split is learnt (its sums): about half of the observer's 9 kB. Written in place
-/// ([`WrenchObserver::save_to`]), only the parts kept.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Saved {
-    state: State,
-    offset: Wrench,
-    last_raw: Wrench,
-    contact: bool,
-    contact_force_n: nalgebra::Vector3<f64>,
-    positions: [PerLeg; 2],
-    prev_pose: Pose,
-    prev_currents: PerLeg,
-    prev_dt_s: f64,
-    samples: u32,
-    adaptation: super::adaptation::Saved,
-    map: WrenchMap,
-    freeze_wrench: Wrench,
-    tare_elapsed_s: f64,
-    /// Whether the tare's window is kept.
-    tare_kept: bool,
-    tare_window: TareWindow,
-    tare_legs: TareLegs,
-    holding: bool,
-    held_wrench: Wrench,
-    held_sigma: Wrench,
-    seen_ready: bool,
+/// What [`WrenchObserver::copy_changing`] copied besides the parts every update may change,
+/// to copy the same back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Changing {
+    /// The tare's window (a tare under way).
+    tare: bool,
+    /// The adaptation's tare terms and static split ([`Adaptation::copy_changing`]).
+    tare_or_split: bool,
 }
 
 /// Time constant of the low-pass on the wrench that freezes the adaptation, s.
@@ -422,89 +400,44 @@ impl WrenchObserver {
         })
     }
 
-    /// Everything the next [`WrenchObserver::update`] may change, kept (`Saved`'s first
-    /// value, before any [`WrenchObserver::save_to`]).
-    pub(crate) fn save(&self) -> Saved {
-        Saved {
-            state: self.state,
-            offset: self.offset,
-            last_raw: self.last_raw,
-            contact: self.contact,
-            contact_force_n: self.contact_force_n,
-            positions: self.positions,
-            prev_pose: self.prev_pose,
-            prev_currents: self.prev_currents,
-            prev_dt_s: self.prev_dt_s,
-            samples: self.samples,
-            adaptation: self.adaptation.save(),
-            map: self.map,
-            freeze_wrench: self.freeze_wrench,
-            tare_elapsed_s: self.tare_elapsed_s,
-            tare_kept: true,
-            tare_window: self.tare_window,
-            tare_legs: self.tare_legs,
-            holding: self.holding,
-            held_wrench: self.held_wrench,
-            held_sigma: self.held_sigma,
-            seen_ready: self.seen_ready,
-        }
-    }
-
     /// What the next [`WrenchObserver::update`] (or [`WrenchObserver::resync`]) may change,
-    /// into `to`, to put back with [`WrenchObserver::restore`] (the controller's
-    /// commit-on-success).
-    pub(crate) fn save_to(&self, to: &mut Saved) {
-        let taring = self.taring();
-        to.state = self.state;
-        to.offset = self.offset;
-        to.last_raw = self.last_raw;
-        to.contact = self.contact;
-        to.contact_force_n = self.contact_force_n;
-        to.positions = self.positions;
-        to.prev_pose = self.prev_pose;
-        to.prev_currents = self.prev_currents;
-        to.prev_dt_s = self.prev_dt_s;
-        to.samples = self.samples;
-        self.adaptation.save_to(taring, &mut to.adaptation);
-        to.map = self.map;
-        to.freeze_wrench = self.freeze_wrench;
-        to.tare_elapsed_s = self.tare_elapsed_s;
-        to.tare_kept = taring;
-        if taring {
-            to.tare_window = self.tare_window;
-            to.tare_legs = self.tare_legs;
+    /// to pass to [`WrenchObserver::copy_changing`]: the tare's parts while a tare is under
+    /// way, the static split's while it is learnt.
+    pub(crate) fn changing(&self) -> Changing {
+        let tare = self.taring();
+        Changing {
+            tare,
+            tare_or_split: self.adaptation.changes_tare_or_split(tare),
         }
-        to.holding = self.holding;
-        to.held_wrench = self.held_wrench;
-        to.held_sigma = self.held_sigma;
-        to.seen_ready = self.seen_ready;
     }
 
-    /// Back to the state [`WrenchObserver::save_to`] kept, before the update since (the
-    /// settings unchanged).
-    pub(crate) fn restore(&mut self, saved: &Saved) {
-        self.state = saved.state;
-        self.offset = saved.offset;
-        self.last_raw = saved.last_raw;
-        self.contact = saved.contact;
-        self.contact_force_n = saved.contact_force_n;
-        self.positions = saved.positions;
-        self.prev_pose = saved.prev_pose;
-        self.prev_currents = saved.prev_currents;
-        self.prev_dt_s = saved.prev_dt_s;
-        self.samples = saved.samples;
-        self.adaptation.restore(&saved.adaptation);
-        self.map = saved.map;
-        self.freeze_wrench = saved.freeze_wrench;
-        self.tare_elapsed_s = saved.tare_elapsed_s;
-        if saved.tare_kept {
-            self.tare_window = saved.tare_window;
-            self.tare_legs = saved.tare_legs;
+    /// Copies from `from` into `to` what one update may change (`changing`, from
+    /// [`WrenchObserver::changing`] before it): the controller's commit-on-success saves with
+    /// it, and puts back with it if the update fails. Not the settings, and the tare's window
+    /// and the static split's sums only while in use: about half of the observer's 9 kB.
+    pub(crate) fn copy_changing(from: &Self, to: &mut Self, changing: Changing) {
+        to.state = from.state;
+        to.offset = from.offset;
+        to.last_raw = from.last_raw;
+        to.contact = from.contact;
+        to.contact_force_n = from.contact_force_n;
+        to.positions = from.positions;
+        to.prev_pose = from.prev_pose;
+        to.prev_currents = from.prev_currents;
+        to.prev_dt_s = from.prev_dt_s;
+        to.samples = from.samples;
+        Adaptation::copy_changing(&from.adaptation, &mut to.adaptation, changing.tare_or_split);
+        to.map = from.map;
+        to.freeze_wrench = from.freeze_wrench;
+        to.tare_elapsed_s = from.tare_elapsed_s;
+        if changing.tare {
+            to.tare_window = from.tare_window;
+            to.tare_legs = from.tare_legs;
         }
-        self.holding = saved.holding;
-        self.held_wrench = saved.held_wrench;
-        self.held_sigma = saved.held_sigma;
-        self.seen_ready = saved.seen_ready;
+        to.holding = from.holding;
+        to.held_wrench = from.held_wrench;
+        to.held_sigma = from.held_sigma;
+        to.seen_ready = from.seen_ready;
     }
 
     /// The settings.
