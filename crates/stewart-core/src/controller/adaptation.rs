@@ -498,6 +498,41 @@ impl StaticSplit {
 }
 
 impl Adaptation {
+    /// Copies from `from` into `to` what one sample of the observer may change
+    /// ([`Adaptation::follow`], the learning step, and a tare that ends: [`Adaptation::set_tare`],
+    /// [`Adaptation::set_tare_jacobian`]): the controller's commit-on-success, which saves
+    /// with it and puts back with it. Not the settings and the prior's mean, which do not
+    /// change in a sample; the tare's terms and the static split's state (3 kB, half of the
+    /// whole) only with `tare_and_split`, to be set when a tare is under way or the split is
+    /// learnt ([`Adaptation::changes_tare_or_split`], before the sample).
+    pub(crate) fn copy_changing(from: &Self, to: &mut Self, tare_and_split: bool) {
+        to.info = from.info;
+        to.moment = from.moment;
+        to.time_s = from.time_s;
+        to.theta = from.theta;
+        to.since_contact_s = from.since_contact_s;
+        to.elapsed_s = from.elapsed_s;
+        to.filtered = from.filtered;
+        to.momentum_error = from.momentum_error;
+        to.previous = from.previous;
+        to.pending = from.pending;
+        to.pending_s = from.pending_s;
+        to.frozen_s = from.frozen_s;
+        if tare_and_split {
+            to.tare = from.tare;
+            to.split = from.split;
+        }
+    }
+
+    /// Whether a sample may change the tare's terms or the static split's state
+    /// ([`Adaptation::copy_changing`]): `taring`, a tare is under way (it may end in the
+    /// sample), or the split is learnt.
+    pub(crate) fn changes_tare_or_split(&self, taring: bool) -> bool {
+        taring || self.learns_split()
+    }
+}
+
+impl Adaptation {
     /// A validated adaptation for `model` (its friction smoothing velocity), starting from no
     /// correction.
     pub fn new(params: AdaptationParams, model: &Model) -> Result<Self> {

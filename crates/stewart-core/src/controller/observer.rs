@@ -339,6 +339,16 @@ impl TareLegs {
 /// (the force's and the moment's rms magnitude of their noise).
 pub const FREEZE_NOISE_SIGMAS: f64 = 2.0;
 
+/// What [`WrenchObserver::copy_changing`] copied besides the parts every update may change,
+/// to copy the same back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Changing {
+    /// The tare's window (a tare under way).
+    tare: bool,
+    /// The adaptation's tare terms and static split ([`Adaptation::copy_changing`]).
+    tare_or_split: bool,
+}
+
 /// Time constant of the low-pass on the wrench that freezes the adaptation, s.
 const FREEZE_FILTER_S: f64 = 0.02;
 
@@ -392,6 +402,46 @@ impl WrenchObserver {
             held_sigma: Wrench::repeat(f64::INFINITY),
             seen_ready: false,
         })
+    }
+
+    /// What the next [`WrenchObserver::update`] (or [`WrenchObserver::resync`]) may change,
+    /// to pass to [`WrenchObserver::copy_changing`]: the tare's parts while a tare is under
+    /// way, the static split's while it is learnt.
+    pub(crate) fn changing(&self) -> Changing {
+        let tare = self.taring();
+        Changing {
+            tare,
+            tare_or_split: self.adaptation.changes_tare_or_split(tare),
+        }
+    }
+
+    /// Copies from `from` into `to` what one update may change (`changing`, from
+    /// [`WrenchObserver::changing`] before it): the controller's commit-on-success saves with
+    /// it, and puts back with it if the update fails. Not the settings, and the tare's window
+    /// and the static split's sums only while in use: about half of the observer's 9 kB.
+    pub(crate) fn copy_changing(from: &Self, to: &mut Self, changing: Changing) {
+        to.state = from.state;
+        to.offset = from.offset;
+        to.last_raw = from.last_raw;
+        to.contact = from.contact;
+        to.contact_force_n = from.contact_force_n;
+        to.positions = from.positions;
+        to.prev_pose = from.prev_pose;
+        to.prev_currents = from.prev_currents;
+        to.prev_dt_s = from.prev_dt_s;
+        to.samples = from.samples;
+        Adaptation::copy_changing(&from.adaptation, &mut to.adaptation, changing.tare_or_split);
+        to.map = from.map;
+        to.freeze_wrench = from.freeze_wrench;
+        to.tare_elapsed_s = from.tare_elapsed_s;
+        if changing.tare {
+            to.tare_window = from.tare_window;
+            to.tare_legs = from.tare_legs;
+        }
+        to.holding = from.holding;
+        to.held_wrench = from.held_wrench;
+        to.held_sigma = from.held_sigma;
+        to.seen_ready = from.seen_ready;
     }
 
     /// The settings.
