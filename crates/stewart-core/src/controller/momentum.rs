@@ -29,7 +29,9 @@ pub(crate) struct LegBalance {
     pub mass: Matrix6<f64>,
     /// `p = (M_l + M_r) l_dot`, N s.
     pub momentum: PerLeg,
-    /// Known forces without the drive and the `M_dot l_dot` term: `-F_f - Q_l l_dot - G_l`, N.
+    /// Known forces without the drive, the friction and the `M_dot l_dot` term:
+    /// `-Q_l l_dot - G_l`, N (the friction is taken over the interval,
+    /// [`PreviousBalance::interval_known`]).
     pub known: PerLeg,
     /// Drive forces from the measured currents less their offsets, N.
     pub drive: PerLeg,
@@ -53,9 +55,7 @@ pub(crate) fn leg_balance(
     let terms = joint_space_terms_factored(model, data, &lu, &twist)?;
     let mass =
         terms.mass_kg + Matrix6::from_diagonal_element(reflected_inertia_kg(model.actuator()));
-    let known = PerLeg::from_fn(|i, _| -model.leg_friction_force(i, leg_rates_m_s[i]))
-        - terms.velocity_n
-        - terms.gravity_n;
+    let known = -terms.velocity_n - terms.gravity_n;
     let drive = PerLeg::from_fn(|i, _| {
         let d = &model.leg_drives[i];
         (currents_a[i] - d.current_offset_a) * d.force_per_amp_n_a
@@ -86,17 +86,21 @@ impl PreviousBalance {
     }
 
     /// Known forces over the interval of `dt_s` seconds to `now` (N): the known part at the
-    /// interval's middle, `M_dot l_dot` by the change of the mass matrix, and the drive force
-    /// (the period-averaged current covers the interval).
+    /// interval's middle, the friction's mean over the interval ([`interval_friction`]),
+    /// `M_dot l_dot` by the change of the mass matrix, and the drive force (the
+    /// period-averaged current covers the interval).
     pub(crate) fn interval_known(
         &self,
+        model: &Model,
         now: &LegBalance,
         leg_rates_m_s: &PerLeg,
         dt_s: f64,
     ) -> PerLeg {
         let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
         let m_dot_v = (now.mass - self.mass) / dt_s * v_mid;
-        (now.known + self.known) * 0.5 + m_dot_v + now.drive
+        let friction =
+            PerLeg::from_fn(|i, _| interval_friction(model, i, self.velocity[i], leg_rates_m_s[i]));
+        (now.known + self.known) * 0.5 - friction + m_dot_v + now.drive
     }
 
     /// Keeps `now` for the next interval.
@@ -105,6 +109,39 @@ impl PreviousBalance {
         self.known = now.known;
         self.velocity = *leg_rates_m_s;
     }
+}
+
+/// Leg `i`'s friction (N, [`Model::leg_friction_force`]) averaged over an interval whose leg
+/// rate goes linearly from `v0_m_s` to `v1_m_s` (m/s): the viscous part's mean is its value at
+/// the mean rate, the Coulomb part's `c tanh(v / v_s)` is `c v_s (ln cosh(v1 / v_s) - ln
+/// cosh(v0 / v_s)) / (v1 - v0)`.
+///
+/// The average of the two ends, taken before, is wrong by up to the whole Coulomb force where
+/// the rate crosses `v_s` (1 mm/s) within the interval: a leg reversing, or a loop's motion
+/// around its reversal. At 50 Hz that error, through the estimate and the admittance, kept the
+/// legs reversing: the momentum-type observers oscillated at 50 Hz once the contact gate let
+/// them through (z 10-12 mm peak to peak, the legs' rates stepping 30 mm/s a sample, on the
+/// reference platform without noise and friction mismatch; without Coulomb friction 0.07 mm).
+pub(crate) fn interval_friction(model: &Model, i: usize, v0_m_s: f64, v1_m_s: f64) -> f64 {
+    let d = &model.leg_drives[i];
+    let vs = model
+        .params
+        .actuator
+        .friction_smoothing_velocity
+        .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
+    let (x0, x1) = (v0_m_s / vs, v1_m_s / vs);
+    let mean_tanh = if (x1 - x0).abs() > 1e-6 {
+        (ln_cosh(x1) - ln_cosh(x0)) / (x1 - x0)
+    } else {
+        libm::tanh(0.5 * (x0 + x1))
+    };
+    d.coulomb_n * mean_tanh + d.viscous_n_s_m * 0.5 * (v0_m_s + v1_m_s)
+}
+
+/// `ln cosh x` without overflow: `|x| + ln(1 + exp(-2 |x|)) - ln 2`.
+fn ln_cosh(x: f64) -> f64 {
+    let a = x.abs();
+    a + libm::log1p(libm::exp(-2.0 * a)) - core::f64::consts::LN_2
 }
 
 /// The momentum observer's state.
@@ -191,7 +228,9 @@ impl MomentumObserver {
             variance_n2: PerLeg::repeat(f64::INFINITY),
         };
         if self.samples >= 1 {
-            let known = self.previous.interval_known(&now, leg_rates_m_s, dt_s);
+            let known = self
+                .previous
+                .interval_known(model, &now, leg_rates_m_s, dt_s);
             let raw = (now.momentum - self.momentum) / dt_s - known;
             let a = libm::exp(-self.bandwidth_rad_s * dt_s);
             self.residual_n = if self.samples == 1 && !self.warm {

@@ -131,7 +131,9 @@ impl WrenchKalman {
             }
             self.warm = false;
         } else {
-            let u = self.previous.interval_known(&now, leg_rates_m_s, dt_s);
+            let u = self
+                .previous
+                .interval_known(model, &now, leg_rates_m_s, dt_s);
             let f = Matrix2::new(1.0, dt_s, 0.0, 1.0);
             for i in 0..6 {
                 let s_u = dt_s * model.leg_drives[i].force_per_amp_n_a * current_noise_std_a;
