@@ -273,6 +273,9 @@ pub struct WrenchObserver {
     positions: [PerLeg; 2],
     prev_pose: Pose,
     prev_currents: PerLeg,
+    /// The report before `prev_currents`, A (for the current window that matches the central
+    /// differences' one).
+    prev2_currents: PerLeg,
     prev_dt_s: f64,
     samples: u32,
     adaptation: Adaptation,
@@ -375,6 +378,7 @@ impl WrenchObserver {
             positions: [PerLeg::zeros(); 2],
             prev_pose: Pose::new(nalgebra::Vector3::zeros(), nalgebra::Rotation3::identity()),
             prev_currents: PerLeg::zeros(),
+            prev2_currents: PerLeg::zeros(),
             prev_dt_s: nominal_period_s,
             samples: 0,
             adaptation: Adaptation::new(params.adaptation, model)?,
@@ -620,7 +624,17 @@ impl WrenchObserver {
                 pose: self.prev_pose,
                 leg_lengths_m: self.positions[0],
                 leg_rates_m_s: Some((leg_lengths_m - self.positions[1]) / (dt_s + self.prev_dt_s)),
-                currents_a: self.prev_currents,
+                // The current over the window the central differences see: their change of
+                // momentum weighs the acceleration with a trapezoid over three intervals
+                // (second moment 5 T^2 / 12), one report is a box over one (T^2 / 12); the
+                // reports around it weighted 1/6, 2/3, 1/6 match it to second order. With the
+                // one report a ramp's corner at 1 kHz read 77 / 136 N (momentum / kalman),
+                // now 24 / 46 N (docs/estimation.md, "A ramp's corner").
+                currents_a: if self.samples >= 3 {
+                    (self.prev2_currents + self.prev_currents * 4.0 + currents_a) / 6.0
+                } else {
+                    self.prev_currents
+                },
                 dt_s: self.prev_dt_s,
             }),
             None => None,
@@ -704,6 +718,7 @@ impl WrenchObserver {
         };
         self.positions[1] = self.positions[0];
         self.prev_pose = *pose;
+        self.prev2_currents = self.prev_currents;
         self.prev_currents = *currents_a;
         self.prev_dt_s = dt_s;
         self.positions[0] = *leg_lengths_m;
