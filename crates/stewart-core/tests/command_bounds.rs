@@ -184,8 +184,10 @@ fn check(outs: &[(usize, SupervisedOutputs)], sc: &SupervisedController, t: f64)
         }
         prev = match prev {
             Some((j, p1, _)) if j + 1 == *k && enabled => Some((*k, p, p1)),
-            // Enabled here: the motion taken on is the velocity command's.
-            _ if enabled => Some((*k, p, p - v * t)),
+            // Enabled here: the motion taken on is the velocity and acceleration commands'
+            // (the velocity is the one at the sample's instant, `a T / 2` past the last
+            // interval's mean).
+            _ if enabled => Some((*k, p, p - v * t + a * (0.5 * t * t))),
             _ => None,
         };
     }
@@ -393,6 +395,14 @@ fn tightened_bounds_while_moving_brake_at_most_at_the_emergency_deceleration_and
         SupervisorParams {
             contact_force_limit_n: 1e12,
             wrench_component_limits: [f64::INFINITY; 6],
+            // Without the jerk stage (the default, said here): its delay leaves a leg no room
+            // to brake on a bound tightened 3 mm ahead of it at 0.45 m/s (the first stage runs
+            // 9 mm ahead of the command at 1000 m/s^3); the last stage then holds it there,
+            // reported (docs/safety.md, "The jerk limit").
+            rate: RateLimits {
+                jerk_m_s3: f64::INFINITY,
+                ..RateLimits::default()
+            },
             ..SupervisorParams::default()
         },
     )

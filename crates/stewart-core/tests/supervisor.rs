@@ -156,6 +156,46 @@ fn regression_a_nan_current_from_the_first_sample_kept_the_machine_ready_silentl
 }
 
 #[test]
+fn regression_a_drive_at_its_current_limit_was_not_seen_by_the_supervisor() {
+    // A saturated drive's current is its limit, not the force the motion needed: the sample
+    // is held back (the estimate does not see it), recorded with the legs, and a saturation
+    // that lasts stops the platform. Before, nothing reacted: at 50 Hz the estimate read
+    // the saturation as a moment and the platform stopped on the moment limit instead.
+    let model = common::reference();
+    let rest = Rest::new(&model);
+    let mut sc = supervised(&model);
+    for k in 0..50 {
+        sc.update(&rest.at(k), false);
+    }
+    sc.report_current_limit(0b0000_0100);
+    let held = sc.update(&rest.at(50), false);
+    assert_eq!(held.state, SupervisorState::Holding);
+    assert!(held.controller.is_none());
+    let event = sc.events().last().copied().unwrap();
+    assert_eq!(
+        (event.cause, event.detail),
+        (Cause::CurrentLimit, 0b100),
+        "{event:?}"
+    );
+    // For one sample only: the next is clean and runs.
+    assert_eq!(
+        sc.update(&rest.at(51), false).state,
+        SupervisorState::Running
+    );
+    let mut states = vec![];
+    for k in 52..58 {
+        sc.report_current_limit(0b1000_0001);
+        states.push(sc.update(&rest.at(k), false).state);
+    }
+    assert_eq!(states[..4], [SupervisorState::Holding; 4]);
+    assert!(matches!(
+        states[4],
+        SupervisorState::Stopping | SupervisorState::Stopped
+    ));
+    assert!(sc.events().any(|e| e.cause == Cause::PersistentFault));
+}
+
+#[test]
 fn a_current_stuck_at_nan_stops_after_five_samples() {
     let model = common::reference();
     let rest = Rest::new(&model);
@@ -259,7 +299,10 @@ fn invalid_gains_while_running_are_refused_and_the_old_ones_kept() {
 
 #[test]
 fn without_a_jerk_stage_the_rate_limiter_passes_smooth_targets_and_limits_steps() {
-    let limits = RateLimits::default();
+    let limits = RateLimits {
+        jerk_m_s3: f64::INFINITY,
+        ..RateLimits::default()
+    };
     let start = PerLeg::repeat(1.7);
     let mut lim = RateLimiter::new(limits, T).unwrap();
     assert_eq!(lim.taps(), 1);

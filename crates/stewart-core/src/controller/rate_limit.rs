@@ -45,7 +45,10 @@ impl Default for RateLimits {
     /// Generous for the reference platform's drives (0.5 m/s, 20 m/s^2), and no jerk stage: a
     /// jerk limit belongs to the drives and the structure, and the samples it needs depend on the
     /// period (4000 m/s^3 is a 10-sample average at 1 kHz, 80 at 8 kHz). Set one where they need
-    /// it; its delay is compensated (see [`RateLimiter::step_ahead`]).
+    /// it; its delay is compensated (see [`RateLimiter::step_ahead`]). Not a default: a
+    /// jerk-limited command cannot stop where the compliant pose stops at a workspace limit
+    /// (from 0.2 m/s at 1000 m/s^3 it runs 2 mm on, measured at the box edge of
+    /// `test_the_workspace_box_holds_the_compliant_platform_and_releases_it`; 0.7 mm at 4000).
     fn default() -> Self {
         Self {
             velocity_m_s: 0.5,
@@ -145,6 +148,8 @@ pub struct RateLimiter {
     head: usize,
     output_m: PerLeg,
     output_velocity_m_s: PerLeg,
+    /// The last command's acceleration: the change of its rate over the period, m/s^2.
+    output_acceleration_m_s2: PerLeg,
     /// Leg bounds the first stage never passes, m.
     lo_m: f64,
     hi_m: f64,
@@ -152,6 +157,9 @@ pub struct RateLimiter {
     emergency_m_s2: f64,
     /// Whether the last step braked harder than the acceleration limit.
     emergency: bool,
+    /// Whether the last step's first stage did not land on its target (the velocity or
+    /// acceleration limit, or the bounds, acted).
+    acted: bool,
 }
 
 impl RateLimiter {
@@ -177,10 +185,12 @@ impl RateLimiter {
             head: 0,
             output_m: PerLeg::zeros(),
             output_velocity_m_s: PerLeg::zeros(),
+            output_acceleration_m_s2: PerLeg::zeros(),
             lo_m: f64::NEG_INFINITY,
             hi_m: f64::INFINITY,
             emergency_m_s2: limits.acceleration_m_s2,
             emergency: false,
+            acted: false,
         };
         lim.reset_at(&PerLeg::zeros());
         Ok(lim)
@@ -199,6 +209,13 @@ impl RateLimiter {
     /// emergency deceleration) to stay inside the bounds.
     pub fn emergency_braked(&self) -> bool {
         self.emergency
+    }
+
+    /// Whether the last [`RateLimiter::step`] changed its target: its first stage (velocity,
+    /// acceleration, the bounds) did not land on it. The jerk stage's average is not counted:
+    /// it changes every command by its curvature error, `a (N^2 - 1) T^2 / 24`.
+    pub fn acted(&self) -> bool {
+        self.acted
     }
 
     /// The limits.
@@ -247,6 +264,7 @@ impl RateLimiter {
         self.acceleration_m_s2 = PerLeg::zeros();
         self.output_m = position_m - velocity_m_s * t;
         self.output_velocity_m_s = *velocity_m_s;
+        self.output_acceleration_m_s2 = PerLeg::zeros();
     }
 
     /// The first stage's largest leg speed, m/s (what a controlled stop ramps down).
@@ -262,6 +280,32 @@ impl RateLimiter {
     /// The last command's rate (its last difference over the period), m/s.
     pub fn velocity(&self) -> &PerLeg {
         &self.output_velocity_m_s
+    }
+
+    /// The feedforward that goes with the last command: its velocity at the sample's instant
+    /// (m/s) and its acceleration (m/s^2), for drives that interpolate the next period as
+    /// `p + v dt + a dt^2 / 2`.
+    ///
+    /// The command's rate ([`RateLimiter::velocity`]) is its last difference, the mean over
+    /// the period that ended: half a period late. Sent as the velocity with no acceleration,
+    /// the drives' interpolated command is piecewise linear, its velocity stepping by `a T` at
+    /// every sample (a current ripple in step with the sampling, which the estimators read as
+    /// a force proportional to the acceleration). With the jerk stage every command is the
+    /// average, never the controller's own, so that was every sample: at 50 Hz and
+    /// 1000 m/s^3 the momentum method's push z came out +17.7 % instead of +5.2 %. With the
+    /// acceleration `a_k = (v_k - v_{k-1}) / T` and the velocity `v_k + a_k T / 2` (the
+    /// derivative at `t_k` of the parabola through the last commands) the interpolation lands
+    /// on the next command exactly while the acceleration stays, and is continuous in velocity.
+    /// Both are kept within the limits (the velocity one `a T / 2` past the limit as it reaches
+    /// it, the acceleration an emergency braking's).
+    pub fn feedforward(&self) -> (PerLeg, PerLeg) {
+        let (vmax, amax) = (self.limits.velocity_m_s, self.limits.acceleration_m_s2);
+        let half = 0.5 * self.period_s;
+        let a = self.output_acceleration_m_s2.map(|a| a.clamp(-amax, amax));
+        let v = self
+            .output_velocity_m_s
+            .zip_map(&a, |v, a| (v + a * half).clamp(-vmax, vmax));
+        (v, a)
     }
 
     /// One period towards `target_m`; returns the limited command (m) and its rate (m/s).
@@ -286,6 +330,7 @@ impl RateLimiter {
             self.advance_with::<FAST>(i, v_want);
         }
         self.target_m = *target_m;
+        self.acted = !((self.position_m - target_m).amax() < 1e-9);
         self.smooth()
     }
 
@@ -361,6 +406,7 @@ impl RateLimiter {
                 }
                 self.output_m[i] = b;
                 self.output_velocity_m_s[i] = 0.0;
+                self.output_acceleration_m_s2[i] = 0.0;
             }
         }
         (self.output_m, self.output_velocity_m_s)
@@ -463,9 +509,11 @@ impl RateLimiter {
     /// afresh each sample: no drift).
     fn smooth(&mut self) -> (PerLeg, PerLeg) {
         let n = self.taps;
+        let previous_velocity = self.output_velocity_m_s;
         if n == 1 {
             self.output_m = self.position_m;
             self.output_velocity_m_s = self.velocity_m_s;
+            self.output_acceleration_m_s2 = self.acceleration_m_s2;
             return (self.output_m, self.output_velocity_m_s);
         }
         self.head = (self.head + 1) % n;
@@ -488,6 +536,8 @@ impl RateLimiter {
         } else {
             (out - self.output_m) / self.period_s
         };
+        self.output_acceleration_m_s2 =
+            (self.output_velocity_m_s - previous_velocity) / self.period_s;
         self.output_m = out;
         (self.output_m, self.output_velocity_m_s)
     }

@@ -94,6 +94,13 @@ pub enum Cause {
     /// The rate limiter braked harder than the acceleration limit, up to the emergency
     /// deceleration, to stay inside the leg bounds (a controlled stop follows while running).
     EmergencyBrake,
+    /// A drive reported its current at its limit in the last period
+    /// ([`SupervisedController::report_current_limit`]; CiA 402's "internal limit active"): its
+    /// current no longer tells the force the motion needed, so the estimate is not valid. The
+    /// sample is held back like any transient fault (the estimator does not see it, the
+    /// compliance is held, the command coasts); `max_consecutive_faults` in a row stop the
+    /// platform. The event's `detail` has the legs, bit `i` for leg `i + 1`.
+    CurrentLimit,
     /// A drive reported a fault.
     DriveFault,
     /// A control cycle overran its deadline (reported by the real-time loop).
@@ -214,11 +221,13 @@ impl SupervisorParams {
             return bad("supervisor.max_consecutive_faults", 0.0, "must be >= 1");
         }
         let r = &self.rate;
-        if !(self.stop_time_s >= r.velocity_m_s / r.acceleration_m_s2 + r.delay_s(period_s)) {
+        // The jerk stage's average settles (N - 1) periods after its first stage stops: twice
+        // its delay.
+        if !(self.stop_time_s >= r.velocity_m_s / r.acceleration_m_s2 + 2.0 * r.delay_s(period_s)) {
             return bad(
                 "supervisor.stop_time",
                 self.stop_time_s,
-                "too short to stop from the velocity limit: must be >= velocity / acceleration + jerk-stage delay",
+                "too short to stop from the velocity limit: must be >= velocity / acceleration + the jerk stage's length",
             );
         }
         if !(self.measurement_acceleration_limit_m_s2 > 0.0) {
@@ -330,6 +339,8 @@ pub struct SupervisedController {
     calls_since_time: u32,
     /// Whether the last controller output was in the adaptation's warm-up.
     warming_up: bool,
+    /// The legs reported current-limited for the next sample (bit `i` for leg `i + 1`).
+    current_limited_legs: u8,
 }
 
 /// How many samples each limit acted on since construction.
@@ -379,6 +390,7 @@ impl SupervisedController {
             counts: LimitCounts::default(),
             calls_since_time: 0,
             warming_up: false,
+            current_limited_legs: 0,
         }
         .with_bounds())
     }
@@ -467,9 +479,11 @@ impl SupervisedController {
         ) {
             return;
         }
-        // The first stage ramps down in what the stop time leaves after the jerk stage's delay.
+        // The first stage ramps down in what the stop time leaves after the jerk stage's
+        // length: its average is at rest `N - 1` periods after the first stage (before, with
+        // half of that, a stop at 1000 m/s^3 and 1 kHz took 20 ms longer than the stop time).
         let period = self.controller.params().period_s;
-        let ramp = (self.params.stop_time_s - self.params.rate.delay_s(period)).max(period);
+        let ramp = (self.params.stop_time_s - 2.0 * self.params.rate.delay_s(period)).max(period);
         self.stop_deceleration = (self.limiter.stage_speed() / ramp).max(1e-9);
         self.record(time_s, cause, SupervisorState::Stopping);
     }
@@ -521,6 +535,17 @@ impl SupervisedController {
         if self.overruns_in_a_row >= self.params.max_consecutive_faults {
             self.begin_stop(time_s, Cause::PersistentFault);
         }
+    }
+
+    /// Reports that the drives of `legs` (bit `i` for leg `i + 1`) were at their current limit
+    /// during the period the next sample's currents cover (a drive's "internal limit active",
+    /// CiA 402 statusword bit 11; the simulated drives report it). The loop calls this before
+    /// the next `update`; it applies to that sample only. A saturated drive's current is the
+    /// limit, not the force its motion needed: at 50 Hz on the reference platform at psi =
+    /// 1.2 rad the estimate read 99 N m about z from it and the platform stopped on the moment
+    /// limit, with the cause misnamed. The sample is held back instead (cause `CurrentLimit`).
+    pub fn report_current_limit(&mut self, legs: u8) {
+        self.current_limited_legs |= legs & 0x3f;
     }
 
     /// Requests a controlled stop (from the operator or a higher layer).
@@ -702,6 +727,17 @@ impl SupervisedController {
                     self.transient(t, Cause::NonFiniteInput);
                 } else if !self.plausible(t, &inputs.leg_lengths_m) {
                     self.transient(t, Cause::ImplausibleMeasurement);
+                } else if self.current_limited_legs != 0 {
+                    let before = self.event_count;
+                    self.transient(t, Cause::CurrentLimit);
+                    if self.event_count > before {
+                        if let Some(Some(e)) = self.events.get_mut((self.event_count - 1) % EVENTS)
+                        {
+                            if e.cause == Cause::CurrentLimit {
+                                e.detail = self.current_limited_legs as u32;
+                            }
+                        }
+                    }
                 } else {
                     match self.controller.update(inputs) {
                         Ok(out) => {
@@ -756,7 +792,7 @@ impl SupervisedController {
         let mut limited = Limited::default();
         let (pos, vel) = match (self.state, ran) {
             (SupervisorState::Running, Some(out)) => {
-                let (p, v) = self.limiter.step_ahead(
+                let (p, _) = self.limiter.step_ahead(
                     &out.leg_position_cmd_m,
                     &out.leg_velocity_cmd_m_s,
                     &out.leg_acceleration_cmd_m_s2,
@@ -776,12 +812,26 @@ impl SupervisedController {
                     && out.leg_acceleration_cmd_m_s2.amax() <= amax
                     && (out.leg_velocity_cmd_m_s - self.last_velocity_cmd_m_s).amax()
                         <= amax * period * (1.0 + 1e-9);
-                limited.rate = !(passed && feedforward_ok);
+                // Counted where the limits acted, not the jerk stage's average (which changes
+                // every command by micrometres).
+                limited.rate = self.limiter.acted() || !feedforward_ok;
                 if passed && feedforward_ok {
                     acc = out.leg_acceleration_cmd_m_s2;
                     (p, out.leg_velocity_cmd_m_s)
-                } else {
+                } else if self.limiter.taps() > 1 {
+                    // With the jerk stage the command is its average, never the controller's
+                    // own: the feedforward that goes with the average (its rate alone is half
+                    // a period late and steps by `a T` at every sample; measured at 50 Hz and
+                    // 1000 m/s^3, the momentum method's free z went from 0.0 to 5.6 mm and its
+                    // push z from +5.2 to +17.7 % without it).
+                    let (v, a) = self.limiter.feedforward();
+                    acc = a;
                     (p, v)
+                } else {
+                    // Without it the limiter acts on transients only; there the drives' answer
+                    // to its rate alone was measured the gentler for the estimators (a ramp's
+                    // corner at 1 kHz: 20 / 24 N against 32 / 29 N, paper / momentum).
+                    (p, *self.limiter.velocity())
                 }
             }
             (SupervisorState::Holding, _) => {
@@ -791,11 +841,20 @@ impl SupervisedController {
                 self.limiter.clamp(lo, hi)
             }
             (SupervisorState::Stopping, _) => {
-                let (p, v) = self.limiter.stop_step(self.stop_deceleration);
+                let (p, rate) = self.limiter.stop_step(self.stop_deceleration);
+                let (v, a) = if self.limiter.taps() > 1 {
+                    self.limiter.feedforward()
+                } else {
+                    (rate, PerLeg::zeros())
+                };
+                acc = a;
                 if self.limiter.at_rest() {
                     self.record(t, Cause::StopComplete, SupervisorState::Stopped);
+                    acc = PerLeg::zeros();
+                    (p, PerLeg::zeros())
+                } else {
+                    (p, v)
                 }
-                (p, v)
             }
             _ => (*self.limiter.position(), PerLeg::zeros()),
         };
@@ -810,6 +869,7 @@ impl SupervisedController {
             self.overruns_in_a_row = 0;
         }
         self.overrun_pending = false;
+        self.current_limited_legs = 0;
         if !self.commanding {
             // Never enabled: nothing is known of where the legs are. NaN rather than a number
             // a careless caller could send (the limiter's zeros would be 0 m legs).

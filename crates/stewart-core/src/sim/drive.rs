@@ -89,6 +89,9 @@ pub struct DriveState {
     pub last_position_m: f64,
     /// The drive's leg velocity estimate (encoder difference over the last step), m/s.
     pub velocity_m_s: f64,
+    /// Whether the velocity loop asked for more than the current limit in the last step (the
+    /// current command was clamped: CiA 402's "internal limit active", statusword bit 11).
+    pub current_limited: bool,
 }
 
 impl DriveState {
@@ -100,6 +103,7 @@ impl DriveState {
             current_integral_v: act.resistance * current_a,
             last_position_m: position_m,
             velocity_m_s: 0.0,
+            current_limited: false,
         }
     }
 
@@ -177,6 +181,7 @@ impl DriveState {
         let v_err = v_cmd - v_meas;
         let i_unsat = c.velocity_gain * v_err + self.velocity_integral_a;
         let i_cmd = i_unsat.clamp(-c.current_limit, c.current_limit);
+        self.current_limited = i_cmd != i_unsat;
         if i_cmd == i_unsat || (i_unsat > c.current_limit) != (v_err > 0.0) {
             self.velocity_integral_a += c.velocity_integral_gain * v_err * c.dt;
             self.velocity_integral_a = self
@@ -277,6 +282,7 @@ mod tests {
         let v_err = v_cmd - v_meas;
         let i_unsat = p.velocity_gain * v_err + s.velocity_integral_a;
         let i_cmd = i_unsat.clamp(-p.current_limit, p.current_limit);
+        s.current_limited = i_cmd != i_unsat;
         if i_cmd == i_unsat || (i_unsat > p.current_limit) != (v_err > 0.0) {
             s.velocity_integral_a += p.velocity_integral_gain * v_err * dt;
             s.velocity_integral_a = s

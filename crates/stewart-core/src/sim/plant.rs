@@ -51,8 +51,14 @@ pub struct Measurement {
     pub leg_lengths_m: PerLeg,
     /// Motor currents with noise, offset and resolution, A.
     pub currents_a: PerLeg,
-    /// The drives' leg velocity estimates (encoder difference over the drive's last step), m/s.
+    /// The drives' leg velocity estimates, m/s: the difference of their last two encoder
+    /// readings over the step, the newest being `leg_lengths_m` (position and velocity from
+    /// one servo tick, as a drive latches them).
     pub leg_rates_m_s: PerLeg,
+    /// Per leg (bit `i` for leg `i + 1`): the drive's current command was at its limit in some
+    /// step since the last report (CiA 402's "internal limit active"): its current then no
+    /// longer tells the force the motion needed.
+    pub current_limited_legs: u8,
 }
 
 /// The machine.
@@ -69,6 +75,10 @@ pub struct Plant {
     rng: ChaCha8Rng,
     current_sum: PerLeg,
     current_steps: u32,
+    /// The legs whose drive was current-limited in a step since the last report (bits).
+    current_limited_legs: u8,
+    /// The last step's length, s (0 before the first).
+    last_step_s: f64,
     /// What [`Plant::measure`] reports of the current.
     current_report: CurrentReport,
     /// The fast integrator's state; `None` for the fine one.
@@ -271,6 +281,8 @@ impl Plant {
             rng: ChaCha8Rng::seed_from_u64(seed),
             current_sum: PerLeg::zeros(),
             current_steps: 0,
+            current_limited_legs: 0,
+            last_step_s: 0.0,
             current_report: CurrentReport::PeriodMean,
             fast: None,
         };
@@ -437,6 +449,8 @@ impl Plant {
         };
         self.current_sum = PerLeg::zeros();
         self.current_steps = 0;
+        let current_limited_legs = self.current_limited_legs;
+        self.current_limited_legs = 0;
         let leg_lengths_m = self.encoder();
         let s = &self.model.params.sensing;
         let (std, res) = (s.current_noise_std, s.current_resolution);
@@ -449,11 +463,29 @@ impl Plant {
             }
             currents_a[i] = c;
         }
-        let leg_rates_m_s = PerLeg::from_fn(|i, _| self.drives[i].velocity_m_s);
+        // From the reading reported and the one before (the drive's own velocity is from the
+        // step before that: 1.5 steps, 0.15 ms, behind the sample; at a ramp's corner at 1 kHz
+        // every estimator read that as 85-130 N, docs/estimation.md, "A ramp's corner").
+        let dt = self.last_step_s;
+        let leg_rates_m_s = PerLeg::from_fn(|i, _| {
+            if dt > 0.0 {
+                (leg_lengths_m[i] - self.drives[i].last_position_m) / dt
+            } else {
+                self.drives[i].velocity_m_s
+            }
+        });
         Measurement {
             leg_lengths_m,
             currents_a,
             leg_rates_m_s,
+            current_limited_legs,
+        }
+    }
+
+    /// Adds the drives current-limited in the last step to those of the report under way.
+    fn note_current_limits(&mut self) {
+        for (i, d) in self.drives.iter().enumerate() {
+            self.current_limited_legs |= (d.current_limited as u8) << i;
         }
     }
 
@@ -514,6 +546,8 @@ impl Plant {
         self.twist = twist;
         self.current_sum += self.currents_a();
         self.current_steps += 1;
+        self.note_current_limits();
+        self.last_step_s = dt;
         Ok(())
     }
 
@@ -605,6 +639,8 @@ impl Plant {
         legs.tick += 1;
         self.current_sum += self.currents_a();
         self.current_steps += 1;
+        self.note_current_limits();
+        self.last_step_s = dt;
         if legs.tick >= legs.body_ticks {
             self.body_step(legs, dt * legs.tick as f64)
         } else {

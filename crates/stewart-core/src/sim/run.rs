@@ -325,6 +325,12 @@ impl Simulation {
             false
         } else {
             self.missed = 0;
+            // The drives say when their current was at its limit (its current then no longer
+            // tells the force): the supervisor holds that sample back.
+            if meas.current_limited_legs != 0 {
+                self.controller
+                    .report_current_limit(meas.current_limited_legs);
+            }
             let out = control(&mut self.controller, &inputs, self.drive_fault);
             if out.commanding {
                 self.cmd_pos = out.leg_position_cmd_m;
