@@ -138,10 +138,16 @@ pub(crate) fn interval_friction(model: &Model, i: usize, v0_m_s: f64, v1_m_s: f6
     d.coulomb_n * mean_tanh + d.viscous_n_s_m * 0.5 * (v0_m_s + v1_m_s)
 }
 
-/// `ln cosh x` without overflow: `|x| + ln(1 + exp(-2 |x|)) - ln 2`.
+/// `ln cosh x` without overflow: `|x| + ln(1 + exp(-2 |x|)) - ln 2`; beyond `|x| = 19` the
+/// middle term is below 1e-16 of it and is left out (a leg moving faster than 19 `v_s`: most
+/// samples, without an exponential and a logarithm).
 fn ln_cosh(x: f64) -> f64 {
     let a = x.abs();
-    a + libm::log1p(libm::exp(-2.0 * a)) - core::f64::consts::LN_2
+    if a > 19.0 {
+        a - core::f64::consts::LN_2
+    } else {
+        a + libm::log1p(libm::exp(-2.0 * a)) - core::f64::consts::LN_2
+    }
 }
 
 /// The momentum observer's state.
@@ -249,5 +255,56 @@ impl MomentumObserver {
         self.previous.remember(&now, leg_rates_m_s);
         self.samples = self.samples.saturating_add(1);
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::interval_friction;
+
+    /// The closed form against the friction law integrated numerically (Simpson, 20 000
+    /// panels) over a rate ramp: across zero, within the smoothing, far beyond it, equal ends.
+    #[test]
+    fn the_interval_friction_is_the_mean_of_the_friction_law_over_the_ramp() {
+        let model = crate::platform_file::model_from_toml(include_str!(
+            "../../../../presets/reference.toml"
+        ))
+        .unwrap();
+        let cases = [
+            (-0.02, 0.03),
+            (0.0005, -0.0004),
+            (0.0, 0.001),
+            (0.15, 0.16),
+            (-0.3, -0.29),
+            (0.01, 0.01),
+            (0.0002, 0.0002 + 1e-12),
+            (-0.05, 0.05),
+        ];
+        for (v0, v1) in cases {
+            let n = 20_000;
+            let h = 1.0 / n as f64;
+            let mut sum = 0.0;
+            for k in 0..=n {
+                let w = if k == 0 || k == n {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                sum += w * model.leg_friction_force(2, v0 + (v1 - v0) * k as f64 * h);
+            }
+            let numeric = sum * h / 3.0;
+            let closed = interval_friction(&model, 2, v0, v1);
+            assert!(
+                (closed - numeric).abs() < 1e-6 * (1.0 + numeric.abs()),
+                "{v0} .. {v1}: {closed} against {numeric}"
+            );
+        }
+        // Across a reversal the ends' average (0 here) is wrong by most of the Coulomb force.
+        let c = model.leg_drives[2].coulomb_n;
+        let across = interval_friction(&model, 2, -0.001, 0.02);
+        let ends = 0.5 * (model.leg_friction_force(2, -0.001) + model.leg_friction_force(2, 0.02));
+        assert!(across - ends > 0.3 * c, "{across} against {ends}");
     }
 }
