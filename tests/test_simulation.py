@@ -365,10 +365,13 @@ def test_a_wrench_step_ten_times_the_paper_push_stops_the_platform_within_the_li
 
 
 def test_a_jerk_limit_smooths_the_commands_and_the_push_yields_as_without():
-    # 100 m/s^3 with 5 m/s^2: a 100-sample average, 49.5 ms of delay at 1 kHz.
+    # 50 m/s^3 with 5 m/s^2: a 200-sample average, 99.5 ms of delay at 1 kHz. (It was 100 m/s^3
+    # until the momentum observer's current window halved its noise, 2026-12-24: the free run's
+    # commands then had jerks of 182 m/s^3, no longer twice the limit.)
     sc = load_scenario("paper-1khz").set("reference.z", {"kind": "constant", "value": 1.6})
     sc.set("supervisor.acceleration_limit", 5.0).set("estimator.method", "momentum")
-    sc.set("supervisor.jerk_limit", 100.0).set("duration", 9.0)
+    # The stop time must cover V / A and the average's length: 0.1 + 0.199 s.
+    sc.set("supervisor.jerk_limit", 50.0).set("supervisor.stop_time", 0.3).set("duration", 9.0)
     res = run(sc)
     t = res.column("time_s")
     legs = np.column_stack([res.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
@@ -377,9 +380,9 @@ def test_a_jerk_limit_smooths_the_commands_and_the_push_yields_as_without():
     # Free of the jerk stage the same run has commands with jerks far above the limit.
     free = run(sc.set("supervisor.jerk_limit", None))
     free_legs = np.column_stack([free.column(f"leg_cmd_{i}_m") for i in range(1, 7)])
-    assert np.abs(np.diff(free_legs, n=3, axis=0) / dt**3).max() > 2 * 100.0
-    assert np.abs(jerk).max() <= 100.0 * (1 + 1e-6) + 1e-3
-    # The 50 ms delay does not change where the 100 N push takes the platform.
+    assert np.abs(np.diff(free_legs, n=3, axis=0) / dt**3).max() > 2 * 50.0
+    assert np.abs(jerk).max() <= 50.0 * (1 + 1e-6) + 1e-3
+    # The 100 ms delay does not change where the 100 N push takes the platform.
     k = np.searchsorted(t, 7.999)
     dx = res.column("true_x_m")[k] - res.column("ref_x_m")[k]
     assert dx == pytest.approx(0.1949, abs=0.01)

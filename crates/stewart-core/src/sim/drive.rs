@@ -89,8 +89,11 @@ pub struct DriveState {
     pub last_position_m: f64,
     /// The drive's leg velocity estimate (encoder difference over the last step), m/s.
     pub velocity_m_s: f64,
-    /// Whether the velocity loop asked for more than the current limit in the last step (the
-    /// current command was clamped: CiA 402's "internal limit active", statusword bit 11).
+    /// Whether the drive ran at its current limit in the last step: the velocity loop asked
+    /// for more than the limit (the command was clamped) and the armature current reached it
+    /// (within 2 %). CiA 402's "internal limit active", statusword bit 11. (A command clamped
+    /// for a step while the current is far from the limit, a velocity loop's kick at a sharp
+    /// command, is not counted: the current the drive reports is still the force's.)
     pub current_limited: bool,
 }
 
@@ -181,7 +184,7 @@ impl DriveState {
         let v_err = v_cmd - v_meas;
         let i_unsat = c.velocity_gain * v_err + self.velocity_integral_a;
         let i_cmd = i_unsat.clamp(-c.current_limit, c.current_limit);
-        self.current_limited = i_cmd != i_unsat;
+        let clamped = i_cmd != i_unsat;
         if i_cmd == i_unsat || (i_unsat > c.current_limit) != (v_err > 0.0) {
             self.velocity_integral_a += c.velocity_integral_gain * v_err * c.dt;
             self.velocity_integral_a = self
@@ -199,6 +202,7 @@ impl DriveState {
         // Armature, exact for the voltage held over the step: L di/dt = u - R i - K_e w_m.
         let i_inf = (u - c.back_emf_constant * motor_speed_rad_s) / c.resistance;
         self.current_a = i_inf + (self.current_a - i_inf) * decay;
+        self.current_limited = clamped && self.current_a.abs() >= 0.98 * c.current_limit;
         self.current_a
     }
 }
@@ -282,7 +286,7 @@ mod tests {
         let v_err = v_cmd - v_meas;
         let i_unsat = p.velocity_gain * v_err + s.velocity_integral_a;
         let i_cmd = i_unsat.clamp(-p.current_limit, p.current_limit);
-        s.current_limited = i_cmd != i_unsat;
+        let clamped = i_cmd != i_unsat;
         if i_cmd == i_unsat || (i_unsat > p.current_limit) != (v_err > 0.0) {
             s.velocity_integral_a += p.velocity_integral_gain * v_err * dt;
             s.velocity_integral_a = s
@@ -299,6 +303,7 @@ mod tests {
         }
         let i_inf = (u - act.back_emf_constant * motor_speed_rad_s) / act.resistance;
         s.current_a = i_inf + (s.current_a - i_inf) * decay;
+        s.current_limited = clamped && s.current_a.abs() >= 0.98 * p.current_limit;
         s.current_a
     }
 

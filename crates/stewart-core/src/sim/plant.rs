@@ -55,9 +55,9 @@ pub struct Measurement {
     /// readings over the step, the newest being `leg_lengths_m` (position and velocity from
     /// one servo tick, as a drive latches them).
     pub leg_rates_m_s: PerLeg,
-    /// Per leg (bit `i` for leg `i + 1`): the drive's current command was at its limit in some
-    /// step since the last report (CiA 402's "internal limit active"): its current then no
-    /// longer tells the force the motion needed.
+    /// Per leg (bit `i` for leg `i + 1`): the drive ran at its current limit in some step
+    /// since the last report ([`super::drive::DriveState::current_limited`], CiA 402's
+    /// "internal limit active").
     pub current_limited_legs: u8,
 }
 
