@@ -34,9 +34,13 @@ def test_regression_offline_contact_levels_ignored_the_estimate_noise_at_50_hz(p
     # `contact_noise_sigmas = 0`), while the loop raises them to 3 sigma of the estimate. At
     # 50 Hz the force estimate's own noise is 15-30 N rms, and the flag was set in 52-93 % of
     # the free samples (707 of 751 samples in all for the momentum method).
+    # The half second after the push is its tail: the momentum observer at the loop's 7.5 rad/s
+    # (0.15 / period, the offline default too since the hostile review) takes three of its
+    # time constants, 0.4 s, to let go.
     rec, push, platform = paper_50hz
     est = estimate(platform, rec, method=method)
-    free = ~push & est.valid & (rec.time > 1.0)
+    tail = (rec.time > 8.0) & (rec.time < 8.5)
+    free = ~push & ~tail & est.valid & (rec.time > 1.0)
     assert est.contact[free].mean() < 0.02, est.contact[free].mean()
     # The push (112 N) is still seen, after the contact filter's delay.
     held = (rec.time > 6.2) & (rec.time < 8.0)

@@ -283,7 +283,7 @@ def estimate_wrench(
     currents: ArrayLike,
     method: str = "momentum",
     leg_rates: ArrayLike | None = None,
-    bandwidth: float = 50.0,
+    bandwidth: float | None = None,
     process_noise: float | None = None,
     force_noise: float | None = None,
     current_noise_std: float | None = None,

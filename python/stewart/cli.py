@@ -193,6 +193,11 @@ _ESTIMATE_FLAGS = {
     "estimator.adaptation.warmup": ("--warmup",),
     "estimator.noise_sigmas": ("--noise-sigmas",),
     "estimator.adaptation": ("--adaptation",),
+    # The binding's own checks name its arguments.
+    "contact_on": ("--contact-on",),
+    "contact_off": ("--contact-off",),
+    "tare_at": ("--tare-at",),
+    "bandwidth": ("--bandwidth",),
 }
 
 
@@ -228,7 +233,8 @@ def _flags_named(message: str, args: argparse.Namespace) -> str:
     """Add the flags that set the estimator field the core names, and their values."""
     for field, flags in _ESTIMATE_FLAGS.items():
         section = field == "estimator.adaptation" and f"`{field}." in message
-        if f"`{field}`" in message or section:
+        given_here = any(getattr(args, f[2:].replace("-", "_")) is not None for f in flags)
+        if (f"`{field}`" in message or section) and given_here:
             given = ", ".join(f"{f} {getattr(args, f[2:].replace('-', '_'))}" for f in flags)
             return f"{message} (given: {given})"
     return message
@@ -394,7 +400,12 @@ def build_parser() -> argparse.ArgumentParser:
     est.add_argument("recording", help="recording CSV (docs/formats.md)")
     est.add_argument("--platform", default="reference", help="platform TOML or preset name")
     est.add_argument("--method", choices=["momentum", "kalman", "paper"], default="momentum")
-    est.add_argument("--bandwidth", type=float, default=50.0, help="momentum observer, rad/s")
+    est.add_argument(
+        "--bandwidth",
+        type=float,
+        default=None,
+        help="momentum observer, rad/s (default: the loop's, 50 and at most 0.15 / period)",
+    )
     est.add_argument(
         "--no-adapt",
         action="store_true",

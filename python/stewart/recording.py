@@ -20,7 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from stewart._core import ArgumentTypeError, Platform, PlatformFileError, estimate_wrench
+from stewart._core import (
+    ArgumentTypeError,
+    InputError,
+    Platform,
+    PlatformFileError,
+    estimate_wrench,
+)
 from stewart.outputs import as_path, write_file
 from stewart.plots import save_figure
 
@@ -238,6 +244,26 @@ class WrenchEstimate:
     adaptation: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+def _check_stroke(platform: Platform, recording: Recording) -> None:
+    """Refuse a recording whose legs leave the platform's stroke: it is another machine's.
+
+    On another machine's recording (legs 0.60-0.71 m against the reference's 1.2-2.2 m) the
+    estimate ran and wrote forces of hundreds of kN with exit 0 (hostile review). A recording
+    of the platform itself stays inside its stroke, up to the encoders' resolution.
+    """
+    lengths = np.asarray(recording.leg_lengths, dtype=float)
+    if lengths.size == 0 or not np.isfinite(lengths).any():
+        return
+    low, high = float(np.nanmin(lengths)), float(np.nanmax(lengths))
+    margin = 1e-3 * (platform.max_length - platform.min_length)
+    if low < platform.min_length - margin or high > platform.max_length + margin:
+        raise InputError(
+            f"the recording's leg lengths {low:.4g}-{high:.4g} m leave this platform's stroke "
+            f"{platform.min_length:.4g}-{platform.max_length:.4g} m: is it the recording's "
+            "platform? (stewart estimate: --platform FILE)"
+        )
+
+
 def estimate(
     platform: Platform,
     recording: Recording,
@@ -281,6 +307,7 @@ def estimate(
         Wrench, uncertainty, contact and validity per sample.
     """
     _check_type(recording, Recording, "recording")
+    _check_stroke(platform, recording)
     rates = recording.leg_rates if use_leg_rates else None
     out = estimate_wrench(
         platform,

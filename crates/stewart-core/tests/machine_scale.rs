@@ -143,6 +143,12 @@ fn the_force_scale_is_the_larger_of_the_friction_and_a_sixtieth_of_the_weight() 
         ..Default::default()
     });
     assert_eq!(MachineScale::of(&p).force_n, 65.0);
+    // Neither friction nor weight (gravity off): 1 N, not 0 (a zero scale made every default
+    // zero, refused naming fields the user never set: hostile review).
+    let mut none = common::reference().params;
+    none.actuator.coulomb_friction = 0.0;
+    none.gravity = [0.0; 3];
+    assert_eq!(MachineScale::of(&none).force_n, 1.0);
     // No leg speed limit in the file: 0.5 m/s.
     p.limits.max_leg_speed = None;
     assert_eq!(MachineScale::of(&p).speed_m_s, 0.5);

@@ -49,7 +49,8 @@ pub(crate) fn float_array<'py>(
 
 /// A number (`float`, `int` or a numpy scalar), or an `ArgumentTypeError` naming it.
 pub(crate) fn number(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
-    if obj.is_instance_of::<PyString>() {
+    // `True` is no number here (it was read as 1: hostile review).
+    if obj.is_instance_of::<PyString>() || obj.is_instance_of::<pyo3::types::PyBool>() {
         return Err(wrong_type(obj, name, "a number"));
     }
     obj.extract::<f64>()
@@ -150,6 +151,7 @@ pub(crate) mod arg {
             tare_at,
             warmup,
             noise_sigmas,
+            bandwidth,
             process_noise,
             force_noise,
             contact_on,

@@ -288,8 +288,10 @@ impl Controller {
     }
 
     /// Requests a controlled stop at `time` (s).
-    fn request_stop(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) {
+    fn request_stop(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) -> PyResult<()> {
+        finite_time(time)?;
         self.inner.request_stop(time);
+        Ok(())
     }
 
     /// Reports that the last cycle overran its deadline (call before the next update).
@@ -301,7 +303,19 @@ impl Controller {
     /// measured legs. Raises `InputError` while the machine is commanded (running, holding,
     /// stopping): request a stop first.
     fn reset(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) -> PyResult<()> {
+        finite_time(time)?;
         self.inner.reset(time).map_err(|e| to_py(&e, ""))
+    }
+}
+
+/// A time the event log records: finite and >= 0 s (NaN, inf and -5 were recorded as given).
+fn finite_time(time: f64) -> PyResult<()> {
+    if time.is_finite() && time >= 0.0 {
+        Ok(())
+    } else {
+        Err(crate::errors::input(format!(
+            "`time` must be finite and >= 0 s, got {time}"
+        )))
     }
 }
 

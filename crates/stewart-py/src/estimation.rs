@@ -83,7 +83,7 @@ fn samples(
 /// estimate's own deviation, as in the loop (`None`: the loop's default, the section's
 /// `estimator.noise_sigmas`; 0: the fixed levels only).
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = 50.0, process_noise = None, force_noise = None, current_noise_std = None, contact_on = None, contact_off = None, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = None, warmup = None, noise_sigmas = None, adaptation = None))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = None, process_noise = None, force_noise = None, current_noise_std = None, contact_on = None, contact_off = None, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = None, warmup = None, noise_sigmas = None, adaptation = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate_wrench<'py>(
     py: Python<'py>,
@@ -93,7 +93,7 @@ pub(crate) fn estimate_wrench<'py>(
     currents: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = arg::string::method)] method: &str,
     leg_rates: Option<&Bound<'py, PyAny>>,
-    #[pyo3(from_py_with = arg::num::bandwidth)] bandwidth: f64,
+    #[pyo3(from_py_with = arg::opt_num::bandwidth)] bandwidth: Option<f64>,
     #[pyo3(from_py_with = arg::opt_num::process_noise)] process_noise: Option<f64>,
     #[pyo3(from_py_with = arg::opt_num::force_noise)] force_noise: Option<f64>,
     #[pyo3(from_py_with = arg::opt_num::current_noise_std)] current_noise_std: Option<f64>,
@@ -113,6 +113,28 @@ pub(crate) fn estimate_wrench<'py>(
         return Err(input(format!(
             "`tare_window` must be finite and >= 0 s, got {tare_window}"
         )));
+    }
+    for (name, value, rule) in [
+        ("tare_at", tare_at, "must be finite and > 0 s"),
+        ("contact_on", contact_on, "must be finite and >= 0 N"),
+        ("contact_off", contact_off, "must be finite and >= 0 N"),
+        (
+            "current_noise_std",
+            current_noise_std,
+            "must be finite and > 0 A",
+        ),
+    ] {
+        if let Some(v) = value {
+            let ok = v.is_finite()
+                && if rule.contains("> 0") {
+                    v > 0.0
+                } else {
+                    v >= 0.0
+                };
+            if !ok {
+                return Err(ParameterError::new_err(format!("`{name}` {rule}, got {v}")));
+            }
+        }
     }
     let (times, lengths, cur, rates) = samples(time, leg_lengths, currents, leg_rates)?;
     let n = times.len();
@@ -139,7 +161,8 @@ pub(crate) fn estimate_wrench<'py>(
     let spec = EstimatorSpec {
         method,
         current_process_noise: process_noise,
-        bandwidth: Some(bandwidth),
+        // Absent: the loop's rule at the recording's rate (50 rad/s, at most 0.15 / period).
+        bandwidth,
         force_noise: Some(force_noise),
         current_measurement_noise: Some(noise_std * noise_std),
         contact_threshold: Some(contact_on),
@@ -242,10 +265,40 @@ fn adaptation_spec(
                     )));
                 }
             }
+            // The values as the scenario file's reader sees them: a number (numpy's too) as a
+            // float, `inf` as the largest float (refused where it is no value, naming the
+            // field), NaN refused here naming the field (JSON has no NaN: the parser's "expected
+            // value at column 14" named nothing).
+            let clean = PyDict::new(obj.py());
+            for (key, value) in dict.iter() {
+                let is_bool = value.is_instance_of::<pyo3::types::PyBool>()
+                    || matches!(value.get_type().name()?.to_str()?, "bool_" | "bool");
+                if is_bool {
+                    clean.set_item(&key, value.is_truthy()?)?;
+                } else if value.is_instance_of::<pyo3::types::PyString>() {
+                    clean.set_item(&key, value)?;
+                } else if let Ok(v) = value.extract::<f64>() {
+                    if v.is_nan() {
+                        return Err(ParameterError::new_err(format!(
+                            "`estimator.adaptation.{key}` = NaN: must be a number"
+                        )));
+                    }
+                    clean.set_item(
+                        &key,
+                        if v.is_finite() {
+                            v
+                        } else {
+                            f64::MAX.copysign(v)
+                        },
+                    )?;
+                } else {
+                    clean.set_item(&key, value)?;
+                }
+            }
             let json: String = obj
                 .py()
                 .import("json")?
-                .call_method1("dumps", (dict,))
+                .call_method1("dumps", (clean,))
                 .map_err(|e| {
                     crate::arrays::wrong_type(
                         obj,

@@ -11,7 +11,7 @@
 //! platform file gives:
 //!
 //! - the force scale `F`, N: the larger of the legs' mean Coulomb friction and a sixtieth of
-//!   the platform's weight. The estimate's error outside contact that is not noise grows with
+//!   the platform's weight (1 N for a file with neither). The estimate's error outside contact that is not noise grows with
 //!   both: a friction the model has a few percent wrong, a payload it does not know. On the
 //!   reference platform both are 20 N (19.6 N of weight share), so its defaults are the
 //!   constants they were.
@@ -69,7 +69,13 @@ impl MachineScale {
         };
         let g = params.gravity;
         let weight = params.platform.mass * libm::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+        // A file with neither friction nor weight (gravity off) still gets a scale: 1 N.
         let force_n = coulomb.abs().max(weight / 60.0);
+        let force_n = if force_n > 0.0 && force_n.is_finite() {
+            force_n
+        } else {
+            1.0
+        };
         let radius = joint_radius(&params.platform.joints);
         Self {
             force_n,

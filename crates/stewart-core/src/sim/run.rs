@@ -124,6 +124,14 @@ impl Simulation {
     pub fn new(nominal: &Model, mut scenario: Scenario) -> Result<Self> {
         scenario.bind_frames(nominal)?;
         scenario.validate()?;
+        let payload = scenario.mismatch.payload_mass;
+        if !(nominal.params.platform.mass + payload > 0.0) {
+            return Err(crate::error::Error::InvalidParameter {
+                field: "mismatch.payload_mass",
+                value: payload,
+                rule: "the machine's platform mass (the file's plus this) must be > 0",
+            });
+        }
         let plant_model = Model::new(scenario.plant_params(&nominal.params))?;
         let params = scenario.controller_params(&nominal.params);
         let controller = SupervisedController::new(

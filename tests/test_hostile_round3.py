@@ -1,0 +1,133 @@
+"""Regressions of the third hostile review (2026-12-24): a user with a platform unlike the
+reference, offline estimates, and values that were accepted or named wrongly."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import stewart
+from stewart.cli import main
+from stewart.recording import estimate
+from stewart.scenario import load_scenario
+from stewart.simulate import recording_from_result, run
+
+REFERENCE = Path(stewart.preset_path("reference"))
+MICRO = Path(__file__).resolve().parents[1] / "benches" / "machines" / "micro.toml"
+
+
+@pytest.fixture(scope="module")
+def paper_50hz():
+    """The paper's 50 Hz scenario in position mode, 3 s: a recording and its platform."""
+    sc = load_scenario("paper").set("controller.compliance", False).set("duration", 3.0)
+    return recording_from_result(run(sc)), sc.platform()
+
+
+def test_regression_estimate_ran_on_another_machines_recording(paper_50hz):
+    # `stewart estimate` without --platform used the reference on a recording whose legs were
+    # 0.60-0.71 m (the reference's stroke is 1.2-2.2 m) and wrote forces of hundreds of kN,
+    # exit 0.
+    rec, _ = paper_50hz
+    micro = stewart.load_platform(MICRO)
+    with pytest.raises(stewart.InputError, match=r"leave this platform's stroke .*--platform"):
+        estimate(micro, rec)
+
+
+def test_regression_offline_momentum_bandwidth_ignored_the_rate(paper_50hz):
+    # Offline the momentum observer ran at 50 rad/s at every rate; the loop caps it at
+    # 0.15 / period (7.5 rad/s at 50 Hz), where its noise at 50 rad/s flagged contact in 99.8 %
+    # of a light machine's free motion. Offline now follows the loop's rule.
+    rec, platform = paper_50hz
+    default = estimate(platform, rec, method="momentum")
+    loop = estimate(platform, rec, method="momentum", bandwidth=0.15 / 0.02)
+    np.testing.assert_allclose(default.wrench, loop.wrench, rtol=1e-9, atol=1e-9)
+    fast = estimate(platform, rec, method="momentum", bandwidth=50.0)
+    free = rec.time > 1.0
+    assert fast.wrench[free, 2].std() > 1.5 * default.wrench[free, 2].std()
+
+
+@pytest.mark.parametrize(
+    "kw, says",
+    [
+        ({"tare_at": float("nan")}, "`tare_at` must be finite"),
+        ({"tare_at": -1.0}, "`tare_at` must be finite and > 0"),
+        ({"current_noise_std": -0.05}, "`current_noise_std` must be finite and > 0"),
+        ({"contact_on": float("nan")}, "`contact_on` must be finite"),
+        ({"adaptation": {"lookback": float("nan")}}, "`estimator.adaptation.lookback` = NaN"),
+        ({"adaptation": {"lookback": float("inf")}}, "estimator.adaptation.lookback"),
+    ],
+)
+def test_regression_offline_values_accepted_or_named_by_the_json_parser(paper_50hz, kw, says):
+    # NaN and -1 for tare_at applied no tare, a negative noise std was used as positive, a NaN
+    # contact_on was reported as `estimator.contact_off`, and NaN or inf in the adaptation dict
+    # gave the JSON parser's "expected value at line 1 column 14".
+    rec, platform = paper_50hz
+    with pytest.raises(stewart.ParameterError, match=re.escape(says)):
+        estimate(platform, rec, **kw)
+
+
+def test_regression_numpy_scalars_and_bools_in_the_adaptation_dict(paper_50hz):
+    # numpy float32 and bool_ values were refused as "must be a dict of numbers and booleans";
+    # `noise_sigmas=True` was read as 1.
+    rec, platform = paper_50hz
+    a = estimate(platform, rec, adaptation={"lookback": np.float32(0.25), "enabled": np.bool_(1)})
+    b = estimate(platform, rec, adaptation={"lookback": 0.25, "enabled": True})
+    np.testing.assert_array_equal(a.wrench, b.wrench)
+    with pytest.raises(stewart.ArgumentTypeError, match="noise_sigmas"):
+        estimate(platform, rec, noise_sigmas=True)
+
+
+@pytest.mark.parametrize("call", ["reset", "request_stop"])
+@pytest.mark.parametrize("time", [float("nan"), float("inf"), -5.0])
+def test_regression_controller_times_recorded_as_given(call, time):
+    from stewart.controller import load_controller
+
+    ctl = load_controller(load_scenario("paper-1khz"))
+    with pytest.raises(stewart.InputError, match="`time` must be finite and >= 0"):
+        getattr(ctl, call)(time)
+
+
+def test_regression_a_negative_payload_was_named_as_the_platform_mass():
+    sc = load_scenario("paper").set("mismatch.payload_mass", -500.0).set("duration", 0.1)
+    with pytest.raises(stewart.ParameterError, match=r"mismatch\.payload_mass"):
+        run(sc)
+
+
+def test_regression_a_platform_without_friction_or_gravity_had_a_zero_force_scale(tmp_path):
+    # F = 0 made every force default 0, refused naming fields the user never set
+    # (`estimator.current_process_noise`, `estimator.adaptation.max_coulomb`, ...).
+    text = REFERENCE.read_text()
+    text, n = re.subn(r"(?m)^coulomb_friction = .*$", "coulomb_friction = 0.0", text)
+    text, m = re.subn(r"(?m)^gravity = .*$", "gravity = [0.0, 0.0, 0.0]", text)
+    assert n == m == 1
+    (tmp_path / "p.toml").write_text(text)
+    for method in ("paper", "momentum", "kalman"):
+        sc = load_scenario("paper-1khz").set("platform", str(tmp_path / "p.toml"))
+        res = run(sc.set("estimator.method", method).set("duration", 0.5))
+        assert res.summary["samples"] > 400
+
+
+def test_regression_an_adaptation_error_named_the_warmup_flag(tmp_path, capsys):
+    # `--adaptation warmup=-3` was reported "(given: --warmup None)".
+    sc = load_scenario("paper").set("controller.compliance", False).set("duration", 1.0)
+    folder = tmp_path / "run"
+    res = run(sc)
+    from stewart.recording import write_recording
+
+    write_recording(recording_from_result(res), folder.with_suffix(".csv"))
+    out = tmp_path / "e.csv"
+    code = main(
+        [
+            "estimate",
+            str(folder.with_suffix(".csv")),
+            "--out",
+            str(out),
+            "--adaptation",
+            "warmup=-3",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and "--warmup None" not in err and "--adaptation" in err, err
