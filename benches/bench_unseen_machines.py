@@ -9,7 +9,8 @@ a z sine of its own size and a push along x and z of its own size at 6 s (12 s f
 machine), at 1 kHz and 50 Hz, with every method and the estimator's and supervisor's
 defaults; only what a user must choose for a machine is set: the impedance (damping ratio
 1.5), the supervisor's force limits (three times the push) and the drives' velocity-loop gains
-(the reference's bandwidth on this machine's inertia). Two machines: "new", 5 % more friction
+(the reference's bandwidth on this machine's inertia) and current limit (the reference's 20 A
+scaled as the velocity gain). Two machines: "new", 5 % more friction
 than its file (as ``scenarios/paper.toml``); "hard", friction x1.5, a payload of 15 % of the
 platform's mass, K_t -3 %, current offsets of the current noise's size, with a 5 s warm-up and
 a 0.3 s start tare (as ``scenarios/paper-mismatch.toml``).
@@ -40,7 +41,9 @@ from stewart.simulate import run
 
 HERE = Path(__file__).parent / "machines"
 # What a user chooses for each machine: the sine's amplitude (m), the push [fx, fz] (N), the
-# impedance's mass (kg) and stiffness (N/m), the drives' velocity-loop gains (A s/m, A/m).
+# impedance's mass (kg) and stiffness (N/m), the drives' velocity-loop gains (A s/m, A/m); the
+# drives' current limit is the reference's 20 A scaled as the velocity gain (the same kick at
+# a command step stays inside it).
 SETUP: dict[str, dict[str, Any]] = {
     "micro": {
         "z0": 0.20,
@@ -101,7 +104,8 @@ period = {period}
 [plant]
 step = 1.0e-4
 seed = 1
-drive = {{ velocity_gain = {s["drive"][0]}, velocity_integral_gain = {s["drive"][1]} }}
+drive = {{ velocity_gain = {s["drive"][0]}, velocity_integral_gain = {s["drive"][1]}, \
+current_limit = {20.0 * s["drive"][0] / 56.0} }}
 [reference]
 z = {{ kind = "sine", offset = {s["z0"]}, amplitude = {s["amp"]}, frequency_hz = 0.125 }}
 [impedance]

@@ -120,10 +120,12 @@ def test_regression_at_50_hz_the_noise_froze_the_adaptation_offline() -> None:
     res = run(sc)
     rec = recording_from_result(res)
     applied = np.column_stack([res.column(f"applied_{c}_n") for c in ("fx", "fy", "fz")])
-    for method in ("momentum", "kalman"):
+    # The momentum observer at 50 rad/s, offline's default then (the loop's 0.15 / period,
+    # 7.5 rad/s, is offline's default now: its estimate's noise stays below 30 N).
+    for method, extra in (("momentum", {"bandwidth": 50.0}), ("kalman", {})):
         bias = {}
         for name, kw in (("adapted", {}), ("off", {"adapt": False})):
-            est = estimate(sc.platform(), rec, method=method, **kw)
+            est = estimate(sc.platform(), rec, method=method, **extra, **kw)
             push = (np.linalg.norm(applied, axis=1) > 1e-9) & est.valid
             bias[name] = float(np.abs((est.wrench[:, :3] - applied)[push].mean(axis=0)).max())
         # Measured after: 4.8 / 11.2 N (momentum), 5.8 / 10.2 N (Kalman).

@@ -65,7 +65,7 @@ def test_a_run_that_fails_is_reported_and_the_others_complete():
     breaking = short(2).set("mismatch.payload_mass", -1e4)
     runs = run_many([fine, breaking, short(3)], threads=2)
     assert runs[0].ok and runs[2].ok
-    assert not runs[1].ok and "run 1" in runs[1].error and "platform.mass" in runs[1].error
+    assert not runs[1].ok and "run 1" in runs[1].error and "mismatch.payload_mass" in runs[1].error
     assert runs[1].summary == {}
 
 

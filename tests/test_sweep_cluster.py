@@ -46,7 +46,7 @@ def test_the_cluster_gives_the_threads_results_run_by_run(client):
     threads = run_many(runs, threads=2, keep_logs=True)
     cluster = run_many(runs, client=client, chunk_size=2, keep_logs=True)
     assert [r.ok for r in cluster] == [True, True, True, False, True, True]
-    assert "run 3" in cluster[3].error and "platform.mass" in cluster[3].error
+    assert "run 3" in cluster[3].error and "mismatch.payload_mass" in cluster[3].error
     assert cluster[3].error == threads[3].error
     for t, c in zip(threads, cluster, strict=True):
         assert c.summary == t.summary and c.events == t.events

@@ -307,6 +307,7 @@ def estimate(
         Wrench, uncertainty, contact and validity per sample.
     """
     _check_type(recording, Recording, "recording")
+    _check_type(platform, Platform, "platform")
     _check_stroke(platform, recording)
     rates = recording.leg_rates if use_leg_rates else None
     out = estimate_wrench(

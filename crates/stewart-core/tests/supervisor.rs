@@ -157,10 +157,11 @@ fn regression_a_nan_current_from_the_first_sample_kept_the_machine_ready_silentl
 
 #[test]
 fn regression_a_drive_at_its_current_limit_was_not_seen_by_the_supervisor() {
-    // A saturated drive's current is its limit, not the force the motion needed: the sample
-    // is held back (the estimate does not see it), recorded with the legs, and a saturation
-    // that lasts stops the platform. Before, nothing reacted: at 50 Hz the estimate read
-    // the saturation as a moment and the platform stopped on the moment limit instead.
+    // A saturated drive's current is its limit, not the force the motion needed: recorded
+    // with the legs, and a saturation that lasts stops the platform. Before, nothing reacted:
+    // at 50 Hz the estimate read the saturation as a moment and the platform stopped on the
+    // moment limit instead. The sample itself still runs (a hold coasted the command and
+    // resumed it with a step that kicked the drives to their limit again).
     let model = common::reference();
     let rest = Rest::new(&model);
     let mut sc = supervised(&model);
@@ -168,16 +169,16 @@ fn regression_a_drive_at_its_current_limit_was_not_seen_by_the_supervisor() {
         sc.update(&rest.at(k), false);
     }
     sc.report_current_limit(0b0000_0100);
-    let held = sc.update(&rest.at(50), false);
-    assert_eq!(held.state, SupervisorState::Holding);
-    assert!(held.controller.is_none());
+    let limited = sc.update(&rest.at(50), false);
+    assert_eq!(limited.state, SupervisorState::Running);
+    assert!(limited.controller.is_some());
     let event = sc.events().last().copied().unwrap();
     assert_eq!(
         (event.cause, event.detail),
         (Cause::CurrentLimit, 0b100),
         "{event:?}"
     );
-    // For one sample only: the next is clean and runs.
+    // For one sample only: the next is clean, and the count starts again.
     assert_eq!(
         sc.update(&rest.at(51), false).state,
         SupervisorState::Running
@@ -187,12 +188,18 @@ fn regression_a_drive_at_its_current_limit_was_not_seen_by_the_supervisor() {
         sc.report_current_limit(0b1000_0001);
         states.push(sc.update(&rest.at(k), false).state);
     }
-    assert_eq!(states[..4], [SupervisorState::Holding; 4]);
+    assert_eq!(states[..4], [SupervisorState::Running; 4]);
     assert!(matches!(
         states[4],
         SupervisorState::Stopping | SupervisorState::Stopped
     ));
     assert!(sc.events().any(|e| e.cause == Cause::PersistentFault));
+    // One event for the run of them, not one a sample.
+    let limits = sc
+        .events()
+        .filter(|e| e.cause == Cause::CurrentLimit)
+        .count();
+    assert_eq!(limits, 2);
 }
 
 #[test]

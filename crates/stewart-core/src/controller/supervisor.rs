@@ -94,12 +94,14 @@ pub enum Cause {
     /// The rate limiter braked harder than the acceleration limit, up to the emergency
     /// deceleration, to stay inside the leg bounds (a controlled stop follows while running).
     EmergencyBrake,
-    /// A drive reported its current at its limit in the last period
+    /// A drive reported its current at its limit at the sample
     /// ([`SupervisedController::report_current_limit`]; CiA 402's "internal limit active"): its
-    /// current no longer tells the force the motion needed, so the estimate is not valid. The
-    /// sample is held back like any transient fault (the estimator does not see it, the
-    /// compliance is held, the command coasts); `max_consecutive_faults` in a row stop the
-    /// platform. The event's `detail` has the legs, bit `i` for leg `i + 1`.
+    /// current no longer tells the force the motion needed. Recorded at the first of a run of
+    /// such samples (the state stays as it is, the sample runs: held back like a transient
+    /// fault, the command coasted and resumed with a step whose velocity-loop kick took a drive
+    /// to its limit again, on a 1.2 t simulator at 50 Hz at every push); `max_consecutive_faults`
+    /// in a row stop the platform (`PersistentFault`). The event's `detail` has the legs, bit
+    /// `i` for leg `i + 1`.
     CurrentLimit,
     /// A drive reported a fault.
     DriveFault,
@@ -308,6 +310,8 @@ pub struct SupervisedController {
     limiter: RateLimiter,
     last_time_s: f64,
     faults_in_a_row: u32,
+    /// Samples in a row with a drive at its current limit.
+    limited_in_a_row: u32,
     stop_deceleration: f64,
     events: [Option<Event>; EVENTS],
     event_count: usize,
@@ -372,6 +376,7 @@ impl SupervisedController {
             limiter: RateLimiter::new(params.rate, period)?,
             last_time_s: f64::NAN,
             faults_in_a_row: 0,
+            limited_in_a_row: 0,
             stop_deceleration: 0.0,
             events: [None; EVENTS],
             event_count: 0,
@@ -503,6 +508,7 @@ impl SupervisedController {
             });
         }
         self.faults_in_a_row = 0;
+        self.limited_in_a_row = 0;
         self.last_time_s = f64::NAN;
         self.refused = None;
         self.record(time_s, Cause::Reset, SupervisorState::Ready);
@@ -727,18 +733,27 @@ impl SupervisedController {
                     self.transient(t, Cause::NonFiniteInput);
                 } else if !self.plausible(t, &inputs.leg_lengths_m) {
                     self.transient(t, Cause::ImplausibleMeasurement);
-                } else if self.current_limited_legs != 0 {
-                    let before = self.event_count;
-                    self.transient(t, Cause::CurrentLimit);
-                    if self.event_count > before {
-                        if let Some(Some(e)) = self.events.get_mut((self.event_count - 1) % EVENTS)
-                        {
-                            if e.cause == Cause::CurrentLimit {
+                } else if self.current_limited_legs != 0
+                    && self.limited_in_a_row + 1 >= self.params.max_consecutive_faults
+                {
+                    self.begin_stop(t, Cause::PersistentFault);
+                } else {
+                    if self.current_limited_legs != 0 {
+                        // Recorded and counted, but the sample runs: held back, the command
+                        // coasted and resumed with a step, whose velocity-loop kick took a
+                        // drive to its limit again (a 1.2 t simulator at 50 Hz, every push).
+                        self.limited_in_a_row += 1;
+                        if self.limited_in_a_row == 1 {
+                            self.note(t, Cause::CurrentLimit);
+                            if let Some(Some(e)) =
+                                self.events.get_mut((self.event_count - 1) % EVENTS)
+                            {
                                 e.detail = self.current_limited_legs as u32;
                             }
                         }
+                    } else {
+                        self.limited_in_a_row = 0;
                     }
-                } else {
                     match self.controller.update(inputs) {
                         Ok(out) => {
                             // Forward kinematics computed it at the measured pose already.

@@ -55,9 +55,12 @@ pub struct Measurement {
     /// readings over the step, the newest being `leg_lengths_m` (position and velocity from
     /// one servo tick, as a drive latches them).
     pub leg_rates_m_s: PerLeg,
-    /// Per leg (bit `i` for leg `i + 1`): the drive ran at its current limit in some step
-    /// since the last report ([`super::drive::DriveState::current_limited`], CiA 402's
-    /// "internal limit active").
+    /// Per leg (bit `i` for leg `i + 1`): the drive is at its current limit at the report's
+    /// instant, its last step ([`super::drive::DriveState::current_limited`]), as CiA 402's
+    /// "internal limit active" (statusword bit 11) is the drive's state when the PDO is
+    /// sampled. (Latched over the period, a 50 Hz command step's velocity-loop kick at the
+    /// period's start, settled by its end, held every sample of a push on a 1.2 t simulator
+    /// and stopped it: `benches/bench_unseen_machines.py`.)
     pub current_limited_legs: u8,
 }
 
@@ -75,7 +78,7 @@ pub struct Plant {
     rng: ChaCha8Rng,
     current_sum: PerLeg,
     current_steps: u32,
-    /// The legs whose drive was current-limited in a step since the last report (bits).
+    /// The legs whose drive was current-limited in the last step (bits).
     current_limited_legs: u8,
     /// The last step's length, s (0 before the first).
     last_step_s: f64,
@@ -482,8 +485,9 @@ impl Plant {
         }
     }
 
-    /// Adds the drives current-limited in the last step to those of the report under way.
+    /// The drives current-limited in the last step: the report's at its instant.
     fn note_current_limits(&mut self) {
+        self.current_limited_legs = 0;
         for (i, d) in self.drives.iter().enumerate() {
             self.current_limited_legs |= (d.current_limited as u8) << i;
         }
