@@ -65,6 +65,13 @@ def metrics(time: np.ndarray, applied: np.ndarray, est, push_s: float) -> tuple[
     return rms, bias, rise
 
 
+def adapted(platform, rec, push_s: float, kw: dict):
+    """Estimate with the adaptation, a tare at rest and a warm-up until just before the push."""
+    return estimate(
+        platform, rec, adapt=True, tare_at=0.3, tare_window=0.15, warmup=push_s - 0.5, **kw
+    )
+
+
 NEUTRAL = {
     "payload_mass": 0.0,
     "friction_scale": 1.0,
@@ -89,15 +96,7 @@ def parts(seeds: int) -> None:
         for name, kw in METHODS.items():
             biases, rmss = [], []
             for rec, applied, platform in runs:
-                est = estimate(
-                    platform,
-                    rec,
-                    adapt=True,
-                    tare_at=0.3,
-                    tare_window=0.15,
-                    warmup=push_s - 0.5,
-                    **kw,
-                )
+                est = adapted(platform, rec, push_s, kw)
                 c = (np.linalg.norm(applied[:, :3], axis=1) > 1e-9) & est.valid
                 err = (est.wrench - applied)[c, :3]
                 biases.append(err.mean(axis=0))
@@ -129,15 +128,7 @@ def main() -> None:
                         metrics(
                             rec.time,
                             applied,
-                            estimate(
-                                platform,
-                                rec,
-                                adapt=True,
-                                tare_at=0.3,
-                                tare_window=0.15,
-                                warmup=push_s - 0.5,
-                                **kw,
-                            ),
+                            adapted(platform, rec, push_s, kw),
                             push_s,
                         )
                         for rec, applied, platform in runs
