@@ -61,3 +61,34 @@ def test_a_push_is_felt_along_its_whole_direction_on_the_half_size_reference(
     new = BENCH.measure("half", 0.02, method, False, False, tmp_path)
     assert not new["stops"]
     assert abs(new["z"]) < 15.0 and abs(new["x"]) < 10.0, new
+
+
+def test_the_machine_scale_and_its_defaults_are_shown_and_recorded(tmp_path: Path) -> None:
+    """The scales and the defaults on them, as the core resolves them (a hostile reviewer
+    could check them only by behaviour): ``Platform.machine_scale``, ``stewart info`` and the
+    run's ``run.json``."""
+    import json
+
+    import stewart
+    from stewart.cli import main
+
+    ref = stewart.load_platform("reference").machine_scale()
+    assert (ref["force_n"], ref["contact_threshold_n"], ref["freeze_force_n"]) == (20.0, 10.0, 30.0)
+    assert ref["contact_force_limit_n"] == 140.0 and abs(ref["moment_limit_n_m"] - 100.0) < 1e-9
+    micro = stewart.load_platform(ROOT / "benches" / "machines" / "micro.toml").machine_scale()
+    assert micro["force_n"] == 5.0 and micro["speed_m_s"] == 0.02
+    assert micro["contact_threshold_n"] == 2.5 and micro["min_speed_m_s"] == 0.01 * 0.02
+    out = tmp_path / "run"
+    sc = tmp_path / "s.toml"
+    sc.write_text(
+        (ROOT / "scenarios" / "paper-1khz.toml")
+        .read_text()
+        .replace(
+            'platform = "../presets/reference.toml"',
+            f'platform = "{ROOT / "benches" / "machines" / "micro.toml"}"',
+        )
+        .replace("duration = 15.0", "duration = 0.05")
+        .replace("offset = 1.6, amplitude = 0.2", "offset = 0.2, amplitude = 0.01")
+    )
+    assert main(["simulate", str(sc), "--out", str(out), "--no-plots", "--quiet"]) == 0
+    assert json.loads((out / "run.json").read_text())["machine_scale"] == micro

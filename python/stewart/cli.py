@@ -97,6 +97,16 @@ def _info(args: argparse.Namespace) -> int:
     print(f"condition number   {float(p.condition_number(pos, rot)):.3f} (scaled Jacobian, home)")
     print(f"reflected inertia  {p.reflected_inertia:.2f} kg per leg (motor + screw)")
     print(f"force per amp      {p.force_per_amp:.1f} N/A")
+    s = p.machine_scale()
+    print(
+        f"machine scales     F {s['force_n']:.4g} N, M {s['moment_n_m']:.4g} N m, "
+        f"v {s['speed_m_s']:.4g} m/s (the force and speed defaults' unit)"
+    )
+    print(
+        f"defaults on them   contact {s['contact_threshold_n']:.4g} N, freeze "
+        f"{s['freeze_force_n']:.4g} N / {s['freeze_moment_n_m']:.4g} N m, stop above "
+        f"{s['contact_force_limit_n']:.4g} N / {s['moment_limit_n_m']:.4g} N m"
+    )
     print("at home, at rest:")
     print("  leg   length [m]   force [N]   torque [N m]   current [A]")
     for i in range(6):

@@ -398,6 +398,9 @@ def write_outputs(
             "scenario_file": result.scenario.source,
             "scenario": json.loads(result.scenario.to_json()),
             "summary": result.summary,
+            # The controller's platform's scales and the defaults on them (a value the scenario
+            # sets replaces its default: `scenario` above).
+            "machine_scale": result.scenario.platform().machine_scale(),
             "columns": [{"name": c, "unit": column_unit(c)} for c in result.columns],
         }
         text = json.dumps(record, indent=2, default=float) + "\n"

@@ -253,6 +253,37 @@ impl Platform {
         actuator::force_per_amp(self.model.actuator())
     }
 
+    /// The machine's force, moment and speed scales and the controller's defaults on them
+    /// (`controller::machine_scale`, docs/estimation.md "Defaults that follow the machine"): a
+    /// dict of `force_n` (F), `moment_n_m` (M), `speed_m_s` (v); `contact_threshold_n`,
+    /// `wrench_deadband` (6, N and N m), the adaptation's `freeze_force_n`, `freeze_moment_n_m`,
+    /// `reference_speed_m_s`, `min_speed_m_s`, `max_coulomb_n`, `max_viscous_n_s_m`,
+    /// `max_offset_n`, the supervisor's `contact_force_limit_n` and `moment_limit_n_m` (each
+    /// moment component; the forces have none but the magnitude's). A value a scenario or
+    /// controller file sets replaces its default.
+    fn machine_scale<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        use stewart_core::controller::adaptation::AdaptationParams;
+        use stewart_core::controller::machine_scale::MachineScale;
+        let s = MachineScale::of(&self.model.params);
+        let a = AdaptationParams::for_machine(&s);
+        let d = PyDict::new(py);
+        put(&d, "force_n", s.force_n)?;
+        put(&d, "moment_n_m", s.moment_n_m)?;
+        put(&d, "speed_m_s", s.speed_m_s)?;
+        put(&d, "contact_threshold_n", s.contact_threshold_n())?;
+        put(&d, "wrench_deadband", s.gate_deadband().to_vec())?;
+        put(&d, "freeze_force_n", a.freeze_force_n)?;
+        put(&d, "freeze_moment_n_m", a.freeze_moment_n_m)?;
+        put(&d, "reference_speed_m_s", a.reference_speed_m_s)?;
+        put(&d, "min_speed_m_s", a.min_speed_m_s)?;
+        put(&d, "max_coulomb_n", a.max_coulomb_n)?;
+        put(&d, "max_viscous_n_s_m", a.max_viscous_n_s_m)?;
+        put(&d, "max_offset_n", a.max_offset_n)?;
+        put(&d, "contact_force_limit_n", s.contact_force_limit_n())?;
+        put(&d, "moment_limit_n_m", s.wrench_component_limits()[3])?;
+        Ok(d)
+    }
+
     /// Every parameter as a nested dict with the platform file's keys, plus the joint
     /// positions in `base.joints.points` and `platform.joints.points` (m).
     fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
