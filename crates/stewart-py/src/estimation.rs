@@ -114,25 +114,19 @@ pub(crate) fn estimate_wrench<'py>(
             "`tare_window` must be finite and >= 0 s, got {tare_window}"
         )));
     }
-    for (name, value, rule) in [
-        ("tare_at", tare_at, "must be finite and > 0 s"),
-        ("contact_on", contact_on, "must be finite and >= 0 N"),
-        ("contact_off", contact_off, "must be finite and >= 0 N"),
-        (
-            "current_noise_std",
-            current_noise_std,
-            "must be finite and > 0 A",
-        ),
+    // (name, value, unit, whether 0 is allowed)
+    for (name, value, unit, zero_ok) in [
+        ("tare_at", tare_at, "s", false),
+        ("contact_on", contact_on, "N", true),
+        ("contact_off", contact_off, "N", true),
+        ("current_noise_std", current_noise_std, "A", false),
     ] {
         if let Some(v) = value {
-            let ok = v.is_finite()
-                && if rule.contains("> 0") {
-                    v > 0.0
-                } else {
-                    v >= 0.0
-                };
-            if !ok {
-                return Err(ParameterError::new_err(format!("`{name}` {rule}, got {v}")));
+            if !(v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0))) {
+                let bound = if zero_ok { ">= 0" } else { "> 0" };
+                return Err(ParameterError::new_err(format!(
+                    "`{name}` must be finite and {bound} {unit}, got {v}"
+                )));
             }
         }
     }

@@ -352,6 +352,16 @@ pub(crate) struct Changing {
     tare_or_split: bool,
 }
 
+/// A level raised to `sigmas` times the estimate's noise `noise` where that is more (an
+/// unknown noise, not finite, leaves it as it is): the contact flag's and the freeze's.
+fn raised(level: f64, sigmas: f64, noise: f64) -> f64 {
+    if noise.is_finite() {
+        level.max(sigmas * noise)
+    } else {
+        level
+    }
+}
+
 /// Time constant of the low-pass on the wrench that freezes the adaptation, s.
 const FREEZE_FILTER_S: f64 = 0.02;
 
@@ -859,13 +869,12 @@ impl WrenchObserver {
             0.0
         };
         let noise = libm::sqrt(sigma[0] * sigma[0] + sigma[1] * sigma[1] + sigma[2] * sigma[2]);
-        let on = if noise.is_finite() {
-            self.params
-                .contact_on_n
-                .max(self.params.contact_noise_sigmas * noise)
-        } else {
-            self.params.contact_on_n
-        };
+        let noise_m = libm::sqrt(sigma[3] * sigma[3] + sigma[4] * sigma[4] + sigma[5] * sigma[5]);
+        let on = raised(
+            self.params.contact_on_n,
+            self.params.contact_noise_sigmas,
+            noise,
+        );
         let off = if self.params.contact_on_n > 0.0 {
             on * (self.params.contact_off_n / self.params.contact_on_n)
         } else {
@@ -900,23 +909,10 @@ impl WrenchObserver {
             // fixed 30 N every few samples and paused the learning). Fewer sigmas than the
             // contact flag's: a freeze on noise only pauses the learning, a push not frozen is
             // learnt.
-            let (force_level, moment_level) = if noise.is_finite() {
-                let noise_m =
-                    libm::sqrt(sigma[3] * sigma[3] + sigma[4] * sigma[4] + sigma[5] * sigma[5]);
-                let k = FREEZE_NOISE_SIGMAS;
-                (
-                    p.freeze_force_n.max(k * noise),
-                    if noise_m.is_finite() {
-                        p.freeze_moment_n_m.max(k * noise_m)
-                    } else {
-                        p.freeze_moment_n_m
-                    },
-                )
-            } else {
-                (p.freeze_force_n, p.freeze_moment_n_m)
-            };
-            let free = linear(&self.freeze_wrench).norm() < force_level
-                && angular(&self.freeze_wrench).norm() < moment_level;
+            let free = linear(&self.freeze_wrench).norm()
+                < raised(p.freeze_force_n, FREEZE_NOISE_SIGMAS, noise)
+                && angular(&self.freeze_wrench).norm()
+                    < raised(p.freeze_moment_n_m, FREEZE_NOISE_SIGMAS, noise_m);
             // With the static split learnt jointly (adaptation::StaticSplit): the residual after
             // the tare without the split's share, and the split's regressor here.
             let split = if self.adaptation.learns_split() {

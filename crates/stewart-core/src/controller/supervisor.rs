@@ -471,6 +471,13 @@ impl SupervisedController {
         self.state = state;
     }
 
+    /// Sets the detail of the event just recorded.
+    fn detail_last(&mut self, detail: u32) {
+        if let Some(Some(e)) = self.events.get_mut((self.event_count - 1) % EVENTS) {
+            e.detail = detail;
+        }
+    }
+
     /// Records an event that leaves the state as it is.
     fn note(&mut self, time_s: f64, cause: Cause) {
         let state = self.state;
@@ -606,9 +613,7 @@ impl SupervisedController {
                 Cause::DriveFault,
                 SupervisorState::Fault,
             );
-            if let Some(Some(e)) = self.events.get_mut((self.event_count - 1) % EVENTS) {
-                e.detail = detail;
-            }
+            self.detail_last(detail);
             if finite {
                 self.limiter.reset_at(&inputs.leg_lengths_m);
                 self.commanding = true;
@@ -745,11 +750,7 @@ impl SupervisedController {
                         self.limited_in_a_row += 1;
                         if self.limited_in_a_row == 1 {
                             self.note(t, Cause::CurrentLimit);
-                            if let Some(Some(e)) =
-                                self.events.get_mut((self.event_count - 1) % EVENTS)
-                            {
-                                e.detail = self.current_limited_legs as u32;
-                            }
+                            self.detail_last(self.current_limited_legs as u32);
                         }
                     } else {
                         self.limited_in_a_row = 0;
