@@ -131,3 +131,86 @@ def test_regression_an_adaptation_error_named_the_warmup_flag(tmp_path, capsys):
     )
     err = capsys.readouterr().err
     assert code == 2 and "--warmup None" not in err and "--adaptation" in err, err
+
+
+def _short_push_with_stop(ramp: float):
+    sc = (
+        load_scenario("push")
+        .set("duration", 2.5)
+        .set("wrench", [{"start": 0.5, "end": 1.2, "value": [60.0, 0, 0, 0, 0, 0], "ramp": ramp}])
+        .set("faults", [{"kind": "stop_request", "at": 1.5}])
+    )
+    return run(sc)
+
+
+def test_regression_a_ramped_push_printed_an_empty_summary_line():
+    # The summary printed "push 2-4 s, deviation at 3.999 s:" and nothing under it for a ramped
+    # push (the second-order comparison is for steps only): the deviation is now printed and the
+    # reason there is no comparison named.
+    from stewart.simulate import format_summary
+
+    res = _short_push_with_stop(ramp=0.3)
+    push = res.summary["pushes"][0]
+    assert push["not_compared"] == "ramped" and "x_expected_m" not in push
+    text = format_summary(res.summary)
+    head = text.splitlines()[0]
+    assert head.startswith("push 0.5-1.2 s")
+    assert re.search(r"^  x: [+-]\d\.\d{4} m$", text, re.M)
+    assert "no second-order comparison: the push is ramped" in text
+    assert push["x_deviation_m"] > 0.01  # it yielded along +x
+
+
+def test_regression_controller_failures_counted_the_samples_after_a_stop():
+    # "controller failures" counted every sample after a stop request (the supervisor brakes and
+    # then holds without running the controller): 2001 failures on a clean run. They are counted
+    # apart now.
+    res = _short_push_with_stop(ramp=0.0)
+    legs = res.summary["legs"]
+    state = res.column("supervisor_state")
+    assert (state >= 3).sum() > 900
+    assert legs["controller_failures"] == 0
+    assert legs["samples_after_stop"] == int((state >= 3).sum())
+    assert "x_expected_m" in res.summary["pushes"][0]
+
+
+def test_lost_frames_while_running_are_still_controller_failures():
+    sc = load_scenario("push").set("duration", 1.0).set("wrench", [])
+    sc = sc.set("faults", [{"kind": "dropout", "start": 0.5, "end": 0.502}])
+    res = run(sc)
+    legs = res.summary["legs"]
+    # Samples 0.500, 0.501 and 0.502 s are lost while running; then the supervisor stops on the
+    # stale measurement, and what follows is not a failure.
+    assert [e[1] for e in res.events][1] == "stale_measurement"
+    assert legs["controller_failures"] == 3
+    assert legs["samples_after_stop"] == int((res.column("supervisor_state") >= 3).sum()) > 400
+
+
+def test_regression_stewart_info_took_the_platform_only_as_an_option(capsys):
+    # `stewart info FILE` answered with the usage ("unrecognized arguments"); the file is the
+    # command's one argument, so it is taken as a positional too.
+    assert main(["info", str(MICRO)]) == 0
+    positional = capsys.readouterr().out
+    assert main(["info", "--platform", str(MICRO)]) == 0
+    assert capsys.readouterr().out == positional and "micro.toml" in positional
+    assert main(["info", str(MICRO), "--platform", str(REFERENCE)]) == 2
+    assert "two platforms given" in capsys.readouterr().err
+
+
+def test_regression_a_closed_pipe_printed_an_output_error():
+    # `stewart info | head -1` printed "stewart: error: OutputError: Broken pipe". The reader
+    # here closes its end before the command has even imported (a second), so it always writes
+    # into a closed pipe.
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "stewart", "info"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()
+    err = proc.stderr.read()
+    assert proc.wait(timeout=60) == 141
+    assert err == ""

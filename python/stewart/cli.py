@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -79,6 +80,13 @@ def refuse_overwriting_inputs(args: argparse.Namespace) -> list[Path]:
 
 
 def _info(args: argparse.Namespace) -> int:
+    if args.platform_file is not None and args.platform is not None:
+        if args.platform_file != args.platform:
+            raise InputError(
+                f"two platforms given: {args.platform_file!r} and --platform "
+                f"{args.platform!r}; give one"
+            )
+    args.platform = args.platform_file or args.platform or "reference"
     p = load_platform(args.platform)
     pos, rot = p.home_position, p.home_rotation
     ik = p.inverse_kinematics(pos, rot)
@@ -382,8 +390,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     info = sub.add_parser("info", help="summarize a platform file and its home pose")
     info.add_argument(
+        "platform_file",
+        nargs="?",
+        metavar="PLATFORM",
+        help="platform TOML file or preset name (the same as --platform)",
+    )
+    info.add_argument(
         "--platform",
-        default="reference",
+        default=None,
         help="platform TOML file or preset name (default: reference)",
     )
     info.set_defaults(func=_info)
@@ -541,6 +555,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except StewartError as exc:
         print(f"stewart: error: {type(exc).__name__}: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader of our output went away (`stewart info | head -1`): stop quietly, as a
+        # program killed by SIGPIPE does, and keep the interpreter's last flush from failing.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except OSError as exc:
         # A file written or read outside stewart.outputs and the readers: still the user's to fix.
         where = f"{exc.filename}: " if exc.filename else ""

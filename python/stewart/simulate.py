@@ -225,15 +225,29 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         start, end = float(seg["start"]), float(seg["end"])
         k = int(np.searchsorted(t, end - 1e-9)) - 1
         entry: dict[str, Any] = {"start_s": start, "end_s": end, "at_s": float(t[k])}
+        pointed = list(seg.get("point", [0.0] * 3)) != [0.0] * 3
+        # The second-order step response is the expected one only for a step at the origin.
+        why_not = (
+            "ramped"
+            if seg.get("ramp", 0.0)
+            else "applied away from the platform origin"
+            if pointed
+            else "impedance not at the origin on base axes, every axis compliant"
+            if not at_origin
+            else None
+        )
+        if why_not is not None:
+            entry["not_compared"] = why_not
         for i, a in enumerate(("x", "y", "z")):
             force = float(seg["value"][i])
-            pointed = list(seg.get("point", [0.0] * 3)) != [0.0] * 3
-            if force == 0.0 or seg.get("ramp", 0.0) or not at_origin or pointed:
+            if force == 0.0:
+                continue
+            entry[f"{a}_deviation_m"] = float(dev[a][k])
+            if why_not is not None:
                 continue
             expected = admittance_step_response(
                 mass[i], damping[i], stiffness[i], force, float(t[k]) - start
             )
-            entry[f"{a}_deviation_m"] = float(dev[a][k])
             entry[f"{a}_expected_m"] = expected
             entry[f"{a}_settling_s"] = _settling_time(t, dev[a], end)
         pushes.append(entry)
@@ -301,7 +315,13 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         "rate_limited_samples": int(col("rate_limited").sum()),
         "cmd_limited_samples": int(col("cmd_limited").sum()),
         "emergency_brake_samples": int(col("emergency_brake").sum()),
-        "controller_failures": int((col("controller_ok") == 0).sum()),
+        # Samples the controller should have run and did not: Running or Holding (while Ready,
+        # Stopping, Stopped or Fault the supervisor does not ask for it, so those are not
+        # failures; a lost or late frame is).
+        "controller_failures": int(
+            ((col("controller_ok") == 0) & (state >= 1) & (state <= 2)).sum()
+        ),
+        "samples_after_stop": int((state >= 3).sum()),
     }
     summary["supervisor_events"] = [
         {"time_s": t_s, "cause": cause, "state": state} for t_s, cause, state in result.events
@@ -425,11 +445,15 @@ def format_summary(summary: dict[str, Any]) -> str:
     for p in summary.get("pushes", []):
         lines.append(f"push {p['start_s']:g}-{p['end_s']:g} s, deviation at {p['at_s']:.3f} s:")
         for a in "xyz":
-            if f"{a}_deviation_m" in p:
+            if f"{a}_expected_m" in p:
                 got, exp = p[f"{a}_deviation_m"], p[f"{a}_expected_m"]
                 lines.append(
                     f"  {a}: {got:+.4f} m   expected {exp:+.4f} m   error {got - exp:+.4f} m"
                 )
+            elif f"{a}_deviation_m" in p:
+                lines.append(f"  {a}: {p[f'{a}_deviation_m']:+.4f} m")
+        if "not_compared" in p:
+            lines.append(f"  (no second-order comparison: the push is {p['not_compared']})")
     r = summary["return"]
     lines.append(
         "after release: final deviation x {:+.4f} z {:+.4f} m; "
@@ -472,6 +496,7 @@ def format_summary(summary: dict[str, Any]) -> str:
             g["reference_unreachable_samples"],
             g["controller_failures"],
         )
+        + (f"; samples after a stop {g['samples_after_stop']}" if g["samples_after_stop"] else "")
     )
     lines.append(
         "leg commands: {} .. {} m, speed <= {} m/s, acceleration <= {} m/s^2; "
