@@ -54,13 +54,19 @@ def test_replaying_a_simulation_through_the_python_controller_gives_its_commands
     assert [c for _, c, _ in ctl.events()] == [c for _, c, _ in res.events]
 
 
-def test_the_supervisor_reacts_to_what_python_passes():
-    ctl = load_controller("paper-1khz")
+def _at_home() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The reference platform at home, at rest: its home position, leg lengths and currents."""
     platform = stewart.load_platform("reference")
     home_p, home_r = platform.home_position, platform.home_rotation
     lengths = platform.inverse_kinematics(home_p, home_r)["lengths"]
     forces = platform.inverse_dynamics(home_p, home_r, np.zeros(6), np.zeros(6))
     currents = platform.motor_current(forces, np.zeros(6), np.zeros(6))
+    return home_p, lengths, currents
+
+
+def test_the_supervisor_reacts_to_what_python_passes():
+    ctl = load_controller("paper-1khz")
+    home_p, lengths, currents = _at_home()
     assert ctl.state == "ready" and ctl.period == pytest.approx(1e-3)
     out = ctl.update(0.0, lengths, currents)
     assert out["state"] == "running" and out["ran"]
@@ -184,3 +190,36 @@ def test_a_replay_without_leg_rates_for_a_controller_that_needs_them_is_refused_
     assert ctl.needs_leg_rates and not load_controller("paper-1khz").needs_leg_rates
     with pytest.raises(stewart.InputError, match="no leg_rate_1..6 columns"):
         replay(ctl, rec)
+
+
+def test_a_drive_at_its_current_limit_is_reported_as_in_the_simulation():
+    # The Python Controller's report_current_limit, as the simulation reports a saturated drive:
+    # the event, the sample still runs, five in a row stop.
+    ctl = load_controller("paper-1khz")
+    _, lengths, currents = _at_home()
+    ctl.update(0.0, lengths, currents)
+    legs = [False, False, True, False, False, np.bool_(True)]
+    ctl.report_current_limit(legs)
+    assert ctl.update(0.001, lengths, currents)["ran"]
+    assert ctl.events()[-1] == (pytest.approx(0.001), "current_limit", "running")
+    for k in range(2, 7):
+        ctl.report_current_limit(legs)
+        out = ctl.update(k * 1e-3, lengths, currents)
+    assert out["state"] in ("stopping", "stopped")  # at rest the stop is complete at once
+    causes = [c for _, c, _ in ctl.events()]
+    assert causes[causes.index("current_limit") :][:2] == ["current_limit", "persistent_fault"]
+
+
+@pytest.mark.parametrize(
+    "legs, error, says",
+    [
+        ([True] * 5, stewart.InputError, "`legs` must be six True or False"),
+        ([True] * 7, stewart.InputError, "`legs` must be six True or False"),
+        ([1, 0, 0, 0, 0, 0], stewart.ArgumentTypeError, r"`legs\[0\]` must be True or False"),
+        ("TTTTTT", stewart.ArgumentTypeError, "`legs` must be six True or False"),
+        (3, stewart.ArgumentTypeError, "`legs` must be six True or False"),
+    ],
+)
+def test_report_current_limit_refuses_what_is_not_six_flags(legs, error, says):
+    with pytest.raises(error, match=says):
+        load_controller("paper-1khz").report_current_limit(legs)

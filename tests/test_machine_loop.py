@@ -269,3 +269,27 @@ def test_ctrl_c_is_the_supervisors_controlled_stop(tmp_path: Path) -> None:
         assert "stop_request" in causes and "stop_complete" in causes, log.events
         assert log.fault is None and s.master.state == "disabled"
         assert log.column("time_s")[-1] < 1.5
+
+
+def test_regression_a_drive_at_its_current_limit_was_not_passed_to_the_supervisor(
+    tmp_path: Path,
+) -> None:
+    # The simulated drives at 1 A, which the push needs more than: their statusword bit 11
+    # (internal limit active) now reaches the supervisor through the master, as the plain
+    # simulation tells it directly: `current_limit`, then `persistent_fault`. Before, the master
+    # dropped bit 11 and the Python Controller had no report_current_limit.
+    limited = PUSH.replace(
+        "[plant]\nseed = 2\n", "[plant]\nseed = 2\n[plant.drive]\ncurrent_limit = 1.0\n"
+    )
+    assert limited != PUSH
+    machine, scenario = files(tmp_path, limited)
+    plain = [cause for _, cause, _ in run(scenario).events]
+    assert plain[1] == "current_limit" and "persistent_fault" in plain, plain
+    with session(machine, scenario) as s:
+        s.configure()
+        s.enable()
+        controller = load_controller(machine.controller_scenario(scenario), s.platform)
+        log = s.follow(controller, reference_of(scenario, s.platform), 3.0)
+    causes = [cause for _, cause, _ in log.events]
+    assert "current_limit" in causes and "persistent_fault" in causes, log.events
+    assert causes.index("current_limit") < causes.index("persistent_fault")

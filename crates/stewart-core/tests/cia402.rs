@@ -632,6 +632,10 @@ impl Bench {
         let meas = self.master.receive(t, tx);
         let mut cmds = None;
         if t > -0.5 * self.period {
+            if meas.current_limited_legs != 0 {
+                // Statusword bit 11, as stewart-rt and `stewart machine` pass it on.
+                self.sup.report_current_limit(meas.current_limited_legs);
+            }
             let (pose_ref, twist_ref, twist_rate_ref) = self.scenario.reference_at(t, &self.home);
             let inputs = ControllerInputs {
                 time_s: t,
@@ -742,6 +746,96 @@ fn the_supervised_controller_drives_six_simulated_cia402_drives_as_the_plain_sim
     eprintln!("x at the end of the push: drive layer {cia_dx:.4} m, plain {plain_dx:.4} m");
     assert!(plain_dx > 0.1);
     assert!((cia_dx - plain_dx).abs() < 0.02 * plain_dx);
+}
+
+#[test]
+fn regression_the_master_did_not_pass_on_a_drive_at_its_current_limit() {
+    // The simulated drives at 1 A (the push needs more): statusword bit 11 reaches the
+    // supervisor through the master, and it reacts as in the plain simulation, which tells it
+    // directly: the event `CurrentLimit`, then `PersistentFault` after five samples in a row.
+    // Before, the master dropped bit 11 and the bench ran on with saturated currents.
+    let json = PAPER_AT_REST.replace(
+        r#""plant": {"step": 0.0001, "seed": 7}"#,
+        r#""plant": {"step": 0.0001, "seed": 7, "drive": {"current_limit": 1.0}}"#,
+    );
+    assert_ne!(json, PAPER_AT_REST);
+    let mut b = Bench::new(&json, SimDriveParams::default());
+    b.bring_up();
+    b.run_until(1.5);
+    let causes = |events: Vec<(f64, Cause, u32)>| {
+        events
+            .into_iter()
+            .filter(|e| e.1 != Cause::Reset)
+            .take(2)
+            .collect::<Vec<_>>()
+    };
+    let cia = causes(
+        b.sup
+            .events()
+            .map(|e| (e.time_s, e.cause, e.detail))
+            .collect(),
+    );
+    let mut scenario = Scenario::from_json(&json).unwrap();
+    scenario.duration = 1.5;
+    let model = common::reference();
+    let mut sim = Simulation::new(&model, scenario).unwrap();
+    sim.advance_to(f64::INFINITY).unwrap();
+    let plain = causes(
+        sim.supervisor()
+            .events()
+            .map(|e| (e.time_s, e.cause, e.detail))
+            .collect(),
+    );
+    eprintln!("over CiA 402: {cia:?}; plain: {plain:?}");
+    assert_eq!(plain.len(), 2);
+    assert_eq!(cia.len(), 2, "{cia:?}");
+    for (c, p) in cia.iter().zip(&plain) {
+        assert_eq!(c.1, p.1);
+        assert!((c.0 - p.0).abs() < 0.02, "{c:?} against {p:?}");
+    }
+    assert_eq!(cia[0].1, Cause::CurrentLimit);
+    assert!(cia[0].2 != 0 && cia[0].2 < 64, "the legs: {:#b}", cia[0].2);
+    assert_eq!(cia[1].1, Cause::PersistentFault);
+}
+
+#[test]
+fn the_master_reports_bit_11_only_for_a_drive_that_answered_in_operation_enabled() {
+    let mut b = Bench::new(PAPER_AT_REST, SimDriveParams::default());
+    b.bring_up();
+    b.run_until(0.1);
+    let mut tx = b.drives.read();
+    assert_eq!(b.master.receive(b.t, &tx).current_limited_legs, 0);
+    let oe = tx[0].unwrap().statusword;
+    for (i, p) in tx.iter_mut().enumerate() {
+        let p = p.as_mut().unwrap();
+        match i {
+            // Leg 1 and leg 3 at an internal limit; leg 5 also, but its TxPDO is missing.
+            0 | 2 => p.statusword |= 0x0800,
+            _ => {}
+        }
+    }
+    tx[4] = None;
+    assert_eq!(
+        b.master.receive(b.t + b.period, &tx).current_limited_legs,
+        0b101
+    );
+    // A drive not in Operation enabled: its bit 11 means nothing here.
+    let mut off = tx;
+    off[1] = Some(TxPdo {
+        statusword: (oe & !0x006f) | 0x0040 | 0x0800,
+        ..tx[0].unwrap()
+    });
+    assert_eq!(
+        DriveState::from_statusword(off[1].unwrap().statusword),
+        Some(DriveState::SwitchOnDisabled)
+    );
+    assert_eq!(
+        b.master
+            .receive(b.t + 2.0 * b.period, &off)
+            .current_limited_legs
+            & 0b10,
+        0
+    );
 }
 
 /// Runs the bench enabled to 0.5 s, injects `fault` into drive 3, runs 0.5 s more; returns the

@@ -114,6 +114,8 @@ fn name<T: core::fmt::Debug>(v: T) -> String {
 #[pyclass(module = "stewart._core")]
 pub struct Cia402Master {
     inner: Master,
+    /// The last `receive`'s drives at an internal limit (bit `i` for leg `i + 1`).
+    current_limited: u8,
 }
 
 #[pymethods]
@@ -166,7 +168,10 @@ impl Cia402Master {
             watchdog_periods: or(watchdog_periods, "watchdog_periods", d.watchdog_periods)?,
         };
         let inner = Master::new(params, units).map_err(|e| to_py(&e, ""))?;
-        Ok(Self { inner })
+        Ok(Self {
+            inner,
+            current_limited: 0,
+        })
     }
 
     /// The RxPDO image's entries in byte order: `(index, subindex, bits)`.
@@ -194,6 +199,7 @@ impl Cia402Master {
         let raw = images::<TX_BYTES>(tx_images, "tx_images")?;
         let tx: [Option<TxPdo>; 6] = core::array::from_fn(|i| raw[i].as_ref().map(TxPdo::decode));
         let m = self.inner.receive(t, &tx);
+        self.current_limited = m.current_limited_legs;
         let arr = |v: &PerLeg| PyArray1::from_slice(py, v.as_slice());
         Ok((
             arr(&m.leg_lengths_m),
@@ -300,6 +306,14 @@ impl Cia402Master {
             .iter()
             .map(|s| s.map(name))
             .collect()
+    }
+
+    /// Per drive, leg 1 first: whether the last `receive` had its statusword bit 11 (internal
+    /// limit active) set in Operation enabled: its current is at the limit and does not tell the
+    /// force. Pass it to `Controller.report_current_limit` before the update.
+    #[getter]
+    fn current_limited(&self) -> [bool; 6] {
+        core::array::from_fn(|i| self.current_limited & (1 << i) != 0)
     }
 
     /// The targets last sent, (6,) m.

@@ -3,7 +3,7 @@
 //! NaN or implausible measurements: only their shapes are checked here. References are the
 //! caller's own values and are refused (`InputError`) when not finite or not a rotation.
 
-use crate::arrays::{arg, float_array, Arg};
+use crate::arrays::{arg, flag, float_array, list_of, Arg};
 use crate::errors::{input, to_py, ParameterError};
 use crate::orientation::rotation_row;
 use crate::platform::{platform_arg, Platform};
@@ -291,6 +291,25 @@ impl Controller {
     fn request_stop(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) -> PyResult<()> {
         finite_time(time)?;
         self.inner.request_stop(time);
+        Ok(())
+    }
+
+    /// Reports the drives at their current limit over the period the next sample's currents
+    /// cover (call before that update): `legs`, six `True`/`False`, leg 1 first, e.g.
+    /// `Cia402Master.current_limited` (each drive's statusword bit 11, internal limit active).
+    /// A saturated drive's current does not tell the force: the supervisor records the event
+    /// `current_limit` at the first of a run of them, and `max_consecutive_faults` in a row stop
+    /// the platform (`persistent_fault`).
+    fn report_current_limit(&mut self, legs: &Bound<'_, PyAny>) -> PyResult<()> {
+        let flags = list_of(legs, "legs", "six True or False, leg 1 first", flag)?;
+        if flags.len() != 6 {
+            return Err(input(format!(
+                "`legs` must be six True or False (leg 1 first), got {}",
+                flags.len()
+            )));
+        }
+        let mask = (0..6).fold(0u8, |m, i| m | ((flags[i] as u8) << i));
+        self.inner.report_current_limit(mask);
         Ok(())
     }
 

@@ -414,6 +414,10 @@ class MachineSession:
             fault = m.fault
             if fault is not None and state["fault_t"] is None:
                 state["fault_t"] = t
+            limited = m.current_limited
+            if any(limited):
+                # Statusword bit 11: those drives' currents do not tell the force.
+                controller.report_current_limit(limited)
             out = controller.update(
                 t, legs, currents, rates, pos, rot, twist, rate, drive_fault=fault is not None
             )

@@ -25,7 +25,9 @@
 
 use super::od::{ERROR_FOLLOWING, MODE_CSP};
 use super::pdo::{RxPdo, TxPdo};
-use super::state::{Command, DriveState, CW_FAULT_RESET, SW_CSP_FOLLOWING_ERROR};
+use super::state::{
+    Command, DriveState, CW_FAULT_RESET, SW_CSP_FOLLOWING_ERROR, SW_INTERNAL_LIMIT,
+};
 use super::units::{CurrentSource, Units};
 use crate::error::{Error, Result};
 use crate::pose::PerLeg;
@@ -184,6 +186,13 @@ pub struct Measured {
     pub leg_rates_m_s: PerLeg,
     /// Motor currents, A (0x6078 or 0x6077).
     pub currents_a: PerLeg,
+    /// The drives whose statusword reports bit 11, internal limit active, this cycle (bit `i`
+    /// for leg `i + 1`; only drives that answered, in Operation enabled). In cyclic
+    /// synchronous position mode a drive sets it at its current (torque) limit, and also at
+    /// its own software position limits: either way its current no longer tells the leg's
+    /// force. Pass it to [`crate::controller::supervisor::SupervisedController::report_current_limit`]
+    /// before the update.
+    pub current_limited_legs: u8,
 }
 
 /// One drive as the master sees it.
@@ -428,6 +437,14 @@ impl Master {
                         a.current_actual
                     }),
                 )
+            }),
+            current_limited_legs: (0..6).fold(0u8, |legs, i| {
+                let a = &ax[i];
+                let limited = a.received
+                    && DriveState::from_statusword(a.last.statusword)
+                        == Some(DriveState::OperationEnabled)
+                    && a.last.statusword & SW_INTERNAL_LIMIT != 0;
+                legs | ((limited as u8) << i)
             }),
         }
     }

@@ -26,7 +26,7 @@ use super::od::{ERROR_FOLLOWING, MODE_CSP};
 use super::pdo::{RxPdo, TxPdo};
 use super::state::{
     commanded, fault_reset_edge, Command, DriveState, Transition, SW_CSP_FOLLOWING_ERROR,
-    SW_CSP_FOLLOWS_TARGET, SW_REMOTE,
+    SW_CSP_FOLLOWS_TARGET, SW_INTERNAL_LIMIT, SW_REMOTE,
 };
 use super::units::Units;
 use crate::error::{Error, Result};
@@ -163,6 +163,7 @@ impl SimDrive {
         length_m: f64,
         rate_m_s: f64,
         current_a: f64,
+        current_limited: bool,
     ) -> Option<TxPdo> {
         let position = units.counts(self.leg, length_m).unwrap_or(i32::MAX);
         // The demand now: the last cycle's, interpolated to its end.
@@ -196,6 +197,10 @@ impl SimDrive {
         }
         if self.over_window > 0 {
             sw |= SW_CSP_FOLLOWING_ERROR;
+        }
+        if current_limited {
+            // Bit 11, internal limit active: the current loop is at its limit.
+            sw |= SW_INTERNAL_LIMIT;
         }
         let per_mille = units.per_mille(current_a);
         Some(TxPdo {
@@ -450,7 +455,15 @@ impl SimDrives {
         self.lengths_m = m.leg_lengths_m;
         let u = self.units;
         core::array::from_fn(|i| {
-            self.drives[i].report(&u, m.leg_lengths_m[i], m.leg_rates_m_s[i], m.currents_a[i])
+            let limited = m.current_limited_legs & (1 << i) != 0;
+            let d = &mut self.drives[i];
+            d.report(
+                &u,
+                m.leg_lengths_m[i],
+                m.leg_rates_m_s[i],
+                m.currents_a[i],
+                limited,
+            )
         })
     }
 

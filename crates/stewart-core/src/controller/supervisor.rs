@@ -556,7 +556,9 @@ impl SupervisedController {
     /// the next `update`; it applies to that sample only. A saturated drive's current is the
     /// limit, not the force its motion needed: at 50 Hz on the reference platform at psi =
     /// 1.2 rad the estimate read 99 N m about z from it and the platform stopped on the moment
-    /// limit, with the cause misnamed. The sample is held back instead (cause `CurrentLimit`).
+    /// limit, with the cause misnamed. Now the first of a run of such samples is recorded
+    /// (cause `CurrentLimit`), the samples run, and `max_consecutive_faults` of them in a row
+    /// stop the platform (`PersistentFault`).
     pub fn report_current_limit(&mut self, legs: u8) {
         self.current_limited_legs |= legs & 0x3f;
     }

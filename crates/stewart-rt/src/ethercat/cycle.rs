@@ -129,6 +129,11 @@ impl DriveCycle {
                     twist_ref,
                     twist_rate_ref,
                 };
+                if measured.current_limited_legs != 0 {
+                    // Statusword bit 11: those samples' currents do not tell the force.
+                    self.supervisor
+                        .report_current_limit(measured.current_limited_legs);
+                }
                 let fault = self.master.fault().map(|f| f.detail());
                 let out = self.supervisor.update_with_drive_fault(&inputs, fault);
                 self.master.follow_supervisor(out.state);
