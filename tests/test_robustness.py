@@ -129,25 +129,28 @@ def _quantized_sensor(folder: Path) -> Path:
     return path
 
 
+_STICK = (
+    "issue 11: at a reversal the drives' velocity loops stick the legs for part of a period and "
+    "the momentum-type observers read the stick as a force (up to 3.6 N Kalman, 4.9 N momentum "
+    "of fz; legs up to 9.5 / 12 mm/s a sample at one of the five reversals)"
+)
+
+
 @pytest.mark.parametrize(
     "method",
     [
         "paper",
-        "momentum",
-        pytest.param(
-            "kalman",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="issue 11: the Kalman method still ripples at 50 Hz (legs 9 mm/s a sample)",
-            ),
-        ),
+        pytest.param("momentum", marks=pytest.mark.xfail(strict=True, reason=_STICK)),
+        pytest.param("kalman", marks=pytest.mark.xfail(strict=True, reason=_STICK)),
     ],
 )
 def test_at_50hz_a_quantized_quiet_current_sensor_leaves_the_loop_still(
     tmp_path: Path, method: str
 ) -> None:
     # No friction mismatch, no noise, 1 mA resolution, the gate's deadband at zero so that it
-    # hides nothing: in free motion along the paper's sine the legs must follow smoothly.
+    # hides nothing: in free motion along the paper's sine the legs must follow smoothly, through
+    # each of its five reversals (t = 2, 6, 10, 14, 18 s). Until 2026-12-24 the run stopped at
+    # 6 s, one reversal: the momentum method passed on it and stepped 12 mm/s at the next.
     sc = (
         load_scenario("paper")
         .set("platform", str(_quantized_sensor(tmp_path)))
@@ -155,7 +158,7 @@ def test_at_50hz_a_quantized_quiet_current_sensor_leaves_the_loop_still(
         .set("estimator.method", method)
         .set("estimator.wrench_deadband", [0.0] * 6)
         .set("estimator.noise_sigmas", 0.0)
-        .set("duration", 6.0)
+        .set("duration", 18.5)
         .set("wrench", [])
     )
     res = run(sc)
