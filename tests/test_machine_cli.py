@@ -207,7 +207,11 @@ def test_regression_a_late_answer_at_start_up_read_as_a_moment_and_stopped(
     # there and hold the last estimate meanwhile.
     rec = record_short(tmp_path, 1.0, "--settle", "0.2", "--sim-fault", "1:late:1@0.005")
     events = json.loads((rec / "run.json").read_text())["supervisor_events"]
-    assert not any(e["cause"].endswith("_limit") for e in events), events
+    # (A drive at its current limit in the start's transient is recorded, since the master
+    # passes statusword bit 11 on, and runs: not a stop.)
+    limits = [e for e in events if e["cause"].endswith("_limit") and e["cause"] != "current_limit"]
+    assert not limits, events
+    assert [e["cause"] for e in events if e["state"] == "stopping"] == ["stop_request"], events
     capsys.readouterr()
 
 
