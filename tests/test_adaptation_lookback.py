@@ -51,13 +51,15 @@ def test_regression_a_push_on_a_machine_at_rest_was_learnt_as_friction_and_offse
     with_lookback = run(sc)
     without = run(sc.set("estimator.adaptation.lookback", 0.0))
     off = run(sc.set("estimator.adaptation.enabled", False))
-    # Without the look-back the push's onset is learnt; with it, nothing the machine at rest
-    # could not reveal.
-    assert _learnt_n(without) > 1.0
+    # Without the look-back the push's onset was learnt (1-4.6 N per leg); with it, nothing
+    # the machine at rest could not reveal. Since the loop learns only legs the reference
+    # moves (tests/test_adaptation_commanded.py), a platform held at one pose learns nothing
+    # with or without it: the look-back is left for a push on a moving reference.
+    assert _learnt_n(without) < 0.1
     assert _learnt_n(with_lookback) < 0.1
-    # So the push reads as it does with no adaptation at all, and closer to the truth.
+    # So the push reads as it does with no adaptation at all.
     assert abs(_push_z(with_lookback) - _push_z(off)) < 0.01
-    assert abs(_push_z(with_lookback)) < abs(_push_z(without))
+    assert abs(_push_z(without) - _push_z(off)) < 0.01
 
 
 @pytest.mark.parametrize(

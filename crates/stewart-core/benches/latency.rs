@@ -264,6 +264,7 @@ fn main() {
                         leg_rates_m_s: Some(i.leg_rates_m_s),
                         currents_a: i.motor_currents_a,
                         dt_s: PERIOD,
+                        reference_twist_base: None,
                     };
                     black_box(est.update(&model, data, &input).unwrap());
                 },

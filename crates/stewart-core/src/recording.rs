@@ -170,6 +170,7 @@ pub fn estimate_recording(
             leg_rates_m_s: rates.copied(),
             currents_a: currents_a[k],
             dt_s: dt,
+            reference_twist_base: None,
         };
         let mut out = observer.update(model, &mut data, &input)?;
         let before_tare = tare_index.is_some_and(|i| k < i);

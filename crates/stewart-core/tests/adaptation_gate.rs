@@ -359,6 +359,7 @@ fn the_start_tare_zeroes_a_static_load_the_model_does_not_know_and_hides_nothing
                 leg_rates_m_s: Some(PerLeg::zeros()),
                 currents_a: rest + PerLeg::repeat(extra),
                 dt_s: 1e-3,
+                reference_twist_base: None,
             };
             out.push(obs.update(&model, &mut data, &input).unwrap());
         }

@@ -158,3 +158,55 @@ fn a_kalman_type_response_passes_a_constant_whole_and_a_start_from_is_kept() {
     a.start_from(&learnt, 10.0);
     assert_eq!(a.corrections(), learnt);
 }
+
+#[test]
+fn regression_a_yield_the_reference_did_not_command_was_learnt_as_friction() {
+    // scenarios/push.toml: the platform held at home, pushed along x; the legs moved only by the
+    // admittance's yield, and the adaptation (with nothing in its window yet) fitted the push
+    // as friction and offsets within a fraction of a second, until the estimate no longer
+    // reached the freeze level: the platform yielded 0.035 m where the admittance says 0.10 m.
+    // In a loop a leg is learnt only while the reference commands its motion too.
+    let model = common::reference();
+    let dt = 1e-3;
+    let run = |commanded: Option<PerLeg>| {
+        let mut a = Adaptation::new(AdaptationParams::default(), &model).unwrap();
+        for k in 0..2000 {
+            // A yield at 0.03 m/s, with a 20 N force read along every leg.
+            let v = PerLeg::repeat(0.03 * (1.0 - (-(k as f64) * dt / 0.2).exp()));
+            let raw = PerLeg::repeat(20.0);
+            a.follow(
+                &v,
+                Some(&Response::FirstOrder {
+                    gain: PerLeg::repeat(gain(0.03, dt)),
+                    midpoint: false,
+                }),
+            );
+            a.update_with_split(&raw, &v, true, dt, None, commanded.as_ref());
+        }
+        a.corrections()
+    };
+    // The reference still: nothing learnt.
+    for c in run(Some(PerLeg::zeros())) {
+        assert_eq!(
+            (c.coulomb_n, c.viscous_n_s_m, c.offset_n),
+            (0.0, 0.0, 0.0),
+            "{c:?}"
+        );
+    }
+    // The reference moving the legs as fast: learnt (the machine is free by the freeze's word),
+    // as without a reference (offline).
+    let moving = run(Some(PerLeg::repeat(0.03)));
+    let offline = run(None);
+    assert_eq!(moving, offline);
+    let learnt =
+        moving[0].coulomb_n.abs() + moving[0].viscous_n_s_m.abs() * 0.03 + moving[0].offset_n.abs();
+    assert!(learnt > 5.0, "{:?}", moving[0]);
+    // Below `min_speed` (5 mm/s) the reference does not count as moving the leg.
+    for c in run(Some(PerLeg::repeat(0.004))) {
+        assert_eq!(
+            (c.coulomb_n, c.viscous_n_s_m, c.offset_n),
+            (0.0, 0.0, 0.0),
+            "{c:?}"
+        );
+    }
+}

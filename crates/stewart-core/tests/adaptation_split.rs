@@ -75,7 +75,7 @@ fn learn(
         let split = a.split_regressor(&Lu6::new(&j).unwrap());
         // The tare's fixed wrench along the legs at this pose.
         let fixed = j.transpose().lu().solve(&w0).unwrap();
-        a.update_with_split(&(legs - fixed), &rates, true, dt, split.as_ref());
+        a.update_with_split(&(legs - fixed), &rates, true, dt, split.as_ref(), None);
     }
     (a, w0, j0)
 }
@@ -147,7 +147,7 @@ fn a_split_the_motion_does_not_excite_is_not_moved() {
         );
         let split = a.split_regressor(&Lu6::new(&j).unwrap());
         assert!(split.unwrap().amax() < 1e-9);
-        a.update_with_split(&(legs - fixed), &rates, true, 1e-3, split.as_ref());
+        a.update_with_split(&(legs - fixed), &rates, true, 1e-3, split.as_ref(), None);
     }
     assert!(a.static_split().amax() < 1e-9, "{}", a.static_split());
 }
@@ -180,7 +180,7 @@ fn the_static_split_is_bounded_and_its_bound_is_runaway() {
         );
         let split = a.split_regressor(&Lu6::new(&j).unwrap()).unwrap();
         let residual = -(split * PerLeg::repeat(3.0e4));
-        a.update_with_split(&residual, &rates, true, 1e-3, Some(&split));
+        a.update_with_split(&residual, &rates, true, 1e-3, Some(&split), None);
     }
     let max = a.params().max_offset_n;
     assert!(a.static_split().amax() <= max);

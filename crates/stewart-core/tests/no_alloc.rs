@@ -166,6 +166,7 @@ fn wrench_observers_do_not_allocate() {
                 leg_rates_m_s: None,
                 currents_a: PerLeg::repeat(0.5),
                 dt_s: 1e-3,
+                reference_twist_base: None,
             };
             let out = obs.update(&model, &mut data, &input).unwrap();
             if k == 500 && !static_split {

@@ -25,7 +25,9 @@
 //!   contact (a freeze as long as `lookback_s`) nothing is learnt for `settle_s`, after a
 //!   shorter freeze for its length and `lookback_s`; only for a
 //!   leg moving faster than `min_speed_m_s` (at rest, stiction makes the friction anything
-//!   within its Coulomb band: nothing is learnt there);
+//!   within its Coulomb band: nothing is learnt there), and in a loop only while the reference
+//!   moves it that fast too (a motion it did not command is a yield to an estimated force:
+//!   [`Adaptation::update_with_split`]);
 //! - undone on contact: a freeze as long as `lookback_s` takes the samples of the last
 //!   `lookback_s` (to twice that) out of the window again: the freeze sees a push only once
 //!   the estimate has risen through its filter, and the push's first samples are not learnt;
@@ -704,6 +706,18 @@ impl Adaptation {
     /// [`Adaptation::split_regressor`] at this sample's pose, and `raw_leg_forces_n` the raw
     /// estimate less the tare without the split's share (`W0` and a moving tare's friction
     /// share, along the legs).
+    ///
+    /// `commanded_leg_rates_m_s`, where the motion is commanded (a loop): the leg rates the
+    /// reference asks for (m/s). A leg is then learnt only while the reference moves it too,
+    /// faster than `min_speed_m_s`: a motion the reference did not command is the admittance
+    /// yielding to an estimated force, and learning friction and offsets from it explains that
+    /// force away. (Measured on `scenarios/push.toml`, the platform held at home and pushed
+    /// along x, 60 N ramped over 0.3 s: the legs moved only by the push's yield, the learning
+    /// took the push as Coulomb, viscous and offset corrections of up to 20 N, 150 N s/m and
+    /// 26 N, the estimate fell below the freeze level as it learnt, and the platform yielded
+    /// 0.035 m where the admittance says 0.10 m.) `None` (a recording offline): every leg that
+    /// moves.
+    #[allow(clippy::too_many_arguments)]
     pub fn update_with_split(
         &mut self,
         raw_leg_forces_n: &PerLeg,
@@ -711,9 +725,18 @@ impl Adaptation {
         free: bool,
         dt_s: f64,
         split: Option<&Matrix6<f64>>,
+        commanded_leg_rates_m_s: Option<&PerLeg>,
     ) {
         let psi = self.filtered;
-        self.learn(raw_leg_forces_n, &psi, leg_rates_m_s, free, dt_s, split);
+        self.learn(
+            raw_leg_forces_n,
+            &psi,
+            leg_rates_m_s,
+            free,
+            dt_s,
+            split,
+            commanded_leg_rates_m_s,
+        );
     }
 
     /// The estimate's filter re-anchored its momentum to the measured one (a resync of the
@@ -859,7 +882,15 @@ impl Adaptation {
         dt_s: f64,
     ) {
         let phi: [Vector3<f64>; 6] = core::array::from_fn(|i| self.regressor(leg_rates_m_s[i]));
-        self.learn(raw_leg_forces_n, &phi, leg_rates_m_s, free, dt_s, None);
+        self.learn(
+            raw_leg_forces_n,
+            &phi,
+            leg_rates_m_s,
+            free,
+            dt_s,
+            None,
+            None,
+        );
     }
 
     /// As [`Adaptation::update`], for an estimate that lags: the fit on the filtered
@@ -872,9 +903,18 @@ impl Adaptation {
         dt_s: f64,
     ) {
         let psi = self.filtered;
-        self.learn(raw_leg_forces_n, &psi, leg_rates_m_s, free, dt_s, None);
+        self.learn(
+            raw_leg_forces_n,
+            &psi,
+            leg_rates_m_s,
+            free,
+            dt_s,
+            None,
+            None,
+        );
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn learn(
         &mut self,
         raw_leg_forces_n: &PerLeg,
@@ -883,6 +923,7 @@ impl Adaptation {
         free: bool,
         dt_s: f64,
         split: Option<&Matrix6<f64>>,
+        commanded_leg_rates_m_s: Option<&PerLeg>,
     ) {
         let p = self.params;
         if !(p.enabled && dt_s > 0.0 && dt_s.is_finite()) {
@@ -957,7 +998,11 @@ impl Adaptation {
             let v = leg_rates_m_s[i];
             let r = raw_leg_forces_n[i];
             let phi = regressors[i];
-            if !(v.abs() > p.min_speed_m_s) || !r.is_finite() || !phi.iter().all(|x| x.is_finite())
+            let commanded = commanded_leg_rates_m_s.is_none_or(|c| c[i].abs() > p.min_speed_m_s);
+            if !(v.abs() > p.min_speed_m_s)
+                || !commanded
+                || !r.is_finite()
+                || !phi.iter().all(|x| x.is_finite())
             {
                 continue;
             }

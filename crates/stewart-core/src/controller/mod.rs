@@ -323,6 +323,9 @@ pub struct Controller {
     /// order in the period (same tolerance, fewer Newton steps).
     last_motion: Option<(Vector3<f64>, nalgebra::Matrix3<f64>)>,
     last_time_s: f64,
+    /// The last sample's reference pose, for the twist it commands where the caller gives
+    /// poses only ([`Controller::commanded_twist`]).
+    last_pose_ref: Option<Pose>,
 }
 
 impl Controller {
@@ -343,6 +346,7 @@ impl Controller {
             last_pose: model.home,
             last_motion: None,
             last_time_s: f64::NAN,
+            last_pose_ref: None,
             model,
             params,
         })
@@ -424,6 +428,24 @@ impl Controller {
         self.last_pose = *pose;
         self.last_motion = None;
         self.last_time_s = f64::NAN;
+        self.last_pose_ref = None;
+    }
+
+    /// The twist the reference commands at this sample (`[v; omega]`, base frame, m/s and
+    /// rad/s): the reference pose's change since the last sample over `dt_s` (zero on the
+    /// first). From the poses, not `twist_ref`, so that a caller that gives poses only (a
+    /// replay of a recording) runs the same controller as one that gives twists too. The
+    /// adaptation learns only from motion the reference commands
+    /// ([`adaptation::Adaptation::update_with_split`]).
+    fn commanded_twist(&self, inputs: &ControllerInputs, dt_s: f64) -> Twist {
+        match &self.last_pose_ref {
+            Some(last) if dt_s > 0.0 => {
+                let v = (inputs.pose_ref.position_base - last.position_base) / dt_s;
+                let w = (inputs.pose_ref.rotation * last.rotation.transpose()).scaled_axis() / dt_s;
+                Twist::new(v.x, v.y, v.z, w.x, w.y, w.z)
+            }
+            _ => Twist::zeros(),
+        }
     }
 
     /// Where forward kinematics starts: the last measured pose, carried on by its last motion
@@ -448,6 +470,7 @@ impl Controller {
     pub fn update(&mut self, inputs: &ControllerInputs) -> Result<ControllerOutputs> {
         let since = inputs.time_s - self.last_time_s;
         let guess = self.fk_guess(since);
+        let commanded = self.commanded_twist(inputs, since);
         let model = &self.model;
         let (now, work) = {
             let (a, b) = self.data.split_at_mut(1);
@@ -488,6 +511,7 @@ impl Controller {
                 leg_rates_m_s: Some(inputs.leg_rates_m_s),
                 currents_a: inputs.motor_currents_a,
                 dt_s: dt,
+                reference_twist_base: Some(commanded),
             },
         ) {
             Ok(est) => est,
@@ -625,6 +649,7 @@ impl Controller {
         });
         self.last_pose = pose_measured;
         self.last_time_s = inputs.time_s;
+        self.last_pose_ref = Some(inputs.pose_ref);
         Ok(ControllerOutputs {
             leg_position_cmd_m: cmd,
             leg_velocity_cmd_m_s: vel,

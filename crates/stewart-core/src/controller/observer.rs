@@ -15,7 +15,7 @@ use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::kinematics::condition_number;
 use crate::model::Model;
-use crate::pose::{angular, linear, PerLeg, Pose, Wrench};
+use crate::pose::{angular, linear, PerLeg, Pose, Twist, Wrench};
 
 /// Which estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +50,11 @@ pub struct EstimatorInput {
     pub currents_a: PerLeg,
     /// Time since the previous sample, s (ignored on the first).
     pub dt_s: f64,
+    /// The twist the reference commands at this sample, `[v; omega]`, base frame, m/s and
+    /// rad/s, in a loop; the adaptation learns a leg only while this moves it
+    /// ([`super::adaptation::Adaptation::update_with_split`]). `None` (a recording offline):
+    /// from whatever motion the legs make.
+    pub reference_twist_base: Option<Twist>,
 }
 
 /// Settings of a [`WrenchObserver`].
@@ -701,6 +706,7 @@ impl WrenchObserver {
                     self.prev_currents
                 },
                 dt_s: self.prev_dt_s,
+                reference_twist_base: input.reference_twist_base,
             }),
             None => None,
         };
@@ -926,8 +932,17 @@ impl WrenchObserver {
                 Some(b) => raw_legs - b * self.adaptation.static_split(),
                 None => raw_legs,
             };
-            self.adaptation
-                .update_with_split(&raw_legs, &rates, free, dt_s, split.as_ref());
+            // The legs' rates the reference commands, at the measured pose (its Jacobian is in
+            // `data` now).
+            let commanded = input.reference_twist_base.map(|t| data.jacobian * t);
+            self.adaptation.update_with_split(
+                &raw_legs,
+                &rates,
+                free,
+                dt_s,
+                split.as_ref(),
+                commanded.as_ref(),
+            );
         }
         Ok(ObserverOutput {
             wrench_base: wrench,
