@@ -258,3 +258,127 @@ def test_identify_on_poor_recordings_refuses_or_returns_what_the_reader_accepts(
         return
     _loads(out)
     assert all(v >= 0.0 and np.isfinite(v) for v in out["std"].values())
+
+
+# --- A machine unlike the reference (issue 11): the stated sigma must cover the error -------
+
+# 40 kg platform, its own geometry, 5 mm lead, viscous friction 4.5 times the reference's,
+# and a 2^17-count encoder: one count is 38 nm of leg, which a second difference at 1 kHz turns
+# into ~0.03 m/s^2 of acceleration noise against ~0.1 m/s^2 of excitation.
+MACHINE_40KG = """
+gravity = [0.0, 0.0, -9.81]
+[base.joints]
+radius = 0.45
+angles_deg = [255.0, 285.0, 15.0, 45.0, 135.0, 165.0]
+[platform]
+mass = 40.0
+com = [0.0, 0.0, 0.06]
+inertia = [1.6, 1.6, 2.8]
+[platform.joints]
+radius = 0.30
+angles_deg = [225.0, 315.0, 345.0, 75.0, 105.0, 195.0]
+[home]
+position = [0.0, 0.0, 0.75]
+euler_zxz = [0.0, 0.0, 0.0]
+[legs]
+min_length = 0.55
+max_length = 1.00
+[legs.rod]
+mass = 1.5
+com_from_joint = 0.20
+inertia = [0.02, 0.02, 0.0005]
+[legs.cylinder]
+mass = 3.0
+com_from_joint = 0.18
+inertia = [0.04, 0.04, 0.001]
+[actuator]
+lead = 0.005
+efficiency = 0.85
+torque_constant = 0.35
+back_emf_constant = 0.35
+resistance = 1.5
+inductance = 2.0e-3
+motor_inertia = 6.0e-5
+screw_inertia = 1.5e-5
+coulomb_friction = 35.0
+viscous_friction = 900.0
+friction_smoothing_velocity = 5.0e-4
+[sensing]
+current_noise_std = 0.02
+current_resolution = 0.001
+encoder_counts_per_rev = 131072
+"""
+
+
+def _excitation_40kg(folder, seed):
+    """The identify excitation scaled to the 40 kg machine's 0.45 m stroke (scenario path)."""
+    (folder / "m40.toml").write_text(MACHINE_40KG)
+    p = stewart.Platform.from_toml(MACHINE_40KG)
+    # Drive gains as docs/formats.md says (plant.drive): the reference's scaled by the mass
+    # per leg and the force per ampere (the reference: about 103 kg, 537 N/A).
+    mass_leg = p.reflected_inertia + 40.0 / 6 + 4.5
+    k = mass_leg / 103.0 * 537.2 / p.force_per_amp
+    s, off = 0.45, [0.05, -0.05, 0.05, -0.05, 0.05, -0.05]
+    text = f"""
+platform = "m40.toml"
+duration = 20.0
+[controller]
+period = 0.001
+compliance = false
+[plant]
+step = 1.0e-4
+seed = {seed}
+drive = {{ velocity_gain = {56.0 * k}, velocity_integral_gain = {4400.0 * k}, \
+current_limit = {20.0 * k} }}
+[reference]
+x = {{ kind = "sine", offset = 0.0, amplitude = {0.08 * s}, frequency_hz = 0.31 }}
+y = {{ kind = "sine", offset = 0.0, amplitude = {0.08 * s}, frequency_hz = 0.23, phase = 1.0 }}
+z = {{ kind = "sine", offset = {0.75 + 0.05 * s}, amplitude = {0.15 * s}, frequency_hz = 0.17, \
+phase = 0.5 }}
+phi = {{ kind = "sine", offset = 0.0, amplitude = 1.0, frequency_hz = 0.13 }}
+theta = {{ kind = "sine", offset = 0.06, amplitude = 0.04, frequency_hz = 0.41 }}
+psi = {{ kind = "sine", offset = 0.0, amplitude = -1.0, frequency_hz = 0.13, phase = 0.2 }}
+[impedance]
+mass = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
+damping = [300.0, 300.0, 300.0, 300.0, 300.0, 300.0]
+stiffness = [500.0, 500.0, 500.0, 500.0, 500.0, 500.0]
+[mismatch]
+payload_mass = 8.0
+friction_scale = 1.5
+torque_constant_scale = 0.97
+current_offset = {off}
+[supervisor]
+contact_force_limit = 1.0e6
+"""
+    path = folder / f"excite-{seed}.toml"
+    path.write_text(text)
+    return path
+
+
+def test_regression_identify_sigma_covers_the_error_on_a_coarse_encoder_40kg_machine(tmp_path):
+    # Before: K_t 1.00-1.09 +- 0.017 (truth 0.97) and payload 10.0-12.7 +- 0.8 kg (truth 8) on
+    # every seed, 3-6 sigma: the encoder's quantization through the second difference is noise
+    # in the acceleration regressors, which biases least squares (errors in variables: the
+    # inertial columns' coefficient g = 1 / K_t shrinks, the payload takes up the gravity
+    # load), and the same on every seed since the quantization follows the motion, not the
+    # current noise. Now regressors and currents pass the same band filter before the fit.
+    good = 0
+    seeds = (1, 2, 3, 4)
+    for seed in seeds:
+        sc = load_scenario(str(_excitation_40kg(tmp_path, seed)))
+        res = run(sc)
+        assert not [e for e in res.summary["supervisor_events"] if e["state"] != "running"]
+        out = identify(sc.platform(), recording_from_result(res))
+        std, held, cal = out["std"], out["held"], out["calibration"]
+        z = (
+            [abs(out["payload_mass"] - 8.0) / std["payload_mass"]]
+            if "payload_mass" not in held
+            else []
+        )
+        for i, k in enumerate(cal["torque_constant_scale"]):
+            name = f"calibration.torque_constant_scale[{i + 1}]"
+            if name not in held:
+                z.append(abs(k - 0.97) / std[name])
+        assert z, "everything held"
+        good += max(z) <= 3.0
+    assert good >= 3, f"{good} of {len(seeds)} seeds within 3 sigma"

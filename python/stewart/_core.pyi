@@ -311,6 +311,7 @@ def identify(
     min_kept_fraction: float = 0.5,
     max_vif: float = 1e4,
     max_noise_ratio: float = 1.5,
+    band_filter: float = 0.01,
 ) -> dict[str, Any]: ...
 def adapted_platform_toml(
     platform: Platform, coulomb: ArrayLike, viscous: ArrayLike, offset: ArrayLike

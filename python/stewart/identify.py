@@ -29,8 +29,10 @@ def identify_arrays(
     time, leg_lengths, currents : array_like
         ``(n,)`` s, ``(n, 6)`` m and ``(n, 6)`` A, as in a recording.
     **settings : float
-        ``reject_sigmas``, ``window`` (s), ``margin`` (s), ``min_kept_fraction``, ``max_vif``
-        (see ``stewart._core.identify``).
+        ``reject_sigmas``, ``window`` (s), ``margin`` (s), ``min_kept_fraction``, ``max_vif``,
+        ``max_noise_ratio``, ``band_filter`` (s: the low-pass on regressors and currents alike
+        that removes the differenced accelerations' noise, 0 for none; see
+        ``stewart._core.identify``).
 
     Returns
     -------

@@ -15,6 +15,12 @@
 //! That is linear in 28 unknowns: four per leg and four for the payload.
 //! Motion is taken from the samples as the estimator takes it (centred differences of
 //! positions against the mean of two period-averaged currents, or the drives' velocities).
+//! Every column and the currents then pass the same low-pass filter
+//! ([`IdentifySettings::band_filter_s`]): the relation holds through any linear filter applied
+//! to both sides, and the filter removes what the second difference adds to the accelerations
+//! from the encoders' quantization (noise in a regressor biases least squares: on a 2^17-count
+//! encoder and 5 mm lead, K_t 5-10 % high and the payload 25-50 % heavy, 3-7 sigma, the same on
+//! every seed).
 
 use crate::error::{Error, Result};
 use crate::forward_kinematics::{forward_kinematics, FkSettings};
@@ -106,6 +112,16 @@ pub struct IdentifySettings {
     /// fitted parameters is added to their uncertainty: a fit that rests on motion too fast
     /// for the recording's timing (jitter, a servo's reaction to noise) is not precise.
     pub timing_uncertainty_samples: f64,
+    /// Width of the centred moving average applied, three times over, to every regressor
+    /// column and to the currents alike before the fit, s (0: none). The relation is linear in
+    /// constant parameters, so the same filter on both sides keeps it exact; what it removes
+    /// is the noise of the differenced accelerations above the excitation's band (the
+    /// encoders' quantization through a second difference: noise in a regressor biases least
+    /// squares toward zero, and here toward a high K_t and a heavy payload). Three passes of
+    /// 0.01 s: -3 dB at about 26 Hz, zero at 100 Hz and its multiples, below 1e-3 of the
+    /// amplitude from 300 Hz; shorter than two samples (below 200 Hz sampling) it does
+    /// nothing, and there a second difference's noise is small (it scales as 1 / period^2).
+    pub band_filter_s: f64,
 }
 
 impl Default for IdentifySettings {
@@ -126,6 +142,7 @@ impl Default for IdentifySettings {
             block_s: 0.5,
             max_iterations: 20,
             timing_uncertainty_samples: 1.0,
+            band_filter_s: 0.01,
         }
     }
 }
@@ -178,11 +195,14 @@ pub struct Identification {
     pub vif: Vec<f64>,
     /// The parameters held at their nominal values, and why.
     pub held: Vec<Held>,
-    /// RMS of the current residual over the samples used, A.
+    /// RMS of the current residual over the samples used, A: of the band-filtered residual,
+    /// divided by the filter's gain on white noise, so that a residual of sensor noise alone
+    /// reads as it would without the filter.
     pub rms_residual_a: f64,
-    /// Robust noise level of the current residual (1.4826 MAD, median over legs), A.
+    /// Robust noise level of the current residual (1.4826 MAD, median over legs), A, scaled
+    /// as `rms_residual_a`.
     pub noise_a: f64,
-    /// Lag-one autocorrelation of the residual.
+    /// Lag-one autocorrelation of the (band-filtered) residual.
     pub residual_autocorrelation: f64,
     /// Fraction of the current's variance explained (samples used).
     pub r_squared: f64,
@@ -738,6 +758,54 @@ fn physical(theta: &DVector<f64>, cov: &DMatrix<f64>, nom: &Nominal) -> (Vec<f64
     (values, std)
 }
 
+/// Passes of the band filter's moving average ([`IdentifySettings::band_filter_s`]).
+const BAND_PASSES: usize = 3;
+
+/// The centred moving average of `2 half + 1` samples (shortened at the ends), `BAND_PASSES`
+/// times over, of one channel in place (prefix sums in `scratch`).
+fn moving_average(v: &mut [f64], half: usize, scratch: &mut Vec<f64>) {
+    let m = v.len();
+    for _ in 0..BAND_PASSES {
+        scratch.clear();
+        scratch.push(0.0);
+        let mut acc = 0.0;
+        for x in v.iter() {
+            acc += x;
+            scratch.push(acc);
+        }
+        for (k, x) in v.iter_mut().enumerate() {
+            let (a, b) = (k.saturating_sub(half), (k + half + 1).min(m));
+            *x = (scratch[b] - scratch[a]) / (b - a) as f64;
+        }
+    }
+}
+
+/// The same linear filter on every regressor column and on the currents: the relation stays
+/// exact (the parameters are constant), the noise the differenced accelerations carry above
+/// the band goes.
+fn band_filter(samples: &mut [Sample], half: usize) {
+    if half == 0 {
+        return;
+    }
+    let (mut ch, mut scratch) = (vec![0.0; samples.len()], Vec::new());
+    let mut each = |get: &dyn Fn(&Sample) -> f64, set: &mut dyn FnMut(&mut Sample, f64)| {
+        for (c, s) in ch.iter_mut().zip(samples.iter()) {
+            *c = get(s);
+        }
+        moving_average(&mut ch, half, &mut scratch);
+        for (c, s) in ch.iter().zip(samples.iter_mut()) {
+            set(s, *c);
+        }
+    };
+    for i in 0..6 {
+        for j in 0..4 {
+            each(&|s| s.drive[i][j], &mut |s, v| s.drive[i][j] = v);
+            each(&|s| s.payload[i][j], &mut |s, v| s.payload[i][j] = v);
+        }
+        each(&|s| s.y[i], &mut |s, v| s.y[i] = v);
+    }
+}
+
 /// Samples whose windowed residual shows contact, widened, with short kept islands removed.
 #[allow(clippy::needless_range_loop)]
 fn contact_free(
@@ -1004,6 +1072,27 @@ pub fn identify_with(
     }
     let times: Vec<f64> = samples.iter().map(|s| s.t).collect();
     let m = samples.len();
+    let mut dts: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let half = (0.5 * settings.band_filter_s / median(&mut dts).max(1e-12))
+        .round()
+        .max(0.0) as usize;
+    band_filter(&mut samples, half);
+    // What the filter leaves of the currents' white noise (rms, as a fraction of what the
+    // unfiltered regression sees: one current, or the mean of two), so that the residuals are
+    // reported, and checked against the sensor's noise, as before the filter.
+    let noise_gain = {
+        let mut v = vec![0.0; 2 * BAND_PASSES * half + 3];
+        let mid = BAND_PASSES * half + 1;
+        let taps: &[f64] = if leg_rates_m_s.is_some() {
+            &[1.0]
+        } else {
+            &[0.5, 0.5]
+        };
+        v[mid..mid + taps.len()].copy_from_slice(taps);
+        let before = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        moving_average(&mut v, half, &mut Vec::new());
+        v.iter().map(|x| x * x).sum::<f64>().sqrt() / before
+    };
     let mut kept = vec![true; m];
     let mut result = None;
     // Rounds hold only what is not excited at all until the rejection settles; then the full
@@ -1095,8 +1184,8 @@ pub fn identify_with(
         std,
         vif: f.vif,
         held: f.held,
-        rms_residual_a: (f.ss / f.rows.max(1) as f64).sqrt() / fpa,
-        noise_a: median(&mut noise),
+        rms_residual_a: (f.ss / f.rows.max(1) as f64).sqrt() / fpa / noise_gain,
+        noise_a: median(&mut noise) / noise_gain,
         residual_autocorrelation: f.rho,
         r_squared: if f.ss_tot > 0.0 {
             1.0 - f.ss / f.ss_tot

@@ -393,10 +393,12 @@ pub(crate) fn adapted_platform_toml(
 /// `r_squared`, `samples` (used), `samples_total`, `condition`, `used_spans` and
 /// `rejected_spans` (lists of `(start, end)` s), `iterations`, and `platform_toml`: the text of
 /// the calibrated platform file, read back by the platform reader before it is returned.
+/// `band_filter` (s, 0 for none): the low-pass applied to every regressor column and to the
+/// currents alike before the fit (`IdentifySettings::band_filter_s`).
 /// Raises `ParameterError` or `InputError` when the recording does not excite the
 /// parameters, shows contact in too much of it, or gives a result the reader refuses.
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, reject_sigmas = 5.0, window = 0.1, margin = 0.2, min_kept_fraction = 0.5, max_vif = 1e4, max_noise_ratio = 1.5))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, reject_sigmas = 5.0, window = 0.1, margin = 0.2, min_kept_fraction = 0.5, max_vif = 1e4, max_noise_ratio = 1.5, band_filter = 0.01))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn identify<'py>(
     py: Python<'py>,
@@ -410,6 +412,7 @@ pub(crate) fn identify<'py>(
     #[pyo3(from_py_with = arg::num::min_kept_fraction)] min_kept_fraction: f64,
     #[pyo3(from_py_with = arg::num::max_vif)] max_vif: f64,
     #[pyo3(from_py_with = arg::num::max_noise_ratio)] max_noise_ratio: f64,
+    #[pyo3(from_py_with = arg::num::band_filter)] band_filter: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     use stewart_core::calibration::{
         calibrated_params, identify_with, HoldReason, IdentifySettings, PARAMETER_NAMES,
@@ -425,6 +428,7 @@ pub(crate) fn identify<'py>(
         ),
         ("max_vif", max_vif, max_vif >= 1.0),
         ("max_noise_ratio", max_noise_ratio, max_noise_ratio > 0.0),
+        ("band_filter", band_filter, band_filter >= 0.0),
     ] {
         if !(ok && v.is_finite()) {
             return Err(input(format!("identify: `{name}` = {v} is out of range")));
@@ -437,6 +441,7 @@ pub(crate) fn identify<'py>(
         min_kept_fraction,
         max_vif,
         max_noise_ratio,
+        band_filter_s: band_filter,
         ..IdentifySettings::default()
     };
     let (times, lengths, cur, _) = samples(time, leg_lengths, currents, None)?;
