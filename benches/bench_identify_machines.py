@@ -36,9 +36,9 @@ ROTATION = {"ident40": 1.0, "ident2kg": 0.4}
 REFERENCE_LEG = (71.06 + 120.0 / 6 + 12.0, 537.2)  # kg per leg, N/A
 
 
-def scenario_text(name: str, seed: int) -> str:
-    """Return the excitation scenario of one run (TOML)."""
-    p = Platform.from_toml((HERE / f"{name}.toml").read_text())
+def scenario_text(platform: Path, seed: int, rotation: float = 1.0) -> str:
+    """Return the excitation scenario of one run on a platform file (TOML)."""
+    p = Platform.from_toml(platform.read_text())
     par = p.parameters()
     stroke = p.max_length - p.min_length
     mass_leg = (
@@ -49,12 +49,12 @@ def scenario_text(name: str, seed: int) -> str:
     )
     k = mass_leg / REFERENCE_LEG[0] * REFERENCE_LEG[1] / p.force_per_amp
     fs = min(1.0, p.machine_scale()["speed_m_s"] / 0.5 / stroke)
-    r = ROTATION[name]
+    r = rotation
     z0 = float(p.home_position[2])
     noise = par["sensing"]["current_noise_std"]
     off = [2.5 * noise * (1 if i % 2 == 0 else -1) for i in range(6)]
     return f"""
-platform = "{HERE / (name + ".toml")}"
+platform = "{platform}"
 duration = {20.0 / fs}
 [controller]
 period = 0.001
@@ -161,7 +161,7 @@ def main() -> None:
         for name in args.machines.split(","):
             for seed in (int(s) for s in args.seeds.split(",")):
                 path = Path(d) / f"{name}-{seed}.toml"
-                path.write_text(scenario_text(name, seed))
+                path.write_text(scenario_text(HERE / f"{name}.toml", seed, ROTATION[name]))
                 sc = load_scenario(str(path))
                 res = run(sc)
                 stops = [

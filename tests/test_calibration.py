@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -12,6 +15,8 @@ from stewart.cli import main
 from stewart.recording import Recording, estimate, identify, write_recording
 from stewart.scenario import load_scenario
 from stewart.simulate import recording_from_result, run
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -310,54 +315,26 @@ encoder_counts_per_rev = 131072
 """
 
 
-def _excitation_40kg(folder, seed):
-    """The identify excitation scaled to the 40 kg machine's 0.45 m stroke (scenario path)."""
-    (folder / "m40.toml").write_text(MACHINE_40KG)
-    p = stewart.Platform.from_toml(MACHINE_40KG)
-    # Drive gains as docs/formats.md says (plant.drive): the reference's scaled by the mass
-    # per leg and the force per ampere (the reference: about 103 kg, 537 N/A).
-    mass_leg = p.reflected_inertia + 40.0 / 6 + 4.5
-    k = mass_leg / 103.0 * 537.2 / p.force_per_amp
-    s, off = 0.45, [0.05, -0.05, 0.05, -0.05, 0.05, -0.05]
-    text = f"""
-platform = "m40.toml"
-duration = 20.0
-[controller]
-period = 0.001
-compliance = false
-[plant]
-step = 1.0e-4
-seed = {seed}
-drive = {{ velocity_gain = {56.0 * k}, velocity_integral_gain = {4400.0 * k}, \
-current_limit = {20.0 * k} }}
-[reference]
-x = {{ kind = "sine", offset = 0.0, amplitude = {0.08 * s}, frequency_hz = 0.31 }}
-y = {{ kind = "sine", offset = 0.0, amplitude = {0.08 * s}, frequency_hz = 0.23, phase = 1.0 }}
-z = {{ kind = "sine", offset = {0.75 + 0.05 * s}, amplitude = {0.15 * s}, frequency_hz = 0.17, \
-phase = 0.5 }}
-phi = {{ kind = "sine", offset = 0.0, amplitude = 1.0, frequency_hz = 0.13 }}
-theta = {{ kind = "sine", offset = 0.06, amplitude = 0.04, frequency_hz = 0.41 }}
-psi = {{ kind = "sine", offset = 0.0, amplitude = -1.0, frequency_hz = 0.13, phase = 0.2 }}
-[impedance]
-mass = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
-damping = [300.0, 300.0, 300.0, 300.0, 300.0, 300.0]
-stiffness = [500.0, 500.0, 500.0, 500.0, 500.0, 500.0]
-[mismatch]
-payload_mass = 8.0
-friction_scale = 1.5
-torque_constant_scale = 0.97
-current_offset = {off}
-[supervisor]
-contact_force_limit = 1.0e6
-"""
+def _excitation(folder, seed):
+    """The identify excitation scaled to the 40 kg machine (``benches/bench_identify_machines.py``:
+    amplitudes to its stroke, drive gains to its mass per leg and force per ampere; friction
+    x1.5, payload 20 % of the platform, K_t x0.97, offsets +-2.5 current-noise sigmas)."""
+    spec = importlib.util.spec_from_file_location(
+        "bench_identify_machines", ROOT / "benches" / "bench_identify_machines.py"
+    )
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    machine = folder / "m40.toml"
+    machine.write_text(MACHINE_40KG)
     path = folder / f"excite-{seed}.toml"
-    path.write_text(text)
+    path.write_text(bench.scenario_text(machine, seed))
     return path
 
 
 def test_regression_identify_sigma_covers_the_error_on_a_coarse_encoder_40kg_machine(tmp_path):
-    # Before: K_t 1.00-1.09 +- 0.017 (truth 0.97) and payload 10.0-12.7 +- 0.8 kg (truth 8) on
-    # every seed, 3-6 sigma: the encoder's quantization through the second difference is noise
+    # Before: K_t 1.02-1.08 +- 0.016 (truth 0.97) and payload 10.1-12.0 +- 0.7 kg (truth 8) on
+    # every seed, 3-7 sigma: the encoder's quantization through the second difference is noise
     # in the acceleration regressors, which biases least squares (errors in variables: the
     # inertial columns' coefficient g = 1 / K_t shrinks, the payload takes up the gravity
     # load), and the same on every seed since the quantization follows the motion, not the
@@ -365,7 +342,7 @@ def test_regression_identify_sigma_covers_the_error_on_a_coarse_encoder_40kg_mac
     good = 0
     seeds = (1, 2, 3, 4)
     for seed in seeds:
-        sc = load_scenario(str(_excitation_40kg(tmp_path, seed)))
+        sc = load_scenario(str(_excitation(tmp_path, seed)))
         res = run(sc)
         assert not [e for e in res.summary["supervisor_events"] if e["state"] != "running"]
         out = identify(sc.platform(), recording_from_result(res))
@@ -382,3 +359,21 @@ def test_regression_identify_sigma_covers_the_error_on_a_coarse_encoder_40kg_mac
         assert z, "everything held"
         good += max(z) <= 3.0
     assert good >= 3, f"{good} of {len(seeds)} seeds within 3 sigma"
+
+
+def test_the_band_filter_moves_nothing_the_reference_determines(identified):
+    # Cross-check of the filtered fit against the unfiltered one where the regressors are
+    # clean (the reference's 2^20-count encoder on a 10 mm lead): within a sigma of each other.
+    platform, rec, out = identified
+    raw = identify(platform, rec, band_filter=0.0)
+    for key in ("torque_constant_scale", "coulomb_friction", "viscous_friction"):
+        for i in range(6):
+            name = f"calibration.{key}[{i + 1}]"
+            a, b = out["calibration"][key][i], raw["calibration"][key][i]
+            assert abs(a - b) <= out["std"][name], (name, a, b)
+    assert abs(out["payload_mass"] - raw["payload_mass"]) <= out["std"]["payload_mass"]
+    # The residual is reported per sample as before the filter (sensor noise 0.03 A, the mean
+    # of two currents: ~0.021 A), not as the filter leaves it.
+    assert out["rms_residual"] == pytest.approx(raw["rms_residual"], rel=0.05)
+    with pytest.raises(stewart.InputError, match="band_filter"):
+        identify(platform, rec, band_filter=-0.01)
