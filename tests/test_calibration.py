@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -12,6 +15,8 @@ from stewart.cli import main
 from stewart.recording import Recording, estimate, identify, write_recording
 from stewart.scenario import load_scenario
 from stewart.simulate import recording_from_result, run
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -258,3 +263,117 @@ def test_identify_on_poor_recordings_refuses_or_returns_what_the_reader_accepts(
         return
     _loads(out)
     assert all(v >= 0.0 and np.isfinite(v) for v in out["std"].values())
+
+
+# --- A machine unlike the reference (issue 11): the stated sigma must cover the error -------
+
+# 40 kg platform, its own geometry, 5 mm lead, viscous friction 4.5 times the reference's,
+# and a 2^17-count encoder: one count is 38 nm of leg, which a second difference at 1 kHz turns
+# into ~0.03 m/s^2 of acceleration noise against ~0.1 m/s^2 of excitation.
+MACHINE_40KG = """
+gravity = [0.0, 0.0, -9.81]
+[base.joints]
+radius = 0.45
+angles_deg = [255.0, 285.0, 15.0, 45.0, 135.0, 165.0]
+[platform]
+mass = 40.0
+com = [0.0, 0.0, 0.06]
+inertia = [1.6, 1.6, 2.8]
+[platform.joints]
+radius = 0.30
+angles_deg = [225.0, 315.0, 345.0, 75.0, 105.0, 195.0]
+[home]
+position = [0.0, 0.0, 0.75]
+euler_zxz = [0.0, 0.0, 0.0]
+[legs]
+min_length = 0.55
+max_length = 1.00
+[legs.rod]
+mass = 1.5
+com_from_joint = 0.20
+inertia = [0.02, 0.02, 0.0005]
+[legs.cylinder]
+mass = 3.0
+com_from_joint = 0.18
+inertia = [0.04, 0.04, 0.001]
+[actuator]
+lead = 0.005
+efficiency = 0.85
+torque_constant = 0.35
+back_emf_constant = 0.35
+resistance = 1.5
+inductance = 2.0e-3
+motor_inertia = 6.0e-5
+screw_inertia = 1.5e-5
+coulomb_friction = 35.0
+viscous_friction = 900.0
+friction_smoothing_velocity = 5.0e-4
+[sensing]
+current_noise_std = 0.02
+current_resolution = 0.001
+encoder_counts_per_rev = 131072
+"""
+
+
+def _excitation(folder, seed):
+    """The identify excitation scaled to the 40 kg machine (``benches/bench_identify_machines.py``:
+    amplitudes to its stroke, drive gains to its mass per leg and force per ampere; friction
+    x1.5, payload 20 % of the platform, K_t x0.97, offsets +-2.5 current-noise sigmas)."""
+    spec = importlib.util.spec_from_file_location(
+        "bench_identify_machines", ROOT / "benches" / "bench_identify_machines.py"
+    )
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    machine = folder / "m40.toml"
+    machine.write_text(MACHINE_40KG)
+    path = folder / f"excite-{seed}.toml"
+    path.write_text(bench.scenario_text(machine, seed))
+    return path
+
+
+def test_regression_identify_sigma_covers_the_error_on_a_coarse_encoder_40kg_machine(tmp_path):
+    # Before: K_t 1.02-1.08 +- 0.016 (truth 0.97) and payload 10.1-12.0 +- 0.7 kg (truth 8) on
+    # every seed, 3-7 sigma: the encoder's quantization through the second difference is noise
+    # in the acceleration regressors, which biases least squares (errors in variables: the
+    # inertial columns' coefficient g = 1 / K_t shrinks, the payload takes up the gravity
+    # load), and the same on every seed since the quantization follows the motion, not the
+    # current noise. Now regressors and currents pass the same band filter before the fit.
+    good = 0
+    seeds = (1, 2, 3, 4)
+    for seed in seeds:
+        sc = load_scenario(str(_excitation(tmp_path, seed)))
+        res = run(sc)
+        assert not [e for e in res.summary["supervisor_events"] if e["state"] != "running"]
+        out = identify(sc.platform(), recording_from_result(res))
+        std, held, cal = out["std"], out["held"], out["calibration"]
+        z = (
+            [abs(out["payload_mass"] - 8.0) / std["payload_mass"]]
+            if "payload_mass" not in held
+            else []
+        )
+        for i, k in enumerate(cal["torque_constant_scale"]):
+            name = f"calibration.torque_constant_scale[{i + 1}]"
+            if name not in held:
+                z.append(abs(k - 0.97) / std[name])
+        assert z, "everything held"
+        good += max(z) <= 3.0
+    assert good >= 3, f"{good} of {len(seeds)} seeds within 3 sigma"
+
+
+def test_the_band_filter_moves_nothing_the_reference_determines(identified):
+    # Cross-check of the filtered fit against the unfiltered one where the regressors are
+    # clean (the reference's 2^20-count encoder on a 10 mm lead): within a sigma of each other.
+    platform, rec, out = identified
+    raw = identify(platform, rec, band_filter=0.0)
+    for key in ("torque_constant_scale", "coulomb_friction", "viscous_friction"):
+        for i in range(6):
+            name = f"calibration.{key}[{i + 1}]"
+            a, b = out["calibration"][key][i], raw["calibration"][key][i]
+            assert abs(a - b) <= out["std"][name], (name, a, b)
+    assert abs(out["payload_mass"] - raw["payload_mass"]) <= out["std"]["payload_mass"]
+    # The residual is reported per sample as before the filter (sensor noise 0.03 A, the mean
+    # of two currents: ~0.021 A), not as the filter leaves it.
+    assert out["rms_residual"] == pytest.approx(raw["rms_residual"], rel=0.05)
+    with pytest.raises(stewart.InputError, match="band_filter"):
+        identify(platform, rec, band_filter=-0.01)
