@@ -74,6 +74,7 @@ pub(crate) struct PreviousBalance {
     mass: Matrix6<f64>,
     known: PerLeg,
     velocity: PerLeg,
+    lengths: PerLeg,
 }
 
 impl PreviousBalance {
@@ -82,11 +83,13 @@ impl PreviousBalance {
             mass: Matrix6::zeros(),
             known: PerLeg::zeros(),
             velocity: PerLeg::zeros(),
+            lengths: PerLeg::zeros(),
         }
     }
 
     /// Known forces over the interval of `dt_s` seconds to `now` (N): the known part at the
-    /// interval's middle, the friction's mean over the interval ([`interval_friction`]),
+    /// interval's middle, the friction's mean over the interval ([`interval_friction`], its
+    /// viscous part at the legs' travel from `self`'s lengths to `leg_lengths_m`, m, over `dt_s`),
     /// `M_dot l_dot` by the change of the mass matrix, and the drive force (the
     /// period-averaged current covers the interval).
     pub(crate) fn interval_known(
@@ -94,27 +97,46 @@ impl PreviousBalance {
         model: &Model,
         now: &LegBalance,
         leg_rates_m_s: &PerLeg,
+        leg_lengths_m: &PerLeg,
         dt_s: f64,
     ) -> PerLeg {
         let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
         let m_dot_v = (now.mass - self.mass) / dt_s * v_mid;
-        let friction =
-            PerLeg::from_fn(|i, _| interval_friction(model, i, self.velocity[i], leg_rates_m_s[i]));
+        let v_mean = (leg_lengths_m - self.lengths) / dt_s;
+        let friction = PerLeg::from_fn(|i, _| {
+            interval_friction(model, i, self.velocity[i], leg_rates_m_s[i], v_mean[i])
+        });
         (now.known + self.known) * 0.5 - friction + m_dot_v + now.drive
     }
 
     /// Keeps `now` for the next interval.
-    pub(crate) fn remember(&mut self, now: &LegBalance, leg_rates_m_s: &PerLeg) {
+    pub(crate) fn remember(
+        &mut self,
+        now: &LegBalance,
+        leg_rates_m_s: &PerLeg,
+        leg_lengths_m: &PerLeg,
+    ) {
         self.mass = now.mass;
         self.known = now.known;
         self.velocity = *leg_rates_m_s;
+        self.lengths = *leg_lengths_m;
     }
 }
 
 /// Leg `i`'s friction (N, [`Model::leg_friction_force`]) averaged over an interval whose leg
-/// rate goes linearly from `v0_m_s` to `v1_m_s` (m/s): the viscous part's mean is its value at
-/// the mean rate, the Coulomb part's `c tanh(v / v_s)` is `c v_s (ln cosh(v1 / v_s) - ln
-/// cosh(v0 / v_s)) / (v1 - v0)`.
+/// rate goes from `v0_m_s` to `v1_m_s` (m/s) with the mean `mean_m_s` (m/s, the leg's travel
+/// over the interval divided by its length): the viscous part's mean is exactly `b` times the
+/// mean rate, whatever the rate did within the interval; the Coulomb part's `c tanh(v / v_s)`,
+/// for a rate going linearly between the ends, is `c v_s (ln cosh(v1 / v_s) - ln cosh(v0 /
+/// v_s)) / (v1 - v0)`.
+///
+/// The viscous part at the ends' average rate, taken before, is wrong by `b` times the
+/// difference between that average and the travel's: within a 50 Hz period the drives'
+/// velocity is no ramp. On a machine whose viscous friction is large against its legs' inertia
+/// (the bench's 3 kg hexapod, 500 N s/m per leg and 15 kg of reflected inertia) the difference,
+/// through the estimate and a light impedance (5 kg, 20 rad/s), kept the legs oscillating at the
+/// Nyquist rate once a push opened the gate (fz swinging 40 N a sample, `contact_force_limit`;
+/// test `test_viscous_friction_over_a_period_is_taken_at_the_legs_mean_rate`).
 ///
 /// The average of the two ends, taken before, is wrong by up to the whole Coulomb force where
 /// the rate crosses `v_s` (1 mm/s) within the interval: a leg reversing, or a loop's motion
@@ -122,7 +144,13 @@ impl PreviousBalance {
 /// legs reversing: the momentum-type observers oscillated at 50 Hz once the contact gate let
 /// them through (z 10-12 mm peak to peak, the legs' rates stepping 30 mm/s a sample, on the
 /// reference platform without noise and friction mismatch; without Coulomb friction 0.07 mm).
-pub(crate) fn interval_friction(model: &Model, i: usize, v0_m_s: f64, v1_m_s: f64) -> f64 {
+pub(crate) fn interval_friction(
+    model: &Model,
+    i: usize,
+    v0_m_s: f64,
+    v1_m_s: f64,
+    mean_m_s: f64,
+) -> f64 {
     let d = &model.leg_drives[i];
     let vs = model
         .params
@@ -135,7 +163,7 @@ pub(crate) fn interval_friction(model: &Model, i: usize, v0_m_s: f64, v1_m_s: f6
     } else {
         libm::tanh(0.5 * (x0 + x1))
     };
-    d.coulomb_n * mean_tanh + d.viscous_n_s_m * 0.5 * (v0_m_s + v1_m_s)
+    d.coulomb_n * mean_tanh + d.viscous_n_s_m * mean_m_s
 }
 
 /// `ln cosh x` without overflow: `|x| + ln(1 + exp(-2 |x|)) - ln 2`; beyond `|x| = 19` the
@@ -234,9 +262,13 @@ impl MomentumObserver {
             variance_n2: PerLeg::repeat(f64::INFINITY),
         };
         if self.samples >= 1 {
-            let known = self
-                .previous
-                .interval_known(model, &now, leg_rates_m_s, dt_s);
+            let known = self.previous.interval_known(
+                model,
+                &now,
+                leg_rates_m_s,
+                &input.leg_lengths_m,
+                dt_s,
+            );
             let raw = (now.momentum - self.momentum) / dt_s - known;
             let a = libm::exp(-self.bandwidth_rad_s * dt_s);
             self.residual_n = if self.samples == 1 && !self.warm {
@@ -252,7 +284,8 @@ impl MomentumObserver {
             });
         }
         self.momentum = now.momentum;
-        self.previous.remember(&now, leg_rates_m_s);
+        self.previous
+            .remember(&now, leg_rates_m_s, &input.leg_lengths_m);
         self.samples = self.samples.saturating_add(1);
         Ok(out)
     }
@@ -295,7 +328,7 @@ mod tests {
                 sum += w * model.leg_friction_force(2, v0 + (v1 - v0) * k as f64 * h);
             }
             let numeric = sum * h / 3.0;
-            let closed = interval_friction(&model, 2, v0, v1);
+            let closed = interval_friction(&model, 2, v0, v1, 0.5 * (v0 + v1));
             assert!(
                 (closed - numeric).abs() < 1e-6 * (1.0 + numeric.abs()),
                 "{v0} .. {v1}: {closed} against {numeric}"
@@ -303,7 +336,7 @@ mod tests {
         }
         // Across a reversal the ends' average (0 here) is wrong by most of the Coulomb force.
         let c = model.leg_drives[2].coulomb_n;
-        let across = interval_friction(&model, 2, -0.001, 0.02);
+        let across = interval_friction(&model, 2, -0.001, 0.02, 0.5 * (0.02 - 0.001));
         let ends = 0.5 * (model.leg_friction_force(2, -0.001) + model.leg_friction_force(2, 0.02));
         assert!(across - ends > 0.3 * c, "{across} against {ends}");
     }

@@ -131,9 +131,13 @@ impl WrenchKalman {
             }
             self.warm = false;
         } else {
-            let u = self
-                .previous
-                .interval_known(model, &now, leg_rates_m_s, dt_s);
+            let u = self.previous.interval_known(
+                model,
+                &now,
+                leg_rates_m_s,
+                &input.leg_lengths_m,
+                dt_s,
+            );
             let f = Matrix2::new(1.0, dt_s, 0.0, 1.0);
             for i in 0..6 {
                 let s_u = dt_s * model.leg_drives[i].force_per_amp_n_a * current_noise_std_a;
@@ -155,7 +159,8 @@ impl WrenchKalman {
                 out.variance_n2[i] = self.p[i][(1, 1)];
             }
         }
-        self.previous.remember(&now, leg_rates_m_s);
+        self.previous
+            .remember(&now, leg_rates_m_s, &input.leg_lengths_m);
         self.samples = self.samples.saturating_add(1);
         Ok(out)
     }
