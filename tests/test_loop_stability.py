@@ -115,3 +115,36 @@ def test_viscous_friction_over_a_period_is_taken_at_the_legs_mean_rate(
     for axis, bound in (("x", 5.0), ("z", 20.0)):
         off = 100.0 * (push[f"{axis}_deviation_m"] / push[f"{axis}_expected_m"] - 1.0)
         assert abs(off) < bound, (axis, off)
+
+
+@pytest.mark.parametrize("method", ["paper", "momentum", "kalman"])
+def test_a_tared_payload_above_the_platform_origin_does_not_tip_the_platform(
+    tmp_path: Path, method: str
+) -> None:
+    """Regression: the start tare held a payload's weight as a constant wrench, but the
+    weight's moment about the platform origin turns with the platform: a load of mass m at
+    height h above it, tilted by theta, read as an external moment m g h theta along the tilt,
+    a negative rotational stiffness added to the impedance's. Here 30 kg at 0.6 m (177 N m/rad)
+    against 100 N m/rad: the tilt a 5 N m push asks for (0.05 rad) ran to 0.3 rad (and on the
+    bench's 1.2 t simulator, 706 N m/rad against 250, to a stop). The tare's weight now acts at
+    a platform point (`controller::tare_weight`)."""
+    platform = _machine(tmp_path, com="[0.0, 0.0, 0.6]")
+    res = _run(
+        tmp_path,
+        platform,
+        period=0.001,
+        method=method,
+        mass=(20.0, 20.0),
+        stiffness=(500.0, 100.0),
+        push=[100.0, 0.0, -50.0, 0.0, 5.0, 0.0],
+        estimator="start_tare = 0.3",
+        mismatch="payload_mass = 30.0",
+    )
+    assert not _stops(res)
+    col = res.column
+    t = col("time_s")
+    tilt = np.hypot(col("true_rx_rad"), col("true_ry_rad"))
+    # 5 N m on 100 N m/rad is 0.05 rad (no overshoot at a damping ratio of 1.5), and 2 s after
+    # the push the slow pole (1.2 s) has brought it back below 0.03 rad.
+    assert float(tilt.max()) < 0.08, float(tilt.max())
+    assert float(tilt[t > 8.0].max()) < 0.03

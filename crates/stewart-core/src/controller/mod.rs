@@ -19,6 +19,7 @@ pub mod momentum;
 pub mod observer;
 pub mod rate_limit;
 pub mod supervisor;
+mod tare_weight;
 pub mod wrench_kalman;
 pub mod wrench_map;
 

@@ -8,6 +8,7 @@
 use super::adaptation::{Adaptation, AdaptationParams, LegCorrection, Response};
 use super::estimator::PaperEstimator;
 use super::momentum::MomentumObserver;
+use super::tare_weight::TareWeight;
 use super::wrench_kalman::WrenchKalman;
 use super::wrench_map::WrenchMap;
 use super::AccelerationSource;
@@ -293,6 +294,12 @@ pub struct WrenchObserver {
     /// Jacobian, of the Coulomb direction `tanh(v / v_s)` and of the leg rates (m/s). Zero for
     /// a tare at rest or set by hand.
     tare_legs: TareLegs,
+    /// The weight in a window's tare, its moment turned with the platform.
+    tare_weight: TareWeight,
+    /// Gravity, m/s^2, base frame (the model's), and the height of a tared load along the
+    /// platform's z axis, m (the platform's centre of mass): for [`TareWeight`].
+    gravity_base: nalgebra::Vector3<f64>,
+    load_height_m: f64,
     /// After a [`WrenchObserver::resync`], until the estimate is ready again: the last ready
     /// sample's wrench and sigma (N and N m) are reported meanwhile, marked invalid.
     holding: bool,
@@ -307,6 +314,8 @@ pub struct WrenchObserver {
 struct TareWindow {
     raw: Wrench,
     legs: TareLegs,
+    /// The platform's rotation at the window's last sample.
+    rotation: nalgebra::Matrix3<f64>,
     count: u32,
 }
 
@@ -315,6 +324,7 @@ impl TareWindow {
         Self {
             raw: Wrench::zeros(),
             legs: TareLegs::zeros(),
+            rotation: nalgebra::Matrix3::identity(),
             count: 0,
         }
     }
@@ -411,6 +421,9 @@ impl WrenchObserver {
             tare_elapsed_s: 0.0,
             tare_window: TareWindow::empty(),
             tare_legs: TareLegs::zeros(),
+            tare_weight: TareWeight::zero(),
+            gravity_base: model.gravity_base,
+            load_height_m: model.params.platform.com[2],
             holding: false,
             held_wrench: Wrench::zeros(),
             held_sigma: Wrench::repeat(f64::INFINITY),
@@ -452,6 +465,7 @@ impl WrenchObserver {
         if changing.tare {
             to.tare_window = from.tare_window;
             to.tare_legs = from.tare_legs;
+            to.tare_weight = from.tare_weight;
         }
         to.holding = from.holding;
         to.held_wrench = from.held_wrench;
@@ -553,6 +567,7 @@ impl WrenchObserver {
         let w = &mut self.tare_window;
         w.raw += self.last_raw;
         w.legs.jacobian += data.jacobian;
+        w.rotation = *data.pose.rotation.matrix();
         // The friction law's terms as the estimate saw them (through its filter).
         w.legs.direction += PerLeg::from_fn(|i, _| self.adaptation.filtered_regressor(i)[0]);
         w.legs.rates_m_s += PerLeg::from_fn(|i, _| self.adaptation.filtered_regressor(i)[1]);
@@ -570,6 +585,12 @@ impl WrenchObserver {
         }
         let n = w.count as f64;
         self.offset = w.raw / n;
+        self.tare_weight = TareWeight::from_tare(
+            &self.offset,
+            &w.rotation,
+            &self.gravity_base,
+            self.load_height_m,
+        );
         self.set_tare_legs(TareLegs {
             jacobian: w.legs.jacobian / n,
             direction: w.legs.direction / n,
@@ -591,6 +612,7 @@ impl WrenchObserver {
     /// Zero the estimate here: the current raw estimate becomes the offset (at rest, no load).
     pub fn tare(&mut self) {
         self.offset = self.last_raw;
+        self.tare_weight = TareWeight::zero();
         self.set_tare_legs(TareLegs::zeros());
     }
 
@@ -598,6 +620,7 @@ impl WrenchObserver {
     /// rest.
     pub fn set_offset(&mut self, offset: Wrench) {
         self.offset = offset;
+        self.tare_weight = TareWeight::zero();
         self.set_tare_legs(TareLegs::zeros());
     }
 
@@ -624,15 +647,24 @@ impl WrenchObserver {
     /// 0.14 m/s: tens of newtons once a push has moved it 0.15 m). The same for the static
     /// load's leg-space share the adaptation has told from the platform-fixed rest (current
     /// offsets against a payload: `- (J - J0)^T a`, `adaptation::StaticSplit`).
+    ///
+    /// A window's tare (the start tare's, [`WrenchObserver::finish_tare`]) also carries its
+    /// weight's moment with the platform's rotation ([`TareWeight`]): the share of the tared
+    /// force along gravity acts at a platform point, so its moment about the origin turns with
+    /// the platform (a payload above the origin held as a fixed wrench is a negative rotational
+    /// stiffness `m g h`).
     pub fn offset_at(&self, data: &Data) -> Wrench {
         let t = &self.tare_legs;
+        let m = self.tare_weight.moment_change(data.pose.rotation.matrix());
+        let weight = Wrench::new(0.0, 0.0, 0.0, m.x, m.y, m.z);
         if t.jacobian.as_slice().iter().all(|&v| v == 0.0) {
-            return self.offset;
+            return self.offset + weight;
         }
         let error = -self
             .adaptation
             .friction_correction(&t.direction, &t.rates_m_s);
         self.offset
+            + weight
             + (data.jacobian - t.jacobian).transpose() * error
             + self.adaptation.split_offset(&data.jacobian)
     }
