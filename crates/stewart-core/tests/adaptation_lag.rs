@@ -6,7 +6,7 @@
 
 mod common;
 
-use stewart_core::controller::adaptation::{Adaptation, AdaptationParams, Response};
+use stewart_core::controller::adaptation::{Adaptation, AdaptationParams, LegCorrection, Response};
 use stewart_core::PerLeg;
 
 /// The friction error beyond the model a leg of the harder machine reads (friction x1.5 and
@@ -157,4 +157,50 @@ fn a_kalman_type_response_passes_a_constant_whole_and_a_start_from_is_kept() {
     }; 6];
     a.start_from(&learnt, 10.0);
     assert_eq!(a.corrections(), learnt);
+}
+
+#[test]
+fn regression_the_interval_regressor_took_the_viscous_term_at_the_ends_average_rate() {
+    // The momentum-type observers take a period's viscous friction at the legs' travel over it
+    // (`momentum::interval_friction`); the drives' rates at the two ends are no ramp between
+    // them at 50 Hz (here the ends' rates 30 ms ahead of the travel's). The adaptation's
+    // interval regressor must take the same mean rate: at the true correction, its filtered
+    // correction then cancels the estimate's viscous error; at the ends' average it leaves
+    // the difference times the viscous error (here 109 N s/m times up to 2.2 mm/s, 0.24 N).
+    let model = common::reference();
+    let dt = 0.02;
+    let g = gain(0.13, dt);
+    let response = Response::FirstOrder {
+        gain: PerLeg::repeat(g),
+        midpoint: true,
+    };
+    let truth = LegCorrection {
+        coulomb_n: 0.0,
+        viscous_n_s_m: DB,
+        offset_n: DO,
+    };
+    let worst = |travel_given: bool| {
+        let mut a = Adaptation::new(AdaptationParams::default(), &model).unwrap();
+        a.start_from(&[truth; 6], 10.0);
+        let mut raw = PerLeg::zeros();
+        let mut worst = 0.0f64;
+        for k in 0..1_000 {
+            let t = 0.4 + k as f64 * dt;
+            let travel = rates(t);
+            let ends = rates(t + 0.03);
+            raw += (PerLeg::from_fn(|i, _| -DB * travel[i] - DO) - raw) * g;
+            if travel_given {
+                a.follow_interval(&ends, Some(&travel), Some(&response));
+            } else {
+                a.follow(&ends, Some(&response));
+            }
+            if t > 2.0 {
+                worst = worst.max((raw + a.filtered_correction()).amax());
+            }
+        }
+        worst
+    };
+    let (with, without) = (worst(true), worst(false));
+    assert!(with < 1e-3, "{with}");
+    assert!(without > 0.15, "{without}");
 }

@@ -727,9 +727,27 @@ impl Adaptation {
     /// no estimate this sample (not ready); only the rates are kept, as the next interval's
     /// start.
     pub fn follow(&mut self, leg_rates_m_s: &PerLeg, response: Option<&Response>) {
+        self.follow_interval(leg_rates_m_s, None, response);
+    }
+
+    /// [`Adaptation::follow`], with the legs' mean rates over the interval that ends here
+    /// (`travel_m_s`, m/s: their travel over it divided by its length) for the viscous term of
+    /// the interval's mean regressor, as the momentum-type observers take the viscous friction
+    /// (`super::momentum::interval_friction`); without, the two ends' average.
+    pub fn follow_interval(
+        &mut self,
+        leg_rates_m_s: &PerLeg,
+        travel_m_s: Option<&PerLeg>,
+        response: Option<&Response>,
+    ) {
         for i in 0..6 {
             let phi = self.regressor(leg_rates_m_s[i]);
-            let mid = (phi + self.previous[i]) * 0.5;
+            let mut mid = (phi + self.previous[i]) * 0.5;
+            if let Some(t) = travel_m_s {
+                if t[i].is_finite() {
+                    mid[1] = t[i];
+                }
+            }
             self.previous[i] = phi;
             if !phi.iter().all(|x| x.is_finite()) {
                 continue;

@@ -813,6 +813,16 @@ impl WrenchObserver {
             }
             _ => PerLeg::zeros(),
         };
+        // The legs' mean rates over the interval the momentum-type observers took (their
+        // viscous friction's, `momentum::interval_friction`): now's with the drives' rates,
+        // the previous one's from positions.
+        let travel = match (&instant, drive_rates) {
+            (Some(_), Some(_)) if dt_s > 0.0 => Some((leg_lengths_m - self.positions[0]) / dt_s),
+            (Some(at), None) if at.dt_s > 0.0 => {
+                Some((self.positions[0] - self.positions[1]) / at.dt_s)
+            }
+            _ => None,
+        };
         self.positions[1] = self.positions[0];
         self.prev_pose = *pose;
         self.prev2_currents = self.prev_currents;
@@ -820,7 +830,8 @@ impl WrenchObserver {
         self.prev_dt_s = dt_s;
         self.positions[0] = *leg_lengths_m;
         self.samples = self.samples.saturating_add(1);
-        self.adaptation.follow(&rates, response.as_ref());
+        self.adaptation
+            .follow_interval(&rates, travel.as_ref(), response.as_ref());
         // What the adaptation has learnt, through the estimate's filter (zero until the
         // estimate is ready).
         let correction = if ready {
