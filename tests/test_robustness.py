@@ -131,17 +131,7 @@ def _quantized_sensor(folder: Path) -> Path:
 
 @pytest.mark.parametrize(
     "method",
-    [
-        "paper",
-        "momentum",
-        pytest.param(
-            "kalman",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="issue 11: the Kalman method still ripples at 50 Hz (legs 9 mm/s a sample)",
-            ),
-        ),
-    ],
+    ["paper", "momentum", "kalman"],
 )
 def test_at_50hz_a_quantized_quiet_current_sensor_leaves_the_loop_still(
     tmp_path: Path, method: str

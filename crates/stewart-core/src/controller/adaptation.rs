@@ -731,9 +731,11 @@ impl Adaptation {
     }
 
     /// [`Adaptation::follow`], with the legs' mean rates over the interval that ends here
-    /// (`travel_m_s`, m/s: their travel over it divided by its length) for the viscous term of
-    /// the interval's mean regressor, as the momentum-type observers take the viscous friction
-    /// (`super::momentum::interval_friction`); without, the two ends' average.
+    /// (`travel_m_s`, m/s: their travel over it divided by its length) for the interval's mean
+    /// regressor, as the momentum-type observers take the friction
+    /// (`super::momentum::interval_friction`): the viscous term at the mean rate, the Coulomb
+    /// direction's mean over the rate's quadratic with that mean; without, the two ends'
+    /// average.
     pub fn follow_interval(
         &mut self,
         leg_rates_m_s: &PerLeg,
@@ -745,6 +747,12 @@ impl Adaptation {
             let mut mid = (phi + self.previous[i]) * 0.5;
             if let Some(t) = travel_m_s {
                 if t[i].is_finite() {
+                    mid[0] = super::momentum::interval_mean_tanh(
+                        self.smoothing_m_s,
+                        self.previous[i][1],
+                        leg_rates_m_s[i],
+                        t[i],
+                    );
                     mid[1] = t[i];
                 }
             }

@@ -126,9 +126,8 @@ impl PreviousBalance {
 /// Leg `i`'s friction (N, [`Model::leg_friction_force`]) averaged over an interval whose leg
 /// rate goes from `v0_m_s` to `v1_m_s` (m/s) with the mean `mean_m_s` (m/s, the leg's travel
 /// over the interval divided by its length): the viscous part's mean is exactly `b` times the
-/// mean rate, whatever the rate did within the interval; the Coulomb part's `c tanh(v / v_s)`,
-/// for a rate going linearly between the ends, is `c v_s (ln cosh(v1 / v_s) - ln cosh(v0 /
-/// v_s)) / (v1 - v0)`.
+/// mean rate, whatever the rate did within the interval; the Coulomb part's is `c` times
+/// [`interval_mean_tanh`], over the rate's quadratic through the two ends with that mean.
 ///
 /// The viscous part at the ends' average rate, taken before, is wrong by `b` times the
 /// difference between that average and the travel's: within a 50 Hz period the drives'
@@ -136,14 +135,18 @@ impl PreviousBalance {
 /// (the bench's 3 kg hexapod, 500 N s/m per leg and 15 kg of reflected inertia) the difference,
 /// through the estimate and a light impedance (5 kg, 20 rad/s), kept the legs oscillating at the
 /// Nyquist rate once a push opened the gate (fz swinging 40 N a sample, `contact_force_limit`;
-/// test `test_viscous_friction_over_a_period_is_taken_at_the_legs_mean_rate`).
+/// test `test_viscous_friction_over_a_period_is_taken_at_the_legs_mean_rate`). The Coulomb part
+/// over a ramp, with the viscous part at the travel, left the reference platform's legs
+/// stepping 7 / 9 mm/s a sample at 50 Hz (momentum / Kalman, quiet quantized current sensor,
+/// the gate's deadband at zero); over the quadratic, 3 mm/s, as the paper method's 4.5.
 ///
-/// The average of the two ends, taken before, is wrong by up to the whole Coulomb force where
-/// the rate crosses `v_s` (1 mm/s) within the interval: a leg reversing, or a loop's motion
-/// around its reversal. At 50 Hz that error, through the estimate and the admittance, kept the
-/// legs reversing: the momentum-type observers oscillated at 50 Hz once the contact gate let
-/// them through (z 10-12 mm peak to peak, the legs' rates stepping 30 mm/s a sample, on the
-/// reference platform without noise and friction mismatch; without Coulomb friction 0.07 mm).
+/// The average of the two ends, taken before either, is wrong by up to the whole Coulomb force
+/// where the rate crosses `v_s` (1 mm/s) within the interval: a leg reversing, or a loop's
+/// motion around its reversal. At 50 Hz that error, through the estimate and the admittance,
+/// kept the legs reversing: the momentum-type observers oscillated at 50 Hz once the contact
+/// gate let them through (z 10-12 mm peak to peak, the legs' rates stepping 30 mm/s a sample, on
+/// the reference platform without noise and friction mismatch; without Coulomb friction
+/// 0.07 mm).
 pub(crate) fn interval_friction(
     model: &Model,
     i: usize,
@@ -157,13 +160,55 @@ pub(crate) fn interval_friction(
         .actuator
         .friction_smoothing_velocity
         .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
-    let (x0, x1) = (v0_m_s / vs, v1_m_s / vs);
-    let mean_tanh = if (x1 - x0).abs() > 1e-6 {
-        (ln_cosh(x1) - ln_cosh(x0)) / (x1 - x0)
-    } else {
-        libm::tanh(0.5 * (x0 + x1))
+    d.coulomb_n * interval_mean_tanh(vs, v0_m_s, v1_m_s, mean_m_s) + d.viscous_n_s_m * mean_m_s
+}
+
+/// Pieces of the rate's quadratic over an interval in [`interval_mean_tanh`].
+const QUADRATIC_PIECES: usize = 16;
+
+/// The mean of `tanh(v / v_s)` (`v_s` in m/s) over an interval whose rate goes from `v0_m_s` to
+/// `v1_m_s` (m/s) with the mean `mean_m_s` (m/s): along the quadratic
+/// `v(s) = v0 + (v1 - v0) s + 6 (mean - (v0 + v1) / 2) s (1 - s)`, `s` in [0, 1] (the one through
+/// both ends with that mean), in [`QUADRATIC_PIECES`] straight pieces, each exact:
+/// `v_s (ln cosh(v_b / v_s) - ln cosh(v_a / v_s)) / (v_b - v_a)`. A ramp (mean at the ends'
+/// average) is one piece.
+pub(crate) fn interval_mean_tanh(vs_m_s: f64, v0_m_s: f64, v1_m_s: f64, mean_m_s: f64) -> f64 {
+    let piece = |a: f64, b: f64| {
+        let (xa, xb) = (a / vs_m_s, b / vs_m_s);
+        if (xb - xa).abs() > 1e-6 {
+            (ln_cosh(xb) - ln_cosh(xa)) / (xb - xa)
+        } else {
+            libm::tanh(0.5 * (xa + xb))
+        }
     };
-    d.coulomb_n * mean_tanh + d.viscous_n_s_m * mean_m_s
+    let bump = 6.0 * (mean_m_s - 0.5 * (v0_m_s + v1_m_s));
+    if !(bump.abs() > 1e-9 * vs_m_s) {
+        return piece(v0_m_s, v1_m_s);
+    }
+    let at = |s: f64| v0_m_s + (v1_m_s - v0_m_s) * s + bump * s * (1.0 - s);
+    // Beyond 19 `v_s` on one side all along (the ends and the extremum between), `tanh` is
+    // +-1 to 1e-16: most samples, without the pieces.
+    let turn = 0.5 + (v1_m_s - v0_m_s) / (2.0 * bump);
+    let extremum = if (0.0..=1.0).contains(&turn) {
+        at(turn)
+    } else {
+        v0_m_s
+    };
+    let far = 19.0 * vs_m_s;
+    for sign in [1.0, -1.0] {
+        if sign * v0_m_s > far && sign * v1_m_s > far && sign * extremum > far {
+            return sign;
+        }
+    }
+    let n = QUADRATIC_PIECES as f64;
+    let mut sum = 0.0;
+    let mut a = v0_m_s;
+    for k in 1..=QUADRATIC_PIECES {
+        let b = at(k as f64 / n);
+        sum += piece(a, b);
+        a = b;
+    }
+    sum / n
 }
 
 /// `ln cosh x` without overflow: `|x| + ln(1 + exp(-2 |x|)) - ln 2`; beyond `|x| = 19` the
@@ -332,6 +377,39 @@ mod tests {
             assert!(
                 (closed - numeric).abs() < 1e-6 * (1.0 + numeric.abs()),
                 "{v0} .. {v1}: {closed} against {numeric}"
+            );
+        }
+        // Along a quadratic with another mean than the ends' (the drives' rate within a 50 Hz
+        // period is no ramp): against the same law integrated numerically over the quadratic.
+        let vs = model.params.actuator.friction_smoothing_velocity.unwrap();
+        for (v0, v1, mean) in [
+            (-0.02, 0.03, 0.012),
+            (0.0005, -0.0004, 0.0011),
+            (0.004, 0.006, -0.001),
+            (0.15, 0.16, 0.17),
+            (-0.01, -0.01, 0.0),
+        ] {
+            let bump = 6.0 * (mean - 0.5 * (v0 + v1));
+            let n = 20_000;
+            let h = 1.0 / n as f64;
+            let mut sum = 0.0;
+            for k in 0..=n {
+                let w = if k == 0 || k == n {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                let s = k as f64 * h;
+                let v = v0 + (v1 - v0) * s + bump * s * (1.0 - s);
+                sum += w * libm::tanh(v / vs);
+            }
+            let numeric = sum * h / 3.0;
+            let pieces = super::interval_mean_tanh(vs, v0, v1, mean);
+            assert!(
+                (pieces - numeric).abs() < 5e-3,
+                "{v0} .. {v1} mean {mean}: {pieces} against {numeric}"
             );
         }
         // Across a reversal the ends' average (0 here) is wrong by most of the Coulomb force.
