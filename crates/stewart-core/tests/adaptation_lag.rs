@@ -190,7 +190,8 @@ fn regression_the_interval_regressor_took_the_viscous_term_at_the_ends_average_r
             let ends = rates(t + 0.03);
             raw += (PerLeg::from_fn(|i, _| -DB * travel[i] - DO) - raw) * g;
             if travel_given {
-                a.follow_interval(&ends, Some(&travel), Some(&response));
+                let direction = travel.map(|v| (v / 1e-3).tanh());
+                a.follow_interval(&ends, Some((&travel, &direction)), Some(&response));
             } else {
                 a.follow(&ends, Some(&response));
             }

@@ -730,30 +730,25 @@ impl Adaptation {
         self.follow_interval(leg_rates_m_s, None, response);
     }
 
-    /// [`Adaptation::follow`], with the legs' mean rates over the interval that ends here
-    /// (`travel_m_s`, m/s: their travel over it divided by its length) for the interval's mean
-    /// regressor, as the momentum-type observers take the friction
-    /// (`super::momentum::interval_friction`): the viscous term at the mean rate, the Coulomb
-    /// direction's mean over the rate's quadratic with that mean; without, the two ends'
-    /// average.
+    /// [`Adaptation::follow`], with the interval's own mean regressor where the estimate took
+    /// the friction over the interval as the momentum-type observers do
+    /// (`super::momentum::interval_friction`): `interval` holds the legs' mean rates over it
+    /// (m/s: their travel divided by its length) for the viscous term and their Coulomb
+    /// directions' means over it (the observer's, `LegForceEstimate::coulomb_direction`);
+    /// without, the two ends' average.
     pub fn follow_interval(
         &mut self,
         leg_rates_m_s: &PerLeg,
-        travel_m_s: Option<&PerLeg>,
+        interval: Option<(&PerLeg, &PerLeg)>,
         response: Option<&Response>,
     ) {
         for i in 0..6 {
             let phi = self.regressor(leg_rates_m_s[i]);
             let mut mid = (phi + self.previous[i]) * 0.5;
-            if let Some(t) = travel_m_s {
-                if t[i].is_finite() {
-                    mid[0] = super::momentum::interval_mean_tanh(
-                        self.smoothing_m_s,
-                        self.previous[i][1],
-                        leg_rates_m_s[i],
-                        t[i],
-                    );
-                    mid[1] = t[i];
+            if let Some((travel, direction)) = interval {
+                if travel[i].is_finite() && direction[i].is_finite() {
+                    mid[0] = direction[i];
+                    mid[1] = travel[i];
                 }
             }
             self.previous[i] = phi;

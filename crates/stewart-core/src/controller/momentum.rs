@@ -91,7 +91,8 @@ impl PreviousBalance {
     /// interval's middle, the friction's mean over the interval ([`interval_friction`], its
     /// viscous part at the legs' travel from `self`'s lengths to `leg_lengths_m`, m, over `dt_s`),
     /// `M_dot l_dot` by the change of the mass matrix, and the drive force (the
-    /// period-averaged current covers the interval).
+    /// period-averaged current covers the interval); with each leg's Coulomb direction over the
+    /// interval ([`interval_mean_tanh`]), for the adaptation's interval regressor.
     pub(crate) fn interval_known(
         &self,
         model: &Model,
@@ -99,14 +100,19 @@ impl PreviousBalance {
         leg_rates_m_s: &PerLeg,
         leg_lengths_m: &PerLeg,
         dt_s: f64,
-    ) -> PerLeg {
+    ) -> (PerLeg, PerLeg) {
         let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
         let m_dot_v = (now.mass - self.mass) / dt_s * v_mid;
         let v_mean = (leg_lengths_m - self.lengths) / dt_s;
-        let friction = PerLeg::from_fn(|i, _| {
-            interval_friction(model, i, self.velocity[i], leg_rates_m_s[i], v_mean[i])
+        let vs = smoothing_velocity(model);
+        let direction = PerLeg::from_fn(|i, _| {
+            interval_mean_tanh(vs, self.velocity[i], leg_rates_m_s[i], v_mean[i])
         });
-        (now.known + self.known) * 0.5 - friction + m_dot_v + now.drive
+        let friction = PerLeg::from_fn(|i, _| interval_friction(model, i, direction[i], v_mean[i]));
+        (
+            (now.known + self.known) * 0.5 - friction + m_dot_v + now.drive,
+            direction,
+        )
     }
 
     /// Keeps `now` for the next interval.
@@ -123,11 +129,12 @@ impl PreviousBalance {
     }
 }
 
-/// Leg `i`'s friction (N, [`Model::leg_friction_force`]) averaged over an interval whose leg
-/// rate goes from `v0_m_s` to `v1_m_s` (m/s) with the mean `mean_m_s` (m/s, the leg's travel
-/// over the interval divided by its length): the viscous part's mean is exactly `b` times the
-/// mean rate, whatever the rate did within the interval; the Coulomb part's is `c` times
-/// [`interval_mean_tanh`], over the rate's quadratic through the two ends with that mean.
+/// Leg `i`'s friction (N, [`Model::leg_friction_force`]) averaged over an interval with the
+/// mean rate `mean_m_s` (m/s, the leg's travel over the interval divided by its length) and the
+/// Coulomb direction's mean `coulomb_direction` over it ([`interval_mean_tanh`], over the rate's
+/// quadratic through the two ends with that mean): the viscous part's mean is exactly `b` times
+/// the mean rate, whatever the rate did within the interval; the Coulomb part's is `c` times the
+/// direction's.
 ///
 /// The viscous part at the ends' average rate, taken before, is wrong by `b` times the
 /// difference between that average and the travel's: within a 50 Hz period the drives'
@@ -150,17 +157,20 @@ impl PreviousBalance {
 pub(crate) fn interval_friction(
     model: &Model,
     i: usize,
-    v0_m_s: f64,
-    v1_m_s: f64,
+    coulomb_direction: f64,
     mean_m_s: f64,
 ) -> f64 {
     let d = &model.leg_drives[i];
-    let vs = model
+    d.coulomb_n * coulomb_direction + d.viscous_n_s_m * mean_m_s
+}
+
+/// The friction law's smoothing velocity `v_s`, m/s.
+fn smoothing_velocity(model: &Model) -> f64 {
+    model
         .params
         .actuator
         .friction_smoothing_velocity
-        .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
-    d.coulomb_n * interval_mean_tanh(vs, v0_m_s, v1_m_s, mean_m_s) + d.viscous_n_s_m * mean_m_s
+        .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY)
 }
 
 /// Pieces of the rate's quadratic over an interval in [`interval_mean_tanh`].
@@ -173,42 +183,64 @@ const QUADRATIC_PIECES: usize = 16;
 /// `v_s (ln cosh(v_b / v_s) - ln cosh(v_a / v_s)) / (v_b - v_a)`. A ramp (mean at the ends'
 /// average) is one piece.
 pub(crate) fn interval_mean_tanh(vs_m_s: f64, v0_m_s: f64, v1_m_s: f64, mean_m_s: f64) -> f64 {
-    let piece = |a: f64, b: f64| {
-        let (xa, xb) = (a / vs_m_s, b / vs_m_s);
-        if (xb - xa).abs() > 1e-6 {
-            (ln_cosh(xb) - ln_cosh(xa)) / (xb - xa)
-        } else {
-            libm::tanh(0.5 * (xa + xb))
-        }
-    };
     let bump = 6.0 * (mean_m_s - 0.5 * (v0_m_s + v1_m_s));
+    let (x0, x1) = (v0_m_s / vs_m_s, v1_m_s / vs_m_s);
     if !(bump.abs() > 1e-9 * vs_m_s) {
-        return piece(v0_m_s, v1_m_s);
+        return ramp_mean_tanh(x0, ln_cosh(x0), x1, ln_cosh(x1));
     }
-    let at = |s: f64| v0_m_s + (v1_m_s - v0_m_s) * s + bump * s * (1.0 - s);
+    let at = |s: f64| (v0_m_s + (v1_m_s - v0_m_s) * s + bump * s * (1.0 - s)) / vs_m_s;
     // Beyond 19 `v_s` on one side all along (the ends and the extremum between), `tanh` is
     // +-1 to 1e-16: most samples, without the pieces.
     let turn = 0.5 + (v1_m_s - v0_m_s) / (2.0 * bump);
     let extremum = if (0.0..=1.0).contains(&turn) {
         at(turn)
     } else {
-        v0_m_s
+        x0
     };
-    let far = 19.0 * vs_m_s;
     for sign in [1.0, -1.0] {
-        if sign * v0_m_s > far && sign * v1_m_s > far && sign * extremum > far {
+        if sign * x0 > FAR && sign * x1 > FAR && sign * extremum > FAR {
             return sign;
         }
     }
     let n = QUADRATIC_PIECES as f64;
     let mut sum = 0.0;
-    let mut a = v0_m_s;
+    // `ln cosh` only where a piece needs it (not beyond FAR on one side), each point's once.
+    let (mut xa, mut la) = (x0, f64::NAN);
     for k in 1..=QUADRATIC_PIECES {
-        let b = at(k as f64 / n);
-        sum += piece(a, b);
-        a = b;
+        let xb = at(k as f64 / n);
+        let mut lb = f64::NAN;
+        sum += if xa > FAR && xb > FAR {
+            1.0
+        } else if xa < -FAR && xb < -FAR {
+            -1.0
+        } else {
+            if la.is_nan() {
+                la = ln_cosh(xa);
+            }
+            lb = ln_cosh(xb);
+            ramp_mean_tanh(xa, la, xb, lb)
+        };
+        (xa, la) = (xb, lb);
     }
     sum / n
+}
+
+/// Beyond this many `v_s`, `tanh` is +-1 to 1e-16 (see [`ln_cosh`]).
+const FAR: f64 = 19.0;
+
+/// The mean of `tanh x` over a straight piece from `xa` to `xb`, with their `ln cosh`
+/// (`la`, `lb`): `(lb - la) / (xb - xa)`; `tanh` at the middle for a piece too short for it;
+/// the sign for one beyond [`FAR`] on one side.
+fn ramp_mean_tanh(xa: f64, la: f64, xb: f64, lb: f64) -> f64 {
+    if xa > FAR && xb > FAR {
+        1.0
+    } else if xa < -FAR && xb < -FAR {
+        -1.0
+    } else if (xb - xa).abs() > 1e-6 {
+        (lb - la) / (xb - xa)
+    } else {
+        libm::tanh(0.5 * (xa + xb))
+    }
 }
 
 /// `ln cosh x` without overflow: `|x| + ln(1 + exp(-2 |x|)) - ln 2`; beyond `|x| = 19` the
@@ -244,6 +276,10 @@ pub struct LegForceEstimate {
     /// Its variance per leg, N^2 (from the current noise, or the filter's covariance;
     /// infinite until ready).
     pub variance_n2: PerLeg,
+    /// Each leg's Coulomb direction `tanh(v / v_s)` averaged over the interval the friction was
+    /// taken over ([`interval_mean_tanh`]; NaN until there is one): the adaptation's interval
+    /// regressor takes the same.
+    pub coulomb_direction: PerLeg,
 }
 
 impl MomentumObserver {
@@ -305,15 +341,17 @@ impl MomentumObserver {
         let mut out = LegForceEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),
+            coulomb_direction: PerLeg::repeat(f64::NAN),
         };
         if self.samples >= 1 {
-            let known = self.previous.interval_known(
+            let (known, direction) = self.previous.interval_known(
                 model,
                 &now,
                 leg_rates_m_s,
                 &input.leg_lengths_m,
                 dt_s,
             );
+            out.coulomb_direction = direction;
             let raw = (now.momentum - self.momentum) / dt_s - known;
             let a = libm::exp(-self.bandwidth_rad_s * dt_s);
             self.residual_n = if self.samples == 1 && !self.warm {
@@ -348,6 +386,7 @@ mod tests {
             "../../../../presets/reference.toml"
         ))
         .unwrap();
+        let vs = model.params.actuator.friction_smoothing_velocity.unwrap();
         let cases = [
             (-0.02, 0.03),
             (0.0005, -0.0004),
@@ -373,7 +412,9 @@ mod tests {
                 sum += w * model.leg_friction_force(2, v0 + (v1 - v0) * k as f64 * h);
             }
             let numeric = sum * h / 3.0;
-            let closed = interval_friction(&model, 2, v0, v1, 0.5 * (v0 + v1));
+            let mean = 0.5 * (v0 + v1);
+            let closed =
+                interval_friction(&model, 2, super::interval_mean_tanh(vs, v0, v1, mean), mean);
             assert!(
                 (closed - numeric).abs() < 1e-6 * (1.0 + numeric.abs()),
                 "{v0} .. {v1}: {closed} against {numeric}"
@@ -381,7 +422,6 @@ mod tests {
         }
         // Along a quadratic with another mean than the ends' (the drives' rate within a 50 Hz
         // period is no ramp): against the same law integrated numerically over the quadratic.
-        let vs = model.params.actuator.friction_smoothing_velocity.unwrap();
         for (v0, v1, mean) in [
             (-0.02, 0.03, 0.012),
             (0.0005, -0.0004, 0.0011),
@@ -414,7 +454,12 @@ mod tests {
         }
         // Across a reversal the ends' average (0 here) is wrong by most of the Coulomb force.
         let c = model.leg_drives[2].coulomb_n;
-        let across = interval_friction(&model, 2, -0.001, 0.02, 0.5 * (0.02 - 0.001));
+        let across = interval_friction(
+            &model,
+            2,
+            super::interval_mean_tanh(vs, -0.001, 0.02, 0.5 * (0.02 - 0.001)),
+            0.5 * (0.02 - 0.001),
+        );
         let ends = 0.5 * (model.leg_friction_force(2, -0.001) + model.leg_friction_force(2, 0.02));
         assert!(across - ends > 0.3 * c, "{across} against {ends}");
     }

@@ -745,6 +745,9 @@ impl WrenchObserver {
             nan,
             nan,
         );
+        // The momentum-type observers' Coulomb directions over the interval, for the
+        // adaptation's interval regressor.
+        let mut direction = nan;
         let (leg_forces, variance, ready, filtered, modelled) = match &mut self.state {
             State::Paper(p) => {
                 let at = EstimatorInput {
@@ -766,6 +769,7 @@ impl WrenchObserver {
                 Some(at) => {
                     let e = m.update_reusing(model, method_data, &at, noise, reuse)?;
                     let ready = e.variance_n2[0].is_finite();
+                    direction = e.coulomb_direction;
                     (e.leg_forces_n, e.variance_n2, ready, nan, nan)
                 }
                 None => unready,
@@ -774,6 +778,7 @@ impl WrenchObserver {
                 Some(at) => {
                     let e = kf.update_reusing(model, method_data, &at, noise, reuse)?;
                     let ready = e.variance_n2[0].is_finite();
+                    direction = e.coulomb_direction;
                     (e.leg_forces_n, e.variance_n2, ready, nan, nan)
                 }
                 None => unready,
@@ -814,9 +819,11 @@ impl WrenchObserver {
             _ => PerLeg::zeros(),
         };
         // The legs' mean rates over the interval the momentum-type observers took (their
-        // viscous friction's, `momentum::interval_friction`): now's with the drives' rates,
-        // the previous one's from positions.
+        // friction's, `momentum::interval_friction`): now's with the drives' rates, the
+        // previous one's from positions.
         let travel = match (&instant, drive_rates) {
+            // The paper method's response takes the sample's own regressor.
+            _ if matches!(self.state, State::Paper(_)) => None,
             (Some(_), Some(_)) if dt_s > 0.0 => Some((leg_lengths_m - self.positions[0]) / dt_s),
             (Some(at), None) if at.dt_s > 0.0 => {
                 Some((self.positions[0] - self.positions[1]) / at.dt_s)
@@ -830,8 +837,11 @@ impl WrenchObserver {
         self.prev_dt_s = dt_s;
         self.positions[0] = *leg_lengths_m;
         self.samples = self.samples.saturating_add(1);
-        self.adaptation
-            .follow_interval(&rates, travel.as_ref(), response.as_ref());
+        self.adaptation.follow_interval(
+            &rates,
+            travel.as_ref().map(|t| (t, &direction)),
+            response.as_ref(),
+        );
         // What the adaptation has learnt, through the estimate's filter (zero until the
         // estimate is ready).
         let correction = if ready {

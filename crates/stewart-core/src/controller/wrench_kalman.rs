@@ -118,6 +118,7 @@ impl WrenchKalman {
         let mut out = LegForceEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),
+            coulomb_direction: PerLeg::repeat(f64::NAN),
         };
         if self.samples == 0 {
             for i in 0..6 {
@@ -131,13 +132,14 @@ impl WrenchKalman {
             }
             self.warm = false;
         } else {
-            let u = self.previous.interval_known(
+            let (u, direction) = self.previous.interval_known(
                 model,
                 &now,
                 leg_rates_m_s,
                 &input.leg_lengths_m,
                 dt_s,
             );
+            out.coulomb_direction = direction;
             let f = Matrix2::new(1.0, dt_s, 0.0, 1.0);
             for i in 0..6 {
                 let s_u = dt_s * model.leg_drives[i].force_per_amp_n_a * current_noise_std_a;
