@@ -378,6 +378,25 @@ impl MomentumObserver {
 mod tests {
     use super::interval_friction;
 
+    /// `f`'s mean over [0, 1] by Simpson's rule on 20 000 panels.
+    fn simpson(f: impl Fn(f64) -> f64) -> f64 {
+        let n = 20_000;
+        let h = 1.0 / n as f64;
+        let sum: f64 = (0..=n)
+            .map(|k| {
+                let w = if k == 0 || k == n {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                w * f(k as f64 * h)
+            })
+            .sum();
+        sum * h / 3.0
+    }
+
     /// The closed form against the friction law integrated numerically (Simpson, 20 000
     /// panels) over a rate ramp: across zero, within the smoothing, far beyond it, equal ends.
     #[test]
@@ -398,20 +417,7 @@ mod tests {
             (-0.05, 0.05),
         ];
         for (v0, v1) in cases {
-            let n = 20_000;
-            let h = 1.0 / n as f64;
-            let mut sum = 0.0;
-            for k in 0..=n {
-                let w = if k == 0 || k == n {
-                    1.0
-                } else if k % 2 == 1 {
-                    4.0
-                } else {
-                    2.0
-                };
-                sum += w * model.leg_friction_force(2, v0 + (v1 - v0) * k as f64 * h);
-            }
-            let numeric = sum * h / 3.0;
+            let numeric = simpson(|s| model.leg_friction_force(2, v0 + (v1 - v0) * s));
             let mean = 0.5 * (v0 + v1);
             let closed =
                 interval_friction(&model, 2, super::interval_mean_tanh(vs, v0, v1, mean), mean);
@@ -430,22 +436,7 @@ mod tests {
             (-0.01, -0.01, 0.0),
         ] {
             let bump = 6.0 * (mean - 0.5 * (v0 + v1));
-            let n = 20_000;
-            let h = 1.0 / n as f64;
-            let mut sum = 0.0;
-            for k in 0..=n {
-                let w = if k == 0 || k == n {
-                    1.0
-                } else if k % 2 == 1 {
-                    4.0
-                } else {
-                    2.0
-                };
-                let s = k as f64 * h;
-                let v = v0 + (v1 - v0) * s + bump * s * (1.0 - s);
-                sum += w * libm::tanh(v / vs);
-            }
-            let numeric = sum * h / 3.0;
+            let numeric = simpson(|s| libm::tanh((v0 + (v1 - v0) * s + bump * s * (1.0 - s)) / vs));
             let pieces = super::interval_mean_tanh(vs, v0, v1, mean);
             assert!(
                 (pieces - numeric).abs() < 5e-3,
