@@ -750,9 +750,30 @@ impl Adaptation {
     /// no estimate this sample (not ready); only the rates are kept, as the next interval's
     /// start.
     pub fn follow(&mut self, leg_rates_m_s: &PerLeg, response: Option<&Response>) {
+        self.follow_interval(leg_rates_m_s, None, response);
+    }
+
+    /// [`Adaptation::follow`], with the interval's own mean regressor where the estimate took
+    /// the friction over the interval as the momentum-type observers do
+    /// (`super::momentum::interval_friction`): `interval` holds the legs' mean rates over it
+    /// (m/s: their travel divided by its length) for the viscous term and their Coulomb
+    /// directions' means over it (the observer's, `LegForceEstimate::coulomb_direction`);
+    /// without, the two ends' average.
+    pub fn follow_interval(
+        &mut self,
+        leg_rates_m_s: &PerLeg,
+        interval: Option<(&PerLeg, &PerLeg)>,
+        response: Option<&Response>,
+    ) {
         for i in 0..6 {
             let phi = self.regressor(leg_rates_m_s[i]);
-            let mid = (phi + self.previous[i]) * 0.5;
+            let mut mid = (phi + self.previous[i]) * 0.5;
+            if let Some((travel, direction)) = interval {
+                if travel[i].is_finite() && direction[i].is_finite() {
+                    mid[0] = direction[i];
+                    mid[1] = travel[i];
+                }
+            }
             self.previous[i] = phi;
             if !phi.iter().all(|x| x.is_finite()) {
                 continue;

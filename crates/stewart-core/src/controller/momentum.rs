@@ -74,6 +74,7 @@ pub(crate) struct PreviousBalance {
     mass: Matrix6<f64>,
     known: PerLeg,
     velocity: PerLeg,
+    lengths: PerLeg,
 }
 
 impl PreviousBalance {
@@ -82,60 +83,164 @@ impl PreviousBalance {
             mass: Matrix6::zeros(),
             known: PerLeg::zeros(),
             velocity: PerLeg::zeros(),
+            lengths: PerLeg::zeros(),
         }
     }
 
     /// Known forces over the interval of `dt_s` seconds to `now` (N): the known part at the
-    /// interval's middle, the friction's mean over the interval ([`interval_friction`]),
+    /// interval's middle, the friction's mean over the interval ([`interval_friction`], its
+    /// viscous part at the legs' travel from `self`'s lengths to `leg_lengths_m`, m, over `dt_s`),
     /// `M_dot l_dot` by the change of the mass matrix, and the drive force (the
-    /// period-averaged current covers the interval).
+    /// period-averaged current covers the interval); with each leg's Coulomb direction over the
+    /// interval ([`interval_mean_tanh`]), for the adaptation's interval regressor.
     pub(crate) fn interval_known(
         &self,
         model: &Model,
         now: &LegBalance,
         leg_rates_m_s: &PerLeg,
+        leg_lengths_m: &PerLeg,
         dt_s: f64,
-    ) -> PerLeg {
+    ) -> (PerLeg, PerLeg) {
         let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
         let m_dot_v = (now.mass - self.mass) / dt_s * v_mid;
-        let friction =
-            PerLeg::from_fn(|i, _| interval_friction(model, i, self.velocity[i], leg_rates_m_s[i]));
-        (now.known + self.known) * 0.5 - friction + m_dot_v + now.drive
+        let v_mean = (leg_lengths_m - self.lengths) / dt_s;
+        let vs = smoothing_velocity(model);
+        let direction = PerLeg::from_fn(|i, _| {
+            interval_mean_tanh(vs, self.velocity[i], leg_rates_m_s[i], v_mean[i])
+        });
+        let friction = PerLeg::from_fn(|i, _| interval_friction(model, i, direction[i], v_mean[i]));
+        (
+            (now.known + self.known) * 0.5 - friction + m_dot_v + now.drive,
+            direction,
+        )
     }
 
     /// Keeps `now` for the next interval.
-    pub(crate) fn remember(&mut self, now: &LegBalance, leg_rates_m_s: &PerLeg) {
+    pub(crate) fn remember(
+        &mut self,
+        now: &LegBalance,
+        leg_rates_m_s: &PerLeg,
+        leg_lengths_m: &PerLeg,
+    ) {
         self.mass = now.mass;
         self.known = now.known;
         self.velocity = *leg_rates_m_s;
+        self.lengths = *leg_lengths_m;
     }
 }
 
-/// Leg `i`'s friction (N, [`Model::leg_friction_force`]) averaged over an interval whose leg
-/// rate goes linearly from `v0_m_s` to `v1_m_s` (m/s): the viscous part's mean is its value at
-/// the mean rate, the Coulomb part's `c tanh(v / v_s)` is `c v_s (ln cosh(v1 / v_s) - ln
-/// cosh(v0 / v_s)) / (v1 - v0)`.
+/// Leg `i`'s friction (N, [`Model::leg_friction_force`]) averaged over an interval with the
+/// mean rate `mean_m_s` (m/s, the leg's travel over the interval divided by its length) and the
+/// Coulomb direction's mean `coulomb_direction` over it ([`interval_mean_tanh`], over the rate's
+/// quadratic through the two ends with that mean): the viscous part's mean is exactly `b` times
+/// the mean rate, whatever the rate did within the interval; the Coulomb part's is `c` times the
+/// direction's.
 ///
-/// The average of the two ends, taken before, is wrong by up to the whole Coulomb force where
-/// the rate crosses `v_s` (1 mm/s) within the interval: a leg reversing, or a loop's motion
-/// around its reversal. At 50 Hz that error, through the estimate and the admittance, kept the
-/// legs reversing: the momentum-type observers oscillated at 50 Hz once the contact gate let
-/// them through (z 10-12 mm peak to peak, the legs' rates stepping 30 mm/s a sample, on the
-/// reference platform without noise and friction mismatch; without Coulomb friction 0.07 mm).
-pub(crate) fn interval_friction(model: &Model, i: usize, v0_m_s: f64, v1_m_s: f64) -> f64 {
+/// The viscous part at the ends' average rate, taken before, is wrong by `b` times the
+/// difference between that average and the travel's: within a 50 Hz period the drives'
+/// velocity is no ramp. On a machine whose viscous friction is large against its legs' inertia
+/// (the bench's 3 kg hexapod, 500 N s/m per leg and 15 kg of reflected inertia) the difference,
+/// through the estimate and a light impedance (5 kg, 20 rad/s), kept the legs oscillating at the
+/// Nyquist rate once a push opened the gate (fz swinging 40 N a sample, `contact_force_limit`;
+/// test `test_viscous_friction_over_a_period_is_taken_at_the_legs_mean_rate`). The Coulomb part
+/// over a ramp, with the viscous part at the travel, left the reference platform's legs
+/// stepping 7 / 9 mm/s a sample at 50 Hz (momentum / Kalman, quiet quantized current sensor,
+/// the gate's deadband at zero); over the quadratic, 3 mm/s, as the paper method's 4.5.
+///
+/// The average of the two ends, taken before either, is wrong by up to the whole Coulomb force
+/// where the rate crosses `v_s` (1 mm/s) within the interval: a leg reversing, or a loop's
+/// motion around its reversal. At 50 Hz that error, through the estimate and the admittance,
+/// kept the legs reversing: the momentum-type observers oscillated at 50 Hz once the contact
+/// gate let them through (z 10-12 mm peak to peak, the legs' rates stepping 30 mm/s a sample, on
+/// the reference platform without noise and friction mismatch; without Coulomb friction
+/// 0.07 mm).
+pub(crate) fn interval_friction(
+    model: &Model,
+    i: usize,
+    coulomb_direction: f64,
+    mean_m_s: f64,
+) -> f64 {
     let d = &model.leg_drives[i];
-    let vs = model
+    d.coulomb_n * coulomb_direction + d.viscous_n_s_m * mean_m_s
+}
+
+/// The friction law's smoothing velocity `v_s`, m/s.
+fn smoothing_velocity(model: &Model) -> f64 {
+    model
         .params
         .actuator
         .friction_smoothing_velocity
-        .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
-    let (x0, x1) = (v0_m_s / vs, v1_m_s / vs);
-    let mean_tanh = if (x1 - x0).abs() > 1e-6 {
-        (ln_cosh(x1) - ln_cosh(x0)) / (x1 - x0)
+        .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY)
+}
+
+/// Pieces of the rate's quadratic over an interval in [`interval_mean_tanh`].
+const QUADRATIC_PIECES: usize = 16;
+
+/// The mean of `tanh(v / v_s)` (`v_s` in m/s) over an interval whose rate goes from `v0_m_s` to
+/// `v1_m_s` (m/s) with the mean `mean_m_s` (m/s): along the quadratic
+/// `v(s) = v0 + (v1 - v0) s + 6 (mean - (v0 + v1) / 2) s (1 - s)`, `s` in [0, 1] (the one through
+/// both ends with that mean), in [`QUADRATIC_PIECES`] straight pieces, each exact:
+/// `v_s (ln cosh(v_b / v_s) - ln cosh(v_a / v_s)) / (v_b - v_a)`. A ramp (mean at the ends'
+/// average) is one piece.
+pub(crate) fn interval_mean_tanh(vs_m_s: f64, v0_m_s: f64, v1_m_s: f64, mean_m_s: f64) -> f64 {
+    let bump = 6.0 * (mean_m_s - 0.5 * (v0_m_s + v1_m_s));
+    let (x0, x1) = (v0_m_s / vs_m_s, v1_m_s / vs_m_s);
+    if !(bump.abs() > 1e-9 * vs_m_s) {
+        return ramp_mean_tanh(x0, ln_cosh(x0), x1, ln_cosh(x1));
+    }
+    let at = |s: f64| (v0_m_s + (v1_m_s - v0_m_s) * s + bump * s * (1.0 - s)) / vs_m_s;
+    // Beyond 19 `v_s` on one side all along (the ends and the extremum between), `tanh` is
+    // +-1 to 1e-16: most samples, without the pieces.
+    let turn = 0.5 + (v1_m_s - v0_m_s) / (2.0 * bump);
+    let extremum = if (0.0..=1.0).contains(&turn) {
+        at(turn)
     } else {
-        libm::tanh(0.5 * (x0 + x1))
+        x0
     };
-    d.coulomb_n * mean_tanh + d.viscous_n_s_m * 0.5 * (v0_m_s + v1_m_s)
+    for sign in [1.0, -1.0] {
+        if sign * x0 > FAR && sign * x1 > FAR && sign * extremum > FAR {
+            return sign;
+        }
+    }
+    let n = QUADRATIC_PIECES as f64;
+    let mut sum = 0.0;
+    // `ln cosh` only where a piece needs it (not beyond FAR on one side), each point's once.
+    let (mut xa, mut la) = (x0, f64::NAN);
+    for k in 1..=QUADRATIC_PIECES {
+        let xb = at(k as f64 / n);
+        let mut lb = f64::NAN;
+        sum += if xa > FAR && xb > FAR {
+            1.0
+        } else if xa < -FAR && xb < -FAR {
+            -1.0
+        } else {
+            if la.is_nan() {
+                la = ln_cosh(xa);
+            }
+            lb = ln_cosh(xb);
+            ramp_mean_tanh(xa, la, xb, lb)
+        };
+        (xa, la) = (xb, lb);
+    }
+    sum / n
+}
+
+/// Beyond this many `v_s`, `tanh` is +-1 to 1e-16 (see [`ln_cosh`]).
+const FAR: f64 = 19.0;
+
+/// The mean of `tanh x` over a straight piece from `xa` to `xb`, with their `ln cosh`
+/// (`la`, `lb`): `(lb - la) / (xb - xa)`; `tanh` at the middle for a piece too short for it;
+/// the sign for one beyond [`FAR`] on one side.
+fn ramp_mean_tanh(xa: f64, la: f64, xb: f64, lb: f64) -> f64 {
+    if xa > FAR && xb > FAR {
+        1.0
+    } else if xa < -FAR && xb < -FAR {
+        -1.0
+    } else if (xb - xa).abs() > 1e-6 {
+        (lb - la) / (xb - xa)
+    } else {
+        libm::tanh(0.5 * (xa + xb))
+    }
 }
 
 /// `ln cosh x` without overflow: `|x| + ln(1 + exp(-2 |x|)) - ln 2`; beyond `|x| = 19` the
@@ -171,6 +276,10 @@ pub struct LegForceEstimate {
     /// Its variance per leg, N^2 (from the current noise, or the filter's covariance;
     /// infinite until ready).
     pub variance_n2: PerLeg,
+    /// Each leg's Coulomb direction `tanh(v / v_s)` averaged over the interval the friction was
+    /// taken over ([`interval_mean_tanh`]; NaN until there is one): the adaptation's interval
+    /// regressor takes the same.
+    pub coulomb_direction: PerLeg,
 }
 
 impl MomentumObserver {
@@ -232,11 +341,17 @@ impl MomentumObserver {
         let mut out = LegForceEstimate {
             leg_forces_n: PerLeg::zeros(),
             variance_n2: PerLeg::repeat(f64::INFINITY),
+            coulomb_direction: PerLeg::repeat(f64::NAN),
         };
         if self.samples >= 1 {
-            let known = self
-                .previous
-                .interval_known(model, &now, leg_rates_m_s, dt_s);
+            let (known, direction) = self.previous.interval_known(
+                model,
+                &now,
+                leg_rates_m_s,
+                &input.leg_lengths_m,
+                dt_s,
+            );
+            out.coulomb_direction = direction;
             let raw = (now.momentum - self.momentum) / dt_s - known;
             let a = libm::exp(-self.bandwidth_rad_s * dt_s);
             self.residual_n = if self.samples == 1 && !self.warm {
@@ -252,7 +367,8 @@ impl MomentumObserver {
             });
         }
         self.momentum = now.momentum;
-        self.previous.remember(&now, leg_rates_m_s);
+        self.previous
+            .remember(&now, leg_rates_m_s, &input.leg_lengths_m);
         self.samples = self.samples.saturating_add(1);
         Ok(out)
     }
@@ -262,6 +378,25 @@ impl MomentumObserver {
 mod tests {
     use super::interval_friction;
 
+    /// `f`'s mean over [0, 1] by Simpson's rule on 20 000 panels.
+    fn simpson(f: impl Fn(f64) -> f64) -> f64 {
+        let n = 20_000;
+        let h = 1.0 / n as f64;
+        let sum: f64 = (0..=n)
+            .map(|k| {
+                let w = if k == 0 || k == n {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                w * f(k as f64 * h)
+            })
+            .sum();
+        sum * h / 3.0
+    }
+
     /// The closed form against the friction law integrated numerically (Simpson, 20 000
     /// panels) over a rate ramp: across zero, within the smoothing, far beyond it, equal ends.
     #[test]
@@ -270,6 +405,7 @@ mod tests {
             "../../../../presets/reference.toml"
         ))
         .unwrap();
+        let vs = model.params.actuator.friction_smoothing_velocity.unwrap();
         let cases = [
             (-0.02, 0.03),
             (0.0005, -0.0004),
@@ -281,29 +417,40 @@ mod tests {
             (-0.05, 0.05),
         ];
         for (v0, v1) in cases {
-            let n = 20_000;
-            let h = 1.0 / n as f64;
-            let mut sum = 0.0;
-            for k in 0..=n {
-                let w = if k == 0 || k == n {
-                    1.0
-                } else if k % 2 == 1 {
-                    4.0
-                } else {
-                    2.0
-                };
-                sum += w * model.leg_friction_force(2, v0 + (v1 - v0) * k as f64 * h);
-            }
-            let numeric = sum * h / 3.0;
-            let closed = interval_friction(&model, 2, v0, v1);
+            let numeric = simpson(|s| model.leg_friction_force(2, v0 + (v1 - v0) * s));
+            let mean = 0.5 * (v0 + v1);
+            let closed =
+                interval_friction(&model, 2, super::interval_mean_tanh(vs, v0, v1, mean), mean);
             assert!(
                 (closed - numeric).abs() < 1e-6 * (1.0 + numeric.abs()),
                 "{v0} .. {v1}: {closed} against {numeric}"
             );
         }
+        // Along a quadratic with another mean than the ends' (the drives' rate within a 50 Hz
+        // period is no ramp): against the same law integrated numerically over the quadratic.
+        for (v0, v1, mean) in [
+            (-0.02, 0.03, 0.012),
+            (0.0005, -0.0004, 0.0011),
+            (0.004, 0.006, -0.001),
+            (0.15, 0.16, 0.17),
+            (-0.01, -0.01, 0.0),
+        ] {
+            let bump = 6.0 * (mean - 0.5 * (v0 + v1));
+            let numeric = simpson(|s| libm::tanh((v0 + (v1 - v0) * s + bump * s * (1.0 - s)) / vs));
+            let pieces = super::interval_mean_tanh(vs, v0, v1, mean);
+            assert!(
+                (pieces - numeric).abs() < 5e-3,
+                "{v0} .. {v1} mean {mean}: {pieces} against {numeric}"
+            );
+        }
         // Across a reversal the ends' average (0 here) is wrong by most of the Coulomb force.
         let c = model.leg_drives[2].coulomb_n;
-        let across = interval_friction(&model, 2, -0.001, 0.02);
+        let across = interval_friction(
+            &model,
+            2,
+            super::interval_mean_tanh(vs, -0.001, 0.02, 0.5 * (0.02 - 0.001)),
+            0.5 * (0.02 - 0.001),
+        );
         let ends = 0.5 * (model.leg_friction_force(2, -0.001) + model.leg_friction_force(2, 0.02));
         assert!(across - ends > 0.3 * c, "{across} against {ends}");
     }
