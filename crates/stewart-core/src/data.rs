@@ -42,12 +42,25 @@ pub struct Data {
 /// A memo of Jacobian factorizations: the last two, each with the matrix it factors, so that
 /// solves at a pose seen again reuse them (the estimators solve at the last sample's pose,
 /// where the last forward kinematics checked the condition). A factorization is a function of
-/// the matrix alone, compared bit for bit, so the memo never changes a result.
+/// the matrix alone, compared bit for bit, so the memo never changes a result. A slot may also
+/// hold `U^-1 L^-1`, the inverse before its columns are permuted, which forward kinematics'
+/// condition bound computes anyway ([`crate::kinematics::Lu6::inverse_unpermuted_into`]): the
+/// momentum-type observers' `J^-1` at that pose, bit for bit [`Lu6::inverse`]'s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct JacobianFactors {
-    slots: [Option<(Matrix6<f64>, Lu6)>; 2],
+    slots: [Option<Factored>; 2],
     /// The slot the next factorization replaces (the older).
     next: usize,
+}
+
+/// One slot of [`JacobianFactors`]: a matrix, its factors and, if computed, `U^-1 L^-1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Factored {
+    matrix: Matrix6<f64>,
+    /// The factors of `matrix`.
+    pub(crate) lu: Lu6,
+    /// `U^-1 L^-1` of `lu`, row-major (`A^-1 = U^-1 L^-1 P`), when computed.
+    pub(crate) inverse_unpermuted: Option<[[f64; 6]; 6]>,
 }
 
 impl JacobianFactors {
@@ -58,19 +71,29 @@ impl JacobianFactors {
         }
     }
 
-    /// The factors of `j`, if held.
-    pub(crate) fn get(&self, j: &Matrix6<f64>) -> Option<Lu6> {
+    /// The slot holding the factors of `j`, if held.
+    pub(crate) fn find(&self, j: &Matrix6<f64>) -> Option<&Factored> {
         self.slots
             .iter()
             .flatten()
-            .find(|(m, _)| m.as_slice() == j.as_slice())
-            .map(|(_, lu)| *lu)
+            .find(|f| f.matrix.as_slice() == j.as_slice())
     }
 
-    /// Keeps the factors `lu` of `j`, in place of the older held.
-    pub(crate) fn put(&mut self, j: &Matrix6<f64>, lu: Lu6) {
-        self.slots[self.next] = Some((*j, lu));
-        self.next = 1 - self.next;
+    /// The factors of `j`, if held.
+    pub(crate) fn get(&self, j: &Matrix6<f64>) -> Option<Lu6> {
+        self.find(j).map(|f| f.lu)
+    }
+
+    /// Keeps the factors `lu` of `j`, in place of the older held; the slot, to add the
+    /// inverse to.
+    pub(crate) fn put(&mut self, j: &Matrix6<f64>, lu: Lu6) -> &mut Factored {
+        let k = self.next;
+        self.next = 1 - k;
+        self.slots[k].insert(Factored {
+            matrix: *j,
+            lu,
+            inverse_unpermuted: None,
+        })
     }
 }
 

@@ -333,12 +333,25 @@ pub fn joint_space_terms_factored(
     lu: &Lu6,
     twist: &Twist,
 ) -> Result<JointSpaceTerms> {
+    joint_space_terms_inverted(model, data, &lu.inverse(), twist)
+}
+
+/// [`joint_space_terms`] at the position stage already in `data`, with `J^-1` there, `j_inv`
+/// (from [`crate::kinematics::factor_and_invert_jacobian`]: the one forward kinematics' condition
+/// bound computed at that pose, or [`Lu6::inverse`]). Refused with [`crate::Error::Singular`]
+/// if `j_inv` is not finite. Leaves the velocity stage at `twist` in `data`.
+pub(crate) fn joint_space_terms_inverted(
+    model: &Model,
+    data: &mut Data,
+    j_inv: &Matrix6<f64>,
+    twist: &Twist,
+) -> Result<JointSpaceTerms> {
     // The mass matrix and gravity need the position stage only.
     let m_x = task_mass_matrix(model, data);
     let b_g = gravity_wrench(model, data, &model.gravity_base);
     update_velocity_stage(data, twist);
     let b_v = velocity_wrench(model, data);
-    let j_inv = lu.inverse();
+    let j_inv = *j_inv;
     if !j_inv
         .as_slice()
         .iter()

@@ -2,9 +2,7 @@
 
 use crate::data::Data;
 use crate::error::{Error, Result};
-use crate::kinematics::{
-    condition_bound, condition_bound_factored, factor_jacobian_afresh, update_position, Lu6,
-};
+use crate::kinematics::{condition_bound, condition_bound_afresh, update_position, Lu6};
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose};
 use nalgebra::{Matrix3, Rotation3};
@@ -96,13 +94,11 @@ pub fn forward_kinematics(
         if residual <= settings.tolerance_m {
             let mut condition = f64::NAN;
             if settings.condition_limit.is_finite() {
-                // From the Jacobian's factors, kept in `data` for the solves at this pose
-                // (the estimators', at the next sample). Not looked up first: in the loop the
-                // solution is a new pose every sample (a lookup would find the same factors).
-                condition = match factor_jacobian_afresh(data) {
-                    Ok(lu) => condition_bound_factored(model, data, &lu),
-                    Err(_) => f64::INFINITY,
-                };
+                // From the Jacobian's factors, kept in `data` with the inverse the bound
+                // computes, for the solves at this pose (the estimators', at the next sample).
+                // Not looked up first: in the loop the solution is a new pose every sample (a
+                // lookup would find the same factors).
+                condition = condition_bound_afresh(model, data);
                 if !(condition <= settings.condition_limit) {
                     return Err(Error::Singular {
                         condition,

@@ -328,6 +328,23 @@ impl Lu6 {
         inv
     }
 
+    /// `A^-1 = Y P` from `Y = U^-1 L^-1` (row-major, [`Lu6::inverse_unpermuted_into`]): column
+    /// `j` of `Y` is column `p_j` of `A^-1`, where `P` moves row `p_j` of a vector to row `j`
+    /// (the swaps applied in turn to the indices, as [`Lu6::inverse`] applies them to `I`).
+    pub(crate) fn inverse_from_unpermuted(&self, y: &[[f64; N]; N]) -> Matrix6<f64> {
+        let mut p = [0, 1, 2, 3, 4, 5];
+        for k in 0..N {
+            p.swap(k, self.swaps[k]);
+        }
+        let mut inv = Matrix6::zeros();
+        for (j, &pj) in p.iter().enumerate() {
+            for (i, row) in y.iter().enumerate() {
+                inv[(i, pj)] = row[j];
+            }
+        }
+        inv
+    }
+
     /// [`Lu6::solve`], refused with [`Error::Singular`] when the solution is not finite (a
     /// tiny pivot): the check [`solve`] makes, for several solves with one factorization.
     pub fn solve_finite(&self, b: &Vector6<f64>) -> Result<Vector6<f64>> {
@@ -376,12 +393,24 @@ impl Lu6 {
     /// of the inverse of `A S^-1` (`A` with its columns divided by `s_i`) from the factors of
     /// `A`. As [`Lu6::inverse_frobenius_norm`], which is this with unit weights (bit for bit).
     pub fn inverse_frobenius_norm_rows_weighted(&self, row_weight: &[f64; N]) -> f64 {
+        self.inverse_unpermuted_into(row_weight, &mut [[0.0; N]; N])
+    }
+
+    /// [`Lu6::inverse_frobenius_norm_rows_weighted`], keeping the `U^-1 L^-1` it computes in
+    /// `y` (row-major): `A^-1 = U^-1 L^-1 P`, whose columns are these permuted
+    /// ([`Lu6::inverse_from_unpermuted`]), each computed with the operations [`Lu6::inverse`]
+    /// does for it, in the same order (bar `- l * 0` on the exact zeros of `L^-1`, which leave
+    /// them `+0`): the same inverse bit for bit.
+    pub(crate) fn inverse_unpermuted_into(
+        &self,
+        row_weight: &[f64; N],
+        y: &mut [[f64; N]; N],
+    ) -> f64 {
         let lu = &self.lu;
         // y = L^-1, row by row: y_i = e_i - sum_{k<i} l_ik y_k. Row k of the unit lower
         // triangular L^-1 is zero right of its diagonal, so only columns c <= k are updated:
         // the others would take `- l * 0`, which leaves their +0 and the diagonal's 1 as they
         // are (the same values bit for bit as the full loop, in half the multiply-adds).
-        let mut y = [[0.0; N]; N];
         for i in 0..N {
             let mut row = [0.0; N];
             row[i] = 1.0;
@@ -517,19 +546,50 @@ pub fn factor_jacobian(data: &mut Data) -> Result<Lu6> {
     if let Some(lu) = data.factors.get(&data.jacobian) {
         return Ok(lu);
     }
-    factor_jacobian_afresh(data)
-}
-
-/// [`factor_jacobian`] without looking in the memo first (the same factors: a factorization is
-/// a function of the matrix alone), kept there: for a Jacobian that cannot have been factored
-/// before on this workspace (forward kinematics' solution, a pose just found).
-pub(crate) fn factor_jacobian_afresh(data: &mut Data) -> Result<Lu6> {
     let lu = Lu6::new(&data.jacobian).ok_or(Error::Singular {
         condition: f64::INFINITY,
         limit: f64::INFINITY,
     })?;
     data.factors.put(&data.jacobian, lu);
     Ok(lu)
+}
+
+/// The factors of the Jacobian in `data` (its position stage) and its inverse `J^-1`, or
+/// [`Error::Singular`]: the memo's ([`factor_jacobian`]), with the inverse from the `U^-1 L^-1`
+/// forward kinematics' condition bound left there ([`condition_bound_afresh`]) if it did, else
+/// [`Lu6::inverse`]; the same inverse bit for bit either way. Not checked for finiteness.
+pub(crate) fn factor_and_invert_jacobian(data: &mut Data) -> Result<(Lu6, Matrix6<f64>)> {
+    if let Some(f) = data.factors.find(&data.jacobian) {
+        let inv = match &f.inverse_unpermuted {
+            Some(y) => f.lu.inverse_from_unpermuted(y),
+            None => f.lu.inverse(),
+        };
+        return Ok((f.lu, inv));
+    }
+    let lu = factor_jacobian(data)?;
+    Ok((lu, lu.inverse()))
+}
+
+/// [`condition_bound`] at a Jacobian factored afresh, without looking in the memo first (a
+/// factorization is a function of the matrix alone), keeping there the factors and the
+/// `U^-1 L^-1` the bound computes ([`Lu6::inverse_unpermuted_into`]): for a Jacobian that
+/// cannot have been factored before on this workspace (forward kinematics' solution, a pose
+/// just found), whose solves and inverse come next (the estimators', at the next sample).
+/// Infinite when singular or not finite.
+pub(crate) fn condition_bound_afresh(model: &Model, data: &mut Data) -> f64 {
+    let Some(lu) = Lu6::new(&data.jacobian) else {
+        return f64::INFINITY;
+    };
+    let a_norm = scaled_jacobian(model, data).norm();
+    let w = model.characteristic_length_m * model.characteristic_length_m;
+    let slot = data.factors.put(&data.jacobian, lu);
+    let y = slot.inverse_unpermuted.insert([[0.0; N]; N]);
+    let c = a_norm * lu.inverse_unpermuted_into(&[1.0, 1.0, 1.0, w, w, w], y);
+    if c.is_finite() {
+        c
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// The sign with `sign(0) = +1`, as `dlacn2` takes it.

@@ -60,6 +60,8 @@ pub mod dynamics;
 pub mod error;
 pub mod forward_kinematics;
 pub mod frames;
+#[cfg(all(test, feature = "toml"))]
+mod inverse_memo_tests;
 pub mod kinematics;
 pub mod model;
 pub mod orientation;

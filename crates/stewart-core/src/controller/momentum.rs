@@ -16,7 +16,7 @@
 use super::observer::EstimatorInput;
 use crate::actuator::reflected_inertia_kg;
 use crate::data::Data;
-use crate::dynamics::joint_space_terms_factored;
+use crate::dynamics::joint_space_terms_inverted;
 use crate::error::Result;
 use crate::model::Model;
 use crate::pose::{PerLeg, Pose};
@@ -47,12 +47,13 @@ pub(crate) fn leg_balance(
     reuse: bool,
 ) -> Result<LegBalance> {
     // The joint-space terms take the platform twist: from the leg rates through J^-1 (one
-    // factorization of J for that solve and the terms' J^-1). With `reuse`, the position stage
-    // in `data` if it is at `pose` (`update_position_reusing`).
+    // factorization of J for that solve; the terms' J^-1 the one forward kinematics' condition
+    // bound left with it at this pose, if it did). With `reuse`, the position stage in `data`
+    // if it is at `pose` (`update_position_reusing`).
     crate::kinematics::update_position_reusing(model, data, pose, reuse);
-    let lu = crate::kinematics::factor_jacobian(data)?;
+    let (lu, j_inv) = crate::kinematics::factor_and_invert_jacobian(data)?;
     let twist = lu.solve_finite(leg_rates_m_s)?;
-    let terms = joint_space_terms_factored(model, data, &lu, &twist)?;
+    let terms = joint_space_terms_inverted(model, data, &j_inv, &twist)?;
     let mass =
         terms.mass_kg + Matrix6::from_diagonal_element(reflected_inertia_kg(model.actuator()));
     let known = -terms.velocity_n - terms.gravity_n;
