@@ -46,3 +46,61 @@ def test_a_push_on_another_machine_held_still_yields_as_the_admittance_says():
     push, back, _ = _held_and_pushed(str(HALF), 20.0, "paper", True)
     assert push["x_deviation_m"] == pytest.approx(push["x_expected_m"], rel=0.05)
     assert abs(back["x_final_deviation_m"]) < 1e-3
+
+
+@pytest.fixture(scope="module")
+def held_recording():
+    """push.toml's run (the platform held at home, two pushes) as a recording, with the
+    applied force and the platform."""
+    import numpy as np
+
+    from stewart.simulate import recording_from_result
+
+    sc = load_scenario("push")
+    res = run(sc)
+    applied = np.column_stack([res.column(f"applied_{a}_n") for a in ("fx", "fy", "fz")])
+    return recording_from_result(res), applied, sc.platform()
+
+
+@pytest.mark.parametrize("method", ["paper", "momentum", "kalman"])
+def test_regression_offline_a_push_on_a_platform_held_still_was_learnt_as_friction(
+    held_recording, method
+):
+    # `stewart estimate` on push.toml's recording: the adaptation (on by default offline too)
+    # learnt the pushes' yield as friction and offsets, a bias of -38 to -40 N in fx during the
+    # pushes against -1.4 N with it off. With the recording's reference (its ref_* columns) it
+    # learns, as in the loop, only what the reference moves; without, as before.
+    import dataclasses
+
+    import numpy as np
+
+    from stewart.recording import estimate
+
+    rec, applied, platform = held_recording
+    contact = np.linalg.norm(applied, axis=1) > 1e-9
+    bias = {}
+    for label, r, adapt in (
+        ("ref", rec, True),
+        ("noref", dataclasses.replace(rec, reference=None), True),
+        ("off", rec, False),
+    ):
+        w = estimate(platform, r, method=method, adapt=adapt).wrench
+        bias[label] = float((w[contact, 0] - applied[contact, 0]).mean())
+    assert abs(bias["ref"]) < 3.0 and abs(bias["ref"] - bias["off"]) < 0.5, bias
+    assert bias["noref"] < -20.0, bias  # the reference is what tells a yield from free motion
+
+
+def test_a_bad_reference_offline_is_refused_naming_it(held_recording):
+    import numpy as np
+
+    import stewart
+    from stewart.recording import estimate_wrench
+
+    rec, _, platform = held_recording
+    args = (platform, rec.time, rec.leg_lengths, rec.currents)
+    with pytest.raises(stewart.InputError, match=r"`reference` must be \(n, 6\)"):
+        estimate_wrench(*args, reference=rec.reference[:-1])
+    bad = rec.reference.copy()
+    bad[5, 2] = np.nan
+    with pytest.raises(stewart.InputError, match="`reference` must be finite"):
+        estimate_wrench(*args, reference=bad)

@@ -300,6 +300,7 @@ def estimate_wrench(
     warmup: float | None = None,
     noise_sigmas: float | None = None,
     adaptation: Mapping[str, float | bool] | None = None,
+    reference: ArrayLike | None = None,
 ) -> dict[str, Any]: ...
 def identify(
     platform: Platform,

@@ -299,7 +299,10 @@ def estimate(
         as in the control loop; docs/estimation.md), ``warmup`` (s, the section's
         ``warmup``, default 0: the recording's first seconds are free of contact, and the
         adaptation learns without freezing then). A setting given both as ``adapt`` or
-        ``warmup`` and in ``adaptation`` is refused.
+        ``warmup`` and in ``adaptation`` is refused. Where the recording has the pose
+        reference (its ``ref_*`` columns), the adaptation learns, as in the loop, only legs the
+        reference's own motion moves: a push on a platform held at one pose is not learnt as
+        friction (docs/estimation.md, "Only what the reference commands").
 
     Returns
     -------
@@ -317,6 +320,7 @@ def estimate(
         recording.currents,
         method=method,
         leg_rates=rates,
+        reference=recording.reference,
         **settings,
     )
     return WrenchEstimate(

@@ -56,6 +56,18 @@ impl Pose {
         )
     }
 
+    /// The constant twist (`[v; omega]`, base frame, m/s and rad/s) that moves this pose to
+    /// `to` in `dt` seconds, [`Pose::integrated`]'s inverse: `(p1 - p0) / dt`,
+    /// `log(R1 R0^T) / dt`. Zero where `dt` is not > 0.
+    pub fn twist_to(&self, to: &Pose, dt: f64) -> Twist {
+        if !(dt > 0.0) {
+            return Twist::zeros();
+        }
+        let v = (to.position_base - self.position_base) / dt;
+        let w = (to.rotation * self.rotation.transpose()).scaled_axis() / dt;
+        Twist::new(v.x, v.y, v.z, w.x, w.y, w.z)
+    }
+
     /// Whether every component is finite.
     pub fn is_finite(&self) -> bool {
         // Over the slices (nalgebra's iterators cost some 10 instructions an entry).

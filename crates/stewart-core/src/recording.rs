@@ -6,7 +6,7 @@ use crate::controller::observer::{EstimatorInput, ObserverOutput, ObserverParams
 use crate::error::{Error, Result};
 use crate::forward_kinematics::{forward_kinematics, FkSettings};
 use crate::model::Model;
-use crate::pose::{PerLeg, Wrench};
+use crate::pose::{PerLeg, Pose, Wrench};
 
 /// How a recording is processed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,14 +80,21 @@ pub struct RecordingEstimate {
 }
 
 /// Runs the observer over a recording. `time_s` strictly increasing; `leg_lengths_m`,
-/// `currents_a` (and `leg_rates_m_s` if given) one per sample. A sample whose forward kinematics
-/// fails is marked invalid and the observer restarts after it.
+/// `currents_a` (and `leg_rates_m_s` and `reference` if given) one per sample. A sample whose
+/// forward kinematics fails is marked invalid and the observer restarts after it.
+///
+/// `reference`, the pose reference the machine followed (base frame): as in the loop, the
+/// adaptation then learns a leg only while the reference's own motion moves it
+/// ([`crate::controller::adaptation::Adaptation::update_with_split`]; a recording of a platform
+/// held at one pose and pushed otherwise has its yield learnt as friction). Without it, every
+/// leg that moves.
 pub fn estimate_recording(
     model: &Model,
     time_s: &[f64],
     leg_lengths_m: &[PerLeg],
     currents_a: &[PerLeg],
     leg_rates_m_s: Option<&[PerLeg]>,
+    reference: Option<&[Pose]>,
     settings: &RecordingSettings,
 ) -> Result<RecordingEstimate> {
     let n = time_s.len();
@@ -95,6 +102,7 @@ pub fn estimate_recording(
         || leg_lengths_m.len() != n
         || currents_a.len() != n
         || leg_rates_m_s.is_some_and(|r| r.len() != n)
+        || reference.is_some_and(|r| r.len() != n)
     {
         return Err(Error::InvalidInput {
             what: "recording",
@@ -164,13 +172,18 @@ pub fn estimate_recording(
         };
         last = pose;
         let rates = leg_rates_m_s.map(|r| &r[k]);
+        // The motion the recorded reference commanded over the last interval, as in the loop.
+        let reference_twist_base = reference.map(|r| match k {
+            0 => crate::pose::Twist::zeros(),
+            _ => r[k - 1].twist_to(&r[k], dt),
+        });
         let input = EstimatorInput {
             pose,
             leg_lengths_m: leg_lengths_m[k],
             leg_rates_m_s: rates.copied(),
             currents_a: currents_a[k],
             dt_s: dt,
-            reference_twist_base: None,
+            reference_twist_base,
         };
         let mut out = observer.update(model, &mut data, &input)?;
         let before_tare = tare_index.is_some_and(|i| k < i);

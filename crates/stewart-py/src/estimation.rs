@@ -10,7 +10,7 @@ use stewart_core::config::{AccelerationSpec, AdaptationSpec, EstimatorSpec, Meth
 use stewart_core::controller::adaptation::LegCorrection;
 use stewart_core::controller::machine_scale::MachineScale;
 use stewart_core::recording::{estimate_recording, median_interval_s, RecordingSettings};
-use stewart_core::{Error, PerLeg};
+use stewart_core::{Error, PerLeg, Pose};
 
 fn rows6(a: &Arg, n: usize) -> Vec<PerLeg> {
     (0..n)
@@ -81,9 +81,13 @@ fn samples(
 /// `adapt` and `warmup` are its `enabled` and `warmup`, and giving one both ways is refused.
 /// The contact levels are raised to `noise_sigmas` times the rms magnitude of the force
 /// estimate's own deviation, as in the loop (`None`: the loop's default, the section's
-/// `estimator.noise_sigmas`; 0: the fixed levels only).
+/// `estimator.noise_sigmas`; 0: the fixed levels only). `reference` (n, 6), the pose reference
+/// the machine followed (`x, y, z` m and ZXZ Euler angles rad, base frame, the recording's
+/// `ref_*` columns): as in the loop, the adaptation then learns a leg only while the
+/// reference's own motion moves it (without it, every leg that moves: a recording of a
+/// platform held at one pose and pushed has its yield learnt as friction).
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = None, process_noise = None, force_noise = None, current_noise_std = None, contact_on = None, contact_off = None, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = None, warmup = None, noise_sigmas = None, adaptation = None))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = None, process_noise = None, force_noise = None, current_noise_std = None, contact_on = None, contact_off = None, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = None, warmup = None, noise_sigmas = None, adaptation = None, reference = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate_wrench<'py>(
     py: Python<'py>,
@@ -108,6 +112,7 @@ pub(crate) fn estimate_wrench<'py>(
     #[pyo3(from_py_with = arg::opt_num::warmup)] warmup: Option<f64>,
     #[pyo3(from_py_with = arg::opt_num::noise_sigmas)] noise_sigmas: Option<f64>,
     adaptation: Option<&Bound<'py, PyAny>>,
+    reference: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     if !(tare_window.is_finite() && tare_window >= 0.0) {
         return Err(input(format!(
@@ -132,6 +137,29 @@ pub(crate) fn estimate_wrench<'py>(
     }
     let (times, lengths, cur, rates) = samples(time, leg_lengths, currents, leg_rates)?;
     let n = times.len();
+    let reference = match reference.filter(|r| !r.is_none()) {
+        Some(r) => {
+            let a = Arg::new(r, "reference", &[6])?;
+            if a.lead() != [n] {
+                return Err(input(format!(
+                    "`reference` must be (n, 6) with n = {n} (the recording's samples), got {:?}",
+                    a.lead()
+                )));
+            }
+            if !a.flat().iter().all(|v| v.is_finite()) {
+                return Err(input("`reference` must be finite".into()));
+            }
+            Some(
+                (0..n)
+                    .map(|k| {
+                        let r = a.row(k);
+                        Pose::from_euler_zxz([r[0], r[1], r[2]], [r[3], r[4], r[5]])
+                    })
+                    .collect::<Vec<_>>(),
+            )
+        }
+        None => None,
+    };
     let model = platform.model();
     let method = match method {
         "momentum" => MethodSpec::Momentum,
@@ -183,7 +211,17 @@ pub(crate) fn estimate_wrench<'py>(
         tare_window_s: tare_window,
     };
     let est = py
-        .detach(|| estimate_recording(model, &times, &lengths, &cur, rates.as_deref(), &settings))
+        .detach(|| {
+            estimate_recording(
+                model,
+                &times,
+                &lengths,
+                &cur,
+                rates.as_deref(),
+                reference.as_deref(),
+                &settings,
+            )
+        })
         .map_err(|e| to_py(&e, ""))?;
     let mut w: Vec<f64> = Vec::with_capacity(6 * n);
     let mut s: Vec<f64> = Vec::with_capacity(6 * n);

@@ -440,12 +440,8 @@ impl Controller {
     /// ([`adaptation::Adaptation::update_with_split`]).
     fn commanded_twist(&self, inputs: &ControllerInputs, dt_s: f64) -> Twist {
         match &self.last_pose_ref {
-            Some(last) if dt_s > 0.0 => {
-                let v = (inputs.pose_ref.position_base - last.position_base) / dt_s;
-                let w = (inputs.pose_ref.rotation * last.rotation.transpose()).scaled_axis() / dt_s;
-                Twist::new(v.x, v.y, v.z, w.x, w.y, w.z)
-            }
-            _ => Twist::zeros(),
+            Some(last) => last.twist_to(&inputs.pose_ref, dt_s),
+            None => Twist::zeros(),
         }
     }
 
