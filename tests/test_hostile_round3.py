@@ -214,3 +214,23 @@ def test_regression_a_closed_pipe_printed_an_output_error():
     err = proc.stderr.read()
     assert proc.wait(timeout=60) == 141
     assert err == ""
+
+
+def test_regression_the_summary_counted_the_held_estimate_after_a_stop_as_free_motion():
+    # Fifth hostile review: a 50 N push over a stop request. After the stop the supervisor
+    # holds the last estimate (48.7 N, contact set) while nothing is applied, and the summary
+    # read "false contact 32.0 %" and an estimate rms of 27 N outside contact; the push across
+    # the stop was compared with the second-order response. Samples from Stopping on are left
+    # out of the free-motion and contact figures, and such a push is not compared.
+    sc = (
+        load_scenario("push")
+        .set("duration", 9.0)
+        .set("wrench", [{"start": 5.8, "end": 7.0, "value": [50.0, 0, 0, 0, 0, 0], "ramp": 0.0}])
+        .set("faults", [{"kind": "stop_request", "at": 6.0}])
+    )
+    summary = run(sc).summary
+    free = summary["outside_contact"]
+    assert free["false_contact_fraction"] < 0.05, free
+    assert free["estimate_rms_n"]["fx"] < 5.0, free
+    push = summary["pushes"][0]
+    assert push["not_compared"] == "interrupted by a stop" and "x_expected_m" not in push

@@ -117,7 +117,10 @@ def test_positions_at_50hz_with_m20_oscillates_but_m100_does_not():
     sc = load_scenario("paper").set("estimator.accelerations", "positions").set("duration", 5.0)
     sc.set("estimator.noise_sigmas", 0.0).set("estimator.wrench_deadband", [0.0] * 6)
     unstable = run(sc)
-    assert unstable.summary["outside_contact"]["servo_tracking_max_m"]["z"] > 5e-3
+    # It stops on the contact limit within 0.2 s (the summary's free-motion figures leave out
+    # the samples from the stop on, so the oscillation shows as the stop).
+    stops = [(t, c) for t, c, state in unstable.events if state == "stopping"]
+    assert stops and stops[0][0] < 0.5 and stops[0][1].endswith("_limit"), unstable.events
     stable = run(sc.copy().set("impedance.mass", [100.0] * 6))
     assert stable.summary["outside_contact"]["servo_tracking_max_m"]["z"] < 1e-3
 

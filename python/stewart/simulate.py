@@ -210,6 +210,9 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
     applied = np.column_stack([col(f"applied_{a}") for a in ("fx_n", "fy_n", "fz_n")])
     est = np.column_stack([col(f"est_{a}") for a in ("fx_n", "fy_n", "fz_n")])
     contact = np.linalg.norm(applied, axis=1) > 1e-9
+    # Ready, Running, Holding: the controller runs; Stopping, Stopped, Fault: it no longer does
+    # (its last estimate is held), so those samples are left out of the free-motion figures.
+    running = col("supervisor_state") <= 2
     summary: dict[str, Any] = {"samples": int(t.size), "period_s": period}
     dev = {a: col(f"true_{a}_m") - col(f"ref_{a}_m") for a in ("x", "y", "z")}
     segments = sc.get("wrench", []) or []
@@ -227,8 +230,11 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         entry: dict[str, Any] = {"start_s": start, "end_s": end, "at_s": float(t[k])}
         pointed = list(seg.get("point", [0.0] * 3)) != [0.0] * 3
         # The second-order step response is the expected one only for a step at the origin.
+        during = (t >= start) & (t <= end)
         why_not = (
-            "ramped"
+            "interrupted by a stop"
+            if not running[during].all()
+            else "ramped"
             if seg.get("ramp", 0.0)
             else "applied away from the platform origin"
             if pointed
@@ -257,14 +263,15 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         f"{a}_max_abs_deviation_last_2s_m": float(np.abs(dev[a][last]).max()) for a in "xyz"
     }
     err = est - applied
+    pushed = contact & running
     summary["estimate_during_contact"] = {
-        f"{c}_{kind}": (_rms(err[contact, i]) if kind == "rms_n" else float(err[contact, i].mean()))
-        if contact.any()
+        f"{c}_{kind}": (_rms(err[pushed, i]) if kind == "rms_n" else float(err[pushed, i].mean()))
+        if pushed.any()
         else None
         for i, c in enumerate(("fx", "fy", "fz"))
         for kind in ("rms_n", "bias_n")
     }
-    free = ~contact & (t > 0.05)
+    free = ~contact & (t > 0.05) & running
     flags = col("contact")
     servo = {a: col(f"true_{a}_m") - col(f"comp_{a}_m") for a in ("x", "y", "z")}
     summary["outside_contact"] = {
