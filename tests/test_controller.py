@@ -218,6 +218,7 @@ def test_a_drive_at_its_current_limit_is_reported_as_in_the_simulation():
         ([1, 0, 0, 0, 0, 0], stewart.ArgumentTypeError, r"`legs\[0\]` must be True or False"),
         ("TTTTTT", stewart.ArgumentTypeError, "`legs` must be six True or False"),
         (3, stewart.ArgumentTypeError, "`legs` must be six True or False"),
+        ({1: True}, stewart.ArgumentTypeError, "`legs` must be six True or False.*got dict"),
     ],
 )
 def test_report_current_limit_refuses_what_is_not_six_flags(legs, error, says):

@@ -3,7 +3,7 @@
 //! NaN or implausible measurements: only their shapes are checked here. References are the
 //! caller's own values and are refused (`InputError`) when not finite or not a rotation.
 
-use crate::arrays::{arg, flag, float_array, list_of, Arg};
+use crate::arrays::{arg, flag, float_array, list_of, wrong_type, Arg};
 use crate::errors::{input, to_py, ParameterError};
 use crate::orientation::rotation_row;
 use crate::platform::{platform_arg, Platform};
@@ -301,6 +301,10 @@ impl Controller {
     /// `current_limit` at the first of a run of them, and `max_consecutive_faults` in a row stop
     /// the platform (`persistent_fault`).
     fn report_current_limit(&mut self, legs: &Bound<'_, PyAny>) -> PyResult<()> {
+        if legs.is_instance_of::<pyo3::types::PyDict>() {
+            // (A dict iterates its keys: "`legs[0]` must be True or False, got int".)
+            return Err(wrong_type(legs, "legs", "six True or False, leg 1 first"));
+        }
         let flags = list_of(legs, "legs", "six True or False, leg 1 first", flag)?;
         if flags.len() != 6 {
             return Err(input(format!(
