@@ -194,12 +194,49 @@ fn regression_a_drive_at_its_current_limit_was_not_seen_by_the_supervisor() {
         SupervisorState::Stopping | SupervisorState::Stopped
     ));
     assert!(sc.events().any(|e| e.cause == Cause::PersistentFault));
-    // One event for the run of them, not one a sample.
+    // One event for the run of them, not one a sample (one clean sample between does not end
+    // the run: the count leaks a quarter a sample, `LIMIT_LEAK`).
     let limits = sc
         .events()
         .filter(|e| e.cause == Cause::CurrentLimit)
         .count();
-    assert_eq!(limits, 2);
+    assert_eq!(limits, 1);
+}
+
+/// The sample (1-based) at which a drive at its current limit in the pattern `limited`
+/// (repeated) stops the platform, if within 400 samples.
+fn stop_sample(limited: &[bool]) -> Option<usize> {
+    let model = common::reference();
+    let rest = Rest::new(&model);
+    let mut sc = supervised(&model);
+    for k in 0..50 {
+        sc.update(&rest.at(k), false);
+    }
+    for n in 0..400 {
+        if limited[n % limited.len()] {
+            sc.report_current_limit(0b10);
+        }
+        let state = sc.update(&rest.at(50 + n), false).state;
+        if state != SupervisorState::Running {
+            return Some(n + 1);
+        }
+    }
+    None
+}
+
+#[test]
+fn regression_a_drive_chattering_at_its_current_limit_ran_for_good() {
+    // Fifth hostile review: limited on every other sample, or on four of five, for 2 s, the
+    // state stayed Running ("in a row" was never five) and each run of them filled the event
+    // log. The count now leaks a quarter a clean sample: a drive at its limit in more than a
+    // fifth of the samples stops the platform; five in a row as before.
+    let (l, c) = (true, false);
+    assert_eq!(stop_sample(&[l]), Some(5));
+    assert_eq!(stop_sample(&[l, l, l, l, c]), Some(7));
+    assert_eq!(stop_sample(&[l, c]), Some(13));
+    assert_eq!(stop_sample(&[l, c, c, c]), Some(65));
+    assert_eq!(stop_sample(&[l, c, c, c, c]), None);
+    assert_eq!(stop_sample(&[c]), None);
 }
 
 #[test]

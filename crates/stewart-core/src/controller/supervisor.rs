@@ -100,8 +100,11 @@ pub enum Cause {
     /// such samples (the state stays as it is, the sample runs: held back like a transient
     /// fault, the command coasted and resumed with a step whose velocity-loop kick took a drive
     /// to its limit again, on a 1.2 t simulator at 50 Hz at every push); `max_consecutive_faults`
-    /// in a row stop the platform (`PersistentFault`). The event's `detail` has the legs, bit
-    /// `i` for leg `i + 1`.
+    /// in a row stop the platform (`PersistentFault`), counted leakily: a sample without a
+    /// limit takes [`LIMIT_LEAK`] off the count, so a drive at its limit in more than a fifth of
+    /// the samples stops it in time too (the fifth hostile review: limited on every other
+    /// sample, or on four of five, it ran for good). The event's `detail` has the legs, bit `i`
+    /// for leg `i + 1`; a run ends when the count is back at zero.
     CurrentLimit,
     /// A drive reported a fault.
     DriveFault,
@@ -299,6 +302,13 @@ pub struct SupervisedOutputs {
     pub stop_wrench: Option<crate::pose::Wrench>,
 }
 
+/// What a sample without a drive at its current limit takes off the count of such samples
+/// ([`Cause::CurrentLimit`]): a quarter, so that a drive at its limit in more than a fifth of
+/// the samples reaches `max_consecutive_faults` (with the default 5: five in a row at the
+/// 5th sample, four of five at the 7th, every other at the 13th, every fourth at the 65th),
+/// and a limit every fifth sample or rarer never does.
+pub const LIMIT_LEAK: f64 = 0.25;
+
 const EVENTS: usize = 64;
 
 /// A controller inside its supervisor.
@@ -310,8 +320,9 @@ pub struct SupervisedController {
     limiter: RateLimiter,
     last_time_s: f64,
     faults_in_a_row: u32,
-    /// Samples in a row with a drive at its current limit.
-    limited_in_a_row: u32,
+    /// Samples with a drive at its current limit, leaky: +1 for such a sample, -[`LIMIT_LEAK`]
+    /// for one without (never below 0).
+    limited_in_a_row: f64,
     stop_deceleration: f64,
     events: [Option<Event>; EVENTS],
     event_count: usize,
@@ -376,7 +387,7 @@ impl SupervisedController {
             limiter: RateLimiter::new(params.rate, period)?,
             last_time_s: f64::NAN,
             faults_in_a_row: 0,
-            limited_in_a_row: 0,
+            limited_in_a_row: 0.0,
             stop_deceleration: 0.0,
             events: [None; EVENTS],
             event_count: 0,
@@ -515,7 +526,7 @@ impl SupervisedController {
             });
         }
         self.faults_in_a_row = 0;
-        self.limited_in_a_row = 0;
+        self.limited_in_a_row = 0.0;
         self.last_time_s = f64::NAN;
         self.refused = None;
         self.record(time_s, Cause::Reset, SupervisorState::Ready);
@@ -558,7 +569,8 @@ impl SupervisedController {
     /// 1.2 rad the estimate read 99 N m about z from it and the platform stopped on the moment
     /// limit, with the cause misnamed. Now the first of a run of such samples is recorded
     /// (cause `CurrentLimit`), the samples run, and `max_consecutive_faults` of them in a row
-    /// stop the platform (`PersistentFault`).
+    /// stop the platform (`PersistentFault`); counted leakily ([`LIMIT_LEAK`]), so that a drive
+    /// chattering at its limit stops it too.
     pub fn report_current_limit(&mut self, legs: u8) {
         self.current_limited_legs |= legs & 0x3f;
     }
@@ -741,7 +753,7 @@ impl SupervisedController {
                 } else if !self.plausible(t, &inputs.leg_lengths_m) {
                     self.transient(t, Cause::ImplausibleMeasurement);
                 } else if self.current_limited_legs != 0
-                    && self.limited_in_a_row + 1 >= self.params.max_consecutive_faults
+                    && self.limited_in_a_row + 1.0 >= self.params.max_consecutive_faults as f64
                 {
                     self.begin_stop(t, Cause::PersistentFault);
                 } else {
@@ -749,13 +761,13 @@ impl SupervisedController {
                         // Recorded and counted, but the sample runs: held back, the command
                         // coasted and resumed with a step, whose velocity-loop kick took a
                         // drive to its limit again (a 1.2 t simulator at 50 Hz, every push).
-                        self.limited_in_a_row += 1;
-                        if self.limited_in_a_row == 1 {
+                        if self.limited_in_a_row == 0.0 {
                             self.note(t, Cause::CurrentLimit);
                             self.detail_last(self.current_limited_legs as u32);
                         }
+                        self.limited_in_a_row += 1.0;
                     } else {
-                        self.limited_in_a_row = 0;
+                        self.limited_in_a_row = (self.limited_in_a_row - LIMIT_LEAK).max(0.0);
                     }
                     match self.controller.update(inputs) {
                         Ok(out) => {
