@@ -80,12 +80,11 @@ def refuse_overwriting_inputs(args: argparse.Namespace) -> list[Path]:
 
 
 def _info(args: argparse.Namespace) -> int:
-    if args.platform_file is not None and args.platform is not None:
-        if args.platform_file != args.platform:
-            raise InputError(
-                f"two platforms given: {args.platform_file!r} and --platform "
-                f"{args.platform!r}; give one"
-            )
+    if args.platform_file and args.platform and args.platform_file != args.platform:
+        raise InputError(
+            f"two platforms given: {args.platform_file!r} and --platform {args.platform!r}; "
+            "give one"
+        )
     args.platform = args.platform_file or args.platform or "reference"
     p = load_platform(args.platform)
     pos, rot = p.home_position, p.home_rotation

@@ -137,7 +137,7 @@ pub(crate) fn estimate_wrench<'py>(
     }
     let (times, lengths, cur, rates) = samples(time, leg_lengths, currents, leg_rates)?;
     let n = times.len();
-    let reference = match reference.filter(|r| !r.is_none()) {
+    let reference = match reference {
         Some(r) => {
             let a = Arg::new(r, "reference", &[6])?;
             if a.lead() != [n] {

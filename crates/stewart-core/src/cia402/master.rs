@@ -369,6 +369,7 @@ impl Master {
         if time_s.is_finite() {
             self.last_time_s = time_s;
         }
+        let mut current_limited_legs = 0u8;
         for (i, pdo) in tx.iter().enumerate() {
             let a = &mut self.axes[i];
             match *pdo {
@@ -392,6 +393,11 @@ impl Master {
                 continue;
             }
             let state = DriveState::from_statusword(last.statusword);
+            if state == Some(DriveState::OperationEnabled)
+                && last.statusword & SW_INTERNAL_LIMIT != 0
+            {
+                current_limited_legs |= 1 << i;
+            }
             if matches!(
                 state,
                 Some(DriveState::Fault | DriveState::FaultReactionActive)
@@ -438,14 +444,7 @@ impl Master {
                     }),
                 )
             }),
-            current_limited_legs: (0..6).fold(0u8, |legs, i| {
-                let a = &ax[i];
-                let limited = a.received
-                    && DriveState::from_statusword(a.last.statusword)
-                        == Some(DriveState::OperationEnabled)
-                    && a.last.statusword & SW_INTERNAL_LIMIT != 0;
-                legs | ((limited as u8) << i)
-            }),
+            current_limited_legs,
         }
     }
 

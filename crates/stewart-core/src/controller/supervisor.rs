@@ -322,7 +322,7 @@ pub struct SupervisedController {
     faults_in_a_row: u32,
     /// Samples with a drive at its current limit, leaky: +1 for such a sample, -[`LIMIT_LEAK`]
     /// for one without (never below 0).
-    limited_in_a_row: f64,
+    limited_count: f64,
     stop_deceleration: f64,
     events: [Option<Event>; EVENTS],
     event_count: usize,
@@ -387,7 +387,7 @@ impl SupervisedController {
             limiter: RateLimiter::new(params.rate, period)?,
             last_time_s: f64::NAN,
             faults_in_a_row: 0,
-            limited_in_a_row: 0.0,
+            limited_count: 0.0,
             stop_deceleration: 0.0,
             events: [None; EVENTS],
             event_count: 0,
@@ -526,7 +526,7 @@ impl SupervisedController {
             });
         }
         self.faults_in_a_row = 0;
-        self.limited_in_a_row = 0.0;
+        self.limited_count = 0.0;
         self.last_time_s = f64::NAN;
         self.refused = None;
         self.record(time_s, Cause::Reset, SupervisorState::Ready);
@@ -753,7 +753,7 @@ impl SupervisedController {
                 } else if !self.plausible(t, &inputs.leg_lengths_m) {
                     self.transient(t, Cause::ImplausibleMeasurement);
                 } else if self.current_limited_legs != 0
-                    && self.limited_in_a_row + 1.0 >= self.params.max_consecutive_faults as f64
+                    && self.limited_count + 1.0 >= self.params.max_consecutive_faults as f64
                 {
                     self.begin_stop(t, Cause::PersistentFault);
                 } else {
@@ -761,13 +761,13 @@ impl SupervisedController {
                         // Recorded and counted, but the sample runs: held back, the command
                         // coasted and resumed with a step, whose velocity-loop kick took a
                         // drive to its limit again (a 1.2 t simulator at 50 Hz, every push).
-                        if self.limited_in_a_row == 0.0 {
+                        if self.limited_count == 0.0 {
                             self.note(t, Cause::CurrentLimit);
                             self.detail_last(self.current_limited_legs as u32);
                         }
-                        self.limited_in_a_row += 1.0;
+                        self.limited_count += 1.0;
                     } else {
-                        self.limited_in_a_row = (self.limited_in_a_row - LIMIT_LEAK).max(0.0);
+                        self.limited_count = (self.limited_count - LIMIT_LEAK).max(0.0);
                     }
                     match self.controller.update(inputs) {
                         Ok(out) => {
