@@ -82,6 +82,7 @@ REFUSED = {
     "max_coulomb": -1.0,
     "max_viscous": -1.0,
     "max_offset": -1.0,
+    "push_level": -1.0,
     "static_split": 1.5,
 }
 
@@ -129,7 +130,8 @@ def test_lookback_is_settable_offline_and_keeps_a_ramped_push_out_of_the_fit(met
     # A push ramped in over 1 s on the moving paper-1khz machine (position mode): its first
     # samples are below the freeze level, and without the look-back they are learnt as
     # friction and offset (measured 2.5-3.0 N per leg over seeds 1-3; with the default 0.1 s
-    # about 1 N).
+    # about 1 N). The look-back on its own, without the push test (the ramp begins at the
+    # sine's reversal, where the push test does not hold: adaptation::freeze).
     sc = load_scenario("paper-1khz").set("controller.compliance", False).set("duration", 7.9)
     sc.set("plant.seed", 2)
     sc.set("wrench", [{"start": 6.0, "end": 8.0, "value": [100.0, 0, -50.0, 0, 0, 0], "ramp": 1.0}])
@@ -137,8 +139,9 @@ def test_lookback_is_settable_offline_and_keeps_a_ramped_push_out_of_the_fit(met
     free = _cut(rec, 6.0)
 
     def learnt_in_push(lookback: float) -> float:
-        a = estimate(platform, free, method=method, adaptation={"lookback": lookback})
-        b = estimate(platform, rec, method=method, adaptation={"lookback": lookback})
+        settings = {"lookback": lookback, "push_level": 0.0}
+        a = estimate(platform, free, method=method, adaptation=settings)
+        b = estimate(platform, rec, method=method, adaptation=settings)
         return max(
             float(np.abs(b.adaptation[k] - a.adaptation[k]).max()) for k in ("offset", "coulomb")
         )

@@ -282,6 +282,9 @@ pub struct AdaptationSpec {
     pub max_viscous: Option<f64>,
     /// See `max_coulomb`.
     pub max_offset: Option<f64>,
+    /// The freeze's push test: also frozen above this many times the residual's mean
+    /// magnitude while free (at least the contact level, at most `freeze_force`); 0: off.
+    pub push_level: f64,
     /// Tell a tare's current offsets (leg space) from its payload (wrench) while moving.
     pub static_split: bool,
 }
@@ -303,6 +306,7 @@ impl Default for AdaptationSpec {
             max_coulomb: None,
             max_viscous: None,
             max_offset: None,
+            push_level: d.push_level,
             static_split: d.static_split,
         }
     }
@@ -333,6 +337,7 @@ impl AdaptationSpec {
             max_coulomb_n: self.max_coulomb.unwrap_or(d.max_coulomb_n),
             max_viscous_n_s_m: self.max_viscous.unwrap_or(d.max_viscous_n_s_m),
             max_offset_n: self.max_offset.unwrap_or(d.max_offset_n),
+            push_level: self.push_level,
             static_split: self.static_split,
         }
     }

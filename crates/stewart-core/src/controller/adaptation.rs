@@ -21,7 +21,9 @@
 //!
 //! Rules:
 //! - only while free: the observer passes `free = false` while the estimated force or moment
-//!   (low-passed over 20 ms) exceeds `freeze_force_n` or `freeze_moment_n_m`, and after a
+//!   (low-passed over 20 ms) exceeds `freeze_force_n` or `freeze_moment_n_m`, or while the
+//!   push test holds a step in it that the model's error does not make (`super::freeze`,
+//!   `push_level`), and after a
 //!   contact (a freeze as long as `lookback_s`) nothing is learnt for `settle_s`, after a
 //!   shorter freeze for its length and `lookback_s`; only for a
 //!   leg moving faster than `min_speed_m_s` (at rest, stiction makes the friction anything
@@ -233,6 +235,12 @@ pub struct AdaptationParams {
     pub max_viscous_n_s_m: f64,
     /// Bound of the constant leg-force correction, N (and of the static split's share).
     pub max_offset_n: f64,
+    /// The freeze's push test (`super::freeze`): the learning also freezes while the estimate
+    /// exceeds this many times the mean magnitude the residual had while free (at least the
+    /// contact level, at most the fixed levels above), so that a push below the fixed levels
+    /// is not learnt once the model's error has been. 2 (3.2 deviations of a noise residual);
+    /// 0: off (only the fixed levels).
+    pub push_level: f64,
     /// Whether the adaptation also tells the leg-space share of a tare (current offsets) from
     /// its platform-fixed rest (a payload), [`StaticSplit`]. Off by default: on the paper's
     /// reference (one sine in z) the pose moves with the acceleration, and an unknown payload's
@@ -274,6 +282,7 @@ impl AdaptationParams {
             max_coulomb_n: 5.0 * f,
             max_viscous_n_s_m: 5.0 * scale.viscous_n_s_m.max(f / (0.2 * v)),
             max_offset_n: 10.0 * f,
+            push_level: super::freeze::DEFAULT_PUSH_LEVEL,
             static_split: false,
         }
     }
@@ -327,6 +336,7 @@ impl AdaptationParams {
             ("estimator.adaptation.settle", self.settle_s),
             ("estimator.adaptation.lookback", self.lookback_s),
             ("estimator.adaptation.warmup", self.warmup_s),
+            ("estimator.adaptation.push_level", self.push_level),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::InvalidParameter {

@@ -12,6 +12,7 @@ pub mod admittance;
 pub mod command_guard;
 pub mod compliance_frame;
 pub mod estimator;
+pub mod freeze;
 pub mod gate;
 pub mod kalman;
 pub mod machine_scale;

@@ -7,6 +7,7 @@
 
 use super::adaptation::{Adaptation, AdaptationParams, LegCorrection, Response};
 use super::estimator::PaperEstimator;
+use super::freeze::{Freeze, FreezeLimits, PUSH_NOISE_SIGMAS, REVERSAL_DIRECTION};
 use super::momentum::MomentumObserver;
 use super::tare_weight::TareWeight;
 use super::wrench_kalman::WrenchKalman;
@@ -16,7 +17,7 @@ use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::kinematics::condition_number;
 use crate::model::Model;
-use crate::pose::{angular, linear, PerLeg, Pose, Twist, Wrench};
+use crate::pose::{linear, PerLeg, Pose, Twist, Wrench};
 
 /// Which estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -287,8 +288,8 @@ pub struct WrenchObserver {
     adaptation: Adaptation,
     /// The leg forces' map to the wrench through the estimate's filter.
     map: WrenchMap,
-    /// The wrench the adaptation's freeze looks at, low-passed, N and N m.
-    freeze_wrench: Wrench,
+    /// When the adaptation may learn ([`Freeze`]).
+    freeze: Freeze,
     /// The start tare's time accumulated, s; done when it reached `start_tare_s`.
     tare_elapsed_s: f64,
     /// The samples of the tare under way (the start tare's, or a caller's:
@@ -377,9 +378,6 @@ fn raised(level: f64, sigmas: f64, noise: f64) -> f64 {
     }
 }
 
-/// Time constant of the low-pass on the wrench that freezes the adaptation, s.
-const FREEZE_FILTER_S: f64 = 0.02;
-
 impl WrenchObserver {
     /// A validated observer on `model` (the adaptation's friction law); `nominal_period_s`
     /// seeds the paper estimator's first interval.
@@ -422,7 +420,7 @@ impl WrenchObserver {
             samples: 0,
             adaptation: Adaptation::new(params.adaptation, model)?,
             map: WrenchMap::new(),
-            freeze_wrench: Wrench::zeros(),
+            freeze: Freeze::new(),
             tare_elapsed_s: 0.0,
             tare_window: TareWindow::empty(),
             tare_legs: TareLegs::zeros(),
@@ -465,7 +463,7 @@ impl WrenchObserver {
         to.samples = from.samples;
         Adaptation::copy_changing(&from.adaptation, &mut to.adaptation, changing.tare_or_split);
         to.map = from.map;
-        to.freeze_wrench = from.freeze_wrench;
+        to.freeze = from.freeze;
         to.tare_elapsed_s = from.tare_elapsed_s;
         if changing.tare {
             to.tare_window = from.tare_window;
@@ -954,24 +952,47 @@ impl WrenchObserver {
         if let (true, false, Ok(tare_legs)) = (ready, taring, tare_legs) {
             // Learn only while free: the adapted force below the freeze level.
             let raw_legs = raw_legs - tare_legs;
-            // On the wrench low-passed over 20 ms (its own filter, whatever the contact flag's):
-            // noise peaks are no contact; a moment is one.
-            let k = if self.samples > 1 && dt_s > 0.0 {
-                dt_s / (FREEZE_FILTER_S + dt_s)
-            } else {
-                1.0
-            };
-            self.freeze_wrench += (wrench - self.freeze_wrench) * k;
+            // On the wrench low-passed (its own filters, whatever the contact flag's: noise
+            // peaks are no contact; a moment is one), against the fixed levels and a push
+            // level that follows the residual (`freeze`).
             let p = self.adaptation.params();
-            // The freeze levels at least [`FREEZE_NOISE_SIGMAS`] of the estimate's own noise: a
+            // The fixed levels at least [`FREEZE_NOISE_SIGMAS`] of the estimate's own noise: a
             // noise peak is no contact (offline at 50 Hz the estimate's noise alone crossed a
             // fixed 30 N every few samples and paused the learning). Fewer sigmas than the
             // contact flag's: a freeze on noise only pauses the learning, a push not frozen is
-            // learnt.
-            let free = linear(&self.freeze_wrench).norm()
-                < raised(p.freeze_force_n, FREEZE_NOISE_SIGMAS, noise)
-                && angular(&self.freeze_wrench).norm()
-                    < raised(p.freeze_moment_n_m, FREEZE_NOISE_SIGMAS, noise_m);
+            // learnt. The push test's floor is the contact level (the moment's in the same
+            // proportion to its fixed level), raised to one of the estimate's deviations.
+            let fixed = [
+                raised(p.freeze_force_n, FREEZE_NOISE_SIGMAS, noise),
+                raised(p.freeze_moment_n_m, FREEZE_NOISE_SIGMAS, noise_m),
+            ];
+            let share = if p.freeze_force_n > 0.0 {
+                self.params.contact_on_n / p.freeze_force_n
+            } else {
+                1.0
+            };
+            let limits = FreezeLimits {
+                fixed,
+                floor: [
+                    raised(self.params.contact_on_n, PUSH_NOISE_SIGMAS, noise),
+                    raised(share * p.freeze_moment_n_m, PUSH_NOISE_SIGMAS, noise_m),
+                ],
+                push_level: p.push_level,
+                window_s: p.time_constant_s,
+                lookback_s: p.lookback_s,
+            };
+            // The legs' rates the reference commands, at the measured pose (its Jacobian is in
+            // `data` now); without a reference, the measured ones.
+            let commanded = input.reference_twist_base.map(|t| data.jacobian * t);
+            // The residual changes for a reason the push test knows: a leg reverses (the
+            // model's Coulomb error flips), or the warm-up learns at its fastest.
+            let reversing = self.adaptation.warming_up()
+                || commanded.unwrap_or(rates).iter().any(|&v| {
+                    libm::fabs(self.adaptation.coulomb_direction(v)) < REVERSAL_DIRECTION
+                });
+            let free = self
+                .freeze
+                .update(&wrench, dt_s, self.samples <= 1, reversing, &limits);
             // With the static split learnt jointly (adaptation::StaticSplit): the residual after
             // the tare without the split's share, and the split's regressor here.
             let split = if self.adaptation.learns_split() {
@@ -985,9 +1006,6 @@ impl WrenchObserver {
                 Some(b) => raw_legs - b * self.adaptation.static_split(),
                 None => raw_legs,
             };
-            // The legs' rates the reference commands, at the measured pose (its Jacobian is in
-            // `data` now).
-            let commanded = input.reference_twist_base.map(|t| data.jacobian * t);
             self.adaptation.update_with_split(
                 &raw_legs,
                 &rates,

@@ -1,0 +1,421 @@
+//! When the online adaptation may learn: the freeze test on the adapted wrench estimate.
+//!
+//! Two tests, either of which freezes the learning:
+//! - **a fixed level** (`adaptation.freeze_force`, `.freeze_moment`, raised to
+//!   [`super::observer::FREEZE_NOISE_SIGMAS`] of the estimate's noise) on the estimate
+//!   low-passed over [`FREEZE_FILTER_S`]: a push above it is never learnt, whatever the model's
+//!   error. It is above the contact level on purpose: a machine's model error the adaptation is
+//!   there to remove reads as a force too (5 % more friction than the model is some 15 N on the
+//!   reference platform), and freezing on it would keep it.
+//! - **a step in the residual** (the push test, `adaptation.push_level`): the estimate
+//!   low-passed over [`PUSH_FILTER_S`] (at least [`PUSH_FILTER_PERIODS`] periods), its change
+//!   from a baseline that follows it over [`BASELINE_S`] while the learning is free, against
+//!   `push_level` ([`DEFAULT_PUSH_LEVEL`]) times the level of that change while free (it
+//!   rises towards a larger change over [`LEVEL_S`] and falls over the adaptation's window);
+//!   at least the contact level raised to [`PUSH_NOISE_SIGMAS`] of the estimate's deviation,
+//!   at most the fixed level. A push below the fixed level is told from model error by its
+//!   shape in time: the model's error changes as the motion does (seconds on the paper's
+//!   reference) and the baseline follows it, whatever its size; a push arrives within the
+//!   estimate's filters (tens of ms) and is a change from the baseline, which then holds.
+//!   At the start the level is the fixed one, and falls over [`LEVEL_S`] to what the change
+//!   is; while the model's error is still being learnt the change is large and so is the
+//!   level. A change over the level freezes at once (what it taught meanwhile is the
+//!   look-back's to undo), is a push once it has lasted the look-back (else a noise peak,
+//!   over when it is back below the level) and then holds until the change is below
+//!   [`RELEASE_SHARE`] of the level, or the estimate itself below that share of the floor,
+//!   at most [`ESCAPE_WINDOWS`] of the adaptation's window (20 s at the default): then what
+//!   it held is the baseline, so an error that appears at once and stays (a payload put on)
+//!   is learnt after a while, not never (and a push that long from then).
+//! - The one fast change of the model's error is at a reversal, where its Coulomb share
+//!   flips sign (twice the error per leg within tens of ms, before the adaptation has seen
+//!   both directions many times over): while a leg's commanded motion reverses
+//!   ([`REVERSAL_DIRECTION`]) and a tail after ([`REVERSAL_TAIL_FILTERS`]), and during the
+//!   warm-up, the baseline follows at once and no hold begins. A push that begins there is
+//!   seen only by the fixed level, as before the push test (on the paper's reference at
+//!   1 kHz a tenth of the time, at 50 Hz a quarter).
+//!
+//! Measured in docs/estimation.md ("A push below the freeze level").
+
+use crate::pose::{angular, linear, Wrench};
+
+/// Time constant of the low-pass on the wrench of the fixed-level test, s.
+pub const FREEZE_FILTER_S: f64 = 0.02;
+
+/// Time constant of the low-pass on the wrench of the push test, s, at least
+/// [`PUSH_FILTER_PERIODS`] periods: slower than the fixed test's, for the noise (the paper
+/// method's estimate at 1 kHz has 5 N of noise in its force's magnitude, and a third of that
+/// after it), and short against the look-back (0.1 s, at least 20 periods): a step of twice
+/// the level crosses it in 0.7 of this, one of 1.2 times in 1.8, before the look-back is out
+/// of reach.
+pub const PUSH_FILTER_S: f64 = 0.05;
+
+/// The push test's low-pass is at least this many periods (at 50 Hz the estimate's noise is
+/// twice that at 1 kHz, and a few samples do not average it): half the look-back's least
+/// length in periods ([`super::adaptation::LOOKBACK_PERIODS`]).
+pub const PUSH_FILTER_PERIODS: f64 = 10.0;
+
+/// The push test's level by default (`adaptation.push_level`), in multiples of the level of
+/// the residual's change while free (a level that rises over [`LEVEL_S`] and falls over the
+/// window sits near the top of the change's range): half as much again as the model's error
+/// and the noise have changed by. A noise peak over it that is shorter than the look-back
+/// only pauses the learning.
+pub const DEFAULT_PUSH_LEVEL: f64 = 1.5;
+
+/// The push test's floor is the contact level raised to this many of the estimate's own
+/// deviations (its force's and moment's rms magnitude, as the fixed levels'): a push within
+/// the estimate's own noise is not told from it. Measured (docs/estimation.md): the contact
+/// level alone held the learning on the half-size machine's harder case at 50 Hz, where the
+/// model's error changes by as much (4 of the 36 unseen runs lost); two deviations missed
+/// the 25 N push at 50 Hz with every method; one kept the 36 runs as they were.
+pub const PUSH_NOISE_SIGMAS: f64 = 1.0;
+
+/// Time constant of the residual's baseline, s: the push test looks at the residual's change
+/// from it. Long against a push's onset (the estimate's filters, tens of ms; at 50 Hz a
+/// tenth of a second and more), short against how the model's error changes along a motion
+/// (the paper's reference: a period of 8 s; a sinusoidal error is followed to a lag of
+/// `omega tau`, 40 % of it there).
+pub const BASELINE_S: f64 = 0.5;
+
+/// A leg reverses, to the push test, while its commanded Coulomb direction `tanh(v / v_s)` is
+/// below this in magnitude: there the model's Coulomb error flips sign, a step in the residual
+/// of twice that error per leg that the regressors explain.
+pub const REVERSAL_DIRECTION: f64 = 0.9;
+
+/// After a reversal the push test waits this many of its low-pass's time constants, and the
+/// look-back, before it may hold again (the flip reaches its low-pass through the method's
+/// filter, which the look-back's 20 periods cover, and then through its own).
+pub const REVERSAL_TAIL_FILTERS: f64 = 3.0;
+
+/// Once the change has stayed over the level for the look-back (a push, as a freeze that long
+/// is a contact to the adaptation; a shorter one is a noise peak, over when the change falls
+/// below the level), the push test holds until the change falls below this share of its
+/// level (the contact flag's hysteresis): a push's noise dips below the level now and then.
+pub const RELEASE_SHARE: f64 = 0.5;
+
+/// The level of the residual's change rises towards a larger change over this, s (long
+/// against a push's onset, tens of ms, so a push does not lift the level ahead of itself;
+/// short against the window), and the start level falls over it.
+pub const LEVEL_S: f64 = 2.0;
+
+/// The push test holds the learning for at most this many adaptation windows (20 s at the
+/// 10 s default): then what it held is the residual's baseline, so that an error that
+/// appears later and stays (a payload put on) is learnt after a while, not never. A push of
+/// seconds is held whole.
+pub const ESCAPE_WINDOWS: f64 = 2.0;
+
+/// The limits of one sample's freeze test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreezeLimits {
+    /// The fixed levels (force N, moment N m): the settings, raised for noise.
+    pub fixed: [f64; 2],
+    /// The push test's least levels (force N, moment N m): the contact level, raised for noise.
+    pub floor: [f64; 2],
+    /// The push test's level in multiples of the level of the residual's change; 0: no push
+    /// test.
+    pub push_level: f64,
+    /// The adaptation's window, s.
+    pub window_s: f64,
+    /// The adaptation's look-back, s (the wait after a reversal: [`REVERSAL_TAIL_FILTERS`]).
+    pub lookback_s: f64,
+}
+
+/// The freeze test's state: its low-passes, the residual's baseline and its change's level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Freeze {
+    /// The wrench of the fixed-level test, low-passed, N and N m.
+    fast: Wrench,
+    /// The wrench of the push test, low-passed, N and N m.
+    slow: Wrench,
+    /// The residual's baseline: `slow` low-passed over [`BASELINE_S`] while the learning is
+    /// free (held while it is frozen, so a push stays a change from it), N and N m.
+    baseline: Wrench,
+    /// The level of `|slow - baseline|` while free (rising towards a larger one over
+    /// [`LEVEL_S`], falling over the adaptation's window), force N and moment N m.
+    level: [f64; 2],
+    /// The level before anything is known, the fixed level's share (force N, moment N m): it
+    /// falls over [`LEVEL_S`] while free; NaN until the first sample.
+    start: [f64; 2],
+    /// How long the push test has held the learning frozen, for the force and the moment, s
+    /// (0: not holding; a hold begun on this sample counts from its period; a push once as
+    /// long as the look-back).
+    pushed_s: [f64; 2],
+    /// Time since a leg last reversed, s (infinite: none yet).
+    since_reversal_s: f64,
+}
+
+impl Default for Freeze {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Freeze {
+    /// A test that has seen nothing: its push level starts at the fixed one.
+    pub const fn new() -> Self {
+        Self {
+            fast: Wrench::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            slow: Wrench::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            baseline: Wrench::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            level: [0.0; 2],
+            start: [f64::NAN; 2],
+            pushed_s: [0.0; 2],
+            since_reversal_s: f64::INFINITY,
+        }
+    }
+
+    /// One sample of `dt_s` (s) with the adapted wrench estimate (N, N m, base frame);
+    /// `restart`: the filters start on it (the level is kept: it is the residual of what the
+    /// adaptation learnt, kept through resets); `reversing`: the residual changes for a reason
+    /// the test knows, a leg's commanded motion reversing ([`REVERSAL_DIRECTION`]) or the
+    /// adaptation's warm-up (learning whatever the estimate). Returns whether the learning is
+    /// free.
+    pub fn update(
+        &mut self,
+        wrench: &Wrench,
+        dt_s: f64,
+        restart: bool,
+        reversing: bool,
+        limits: &FreezeLimits,
+    ) -> bool {
+        if !wrench.iter().all(|v| v.is_finite()) {
+            // Not an estimate: frozen, and nothing of it kept.
+            return false;
+        }
+        let gain = |tau: f64| {
+            if restart || !(dt_s > 0.0) {
+                1.0
+            } else {
+                dt_s / (tau + dt_s)
+            }
+        };
+        if restart {
+            self.pushed_s = [0.0; 2];
+            self.baseline = *wrench;
+        }
+        let push_filter_s = PUSH_FILTER_S.max(PUSH_FILTER_PERIODS * dt_s);
+        self.fast += (wrench - self.fast) * gain(FREEZE_FILTER_S);
+        self.slow += (wrench - self.slow) * gain(push_filter_s);
+        self.since_reversal_s = if reversing {
+            0.0
+        } else {
+            self.since_reversal_s + dt_s.max(0.0)
+        };
+        // Within a reversal and its tail the residual's step is the model's (its Coulomb
+        // error's flip): the baseline follows it at once, and no hold begins.
+        let explained = self.since_reversal_s
+            < REVERSAL_TAIL_FILTERS * push_filter_s + limits.lookback_s.max(0.0);
+        let fast = [linear(&self.fast).norm(), angular(&self.fast).norm()];
+        let fixed_free = fast[0] < limits.fixed[0] && fast[1] < limits.fixed[1];
+        // Not while the fixed level freezes: a push above it stays out of the baseline.
+        let holding = self.pushed_s.iter().any(|&t| t > 0.0);
+        if explained && !holding && fixed_free {
+            self.baseline = self.slow;
+        }
+        let change = self.slow - self.baseline;
+        let size = [linear(&self.slow).norm(), angular(&self.slow).norm()];
+        let change = [linear(&change).norm(), angular(&change).norm()];
+        let mut free = true;
+        for k in 0..2 {
+            let fixed = limits.fixed[k];
+            free &= fast[k] < fixed;
+            if !(limits.push_level > 0.0) {
+                continue;
+            }
+            if !self.start[k].is_finite() {
+                // At the start the model's error is unknown: the push level is the fixed one.
+                let start = fixed / limits.push_level;
+                self.start[k] = if start.is_finite() { start } else { 0.0 };
+            }
+            let push = (limits.push_level * self.level[k].max(self.start[k]))
+                .max(limits.floor[k])
+                .min(fixed);
+            let over = change[k] >= push;
+            let since = self.pushed_s[k];
+            let step = dt_s.max(0.0);
+            self.pushed_s[k] = if since == 0.0 {
+                // A change over the level freezes at once (what it taught meanwhile is the
+                // look-back's to undo).
+                if over && !explained {
+                    step.max(f64::MIN_POSITIVE)
+                } else {
+                    0.0
+                }
+            } else if since < limits.lookback_s {
+                // Not yet a push: a noise peak over the level is over when it falls below it.
+                if over {
+                    since + step
+                } else {
+                    0.0
+                }
+            } else if change[k] < RELEASE_SHARE * push || size[k] < RELEASE_SHARE * limits.floor[k]
+            {
+                // The change is gone, or the estimate itself is (nothing left to keep from
+                // the learning: a push that began where the baseline followed, at a
+                // reversal, ends as a change the other way).
+                0.0
+            } else if since >= ESCAPE_WINDOWS * limits.window_s {
+                // Held too long for a push: it is the residual now.
+                self.baseline = self.slow;
+                0.0
+            } else {
+                since + step
+            };
+            free &= self.pushed_s[k] == 0.0;
+        }
+        // The baseline and the change's level follow only while free: a push stays a change.
+        // Not the level within a reversal (the change is zero there by the baseline's jump).
+        if free && !restart && !explained {
+            self.baseline += (self.slow - self.baseline) * gain(BASELINE_S);
+            let keep = libm::exp(-dt_s.max(0.0) / limits.window_s);
+            let g = gain(LEVEL_S);
+            for (level, x) in self.level.iter_mut().zip(change) {
+                *level = if x > *level {
+                    *level + (x - *level) * g
+                } else {
+                    *level * keep
+                };
+            }
+            for start in &mut self.start {
+                *start -= *start * g;
+            }
+        }
+        free
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const LIMITS: FreezeLimits = FreezeLimits {
+        fixed: [30.0, 10.0],
+        floor: [10.0, 1.0],
+        push_level: 2.0,
+        window_s: 10.0,
+        lookback_s: 0.1,
+    };
+
+    fn force(x: f64) -> Wrench {
+        Wrench::new(x, 0.0, 0.0, 0.0, 0.0, 0.0)
+    }
+
+    /// Runs `n` samples of 1 ms of `x(k)` and returns how many were free.
+    fn run(f: &mut Freeze, n: usize, x: impl Fn(usize) -> f64) -> usize {
+        run_reversing(f, n, x, |_| false)
+    }
+
+    /// [`run`] with the legs reversing where `r(k)`.
+    fn run_reversing(
+        f: &mut Freeze,
+        n: usize,
+        x: impl Fn(usize) -> f64,
+        r: impl Fn(usize) -> bool,
+    ) -> usize {
+        (0..n)
+            .filter(|&k| f.update(&force(x(k)), 1e-3, false, r(k), &LIMITS))
+            .count()
+    }
+
+    #[test]
+    fn at_the_start_only_the_fixed_level_freezes() {
+        let mut f = Freeze::new();
+        assert_eq!(run(&mut f, 500, |_| 25.0), 500);
+        // 35 N crosses the 30 N level after ln 7 = 1.9 of the fixed test's 20 ms.
+        let mut f = Freeze::new();
+        assert!((35..=45).contains(&run(&mut f, 500, |_| 35.0)));
+    }
+
+    #[test]
+    fn a_push_on_a_learnt_down_residual_freezes_below_the_fixed_level() {
+        let mut f = Freeze::new();
+        // Noise-like residual of 2 N for 10 s: the level falls to the floor.
+        run(&mut f, 10_000, |k| 2.0 * ((k as f64) * 0.7).sin());
+        assert_eq!(run(&mut f, 10, |_| 0.0), 10);
+        // A 15 N step over a 10 N level: frozen after ln 3 = 1.1 of the push filter's time
+        // constant (55 ms; a little more, as the baseline follows until then), and for the
+        // rest of its 4 s.
+        let free = run(&mut f, 4000, |_| 15.0);
+        assert!((50..=70).contains(&free), "{free} samples free");
+    }
+
+    #[test]
+    fn a_push_that_dips_below_the_level_holds_the_freeze_until_it_is_gone() {
+        let mut f = Freeze::new();
+        run(&mut f, 10_000, |_| 1.0);
+        // 12 N +- 4 N at 1 Hz over a 10 N level: it dips to 8 N every second.
+        let push = |k: usize| 12.0 + 4.0 * (2.0 * core::f64::consts::PI * k as f64 * 1e-3).sin();
+        let free = run(&mut f, 4000, push);
+        assert!(free < 150, "{free} samples free");
+        // The release: free again once below half the level.
+        assert!(run(&mut f, 1000, |_| 1.0) > 800);
+    }
+
+    #[test]
+    fn a_residual_the_adaptation_learns_away_lowers_the_level_as_it_goes() {
+        let mut f = Freeze::new();
+        // 20 N of model error decaying over 3 s, never frozen on the way down.
+        let free = run(&mut f, 6000, |k| 20.0 * (-(k as f64) * 1e-3 / 3.0).exp());
+        assert_eq!(free, 6000);
+    }
+
+    #[test]
+    fn a_model_error_that_changes_with_the_motion_is_followed_whatever_its_size() {
+        let mut f = Freeze::new();
+        run(&mut f, 10_000, |_| 1.0);
+        // 15 N at the paper reference's 0.125 Hz, above the 10 N level: its change from the
+        // baseline is 15 x 0.785 x 0.5 = 6 N at most.
+        let error = |k: usize| 1.0 + 15.0 * (0.785 * k as f64 * 1e-3).sin();
+        assert_eq!(run(&mut f, 16_000, error), 16_000);
+    }
+
+    #[test]
+    fn the_coulomb_errors_flip_at_a_reversal_is_no_push() {
+        let mut f = Freeze::new();
+        run(&mut f, 10_000, |_| -8.0);
+        // The residual flips from -8 to +8 N (over the 10 N level) while the legs
+        // reverse (40 ms), through a 30 ms lag: free throughout.
+        let flip = |k: usize| {
+            let t = (k as f64 - 20.0) * 1e-3;
+            if t < 0.0 {
+                -8.0
+            } else {
+                8.0 - 16.0 * (-t / 0.03).exp()
+            }
+        };
+        assert_eq!(run_reversing(&mut f, 3000, flip, |k| k < 40), 3000);
+        // The same flip without the reversal is a step of 16 N: held.
+        let mut g = Freeze::new();
+        run(&mut g, 10_000, |_| -8.0);
+        assert!(run(&mut g, 3000, flip) < 200);
+    }
+
+    #[test]
+    fn a_push_during_a_hold_is_held_through_a_reversal() {
+        let mut f = Freeze::new();
+        run(&mut f, 10_000, |_| 1.0);
+        assert!(run(&mut f, 1000, |_| 20.0) < 100);
+        // The legs reverse in the middle of the push: still held, and free after it.
+        assert_eq!(run_reversing(&mut f, 1000, |_| 20.0, |k| k < 50), 0);
+        assert!(run(&mut f, 1000, |_| 1.0) > 800);
+    }
+
+    #[test]
+    fn an_error_that_stays_is_learnt_after_a_while() {
+        let mut f = Freeze::new();
+        run(&mut f, 10_000, |_| 1.0);
+        // A new constant 20 N error: held for two windows (20 s), then the residual.
+        let held = run(&mut f, 19_000, |_| 20.0);
+        assert!(held < 100, "{held}");
+        let later = run(&mut f, 3000, |_| 20.0);
+        assert!(later > 1800, "{later}");
+    }
+
+    #[test]
+    fn a_non_finite_estimate_freezes_and_is_not_remembered() {
+        let mut f = Freeze::new();
+        run(&mut f, 1000, |_| 1.0);
+        assert!(!f.update(&force(f64::NAN), 1e-3, false, false, &LIMITS));
+        assert!(f.level.iter().all(|v| v.is_finite()));
+        assert!(f.update(&force(1.0), 1e-3, false, false, &LIMITS));
+    }
+}
