@@ -898,6 +898,11 @@ impl Adaptation {
         })
     }
 
+    /// The friction law's smoothing velocity `v_s` the Coulomb term's direction uses, m/s.
+    pub fn smoothing_m_s(&self) -> f64 {
+        self.smoothing_m_s
+    }
+
     /// The Coulomb term's direction at a leg rate (m/s): `tanh(v / v_s)`, dimensionless.
     pub fn coulomb_direction(&self, leg_rate_m_s: f64) -> f64 {
         libm::tanh(leg_rate_m_s / self.smoothing_m_s)

@@ -81,6 +81,10 @@ pub const BASELINE_S: f64 = 0.5;
 /// of twice that error per leg that the regressors explain.
 pub const REVERSAL_DIRECTION: f64 = 0.9;
 
+/// The leg rate of [`REVERSAL_DIRECTION`] in friction smoothing velocities `v_s`:
+/// `atanh(0.9)`, so that the test compares rates, without a `tanh` per leg a sample.
+pub const REVERSAL_SMOOTHINGS: f64 = 1.472_219_489_583_220_4;
+
 /// After a reversal the push test waits this many of its low-pass's time constants, and the
 /// look-back, before it may hold again (the flip reaches its low-pass through the method's
 /// filter, which the look-back's 20 periods cover, and then through its own).
@@ -266,7 +270,7 @@ impl Freeze {
         // Not the level within a reversal (the change is zero there by the baseline's jump).
         if free && !restart && !explained {
             self.baseline += (self.slow - self.baseline) * gain(BASELINE_S);
-            let keep = libm::exp(-dt_s.max(0.0) / limits.window_s);
+            let keep = 1.0 - gain(limits.window_s);
             let g = gain(LEVEL_S);
             for (level, x) in self.level.iter_mut().zip(change) {
                 *level = if x > *level {
@@ -314,6 +318,11 @@ mod tests {
         (0..n)
             .filter(|&k| f.update(&force(x(k)), 1e-3, false, r(k), &LIMITS))
             .count()
+    }
+
+    #[test]
+    fn the_reversal_speed_is_that_of_the_reversal_direction() {
+        assert!((libm::tanh(REVERSAL_SMOOTHINGS) - REVERSAL_DIRECTION).abs() < 1e-15);
     }
 
     #[test]

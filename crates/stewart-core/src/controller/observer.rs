@@ -7,7 +7,7 @@
 
 use super::adaptation::{Adaptation, AdaptationParams, LegCorrection, Response};
 use super::estimator::PaperEstimator;
-use super::freeze::{Freeze, FreezeLimits, PUSH_NOISE_SIGMAS, REVERSAL_DIRECTION};
+use super::freeze::{Freeze, FreezeLimits, PUSH_NOISE_SIGMAS, REVERSAL_SMOOTHINGS};
 use super::momentum::MomentumObserver;
 use super::tare_weight::TareWeight;
 use super::wrench_kalman::WrenchKalman;
@@ -986,10 +986,12 @@ impl WrenchObserver {
             let commanded = input.reference_twist_base.map(|t| data.jacobian * t);
             // The residual changes for a reason the push test knows: a leg reverses (the
             // model's Coulomb error flips), or the warm-up learns at its fastest.
+            let reversal_m_s = REVERSAL_SMOOTHINGS * self.adaptation.smoothing_m_s();
             let reversing = self.adaptation.warming_up()
-                || commanded.unwrap_or(rates).iter().any(|&v| {
-                    libm::fabs(self.adaptation.coulomb_direction(v)) < REVERSAL_DIRECTION
-                });
+                || commanded
+                    .unwrap_or(rates)
+                    .iter()
+                    .any(|&v| libm::fabs(v) < reversal_m_s);
             let free = self
                 .freeze
                 .update(&wrench, dt_s, self.samples <= 1, reversing, &limits);
