@@ -346,7 +346,7 @@ impl Lu6 {
     }
 
     /// [`Lu6::solve`], refused with [`Error::Singular`] when the solution is not finite (a
-    /// tiny pivot): the check [`solve`] makes, for several solves with one factorization.
+    /// tiny pivot): the check `solve` makes, for several solves with one factorization.
     pub fn solve_finite(&self, b: &Vector6<f64>) -> Result<Vector6<f64>> {
         finite(self.solve(b))
     }

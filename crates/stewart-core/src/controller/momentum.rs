@@ -278,7 +278,7 @@ pub struct LegForceEstimate {
     /// infinite until ready).
     pub variance_n2: PerLeg,
     /// Each leg's Coulomb direction `tanh(v / v_s)` averaged over the interval the friction was
-    /// taken over ([`interval_mean_tanh`]; NaN until there is one): the adaptation's interval
+    /// taken over (`interval_mean_tanh`; NaN until there is one): the adaptation's interval
     /// regressor takes the same.
     pub coulomb_direction: PerLeg,
 }

@@ -652,7 +652,7 @@ impl WrenchObserver {
     /// offsets against a payload: `- (J - J0)^T a`, `adaptation::StaticSplit`).
     ///
     /// A window's tare (the start tare's, [`WrenchObserver::finish_tare`]) also carries its
-    /// weight's moment with the platform's rotation ([`TareWeight`]): the share of the tared
+    /// weight's moment with the platform's rotation (`tare_weight`): the share of the tared
     /// force along gravity acts at a platform point, so its moment about the origin turns with
     /// the platform (a payload above the origin held as a fixed wrench is a negative rotational
     /// stiffness `m g h`).

@@ -10,8 +10,8 @@
 //! the stages, so RK4 sees a smooth right-hand side.
 //!
 //! That is the `"fine"` integrator ([`Integrator::Fine`]), the reference. The `"fast"` one
-//! ([`Plant::with_fast_integrator`]) runs the drives exactly as it does, at every step, and
-//! integrates the mechanism in leg coordinates at the same step by RK4,
+//! ([`Integrator::Fast`], [`Plant::with_integrator`]) runs the drives exactly as it does, at
+//! every step, and integrates the mechanism in leg coordinates at the same step by RK4,
 //! `l_ddot = (M_l + m_r I)^-1 (k i - F_f(l_dot) + J^-T W_ext - Q_l l_dot - G_l)` (eq. 28 with
 //! the drive's inertia), with the configuration terms `M_l`, `Q_l l_dot + G_l` and `J^-T` from
 //! the rigid body once per body step (1 ms by default; `Q_l l_dot + G_l` extrapolated linearly
