@@ -56,3 +56,19 @@ def test_a_push_above_the_freeze_level_reads_as_before():
     old, _ = _pushed("paper", 40.0, 0.0)
     assert new == pytest.approx(40.0 / STIFFNESS, rel=0.03)
     assert new == pytest.approx(old, abs=2e-3)
+
+
+def test_regression_a_push_longer_than_the_hold_was_held_again_at_its_release():
+    # 25 N for 35 s: the push test holds it 20 s (two windows), then takes it for the residual
+    # and the adaptation learns it. Its release is a step the other way: before the fix it was
+    # held as a new push for another 20 s, the learnt push reading as a phantom the other way
+    # (x -39 mm 10 s after the release; without the push test -16 mm).
+    sc = load_scenario("paper-1khz").set("duration", 50.0)
+    sc = sc.set("wrench", [{"start": 5.0, "end": 40.0, "value": [25.0, 0, 0, 0, 0, 0]}])
+    res = run(sc)
+    t = res.column("time_s")
+    dx = res.column("true_x_m") - res.column("ref_x_m")
+    held = float(dx[(t > 24.0) & (t < 25.0)].mean())
+    assert held == pytest.approx(25.0 / STIFFNESS, rel=0.03)
+    after = float(np.abs(dx[(t > 49.0) & (t < 50.0)]).max())
+    assert after < 0.02, after

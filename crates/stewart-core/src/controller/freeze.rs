@@ -25,7 +25,8 @@
 //!   [`RELEASE_SHARE`] of the level, or the estimate itself below that share of the floor,
 //!   at most [`ESCAPE_WINDOWS`] of the adaptation's window (20 s at the default): then what
 //!   it held is the baseline, so an error that appears at once and stays (a payload put on)
-//!   is learnt after a while, not never (and a push that long from then).
+//!   is learnt after a while, not never (and a push that long from then; its end, a step
+//!   against it, is then no push either, and is learnt back).
 //! - The one fast change of the model's error is at a reversal, where its Coulomb share
 //!   flips sign (twice the error per leg within tens of ms, before the adaptation has seen
 //!   both directions many times over): while a leg's commanded motion reverses
@@ -145,6 +146,13 @@ pub struct Freeze {
     pushed_s: [f64; 2],
     /// Time since a leg last reversed, s (infinite: none yet).
     since_reversal_s: f64,
+    /// After a hold that ran out (a push taken for the residual, and learnt since), that
+    /// push's change, N and N m: a step the other way is its end, learnt as its start was.
+    escaped_push: Option<Wrench>,
+    /// Whether a step the other way from `escaped_push` is under way, and the largest share of
+    /// that push it has come back by (0 to 1 and more).
+    returning: bool,
+    returned: f64,
 }
 
 impl Default for Freeze {
@@ -164,6 +172,9 @@ impl Freeze {
             start: [f64::NAN; 2],
             pushed_s: [0.0; 2],
             since_reversal_s: f64::INFINITY,
+            escaped_push: None,
+            returning: false,
+            returned: 0.0,
         }
     }
 
@@ -195,6 +206,9 @@ impl Freeze {
         if restart {
             self.pushed_s = [0.0; 2];
             self.baseline = *wrench;
+            self.escaped_push = None;
+            self.returning = false;
+            self.returned = 0.0;
         }
         let push_filter_s = PUSH_FILTER_S.max(PUSH_FILTER_PERIODS * dt_s);
         self.fast += (wrench - self.fast) * gain(FREEZE_FILTER_S);
@@ -217,8 +231,20 @@ impl Freeze {
         }
         let change = self.slow - self.baseline;
         let size = [linear(&self.slow).norm(), angular(&self.slow).norm()];
+        // Whether the change is against a push taken for the residual (its end), force and
+        // moment: more than 120 degrees from it.
+        let against = self.escaped_push.map(|p| {
+            let opposite = |c: nalgebra::Vector3<f64>, p: nalgebra::Vector3<f64>| {
+                c.dot(&p) < -0.5 * c.norm() * p.norm()
+            };
+            [
+                opposite(linear(&change), linear(&p)),
+                opposite(angular(&change), angular(&p)),
+            ]
+        });
         let change = [linear(&change).norm(), angular(&change).norm()];
         let mut free = true;
+        let mut over_any = false;
         for k in 0..2 {
             let fixed = limits.fixed[k];
             free &= fast[k] < fixed;
@@ -238,15 +264,29 @@ impl Freeze {
             let step = dt_s.max(0.0);
             self.pushed_s[k] = if since == 0.0 {
                 // A change over the level freezes at once (what it taught meanwhile is the
-                // look-back's to undo).
-                if over && !explained {
+                // look-back's to undo), unless it is against a push that was taken for the
+                // residual: that push's end, learnt back as its start was.
+                // (On an axis that push was on: at least the level.)
+                let pushed = self
+                    .escaped_push
+                    .map_or(0.0, |p| [linear(&p).norm(), angular(&p).norm()][k]);
+                let returning = over && pushed >= push && against.is_some_and(|a| a[k]);
+                if returning {
+                    self.returning = true;
+                    self.returned = self.returned.max(change[k] / pushed);
+                }
+                if over && !explained && !returning {
                     step.max(f64::MIN_POSITIVE)
                 } else {
                     0.0
                 }
             } else if since < limits.lookback_s {
                 // Not yet a push: a noise peak over the level is over when it falls below it.
+                // Once a push, a push taken for the residual before it is forgotten.
                 if over {
+                    if since + step >= limits.lookback_s {
+                        self.escaped_push = None;
+                    }
                     since + step
                 } else {
                     0.0
@@ -258,13 +298,27 @@ impl Freeze {
                 // reversal, ends as a change the other way).
                 0.0
             } else if since >= ESCAPE_WINDOWS * limits.window_s {
-                // Held too long for a push: it is the residual now.
+                // Held too long for a push: it is the residual now (and its end, a step back,
+                // is no push either).
+                self.escaped_push = Some(self.slow - self.baseline);
+                self.returning = false;
+                self.returned = 0.0;
                 self.baseline = self.slow;
                 0.0
             } else {
                 since + step
             };
             free &= self.pushed_s[k] == 0.0;
+            over_any |= over;
+        }
+        if self.returning && !over_any {
+            // A step against that push is over: its end if it came back by half of it or more
+            // (forgotten then), else the adaptation learning it away.
+            if self.returned >= RELEASE_SHARE {
+                self.escaped_push = None;
+            }
+            self.returning = false;
+            self.returned = 0.0;
         }
         // The baseline and the change's level follow only while free: a push stays a change.
         // Not the level within a reversal (the change is zero there by the baseline's jump).
@@ -417,6 +471,19 @@ mod tests {
         assert!(held < 100, "{held}");
         let later = run(&mut f, 3000, |_| 20.0);
         assert!(later > 1800, "{later}");
+    }
+
+    #[test]
+    fn the_end_of_a_push_taken_for_the_residual_is_no_push() {
+        let mut f = Freeze::new();
+        run(&mut f, 10_000, |_| 1.0);
+        // 20 N for 25 s: held 20 s, then the residual.
+        run(&mut f, 25_000, |_| 20.0);
+        assert_eq!(run(&mut f, 1000, |_| 20.0), 1000);
+        // Its end, back to 1 N: free (learnt back), not held as a push the other way.
+        assert!(run(&mut f, 1000, |_| 1.0) > 900);
+        // A new push after it is held again.
+        assert!(run(&mut f, 1000, |_| 20.0) < 100);
     }
 
     #[test]
