@@ -69,7 +69,8 @@ def test_regression_offline_a_push_on_a_platform_held_still_was_learnt_as_fricti
     # `stewart estimate` on push.toml's recording: the adaptation (on by default offline too)
     # learnt the pushes' yield as friction and offsets, a bias of -38 to -40 N in fx during the
     # pushes against -1.4 N with it off. With the recording's reference (its ref_* columns) it
-    # learns, as in the loop, only what the reference moves; without, as before.
+    # learns, as in the loop, only what the reference moves; without, as before, unless the
+    # push test (controller::freeze) holds the pushes out, which it now does here too.
     import dataclasses
 
     import numpy as np
@@ -79,15 +80,24 @@ def test_regression_offline_a_push_on_a_platform_held_still_was_learnt_as_fricti
     rec, applied, platform = held_recording
     contact = np.linalg.norm(applied, axis=1) > 1e-9
     bias = {}
-    for label, r, adapt in (
-        ("ref", rec, True),
-        ("noref", dataclasses.replace(rec, reference=None), True),
-        ("off", rec, False),
+    noref = dataclasses.replace(rec, reference=None)
+    for label, r, adapt, settings in (
+        ("ref", rec, True, {"push_level": 0.0}),
+        ("noref", noref, True, {"push_level": 0.0}),
+        ("noref_push_test", noref, True, {}),
+        ("off", rec, False, {}),
     ):
-        w = estimate(platform, r, method=method, adapt=adapt).wrench
+        kw = {"adaptation": settings} if adapt and settings else {"adapt": adapt}
+        w = estimate(platform, r, method=method, **kw).wrench
         bias[label] = float((w[contact, 0] - applied[contact, 0]).mean())
     assert abs(bias["ref"]) < 3.0 and abs(bias["ref"] - bias["off"]) < 0.5, bias
     assert bias["noref"] < -20.0, bias  # the reference is what tells a yield from free motion
+    if method == "kalman":
+        # Its reported deviation, and so the push test's floor, is above this push
+        # (docs/estimation.md, "A push below the freeze level"): learnt as before.
+        assert bias["noref_push_test"] < -20.0, bias
+    else:
+        assert abs(bias["noref_push_test"] - bias["off"]) < 1.0, bias
 
 
 def test_a_bad_reference_offline_is_refused_naming_it(held_recording):

@@ -82,7 +82,7 @@ REFUSED = {
     "max_coulomb": -1.0,
     "max_viscous": -1.0,
     "max_offset": -1.0,
-    "push_level": -1.0,
+    "push_level": float("inf"),
     "static_split": 1.5,
 }
 

@@ -154,6 +154,10 @@ const MAX_TIME_S: f64 = 1e9;
 /// The largest speed-like adaptation setting, m/s.
 const MAX_SPEED_M_S: f64 = 10.0;
 
+/// The largest push level (`AdaptationParams::push_level`): a multiple of the residual's
+/// level, capped at the fixed level anyway.
+const MAX_PUSH_LEVEL: f64 = 100.0;
+
 /// The rules [`MAX_TIME_S`] and [`MAX_SPEED_M_S`] state.
 const NO_INF_TIME: &str = "must be < 1e9 s (inf is not a value here)";
 const NO_INF_SPEED: &str = "must be <= 10 m/s";
@@ -393,6 +397,13 @@ impl AdaptationParams {
                     rule,
                 });
             }
+        }
+        if !(self.push_level <= MAX_PUSH_LEVEL) {
+            return Err(Error::InvalidParameter {
+                field: "estimator.adaptation.push_level",
+                value: self.push_level,
+                rule: "must be <= 100 (a multiple of the residual's level; inf is not a value here, 0 is off)",
+            });
         }
         if !(self.lookback_s <= MAX_LOOKBACK_SHARE * self.time_constant_s) {
             return Err(Error::InvalidParameter {

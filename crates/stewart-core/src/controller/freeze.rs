@@ -22,18 +22,21 @@
 //!   level. A change over the level freezes at once (what it taught meanwhile is the
 //!   look-back's to undo), is a push once it has lasted the look-back (else a noise peak,
 //!   over when it is back below the level) and then holds until the change is below
-//!   [`RELEASE_SHARE`] of the level, or the estimate itself below that share of the floor,
-//!   at most [`ESCAPE_WINDOWS`] of the adaptation's window (20 s at the default): then what
-//!   it held is the baseline, so an error that appears at once and stays (a payload put on)
-//!   is learnt after a while, not never (and a push that long from then; its end, a step
-//!   against it, is then no push either, and is learnt back).
+//!   [`RELEASE_SHARE`] of the level, or the estimate itself below that share of the floor.
+//!   Holds that follow each other within [`BASELINE_S`] are one push (its dips): the
+//!   baseline does not follow between them, and their time adds up. A push held for
+//!   [`ESCAPE_WINDOWS`] of the adaptation's window (20 s at the default) is taken for a
+//!   static load ([`Freeze::accepted`], subtracted with the tare: a payload put on, a hand
+//!   that stays), not handed to the adaptation (learning a push as friction after a long hold
+//!   set a machine swinging); a step against it, of half of it or more, is its end.
 //! - The one fast change of the model's error is at a reversal, where its Coulomb share
 //!   flips sign (twice the error per leg within tens of ms, before the adaptation has seen
-//!   both directions many times over): while a leg's commanded motion reverses
-//!   ([`REVERSAL_DIRECTION`]) and a tail after ([`REVERSAL_TAIL_FILTERS`]), and during the
-//!   warm-up, the baseline follows at once and no hold begins. A push that begins there is
-//!   seen only by the fixed level, as before the push test (on the paper's reference at
-//!   1 kHz a tenth of the time, at 50 Hz a quarter).
+//!   both directions many times over): while a leg reverses ([`Reversals`]: slower than
+//!   [`REVERSAL_SMOOTHINGS`] `v_s` after it moved that fast, or a sign change between
+//!   samples) and a tail after ([`REVERSAL_TAIL_FILTERS`]), and during the warm-up, the
+//!   baseline follows at once and no hold begins. A push that begins there is seen only by
+//!   the fixed level, as before the push test (on the paper's reference at 1 kHz a tenth of
+//!   the time, at 50 Hz a quarter).
 //!
 //! Measured in docs/estimation.md ("A push below the freeze level").
 
@@ -78,8 +81,9 @@ pub const PUSH_NOISE_SIGMAS: f64 = 1.0;
 pub const BASELINE_S: f64 = 0.5;
 
 /// A leg reverses, to the push test, while its commanded Coulomb direction `tanh(v / v_s)` is
-/// below this in magnitude: there the model's Coulomb error flips sign, a step in the residual
-/// of twice that error per leg that the regressors explain.
+/// below this in magnitude after it has moved clearly one way ([`Reversals`]): there the
+/// model's Coulomb error flips sign, a step in the residual of twice that error per leg that
+/// the regressors explain.
 pub const REVERSAL_DIRECTION: f64 = 0.9;
 
 /// The leg rate of [`REVERSAL_DIRECTION`] in friction smoothing velocities `v_s`:
@@ -124,6 +128,43 @@ pub struct FreezeLimits {
     pub lookback_s: f64,
 }
 
+/// Which legs' motion reverses, for the push test: a leg that has moved one way at the
+/// reversal rate or faster ([`REVERSAL_SMOOTHINGS`] `v_s`) reverses while it is slower, and
+/// where its rate changes sign from one sample to the next (a reference of straight
+/// segments). A leg that has not moved that fast (one the motion hardly uses) never reverses:
+/// its Coulomb term does not flip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Reversals {
+    /// Each leg's last direction at the reversal rate or faster: +1, -1, or 0 (none yet).
+    direction: [i8; 6],
+}
+
+impl Reversals {
+    /// No leg has moved yet.
+    pub const fn new() -> Self {
+        Self { direction: [0; 6] }
+    }
+
+    /// One sample of leg rates (m/s; the reference's in a loop) against the reversal rate
+    /// `reversal_m_s` (m/s): whether a leg reverses now. A rate not finite is skipped.
+    pub fn update(&mut self, leg_rates_m_s: &crate::pose::PerLeg, reversal_m_s: f64) -> bool {
+        let mut any = false;
+        for (d, &v) in self.direction.iter_mut().zip(leg_rates_m_s.iter()) {
+            if !v.is_finite() {
+                continue;
+            }
+            let sign: i8 = if v > 0.0 { 1 } else { -1 };
+            if libm::fabs(v) >= reversal_m_s {
+                any |= *d != 0 && *d != sign;
+                *d = sign;
+            } else if *d != 0 {
+                any = true;
+            }
+        }
+        any
+    }
+}
+
 /// The freeze test's state: its low-passes, the residual's baseline and its change's level.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Freeze {
@@ -146,13 +187,21 @@ pub struct Freeze {
     pushed_s: [f64; 2],
     /// Time since a leg last reversed, s (infinite: none yet).
     since_reversal_s: f64,
-    /// After a hold that ran out (a push taken for the residual, and learnt since), that
-    /// push's change, N and N m: a step the other way is its end, learnt as its start was.
+    /// The time held for the escape ([`ESCAPE_WINDOWS`]), s: it runs on through holds
+    /// that follow each other within [`BASELINE_S`] (a dip is no end), for each axis.
+    held_s: [f64; 2],
+    /// Time since the last hold ended, s, for each axis.
+    since_hold_s: [f64; 2],
+    /// The baseline when the holds under way began (they follow each other within
+    /// [`BASELINE_S`]): what a push taken for a static load is measured from, N and N m.
+    episode_baseline: Wrench,
+    /// The pushes held too long and taken for a static load, N and N m (base frame): the
+    /// observer subtracts them with the tare ([`Freeze::accepted`]).
+    accepted: Wrench,
+    /// The last push taken for a static load, N and N m: a step against it is its end.
     escaped_push: Option<Wrench>,
-    /// Whether a step the other way from `escaped_push` is under way, and the largest share of
-    /// that push it has come back by (0 to 1 and more).
+    /// Whether the estimate is settling after that push's end (the learning paused).
     returning: bool,
-    returned: f64,
 }
 
 impl Default for Freeze {
@@ -172,10 +221,19 @@ impl Freeze {
             start: [f64::NAN; 2],
             pushed_s: [0.0; 2],
             since_reversal_s: f64::INFINITY,
+            held_s: [0.0; 2],
+            since_hold_s: [f64::INFINITY; 2],
+            episode_baseline: Wrench::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            accepted: Wrench::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
             escaped_push: None,
             returning: false,
-            returned: 0.0,
         }
+    }
+
+    /// The pushes held longer than [`ESCAPE_WINDOWS`] windows and taken for a static load,
+    /// N and N m (base frame): part of the tare while they last.
+    pub fn accepted(&self) -> &Wrench {
+        &self.accepted
     }
 
     /// One sample of `dt_s` (s) with the adapted wrench estimate (N, N m, base frame);
@@ -206,9 +264,8 @@ impl Freeze {
         if restart {
             self.pushed_s = [0.0; 2];
             self.baseline = *wrench;
-            self.escaped_push = None;
             self.returning = false;
-            self.returned = 0.0;
+            self.held_s = [0.0; 2];
         }
         let push_filter_s = PUSH_FILTER_S.max(PUSH_FILTER_PERIODS * dt_s);
         self.fast += (wrench - self.fast) * gain(FREEZE_FILTER_S);
@@ -225,14 +282,16 @@ impl Freeze {
         let fast = [linear(&self.fast).norm(), angular(&self.fast).norm()];
         let fixed_free = fast[0] < limits.fixed[0] && fast[1] < limits.fixed[1];
         // Not while the fixed level freezes: a push above it stays out of the baseline.
-        let holding = self.pushed_s.iter().any(|&t| t > 0.0);
-        if explained && !holding && fixed_free {
+        // Holds under way, or one that ended less than the gap ago (a dip of the same push).
+        let gap = BASELINE_S.max(limits.lookback_s);
+        let in_episode = (0..2).any(|k| self.pushed_s[k] > 0.0 || self.since_hold_s[k] < gap);
+        if explained && !in_episode && fixed_free {
             self.baseline = self.slow;
         }
         let change = self.slow - self.baseline;
         let size = [linear(&self.slow).norm(), angular(&self.slow).norm()];
-        // Whether the change is against a push taken for the residual (its end), force and
-        // moment: more than 120 degrees from it.
+        // Whether the change is against the push taken for a static load (its end), force and
+        // moment: more than 120 degrees from it, on an axis it was on.
         let against = self.escaped_push.map(|p| {
             let opposite = |c: nalgebra::Vector3<f64>, p: nalgebra::Vector3<f64>| {
                 c.dot(&p) < -0.5 * c.norm() * p.norm()
@@ -243,8 +302,14 @@ impl Freeze {
             ]
         });
         let change = [linear(&change).norm(), angular(&change).norm()];
+        if !in_episode {
+            self.episode_baseline = self.baseline;
+        }
         let mut free = true;
         let mut over_any = false;
+        let mut ended = false;
+        let mut escaped = false;
+        let step = dt_s.max(0.0);
         for k in 0..2 {
             let fixed = limits.fixed[k];
             free &= fast[k] < fixed;
@@ -260,69 +325,93 @@ impl Freeze {
                 .max(limits.floor[k])
                 .min(fixed);
             let over = change[k] >= push;
+            over_any |= over;
             let since = self.pushed_s[k];
-            let step = dt_s.max(0.0);
             self.pushed_s[k] = if since == 0.0 {
                 // A change over the level freezes at once (what it taught meanwhile is the
-                // look-back's to undo), unless it is against a push that was taken for the
-                // residual: that push's end, learnt back as its start was.
-                // (On an axis that push was on: at least the level.)
+                // look-back's to undo), unless it is against the push taken for a static
+                // load: that push's end.
                 let pushed = self
                     .escaped_push
                     .map_or(0.0, |p| [linear(&p).norm(), angular(&p).norm()][k]);
-                let returning = over && pushed >= push && against.is_some_and(|a| a[k]);
-                if returning {
+                let back = pushed >= limits.floor[k] && against.is_some_and(|a| a[k]);
+                if back && change[k] >= RELEASE_SHARE * pushed {
+                    ended = true;
+                } else if back && over {
+                    // On its way back: paused, no hold, until it is half way.
                     self.returning = true;
-                    self.returned = self.returned.max(change[k] / pushed);
                 }
-                if over && !explained && !returning {
+                if over && !explained && !self.returning && !ended && !back {
                     step.max(f64::MIN_POSITIVE)
                 } else {
                     0.0
                 }
             } else if since < limits.lookback_s {
                 // Not yet a push: a noise peak over the level is over when it falls below it.
-                // Once a push, a push taken for the residual before it is forgotten.
                 if over {
-                    if since + step >= limits.lookback_s {
-                        self.escaped_push = None;
-                    }
                     since + step
                 } else {
                     0.0
                 }
             } else if change[k] < RELEASE_SHARE * push || size[k] < RELEASE_SHARE * limits.floor[k]
             {
-                // The change is gone, or the estimate itself is (nothing left to keep from
-                // the learning: a push that began where the baseline followed, at a
-                // reversal, ends as a change the other way).
+                // A push: held until the change is gone, or the estimate itself is (nothing
+                // left to keep from the learning: a push that began where the baseline
+                // followed, at a reversal, ends as a change the other way).
                 0.0
-            } else if since >= ESCAPE_WINDOWS * limits.window_s {
-                // Held too long for a push: it is the residual now (and its end, a step back,
-                // is no push either).
-                self.escaped_push = Some(self.slow - self.baseline);
-                self.returning = false;
-                self.returned = 0.0;
-                self.baseline = self.slow;
+            } else if self.held_s[k] >= ESCAPE_WINDOWS * limits.window_s {
+                escaped = true;
                 0.0
             } else {
                 since + step
             };
-            free &= self.pushed_s[k] == 0.0;
-            over_any |= over;
-        }
-        if self.returning && !over_any {
-            // A step against that push is over: its end if it came back by half of it or more
-            // (forgotten then), else the adaptation learning it away.
-            if self.returned >= RELEASE_SHARE {
-                self.escaped_push = None;
+            // The escape's clock: on through holds that follow each other within the baseline's
+            // time constant (a dip of the same push).
+            if self.pushed_s[k] > 0.0 {
+                if since == 0.0 && self.since_hold_s[k] >= gap {
+                    self.held_s[k] = 0.0;
+                }
+                self.held_s[k] += step;
+                self.since_hold_s[k] = 0.0;
+            } else {
+                self.since_hold_s[k] += step;
             }
-            self.returning = false;
-            self.returned = 0.0;
         }
+        if escaped {
+            // Held too long for a push: a static load now (a payload put on, a hand that stays),
+            // taken with the tare, not learnt (learning a push as friction after a long hold
+            // set a machine oscillating); the holds end as the estimate drops by it.
+            let p = self.slow - self.episode_baseline;
+            self.baseline = self.episode_baseline;
+            self.accepted += p;
+            self.slow -= p;
+            self.fast -= p;
+            self.escaped_push = Some(p);
+            self.pushed_s = [0.0; 2];
+            self.held_s = [0.0; 2];
+            self.since_hold_s = [f64::INFINITY; 2];
+        }
+        if ended {
+            // That load's end: no longer subtracted; the learning pauses while the estimate
+            // settles (the step's rest reads as the opposite of what it has not yet shown).
+            if let Some(p) = self.escaped_push.take() {
+                self.accepted -= p;
+                self.slow += p;
+                self.fast += p;
+            }
+            self.returning = true;
+        } else if self.returning && !over_any {
+            self.returning = false;
+        }
+        for k in 0..2 {
+            free &= self.pushed_s[k] == 0.0;
+        }
+        free &= !self.returning;
         // The baseline and the change's level follow only while free: a push stays a change.
         // Not the level within a reversal (the change is zero there by the baseline's jump).
-        if free && !restart && !explained {
+        // Nor between the holds of one push (its dips).
+        let in_episode = (0..2).any(|k| self.pushed_s[k] > 0.0 || self.since_hold_s[k] < gap);
+        if free && !restart && !explained && !in_episode {
             self.baseline += (self.slow - self.baseline) * gain(BASELINE_S);
             let keep = 1.0 - gain(limits.window_s);
             let g = gain(LEVEL_S);
@@ -369,9 +458,36 @@ mod tests {
         x: impl Fn(usize) -> f64,
         r: impl Fn(usize) -> bool,
     ) -> usize {
+        // As the observer does: the estimate without what the test took for a static load.
         (0..n)
-            .filter(|&k| f.update(&force(x(k)), 1e-3, false, r(k), &LIMITS))
+            .filter(|&k| {
+                let w = force(x(k)) - f.accepted;
+                f.update(&w, 1e-3, false, r(k), &LIMITS)
+            })
             .count()
+    }
+
+    #[test]
+    fn a_leg_reverses_only_after_it_has_moved() {
+        use crate::pose::PerLeg;
+        let mut r = Reversals::new();
+        let rev = 0.01;
+        let legs = |v0: f64, v1: f64| PerLeg::from_row_slice(&[v0, v1, 0.0, 0.0, 0.0, 0.0]);
+        // Leg 1 crawls (never at the reversal rate): never reversing, whatever its sign.
+        for v in [0.005, -0.005, 0.009, -0.009, 0.0] {
+            assert!(!r.update(&legs(0.0, v), rev));
+        }
+        // Leg 0 moves, then slows through zero: reversing below the reversal rate, and at
+        // the sample it is back above it the other way.
+        assert!(!r.update(&legs(0.05, 0.0), rev));
+        assert!(!r.update(&legs(0.015, 0.0), rev));
+        assert!(r.update(&legs(0.005, 0.0), rev));
+        assert!(r.update(&legs(-0.005, 0.0), rev));
+        assert!(r.update(&legs(-0.015, 0.0), rev));
+        assert!(!r.update(&legs(-0.05, 0.0), rev));
+        // A sign change from one sample to the next (straight segments): reversing.
+        assert!(r.update(&legs(0.05, 0.0), rev));
+        assert!(!r.update(&legs(0.05, f64::NAN), rev));
     }
 
     #[test]
@@ -463,25 +579,42 @@ mod tests {
     }
 
     #[test]
-    fn an_error_that_stays_is_learnt_after_a_while() {
+    fn a_step_that_stays_is_taken_for_a_static_load_after_two_windows() {
         let mut f = Freeze::new();
         run(&mut f, 10_000, |_| 1.0);
-        // A new constant 20 N error: held for two windows (20 s), then the residual.
+        // A new constant 20 N (a payload put on): held for two windows (20 s), then taken with
+        // the tare, and the learning free again.
         let held = run(&mut f, 19_000, |_| 20.0);
         assert!(held < 100, "{held}");
         let later = run(&mut f, 3000, |_| 20.0);
         assert!(later > 1800, "{later}");
+        assert!((f.accepted()[0] - 19.0).abs() < 0.5, "{}", f.accepted()[0]);
     }
 
     #[test]
-    fn the_end_of_a_push_taken_for_the_residual_is_no_push() {
+    fn the_escape_s_clock_runs_on_through_dips() {
         let mut f = Freeze::new();
         run(&mut f, 10_000, |_| 1.0);
-        // 20 N for 25 s: held 20 s, then the residual.
+        // 20 N with a dip to 1 N of 150 ms every 2 s (each ends the hold for a moment): the
+        // clock runs on, and the push is a static load after the two windows.
+        let dips = |k: usize| if k % 2000 < 150 { 1.0 } else { 20.0 };
+        let free = run(&mut f, 19_000, dips);
+        assert!(f.accepted()[0] == 0.0 && free < 3000, "{free}");
+        run(&mut f, 3000, |_| 20.0);
+        assert!(f.accepted()[0] > 10.0, "{}", f.accepted()[0]);
+    }
+
+    #[test]
+    fn the_end_of_a_push_taken_for_a_static_load_is_no_push() {
+        let mut f = Freeze::new();
+        run(&mut f, 10_000, |_| 1.0);
+        // 20 N for 25 s: held 20 s, then a static load.
         run(&mut f, 25_000, |_| 20.0);
         assert_eq!(run(&mut f, 1000, |_| 20.0), 1000);
-        // Its end, back to 1 N: free (learnt back), not held as a push the other way.
-        assert!(run(&mut f, 1000, |_| 1.0) > 900);
+        // Its end, back to 1 N: the load no longer subtracted, a pause while the estimate
+        // settles, not a hold as a push the other way.
+        assert!(run(&mut f, 1000, |_| 1.0) > 800);
+        assert_eq!(f.accepted()[0], 0.0);
         // A new push after it is held again.
         assert!(run(&mut f, 1000, |_| 20.0) < 100);
     }

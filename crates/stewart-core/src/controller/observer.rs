@@ -7,7 +7,7 @@
 
 use super::adaptation::{Adaptation, AdaptationParams, LegCorrection, Response};
 use super::estimator::PaperEstimator;
-use super::freeze::{Freeze, FreezeLimits, PUSH_NOISE_SIGMAS, REVERSAL_SMOOTHINGS};
+use super::freeze::{Freeze, FreezeLimits, Reversals, PUSH_NOISE_SIGMAS, REVERSAL_SMOOTHINGS};
 use super::momentum::MomentumObserver;
 use super::tare_weight::TareWeight;
 use super::wrench_kalman::WrenchKalman;
@@ -288,8 +288,9 @@ pub struct WrenchObserver {
     adaptation: Adaptation,
     /// The leg forces' map to the wrench through the estimate's filter.
     map: WrenchMap,
-    /// When the adaptation may learn ([`Freeze`]).
+    /// When the adaptation may learn ([`Freeze`]), and which legs reverse for it.
     freeze: Freeze,
+    reversals: Reversals,
     /// The start tare's time accumulated, s; done when it reached `start_tare_s`.
     tare_elapsed_s: f64,
     /// The samples of the tare under way (the start tare's, or a caller's:
@@ -421,6 +422,7 @@ impl WrenchObserver {
             adaptation: Adaptation::new(params.adaptation, model)?,
             map: WrenchMap::new(),
             freeze: Freeze::new(),
+            reversals: Reversals::new(),
             tare_elapsed_s: 0.0,
             tare_window: TareWindow::empty(),
             tare_legs: TareLegs::zeros(),
@@ -464,6 +466,7 @@ impl WrenchObserver {
         Adaptation::copy_changing(&from.adaptation, &mut to.adaptation, changing.tare_or_split);
         to.map = from.map;
         to.freeze = from.freeze;
+        to.reversals = from.reversals;
         to.tare_elapsed_s = from.tare_elapsed_s;
         if changing.tare {
             to.tare_window = from.tare_window;
@@ -887,10 +890,11 @@ impl WrenchObserver {
                 self.set_tare_legs(TareLegs::zeros());
             }
         }
+        // With the tare, the pushes the push test took for a static load (held too long).
         let offset = if taring {
             Wrench::zeros()
         } else {
-            self.offset_at(data)
+            self.offset_at(data) + self.freeze.accepted()
         };
         // Until ready: nothing known (zero), or after a resync the last estimate, held.
         let hold = !ready && self.holding;
@@ -987,11 +991,10 @@ impl WrenchObserver {
             // The residual changes for a reason the push test knows: a leg reverses (the
             // model's Coulomb error flips), or the warm-up learns at its fastest.
             let reversal_m_s = REVERSAL_SMOOTHINGS * self.adaptation.smoothing_m_s();
-            let reversing = self.adaptation.warming_up()
-                || commanded
-                    .unwrap_or(rates)
-                    .iter()
-                    .any(|&v| libm::fabs(v) < reversal_m_s);
+            let reversing = self
+                .reversals
+                .update(&commanded.unwrap_or(rates), reversal_m_s)
+                || self.adaptation.warming_up();
             let free = self
                 .freeze
                 .update(&wrench, dt_s, self.samples <= 1, reversing, &limits);
