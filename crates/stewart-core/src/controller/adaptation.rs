@@ -949,16 +949,7 @@ impl Adaptation {
         free: bool,
         dt_s: f64,
     ) {
-        let psi = self.filtered;
-        self.learn(
-            raw_leg_forces_n,
-            &psi,
-            leg_rates_m_s,
-            free,
-            dt_s,
-            None,
-            None,
-        );
+        self.update_with_split(raw_leg_forces_n, leg_rates_m_s, free, dt_s, None, None);
     }
 
     #[allow(clippy::too_many_arguments)]

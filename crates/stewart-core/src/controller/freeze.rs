@@ -112,6 +112,11 @@ pub const LEVEL_S: f64 = 2.0;
 /// seconds is held whole.
 pub const ESCAPE_WINDOWS: f64 = 2.0;
 
+/// A wrench's force and moment magnitudes, N and N m.
+fn magnitudes(w: &Wrench) -> [f64; 2] {
+    [linear(w).norm(), angular(w).norm()]
+}
+
 /// The limits of one sample's freeze test.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FreezeLimits {
@@ -236,6 +241,12 @@ impl Freeze {
         &self.accepted
     }
 
+    /// Whether holds are under way, or one ended less than `gap` (s) ago: a dip of the same
+    /// push.
+    fn in_episode(&self, gap: f64) -> bool {
+        (0..2).any(|k| self.pushed_s[k] > 0.0 || self.since_hold_s[k] < gap)
+    }
+
     /// One sample of `dt_s` (s) with the adapted wrench estimate (N, N m, base frame);
     /// `restart`: the filters start on it (the level is kept: it is the residual of what the
     /// adaptation learnt, kept through resets); `reversing`: the residual changes for a reason
@@ -279,17 +290,18 @@ impl Freeze {
         // error's flip): the baseline follows it at once, and no hold begins.
         let explained = self.since_reversal_s
             < REVERSAL_TAIL_FILTERS * push_filter_s + limits.lookback_s.max(0.0);
-        let fast = [linear(&self.fast).norm(), angular(&self.fast).norm()];
+        let fast = magnitudes(&self.fast);
         let fixed_free = fast[0] < limits.fixed[0] && fast[1] < limits.fixed[1];
-        // Not while the fixed level freezes: a push above it stays out of the baseline.
-        // Holds under way, or one that ended less than the gap ago (a dip of the same push).
         let gap = BASELINE_S.max(limits.lookback_s);
-        let in_episode = (0..2).any(|k| self.pushed_s[k] > 0.0 || self.since_hold_s[k] < gap);
+        // Not while the fixed level freezes (a push above it stays out of the baseline), nor
+        // within one push's holds.
+        let in_episode = self.in_episode(gap);
         if explained && !in_episode && fixed_free {
             self.baseline = self.slow;
         }
         let change = self.slow - self.baseline;
-        let size = [linear(&self.slow).norm(), angular(&self.slow).norm()];
+        let size = magnitudes(&self.slow);
+        let pushed = self.escaped_push.map_or([0.0; 2], |p| magnitudes(&p));
         // Whether the change is against the push taken for a static load (its end), force and
         // moment: more than 120 degrees from it, on an axis it was on.
         let against = self.escaped_push.map(|p| {
@@ -301,7 +313,7 @@ impl Freeze {
                 opposite(angular(&change), angular(&p)),
             ]
         });
-        let change = [linear(&change).norm(), angular(&change).norm()];
+        let change = magnitudes(&change);
         if !in_episode {
             self.episode_baseline = self.baseline;
         }
@@ -331,11 +343,8 @@ impl Freeze {
                 // A change over the level freezes at once (what it taught meanwhile is the
                 // look-back's to undo), unless it is against the push taken for a static
                 // load: that push's end.
-                let pushed = self
-                    .escaped_push
-                    .map_or(0.0, |p| [linear(&p).norm(), angular(&p).norm()][k]);
-                let back = pushed >= limits.floor[k] && against.is_some_and(|a| a[k]);
-                if back && change[k] >= RELEASE_SHARE * pushed {
+                let back = pushed[k] >= limits.floor[k] && against.is_some_and(|a| a[k]);
+                if back && change[k] >= RELEASE_SHARE * pushed[k] {
                     ended = true;
                 } else if back && over {
                     // On its way back: paused, no hold, until it is half way.
@@ -410,8 +419,7 @@ impl Freeze {
         // The baseline and the change's level follow only while free: a push stays a change.
         // Not the level within a reversal (the change is zero there by the baseline's jump).
         // Nor between the holds of one push (its dips).
-        let in_episode = (0..2).any(|k| self.pushed_s[k] > 0.0 || self.since_hold_s[k] < gap);
-        if free && !restart && !explained && !in_episode {
+        if free && !restart && !explained && !self.in_episode(gap) {
             self.baseline += (self.slow - self.baseline) * gain(BASELINE_S);
             let keep = 1.0 - gain(limits.window_s);
             let g = gain(LEVEL_S);
