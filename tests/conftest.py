@@ -3,8 +3,10 @@ platform with another current sensor."""
 
 from __future__ import annotations
 
+import importlib.util
 import re
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -39,3 +41,14 @@ def reference_with_current_sensor(folder: Path, noise_a: float) -> Path:
     path = folder / "quiet.toml"
     path.write_text(text)
     return path
+
+
+def load_bench(name: str) -> ModuleType:
+    """The benchmark script ``benches/NAME.py`` as a module: tests that run its scenarios import
+    them from there rather than copy them."""
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location(name, root / "benches" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

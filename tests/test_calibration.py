@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_bench
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -319,12 +319,7 @@ def _excitation(folder, seed):
     """The identify excitation scaled to the 40 kg machine (``benches/bench_identify_machines.py``:
     amplitudes to its stroke, drive gains to its mass per leg and force per ampere; friction
     x1.5, payload 20 % of the platform, K_t x0.97, offsets +-2.5 current-noise sigmas)."""
-    spec = importlib.util.spec_from_file_location(
-        "bench_identify_machines", ROOT / "benches" / "bench_identify_machines.py"
-    )
-    assert spec is not None and spec.loader is not None
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = load_bench("bench_identify_machines")
     machine = folder / "m40.toml"
     machine.write_text(MACHINE_40KG)
     path = folder / f"excite-{seed}.toml"

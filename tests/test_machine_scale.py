@@ -4,26 +4,15 @@ reference platform: the platform files of ``benches/machines/`` in the closed lo
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
-from types import ModuleType
 
 import pytest
+from conftest import load_bench
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _bench() -> ModuleType:
-    spec = importlib.util.spec_from_file_location(
-        "bench_unseen_machines", ROOT / "benches" / "bench_unseen_machines.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-BENCH = _bench()
+BENCH = load_bench("bench_unseen_machines")
 
 
 def test_a_small_machines_push_is_felt_and_not_learnt_as_an_offset(tmp_path: Path) -> None:

@@ -153,6 +153,33 @@ fn main() {
         );
         series.push(s);
     }
+    // With a start tare that finds a weight: the tared load's inertia is followed and fitted
+    // in every update after it (`controller::load_inertia::LoadInertia`).
+    for ((name, method), inertia) in methods.into_iter().flat_map(|m| [(m, true), (m, false)]) {
+        let label = if inertia {
+            format!("full update with a start tare, {name}")
+        } else {
+            format!("full update with a start tare, no load inertia, {name}")
+        };
+        if !want(&label) {
+            continue;
+        }
+        let mut params = ControllerParams::paper(PERIOD);
+        params.estimator.method = method;
+        params.estimator.start_tare_s = 0.3;
+        params.estimator.tare_inertia = inertia;
+        let c = Controller::new(model.clone(), params).unwrap();
+        let sc = SupervisedController::new(c, SupervisorParams::default()).unwrap();
+        series.push(time(
+            &label,
+            n,
+            (Tick::new(&model), sc),
+            |(tick, _), k| tick.next(k, n),
+            |(tick, sc), _| {
+                black_box(sc.update(black_box(&tick.inputs), false));
+            },
+        ));
+    }
     // The stages, each on the same inputs. The controller without its supervisor: the
     // difference to the full update is the supervisor's share.
     for (name, method) in methods {

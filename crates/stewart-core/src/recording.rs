@@ -49,6 +49,7 @@ impl RecordingSettings {
             condition_limit,
             detect_changes: true,
             start_tare_s: 0.0,
+            tare_inertia: true,
             ..spec.observer_params(period_s, nominal)
         }
     }

@@ -347,6 +347,7 @@ fn the_start_tare_zeroes_a_static_load_the_model_does_not_know_and_hides_nothing
             use_drive_velocities: true,
             adaptation: AdaptationParams::off(),
             start_tare_s: tare,
+            tare_inertia: true,
             detect_changes: false,
         };
         let mut obs = WrenchObserver::new(params, 1e-3, &model).unwrap();

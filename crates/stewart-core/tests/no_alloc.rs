@@ -149,6 +149,7 @@ fn wrench_observers_do_not_allocate() {
                 ..AdaptationParams::default()
             },
             start_tare_s: 0.3,
+            tare_inertia: true,
             detect_changes: true,
         };
         let mut obs = WrenchObserver::new(params, 1e-3, &model).unwrap();

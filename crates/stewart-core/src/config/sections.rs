@@ -229,6 +229,13 @@ pub struct EstimatorSpec {
     /// Tare at enable: the estimate's mean over this long becomes its zero, s.
     #[serde(default = "default_start_tare")]
     pub start_tare: f64,
+    /// A load the start tare finds by its weight is given its inertia (`load_inertia::LoadInertia`).
+    #[serde(default = "default_tare_inertia")]
+    pub tare_inertia: bool,
+}
+
+fn default_tare_inertia() -> bool {
+    true
 }
 
 fn default_gate_join() -> f64 {
@@ -401,6 +408,7 @@ impl Default for EstimatorSpec {
             noise_sigmas: default_noise_sigmas(),
             adaptation: AdaptationSpec::default(),
             start_tare: default_start_tare(),
+            tare_inertia: default_tare_inertia(),
         }
     }
 }
@@ -447,6 +455,7 @@ impl EstimatorSpec {
             use_drive_velocities: self.accelerations == AccelerationSpec::DriveVelocities,
             adaptation: self.adaptation.params(&scale),
             start_tare_s: self.start_tare,
+            tare_inertia: self.tare_inertia,
             detect_changes: false,
         }
     }

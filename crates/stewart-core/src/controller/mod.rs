@@ -15,6 +15,7 @@ pub mod estimator;
 pub mod freeze;
 pub mod gate;
 pub mod kalman;
+mod load_inertia;
 pub mod machine_scale;
 pub mod momentum;
 pub mod observer;
@@ -144,6 +145,7 @@ impl ControllerParams {
                 use_drive_velocities: false,
                 adaptation: adaptation::AdaptationParams::default(),
                 start_tare_s: 0.0,
+                tare_inertia: true,
                 detect_changes: false,
             },
             gate: GateParams::default(),

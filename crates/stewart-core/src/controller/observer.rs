@@ -8,6 +8,7 @@
 use super::adaptation::{Adaptation, AdaptationParams, LegCorrection, Response};
 use super::estimator::PaperEstimator;
 use super::freeze::{Freeze, FreezeLimits, Reversals, PUSH_NOISE_SIGMAS, REVERSAL_SMOOTHINGS};
+use super::load_inertia::{FitTiming, LoadInertia};
 use super::momentum::MomentumObserver;
 use super::tare_weight::TareWeight;
 use super::wrench_kalman::WrenchKalman;
@@ -99,6 +100,12 @@ pub struct ObserverParams {
     /// without contact then (as a force sensor is zeroed). It takes up what the model does not
     /// know of the static load: an unknown payload, current offsets. 0: no tare at start.
     pub start_tare_s: f64,
+    /// Whether the share of a window's tare along gravity, taken as a load's weight (its moment
+    /// turns with the platform: `tare_weight`), also brings the load's inertia: its force to
+    /// accelerate, which the model does not ask of the drives, is added to the estimate through
+    /// the estimate's filter (`load_inertia::LoadInertia`). Off: the tare is the static load
+    /// only, and an unknown payload reads as a push against every acceleration.
+    pub tare_inertia: bool,
 }
 
 impl ObserverParams {
@@ -303,6 +310,8 @@ pub struct WrenchObserver {
     tare_legs: TareLegs,
     /// The weight in a window's tare, its moment turned with the platform.
     tare_weight: TareWeight,
+    /// The tared weight's inertia through the estimate's filter (with `params.tare_inertia`).
+    load_inertia: LoadInertia,
     /// Gravity, m/s^2, base frame (the model's), and the height of a tared load along the
     /// platform's z axis, m (the platform's centre of mass): for [`TareWeight`].
     gravity_base: nalgebra::Vector3<f64>,
@@ -427,6 +436,7 @@ impl WrenchObserver {
             tare_window: TareWindow::empty(),
             tare_legs: TareLegs::zeros(),
             tare_weight: TareWeight::zero(),
+            load_inertia: LoadInertia::new(),
             gravity_base: model.gravity_base,
             load_height_m: model.params.platform.com[2],
             holding: false,
@@ -468,6 +478,7 @@ impl WrenchObserver {
         to.freeze = from.freeze;
         to.reversals = from.reversals;
         to.tare_elapsed_s = from.tare_elapsed_s;
+        to.load_inertia = from.load_inertia;
         if changing.tare {
             to.tare_window = from.tare_window;
             to.tare_legs = from.tare_legs;
@@ -494,6 +505,14 @@ impl WrenchObserver {
     /// by the observer).
     pub fn static_split(&self) -> PerLeg {
         self.adaptation.static_split()
+    }
+
+    /// The inertia of the load the start tare found by its weight, fitted along the base axes
+    /// (kg; `load_inertia::LoadInertia`): what the estimate adds for it is these masses times
+    /// the load point's acceleration along each axis. Zeros without such a tare or with
+    /// `tare_inertia` off.
+    pub fn load_inertia_kg(&self) -> nalgebra::Vector3<f64> {
+        *self.load_inertia.mass_kg()
     }
 
     /// Starts the adaptation from known corrections (e.g. the previous run's), with
@@ -675,6 +694,29 @@ impl WrenchObserver {
             + self.adaptation.split_offset(&data.jacobian)
     }
 
+    /// The mass of the load a window's tare found by its weight, kg: the tare's force along
+    /// gravity over `g`, without the share of the model's friction error it took while the
+    /// legs moved as far as the adaptation has learnt it (`J0^T e`, [`WrenchObserver::offset_at`]:
+    /// a tare on a moving z axis holds tens of newtons of it along gravity, which are no
+    /// weight). Negative where the machine is lighter than its model, down to `-lightest_kg`;
+    /// zero without such a tare.
+    fn tared_mass_kg(&self, lightest_kg: f64) -> f64 {
+        let g2 = self.gravity_base.norm_squared();
+        if !(self.tare_weight.holds_weight() && g2 > 0.0) {
+            return 0.0;
+        }
+        let t = &self.tare_legs;
+        let friction = if t.jacobian.as_slice().iter().all(|&v| v == 0.0) {
+            Wrench::zeros()
+        } else {
+            let error = -self
+                .adaptation
+                .friction_correction(&t.direction, &t.rates_m_s);
+            t.jacobian.transpose() * error
+        };
+        (linear(&(self.offset - friction)).dot(&self.gravity_base) / g2).max(-lightest_kg)
+    }
+
     /// One sample (`input.dt_s` after the previous one, ignored on the first). `data` is
     /// workspace.
     pub fn update(
@@ -816,6 +858,22 @@ impl WrenchObserver {
             }
             _ => None,
         };
+        // The tared load's inertia, which the model does not know, at the method's instant
+        // (its twist is in `method_data`) through the same filter.
+        let inertia = self.params.tare_inertia && self.tare_weight.holds_weight();
+        let load = if ready && inertia {
+            self.load_inertia.follow(
+                self.tare_weight.lever_platform_m(),
+                method_data,
+                instant.map_or(dt_s, |at| at.dt_s),
+                response.as_ref(),
+            )
+        } else {
+            if !inertia {
+                self.load_inertia = LoadInertia::new();
+            }
+            PerLeg::zeros()
+        };
         // The leg rates the estimate belongs to, for the adaptation's friction law.
         let rates = match (&instant, drive_rates) {
             (_, Some(r)) => r,
@@ -856,7 +914,7 @@ impl WrenchObserver {
         } else {
             PerLeg::zeros()
         };
-        let raw_legs = leg_forces;
+        let raw_legs = leg_forces + load;
         let leg_forces = raw_legs + correction;
         crate::kinematics::update_position_reusing(model, data, pose, reuse);
         // Through the estimate's filter (super::wrench_map): a constant push on a moving
@@ -1019,6 +1077,19 @@ impl WrenchObserver {
                 split.as_ref(),
                 commanded.as_ref(),
             );
+            if inertia {
+                // What is left without the load's inertia: the fit's residual.
+                let left = raw_legs - load + self.adaptation.filtered_correction();
+                let p = self.adaptation.params();
+                let timing = FitTiming {
+                    window_s: p.time_constant_s,
+                    lookback_s: p.lookback_s,
+                    settle_s: p.settle_s,
+                };
+                let free = free && !self.adaptation.warming_up();
+                let prior = self.tared_mass_kg(0.5 * model.platform_mass_kg);
+                self.load_inertia.learn(&left, free, dt_s, &timing, prior);
+            }
         }
         Ok(ObserverOutput {
             wrench_base: wrench,

@@ -73,6 +73,16 @@ impl TareWeight {
         }
     }
 
+    /// Whether the tare held a weight (a force along gravity).
+    pub(crate) fn holds_weight(&self) -> bool {
+        self.force_base_n != Vector3::zeros()
+    }
+
+    /// The weight's point of action from the platform origin, m, platform frame.
+    pub(crate) fn lever_platform_m(&self) -> &Vector3<f64> {
+        &self.lever_platform_m
+    }
+
     /// The change of the weight's moment since the tare at platform rotation `rotation`, N m,
     /// base frame, about the platform origin: `(R c - R0 c) x F_w`.
     pub(crate) fn moment_change(&self, rotation: &Matrix3<f64>) -> Vector3<f64> {

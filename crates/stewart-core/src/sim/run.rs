@@ -73,6 +73,10 @@ pub fn log_columns() -> Vec<String> {
             c.push(format!("{name}_{i}_{unit}"));
         }
     }
+    // The tared load's fitted inertia along the base axes (`controller::tare_weight`).
+    for a in ["x", "y", "z"] {
+        c.push(format!("adapt_load_mass_{a}_kg"));
+    }
     c.extend([
         "contact".into(),
         "clamped".into(),
@@ -441,6 +445,13 @@ impl Simulation {
                 .controller()
                 .estimator()
                 .static_split()
+                .iter(),
+        );
+        row.extend(
+            self.controller
+                .controller()
+                .estimator()
+                .load_inertia_kg()
                 .iter(),
         );
         row.push(last.map_or(0.0, |o| o.contact as u8 as f64));

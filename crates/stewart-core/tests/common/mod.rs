@@ -116,6 +116,7 @@ pub fn observer_params(
         use_drive_velocities: true,
         adaptation: stewart_core::controller::adaptation::AdaptationParams::default(),
         start_tare_s: 0.0,
+        tare_inertia: true,
         detect_changes: false,
     }
 }
