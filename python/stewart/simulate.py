@@ -42,6 +42,7 @@ _UNITS = {
     "m_s": "m/s",
     "m_s2": "m/s^2",
     "n_s_m": "N s/m",
+    "kg": "kg",
 }
 _AXES = ["x", "y", "z", "rx", "ry", "rz"]
 
@@ -52,7 +53,7 @@ def _max_or_none(values: np.ndarray) -> float | None:
 
 def column_unit(name: str) -> str:
     """Return the unit of a log column from its suffix (``"1"`` for flags)."""
-    for suffix in ("_n_s_m", "_m_s2", "_m_s", "_nm", "_rad", "_s", "_m", "_n", "_a"):
+    for suffix in ("_n_s_m", "_m_s2", "_m_s", "_nm", "_rad", "_kg", "_s", "_m", "_n", "_a"):
         if name.endswith(suffix):
             return _UNITS[suffix[1:]]
     return "1"
