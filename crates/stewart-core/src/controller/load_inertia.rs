@@ -125,8 +125,9 @@ impl LoadInertia {
         }
     }
 
-    /// The filters start again at the next sample (the estimate's did); what was learnt stays.
-    fn restart(&mut self) {
+    /// The filters start again at the next sample (the estimate's did, or the samples have a
+    /// gap); what was learnt stays.
+    pub(crate) fn restart(&mut self) {
         self.started = false;
         self.phi = [PerLeg::zeros(); 3];
         self.momentum_error = [PerLeg::zeros(); 3];

@@ -540,6 +540,7 @@ impl WrenchObserver {
         }
         self.adaptation.restart_response();
         self.map.restart();
+        self.load_inertia.restart();
         self.samples = 0;
         self.contact = false;
         self.contact_force_n = nalgebra::Vector3::repeat(f64::NAN);
@@ -564,6 +565,8 @@ impl WrenchObserver {
                 self.map.resync_response();
             }
         }
+        // The load's velocity differences start again with the method's.
+        self.load_inertia.restart();
         self.samples = 0;
         self.holding = self.seen_ready;
     }
@@ -574,6 +577,8 @@ impl WrenchObserver {
         self.tare_elapsed_s = 0.0;
         self.tare_window = TareWindow::empty();
         self.set_tare_legs(TareLegs::zeros());
+        // A new load, if any, is fitted afresh.
+        self.load_inertia = LoadInertia::new();
     }
 
     /// What the legs did over the tare's window, for [`WrenchObserver::offset_at`] and the
