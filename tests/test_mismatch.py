@@ -84,8 +84,9 @@ def test_the_controller_reports_what_it_learnt():
 
     ctl = load_controller("paper-1khz")
     learnt = ctl.adaptation
-    assert set(learnt) == {"coulomb", "viscous", "offset", "static_split"}
-    assert all(v.shape == (6,) and not v.any() for v in learnt.values())
+    assert set(learnt) == {"coulomb", "viscous", "offset", "static_split", "load_mass"}
+    assert all(v.shape == (6,) and not v.any() for k, v in learnt.items() if k != "load_mass")
+    assert learnt["load_mass"].shape == (3,) and not learnt["load_mass"].any()
 
 
 def test_the_warmup_holds_compliance_off_while_it_learns():

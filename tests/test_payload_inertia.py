@@ -88,6 +88,11 @@ def test_the_fitted_inertia_is_the_payloads_along_the_axis_the_motion_excites(
     mass = [float(res.column(f"adapt_load_mass_{a}_kg")[at]) for a in "xyz"]
     assert 0.7 * 180.0 < mass[2] <= 1.02 * 180.0, mass
     assert abs(mass[0] - mass[2]) < 0.4 * mass[2] and abs(mass[1] - mass[2]) < 0.4 * mass[2], mass
+    # The same at the end of the run as the adaptation's dict, as Controller.adaptation.
+    assert np.array_equal(
+        res.adaptation()["load_mass"],
+        [res.column(f"adapt_load_mass_{a}_kg")[-1] for a in "xyz"],
+    )
     # In kilograms in the CSV header (a suffix the unit table did not know read as "1").
     assert column_unit("adapt_load_mass_z_kg") == "kg"
     # Before the warm-up's end nothing is fitted.

@@ -232,7 +232,8 @@ class WrenchEstimate:
 
     ``adaptation`` is what the online adaptation had learnt by the last sample, as
     ``Controller.adaptation`` gives it: ``coulomb`` (N), ``viscous`` (N s/m), ``offset`` (N)
-    and ``static_split`` (N), one value per leg.
+    and ``static_split`` (N), one value per leg, and ``load_mass`` (kg), the tared load's
+    inertia along the base axes x, y, z.
     """
 
     time: np.ndarray

@@ -99,13 +99,14 @@ class SimulationResult:
         -------
         dict
             ``coulomb`` (6,) N, ``viscous`` (6,) N s/m and ``offset`` (6,) N (a constant leg
-            force) beyond the controller's platform file, and ``static_split`` (6,) N (the
-            tare's share that is a constant leg force, with ``adaptation.static_split``), from
-            the last row of the ``adapt_*`` log columns (zeros with adaptation off), as
-            ``Controller.adaptation`` gives them.
+            force) beyond the controller's platform file, ``static_split`` (6,) N (the
+            tare's share that is a constant leg force, with ``adaptation.static_split``) and
+            ``load_mass`` (3,) kg (the tared load's inertia along the base axes, with
+            ``estimator.tare_inertia``), from the last row of the ``adapt_*`` log columns
+            (zeros with adaptation off), as ``Controller.adaptation`` gives them.
         """
         last = self.data[-1]
-        return {
+        learnt = {
             name: np.array(
                 [last[self.columns.index(f"adapt_{key}_{i}_{unit}")] for i in range(1, 7)]
             )
@@ -116,6 +117,10 @@ class SimulationResult:
                 ("static_split", "split", "n"),
             )
         }
+        learnt["load_mass"] = np.array(
+            [last[self.columns.index(f"adapt_load_mass_{a}_kg")] for a in "xyz"]
+        )
+        return learnt
 
     def to_pandas(self) -> Any:
         """Return the log as a pandas DataFrame (needs ``pip install 'stewart[pandas]'``)."""

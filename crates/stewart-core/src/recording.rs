@@ -78,6 +78,10 @@ pub struct RecordingEstimate {
     /// The static split's leg-space share of the tare by the last sample, N per leg (zeros
     /// unless `static_split` and a tare).
     pub static_split: PerLeg,
+    /// The tared load's inertia fitted along the base axes by the last sample, kg
+    /// ([`crate::controller::WrenchObserver::load_inertia_kg`]; zeros without a tare that
+    /// found a weight).
+    pub load_mass_kg: [f64; 3],
 }
 
 /// Runs the observer over a recording. `time_s` strictly increasing; `leg_lengths_m`,
@@ -208,5 +212,6 @@ pub fn estimate_recording(
         gaps,
         corrections: observer.corrections(),
         static_split: observer.static_split(),
+        load_mass_kg: observer.load_inertia_kg().into(),
     })
 }

@@ -241,19 +241,21 @@ pub(crate) fn estimate_wrench<'py>(
     dict.set_item("gaps", est.gaps)?;
     dict.set_item(
         "adaptation",
-        adaptation_dict(py, &est.corrections, &est.static_split)?,
+        adaptation_dict(py, &est.corrections, &est.static_split, &est.load_mass_kg)?,
     )?;
     Ok(dict)
 }
 
 /// What an online adaptation learnt per leg, beyond the platform file, as a dict: `coulomb`
-/// (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force), and `static_split`
-/// (6,) N (the tare's share that is a constant leg force, not a wrench). `Controller.adaptation`
-/// and `estimate_wrench`'s `adaptation`.
+/// (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force), `static_split` (6,) N
+/// (the tare's share that is a constant leg force, not a wrench), and `load_mass` (3,) kg (the
+/// tared load's inertia along the base axes). `Controller.adaptation` and `estimate_wrench`'s
+/// `adaptation`.
 pub(crate) fn adaptation_dict<'py>(
     py: Python<'py>,
     learnt: &[LegCorrection; 6],
     split: &PerLeg,
+    load_mass_kg: &[f64; 3],
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let column = |f: fn(&LegCorrection) -> f64| -> Vec<f64> { learnt.iter().map(f).collect() };
@@ -267,6 +269,7 @@ pub(crate) fn adaptation_dict<'py>(
         "static_split",
         PyArray1::from_vec(py, split.iter().copied().collect()),
     )?;
+    d.set_item("load_mass", PyArray1::from_vec(py, load_mass_kg.to_vec()))?;
     Ok(d)
 }
 
