@@ -23,6 +23,11 @@ const PRIOR_S: f64 = 2.0;
 /// adaptation's window (a parameter that is not excited is not moved).
 const PRIOR_ACCELERATION_M_S2: f64 = 0.1;
 
+/// `phi.phi` at [`PRIOR_ACCELERATION_M_S2`] along one axis, N^2/kg^2: a leg factor of about 1/5
+/// (a hexapod's legs share a force about evenly), over six legs. The prior's weight and the
+/// forgetting's rate are in its units.
+const REFERENCE_EXCITATION: f64 = 0.24 * PRIOR_ACCELERATION_M_S2 * PRIOR_ACCELERATION_M_S2;
+
 /// How many of its standard deviations each fitted mass is taken nearer to none.
 const CONFIDENCE_SIGMAS: f64 = 2.0;
 
@@ -242,8 +247,7 @@ impl LoadInertia {
             e.dot(e),
             1.0,
         ];
-        // A leg factor about 1/5 (a hexapod's legs share a force about evenly).
-        let reference = 0.24 * PRIOR_ACCELERATION_M_S2 * PRIOR_ACCELERATION_M_S2;
+        let reference = REFERENCE_EXCITATION;
         let usable = self.started && dt_s > 0.0 && x.iter().all(|v| v.is_finite());
         if !free {
             self.pending = [[0.0; 11]; 2];
@@ -290,15 +294,13 @@ impl LoadInertia {
     /// The masses the sums give (kg, base axes), each taken [`CONFIDENCE_SIGMAS`] of its
     /// deviation nearer to none; not yet within the tare's bound.
     fn solve(&self) -> Vector3<f64> {
-        let reference = 0.24 * PRIOR_ACCELERATION_M_S2 * PRIOR_ACCELERATION_M_S2;
-        let w0 = PRIOR_S * reference;
+        let w0 = PRIOR_S * REFERENCE_EXCITATION;
         // One mass for every axis first (a point mass: the sum of the three regressors), with
         // the prior of no load; then each axis' own, with that as its prior: an axis the
         // motion has not excited takes the mass of those it has.
-        let sum_all: f64 = (0..3)
-            .flat_map(|j| (0..3).map(move |k| (j, k)))
-            .map(|(j, k)| self.sums[pair(j, k)])
-            .sum();
+        // Every entry of the symmetric 3x3, row by row.
+        let [xx, xy, xz, yy, yz, zz] = [0, 1, 2, 3, 4, 5].map(|i| self.sums[i]);
+        let sum_all = xx + xy + xz + xy + yy + yz + xz + yz + zz;
         let point = (self.sums[6] + self.sums[7] + self.sums[8]) / (sum_all + w0);
         let point = if point.is_finite() { point } else { 0.0 };
         let info = Matrix3::from_fn(|j, k| self.sums[pair(j, k)] + if j == k { w0 } else { 0.0 });

@@ -376,6 +376,9 @@ pub(crate) struct Changing {
     tare: bool,
     /// The adaptation's tare terms and static split ([`Adaptation::copy_changing`]).
     tare_or_split: bool,
+    /// The tared load's inertia (followed and fitted while a window's tare holds a weight;
+    /// otherwise it is as new, and stays so).
+    load: bool,
 }
 
 /// A level raised to `sigmas` times the estimate's noise `noise` where that is more (an
@@ -448,12 +451,14 @@ impl WrenchObserver {
 
     /// What the next [`WrenchObserver::update`] (or [`WrenchObserver::resync`]) may change,
     /// to pass to [`WrenchObserver::copy_changing`]: the tare's parts while a tare is under
-    /// way, the static split's while it is learnt.
+    /// way, the static split's while it is learnt, the load's inertia while a tare holds a
+    /// weight.
     pub(crate) fn changing(&self) -> Changing {
         let tare = self.taring();
         Changing {
             tare,
             tare_or_split: self.adaptation.changes_tare_or_split(tare),
+            load: tare || (self.params.tare_inertia && self.tare_weight.holds_weight()),
         }
     }
 
@@ -478,7 +483,9 @@ impl WrenchObserver {
         to.freeze = from.freeze;
         to.reversals = from.reversals;
         to.tare_elapsed_s = from.tare_elapsed_s;
-        to.load_inertia = from.load_inertia;
+        if changing.load {
+            to.load_inertia = from.load_inertia;
+        }
         if changing.tare {
             to.tare_window = from.tare_window;
             to.tare_legs = from.tare_legs;
@@ -621,6 +628,7 @@ impl WrenchObserver {
             &self.gravity_base,
             self.load_height_m,
         );
+        self.load_inertia = LoadInertia::new();
         self.set_tare_legs(TareLegs {
             jacobian: w.legs.jacobian / n,
             direction: w.legs.direction / n,
@@ -643,6 +651,7 @@ impl WrenchObserver {
     pub fn tare(&mut self) {
         self.offset = self.last_raw;
         self.tare_weight = TareWeight::zero();
+        self.load_inertia = LoadInertia::new();
         self.set_tare_legs(TareLegs::zeros());
     }
 
@@ -651,6 +660,7 @@ impl WrenchObserver {
     pub fn set_offset(&mut self, offset: Wrench) {
         self.offset = offset;
         self.tare_weight = TareWeight::zero();
+        self.load_inertia = LoadInertia::new();
         self.set_tare_legs(TareLegs::zeros());
     }
 
@@ -684,19 +694,30 @@ impl WrenchObserver {
     /// the platform (a payload above the origin held as a fixed wrench is a negative rotational
     /// stiffness `m g h`).
     pub fn offset_at(&self, data: &Data) -> Wrench {
-        let t = &self.tare_legs;
         let m = self.tare_weight.moment_change(data.pose.rotation.matrix());
         let weight = Wrench::new(0.0, 0.0, 0.0, m.x, m.y, m.z);
-        if t.jacobian.as_slice().iter().all(|&v| v == 0.0) {
+        let Some(error) = self.tare_friction_error() else {
             return self.offset + weight;
-        }
-        let error = -self
-            .adaptation
-            .friction_correction(&t.direction, &t.rates_m_s);
+        };
         self.offset
             + weight
-            + (data.jacobian - t.jacobian).transpose() * error
+            + (data.jacobian - self.tare_legs.jacobian).transpose() * error
             + self.adaptation.split_offset(&data.jacobian)
+    }
+
+    /// The model's friction error along each leg at what the legs did over the tare's window,
+    /// as far as the adaptation has learnt it (N, `e = -(dc s + db v)`): the share of the tare
+    /// that moves with the legs. None for a tare at rest, set by hand, or none.
+    fn tare_friction_error(&self) -> Option<PerLeg> {
+        let t = &self.tare_legs;
+        if t.jacobian.as_slice().iter().all(|&v| v == 0.0) {
+            return None;
+        }
+        Some(
+            -self
+                .adaptation
+                .friction_correction(&t.direction, &t.rates_m_s),
+        )
     }
 
     /// The mass of the load a window's tare found by its weight, kg: the tare's force along
@@ -710,15 +731,9 @@ impl WrenchObserver {
         if !(self.tare_weight.holds_weight() && g2 > 0.0) {
             return 0.0;
         }
-        let t = &self.tare_legs;
-        let friction = if t.jacobian.as_slice().iter().all(|&v| v == 0.0) {
-            Wrench::zeros()
-        } else {
-            let error = -self
-                .adaptation
-                .friction_correction(&t.direction, &t.rates_m_s);
-            t.jacobian.transpose() * error
-        };
+        let friction = self
+            .tare_friction_error()
+            .map_or(Wrench::zeros(), |e| self.tare_legs.jacobian.transpose() * e);
         (linear(&(self.offset - friction)).dot(&self.gravity_base) / g2).max(-lightest_kg)
     }
 
@@ -874,9 +889,6 @@ impl WrenchObserver {
                 response.as_ref(),
             )
         } else {
-            if !inertia {
-                self.load_inertia = LoadInertia::new();
-            }
             PerLeg::zeros()
         };
         // The leg rates the estimate belongs to, for the adaptation's friction law.
