@@ -1,7 +1,8 @@
 """The loop on machines its defaults were not written for (docs/estimation.md).
 
 Run: python benches/bench_unseen_machines.py [--old] [--machines micro,simulator,half]
-(markdown table; about 5 minutes)
+[--set KEY=VALUE ...] (markdown table; about 5 minutes; ``--set`` overrides a scenario key of
+every run, the value parsed as TOML, e.g. ``--set plant.seed=2``)
 
 Three platform files in ``benches/machines/``: a 3 kg positioning hexapod (``micro``), a 1.2 t
 motion simulator (``simulator``) and the reference layout at half size (``half``). On each,
@@ -35,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from stewart.scenario import load_scenario
 from stewart.simulate import run
@@ -135,7 +137,15 @@ value = [{fx}, 0.0, {fz}, 0.0, 0.0, 0.0]
     return text
 
 
-def measure(name: str, period: float, method: str, hard: bool, old: bool, tmp: Path) -> dict:
+def measure(
+    name: str,
+    period: float,
+    method: str,
+    hard: bool,
+    old: bool,
+    tmp: Path,
+    sets: tuple[tuple[str, Any], ...] = (),
+) -> dict:
     """Run one scenario and return its figures."""
     path = tmp / f"{name}.toml"
     path.write_text(scenario_text(name, period, method, hard))
@@ -144,6 +154,8 @@ def measure(name: str, period: float, method: str, hard: bool, old: bool, tmp: P
         force_noise = 3e3 * min(1e-3 / period, 1.0)
         for key, value in {**OLD, "estimator.force_noise": force_noise}.items():
             sc.set(key, value)
+    for key, value in sets:
+        sc.set(key, value)
     res = run(sc)
     col = res.column
     t = col("time_s")
@@ -169,7 +181,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--old", action="store_true", help="the reference's constants")
     ap.add_argument("--machines", default=",".join(SETUP))
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
+    sets = tuple(
+        (k, tomllib.loads(f"v = {v}")["v"]) for k, v in (kv.split("=", 1) for kv in args.set)
+    )
     print(
         "| machine | rate | case | method | stops | free x / z % | false contact % | push x / z % |"
     )
@@ -179,7 +195,7 @@ def main() -> None:
             for period in (0.001, 0.02):
                 for hard in (False, True):
                     for method in ("paper", "momentum", "kalman"):
-                        r = measure(name, period, method, hard, args.old, Path(d))
+                        r = measure(name, period, method, hard, args.old, Path(d), sets)
                         nan = float("nan")
                         print(
                             f"| {name} | {1 / period:.0f} Hz | {'hard' if hard else 'new'} "

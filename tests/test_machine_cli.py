@@ -305,3 +305,43 @@ def test_run_refuses_an_output_folder_holding_its_machine_file(tmp_path: Path, c
     assert main(["machine", "run", str(m), push, "--out", str(tmp_path), "--sim", "--force"]) == 2
     assert "OutputError" in capsys.readouterr().err
     assert m.is_file()
+
+
+def test_regression_the_simulated_drives_left_out_the_scenario_s_stribeck_friction(
+    tmp_path: Path,
+) -> None:
+    # `SimulatedCia402Drives` built the scenario's machine without its Stribeck rise: `stewart
+    # machine record --sim` recorded the same currents at ratio 1 and 10 (found by a hostile
+    # review). Now its plant takes it as the simulation's does (`Scenario::plant_stribeck`):
+    # at ratio 3 and a Stribeck velocity far above the motion's (the whole Coulomb friction
+    # raised), the recorded currents are larger along the motion.
+    import contextlib
+    import io
+
+    text = (ROOT / "machines" / "excitation.toml").read_text(encoding="utf-8")
+    text = text.replace("duration = 10.0", "duration = 2.0")
+    currents = {}
+    for ratio in (1.0, 3.0):
+        trajectory = tmp_path / f"e{ratio}.toml"
+        trajectory.write_text(
+            text.replace(
+                "[mismatch]", f"[mismatch]\nstribeck_ratio = {ratio}\nstribeck_velocity = 10.0"
+            ),
+            encoding="utf-8",
+        )
+        rec = tmp_path / f"rec{ratio}"
+        argv = ["machine", "record", str(machine_file(tmp_path)), str(trajectory)]
+        argv += ["--out", str(rec), "--sim", "--period", "0.005"]
+        with contextlib.redirect_stdout(io.StringIO()):
+            assert main(argv) == 0
+        currents[ratio] = read_recording(rec / "recording.csv")
+    a, b = currents[1.0], currents[3.0]
+    n = min(len(a.time), len(b.time))
+    assert a.leg_rates is not None
+    rates = a.leg_rates[:n]
+    extra = b.currents[:n] - a.currents[:n]
+    # Coulomb 30 N (the file's 20 x 1.5) times 3: 60 N more along the motion, 0.11 A at
+    # 537 N/A over K_t 0.97; at least half of it where the legs move.
+    moving = np.abs(rates) > 0.01
+    assert moving.sum() > 100
+    assert float(np.mean((extra * np.sign(rates))[moving])) > 0.05

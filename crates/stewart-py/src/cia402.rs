@@ -403,6 +403,7 @@ impl SimulatedCia402Drives {
                     seed,
                     step_s,
                 )
+                .and_then(|p| Ok(p.with_stribeck(sc.plant_stribeck()?)))
             }
         }
         .map_err(|e| to_py(&e, "sim_drive"))?;

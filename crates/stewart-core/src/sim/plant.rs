@@ -86,6 +86,8 @@ pub struct Plant {
     current_report: CurrentReport,
     /// The fast integrator's state; `None` for the fine one.
     fast: Option<Box<LegSpace>>,
+    /// The machine's Stribeck rise of its Coulomb friction, if any ([`Plant::with_stribeck`]).
+    stribeck: Option<Stribeck>,
 }
 
 /// The mechanism in leg coordinates between two body steps (the `"fast"` integrator).
@@ -151,6 +153,8 @@ struct StageTerms {
     coulomb_n: PerLeg,
     viscous_n_s_m: PerLeg,
     inv_smoothing_s_m: f64,
+    /// The machine's Stribeck rise of the Coulomb friction at low speed, if any.
+    stribeck: Option<Stribeck>,
 }
 
 impl StageTerms {
@@ -162,7 +166,11 @@ impl StageTerms {
     fn accel(&self, v: &PerLeg, t: f64) -> PerLeg {
         let mut out = [0.0; 6];
         for (c, column) in self.g.iter().enumerate() {
-            let friction = self.coulomb_n[c] * tanh_from_exp(v[c] * self.inv_smoothing_s_m)
+            let mut coulomb = self.coulomb_n[c];
+            if let Some(s) = &self.stribeck {
+                coulomb *= s.factor(v[c]);
+            }
+            let friction = coulomb * tanh_from_exp(v[c] * self.inv_smoothing_s_m)
                 + self.viscous_n_s_m[c] * v[c];
             let f = self.held[c] - friction - self.bias[c] - self.rate[c] * t;
             for (o, gc) in out.iter_mut().zip(column) {
@@ -170,6 +178,63 @@ impl StageTerms {
             }
         }
         PerLeg::from(out)
+    }
+}
+
+/// The machine's friction at low speed above its Coulomb level (the Stribeck effect of a ball
+/// screw and its seals, which the model's Coulomb-viscous law, [`Model::leg_friction_force`],
+/// does not have): the Coulomb friction times
+/// `1 + (r - 1) exp(-(v / v_st)^2)`, `r` the breakaway (static) friction over the Coulomb
+/// friction and `v_st` the Stribeck velocity (`mismatch.stribeck_ratio`,
+/// `mismatch.stribeck_velocity`; [`Plant::with_stribeck`]). A plant-only law: the machine
+/// the model does not match.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stribeck {
+    /// `r - 1`, the rise at rest over the Coulomb friction (dimensionless).
+    excess: f64,
+    /// `1 / v_st`, s/m.
+    inv_velocity_s_m: f64,
+}
+
+impl Stribeck {
+    /// The largest breakaway over Coulomb friction accepted (no ball screw sticks ten times
+    /// harder than it slides; a larger one, or an infinite one, would only blow the plant up).
+    pub const MAX_RATIO: f64 = 10.0;
+    /// The Stribeck velocities accepted, m/s (below, `1 / v_st` loses its precision).
+    pub const MIN_VELOCITY_M_S: f64 = 1e-5;
+    /// See [`Stribeck::MIN_VELOCITY_M_S`].
+    pub const MAX_VELOCITY_M_S: f64 = 10.0;
+
+    /// The law for breakaway over Coulomb friction `ratio` (0 ..= [`Stribeck::MAX_RATIO`];
+    /// 1 is none) and Stribeck velocity `velocity_m_s` (m/s, within
+    /// [`Stribeck::MIN_VELOCITY_M_S`] ..= [`Stribeck::MAX_VELOCITY_M_S`]); `None` for
+    /// `ratio = 1`.
+    pub fn new(ratio: f64, velocity_m_s: f64) -> Result<Option<Self>> {
+        if !(0.0..=Self::MAX_RATIO).contains(&ratio) {
+            return Err(Error::InvalidParameter {
+                field: "mismatch.stribeck_ratio",
+                value: ratio,
+                rule: "must be within 0 ..= 10 (1: no Stribeck rise)",
+            });
+        }
+        if !(Self::MIN_VELOCITY_M_S..=Self::MAX_VELOCITY_M_S).contains(&velocity_m_s) {
+            return Err(Error::InvalidParameter {
+                field: "mismatch.stribeck_velocity",
+                value: velocity_m_s,
+                rule: "must be within 1e-5 ..= 10 m/s",
+            });
+        }
+        Ok((ratio != 1.0).then_some(Self {
+            excess: ratio - 1.0,
+            inv_velocity_s_m: 1.0 / velocity_m_s,
+        }))
+    }
+
+    /// The factor on the Coulomb friction at leg rate `v_m_s` (m/s).
+    #[inline]
+    pub fn factor(&self, v_m_s: f64) -> f64 {
+        let x = v_m_s * self.inv_velocity_s_m;
+        1.0 + self.excess * libm::exp(-x * x)
     }
 }
 
@@ -288,6 +353,7 @@ impl Plant {
             last_step_s: 0.0,
             current_report: CurrentReport::PeriodMean,
             fast: None,
+            stribeck: None,
         };
         // The velocity loop differences the encoder: start it one step behind, on the motion.
         let enc = plant.encoder();
@@ -422,6 +488,29 @@ impl Plant {
         self.quantize(&lengths)
     }
 
+    /// This plant with a Stribeck rise of its legs' Coulomb friction at low speed
+    /// ([`Stribeck`]; `None`: the model's Coulomb-viscous law), for both integrators. The
+    /// drives are primed at [`Plant::new`] with the model's law (the same at rest).
+    pub fn with_stribeck(mut self, stribeck: Option<Stribeck>) -> Self {
+        self.stribeck = stribeck;
+        self
+    }
+
+    /// The machine's friction force along leg `i` (N) at leg rate `v_m_s` (m/s), opposing the
+    /// motion: [`Model::leg_friction_force`], its Coulomb share (the law less its viscous
+    /// term) times the Stribeck factor where the plant has one.
+    #[inline]
+    pub fn friction_n(&self, i: usize, v_m_s: f64) -> f64 {
+        let f = self.model.leg_friction_force(i, v_m_s);
+        match &self.stribeck {
+            None => f,
+            Some(s) => {
+                let coulomb = f - self.model.leg_drives[i].viscous_n_s_m * v_m_s;
+                f + (s.factor(v_m_s) - 1.0) * coulomb
+            }
+        }
+    }
+
     /// Leg lengths (m) through the encoders: to one count of the motor, rounded down.
     fn quantize(&self, lengths_m: &PerLeg) -> PerLeg {
         let counts = self.model.params.sensing.encoder_counts_per_rev as f64;
@@ -500,7 +589,7 @@ impl Plant {
         let model = &self.model;
         let forces = PerLeg::from_fn(|i, _| {
             self.drives[i].current_a * model.leg_drives[i].force_per_amp_n_a
-                - model.leg_friction_force(i, rates[i])
+                - self.friction_n(i, rates[i])
         });
         forward_dynamics(
             &self.model,
@@ -628,6 +717,7 @@ impl Plant {
             coulomb_n: fc,
             viscous_n_s_m: fv,
             inv_smoothing_s_m: inv_vs,
+            stribeck: self.stribeck,
         };
         let accel = |v: &PerLeg, t: f64| stage.accel(v, t);
         let (l0, v0) = (legs.lengths_m, legs.rates_m_s);
@@ -683,7 +773,48 @@ impl Plant {
 
 #[cfg(test)]
 mod tests {
-    use super::floor;
+    use super::{floor, Plant, Stribeck};
+
+    #[test]
+    fn stribeck_friction_is_the_law_and_none_at_a_ratio_of_one() {
+        let model = crate::platform_file::model_from_toml(include_str!(
+            "../../../../presets/reference.toml"
+        ))
+        .unwrap();
+        let plain = Plant::at_home(model.clone(), 0, 1e-4).unwrap();
+        assert!(Stribeck::new(1.0, 0.02).unwrap().is_none());
+        let s = Stribeck::new(1.5, 0.02).unwrap().unwrap();
+        let rough = Plant::at_home(model.clone(), 0, 1e-4)
+            .unwrap()
+            .with_stribeck(Some(s));
+        let d = &model.leg_drives[2];
+        let vs = model.params.actuator.friction_smoothing_velocity.unwrap();
+        for v in [-0.3, -0.02, -1e-3, 0.0, 5e-4, 0.01, 0.02, 0.1, 0.3] {
+            let law = d.coulomb_n * (1.0 + 0.5 * (-(v / 0.02f64).powi(2)).exp()) * (v / vs).tanh()
+                + d.viscous_n_s_m * v;
+            assert!((rough.friction_n(2, v) - law).abs() < 1e-9, "v = {v}");
+            assert_eq!(plain.friction_n(2, v), model.leg_friction_force(2, v));
+        }
+        assert_eq!(s.factor(0.0), 1.5);
+        assert!((s.factor(1.0) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_stribeck_setting_out_of_range_is_refused_naming_it() {
+        for (ratio, v) in [
+            (-0.1, 0.01),
+            (f64::INFINITY, 0.01),
+            (f64::NAN, 0.01),
+            (11.0, 0.01),
+        ] {
+            let e = Stribeck::new(ratio, v).unwrap_err().to_string();
+            assert!(e.contains("mismatch.stribeck_ratio"), "{e}");
+        }
+        for v in [0.0, -0.01, 1e-320, f64::NAN, f64::INFINITY] {
+            let e = Stribeck::new(1.5, v).unwrap_err().to_string();
+            assert!(e.contains("mismatch.stribeck_velocity"), "{e}");
+        }
+    }
 
     #[test]
     fn floor_by_truncation_matches_f64_floor() {

@@ -177,7 +177,8 @@ impl Simulation {
             scenario.plant.body_ticks(scenario.controller.period),
             scenario.wrench_depends_on_pose(),
         )?
-        .with_current_report(scenario.plant.current_report);
+        .with_current_report(scenario.plant.current_report)
+        .with_stribeck(scenario.plant_stribeck()?);
         let step_s = scenario.plant.step;
         let substeps = libm::round(scenario.controller.period / step_s) as usize;
         let samples_total =

@@ -350,6 +350,13 @@ pub struct MismatchSpec {
     pub torque_constant_scale: f64,
     /// Offset of each measured current, A.
     pub current_offset: [f64; 6],
+    /// The machine's breakaway (static) friction over its Coulomb friction: a Stribeck rise
+    /// at low speed the model's Coulomb-viscous law does not have (`sim::plant::Stribeck`).
+    /// 1: none (the default); 0 ..= 10.
+    pub stribeck_ratio: f64,
+    /// The Stribeck velocity, m/s (leg rate): the rise fades as `exp(-(v / v_st)^2)`. 0.01;
+    /// 1e-5 ..= 10.
+    pub stribeck_velocity: f64,
 }
 
 impl Default for MismatchSpec {
@@ -359,6 +366,8 @@ impl Default for MismatchSpec {
             friction_scale: 1.0,
             torque_constant_scale: 1.0,
             current_offset: [0.0; 6],
+            stribeck_ratio: 1.0,
+            stribeck_velocity: 0.01,
         }
     }
 }
@@ -704,6 +713,7 @@ impl Scenario {
         if !m.current_offset.iter().all(|v| v.is_finite()) {
             return Err(bad("mismatch.current_offset", f64::NAN, "must be finite"));
         }
+        self.plant_stribeck()?;
         Ok(())
     }
 
@@ -724,6 +734,16 @@ impl Scenario {
             }
         }
         p
+    }
+
+    /// The machine's Stribeck rise of its legs' friction (`mismatch.stribeck_*`), for
+    /// [`super::plant::Plant::with_stribeck`]: every plant built from this scenario takes it
+    /// (the simulation's, the simulated CiA 402 drives').
+    pub fn plant_stribeck(&self) -> Result<Option<super::plant::Stribeck>> {
+        super::plant::Stribeck::new(
+            self.mismatch.stribeck_ratio,
+            self.mismatch.stribeck_velocity,
+        )
     }
 
     /// The controller's parameters.
