@@ -84,6 +84,8 @@ REFUSED = {
     "max_offset": -1.0,
     "push_level": float("inf"),
     "static_split": 1.5,
+    "speed_range": 0.5,
+    "slow_motion": -1.0,
 }
 
 

@@ -51,7 +51,19 @@ def test_regression_an_unknown_payload_stopped_the_heavy_machine_at_its_push(
     against every acceleration, a virtual mass nearly the impedance's 200 kg; the push loop
     rang at 20 Hz until the contact force limit stopped the machine."""
     new = _measure(monkeypatch, tmp_path, method, ONLY_PAYLOAD)
-    old = _measure(monkeypatch, tmp_path, method, {**ONLY_PAYLOAD, "estimator.tare_inertia": False})
+    # The bug's setting: no inertia, and the learnt friction applied at every speed (with the
+    # fade beyond the learnt speeds, `adaptation.speed_range`, the Kalman method's run no
+    # longer stops even without the inertia: measured, no stop, push x +1.8 %, z +12.9 %).
+    old = _measure(
+        monkeypatch,
+        tmp_path,
+        method,
+        {
+            **ONLY_PAYLOAD,
+            "estimator.tare_inertia": False,
+            "estimator.adaptation.speed_range": 0.0,
+        },
+    )
     assert "contact_force_limit" in old["stops"], old
     assert not new["stops"], new
     assert abs(new["x"]) < 5.0 and abs(new["z"]) < 5.0, new

@@ -79,7 +79,7 @@ pub struct RecordingEstimate {
     /// unless `static_split` and a tare).
     pub static_split: PerLeg,
     /// The tared load's inertia fitted along the base axes by the last sample, kg
-    /// ([`crate::controller::WrenchObserver::load_inertia_kg`]; zeros without a tare that
+    /// ([`crate::controller::observer::WrenchObserver::load_inertia_kg`]; zeros without a tare that
     /// found a weight).
     pub load_mass_kg: [f64; 3],
 }

@@ -53,9 +53,11 @@ fn nothing_is_learnt_at_rest_in_contact_or_while_disabled() {
     let params = AdaptationParams::default();
     let mut a = Adaptation::new(params, &model).unwrap();
     let big = PerLeg::repeat(-50.0);
-    // At rest (stiction makes the friction anything): nothing.
+    // At rest (stiction makes the friction anything): nothing. Below a tenth of `min_speed`,
+    // the slowest a leg is learnt even with `slow_motion` on (then a steady 1 mm/s, a fifth
+    // of `min_speed`, is a slow motion, and is learnt).
     for _ in 0..5_000 {
-        a.update(&big, &PerLeg::repeat(0.001), true, 1e-3);
+        a.update(&big, &PerLeg::repeat(0.0004), true, 1e-3);
     }
     assert!(a.corrections().iter().all(|c| c.offset_n == 0.0));
     // Moving, but not free: nothing either.

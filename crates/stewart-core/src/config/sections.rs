@@ -294,6 +294,12 @@ pub struct AdaptationSpec {
     pub push_level: f64,
     /// Tell a tare's current offsets (leg space) from its payload (wrench) while moving.
     pub static_split: bool,
+    /// The learnt friction is trusted up to this many times the learnt RMS leg speed, and
+    /// fades beyond (0: no fade).
+    pub speed_range: f64,
+    /// A leg moving slower than this many times `min_speed` (RMS) is learnt below it, down to
+    /// a tenth (0, the default: never; 5 measured).
+    pub slow_motion: f64,
 }
 
 impl Default for AdaptationSpec {
@@ -315,6 +321,8 @@ impl Default for AdaptationSpec {
             max_offset: None,
             push_level: d.push_level,
             static_split: d.static_split,
+            speed_range: d.speed_range,
+            slow_motion: d.slow_motion,
         }
     }
 }
@@ -346,6 +354,8 @@ impl AdaptationSpec {
             max_offset_n: self.max_offset.unwrap_or(d.max_offset_n),
             push_level: self.push_level,
             static_split: self.static_split,
+            speed_range: self.speed_range,
+            slow_motion: self.slow_motion,
         }
     }
 }

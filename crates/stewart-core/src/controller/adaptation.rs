@@ -27,13 +27,17 @@
 //!   contact (a freeze as long as `lookback_s`) nothing is learnt for `settle_s`, after a
 //!   shorter freeze for its length and `lookback_s`; only for a
 //!   leg moving faster than `min_speed_m_s` (at rest, stiction makes the friction anything
-//!   within its Coulomb band: nothing is learnt there), and in a loop only while the reference
-//!   moves it that fast too (a motion it did not command is a yield to an estimated force:
+//!   within its Coulomb band: nothing is learnt there; with `slow_motion`, on a leg that moves
+//!   slowly throughout, down to a tenth of it, [`Adaptation::min_speed_of`]), and in a loop
+//!   only while the
+//!   reference moves it that fast too (a motion it did not command is a yield to an estimated force:
 //!   [`Adaptation::update_with_split`]);
 //! - undone on contact: a freeze as long as `lookback_s` takes the samples of the last
 //!   `lookback_s` (to twice that) out of the window again: the freeze sees a push only once
 //!   the estimate has risen through its filter, and the push's first samples are not learnt;
 //! - nothing forgotten while not adapting: a parameter not excited is not moved;
+//! - applied near the speeds learnt at: the learnt friction change fades beyond
+//!   `speed_range` times the RMS speed of the samples learnt from ([`Adaptation::speed_fade`]);
 //! - the corrections are bounded (`max_*`); one at its bound is reported as runaway
 //!   ([`Adaptation::runaway`]), for the supervisor.
 //!
@@ -148,6 +152,23 @@ pub const LOOKBACK_PERIODS: f64 = 20.0;
 /// at its push, the estimate 54 N short).
 pub const MAX_LOOKBACK_SHARE: f64 = 0.1;
 
+/// The [`AdaptationParams::slow_motion`] measured (off by default): 5 (the shipped scenarios
+/// and the unseen machines' bench move their legs at 16-36 times `min_speed`, and keep it).
+pub const SLOW_MOTION: f64 = 5.0;
+
+/// The least [`Adaptation::min_speed_of`], as a share of `min_speed_m_s` (a tenth: 0.5 mm/s on
+/// the reference platform, five times its encoders' velocity quantum at rest).
+pub const SLOW_FLOOR: f64 = 0.1;
+
+/// [`AdaptationParams::speed_range`]'s default.
+pub const DEFAULT_SPEED_RANGE: f64 = 2.0;
+
+/// The largest [`AdaptationParams::slow_motion`].
+const MAX_SLOW_MOTION: f64 = 100.0;
+
+/// The largest [`AdaptationParams::speed_range`] (beyond, there is no fade in practice).
+const MAX_SPEED_RANGE: f64 = 1000.0;
+
 /// The largest time-like adaptation setting, s.
 const MAX_TIME_S: f64 = 1e9;
 
@@ -161,6 +182,32 @@ const MAX_PUSH_LEVEL: f64 = 100.0;
 /// The rules [`MAX_TIME_S`] and [`MAX_SPEED_M_S`] state.
 const NO_INF_TIME: &str = "must be < 1e9 s (inf is not a value here)";
 const NO_INF_SPEED: &str = "must be <= 10 m/s";
+
+/// A leg's speed over the adaptation's window: the weighted sums of `v^2 dt` (m^2/s) and `dt`
+/// (s), forgotten as the window is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SpeedWindow {
+    sq: f64,
+    time_s: f64,
+}
+
+impl SpeedWindow {
+    const EMPTY: Self = Self {
+        sq: 0.0,
+        time_s: 0.0,
+    };
+
+    /// One sample at rate `v` (m/s) lasting `dt_s`, after forgetting by `forget`.
+    fn add(&mut self, v: f64, dt_s: f64, forget: f64) {
+        self.sq = self.sq * forget + v * v * dt_s;
+        self.time_s = self.time_s * forget + dt_s;
+    }
+
+    /// The mean square speed, m^2/s^2; None before a sample.
+    fn mean_square(&self) -> Option<f64> {
+        (self.time_s > 0.0).then(|| self.sq / self.time_s)
+    }
+}
 
 /// Sums of the window's latest samples, which a contact may still undo (the look-back), per leg.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -250,6 +297,19 @@ pub struct AdaptationParams {
     /// reference (one sine in z) the pose moves with the acceleration, and an unknown payload's
     /// inertia reads as the split (docs/estimation.md, "A harder machine").
     pub static_split: bool,
+    /// How far beyond the speeds it was learnt at the learnt friction is trusted: per leg,
+    /// up to this many times the RMS leg speed of the samples learnt from (over the window),
+    /// beyond which the learnt Coulomb and viscous change (from no correction, or from the
+    /// calibration started from) fades as `edge / |v|` ([`Adaptation::speed_fade`]), so that
+    /// friction learnt on slow motion is not applied to a fast yield. 2 (a sine's peak is 1.4
+    /// times its RMS, a triangle's 1.7); 0: no fade.
+    pub speed_range: f64,
+    /// A leg whose RMS speed is below this many times `min_speed_m_s` moves slowly throughout,
+    /// and is learnt below `min_speed_m_s`, down to a tenth of it
+    /// ([`Adaptation::min_speed_of`]). 0 by default (off: `min_speed_m_s` for every motion);
+    /// 5 learns a slow motion on a machine that sticks ([`SLOW_MOTION`]), at a risk measured
+    /// in docs/estimation.md.
+    pub slow_motion: f64,
 }
 
 impl Default for AdaptationParams {
@@ -288,6 +348,8 @@ impl AdaptationParams {
             max_offset_n: 10.0 * f,
             push_level: super::freeze::DEFAULT_PUSH_LEVEL,
             static_split: false,
+            speed_range: DEFAULT_SPEED_RANGE,
+            slow_motion: 0.0,
         }
     }
 
@@ -398,6 +460,20 @@ impl AdaptationParams {
                 });
             }
         }
+        if !(self.slow_motion == 0.0 || (1.0..=MAX_SLOW_MOTION).contains(&self.slow_motion)) {
+            return Err(Error::InvalidParameter {
+                field: "estimator.adaptation.slow_motion",
+                value: self.slow_motion,
+                rule: "must be 0 (off) or within 1 ..= 100 (a multiple of min_speed)",
+            });
+        }
+        if !(self.speed_range == 0.0 || (1.0..=MAX_SPEED_RANGE).contains(&self.speed_range)) {
+            return Err(Error::InvalidParameter {
+                field: "estimator.adaptation.speed_range",
+                value: self.speed_range,
+                rule: "must be 0 (no fade) or within 1 ..= 1000 (a multiple of the learnt RMS leg speed)",
+            });
+        }
         if !(self.push_level <= MAX_PUSH_LEVEL) {
             return Err(Error::InvalidParameter {
                 field: "estimator.adaptation.push_level",
@@ -436,6 +512,12 @@ pub struct Adaptation {
     moment: [Vector3<f64>; 6],
     /// The weighted time of the samples in `info`, per leg, s.
     time_s: [f64; 6],
+    /// Per leg, the learnt samples' mean square speed over the window
+    /// ([`Adaptation::speed_fade`]); a calibration started from adds none.
+    learnt_speed: [SpeedWindow; 6],
+    /// Per leg, the same over every free sample the learning step sees, learnt or not: the
+    /// leg's own motion ([`Adaptation::min_speed_of`]).
+    motion_speed: [SpeedWindow; 6],
     theta: [Vector3<f64>; 6],
     /// Where the prior holds what the data do not determine (no correction, or a calibration
     /// started from).
@@ -532,6 +614,8 @@ impl Adaptation {
         to.info = from.info;
         to.moment = from.moment;
         to.time_s = from.time_s;
+        to.learnt_speed = from.learnt_speed;
+        to.motion_speed = from.motion_speed;
         to.theta = from.theta;
         to.since_contact_s = from.since_contact_s;
         to.elapsed_s = from.elapsed_s;
@@ -570,6 +654,8 @@ impl Adaptation {
             info: [Matrix3::zeros(); 6],
             moment: [Vector3::zeros(); 6],
             time_s: [0.0; 6],
+            learnt_speed: [SpeedWindow::EMPTY; 6],
+            motion_speed: [SpeedWindow::EMPTY; 6],
             theta: [Vector3::zeros(); 6],
             prior_mean: [Vector3::zeros(); 6],
             since_contact_s: params.settle_s - STARTUP_S,
@@ -596,6 +682,8 @@ impl Adaptation {
         self.info = [Matrix3::zeros(); 6];
         self.moment = [Vector3::zeros(); 6];
         self.time_s = [0.0; 6];
+        self.learnt_speed = [SpeedWindow::EMPTY; 6];
+        self.motion_speed = [SpeedWindow::EMPTY; 6];
         self.theta = [Vector3::zeros(); 6];
         self.prior_mean = [Vector3::zeros(); 6];
         self.since_contact_s = self.params.settle_s - STARTUP_S;
@@ -881,7 +969,78 @@ impl Adaptation {
         if !self.params.enabled {
             return PerLeg::zeros();
         }
-        PerLeg::from_fn(|i, _| self.regressor(leg_rates_m_s[i]).dot(&self.theta[i]))
+        PerLeg::from_fn(|i, _| {
+            let v = leg_rates_m_s[i];
+            self.faded(i, &self.regressor(v), v)
+        })
+    }
+
+    /// `phi^T theta` for leg `i`'s regressor `phi` (or its filtered `psi`) at leg rate `v`
+    /// (m/s), the learnt friction change faded beyond the learnt speeds
+    /// ([`Adaptation::speed_fade`]).
+    #[inline]
+    fn faded(&self, i: usize, phi: &Vector3<f64>, v: f64) -> f64 {
+        let full = phi.dot(&self.theta[i]);
+        let g = self.speed_fade(i, v);
+        if g == 1.0 {
+            return full;
+        }
+        let learnt = self.theta[i] - self.prior_mean[i];
+        full - (1.0 - g) * (learnt[0] * phi[0] + learnt[1] * phi[1])
+    }
+
+    /// The slowest rate (m/s) at which leg `i` is learnt (a sample below `min_speed_m_s` only
+    /// if the leg's rate and, in a loop, the commanded rate are both between this and
+    /// `min_speed_m_s`): `min_speed_m_s`, or, on a leg whose
+    /// own motion is slow (its RMS speed `u` over the window, every free sample the learning
+    /// step saw, below `k = slow_motion` times it), `min_speed_m_s (u / (k
+    /// min_speed_m_s))^2`, at least [`SLOW_FLOOR`] of `min_speed_m_s` (continuous in `u`).
+    ///
+    /// Why: below `min_speed` a sample of a fast motion is a reversal's instant, where the
+    /// friction (stiction, a Stribeck rise, the law's smoothing) is not the rest of the
+    /// motion's, and a fit of the whole motion is better without it. On a motion slow
+    /// throughout (a 20 mm, 0.2 Hz x sine moves the reference platform's legs at 10 mm/s at
+    /// most, half the time below the default 5 mm/s) those samples are the motion: left out,
+    /// a machine whose friction rises at low speed is never learnt and lags its reference by
+    /// 10-21 mm. Off by default: with it, a stop after a slow motion and a gentle push during
+    /// one were measured worse (docs/estimation.md, "A machine with Stribeck friction").
+    pub fn min_speed_of(&self, i: usize) -> f64 {
+        let min = self.params.min_speed_m_s;
+        let k = self.params.slow_motion;
+        match self.motion_speed[i].mean_square() {
+            // (u / (k min))^2 without the square root.
+            Some(u2) if min > 0.0 && k > 0.0 => {
+                min * (u2 / (k * k * min * min)).clamp(SLOW_FLOOR, 1.0)
+            }
+            _ => min,
+        }
+    }
+
+    /// The share (in (0, 1]) of leg `i`'s learnt friction change applied at leg rate `v`
+    /// (m/s): 1 up to the edge `speed_range` times the RMS speed of the samples learnt from,
+    /// `edge / |v|` beyond (the Coulomb change decays as `1 / |v|`, the viscous one holds its
+    /// value at the edge). 1 with nothing learnt, or `speed_range = 0`.
+    ///
+    /// Why: the corrections are a fit of the model's error over the speeds the motion had.
+    /// Applied far outside them they extrapolate a law the machine need not follow: on a
+    /// machine whose friction rises at low speed (Stribeck), a slow motion teaches a larger
+    /// Coulomb friction, which at a push's fast yield (10-20 times the learnt speeds) reads
+    /// as a force along the motion, a negative damping (measured: a 25 N push on a 20 mm x
+    /// sine yielded 120 mm and swung; docs/estimation.md, "A machine with Stribeck friction").
+    /// Faded, the estimate falls back towards the file's law there: what it would read
+    /// without adaptation, a friction error against the motion if any (damping).
+    pub fn speed_fade(&self, i: usize, v: f64) -> f64 {
+        let k = self.params.speed_range;
+        let Some(u2) = self.learnt_speed[i].mean_square().filter(|_| k > 0.0) else {
+            return 1.0;
+        };
+        let edge = k * libm::sqrt(u2);
+        let a = v.abs();
+        if a <= edge || !a.is_finite() {
+            1.0
+        } else {
+            edge / a
+        }
     }
 
     /// The correction (N) to add to the raw estimated external force of each leg, for an
@@ -891,7 +1050,8 @@ impl Adaptation {
         if !self.params.enabled {
             return PerLeg::zeros();
         }
-        PerLeg::from_fn(|i, _| self.filtered[i].dot(&self.theta[i]))
+        // The fade at the last sample's rate (the regressor's own at the rates followed).
+        PerLeg::from_fn(|i, _| self.faded(i, &self.filtered[i], self.filtered[i][1]))
     }
 
     /// The friction share of the correction (N per leg), `dc_i s_i + db_i v_i`, for the
@@ -1036,12 +1196,18 @@ impl Adaptation {
             let v = leg_rates_m_s[i];
             let r = raw_leg_forces_n[i];
             let phi = regressors[i];
-            let commanded = commanded_leg_rates_m_s.is_none_or(|c| c[i].abs() > p.min_speed_m_s);
-            if !(v.abs() > p.min_speed_m_s)
-                || !commanded
-                || !r.is_finite()
-                || !phi.iter().all(|x| x.is_finite())
-            {
+            if v.is_finite() {
+                self.motion_speed[i].add(v, dt_s, forget);
+            }
+            // Above `min_speed`, commanded too in a loop; or, on a leg that moves slowly
+            // throughout, slow both as it moves and as commanded (a fast leg on a slow
+            // commanded motion is a yield, and is left out as below `min_speed`).
+            let (min, slow) = (p.min_speed_m_s, self.min_speed_of(i));
+            let c = commanded_leg_rates_m_s.map(|c| c[i].abs());
+            let usual = v.abs() > min && c.is_none_or(|c| c > min);
+            let slow_band = |x: f64| x > slow && x <= min;
+            let slowly = slow < min && slow_band(v.abs()) && c.is_none_or(slow_band);
+            if !(usual || slowly) || !r.is_finite() || !phi.iter().all(|x| x.is_finite()) {
                 continue;
             }
             moved = true;
@@ -1053,6 +1219,7 @@ impl Adaptation {
             self.info[i] = self.info[i] * forget + x_info;
             self.moment[i] = self.moment[i] * forget + x_moment;
             self.time_s[i] = self.time_s[i] * forget + dt_s;
+            self.learnt_speed[i].add(v, dt_s, forget);
             if lookback {
                 self.pending[0].forget(i, forget);
                 let newer = &mut self.pending[1];
