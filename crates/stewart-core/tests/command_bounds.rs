@@ -121,12 +121,16 @@ fn at_home(model: &Model) -> ControllerInputs {
     }
 }
 
+/// One sample of a run: its index, the supervised outputs and the legs' lengths (m) and rates
+/// (m/s) the controller was given.
+type Sample = (usize, SupervisedOutputs, (PerLeg, PerLeg));
+
 /// Asserts the guarantee on one run of outputs (`t` the period, s).
-fn check(outs: &[(usize, SupervisedOutputs)], sc: &SupervisedController, t: f64) {
+fn check(outs: &[Sample], sc: &SupervisedController, t: f64) {
     let b = sc.command_bounds();
     let tol = 1e-9;
     let mut prev: Option<(usize, PerLeg, PerLeg)> = None;
-    for (k, out) in outs {
+    for (k, out, (legs_m, rates_m_s)) in outs {
         if !out.commanding {
             continue;
         }
@@ -184,10 +188,19 @@ fn check(outs: &[(usize, SupervisedOutputs)], sc: &SupervisedController, t: f64)
         }
         prev = match prev {
             Some((j, p1, _)) if j + 1 == *k && enabled => Some((*k, p, p1)),
-            // Enabled here: the motion taken on is the velocity and acceleration commands'
-            // (the velocity is the one at the sample's instant, `a T / 2` past the last
-            // interval's mean).
-            _ if enabled => Some((*k, p, p - v * t + a * (0.5 * t * t))),
+            // Enabled here: the motion taken on is the legs' as measured, the last command
+            // laid one period back along it (`RateLimiter::reset_moving`); the first command
+            // may differ from the legs by what the limits allow in one period.
+            _ if enabled => {
+                let v0 = rates_m_s.map(|r| r.clamp(-b.velocity_m_s, b.velocity_m_s));
+                let last = legs_m - v0 * t;
+                let da = (p - 2.0 * last + (last - v0 * t)) / (t * t);
+                assert!(
+                    da.amax() <= b.acceleration_m_s2 * (1.0 + 1e-6) + 1e-12 / (t * t),
+                    "sample {k}: acceleration at enable {da:?}"
+                );
+                Some((*k, p, last))
+            }
             _ => None,
         };
     }
@@ -201,7 +214,7 @@ fn run(
     start_pose: [f64; 3],
     start_rates: [f64; 6],
     plan: &[Segment],
-) -> (Vec<(usize, SupervisedOutputs)>, SupervisedController) {
+) -> (Vec<Sample>, SupervisedController) {
     let model = common::reference();
     let params = SupervisorParams {
         rate: RateLimits {
@@ -253,6 +266,7 @@ fn run(
                 twist_rate_ref: TwistRate::from_column_slice(&seg.twist_rate),
             };
             let out = sc.update(&inputs, false);
+            let measured = (machine.legs_m, machine.rates_m_s);
             if out.commanding {
                 machine.legs_m = out.leg_position_cmd_m;
                 machine.rates_m_s = out.leg_velocity_cmd_m_s;
@@ -263,7 +277,7 @@ fn run(
             if matches!(out.state, SupervisorState::Stopped | SupervisorState::Fault) {
                 sc.reset(k as f64 * period_s).unwrap();
             }
-            outs.push((k, out));
+            outs.push((k, out, measured));
             k += 1;
         }
     }
@@ -344,7 +358,7 @@ fn regression_the_feedforward_bypassed_the_limiter() {
         &[crazy],
     );
     check(&outs, &sc, 0.001);
-    assert!(outs.iter().any(|(_, o)| o.limited.rate));
+    assert!(outs.iter().any(|(_, o, _)| o.limited.rate));
 }
 
 #[test]
@@ -430,6 +444,7 @@ fn tightened_bounds_while_moving_brake_at_most_at_the_emergency_deceleration_and
             twist_rate_ref: TwistRate::zeros(),
         };
         let out = sc.update(&inputs, false);
+        let measured = (legs, rates);
         legs = out.leg_position_cmd_m;
         rates = out.leg_velocity_cmd_m_s;
         if !tightened && rates.amax() > 0.45 {
@@ -442,7 +457,7 @@ fn tightened_bounds_while_moving_brake_at_most_at_the_emergency_deceleration_and
             sc.set_controller_params(params).unwrap();
             tightened = true;
         }
-        outs.push((k, out));
+        outs.push((k, out, measured));
         if out.state == SupervisorState::Stopped {
             break;
         }
@@ -450,7 +465,7 @@ fn tightened_bounds_while_moving_brake_at_most_at_the_emergency_deceleration_and
     assert!(tightened);
     let emergencies = outs
         .iter()
-        .filter(|(_, o)| o.limited.emergency_brake)
+        .filter(|(_, o, _)| o.limited.emergency_brake)
         .count();
     assert!(emergencies > 0, "no emergency braking");
     assert!(sc.events().any(|e| e.cause == Cause::EmergencyBrake));
@@ -813,4 +828,102 @@ fn regression_enabled_at_rest_under_a_moving_reference_the_velocity_feedforward_
     }
     // It does reach the reference's motion, through the limiter.
     assert!(last.amax() > 0.2);
+}
+
+#[test]
+fn regression_the_check_took_the_motion_at_enable_from_the_first_command() {
+    // Found by the property test above (2026-12-25): after a stop and a reset at 50 Hz, the
+    // first command under an unreachable reference was 59 um from the stopped legs (within the
+    // limits), its velocity zero; the check took it for a machine at rest there and read the
+    // next command's -20.0 m/s^2 (the limiter's, from the legs) as -20.15. The commands were
+    // inside; the check now starts from the measured legs, as the limiter does.
+    let plan = vec![
+        Segment {
+            position: [0.00909217179232798, 0.2670075938187551, 1.6762643510178363],
+            euler: [0.037087409963359984, 0.043773626993687614, 0.0],
+            twist: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            twist_rate: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            samples: 162,
+            current_push_a: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            stop: false,
+        },
+        Segment {
+            position: [
+                -0.14073623016764406,
+                -0.2618389040073585,
+                1.3538654531904986,
+            ],
+            euler: [-2.499966891184416, 0.1988808735529782, 0.1293347520311],
+            twist: [
+                259239.99822852737,
+                -453999.67442496907,
+                639737.9969439938,
+                -783759.0199839663,
+                737724.6264784674,
+                -192611.57744834223,
+            ],
+            twist_rate: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            samples: 80,
+            current_push_a: [
+                -15.297738233162242,
+                -20.367445641903924,
+                20.640335289683737,
+                5.969260894945701,
+                1.6968325154295276,
+                -9.921480027852368,
+            ],
+            stop: false,
+        },
+        Segment {
+            position: [
+                -0.027475973344759083,
+                0.2804721901279036,
+                1.4400504532400327,
+            ],
+            euler: [0.0, 0.0, 0.0],
+            twist: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            twist_rate: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            samples: 109,
+            current_push_a: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            stop: false,
+        },
+        Segment {
+            position: [
+                -0.24699763306036812,
+                0.06362745782040091,
+                1.6179886261641878,
+            ],
+            euler: [0.8826100618473147, -0.3800901243893806, -2.6733033193707216],
+            twist: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            twist_rate: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            samples: 143,
+            current_push_a: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            stop: false,
+        },
+        Segment {
+            position: [-0.2196844947269515, 0.1604249402035403, 1.620122170693176],
+            euler: [0.0, 0.0, 0.0],
+            twist: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            twist_rate: [
+                -0.6671554941443634,
+                -0.7467929130347892,
+                0.5514588991761115,
+                0.4399376462100078,
+                -0.3212683593733054,
+                0.5318716068976884,
+            ],
+            samples: 329,
+            current_push_a: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            stop: false,
+        },
+    ];
+    let (outs, sc) = run(
+        0.02,
+        f64::INFINITY,
+        true,
+        [0.021371870294273513, 0.0, 1.5153443315334003],
+        [0.0, -0.2494584992257261, 0.0, 0.0, -0.903491970218118, 0.0],
+        &plan,
+    );
+    check(&outs, &sc, 0.02);
 }
