@@ -314,6 +314,7 @@ def identify(
     max_vif: float = 1e4,
     max_noise_ratio: float = 1.5,
     band_filter: float = 0.01,
+    stribeck_velocity: float | None = None,
 ) -> dict[str, Any]: ...
 def adapted_platform_toml(
     platform: Platform, coulomb: ArrayLike, viscous: ArrayLike, offset: ArrayLike

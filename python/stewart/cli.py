@@ -299,6 +299,18 @@ def _estimate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _stribeck_arg(text: str | None) -> float | str | None:
+    """``--stribeck``: a Stribeck velocity in m/s, ``auto``, or absent."""
+    if text is None or text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(
+            f"identify: --stribeck must be a Stribeck velocity in m/s or 'auto', got {text!r}"
+        ) from None
+
+
 def _identify(args: argparse.Namespace) -> int:
     from stewart.identify import report
     from stewart.outputs import check_file, write_text
@@ -308,8 +320,9 @@ def _identify(args: argparse.Namespace) -> int:
     out = check_file(args.out, inputs)
     platform = load_platform(args.platform)
     settings = {"reject_sigmas": args.reject_sigmas, "max_vif": args.max_vif}
+    stribeck = _stribeck_arg(args.stribeck)
     # Refusals (StewartError) come before anything is written: main prints them, exit 2.
-    result = identify(platform, read_recording(args.recording), **settings)
+    result = identify(platform, read_recording(args.recording), stribeck=stribeck, **settings)
     text = str(result["platform_toml"])
     header = f"# Calibrated by `stewart identify {args.recording}` from {args.platform}.\n"
     write_text(out, header + text, inputs)  # whole or not at all; OutputError names --out
@@ -498,6 +511,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=1e4,
         help="hold a parameter whose variance inflation factor exceeds this",
+    )
+    idf.add_argument(
+        "--stribeck",
+        default=None,
+        metavar="V|auto",
+        help="also fit each leg's Stribeck friction with this Stribeck velocity (m/s), or 'auto':"
+        " the best of 2-50 mm/s by residual (default: the platform file's, held)",
     )
     idf.set_defaults(func=_identify)
     rep = sub.add_parser("replay", help="replay a recording through the compliance controller")

@@ -1,24 +1,34 @@
 """Calibration from free motion (``stewart identify``): the fit, its checks and its report.
 
 The fit is the core's (``stewart._core.identify``): per-leg friction, current offset and
-torque-constant factor and the payload, by least squares over the samples that show no contact
-(a leg-force residual beyond the robust noise level), with the parameters the recording does
-not excite held at their nominal values. Whatever the platform reader would refuse is refused
-before anything is returned, as a :class:`stewart.StewartError`.
+torque-constant factor (and on request its Stribeck friction) and the payload, by least
+squares over the samples that show no contact (a leg-force residual beyond the robust noise
+level), with the parameters the recording does not excite held at their nominal values.
+Whatever the platform reader would refuse is refused before anything is returned, as a
+:class:`stewart.StewartError`.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from stewart._core import Platform
+from stewart._core import InputError, Platform, StewartError
 from stewart._core import identify as _core_identify
 
 DRIVE = ("coulomb_friction", "viscous_friction", "current_offset", "torque_constant_scale")
 
+#: The Stribeck velocities (m/s) ``stribeck="auto"`` tries: 2 to 50 mm/s, the range of ball
+#: screws and their seals (the shape's width is not linear in the fit; each is one fit).
+STRIBECK_GRID_M_S = (0.002, 0.003, 0.005, 0.007, 0.01, 0.015, 0.02, 0.03, 0.05)
+
 
 def identify_arrays(
-    platform: Platform, time: Any, leg_lengths: Any, currents: Any, **settings: float
+    platform: Platform,
+    time: Any,
+    leg_lengths: Any,
+    currents: Any,
+    stribeck: float | str | None = None,
+    **settings: float,
 ) -> dict[str, Any]:
     """Calibrate a platform from recorded arrays.
 
@@ -28,6 +38,12 @@ def identify_arrays(
         The nominal platform.
     time, leg_lengths, currents : array_like
         ``(n,)`` s, ``(n, 6)`` m and ``(n, 6)`` A, as in a recording.
+    stribeck : float or "auto" or None
+        Fit each leg's Stribeck friction (the breakaway excess over the Coulomb level,
+        docs/model.md) with this Stribeck velocity, m/s; ``"auto"``: with each of
+        :data:`STRIBECK_GRID_M_S` in turn, the one of the smallest RMS residual kept (the
+        result's ``stribeck_search`` lists each velocity's residual, A, or the refusal);
+        ``None`` (default): held at the platform file's value.
     **settings : float
         ``reject_sigmas``, ``window`` (s), ``margin`` (s), ``min_kept_fraction``, ``max_vif``,
         ``max_noise_ratio``, ``band_filter`` (s: the low-pass on regressors and currents alike
@@ -43,9 +59,43 @@ def identify_arrays(
     ------
     StewartError
         When the recording does not excite the parameters, shows contact in too much of it,
-        or gives a result the platform reader would refuse.
+        or gives a result the platform reader would refuse; ``InputError`` for a
+        ``stribeck`` that is neither a number, ``"auto"`` nor None.
     """
-    return dict(_core_identify(platform, time, leg_lengths, currents, **settings))
+    if stribeck is None or isinstance(stribeck, (int, float)) and not isinstance(stribeck, bool):
+        velocity = None if stribeck is None else float(stribeck)
+        return dict(
+            _core_identify(
+                platform, time, leg_lengths, currents, stribeck_velocity=velocity, **settings
+            )
+        )
+    if stribeck != "auto":
+        raise InputError(
+            f"identify: `stribeck` must be a Stribeck velocity in m/s, 'auto' or None, "
+            f"got {stribeck!r}"
+        )
+    best: dict[str, Any] | None = None
+    search: list[tuple[float, float | str]] = []
+    last_error: StewartError | None = None
+    for v in STRIBECK_GRID_M_S:
+        try:
+            out = dict(
+                _core_identify(
+                    platform, time, leg_lengths, currents, stribeck_velocity=v, **settings
+                )
+            )
+        except StewartError as e:  # this velocity's fit is refused; the others may not be
+            search.append((v, str(e)))
+            last_error = e
+            continue
+        search.append((v, float(out["rms_residual"])))
+        if best is None or out["rms_residual"] < best["rms_residual"]:
+            best = out
+    if best is None:
+        assert last_error is not None
+        raise last_error
+    best["stribeck_search"] = search
+    return best
 
 
 def _spans(spans: list[tuple[float, float]]) -> str:
@@ -81,6 +131,15 @@ def report(result: dict[str, Any]) -> str:
             mark = "  held" if name in held else ""
             cells.append(f"{cal[key][i]:{fmt}} +- {std[name]:{fmt.lstrip('+')}}{mark}")
         lines.append(f"  {i + 1}    " + "  ".join(cells))
+    if "stribeck_friction" in cal:
+        lines.append(f"  Stribeck friction at v_st = {cal['stribeck_velocity'] * 1000:g} mm/s:")
+        for i, value in enumerate(cal["stribeck_friction"]):
+            name = f"calibration.stribeck_friction[{i + 1}]"
+            mark = "  held" if name in held else ""
+            lines.append(f"  {i + 1}    {value:7.2f} +- {std[name]:7.2f} N{mark}")
+    for v, rms in result.get("stribeck_search", []):
+        what = f"rms residual {rms:.5f} A" if isinstance(rms, float) else f"refused: {rms}"
+        lines.append(f"  v_st {v * 1000:g} mm/s: {what}")
     com = ", ".join(f"{c:.3f}" for c in result["payload_com"])
     lines.append(
         f"payload   {result['payload_mass']:+.2f} +- {std['payload_mass']:.2f} kg"

@@ -385,7 +385,12 @@ def plot_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
         plt.close(fig)
 
 
-def identify(platform: Platform, recording: Recording, **settings: float) -> dict[str, object]:
+def identify(
+    platform: Platform,
+    recording: Recording,
+    stribeck: float | str | None = None,
+    **settings: float,
+) -> dict[str, object]:
     """Calibrate a platform from a recording of free motion (see :mod:`stewart.identify`).
 
     Spans showing contact are found and left out; parameters the recording does not excite
@@ -397,6 +402,10 @@ def identify(platform: Platform, recording: Recording, **settings: float) -> dic
         The nominal platform.
     recording : Recording
         The recording.
+    stribeck : float or "auto" or None
+        Fit each leg's Stribeck friction with this Stribeck velocity (m/s), or the best of a
+        grid (``"auto"``); None holds the platform file's (see
+        :func:`stewart.identify.identify_arrays`).
     **settings : float
         Passed to :func:`stewart.identify.identify_arrays`.
 
@@ -409,5 +418,10 @@ def identify(platform: Platform, recording: Recording, **settings: float) -> dic
     from stewart.identify import identify_arrays
 
     return identify_arrays(
-        platform, recording.time, recording.leg_lengths, recording.currents, **settings
+        platform,
+        recording.time,
+        recording.leg_lengths,
+        recording.currents,
+        stribeck=stribeck,
+        **settings,
     )

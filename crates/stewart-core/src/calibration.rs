@@ -5,14 +5,19 @@
 //!
 //! ```text
 //! F_i i = g_i (f_i + m_r l_ddot_i) + g_i F_c,i tanh(l_dot_i / v_s) + g_i b_i l_dot_i
-//!         + F_i o_i + [J^-T W_payload]_i
+//!         + F_i o_i + g_i F_st,i exp(-(l_dot_i / v_st)^2) tanh(l_dot_i / v_s)
+//!         + [J^-T W_payload]_i
 //! ```
 //!
 //! with `F_i` the nominal force per ampere, `f` the nominal mechanism's drive forces (inverse
 //! dynamics) for the measured motion, `g_i = 1 / s_i` the inverse of the leg's torque-constant
 //! factor, `o_i` its current offset, and the payload wrench linear in `(dm, dm c)` (its
 //! rotational inertia is neglected, and it enters unscaled by `g_i`, an error of second order).
-//! That is linear in 28 unknowns: four per leg and four for the payload.
+//! That is linear in 34 unknowns: five per leg and four for the payload. The Stribeck friction
+//! `F_st,i` (the platform file's breakaway excess, [`Model::leg_friction_force`]) is held at the
+//! file's value unless [`IdentifySettings::stribeck_velocity_m_s`] asks for it to be fitted,
+//! with that Stribeck velocity `v_st` (the shape's width is not linear; a caller may try several:
+//! `stewart identify --stribeck auto`).
 //! Motion is taken from the samples as the estimator takes it (centred differences of
 //! positions against the mean of two period-averaged currents, or the drives' velocities).
 //! Every column and the currents then pass the same low-pass filter
@@ -32,35 +37,47 @@ use crate::params::{CalibrationParams, ModelParams};
 use crate::pose::{angular, linear, six, PerLeg, Pose, TwistRate, Wrench};
 use nalgebra::{DMatrix, DVector, Vector3};
 
-/// Number of identified parameters: 4 per leg and 4 for the payload.
-pub const PARAMETERS: usize = 28;
+/// Number of identified parameters: 5 per leg and 4 for the payload.
+pub const PARAMETERS: usize = 34;
 
-/// Names of the 28 parameters, in order (for reports and refusals).
+/// Parameters per leg, `[g, g F_c, g b, F o, g F_st]` in the fit.
+const PER_LEG: usize = 5;
+
+/// Index of the payload mass in [`PARAMETER_NAMES`]; its CoM's three coordinates follow.
+const PAYLOAD: usize = 6 * PER_LEG;
+
+/// Names of the 34 parameters, in order (for reports and refusals).
 pub const PARAMETER_NAMES: [&str; PARAMETERS] = [
     "calibration.torque_constant_scale[1]",
     "calibration.coulomb_friction[1]",
     "calibration.viscous_friction[1]",
     "calibration.current_offset[1]",
+    "calibration.stribeck_friction[1]",
     "calibration.torque_constant_scale[2]",
     "calibration.coulomb_friction[2]",
     "calibration.viscous_friction[2]",
     "calibration.current_offset[2]",
+    "calibration.stribeck_friction[2]",
     "calibration.torque_constant_scale[3]",
     "calibration.coulomb_friction[3]",
     "calibration.viscous_friction[3]",
     "calibration.current_offset[3]",
+    "calibration.stribeck_friction[3]",
     "calibration.torque_constant_scale[4]",
     "calibration.coulomb_friction[4]",
     "calibration.viscous_friction[4]",
     "calibration.current_offset[4]",
+    "calibration.stribeck_friction[4]",
     "calibration.torque_constant_scale[5]",
     "calibration.coulomb_friction[5]",
     "calibration.viscous_friction[5]",
     "calibration.current_offset[5]",
+    "calibration.stribeck_friction[5]",
     "calibration.torque_constant_scale[6]",
     "calibration.coulomb_friction[6]",
     "calibration.viscous_friction[6]",
     "calibration.current_offset[6]",
+    "calibration.stribeck_friction[6]",
     "payload_mass",
     "payload_com_x",
     "payload_com_y",
@@ -122,6 +139,10 @@ pub struct IdentifySettings {
     /// amplitude from 300 Hz; shorter than two samples (below 200 Hz sampling) it does
     /// nothing, and there a second difference's noise is small (it scales as 1 / period^2).
     pub band_filter_s: f64,
+    /// Fit each leg's Stribeck friction `F_st,i` with this Stribeck velocity `v_st`, m/s (1e-5
+    /// to 10); `None` (the default): held at the platform file's value (its `stribeck_friction`,
+    /// else none) with the file's `v_st`, neither listed as held nor written as fitted.
+    pub stribeck_velocity_m_s: Option<f64>,
 }
 
 impl Default for IdentifySettings {
@@ -143,6 +164,7 @@ impl Default for IdentifySettings {
             max_iterations: 20,
             timing_uncertainty_samples: 1.0,
             band_filter_s: 0.01,
+            stribeck_velocity_m_s: None,
         }
     }
 }
@@ -220,12 +242,12 @@ pub struct Identification {
     pub iterations: usize,
 }
 
-/// One sample's regressor: per leg the drive part `[g, g F_c, g b, F o]` columns and the
-/// payload part `[dm, dm c]` columns (before the K_t factor), and `F_nominal i` (N).
+/// One sample's regressor: per leg the drive part `[g, g F_c, g b, F o, g F_st]` columns and
+/// the payload part `[dm, dm c]` columns (before the K_t factor), and `F_nominal i` (N).
 #[derive(Clone, Copy)]
 struct Sample {
     t: f64,
-    drive: [[f64; 4]; 6],
+    drive: [[f64; PER_LEG]; 6],
     payload: [[f64; 4]; 6],
     y: [f64; 6],
 }
@@ -238,6 +260,7 @@ struct Nominal {
     coulomb: [f64; 6],
     viscous: [f64; 6],
     offset: [f64; 6],
+    stribeck: [f64; 6],
     payload: f64,
     com: [f64; 3],
     fpa: f64,
@@ -261,11 +284,16 @@ impl Nominal {
                 [0.0; 6],
             ),
         };
+        let stribeck = match p.calibration.as_ref().and_then(|c| c.stribeck_friction) {
+            Some(st) => st,
+            None => [a.stribeck_friction.unwrap_or(0.0); 6],
+        };
         Self {
             scale,
             coulomb,
             viscous,
             offset,
+            stribeck,
             payload: 0.0,
             com: p.platform.com,
             fpa: crate::actuator::force_per_amp(a),
@@ -276,16 +304,17 @@ impl Nominal {
     /// The nominal value of parameter `k` in its own unit.
     fn value(&self, k: usize) -> f64 {
         match k {
-            24 => self.payload,
-            25..=27 => self.com[k - 25],
+            PAYLOAD => self.payload,
+            _ if k > PAYLOAD => self.com[k - PAYLOAD - 1],
             _ => {
-                let i = k / 4;
+                let i = k / PER_LEG;
                 [
                     self.scale[i],
                     self.coulomb[i],
                     self.viscous[i],
                     self.offset[i],
-                ][k % 4]
+                    self.stribeck[i],
+                ][k % PER_LEG]
             }
         }
     }
@@ -294,15 +323,16 @@ impl Nominal {
     fn moved(&self, k: usize, d: f64) -> Self {
         let mut n = self.clone();
         match k {
-            24 => n.payload += d,
-            25..=27 => n.com[k - 25] += d,
+            PAYLOAD => n.payload += d,
+            _ if k > PAYLOAD => n.com[k - PAYLOAD - 1] += d,
             _ => {
-                let i = k / 4;
-                match k % 4 {
+                let i = k / PER_LEG;
+                match k % PER_LEG {
                     0 => n.scale[i] += d,
                     1 => n.coulomb[i] += d,
                     2 => n.viscous[i] += d,
-                    _ => n.offset[i] += d,
+                    3 => n.offset[i] += d,
+                    _ => n.stribeck[i] += d,
                 }
             }
         }
@@ -312,20 +342,22 @@ impl Nominal {
     /// The largest standard deviation accepted for parameter `k`.
     fn limit(&self, k: usize, s: &IdentifySettings) -> f64 {
         match k {
-            24 => s.max_std_payload * self.platform_mass,
-            25..=27 => s.max_std_com_m,
-            _ => match k % 4 {
+            PAYLOAD => s.max_std_payload * self.platform_mass,
+            _ if k > PAYLOAD => s.max_std_com_m,
+            _ => match k % PER_LEG {
                 0 => s.max_std_scale,
-                1 => s.max_std_friction * self.coulomb[k / 4].max(1.0),
-                2 => s.max_std_friction * self.viscous[k / 4].max(1.0),
-                _ => s.max_std_offset_a,
+                1 => s.max_std_friction * self.coulomb[k / PER_LEG].max(1.0),
+                2 => s.max_std_friction * self.viscous[k / PER_LEG].max(1.0),
+                3 => s.max_std_offset_a,
+                // On the Coulomb level's scale (the breakaway excess may be nominally 0).
+                _ => s.max_std_friction * self.coulomb[k / PER_LEG].max(1.0),
             },
         }
     }
 }
 
 /// The linear parameters `theta = M phi + h` with the held ones fixed: `phi` the free ones.
-/// Per leg `theta = [g, g F_c, g b, F o]` (g = 1 / K_t factor), payload `[dm, dm c]`.
+/// Per leg `theta = [g, g F_c, g b, F o, g F_st]` (g = 1 / K_t factor), payload `[dm, dm c]`.
 fn constraint(
     held: &[bool; PARAMETERS],
     nom: &Nominal,
@@ -338,9 +370,13 @@ fn constraint(
         m[(k, j)] = 1.0;
     }
     for i in 0..6 {
-        let g = 4 * i;
+        let g = PER_LEG * i;
         let nominal_g = 1.0 / nom.scale[i];
-        for (k, v) in [(g + 1, nom.coulomb[i]), (g + 2, nom.viscous[i])] {
+        for (k, v) in [
+            (g + 1, nom.coulomb[i]),
+            (g + 2, nom.viscous[i]),
+            (g + 4, nom.stribeck[i]),
+        ] {
             if held[k] {
                 match col(g) {
                     Some(j) => m[(k, j)] = v,
@@ -355,18 +391,18 @@ fn constraint(
             h[g + 3] = nom.fpa * nom.offset[i];
         }
     }
-    match col(24) {
+    match col(PAYLOAD) {
         Some(j) => {
             for c in 0..3 {
-                if held[25 + c] {
-                    m[(25 + c, j)] = nom.com[c];
+                if held[PAYLOAD + 1 + c] {
+                    m[(PAYLOAD + 1 + c, j)] = nom.com[c];
                 }
             }
         }
         None => {
-            h[24] = nom.payload;
+            h[PAYLOAD] = nom.payload;
             for c in 0..3 {
-                h[25 + c] = nom.payload * nom.com[c];
+                h[PAYLOAD + 1 + c] = nom.payload * nom.com[c];
             }
         }
     }
@@ -384,9 +420,9 @@ struct Sums {
 
 fn full_row(s: &Sample, i: usize, gains: &[f64; 6]) -> [f64; PARAMETERS] {
     let mut row = [0.0; PARAMETERS];
-    row[4 * i..4 * i + 4].copy_from_slice(&s.drive[i]);
+    row[PER_LEG * i..PER_LEG * (i + 1)].copy_from_slice(&s.drive[i]);
     for j in 0..4 {
-        row[24 + j] = s.payload[i][j] * gains[i];
+        row[PAYLOAD + j] = s.payload[i][j] * gains[i];
     }
     row
 }
@@ -398,7 +434,13 @@ fn sums(samples: &[Sample], kept: &[bool], gains: &[f64; 6]) -> Sums {
     for s in samples.iter().zip(kept).filter(|(_, &k)| k).map(|(s, _)| s) {
         for i in 0..6 {
             let row = full_row(s, i, gains);
-            let idx: [usize; 8] = core::array::from_fn(|j| if j < 4 { 4 * i + j } else { 20 + j });
+            let idx: [usize; PER_LEG + 4] = core::array::from_fn(|j| {
+                if j < PER_LEG {
+                    PER_LEG * i + j
+                } else {
+                    PAYLOAD + j - PER_LEG
+                }
+            });
             let y = s.y[i];
             for &a in &idx {
                 aty[a] += row[a] * y;
@@ -428,9 +470,11 @@ fn residuals(samples: &[Sample], theta: &DVector<f64>, gains: &[f64; 6]) -> Vec<
         .map(|s| {
             core::array::from_fn(|i| {
                 let mut fit = 0.0;
+                for j in 0..PER_LEG {
+                    fit += s.drive[i][j] * theta[PER_LEG * i + j];
+                }
                 for j in 0..4 {
-                    fit += s.drive[i][j] * theta[4 * i + j]
-                        + s.payload[i][j] * gains[i] * theta[24 + j];
+                    fit += s.payload[i][j] * gains[i] * theta[PAYLOAD + j];
                 }
                 s.y[i] - fit
             })
@@ -462,9 +506,11 @@ fn block_scores(
         if let Some((_, u)) = current.as_mut() {
             for i in 0..6 {
                 let e = res[k][i];
+                for j in 0..PER_LEG {
+                    u[PER_LEG * i + j] += s.drive[i][j] * e;
+                }
                 for j in 0..4 {
-                    u[4 * i + j] += s.drive[i][j] * e;
-                    u[24 + j] += s.payload[i][j] * gains[i] * e;
+                    u[PAYLOAD + j] += s.payload[i][j] * gains[i] * e;
                 }
             }
         }
@@ -491,9 +537,11 @@ fn timing_shift(samples: &[Sample], kept: &[bool], gains: &[f64; 6], periods: f6
         for i in 0..6 {
             let dy = periods * (fitted(b, i) - fitted(a, i)) / span;
             let row = full_row(s, i, gains);
+            for j in 0..PER_LEG {
+                out[PER_LEG * i + j] += row[PER_LEG * i + j] * dy;
+            }
             for j in 0..4 {
-                out[4 * i + j] += row[4 * i + j] * dy;
-                out[24 + j] += row[24 + j] * dy;
+                out[PAYLOAD + j] += row[PAYLOAD + j] * dy;
             }
         }
     }
@@ -556,6 +604,13 @@ fn fit(
 ) -> Result<Fit> {
     let s = sums(samples, kept, gains);
     let mut held = [false; PARAMETERS];
+    // Not asked for, the Stribeck friction is held at the file's value without a reason: the
+    // file's, as known as the rest of the model.
+    if st.stribeck_velocity_m_s.is_none() {
+        for i in 0..6 {
+            held[PER_LEG * i + 4] = true;
+        }
+    }
     let mut reasons: Vec<Held> = Vec::new();
     loop {
         let (m, h, free) = constraint(&held, nom);
@@ -588,8 +643,8 @@ fn fit(
                 value: nom.value(k),
                 reason: r,
             });
-            if k == 24 {
-                for c in 25..PARAMETERS {
+            if k == PAYLOAD {
+                for c in PAYLOAD + 1..PARAMETERS {
                     if !held[c] {
                         held[c] = true;
                         reasons.push(Held {
@@ -734,25 +789,25 @@ fn physical(theta: &DVector<f64>, cov: &DMatrix<f64>, nom: &Nominal) -> (Vec<f64
         };
     };
     for i in 0..6 {
-        let (kg, g) = (4 * i, theta[4 * i]);
+        let (kg, g) = (PER_LEG * i, theta[PER_LEG * i]);
         put(kg, 1.0 / g, &[(kg, -1.0 / (g * g))]);
-        for k in [kg + 1, kg + 2] {
+        for k in [kg + 1, kg + 2, kg + 4] {
             put(k, theta[k] / g, &[(kg, -theta[k] / (g * g)), (k, 1.0 / g)]);
         }
         put(kg + 3, theta[kg + 3] / nom.fpa, &[(kg + 3, 1.0 / nom.fpa)]);
     }
-    let dm = theta[24];
-    put(24, dm, &[(24, 1.0)]);
+    let dm = theta[PAYLOAD];
+    put(PAYLOAD, dm, &[(PAYLOAD, 1.0)]);
     for c in 0..3 {
-        let k = 25 + c;
+        let k = PAYLOAD + 1 + c;
         if dm != 0.0 {
             put(
                 k,
                 theta[k] / dm,
-                &[(24, -theta[k] / (dm * dm)), (k, 1.0 / dm)],
+                &[(PAYLOAD, -theta[k] / (dm * dm)), (k, 1.0 / dm)],
             );
         } else {
-            put(k, nom.com[c], &[(24, f64::INFINITY)]);
+            put(k, nom.com[c], &[(PAYLOAD, f64::INFINITY)]);
         }
     }
     (values, std)
@@ -798,8 +853,10 @@ fn band_filter(samples: &mut [Sample], half: usize) {
         }
     };
     for i in 0..6 {
-        for j in 0..4 {
+        for j in 0..PER_LEG {
             each(&|s| s.drive[i][j], &mut |s, v| s.drive[i][j] = v);
+        }
+        for j in 0..4 {
             each(&|s| s.payload[i][j], &mut |s, v| s.payload[i][j] = v);
         }
         each(&|s| s.y[i], &mut |s, v| s.y[i] = v);
@@ -966,6 +1023,20 @@ pub fn identify_with(
     let vs = act
         .friction_smoothing_velocity
         .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
+    let inv_vst = match settings.stribeck_velocity_m_s {
+        None => model.inv_stribeck_velocity_s_m,
+        Some(v) => {
+            let (lo, hi) = crate::params::ActuatorParams::STRIBECK_VELOCITY_RANGE_M_S;
+            if !(lo..=hi).contains(&v) {
+                return Err(Error::InvalidParameter {
+                    field: "stribeck_velocity",
+                    value: v,
+                    rule: "the Stribeck velocity to fit at must be within 1e-5 ..= 10 m/s",
+                });
+            }
+            1.0 / v
+        }
+    };
     let mut data = model.data();
     let fk = FkSettings {
         condition_limit: f64::INFINITY,
@@ -1046,11 +1117,14 @@ pub fn identify_with(
         samples.push(Sample {
             t,
             drive: core::array::from_fn(|i| {
+                let direction = libm::tanh(l_dot[i] / vs);
+                let bell = l_dot[i] * inv_vst;
                 [
                     f_nom[i] + m_r * l_ddot[i],
-                    libm::tanh(l_dot[i] / vs),
+                    direction,
                     l_dot[i],
                     1.0,
+                    libm::exp(-bell * bell) * direction,
                 ]
             }),
             payload: core::array::from_fn(|i| core::array::from_fn(|j| pay[j][i])),
@@ -1108,14 +1182,14 @@ pub fn identify_with(
         let mut last = None;
         for _ in 0..4 {
             let f = fit(&samples, &kept, &gains, &nom, settings, full)?;
-            gains = core::array::from_fn(|i| f.theta[4 * i]);
+            gains = core::array::from_fn(|i| f.theta[PER_LEG * i]);
             last = Some(f);
         }
         let f = last.ok_or(Error::InvalidInput {
             what: "recording",
             rule: "no samples",
         })?;
-        let gains: [f64; 6] = core::array::from_fn(|i| f.theta[4 * i]);
+        let gains: [f64; 6] = core::array::from_fn(|i| f.theta[PER_LEG * i]);
         let res = residuals(&samples, &f.theta, &gains);
         let next = contact_free(&times, &res, &kept, settings);
         // With the full checks, or after half the rounds, a span once rejected stays
@@ -1150,20 +1224,38 @@ pub fn identify_with(
     }
     let (values, _) = physical(&f.theta, &DMatrix::zeros(PARAMETERS, PARAMETERS), &nom);
     let std = f.std.clone();
-    let mut cal = CalibrationParams::default();
+    // Not fitted, the platform file's Stribeck term is kept as it was (its calibration's, else
+    // the actuator section's through the reader); fitted, per leg with the velocity used.
+    let file_cal = model.params.calibration.as_ref();
+    let mut cal = match settings.stribeck_velocity_m_s {
+        None => CalibrationParams {
+            stribeck_friction: file_cal.and_then(|c| c.stribeck_friction),
+            stribeck_velocity: file_cal.and_then(|c| c.stribeck_velocity),
+            ..CalibrationParams::default()
+        },
+        Some(v) => CalibrationParams {
+            stribeck_friction: Some(core::array::from_fn(|i| values[PER_LEG * i + 4])),
+            stribeck_velocity: Some(v),
+            ..CalibrationParams::default()
+        },
+    };
     for i in 0..6 {
-        cal.torque_constant_scale[i] = values[4 * i];
-        cal.coulomb_friction[i] = values[4 * i + 1];
-        cal.viscous_friction[i] = values[4 * i + 2];
-        cal.current_offset[i] = values[4 * i + 3];
+        cal.torque_constant_scale[i] = values[PER_LEG * i];
+        cal.coulomb_friction[i] = values[PER_LEG * i + 1];
+        cal.viscous_friction[i] = values[PER_LEG * i + 2];
+        cal.current_offset[i] = values[PER_LEG * i + 3];
     }
-    let payload_held = f.held.iter().any(|h| h.parameter == 24);
+    let payload_held = f.held.iter().any(|h| h.parameter == PAYLOAD);
     let mut std = std;
-    let mut com = [values[25], values[26], values[27]];
+    let mut com = [
+        values[PAYLOAD + 1],
+        values[PAYLOAD + 2],
+        values[PAYLOAD + 3],
+    ];
     for h in &f.held {
         std[h.parameter] = 0.0;
-        if h.parameter >= 25 {
-            com[h.parameter - 25] = h.value;
+        if h.parameter > PAYLOAD {
+            com[h.parameter - PAYLOAD - 1] = h.value;
         }
     }
     if payload_held {
@@ -1179,7 +1271,7 @@ pub fn identify_with(
         .collect();
     let id = Identification {
         calibration: cal,
-        payload_mass_kg: values[24],
+        payload_mass_kg: values[PAYLOAD],
         payload_com_platform_m: com,
         std,
         vif: f.vif,

@@ -31,6 +31,8 @@ pub struct LegDrive {
     pub coulomb_n: f64,
     /// Viscous friction, N s/m.
     pub viscous_n_s_m: f64,
+    /// Breakaway friction above the Coulomb level at rest (Stribeck), N.
+    pub stribeck_n: f64,
     /// Offset of the measured current, A.
     pub current_offset_a: f64,
     /// Axial force per ampere, N/A (`2 pi eta K_t / P` times the leg's torque-constant factor).
@@ -71,6 +73,12 @@ pub struct Model {
     pub home: Pose,
     /// Each leg's drive: friction, current offset, force per ampere.
     pub leg_drives: [LegDrive; 6],
+    /// The friction's smoothing velocity `v_s`, m/s (`actuator.friction_smoothing_velocity` or its default).
+    pub smoothing_velocity_m_s: f64,
+    /// One over the Stribeck velocity `v_st`, s/m (calibration, actuator section or default).
+    pub inv_stribeck_velocity_s_m: f64,
+    /// Whether any leg has a Stribeck term (`stribeck_n != 0`).
+    pub has_stribeck: bool,
 }
 
 fn finite(field: &'static str, value: f64) -> Result<f64> {
@@ -225,7 +233,38 @@ fn check_actuator(a: &ActuatorParams) -> Result<()> {
     if let Some(v) = a.friction_smoothing_velocity {
         positive("actuator.friction_smoothing_velocity", v)?;
     }
+    if let Some(s) = a.stribeck_friction {
+        check_stribeck_friction("actuator.stribeck_friction", s, a.coulomb_friction)?;
+    }
+    if let Some(v) = a.stribeck_velocity {
+        check_stribeck_velocity("actuator.stribeck_velocity", v)?;
+    }
     Ok(())
+}
+
+fn check_stribeck_friction(field: &'static str, value: f64, coulomb_n: f64) -> Result<f64> {
+    if value.is_finite() && coulomb_n + value >= 0.0 && value <= 1e8 {
+        Ok(value)
+    } else {
+        Err(Error::InvalidParameter {
+            field,
+            value,
+            rule: "must be finite, at most 1e8 N and at least -coulomb_friction (the breakaway friction coulomb + stribeck is not negative)",
+        })
+    }
+}
+
+fn check_stribeck_velocity(field: &'static str, value: f64) -> Result<f64> {
+    let (lo, hi) = ActuatorParams::STRIBECK_VELOCITY_RANGE_M_S;
+    if (lo..=hi).contains(&value) {
+        Ok(value)
+    } else {
+        Err(Error::InvalidParameter {
+            field,
+            value,
+            rule: "must be within 1e-5 ..= 10 m/s",
+        })
+    }
 }
 
 impl Model {
@@ -328,9 +367,14 @@ impl Model {
         p.limits.validate()?;
         let a = &p.actuator;
         let fpa = crate::actuator::force_per_amp(a);
+        let stribeck_n = a.stribeck_friction.unwrap_or(0.0);
+        let mut stribeck_velocity = a
+            .stribeck_velocity
+            .unwrap_or(ActuatorParams::DEFAULT_STRIBECK_VELOCITY);
         let mut leg_drives = [LegDrive {
             coulomb_n: a.coulomb_friction,
             viscous_n_s_m: a.viscous_friction,
+            stribeck_n,
             current_offset_a: 0.0,
             force_per_amp_n_a: fpa,
         }; 6];
@@ -362,16 +406,42 @@ impl Model {
                 )?;
                 let s = c.torque_constant_scale[i];
                 check("calibration.torque_constant_scale", s, s > 0.5 && s < 2.0)?;
+                let leg_stribeck = match c.stribeck_friction {
+                    Some(st) => {
+                        let ok = st[i].is_finite()
+                            && c.coulomb_friction[i] + st[i] >= 0.0
+                            && st[i] <= 1e8;
+                        if !ok {
+                            return Err(Error::InvalidLegParameter {
+                                field: "calibration.stribeck_friction",
+                                leg,
+                                rule: "must be finite, at most 1e8 N and at least -coulomb_friction of the leg (the breakaway friction is not negative)",
+                            });
+                        }
+                        st[i]
+                    }
+                    None => stribeck_n,
+                };
                 leg_drives[i] = LegDrive {
                     coulomb_n: c.coulomb_friction[i],
                     viscous_n_s_m: c.viscous_friction[i],
+                    stribeck_n: leg_stribeck,
                     current_offset_a: c.current_offset[i],
                     force_per_amp_n_a: fpa * s,
                 };
             }
         }
+        if let Some(v) = p.calibration.as_ref().and_then(|c| c.stribeck_velocity) {
+            stribeck_velocity = check_stribeck_velocity("calibration.stribeck_velocity", v)?;
+        }
+        let smoothing = a
+            .friction_smoothing_velocity
+            .unwrap_or(ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
         let model = Model {
             leg_drives,
+            smoothing_velocity_m_s: smoothing,
+            inv_stribeck_velocity_s_m: 1.0 / stribeck_velocity,
+            has_stribeck: leg_drives.iter().any(|d| d.stribeck_n != 0.0),
             gravity_base: Vector3::from(p.gravity),
             base_joints_base,
             platform_joints_platform,
@@ -420,18 +490,36 @@ impl Model {
 
     /// Friction force along leg `i` (N) at leg rate `v` (m/s), opposing the motion: Coulomb
     /// plus viscous (the friction of equation 28, the paper's refs. 24-26),
-    /// `F_c,i tanh(v / v_s) + b_i v`, with the leg's own coefficients (calibration, or the
-    /// actuator section) and the smooth zero crossing of width
-    /// `v_s = actuator.friction_smoothing_velocity`.
+    /// `(F_c,i + F_st,i exp(-(v / v_st)^2)) tanh(v / v_s) + b_i v`, with the leg's own
+    /// coefficients (calibration, or the actuator section), the smooth zero crossing of width
+    /// `v_s = actuator.friction_smoothing_velocity` and, beyond the paper, a Stribeck rise of
+    /// `F_st,i` at rest falling off over the Stribeck velocity `v_st` (`stribeck_friction`,
+    /// `stribeck_velocity`; none unless the platform file gives one: the paper's law).
     #[inline]
     pub fn leg_friction_force(&self, i: usize, v: f64) -> f64 {
         let d = &self.leg_drives[i];
-        let vs = self
-            .params
-            .actuator
-            .friction_smoothing_velocity
-            .unwrap_or(ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
-        d.coulomb_n * libm::tanh(v / vs) + d.viscous_n_s_m * v
+        self.leg_coulomb_level_n(i, v) * libm::tanh(v / self.smoothing_velocity_m_s)
+            + d.viscous_n_s_m * v
+    }
+
+    /// The Coulomb share's level of leg `i`'s friction at leg rate `v` (m/s), N:
+    /// `F_c,i + F_st,i exp(-(v / v_st)^2)` ([`Self::leg_friction_force`]; `F_c,i` without a
+    /// Stribeck term).
+    #[inline]
+    pub fn leg_coulomb_level_n(&self, i: usize, v: f64) -> f64 {
+        let d = &self.leg_drives[i];
+        if d.stribeck_n == 0.0 {
+            d.coulomb_n
+        } else {
+            d.coulomb_n + d.stribeck_n * self.stribeck_shape(v)
+        }
+    }
+
+    /// The Stribeck term's shape `exp(-(v / v_st)^2)` at leg rate `v` (m/s): 1 at rest.
+    #[inline]
+    pub fn stribeck_shape(&self, v: f64) -> f64 {
+        let x = v * self.inv_stribeck_velocity_s_m;
+        libm::exp(-x * x)
     }
 
     /// Measured current (A) of leg `i` expected for an axial force (N, from the inverse

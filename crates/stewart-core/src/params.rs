@@ -159,6 +159,21 @@ pub struct ActuatorParams {
         serde(default, skip_serializing_if = "Option::is_none")
     )]
     pub friction_smoothing_velocity: Option<f64>,
+    /// Breakaway friction above the Coulomb level at rest (the Stribeck effect), N: the
+    /// friction law's Coulomb share is `F_c + F_st exp(-(v / v_st)^2)`; default 0 (none). At
+    /// least `-coulomb_friction` (the breakaway level is not negative).
+    #[cfg_attr(
+        feature = "toml",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub stribeck_friction: Option<f64>,
+    /// Stribeck velocity `v_st`, m/s (leg rate): where the breakaway excess has fallen to
+    /// `1 / e`; default [`ActuatorParams::DEFAULT_STRIBECK_VELOCITY`]; 1e-5 to 10.
+    #[cfg_attr(
+        feature = "toml",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub stribeck_velocity: Option<f64>,
 }
 
 /// What the drives measure and how well.
@@ -195,6 +210,19 @@ pub struct CalibrationParams {
     pub current_offset: [f64; 6],
     /// Factor on the torque constant of each leg's motor.
     pub torque_constant_scale: [f64; 6],
+    /// Breakaway friction above the Coulomb level at rest of each leg, N (the actuator
+    /// section's `stribeck_friction` when absent).
+    #[cfg_attr(
+        feature = "toml",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub stribeck_friction: Option<[f64; 6]>,
+    /// Stribeck velocity, m/s, common to the legs (the actuator section's when absent).
+    #[cfg_attr(
+        feature = "toml",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub stribeck_velocity: Option<f64>,
 }
 
 /// The machine's hard limits beyond the legs' strokes (the `[limits]` section, every field
@@ -318,4 +346,8 @@ impl LimitParams {
 impl ActuatorParams {
     /// Default of [`ActuatorParams::friction_smoothing_velocity`], m/s.
     pub const DEFAULT_FRICTION_SMOOTHING_VELOCITY: f64 = 1e-3;
+    /// Default of [`ActuatorParams::stribeck_velocity`], m/s.
+    pub const DEFAULT_STRIBECK_VELOCITY: f64 = 0.01;
+    /// The Stribeck velocities accepted, m/s (below, `1 / v_st` loses its precision).
+    pub const STRIBECK_VELOCITY_RANGE_M_S: (f64, f64) = (1e-5, 10.0);
 }

@@ -408,6 +408,7 @@ fn calibrated_params_fold_the_corrections_into_the_platform_exactly() {
         viscous_friction: core::array::from_fn(|i| 190.0 + 5.0 * i as f64),
         current_offset: core::array::from_fn(|i| 0.02 * i as f64 - 0.05),
         torque_constant_scale: core::array::from_fn(|i| 0.95 + 0.02 * i as f64),
+        ..Default::default()
     });
     for nominal_params in [reference.params.clone(), calibrated_file] {
         let nominal = Model::new(nominal_params).unwrap();

@@ -155,7 +155,8 @@ pub(crate) mod arg {
             process_noise,
             force_noise,
             contact_on,
-            contact_off
+            contact_off,
+            stribeck_velocity
         );
     }
 

@@ -435,11 +435,14 @@ pub(crate) fn adapted_platform_toml(
 /// `rejected_spans` (lists of `(start, end)` s), `iterations`, and `platform_toml`: the text of
 /// the calibrated platform file, read back by the platform reader before it is returned.
 /// `band_filter` (s, 0 for none): the low-pass applied to every regressor column and to the
-/// currents alike before the fit (`IdentifySettings::band_filter_s`).
+/// currents alike before the fit (`IdentifySettings::band_filter_s`). `stribeck_velocity` (m/s,
+/// or None): fit each leg's Stribeck friction with this Stribeck velocity
+/// (`IdentifySettings::stribeck_velocity_m_s`; the result's `calibration` then also holds
+/// `stribeck_friction`, six values N, and `stribeck_velocity`); None holds the platform file's.
 /// Raises `ParameterError` or `InputError` when the recording does not excite the
 /// parameters, shows contact in too much of it, or gives a result the reader refuses.
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, reject_sigmas = 5.0, window = 0.1, margin = 0.2, min_kept_fraction = 0.5, max_vif = 1e4, max_noise_ratio = 1.5, band_filter = 0.01))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, reject_sigmas = 5.0, window = 0.1, margin = 0.2, min_kept_fraction = 0.5, max_vif = 1e4, max_noise_ratio = 1.5, band_filter = 0.01, stribeck_velocity = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn identify<'py>(
     py: Python<'py>,
@@ -454,6 +457,7 @@ pub(crate) fn identify<'py>(
     #[pyo3(from_py_with = arg::num::max_vif)] max_vif: f64,
     #[pyo3(from_py_with = arg::num::max_noise_ratio)] max_noise_ratio: f64,
     #[pyo3(from_py_with = arg::num::band_filter)] band_filter: f64,
+    #[pyo3(from_py_with = arg::opt_num::stribeck_velocity)] stribeck_velocity: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use stewart_core::calibration::{
         calibrated_params, identify_with, HoldReason, IdentifySettings, PARAMETER_NAMES,
@@ -483,6 +487,7 @@ pub(crate) fn identify<'py>(
         max_vif,
         max_noise_ratio,
         band_filter_s: band_filter,
+        stribeck_velocity_m_s: stribeck_velocity,
         ..IdentifySettings::default()
     };
     let (times, lengths, cur, _) = samples(time, leg_lengths, currents, None)?;
@@ -504,6 +509,10 @@ pub(crate) fn identify<'py>(
         "torque_constant_scale",
         id.calibration.torque_constant_scale.to_vec(),
     )?;
+    if let (Some(_), Some(st)) = (stribeck_velocity, id.calibration.stribeck_friction) {
+        cal.set_item("stribeck_friction", st.to_vec())?;
+        cal.set_item("stribeck_velocity", id.calibration.stribeck_velocity)?;
+    }
     dict.set_item("calibration", cal)?;
     dict.set_item("payload_mass", id.payload_mass_kg)?;
     dict.set_item("payload_com", id.payload_com_platform_m.to_vec())?;

@@ -341,6 +341,12 @@ impl Platform {
                     stewart_core::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY,
                 ),
             ),
+            ("stribeck_friction", a.stribeck_friction.unwrap_or(0.0)),
+            (
+                "stribeck_velocity",
+                a.stribeck_velocity
+                    .unwrap_or(stewart_core::params::ActuatorParams::DEFAULT_STRIBECK_VELOCITY),
+            ),
         ] {
             put(&act, k, v)?;
         }
@@ -364,6 +370,12 @@ impl Platform {
                 "torque_constant_scale",
                 c.torque_constant_scale.to_vec(),
             )?;
+            if let Some(st) = c.stribeck_friction {
+                put(&d, "stribeck_friction", st.to_vec())?;
+            }
+            if let Some(v) = c.stribeck_velocity {
+                put(&d, "stribeck_velocity", v)?;
+            }
             put(&root, "calibration", d)?;
         }
         Ok(root)

@@ -1394,6 +1394,8 @@ pub fn calibrated_params(
         viscous_friction: [a.viscous_friction; 6],
         current_offset: [0.0; 6],
         torque_constant_scale: [1.0; 6],
+        stribeck_friction: None,
+        stribeck_velocity: None,
     });
     let fpa = crate::actuator::force_per_amp(a);
     for (i, c) in corrections.iter().enumerate() {

@@ -109,7 +109,20 @@ impl PreviousBalance {
         let direction = PerLeg::from_fn(|i, _| {
             interval_mean_tanh(vs, self.velocity[i], leg_rates_m_s[i], v_mean[i])
         });
-        let friction = PerLeg::from_fn(|i, _| interval_friction(model, i, direction[i], v_mean[i]));
+        let friction = PerLeg::from_fn(|i, _| {
+            let stribeck = if model.leg_drives[i].stribeck_n == 0.0 {
+                0.0
+            } else {
+                interval_mean_stribeck(
+                    vs,
+                    model.inv_stribeck_velocity_s_m,
+                    self.velocity[i],
+                    leg_rates_m_s[i],
+                    v_mean[i],
+                )
+            };
+            interval_friction(model, i, direction[i], stribeck, v_mean[i])
+        });
         (
             (now.known + self.known) * 0.5 - friction + m_dot_v + now.drive,
             direction,
@@ -155,14 +168,67 @@ impl PreviousBalance {
 /// gate let them through (z 10-12 mm peak to peak, the legs' rates stepping 30 mm/s a sample, on
 /// the reference platform without noise and friction mismatch; without Coulomb friction
 /// 0.07 mm).
+///
+/// The platform file's Stribeck term, if any, is `F_st` times `stribeck_shape`, the mean of
+/// `exp(-(v / v_st)^2) tanh(v / v_s)` over the interval ([`interval_mean_stribeck`]; 0 without
+/// one).
 pub(crate) fn interval_friction(
     model: &Model,
     i: usize,
     coulomb_direction: f64,
+    stribeck_shape: f64,
     mean_m_s: f64,
 ) -> f64 {
     let d = &model.leg_drives[i];
-    d.coulomb_n * coulomb_direction + d.viscous_n_s_m * mean_m_s
+    d.coulomb_n * coulomb_direction + d.stribeck_n * stribeck_shape + d.viscous_n_s_m * mean_m_s
+}
+
+/// Beyond this many Stribeck velocities `exp(-(v / v_st)^2)` is below 1e-15.
+const STRIBECK_FAR: f64 = 6.0;
+
+/// The mean of the Stribeck term's shape `exp(-(v / v_st)^2) tanh(v / v_s)` ([`Model::
+/// leg_friction_force`]; `v_s` in m/s, `inv_vst_s_m = 1 / v_st` in s/m) over an interval along
+/// the rate's quadratic of [`interval_mean_tanh`] (ends `v0_m_s`, `v1_m_s`, mean `mean_m_s`,
+/// m/s): in its [`QUADRATIC_PIECES`] straight pieces, each `tanh`'s exact mean over the piece
+/// times the bell at the piece's middle (the bell is smooth where `v_st` is well above `v_s`,
+/// as on a ball screw: 10 mm/s against 1 mm/s); 0 where the rate stays beyond
+/// [`STRIBECK_FAR`] `v_st` on one side.
+pub(crate) fn interval_mean_stribeck(
+    vs_m_s: f64,
+    inv_vst_s_m: f64,
+    v0_m_s: f64,
+    v1_m_s: f64,
+    mean_m_s: f64,
+) -> f64 {
+    let bump = 6.0 * (mean_m_s - 0.5 * (v0_m_s + v1_m_s));
+    let at = |s: f64| v0_m_s + (v1_m_s - v0_m_s) * s + bump * s * (1.0 - s);
+    let turn = if bump != 0.0 {
+        0.5 + (v1_m_s - v0_m_s) / (2.0 * bump)
+    } else {
+        f64::NAN
+    };
+    let extremum = if (0.0..=1.0).contains(&turn) {
+        at(turn)
+    } else {
+        v0_m_s
+    };
+    let far = STRIBECK_FAR / inv_vst_s_m;
+    for sign in [1.0, -1.0] {
+        if sign * v0_m_s > far && sign * v1_m_s > far && sign * extremum > far {
+            return 0.0;
+        }
+    }
+    let n = QUADRATIC_PIECES as f64;
+    let (mut xa, mut la) = (v0_m_s / vs_m_s, ln_cosh(v0_m_s / vs_m_s));
+    let mut sum = 0.0;
+    for k in 1..=QUADRATIC_PIECES {
+        let xb = at(k as f64 / n) / vs_m_s;
+        let lb = ln_cosh(xb);
+        let bell = at((k as f64 - 0.5) / n) * inv_vst_s_m;
+        sum += ramp_mean_tanh(xa, la, xb, lb) * libm::exp(-bell * bell);
+        (xa, la) = (xb, lb);
+    }
+    sum / n
 }
 
 /// The friction law's smoothing velocity `v_s`, m/s.
@@ -420,8 +486,13 @@ mod tests {
         for (v0, v1) in cases {
             let numeric = simpson(|s| model.leg_friction_force(2, v0 + (v1 - v0) * s));
             let mean = 0.5 * (v0 + v1);
-            let closed =
-                interval_friction(&model, 2, super::interval_mean_tanh(vs, v0, v1, mean), mean);
+            let closed = interval_friction(
+                &model,
+                2,
+                super::interval_mean_tanh(vs, v0, v1, mean),
+                0.0,
+                mean,
+            );
             assert!(
                 (closed - numeric).abs() < 1e-6 * (1.0 + numeric.abs()),
                 "{v0} .. {v1}: {closed} against {numeric}"
@@ -450,9 +521,60 @@ mod tests {
             &model,
             2,
             super::interval_mean_tanh(vs, -0.001, 0.02, 0.5 * (0.02 - 0.001)),
+            0.0,
             0.5 * (0.02 - 0.001),
         );
         let ends = 0.5 * (model.leg_friction_force(2, -0.001) + model.leg_friction_force(2, 0.02));
         assert!(across - ends > 0.3 * c, "{across} against {ends}");
+    }
+
+    /// With a Stribeck term in the platform file, the interval's friction against the law
+    /// (Stribeck included) integrated numerically over the rate's quadratic: across zero,
+    /// within the bell, beyond it, a reversal within the interval; and 0 far beyond.
+    #[test]
+    fn the_interval_friction_holds_the_files_stribeck_term() {
+        let text = include_str!("../../../../presets/reference.toml").replace(
+            "[actuator]",
+            "[actuator]\nstribeck_friction = 30.0\nstribeck_velocity = 0.01",
+        );
+        let model = crate::platform_file::model_from_toml(&text).unwrap();
+        assert!(model.has_stribeck);
+        let vs = model.params.actuator.friction_smoothing_velocity.unwrap();
+        let inv_vst = model.inv_stribeck_velocity_s_m;
+        for (v0, v1, mean) in [
+            (-0.02, 0.03, 0.005),
+            (-0.02, 0.03, 0.012),
+            (0.0005, -0.0004, 0.0011),
+            (0.004, 0.006, -0.001),
+            (0.004, 0.006, 0.005),
+            (0.015, 0.03, 0.02),
+            (-0.01, -0.01, 0.0),
+            (0.0002, 0.0002, 0.0002),
+        ] {
+            let bump = 6.0 * (mean - 0.5 * (v0 + v1));
+            let rate = |s: f64| v0 + (v1 - v0) * s + bump * s * (1.0 - s);
+            let numeric = simpson(|s| model.leg_friction_force(2, rate(s)));
+            let closed = interval_friction(
+                &model,
+                2,
+                super::interval_mean_tanh(vs, v0, v1, mean),
+                super::interval_mean_stribeck(vs, inv_vst, v0, v1, mean),
+                mean,
+            );
+            // The Coulomb share's pieces to 5e-3 of it, the bell's midpoints to 1 % of F_st.
+            let tol = 5e-3 * model.leg_drives[2].coulomb_n + 0.01 * 30.0;
+            assert!(
+                (closed - numeric).abs() < tol,
+                "{v0} .. {v1} mean {mean}: {closed} against {numeric}"
+            );
+        }
+        assert_eq!(
+            super::interval_mean_stribeck(vs, inv_vst, 0.07, 0.09, 0.08),
+            0.0
+        );
+        assert_eq!(
+            super::interval_mean_stribeck(vs, inv_vst, -0.07, -0.09, -0.08),
+            0.0
+        );
     }
 }

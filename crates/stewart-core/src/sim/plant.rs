@@ -136,6 +136,32 @@ struct LegSpace {
     viscous_n_s_m: PerLeg,
     force_per_amp_n_a: PerLeg,
     inv_smoothing_s_m: f64,
+    /// The platform file's Stribeck term ([`Model::leg_coulomb_level_n`]), if any leg has one.
+    file_stribeck: Option<FileStribeck>,
+}
+
+/// The platform file's Stribeck term of the machine's friction, as the fast plant evaluates it
+/// ([`Model::leg_coulomb_level_n`]): per leg `F_st` (N) and one over `v_st` (s/m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FileStribeck {
+    stribeck_n: PerLeg,
+    inv_velocity_s_m: f64,
+}
+
+impl FileStribeck {
+    fn of(model: &Model) -> Option<Self> {
+        model.has_stribeck.then(|| Self {
+            stribeck_n: PerLeg::from_fn(|i, _| model.leg_drives[i].stribeck_n),
+            inv_velocity_s_m: model.inv_stribeck_velocity_s_m,
+        })
+    }
+
+    /// Leg `c`'s rise at leg rate `v_m_s`, N.
+    #[inline]
+    fn rise_n(&self, c: usize, v_m_s: f64) -> f64 {
+        let x = v_m_s * self.inv_velocity_s_m;
+        self.stribeck_n[c] * libm::exp(-x * x)
+    }
 }
 
 /// What the fast plant's leg accelerations need over one plant step (the drives' currents
@@ -153,8 +179,11 @@ struct StageTerms {
     coulomb_n: PerLeg,
     viscous_n_s_m: PerLeg,
     inv_smoothing_s_m: f64,
-    /// The machine's Stribeck rise of the Coulomb friction at low speed, if any.
+    /// The machine's Stribeck rise of the Coulomb friction at low speed beyond its platform
+    /// file's (the mismatch), if any.
     stribeck: Option<Stribeck>,
+    /// The platform file's own Stribeck term, if any.
+    file_stribeck: Option<FileStribeck>,
 }
 
 impl StageTerms {
@@ -170,6 +199,9 @@ impl StageTerms {
             if let Some(s) = &self.stribeck {
                 coulomb *= s.factor(v[c]);
             }
+            if let Some(s) = &self.file_stribeck {
+                coulomb += s.rise_n(c, v[c]);
+            }
             let friction = coulomb * tanh_from_exp(v[c] * self.inv_smoothing_s_m)
                 + self.viscous_n_s_m[c] * v[c];
             let f = self.held[c] - friction - self.bias[c] - self.rate[c] * t;
@@ -181,10 +213,11 @@ impl StageTerms {
     }
 }
 
-/// The machine's friction at low speed above its Coulomb level (the Stribeck effect of a ball
-/// screw and its seals, which the model's Coulomb-viscous law, [`Model::leg_friction_force`],
-/// does not have): the Coulomb friction times
-/// `1 + (r - 1) exp(-(v / v_st)^2)`, `r` the breakaway (static) friction over the Coulomb
+/// The machine's friction at low speed above its Coulomb level beyond what its platform file
+/// says (the Stribeck effect of a ball screw and its seals, which the model's law,
+/// [`Model::leg_friction_force`], lacks unless the file gives one): the file's Coulomb
+/// friction `F_c` times `1 + (r - 1) exp(-(v / v_st)^2)` in place of `F_c`, the file's own
+/// Stribeck term added as it is, `r` the breakaway (static) friction over the Coulomb
 /// friction and `v_st` the Stribeck velocity (`mismatch.stribeck_ratio`,
 /// `mismatch.stribeck_velocity`; [`Plant::with_stribeck`]). A plant-only law: the machine
 /// the model does not match.
@@ -418,6 +451,7 @@ impl Plant {
                     .actuator
                     .friction_smoothing_velocity
                     .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY),
+            file_stribeck: FileStribeck::of(&self.model),
         });
         self.body_terms(&mut legs, lu, 0.0)?;
         self.fast = Some(legs);
@@ -497,15 +531,17 @@ impl Plant {
     }
 
     /// The machine's friction force along leg `i` (N) at leg rate `v_m_s` (m/s), opposing the
-    /// motion: [`Model::leg_friction_force`], its Coulomb share (the law less its viscous
-    /// term) times the Stribeck factor where the plant has one.
+    /// motion: [`Model::leg_friction_force`] (with the platform file's own Stribeck term, if
+    /// any), and where the plant has a Stribeck mismatch, its Coulomb share `F_c tanh(v / v_s)`
+    /// (without the file's rise) times that factor less one on top.
     #[inline]
     pub fn friction_n(&self, i: usize, v_m_s: f64) -> f64 {
         let f = self.model.leg_friction_force(i, v_m_s);
         match &self.stribeck {
             None => f,
             Some(s) => {
-                let coulomb = f - self.model.leg_drives[i].viscous_n_s_m * v_m_s;
+                let coulomb = self.model.leg_drives[i].coulomb_n
+                    * libm::tanh(v_m_s / self.model.smoothing_velocity_m_s);
                 f + (s.factor(v_m_s) - 1.0) * coulomb
             }
         }
@@ -718,6 +754,7 @@ impl Plant {
             viscous_n_s_m: fv,
             inv_smoothing_s_m: inv_vs,
             stribeck: self.stribeck,
+            file_stribeck: legs.file_stribeck,
         };
         let accel = |v: &PerLeg, t: f64| stage.accel(v, t);
         let (l0, v0) = (legs.lengths_m, legs.rates_m_s);

@@ -344,7 +344,8 @@ impl PlantSpec {
 pub struct MismatchSpec {
     /// Payload added to the platform at its CoM, kg (may be negative, not below -mass).
     pub payload_mass: f64,
-    /// Factor on both friction coefficients.
+    /// Factor on the friction coefficients (Coulomb, viscous and the platform file's
+    /// Stribeck friction, if any).
     pub friction_scale: f64,
     /// Factor on the motor torque constant.
     pub torque_constant_scale: f64,
@@ -724,11 +725,17 @@ impl Scenario {
         p.platform.mass += m.payload_mass;
         p.actuator.coulomb_friction *= m.friction_scale;
         p.actuator.viscous_friction *= m.friction_scale;
+        if let Some(st) = &mut p.actuator.stribeck_friction {
+            *st *= m.friction_scale;
+        }
         p.actuator.torque_constant *= m.torque_constant_scale;
         if let Some(c) = &mut p.calibration {
             for i in 0..6 {
                 c.coulomb_friction[i] *= m.friction_scale;
                 c.viscous_friction[i] *= m.friction_scale;
+                if let Some(st) = &mut c.stribeck_friction {
+                    st[i] *= m.friction_scale;
+                }
                 // The machine's sensors: only the scenario's offsets, not the model's estimate.
                 c.current_offset[i] = 0.0;
             }
