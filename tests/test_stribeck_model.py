@@ -215,7 +215,8 @@ def test_the_fitted_breakaway_removes_the_slow_motion_phantom_force(stribeck_rec
     # An independent recording on the same machine (another seed): a slow 20 mm x sine in
     # position mode, estimated offline (momentum) with each calibrated file. Measured: the
     # slow part of the estimate (0.25 s mean) 4.4-4.6 N RMS with the breakaway held, 1.4-1.7 N
-    # fitted, as on a machine without one (1.3-1.7 N); benches/bench_identify_stribeck.py.
+    # fitted, as on a machine without one (1.3-1.7 N);
+    # `python benches/bench_stribeck_model.py --part identify`.
     from stewart.recording import estimate, identify
     from stewart.simulate import recording_from_result
 

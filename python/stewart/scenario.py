@@ -170,7 +170,30 @@ class Scenario:
         PlatformFileError
             If it names no preset.
         """
-        name = self._path_field("platform", "reference")
+        return self._platform_file("platform", "reference")
+
+    def plant_platform_path(self) -> Path | None:
+        """Return the machine's own platform file (``plant.platform``), or None.
+
+        With it the simulated machine is built from that file (the ``[mismatch]`` applied on
+        top) while the controller runs on :meth:`platform_path`: a calibrated file against
+        the machine it was fitted on, or a machine whose geometry is not the file's. Resolved
+        as ``platform`` is: relative to the scenario's folder, or a preset's name.
+
+        Raises
+        ------
+        ScenarioError
+            If ``plant.platform`` is not a string.
+        PlatformFileError
+            If it names no preset.
+        """
+        if self.get("plant.platform") is None:
+            return None
+        return self._platform_file("plant.platform", "")
+
+    def _platform_file(self, dotted: str, default: str) -> Path:
+        """Resolve a field that names a platform file or a preset."""
+        name = self._path_field(dotted, default)
         path = Path(name)
         if not path.suffix:
             from stewart.platform import preset_path
@@ -193,12 +216,16 @@ class Scenario:
         return path if path.is_absolute() else (self.base_dir / path)
 
     def files(self) -> list[Path]:
-        """Return the files this scenario reads: its own, the platform's, the reference CSV.
+        """Return the files this scenario reads: its own, the platforms', the reference CSV.
 
+        The platforms: the controller's and, if ``plant.platform`` names one, the machine's.
         The command line refuses to write onto any of them (:mod:`stewart.outputs`).
         """
         out = [Path(self.source)] if Path(self.source).is_file() else []
         out.append(self.platform_path())
+        machine = self.plant_platform_path()
+        if machine is not None:
+            out.append(machine)
         csv_path = self.reference_csv_path()
         if csv_path is not None:
             out.append(csv_path)
@@ -217,6 +244,11 @@ class Scenario:
     def platform(self) -> Platform:
         """Load the scenario's platform (the controller's nominal model)."""
         return load_platform(self.platform_path())
+
+    def plant_platform(self) -> Platform | None:
+        """Load the machine's own platform file (``plant.platform``), or None if not named."""
+        path = self.plant_platform_path()
+        return None if path is None else load_platform(path)
 
     def to_json(self, sections: tuple[str, ...] | None = None) -> str:
         """Return the scenario as the core reads it: paths resolved, CSV loaded, JSON text.
@@ -252,6 +284,9 @@ class Scenario:
         check_fields(self.fields, self.source)
         fields = copy.deepcopy(self.fields)
         fields["platform"] = str(self.platform_path())
+        machine = self.plant_platform_path()
+        if machine is not None:
+            fields["plant"]["platform"] = str(machine)
         ref = fields.get("reference", {})
         csv_path = self.reference_csv_path()
         if csv_path is not None:

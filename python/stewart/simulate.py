@@ -158,8 +158,9 @@ def run(scenario: Scenario, progress: bool = False, chunk_s: float = 0.5) -> Sim
     if not chunk_s > 0.0:
         raise InputError(f"`chunk_s` must be > 0 s, got {chunk_s}")
     platform = scenario.platform()
+    machine = scenario.plant_platform()
     try:
-        sim = Simulation(platform, scenario.to_json())
+        sim = Simulation(platform, scenario.to_json(), machine)
     except StewartError as exc:
         raise describe_error(scenario, exc) from None
     duration = float(scenario.get("duration", 0.0))

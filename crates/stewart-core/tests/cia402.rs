@@ -580,7 +580,8 @@ impl Bench {
         let nominal = common::reference();
         let scenario = Scenario::from_json(json).unwrap();
         scenario.validate().unwrap();
-        let plant_model = Model::new(scenario.plant_params(&nominal.params)).unwrap();
+        let plant_model =
+            Model::new(scenario.plant_params(&nominal.params, None).unwrap()).unwrap();
         let params = scenario.controller_params(&nominal.params);
         let sup = SupervisedController::new(
             Controller::new(nominal.clone(), params).unwrap(),

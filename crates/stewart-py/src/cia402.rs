@@ -390,7 +390,9 @@ impl SimulatedCia402Drives {
         let plant = match &scenario {
             None => Plant::at_home(model.clone(), seed, step_s),
             Some(sc) => {
-                let machine = Model::new(sc.plant_params(&model.params))
+                let machine = sc
+                    .plant_params(&model.params, None)
+                    .and_then(Model::new)
                     .map_err(|e| to_py(&e, "scenario"))?;
                 let (pose0, twist0, rate0) = sc.reference_at(0.0, &home_axes(model));
                 Plant::new(

@@ -27,14 +27,21 @@ pub struct Simulation {
 
 #[pymethods]
 impl Simulation {
+    /// `plant_platform`: the machine's own platform (the file `plant.platform` names), or None: the
+    /// machine is `platform` with the scenario's mismatch.
     #[new]
+    #[pyo3(signature = (platform, scenario_json, plant_platform=None))]
     fn new(
         #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
         #[pyo3(from_py_with = arg::string::scenario_json)] scenario_json: &str,
+        #[pyo3(from_py_with = plant_platform_arg)] plant_platform: Option<PyRef<'_, Platform>>,
     ) -> PyResult<Self> {
         let scenario = Scenario::from_json(scenario_json).map_err(|e| to_py(&e, "scenario"))?;
-        let inner =
-            CoreSimulation::new(platform.model(), scenario).map_err(|e| to_py(&e, "scenario"))?;
+        let inner = match &plant_platform {
+            None => CoreSimulation::new(platform.model(), scenario),
+            Some(m) => CoreSimulation::on_plant(platform.model(), m.model(), scenario),
+        }
+        .map_err(|e| to_py(&e, "scenario"))?;
         Ok(Self {
             inner,
             log: None,
@@ -256,4 +263,14 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulation_log_columns, m)?)?;
     m.add_function(wrap_pyfunction!(admittance_step_response, m)?)?;
     Ok(())
+}
+
+/// The `plant_platform` argument: a `Platform` or None, or `ArgumentTypeError` naming it.
+fn plant_platform_arg<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Option<PyRef<'py, Platform>>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    obj.extract::<PyRef<'py, Platform>>()
+        .map(Some)
+        .map_err(|_| crate::arrays::wrong_type(obj, "plant_platform", "a Platform or None"))
 }

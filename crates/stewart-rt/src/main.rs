@@ -94,7 +94,22 @@ fn run(args: &Args) -> Result<(), String> {
     let period = scenario.controller.period;
     let seconds = scenario.duration;
     let estimator = format!("{:?}", scenario.estimator.method).to_lowercase();
-    let mut sim = Simulation::new(&model, scenario).map_err(|e| format!("scenario: {e}"))?;
+    // The machine's own platform file (`plant.platform`), relative to the scenario's folder.
+    let machine = match scenario.plant.platform.as_deref() {
+        None => None,
+        Some(p) => {
+            let base = args.scenario.as_deref().and_then(|s| Path::new(s).parent());
+            let path = base.unwrap_or(Path::new(".")).join(p);
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| format!("plant.platform: {}: {e}", path.display()))?;
+            Some(model_from_toml(&text).map_err(|e| format!("plant.platform: {e}"))?)
+        }
+    };
+    let mut sim = match &machine {
+        None => Simulation::new(&model, scenario),
+        Some(m) => Simulation::on_plant(&model, m, scenario),
+    }
+    .map_err(|e| format!("scenario: {e}"))?;
     let (_, samples) = sim.progress();
 
     // Real-time settings before the loop; refusals are reported, and the run goes on.

@@ -93,11 +93,19 @@ def make_tasks(scenarios: list[Scenario]) -> list[RunTask]:
     Raises
     ------
     StewartError
-        If a scenario's fields or platform file cannot be read (names the scenario's index).
+        If a scenario's fields or platform file cannot be read (names the scenario's index);
+        :class:`stewart.InputError` for a scenario naming the machine's own platform file
+        (``plant.platform``), which a sweep does not run.
     """
     texts: dict[Path, str] = {}
     tasks = []
     for i, sc in enumerate(scenarios):
+        if sc.get("plant.platform") is not None:
+            raise InputError(
+                f"scenario {i}: `plant.platform` (the machine's own platform file) is run by "
+                "`stewart simulate` and stewart.simulate.run, not yet by a sweep: vary the "
+                "[mismatch] instead"
+            )
         path = sc.platform_path()
         if path not in texts:
             sc.platform()  # refuses a bad platform file here, naming it

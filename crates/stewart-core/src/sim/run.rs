@@ -125,18 +125,36 @@ pub struct Simulation {
 impl Simulation {
     /// Validates the scenario, builds the machine (the nominal model with the mismatch) and the
     /// controller (on the nominal model), both starting at the reference pose at t = 0.
-    pub fn new(nominal: &Model, mut scenario: Scenario) -> Result<Self> {
+    /// A scenario that names the machine's own file (`plant.platform`) needs
+    /// [`Simulation::on_plant`].
+    pub fn new(nominal: &Model, scenario: Scenario) -> Result<Self> {
+        Self::build(nominal, None, scenario)
+    }
+
+    /// As [`Simulation::new`], with the machine built from its own model (`machine`, the
+    /// platform file `plant.platform` names; the mismatch applied on top) while the controller
+    /// runs on `nominal`: a calibrated file against the machine it was fitted on, or a machine
+    /// whose geometry is not the file's. The machine enables where its legs are: at the leg
+    /// lengths the controller's model gives the reference's pose at t = 0, at the pose its own
+    /// geometry gives them (forward kinematics; the same pose when the geometries agree).
+    pub fn on_plant(nominal: &Model, machine: &Model, scenario: Scenario) -> Result<Self> {
+        Self::build(nominal, Some(machine), scenario)
+    }
+
+    fn build(nominal: &Model, machine: Option<&Model>, mut scenario: Scenario) -> Result<Self> {
         scenario.bind_frames(nominal)?;
         scenario.validate()?;
         let payload = scenario.mismatch.payload_mass;
-        if !(nominal.params.platform.mass + payload > 0.0) {
+        let machine_mass = machine.unwrap_or(nominal).params.platform.mass;
+        if !(machine_mass + payload > 0.0) {
             return Err(crate::error::Error::InvalidParameter {
                 field: "mismatch.payload_mass",
                 value: payload,
                 rule: "the machine's platform mass (the file's plus this) must be > 0",
             });
         }
-        let plant_model = Model::new(scenario.plant_params(&nominal.params))?;
+        let plant_model =
+            Model::new(scenario.plant_params(&nominal.params, machine.map(|m| &m.params))?)?;
         let params = scenario.controller_params(&nominal.params);
         let controller = SupervisedController::new(
             Controller::new(nominal.clone(), params)?,
@@ -162,10 +180,14 @@ impl Simulation {
             });
         }
         let drive: DriveParams = scenario.plant.drive;
+        let pose_machine = match machine {
+            None => pose0,
+            Some(_) => machine_pose(&plant_model, &data.leg_lengths_m, &pose0)?,
+        };
         let plant = Plant::new(
             plant_model,
             drive,
-            pose0,
+            pose_machine,
             twist0,
             rate0,
             PerLeg::from(scenario.mismatch.current_offset),
@@ -473,4 +495,30 @@ impl Simulation {
         });
         debug_assert_eq!(row.len() - start, self.columns);
     }
+}
+
+/// The pose of a machine whose legs are at `leg_lengths_m` (m), its own geometry's (forward
+/// kinematics from `guess`, the reference's pose: where a machine whose geometry is the
+/// controller's file's stands); refused with the reason when its legs are outside its own
+/// stroke or no pose of it has those lengths.
+fn machine_pose(machine: &Model, leg_lengths_m: &PerLeg, guess: &Pose) -> Result<Pose> {
+    if !leg_lengths_m
+        .iter()
+        .all(|&l| l >= machine.min_length_m && l <= machine.max_length_m)
+    {
+        return Err(crate::error::Error::InvalidInput {
+            what: "plant.platform",
+            rule: "the machine's legs at the reference's start are outside its own stroke",
+        });
+    }
+    let mut data = machine.data();
+    let settings = crate::forward_kinematics::FkSettings::default();
+    crate::forward_kinematics::forward_kinematics(
+        machine,
+        &mut data,
+        leg_lengths_m,
+        guess,
+        &settings,
+    )
+    .map(|fk| fk.pose)
 }

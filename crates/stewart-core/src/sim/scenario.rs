@@ -272,6 +272,13 @@ pub struct PlantSpec {
     /// `"sample"`).
     #[serde(default)]
     pub current_report: CurrentReport,
+    /// The machine's own platform file (a path the front end resolves and loads): the
+    /// simulated machine is built from it, with the mismatch applied, instead of from the
+    /// controller's platform file (`platform`). None: the machine is the controller's file.
+    /// The core reads no files: a scenario that names one runs only where that file's model is
+    /// given ([`Scenario::plant_params`]).
+    #[serde(default)]
+    pub platform: Option<String>,
 }
 
 /// `plant.current_report`: the current the simulated drives report each controller cycle.
@@ -316,6 +323,7 @@ impl Default for PlantSpec {
             integrator: Integrator::default(),
             body_step: None,
             current_report: CurrentReport::default(),
+            platform: None,
         }
     }
 }
@@ -718,9 +726,26 @@ impl Scenario {
         Ok(())
     }
 
-    /// The machine's parameters: the nominal ones with the mismatch applied.
-    pub fn plant_params(&self, nominal: &ModelParams) -> ModelParams {
-        let mut p = nominal.clone();
+    /// The machine's parameters: its own platform file's (`machine`, the model of
+    /// `plant.platform`) or else the controller's (`nominal`), with the mismatch applied.
+    /// Errors: `plant.platform` named but no `machine` given ([`Error::InvalidInput`]), so that
+    /// no caller simulates the controller's file where the scenario names another.
+    pub fn plant_params(
+        &self,
+        nominal: &ModelParams,
+        machine: Option<&ModelParams>,
+    ) -> Result<ModelParams> {
+        let base = match (machine, &self.plant.platform) {
+            (Some(m), _) => m,
+            (None, None) => nominal,
+            (None, Some(_)) => {
+                return Err(Error::InvalidInput {
+                    what: "plant.platform",
+                    rule: "names the machine's own platform file, which this front end does not load (stewart simulate does)",
+                })
+            }
+        };
+        let mut p = base.clone();
         let m = &self.mismatch;
         p.platform.mass += m.payload_mass;
         p.actuator.coulomb_friction *= m.friction_scale;
@@ -740,7 +765,7 @@ impl Scenario {
                 c.current_offset[i] = 0.0;
             }
         }
-        p
+        Ok(p)
     }
 
     /// The machine's Stribeck rise of its legs' friction (`mismatch.stribeck_*`), for
