@@ -78,11 +78,21 @@ def test_the_machine_file_is_resolved_and_read_as_the_platform_file_is(tmp_path)
         run(sc.copy().set("plant.platform", "no-such-preset"))
 
 
-def test_a_sweep_refuses_a_machine_file_by_name(tmp_path):
-    from stewart.sweep.runs import make_tasks
+def test_a_sweep_runs_the_machine_file_as_a_single_run_does(tmp_path):
+    from stewart.sweep.runs import run_many
 
-    with pytest.raises(stewart.InputError, match="plant.platform"):
-        make_tasks([_short(plant__platform=str(_machine_file(tmp_path)))])
+    machine = _machine_file(tmp_path, friction=1.3)
+    scenarios = [
+        _short(plant__platform=str(machine), mismatch__friction_scale=1.0),
+        _short(mismatch__friction_scale=1.3),
+        _short(mismatch__friction_scale=1.0),
+    ]
+    runs = run_many(scenarios, threads=2, keep_logs=True)
+    assert all(r.ok for r in runs), [r.error for r in runs]
+    logs = [r.result.data for r in runs if r.result is not None]
+    np.testing.assert_array_equal(logs[0], run(scenarios[0]).data)
+    np.testing.assert_array_equal(logs[0], logs[1])
+    assert not np.array_equal(logs[0], logs[2])
 
 
 def test_the_core_refuses_a_machine_file_it_was_not_given(tmp_path):
@@ -91,6 +101,12 @@ def test_the_core_refuses_a_machine_file_it_was_not_given(tmp_path):
         stewart._core.Simulation(sc.platform(), sc.to_json())
     with pytest.raises(stewart.ArgumentTypeError, match="plant_platform"):
         stewart._core.Simulation(sc.platform(), sc.to_json(), "machine.toml")
+    with pytest.raises(stewart.StewartError, match="scenario 0.*plant.platform"):
+        stewart._core.Batch([sc.platform()], [sc.to_json()], 1)
+    with pytest.raises(stewart.ArgumentTypeError, match=r"plant_platforms\[0\]"):
+        stewart._core.Batch([sc.platform()], [sc.to_json()], 1, ["machine.toml"])
+    with pytest.raises(stewart.InputError, match="plant platform"):
+        stewart._core.Batch([sc.platform()], [sc.to_json()], 1, [])
 
 
 def test_a_file_identified_on_a_machine_holds_the_loop_on_that_machine(tmp_path):

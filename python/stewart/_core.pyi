@@ -168,7 +168,11 @@ class Simulation:
 @final
 class Batch:
     def __new__(
-        cls, platforms: list[Platform], scenario_jsons: list[str], threads: int = 0
+        cls,
+        platforms: list[Platform],
+        scenario_jsons: list[str],
+        threads: int = 0,
+        plant_platforms: list[Platform | None] | None = None,
     ) -> Batch: ...
     @property
     def total(self) -> int: ...

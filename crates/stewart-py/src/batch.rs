@@ -11,6 +11,7 @@ use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 use stewart_core::sim::batch::RunResult;
 use stewart_core::sim::{log_columns, Batch as CoreBatch, Scenario};
+use stewart_core::Model;
 
 /// Closed-loop runs of many scenarios in parallel, on Rust threads.
 ///
@@ -28,12 +29,17 @@ pub struct Batch {
 #[pymethods]
 impl Batch {
     #[new]
-    #[pyo3(signature = (platforms, scenario_jsons, threads = 0))]
+    /// `plant_platforms`: each run's machine from its own platform (the file its
+    /// `plant.platform` names), None for a run whose machine is its platform; None: every run's.
+    #[pyo3(signature = (platforms, scenario_jsons, threads = 0, plant_platforms = None))]
     fn new(
         py: Python<'_>,
         #[pyo3(from_py_with = platforms_arg)] platforms: Vec<PyRef<'_, Platform>>,
         #[pyo3(from_py_with = arg::string::scenario_jsons)] scenario_jsons: Vec<String>,
         #[pyo3(from_py_with = arg::whole::threads)] threads: usize,
+        #[pyo3(from_py_with = plant_platforms_arg)] plant_platforms: Option<
+            Vec<Option<PyRef<'_, Platform>>>,
+        >,
     ) -> PyResult<Self> {
         if platforms.len() != scenario_jsons.len() {
             return Err(input(format!(
@@ -42,6 +48,18 @@ impl Batch {
                 scenario_jsons.len()
             )));
         }
+        let plants: Vec<Option<Model>> = match &plant_platforms {
+            None => (0..platforms.len()).map(|_| None).collect(),
+            Some(list) if list.len() != platforms.len() => return Err(input(format!(
+                "need one plant platform (or None) per scenario: {} plant platforms, {} scenarios",
+                list.len(),
+                platforms.len()
+            ))),
+            Some(list) => list
+                .iter()
+                .map(|p| p.as_ref().map(|p| p.model().clone()))
+                .collect(),
+        };
         let models = platforms.iter().map(|p| p.model().clone()).collect();
         let mut scenarios = Vec::with_capacity(scenario_jsons.len());
         for (i, text) in scenario_jsons.iter().enumerate() {
@@ -49,7 +67,7 @@ impl Batch {
                 .push(Scenario::from_json(text).map_err(|e| to_py(&e, &format!("scenario {i}")))?);
         }
         let inner = py
-            .detach(|| CoreBatch::start(models, scenarios, threads))
+            .detach(|| CoreBatch::start_on_plants(models, plants, scenarios, threads))
             .map_err(|e| to_py(&e, ""))?;
         Ok(Self {
             inner: Some(inner),
@@ -170,4 +188,27 @@ impl Batch {
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Batch>()
+}
+
+/// The `plant_platforms` argument: None, or a list of `Platform` or None, one per scenario.
+fn plant_platforms_arg<'py>(
+    obj: &Bound<'py, PyAny>,
+) -> PyResult<Option<Vec<Option<PyRef<'py, Platform>>>>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    crate::arrays::list_of(
+        obj,
+        "plant_platforms",
+        "a list of Platform or None",
+        |x, name| {
+            if x.is_none() {
+                return Ok(None);
+            }
+            x.extract::<PyRef<'py, Platform>>()
+                .map(Some)
+                .map_err(|_| crate::arrays::wrong_type(x, name, "a Platform or None"))
+        },
+    )
+    .map(Some)
 }

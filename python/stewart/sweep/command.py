@@ -187,7 +187,7 @@ def _check_names(base: Scenario, point: Point, option: str) -> None:
         try:
             sc = base.copy().set(name, value)
             platform = platform or sc.platform()
-            Simulation(platform, sc.to_json())
+            Simulation(platform, sc.to_json(), sc.plant_platform())
         except StewartError as exc:
             message = " ".join(str(exc).split())
             raise InputError(f"{option} {name}={value!r}: {message}") from None

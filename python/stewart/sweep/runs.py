@@ -26,6 +26,7 @@ from stewart._core import (
     StewartError,
     simulation_log_columns,
 )
+from stewart.platform import load_platform
 from stewart.progress import Progress
 from stewart.scenario import Scenario
 from stewart.simulate import SimulationResult, summarize
@@ -60,6 +61,8 @@ class RunTask:
     source: str
     scenario_json: str
     platform_toml: str
+    plant_platform_toml: str | None = None
+    """The text of the machine's own platform file (``plant.platform``), if it names one."""
 
 
 @dataclass
@@ -78,13 +81,18 @@ class RunOutcome:
 class _ShippedScenario(Scenario):
     """A scenario whose platform comes from the text shipped with it, not from a file."""
 
-    def __init__(self, task: RunTask, platform: Platform) -> None:
+    def __init__(self, task: RunTask, platform: Platform, plant: Platform | None = None) -> None:
         super().__init__(task.fields, Path(task.base_dir), task.source)
         self._platform = platform
+        self._plant = plant
 
     def platform(self) -> Platform:
         """Return the platform built from the shipped text."""
         return self._platform
+
+    def plant_platform(self) -> Platform | None:
+        """Return the machine's platform from the shipped text, or None."""
+        return self._plant
 
 
 def make_tasks(scenarios: list[Scenario]) -> list[RunTask]:
@@ -93,28 +101,25 @@ def make_tasks(scenarios: list[Scenario]) -> list[RunTask]:
     Raises
     ------
     StewartError
-        If a scenario's fields or platform file cannot be read (names the scenario's index);
-        :class:`stewart.InputError` for a scenario naming the machine's own platform file
-        (``plant.platform``), which a sweep does not run.
+        If a scenario's fields or platform files (``platform``, ``plant.platform``) cannot be
+        read (names the scenario's index).
     """
     texts: dict[Path, str] = {}
     tasks = []
     for i, sc in enumerate(scenarios):
-        if sc.get("plant.platform") is not None:
-            raise InputError(
-                f"scenario {i}: `plant.platform` (the machine's own platform file) is run by "
-                "`stewart simulate` and stewart.simulate.run, not yet by a sweep: vary the "
-                "[mismatch] instead"
-            )
-        path = sc.platform_path()
-        if path not in texts:
-            sc.platform()  # refuses a bad platform file here, naming it
-            texts[path] = path.read_text(encoding="utf-8")
+        platform, machine = sc.platform_path(), sc.plant_platform_path()
+        for path in (platform, machine):
+            if path is not None and path not in texts:
+                load_platform(path)  # refuses a bad platform file here, naming it
+                texts[path] = path.read_text(encoding="utf-8")
         try:
             text = sc.to_json()
         except StewartError as exc:
             raise type(exc)(f"scenario {i}: {exc}") from None
-        tasks.append(RunTask(i, sc.fields, str(sc.base_dir), sc.source, text, texts[path]))
+        plant = None if machine is None else texts[machine]
+        tasks.append(
+            RunTask(i, sc.fields, str(sc.base_dir), sc.source, text, texts[platform], plant)
+        )
     return tasks
 
 
@@ -129,17 +134,29 @@ def check_tasks(tasks: list[RunTask]) -> None:
     StewartError
         The first invalid scenario's error, naming its index (``scenario 3: ...``).
     """
-    platforms: dict[str, Platform] = {}
-    for t in tasks:
-        if t.platform_toml not in platforms:
-            platforms[t.platform_toml] = Platform.from_toml(t.platform_toml)
-    models = [platforms[t.platform_toml] for t in tasks]
-    batch = Batch(models, [t.scenario_json for t in tasks], 1)
+    models, plants = _platforms(tasks)
+    batch = Batch(models, [t.scenario_json for t in tasks], 1, plants)
     batch.cancel()
     batch.close()
 
 
 _LOCAL_INDEX = re.compile(r"^run \d+: ")
+
+
+def _platforms(tasks: list[RunTask]) -> tuple[list[Platform], list[Platform | None]]:
+    """Each task's platform and machine platform (or None), each text built once."""
+    built: dict[str, Platform] = {}
+
+    def build(text: str) -> Platform:
+        if text not in built:
+            built[text] = Platform.from_toml(text)
+        return built[text]
+
+    models = [build(t.platform_toml) for t in tasks]
+    plants = [
+        None if t.plant_platform_toml is None else build(t.plant_platform_toml) for t in tasks
+    ]
+    return models, plants
 
 
 def run_batch(
@@ -168,12 +185,8 @@ def run_batch(
     StewartError
         If a scenario is invalid (names its index in ``tasks``); nothing runs then.
     """
-    platforms: dict[str, Platform] = {}
-    for t in tasks:
-        if t.platform_toml not in platforms:
-            platforms[t.platform_toml] = Platform.from_toml(t.platform_toml)
-    models = [platforms[t.platform_toml] for t in tasks]
-    batch = Batch(models, [t.scenario_json for t in tasks], threads)
+    models, plants = _platforms(tasks)
+    batch = Batch(models, [t.scenario_json for t in tasks], threads, plants)
     columns = simulation_log_columns()
     pid = os.getpid()
     left = len(tasks)
@@ -190,7 +203,7 @@ def run_batch(
                 out.error = f"run {task.index}: " + _LOCAL_INDEX.sub("", error or "failed")
             else:
                 log, events = finished
-                scenario = _ShippedScenario(task, models[k])
+                scenario = _ShippedScenario(task, models[k], plants[k])
                 try:
                     out.summary = summarize(SimulationResult(scenario, columns, log, events=events))
                 except Exception as exc:  # a run's failure is recorded, not raised

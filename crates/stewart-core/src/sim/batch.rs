@@ -25,6 +25,8 @@ pub type RunResult = core::result::Result<(Vec<f64>, Vec<Event>), String>;
 
 struct Shared {
     models: Vec<Model>,
+    /// Each run's machine from its own platform file (`plant.platform`), if it names one.
+    plants: Vec<Option<Model>>,
     scenarios: Vec<Scenario>,
     next: AtomicUsize,
     cancel: AtomicBool,
@@ -61,17 +63,33 @@ impl Batch {
     /// on `threads` workers (0: one per available core, never more than there are runs).
     /// Refuses mismatched lengths and invalid scenarios before anything runs.
     pub fn start(models: Vec<Model>, scenarios: Vec<Scenario>, threads: usize) -> Result<Self> {
-        if models.len() != scenarios.len() {
+        let plants = (0..models.len()).map(|_| None).collect();
+        Self::start_on_plants(models, plants, scenarios, threads)
+    }
+
+    /// As [`Batch::start`], each run's machine from `plants[i]` where given (the model of the
+    /// file its `plant.platform` names, [`Simulation::on_plant`]), else from `models[i]`.
+    pub fn start_on_plants(
+        models: Vec<Model>,
+        plants: Vec<Option<Model>>,
+        scenarios: Vec<Scenario>,
+        threads: usize,
+    ) -> Result<Self> {
+        if models.len() != scenarios.len() || plants.len() != scenarios.len() {
             return Err(Error::InvalidInput {
                 what: "batch",
-                rule: "needs one platform per scenario",
+                rule: "needs one platform per scenario (and one machine model or none for each)",
             });
         }
         for (i, s) in scenarios.iter().enumerate() {
-            s.validate().map_err(|e| Error::File {
-                path: std::format!("scenario {i}"),
-                message: e.to_string(),
-            })?;
+            s.validate()
+                .and_then(|()| {
+                    s.plant_params(&models[i].params, plants[i].as_ref().map(|m| &m.params))
+                })
+                .map_err(|e| Error::File {
+                    path: std::format!("scenario {i}"),
+                    message: e.to_string(),
+                })?;
         }
         let total = scenarios.len();
         let threads = if threads == 0 {
@@ -82,6 +100,7 @@ impl Batch {
         .min(total.max(1));
         let shared = Arc::new(Shared {
             models,
+            plants,
             scenarios,
             next: AtomicUsize::new(0),
             cancel: AtomicBool::new(false),
@@ -188,7 +207,11 @@ fn work(shared: &Shared) {
             return;
         }
         let run = || -> Result<(Vec<f64>, Vec<Event>)> {
-            let mut sim = Simulation::new(&shared.models[i], shared.scenarios[i].clone())?;
+            let scenario = shared.scenarios[i].clone();
+            let mut sim = match &shared.plants[i] {
+                None => Simulation::new(&shared.models[i], scenario)?,
+                Some(m) => Simulation::on_plant(&shared.models[i], m, scenario)?,
+            };
             sim.advance_to(f64::INFINITY)?;
             let events = sim.supervisor().events().copied().collect();
             Ok((sim.into_log(), events))
