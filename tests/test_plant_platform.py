@@ -166,3 +166,11 @@ def test_a_file_identified_on_a_machine_holds_the_loop_on_that_machine(tmp_path)
     dev_fitted = free_deviation(fitted["platform_toml"])
     assert dev_held > 0.004
     assert dev_fitted < 0.1 * dev_held
+
+
+def test_the_simulated_cia402_drives_take_the_machine_file(tmp_path):
+    sc = _short(plant__platform=str(_machine_file(tmp_path, friction=1.3)))
+    drives = stewart._core.SimulatedCia402Drives
+    with pytest.raises(stewart.InputError, match="plant.platform"):
+        drives(sc.platform(), 0.001, scenario=sc.to_json())
+    assert drives(sc.platform(), 0.001, scenario=sc.to_json(), plant_platform=sc.plant_platform())

@@ -379,6 +379,7 @@ class SimulatedCia402Drives:
         rated_current: float | None = None,
         offsets: ArrayLike | None = None,
         scenario: str | None = None,
+        plant_platform: Platform | None = None,
     ) -> SimulatedCia402Drives: ...
     def step(
         self, rx_images: Sequence[bytes | None], time: float | None = None

@@ -50,11 +50,13 @@ impl Batch {
         }
         let plants: Vec<Option<Model>> = match &plant_platforms {
             None => (0..platforms.len()).map(|_| None).collect(),
-            Some(list) if list.len() != platforms.len() => return Err(input(format!(
+            Some(list) if list.len() != platforms.len() => {
+                return Err(input(format!(
                 "need one plant platform (or None) per scenario: {} plant platforms, {} scenarios",
                 list.len(),
                 platforms.len()
-            ))),
+            )))
+            }
             Some(list) => list
                 .iter()
                 .map(|p| p.as_ref().map(|p| p.model().clone()))

@@ -361,7 +361,7 @@ fn home_axes(model: &Model) -> [f64; 6] {
 #[pymethods]
 impl SimulatedCia402Drives {
     #[new]
-    #[pyo3(signature = (platform, period, *, seed = None, step = None, rated_current = None, offsets = None, scenario = None))]
+    #[pyo3(signature = (platform, period, *, seed = None, step = None, rated_current = None, offsets = None, scenario = None, plant_platform = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
@@ -371,6 +371,9 @@ impl SimulatedCia402Drives {
         rated_current: Option<&Bound<'_, PyAny>>,
         offsets: Option<&Bound<'_, PyAny>>,
         scenario: Option<&Bound<'_, PyAny>>,
+        #[pyo3(from_py_with = crate::simulation::plant_platform_arg)] plant_platform: Option<
+            PyRef<'_, Platform>,
+        >,
     ) -> PyResult<Self> {
         let model = platform.model();
         let units = units(
@@ -390,15 +393,14 @@ impl SimulatedCia402Drives {
         let plant = match &scenario {
             None => Plant::at_home(model.clone(), seed, step_s),
             Some(sc) => {
-                let machine = sc
-                    .plant_params(&model.params, None)
-                    .and_then(Model::new)
+                let (machine, pose_machine) = sc
+                    .plant_start(model, plant_platform.as_ref().map(|p| p.model()))
                     .map_err(|e| to_py(&e, "scenario"))?;
-                let (pose0, twist0, rate0) = sc.reference_at(0.0, &home_axes(model));
+                let (_, twist0, rate0) = sc.reference_at(0.0, &home_axes(model));
                 Plant::new(
                     machine,
                     sc.plant.drive,
-                    pose0,
+                    pose_machine,
                     twist0,
                     rate0,
                     PerLeg::from(sc.mismatch.current_offset),

@@ -266,7 +266,9 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 }
 
 /// The `plant_platform` argument: a `Platform` or None, or `ArgumentTypeError` naming it.
-fn plant_platform_arg<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Option<PyRef<'py, Platform>>> {
+pub(crate) fn plant_platform_arg<'py>(
+    obj: &Bound<'py, PyAny>,
+) -> PyResult<Option<PyRef<'py, Platform>>> {
     if obj.is_none() {
         return Ok(None);
     }

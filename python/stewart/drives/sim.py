@@ -143,8 +143,9 @@ class SimulatedCanopenDrives:
         and each TPDO carries the time of the SYNC it answers.
     **drives : Any
         ``SimulatedCia402Drives``'s settings (``seed``, ``step``, ``rated_current``,
-        ``offsets``, ``scenario``: a scenario's JSON); ``rated_current`` is also written to
-        0x6075.
+        ``offsets``, ``scenario``: a scenario's JSON, ``plant_platform``: the machine's own
+        platform if the scenario names one in ``plant.platform``); ``rated_current`` is also
+        written to 0x6075.
     """
 
     def __init__(

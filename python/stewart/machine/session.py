@@ -151,6 +151,7 @@ class MachineSession:
             }
             if scenario is not None:
                 settings["scenario"] = scenario.to_json()
+                settings["plant_platform"] = scenario.plant_platform()
             else:
                 settings["seed"] = machine.sim_seed
             try:

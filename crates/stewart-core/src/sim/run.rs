@@ -153,8 +153,7 @@ impl Simulation {
                 rule: "the machine's platform mass (the file's plus this) must be > 0",
             });
         }
-        let plant_model =
-            Model::new(scenario.plant_params(&nominal.params, machine.map(|m| &m.params))?)?;
+        let (plant_model, pose_machine) = scenario.plant_start(nominal, machine)?;
         let params = scenario.controller_params(&nominal.params);
         let controller = SupervisedController::new(
             Controller::new(nominal.clone(), params)?,
@@ -180,10 +179,6 @@ impl Simulation {
             });
         }
         let drive: DriveParams = scenario.plant.drive;
-        let pose_machine = match machine {
-            None => pose0,
-            Some(_) => machine_pose(&plant_model, &data.leg_lengths_m, &pose0)?,
-        };
         let plant = Plant::new(
             plant_model,
             drive,
@@ -495,30 +490,4 @@ impl Simulation {
         });
         debug_assert_eq!(row.len() - start, self.columns);
     }
-}
-
-/// The pose of a machine whose legs are at `leg_lengths_m` (m), its own geometry's (forward
-/// kinematics from `guess`, the reference's pose: where a machine whose geometry is the
-/// controller's file's stands); refused with the reason when its legs are outside its own
-/// stroke or no pose of it has those lengths.
-fn machine_pose(machine: &Model, leg_lengths_m: &PerLeg, guess: &Pose) -> Result<Pose> {
-    if !leg_lengths_m
-        .iter()
-        .all(|&l| l >= machine.min_length_m && l <= machine.max_length_m)
-    {
-        return Err(crate::error::Error::InvalidInput {
-            what: "plant.platform",
-            rule: "the machine's legs at the reference's start are outside its own stroke",
-        });
-    }
-    let mut data = machine.data();
-    let settings = crate::forward_kinematics::FkSettings::default();
-    crate::forward_kinematics::forward_kinematics(
-        machine,
-        &mut data,
-        leg_lengths_m,
-        guess,
-        &settings,
-    )
-    .map(|fk| fk.pose)
 }

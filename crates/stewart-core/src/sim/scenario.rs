@@ -768,6 +768,49 @@ impl Scenario {
         Ok(p)
     }
 
+    /// The machine's model ([`Scenario::plant_params`]) and the pose it starts at: the
+    /// reference's at t = 0 or, on a machine of its own file (`machine`), the pose its own
+    /// geometry gives the leg lengths the controller's model (`nominal`) has there (it
+    /// enables where its legs are; the same pose when the geometries agree). Errors: those of
+    /// `plant_params` and of the machine's model; the machine's legs outside its own stroke
+    /// there, or no pose of it with those lengths ([`Error::InvalidInput`] naming
+    /// `plant.platform`, or forward kinematics' error).
+    pub fn plant_start(
+        &self,
+        nominal: &crate::Model,
+        machine: Option<&crate::Model>,
+    ) -> Result<(crate::Model, Pose)> {
+        let plant =
+            crate::Model::new(self.plant_params(&nominal.params, machine.map(|m| &m.params))?)?;
+        let (h, e) = (nominal.params.home.position, nominal.params.home.euler_zxz);
+        let (pose0, _, _) = self.reference_at(0.0, &[h[0], h[1], h[2], e[0], e[1], e[2]]);
+        if machine.is_none() {
+            return Ok((plant, pose0));
+        }
+        let mut data = nominal.data();
+        crate::kinematics::update_position(nominal, &mut data, &pose0);
+        let legs = data.leg_lengths_m;
+        if !legs
+            .iter()
+            .all(|&l| l >= plant.min_length_m && l <= plant.max_length_m)
+        {
+            return Err(Error::InvalidInput {
+                what: "plant.platform",
+                rule: "the machine's legs at the reference's start are outside its own stroke",
+            });
+        }
+        let mut plant_data = plant.data();
+        let settings = crate::forward_kinematics::FkSettings::default();
+        let fk = crate::forward_kinematics::forward_kinematics(
+            &plant,
+            &mut plant_data,
+            &legs,
+            &pose0,
+            &settings,
+        )?;
+        Ok((plant, fk.pose))
+    }
+
     /// The machine's Stribeck rise of its legs' friction (`mismatch.stribeck_*`), for
     /// [`super::plant::Plant::with_stribeck`]: every plant built from this scenario takes it
     /// (the simulation's, the simulated CiA 402 drives').
