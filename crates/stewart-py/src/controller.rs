@@ -323,9 +323,12 @@ impl Controller {
         Ok(())
     }
 
-    /// Reports that the last cycle overran its deadline (call before the next update).
-    fn report_overrun(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) {
+    /// Reports that the last cycle overran its deadline (call before the next update). Raises
+    /// `InputError` for a time that is not finite and >= 0 s (the event log records it).
+    fn report_overrun(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) -> PyResult<()> {
+        finite_time(time)?;
         self.inner.report_overrun(time);
+        Ok(())
     }
 
     /// Explicit reset at `time` (s) after a stop or a fault: back to Ready; the next update starts from the

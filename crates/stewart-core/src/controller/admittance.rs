@@ -52,14 +52,7 @@ impl ImpedanceParams {
 
     /// Refuses M <= 0, C < 0, K < 0 and non-finite values, naming the axis.
     pub fn validate(&self) -> Result<()> {
-        const M: [&str; 6] = [
-            "impedance.mass[x]",
-            "impedance.mass[y]",
-            "impedance.mass[z]",
-            "impedance.mass[rx]",
-            "impedance.mass[ry]",
-            "impedance.mass[rz]",
-        ];
+        const M: [&str; 6] = MASS_FIELDS;
         const C: [&str; 6] = [
             "impedance.damping[x]",
             "impedance.damping[y]",
@@ -146,6 +139,16 @@ impl ImpedanceParams {
     }
 }
 
+/// The mass's field name per axis, as in the scenario and the controller config.
+const MASS_FIELDS: [&str; 6] = [
+    "impedance.mass[x]",
+    "impedance.mass[y]",
+    "impedance.mass[z]",
+    "impedance.mass[rx]",
+    "impedance.mass[ry]",
+    "impedance.mass[rz]",
+];
+
 /// Matrix exponential of a 3x3 matrix by scaling and squaring with a Taylor series (used once
 /// per parameter change, never per sample). Accurate to rounding for the matrices here.
 fn expm3(a: &Matrix3<f64>) -> Matrix3<f64> {
@@ -224,6 +227,16 @@ impl Admittance {
                 params.stiffness[i],
                 period_s,
             );
+            // Exact and stable for every positive M, C, K in exact arithmetic; in floating point
+            // C/M or K/M can overflow (a mass of 1e-300 kg): refused here, not at the first
+            // sample.
+            if !(p.iter().all(|x| x.is_finite()) && g.iter().all(|x| x.is_finite())) {
+                return Err(Error::InvalidParameter {
+                    field: MASS_FIELDS[i],
+                    value: params.mass[i],
+                    rule: "with this axis's damping and stiffness the admittance at the period is not a finite number (C/M or K/M overflows): give a larger mass",
+                });
+            }
             phi[i] = p;
             gamma[i] = g;
         }

@@ -48,7 +48,7 @@ pub enum SupervisorState {
 /// Why the supervisor acted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Cause {
-    /// A NaN or infinite input.
+    /// A NaN or infinite input (or a current beyond [`MAX_PLAUSIBLE_CURRENT_A`]).
     NonFiniteInput,
     /// Leg lengths that jump further than any real motion could (an encoder glitch): their
     /// second difference exceeds `measurement_acceleration_limit_m_s2`.
@@ -77,7 +77,8 @@ pub enum Cause {
     /// The estimated moment about the base z axis exceeds its limit.
     MomentZLimit,
     /// Not enabled: a measured leg is outside the stroke less the margin (the commands could not
-    /// start where the leg is). Recorded once while Ready.
+    /// start where the leg is). Recorded once while Ready. While running or holding: a leg
+    /// measured outside the stroke itself (the commands never are): a controlled stop.
     OutsideStroke,
     /// Not enabled: a measured leg moves faster than the velocity limit (the commands could not
     /// take the motion on). Recorded once while Ready.
@@ -310,6 +311,10 @@ pub struct SupervisedOutputs {
 pub const LIMIT_LEAK: f64 = 0.25;
 
 const EVENTS: usize = 64;
+
+/// The largest motor current taken as a measurement, A: beyond it (no servo drive carries a
+/// megaampere) a current is a corrupted word, handled as a non-finite input.
+pub const MAX_PLAUSIBLE_CURRENT_A: f64 = 1e6;
 
 /// A controller inside its supervisor.
 #[derive(Debug, Clone)]
@@ -613,9 +618,16 @@ impl SupervisedController {
         // Over the arrays, without a branch per entry (nalgebra's iterators cost some 10
         // instructions an entry).
         let all_finite = |v: &[f64]| v.iter().fold(true, |ok, x| ok & x.is_finite());
+        // A current beyond any drive's (a corrupted word) is no measurement either: taken as a
+        // non-finite one. (1e308 A overflowed inside the estimator: every other sample then
+        // ran with a zero estimate.)
+        let currents_ok = inputs
+            .motor_currents_a
+            .iter()
+            .fold(true, |ok, i| ok & (i.abs() <= MAX_PLAUSIBLE_CURRENT_A));
         let finite = t.is_finite()
             & all_finite(inputs.leg_lengths_m.as_slice())
-            & all_finite(inputs.motor_currents_a.as_slice())
+            & currents_ok
             & all_finite(inputs.leg_rates_m_s.as_slice())
             & all_finite(inputs.pose_ref.position_base.as_slice())
             & all_finite(inputs.pose_ref.rotation.matrix().as_slice())
@@ -750,6 +762,10 @@ impl SupervisedController {
                     self.begin_stop(t, Cause::StaleMeasurement);
                 } else if !finite {
                     self.transient(t, Cause::NonFiniteInput);
+                } else if !self.inside_stroke(&inputs.leg_lengths_m) {
+                    // Every command is inside the stroke less the margin: a leg measured
+                    // beyond the stroke itself does not follow (or its encoder is wrong).
+                    self.begin_stop(t, Cause::OutsideStroke);
                 } else if !self.plausible(t, &inputs.leg_lengths_m) {
                     self.transient(t, Cause::ImplausibleMeasurement);
                 } else if self.current_limited_legs != 0
@@ -1030,6 +1046,15 @@ impl SupervisedController {
         let model = self.controller.model();
         let margin = self.controller.params().leg_margin_m;
         (model.min_length_m + margin, model.max_length_m - margin)
+    }
+
+    /// Whether every measured leg is inside the stroke itself (`[min_length, max_length]`, m).
+    fn inside_stroke(&self, lengths_m: &PerLeg) -> bool {
+        let model = self.controller.model();
+        let (lo, hi) = (model.min_length_m, model.max_length_m);
+        lengths_m
+            .iter()
+            .fold(true, |ok, &l| ok & (l >= lo) & (l <= hi))
     }
 
     /// Whether `lengths_m` at `t` continue the last two accepted samples within the
