@@ -1,4 +1,4 @@
-"""Regressions of the fourth hostile review (2026-12-25: the controller in a loop with the
+"""Regressions of the seventh hostile review (2026-12-25: the controller in a loop with the
 tester's own MuJoCo plant): a leg measured past the stroke while running, a current that
 overflows, an impedance that overflows, an overrun at a NaN time."""
 
