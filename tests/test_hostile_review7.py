@@ -62,7 +62,10 @@ def test_regression_a_leg_measured_past_the_stroke_while_running_went_unnoticed(
     # motion they do not show, are lifted.)
     c, platform = _controller(
         tmp_path,
-        extra="[supervisor]\ncontact_force_limit = 1e9\nwrench_limit = [1e9, 1e9, 1e9, 1e9, 1e9, 1e9]\n",
+        extra=(
+            "[supervisor]\ncontact_force_limit = 1e9\n"
+            "wrench_limit = [1e9, 1e9, 1e9, 1e9, 1e9, 1e9]\n"
+        ),
     )
     _, _, legs0, _ = _at_rest(platform)
     assert _run(c, platform, 100)["state"] == "running"
