@@ -153,7 +153,17 @@ def test_the_controller_entry_point_refuses_or_survives_anything(data):
             shape = data.draw(st.sampled_from([(6,), (6,), (5,), (2, 6), ()]))
             raw = np.array(data.draw(st.lists(_ANY, min_size=12, max_size=12)))
             lengths = raw[: int(np.prod(shape))].reshape(shape)
-        currents = data.draw(st.one_of(st.lists(_ANY, min_size=6, max_size=6), st.just("x")))
+        # Any numbers, or a drive's (a current beyond 1e6 A is no measurement and keeps the
+        # controller from enabling: without these few examples would command).
+        currents = data.draw(
+            st.one_of(
+                st.lists(_ANY, min_size=6, max_size=6),
+                st.lists(st.floats(-20.0, 20.0), min_size=6, max_size=6),
+                st.lists(st.sampled_from([0.5, -0.5, 1.0, 2.0]), min_size=6, max_size=6),
+                st.lists(st.floats(-5.0, 5.0), min_size=6, max_size=6),
+                st.just("x"),
+            )
+        )
         position = data.draw(st.one_of(st.none(), st.lists(_ANY, min_size=3, max_size=3)))
         try:
             out = ctl.update(t, lengths, currents, position=position)
