@@ -1020,22 +1020,10 @@ pub fn identify_with(
     let nom = Nominal::of(&model.params);
     let fpa = nom.fpa;
     let m_r = crate::actuator::reflected_inertia_kg(act);
-    let vs = act
-        .friction_smoothing_velocity
-        .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
+    let vs = model.smoothing_velocity_m_s;
     let inv_vst = match settings.stribeck_velocity_m_s {
         None => model.inv_stribeck_velocity_s_m,
-        Some(v) => {
-            let (lo, hi) = crate::params::ActuatorParams::STRIBECK_VELOCITY_RANGE_M_S;
-            if !(lo..=hi).contains(&v) {
-                return Err(Error::InvalidParameter {
-                    field: "stribeck_velocity",
-                    value: v,
-                    rule: "the Stribeck velocity to fit at must be within 1e-5 ..= 10 m/s",
-                });
-            }
-            1.0 / v
-        }
+        Some(v) => 1.0 / crate::model::check_stribeck_velocity("stribeck_velocity", v)?,
     };
     let mut data = model.data();
     let fk = FkSettings {

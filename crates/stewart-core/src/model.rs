@@ -242,8 +242,14 @@ fn check_actuator(a: &ActuatorParams) -> Result<()> {
     Ok(())
 }
 
+/// Whether `value` (N) is a Stribeck friction on a Coulomb level `coulomb_n` (N): finite, at
+/// most 1e8 N, and the breakaway `coulomb_n + value` not negative.
+fn stribeck_friction_ok(value: f64, coulomb_n: f64) -> bool {
+    value.is_finite() && coulomb_n + value >= 0.0 && value <= 1e8
+}
+
 fn check_stribeck_friction(field: &'static str, value: f64, coulomb_n: f64) -> Result<f64> {
-    if value.is_finite() && coulomb_n + value >= 0.0 && value <= 1e8 {
+    if stribeck_friction_ok(value, coulomb_n) {
         Ok(value)
     } else {
         Err(Error::InvalidParameter {
@@ -254,7 +260,9 @@ fn check_stribeck_friction(field: &'static str, value: f64, coulomb_n: f64) -> R
     }
 }
 
-fn check_stribeck_velocity(field: &'static str, value: f64) -> Result<f64> {
+/// `value` if it is a Stribeck velocity (m/s, [`ActuatorParams::STRIBECK_VELOCITY_RANGE_M_S`]),
+/// else the error naming `field`.
+pub(crate) fn check_stribeck_velocity(field: &'static str, value: f64) -> Result<f64> {
     let (lo, hi) = ActuatorParams::STRIBECK_VELOCITY_RANGE_M_S;
     if (lo..=hi).contains(&value) {
         Ok(value)
@@ -265,6 +273,15 @@ fn check_stribeck_velocity(field: &'static str, value: f64) -> Result<f64> {
             rule: "must be within 1e-5 ..= 10 m/s",
         })
     }
+}
+
+/// The Stribeck term's shape `exp(-(v / v_st)^2)` at rate `v_m_s` (m/s), `inv_vst_s_m = 1 / v_st`
+/// (s/m): 1 at rest. The one place the shape is written ([`Model::stribeck_shape`], the
+/// momentum observers' interval mean, the plants).
+#[inline]
+pub fn stribeck_shape(v_m_s: f64, inv_vst_s_m: f64) -> f64 {
+    let x = v_m_s * inv_vst_s_m;
+    libm::exp(-x * x)
 }
 
 impl Model {
@@ -408,10 +425,7 @@ impl Model {
                 check("calibration.torque_constant_scale", s, s > 0.5 && s < 2.0)?;
                 let leg_stribeck = match c.stribeck_friction {
                     Some(st) => {
-                        let ok = st[i].is_finite()
-                            && c.coulomb_friction[i] + st[i] >= 0.0
-                            && st[i] <= 1e8;
-                        if !ok {
+                        if !stribeck_friction_ok(st[i], c.coulomb_friction[i]) {
                             return Err(Error::InvalidLegParameter {
                                 field: "calibration.stribeck_friction",
                                 leg,
@@ -518,8 +532,7 @@ impl Model {
     /// The Stribeck term's shape `exp(-(v / v_st)^2)` at leg rate `v` (m/s): 1 at rest.
     #[inline]
     pub fn stribeck_shape(&self, v: f64) -> f64 {
-        let x = v * self.inv_stribeck_velocity_s_m;
-        libm::exp(-x * x)
+        stribeck_shape(v, self.inv_stribeck_velocity_s_m)
     }
 
     /// Measured current (A) of leg `i` expected for an axial force (N, from the inverse

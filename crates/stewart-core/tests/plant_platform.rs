@@ -29,6 +29,19 @@ fn run(sim: Result<Simulation, Error>) -> Vec<f64> {
     sim.into_log()
 }
 
+fn assert_names_plant_platform(err: &Error) {
+    assert!(
+        matches!(
+            err,
+            Error::InvalidInput {
+                what: "plant.platform",
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
 fn refused(sim: Result<Simulation, Error>) -> Error {
     match sim {
         Ok(_) => panic!("not refused"),
@@ -110,16 +123,7 @@ fn a_scenario_naming_a_machine_file_needs_its_model() {
     let mut sc = scenario(1.0);
     sc.plant.platform = Some("machine.toml".into());
     let err = refused(Simulation::new(&model, sc));
-    assert!(
-        matches!(
-            err,
-            Error::InvalidInput {
-                what: "plant.platform",
-                ..
-            }
-        ),
-        "{err}"
-    );
+    assert_names_plant_platform(&err);
     // With its model given, it runs.
     let mut sc = scenario(1.0);
     sc.plant.platform = Some("machine.toml".into());
@@ -145,14 +149,5 @@ fn a_machine_whose_legs_cannot_reach_the_start_is_refused_by_name() {
         &machine,
         Scenario::from_json(&high).unwrap(),
     ));
-    assert!(
-        matches!(
-            err,
-            Error::InvalidInput {
-                what: "plant.platform",
-                ..
-            }
-        ),
-        "{err}"
-    );
+    assert_names_plant_platform(&err);
 }

@@ -203,14 +203,7 @@ fn plant_platforms_arg<'py>(
         obj,
         "plant_platforms",
         "a list of Platform or None",
-        |x, name| {
-            if x.is_none() {
-                return Ok(None);
-            }
-            x.extract::<PyRef<'py, Platform>>()
-                .map(Some)
-                .map_err(|_| crate::arrays::wrong_type(x, name, "a Platform or None"))
-        },
+        crate::platform::optional_platform,
     )
     .map(Some)
 }

@@ -159,6 +159,19 @@ pub(crate) fn platform_arg<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, 
         .map_err(|_| wrong_type(obj, "platform", "a Platform"))
 }
 
+/// An argument that is a `Platform` or None (`name` in the `ArgumentTypeError` otherwise).
+pub(crate) fn optional_platform<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<Option<PyRef<'py, Platform>>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    obj.extract::<PyRef<'py, Platform>>()
+        .map(Some)
+        .map_err(|_| wrong_type(obj, name, "a Platform or None"))
+}
+
 /// The `platforms` argument: a list of `Platform`s, or `ArgumentTypeError` naming the item.
 pub(crate) fn platforms_arg<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Vec<PyRef<'py, Platform>>> {
     crate::arrays::list_of(obj, "platforms", "a list of Platform", |x, name| {

@@ -269,10 +269,5 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 pub(crate) fn plant_platform_arg<'py>(
     obj: &Bound<'py, PyAny>,
 ) -> PyResult<Option<PyRef<'py, Platform>>> {
-    if obj.is_none() {
-        return Ok(None);
-    }
-    obj.extract::<PyRef<'py, Platform>>()
-        .map(Some)
-        .map_err(|_| crate::arrays::wrong_type(obj, "plant_platform", "a Platform or None"))
+    crate::platform::optional_platform(obj, "plant_platform")
 }

@@ -50,6 +50,14 @@ fn scenario_json(args: &Args) -> String {
     )
 }
 
+/// `file`, a path the scenario at `scenario_path` names, resolved against the scenario's folder.
+fn beside_scenario(scenario_path: &str, file: &str) -> PathBuf {
+    Path::new(scenario_path)
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(file)
+}
+
 /// The scenario to run and the platform file it names (resolved against the scenario's folder).
 fn load_scenario(args: &Args) -> Result<(Scenario, Option<PathBuf>), String> {
     let Some(path) = &args.scenario else {
@@ -65,10 +73,7 @@ fn load_scenario(args: &Args) -> Result<(Scenario, Option<PathBuf>), String> {
     let scenario = parsed.map_err(|e| format!("{path}: {e}"))?;
     let platform = match scenario.platform.as_deref() {
         None | Some("reference") => None,
-        Some(p) if p.ends_with(".toml") => {
-            let base = Path::new(path).parent().unwrap_or(Path::new("."));
-            Some(base.join(p))
-        }
+        Some(p) if p.ends_with(".toml") => Some(beside_scenario(path, p)),
         Some(other) => {
             return Err(format!(
                 "{path}: platform {other:?}: give a path to a .toml file (or \"reference\")"
@@ -98,8 +103,7 @@ fn run(args: &Args) -> Result<(), String> {
     let machine = match scenario.plant.platform.as_deref() {
         None => None,
         Some(p) => {
-            let base = args.scenario.as_deref().and_then(|s| Path::new(s).parent());
-            let path = base.unwrap_or(Path::new(".")).join(p);
+            let path = beside_scenario(args.scenario.as_deref().unwrap_or("."), p);
             let text = std::fs::read_to_string(&path)
                 .map_err(|e| format!("plant.platform: {}: {e}", path.display()))?;
             Some(model_from_toml(&text).map_err(|e| format!("plant.platform: {e}"))?)

@@ -644,11 +644,7 @@ impl Adaptation {
     /// correction.
     pub fn new(params: AdaptationParams, model: &Model) -> Result<Self> {
         params.validate()?;
-        let smoothing_m_s = model
-            .params
-            .actuator
-            .friction_smoothing_velocity
-            .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY);
+        let smoothing_m_s = model.smoothing_velocity_m_s;
         Ok(Self {
             params,
             info: [Matrix3::zeros(); 6],

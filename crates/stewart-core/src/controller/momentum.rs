@@ -105,7 +105,7 @@ impl PreviousBalance {
         let v_mid = (leg_rates_m_s + self.velocity) * 0.5;
         let m_dot_v = (now.mass - self.mass) / dt_s * v_mid;
         let v_mean = (leg_lengths_m - self.lengths) / dt_s;
-        let vs = smoothing_velocity(model);
+        let vs = model.smoothing_velocity_m_s;
         let direction = PerLeg::from_fn(|i, _| {
             interval_mean_tanh(vs, self.velocity[i], leg_rates_m_s[i], v_mean[i])
         });
@@ -200,23 +200,10 @@ pub(crate) fn interval_mean_stribeck(
     v1_m_s: f64,
     mean_m_s: f64,
 ) -> f64 {
-    let bump = 6.0 * (mean_m_s - 0.5 * (v0_m_s + v1_m_s));
-    let at = |s: f64| v0_m_s + (v1_m_s - v0_m_s) * s + bump * s * (1.0 - s);
-    let turn = if bump != 0.0 {
-        0.5 + (v1_m_s - v0_m_s) / (2.0 * bump)
-    } else {
-        f64::NAN
-    };
-    let extremum = if (0.0..=1.0).contains(&turn) {
-        at(turn)
-    } else {
-        v0_m_s
-    };
-    let far = STRIBECK_FAR / inv_vst_s_m;
-    for sign in [1.0, -1.0] {
-        if sign * v0_m_s > far && sign * v1_m_s > far && sign * extremum > far {
-            return 0.0;
-        }
+    let q = RateQuadratic::new(v0_m_s, v1_m_s, mean_m_s);
+    let at = |s: f64| q.at(s);
+    if one_side([v0_m_s, v1_m_s, q.extremum()], STRIBECK_FAR / inv_vst_s_m).is_some() {
+        return 0.0;
     }
     let n = QUADRATIC_PIECES as f64;
     let (mut xa, mut la) = (v0_m_s / vs_m_s, ln_cosh(v0_m_s / vs_m_s));
@@ -224,20 +211,11 @@ pub(crate) fn interval_mean_stribeck(
     for k in 1..=QUADRATIC_PIECES {
         let xb = at(k as f64 / n) / vs_m_s;
         let lb = ln_cosh(xb);
-        let bell = at((k as f64 - 0.5) / n) * inv_vst_s_m;
-        sum += ramp_mean_tanh(xa, la, xb, lb) * libm::exp(-bell * bell);
+        let bell = at((k as f64 - 0.5) / n);
+        sum += ramp_mean_tanh(xa, la, xb, lb) * crate::model::stribeck_shape(bell, inv_vst_s_m);
         (xa, la) = (xb, lb);
     }
     sum / n
-}
-
-/// The friction law's smoothing velocity `v_s`, m/s.
-fn smoothing_velocity(model: &Model) -> f64 {
-    model
-        .params
-        .actuator
-        .friction_smoothing_velocity
-        .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY)
 }
 
 /// Pieces of the rate's quadratic over an interval in [`interval_mean_tanh`].
@@ -250,24 +228,16 @@ const QUADRATIC_PIECES: usize = 16;
 /// `v_s (ln cosh(v_b / v_s) - ln cosh(v_a / v_s)) / (v_b - v_a)`. A ramp (mean at the ends'
 /// average) is one piece.
 pub(crate) fn interval_mean_tanh(vs_m_s: f64, v0_m_s: f64, v1_m_s: f64, mean_m_s: f64) -> f64 {
-    let bump = 6.0 * (mean_m_s - 0.5 * (v0_m_s + v1_m_s));
+    let q = RateQuadratic::new(v0_m_s, v1_m_s, mean_m_s);
     let (x0, x1) = (v0_m_s / vs_m_s, v1_m_s / vs_m_s);
-    if !(bump.abs() > 1e-9 * vs_m_s) {
+    if !(q.bump.abs() > 1e-9 * vs_m_s) {
         return ramp_mean_tanh(x0, ln_cosh(x0), x1, ln_cosh(x1));
     }
-    let at = |s: f64| (v0_m_s + (v1_m_s - v0_m_s) * s + bump * s * (1.0 - s)) / vs_m_s;
+    let at = |s: f64| q.at(s) / vs_m_s;
     // Beyond 19 `v_s` on one side all along (the ends and the extremum between), `tanh` is
     // +-1 to 1e-16: most samples, without the pieces.
-    let turn = 0.5 + (v1_m_s - v0_m_s) / (2.0 * bump);
-    let extremum = if (0.0..=1.0).contains(&turn) {
-        at(turn)
-    } else {
-        x0
-    };
-    for sign in [1.0, -1.0] {
-        if sign * x0 > FAR && sign * x1 > FAR && sign * extremum > FAR {
-            return sign;
-        }
+    if let Some(sign) = one_side([x0, x1, q.extremum() / vs_m_s], FAR) {
+        return sign;
     }
     let n = QUADRATIC_PIECES as f64;
     let mut sum = 0.0;
@@ -290,6 +260,53 @@ pub(crate) fn interval_mean_tanh(vs_m_s: f64, v0_m_s: f64, v1_m_s: f64, mean_m_s
         (xa, la) = (xb, lb);
     }
     sum / n
+}
+
+/// A leg's rate over an interval as [`interval_mean_tanh`] takes it, m/s: the quadratic in the
+/// interval's fraction `s` through its ends `v0`, `v1` with the interval's mean.
+#[derive(Debug, Clone, Copy)]
+struct RateQuadratic {
+    v0: f64,
+    v1: f64,
+    /// The quadratic's excess over the straight line, `6 (mean - (v0 + v1) / 2)`.
+    bump: f64,
+}
+
+impl RateQuadratic {
+    fn new(v0_m_s: f64, v1_m_s: f64, mean_m_s: f64) -> Self {
+        Self {
+            v0: v0_m_s,
+            v1: v1_m_s,
+            bump: 6.0 * (mean_m_s - 0.5 * (v0_m_s + v1_m_s)),
+        }
+    }
+
+    /// The rate at fraction `s` of the interval.
+    #[inline]
+    fn at(&self, s: f64) -> f64 {
+        self.v0 + (self.v1 - self.v0) * s + self.bump * s * (1.0 - s)
+    }
+
+    /// The rate at its extremum within the interval, or at its start if it has none there.
+    fn extremum(&self) -> f64 {
+        let turn = if self.bump != 0.0 {
+            0.5 + (self.v1 - self.v0) / (2.0 * self.bump)
+        } else {
+            f64::NAN
+        };
+        if (0.0..=1.0).contains(&turn) {
+            self.at(turn)
+        } else {
+            self.v0
+        }
+    }
+}
+
+/// The side (+1 or -1) on which all of `values` lie beyond `far`, if they do.
+fn one_side(values: [f64; 3], far: f64) -> Option<f64> {
+    [1.0, -1.0]
+        .into_iter()
+        .find(|&sign| values.iter().all(|&v| sign * v > far))
 }
 
 /// Beyond this many `v_s`, `tanh` is +-1 to 1e-16 (see [`ln_cosh`]).

@@ -159,8 +159,7 @@ impl FileStribeck {
     /// Leg `c`'s rise at leg rate `v_m_s`, N.
     #[inline]
     fn rise_n(&self, c: usize, v_m_s: f64) -> f64 {
-        let x = v_m_s * self.inv_velocity_s_m;
-        self.stribeck_n[c] * libm::exp(-x * x)
+        self.stribeck_n[c] * crate::model::stribeck_shape(v_m_s, self.inv_velocity_s_m)
     }
 }
 
@@ -233,10 +232,11 @@ impl Stribeck {
     /// The largest breakaway over Coulomb friction accepted (no ball screw sticks ten times
     /// harder than it slides; a larger one, or an infinite one, would only blow the plant up).
     pub const MAX_RATIO: f64 = 10.0;
-    /// The Stribeck velocities accepted, m/s (below, `1 / v_st` loses its precision).
-    pub const MIN_VELOCITY_M_S: f64 = 1e-5;
+    /// The Stribeck velocities accepted, m/s (below, `1 / v_st` loses its precision): the
+    /// platform file's range, [`crate::params::ActuatorParams::STRIBECK_VELOCITY_RANGE_M_S`].
+    pub const MIN_VELOCITY_M_S: f64 = crate::params::ActuatorParams::STRIBECK_VELOCITY_RANGE_M_S.0;
     /// See [`Stribeck::MIN_VELOCITY_M_S`].
-    pub const MAX_VELOCITY_M_S: f64 = 10.0;
+    pub const MAX_VELOCITY_M_S: f64 = crate::params::ActuatorParams::STRIBECK_VELOCITY_RANGE_M_S.1;
 
     /// The law for breakaway over Coulomb friction `ratio` (0 ..= [`Stribeck::MAX_RATIO`];
     /// 1 is none) and Stribeck velocity `velocity_m_s` (m/s, within
@@ -266,8 +266,7 @@ impl Stribeck {
     /// The factor on the Coulomb friction at leg rate `v_m_s` (m/s).
     #[inline]
     pub fn factor(&self, v_m_s: f64) -> f64 {
-        let x = v_m_s * self.inv_velocity_s_m;
-        1.0 + self.excess * libm::exp(-x * x)
+        1.0 + self.excess * crate::model::stribeck_shape(v_m_s, self.inv_velocity_s_m)
     }
 }
 
@@ -444,13 +443,7 @@ impl Plant {
             coulomb_n: PerLeg::from_fn(|i, _| self.model.leg_drives[i].coulomb_n),
             viscous_n_s_m: PerLeg::from_fn(|i, _| self.model.leg_drives[i].viscous_n_s_m),
             force_per_amp_n_a: PerLeg::from_fn(|i, _| self.model.leg_drives[i].force_per_amp_n_a),
-            inv_smoothing_s_m: 1.0
-                / self
-                    .model
-                    .params
-                    .actuator
-                    .friction_smoothing_velocity
-                    .unwrap_or(crate::params::ActuatorParams::DEFAULT_FRICTION_SMOOTHING_VELOCITY),
+            inv_smoothing_s_m: 1.0 / self.model.smoothing_velocity_m_s,
             file_stribeck: FileStribeck::of(&self.model),
         });
         self.body_terms(&mut legs, lu, 0.0)?;
