@@ -86,6 +86,7 @@ REFUSED = {
     "static_split": 1.5,
     "speed_range": 0.5,
     "slow_motion": -1.0,
+    "stribeck": 1.5,
 }
 
 

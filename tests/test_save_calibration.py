@@ -219,3 +219,35 @@ def test_the_cli_refuses_a_calibration_path_onto_an_input_or_the_other_output(
     assert "--save-calibration" in capsys.readouterr().err
     assert recording.read_bytes() == before
     assert not (tmp_path / "run").exists()
+
+
+def test_a_learnt_breakaway_is_saved_as_the_files_stribeck_friction(tmp_path: Path) -> None:
+    # A machine whose friction rises to 1.5 times its Coulomb level below 10 mm/s (the file's
+    # Stribeck velocity): 10.5 N of breakaway per leg beyond the file, which has none. The
+    # adaptation's Stribeck term learns it (measured: 6.1-11.2 N per leg, mean 8.0 N, on this
+    # seed; 7.5-14.0 N on seed 2) and the CLI writes it as the file's `stribeck_friction`.
+    scenario = _scenario_file(tmp_path, "reference", 15.0)
+    text = scenario.read_text(encoding="utf-8")
+    scenario.write_text(
+        text.replace("friction_scale = 1.05", "friction_scale = 1.05\nstribeck_ratio = 1.5"),
+        encoding="utf-8",
+    )
+    saved = tmp_path / "cal.toml"
+    argv = ["simulate", str(scenario), "--out", str(tmp_path / "run"), "--no-plots", "--quiet"]
+    assert main([*argv, "--save-calibration", str(saved)]) == 0
+    learnt = run(load_scenario(str(scenario))).adaptation()["stribeck"]
+    cal = load_platform(saved).parameters()["calibration"]
+    assert np.allclose(cal["stribeck_friction"], learnt, rtol=1e-12, atol=0.0)
+    assert 0.5 * 10.5 < learnt.mean() < 1.4 * 10.5 and learnt.min() > 3.0, learnt
+
+
+def test_a_stribeck_argument_of_the_wrong_shape_is_refused_naming_it(platform: Platform) -> None:
+    zeros = np.zeros(6)
+    with pytest.raises(InputError, match="`stribeck` must have shape"):
+        adapted_platform_toml(platform, zeros, zeros, zeros, np.zeros(7))
+    with pytest.raises(InputError, match="`stribeck` must be finite"):
+        adapted_platform_toml(platform, zeros, zeros, zeros, np.full(6, np.inf))
+    # None or zeros: the file's Stribeck term as it is (none here).
+    for none in (None, zeros):
+        text = adapted_platform_toml(platform, zeros, zeros, zeros, none)
+        assert "stribeck_friction" not in text

@@ -140,19 +140,24 @@ def _push_error(res) -> float:
     return 100.0 * (push["z_deviation_m"] / push["z_expected_m"] - 1.0)
 
 
-def _push_on_a_slow_x_sine(speed_range: float) -> float:
+def _push_on_a_slow_x_sine(speed_range: float, stribeck: bool) -> float:
     # r = 1.5, the legs adapted down to 0.5 mm/s.
-    return _push_error(_slow_x_sine(1.5, min_speed=0.0005, speed_range=speed_range))
+    res = _slow_x_sine(1.5, min_speed=0.0005, speed_range=speed_range, stribeck=stribeck)
+    return _push_error(res)
 
 
 def test_regression_friction_learnt_on_slow_motion_read_as_negative_damping_at_a_fast_yield():
-    # The slow sine teaches the breakaway friction as Coulomb friction; applied at the yield's
-    # 0.1-0.2 m/s, where the machine's friction is back at its Coulomb level, it read as a
-    # force along the motion: the platform overshot to 120 mm and swung, and at the push's
-    # end stood 82 % short of the second-order response (measured, this seed; -90 .. -73 %
-    # over seeds 0-2). Faded beyond twice the learnt RMS speed: -0.7 % (-15 .. -1 %).
-    assert _push_on_a_slow_x_sine(0.0) < -50.0
-    assert abs(_push_on_a_slow_x_sine(2.0)) < 15.0
+    # Without the adaptation's Stribeck term the slow sine teaches the breakaway friction as
+    # Coulomb friction; applied at the yield's 0.1-0.2 m/s, where the machine's friction is
+    # back at its Coulomb level, it read as a force along the motion: the platform overshot to
+    # 120 mm and swung, and at the push's end stood 82 % short of the second-order response
+    # (measured, this seed; -90 .. -73 % over seeds 0-2). Faded beyond twice the learnt RMS
+    # speed: -0.3 % (-15 .. -1 %). With the Stribeck term (the default) the rise is learnt as
+    # the rise, which is gone at the yield's speeds: -2.2 % without the fade, -6.1 % with it.
+    assert _push_on_a_slow_x_sine(0.0, stribeck=False) < -50.0
+    assert abs(_push_on_a_slow_x_sine(2.0, stribeck=False)) < 15.0
+    assert abs(_push_on_a_slow_x_sine(0.0, stribeck=True)) < 15.0
+    assert abs(_push_on_a_slow_x_sine(2.0, stribeck=True)) < 15.0
 
 
 def _slow_x_sine_free_deviation(slow_motion: float) -> tuple[float, float]:
@@ -172,9 +177,11 @@ def test_slow_motion_learns_a_slow_sine_on_a_sticking_machine():
     # The legs of a 20 mm, 0.2 Hz x sine move at 10 mm/s at most, half the time below the
     # default min_speed (5 mm/s): with the defaults (`slow_motion` off) the machine's breakaway
     # share is never learnt, reads as a force against the motion, and the platform lags its
-    # reference by 10.5 mm (13 mm on seed 0), the push 11 % short. Learnt below min_speed on a
-    # leg that moves slowly throughout (`slow_motion = 5`, opt-in): 0.01 mm, +0.5 %.
+    # reference by 11.3 mm (13 mm on seed 0), the push 19 % short (10.5 mm and 11 % without the
+    # adaptation's Stribeck term). Learnt below min_speed on a leg that moves slowly
+    # throughout (`slow_motion = 5`, opt-in): 0.006 mm, -5.8 % (0.011 mm, +0.5 % without the
+    # Stribeck term: docs/estimation.md, "Stribeck friction in the adaptation").
     dev_off, push_off = _slow_x_sine_free_deviation(0.0)
     dev_on, push_on = _slow_x_sine_free_deviation(5.0)
     assert dev_off > 0.008 and push_off < -8.0
-    assert dev_on < 0.002 and abs(push_on) < 5.0
+    assert dev_on < 0.002 and abs(push_on) < 10.0

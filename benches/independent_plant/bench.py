@@ -1,14 +1,17 @@
 """The controller on a plant it was not made with: `plant.py` (MuJoCo, its own drives).
 
 Run: python benches/independent_plant/bench.py [--rates 1000,200,50] [--method paper]
-[--seed 5] (markdown table; about 4 minutes on a 2-core VM)
+[--seed 5] [--warmup S] [--no-stribeck] [--files nominal,held,auto] (markdown table; about 4
+minutes on a 2-core VM)
 
 Free motion first: 24 s in position mode on the plant (x, y, z sines of 80, 80 and 150 mm,
 tilts of 0.04 rad), and ``identify`` from the nominal reference file, holding the breakaway
 and fitting it (``stribeck="auto"``). Then, with each controller file (nominal, identified
 held, identified auto; M = 20, C = 300, K = 500, a 0.5 s start tare) and rate:
 - free: a 1 s hold at z = 1.7 - 0.1 m, then the z sine 0.1 m at 0.125 Hz; the largest
-  |true - reference| z after 4 s, and the samples flagged as contact;
+  |true - reference| z after 4 s, and the samples flagged as contact; with ``--warmup S``,
+  ``adaptation.warmup = S`` and 17 + S s, the largest after S + 3 s (the online adaptation
+  learning the machine first); ``--no-stribeck``: ``adaptation.stribeck = false``;
 - push: held at home, +60 N along x from 3 to 5 s and -50 N along z from 8 to 10 s at the
   platform's origin; the displacement at each push's end (its last 0.1 s against the 0.5 s
   before it) against the second-order response at 2 s (``admittance_step_response``).
@@ -46,14 +49,24 @@ method = "{method}"
 """
 
 
-def _controller(folder: Path, platform, period: float, method: str, compliance: bool):
+def _controller(
+    folder: Path,
+    platform,
+    period: float,
+    method: str,
+    compliance: bool,
+    adaptation: str = "",
+):
     path = folder / "controller.toml"
+    estimator = "start_tare = 0.5" if compliance else ""
+    if adaptation:
+        estimator += f"\nadaptation = {{ {adaptation} }}"
     path.write_text(
         CONFIG.format(
             period=period,
             compliance=str(compliance).lower(),
             method=method,
-            estimator="start_tare = 0.5" if compliance else "",
+            estimator=estimator,
             supervisor="" if compliance else "[supervisor]\ncontact_force_limit = 1.0e4",
         )
     )
@@ -113,10 +126,22 @@ def record_free_motion(folder: Path, seed: int) -> Recording:
     )
 
 
-def free_deviation(platform, rate: float, method: str, seed: int, folder: Path):
-    """Largest z deviation (mm) after 4 s on the free sine, and the contact samples."""
+def free_deviation(
+    platform,
+    rate: float,
+    method: str,
+    seed: int,
+    folder: Path,
+    warmup: float = 0.0,
+    adaptation: str = "",
+):
+    """Largest z deviation (mm) on the free sine, and the contact samples.
+
+    After 4 s, or with a warm-up after it and 3 s more.
+    """
     period = 1.0 / rate
-    ctl = _controller(folder, platform, period, method, compliance=True)
+    settings = ", ".join(s for s in (f"warmup = {warmup!r}" if warmup else "", adaptation) if s)
+    ctl = _controller(folder, platform, period, method, True, settings)
     w = 2 * np.pi * 0.125
 
     def reference(t: float):
@@ -126,18 +151,18 @@ def free_deviation(platform, rate: float, method: str, seed: int, folder: Path):
             twist[2] = 0.1 * w * np.sin(w * (t - 1.0))
         return p, np.eye(3), twist
 
-    rows = _loop(ctl, Plant(seed=seed), period, 14.0, reference)
+    rows = _loop(ctl, Plant(seed=seed), period, 17.0 + warmup if warmup else 14.0, reference)
     t = np.array([r[0] for r in rows])
     dz = np.array([r[1][2] - r[2][2] for r in rows])
     contact = np.array([r[3] for r in rows])
-    keep = t >= 4.0
+    keep = t >= (warmup + 3.0 if warmup else 4.0)
     return float(np.abs(dz[keep]).max() * 1e3), int(contact[keep].sum())
 
 
-def push_errors(platform, rate: float, method: str, seed: int, folder: Path):
+def push_errors(platform, rate: float, method: str, seed: int, folder: Path, adaptation=""):
     """Push x and z at their ends against the second-order response, percent."""
     period = 1.0 / rate
-    ctl = _controller(folder, platform, period, method, compliance=True)
+    ctl = _controller(folder, platform, period, method, True, adaptation)
     pushes = [(3.0, 5.0, 0, 60.0), (8.0, 10.0, 2, -50.0)]
 
     def applied(t: float) -> np.ndarray:
@@ -170,7 +195,12 @@ def main() -> None:
     ap.add_argument("--rates", default="1000,200,50")
     ap.add_argument("--method", default="paper")
     ap.add_argument("--seed", type=int, default=5)
+    ap.add_argument("--warmup", type=float, default=0.0, help="adaptation.warmup, s (free)")
+    ap.add_argument("--no-stribeck", action="store_true", help="adaptation.stribeck = false")
+    ap.add_argument("--files", default="nominal,held,auto")
     args = ap.parse_args()
+    adaptation = "stribeck = false" if args.no_stribeck else ""
+    wanted = args.files.split(",")
     rates = [float(r) for r in args.rates.split(",")]
     import tempfile
 
@@ -178,11 +208,13 @@ def main() -> None:
         folder = Path(tmp)
         nominal = stewart.load_platform("reference")
         rec = record_free_motion(folder, args.seed)
-        files = {"nominal": nominal}
-        for name, kw in (
-            ("identified, breakaway held", {}),
-            ("identified, auto", {"stribeck": "auto"}),
+        files = {"nominal": nominal} if "nominal" in wanted else {}
+        for key, name, kw in (
+            ("held", "identified, breakaway held", {}),
+            ("auto", "identified, auto", {"stribeck": "auto"}),
         ):
+            if key not in wanted:
+                continue
             fit = identify(nominal, rec, **kw)
             cal = fit["calibration"]
             print(
@@ -197,8 +229,10 @@ def main() -> None:
         print("|---|---|---|---|---|---|")
         for name, platform in files.items():
             for rate in rates:
-                dz, contact = free_deviation(platform, rate, args.method, args.seed, folder)
-                px, pz = push_errors(platform, rate, args.method, args.seed, folder)
+                dz, contact = free_deviation(
+                    platform, rate, args.method, args.seed, folder, args.warmup, adaptation
+                )
+                px, pz = push_errors(platform, rate, args.method, args.seed, folder, adaptation)
                 print(
                     f"| {name} | {rate:g} Hz | {dz:.1f} | {contact} | {px:+.1f} % | {pz:+.1f} % |",
                     flush=True,

@@ -323,7 +323,11 @@ def identify(
     stribeck_velocity: float | None = None,
 ) -> dict[str, Any]: ...
 def adapted_platform_toml(
-    platform: Platform, coulomb: ArrayLike, viscous: ArrayLike, offset: ArrayLike
+    platform: Platform,
+    coulomb: ArrayLike,
+    viscous: ArrayLike,
+    offset: ArrayLike,
+    stribeck: ArrayLike | None = None,
 ) -> str: ...
 
 @final

@@ -161,7 +161,11 @@ def _save_calibration(
     from stewart.outputs import write_text
 
     text = adapted_platform_toml(
-        platform, adaptation["coulomb"], adaptation["viscous"], adaptation["offset"]
+        platform,
+        adaptation["coulomb"],
+        adaptation["viscous"],
+        adaptation["offset"],
+        adaptation.get("stribeck"),
     )
     text = header + text
     Platform.from_toml(text)  # what load_platform does with the file

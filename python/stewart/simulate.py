@@ -98,8 +98,9 @@ class SimulationResult:
         Returns
         -------
         dict
-            ``coulomb`` (6,) N, ``viscous`` (6,) N s/m and ``offset`` (6,) N (a constant leg
-            force) beyond the controller's platform file, ``static_split`` (6,) N (the
+            ``coulomb`` (6,) N, ``viscous`` (6,) N s/m, ``offset`` (6,) N (a constant leg
+            force) and ``stribeck`` (6,) N (a Stribeck friction at the file's Stribeck
+            velocity) beyond the controller's platform file, ``static_split`` (6,) N (the
             tare's share that is a constant leg force, with ``adaptation.static_split``) and
             ``load_mass`` (3,) kg (the tared load's inertia along the base axes, with
             ``estimator.tare_inertia``), from the last row of the ``adapt_*`` log columns
@@ -114,6 +115,7 @@ class SimulationResult:
                 ("coulomb", "coulomb", "n"),
                 ("viscous", "viscous", "n_s_m"),
                 ("offset", "offset", "n"),
+                ("stribeck", "stribeck", "n"),
                 ("static_split", "split", "n"),
             )
         }

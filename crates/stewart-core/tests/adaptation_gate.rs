@@ -398,6 +398,7 @@ fn calibrated_params_fold_the_corrections_into_the_platform_exactly() {
         coulomb_n: 1.0 + 0.3 * i as f64,
         viscous_n_s_m: 10.0 - 4.0 * i as f64,
         offset_n: -5.0 + 2.5 * i as f64,
+        stribeck_n: 2.0 - 0.9 * i as f64,
     });
     let reference = common::reference();
     // A file without a calibration (the actuator's drive on every leg) and one with its own
@@ -425,6 +426,7 @@ fn calibrated_params_fold_the_corrections_into_the_platform_exactly() {
                 d.viscous_n_s_m,
                 d0.viscous_n_s_m + corrections[i].viscous_n_s_m
             );
+            assert_eq!(d.stribeck_n, d0.stribeck_n + corrections[i].stribeck_n);
         }
         for (force, v, acc) in [
             (0.0, 0.0, 0.0),
@@ -432,6 +434,9 @@ fn calibrated_params_fold_the_corrections_into_the_platform_exactly() {
             (-120.0, -0.07, -2.0),
             (800.0, 4e-4, 0.0),
             (10.0, -2e-3, 1.0),
+            // Within the Stribeck band (0.01 m/s).
+            (60.0, 8e-3, 0.2),
+            (-30.0, -0.015, 0.0),
         ] {
             let rates = PerLeg::repeat(v);
             // The force the machine's extra friction and offset make the raw estimate miss,

@@ -109,7 +109,7 @@ fn regression_the_prior_pulled_the_friction_share_of_a_moving_tare_towards_zero(
     let worst = |told: bool| {
         let mut a = Adaptation::new(AdaptationParams::default(), &model).unwrap();
         if told {
-            a.set_tare(&PerLeg::repeat(s0), &PerLeg::repeat(v0));
+            a.set_tare(&PerLeg::repeat(s0), &PerLeg::repeat(v0), &PerLeg::zeros());
         }
         let dt = 1e-3;
         let mut worst = 0.0f64;
@@ -154,6 +154,7 @@ fn a_kalman_type_response_passes_a_constant_whole_and_a_start_from_is_kept() {
         coulomb_n: 3.0,
         viscous_n_s_m: 30.0,
         offset_n: -2.0,
+        stribeck_n: 0.0,
     }; 6];
     a.start_from(&learnt, 10.0);
     assert_eq!(a.corrections(), learnt);
@@ -230,6 +231,7 @@ fn regression_the_interval_regressor_took_the_viscous_term_at_the_ends_average_r
         coulomb_n: 0.0,
         viscous_n_s_m: DB,
         offset_n: DO,
+        stribeck_n: 0.0,
     };
     let worst = |travel_given: bool| {
         let mut a = Adaptation::new(AdaptationParams::default(), &model).unwrap();

@@ -64,6 +64,7 @@ fn a_calibration_started_from_is_not_faded() {
         coulomb_n: 5.0,
         viscous_n_s_m: 30.0,
         offset_n: 1.0,
+        stribeck_n: 0.0,
     }; 6];
     a.start_from(&cal, 10.0);
     for v in [0.001, 0.05, 0.3] {

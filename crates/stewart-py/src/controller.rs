@@ -236,8 +236,8 @@ impl Controller {
     }
 
     /// What the estimator's online adaptation has learnt per leg, beyond the platform file:
-    /// `coulomb` (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force), and
-    /// `static_split` (6,) N (the tare's share that is a constant leg force, not a wrench), and
+    /// `coulomb` (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force), `stribeck` (6,) N (a
+    /// Stribeck friction at the file's Stribeck velocity), and `static_split` (6,) N (the tare's share that is a constant leg force, not a wrench), and
     /// `load_mass` (3,) kg (the inertia of the load the start tare found, along the base axes).
     #[getter]
     fn adaptation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {

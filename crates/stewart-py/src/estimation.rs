@@ -247,7 +247,8 @@ pub(crate) fn estimate_wrench<'py>(
 }
 
 /// What an online adaptation learnt per leg, beyond the platform file, as a dict: `coulomb`
-/// (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force), `static_split` (6,) N
+/// (6,) N, `viscous` (6,) N s/m, `offset` (6,) N (a constant leg force), `stribeck` (6,) N (a Stribeck friction at the
+/// file's Stribeck velocity), `static_split` (6,) N
 /// (the tare's share that is a constant leg force, not a wrench), and `load_mass` (3,) kg (the
 /// tared load's inertia along the base axes). `Controller.adaptation` and `estimate_wrench`'s
 /// `adaptation`.
@@ -265,6 +266,7 @@ pub(crate) fn adaptation_dict<'py>(
         PyArray1::from_vec(py, column(|c| c.viscous_n_s_m)),
     )?;
     d.set_item("offset", PyArray1::from_vec(py, column(|c| c.offset_n)))?;
+    d.set_item("stribeck", PyArray1::from_vec(py, column(|c| c.stribeck_n)))?;
     d.set_item(
         "static_split",
         PyArray1::from_vec(py, split.iter().copied().collect()),
@@ -377,25 +379,33 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// factors and payload the file's.
 ///
 /// `coulomb` (6,) N, `viscous` (6,) N s/m and `offset` (6,) N (a constant leg force, entered
-/// as a current offset through each leg's force per ampere), as `Controller.adaptation` and
-/// the `adapt_*` log columns give them. The text is read back by the platform reader before it
+/// as a current offset through each leg's force per ampere), and optionally `stribeck` (6,) N
+/// (the Stribeck friction learnt at the file's Stribeck velocity, added to the file's per leg;
+/// none or all zeros: the file's Stribeck term as it is), as `Controller.adaptation` and the
+/// `adapt_*` log columns give them. The text is read back by the platform reader before it
 /// is returned. Raises `InputError` for an argument of the wrong shape or not finite,
 /// `ParameterError` naming the field (`calibration.coulomb_friction`, leg 3, say) for a result
 /// the reader would refuse.
 #[pyfunction]
+#[pyo3(signature = (platform, coulomb, viscous, offset, stribeck = None))]
 pub(crate) fn adapted_platform_toml(
     #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
     coulomb: &Bound<'_, PyAny>,
     viscous: &Bound<'_, PyAny>,
     offset: &Bound<'_, PyAny>,
+    stribeck: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     use stewart_core::controller::adaptation::{calibrated_params, LegCorrection};
-    let mut columns = [[0.0; 6]; 3];
-    for (column, (obj, name)) in columns.iter_mut().zip([
+    let mut columns = [[0.0; 6]; 4];
+    let mut given = vec![
         (coulomb, "coulomb"),
         (viscous, "viscous"),
         (offset, "offset"),
-    ]) {
+    ];
+    if let Some(st) = stribeck {
+        given.push((st, "stribeck"));
+    }
+    for (column, (obj, name)) in columns.iter_mut().zip(given) {
         let a = Arg::new(obj, name, &[6])?;
         if !a.lead().is_empty() {
             return Err(input(format!(
@@ -409,6 +419,7 @@ pub(crate) fn adapted_platform_toml(
         coulomb_n: columns[0][i],
         viscous_n_s_m: columns[1][i],
         offset_n: columns[2][i],
+        stribeck_n: columns[3][i],
     });
     let params = calibrated_params(&platform.model().params, &corrections);
     let context = "adapted calibration: the calibrated platform file";

@@ -300,6 +300,8 @@ pub struct AdaptationSpec {
     /// A leg moving slower than this many times `min_speed` (RMS) is learnt below it, down to
     /// a tenth (0, the default: never; 5 measured).
     pub slow_motion: f64,
+    /// Learn a Stribeck (breakaway) term per leg at the file's Stribeck velocity.
+    pub stribeck: bool,
 }
 
 impl Default for AdaptationSpec {
@@ -323,6 +325,7 @@ impl Default for AdaptationSpec {
             static_split: d.static_split,
             speed_range: d.speed_range,
             slow_motion: d.slow_motion,
+            stribeck: d.stribeck,
         }
     }
 }
@@ -356,6 +359,7 @@ impl AdaptationSpec {
             static_split: self.static_split,
             speed_range: self.speed_range,
             slow_motion: self.slow_motion,
+            stribeck: self.stribeck,
         }
     }
 }

@@ -3,13 +3,16 @@
 //! the estimate.
 //!
 //! In free motion the estimated external force along leg `i` is the model's error there:
-//! `r_i = -(dc_i s(v_i) + db_i v_i + do_i)` with `s(v) = tanh(v / v_s)` (the friction law of
-//! equation 28), `dc` the Coulomb and `db` the viscous friction the machine has beyond the model
-//! (N, N s/m), and `do` a constant leg force (N: a current offset times the force per ampere,
-//! and the static share of a payload the model does not know). The parameters
-//! `theta_i = [dc_i, db_i, do_i]` are the regularized least-squares fit over an exponentially
-//! weighted window of free, moving samples: `theta = (S + L)^-1 b`, with
-//! `S = sum w_k dt_k phi phi^T`, `b = sum w_k dt_k phi (-r)`, `phi = [s(v), v, 1]`, weights
+//! `r_i = -(dc_i s(v_i) + db_i v_i + do_i + dst_i st(v_i))` with `s(v) = tanh(v / v_s)` (the
+//! friction law of equation 28), `dc` the Coulomb and `db` the viscous friction the machine has
+//! beyond the model (N, N s/m), `do` a constant leg force (N: a current offset times the force
+//! per ampere, and the static share of a payload the model does not know), and `dst` a
+//! Stribeck (breakaway) friction beyond the model's, along
+//! `st(v) = exp(-(v / v_st)^2) tanh(v / v_s)` at the file's Stribeck velocity (N;
+//! [`AdaptationParams::stribeck`], zero with it off). The parameters
+//! `theta_i = [dc_i, db_i, do_i, dst_i]` are the regularized least-squares fit over an
+//! exponentially weighted window of free, moving samples: `theta = (S + L)^-1 b`, with
+//! `S = sum w_k dt_k phi phi^T`, `b = sum w_k dt_k phi (-r)`, `phi = [s(v), v, 1, st(v)]`, weights
 //! `w = exp(-age / tau)` over the time the leg was moving (a time constant in seconds, so the
 //! same at any period), and `L` the prior information (`prior_s` seconds of each parameter's
 //! own excitation over the window, `prior_s diag(S) / T`, at least that at the reference
@@ -63,7 +66,7 @@
 //! with the pose, so a payload's inertia reads as the split (docs/estimation.md, "Offsets or
 //! payload").
 //!
-//! Allocation-free: fixed 3x3 systems per leg (with the split, 3x6 couplings and a 6x6 Schur
+//! Allocation-free: fixed 4x4 systems per leg (with the split, 4x6 couplings and a 6x6 Schur
 //! complement).
 
 use crate::controller::machine_scale::MachineScale;
@@ -71,7 +74,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::Lu6;
 use crate::model::Model;
 use crate::pose::{PerLeg, Wrench};
-use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
+use nalgebra::{Matrix4, Matrix6, SMatrix, Vector4};
 
 /// How a method's leg-force estimate followed a leg-force error over one sample: the linear
 /// recursion [`Adaptation::follow`] runs the regressors through.
@@ -212,15 +215,17 @@ impl SpeedWindow {
 /// Sums of the window's latest samples, which a contact may still undo (the look-back), per leg.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Pending {
-    info: [Matrix3<f64>; 6],
-    moment: [Vector3<f64>; 6],
+    info: [Matrix4<f64>; 6],
+    moment: [Vector4<f64>; 6],
     time_s: [f64; 6],
 }
 
 impl Pending {
     const EMPTY: Self = Self {
-        info: [Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0); 6],
-        moment: [Vector3::new(0.0, 0.0, 0.0); 6],
+        info: [Matrix4::new(
+            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        ); 6],
+        moment: [Vector4::new(0.0, 0.0, 0.0, 0.0); 6],
         time_s: [0.0; 6],
     };
 
@@ -310,6 +315,13 @@ pub struct AdaptationParams {
     /// 5 learns a slow motion on a machine that sticks ([`SLOW_MOTION`]), at a risk measured
     /// in docs/estimation.md.
     pub slow_motion: f64,
+    /// Whether a Stribeck (breakaway) term is learnt per leg beyond the file's: `dst_i` (N)
+    /// along `exp(-(v / v_st)^2) tanh(v / v_s)`, the platform file's Stribeck velocity `v_st`
+    /// (`actuator.stribeck_velocity`, 0.01 m/s by default, [`Model::stribeck_shape`]). Friction
+    /// that rises towards rest is common on ball screws; without the term the learnt Coulomb
+    /// and viscous friction average it over the motion, and the estimate swings at each
+    /// reversal (docs/estimation.md, "Stribeck friction in the adaptation"). On by default.
+    pub stribeck: bool,
 }
 
 impl Default for AdaptationParams {
@@ -350,6 +362,7 @@ impl AdaptationParams {
             static_split: false,
             speed_range: DEFAULT_SPEED_RANGE,
             slow_motion: 0.0,
+            stribeck: true,
         }
     }
 
@@ -502,14 +515,17 @@ pub struct LegCorrection {
     pub viscous_n_s_m: f64,
     /// Constant leg force beyond the model's (offset, unknown static load), N.
     pub offset_n: f64,
+    /// Stribeck (breakaway) friction beyond the model's, N: the amplitude along
+    /// `exp(-(v / v_st)^2) tanh(v / v_s)` ([`AdaptationParams::stribeck`]).
+    pub stribeck_n: f64,
 }
 
 /// The adaptation's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Adaptation {
     params: AdaptationParams,
-    info: [Matrix3<f64>; 6],
-    moment: [Vector3<f64>; 6],
+    info: [Matrix4<f64>; 6],
+    moment: [Vector4<f64>; 6],
     /// The weighted time of the samples in `info`, per leg, s.
     time_s: [f64; 6],
     /// Per leg, the learnt samples' mean square speed over the window
@@ -518,22 +534,25 @@ pub struct Adaptation {
     /// Per leg, the same over every free sample the learning step sees, learnt or not: the
     /// leg's own motion ([`Adaptation::min_speed_of`]).
     motion_speed: [SpeedWindow; 6],
-    theta: [Vector3<f64>; 6],
+    theta: [Vector4<f64>; 6],
     /// Where the prior holds what the data do not determine (no correction, or a calibration
     /// started from).
-    prior_mean: [Vector3<f64>; 6],
+    prior_mean: [Vector4<f64>; 6],
     since_contact_s: f64,
     smoothing_m_s: f64,
+    /// `1 / v_st` (s/m) of the Stribeck regressor, the model's; 0 with the term off (then the
+    /// regressor is zero and its parameter stays at the prior's mean).
+    inv_stribeck_s_m: f64,
     /// Time adapted since the start, s.
     elapsed_s: f64,
     /// The regressors through the estimate's filter, per leg (`psi`, [`Adaptation::follow`]).
-    filtered: [Vector3<f64>; 6],
+    filtered: [Vector4<f64>; 6],
     /// For [`Response::Momentum`]: the momentum error's share of each regressor, per leg.
-    momentum_error: [Vector3<f64>; 6],
+    momentum_error: [Vector4<f64>; 6],
     /// The regressors at the previous sample's leg rates (the interval's start).
-    previous: [Vector3<f64>; 6],
-    /// The friction terms a moving tare took, per leg (`[s, v, 0]`, [`Adaptation::set_tare`]).
-    tare: [Vector3<f64>; 6],
+    previous: [Vector4<f64>; 6],
+    /// The friction terms a moving tare took, per leg (`[s, v, 0, st]`, [`Adaptation::set_tare`]).
+    tare: [Vector4<f64>; 6],
     /// The look-back's samples, older and newer half, learnt from and also kept here: the older
     /// is let go when the newer is `lookback_s` old, both are undone on a contact.
     pending: [Pending; 2],
@@ -571,7 +590,7 @@ pub struct StaticSplit {
     /// The tare's mean leg Jacobian (zero: no tare with legs, nothing learnt).
     jacobian0: Matrix6<f64>,
     /// Per leg, `sum w dt psi B_i` (3x6).
-    coupling: [SMatrix<f64, 3, 6>; 6],
+    coupling: [SMatrix<f64, 4, 6>; 6],
     /// Per leg, `sum w dt B_i^T B_i`.
     gram: [Matrix6<f64>; 6],
     /// Per leg, `sum w dt B_i^T (-r)`.
@@ -585,6 +604,13 @@ pub struct StaticSplit {
 /// (+-0.2 m about the tare's pose) has 0.036 RMS; 0.02 holds the split while the platform has
 /// hardly left the tare's pose, where a fit would extrapolate noise.
 pub const SPLIT_FLOOR: f64 = 0.02;
+
+/// The least mean square of the Stribeck regressor `exp(-(v / v_st)^2) tanh(v / v_s)` the
+/// prior assumes (dimensionless): the prior holds the Stribeck term at least as firmly as
+/// `prior_s` seconds of a motion that spends about 1 % of its time within `v_st` of rest. The
+/// paper's z sine (0.16 m/s peak leg rate) has about 0.03 at `v_st` = 0.01 m/s; a motion that
+/// hardly reverses is held.
+pub const STRIBECK_FLOOR: f64 = 0.01;
 
 impl StaticSplit {
     fn new() -> Self {
@@ -645,22 +671,28 @@ impl Adaptation {
     pub fn new(params: AdaptationParams, model: &Model) -> Result<Self> {
         params.validate()?;
         let smoothing_m_s = model.smoothing_velocity_m_s;
+        let inv_stribeck_s_m = if params.stribeck {
+            model.inv_stribeck_velocity_s_m
+        } else {
+            0.0
+        };
         Ok(Self {
             params,
-            info: [Matrix3::zeros(); 6],
-            moment: [Vector3::zeros(); 6],
+            info: [Matrix4::zeros(); 6],
+            moment: [Vector4::zeros(); 6],
             time_s: [0.0; 6],
             learnt_speed: [SpeedWindow::EMPTY; 6],
             motion_speed: [SpeedWindow::EMPTY; 6],
-            theta: [Vector3::zeros(); 6],
-            prior_mean: [Vector3::zeros(); 6],
+            theta: [Vector4::zeros(); 6],
+            prior_mean: [Vector4::zeros(); 6],
             since_contact_s: params.settle_s - STARTUP_S,
             smoothing_m_s,
+            inv_stribeck_s_m,
             elapsed_s: 0.0,
-            filtered: [Vector3::zeros(); 6],
-            momentum_error: [Vector3::zeros(); 6],
-            previous: [Vector3::zeros(); 6],
-            tare: [Vector3::zeros(); 6],
+            filtered: [Vector4::zeros(); 6],
+            momentum_error: [Vector4::zeros(); 6],
+            previous: [Vector4::zeros(); 6],
+            tare: [Vector4::zeros(); 6],
             pending: [Pending::EMPTY; 2],
             pending_s: 0.0,
             frozen_s: 0.0,
@@ -675,16 +707,16 @@ impl Adaptation {
 
     /// Forget everything learnt.
     pub fn reset(&mut self) {
-        self.info = [Matrix3::zeros(); 6];
-        self.moment = [Vector3::zeros(); 6];
+        self.info = [Matrix4::zeros(); 6];
+        self.moment = [Vector4::zeros(); 6];
         self.time_s = [0.0; 6];
         self.learnt_speed = [SpeedWindow::EMPTY; 6];
         self.motion_speed = [SpeedWindow::EMPTY; 6];
-        self.theta = [Vector3::zeros(); 6];
-        self.prior_mean = [Vector3::zeros(); 6];
+        self.theta = [Vector4::zeros(); 6];
+        self.prior_mean = [Vector4::zeros(); 6];
         self.since_contact_s = self.params.settle_s - STARTUP_S;
         self.elapsed_s = 0.0;
-        self.tare = [Vector3::zeros(); 6];
+        self.tare = [Vector4::zeros(); 6];
         self.drop_pending();
         self.split = StaticSplit::new();
         self.restart_response();
@@ -700,10 +732,10 @@ impl Adaptation {
     /// The window without the look-back's samples, leg `i`: its information, moment and
     /// weighted time (rounding kept from making the information indefinite; the prior keeps
     /// the solve definite either way).
-    fn without_pending(&self, i: usize) -> (Matrix3<f64>, Vector3<f64>, f64) {
+    fn without_pending(&self, i: usize) -> (Matrix4<f64>, Vector4<f64>, f64) {
         let [older, newer] = &self.pending;
         let mut info = self.info[i] - (older.info[i] + newer.info[i]);
-        for k in 0..3 {
+        for k in 0..4 {
             info[(k, k)] = info[(k, k)].max(0.0);
         }
         let moment = self.moment[i] - (older.moment[i] + newer.moment[i]);
@@ -744,19 +776,20 @@ impl Adaptation {
     /// The estimate's filter starts again from zero (the method was reset): so do the
     /// filtered regressors. What was learnt is kept.
     pub fn restart_response(&mut self) {
-        self.filtered = [Vector3::zeros(); 6];
-        self.momentum_error = [Vector3::zeros(); 6];
+        self.filtered = [Vector4::zeros(); 6];
+        self.momentum_error = [Vector4::zeros(); 6];
     }
 
     /// The friction law's terms over a tare's window, per leg (`direction`: the mean Coulomb
-    /// direction; `leg_rates_m_s`: the mean rate, m/s; both as the estimate's filter passed
-    /// them), or zeros for a tare at rest or none: the share of the friction error the tare
-    /// took, `dc s + db v`, is then a constant per leg in what the adaptation learns from (the
-    /// observer carries it with the legs, `WrenchObserver::offset_at`). The prior holds the
-    /// constant beyond it at zero, `do + dc s + db v`, not `do` (see [`Adaptation`]'s `learn`).
-    pub fn set_tare(&mut self, direction: &PerLeg, leg_rates_m_s: &PerLeg) {
+    /// direction; `leg_rates_m_s`: the mean rate, m/s; `stribeck`: the Stribeck regressor's
+    /// mean; each as the estimate's filter passed it), or zeros for a tare at rest or none:
+    /// the share of the friction error the tare took, `dc s + db v + dst st`, is then a
+    /// constant per leg in what the adaptation learns from (the observer carries it with the
+    /// legs, `WrenchObserver::offset_at`). The prior holds the constant beyond it at zero,
+    /// `do + dc s + db v + dst st`, not `do` (see [`Adaptation`]'s `learn`).
+    pub fn set_tare(&mut self, direction: &PerLeg, leg_rates_m_s: &PerLeg, stribeck: &PerLeg) {
         for i in 0..6 {
-            self.tare[i] = Vector3::new(direction[i], leg_rates_m_s[i], 0.0);
+            self.tare[i] = Vector4::new(direction[i], leg_rates_m_s[i], 0.0, stribeck[i]);
         }
     }
 
@@ -847,7 +880,7 @@ impl Adaptation {
     /// The estimate's filter re-anchored its momentum to the measured one (a resync of the
     /// kalman method): the momentum error's share starts again from zero; the rest is kept.
     pub fn resync_response(&mut self) {
-        self.momentum_error = [Vector3::zeros(); 6];
+        self.momentum_error = [Vector4::zeros(); 6];
     }
 
     /// One sample of the estimate's filter at leg rates `leg_rates_m_s` (m/s): the regressors
@@ -862,8 +895,10 @@ impl Adaptation {
     /// the friction over the interval as the momentum-type observers do
     /// (`super::momentum::interval_friction`): `interval` holds the legs' mean rates over it
     /// (m/s: their travel divided by its length) for the viscous term and their Coulomb
-    /// directions' means over it (the observer's, `LegForceEstimate::coulomb_direction`);
-    /// without, the two ends' average.
+    /// directions' means over it (the observer's, `LegForceEstimate::coulomb_direction`), and
+    /// the Stribeck regressor's mean over the same quadratic of the rate
+    /// (`super::momentum::interval_mean_stribeck`, as the observer takes the file's Stribeck
+    /// term); without, the two ends' average.
     pub fn follow_interval(
         &mut self,
         leg_rates_m_s: &PerLeg,
@@ -877,6 +912,8 @@ impl Adaptation {
                 if travel[i].is_finite() && direction[i].is_finite() {
                     mid[0] = direction[i];
                     mid[1] = travel[i];
+                    mid[3] =
+                        self.interval_stribeck(self.previous[i][1], leg_rates_m_s[i], travel[i]);
                 }
             }
             self.previous[i] = phi;
@@ -895,9 +932,9 @@ impl Adaptation {
         }
     }
 
-    /// The filtered regressor of leg `i` (`psi`: its Coulomb direction, its rate in m/s and the
-    /// constant, each as the estimate's filter passed it).
-    pub fn filtered_regressor(&self, i: usize) -> Vector3<f64> {
+    /// The filtered regressor of leg `i` (`psi`: its Coulomb direction, its rate in m/s, the
+    /// constant and the Stribeck regressor, each as the estimate's filter passed it).
+    pub fn filtered_regressor(&self, i: usize) -> Vector4<f64> {
         self.filtered[i]
     }
 
@@ -911,10 +948,11 @@ impl Adaptation {
     pub fn start_from(&mut self, corrections: &[LegCorrection; 6], confidence_s: f64) {
         let v = self.params.reference_speed_m_s;
         let time = confidence_s.max(0.0);
-        let info = Matrix3::from_diagonal(&Vector3::new(1.0, v * v, 1.0)) * time;
+        let info =
+            Matrix4::from_diagonal(&Vector4::new(1.0, v * v, 1.0, self.stribeck_floor())) * time;
         self.drop_pending();
         for (i, c) in corrections.iter().enumerate() {
-            let th = Vector3::new(c.coulomb_n, c.viscous_n_s_m, c.offset_n);
+            let th = Vector4::new(c.coulomb_n, c.viscous_n_s_m, c.offset_n, c.stribeck_n);
             self.info[i] = info;
             self.time_s[i] = time;
             self.moment[i] = info * th;
@@ -927,7 +965,7 @@ impl Adaptation {
     /// The prior information for a leg's window information `info` (`S`) over its weighted
     /// time `time_s` (`T`), on the diagonal: `prior_s` seconds of each parameter's own
     /// excitation, `prior_s S_jj / T` (the mean of `phi_j^2` over the window), but at least
-    /// that of a leg at `reference_speed_m_s` (`prior_s [1, v_ref^2, 1]`). In effect the
+    /// that of a leg at `reference_speed_m_s` (`prior_s [1, v_ref^2, 1, STRIBECK_FLOOR]`). In effect the
     /// viscous term is held at the window's RMS leg speed, or at the reference speed if the
     /// legs moved slower (the Coulomb direction's mean square is at most 1, the constant's 1).
     ///
@@ -942,20 +980,80 @@ impl Adaptation {
     /// excitation alone, a few slow samples (the first 20 ms of a push, before the freeze
     /// filter sees it) held the viscous term 25 times more weakly than before, and it learnt
     /// the push (`tests/test_simulation.py`, the sustained push to the edge).
-    fn prior(&self, info: &Matrix3<f64>, time_s: f64) -> Matrix3<f64> {
+    ///
+    /// The Stribeck term's prior holds what the motion does not tell from the Coulomb term.
+    /// Below a few `v_st` its regressor is nearly the Coulomb one (`st = exp(-(v/v_st)^2) s`),
+    /// and a diagonal prior split a slow motion's Coulomb error between the two (a 4 N error
+    /// on a 10 mm/s sine: 2.9 N Coulomb and 1.8 N Stribeck), a law that is wrong wherever the
+    /// legs move faster. So it is written in the coordinates of the Coulomb term and the
+    /// Stribeck term's part the window cannot explain by the Coulomb term,
+    /// `st - kappa s` (`kappa = S_sc / S_ss`, the window's regression of one on the other):
+    /// `p_c (dc + kappa dst)^2 + p_st dst^2`, with `p_st` the prior of that part's own
+    /// excitation (`S_st,st / T - kappa^2 S_ss / T`, at least [`STRIBECK_FLOOR`]). A motion that
+    /// cannot tell them apart then learns a Coulomb change and no Stribeck term; with the term
+    /// off, `kappa = 0` and the prior is diagonal as before.
+    fn prior(&self, info: &Matrix4<f64>, time_s: f64) -> Matrix4<f64> {
         let p = &self.params;
         let v = p.reference_speed_m_s;
-        let floor = Vector3::new(1.0, v * v, 1.0);
-        let own = if time_s > 0.0 {
+        let floor = Vector4::new(1.0, v * v, 1.0, self.stribeck_floor());
+        let kappa = if info[(0, 0)] > 0.0 {
+            info[(0, 3)] / info[(0, 0)]
+        } else {
+            0.0
+        };
+        let mut own = if time_s > 0.0 {
             info.diagonal() / time_s
         } else {
-            Vector3::zeros()
+            Vector4::zeros()
         };
-        Matrix3::from_diagonal(&(own.zip_map(&floor, f64::max) * p.prior_s))
+        own[3] -= kappa * info[(0, 3)] / time_s.max(f64::MIN_POSITIVE);
+        let d = own.zip_map(&floor, f64::max) * p.prior_s;
+        let mut prior = Matrix4::from_diagonal(&d);
+        if kappa != 0.0 {
+            prior[(0, 3)] = d[0] * kappa;
+            prior[(3, 0)] = d[0] * kappa;
+            prior[(3, 3)] += d[0] * kappa * kappa;
+        }
+        prior
     }
 
-    fn regressor(&self, v: f64) -> Vector3<f64> {
-        Vector3::new(self.coulomb_direction(v), v, 1.0)
+    /// The least mean square of the Stribeck regressor the prior assumes: [`STRIBECK_FLOOR`]
+    /// with the term on, 1 with it off (the regressor is then zero, and this holds its
+    /// parameter at the prior's mean).
+    fn stribeck_floor(&self) -> f64 {
+        if self.inv_stribeck_s_m > 0.0 {
+            STRIBECK_FLOOR
+        } else {
+            1.0
+        }
+    }
+
+    /// `phi(v) = [tanh(v / v_s), v, 1, exp(-(v / v_st)^2) tanh(v / v_s)]` (the last 0 with the
+    /// Stribeck term off).
+    fn regressor(&self, v: f64) -> Vector4<f64> {
+        let s = self.coulomb_direction(v);
+        let st = if self.inv_stribeck_s_m > 0.0 {
+            crate::model::stribeck_shape(v, self.inv_stribeck_s_m) * s
+        } else {
+            0.0
+        };
+        Vector4::new(s, v, 1.0, st)
+    }
+
+    /// The Stribeck regressor's mean over an interval from rate `v0` to `v1` (m/s) with mean
+    /// rate `mean` (m/s) (0 with the term off).
+    fn interval_stribeck(&self, v0: f64, v1: f64, mean: f64) -> f64 {
+        if self.inv_stribeck_s_m > 0.0 {
+            super::momentum::interval_mean_stribeck(
+                self.smoothing_m_s,
+                self.inv_stribeck_s_m,
+                v0,
+                v1,
+                mean,
+            )
+        } else {
+            0.0
+        }
     }
 
     /// The correction (N) to add to the raw estimated external force of each leg moving at
@@ -975,14 +1073,14 @@ impl Adaptation {
     /// (m/s), the learnt friction change faded beyond the learnt speeds
     /// ([`Adaptation::speed_fade`]).
     #[inline]
-    fn faded(&self, i: usize, phi: &Vector3<f64>, v: f64) -> f64 {
+    fn faded(&self, i: usize, phi: &Vector4<f64>, v: f64) -> f64 {
         let full = phi.dot(&self.theta[i]);
         let g = self.speed_fade(i, v);
         if g == 1.0 {
             return full;
         }
         let learnt = self.theta[i] - self.prior_mean[i];
-        full - (1.0 - g) * (learnt[0] * phi[0] + learnt[1] * phi[1])
+        full - (1.0 - g) * (learnt[0] * phi[0] + learnt[1] * phi[1] + learnt[3] * phi[3])
     }
 
     /// The slowest rate (m/s) at which leg `i` is learnt (a sample below `min_speed_m_s` only
@@ -1056,12 +1154,19 @@ impl Adaptation {
     /// [`Adaptation::filtered_regressor`]) and mean leg rates `v_i` (m/s, or the second term's):
     /// what the model's friction error made the raw estimate read over that window, negated
     /// (the offset term left out).
-    pub fn friction_correction(&self, direction: &PerLeg, leg_rates_m_s: &PerLeg) -> PerLeg {
+    pub fn friction_correction(
+        &self,
+        direction: &PerLeg,
+        leg_rates_m_s: &PerLeg,
+        stribeck: &PerLeg,
+    ) -> PerLeg {
         if !self.params.enabled {
             return PerLeg::zeros();
         }
         PerLeg::from_fn(|i, _| {
-            self.theta[i][0] * direction[i] + self.theta[i][1] * leg_rates_m_s[i]
+            self.theta[i][0] * direction[i]
+                + self.theta[i][1] * leg_rates_m_s[i]
+                + self.theta[i][3] * stribeck[i]
         })
     }
 
@@ -1084,7 +1189,7 @@ impl Adaptation {
         free: bool,
         dt_s: f64,
     ) {
-        let phi: [Vector3<f64>; 6] = core::array::from_fn(|i| self.regressor(leg_rates_m_s[i]));
+        let phi: [Vector4<f64>; 6] = core::array::from_fn(|i| self.regressor(leg_rates_m_s[i]));
         self.learn(
             raw_leg_forces_n,
             &phi,
@@ -1112,7 +1217,7 @@ impl Adaptation {
     fn learn(
         &mut self,
         raw_leg_forces_n: &PerLeg,
-        regressors: &[Vector3<f64>; 6],
+        regressors: &[Vector4<f64>; 6],
         leg_rates_m_s: &PerLeg,
         free: bool,
         dt_s: f64,
@@ -1245,7 +1350,7 @@ impl Adaptation {
     }
 
     /// Leg `i`'s parameters from a window's sums (its information, moment and weighted time).
-    fn solve_with(&mut self, i: usize, info: Matrix3<f64>, moment: Vector3<f64>, time_s: f64) {
+    fn solve_with(&mut self, i: usize, info: Matrix4<f64>, moment: Vector4<f64>, time_s: f64) {
         let (h, g, a) = self.leg_system_with(i, &info, &moment, time_s);
         if let Some(c) = h.cholesky() {
             self.theta[i] = self.clamp_leg(a.transpose() * c.solve(&g));
@@ -1257,7 +1362,7 @@ impl Adaptation {
     /// `A = [[1, 0, -s], [0, 1, -v], [0, 0, 1]]`, `theta = A^T theta'`. Without, A = I.
     /// The tare's share is 25-28 N per leg at friction x1.5 and 0.14 m/s: held at zero as `do`,
     /// the prior's pull on it (its share of the data) left 0.5 N per leg.
-    fn leg_system(&self, i: usize) -> (Matrix3<f64>, Vector3<f64>, Matrix3<f64>) {
+    fn leg_system(&self, i: usize) -> (Matrix4<f64>, Vector4<f64>, Matrix4<f64>) {
         self.leg_system_with(i, &self.info[i], &self.moment[i], self.time_s[i])
     }
 
@@ -1266,17 +1371,28 @@ impl Adaptation {
     fn leg_system_with(
         &self,
         i: usize,
-        info: &Matrix3<f64>,
-        moment: &Vector3<f64>,
+        info: &Matrix4<f64>,
+        moment: &Vector4<f64>,
         time_s: f64,
-    ) -> (Matrix3<f64>, Vector3<f64>, Matrix3<f64>) {
+    ) -> (Matrix4<f64>, Vector4<f64>, Matrix4<f64>) {
         let r = self.tare[i];
         // Each parameter's own excitation, as it moves (not centred: a Coulomb term the motion
         // has not yet reversed has little centred information, and needs the prior).
         let prior = self.prior(info, time_s);
         let mean = self.prior_mean[i];
-        let a = Matrix3::new(1.0, 0.0, -r[0], 0.0, 1.0, -r[1], 0.0, 0.0, 1.0);
-        let mean = Vector3::new(mean[0], mean[1], mean[2] + r[0] * mean[0] + r[1] * mean[1]);
+        #[rustfmt::skip]
+        let a = Matrix4::new(
+            1.0, 0.0, -r[0], 0.0,
+            0.0, 1.0, -r[1], 0.0,
+            0.0, 0.0, 1.0, 0.0,
+            0.0, 0.0, -r[3], 1.0,
+        );
+        let mean = Vector4::new(
+            mean[0],
+            mean[1],
+            mean[2] + r[0] * mean[0] + r[1] * mean[1] + r[3] * mean[3],
+            mean[3],
+        );
         (
             a * info * a.transpose() + prior,
             a * moment + prior * mean,
@@ -1284,9 +1400,14 @@ impl Adaptation {
         )
     }
 
-    fn clamp_leg(&self, th: Vector3<f64>) -> Vector3<f64> {
+    fn clamp_leg(&self, th: Vector4<f64>) -> Vector4<f64> {
         let p = &self.params;
-        let max = Vector3::new(p.max_coulomb_n, p.max_viscous_n_s_m, p.max_offset_n);
+        let max = Vector4::new(
+            p.max_coulomb_n,
+            p.max_viscous_n_s_m,
+            p.max_offset_n,
+            p.max_coulomb_n,
+        );
         th.zip_map(&max, |t, m| t.clamp(-m, m))
     }
 
@@ -1299,8 +1420,8 @@ impl Adaptation {
         let mut rhs = PerLeg::zeros();
         let mut gram = Matrix6::zeros();
         let mut time_s = 0.0;
-        let mut legs: [(SMatrix<f64, 3, 6>, Vector3<f64>, Matrix3<f64>); 6] =
-            [(SMatrix::zeros(), Vector3::zeros(), Matrix3::identity()); 6];
+        let mut legs: [(SMatrix<f64, 4, 6>, Vector4<f64>, Matrix4<f64>); 6] =
+            [(SMatrix::zeros(), Vector4::zeros(), Matrix4::identity()); 6];
         for (i, leg) in legs.iter_mut().enumerate() {
             let (h, g, a) = self.leg_system(i);
             let Some(c) = h.cholesky() else {
@@ -1343,6 +1464,7 @@ impl Adaptation {
             coulomb_n: self.theta[i][0],
             viscous_n_s_m: self.theta[i][1],
             offset_n: self.theta[i][2],
+            stribeck_n: self.theta[i][3],
         })
     }
 
@@ -1351,12 +1473,17 @@ impl Adaptation {
     /// below the threshold, a broken drive).
     pub fn runaway(&self) -> bool {
         let p = &self.params;
-        let max = [p.max_coulomb_n, p.max_viscous_n_s_m, p.max_offset_n];
+        let max = [
+            p.max_coulomb_n,
+            p.max_viscous_n_s_m,
+            p.max_offset_n,
+            p.max_coulomb_n,
+        ];
         p.enabled
             && (self
                 .theta
                 .iter()
-                .any(|th| (0..3).any(|k| th[k].abs() >= max[k] * (1.0 - 1e-9)))
+                .any(|th| (0..4).any(|k| th[k].abs() >= max[k] * (1.0 - 1e-9)))
                 || self
                     .split
                     .share_n
@@ -1371,8 +1498,9 @@ impl Adaptation {
 ///
 /// Per leg `i`, from the drive the file gives it (its `[calibration]` section, or the actuator
 /// section with no offset and a unit torque-constant factor):
-/// Coulomb `F_c,i + dc_i` (N), viscous `b_i + db_i` (N s/m) and current offset
-/// `o_i + do_i / k_i` (A), with `k_i` the leg's force per ampere (`2 pi eta K_t / P` times its
+/// Coulomb `F_c,i + dc_i` (N), viscous `b_i + db_i` (N s/m), current offset
+/// `o_i + do_i / k_i` (A) and, where a Stribeck term was learnt, Stribeck friction
+/// `F_st,i + dst_i` (N, at the file's Stribeck velocity, which the adaptation learnt at), with `k_i` the leg's force per ampere (`2 pi eta K_t / P` times its
 /// torque-constant factor). The sign: the raw estimate is `-k_i (i - i_model)` and the
 /// correction `phi^T theta` is added to it, so the machine draws `(dc s(v) + db v + do) / k`
 /// more current than the file says; with these values [`Model::leg_motor_current`] gives
@@ -1398,6 +1526,15 @@ pub fn calibrated_params(
         cal.coulomb_friction[i] += c.coulomb_n;
         cal.viscous_friction[i] += c.viscous_n_s_m;
         cal.current_offset[i] += c.offset_n / (fpa * cal.torque_constant_scale[i]);
+    }
+    // The Stribeck term per leg only where one was learnt (a file without stays without).
+    if corrections.iter().any(|c| c.stribeck_n != 0.0) {
+        let base = a.stribeck_friction.unwrap_or(0.0);
+        let mut st = cal.stribeck_friction.unwrap_or([base; 6]);
+        for (v, c) in st.iter_mut().zip(corrections) {
+            *v += c.stribeck_n;
+        }
+        cal.stribeck_friction = Some(st);
     }
     p.calibration = Some(cal);
     p

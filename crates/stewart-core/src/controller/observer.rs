@@ -352,6 +352,8 @@ struct TareLegs {
     jacobian: nalgebra::Matrix6<f64>,
     direction: PerLeg,
     rates_m_s: PerLeg,
+    /// The adaptation's Stribeck regressor.
+    stribeck: PerLeg,
 }
 
 impl TareLegs {
@@ -360,6 +362,7 @@ impl TareLegs {
             jacobian: nalgebra::Matrix6::zeros(),
             direction: PerLeg::zeros(),
             rates_m_s: PerLeg::zeros(),
+            stribeck: PerLeg::zeros(),
         }
     }
 }
@@ -592,7 +595,8 @@ impl WrenchObserver {
     /// adaptation ([`Adaptation::set_tare`]).
     fn set_tare_legs(&mut self, legs: TareLegs) {
         self.tare_legs = legs;
-        self.adaptation.set_tare(&legs.direction, &legs.rates_m_s);
+        self.adaptation
+            .set_tare(&legs.direction, &legs.rates_m_s, &legs.stribeck);
         self.adaptation.set_tare_jacobian(&legs.jacobian);
     }
 
@@ -608,6 +612,7 @@ impl WrenchObserver {
         // The friction law's terms as the estimate saw them (through its filter).
         w.legs.direction += PerLeg::from_fn(|i, _| self.adaptation.filtered_regressor(i)[0]);
         w.legs.rates_m_s += PerLeg::from_fn(|i, _| self.adaptation.filtered_regressor(i)[1]);
+        w.legs.stribeck += PerLeg::from_fn(|i, _| self.adaptation.filtered_regressor(i)[3]);
         w.count += 1;
     }
 
@@ -633,6 +638,7 @@ impl WrenchObserver {
             jacobian: w.legs.jacobian / n,
             direction: w.legs.direction / n,
             rates_m_s: w.legs.rates_m_s / n,
+            stribeck: w.legs.stribeck / n,
         });
         true
     }
@@ -706,7 +712,7 @@ impl WrenchObserver {
     }
 
     /// The model's friction error along each leg at what the legs did over the tare's window,
-    /// as far as the adaptation has learnt it (N, `e = -(dc s + db v)`): the share of the tare
+    /// as far as the adaptation has learnt it (N, `e = -(dc s + db v + dst st)`): the share of the tare
     /// that moves with the legs. None for a tare at rest, set by hand, or none.
     fn tare_friction_error(&self) -> Option<PerLeg> {
         let t = &self.tare_legs;
@@ -716,7 +722,7 @@ impl WrenchObserver {
         Some(
             -self
                 .adaptation
-                .friction_correction(&t.direction, &t.rates_m_s),
+                .friction_correction(&t.direction, &t.rates_m_s, &t.stribeck),
         )
     }
 

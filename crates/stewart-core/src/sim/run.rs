@@ -67,6 +67,7 @@ pub fn log_columns() -> Vec<String> {
         ("adapt_coulomb", "n"),
         ("adapt_viscous", "n_s_m"),
         ("adapt_offset", "n"),
+        ("adapt_stribeck", "n"),
         ("adapt_split", "n"),
     ] {
         for i in 1..=6 {
@@ -458,6 +459,7 @@ impl Simulation {
         row.extend(learnt.iter().map(|c| c.coulomb_n));
         row.extend(learnt.iter().map(|c| c.viscous_n_s_m));
         row.extend(learnt.iter().map(|c| c.offset_n));
+        row.extend(learnt.iter().map(|c| c.stribeck_n));
         row.extend(
             self.controller
                 .controller()

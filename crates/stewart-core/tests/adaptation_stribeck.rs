@@ -1,0 +1,150 @@
+//! The adaptation's Stribeck term (`AdaptationParams::stribeck`): a machine whose friction
+//! rises towards rest beyond the file's law is learnt along
+//! `exp(-(v / v_st)^2) tanh(v / v_s)`, and a motion that cannot tell that rise from a Coulomb
+//! change learns a Coulomb change (docs/estimation.md, "Stribeck friction in the adaptation").
+//!
+//! The machine's error here is not written with the adaptation's regressor: its breakaway is
+//! `F_c (r - 1) exp(-|v / v_b|^1.6)`, another bell at another width than the file's 10 mm/s
+//! (the bench's plant has the model's shape; a real screw has its own), with noise.
+
+mod common;
+
+use stewart_core::controller::adaptation::{Adaptation, AdaptationParams, Response};
+use stewart_core::PerLeg;
+
+/// The machine's Coulomb friction beyond the file's, N, and its breakaway beyond that, N.
+const DC: f64 = 6.0;
+const BREAKAWAY: f64 = 8.0;
+/// The breakaway's width, m/s (the file's Stribeck velocity is 0.01 m/s).
+const V_B: f64 = 0.012;
+
+/// The friction error the raw estimate reads on a leg at rate `v` (m/s) of a machine with
+/// this breakaway (N), N (the model's smoothing velocity 1 mm/s).
+fn error_of(breakaway: f64, v: f64) -> f64 {
+    let s = (v / 1e-3).tanh();
+    -(DC * s + breakaway * (-(v / V_B).abs().powf(1.6)).exp() * s)
+}
+
+fn error(v: f64) -> f64 {
+    error_of(BREAKAWAY, v)
+}
+
+/// A deterministic noise of about `amp` N RMS (a sum of incommensurate sines).
+fn noise(t: f64, i: usize, amp: f64) -> f64 {
+    let k = i as f64;
+    amp * ((371.3 * t + k).sin() + (913.7 * t + 2.0 * k).sin()) * core::f64::consts::FRAC_1_SQRT_2
+}
+
+/// Free motion at `peak` m/s (a sine per leg, each its own phase) for `seconds`, at 1 kHz,
+/// through a 30 ms first-order filter (the paper method's residual filter) as in the loop.
+fn learnt(params: AdaptationParams, peak: f64, seconds: f64) -> Adaptation {
+    learnt_on(params, BREAKAWAY, peak, seconds)
+}
+
+/// [`learnt`] on a machine with this breakaway, N.
+fn learnt_on(params: AdaptationParams, breakaway: f64, peak: f64, seconds: f64) -> Adaptation {
+    let model = common::reference();
+    let mut a = Adaptation::new(params, &model).unwrap();
+    let dt = 1e-3;
+    let g = 1.0 - (-dt / 0.03_f64).exp();
+    let response = Response::FirstOrder {
+        gain: PerLeg::repeat(g),
+        midpoint: false,
+    };
+    let mut raw = PerLeg::zeros();
+    for k in 0..(seconds / dt) as usize {
+        let t = k as f64 * dt;
+        let v = PerLeg::from_fn(|i, _| peak * (0.785 * t + 0.5 * i as f64).sin());
+        for i in 0..6 {
+            raw[i] += g * (error_of(breakaway, v[i]) - raw[i]);
+        }
+        let measured = PerLeg::from_fn(|i, _| raw[i] + noise(t, i, 0.5));
+        a.follow(&v, Some(&response));
+        a.update_filtered(&measured, &v, true, dt);
+    }
+    a
+}
+
+/// The largest |error + correction| of leg 0 over rates in the band `lo..hi` (m/s), each sign,
+/// the correction of a constant rate (the filter settled), N.
+fn worst_left(a: &Adaptation, lo: f64, hi: f64) -> f64 {
+    let mut worst = 0.0f64;
+    for k in 0..=40 {
+        let v = lo + (hi - lo) * k as f64 / 40.0;
+        for v in [v, -v] {
+            let c = a.correction(&PerLeg::repeat(v))[0] - a.corrections()[0].offset_n;
+            worst = worst.max((error(v) + c).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn a_breakaway_beyond_the_file_is_learnt_and_what_is_left_near_rest_falls() {
+    // The paper's z sine as the legs see it (0.14 m/s at most), 20 s.
+    let with = learnt(AdaptationParams::default(), 0.14, 20.0);
+    let without = learnt(
+        AdaptationParams {
+            stribeck: false,
+            ..AdaptationParams::default()
+        },
+        0.14,
+        20.0,
+    );
+    let (c, c0) = (with.corrections()[0], without.corrections()[0]);
+    assert_eq!(c0.stribeck_n, 0.0);
+    // The breakaway's amplitude found within its shape's difference (the file's bell is
+    // narrower), the Coulomb change within 1 N.
+    assert!(
+        c.stribeck_n > 0.6 * BREAKAWAY && c.stribeck_n < 1.3 * BREAKAWAY,
+        "learnt {c:?}"
+    );
+    assert!((c.coulomb_n - DC).abs() < 1.0, "learnt {c:?}");
+    // Between the learning's slowest rate (5 mm/s) and 30 mm/s, where the breakaway is, the
+    // error left: a third of what the three-term law leaves, or less.
+    let (left, left0) = (
+        worst_left(&with, 0.005, 0.03),
+        worst_left(&without, 0.005, 0.03),
+    );
+    assert!(
+        left < left0 / 3.0,
+        "left {left} N with the term, {left0} N without"
+    );
+    // Fast, both laws agree with the machine within 1 N.
+    let (fast, fast0) = (
+        worst_left(&with, 0.05, 0.14),
+        worst_left(&without, 0.05, 0.14),
+    );
+    assert!(fast < 1.0 && fast0 < 2.0, "{fast} {fast0}");
+}
+
+#[test]
+fn a_coulomb_change_on_a_motion_within_the_stribeck_band_is_learnt_as_coulomb() {
+    // A machine without a breakaway beyond the file, on a slow sine (10 mm/s at most, learnt
+    // above 5 mm/s): there a Coulomb change and a Stribeck term are nearly one regressor. The
+    // prior holds what the motion cannot tell apart at no Stribeck term, so the error is
+    // learnt as the Coulomb change it is, not split into a law that is wrong at speed (with a
+    // diagonal prior: 2.9 N Coulomb and 1.8 N Stribeck of a 4 N error).
+    let a = learnt_on(AdaptationParams::default(), 0.0, 0.01, 30.0);
+    let c = a.corrections()[0];
+    assert!(c.stribeck_n.abs() < 0.5, "learnt {c:?}");
+    assert!((c.coulomb_n - DC).abs() < 0.5, "learnt {c:?}");
+    // And a machine with one, on the same motion: the band's own shape is learnt from
+    // (5-10 mm/s), what is left there within 1 N.
+    let b = learnt(AdaptationParams::default(), 0.01, 30.0);
+    let left = worst_left(&b, 0.005, 0.01);
+    assert!(left < 1.0, "left {left} N, learnt {:?}", b.corrections()[0]);
+}
+
+#[test]
+fn with_the_term_off_the_stribeck_correction_is_zero_at_every_speed() {
+    let off = AdaptationParams {
+        stribeck: false,
+        ..AdaptationParams::default()
+    };
+    let a = learnt(off, 0.14, 10.0);
+    for c in a.corrections() {
+        assert_eq!(c.stribeck_n, 0.0);
+    }
+    assert_eq!(a.filtered_regressor(0)[3], 0.0);
+}
