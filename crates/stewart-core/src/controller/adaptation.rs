@@ -896,9 +896,11 @@ impl Adaptation {
     /// (`super::momentum::interval_friction`): `interval` holds the legs' mean rates over it
     /// (m/s: their travel divided by its length) for the viscous term and their Coulomb
     /// directions' means over it (the observer's, `LegForceEstimate::coulomb_direction`), and
-    /// the Stribeck regressor's mean over the same quadratic of the rate
-    /// (`super::momentum::interval_mean_stribeck`, as the observer takes the file's Stribeck
-    /// term); without, the two ends' average.
+    /// for the Stribeck regressor that mean times the bell at the mean rate (the bell is
+    /// smooth over `v_st`, 10 mm/s, against a period's change of rate; the file's own
+    /// Stribeck term the observer takes along the rate's quadratic in 16 pieces,
+    /// `super::momentum::interval_mean_stribeck`, which cost 5k instructions a tick here);
+    /// without, the two ends' average.
     pub fn follow_interval(
         &mut self,
         leg_rates_m_s: &PerLeg,
@@ -912,8 +914,7 @@ impl Adaptation {
                 if travel[i].is_finite() && direction[i].is_finite() {
                     mid[0] = direction[i];
                     mid[1] = travel[i];
-                    mid[3] =
-                        self.interval_stribeck(self.previous[i][1], leg_rates_m_s[i], travel[i]);
+                    mid[3] = direction[i] * self.bell(travel[i]);
                 }
             }
             self.previous[i] = phi;
@@ -1032,25 +1033,16 @@ impl Adaptation {
     /// Stribeck term off).
     fn regressor(&self, v: f64) -> Vector4<f64> {
         let s = self.coulomb_direction(v);
-        let st = if self.inv_stribeck_s_m > 0.0 {
-            crate::model::stribeck_shape(v, self.inv_stribeck_s_m) * s
-        } else {
-            0.0
-        };
-        Vector4::new(s, v, 1.0, st)
+        Vector4::new(s, v, 1.0, self.bell(v) * s)
     }
 
-    /// The Stribeck regressor's mean over an interval from rate `v0` to `v1` (m/s) with mean
-    /// rate `mean` (m/s) (0 with the term off).
-    fn interval_stribeck(&self, v0: f64, v1: f64, mean: f64) -> f64 {
-        if self.inv_stribeck_s_m > 0.0 {
-            super::momentum::interval_mean_stribeck(
-                self.smoothing_m_s,
-                self.inv_stribeck_s_m,
-                v0,
-                v1,
-                mean,
-            )
+    /// The Stribeck bell `exp(-(v / v_st)^2)` at leg rate `v` (m/s): 0 beyond
+    /// `STRIBECK_FAR` v_st (below 1e-15 there), and with the term off.
+    #[inline]
+    fn bell(&self, v: f64) -> f64 {
+        let x = v * self.inv_stribeck_s_m;
+        if self.inv_stribeck_s_m > 0.0 && x.abs() < super::momentum::STRIBECK_FAR {
+            crate::model::stribeck_shape(v, self.inv_stribeck_s_m)
         } else {
             0.0
         }
@@ -1380,6 +1372,10 @@ impl Adaptation {
         // has not yet reversed has little centred information, and needs the prior).
         let prior = self.prior(info, time_s);
         let mean = self.prior_mean[i];
+        if r == Vector4::zeros() {
+            // No moving tare (most runs): A = I, the same sums without the products by it.
+            return (info + prior, moment + prior * mean, Matrix4::identity());
+        }
         #[rustfmt::skip]
         let a = Matrix4::new(
             1.0, 0.0, -r[0], 0.0,

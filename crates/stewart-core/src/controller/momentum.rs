@@ -184,7 +184,7 @@ pub(crate) fn interval_friction(
 }
 
 /// Beyond this many Stribeck velocities `exp(-(v / v_st)^2)` is below 1e-15.
-const STRIBECK_FAR: f64 = 6.0;
+pub(crate) const STRIBECK_FAR: f64 = 6.0;
 
 /// The mean of the Stribeck term's shape `exp(-(v / v_st)^2) tanh(v / v_s)` ([`Model::
 /// leg_friction_force`]; `v_s` in m/s, `inv_vst_s_m = 1 / v_st` in s/m) over an interval along
