@@ -148,3 +148,69 @@ fn with_the_term_off_the_stribeck_correction_is_zero_at_every_speed() {
     }
     assert_eq!(a.filtered_regressor(0)[3], 0.0);
 }
+
+/// [`learnt`] for a momentum-type estimate at period `dt` (s): the estimate takes the machine's
+/// error over each interval (its mean over ten sub-steps) through a first order at the
+/// interval's middle, and the adaptation is told the interval's mean rate and Coulomb
+/// direction (computed here over the same sub-steps, not by the core's quadrature).
+fn learnt_over_intervals(params: AdaptationParams, dt: f64, seconds: f64) -> Adaptation {
+    let model = common::reference();
+    let mut a = Adaptation::new(params, &model).unwrap();
+    let g = 1.0 - (-dt / 0.03_f64).exp();
+    let response = Response::FirstOrder {
+        gain: PerLeg::repeat(g),
+        midpoint: true,
+    };
+    let rate = |t: f64, i: usize| 0.14 * (0.785 * t + 0.5 * i as f64).sin();
+    let mut raw = PerLeg::zeros();
+    for k in 1..(seconds / dt) as usize {
+        let t = k as f64 * dt;
+        let (mut travel, mut direction, mut err) = (PerLeg::zeros(), PerLeg::zeros(), [0.0; 6]);
+        for i in 0..6 {
+            for j in 0..10 {
+                let v = rate(t - dt + (j as f64 + 0.5) * dt / 10.0, i);
+                travel[i] += v / 10.0;
+                direction[i] += (v / 1e-3).tanh() / 10.0;
+                err[i] += error(v) / 10.0;
+            }
+            raw[i] += g * (err[i] - raw[i]);
+        }
+        let v = PerLeg::from_fn(|i, _| rate(t, i));
+        let measured = PerLeg::from_fn(|i, _| raw[i] + noise(t, i, 0.5));
+        a.follow_interval(&v, Some((&travel, &direction)), Some(&response));
+        a.update_filtered(&measured, &v, true, dt);
+    }
+    a
+}
+
+#[test]
+fn a_momentum_type_estimate_learns_the_breakaway_over_its_intervals_at_1_khz_and_50_hz() {
+    // The interval's Stribeck regressor is the Coulomb direction's mean times the bell at the
+    // mean rate: at 50 Hz the rate moves 2 mm/s a sample, against the 12 mm/s bell. The
+    // amplitude found on the file's narrower bell: 9.9-10.2 N of the machine's 8 N (its
+    // error left a quarter of the three-term law's).
+    for dt in [1e-3, 0.02] {
+        let with = learnt_over_intervals(AdaptationParams::default(), dt, 20.0);
+        let without = learnt_over_intervals(
+            AdaptationParams {
+                stribeck: false,
+                ..AdaptationParams::default()
+            },
+            dt,
+            20.0,
+        );
+        let c = with.corrections()[0];
+        assert!(
+            c.stribeck_n > 0.6 * BREAKAWAY && c.stribeck_n < 1.5 * BREAKAWAY,
+            "dt {dt}: learnt {c:?}"
+        );
+        let (left, left0) = (
+            worst_left(&with, 0.005, 0.03),
+            worst_left(&without, 0.005, 0.03),
+        );
+        assert!(
+            left < left0 / 2.5,
+            "dt {dt}: left {left} N, {left0} N without"
+        );
+    }
+}
