@@ -231,9 +231,9 @@ class WrenchEstimate:
     """The estimated wrench per sample (base frame, about the platform origin).
 
     ``adaptation`` is what the online adaptation had learnt by the last sample, as
-    ``Controller.adaptation`` gives it: ``coulomb`` (N), ``viscous`` (N s/m), ``offset`` (N)
-    and ``static_split`` (N), one value per leg, and ``load_mass`` (kg), the tared load's
-    inertia along the base axes x, y, z.
+    ``Controller.adaptation`` gives it: ``coulomb`` (N), ``viscous`` (N s/m), ``offset`` (N),
+    ``stribeck`` (N) and ``static_split`` (N), one value per leg, and ``load_mass`` (kg), the
+    tared load's inertia along the base axes x, y, z.
     """
 
     time: np.ndarray
