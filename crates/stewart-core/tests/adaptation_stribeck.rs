@@ -43,8 +43,18 @@ fn learnt(params: AdaptationParams, peak: f64, seconds: f64) -> Adaptation {
 
 /// [`learnt`] on a machine with this breakaway, N.
 fn learnt_on(params: AdaptationParams, breakaway: f64, peak: f64, seconds: f64) -> Adaptation {
-    let model = common::reference();
-    let mut a = Adaptation::new(params, &model).unwrap();
+    learnt_with(&common::reference(), params, breakaway, peak, seconds)
+}
+
+/// [`learnt_on`] for a controller on the platform file `model`.
+fn learnt_with(
+    model: &stewart_core::Model,
+    params: AdaptationParams,
+    breakaway: f64,
+    peak: f64,
+    seconds: f64,
+) -> Adaptation {
+    let mut a = Adaptation::new(params, model).unwrap();
     let dt = 1e-3;
     let g = 1.0 - (-dt / 0.03_f64).exp();
     let response = Response::FirstOrder {
@@ -213,4 +223,41 @@ fn a_momentum_type_estimate_learns_the_breakaway_over_its_intervals_at_1_khz_and
             "dt {dt}: left {left} N, {left0} N without"
         );
     }
+}
+
+#[test]
+fn regression_the_learnt_law_went_negative_near_rest_on_a_file_with_little_coulomb_friction() {
+    // A file with 2 N of Coulomb friction and a machine whose friction near rest is 5 N below
+    // the file's bell (a breakaway of -5 N, beyond the 2 N): the fit's Stribeck change went
+    // below -(F_c + dc), a negative friction at rest, which the platform reader refuses in a
+    // calibrated file (`--save-calibration` failed on every such run: a hostile review found
+    // it from noise alone). Now held at the bound, and the calibrated file is read.
+    use stewart_core::controller::adaptation::calibrated_params;
+    let reference = common::reference();
+    let mut params = reference.params.clone();
+    params.actuator.coulomb_friction = 2.0;
+    let model = stewart_core::Model::new(params).unwrap();
+    let a = learnt_with(
+        &model,
+        AdaptationParams::default(),
+        -(DC + 2.0 + 5.0),
+        0.14,
+        20.0,
+    );
+    for (i, c) in a.corrections().iter().enumerate() {
+        let rest = model.leg_drives[i].coulomb_n + c.coulomb_n + c.stribeck_n;
+        assert!(
+            rest >= -1e-9,
+            "leg {}: friction at rest {rest} N, {c:?}",
+            i + 1
+        );
+    }
+    stewart_core::Model::new(calibrated_params(&model.params, &a.corrections())).unwrap();
+    // Off, the same machine leaves the term at zero.
+    let off = AdaptationParams {
+        stribeck: false,
+        ..AdaptationParams::default()
+    };
+    let b = learnt_with(&model, off, -(DC + 2.0 + 5.0), 0.14, 20.0);
+    assert!(b.corrections().iter().all(|c| c.stribeck_n == 0.0));
 }

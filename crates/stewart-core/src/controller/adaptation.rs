@@ -543,6 +543,10 @@ pub struct Adaptation {
     /// `1 / v_st` (s/m) of the Stribeck regressor, the model's; 0 with the term off (then the
     /// regressor is zero and its parameter stays at the prior's mean).
     inv_stribeck_s_m: f64,
+    /// Per leg, the file's friction at rest, `F_c + F_st` (N): the learnt Stribeck term is
+    /// kept at least `-(F_c + dc + F_st)`, no negative friction at rest (what the platform
+    /// reader refuses in a calibrated file).
+    rest_friction_n: [f64; 6],
     /// Time adapted since the start, s.
     elapsed_s: f64,
     /// The regressors through the estimate's filter, per leg (`psi`, [`Adaptation::follow`]).
@@ -688,6 +692,10 @@ impl Adaptation {
             since_contact_s: params.settle_s - STARTUP_S,
             smoothing_m_s,
             inv_stribeck_s_m,
+            rest_friction_n: core::array::from_fn(|i| {
+                let d = &model.leg_drives[i];
+                d.coulomb_n + d.stribeck_n
+            }),
             elapsed_s: 0.0,
             filtered: [Vector4::zeros(); 6],
             momentum_error: [Vector4::zeros(); 6],
@@ -1345,7 +1353,7 @@ impl Adaptation {
     fn solve_with(&mut self, i: usize, info: Matrix4<f64>, moment: Vector4<f64>, time_s: f64) {
         let (h, g, a) = self.leg_system_with(i, &info, &moment, time_s);
         if let Some(c) = h.cholesky() {
-            self.theta[i] = self.clamp_leg(a.transpose() * c.solve(&g));
+            self.theta[i] = self.clamp_leg(i, a.transpose() * c.solve(&g));
         }
     }
 
@@ -1396,7 +1404,13 @@ impl Adaptation {
         )
     }
 
-    fn clamp_leg(&self, th: Vector4<f64>) -> Vector4<f64> {
+    /// Leg `i`'s parameters within their bounds (`max_*`), and with the Stribeck term on, its
+    /// Stribeck change no lower than what leaves the leg's friction at rest non-negative,
+    /// `-(F_c + dc + F_st)` (the file's Coulomb and Stribeck friction and the learnt Coulomb
+    /// change): a breakaway below zero is no friction law (the platform reader refuses it in a
+    /// calibrated file), and on a machine with little Coulomb friction the fit's noise went
+    /// there (measured: a 2 N Coulomb file, the learnt law negative near rest most of the run).
+    fn clamp_leg(&self, i: usize, th: Vector4<f64>) -> Vector4<f64> {
         let p = &self.params;
         let max = Vector4::new(
             p.max_coulomb_n,
@@ -1404,7 +1418,11 @@ impl Adaptation {
             p.max_offset_n,
             p.max_coulomb_n,
         );
-        th.zip_map(&max, |t, m| t.clamp(-m, m))
+        let mut th = th.zip_map(&max, |t, m| t.clamp(-m, m));
+        if self.inv_stribeck_s_m > 0.0 {
+            th[3] = th[3].max(-(self.rest_friction_n[i] + th[0]));
+        }
+        th
     }
 
     /// The joint fit of every leg's `theta` and the static split's `a` ([`StaticSplit`]): per
@@ -1450,7 +1468,7 @@ impl Adaptation {
         let share = share.map(|v| v.clamp(-p.max_offset_n, p.max_offset_n));
         self.split.share_n = share;
         for (i, (x, y, a)) in legs.iter().enumerate() {
-            self.theta[i] = self.clamp_leg(a.transpose() * (y - x * share));
+            self.theta[i] = self.clamp_leg(i, a.transpose() * (y - x * share));
         }
     }
 
