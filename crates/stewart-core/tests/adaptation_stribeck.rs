@@ -261,3 +261,28 @@ fn regression_the_learnt_law_went_negative_near_rest_on_a_file_with_little_coulo
     let b = learnt_with(&model, off, -(DC + 2.0 + 5.0), 0.14, 20.0);
     assert!(b.corrections().iter().all(|c| c.stribeck_n == 0.0));
 }
+
+#[test]
+fn a_calibration_started_from_with_the_term_off_has_no_stribeck_term() {
+    // The controller restarts its adaptation from what it learnt when its settings are swapped
+    // (Controller::set_params): a Stribeck term learnt with the term on must not be reported
+    // (nor saved) once it is off, where its regressor is zero.
+    use stewart_core::controller::adaptation::LegCorrection;
+    let model = common::reference();
+    let learnt = [LegCorrection {
+        coulomb_n: 3.0,
+        viscous_n_s_m: 20.0,
+        offset_n: 1.0,
+        stribeck_n: 6.0,
+    }; 6];
+    for (on, expected) in [(true, 6.0), (false, 0.0)] {
+        let params = AdaptationParams {
+            stribeck: on,
+            ..AdaptationParams::default()
+        };
+        let mut a = Adaptation::new(params, &model).unwrap();
+        a.start_from(&learnt, 10.0);
+        let c = a.corrections()[0];
+        assert_eq!((c.coulomb_n, c.stribeck_n), (3.0, expected), "on: {on}");
+    }
+}

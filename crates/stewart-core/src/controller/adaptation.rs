@@ -961,7 +961,14 @@ impl Adaptation {
             Matrix4::from_diagonal(&Vector4::new(1.0, v * v, 1.0, self.stribeck_floor())) * time;
         self.drop_pending();
         for (i, c) in corrections.iter().enumerate() {
-            let th = Vector4::new(c.coulomb_n, c.viscous_n_s_m, c.offset_n, c.stribeck_n);
+            // With the Stribeck term off there is none to start from (it would be reported
+            // and saved while its regressor is zero).
+            let st = if self.inv_stribeck_s_m > 0.0 {
+                c.stribeck_n
+            } else {
+                0.0
+            };
+            let th = Vector4::new(c.coulomb_n, c.viscous_n_s_m, c.offset_n, st);
             self.info[i] = info;
             self.time_s[i] = time;
             self.moment[i] = info * th;
