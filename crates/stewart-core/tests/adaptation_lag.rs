@@ -109,7 +109,7 @@ fn regression_the_prior_pulled_the_friction_share_of_a_moving_tare_towards_zero(
     let worst = |told: bool| {
         let mut a = Adaptation::new(AdaptationParams::default(), &model).unwrap();
         if told {
-            a.set_tare(&PerLeg::repeat(s0), &PerLeg::repeat(v0), &PerLeg::zeros());
+            a.set_tare(&[nalgebra::Vector4::new(s0, v0, 0.0, 0.0); 6]);
         }
         let dt = 1e-3;
         let mut worst = 0.0f64;

@@ -788,16 +788,17 @@ impl Adaptation {
         self.momentum_error = [Vector4::zeros(); 6];
     }
 
-    /// The friction law's terms over a tare's window, per leg (`direction`: the mean Coulomb
-    /// direction; `leg_rates_m_s`: the mean rate, m/s; `stribeck`: the Stribeck regressor's
-    /// mean; each as the estimate's filter passed it), or zeros for a tare at rest or none:
+    /// The friction law's terms over a tare's window, per leg: the mean of the filtered
+    /// regressor ([`Adaptation::filtered_regressor`]: the Coulomb direction, the rate in m/s,
+    /// the constant (not used here), the Stribeck regressor; each as the estimate's filter
+    /// passed it), or zeros for a tare at rest or none:
     /// the share of the friction error the tare took, `dc s + db v + dst st`, is then a
     /// constant per leg in what the adaptation learns from (the observer carries it with the
     /// legs, `WrenchObserver::offset_at`). The prior holds the constant beyond it at zero,
     /// `do + dc s + db v + dst st`, not `do` (see [`Adaptation`]'s `learn`).
-    pub fn set_tare(&mut self, direction: &PerLeg, leg_rates_m_s: &PerLeg, stribeck: &PerLeg) {
-        for i in 0..6 {
-            self.tare[i] = Vector4::new(direction[i], leg_rates_m_s[i], 0.0, stribeck[i]);
+    pub fn set_tare(&mut self, terms: &[Vector4<f64>; 6]) {
+        for (tare, t) in self.tare.iter_mut().zip(terms) {
+            *tare = Vector4::new(t[0], t[1], 0.0, t[3]);
         }
     }
 
@@ -1017,12 +1018,13 @@ impl Adaptation {
         } else {
             0.0
         };
-        let mut own = if time_s > 0.0 {
-            info.diagonal() / time_s
-        } else {
-            Vector4::zeros()
-        };
-        own[3] -= kappa * info[(0, 3)] / time_s.max(f64::MIN_POSITIVE);
+        let mut own = Vector4::zeros();
+        if time_s > 0.0 {
+            own = info.diagonal() / time_s;
+            // The Stribeck regressor's part the Coulomb one does not explain (a Schur
+            // complement: not negative but for rounding).
+            own[3] -= kappa * info[(0, 3)] / time_s;
+        }
         let d = own.zip_map(&floor, f64::max) * p.prior_s;
         let mut prior = Matrix4::from_diagonal(&d);
         if kappa != 0.0 {
@@ -1155,25 +1157,18 @@ impl Adaptation {
         PerLeg::from_fn(|i, _| self.faded(i, &self.filtered[i], self.filtered[i][1]))
     }
 
-    /// The friction share of the correction (N per leg), `dc_i s_i + db_i v_i`, for the
-    /// friction law's direction terms `s_i` (the mean of `tanh(v / v_s)` over a window,
-    /// [`Adaptation::coulomb_direction`], or of the filtered regressor's first term,
-    /// [`Adaptation::filtered_regressor`]) and mean leg rates `v_i` (m/s, or the second term's):
-    /// what the model's friction error made the raw estimate read over that window, negated
-    /// (the offset term left out).
-    pub fn friction_correction(
-        &self,
-        direction: &PerLeg,
-        leg_rates_m_s: &PerLeg,
-        stribeck: &PerLeg,
-    ) -> PerLeg {
+    /// The friction share of the correction (N per leg), `dc_i s_i + db_i v_i + dst_i st_i`,
+    /// for the friction law's terms over a window per leg (`[s, v, _, st]`: the mean of the
+    /// filtered regressor, [`Adaptation::filtered_regressor`], as [`Adaptation::set_tare`]
+    /// takes them): what the model's friction error made the raw estimate read over that
+    /// window, negated (the offset term left out).
+    pub fn friction_correction(&self, terms: &[Vector4<f64>; 6]) -> PerLeg {
         if !self.params.enabled {
             return PerLeg::zeros();
         }
         PerLeg::from_fn(|i, _| {
-            self.theta[i][0] * direction[i]
-                + self.theta[i][1] * leg_rates_m_s[i]
-                + self.theta[i][3] * stribeck[i]
+            let (th, t) = (&self.theta[i], &terms[i]);
+            th[0] * t[0] + th[1] * t[1] + th[3] * t[3]
         })
     }
 

@@ -350,19 +350,15 @@ impl TareWindow {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct TareLegs {
     jacobian: nalgebra::Matrix6<f64>,
-    direction: PerLeg,
-    rates_m_s: PerLeg,
-    /// The adaptation's Stribeck regressor.
-    stribeck: PerLeg,
+    /// The adaptation's filtered regressors, per leg ([`Adaptation::set_tare`]).
+    terms: [nalgebra::Vector4<f64>; 6],
 }
 
 impl TareLegs {
     fn zeros() -> Self {
         Self {
             jacobian: nalgebra::Matrix6::zeros(),
-            direction: PerLeg::zeros(),
-            rates_m_s: PerLeg::zeros(),
-            stribeck: PerLeg::zeros(),
+            terms: [nalgebra::Vector4::zeros(); 6],
         }
     }
 }
@@ -595,8 +591,7 @@ impl WrenchObserver {
     /// adaptation ([`Adaptation::set_tare`]).
     fn set_tare_legs(&mut self, legs: TareLegs) {
         self.tare_legs = legs;
-        self.adaptation
-            .set_tare(&legs.direction, &legs.rates_m_s, &legs.stribeck);
+        self.adaptation.set_tare(&legs.terms);
         self.adaptation.set_tare_jacobian(&legs.jacobian);
     }
 
@@ -610,9 +605,9 @@ impl WrenchObserver {
         w.legs.jacobian += data.jacobian;
         w.rotation = *data.pose.rotation.matrix();
         // The friction law's terms as the estimate saw them (through its filter).
-        w.legs.direction += PerLeg::from_fn(|i, _| self.adaptation.filtered_regressor(i)[0]);
-        w.legs.rates_m_s += PerLeg::from_fn(|i, _| self.adaptation.filtered_regressor(i)[1]);
-        w.legs.stribeck += PerLeg::from_fn(|i, _| self.adaptation.filtered_regressor(i)[3]);
+        for (i, t) in w.legs.terms.iter_mut().enumerate() {
+            *t += self.adaptation.filtered_regressor(i);
+        }
         w.count += 1;
     }
 
@@ -636,9 +631,7 @@ impl WrenchObserver {
         self.load_inertia = LoadInertia::new();
         self.set_tare_legs(TareLegs {
             jacobian: w.legs.jacobian / n,
-            direction: w.legs.direction / n,
-            rates_m_s: w.legs.rates_m_s / n,
-            stribeck: w.legs.stribeck / n,
+            terms: w.legs.terms.map(|t| t / n),
         });
         true
     }
@@ -719,11 +712,7 @@ impl WrenchObserver {
         if t.jacobian.as_slice().iter().all(|&v| v == 0.0) {
             return None;
         }
-        Some(
-            -self
-                .adaptation
-                .friction_correction(&t.direction, &t.rates_m_s, &t.stribeck),
-        )
+        Some(-self.adaptation.friction_correction(&t.terms))
     }
 
     /// The mass of the load a window's tare found by its weight, kg: the tare's force along
