@@ -95,7 +95,6 @@ class Plant:
             self.stribeck_ratio = stribeck_ratio
         self.stribeck_v = stribeck_v
         self.vs = n["vs"]
-        self.mass, self.com = mass, com
         self.kf = n["kt"] * 2 * np.pi * n["eta"] / n["lead"]  # N per A (537.2)
         self.home = np.array(n["home"])
         self.step = step
@@ -150,7 +149,6 @@ class Plant:
 {eqs}
   </equality>
 </mujoco>"""
-        self.xml = xml
         self.m = mujoco.MjModel.from_xml_string(xml)
         self.d = mujoco.MjData(self.m)
         self.slide_qadr = np.array(
@@ -172,7 +170,6 @@ class Plant:
         self.ext_force = np.zeros(3)  # applied at the platform origin, base frame
         self.i_sum = np.zeros(6)
         self.n_sum = 0
-        self.limited = np.zeros(6, bool)
         # settle gravity with the drives holding position (velocity loop integral)
         self.settle(1.0)
 
@@ -227,7 +224,6 @@ class Plant:
         icmd = np.clip(icmd, -self.ilim, self.ilim)
         self.integ += np.where(lim & (np.sign(e) == np.sign(icmd)), 0.0, e * dt)  # anti-windup
         self.i_act += self.alpha_i * (icmd - self.i_act)
-        self.limited |= lim
         f = self.i_act * self.kf - self.friction(v)
         self.d.qfrc_applied[:] = 0.0
         self.d.qfrc_applied[self.slide_dadr] = f
@@ -245,7 +241,6 @@ class Plant:
 
     def advance(self, period):
         """Run one controller period; return what the drives report at its end."""
-        self.limited[:] = False
         for _ in range(int(round(period / self.step))):
             self._substep()
         i_mean = self.i_sum / max(self.n_sum, 1)
@@ -253,9 +248,3 @@ class Plant:
         self.n_sum = 0
         meas_i = np.round(i_mean + self.rng.normal(0, self.noise_std, 6), 3)
         return self.lengths(), self.rates(), meas_i
-
-    def constraint_error(self):
-        """Largest gap in the ball joints (m)."""
-        top = self.d.xpos[self.plat_id] + self.a @ self.d.xmat[self.plat_id].reshape(3, 3).T
-        rod = np.array([self.d.xpos[self.m.body(f"rod{i}").id] for i in range(6)])
-        return np.abs(top - rod).max()

@@ -393,10 +393,10 @@ impl SimulatedCia402Drives {
         let plant = match &scenario {
             None => Plant::at_home(model.clone(), seed, step_s),
             Some(sc) => {
+                let (pose0, twist0, rate0) = sc.reference_at(0.0, &home_axes(model));
                 let (machine, pose_machine) = sc
-                    .plant_start(model, plant_platform.as_ref().map(|p| p.model()))
+                    .plant_start(model, plant_platform.as_ref().map(|p| p.model()), &pose0)
                     .map_err(|e| to_py(&e, "scenario"))?;
-                let (_, twist0, rate0) = sc.reference_at(0.0, &home_axes(model));
                 Plant::new(
                     machine,
                     sc.plant.drive,

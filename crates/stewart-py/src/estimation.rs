@@ -397,15 +397,15 @@ pub(crate) fn adapted_platform_toml(
 ) -> PyResult<String> {
     use stewart_core::controller::adaptation::{calibrated_params, LegCorrection};
     let mut columns = [[0.0; 6]; 4];
-    let mut given = vec![
-        (coulomb, "coulomb"),
-        (viscous, "viscous"),
-        (offset, "offset"),
+    let given = [
+        (Some(coulomb), "coulomb"),
+        (Some(viscous), "viscous"),
+        (Some(offset), "offset"),
+        (stribeck, "stribeck"),
     ];
-    if let Some(st) = stribeck {
-        given.push((st, "stribeck"));
-    }
     for (column, (obj, name)) in columns.iter_mut().zip(given) {
+        // No `stribeck`: its column stays zero (the file's Stribeck term as it is).
+        let Some(obj) = obj else { continue };
         let a = Arg::new(obj, name, &[6])?;
         if !a.lead().is_empty() {
             return Err(input(format!(

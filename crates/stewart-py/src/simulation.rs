@@ -37,11 +37,9 @@ impl Simulation {
         #[pyo3(from_py_with = plant_platform_arg)] plant_platform: Option<PyRef<'_, Platform>>,
     ) -> PyResult<Self> {
         let scenario = Scenario::from_json(scenario_json).map_err(|e| to_py(&e, "scenario"))?;
-        let inner = match &plant_platform {
-            None => CoreSimulation::new(platform.model(), scenario),
-            Some(m) => CoreSimulation::on_plant(platform.model(), m.model(), scenario),
-        }
-        .map_err(|e| to_py(&e, "scenario"))?;
+        let machine = plant_platform.as_ref().map(|m| m.model());
+        let inner = CoreSimulation::with_machine(platform.model(), machine, scenario)
+            .map_err(|e| to_py(&e, "scenario"))?;
         Ok(Self {
             inner,
             log: None,

@@ -58,8 +58,24 @@ fn beside_scenario(scenario_path: &str, file: &str) -> PathBuf {
         .join(file)
 }
 
-/// The scenario to run and the platform file it names (resolved against the scenario's folder).
-fn load_scenario(args: &Args) -> Result<(Scenario, Option<PathBuf>), String> {
+/// The text of the platform file a scenario at `scenario_path` names in `field` (`platform`,
+/// `plant.platform`): `"reference"`, or a `.toml` file resolved against the scenario's folder,
+/// as the Python front end reads them.
+fn named_platform(scenario_path: &str, field: &str, name: &str) -> Result<String, String> {
+    match name {
+        "reference" => Ok(REFERENCE.to_string()),
+        p if p.ends_with(".toml") => {
+            let path = beside_scenario(scenario_path, p);
+            std::fs::read_to_string(&path).map_err(|e| format!("{field}: {}: {e}", path.display()))
+        }
+        other => Err(format!(
+            "{scenario_path}: {field} {other:?}: give a path to a .toml file (or \"reference\")"
+        )),
+    }
+}
+
+/// The scenario to run and the text of the platform file it names, if any.
+fn load_scenario(args: &Args) -> Result<(Scenario, Option<String>), String> {
     let Some(path) = &args.scenario else {
         let s = Scenario::from_json(&scenario_json(args)).map_err(|e| format!("scenario: {e}"))?;
         return Ok((s, None));
@@ -72,13 +88,8 @@ fn load_scenario(args: &Args) -> Result<(Scenario, Option<PathBuf>), String> {
     };
     let scenario = parsed.map_err(|e| format!("{path}: {e}"))?;
     let platform = match scenario.platform.as_deref() {
-        None | Some("reference") => None,
-        Some(p) if p.ends_with(".toml") => Some(beside_scenario(path, p)),
-        Some(other) => {
-            return Err(format!(
-                "{path}: platform {other:?}: give a path to a .toml file (or \"reference\")"
-            ))
-        }
+        None => None,
+        Some(name) => Some(named_platform(path, "platform", name)?),
     };
     Ok((scenario, platform))
 }
@@ -87,9 +98,7 @@ fn run(args: &Args) -> Result<(), String> {
     let (scenario, named) = load_scenario(args)?;
     let platform = match (&args.platform, named) {
         (Some(path), _) => std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?,
-        (None, Some(path)) => {
-            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?
-        }
+        (None, Some(text)) => text,
         (None, None) => REFERENCE.to_string(),
     };
     let model = model_from_toml(&platform).map_err(|e| format!("platform: {e}"))?;
@@ -99,21 +108,17 @@ fn run(args: &Args) -> Result<(), String> {
     let period = scenario.controller.period;
     let seconds = scenario.duration;
     let estimator = format!("{:?}", scenario.estimator.method).to_lowercase();
-    // The machine's own platform file (`plant.platform`), relative to the scenario's folder.
+    // The machine's own platform file (`plant.platform`), read as `platform` is.
     let machine = match scenario.plant.platform.as_deref() {
         None => None,
-        Some(p) => {
-            let path = beside_scenario(args.scenario.as_deref().unwrap_or("."), p);
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| format!("plant.platform: {}: {e}", path.display()))?;
+        Some(name) => {
+            let scenario_path = args.scenario.as_deref().unwrap_or(".");
+            let text = named_platform(scenario_path, "plant.platform", name)?;
             Some(model_from_toml(&text).map_err(|e| format!("plant.platform: {e}"))?)
         }
     };
-    let mut sim = match &machine {
-        None => Simulation::new(&model, scenario),
-        Some(m) => Simulation::on_plant(&model, m, scenario),
-    }
-    .map_err(|e| format!("scenario: {e}"))?;
+    let mut sim = Simulation::with_machine(&model, machine.as_ref(), scenario)
+        .map_err(|e| format!("scenario: {e}"))?;
     let (_, samples) = sim.progress();
 
     // Real-time settings before the loop; refusals are reported, and the run goes on.
@@ -259,5 +264,32 @@ fn main() -> ExitCode {
             eprintln!("stewart-rt: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regression_plant_platform_named_a_preset_was_read_as_a_file() {
+        // `plant.platform = "reference"` is the preset in the Python front end; the runner
+        // read it as a file beside the scenario. Both fields now resolve alike.
+        for field in ["platform", "plant.platform"] {
+            assert_eq!(
+                named_platform("some/scenario.toml", field, "reference").unwrap(),
+                REFERENCE
+            );
+            let e = named_platform("some/scenario.toml", field, "machine.txt").unwrap_err();
+            assert!(e.contains(field) && e.contains(".toml"), "{e}");
+        }
+        let folder = std::env::temp_dir().join("stewart_rt_named_platform");
+        std::fs::create_dir_all(&folder).unwrap();
+        std::fs::write(folder.join("machine.toml"), "# a machine\n").unwrap();
+        let scenario = folder.join("scenario.toml");
+        let text = named_platform(scenario.to_str().unwrap(), "plant.platform", "machine.toml");
+        assert_eq!(text.unwrap(), "# a machine\n");
+        let missing = named_platform(scenario.to_str().unwrap(), "plant.platform", "none.toml");
+        assert!(missing.unwrap_err().starts_with("plant.platform: "));
     }
 }

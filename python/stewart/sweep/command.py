@@ -15,6 +15,7 @@ from typing import Any
 
 from stewart._core import InputError, Platform, Simulation, StewartError
 from stewart.outputs import read_text
+from stewart.platform import load_platform
 from stewart.scenario import Scenario
 from stewart.sweep.design import SECOND_ORDER_KEYS, Point, grid, latin_hypercube, overrides
 
@@ -181,13 +182,17 @@ def _design(args: argparse.Namespace, base: Scenario) -> tuple[str, dict[str, An
 def _check_names(base: Scenario, point: Point, option: str) -> None:
     """Refuse a field the core does not know (or a bad value), naming the option and field."""
     platform: Platform | None = None
+    machines: dict[Path, Platform] = {}  # each plant.platform file read once
     for name, value in point.items():
         if name in SECOND_ORDER_KEYS:
             continue
         try:
             sc = base.copy().set(name, value)
             platform = platform or sc.platform()
-            Simulation(platform, sc.to_json(), sc.plant_platform())
+            path = sc.plant_platform_path()
+            if path is not None and path not in machines:
+                machines[path] = load_platform(path)
+            Simulation(platform, sc.to_json(), None if path is None else machines[path])
         except StewartError as exc:
             message = " ".join(str(exc).split())
             raise InputError(f"{option} {name}={value!r}: {message}") from None

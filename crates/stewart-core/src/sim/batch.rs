@@ -208,10 +208,8 @@ fn work(shared: &Shared) {
         }
         let run = || -> Result<(Vec<f64>, Vec<Event>)> {
             let scenario = shared.scenarios[i].clone();
-            let mut sim = match &shared.plants[i] {
-                None => Simulation::new(&shared.models[i], scenario)?,
-                Some(m) => Simulation::on_plant(&shared.models[i], m, scenario)?,
-            };
+            let mut sim =
+                Simulation::with_machine(&shared.models[i], shared.plants[i].as_ref(), scenario)?;
             sim.advance_to(f64::INFINITY)?;
             let events = sim.supervisor().events().copied().collect();
             Ok((sim.into_log(), events))

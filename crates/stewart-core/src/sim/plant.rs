@@ -529,13 +529,15 @@ impl Plant {
     /// (without the file's rise) times that factor less one on top.
     #[inline]
     pub fn friction_n(&self, i: usize, v_m_s: f64) -> f64 {
-        let f = self.model.leg_friction_force(i, v_m_s);
+        let m = &self.model;
         match &self.stribeck {
-            None => f,
+            None => m.leg_friction_force(i, v_m_s),
             Some(s) => {
-                let coulomb = self.model.leg_drives[i].coulomb_n
-                    * libm::tanh(v_m_s / self.model.smoothing_velocity_m_s);
-                f + (s.factor(v_m_s) - 1.0) * coulomb
+                // Model::leg_friction_force with its tanh kept for the rise on top.
+                let d = &m.leg_drives[i];
+                let direction = libm::tanh(v_m_s / m.smoothing_velocity_m_s);
+                let f = m.leg_coulomb_level_n(i, v_m_s) * direction + d.viscous_n_s_m * v_m_s;
+                f + (s.factor(v_m_s) - 1.0) * (d.coulomb_n * direction)
             }
         }
     }

@@ -129,7 +129,7 @@ impl Simulation {
     /// A scenario that names the machine's own file (`plant.platform`) needs
     /// [`Simulation::on_plant`].
     pub fn new(nominal: &Model, scenario: Scenario) -> Result<Self> {
-        Self::build(nominal, None, scenario)
+        Self::with_machine(nominal, None, scenario)
     }
 
     /// As [`Simulation::new`], with the machine built from its own model (`machine`, the
@@ -139,10 +139,16 @@ impl Simulation {
     /// lengths the controller's model gives the reference's pose at t = 0, at the pose its own
     /// geometry gives them (forward kinematics; the same pose when the geometries agree).
     pub fn on_plant(nominal: &Model, machine: &Model, scenario: Scenario) -> Result<Self> {
-        Self::build(nominal, Some(machine), scenario)
+        Self::with_machine(nominal, Some(machine), scenario)
     }
 
-    fn build(nominal: &Model, machine: Option<&Model>, mut scenario: Scenario) -> Result<Self> {
+    /// [`Simulation::on_plant`] with the machine's own model if there is one, else
+    /// [`Simulation::new`]: what a caller holding an optional `plant.platform` calls.
+    pub fn with_machine(
+        nominal: &Model,
+        machine: Option<&Model>,
+        mut scenario: Scenario,
+    ) -> Result<Self> {
         scenario.bind_frames(nominal)?;
         scenario.validate()?;
         let payload = scenario.mismatch.payload_mass;
@@ -154,18 +160,18 @@ impl Simulation {
                 rule: "the machine's platform mass (the file's plus this) must be > 0",
             });
         }
-        let (plant_model, pose_machine) = scenario.plant_start(nominal, machine)?;
+        let h = nominal.params.home.position;
+        let e = nominal.params.home.euler_zxz;
+        let home = [h[0], h[1], h[2], e[0], e[1], e[2]];
+        let (pose0, twist0, rate0) = scenario.reference_at(0.0, &home);
+        let (plant_model, pose_machine) = scenario.plant_start(nominal, machine, &pose0)?;
         let params = scenario.controller_params(&nominal.params);
         let controller = SupervisedController::new(
             Controller::new(nominal.clone(), params)?,
             scenario.supervisor_params(&nominal.params),
         )?;
-        let h = nominal.params.home.position;
-        let e = nominal.params.home.euler_zxz;
-        let home = [h[0], h[1], h[2], e[0], e[1], e[2]];
         // Point-to-point moves are checked before they start, as on a machine.
         scenario.check_moves(nominal, &home, scenario.controller.period)?;
-        let (pose0, twist0, rate0) = scenario.reference_at(0.0, &home);
         let mut data = nominal.data();
         crate::kinematics::update_position(nominal, &mut data, &pose0);
         // The machine starts on the reference: one whose legs are outside the stroke less the

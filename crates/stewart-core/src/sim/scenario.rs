@@ -769,8 +769,9 @@ impl Scenario {
     }
 
     /// The machine's model ([`Scenario::plant_params`]) and the pose it starts at: the
-    /// reference's at t = 0 or, on a machine of its own file (`machine`), the pose its own
-    /// geometry gives the leg lengths the controller's model (`nominal`) has there (it
+    /// reference's at t = 0, `pose0` ([`Scenario::reference_at`]), or, on a machine of its own
+    /// file (`machine`), the pose its own geometry gives the leg lengths the controller's model
+    /// (`nominal`) has there (it
     /// enables where its legs are; the same pose when the geometries agree). Errors: those of
     /// `plant_params` and of the machine's model; the machine's legs outside its own stroke
     /// there, or no pose of it with those lengths ([`Error::InvalidInput`] naming
@@ -779,16 +780,15 @@ impl Scenario {
         &self,
         nominal: &crate::Model,
         machine: Option<&crate::Model>,
+        pose0: &Pose,
     ) -> Result<(crate::Model, Pose)> {
         let plant =
             crate::Model::new(self.plant_params(&nominal.params, machine.map(|m| &m.params))?)?;
-        let (h, e) = (nominal.params.home.position, nominal.params.home.euler_zxz);
-        let (pose0, _, _) = self.reference_at(0.0, &[h[0], h[1], h[2], e[0], e[1], e[2]]);
         if machine.is_none() {
-            return Ok((plant, pose0));
+            return Ok((plant, *pose0));
         }
         let mut data = nominal.data();
-        crate::kinematics::update_position(nominal, &mut data, &pose0);
+        crate::kinematics::update_position(nominal, &mut data, pose0);
         let legs = data.leg_lengths_m;
         if !legs
             .iter()
@@ -805,7 +805,7 @@ impl Scenario {
             &plant,
             &mut plant_data,
             &legs,
-            &pose0,
+            pose0,
             &settings,
         )?;
         Ok((plant, fk.pose))
