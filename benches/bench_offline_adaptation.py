@@ -16,12 +16,16 @@ components' error (onset included), the largest component's bias, the 10-90 % ri
 each part of the mismatch switched off in the recording (and each alone): the signed bias of
 fx, fy, fz (N) against what a torque-constant factor alone would give, ``(1 / s - 1) F``.
 
-Run: python benches/bench_offline_adaptation.py [--seeds N] [--parts]
+``--adaptation JSON``: more of the adaptation's settings for every estimate (e.g.
+``'{"freeze_lift": 1.0}'``).
+
+Run: python benches/bench_offline_adaptation.py [--seeds N] [--parts] [--adaptation JSON]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 
 import numpy as np
 from bench_estimators import METHODS, MISMATCH, RATES
@@ -65,10 +69,14 @@ def metrics(time: np.ndarray, applied: np.ndarray, est, push_s: float) -> tuple[
     return rms, bias, rise
 
 
+SETTINGS: dict = {}
+
+
 def adapted(platform, rec, push_s: float, kw: dict):
     """Estimate with the adaptation, a tare at rest and a warm-up until just before the push."""
+    more = {"adaptation": SETTINGS} if SETTINGS else {}
     return estimate(
-        platform, rec, adapt=True, tare_at=0.3, tare_window=0.15, warmup=push_s - 0.5, **kw
+        platform, rec, adapt=True, tare_at=0.3, tare_window=0.15, warmup=push_s - 0.5, **kw, **more
     )
 
 
@@ -113,7 +121,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3, help="seeds 100 .. 100 + N - 1")
     parser.add_argument("--parts", action="store_true", help="the bias's parts (above)")
+    parser.add_argument("--adaptation", default="", help="more adaptation settings, JSON")
     args = parser.parse_args()
+    if args.adaptation:
+        SETTINGS.update(json.loads(args.adaptation))
     if args.parts:
         parts(args.seeds)
         return

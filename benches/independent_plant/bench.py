@@ -1,8 +1,8 @@
 """The controller on a plant it was not made with: `plant.py` (MuJoCo, its own drives).
 
 Run: python benches/independent_plant/bench.py [--rates 1000,200,50] [--method paper]
-[--seed 5] [--warmup S] [--no-stribeck] [--files nominal,held,auto] (markdown table; about 4
-minutes on a 2-core VM)
+[--seed 5] [--warmup S] [--late S] [--no-stribeck] [--files nominal,held,auto]
+[--adaptation "KEY = V"] (markdown table; about 4 minutes on a 2-core VM)
 
 Free motion first: 24 s in position mode on the plant (x, y, z sines of 80, 80 and 150 mm,
 tilts of 0.04 rad), and ``identify`` from the nominal reference file, holding the breakaway
@@ -11,7 +11,9 @@ held, identified auto; M = 20, C = 300, K = 500, a 0.5 s start tare) and rate:
 - free: a 1 s hold at z = 1.7 - 0.1 m, then the z sine 0.1 m at 0.125 Hz; the largest
   |true - reference| z after 4 s, and the samples flagged as contact; with ``--warmup S``,
   ``adaptation.warmup = S`` and 17 + S s, the largest after S + 3 s (the online adaptation
-  learning the machine first); ``--no-stribeck``: ``adaptation.stribeck = false``;
+  learning the machine first); ``--late S``: the same window without a warm-up (17 + S s,
+  the largest after S + 3 s); ``--no-stribeck``: ``adaptation.stribeck = false``;
+  ``--adaptation``: more of the section's settings (TOML, comma-separated);
 - push: held at home, +60 N along x from 3 to 5 s and -50 N along z from 8 to 10 s at the
   platform's origin; the displacement at each push's end (its last 0.1 s against the 0.5 s
   before it) against the second-order response at 2 s (``admittance_step_response``).
@@ -134,10 +136,11 @@ def free_deviation(
     folder: Path,
     warmup: float = 0.0,
     adaptation: str = "",
+    late: float = 0.0,
 ):
     """Largest z deviation (mm) on the free sine, and the contact samples.
 
-    After 4 s, or with a warm-up after it and 3 s more.
+    After 4 s, or with a warm-up (or ``late``, the larger) after it and 3 s more.
     """
     period = 1.0 / rate
     settings = ", ".join(s for s in (f"warmup = {warmup!r}" if warmup else "", adaptation) if s)
@@ -151,11 +154,12 @@ def free_deviation(
             twist[2] = 0.1 * w * np.sin(w * (t - 1.0))
         return p, np.eye(3), twist
 
-    rows = _loop(ctl, Plant(seed=seed), period, 17.0 + warmup if warmup else 14.0, reference)
+    wait = max(warmup, late)
+    rows = _loop(ctl, Plant(seed=seed), period, 17.0 + wait if wait else 14.0, reference)
     t = np.array([r[0] for r in rows])
     dz = np.array([r[1][2] - r[2][2] for r in rows])
     contact = np.array([r[3] for r in rows])
-    keep = t >= (warmup + 3.0 if warmup else 4.0)
+    keep = t >= (wait + 3.0 if wait else 4.0)
     return float(np.abs(dz[keep]).max() * 1e3), int(contact[keep].sum())
 
 
@@ -197,9 +201,19 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--warmup", type=float, default=0.0, help="adaptation.warmup, s (free)")
     ap.add_argument("--no-stribeck", action="store_true", help="adaptation.stribeck = false")
+    ap.add_argument(
+        "--late", type=float, default=0.0, help="free: count from S + 3 s (run 17 + S s)"
+    )
     ap.add_argument("--files", default="nominal,held,auto")
+    ap.add_argument(
+        "--adaptation",
+        default="",
+        help='more estimator.adaptation settings, TOML, e.g. "first_freeze = 1.0"',
+    )
     args = ap.parse_args()
-    adaptation = "stribeck = false" if args.no_stribeck else ""
+    adaptation = ", ".join(
+        s for s in ("stribeck = false" if args.no_stribeck else "", args.adaptation) if s
+    )
     wanted = args.files.split(",")
     rates = [float(r) for r in args.rates.split(",")]
     import tempfile
@@ -230,7 +244,14 @@ def main() -> None:
         for name, platform in files.items():
             for rate in rates:
                 dz, contact = free_deviation(
-                    platform, rate, args.method, args.seed, folder, args.warmup, adaptation
+                    platform,
+                    rate,
+                    args.method,
+                    args.seed,
+                    folder,
+                    args.warmup,
+                    adaptation,
+                    args.late,
                 )
                 px, pz = push_errors(platform, rate, args.method, args.seed, folder, adaptation)
                 print(
