@@ -87,6 +87,7 @@ REFUSED = {
     "speed_range": 0.5,
     "slow_motion": -1.0,
     "stribeck": 1.5,
+    "freeze_lift": 0.5,
 }
 
 

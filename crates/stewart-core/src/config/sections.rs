@@ -302,6 +302,9 @@ pub struct AdaptationSpec {
     pub slow_motion: f64,
     /// Learn a Stribeck (breakaway) term per leg at the file's Stribeck velocity.
     pub stribeck: bool,
+    /// The fixed freeze levels are this many times `freeze_force` / `freeze_moment` while a
+    /// residual held frozen has shown itself to be the model's friction error (1: no lift).
+    pub freeze_lift: f64,
 }
 
 impl Default for AdaptationSpec {
@@ -326,6 +329,7 @@ impl Default for AdaptationSpec {
             speed_range: d.speed_range,
             slow_motion: d.slow_motion,
             stribeck: d.stribeck,
+            freeze_lift: d.freeze_lift,
         }
     }
 }
@@ -360,6 +364,7 @@ impl AdaptationSpec {
             speed_range: self.speed_range,
             slow_motion: self.slow_motion,
             stribeck: self.stribeck,
+            freeze_lift: self.freeze_lift,
         }
     }
 }

@@ -24,7 +24,8 @@
 //!
 //! Rules:
 //! - only while free: the observer passes `free = false` while the estimated force or moment
-//!   (low-passed over 20 ms) exceeds `freeze_force_n` or `freeze_moment_n_m`, or while the
+//!   (low-passed over 20 ms) exceeds `freeze_force_n` or `freeze_moment_n_m` (lifted
+//!   above a held residual that has shown itself to be friction, with `freeze_lift`), or while the
 //!   push test holds a step in it that the model's error does not make (`super::freeze`,
 //!   `push_level`), and after a
 //!   contact (a freeze as long as `lookback_s`) nothing is learnt for `settle_s`, after a
@@ -178,6 +179,9 @@ const MAX_TIME_S: f64 = 1e9;
 /// The largest speed-like adaptation setting, m/s.
 const MAX_SPEED_M_S: f64 = 10.0;
 
+/// The largest lift of the fixed freeze levels (`AdaptationParams::freeze_lift`).
+pub const MAX_FREEZE_LIFT: f64 = 100.0;
+
 /// The largest push level (`AdaptationParams::push_level`): a multiple of the residual's
 /// level, capped at the fixed level anyway.
 const MAX_PUSH_LEVEL: f64 = 100.0;
@@ -322,6 +326,16 @@ pub struct AdaptationParams {
     /// and viscous friction average it over the motion, and the estimate swings at each
     /// reversal (docs/estimation.md, "Stribeck friction in the adaptation"). On by default.
     pub stribeck: bool,
+    /// While a residual held frozen has shown itself to be the model's friction error
+    /// (`super::friction_evidence`), the fixed freeze levels are lifted above it, to at most
+    /// this many times `freeze_force_n` and `freeze_moment_n_m`, until the estimate has stayed
+    /// below those for `time_constant_s` while free. 1 (the default): no lift; 4 measured
+    /// (`super::freeze::MEASURED_FREEZE_LIFT`). On a machine far from its file the model's
+    /// error is above the fixed level from the first motion on, and held there it is never
+    /// learnt without a warm-up; lifted, a push in the seconds after the lift is partly
+    /// learnt, so the machine must be free meanwhile, as in a warm-up (docs/estimation.md, "A
+    /// machine far from its file, without a warm-up").
+    pub freeze_lift: f64,
 }
 
 impl Default for AdaptationParams {
@@ -363,6 +377,7 @@ impl AdaptationParams {
             speed_range: DEFAULT_SPEED_RANGE,
             slow_motion: 0.0,
             stribeck: true,
+            freeze_lift: 1.0,
         }
     }
 
@@ -485,6 +500,13 @@ impl AdaptationParams {
                 field: "estimator.adaptation.speed_range",
                 value: self.speed_range,
                 rule: "must be 0 (no fade) or within 1 ..= 1000 (a multiple of the learnt RMS leg speed)",
+            });
+        }
+        if !(1.0..=MAX_FREEZE_LIFT).contains(&self.freeze_lift) {
+            return Err(Error::InvalidParameter {
+                field: "estimator.adaptation.freeze_lift",
+                value: self.freeze_lift,
+                rule: "must be within 1 ..= 100 (a multiple of the fixed freeze levels; 1 is off)",
             });
         }
         if !(self.push_level <= MAX_PUSH_LEVEL) {

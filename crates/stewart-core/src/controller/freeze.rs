@@ -37,8 +37,20 @@
 //!   baseline follows at once and no hold begins. A push that begins there is seen only by
 //!   the fixed level, as before the push test (on the paper's reference at 1 kHz a tenth of
 //!   the time, at 50 Hz a quarter).
+//! - **The lift**: a residual held frozen that shows itself to be the model's friction error
+//!   (`super::friction_evidence`: it follows each moving leg's direction of motion across its
+//!   reversals, which no push does) lifts the fixed levels above it ([`LIFT_MARGIN`], at most
+//!   `freeze_lift` times the settings') and starts the push test afresh, until the estimate
+//!   has stayed below the settings' levels for the adaptation's window while free (long
+//!   enough for the legs to move both ways: the error peaks where they reverse, and a lift
+//!   ended at mid-stroke had the next reversal held again). On a machine far
+//!   from its file the model's error is above the fixed level from the first motion on; held
+//!   there, nothing is ever learnt. Off by default (`freeze_lift = 1`): a push in the seconds
+//!   after a lift is below the lifted levels and the push test's afresh, and was learnt in a
+//!   hostile review's runs (docs/estimation.md).
 //!
-//! Measured in docs/estimation.md ("A push below the freeze level").
+//! Measured in docs/estimation.md ("A push below the freeze level", "A machine far from its
+//! file, without a warm-up").
 
 use crate::pose::{angular, linear, Wrench};
 
@@ -112,6 +124,17 @@ pub const LEVEL_S: f64 = 2.0;
 /// seconds is held whole.
 pub const ESCAPE_WINDOWS: f64 = 2.0;
 
+/// The lift measured in docs/estimation.md (`AdaptationParams::freeze_lift`, off by default):
+/// the fixed levels while lifted at most this many times the settings' (a machine with 30 %
+/// more friction than its file and a breakaway the file lacks read 50-75 N along z, against
+/// the reference's 30 N level).
+pub const MEASURED_FREEZE_LIFT: f64 = 4.0;
+
+/// Lifted, the fixed levels are this many times the held residual's magnitude when it showed
+/// itself to be friction (at least the settings', at most `freeze_lift` times them): lifted
+/// only as far as the residual needs, so that a push on top of it is still held by them.
+pub const LIFT_MARGIN: f64 = 1.5;
+
 /// A wrench's force and moment magnitudes, N and N m.
 fn magnitudes(w: &Wrench) -> [f64; 2] {
     [linear(w).norm(), angular(w).norm()]
@@ -131,6 +154,12 @@ pub struct FreezeLimits {
     pub window_s: f64,
     /// The adaptation's look-back, s (the wait after a reversal: [`REVERSAL_TAIL_FILTERS`]).
     pub lookback_s: f64,
+    /// The largest scale of the fixed levels while lifted (`AdaptationParams::freeze_lift`;
+    /// 1, the default: no lift).
+    pub lift: f64,
+    /// Whether the residual held frozen has shown itself to be the model's friction error
+    /// (`super::friction_evidence::FrictionEvidence::shows_friction`): lift.
+    pub friction_like: bool,
 }
 
 /// Which legs' motion reverses, for the push test: a leg that has moved one way at the
@@ -207,6 +236,13 @@ pub struct Freeze {
     escaped_push: Option<Wrench>,
     /// Whether the estimate is settling after that push's end (the learning paused).
     returning: bool,
+    /// Whether the fixed levels are lifted ([`LIFT_MARGIN`]).
+    lifted: bool,
+    /// The lifted fixed levels, force N and moment N m ([`LIFT_MARGIN`]).
+    lift_levels: [f64; 2],
+    /// How long the estimate has stayed below the settings' fixed levels while lifted and
+    /// free, s (the lift ends at the adaptation's window).
+    lift_settled_s: f64,
 }
 
 impl Default for Freeze {
@@ -232,7 +268,16 @@ impl Freeze {
             accepted: Wrench::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
             escaped_push: None,
             returning: false,
+            lifted: false,
+            lift_levels: [0.0; 2],
+            lift_settled_s: 0.0,
         }
+    }
+
+    /// Whether the fixed levels are lifted for a residual shown to be the model's friction
+    /// error ([`LIFT_MARGIN`]).
+    pub fn lifted(&self) -> bool {
+        self.lifted
     }
 
     /// The pushes held longer than [`ESCAPE_WINDOWS`] windows and taken for a static load,
@@ -245,6 +290,42 @@ impl Freeze {
     /// push.
     fn in_episode(&self, gap: f64) -> bool {
         (0..2).any(|k| self.pushed_s[k] > 0.0 || self.since_hold_s[k] < gap)
+    }
+
+    /// The residual held frozen is the model's error (`limits.friction_like`): the fixed levels
+    /// lifted above it ([`LIFT_MARGIN`], or further if lifted and held again), and the push
+    /// test starts afresh from it, its level at the lifted fixed one, falling as at the start.
+    /// The residual changes as it is learnt, by as much as it is: a push test at the settings'
+    /// level held that as a push and nothing was learnt (measured; also with the test on the
+    /// estimate without what the adaptation learnt since the lift: the model's error flips by
+    /// twice itself where a leg reverses, longer than the reversal's tail). So a push in the
+    /// seconds after a lift is held by the lifted levels alone, and partly learnt.
+    fn lift(&mut self, limits: &FreezeLimits) {
+        let held = magnitudes(&self.fast);
+        let wanted: [f64; 2] = core::array::from_fn(|k| {
+            (LIFT_MARGIN * held[k])
+                .min(limits.lift * limits.fixed[k])
+                .max(limits.fixed[k])
+        });
+        let higher = wanted.iter().zip(&self.lift_levels).any(|(w, l)| w > l);
+        if self.lifted && !higher {
+            return;
+        }
+        for (level, w) in self.lift_levels.iter_mut().zip(wanted) {
+            *level = if self.lifted { level.max(w) } else { w };
+        }
+        if limits.push_level > 0.0 {
+            for (start, level) in self.start.iter_mut().zip(self.lift_levels) {
+                *start = level / limits.push_level;
+            }
+        }
+        self.lifted = true;
+        self.lift_settled_s = 0.0;
+        self.baseline = self.slow;
+        self.pushed_s = [0.0; 2];
+        self.held_s = [0.0; 2];
+        self.since_hold_s = [f64::INFINITY; 2];
+        self.returning = false;
     }
 
     /// One sample of `dt_s` (s) with the adapted wrench estimate (N, N m, base frame);
@@ -281,6 +362,9 @@ impl Freeze {
         let push_filter_s = PUSH_FILTER_S.max(PUSH_FILTER_PERIODS * dt_s);
         self.fast += (wrench - self.fast) * gain(FREEZE_FILTER_S);
         self.slow += (wrench - self.slow) * gain(push_filter_s);
+        if limits.friction_like && limits.lift > 1.0 {
+            self.lift(limits);
+        }
         self.since_reversal_s = if reversing {
             0.0
         } else {
@@ -291,7 +375,15 @@ impl Freeze {
         let explained = self.since_reversal_s
             < REVERSAL_TAIL_FILTERS * push_filter_s + limits.lookback_s.max(0.0);
         let fast = magnitudes(&self.fast);
-        let fixed_free = fast[0] < limits.fixed[0] && fast[1] < limits.fixed[1];
+        let fixed_levels = if self.lifted {
+            [
+                self.lift_levels[0].max(limits.fixed[0]),
+                self.lift_levels[1].max(limits.fixed[1]),
+            ]
+        } else {
+            limits.fixed
+        };
+        let fixed_free = fast[0] < fixed_levels[0] && fast[1] < fixed_levels[1];
         let gap = BASELINE_S.max(limits.lookback_s);
         // Not while the fixed level freezes (a push above it stays out of the baseline), nor
         // within one push's holds.
@@ -323,7 +415,7 @@ impl Freeze {
         let mut escaped = false;
         let step = dt_s.max(0.0);
         for k in 0..2 {
-            let fixed = limits.fixed[k];
+            let fixed = fixed_levels[k];
             free &= fast[k] < fixed;
             if !(limits.push_level > 0.0) {
                 continue;
@@ -416,6 +508,15 @@ impl Freeze {
             free &= self.pushed_s[k] == 0.0;
         }
         free &= !self.returning;
+        if self.lifted {
+            let below = fast[0] < limits.fixed[0] && fast[1] < limits.fixed[1];
+            self.lift_settled_s = if free && below {
+                self.lift_settled_s + step
+            } else {
+                0.0
+            };
+            self.lifted = self.lift_settled_s < limits.window_s;
+        }
         // The baseline and the change's level follow only while free: a push stays a change.
         // Not the level within a reversal (the change is zero there by the baseline's jump).
         // Nor between the holds of one push (its dips).
@@ -448,6 +549,8 @@ mod tests {
         push_level: 2.0,
         window_s: 10.0,
         lookback_s: 0.1,
+        lift: MEASURED_FREEZE_LIFT,
+        friction_like: false,
     };
 
     fn force(x: f64) -> Wrench {
@@ -634,5 +737,70 @@ mod tests {
         assert!(!f.update(&force(f64::NAN), 1e-3, false, false, &LIMITS));
         assert!(f.level.iter().all(|v| v.is_finite()));
         assert!(f.update(&force(1.0), 1e-3, false, false, &LIMITS));
+    }
+
+    /// `n` samples of 1 ms of `x` with `limits`; how many were free.
+    fn run_with(f: &mut Freeze, n: usize, x: f64, limits: &FreezeLimits) -> usize {
+        (0..n)
+            .filter(|_| f.update(&force(x), 1e-3, false, false, limits))
+            .count()
+    }
+
+    const FRICTION: FreezeLimits = FreezeLimits {
+        friction_like: true,
+        ..LIMITS
+    };
+
+    #[test]
+    fn a_residual_shown_to_be_friction_lifts_the_fixed_level() {
+        // 60 N of model error from the first motion: frozen by the 30 N level.
+        let mut f = Freeze::new();
+        assert!(run_with(&mut f, 2000, 60.0, &LIMITS) < 50);
+        assert!(!f.lifted());
+        // Shown to be friction: lifted to 1.5 times it, 90 N, the push test afresh from it:
+        // free.
+        assert_eq!(run_with(&mut f, 1, 60.0, &FRICTION), 1);
+        assert!(f.lifted());
+        assert_eq!(run_with(&mut f, 3000, 60.0, &LIMITS), 3000);
+        // A step to 150 N freezes within tens of ms (the push test's step, the lifted 90 N).
+        let mut g = f;
+        assert!(run_with(&mut g, 1000, 150.0, &LIMITS) < 30);
+        // With the lift at 1, as before it was added: frozen for good.
+        let off = FreezeLimits {
+            lift: 1.0,
+            ..FRICTION
+        };
+        let mut f = Freeze::new();
+        assert!(run_with(&mut f, 3000, 60.0, &off) < 50);
+        assert!(!f.lifted());
+    }
+
+    #[test]
+    fn the_lift_ends_after_a_window_below_the_settings_level() {
+        let mut f = Freeze::new();
+        run_with(&mut f, 1, 60.0, &FRICTION);
+        assert!(f.lifted());
+        // Learnt down to 5 N: lifted for the adaptation's window (10 s) below 30 N, no less.
+        run_with(&mut f, 9_900, 5.0, &LIMITS);
+        assert!(f.lifted());
+        // Back above 30 N (the next reversal's peak, within the lift): the wait starts over.
+        run_with(&mut f, 100, 40.0, &LIMITS);
+        run_with(&mut f, 9_900, 5.0, &LIMITS);
+        assert!(f.lifted());
+        run_with(&mut f, 200, 5.0, &LIMITS);
+        assert!(!f.lifted());
+        // From here the settings' level: 60 N freezes again.
+        assert!(run_with(&mut f, 1000, 60.0, &LIMITS) < 50);
+    }
+
+    #[test]
+    fn a_push_while_lifted_still_freezes_by_its_step() {
+        // Lifted, the residual learnt down to 5 N over 3 s, then a 50 N push: a step, held
+        // by the push test though below the lifted level.
+        let mut f = Freeze::new();
+        run_with(&mut f, 1, 60.0, &FRICTION);
+        run_with(&mut f, 3000, 5.0, &LIMITS);
+        assert!(f.lifted());
+        assert!(run_with(&mut f, 1000, 50.0, &LIMITS) < 100);
     }
 }

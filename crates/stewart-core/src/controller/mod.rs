@@ -13,6 +13,7 @@ pub mod command_guard;
 pub mod compliance_frame;
 pub mod estimator;
 pub mod freeze;
+pub mod friction_evidence;
 pub mod gate;
 pub mod kalman;
 mod load_inertia;

@@ -8,6 +8,7 @@
 use super::adaptation::{Adaptation, AdaptationParams, LegCorrection, Response};
 use super::estimator::PaperEstimator;
 use super::freeze::{Freeze, FreezeLimits, Reversals, PUSH_NOISE_SIGMAS, REVERSAL_SMOOTHINGS};
+use super::friction_evidence::FrictionEvidence;
 use super::load_inertia::{FitTiming, LoadInertia};
 use super::momentum::MomentumObserver;
 use super::tare_weight::TareWeight;
@@ -298,6 +299,8 @@ pub struct WrenchObserver {
     /// When the adaptation may learn ([`Freeze`]), and which legs reverse for it.
     freeze: Freeze,
     reversals: Reversals,
+    /// Whether the residual held frozen is the model's friction error (for the freeze's lift).
+    evidence: FrictionEvidence,
     /// The start tare's time accumulated, s; done when it reached `start_tare_s`.
     tare_elapsed_s: f64,
     /// The samples of the tare under way (the start tare's, or a caller's:
@@ -434,6 +437,7 @@ impl WrenchObserver {
             map: WrenchMap::new(),
             freeze: Freeze::new(),
             reversals: Reversals::new(),
+            evidence: FrictionEvidence::new(),
             tare_elapsed_s: 0.0,
             tare_window: TareWindow::empty(),
             tare_legs: TareLegs::zeros(),
@@ -481,6 +485,7 @@ impl WrenchObserver {
         to.map = from.map;
         to.freeze = from.freeze;
         to.reversals = from.reversals;
+        to.evidence = from.evidence;
         to.tare_elapsed_s = from.tare_elapsed_s;
         if changing.load {
             to.load_inertia = from.load_inertia;
@@ -1054,6 +1059,8 @@ impl WrenchObserver {
                 push_level: p.push_level,
                 window_s: p.time_constant_s,
                 lookback_s: p.lookback_s,
+                lift: p.freeze_lift,
+                friction_like: p.freeze_lift > 1.0 && self.evidence.shows_friction(),
             };
             // The legs' rates the reference commands, at the measured pose (its Jacobian is in
             // `data` now); without a reference, the measured ones.
@@ -1068,6 +1075,23 @@ impl WrenchObserver {
             let free = self
                 .freeze
                 .update(&wrench, dt_s, self.samples <= 1, reversing, &limits);
+            if p.freeze_lift <= 1.0 {
+                // No lift: no evidence to gather.
+            } else if limits.friction_like {
+                // Taken by the freeze (a lift): the next needs evidence of its own.
+                self.evidence.clear();
+            } else if free {
+                self.evidence.free(dt_s);
+            } else {
+                let direction = core::array::from_fn(|i| self.adaptation.filtered_regressor(i)[0]);
+                self.evidence.add(
+                    &raw_legs,
+                    &direction,
+                    &commanded.unwrap_or(rates),
+                    p.min_speed_m_s,
+                    dt_s,
+                );
+            }
             // With the static split learnt jointly (adaptation::StaticSplit): the residual after
             // the tare without the split's share, and the split's regressor here.
             let split = if self.adaptation.learns_split() {
