@@ -106,8 +106,11 @@ def test_the_refused_values_cover_every_key_of_the_section():
 def test_every_adaptation_setting_is_read_and_checked_offline(key, value):
     sc = load_scenario("paper-1khz").set("duration", 0.05).set("controller.compliance", False)
     rec, _, platform = _run(sc)
-    with pytest.raises(stewart.ParameterError, match=f"`estimator.adaptation.{key}`"):
+    with pytest.raises(stewart.ParameterError, match=f"`estimator.adaptation.{key}`") as err:
         estimate(platform, rec, adaptation={key: value})
+    # No position in the JSON text the binding made from the dict (it was "at line 1 column
+    # 16" of nothing the user wrote).
+    assert " at line " not in str(err.value)
 
 
 def test_adapt_and_warmup_are_the_section_s_enabled_and_warmup():

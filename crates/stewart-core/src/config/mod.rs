@@ -20,9 +20,13 @@ pub(crate) fn from_json_with_paths<T: serde::de::DeserializeOwned>(text: &str) -
     let mut de = serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
+        let inner = e.into_inner();
+        // The position is in the JSON text the caller made, not in anything the user wrote.
+        let message = inner.to_string();
+        let at = format!(" at line {} column {}", inner.line(), inner.column());
         Error::File {
             path: if path == "." { String::new() } else { path },
-            message: e.into_inner().to_string(),
+            message: message.strip_suffix(&at).unwrap_or(&message).to_string(),
         }
     })
 }
