@@ -485,7 +485,10 @@ impl WrenchObserver {
         to.map = from.map;
         to.freeze = from.freeze;
         to.reversals = from.reversals;
-        to.evidence = from.evidence;
+        if from.adaptation.params().freeze_lift > 1.0 {
+            // Gathered only for the lift.
+            to.evidence = from.evidence;
+        }
         to.tare_elapsed_s = from.tare_elapsed_s;
         if changing.load {
             to.load_inertia = from.load_inertia;
