@@ -11,8 +11,9 @@
 //!
 //! The evidence, over the samples held frozen since the learning was last free for
 //! [`EVIDENCE_GAP_S`] (a friction error passes zero where a leg reverses, and the learning is
-//! free there for a while: 0.6 s on paper-1khz with 30 % more friction): for each leg that moves (faster than the adaptation's `min_speed`), the
-//! time it moved, the balance of its directions, and the least-squares fit of the residual
+//! free there for a while: 0.6 s on paper-1khz with 30 % more friction): for each leg that
+//! moves (faster than the adaptation's `min_speed`), the time it moved, the balance of its
+//! directions, and the least-squares fit of the residual
 //! along it to `a_i d_i + c_i`, `d_i` its Coulomb direction through the estimate's filter (the
 //! adaptation's regressor `psi_0`): `a_i` the friction's share that flips with the leg, `c_i`
 //! what does not (a push's share, an offset). It shows friction when at least one leg moved,
@@ -55,10 +56,11 @@ pub struct FrictionEvidence {
     magnitude_s: [f64; 6],
     /// Per leg: the sum of the direction squared times the period, s.
     direction2_s: [f64; 6],
-    /// Per leg: the sums of the residual (N s), the residual times the direction (N s) and
-    /// the residual squared (N^2 s), times the period.
+    /// Per leg: the sum of the residual times the period, N s.
     residual_s: [f64; 6],
+    /// Per leg: the sum of the residual times the direction times the period, N s.
     cross_s: [f64; 6],
+    /// Per leg: the sum of the residual squared times the period, N^2 s.
     residual2_s: [f64; 6],
     /// How long the learning has been free since the last sample held, s.
     free_s: f64,
