@@ -69,14 +69,10 @@ def metrics(time: np.ndarray, applied: np.ndarray, est, push_s: float) -> tuple[
     return rms, bias, rise
 
 
-SETTINGS: dict = {}
-
-
 def adapted(platform, rec, push_s: float, kw: dict):
     """Estimate with the adaptation, a tare at rest and a warm-up until just before the push."""
-    more = {"adaptation": SETTINGS} if SETTINGS else {}
     return estimate(
-        platform, rec, adapt=True, tare_at=0.3, tare_window=0.15, warmup=push_s - 0.5, **kw, **more
+        platform, rec, adapt=True, tare_at=0.3, tare_window=0.15, warmup=push_s - 0.5, **kw
     )
 
 
@@ -88,7 +84,7 @@ NEUTRAL = {
 }
 
 
-def parts(seeds: int) -> None:
+def parts(seeds: int, methods: dict) -> None:
     """Print the signed force bias with each part of the mismatch off, and each alone."""
     push_s = 8.5
     cases = [("all", dict(MISMATCH))]
@@ -101,7 +97,7 @@ def parts(seeds: int) -> None:
         runs = [simulate("1 kHz", "moving", push_s, 100 + s, mismatch) for s in range(seeds)]
         scale = float(mismatch["torque_constant_scale"])
         share = (1.0 / scale - 1.0) * np.array(STEP[:3])
-        for name, kw in METHODS.items():
+        for name, kw in methods.items():
             biases, rmss = [], []
             for rec, applied, platform in runs:
                 est = adapted(platform, rec, push_s, kw)
@@ -123,17 +119,17 @@ def main() -> None:
     parser.add_argument("--parts", action="store_true", help="the bias's parts (above)")
     parser.add_argument("--adaptation", default="", help="more adaptation settings, JSON")
     args = parser.parse_args()
-    if args.adaptation:
-        SETTINGS.update(json.loads(args.adaptation))
+    extra = {"adaptation": json.loads(args.adaptation)} if args.adaptation else {}
+    methods = {name: kw | extra for name, kw in METHODS.items()}
     if args.parts:
-        parts(args.seeds)
+        parts(args.seeds, methods)
         return
     print("| rate | motion | push at | method | rms F [N] | bias F [N] | rise [ms] |")
     print("|---|---|---|---|---|---|---|")
     for rate in ("50 Hz", "1 kHz"):
         for motion, push_s in CASES:
             runs = [simulate(rate, motion, push_s, 100 + s) for s in range(args.seeds)]
-            for name, kw in METHODS.items():
+            for name, kw in methods.items():
                 m = np.array(
                     [
                         metrics(

@@ -89,18 +89,19 @@ fn worst_left(a: &Adaptation, lo: f64, hi: f64) -> f64 {
     worst
 }
 
+/// The defaults with the Stribeck term off.
+fn without_stribeck() -> AdaptationParams {
+    AdaptationParams {
+        stribeck: false,
+        ..AdaptationParams::default()
+    }
+}
+
 #[test]
 fn a_breakaway_beyond_the_file_is_learnt_and_what_is_left_near_rest_falls() {
     // The paper's z sine as the legs see it (0.14 m/s at most), 20 s.
     let with = learnt(AdaptationParams::default(), 0.14, 20.0);
-    let without = learnt(
-        AdaptationParams {
-            stribeck: false,
-            ..AdaptationParams::default()
-        },
-        0.14,
-        20.0,
-    );
+    let without = learnt(without_stribeck(), 0.14, 20.0);
     let (c, c0) = (with.corrections()[0], without.corrections()[0]);
     assert_eq!(c0.stribeck_n, 0.0);
     // The breakaway's amplitude found within its shape's difference (the file's bell is
@@ -148,10 +149,7 @@ fn a_coulomb_change_on_a_motion_within_the_stribeck_band_is_learnt_as_coulomb() 
 
 #[test]
 fn with_the_term_off_the_stribeck_correction_is_zero_at_every_speed() {
-    let off = AdaptationParams {
-        stribeck: false,
-        ..AdaptationParams::default()
-    };
+    let off = without_stribeck();
     let a = learnt(off, 0.14, 10.0);
     for c in a.corrections() {
         assert_eq!(c.stribeck_n, 0.0);
@@ -201,14 +199,7 @@ fn a_momentum_type_estimate_learns_the_breakaway_over_its_intervals_at_1_khz_and
     // error left a quarter of the three-term law's).
     for dt in [1e-3, 0.02] {
         let with = learnt_over_intervals(AdaptationParams::default(), dt, 20.0);
-        let without = learnt_over_intervals(
-            AdaptationParams {
-                stribeck: false,
-                ..AdaptationParams::default()
-            },
-            dt,
-            20.0,
-        );
+        let without = learnt_over_intervals(without_stribeck(), dt, 20.0);
         let c = with.corrections()[0];
         assert!(
             c.stribeck_n > 0.6 * BREAKAWAY && c.stribeck_n < 1.5 * BREAKAWAY,
@@ -254,10 +245,7 @@ fn regression_the_learnt_law_went_negative_near_rest_on_a_file_with_little_coulo
     }
     stewart_core::Model::new(calibrated_params(&model.params, &a.corrections())).unwrap();
     // Off, the same machine leaves the term at zero.
-    let off = AdaptationParams {
-        stribeck: false,
-        ..AdaptationParams::default()
-    };
+    let off = without_stribeck();
     let b = learnt_with(&model, off, -(DC + 2.0 + 5.0), 0.14, 20.0);
     assert!(b.corrections().iter().all(|c| c.stribeck_n == 0.0));
 }

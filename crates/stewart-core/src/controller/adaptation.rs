@@ -381,6 +381,12 @@ impl AdaptationParams {
         }
     }
 
+    /// Whether the freeze's lift is on (`freeze_lift` above 1): only then is its evidence
+    /// gathered (`super::friction_evidence`).
+    pub fn lifts(&self) -> bool {
+        self.freeze_lift > 1.0
+    }
+
     /// These settings at sample period `period_s` (s): the look-back, unless off, at least
     /// [`LOOKBACK_PERIODS`] periods (a slower rate has slower filters, and the freeze sees a
     /// push later). Used in the loop and offline alike.

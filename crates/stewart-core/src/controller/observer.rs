@@ -485,7 +485,7 @@ impl WrenchObserver {
         to.map = from.map;
         to.freeze = from.freeze;
         to.reversals = from.reversals;
-        if from.adaptation.params().freeze_lift > 1.0 {
+        if from.adaptation.params().lifts() {
             // Gathered only for the lift.
             to.evidence = from.evidence;
         }
@@ -1063,7 +1063,7 @@ impl WrenchObserver {
                 window_s: p.time_constant_s,
                 lookback_s: p.lookback_s,
                 lift: p.freeze_lift,
-                friction_like: p.freeze_lift > 1.0 && self.evidence.shows_friction(),
+                friction_like: p.lifts() && self.evidence.shows_friction(),
             };
             // The legs' rates the reference commands, at the measured pose (its Jacobian is in
             // `data` now); without a reference, the measured ones.
@@ -1078,7 +1078,7 @@ impl WrenchObserver {
             let free = self
                 .freeze
                 .update(&wrench, dt_s, self.samples <= 1, reversing, &limits);
-            if p.freeze_lift <= 1.0 {
+            if !p.lifts() {
                 // No lift: no evidence to gather.
             } else if limits.friction_like {
                 // Taken by the freeze (a lift): the next needs evidence of its own.
