@@ -271,3 +271,34 @@ def test_cli_identify_stribeck(stribeck_recording, tmp_path, capsys):
     assert "stribeck_friction" in out.read_text()
     assert main(["identify", str(path), "--out", str(out), "--stribeck", "fast"]) == 2
     assert "--stribeck" in capsys.readouterr().err
+
+
+def test_the_stribeck_grid_is_identify_at_each_velocity(stribeck_recording):
+    # `stribeck="auto"` prepares the recording once (the core's grid): each entry is exactly
+    # what `identify` returns at that velocity, a refused velocity its error (not raised).
+    from stewart._core import identify as core_identify
+    from stewart._core import identify_stribeck_grid
+
+    plain = stewart.Platform.from_toml(PRESET.read_text())
+    rec = stribeck_recording
+    args = (plain, rec.time, rec.leg_lengths, rec.currents)
+    grid = identify_stribeck_grid(*args, [0.02, 0.0, 0.005], band_filter=0.02)
+    assert len(grid) == 3
+    for v, entry in zip((0.02, 0.005), (grid[0], grid[2]), strict=True):
+        alone = core_identify(*args, stribeck_velocity=v, band_filter=0.02)
+        assert isinstance(entry, dict) and repr(entry) == repr(alone)
+    assert isinstance(grid[1], stewart.StewartError)
+    with pytest.raises(type(grid[1])) as alone_error:
+        core_identify(*args, stribeck_velocity=0.0, band_filter=0.02)
+    assert str(grid[1]) == str(alone_error.value) and "stribeck_velocity" in str(grid[1])
+    assert identify_stribeck_grid(*args, []) == []
+    for bad in (0.02, [[0.02]]):
+        with pytest.raises(stewart.InputError, match="velocities"):
+            identify_stribeck_grid(*args, bad)
+    with pytest.raises(stewart.InputError, match="band_filter"):
+        identify_stribeck_grid(*args, [0.02], band_filter=-1.0)
+    # What every velocity would refuse alike is raised, as `identify` raises it.
+    with pytest.raises(stewart.StewartError, match="at least 200 samples"):
+        identify_stribeck_grid(
+            plain, rec.time[:150], rec.leg_lengths[:150], rec.currents[:150], [0.02]
+        )

@@ -37,6 +37,7 @@ __all__ = [
     "impedance_from_second_order",
     "estimate_wrench",
     "identify",
+    "identify_stribeck_grid",
     "adapted_platform_toml",
     "check_poses",
     "validate_move",
@@ -322,6 +323,20 @@ def identify(
     band_filter: float = 0.01,
     stribeck_velocity: float | None = None,
 ) -> dict[str, Any]: ...
+def identify_stribeck_grid(
+    platform: Platform,
+    time: ArrayLike,
+    leg_lengths: ArrayLike,
+    currents: ArrayLike,
+    velocities: ArrayLike,
+    reject_sigmas: float = 5.0,
+    window: float = 0.1,
+    margin: float = 0.2,
+    min_kept_fraction: float = 0.5,
+    max_vif: float = 1e4,
+    max_noise_ratio: float = 1.5,
+    band_filter: float = 0.01,
+) -> list[dict[str, Any] | StewartError]: ...
 def adapted_platform_toml(
     platform: Platform,
     coulomb: ArrayLike,

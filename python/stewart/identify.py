@@ -14,6 +14,7 @@ from typing import Any
 
 from stewart._core import InputError, Platform, StewartError
 from stewart._core import identify as _core_identify
+from stewart._core import identify_stribeck_grid as _core_identify_grid
 
 DRIVE = ("coulomb_friction", "viscous_friction", "current_offset", "torque_constant_scale")
 
@@ -74,20 +75,20 @@ def identify_arrays(
             f"identify: `stribeck` must be a Stribeck velocity in m/s, 'auto' or None, "
             f"got {stribeck!r}"
         )
+    # One preparation of the recording for every velocity (the core's grid): each entry is
+    # what `identify` returns for that velocity, or the error it would raise.
+    fits = _core_identify_grid(
+        platform, time, leg_lengths, currents, list(STRIBECK_GRID_M_S), **settings
+    )
     best: dict[str, Any] | None = None
     search: list[tuple[float, float | str]] = []
     last_error: StewartError | None = None
-    for v in STRIBECK_GRID_M_S:
-        try:
-            out = dict(
-                _core_identify(
-                    platform, time, leg_lengths, currents, stribeck_velocity=v, **settings
-                )
-            )
-        except StewartError as e:  # this velocity's fit is refused; the others may not be
-            search.append((v, str(e)))
-            last_error = e
+    for v, fit in zip(STRIBECK_GRID_M_S, fits, strict=True):
+        if isinstance(fit, StewartError):  # this velocity's fit is refused; the others may not be
+            search.append((v, str(fit)))
+            last_error = fit
             continue
+        out = dict(fit)
         search.append((v, float(out["rms_residual"])))
         if best is None or out["rms_residual"] < best["rms_residual"]:
             best = out

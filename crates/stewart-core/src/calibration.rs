@@ -427,30 +427,70 @@ fn full_row(s: &Sample, i: usize, gains: &[f64; 6]) -> [f64; PARAMETERS] {
     row
 }
 
+/// The normal equations' sums over the kept samples' rows (each leg's row: its five drive
+/// columns and the four payload columns scaled by its gain). A leg's drive columns meet only
+/// its own rows, so their products are summed in fixed-size blocks per leg, and only the
+/// upper triangle; every entry still adds the same terms in the same order as a dense
+/// `ata += a a^T` per row, so the sums are those of the dense form to the bit (the regression
+/// test pins it).
 fn sums(samples: &[Sample], kept: &[bool], gains: &[f64; 6]) -> Sums {
-    let mut ata = DMatrix::<f64>::zeros(PARAMETERS, PARAMETERS);
-    let mut aty = DVector::<f64>::zeros(PARAMETERS);
+    const W: usize = PER_LEG + 4;
+    // Per leg: its drive columns against its drive and payload columns ([W; PER_LEG] rows);
+    // the payload block against itself, over every leg's rows in order.
+    let mut legs = [[[0.0; W]; PER_LEG]; 6];
+    let mut pay = [[0.0; 4]; 4];
+    let mut aty_legs = [[0.0; PER_LEG]; 6];
+    let mut aty_pay = [0.0; 4];
     let (mut yy, mut ysum, mut rows) = (0.0, 0.0, 0);
     for s in samples.iter().zip(kept).filter(|(_, &k)| k).map(|(s, _)| s) {
         for i in 0..6 {
-            let row = full_row(s, i, gains);
-            let idx: [usize; PER_LEG + 4] = core::array::from_fn(|j| {
-                if j < PER_LEG {
-                    PER_LEG * i + j
-                } else {
-                    PAYLOAD + j - PER_LEG
-                }
-            });
+            let mut row = [0.0; W];
+            row[..PER_LEG].copy_from_slice(&s.drive[i]);
+            for j in 0..4 {
+                row[PER_LEG + j] = s.payload[i][j] * gains[i];
+            }
             let y = s.y[i];
-            for &a in &idx {
-                aty[a] += row[a] * y;
-                for &b in &idx {
-                    ata[(a, b)] += row[a] * row[b];
+            for a in 0..PER_LEG {
+                aty_legs[i][a] += row[a] * y;
+                for b in a..W {
+                    legs[i][a][b] += row[a] * row[b];
+                }
+            }
+            for a in 0..4 {
+                aty_pay[a] += row[PER_LEG + a] * y;
+                for b in a..4 {
+                    pay[a][b] += row[PER_LEG + a] * row[PER_LEG + b];
                 }
             }
             yy += y * y;
             ysum += y;
             rows += 1;
+        }
+    }
+    // Column index of a leg's row entry `j`.
+    let col = |i: usize, j: usize| {
+        if j < PER_LEG {
+            PER_LEG * i + j
+        } else {
+            PAYLOAD + j - PER_LEG
+        }
+    };
+    let mut ata = DMatrix::<f64>::zeros(PARAMETERS, PARAMETERS);
+    let mut aty = DVector::<f64>::zeros(PARAMETERS);
+    for i in 0..6 {
+        for a in 0..PER_LEG {
+            aty[col(i, a)] = aty_legs[i][a];
+            for b in a..W {
+                ata[(col(i, a), col(i, b))] = legs[i][a][b];
+                ata[(col(i, b), col(i, a))] = legs[i][a][b];
+            }
+        }
+    }
+    for a in 0..4 {
+        aty[PAYLOAD + a] = aty_pay[a];
+        for b in a..4 {
+            ata[(PAYLOAD + a, PAYLOAD + b)] = pay[a][b];
+            ata[(PAYLOAD + b, PAYLOAD + a)] = pay[a][b];
         }
     }
     Sums {
@@ -999,6 +1039,86 @@ pub fn identify_with(
     leg_rates_m_s: Option<&[PerLeg]>,
     settings: &IdentifySettings,
 ) -> Result<Identification> {
+    // The recording's checks first, as in `identify_stribeck_grid`: both refuse alike.
+    let prepared = prepare(
+        model,
+        time_s,
+        leg_lengths_m,
+        currents_a,
+        leg_rates_m_s,
+        settings,
+    )?;
+    let inv_vst = inverse_stribeck_velocity(model, settings.stribeck_velocity_m_s)?;
+    fit_prepared(model, prepared, inv_vst, settings)
+}
+
+/// Identifies the parameters as [`identify_with`] does, once for each Stribeck velocity of
+/// `stribeck_velocities_m_s` (each fitted as `settings.stribeck_velocity_m_s = Some(v)`),
+/// with the work that does not depend on it (forward kinematics, the inverse dynamics and
+/// the payload's columns of every sample) done once: what `stewart identify --stribeck auto`
+/// runs. Each velocity's result is exactly (bit for bit) what [`identify_with`] returns for
+/// it. The outer error is what no velocity can pass (the recording's checks); an inner one
+/// refuses that velocity alone.
+pub fn identify_stribeck_grid(
+    model: &Model,
+    time_s: &[f64],
+    leg_lengths_m: &[PerLeg],
+    currents_a: &[PerLeg],
+    leg_rates_m_s: Option<&[PerLeg]>,
+    settings: &IdentifySettings,
+    stribeck_velocities_m_s: &[f64],
+) -> Result<Vec<Result<Identification>>> {
+    let prepared = prepare(
+        model,
+        time_s,
+        leg_lengths_m,
+        currents_a,
+        leg_rates_m_s,
+        settings,
+    )?;
+    Ok(stribeck_velocities_m_s
+        .iter()
+        .map(|&v| {
+            let settings = IdentifySettings {
+                stribeck_velocity_m_s: Some(v),
+                ..*settings
+            };
+            let inv_vst = inverse_stribeck_velocity(model, Some(v))?;
+            fit_prepared(model, prepared.clone(), inv_vst, &settings)
+        })
+        .collect())
+}
+
+/// `1 / v_st`, s/m: of the velocity asked for (checked), else the platform file's.
+fn inverse_stribeck_velocity(model: &Model, asked_m_s: Option<f64>) -> Result<f64> {
+    Ok(match asked_m_s {
+        None => model.inv_stribeck_velocity_s_m,
+        Some(v) => 1.0 / crate::model::check_stribeck_velocity("stribeck_velocity", v)?,
+    })
+}
+
+/// A recording turned into regression samples, before the band filter and without the
+/// Stribeck column (it depends on `v_st`; [`fit_prepared`] fills it from the direction and
+/// rate columns).
+#[derive(Clone)]
+struct Prepared {
+    samples: Vec<Sample>,
+    /// What the band filter leaves of the currents' white noise (see [`prepare`]).
+    noise_gain: f64,
+    /// The band filter's half width, samples.
+    half: usize,
+}
+
+/// The checks of the recording and the regression samples of [`identify_with`], all but the
+/// Stribeck column (see [`Prepared`]).
+fn prepare(
+    model: &Model,
+    time_s: &[f64],
+    leg_lengths_m: &[PerLeg],
+    currents_a: &[PerLeg],
+    leg_rates_m_s: Option<&[PerLeg]>,
+    settings: &IdentifySettings,
+) -> Result<Prepared> {
     let n = time_s.len();
     if n < 200
         || leg_lengths_m.len() != n
@@ -1017,14 +1137,9 @@ pub fn identify_with(
         });
     }
     let act = model.actuator();
-    let nom = Nominal::of(&model.params);
-    let fpa = nom.fpa;
+    let fpa = Nominal::of(&model.params).fpa;
     let m_r = crate::actuator::reflected_inertia_kg(act);
     let vs = model.smoothing_velocity_m_s;
-    let inv_vst = match settings.stribeck_velocity_m_s {
-        None => model.inv_stribeck_velocity_s_m,
-        Some(v) => 1.0 / crate::model::check_stribeck_velocity("stribeck_velocity", v)?,
-    };
     let mut data = model.data();
     let fk = FkSettings {
         condition_limit: f64::INFINITY,
@@ -1105,14 +1220,13 @@ pub fn identify_with(
         samples.push(Sample {
             t,
             drive: core::array::from_fn(|i| {
-                let direction = libm::tanh(l_dot[i] / vs);
-                let bell = l_dot[i] * inv_vst;
+                // The Stribeck column (4) is `fit_prepared`'s.
                 [
                     f_nom[i] + m_r * l_ddot[i],
-                    direction,
+                    libm::tanh(l_dot[i] / vs),
                     l_dot[i],
                     1.0,
-                    libm::exp(-bell * bell) * direction,
+                    0.0,
                 ]
             }),
             payload: core::array::from_fn(|i| core::array::from_fn(|j| pay[j][i])),
@@ -1132,13 +1246,10 @@ pub fn identify_with(
             });
         }
     }
-    let times: Vec<f64> = samples.iter().map(|s| s.t).collect();
-    let m = samples.len();
-    let mut dts: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let mut dts: Vec<f64> = samples.windows(2).map(|w| w[1].t - w[0].t).collect();
     let half = (0.5 * settings.band_filter_s / median(&mut dts).max(1e-12))
         .round()
         .max(0.0) as usize;
-    band_filter(&mut samples, half);
     // What the filter leaves of the currents' white noise (rms, as a fraction of what the
     // unfiltered regression sees: one current, or the mean of two), so that the residuals are
     // reported, and checked against the sensor's noise, as before the filter.
@@ -1155,6 +1266,38 @@ pub fn identify_with(
         moving_average(&mut v, half, &mut Vec::new());
         v.iter().map(|x| x * x).sum::<f64>().sqrt() / before
     };
+    Ok(Prepared {
+        samples,
+        noise_gain,
+        half,
+    })
+}
+
+/// The fit of [`identify_with`] on prepared samples, with Stribeck velocity `1 / inv_vst`:
+/// its column, the band filter, the rejection rounds, the checks of the result.
+fn fit_prepared(
+    model: &Model,
+    prepared: Prepared,
+    inv_vst: f64,
+    settings: &IdentifySettings,
+) -> Result<Identification> {
+    let Prepared {
+        mut samples,
+        noise_gain,
+        half,
+    } = prepared;
+    for s in &mut samples {
+        for d in &mut s.drive {
+            // exp(-(l_dot / v_st)^2) tanh(l_dot / v_s), from the rate and direction columns.
+            let bell = d[2] * inv_vst;
+            d[4] = libm::exp(-bell * bell) * d[1];
+        }
+    }
+    band_filter(&mut samples, half);
+    let nom = Nominal::of(&model.params);
+    let fpa = nom.fpa;
+    let times: Vec<f64> = samples.iter().map(|s| s.t).collect();
+    let m = samples.len();
     let mut kept = vec![true; m];
     let mut result = None;
     // Rounds hold only what is not excited at all until the rejection settles; then the full
@@ -1311,4 +1454,68 @@ pub fn calibrated_params(nominal: &ModelParams, id: &Identification) -> ModelPar
     p.platform.mass = m1;
     p.calibration = Some(id.calibration);
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The dense normal equations, `ata += a a^T` and `aty += a y` per row, as `sums` was
+    /// first written.
+    fn dense_sums(samples: &[Sample], kept: &[bool], gains: &[f64; 6]) -> (Vec<f64>, Vec<f64>) {
+        let mut ata = vec![0.0; PARAMETERS * PARAMETERS];
+        let mut aty = vec![0.0; PARAMETERS];
+        for s in samples.iter().zip(kept).filter(|(_, &k)| k).map(|(s, _)| s) {
+            for i in 0..6 {
+                let row = full_row(s, i, gains);
+                let idx: [usize; PER_LEG + 4] = core::array::from_fn(|j| {
+                    if j < PER_LEG {
+                        PER_LEG * i + j
+                    } else {
+                        PAYLOAD + j - PER_LEG
+                    }
+                });
+                for &a in &idx {
+                    aty[a] += row[a] * s.y[i];
+                    for &b in &idx {
+                        ata[a * PARAMETERS + b] += row[a] * row[b];
+                    }
+                }
+            }
+        }
+        (ata, aty)
+    }
+
+    #[test]
+    fn the_blocked_sums_are_the_dense_sums_to_the_bit() {
+        // Values of many magnitudes, so that a change in the order of the additions shows.
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let unit = (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            unit * libm::exp(8.0 * unit)
+        };
+        let samples: Vec<Sample> = (0..500)
+            .map(|k| Sample {
+                t: k as f64,
+                drive: core::array::from_fn(|_| core::array::from_fn(|_| next())),
+                payload: core::array::from_fn(|_| core::array::from_fn(|_| next())),
+                y: core::array::from_fn(|_| next()),
+            })
+            .collect();
+        let kept: Vec<bool> = (0..500).map(|k| k % 7 != 3).collect();
+        let gains = [1.01, 0.97, 1.0, 1.03, 0.99, 1.02];
+        let s = sums(&samples, &kept, &gains);
+        let (ata, aty) = dense_sums(&samples, &kept, &gains);
+        for a in 0..PARAMETERS {
+            assert_eq!(s.aty[a].to_bits(), aty[a].to_bits(), "aty[{a}]");
+            for b in 0..PARAMETERS {
+                let dense = ata[a * PARAMETERS + b];
+                assert_eq!(s.ata[(a, b)].to_bits(), dense.to_bits(), "ata[{a}, {b}]");
+            }
+        }
+        assert_eq!(s.rows, 6 * kept.iter().filter(|&&k| k).count());
+    }
 }

@@ -3,7 +3,9 @@
 
 mod common;
 
-use stewart_core::calibration::{calibrated_params, identify};
+use stewart_core::calibration::{
+    calibrated_params, identify, identify_stribeck_grid, identify_with, IdentifySettings,
+};
 use stewart_core::sim::{log_columns, Scenario, Simulation};
 use stewart_core::{Model, PerLeg};
 
@@ -101,4 +103,65 @@ fn regression_identify_refuses_a_recording_that_is_contact_throughout() {
             );
         }
     }
+}
+
+#[test]
+fn the_stribeck_grid_gives_each_velocity_what_its_own_fit_gives_bit_for_bit() {
+    // `identify --stribeck auto` prepares the recording once for every velocity; each
+    // velocity's result (its value, its refusal) must be what a fit of its own returns.
+    let model = common::reference();
+    let rec = record(&model, EXCITATION_WITH_PUSH);
+    let settings = IdentifySettings::default();
+    let velocities = [0.005, 0.02, 0.0, 0.05];
+    let grid = identify_stribeck_grid(
+        &model,
+        &rec.time,
+        &rec.lengths,
+        &rec.currents,
+        None,
+        &settings,
+        &velocities,
+    )
+    .unwrap();
+    assert_eq!(grid.len(), velocities.len());
+    for (v, from_grid) in velocities.iter().zip(&grid) {
+        let alone = identify_with(
+            &model,
+            &rec.time,
+            &rec.lengths,
+            &rec.currents,
+            None,
+            &IdentifySettings {
+                stribeck_velocity_m_s: Some(*v),
+                ..settings
+            },
+        );
+        // Debug text: every float to its last bit, NaN (a held parameter's VIF) included.
+        assert_eq!(format!("{from_grid:?}"), format!("{alone:?}"), "v_st = {v}");
+    }
+    assert!(grid[0].is_ok() && grid[1].is_ok() && grid[3].is_ok());
+    let refused = format!("{}", grid[2].as_ref().unwrap_err());
+    assert!(refused.contains("stribeck_velocity"), "{refused}");
+    // What no velocity can pass is the outer error, as a fit of its own gives it.
+    let short = &rec.time[..150];
+    let outer = identify_stribeck_grid(
+        &model,
+        short,
+        &rec.lengths[..150],
+        &rec.currents[..150],
+        None,
+        &settings,
+        &velocities,
+    )
+    .unwrap_err();
+    let alone = identify_with(
+        &model,
+        short,
+        &rec.lengths[..150],
+        &rec.currents[..150],
+        None,
+        &settings,
+    )
+    .unwrap_err();
+    assert_eq!(format!("{outer}"), format!("{alone}"));
 }

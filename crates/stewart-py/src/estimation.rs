@@ -5,7 +5,7 @@ use crate::errors::{input, to_py, ParameterError};
 use crate::platform::{platform_arg, Platform};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 use stewart_core::config::{AccelerationSpec, AdaptationSpec, EstimatorSpec, MethodSpec};
 use stewart_core::controller::adaptation::LegCorrection;
 use stewart_core::controller::machine_scale::MachineScale;
@@ -370,6 +370,7 @@ fn adaptation_spec(
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(estimate_wrench, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
+    m.add_function(wrap_pyfunction!(identify_stribeck_grid, m)?)?;
     m.add_function(wrap_pyfunction!(adapted_platform_toml, m)?)
 }
 
@@ -470,9 +471,114 @@ pub(crate) fn identify<'py>(
     #[pyo3(from_py_with = arg::num::band_filter)] band_filter: f64,
     #[pyo3(from_py_with = arg::opt_num::stribeck_velocity)] stribeck_velocity: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use stewart_core::calibration::{
-        calibrated_params, identify_with, HoldReason, IdentifySettings, PARAMETER_NAMES,
-    };
+    let settings = identify_settings(
+        [
+            reject_sigmas,
+            window,
+            margin,
+            min_kept_fraction,
+            max_vif,
+            max_noise_ratio,
+            band_filter,
+        ],
+        stribeck_velocity,
+    )?;
+    let (times, lengths, cur, _) = samples(time, leg_lengths, currents, None)?;
+    let model = platform.model();
+    let id = py
+        .detach(|| {
+            stewart_core::calibration::identify_with(model, &times, &lengths, &cur, None, &settings)
+        })
+        .map_err(|e| to_py(&e, "identify"))?;
+    identification_dict(py, model, &id, &settings)
+}
+
+/// `identify` once for each Stribeck velocity of `velocities` (m/s), as
+/// `identify(..., stribeck_velocity=v)` for each, with the work that does not depend on it
+/// (kinematics, dynamics and the payload's columns of every sample) done once: what
+/// `stribeck="auto"` runs. Returns one entry per velocity, in order: the dict `identify` would
+/// return, or the `StewartError` it would raise for that velocity alone (not raised). Raises
+/// what `identify` raises for every velocity alike (a recording too short, a leg that never
+/// moves both ways, bad settings or arrays).
+#[pyfunction]
+#[pyo3(signature = (platform, time, leg_lengths, currents, velocities, reject_sigmas = 5.0, window = 0.1, margin = 0.2, min_kept_fraction = 0.5, max_vif = 1e4, max_noise_ratio = 1.5, band_filter = 0.01))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn identify_stribeck_grid<'py>(
+    py: Python<'py>,
+    #[pyo3(from_py_with = platform_arg)] platform: PyRef<'py, Platform>,
+    time: &Bound<'py, PyAny>,
+    leg_lengths: &Bound<'py, PyAny>,
+    currents: &Bound<'py, PyAny>,
+    velocities: &Bound<'py, PyAny>,
+    #[pyo3(from_py_with = arg::num::reject_sigmas)] reject_sigmas: f64,
+    #[pyo3(from_py_with = arg::num::window)] window: f64,
+    #[pyo3(from_py_with = arg::num::margin)] margin: f64,
+    #[pyo3(from_py_with = arg::num::min_kept_fraction)] min_kept_fraction: f64,
+    #[pyo3(from_py_with = arg::num::max_vif)] max_vif: f64,
+    #[pyo3(from_py_with = arg::num::max_noise_ratio)] max_noise_ratio: f64,
+    #[pyo3(from_py_with = arg::num::band_filter)] band_filter: f64,
+) -> PyResult<Bound<'py, PyList>> {
+    let settings = identify_settings(
+        [
+            reject_sigmas,
+            window,
+            margin,
+            min_kept_fraction,
+            max_vif,
+            max_noise_ratio,
+            band_filter,
+        ],
+        None,
+    )?;
+    let v = Arg::new(velocities, "velocities", &[])?;
+    if v.lead().len() != 1 {
+        return Err(input(format!(
+            "identify: `velocities` must be a 1-D sequence of Stribeck velocities in m/s, got shape {:?}",
+            v.lead()
+        )));
+    }
+    let velocities = v.flat().to_vec();
+    let (times, lengths, cur, _) = samples(time, leg_lengths, currents, None)?;
+    let model = platform.model();
+    let fits = py
+        .detach(|| {
+            stewart_core::calibration::identify_stribeck_grid(
+                model,
+                &times,
+                &lengths,
+                &cur,
+                None,
+                &settings,
+                &velocities,
+            )
+        })
+        .map_err(|e| to_py(&e, "identify"))?;
+    let out = PyList::empty(py);
+    for (velocity, fit) in velocities.iter().zip(fits) {
+        let settings = stewart_core::calibration::IdentifySettings {
+            stribeck_velocity_m_s: Some(*velocity),
+            ..settings
+        };
+        let entry = fit
+            .map_err(|e| to_py(&e, "identify"))
+            .and_then(|id| identification_dict(py, model, &id, &settings));
+        match entry {
+            Ok(dict) => out.append(dict)?,
+            Err(err) => out.append(err.into_value(py))?,
+        }
+    }
+    Ok(out)
+}
+
+/// The settings `identify` and `identify_stribeck_grid` share, checked: `[reject_sigmas,
+/// window, margin, min_kept_fraction, max_vif, max_noise_ratio, band_filter]` (see
+/// `identify`), and the Stribeck velocity to fit with (m/s, or None).
+fn identify_settings(
+    values: [f64; 7],
+    stribeck_velocity: Option<f64>,
+) -> PyResult<stewart_core::calibration::IdentifySettings> {
+    let [reject_sigmas, window, margin, min_kept_fraction, max_vif, max_noise_ratio, band_filter] =
+        values;
     for (name, v, ok) in [
         ("reject_sigmas", reject_sigmas, reject_sigmas > 0.0),
         ("window", window, window >= 0.0),
@@ -490,7 +596,7 @@ pub(crate) fn identify<'py>(
             return Err(input(format!("identify: `{name}` = {v} is out of range")));
         }
     }
-    let settings = IdentifySettings {
+    Ok(stewart_core::calibration::IdentifySettings {
         reject_sigmas,
         window_s: window,
         margin_s: margin,
@@ -499,14 +605,21 @@ pub(crate) fn identify<'py>(
         max_noise_ratio,
         band_filter_s: band_filter,
         stribeck_velocity_m_s: stribeck_velocity,
-        ..IdentifySettings::default()
-    };
-    let (times, lengths, cur, _) = samples(time, leg_lengths, currents, None)?;
-    let model = platform.model();
-    let id = py
-        .detach(|| identify_with(model, &times, &lengths, &cur, None, &settings))
-        .map_err(|e| to_py(&e, "identify"))?;
-    let params = calibrated_params(&model.params, &id);
+        ..stewart_core::calibration::IdentifySettings::default()
+    })
+}
+
+/// The dict `identify` returns for one identification with `settings` (see `identify`),
+/// with the calibrated platform file read back by the platform reader first.
+fn identification_dict<'py>(
+    py: Python<'py>,
+    model: &stewart_core::Model,
+    id: &stewart_core::calibration::Identification,
+    settings: &stewart_core::calibration::IdentifySettings,
+) -> PyResult<Bound<'py, PyDict>> {
+    use stewart_core::calibration::{calibrated_params, HoldReason, PARAMETER_NAMES};
+    let (stribeck_velocity, max_vif) = (settings.stribeck_velocity_m_s, settings.max_vif);
+    let params = calibrated_params(&model.params, id);
     let text = stewart_core::platform_file::params_to_toml(&params).map_err(|e| to_py(&e, ""))?;
     // Never hand out a file the platform reader would refuse.
     stewart_core::platform_file::model_from_toml(&text)
