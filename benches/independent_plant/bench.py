@@ -2,7 +2,7 @@
 
 Run: python benches/independent_plant/bench.py [--rates 1000,200,50] [--method paper]
 [--seed 5] [--warmup S] [--late S] [--no-stribeck] [--files nominal,held,auto]
-[--adaptation "KEY = V"] (markdown table; about 4 minutes on a 2-core VM)
+[--adaptation "KEY = V"] [--estimator "KEY = V"] (markdown table; about 4 minutes on a 2-core VM)
 
 Free motion first: 24 s in position mode on the plant (x, y, z sines of 80, 80 and 150 mm,
 tilts of 0.04 rad), and ``identify`` from the nominal reference file, holding the breakaway
@@ -13,7 +13,8 @@ held, identified auto; M = 20, C = 300, K = 500, a 0.5 s start tare) and rate:
   ``adaptation.warmup = S`` and 17 + S s, the largest after S + 3 s (the online adaptation
   learning the machine first); ``--late S``: the same window without a warm-up (17 + S s,
   the largest after S + 3 s); ``--no-stribeck``: ``adaptation.stribeck = false``;
-  ``--adaptation``: more of the section's settings (TOML, comma-separated);
+  ``--adaptation``: more of the section's settings (TOML, comma-separated); ``--estimator``:
+  more ``[estimator]`` settings (the same form);
 - push: held at home, +60 N along x from 3 to 5 s and -50 N along z from 8 to 10 s at the
   platform's origin; the displacement at each push's end (its last 0.1 s against the 0.5 s
   before it) against the second-order response at 2 s (``admittance_step_response``).
@@ -58,9 +59,12 @@ def _controller(
     method: str,
     compliance: bool,
     adaptation: str = "",
+    estimator_extra: str = "",
 ):
     path = folder / "controller.toml"
     estimator = "start_tare = 0.5" if compliance else ""
+    if estimator_extra:
+        estimator += "\n" + estimator_extra.replace(", ", "\n")
     if adaptation:
         estimator += f"\nadaptation = {{ {adaptation} }}"
     path.write_text(
@@ -137,6 +141,7 @@ def free_deviation(
     warmup: float = 0.0,
     adaptation: str = "",
     late: float = 0.0,
+    estimator: str = "",
 ):
     """Largest z deviation (mm) on the free sine, and the contact samples.
 
@@ -144,7 +149,7 @@ def free_deviation(
     """
     period = 1.0 / rate
     settings = ", ".join(s for s in (f"warmup = {warmup!r}" if warmup else "", adaptation) if s)
-    ctl = _controller(folder, platform, period, method, True, settings)
+    ctl = _controller(folder, platform, period, method, True, settings, estimator)
     w = 2 * np.pi * 0.125
 
     def reference(t: float):
@@ -163,10 +168,12 @@ def free_deviation(
     return float(np.abs(dz[keep]).max() * 1e3), int(contact[keep].sum())
 
 
-def push_errors(platform, rate: float, method: str, seed: int, folder: Path, adaptation=""):
+def push_errors(
+    platform, rate: float, method: str, seed: int, folder: Path, adaptation="", estimator=""
+):
     """Push x and z at their ends against the second-order response, percent."""
     period = 1.0 / rate
-    ctl = _controller(folder, platform, period, method, True, adaptation)
+    ctl = _controller(folder, platform, period, method, True, adaptation, estimator)
     pushes = [(3.0, 5.0, 0, 60.0), (8.0, 10.0, 2, -50.0)]
 
     def applied(t: float) -> np.ndarray:
@@ -210,6 +217,11 @@ def main() -> None:
         default="",
         help='more estimator.adaptation settings, TOML, e.g. "first_freeze = 1.0"',
     )
+    ap.add_argument(
+        "--estimator",
+        default="",
+        help='more estimator settings, TOML, comma-separated, e.g. "force_noise = 1000.0"',
+    )
     args = ap.parse_args()
     adaptation = ", ".join(
         s for s in ("stribeck = false" if args.no_stribeck else "", args.adaptation) if s
@@ -252,8 +264,11 @@ def main() -> None:
                     args.warmup,
                     adaptation,
                     args.late,
+                    args.estimator,
                 )
-                px, pz = push_errors(platform, rate, args.method, args.seed, folder, adaptation)
+                px, pz = push_errors(
+                    platform, rate, args.method, args.seed, folder, adaptation, args.estimator
+                )
                 print(
                     f"| {name} | {rate:g} Hz | {dz:.1f} | {contact} | {px:+.1f} % | {pz:+.1f} % |",
                     flush=True,
