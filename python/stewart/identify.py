@@ -10,6 +10,7 @@ Whatever the platform reader would refuse is refused before anything is returned
 
 from __future__ import annotations
 
+import numbers
 from typing import Any
 
 from stewart._core import InputError, Platform, StewartError
@@ -63,7 +64,8 @@ def identify_arrays(
         or gives a result the platform reader would refuse; ``InputError`` for a
         ``stribeck`` that is neither a number, ``"auto"`` nor None.
     """
-    if stribeck is None or isinstance(stribeck, (int, float)) and not isinstance(stribeck, bool):
+    # Any real number (numpy's float32 and int64 too: a hostile review), not a bool.
+    if stribeck is None or isinstance(stribeck, numbers.Real) and not isinstance(stribeck, bool):
         velocity = None if stribeck is None else float(stribeck)
         return dict(
             _core_identify(

@@ -133,13 +133,15 @@ def check_row_lengths(path: Path, rows: list[list[str]], width: int, first_line:
 def read_recording(path: str | os.PathLike[str]) -> Recording:
     """Read and check a recording CSV.
 
-    A UTF-8 byte order mark before the header (a spreadsheet's export) is allowed.
+    A UTF-8 byte order mark before the header (a spreadsheet's export) and blank lines at the
+    end are allowed.
 
     Raises
     ------
     RecordingError
-        For a missing required column, a column named twice, a row with more cells than the
-        header, a value that is not a number, NaN in a required column, time not strictly
+        For a missing required column, a column named twice, columns separated by semicolons
+        or tabs instead of commas, a row with more cells than the header, a value that is not
+        a number, NaN or an empty cell in a column that is read, time not strictly
         increasing, absurd values, or a unit in the header other than the documented one; the
         message names line and column.
     ArgumentTypeError
@@ -151,8 +153,18 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
             rows = list(csv.reader(f))
     except (OSError, UnicodeDecodeError) as exc:
         raise RecordingError(f"{path}: cannot read: {exc}") from exc
+    # Blank lines at the end (an editor's or a logger's last newline) hold nothing.
+    while rows and not any(c.strip() for c in rows[-1]):
+        rows.pop()
     if len(rows) < 3:
         raise RecordingError(f"{path}: needs a header and at least 2 samples")
+    if len(rows[0]) == 1:
+        for sep, name in ((";", "semicolons"), ("\t", "tabs")):
+            if sep in rows[0][0]:
+                raise RecordingError(
+                    f"{path}: line 1: one column whose name holds {name}: the columns must "
+                    "be separated by commas (docs/formats.md)"
+                )
     header = header_names(path, rows[0], UNITS)
     check_row_lengths(path, rows[1:], len(header))
     missing = [c for c in ["time", *LEGS, *CURRENTS] if c not in header]
@@ -160,7 +172,7 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
         raise RecordingError(f"{path}: line 1: missing column(s): {', '.join(missing)}")
     index = {name: header.index(name) for name in header}
 
-    def column(name: str, required: bool) -> np.ndarray:
+    def column(name: str) -> np.ndarray:
         j = index[name]
         out = np.empty(len(rows) - 1)
         for n, row in enumerate(rows[1:], start=2):
@@ -170,18 +182,18 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
                 raise RecordingError(
                     f"{path}: line {n}, column {name!r}: not a number: {row[j]!r}"
                 ) from None
-            if required and not math.isfinite(value):
+            if not math.isfinite(value):
                 raise RecordingError(f"{path}: line {n}, column {name!r}: missing or not finite")
             out[n - 2] = value
         return out
 
-    time = column("time", True)
+    time = column("time")
     bad = np.nonzero(np.diff(time) <= 0)[0]
     if bad.size:
         n = int(bad[0]) + 3
         raise RecordingError(f"{path}: line {n}, column 'time': must increase strictly")
-    legs = np.column_stack([column(c, True) for c in LEGS])
-    currents = np.column_stack([column(c, True) for c in CURRENTS])
+    legs = np.column_stack([column(c) for c in LEGS])
+    currents = np.column_stack([column(c) for c in CURRENTS])
     for arr, names, lo, hi, what in (
         (legs, LEGS, 1e-3, 100.0, "a leg length in (0.001, 100] m"),
         (currents, CURRENTS, -1e4, 1e4, "a current within +-1e4 A"),
@@ -194,10 +206,12 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
             )
     reference = None
     if all(c in index for c in REFS):
-        reference = np.column_stack([column(c, False) for c in REFS])
+        # Where given, every sample's (the estimate reads each; a gap would be refused there
+        # without its line: a hostile review).
+        reference = np.column_stack([column(c) for c in REFS])
     rates = None
     if all(c in index for c in RATES):
-        rates = np.column_stack([column(c, True) for c in RATES])
+        rates = np.column_stack([column(c) for c in RATES])
     return Recording(time, legs, currents, reference, rates)
 
 

@@ -1136,6 +1136,21 @@ fn prepare(
             rule: "must increase strictly",
         });
     }
+    // Legs outside the platform's stroke are another machine's, or an encoder's zero taken
+    // elsewhere: fitted, a 5 cm offset gave a payload 11 sigma off, without a warning (a
+    // hostile review). The margin is the encoders' resolution and more.
+    let margin = 1e-3 * (model.max_length_m - model.min_length_m);
+    for l in leg_lengths_m {
+        for i in 0..6 {
+            if !(l[i] >= model.min_length_m - margin && l[i] <= model.max_length_m + margin) {
+                return Err(Error::InvalidLegParameter {
+                    field: "leg_lengths",
+                    leg: i + 1,
+                    rule: "leaves the platform's stroke (legs.min_length .. legs.max_length): is it the recording's platform, and the encoders' zero its?",
+                });
+            }
+        }
+    }
     let act = model.actuator();
     let fpa = Nominal::of(&model.params).fpa;
     let m_r = crate::actuator::reflected_inertia_kg(act);
@@ -1247,9 +1262,17 @@ fn prepare(
         }
     }
     let mut dts: Vec<f64> = samples.windows(2).map(|w| w[1].t - w[0].t).collect();
-    let half = (0.5 * settings.band_filter_s / median(&mut dts).max(1e-12))
-        .round()
-        .max(0.0) as usize;
+    let half = 0.5 * settings.band_filter_s / median(&mut dts).max(1e-12);
+    // A filter as long as the recording leaves nothing to fit (and a huge one would ask for
+    // memory without bound: 1e9 s aborted the interpreter, a hostile review).
+    if !(half.is_finite() && half >= 0.0 && 2.0 * half + 1.0 <= 0.1 * samples.len() as f64) {
+        return Err(Error::InvalidParameter {
+            field: "band_filter",
+            value: settings.band_filter_s,
+            rule: "must be at least 0 s and span at most a tenth of the recording's samples",
+        });
+    }
+    let half = half.round() as usize;
     // What the filter leaves of the currents' white noise (rms, as a fraction of what the
     // unfiltered regression sees: one current, or the mean of two), so that the residuals are
     // reported, and checked against the sensor's noise, as before the filter.

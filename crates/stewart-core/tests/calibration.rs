@@ -165,3 +165,51 @@ fn the_stribeck_grid_gives_each_velocity_what_its_own_fit_gives_bit_for_bit() {
     .unwrap_err();
     assert_eq!(format!("{outer}"), format!("{alone}"));
 }
+
+#[test]
+fn regression_identify_refuses_legs_outside_the_stroke_and_a_filter_longer_than_the_recording() {
+    // Before (a hostile review): an encoder zero that puts the legs past the stroke was fitted,
+    // exit 0, a payload of -10 kg written; a 1e9 s band filter asked for 24 TB and aborted the
+    // interpreter.
+    let model = common::reference();
+    let rec = record(&model, EXCITATION_WITH_PUSH);
+    let shifted: Vec<PerLeg> = rec.lengths.iter().map(|l| l.add_scalar(0.6)).collect();
+    let msg = identify(&model, &rec.time, &shifted, &rec.currents, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("leg_lengths") && msg.contains("stroke"),
+        "{msg}"
+    );
+    for band_filter_s in [1e9, f64::INFINITY, -0.01, 0.2 * 12.0] {
+        let settings = IdentifySettings {
+            band_filter_s,
+            ..IdentifySettings::default()
+        };
+        let msg = identify_with(
+            &model,
+            &rec.time,
+            &rec.lengths,
+            &rec.currents,
+            None,
+            &settings,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(msg.contains("band_filter"), "{band_filter_s}: {msg}");
+    }
+    // A long filter inside the bound is still taken.
+    let settings = IdentifySettings {
+        band_filter_s: 0.05,
+        ..IdentifySettings::default()
+    };
+    identify_with(
+        &model,
+        &rec.time,
+        &rec.lengths,
+        &rec.currents,
+        None,
+        &settings,
+    )
+    .unwrap();
+}

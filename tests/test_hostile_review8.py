@@ -1,0 +1,122 @@
+"""Regressions of the eighth hostile review (2026-12-25: `identify` and `estimate` on recordings
+a user's own machine could write): a band filter that exhausts memory, legs past the stroke
+fitted, a trailing blank line refused, semicolons reported as a unit, a gap in the reference
+columns refused without its line, numpy scalars refused as a Stribeck velocity."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import stewart
+from stewart._core import identify as core_identify
+from stewart._core import identify_stribeck_grid
+from stewart.recording import Recording, RecordingError, read_recording, write_recording
+
+
+@pytest.fixture(scope="module")
+def free_motion() -> Recording:
+    # 4 s of the identify scenario's free motion: enough to fit, quick to simulate.
+    from stewart.scenario import load_scenario
+    from stewart.simulate import recording_from_result, run
+
+    return recording_from_result(run(load_scenario("identify").set("duration", 4.0)))
+
+
+def _arrays(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return rec.time, rec.leg_lengths, rec.currents
+
+
+@pytest.mark.parametrize("band_filter", [1e9, 1e6, 2.0])
+def test_regression_a_band_filter_longer_than_the_recording_is_refused_not_allocated(
+    free_motion, band_filter
+):
+    # Before: 1e9 s aborted the interpreter (24 TB asked for), 1e6 s was killed for memory.
+    platform = stewart.load_platform("reference")
+    with pytest.raises(stewart.ParameterError, match="band_filter"):
+        core_identify(platform, *_arrays(free_motion), band_filter=band_filter)
+    with pytest.raises(stewart.ParameterError, match="band_filter"):
+        identify_stribeck_grid(platform, *_arrays(free_motion), [0.01], band_filter=band_filter)
+
+
+def test_regression_identify_refuses_legs_past_the_stroke(free_motion, tmp_path):
+    # Before: an encoder zero 17 cm off (legs to 2.205 m on a 2.2 m stroke) was fitted, exit
+    # 0, and a calibrated file with a payload of -10 kg written.
+    from stewart.cli import main
+
+    t, legs, currents = _arrays(free_motion)
+    shifted = Recording(t, legs + (2.2 - legs.max() + 0.01), currents)
+    path = tmp_path / "rec.csv"
+    write_recording(shifted, path)
+    out = tmp_path / "cal.toml"
+    assert main(["identify", str(path), "--out", str(out)]) != 0
+    assert not out.exists()
+    with pytest.raises(stewart.StewartError, match="stroke"):
+        core_identify(stewart.load_platform("reference"), t, shifted.leg_lengths, currents)
+
+
+def _rows(rec: Recording, n: int = 250) -> str:
+    head = ["time [s]", *(f"leg_length_{i} [m]" for i in range(1, 7))]
+    head += [f"motor_current_{i} [A]" for i in range(1, 7)]
+    body = np.column_stack([rec.time, rec.leg_lengths, rec.currents])[:n]
+    return ",".join(head) + "\n" + "\n".join(",".join(f"{v:.9g}" for v in r) for r in body)
+
+
+def test_regression_blank_lines_at_the_end_are_read(free_motion, tmp_path):
+    path = tmp_path / "rec.csv"
+    path.write_text(_rows(free_motion) + "\n\n\n")
+    rec = read_recording(path)
+    assert len(rec.time) == 250
+    np.testing.assert_allclose(rec.time, free_motion.time[:250], rtol=1e-9)
+
+
+@pytest.mark.parametrize(("sep", "word"), [(";", "semicolons"), ("\t", "tabs")])
+def test_regression_a_file_not_comma_separated_is_named_so(free_motion, tmp_path, sep, word):
+    # Before: "line 1, column 'time': unit [s];leg_length_1 [m];... expected [s]".
+    path = tmp_path / "rec.csv"
+    path.write_text(_rows(free_motion).replace(",", sep))
+    with pytest.raises(RecordingError, match=f"{word}.*commas"):
+        read_recording(path)
+
+
+def test_regression_a_gap_in_the_reference_columns_names_its_line(free_motion, tmp_path):
+    # Before: read, then refused by the estimate as "`reference` must be finite; element 7405
+    # (flat index) is NaN", without file, line or column.
+    n = len(free_motion.time)
+    ref = np.zeros((n, 6))
+    ref[:, 2] = 1.6
+    ref[123, 1] = np.nan
+    path = tmp_path / "rec.csv"
+    write_recording(Recording(*_arrays(free_motion), reference=ref), path)
+    with pytest.raises(RecordingError, match=r"line 125, column 'ref_y'"):
+        read_recording(path)
+
+
+@pytest.mark.parametrize("velocity", [np.float32(0.01), np.float64(0.01), np.int64(1)])
+def test_regression_numpy_scalars_are_stribeck_velocities(free_motion, velocity):
+    # Before: np.float32(0.01) and np.int64(1) were refused as "must be a Stribeck velocity".
+    from stewart.identify import identify_arrays
+
+    platform = stewart.load_platform("reference")
+    try:
+        out = identify_arrays(platform, *_arrays(free_motion), stribeck=velocity)
+    except stewart.StewartError as e:  # refused by the fit, never for its type
+        assert "must be a Stribeck velocity in m/s, 'auto' or None" not in str(e)
+    else:
+        assert out["calibration"]["stribeck_velocity"] == pytest.approx(float(velocity))
+    with pytest.raises(stewart.InputError, match="Stribeck velocity"):
+        identify_arrays(platform, *_arrays(free_motion), stribeck=True)
+
+
+def test_the_reader_still_refuses_a_blank_line_inside(free_motion, tmp_path):
+    path = tmp_path / "rec.csv"
+    text = _rows(free_motion).split("\n")
+    text.insert(100, "")
+    path.write_text("\n".join(text))
+    with pytest.raises(RecordingError, match="line 101"):
+        read_recording(path)
+
+
+def test_check_band_filter_bound_leaves_the_default_fit_alone(free_motion):
+    out = core_identify(stewart.load_platform("reference"), *_arrays(free_motion))
+    assert isinstance(out["platform_toml"], str)
