@@ -14,6 +14,8 @@ from __future__ import annotations
 import csv
 import math
 import os
+from array import array
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -150,50 +152,86 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
     path = as_path(path, "path")
     try:
         with path.open(newline="", encoding="utf-8-sig") as f:
-            rows = list(csv.reader(f))
-    except (OSError, UnicodeDecodeError) as exc:
+            return _read_rows(path, csv.reader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise RecordingError(f"{path}: cannot read: {exc}") from exc
-    # Blank lines at the end (an editor's or a logger's last newline) hold nothing.
-    while rows and not any(c.strip() for c in rows[-1]):
-        rows.pop()
-    if len(rows) < 3:
-        raise RecordingError(f"{path}: needs a header and at least 2 samples")
-    if len(rows[0]) == 1:
+
+
+class _Columns:
+    """The columns a recording is read for, filled row by row as floats.
+
+    One array of doubles per column, never the rows' text: a 10-minute recording at 1 kHz
+    (190 MB of CSV) took 1.3 GB as lists of cells (a hostile review). Each column keeps its
+    first bad cell's message, raised in :func:`_read_rows`'s order once every row is read.
+    """
+
+    def __init__(self, path: Path, header: list[str], names: list[str]) -> None:
+        # header: the names of every column (`header_names`); names: those read.
+        self.path, self.width = path, len(header)
+        self.index = {name: header.index(name) for name in names}
+        self.values = {name: array("d") for name in names}
+        self.error: dict[str, str] = {}
+        self.rows = 0
+
+    def take(self, line: int, row: list[str]) -> None:
+        """Add one row (line number ``line``) to every column."""
+        check_row_lengths(self.path, [row], self.width, first_line=line)
+        for name, j in self.index.items():
+            cell = row[j] if j < len(row) else ""
+            try:
+                value = float(cell) if cell.strip() else math.nan
+            except ValueError:
+                value = math.nan
+                self.error.setdefault(
+                    name, f"{self.path}: line {line}, column {name!r}: not a number: {cell!r}"
+                )
+            if not math.isfinite(value):
+                self.error.setdefault(
+                    name, f"{self.path}: line {line}, column {name!r}: missing or not finite"
+                )
+            self.values[name].append(value)
+        self.rows += 1
+
+    def column(self, name: str) -> np.ndarray:
+        """Return the column's values; raise its first bad cell's error."""
+        if name in self.error:
+            raise RecordingError(self.error[name])
+        return np.frombuffer(self.values[name], dtype=float).copy()
+
+
+def _read_rows(path: Path, rows: Iterator[list[str]]) -> Recording:
+    """Read a recording from its CSV rows (``csv.reader``), one row at a time."""
+    head = next(rows, None)
+    if head is not None and len(head) == 1:
         for sep, name in ((";", "semicolons"), ("\t", "tabs")):
-            if sep in rows[0][0]:
+            if sep in head[0]:
                 raise RecordingError(
                     f"{path}: line 1: one column whose name holds {name}: the columns must "
                     "be separated by commas (docs/formats.md)"
                 )
-    header = header_names(path, rows[0], UNITS)
-    check_row_lengths(path, rows[1:], len(header))
+    header = header_names(path, head or [], UNITS)
+    cols = _Columns(path, header, [c for c in UNITS if c in header])
+    blank: list[int] = []  # blank lines not yet followed by a row: at the end they hold nothing
+    for line, row in enumerate(rows, start=2):
+        if not any(c.strip() for c in row):
+            blank.append(line)
+            continue
+        for empty in blank:
+            cols.take(empty, [])
+        blank.clear()
+        cols.take(line, row)
+    if head is None or cols.rows < 2:
+        raise RecordingError(f"{path}: needs a header and at least 2 samples")
     missing = [c for c in ["time", *LEGS, *CURRENTS] if c not in header]
     if missing:
         raise RecordingError(f"{path}: line 1: missing column(s): {', '.join(missing)}")
-    index = {name: header.index(name) for name in header}
-
-    def column(name: str) -> np.ndarray:
-        j = index[name]
-        out = np.empty(len(rows) - 1)
-        for n, row in enumerate(rows[1:], start=2):
-            try:
-                value = float(row[j]) if j < len(row) and row[j].strip() else math.nan
-            except ValueError:
-                raise RecordingError(
-                    f"{path}: line {n}, column {name!r}: not a number: {row[j]!r}"
-                ) from None
-            if not math.isfinite(value):
-                raise RecordingError(f"{path}: line {n}, column {name!r}: missing or not finite")
-            out[n - 2] = value
-        return out
-
-    time = column("time")
+    time = cols.column("time")
     bad = np.nonzero(np.diff(time) <= 0)[0]
     if bad.size:
         n = int(bad[0]) + 3
         raise RecordingError(f"{path}: line {n}, column 'time': must increase strictly")
-    legs = np.column_stack([column(c) for c in LEGS])
-    currents = np.column_stack([column(c) for c in CURRENTS])
+    legs = np.column_stack([cols.column(c) for c in LEGS])
+    currents = np.column_stack([cols.column(c) for c in CURRENTS])
     for arr, names, lo, hi, what in (
         (legs, LEGS, 1e-3, 100.0, "a leg length in (0.001, 100] m"),
         (currents, CURRENTS, -1e4, 1e4, "a current within +-1e4 A"),
@@ -205,13 +243,13 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
                 f"{path}: line {r + 2}, column {names[c]!r}: {arr[r, c]} is not {what}"
             )
     reference = None
-    if all(c in index for c in REFS):
+    if all(c in header for c in REFS):
         # Where given, every sample's (the estimate reads each; a gap would be refused there
         # without its line: a hostile review).
-        reference = np.column_stack([column(c) for c in REFS])
+        reference = np.column_stack([cols.column(c) for c in REFS])
     rates = None
-    if all(c in index for c in RATES):
-        rates = np.column_stack([column(c) for c in RATES])
+    if all(c in header for c in RATES):
+        rates = np.column_stack([cols.column(c) for c in RATES])
     return Recording(time, legs, currents, reference, rates)
 
 
