@@ -120,3 +120,12 @@ def test_the_reader_still_refuses_a_blank_line_inside(free_motion, tmp_path):
 def test_check_band_filter_bound_leaves_the_default_fit_alone(free_motion):
     out = core_identify(stewart.load_platform("reference"), *_arrays(free_motion))
     assert isinstance(out["platform_toml"], str)
+
+
+def test_regression_currents_of_the_wrong_sign_are_named_so(free_motion):
+    # Before: "`calibration.torque_constant_scale` of leg 1: must be finite (friction >= 0 ...)".
+    t, legs, currents = _arrays(free_motion)
+    flipped = currents.copy()
+    flipped[:, 2] *= -1.0
+    with pytest.raises(stewart.StewartError, match=r"motor_current.*leg 3.*sign"):
+        core_identify(stewart.load_platform("reference"), t, legs, flipped)

@@ -1459,6 +1459,16 @@ fn fit_prepared(
             rule: "gives a parameter without a finite uncertainty",
         });
     }
+    // A current that reads against its leg's force fits a negative torque-constant factor,
+    // which the reader would refuse as "must be finite (friction >= 0 ...)": name the sign
+    // (a drive reporting the current the other way round, a hostile review).
+    if let Some(i) = (0..6).find(|&i| id.calibration.torque_constant_scale[i] < 0.0) {
+        return Err(Error::InvalidLegParameter {
+            field: "motor_current",
+            leg: i + 1,
+            rule: "reads against the leg's force (a negative torque-constant factor fitted): is the current's sign the drive's? Negate it where the drive reports it the other way",
+        });
+    }
     // What the platform reader would refuse is refused here, before anything is written.
     Model::new(calibrated_params(&model.params, &id))?;
     Ok(id)
