@@ -129,3 +129,22 @@ def test_regression_currents_of_the_wrong_sign_are_named_so(free_motion):
     flipped[:, 2] *= -1.0
     with pytest.raises(stewart.StewartError, match=r"motor_current.*leg 3.*sign"):
         core_identify(stewart.load_platform("reference"), t, legs, flipped)
+
+
+def test_regression_a_latency_of_the_currents_is_measured_and_warned_of(free_motion):
+    # Before: currents 10 ms late gave a payload 6.6 sigma off with no sign of why. Now the
+    # fit reports the lag its residuals show, and the report warns above 1.5 samples.
+    from stewart.identify import identify_arrays, report
+
+    platform = stewart.load_platform("reference")
+    t, legs, currents = _arrays(free_motion)
+    clean = identify_arrays(platform, t, legs, currents)
+    assert abs(clean["current_lag"]) < 0.3e-3
+    assert clean["sample_interval"] == pytest.approx(1e-3)
+    assert "WARNING" not in report(clean)
+    late = np.vstack([np.repeat(currents[:1], 3, axis=0), currents[:-3]])  # 3 samples late
+    delayed = identify_arrays(platform, t, legs, late)
+    assert 2.0e-3 < delayed["current_lag"] < 3.5e-3
+    assert "WARNING   the currents lag the positions by about" in report(delayed)
+    early = np.vstack([currents[3:], np.repeat(currents[-1:], 3, axis=0)])
+    assert -3.5e-3 < identify_arrays(platform, t, legs, early)["current_lag"] < -2.0e-3

@@ -23,6 +23,11 @@ DRIVE = ("coulomb_friction", "viscous_friction", "current_offset", "torque_const
 #: screws and their seals (the shape's width is not linear in the fit; each is one fit).
 STRIBECK_GRID_M_S = (0.002, 0.003, 0.005, 0.007, 0.01, 0.015, 0.02, 0.03, 0.05)
 
+#: The currents' lag (in sample periods, either way) above which :func:`report` warns: one
+#: period is the timing the fit's uncertainty already carries; measured, 2 ms of latency at
+#: 1 kHz moved the payload by 2 kg (docs/estimation.md).
+LAG_WARNING_SAMPLES = 1.5
+
 
 def identify_arrays(
     platform: Platform,
@@ -150,6 +155,14 @@ def report(result: dict[str, Any]) -> str:
     )
     for name, (value, why) in held.items():
         lines.append(f"held      {name} = {value:g}: {why}")
+    lag, interval = result["current_lag"], result["sample_interval"]
+    lines.append(f"timing    currents {lag * 1e3:+.2f} ms against the positions (+: late)")
+    if abs(lag) > LAG_WARNING_SAMPLES * interval:
+        lines.append(
+            f"WARNING   the currents {'lag' if lag > 0 else 'lead'} the positions by about"
+            f" {abs(lag) / interval:.1f} samples: a latency biases the payload and the K_t"
+            " factors beyond their uncertainty; shift the currents by it and identify again"
+        )
     lines.append(
         f"fit       rms residual {result['rms_residual']:.4f} A (robust noise"
         f" {result['noise']:.4f} A), R^2 {result['r_squared']:.4f},"

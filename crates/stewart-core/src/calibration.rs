@@ -204,6 +204,12 @@ pub struct Held {
 pub struct Identification {
     /// Per-leg drive parameters.
     pub calibration: CalibrationParams,
+    /// The currents' lag behind the positions that the fit's residuals show, s (positive: the
+    /// currents late). A lag of more than a sample period (a drive's or a logger's latency)
+    /// biases the payload and the K_t factors beyond their uncertainty: shift the currents.
+    pub current_lag_s: f64,
+    /// The recording's median sample interval, s.
+    pub sample_interval_s: f64,
     /// Payload mass added to the platform, kg.
     pub payload_mass_kg: f64,
     /// Payload CoM in the platform frame, m (the platform's CoM when held).
@@ -586,6 +592,32 @@ fn timing_shift(samples: &[Sample], kept: &[bool], gains: &[f64; 6], periods: f6
         }
     }
     out
+}
+
+/// The currents' lag behind the positions that the residuals show, s (positive: the currents
+/// late): the least-squares `d` of `res = -d dy/dt` over the kept samples, `y` the fitted
+/// current (N) and its rate from central differences. A drive's or logger's latency leaves
+/// this signature where the fit cannot absorb it.
+#[allow(clippy::needless_range_loop)]
+fn current_lag(samples: &[Sample], res: &[[f64; 6]], kept: &[bool]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for k in 1..samples.len().saturating_sub(1) {
+        if !(kept[k - 1] && kept[k] && kept[k + 1]) {
+            continue;
+        }
+        let dt = samples[k + 1].t - samples[k - 1].t;
+        for i in 0..6 {
+            let fitted = |j: usize| samples[j].y[i] - res[j][i];
+            let rate = (fitted(k + 1) - fitted(k - 1)) / dt;
+            num += res[k][i] * rate;
+            den += rate * rate;
+        }
+    }
+    if den > 0.0 {
+        -num / den
+    } else {
+        0.0
+    }
 }
 
 /// Lag-one autocorrelation of the residuals over consecutive kept samples, clamped to [0, 0.99].
@@ -1107,6 +1139,8 @@ struct Prepared {
     noise_gain: f64,
     /// The band filter's half width, samples.
     half: usize,
+    /// The median sample interval, s.
+    interval_s: f64,
 }
 
 /// The checks of the recording and the regression samples of [`identify_with`], all but the
@@ -1262,7 +1296,8 @@ fn prepare(
         }
     }
     let mut dts: Vec<f64> = samples.windows(2).map(|w| w[1].t - w[0].t).collect();
-    let half = 0.5 * settings.band_filter_s / median(&mut dts).max(1e-12);
+    let interval_s = median(&mut dts);
+    let half = 0.5 * settings.band_filter_s / interval_s.max(1e-12);
     // A filter as long as the recording leaves nothing to fit (and a huge one would ask for
     // memory without bound: 1e9 s aborted the interpreter, a hostile review).
     if !(half.is_finite() && half >= 0.0 && 2.0 * half + 1.0 <= 0.1 * samples.len() as f64) {
@@ -1293,6 +1328,7 @@ fn prepare(
         samples,
         noise_gain,
         half,
+        interval_s,
     })
 }
 
@@ -1308,6 +1344,7 @@ fn fit_prepared(
         mut samples,
         noise_gain,
         half,
+        interval_s,
     } = prepared;
     for s in &mut samples {
         for d in &mut s.drive {
@@ -1423,7 +1460,10 @@ fn fit_prepared(
             1.4826 * median(&mut dev) / fpa
         })
         .collect();
+    let current_lag_s = current_lag(&samples, &res, &kept);
     let id = Identification {
+        current_lag_s,
+        sample_interval_s: interval_s,
         calibration: cal,
         payload_mass_kg: values[PAYLOAD],
         payload_com_platform_m: com,

@@ -440,7 +440,9 @@ pub(crate) fn adapted_platform_toml(
 /// differences of the positions (the drives' velocities are noisier at the sample rate, and
 /// noise in the regressor biases least squares). Returns a dict: `calibration` (`coulomb_friction`,
 /// `viscous_friction`, `current_offset`, `torque_constant_scale`, six values each),
-/// `payload_mass` kg, `payload_com` (3,) m in the platform frame, `std` {name: one standard
+/// `payload_mass` kg, `payload_com` (3,) m in the platform frame, `current_lag` s (the
+/// currents' lag behind the positions the residuals show; positive: late), `sample_interval` s
+/// (median), `std` {name: one standard
 /// deviation, 0 when held}, `vif` {name: variance inflation factor, NaN when held}, `held`
 /// {name: (nominal value, reason)}, `rms_residual` A, `noise` A (robust), `autocorrelation`,
 /// `r_squared`, `samples` (used), `samples_total`, `condition`, `used_spans` and
@@ -640,6 +642,8 @@ fn identification_dict<'py>(
     dict.set_item("calibration", cal)?;
     dict.set_item("payload_mass", id.payload_mass_kg)?;
     dict.set_item("payload_com", id.payload_com_platform_m.to_vec())?;
+    dict.set_item("current_lag", id.current_lag_s)?;
+    dict.set_item("sample_interval", id.sample_interval_s)?;
     let std = PyDict::new(py);
     let vif = PyDict::new(py);
     for (k, name) in PARAMETER_NAMES.iter().enumerate() {
