@@ -142,9 +142,68 @@ def test_regression_a_latency_of_the_currents_is_measured_and_warned_of(free_mot
     assert abs(clean["current_lag"]) < 0.3e-3
     assert clean["sample_interval"] == pytest.approx(1e-3)
     assert "WARNING" not in report(clean)
+    assert clean["current_shift"] == 0.0
     late = np.vstack([np.repeat(currents[:1], 3, axis=0), currents[:-3]])  # 3 samples late
-    delayed = identify_arrays(platform, t, legs, late)
+    never = float("inf")
+    delayed = identify_arrays(platform, t, legs, late, lag_correction=never)
     assert 2.0e-3 < delayed["current_lag"] < 3.5e-3
+    assert delayed["current_shift"] == 0.0
     assert "WARNING   the currents lag the positions by about" in report(delayed)
     early = np.vstack([currents[3:], np.repeat(currents[-1:], 3, axis=0)])
-    assert -3.5e-3 < identify_arrays(platform, t, legs, early)["current_lag"] < -2.0e-3
+    lead = identify_arrays(platform, t, legs, early, lag_correction=never)["current_lag"]
+    assert -3.5e-3 < lead < -2.0e-3
+
+
+@pytest.mark.parametrize("stribeck", [None, "auto"])
+def test_regression_a_latency_of_the_currents_is_corrected_by_default(free_motion, stribeck):
+    # Before: measured and warned of, not corrected (5 samples late on these 4 s: the payload
+    # 2 sigma heavy). Now the fit shifts the currents by the lag it finds and fits again.
+    from stewart.identify import identify_arrays, report
+
+    platform = stewart.load_platform("reference")
+    t, legs, currents = _arrays(free_motion)
+    clean = identify_arrays(platform, t, legs, currents, stribeck=stribeck)
+    std = clean["std"]["payload_mass"]
+    for n in (5, -5):
+        moved = np.roll(currents, n, axis=0)
+        if n > 0:
+            moved[:n] = currents[0]
+        else:
+            moved[n:] = currents[-1]
+        raw = identify_arrays(platform, t, legs, moved, stribeck=stribeck, lag_correction=np.inf)
+        fit = identify_arrays(platform, t, legs, moved, stribeck=stribeck)
+        if n > 0:  # late, the payload reads heavy (early: K_t takes more of it)
+            assert raw["payload_mass"] - clean["payload_mass"] > 2.0 * std
+        # Within what the clean fit's own lag (-0.23 ms, below the correction) leaves.
+        assert abs(fit["payload_mass"] - clean["payload_mass"]) < 0.6 * std
+        assert fit["current_shift"] == pytest.approx(n * 1e-3, abs=0.4e-3)
+        assert fit["current_lag"] == pytest.approx(n * 1e-3, abs=0.4e-3)
+        text = report(fit)
+        assert "corrected: the fit took them" in text and "WARNING" not in text
+
+
+@pytest.mark.parametrize("value", [-1.0, float("nan")])
+def test_a_negative_lag_correction_is_refused_naming_it(free_motion, value):
+    platform = stewart.load_platform("reference")
+    with pytest.raises(stewart.InputError, match="lag_correction"):
+        core_identify(platform, *_arrays(free_motion), lag_correction=value)
+    with pytest.raises(stewart.InputError, match="lag_correction"):
+        identify_stribeck_grid(platform, *_arrays(free_motion), [0.01], lag_correction=value)
+
+
+def test_cli_identify_corrects_a_latency_and_lag_correction_inf_keeps_it(
+    free_motion, tmp_path, capsys
+):
+    from stewart.cli import main
+
+    t, legs, currents = _arrays(free_motion)
+    late = np.vstack([np.repeat(currents[:1], 5, axis=0), currents[:-5]])
+    path = tmp_path / "late.csv"
+    write_recording(Recording(t, legs, late), path)
+    assert main(["identify", str(path), "--out", str(tmp_path / "a.toml")]) == 0
+    printed = capsys.readouterr().out
+    assert "corrected: the fit took them +4.7" in printed and "WARNING" not in printed
+    args = ["identify", str(path), "--out", str(tmp_path / "b.toml"), "--lag-correction", "inf"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "the fit took them" not in printed and "WARNING   the currents lag" in printed

@@ -321,6 +321,7 @@ def identify(
     max_vif: float = 1e4,
     max_noise_ratio: float = 1.5,
     band_filter: float = 0.01,
+    lag_correction: float = 0.5,
     stribeck_velocity: float | None = None,
 ) -> dict[str, Any]: ...
 def identify_stribeck_grid(
@@ -336,6 +337,7 @@ def identify_stribeck_grid(
     max_vif: float = 1e4,
     max_noise_ratio: float = 1.5,
     band_filter: float = 0.01,
+    lag_correction: float = 0.5,
 ) -> list[dict[str, Any] | StewartError]: ...
 def adapted_platform_toml(
     platform: Platform,

@@ -323,7 +323,11 @@ def _identify(args: argparse.Namespace) -> int:
     inputs = _inputs(args)
     out = check_file(args.out, inputs)
     platform = load_platform(args.platform)
-    settings = {"reject_sigmas": args.reject_sigmas, "max_vif": args.max_vif}
+    settings = {
+        "reject_sigmas": args.reject_sigmas,
+        "max_vif": args.max_vif,
+        "lag_correction": args.lag_correction,
+    }
     stribeck = _stribeck_arg(args.stribeck)
     # Refusals (StewartError) come before anything is written: main prints them, exit 2.
     result = identify(platform, read_recording(args.recording), stribeck=stribeck, **settings)
@@ -515,6 +519,14 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=1e4,
         help="hold a parameter whose variance inflation factor exceeds this",
+    )
+    idf.add_argument(
+        "--lag-correction",
+        type=float,
+        default=0.5,
+        metavar="SAMPLES",
+        help="correct a lag of the currents behind the positions beyond this many sample"
+        " periods: shift them by it and fit again (inf: never)",
     )
     idf.add_argument(
         "--stribeck",

@@ -23,9 +23,11 @@ DRIVE = ("coulomb_friction", "viscous_friction", "current_offset", "torque_const
 #: screws and their seals (the shape's width is not linear in the fit; each is one fit).
 STRIBECK_GRID_M_S = (0.002, 0.003, 0.005, 0.007, 0.01, 0.015, 0.02, 0.03, 0.05)
 
-#: The currents' lag (in sample periods, either way) above which :func:`report` warns: one
-#: period is the timing the fit's uncertainty already carries; measured, 2 ms of latency at
-#: 1 kHz moved the payload by 2 kg (docs/estimation.md).
+#: The currents' lag left uncorrected (in sample periods, either way) above which
+#: :func:`report` warns: one period is the timing the fit's uncertainty already carries;
+#: measured, 2 ms of latency at 1 kHz moved the payload by 2 kg (docs/estimation.md). By
+#: default the fit corrects a lag beyond half a period (``lag_correction``), so this is seen
+#: with ``lag_correction`` raised, or when a corrected refit was refused.
 LAG_WARNING_SAMPLES = 1.5
 
 
@@ -54,8 +56,10 @@ def identify_arrays(
     **settings : float
         ``reject_sigmas``, ``window`` (s), ``margin`` (s), ``min_kept_fraction``, ``max_vif``,
         ``max_noise_ratio``, ``band_filter`` (s: the low-pass on regressors and currents alike
-        that removes the differenced accelerations' noise, 0 for none; see
-        ``stewart._core.identify``).
+        that removes the differenced accelerations' noise, 0 for none), ``lag_correction``
+        (sample periods, default 0.5: a lag of the currents behind the positions beyond it is
+        corrected, the currents shifted by it and the fit repeated; ``inf``: never); see
+        ``stewart._core.identify``.
 
     Returns
     -------
@@ -156,12 +160,18 @@ def report(result: dict[str, Any]) -> str:
     for name, (value, why) in held.items():
         lines.append(f"held      {name} = {value:g}: {why}")
     lag, interval = result["current_lag"], result["sample_interval"]
-    lines.append(f"timing    currents {lag * 1e3:+.2f} ms against the positions (+: late)")
-    if abs(lag) > LAG_WARNING_SAMPLES * interval:
+    shift = result.get("current_shift", 0.0)
+    timing = f"timing    currents {lag * 1e3:+.2f} ms against the positions (+: late)"
+    if shift != 0.0:
+        timing += f"; corrected: the fit took them {shift * 1e3:+.2f} ms shifted"
+    lines.append(timing)
+    left = lag - shift
+    if abs(left) > LAG_WARNING_SAMPLES * interval:
         lines.append(
-            f"WARNING   the currents {'lag' if lag > 0 else 'lead'} the positions by about"
-            f" {abs(lag) / interval:.1f} samples: a latency biases the payload and the K_t"
-            " factors beyond their uncertainty; shift the currents by it and identify again"
+            f"WARNING   the currents {'lag' if left > 0 else 'lead'} the positions by about"
+            f" {abs(left) / interval:.1f} samples, not corrected: a latency biases the payload"
+            " and the K_t factors beyond their uncertainty; shift the currents by it (or lower"
+            " --lag-correction) and identify again"
         )
     lines.append(
         f"fit       rms residual {result['rms_residual']:.4f} A (robust noise"

@@ -143,7 +143,22 @@ pub struct IdentifySettings {
     /// to 10); `None` (the default): held at the platform file's value (its `stribeck_friction`,
     /// else none) with the file's `v_st`, neither listed as held nor written as fitted.
     pub stribeck_velocity_m_s: Option<f64>,
+    /// A lag of the currents behind the positions (or ahead of them) beyond this many sample
+    /// periods, as the fit's residuals show it, is corrected: the currents are shifted by it
+    /// (linear interpolation between samples, the ends held) and the fit repeated, up to
+    /// [`MAX_LAG_REFITS`] times, until what the residuals show is within a tenth of a period
+    /// (a drive's or a logger's latency: 3 ms at 1 kHz gave a payload 3 kg heavy, 3 sigma).
+    /// Within it the lag is left as the recording's resolution (each current is an average
+    /// over a period), and the result is the uncorrected fit to the bit. At least 0;
+    /// infinity: never corrected.
+    pub lag_correction_samples: f64,
 }
+
+/// Refits at most that [`IdentifySettings::lag_correction_samples`] runs.
+pub const MAX_LAG_REFITS: usize = 4;
+
+/// A corrected lag has settled when the residuals show less than this many sample periods.
+const LAG_SETTLED_SAMPLES: f64 = 0.1;
 
 impl Default for IdentifySettings {
     fn default() -> Self {
@@ -165,6 +180,7 @@ impl Default for IdentifySettings {
             timing_uncertainty_samples: 1.0,
             band_filter_s: 0.01,
             stribeck_velocity_m_s: None,
+            lag_correction_samples: 0.5,
         }
     }
 }
@@ -204,10 +220,15 @@ pub struct Held {
 pub struct Identification {
     /// Per-leg drive parameters.
     pub calibration: CalibrationParams,
-    /// The currents' lag behind the positions that the fit's residuals show, s (positive: the
-    /// currents late). A lag of more than a sample period (a drive's or a logger's latency)
-    /// biases the payload and the K_t factors beyond their uncertainty: shift the currents.
+    /// The currents' lag behind the positions, s (positive: the currents late): the shift
+    /// applied before the fit ([`Identification::current_shift_s`]) and what the fit's
+    /// residuals still show. A lag of more than a sample period (a drive's or a logger's
+    /// latency) biases the payload and the K_t factors beyond their uncertainty unless it is
+    /// corrected ([`IdentifySettings::lag_correction_samples`]).
     pub current_lag_s: f64,
+    /// How far the currents were shifted (taken that much later) before the fit, s: the lag
+    /// corrected; 0 when it was within [`IdentifySettings::lag_correction_samples`].
+    pub current_shift_s: f64,
     /// The recording's median sample interval, s.
     pub sample_interval_s: f64,
     /// Payload mass added to the platform, kg.
@@ -1081,7 +1102,20 @@ pub fn identify_with(
         settings,
     )?;
     let inv_vst = inverse_stribeck_velocity(model, settings.stribeck_velocity_m_s)?;
-    fit_prepared(model, prepared, inv_vst, settings)
+    // The first fit consumes its samples (the band filter runs in place): a lag to correct
+    // prepares the recording again, with the currents shifted.
+    let shifted = |shift_s: f64| {
+        let currents = shifted_currents(time_s, currents_a, shift_s);
+        prepare(
+            model,
+            time_s,
+            leg_lengths_m,
+            &currents,
+            leg_rates_m_s,
+            settings,
+        )
+    };
+    fit_correcting_lag(model, prepared, shifted, inv_vst, settings)
 }
 
 /// Identifies the parameters as [`identify_with`] does, once for each Stribeck velocity of
@@ -1116,9 +1150,92 @@ pub fn identify_stribeck_grid(
                 ..*settings
             };
             let inv_vst = inverse_stribeck_velocity(model, Some(v))?;
-            fit_prepared(model, prepared.clone(), inv_vst, &settings)
+            let shifted = |shift_s: f64| {
+                let currents = shifted_currents(time_s, currents_a, shift_s);
+                Ok(prepared.with_currents(time_s, &currents, leg_rates_m_s.is_some()))
+            };
+            fit_correcting_lag(model, prepared.clone(), shifted, inv_vst, &settings)
         })
         .collect())
+}
+
+/// [`fit_prepared`], and while the fit shows the currents lagging the positions by more
+/// than [`IdentifySettings::lag_correction_samples`], the fit again on `shifted(s)` (the
+/// recording prepared with its currents taken `s` later), `s` the lag found so far, until
+/// what is left settles or [`MAX_LAG_REFITS`] have run. A refit that fails leaves the last
+/// result (its lag reported as it was).
+fn fit_correcting_lag(
+    model: &Model,
+    prepared: Prepared,
+    shifted: impl Fn(f64) -> Result<Prepared>,
+    inv_vst: f64,
+    settings: &IdentifySettings,
+) -> Result<Identification> {
+    let limit = settings.lag_correction_samples;
+    if !(limit >= 0.0) {
+        return Err(Error::InvalidParameter {
+            field: "lag_correction",
+            value: limit,
+            rule: "must be at least 0 sample periods (infinity: never correct)",
+        });
+    }
+    let mut id = fit_prepared(model, prepared, inv_vst, settings)?;
+    let interval = id.sample_interval_s;
+    let mut shift_s = 0.0;
+    if id.current_lag_s.abs() > limit * interval {
+        for _ in 0..MAX_LAG_REFITS {
+            let next_s = shift_s + id.current_lag_s;
+            let Ok(next) = shifted(next_s).and_then(|p| fit_prepared(model, p, inv_vst, settings))
+            else {
+                break;
+            };
+            (id, shift_s) = (next, next_s);
+            if id.current_lag_s.abs() <= LAG_SETTLED_SAMPLES * interval {
+                break;
+            }
+        }
+    }
+    id.current_shift_s = shift_s;
+    id.current_lag_s += shift_s;
+    Ok(id)
+}
+
+/// The currents taken `shift_s` later: each sample's current the recording's at `t + shift_s`,
+/// linearly interpolated between samples and held at the ends (A).
+fn shifted_currents(time_s: &[f64], currents_a: &[PerLeg], shift_s: f64) -> Vec<PerLeg> {
+    let n = time_s.len().min(currents_a.len());
+    let mut j = 0;
+    (0..n)
+        .map(|k| {
+            let t = time_s[k] + shift_s;
+            if t <= time_s[0] {
+                return currents_a[0];
+            }
+            if t >= time_s[n - 1] {
+                return currents_a[n - 1];
+            }
+            while time_s[j + 1] < t {
+                j += 1;
+            }
+            while time_s[j] > t {
+                j -= 1;
+            }
+            let w = (t - time_s[j]) / (time_s[j + 1] - time_s[j]);
+            currents_a[j] * (1.0 - w) + currents_a[j + 1] * w
+        })
+        .collect()
+}
+
+/// The current (A) the regression pairs with the motion at sample `k` (from 2): with the
+/// drives' rates, that sample's; else the mean of the two period-averaged currents around
+/// the positions' centred difference, each weighted by the other's interval.
+fn paired_current(time_s: &[f64], currents_a: &[PerLeg], rates_given: bool, k: usize) -> PerLeg {
+    if rates_given {
+        currents_a[k]
+    } else {
+        let (h1, h2) = (time_s[k - 1] - time_s[k - 2], time_s[k] - time_s[k - 1]);
+        (currents_a[k] * h2 + currents_a[k - 1] * h1) / (h1 + h2)
+    }
 }
 
 /// `1 / v_st`, s/m: of the velocity asked for (checked), else the platform file's.
@@ -1141,6 +1258,21 @@ struct Prepared {
     half: usize,
     /// The median sample interval, s.
     interval_s: f64,
+    /// The nominal force per ampere of every leg, N/A.
+    fpa: f64,
+}
+
+impl Prepared {
+    /// These samples with the measured currents `currents_a` instead (the same recording's
+    /// times and positions, the samples' from the third on).
+    fn with_currents(&self, time_s: &[f64], currents_a: &[PerLeg], rates_given: bool) -> Self {
+        let mut out = self.clone();
+        for (s, k) in out.samples.iter_mut().zip(2..) {
+            let current = paired_current(time_s, currents_a, rates_given, k);
+            s.y = core::array::from_fn(|i| self.fpa * current[i]);
+        }
+        out
+    }
 }
 
 /// The checks of the recording and the regression samples of [`identify_with`], all but the
@@ -1207,7 +1339,8 @@ fn prepare(
     );
     let g = model.gravity_base;
     for k in 2..n {
-        let (l_dot, l_ddot, pose, current, t) = match leg_rates_m_s {
+        let current = paired_current(time_s, currents_a, leg_rates_m_s.is_some(), k);
+        let (l_dot, l_ddot, pose, t) = match leg_rates_m_s {
             Some(r) => {
                 let dt = time_s[k] - time_s[k - 1];
                 let p = Pose::new(
@@ -1218,7 +1351,6 @@ fn prepare(
                     (leg_lengths_m[k] - leg_lengths_m[k - 1]) / dt,
                     (r[k] - r[k - 1]) / dt,
                     p,
-                    currents_a[k],
                     time_s[k],
                 )
             }
@@ -1229,7 +1361,6 @@ fn prepare(
                     (l2 - l0) / (h1 + h2),
                     ((l2 - l1) / h2 - (l1 - l0) / h1) * (2.0 / (h1 + h2)),
                     poses[k - 1],
-                    (currents_a[k] * h2 + currents_a[k - 1] * h1) / (h1 + h2),
                     time_s[k - 1],
                 )
             }
@@ -1329,6 +1460,7 @@ fn prepare(
         noise_gain,
         half,
         interval_s,
+        fpa,
     })
 }
 
@@ -1345,6 +1477,7 @@ fn fit_prepared(
         noise_gain,
         half,
         interval_s,
+        fpa,
     } = prepared;
     for s in &mut samples {
         for d in &mut s.drive {
@@ -1355,7 +1488,6 @@ fn fit_prepared(
     }
     band_filter(&mut samples, half);
     let nom = Nominal::of(&model.params);
-    let fpa = nom.fpa;
     let times: Vec<f64> = samples.iter().map(|s| s.t).collect();
     let m = samples.len();
     let mut kept = vec![true; m];
@@ -1463,6 +1595,7 @@ fn fit_prepared(
     let current_lag_s = current_lag(&samples, &res, &kept);
     let id = Identification {
         current_lag_s,
+        current_shift_s: 0.0,
         sample_interval_s: interval_s,
         calibration: cal,
         payload_mass_kg: values[PAYLOAD],
@@ -1557,6 +1690,29 @@ mod tests {
             }
         }
         (ata, aty)
+    }
+
+    #[test]
+    fn shifted_currents_interpolate_between_samples_and_hold_the_ends() {
+        // Uneven sampling; a current linear in time is shifted exactly.
+        let time: Vec<f64> = (0..50)
+            .map(|k| 0.01 * k as f64 + 1e-4 * (k % 3) as f64)
+            .collect();
+        let line = |t: f64| PerLeg::from_fn(|i, _| 0.5 + (i as f64 + 1.0) * t);
+        let currents: Vec<PerLeg> = time.iter().map(|&t| line(t)).collect();
+        assert_eq!(shifted_currents(&time, &currents, 0.0), currents);
+        for shift in [0.0037, -0.0213, 0.01] {
+            let out = shifted_currents(&time, &currents, shift);
+            for (k, c) in out.iter().enumerate() {
+                let t = (time[k] + shift).clamp(time[0], time[49]);
+                assert!(
+                    (c - line(t)).abs().max() < 1e-12,
+                    "shift {shift}, sample {k}"
+                );
+            }
+        }
+        let far = shifted_currents(&time, &currents, 10.0);
+        assert!(far.iter().all(|c| *c == currents[49]));
     }
 
     #[test]

@@ -32,6 +32,7 @@ struct Recorded {
     time: Vec<f64>,
     lengths: Vec<PerLeg>,
     currents: Vec<PerLeg>,
+    rates: Vec<PerLeg>,
 }
 
 fn record(model: &Model, json: &str) -> Recorded {
@@ -49,6 +50,7 @@ fn record(model: &Model, json: &str) -> Recorded {
         time: (0..rows).map(|r| log[r * n + col("time_s")]).collect(),
         lengths: (0..rows).map(|r| per_leg("leg_length", "m", r)).collect(),
         currents: (0..rows).map(|r| per_leg("current_raw", "a", r)).collect(),
+        rates: (0..rows).map(|r| per_leg("leg_rate", "m_s", r)).collect(),
     }
 }
 
@@ -212,4 +214,102 @@ fn regression_identify_refuses_legs_outside_the_stroke_and_a_filter_longer_than_
         &settings,
     )
     .unwrap();
+}
+
+#[test]
+fn regression_a_latency_of_the_currents_biased_the_payload_and_is_corrected() {
+    // Before: currents 4 samples late (a drive's or a logger's latency) were fitted as they
+    // came, the payload kilograms off with nothing corrected. Now the lag the residuals show
+    // is corrected: the currents shifted by it and the fit repeated.
+    let model = common::reference();
+    let rec = record(&model, EXCITATION_WITH_PUSH);
+    let late: Vec<PerLeg> = (0..rec.currents.len())
+        .map(|k| rec.currents[k.saturating_sub(4)])
+        .collect();
+    let clean = identify(&model, &rec.time, &rec.lengths, &rec.currents, None).unwrap();
+    assert_eq!(
+        clean.current_shift_s, 0.0,
+        "clean: lag {}",
+        clean.current_lag_s
+    );
+    let never = IdentifySettings {
+        lag_correction_samples: f64::INFINITY,
+        ..IdentifySettings::default()
+    };
+    let as_recorded = identify_with(&model, &rec.time, &rec.lengths, &late, None, &never).unwrap();
+    let corrected = identify(&model, &rec.time, &rec.lengths, &late, None).unwrap();
+    let std = clean.std[30];
+    // The test can fail: uncorrected, the lag moves the payload by more than two sigmas.
+    assert!(
+        (as_recorded.payload_mass_kg - clean.payload_mass_kg).abs() > 2.0 * std,
+        "uncorrected {} vs {} +- {std}",
+        as_recorded.payload_mass_kg,
+        clean.payload_mass_kg
+    );
+    assert_eq!(as_recorded.current_shift_s, 0.0);
+    assert!(
+        (corrected.payload_mass_kg - clean.payload_mass_kg).abs() < 0.2 * std,
+        "corrected {} vs {} +- {std}",
+        corrected.payload_mass_kg,
+        clean.payload_mass_kg
+    );
+    for i in 0..6 {
+        let (a, b) = (
+            corrected.calibration.torque_constant_scale[i],
+            clean.calibration.torque_constant_scale[i],
+        );
+        assert!(
+            (a - b).abs() < 0.2 * clean.std[5 * i],
+            "leg {i}: K_t {a} vs {b}"
+        );
+    }
+    assert!(
+        (corrected.current_shift_s - 4e-3).abs() < 0.3e-3,
+        "{}",
+        corrected.current_shift_s
+    );
+    assert!(
+        (corrected.current_lag_s - 4e-3).abs() < 0.3e-3,
+        "{}",
+        corrected.current_lag_s
+    );
+    // The grid shifts its prepared samples, a fit of its own prepares the recording again:
+    // the same result to the bit, with positions differenced and with the drives' rates.
+    for rates in [None, Some(&rec.rates[..])] {
+        let settings = IdentifySettings::default();
+        let grid = identify_stribeck_grid(
+            &model,
+            &rec.time,
+            &rec.lengths,
+            &late,
+            rates,
+            &settings,
+            &[0.01],
+        )
+        .unwrap();
+        let alone = identify_with(
+            &model,
+            &rec.time,
+            &rec.lengths,
+            &late,
+            rates,
+            &IdentifySettings {
+                stribeck_velocity_m_s: Some(0.01),
+                ..settings
+            },
+        )
+        .unwrap();
+        assert!(alone.current_shift_s > 3e-3, "{}", alone.current_shift_s);
+        // Debug text: every float to its last bit.
+        assert_eq!(
+            format!("{:?}", grid[0].as_ref().unwrap()),
+            format!("{alone:?}")
+        );
+    }
+    let bad = IdentifySettings {
+        lag_correction_samples: -1.0,
+        ..IdentifySettings::default()
+    };
+    let err = identify_with(&model, &rec.time, &rec.lengths, &late, None, &bad).unwrap_err();
+    assert!(format!("{err}").contains("lag_correction"), "{err}");
 }

@@ -128,7 +128,7 @@ pub(crate) mod arg {
         contact_filter, gap_factor,
         tare_window, mass, damping, stiffness, force, t, natural_frequency, damping_ratio,
         compliance, dt, kp, kd, reject_sigmas, window, margin, min_kept_fraction, max_vif,
-        max_noise_ratio, band_filter, duration, step, max_travel);
+        max_noise_ratio, band_filter, lag_correction, duration, step, max_travel);
     converters!(whole, count -> usize: max_iterations, threads, i);
     converters!(yes_no, flag -> bool: drive_fault);
 

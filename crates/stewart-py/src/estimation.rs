@@ -441,7 +441,8 @@ pub(crate) fn adapted_platform_toml(
 /// noise in the regressor biases least squares). Returns a dict: `calibration` (`coulomb_friction`,
 /// `viscous_friction`, `current_offset`, `torque_constant_scale`, six values each),
 /// `payload_mass` kg, `payload_com` (3,) m in the platform frame, `current_lag` s (the
-/// currents' lag behind the positions the residuals show; positive: late), `sample_interval` s
+/// currents' lag behind the positions; positive: late), `current_shift` s (how much of it was
+/// corrected before the fit: `lag_correction` below), `sample_interval` s
 /// (median), `std` {name: one standard
 /// deviation, 0 when held}, `vif` {name: variance inflation factor, NaN when held}, `held`
 /// {name: (nominal value, reason)}, `rms_residual` A, `noise` A (robust), `autocorrelation`,
@@ -453,10 +454,13 @@ pub(crate) fn adapted_platform_toml(
 /// or None): fit each leg's Stribeck friction with this Stribeck velocity
 /// (`IdentifySettings::stribeck_velocity_m_s`; the result's `calibration` then also holds
 /// `stribeck_friction`, six values N, and `stribeck_velocity`); None holds the platform file's.
+/// `lag_correction` (sample periods, at least 0, inf for never): a lag of the currents beyond
+/// it is corrected, the currents shifted by it and the fit repeated
+/// (`IdentifySettings::lag_correction_samples`).
 /// Raises `ParameterError` or `InputError` when the recording does not excite the
 /// parameters, shows contact in too much of it, or gives a result the reader refuses.
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, reject_sigmas = 5.0, window = 0.1, margin = 0.2, min_kept_fraction = 0.5, max_vif = 1e4, max_noise_ratio = 1.5, band_filter = 0.01, stribeck_velocity = None))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, reject_sigmas = 5.0, window = 0.1, margin = 0.2, min_kept_fraction = 0.5, max_vif = 1e4, max_noise_ratio = 1.5, band_filter = 0.01, lag_correction = 0.5, stribeck_velocity = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn identify<'py>(
     py: Python<'py>,
@@ -471,6 +475,7 @@ pub(crate) fn identify<'py>(
     #[pyo3(from_py_with = arg::num::max_vif)] max_vif: f64,
     #[pyo3(from_py_with = arg::num::max_noise_ratio)] max_noise_ratio: f64,
     #[pyo3(from_py_with = arg::num::band_filter)] band_filter: f64,
+    #[pyo3(from_py_with = arg::num::lag_correction)] lag_correction: f64,
     #[pyo3(from_py_with = arg::opt_num::stribeck_velocity)] stribeck_velocity: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let settings = identify_settings(
@@ -482,6 +487,7 @@ pub(crate) fn identify<'py>(
             max_vif,
             max_noise_ratio,
             band_filter,
+            lag_correction,
         ],
         stribeck_velocity,
     )?;
@@ -503,7 +509,7 @@ pub(crate) fn identify<'py>(
 /// what `identify` raises for every velocity alike (a recording too short, a leg that never
 /// moves both ways, bad settings or arrays).
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, velocities, reject_sigmas = 5.0, window = 0.1, margin = 0.2, min_kept_fraction = 0.5, max_vif = 1e4, max_noise_ratio = 1.5, band_filter = 0.01))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, velocities, reject_sigmas = 5.0, window = 0.1, margin = 0.2, min_kept_fraction = 0.5, max_vif = 1e4, max_noise_ratio = 1.5, band_filter = 0.01, lag_correction = 0.5))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn identify_stribeck_grid<'py>(
     py: Python<'py>,
@@ -519,6 +525,7 @@ pub(crate) fn identify_stribeck_grid<'py>(
     #[pyo3(from_py_with = arg::num::max_vif)] max_vif: f64,
     #[pyo3(from_py_with = arg::num::max_noise_ratio)] max_noise_ratio: f64,
     #[pyo3(from_py_with = arg::num::band_filter)] band_filter: f64,
+    #[pyo3(from_py_with = arg::num::lag_correction)] lag_correction: f64,
 ) -> PyResult<Bound<'py, PyList>> {
     let settings = identify_settings(
         [
@@ -529,6 +536,7 @@ pub(crate) fn identify_stribeck_grid<'py>(
             max_vif,
             max_noise_ratio,
             band_filter,
+            lag_correction,
         ],
         None,
     )?;
@@ -573,14 +581,20 @@ pub(crate) fn identify_stribeck_grid<'py>(
 }
 
 /// The settings `identify` and `identify_stribeck_grid` share, checked: `[reject_sigmas,
-/// window, margin, min_kept_fraction, max_vif, max_noise_ratio, band_filter]` (see
-/// `identify`), and the Stribeck velocity to fit with (m/s, or None).
+/// window, margin, min_kept_fraction, max_vif, max_noise_ratio, band_filter,
+/// lag_correction]` (see `identify`), and the Stribeck velocity to fit with (m/s, or None).
 fn identify_settings(
-    values: [f64; 7],
+    values: [f64; 8],
     stribeck_velocity: Option<f64>,
 ) -> PyResult<stewart_core::calibration::IdentifySettings> {
-    let [reject_sigmas, window, margin, min_kept_fraction, max_vif, max_noise_ratio, band_filter] =
+    let [reject_sigmas, window, margin, min_kept_fraction, max_vif, max_noise_ratio, band_filter, lag_correction] =
         values;
+    // Infinity is a setting here: never correct.
+    if !(lag_correction >= 0.0) {
+        return Err(input(format!(
+            "identify: `lag_correction` = {lag_correction} is out of range (at least 0 sample periods; inf: never)"
+        )));
+    }
     for (name, v, ok) in [
         ("reject_sigmas", reject_sigmas, reject_sigmas > 0.0),
         ("window", window, window >= 0.0),
@@ -606,6 +620,7 @@ fn identify_settings(
         max_vif,
         max_noise_ratio,
         band_filter_s: band_filter,
+        lag_correction_samples: lag_correction,
         stribeck_velocity_m_s: stribeck_velocity,
         ..stewart_core::calibration::IdentifySettings::default()
     })
@@ -643,6 +658,7 @@ fn identification_dict<'py>(
     dict.set_item("payload_mass", id.payload_mass_kg)?;
     dict.set_item("payload_com", id.payload_com_platform_m.to_vec())?;
     dict.set_item("current_lag", id.current_lag_s)?;
+    dict.set_item("current_shift", id.current_shift_s)?;
     dict.set_item("sample_interval", id.sample_interval_s)?;
     let std = PyDict::new(py);
     let vif = PyDict::new(py);
