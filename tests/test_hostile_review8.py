@@ -207,3 +207,32 @@ def test_cli_identify_corrects_a_latency_and_lag_correction_inf_keeps_it(
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "the fit took them" not in printed and "WARNING   the currents lag" in printed
+
+
+def test_regression_timestamps_stamped_on_arrival_gave_a_payload_7_sigma_off(free_motion):
+    # Before: even samples whose times were stamped with noise (a logger stamping on arrival)
+    # were differenced over those times: at 4 % of a period the fit gave a payload 7 sigma
+    # heavy without a word (at 25 % it was refused as "too little of it is contact-free"),
+    # and the estimate was 50 times noisier. Now both refuse the time column, naming its
+    # jitter; samples truly taken at jittered times are still taken.
+    from stewart.identify import identify_arrays
+    from stewart.recording import estimate
+
+    platform = stewart.load_platform("reference")
+    t, legs, currents = _arrays(free_motion)
+    rng = np.random.default_rng(3)
+    stamped = t + rng.uniform(-5e-5, 5e-5, t.shape)
+    with pytest.raises(stewart.ParameterError, match=r"`time` = 0\.04.*jitters"):
+        identify_arrays(platform, stamped, legs, currents)
+    with pytest.raises(stewart.ParameterError, match=r"`time` = 0\.04.*jitters"):
+        estimate(platform, Recording(stamped, legs, currents))
+    jittered = t.copy()
+    jittered[1:-1] += rng.uniform(-5e-5, 5e-5, t.size - 2)
+    resampled = [
+        np.column_stack([np.interp(jittered, t, a[:, i]) for i in range(6)])
+        for a in (legs, currents)
+    ]
+    clean = identify_arrays(platform, t, legs, currents)
+    fit = identify_arrays(platform, jittered, *resampled)
+    assert abs(fit["payload_mass"] - clean["payload_mass"]) < 0.3 * clean["std"]["payload_mass"]
+    estimate(platform, Recording(jittered, *resampled))

@@ -1302,6 +1302,7 @@ fn prepare(
             rule: "must increase strictly",
         });
     }
+    crate::recording::check_timestamps(time_s, leg_lengths_m)?;
     // Legs outside the platform's stroke are another machine's, or an encoder's zero taken
     // elsewhere: fitted, a 5 cm offset gave a payload 11 sigma off, without a warning (a
     // hostile review). The margin is the encoders' resolution and more.

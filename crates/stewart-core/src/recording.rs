@@ -66,6 +66,80 @@ pub fn median_interval_s(time_s: &[f64]) -> f64 {
     dts[dts.len() / 2]
 }
 
+/// Timestamps that are noisier than the samples they stamp: the rms deviation of the
+/// recording's intervals from their median (in sample periods) when it exceeds
+/// [`TIMESTAMP_JITTER_LIMIT`] and the leg lengths' accelerations, over the samples whose two
+/// intervals are within half a period of the median (a gap's neighbours left out), are more
+/// than [`TIMESTAMP_ROUGHNESS_RATIO`] times rougher (the energy of their sample-to-sample
+/// change) taken at the recorded times than at even ones. Samples taken evenly and stamped on
+/// arrival read so; samples taken at jittered times stamped truly read the other way (their
+/// accelerations are smooth at the recorded times) and pass. `None`: the times are
+/// taken as they are.
+pub fn timestamp_jitter(time_s: &[f64], leg_lengths_m: &[PerLeg]) -> Option<f64> {
+    let n = time_s.len().min(leg_lengths_m.len());
+    if n < 4 {
+        return None;
+    }
+    let h = median_interval_s(&time_s[..n]);
+    let regular = |d: f64| (d - h).abs() <= 0.5 * h;
+    let (mut dev, mut count) = (0.0, 0usize);
+    for w in time_s[..n].windows(2) {
+        let d = w[1] - w[0];
+        if regular(d) {
+            dev += (d - h) * (d - h);
+            count += 1;
+        }
+    }
+    let jitter = (dev / count.max(1) as f64).sqrt() / h;
+    if !(jitter > TIMESTAMP_JITTER_LIMIT) {
+        return None;
+    }
+    let (mut rough_recorded, mut rough_even) = (0.0, 0.0);
+    let mut last: Option<(PerLeg, PerLeg)> = None;
+    for k in 2..n {
+        let (h1, h2) = (time_s[k - 1] - time_s[k - 2], time_s[k] - time_s[k - 1]);
+        if !(regular(h1) && regular(h2)) {
+            last = None;
+            continue;
+        }
+        let (l0, l1, l2) = (leg_lengths_m[k - 2], leg_lengths_m[k - 1], leg_lengths_m[k]);
+        let recorded = ((l2 - l1) / h2 - (l1 - l0) / h1) * (2.0 / (h1 + h2));
+        let even = (l2 - l1 * 2.0 + l0) / (h * h);
+        if let Some((r, e)) = last {
+            rough_recorded += (recorded - r).norm_squared();
+            rough_even += (even - e).norm_squared();
+        }
+        last = Some((recorded, even));
+    }
+    (rough_recorded > TIMESTAMP_ROUGHNESS_RATIO * rough_even).then_some(jitter)
+}
+
+/// Timestamps jittering by less than this (rms, in sample periods) are taken as they are.
+/// Measured with noise stamped on the even samples of two 1 kHz recordings: `identify` on
+/// the identify scenario's, 0.8 % moved the payload by 0.4 sigma, 1.6 % by 0.8, 4 % by 7;
+/// `estimate` on paper-1khz's, the paper method's fz scatter over its first 2 s was 5.0 N
+/// without, 5.2 N at 0.08 %, 6.9 at 0.25 %, 41 at 0.8 %, 275 at 4 %.
+pub const TIMESTAMP_JITTER_LIMIT: f64 = 0.002;
+
+/// How much rougher the accelerations at the recorded times must be than at even ones for
+/// the timestamps to be the noise (measured: 1e4-1e8 with noise of 0.4-25 % of a period
+/// stamped on even samples; 1e-7 with the samples truly taken at jittered times; 1 without
+/// jitter).
+pub const TIMESTAMP_ROUGHNESS_RATIO: f64 = 100.0;
+
+/// Refuses a recording whose timestamps are noisier than its samples ([`timestamp_jitter`]),
+/// naming the time column: what `estimate_recording` and `identify` check first.
+pub fn check_timestamps(time_s: &[f64], leg_lengths_m: &[PerLeg]) -> Result<()> {
+    match timestamp_jitter(time_s, leg_lengths_m) {
+        None => Ok(()),
+        Some(jitter) => Err(Error::InvalidParameter {
+            field: "time",
+            value: jitter,
+            rule: "jitters (the value: the rms deviation of its intervals, in sample periods) while the leg lengths were sampled evenly (their accelerations are over a hundred times smoother taken at even intervals): times stamped on arrival, not the drives' sample times. Differenced over them the motion is wrong (4 % of a period: an estimate 50 times noisier, a fitted payload 7 sigma off). Record the drives' sample times, or write the times evenly spaced",
+        }),
+    }
+}
+
 /// The observer's output for every sample, and where gaps were found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordingEstimate {
@@ -121,6 +195,7 @@ pub fn estimate_recording(
             rule: "must increase strictly",
         });
     }
+    check_timestamps(time_s, leg_lengths_m)?;
     if !(settings.gap_factor > 1.0) {
         return Err(Error::InvalidParameter {
             field: "gap_factor",

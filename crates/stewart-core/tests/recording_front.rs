@@ -7,7 +7,10 @@ mod common;
 
 use stewart_core::config::{controller_params, AdaptationSpec, ControllerConfig, EstimatorSpec};
 use stewart_core::controller::machine_scale::MachineScale;
-use stewart_core::recording::{median_interval_s, RecordingSettings};
+use stewart_core::recording::{
+    check_timestamps, median_interval_s, timestamp_jitter, RecordingSettings,
+};
+use stewart_core::PerLeg;
 
 const CONFIG: &str = r#"{
     "controller": {"period": 0.02},
@@ -68,4 +71,63 @@ fn the_adaptation_section_is_read_by_one_reader_naming_the_field() {
 fn the_median_interval_of_a_jittery_recording() {
     assert!(median_interval_s(&[0.0]).is_nan());
     assert_eq!(median_interval_s(&[0.0, 0.25, 0.5, 0.75, 5.0]), 0.25);
+}
+
+/// Smooth leg motion (sines, m) at time `t`, quantized as a 2^17-count, 5 mm encoder would.
+fn legs_at(t: f64) -> PerLeg {
+    let q = 0.005 / 131072.0;
+    PerLeg::from_fn(|i, _| {
+        let l = 1.6 + 0.1 * (2.0 * std::f64::consts::PI * 0.2 * t + i as f64).sin();
+        (l / q).round() * q
+    })
+}
+
+/// A deterministic noise, uniform in [-1, 1] (splitmix64 of the index).
+fn noise(k: usize) -> f64 {
+    let mut z = (k as u64)
+        .wrapping_add(1)
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+}
+
+#[test]
+fn timestamps_noisier_than_their_samples_are_told_from_true_jitter() {
+    let n = 5000;
+    let even: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
+    let legs: Vec<PerLeg> = even.iter().map(|&t| legs_at(t)).collect();
+    assert_eq!(timestamp_jitter(&even, &legs), None);
+    // Even samples stamped with noise of 0.5 % and 5 % of a period: refused, the jitter named.
+    for amp in [5e-6, 5e-5] {
+        let stamped: Vec<f64> = (0..n).map(|k| even[k] + amp * noise(k)).collect();
+        let jitter = timestamp_jitter(&stamped, &legs).expect("noisy stamps");
+        // Uniform in +-amp: the intervals' rms deviation is amp sqrt(2/3) over the period.
+        assert!(
+            (jitter / (amp * (2.0f64 / 3.0).sqrt() / 1e-3) - 1.0).abs() < 0.1,
+            "{jitter}"
+        );
+        let err = check_timestamps(&stamped, &legs).unwrap_err();
+        assert!(format!("{err}").contains("`time`"), "{err}");
+        // The same with rows dropped (gaps of two and more periods are left out).
+        let kept: Vec<usize> = (0..n).filter(|k| k % 7 != 3).collect();
+        let t: Vec<f64> = kept.iter().map(|&k| stamped[k]).collect();
+        let l: Vec<PerLeg> = kept.iter().map(|&k| legs[k]).collect();
+        assert!(timestamp_jitter(&t, &l).is_some());
+    }
+    // Samples truly taken at jittered times (5 %), stamped truly: taken as they are.
+    let jittered: Vec<f64> = (0..n).map(|k| even[k] + 5e-5 * noise(k)).collect();
+    let legs_jittered: Vec<PerLeg> = jittered.iter().map(|&t| legs_at(t)).collect();
+    assert_eq!(timestamp_jitter(&jittered, &legs_jittered), None);
+    check_timestamps(&jittered, &legs_jittered).unwrap();
+    // Even samples with rows dropped (gaps), stamped truly: taken as they are.
+    let kept: Vec<usize> = (0..n).filter(|k| k % 7 != 3).collect();
+    let t: Vec<f64> = kept.iter().map(|&k| even[k]).collect();
+    let l: Vec<PerLeg> = kept.iter().map(|&k| legs[k]).collect();
+    assert_eq!(timestamp_jitter(&t, &l), None);
+    // A still machine shows nothing either way: taken as it is.
+    let still = vec![legs[0]; n];
+    let stamped: Vec<f64> = (0..n).map(|k| even[k] + 5e-5 * noise(k)).collect();
+    assert_eq!(timestamp_jitter(&stamped, &still), None);
 }
