@@ -1049,3 +1049,197 @@ fn the_master_and_the_supervisor_allocate_nothing_per_cycle() {
     assert_eq!(b.master.state(), MasterState::Enabled);
     assert_eq!(count, 0, "allocations per 1000 cycles");
 }
+
+// ---------------------------------------------------------------- the ninth hostile review
+
+/// Six scripted drives for the master's own rules (the ninth hostile review's drives, which
+/// the simulated ones do not behave like): each takes a commanded transition at once; in
+/// Operation enabled it reports bit 12 (follows) when `follows`, and then takes the target.
+struct Scripted {
+    state: [DriveState; 6],
+    follows: [bool; 6],
+    mode: [i8; 6],
+    /// 0x606C, counts/s.
+    velocity: [i32; 6],
+    position: [i32; 6],
+    quick_stop_stays: bool,
+}
+
+impl Scripted {
+    fn new(position: i32) -> Self {
+        Self {
+            state: [DriveState::SwitchOnDisabled; 6],
+            follows: [true; 6],
+            mode: [MODE_CSP; 6],
+            velocity: [0; 6],
+            position: [position; 6],
+            quick_stop_stays: true,
+        }
+    }
+
+    fn tx(&self) -> [Option<TxPdo>; 6] {
+        core::array::from_fn(|i| {
+            let oe = self.state[i] == DriveState::OperationEnabled;
+            let follows = if oe && self.follows[i] { 0x1000 } else { 0 };
+            Some(TxPdo {
+                statusword: self.state[i].statusword_bits() | follows,
+                modes_display: self.mode[i],
+                position_actual: self.position[i],
+                velocity_actual: self.velocity[i],
+                ..TxPdo::default()
+            })
+        })
+    }
+
+    fn apply(&mut self, rx: &[RxPdo; 6]) {
+        for (i, r) in rx.iter().enumerate() {
+            let command = Command::from_controlword(r.controlword);
+            if let Some(t) = commanded(self.state[i], command, false, self.quick_stop_stays) {
+                self.state[i] = t.to;
+            }
+            if self.state[i] == DriveState::OperationEnabled && self.follows[i] {
+                self.position[i] = r.target_position;
+            }
+        }
+    }
+
+    /// One cycle at `t`: the master receives, then sends `commands`; the drives take them.
+    fn cycle(&mut self, m: &mut Master, t: f64, commands: Option<(&PerLeg, &PerLeg)>) {
+        m.receive(t, &self.tx());
+        let rx = m.send(commands);
+        self.apply(&rx);
+    }
+}
+
+fn scripted_master() -> (Master, Units, i32) {
+    let model = common::reference();
+    let units = drive_units(&model);
+    let home = units.counts(0, 1.7).unwrap();
+    let params = MasterParams {
+        period_s: 0.01,
+        ..MasterParams::default()
+    };
+    (Master::new(params, units).unwrap(), units, home)
+}
+
+#[test]
+fn regression_a_drive_staying_in_quick_stop_with_a_jittering_velocity_was_left_powered() {
+    // Before: disable voltage only at 0x606C == 0 exactly; an encoder's +-2 counts/s at rest
+    // left six drives in Quick stop active (powered) for good, the command reporting them
+    // disabled. Now at rest within `standstill_velocity`, or after `quick_stop_timeout`.
+    for (jitter, cycles_at_most) in [(2, 3), (-2_000_000, 205)] {
+        let (mut m, _, home) = scripted_master();
+        let mut d = Scripted::new(home);
+        m.enable().unwrap();
+        for k in 0..20 {
+            d.cycle(&mut m, 0.01 * k as f64, None);
+        }
+        assert_eq!(m.state(), MasterState::Enabled);
+        m.quick_stop();
+        let mut off = None;
+        for k in 20..400 {
+            d.velocity = [if k % 2 == 0 { jitter } else { -jitter }; 6];
+            d.cycle(&mut m, 0.01 * k as f64, None);
+            if d.state.iter().all(|s| *s == DriveState::SwitchOnDisabled) {
+                off = Some(k - 20);
+                break;
+            }
+        }
+        let off = off.expect("left powered");
+        assert!(
+            off <= cycles_at_most,
+            "jitter {jitter}: off after {off} cycles"
+        );
+        // One cycle more: the master has seen it.
+        d.cycle(&mut m, 0.01 * (off + 21) as f64, None);
+        assert_eq!(m.state(), MasterState::Disabled);
+    }
+}
+
+#[test]
+fn regression_a_drive_in_operation_enabled_that_did_not_follow_yet_got_a_step() {
+    // Before: Operation enabled counted as following, bit 12 unread: a drive ignoring its
+    // target for 30 cycles (a brake releasing) while the platform sagged got the whole 35 mm
+    // back in one cycle. Now enabling waits for bit 12 with the target at the measured
+    // position, and a drive that stops following while enabled is a fault.
+    let (mut m, units, home) = scripted_master();
+    let mut d = Scripted::new(home);
+    d.follows = [false; 6];
+    m.enable().unwrap();
+    let sag = units.counts(0, 1.7 - 1e-3).unwrap() - home; // -1 mm a cycle, not following
+    for k in 0..30 {
+        d.cycle(&mut m, 0.01 * k as f64, None);
+        if d.state[0] == DriveState::OperationEnabled {
+            d.position = [d.position[0] + sag; 6];
+        }
+        assert_ne!(m.state(), MasterState::Enabled, "cycle {k}");
+    }
+    d.follows = [true; 6];
+    let before = d.position[0];
+    for k in 30..40 {
+        d.cycle(&mut m, 0.01 * k as f64, None);
+    }
+    assert_eq!(m.state(), MasterState::Enabled);
+    let step = units.distance_m(d.position[0] - before).abs();
+    assert!(step < 2e-3, "stepped {step} m on following");
+    // Enabled, a drive that stops following: a fault naming it, the drives quick-stopped.
+    d.follows[3] = false;
+    d.cycle(&mut m, 0.40, None);
+    let f = m.fault().copied().unwrap();
+    assert_eq!((f.leg, f.kind), (4, FaultKind::NotFollowing));
+}
+
+/// A master enabling drives whose 0x6061 reads 0 until Operation enabled, then `shown`.
+fn enabled_showing(shown: [i8; 6]) -> Master {
+    let (mut m, _, home) = scripted_master();
+    let mut d = Scripted::new(home);
+    d.mode = [0; 6];
+    m.enable().unwrap();
+    for k in 0..20 {
+        d.cycle(&mut m, 0.01 * k as f64, None);
+        if d.state[0] == DriveState::OperationEnabled {
+            d.mode = shown;
+        }
+    }
+    m
+}
+
+#[test]
+fn a_drive_showing_its_mode_only_once_enabled_is_enabled_and_a_wrong_one_refused() {
+    // A drive may apply 0x6060 on the enable transition, 0x6061 reading 0 before: before, the
+    // master waited for 8 in Switched on until the enable timeout.
+    assert_eq!(enabled_showing([MODE_CSP; 6]).state(), MasterState::Enabled);
+    // One that shows another mode once in Operation enabled (9: cyclic synchronous
+    // velocity): refused at once.
+    let mut shown = [MODE_CSP; 6];
+    shown[2] = 9;
+    let f = enabled_showing(shown).fault().copied().unwrap();
+    assert_eq!((f.leg, f.kind), (3, FaultKind::WrongMode));
+}
+
+#[test]
+fn a_stroke_beyond_32_bit_counts_is_told_and_a_period_above_a_second_refused() {
+    let model = common::reference();
+    let units = drive_units(&model);
+    let m = Master::new(MasterParams::default(), units).unwrap();
+    assert_eq!(
+        m.stroke_in_range(model.min_length_m, model.max_length_m),
+        [true; 6]
+    );
+    // Offsets that put 0x6064 near 2^31 at home: the stroke's top wraps.
+    let far = Units::new(UnitsParams {
+        offset_m: [1.7 - (i32::MAX as f64 - 1000.0) / units.counts_per_m(); 6],
+        ..*units.params()
+    })
+    .unwrap();
+    let m = Master::new(MasterParams::default(), far).unwrap();
+    assert_eq!(
+        m.stroke_in_range(model.min_length_m, model.max_length_m),
+        [false; 6]
+    );
+    let slow = MasterParams {
+        period_s: 1e300,
+        ..MasterParams::default()
+    };
+    assert!(format!("{}", Master::new(slow, units).unwrap_err()).contains("drives.period"));
+}

@@ -128,7 +128,7 @@ impl Cia402Master {
     const TX_BYTES: usize = TX_BYTES;
 
     #[new]
-    #[pyo3(signature = (platform, period, *, rated_current = None, offsets = None, following_error_limit = None, max_missed_cycles = None, enable_timeout = None, max_step = None, watchdog_periods = None))]
+    #[pyo3(signature = (platform, period, *, rated_current = None, offsets = None, following_error_limit = None, max_missed_cycles = None, enable_timeout = None, max_step = None, watchdog_periods = None, standstill_velocity = None, quick_stop_timeout = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         #[pyo3(from_py_with = platform_arg)] platform: PyRef<'_, Platform>,
@@ -140,6 +140,8 @@ impl Cia402Master {
         enable_timeout: Option<&Bound<'_, PyAny>>,
         max_step: Option<&Bound<'_, PyAny>>,
         watchdog_periods: Option<&Bound<'_, PyAny>>,
+        standstill_velocity: Option<&Bound<'_, PyAny>>,
+        quick_stop_timeout: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let units = units(
             platform.model(),
@@ -166,6 +168,16 @@ impl Cia402Master {
             enable_timeout_s: or(enable_timeout, "enable_timeout", d.enable_timeout_s)?,
             max_step_m: or(max_step, "max_step", d.max_step_m)?,
             watchdog_periods: or(watchdog_periods, "watchdog_periods", d.watchdog_periods)?,
+            standstill_velocity_m_s: or(
+                standstill_velocity,
+                "standstill_velocity",
+                d.standstill_velocity_m_s,
+            )?,
+            quick_stop_timeout_s: or(
+                quick_stop_timeout,
+                "quick_stop_timeout",
+                d.quick_stop_timeout_s,
+            )?,
         };
         let inner = Master::new(params, units).map_err(|e| to_py(&e, ""))?;
         Ok(Self {
@@ -305,6 +317,23 @@ impl Cia402Master {
             .drive_states()
             .iter()
             .map(|s| s.map(name))
+            .collect()
+    }
+
+    /// Per leg, leg 1 first: whether both ends of the stroke `min_length .. max_length` (m)
+    /// are 32-bit position counts with the offsets (else 0x6064 wraps inside the stroke).
+    fn stroke_in_range(&self, min_length: f64, max_length: f64) -> [bool; 6] {
+        self.inner.stroke_in_range(min_length, max_length)
+    }
+
+    /// Per drive, leg 1 first: its last statusword 0x6041 and modes of operation display
+    /// 0x6061 as `(statusword, mode)`, `None` when never received (for an operator's message).
+    #[getter]
+    fn drive_reports(&self) -> Vec<Option<(u16, i8)>> {
+        self.inner
+            .last_reports()
+            .iter()
+            .map(|r| r.map(|p| (p.statusword, p.modes_display)))
             .collect()
     }
 

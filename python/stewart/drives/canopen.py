@@ -57,6 +57,9 @@ class CanopenError(StewartError):
 # What python-canopen raises when an SDO is refused or not answered (2.x has no common base).
 _SDO_ERRORS = (canopen.SdoAbortedError, canopen.SdoCommunicationError)
 
+#: SDO abort codes of an object or subindex the drive does not have (CiA 301).
+_NO_OBJECT = frozenset({0x06020000, 0x06090011})
+
 
 @dataclass(frozen=True)
 class Identity:
@@ -64,12 +67,16 @@ class Identity:
 
     node_id: int
     vendor_id: int
-    product_code: int
-    revision: int
-    serial: int
+    product_code: int | None
+    """0x1018:02, None when the drive has none (CiA 301: only the vendor id is mandatory)."""
+    revision: int | None
+    """0x1018:03, or None."""
+    serial: int | None
+    """0x1018:04, or None."""
     device_type: int
     supported_modes: int
     rated_current_a: float
+    """0x6075 (A), or the machine file's ``drives.rated_current`` when given (then not read)."""
 
 
 def split(mapping: Sequence[Entry], limit: int = PDO_BYTES) -> list[list[Entry]]:
@@ -140,7 +147,8 @@ class CanopenDrives:
     **master : float or int or sequence of float
         ``Cia402Master``'s settings (``offsets``, ``following_error_limit``,
         ``max_missed_cycles``, ``enable_timeout``, ``max_step``, ``watchdog_periods``,
-        ``rated_current`` to override 0x6075).
+        ``standstill_velocity``, ``quick_stop_timeout``, ``rated_current`` to override
+        0x6075).
     """
 
     def __init__(
@@ -202,6 +210,14 @@ class CanopenDrives:
             raise CanopenError("the process images need more than four PDOs per direction")
         self._lock = threading.Condition()
         self._frames: list[list[bytes | None]] = [[None] * len(self._tx_pdos) for _ in ids]
+        # This cycle, per drive and TPDO: frames taken, and whether a stale one (stamped
+        # before the SYNC) came; and per drive whether its answer was missing last cycle.
+        self._counts = [[0] * len(self._tx_pdos) for _ in ids]
+        self._stale_seen = [[False] * len(self._tx_pdos) for _ in ids]
+        self._suspect = [False] * len(ids)
+        #: TPDO frames dropped because their length is not the mapping's, per leg: (TPDO
+        #: number 1-4, bytes received, bytes mapped) of the last one.
+        self.wrong_length: dict[int, tuple[int, int, int]] = {}
         self._subscribed: list[tuple[int, Callable[[int, bytes, float], None]]] = []
         self._start = 0.0
         self._last_sync = 0.0
@@ -209,6 +225,8 @@ class CanopenDrives:
         #: TPDO frames not used because they were received before the SYNC of the cycle
         #: they were handled in (they answer an earlier one), since :meth:`configure`.
         self.stale_frames = 0
+        #: Frames the interface refused to transmit (SYNCs and RPDOs), since construction.
+        self.tx_errors = 0
         #: Whether each drive's TPDOs all came in the last :meth:`receive`.
         self.answered = [False] * 6
         self._syncs = 0
@@ -229,6 +247,23 @@ class CanopenDrives:
             ) from None
         return value
 
+    def _upload_optional(self, k: int, index: int, sub: int, fmt: str) -> int | None:
+        # An object CiA 301 leaves optional: None when the drive answers that it has none.
+        try:
+            data = self.nodes[k].sdo.upload(index, sub)
+            value: int = struct.unpack("<" + fmt, data[: struct.calcsize(fmt)])[0]
+        except canopen.SdoAbortedError as exc:
+            if exc.code in _NO_OBJECT:
+                return None
+            raise CanopenError(
+                f"node {self.node_ids[k]}: reading 0x{index:04X}:{sub:02X} failed: {exc}"
+            ) from None
+        except (*_SDO_ERRORS, struct.error) as exc:
+            raise CanopenError(
+                f"node {self.node_ids[k]}: reading 0x{index:04X}:{sub:02X} failed: {exc}"
+            ) from None
+        return value
+
     def _download(self, k: int, index: int, sub: int, fmt: str, value: int) -> None:
         try:
             self.nodes[k].sdo.download(index, sub, struct.pack("<" + fmt, value))
@@ -242,10 +277,23 @@ class CanopenDrives:
         node_id = self.node_ids[k]
         for p in range(4):
             cob_id = (TPDO_COB_IDS if tx else RPDO_COB_IDS)[p] + node_id
-            # CiA 301: disable (COB-ID bit 31), clear the mapping, map, count, enable.
-            self._download(k, comm + p, 1, "I", 0x8000_0000 | cob_id)
+            # CiA 301: disable (COB-ID bit 31), clear the mapping, map, count, enable. A PDO
+            # not used is only disabled, and a drive without it (fewer PDOs) is fine.
             if p >= len(pdos):
+                try:
+                    self.nodes[k].sdo.download(comm + p, 1, struct.pack("<I", 0x8000_0000 | cob_id))
+                except canopen.SdoAbortedError as exc:
+                    if exc.code not in _NO_OBJECT:
+                        raise CanopenError(
+                            f"node {node_id}: writing 0x{comm + p:04X}:01 = "
+                            f"{0x8000_0000 | cob_id:#x} failed: {exc}"
+                        ) from None
+                except canopen.SdoCommunicationError as exc:
+                    raise CanopenError(
+                        f"node {node_id}: writing 0x{comm + p:04X}:01 failed: {exc}"
+                    ) from None
                 continue
+            self._download(k, comm + p, 1, "I", 0x8000_0000 | cob_id)
             self._download(k, comm + 0x200 + p, 0, "B", 0)
             for s, (index, sub, bits) in enumerate(pdos[p], start=1):
                 self._download(k, comm + 0x200 + p, s, "I", index << 16 | sub << 8 | bits)
@@ -268,6 +316,7 @@ class CanopenDrives:
             mode, refuses a mapping, or the rated currents differ and none is given.
         """
         idents = []
+        given = self._settings.get("rated_current")
         for k, node in enumerate(self.nodes):
             node.nmt.send_command(0x80)  # enter pre-operational: PDOs configurable
             device = self._upload(k, 0x1000, 0, "I")
@@ -285,12 +334,15 @@ class CanopenDrives:
                 Identity(
                     node_id=self.node_ids[k],
                     vendor_id=self._upload(k, 0x1018, 1, "I"),
-                    product_code=self._upload(k, 0x1018, 2, "I"),
-                    revision=self._upload(k, 0x1018, 3, "I"),
-                    serial=self._upload(k, 0x1018, 4, "I"),
+                    product_code=self._upload_optional(k, 0x1018, 2, "I"),
+                    revision=self._upload_optional(k, 0x1018, 3, "I"),
+                    serial=self._upload_optional(k, 0x1018, 4, "I"),
                     device_type=device,
                     supported_modes=modes,
-                    rated_current_a=self._upload(k, 0x6075, 0, "I") / 1000.0,
+                    # Given in the machine file, 0x6075 is not read (a drive may lack it).
+                    rated_current_a=float(given)
+                    if given is not None
+                    else self._upload(k, 0x6075, 0, "I") / 1000.0,
                 )
             )
         settings = dict(self._settings)
@@ -325,13 +377,22 @@ class CanopenDrives:
 
     def _on_tpdo(self, k: int, p: int, size: int) -> Callable[[int, bytes, float], None]:
         def on_frame(can_id: int, data: bytes, timestamp: float) -> None:
-            if len(data) == size:
-                with self._lock:
-                    if self.wall_clock_stamps and timestamp < self._sync_stamp:
-                        self.stale_frames += 1  # on the bus before this cycle's SYNC
-                        return
-                    self._frames[k][p] = bytes(data)
-                    self._lock.notify()
+            if len(data) != size:
+                self.wrong_length[k + 1] = (p + 1, len(data), size)
+                return
+            with self._lock:
+                if self.wall_clock_stamps and timestamp < self._sync_stamp:
+                    self.stale_frames += 1  # on the bus before this cycle's SYNC
+                    self._stale_seen[k][p] = True
+                    return
+                if self._frames[k][p] is not None:
+                    # A second answer in one cycle: the first answered an earlier SYNC,
+                    # queued behind it (a drive that fell a SYNC behind). The last is this
+                    # cycle's.
+                    self.stale_frames += 1
+                self._frames[k][p] = bytes(data)
+                self._counts[k][p] += 1
+                self._lock.notify()
 
         return on_frame
 
@@ -359,8 +420,17 @@ class CanopenDrives:
         master = self._need_master()
         with self._lock:
             images: list[bytes | None] = []
-            for frames in self._frames:
-                images.append(None if None in frames else b"".join(f or b"" for f in frames))
+            for k, frames in enumerate(self._frames):
+                complete = None not in frames
+                if complete and not self._settled(k):
+                    # Missing last cycle, and one frame now: it may be last cycle's answer
+                    # arriving late (after this SYNC, so not stale by its stamp), with this
+                    # cycle's still to come. Not used: missing again, never a period old.
+                    self.stale_frames += sum(self._counts[k])
+                    images.append(None)
+                else:
+                    images.append(b"".join(f or b"" for f in frames) if complete else None)
+                self._suspect[k] = not complete
                 frames[:] = [None] * len(frames)
         self.answered = [image is not None for image in images]
         self.sampled_sync = (self._syncs, self._last_sync - self._start)
@@ -389,25 +459,52 @@ class CanopenDrives:
             at = 0
             for p, entries in enumerate(self._rx_pdos):
                 size = _size(entries)
-                self.network.send_message(RPDO_COB_IDS[p] + n, image[at : at + size])
+                self._transmit(
+                    self.network.send_message, RPDO_COB_IDS[p] + n, image[at : at + size]
+                )
                 at += size
+
+    def _transmit(self, send: Callable[..., Any], *args: Any) -> None:
+        # A frame the interface refuses (SocketCAN's full transmit queue, a bus-off) is lost
+        # like one lost on the bus, counted in `tx_errors`: a SYNC not sent leaves the drives'
+        # answers missing (the master's missed-cycle count decides), an RPDO the drive's last
+        # target. Before: the error ended `record` with a traceback and nothing written.
+        try:
+            send(*args)
+        except can.CanError:
+            self.tx_errors += 1
 
     def _sync(self) -> None:
         # Only the answers to this SYNC count for its cycle: an older frame is stale, also one
         # received before the SYNC went out but handled after (by its stamp, where the bus
         # stamps frames with the wall clock).
         with self._lock:
-            for frames in self._frames:
+            for k, frames in enumerate(self._frames):
                 frames[:] = [None] * len(frames)
+                self._counts[k] = [0] * len(frames)
+                self._stale_seen[k] = [False] * len(frames)
             self._sync_stamp = time.time()
-        self.network.sync.transmit()
+        self._transmit(self.network.sync.transmit)
         self._last_sync = time.perf_counter()
         self._syncs += 1
+
+    def _settled(self, k: int) -> bool:
+        # Drive k's frames can be taken as this cycle's: it answered last cycle, or, missing
+        # then, each of its TPDOs has come twice now (the late one and this cycle's) or once
+        # beside a stale one the stamp told (that late answer accounted for). Under the lock.
+        if not self._suspect[k]:
+            return True
+        return all(
+            n >= 2 or (n == 1 and seen)
+            for n, seen in zip(self._counts[k], self._stale_seen[k], strict=True)
+        )
 
     def _wait_for_answers(self, deadline: float) -> None:
         """Wait until every drive's TPDOs have come, or until ``deadline`` (perf_counter)."""
         with self._lock:
-            while any(None in frames for frames in self._frames):
+            while any(
+                None in frames or not self._settled(k) for k, frames in enumerate(self._frames)
+            ):
                 left = deadline - time.perf_counter()
                 if left <= 0 or not self._lock.wait(left):
                     return

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from stewart._core import InputError
-from stewart.machine.file import Machine
+from stewart.machine.file import MAX_PERIOD_S, Machine
 from stewart.machine.file import load_machine as _load_machine
 
 #: ``--sim-fault LEG:KIND[:VALUE]@TIME``: a fault injected into a simulated drive.
@@ -36,8 +36,10 @@ def _machine(args: argparse.Namespace) -> Machine:
     machine = _load_machine(args.machine)
     if args.period is None:
         return machine
-    if not (np.isfinite(args.period) and args.period > 0):
-        raise InputError(f"--period must be a finite number > 0 s, got {args.period}")
+    if not (np.isfinite(args.period) and 0 < args.period <= MAX_PERIOD_S):
+        raise InputError(
+            f"--period must be a number > 0 and at most {MAX_PERIOD_S:g} s, got {args.period}"
+        )
     return dataclasses.replace(machine, period=float(args.period))
 
 
@@ -79,12 +81,17 @@ def _open(args: argparse.Namespace, machine: Machine, scenario: Any = None) -> A
     return session
 
 
+def _hex8(value: int | None) -> str:
+    return "n/a" if value is None else f"0x{value:08X}"
+
+
 def _print_check(report: Any) -> bool:
     for ident in report.identities:
+        serial = "n/a" if ident.serial is None else ident.serial
         print(
             f"node {ident.node_id:>3}  vendor 0x{ident.vendor_id:08X} product "
-            f"0x{ident.product_code:08X} revision 0x{ident.revision:08X} serial "
-            f"{ident.serial}  rated {ident.rated_current_a:g} A"
+            f"{_hex8(ident.product_code)} revision {_hex8(ident.revision)} serial "
+            f"{serial}  rated {ident.rated_current_a:g} A"
         )
     lo, hi = report.stroke
     print(f"stroke    {lo:.4f} .. {hi:.4f} m")
@@ -106,7 +113,15 @@ def _print_check(report: Any) -> bool:
     if report.fault is not None:
         leg, kind, code, _ = report.fault
         print(f"fault     leg {leg}: {kind}, error code 0x{code:04X}")
-    return bool(all(report.inside) and report.fault is None and report.position is not None)
+    wraps = [i + 1 for i, ok in enumerate(report.in_counts) if not ok]
+    if wraps:
+        print(
+            f"counts    legs {wraps}: the stroke leaves the 32-bit position counts (0x6064 "
+            "wraps inside it): set the drives' home offset 0x607C and drives.offsets"
+        )
+    return bool(
+        all(report.inside) and not wraps and report.fault is None and report.position is not None
+    )
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -167,6 +182,7 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
         s.enable()
         print(f"enabled   {'position mode' if position_mode else 'compliance'}, {duration:g} s")
         log = s.follow(controller, reference, duration, on_cycle=on_cycle)
+        tx_errors = int(s.drives.tx_errors)
     col = log.column
     legs = np.column_stack([col(f"leg_length_{i}_m") for i in range(1, 7)])
     currents = np.column_stack([col(f"current_raw_{i}_a") for i in range(1, 7)])
@@ -183,6 +199,7 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
         "cycles_incomplete": int(np.sum(col("drives_answered") < 6)),
         "stale_frames": int(np.sum(col("stale_tpdos"))),
         "recorded": int(np.sum(ok)),
+        "tx_errors": tx_errors,
     }
     recording = Recording(
         time=col("time_s")[ok],
@@ -232,6 +249,8 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
             f"drive's answer to its SYNC ({tpdos['stale_frames']} late TPDOs dropped as stale); "
             "not in recording.csv"
         )
+    if tx_errors:
+        print(f"bus       {tx_errors} frames the interface refused to transmit (lost)")
     for t, cause, state in log.events:
         if cause != "reset" or t > 0.0:
             print(f"supervisor: {t:.3f} s {cause} -> {state}")

@@ -37,6 +37,9 @@ LIMITS: dict[str, str] = {
 }
 
 #: Every key a machine file may hold, by table (None: any key, checked where it is read).
+#: The longest cycle a machine file may ask for, s (the drive layer's bound, MasterParams).
+MAX_PERIOD_S = 1.0
+
 FIELDS: dict[str, frozenset[str] | None] = {
     "": frozenset(
         {"description", "platform", "period", "bus", "drives", "sim", "limits", *SECTIONS}
@@ -53,6 +56,8 @@ FIELDS: dict[str, frozenset[str] | None] = {
             "enable_timeout",
             "max_step",
             "watchdog_periods",
+            "standstill_velocity",
+            "quick_stop_timeout",
         }
     ),
     "sim": frozenset({"channel", "seed", "receive_window"}),
@@ -95,7 +100,8 @@ class Machine:
     master: dict[str, Any]
     """``CanopenDrives``' settings of the drive layer: ``offsets`` (m), ``rated_current`` (A),
     ``following_error_limit`` (m), ``max_missed_cycles``, ``enable_timeout`` (s), ``max_step``
-    (m), ``watchdog_periods``; the ones left out are the core's defaults."""
+    (m), ``watchdog_periods``, ``standstill_velocity`` (m/s), ``quick_stop_timeout`` (s); the
+    ones left out are the core's defaults."""
     controller: dict[str, Any] = field(default_factory=dict)
     """The controller's sections as in a scenario (may be empty)."""
     limits: dict[str, float] = field(default_factory=dict)
@@ -289,6 +295,8 @@ def read_machine(fields: dict[str, Any], base_dir: Path, source: str = "<machine
     period = r.number("period")
     if period is None:
         raise r.fail("period", "is missing (the cycle, s)")
+    if period > MAX_PERIOD_S:
+        raise r.fail("period", f"must be at most {MAX_PERIOD_S:g} s (a servo cycle)", period)
     bitrate = r.integer("bus.bitrate", 1, 10_000_000)
     bus = Bus(
         interface=r.string("bus.interface"),
@@ -310,7 +318,14 @@ def read_machine(fields: dict[str, Any], base_dir: Path, source: str = "<machine
     offsets = r.six("drives.offsets", float)
     if offsets is not None:
         master["offsets"] = [float(x) for x in offsets]
-    for key in ("rated_current", "following_error_limit", "enable_timeout", "max_step"):
+    for key in (
+        "rated_current",
+        "following_error_limit",
+        "enable_timeout",
+        "max_step",
+        "standstill_velocity",
+        "quick_stop_timeout",
+    ):
         value = r.number(f"drives.{key}")
         if value is not None:
             master[key] = value

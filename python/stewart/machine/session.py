@@ -104,6 +104,8 @@ class CheckReport:
     euler: np.ndarray | None
     """(3,) rad, ZXZ."""
     fault: tuple[int, str, int, float] | None
+    in_counts: list[bool]
+    """Per leg: whether its whole stroke is 32-bit position counts (else 0x6064 wraps)."""
 
     @property
     def inside(self) -> list[bool]:
@@ -225,7 +227,13 @@ class MachineSession:
         legs = np.array(seen) if seen else np.full((1, 6), np.nan)
         missing = [i + 1 for i in range(6) if not np.any(np.isfinite(legs[:, i]))]
         if missing:
-            raise MachineFault(f"no position from the drives of legs {missing}")
+            why = "".join(
+                f"; leg {leg}'s TPDO{pdo} came with {got} bytes, its mapping has {mapped}"
+                " (a drive padding its PDOs, or another mapping: they are not used)"
+                for leg, (pdo, got, mapped) in sorted(self.drives.wrong_length.items())
+                if leg in missing
+            )
+            raise MachineFault(f"no position from the drives of legs {missing}{why}")
         return np.asarray(np.nanmedian(legs, axis=0))
 
     def check(self) -> CheckReport:
@@ -251,6 +259,7 @@ class MachineSession:
             position=position,
             euler=euler,
             fault=self.master.fault,
+            in_counts=list(self.master.stroke_in_range(p.min_length, p.max_length)),
         )
 
     def _fault_text(self) -> str:
@@ -259,6 +268,20 @@ class MachineSession:
             return "no fault"
         leg, kind, code, t = f
         return f"leg {leg}: {kind}, error code 0x{code:04X} at {t:.3f} s"
+
+    def _drive_report(self) -> str:
+        # What each drive last said: its state, statusword (bit 12: follows the target) and
+        # modes of operation display 0x6061 (8: cyclic synchronous position).
+        parts = []
+        for leg, (state, report) in enumerate(
+            zip(self.master.drive_states, self.master.drive_reports, strict=True), start=1
+        ):
+            if report is None:
+                parts.append(f"leg {leg}: no answer")
+            else:
+                word, mode = report
+                parts.append(f"leg {leg}: {state}, statusword 0x{word:04X}, 0x6061 = {mode}")
+        return "; ".join(parts)
 
     def enable(self, timeout: float = 10.0) -> np.ndarray:
         """Walk the drives to Operation enabled at their measured positions.
@@ -286,14 +309,24 @@ class MachineSession:
                 f"({np.array2string(report.leg_lengths, precision=4)} m): not enabled; "
                 "check the offsets (drives.offsets) or move the legs by hand"
             )
+        wraps = [i + 1 for i, ok in enumerate(report.in_counts) if not ok]
+        if wraps:
+            raise MachineFault(
+                f"legs {wraps}: the stroke is beyond the drives' 32-bit position counts with "
+                "drives.offsets (0x6064 would wrap inside it, a multi-turn encoder's count near "
+                "2^31): not enabled; set the drives' home offset (0x607C) so that the stroke's "
+                "counts are small, and drives.offsets to match"
+            )
         if m.state not in ("disabled", "enabling", "enabled"):
             why = self._fault_text() if m.fault else "the quick stop has not completed"
             raise MachineFault(f"cannot enable from {m.state!r} ({why})")
         m.enable()
         self.drives.run(timeout, until=lambda: m.state in ("enabled", "fault"))
         if m.state != "enabled":
-            why = self._fault_text() if m.fault else f"drive states {m.drive_states}"
-            raise MachineFault(f"the drives did not reach Operation enabled: {why}")
+            why = self._fault_text() if m.fault else "not in time"
+            raise MachineFault(
+                f"the drives did not reach Operation enabled: {why}; {self._drive_report()}"
+            )
         return np.asarray(m.targets)
 
     def hold(self, duration: float) -> float:
@@ -495,9 +528,41 @@ class MachineSession:
             stop_time=stop_time,
         )
 
+    def power_down(self, timeout: float = 5.0) -> bool:
+        """Cycle until no drive that answers is powered: what every way out ends with.
+
+        Enabled or enabling, the drives get their quick stop; in fault the master sends
+        powered drives the quick stop and disable voltage once at rest (or after
+        ``drives.quick_stop_timeout``); disabled, disable voltage. Before: a failed enable
+        (a drive too slow, or one faulting on the way) left the other five in Operation
+        enabled, the bus's last cycle being the one that latched the fault.
+
+        Returns
+        -------
+        bool
+            Whether every drive that answers is off (not powered).
+        """
+        if self.drives.master is None:
+            return True
+        m = self.master
+        if m.state in ("enabled", "enabling"):
+            m.quick_stop()
+
+        def off() -> bool:
+            answered = self.drives.answered
+            return not any(s in POWERED and answered[i] for i, s in enumerate(m.drive_states))
+
+        if not off() or m.state == "quick_stopping":
+            self.drives.run(timeout, until=lambda: off() and m.state != "quick_stopping")
+        return off()
+
     def close(self) -> None:
-        """Stop the nodes by NMT and leave the bus (the simulated drives too)."""
+        """Power the drives down, stop them by NMT, leave the bus (simulated drives too)."""
         try:
+            try:
+                self.power_down()
+            except Exception as exc:  # the bus itself failing: NMT stop is still tried
+                print(f"warning   powering the drives down failed: {exc}", file=sys.stderr)
             self.drives.close()
         finally:
             sys.setswitchinterval(self._switch)

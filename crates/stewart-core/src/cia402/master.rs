@@ -20,13 +20,22 @@
 //!   the bus layer tells): [`FaultKind::NoResponse`] (code 0x8130, CiA 301 life guard/heartbeat);
 //! - a gap between cycles beyond the watchdog: [`FaultKind::MissedCycle`];
 //! - Operation enabled not reached within the enable timeout: [`FaultKind::EnableTimeout`];
+//! - while enabled, a drive that no longer follows the target (statusword bit 12 clear in
+//!   cyclic synchronous position mode): [`FaultKind::NotFollowing`]. Enabling completes only
+//!   once every drive reports it (a drive in Operation enabled that does not follow yet, a
+//!   brake releasing, is sent its measured position meanwhile: no jump when it begins);
 //! - a command further from the last target than `max_step_m`: [`FaultKind::TargetJump`] (the
 //!   target is held).
+//!
+//! A quick stop ends with disable voltage for a drive that stays in Quick stop active (option
+//! codes 5-8) once it is at rest, `|0x606C|` within `standstill_velocity_m_s` (an encoder's
+//! velocity is never exactly zero), or after `quick_stop_timeout_s` in it whatever its speed.
 
 use super::od::{ERROR_FOLLOWING, MODE_CSP};
 use super::pdo::{RxPdo, TxPdo};
 use super::state::{
-    Command, DriveState, CW_FAULT_RESET, SW_CSP_FOLLOWING_ERROR, SW_INTERNAL_LIMIT,
+    Command, DriveState, CW_FAULT_RESET, SW_CSP_FOLLOWING_ERROR, SW_CSP_FOLLOWS_TARGET,
+    SW_INTERNAL_LIMIT,
 };
 use super::units::{CurrentSource, Units};
 use crate::error::{Error, Result};
@@ -34,6 +43,9 @@ use crate::pose::PerLeg;
 
 /// The CiA 301 emergency error code the master records for a drive that stopped answering.
 pub const ERROR_NO_RESPONSE: u16 = 0x8130;
+
+/// The longest cycle period the master takes, s.
+pub const MAX_PERIOD_S: f64 = 1.0;
 
 /// The master's settings; validated by [`Master::new`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,11 +64,16 @@ pub struct MasterParams {
     pub max_step_m: f64,
     /// A gap between cycles above this many periods is a missed cycle.
     pub watchdog_periods: f64,
+    /// A drive in Quick stop active is at rest, and sent disable voltage, once `|0x606C|` is
+    /// within this, m/s.
+    pub standstill_velocity_m_s: f64,
+    /// A drive in Quick stop active this long is sent disable voltage whatever its speed, s.
+    pub quick_stop_timeout_s: f64,
 }
 
 impl Default for MasterParams {
     /// 1 kHz, 5 mm following error, 2 missed cycles, 2 s to enable, 2 mm per cycle (2 m/s),
-    /// 3 periods' watchdog.
+    /// 3 periods' watchdog, at rest below 1 mm/s, 2 s of quick stop at most.
     fn default() -> Self {
         Self {
             period_s: 1e-3,
@@ -65,6 +82,8 @@ impl Default for MasterParams {
             enable_timeout_s: 2.0,
             max_step_m: 2e-3,
             watchdog_periods: 3.0,
+            standstill_velocity_m_s: 1e-3,
+            quick_stop_timeout_s: 2.0,
         }
     }
 }
@@ -78,10 +97,19 @@ impl MasterParams {
             ("drives.following_error_limit", self.following_error_limit_m),
             ("drives.enable_timeout", self.enable_timeout_s),
             ("drives.max_step", self.max_step_m),
+            ("drives.standstill_velocity", self.standstill_velocity_m_s),
+            ("drives.quick_stop_timeout", self.quick_stop_timeout_s),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(field, v, "must be finite and > 0");
             }
+        }
+        if !(self.period_s <= MAX_PERIOD_S) {
+            return bad(
+                "drives.period",
+                self.period_s,
+                "must be at most 1 s (a servo cycle)",
+            );
         }
         if !(self.watchdog_periods.is_finite() && self.watchdog_periods >= 1.0) {
             return bad(
@@ -128,6 +156,8 @@ pub enum FaultKind {
     EnableTimeout = 7,
     /// A command would have moved the target further than one cycle allows.
     TargetJump = 8,
+    /// The drive no longer follows the target (statusword bit 12 clear) while enabled.
+    NotFollowing = 9,
 }
 
 impl FaultKind {
@@ -142,6 +172,7 @@ impl FaultKind {
             K::MissedCycle,
             K::EnableTimeout,
             K::TargetJump,
+            K::NotFollowing,
         ]
         .into_iter()
         .find(|k| *k as u8 == v)
@@ -208,6 +239,8 @@ struct Axis {
     velocity: i32,
     /// The last controlword sent.
     controlword: u16,
+    /// Cycles in a row the drive has reported Quick stop active.
+    quick_stop_cycles: u32,
 }
 
 /// The six drives' master. Never allocates, panics or logs.
@@ -269,6 +302,23 @@ impl Master {
             a.ever
                 .then(|| DriveState::from_statusword(a.last.statusword))
                 .flatten()
+        })
+    }
+
+    /// Each drive's last TxPDO (`None`: never received): its statusword and 0x6061, for an
+    /// operator's message.
+    pub fn last_reports(&self) -> [Option<TxPdo>; 6] {
+        core::array::from_fn(|i| self.axes[i].ever.then_some(self.axes[i].last))
+    }
+
+    /// Per leg, whether both ends of the stroke `min_length_m .. max_length_m` (m) are
+    /// position counts the drive can hold (32 bits, with the offsets): a stroke that leaves
+    /// them wraps 0x6064 inside it (a multi-turn encoder's count near 2^31), and every command
+    /// past the wrap would be refused as a jump.
+    pub fn stroke_in_range(&self, min_length_m: f64, max_length_m: f64) -> [bool; 6] {
+        core::array::from_fn(|i| {
+            self.units.counts(i, min_length_m).is_some()
+                && self.units.counts(i, max_length_m).is_some()
         })
     }
 
@@ -393,6 +443,12 @@ impl Master {
                 continue;
             }
             let state = DriveState::from_statusword(last.statusword);
+            let a = &mut self.axes[i];
+            a.quick_stop_cycles = if state == Some(DriveState::QuickStopActive) {
+                a.quick_stop_cycles.saturating_add(1)
+            } else {
+                0
+            };
             if state == Some(DriveState::OperationEnabled)
                 && last.statusword & SW_INTERNAL_LIMIT != 0
             {
@@ -407,12 +463,22 @@ impl Master {
                 }
                 continue;
             }
+            if self.state == MasterState::Enabling
+                && state == Some(DriveState::OperationEnabled)
+                && last.modes_display != MODE_CSP
+                && last.modes_display != 0
+            {
+                self.latch(i + 1, FaultKind::WrongMode, last.error_code);
+                continue;
+            }
             if self.state == MasterState::Enabled {
                 let code = |c: u16| if c != 0 { c } else { ERROR_FOLLOWING };
                 if state != Some(DriveState::OperationEnabled) {
                     self.latch(i + 1, FaultKind::LeftOperationEnabled, last.error_code);
                 } else if last.modes_display != MODE_CSP {
                     self.latch(i + 1, FaultKind::WrongMode, last.error_code);
+                } else if last.statusword & SW_CSP_FOLLOWS_TARGET == 0 {
+                    self.latch(i + 1, FaultKind::NotFollowing, last.error_code);
                 } else if !(self.units.distance_m(last.following_error).abs()
                     <= self.params.following_error_limit_m)
                     || last.statusword & SW_CSP_FOLLOWING_ERROR != 0
@@ -448,6 +514,16 @@ impl Master {
         }
     }
 
+    /// Whether drive `i` (in `state`) follows the targets: Operation enabled in cyclic
+    /// synchronous position mode, sent enable operation, and reporting statusword bit 12.
+    fn follows(&self, i: usize, state: Option<DriveState>) -> bool {
+        let a = &self.axes[i];
+        state == Some(DriveState::OperationEnabled)
+            && a.last.modes_display == MODE_CSP
+            && a.last.statusword & SW_CSP_FOLLOWS_TARGET != 0
+            && a.controlword == Command::EnableOperation.controlword()
+    }
+
     /// State changes that follow from what the drives report: enabling completes or times
     /// out, a quick stop completes, a fault reset completes.
     fn advance_modes(&mut self) {
@@ -455,11 +531,7 @@ impl Master {
         match self.state {
             MasterState::Enabling => {
                 self.enabling_cycles = self.enabling_cycles.saturating_add(1);
-                let ready = (0..6).all(|i| {
-                    states[i] == Some(DriveState::OperationEnabled)
-                        && self.axes[i].last.modes_display == MODE_CSP
-                        && self.axes[i].controlword == Command::EnableOperation.controlword()
-                });
+                let ready = (0..6).all(|i| self.follows(i, states[i]));
                 if ready {
                     self.state = MasterState::Enabled;
                 } else if self.enabling_cycles as f64 * self.params.period_s
@@ -508,6 +580,7 @@ impl Master {
         let states = self.drive_states();
         let mut jump = None;
         for i in 0..6 {
+            let follows = self.follows(i, states[i]);
             let a = &mut self.axes[i];
             let powered_or_unknown = |s: Option<DriveState>| {
                 matches!(
@@ -515,12 +588,13 @@ impl Master {
                     Some(DriveState::OperationEnabled | DriveState::QuickStopActive)
                 )
             };
-            // Until the drive follows, its target is where it is: enabling takes that on.
+            // Until the drive follows, its target is where it is: enabling takes that on (also
+            // in Operation enabled before the drive reports it follows, statusword bit 12).
             let following = self.state == MasterState::Enabled
-                || (self.state == MasterState::Enabling
-                    && states[i] == Some(DriveState::OperationEnabled)
-                    && a.controlword == Command::EnableOperation.controlword());
-            if !following && !powered_or_unknown(states[i]) {
+                || (self.state == MasterState::Enabling && follows);
+            let waiting = self.state == MasterState::Enabling
+                && states[i] == Some(DriveState::OperationEnabled);
+            if !following && (waiting || !powered_or_unknown(states[i])) {
                 if a.ever {
                     a.target = a.last.position_actual;
                 }
@@ -572,7 +646,11 @@ impl Master {
                 MasterState::Enabling => match s {
                     Some(DriveState::SwitchOnDisabled) => Command::Shutdown,
                     Some(DriveState::ReadyToSwitchOn) => Command::SwitchOn,
-                    Some(DriveState::SwitchedOn) if a.last.modes_display == MODE_CSP => {
+                    // In CSP, or no mode shown yet (a drive may apply 0x6060 on the enable
+                    // transition); another mode is refused once in Operation enabled.
+                    Some(DriveState::SwitchedOn)
+                        if a.last.modes_display == MODE_CSP || a.last.modes_display == 0 =>
+                    {
                         Command::EnableOperation
                     }
                     Some(DriveState::SwitchedOn) => Command::SwitchOn,
@@ -580,8 +658,14 @@ impl Master {
                     _ => Command::DisableVoltage,
                 },
                 MasterState::QuickStopping | MasterState::Fault => match s {
-                    // Stopped on the quick-stop ramp (option codes 5-8 stay there): off.
-                    Some(DriveState::QuickStopActive) if a.last.velocity_actual == 0 => {
+                    // Stopped on the quick-stop ramp (option codes 5-8 stay there), or in it
+                    // longer than the ramp can take: off.
+                    Some(DriveState::QuickStopActive)
+                        if self.units.velocity_m_s(a.last.velocity_actual).abs()
+                            <= self.params.standstill_velocity_m_s
+                            || a.quick_stop_cycles as f64 * self.params.period_s
+                                >= self.params.quick_stop_timeout_s =>
+                    {
                         Command::DisableVoltage
                     }
                     Some(
