@@ -1423,7 +1423,7 @@ fn prepare(
             return Err(Error::InvalidLegParameter {
                 field: "recording",
                 leg: i + 1,
-                rule: "the leg must move both ways faster than 20 times friction_smoothing_velocity to identify its friction",
+                rule: "the leg must move both ways faster than 20 times actuator.friction_smoothing_velocity (the platform file's, 1 mm/s by default: 20 mm/s) to identify its friction: record a faster motion, or on a machine whose legs are that slow give its friction law's own smoothing velocity in the platform file",
             });
         }
     }

@@ -190,3 +190,23 @@ fn a_value_the_configuration_sets_is_kept_on_any_machine() {
     assert_eq!(s.contact_force_limit_n, 90.0);
     assert_eq!(s.wrench_component_limits, [1.0, 1.0, 1.0, 2.0, 2.0, 2.0]);
 }
+
+#[test]
+fn regression_the_leg_speed_limit_ignored_the_platform_files_max_leg_speed() {
+    // A desktop hexapod declaring 10 mm/s: before, the supervisor's 0.5 m/s default let its
+    // legs be commanded at 48 mm/s (the tenth hostile review). Now the file's limit is the
+    // default and a bound on a larger setting; a file without one keeps 0.5 m/s and takes
+    // any setting.
+    let speed = |file: Option<f64>, set: &str| {
+        let mut p = common::reference().params;
+        p.limits.max_leg_speed = file;
+        let sup: SupervisorSpec = serde_json::from_str(set).unwrap();
+        sup.params(&MachineScale::of(&p)).rate.velocity_m_s
+    };
+    assert_eq!(speed(Some(0.01), "{}"), 0.01);
+    assert_eq!(speed(Some(0.01), r#"{"velocity_limit": 0.5}"#), 0.01);
+    assert_eq!(speed(Some(0.01), r#"{"velocity_limit": 0.005}"#), 0.005);
+    assert_eq!(speed(None, "{}"), 0.5);
+    assert_eq!(speed(None, r#"{"velocity_limit": 2.0}"#), 2.0);
+    assert_eq!(speed(Some(0.5), "{}"), 0.5); // the reference platform's, as before
+}

@@ -16,8 +16,10 @@ use serde::Deserialize;
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SupervisorSpec {
-    /// Leg command speed limit, m/s.
-    pub velocity_limit: f64,
+    /// Leg command speed limit, m/s (absent: the machine's speed scale, the platform file's
+    /// `limits.max_leg_speed`, else 0.5 m/s). Never above the platform file's
+    /// `limits.max_leg_speed`: a larger one is taken down to it.
+    pub velocity_limit: Option<f64>,
     /// Leg command acceleration limit, m/s^2.
     pub acceleration_limit: f64,
     /// Leg command jerk limit, m/s^3 (absent: none).
@@ -48,7 +50,7 @@ impl Default for SupervisorSpec {
     fn default() -> Self {
         let d = crate::controller::supervisor::SupervisorParams::default();
         Self {
-            velocity_limit: d.rate.velocity_m_s,
+            velocity_limit: None,
             acceleration_limit: d.rate.acceleration_m_s2,
             jerk_limit: None,
             watchdog_periods: d.watchdog_periods,
@@ -68,7 +70,12 @@ impl SupervisorSpec {
     pub fn params(&self, scale: &MachineScale) -> crate::controller::supervisor::SupervisorParams {
         crate::controller::supervisor::SupervisorParams {
             rate: crate::controller::rate_limit::RateLimits {
-                velocity_m_s: self.velocity_limit,
+                velocity_m_s: match (self.velocity_limit, scale.max_leg_speed_m_s) {
+                    // (NaN stays, for the supervisor's check to refuse.)
+                    (Some(v), Some(file)) if v > file => file,
+                    (Some(v), _) => v,
+                    (None, _) => scale.speed_m_s,
+                },
                 acceleration_m_s2: self.acceleration_limit,
                 jerk_m_s3: self.jerk_limit.unwrap_or(f64::INFINITY),
             },

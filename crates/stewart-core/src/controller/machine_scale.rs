@@ -35,6 +35,9 @@ pub struct MachineScale {
     pub viscous_n_s_m: f64,
     /// Speed scale: the fastest a leg may move, m/s.
     pub speed_m_s: f64,
+    /// The platform file's `limits.max_leg_speed`, m/s, if it gives one: a bound on every leg
+    /// command, whatever the supervisor's `velocity_limit` says.
+    pub max_leg_speed_m_s: Option<f64>,
     /// A leg's force per ampere of motor current, N/A (`actuator::force_per_amp`).
     pub force_per_amp_n_a: f64,
 }
@@ -49,6 +52,7 @@ impl MachineScale {
         moment_n_m: 20.0 * 0.7 / 2.1,
         viscous_n_s_m: 200.0,
         speed_m_s: 0.5,
+        max_leg_speed_m_s: Some(0.5),
         // 2 pi 0.9 0.95 N m/A / 0.01 m, to the last bit.
         force_per_amp_n_a: 537.2123437638546,
     };
@@ -82,6 +86,7 @@ impl MachineScale {
             moment_n_m: force_n * radius / 2.1,
             viscous_n_s_m: viscous.abs(),
             speed_m_s: params.limits.max_leg_speed.unwrap_or(DEFAULT_SPEED_M_S),
+            max_leg_speed_m_s: params.limits.max_leg_speed,
             force_per_amp_n_a: crate::actuator::force_per_amp(&params.actuator),
         }
     }

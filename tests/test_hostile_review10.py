@@ -1,0 +1,49 @@
+"""Regressions of the tenth hostile review (2026-12-25: a user's own platform files, unlike
+the reference: a desktop hexapod, a 2 t motion simulator, joints on two radii)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import stewart
+from stewart.platform import preset_path
+from stewart.scenario import load_scenario
+from stewart.simulate import run
+
+
+@pytest.fixture
+def slow_platform(tmp_path):
+    """The reference platform declaring legs of at most 50 mm/s."""
+    text = preset_path("reference").read_text()
+    assert "max_leg_speed = 0.5" in text
+    path = tmp_path / "slow.toml"
+    path.write_text(text.replace("max_leg_speed = 0.5", "max_leg_speed = 0.05", 1))
+    return path
+
+
+@pytest.mark.parametrize("setting", [None, 0.5])
+def test_regression_leg_commands_were_faster_than_the_platform_files_max_leg_speed(
+    slow_platform, setting
+):
+    # Before: the supervisor's 0.5 m/s default (or a setting above the file's limit) let a
+    # desktop hexapod declaring 10 mm/s be commanded at 48 mm/s. Now its file bounds them.
+    sc = load_scenario("push").set("platform", str(slow_platform)).set("duration", 5.0)
+    if setting is not None:
+        sc = sc.set("supervisor.velocity_limit", setting)
+    fast = run(load_scenario("push").set("duration", 5.0)).summary["legs"]["cmd_max_speed_m_s"]
+    assert fast > 0.06  # the push moves the legs faster than the slow file allows
+    speed = run(sc).summary["legs"]["cmd_max_speed_m_s"]
+    assert speed <= 0.05 * (1 + 1e-9)
+
+
+def test_regression_identify_on_slow_legs_did_not_say_what_to_change():
+    # Before: "the leg must move both ways faster than 20 times friction_smoothing_velocity",
+    # with neither the speed it means nor the fix.
+    from stewart.identify import identify_arrays
+
+    t = np.arange(3000) * 1e-3
+    legs = 1.7 + 0.001 * np.sin(2 * np.pi * 0.5 * t)[:, None] * np.ones(6)  # 3 mm/s at most
+    currents = np.full((3000, 6), 0.5)
+    with pytest.raises(stewart.ParameterError, match=r"20 mm/s.*smoothing velocity"):
+        identify_arrays(stewart.load_platform("reference"), t, legs, currents)
