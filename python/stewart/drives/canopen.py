@@ -54,8 +54,8 @@ class CanopenError(StewartError):
     """A CANopen node refused or did not answer what the backend needs (names the node)."""
 
 
-# What python-canopen raises when an SDO is refused or not answered (2.x has no common base).
-_SDO_ERRORS = (canopen.SdoAbortedError, canopen.SdoCommunicationError)
+# python-canopen raises SdoAbortedError for an SDO refused, SdoCommunicationError for one not
+# answered (2.x has no common base): both are caught where an SDO is sent.
 
 #: SDO abort codes of an object or subindex the drive does not have (CiA 301).
 _NO_OBJECT = frozenset({0x06020000, 0x06090011})
@@ -237,41 +237,42 @@ class CanopenDrives:
 
     # ------------------------------------------------------------------ SDO
 
-    def _upload(self, k: int, index: int, sub: int, fmt: str) -> int:
-        try:
-            data = self.nodes[k].sdo.upload(index, sub)
-            value: int = struct.unpack("<" + fmt, data[: struct.calcsize(fmt)])[0]
-        except (*_SDO_ERRORS, struct.error) as exc:
-            raise CanopenError(
-                f"node {self.node_ids[k]}: reading 0x{index:04X}:{sub:02X} failed: {exc}"
-            ) from None
-        return value
+    def _failed(self, k: int, what: str, exc: Exception) -> CanopenError:
+        return CanopenError(f"node {self.node_ids[k]}: {what} failed: {exc}")
 
-    def _upload_optional(self, k: int, index: int, sub: int, fmt: str) -> int | None:
-        # An object CiA 301 leaves optional: None when the drive answers that it has none.
+    def _read(self, k: int, index: int, sub: int, fmt: str, optional: bool) -> int | None:
+        # `optional`: an object CiA 301 leaves optional, None when the drive has none.
         try:
             data = self.nodes[k].sdo.upload(index, sub)
             value: int = struct.unpack("<" + fmt, data[: struct.calcsize(fmt)])[0]
         except canopen.SdoAbortedError as exc:
-            if exc.code in _NO_OBJECT:
+            if optional and exc.code in _NO_OBJECT:
                 return None
-            raise CanopenError(
-                f"node {self.node_ids[k]}: reading 0x{index:04X}:{sub:02X} failed: {exc}"
-            ) from None
-        except (*_SDO_ERRORS, struct.error) as exc:
-            raise CanopenError(
-                f"node {self.node_ids[k]}: reading 0x{index:04X}:{sub:02X} failed: {exc}"
-            ) from None
+            raise self._failed(k, f"reading 0x{index:04X}:{sub:02X}", exc) from None
+        except (canopen.SdoCommunicationError, struct.error) as exc:
+            raise self._failed(k, f"reading 0x{index:04X}:{sub:02X}", exc) from None
         return value
 
-    def _download(self, k: int, index: int, sub: int, fmt: str, value: int) -> None:
+    def _upload(self, k: int, index: int, sub: int, fmt: str) -> int:
+        value = self._read(k, index, sub, fmt, optional=False)
+        assert value is not None  # only an optional read gives None
+        return value
+
+    def _upload_optional(self, k: int, index: int, sub: int, fmt: str) -> int | None:
+        return self._read(k, index, sub, fmt, optional=True)
+
+    def _download(
+        self, k: int, index: int, sub: int, fmt: str, value: int, optional: bool = False
+    ) -> None:
+        # `optional`: a drive without the object (a PDO not used, which it need not have).
+        what = f"writing 0x{index:04X}:{sub:02X} = {value:#x}"
         try:
             self.nodes[k].sdo.download(index, sub, struct.pack("<" + fmt, value))
-        except _SDO_ERRORS as exc:
-            raise CanopenError(
-                f"node {self.node_ids[k]}: writing 0x{index:04X}:{sub:02X} = {value:#x} "
-                f"failed: {exc}"
-            ) from None
+        except canopen.SdoAbortedError as exc:
+            if not (optional and exc.code in _NO_OBJECT):
+                raise self._failed(k, what, exc) from None
+        except canopen.SdoCommunicationError as exc:
+            raise self._failed(k, what, exc) from None
 
     def _map(self, k: int, comm: int, pdos: list[list[Entry]], tx: bool) -> None:
         node_id = self.node_ids[k]
@@ -279,21 +280,10 @@ class CanopenDrives:
             cob_id = (TPDO_COB_IDS if tx else RPDO_COB_IDS)[p] + node_id
             # CiA 301: disable (COB-ID bit 31), clear the mapping, map, count, enable. A PDO
             # not used is only disabled, and a drive without it (fewer PDOs) is fine.
-            if p >= len(pdos):
-                try:
-                    self.nodes[k].sdo.download(comm + p, 1, struct.pack("<I", 0x8000_0000 | cob_id))
-                except canopen.SdoAbortedError as exc:
-                    if exc.code not in _NO_OBJECT:
-                        raise CanopenError(
-                            f"node {node_id}: writing 0x{comm + p:04X}:01 = "
-                            f"{0x8000_0000 | cob_id:#x} failed: {exc}"
-                        ) from None
-                except canopen.SdoCommunicationError as exc:
-                    raise CanopenError(
-                        f"node {node_id}: writing 0x{comm + p:04X}:01 failed: {exc}"
-                    ) from None
+            unused = p >= len(pdos)
+            self._download(k, comm + p, 1, "I", 0x8000_0000 | cob_id, optional=unused)
+            if unused:
                 continue
-            self._download(k, comm + p, 1, "I", 0x8000_0000 | cob_id)
             self._download(k, comm + 0x200 + p, 0, "B", 0)
             for s, (index, sub, bits) in enumerate(pdos[p], start=1):
                 self._download(k, comm + 0x200 + p, s, "I", index << 16 | sub << 8 | bits)
