@@ -16,6 +16,8 @@ def test_info_on_the_reference(capsys):
     out = capsys.readouterr().out
     assert "platform mass      120.000 kg" in out
     assert "condition number" in out
+    # The drive gains' rule of thumb (docs/formats.md): printed, as the docs say (before: not).
+    assert "mass per leg       103.06 kg" in out
     # Six legs listed with equal forces at the symmetric home pose.
     rows = [line.split() for line in out.splitlines() if line.strip()[:1].isdigit()]
     assert len(rows) == 6

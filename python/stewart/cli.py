@@ -79,6 +79,11 @@ def refuse_overwriting_inputs(args: argparse.Namespace) -> list[Path]:
     return inputs
 
 
+#: ``stewart info``'s mass per leg on the reference platform, kg: 71.06 reflected, 4 rod, 8
+#: cylinder and 20 of the platform's 120 (the simulated drives' gains are tuned to it).
+REFERENCE_MASS_PER_LEG_KG = 103.06
+
+
 def _info(args: argparse.Namespace) -> int:
     if args.platform_file and args.platform and args.platform_file != args.platform:
         raise InputError(
@@ -103,6 +108,13 @@ def _info(args: argparse.Namespace) -> int:
     print(f"home position      {np.array2string(pos, precision=4)} m")
     print(f"condition number   {float(p.condition_number(pos, rot)):.3f} (scaled Jacobian, home)")
     print(f"reflected inertia  {p.reflected_inertia:.2f} kg per leg (motor + screw)")
+    # The drive gains' rule of thumb (docs/formats.md, `plant.drive.*`): what one leg's drive
+    # moves, its reflected inertia, its rod and cylinder and a sixth of the platform.
+    per_leg = p.reflected_inertia + rod["mass"] + cyl["mass"] + params["platform"]["mass"] / 6
+    print(
+        f"mass per leg       {per_leg:.2f} kg (reflected + rod + cylinder + platform / 6;"
+        f" the reference's {REFERENCE_MASS_PER_LEG_KG:g} kg: scale the drive gains by it)"
+    )
     print(f"force per amp      {p.force_per_amp:.1f} N/A")
     s = p.machine_scale()
     print(
