@@ -47,3 +47,16 @@ def test_regression_identify_on_slow_legs_did_not_say_what_to_change():
     currents = np.full((3000, 6), 0.5)
     with pytest.raises(stewart.ParameterError, match=r"20 mm/s.*smoothing velocity"):
         identify_arrays(stewart.load_platform("reference"), t, legs, currents)
+
+
+def test_regression_the_log_did_not_show_the_estimate_that_stopped_the_platform():
+    # Before: the stopping sample's row held the sample before's estimate, under the limit,
+    # so neither the log nor run.json said what tripped `contact_force_limit`.
+    result = run(load_scenario("push").set("supervisor.contact_force_limit", 50.0))
+    stops = [e for e in result.summary["supervisor_events"] if e["cause"] == "contact_force_limit"]
+    assert stops, result.summary["supervisor_events"]
+    t = result.column("time_s")
+    k = int(np.argmin(np.abs(t - stops[0]["time_s"])))
+    force = np.linalg.norm([result.column(f"est_f{a}_n")[k] for a in "xyz"])
+    before = np.linalg.norm([result.column(f"est_f{a}_n")[k - 1] for a in "xyz"])
+    assert before <= 50.0 < force

@@ -110,6 +110,9 @@ pub struct Simulation {
     samples_done: usize,
     samples_total: usize,
     last: Option<ControllerOutputs>,
+    /// The estimate that made the supervisor stop at this sample, logged as its `est_*`
+    /// (the controller's outputs are not, the sample not having run).
+    stop_wrench: Option<crate::pose::Wrench>,
     cmd_pos: PerLeg,
     cmd_vel: PerLeg,
     cmd_acc: PerLeg,
@@ -219,6 +222,7 @@ impl Simulation {
             samples_done: 0,
             samples_total,
             last: None,
+            stop_wrench: None,
             cmd_pos: data.leg_lengths_m,
             cmd_vel: PerLeg::zeros(),
             cmd_acc: PerLeg::zeros(),
@@ -348,6 +352,7 @@ impl Simulation {
         };
         self.limited = Default::default();
         self.clamped = (false, false);
+        self.stop_wrench = None;
         let ok = if dropout || overrun {
             // Nothing reaches the drives: they extrapolate the last command at its velocity, as
             // cyclic-synchronous drives do over a lost frame, for up to three periods (their
@@ -379,6 +384,7 @@ impl Simulation {
                 self.cmd_acc = PerLeg::zeros();
             }
             self.limited = out.limited;
+            self.stop_wrench = out.stop_wrench;
             if let Some(o) = &out.controller {
                 self.clamped = (o.clamped, o.reference_clamped);
                 self.last = out.controller;
@@ -450,7 +456,10 @@ impl Simulation {
         row.extend(applied.iter());
         let nan6 = [f64::NAN; 6];
         let last = self.last.as_ref();
-        row.extend(last.map_or(nan6, |o| o.wrench_est.into()).iter());
+        // At a stop on the estimate, the one that tripped it (before: the sample before's,
+        // under the limit, so the log did not show why it stopped).
+        let est = self.stop_wrench.or(last.map(|o| o.wrench_est));
+        row.extend(est.map_or(nan6, Into::into).iter());
         row.extend(last.map_or(nan6, |o| o.wrench_gated.into()).iter());
         row.extend(last.map_or(nan6, |o| o.wrench_sigma.into()).iter());
         row.extend(meas.leg_lengths_m.iter());
