@@ -100,6 +100,8 @@ def replay(controller: Controller, recording: Recording) -> Replay:
             vel[k] = out["leg_velocity_cmd"]
         if out["ran"]:
             wrench[k] = out["wrench_est"]
+        elif "stop_wrench" in out:  # the estimate that stopped it, at that sample
+            wrench[k] = out["stop_wrench"]
         states.append(str(out["state"]))
     return Replay(t, cmd, vel, wrench, states, controller.events())
 

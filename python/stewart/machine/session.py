@@ -465,7 +465,9 @@ class MachineSession:
             if sim is not None:
                 sim_t, true = sim.sample()
                 row += [sim_t, *true]
-            row += list(out["wrench_est"]) if ran else nan6
+            # At a stop on the estimate, the one that tripped it (the sample did not run).
+            est = out["wrench_est"] if ran else out.get("stop_wrench", nan6)
+            row += list(est)
             row += list(out["wrench_gated"]) if ran else nan6
             row += [*legs, *out["leg_position_cmd"], *out["leg_velocity_cmd"]]
             row += [*out["leg_acceleration_cmd"], *rates, *currents]
