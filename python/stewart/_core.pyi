@@ -350,6 +350,7 @@ def adapted_platform_toml(
 @final
 class Cia402Master:
     RX_BYTES: int
+    MAX_PERIOD: float
     TX_BYTES: int
     def __new__(
         cls,

@@ -160,7 +160,7 @@ def report(result: dict[str, Any]) -> str:
     for name, (value, why) in held.items():
         lines.append(f"held      {name} = {value:g}: {why}")
     lag, interval = result["current_lag"], result["sample_interval"]
-    shift = result.get("current_shift", 0.0)
+    shift = result["current_shift"]
     timing = f"timing    currents {lag * 1e3:+.2f} ms against the positions (+: late)"
     if shift != 0.0:
         timing += f"; corrected: the fit took them {shift * 1e3:+.2f} ms shifted"

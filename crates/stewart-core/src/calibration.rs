@@ -1092,29 +1092,23 @@ pub fn identify_with(
     leg_rates_m_s: Option<&[PerLeg]>,
     settings: &IdentifySettings,
 ) -> Result<Identification> {
-    // The recording's checks first, as in `identify_stribeck_grid`: both refuse alike.
-    let prepared = prepare(
-        model,
-        time_s,
-        leg_lengths_m,
-        currents_a,
-        leg_rates_m_s,
-        settings,
-    )?;
-    let inv_vst = inverse_stribeck_velocity(model, settings.stribeck_velocity_m_s)?;
-    // The first fit consumes its samples (the band filter runs in place): a lag to correct
-    // prepares the recording again, with the currents shifted.
-    let shifted = |shift_s: f64| {
-        let currents = shifted_currents(time_s, currents_a, shift_s);
+    let prepare_with = |currents: &[PerLeg]| {
         prepare(
             model,
             time_s,
             leg_lengths_m,
-            &currents,
+            currents,
             leg_rates_m_s,
             settings,
         )
     };
+    // The recording's checks first, as in `identify_stribeck_grid`: both refuse alike.
+    let prepared = prepare_with(currents_a)?;
+    let inv_vst = inverse_stribeck_velocity(model, settings.stribeck_velocity_m_s)?;
+    // The first fit consumes its samples (the band filter runs in place): a lag to correct
+    // prepares the recording again, with the currents shifted (keeping a copy for it would
+    // double every call's peak memory; the grid keeps one anyway and shifts that).
+    let shifted = |shift_s: f64| prepare_with(&shifted_currents(time_s, currents_a, shift_s));
     fit_correcting_lag(model, prepared, shifted, inv_vst, settings)
 }
 
@@ -1172,13 +1166,6 @@ fn fit_correcting_lag(
     settings: &IdentifySettings,
 ) -> Result<Identification> {
     let limit = settings.lag_correction_samples;
-    if !(limit >= 0.0) {
-        return Err(Error::InvalidParameter {
-            field: "lag_correction",
-            value: limit,
-            rule: "must be at least 0 sample periods (infinity: never correct)",
-        });
-    }
     let mut id = fit_prepared(model, prepared, inv_vst, settings)?;
     let interval = id.sample_interval_s;
     let mut shift_s = 0.0;
@@ -1302,7 +1289,15 @@ fn prepare(
             rule: "must increase strictly",
         });
     }
-    crate::recording::check_timestamps(time_s, leg_lengths_m)?;
+    if !(settings.lag_correction_samples >= 0.0) {
+        return Err(Error::InvalidParameter {
+            field: "lag_correction",
+            value: settings.lag_correction_samples,
+            rule: "must be at least 0 sample periods (infinity: never correct)",
+        });
+    }
+    let median_s = crate::recording::median_interval_s(time_s);
+    crate::recording::check_timestamps(time_s, leg_lengths_m, median_s)?;
     // Legs outside the platform's stroke are another machine's, or an encoder's zero taken
     // elsewhere: fitted, a 5 cm offset gave a payload 11 sigma off, without a warning (a
     // hostile review). The margin is the encoders' resolution and more.

@@ -75,12 +75,14 @@ pub fn median_interval_s(time_s: &[f64]) -> f64 {
 /// arrival read so; samples taken at jittered times stamped truly read the other way (their
 /// accelerations are smooth at the recorded times) and pass. `None`: the times are
 /// taken as they are.
-pub fn timestamp_jitter(time_s: &[f64], leg_lengths_m: &[PerLeg]) -> Option<f64> {
+///
+/// `median_s` is the recording's [`median_interval_s`] (its caller's, computed once).
+pub fn timestamp_jitter(time_s: &[f64], leg_lengths_m: &[PerLeg], median_s: f64) -> Option<f64> {
     let n = time_s.len().min(leg_lengths_m.len());
-    if n < 4 {
+    if n < 4 || !(median_s > 0.0) {
         return None;
     }
-    let h = median_interval_s(&time_s[..n]);
+    let h = median_s;
     let regular = |d: f64| (d - h).abs() <= 0.5 * h;
     let (mut dev, mut count) = (0.0, 0usize);
     for w in time_s[..n].windows(2) {
@@ -129,8 +131,8 @@ pub const TIMESTAMP_ROUGHNESS_RATIO: f64 = 100.0;
 
 /// Refuses a recording whose timestamps are noisier than its samples ([`timestamp_jitter`]),
 /// naming the time column: what `estimate_recording` and `identify` check first.
-pub fn check_timestamps(time_s: &[f64], leg_lengths_m: &[PerLeg]) -> Result<()> {
-    match timestamp_jitter(time_s, leg_lengths_m) {
+pub fn check_timestamps(time_s: &[f64], leg_lengths_m: &[PerLeg], median_s: f64) -> Result<()> {
+    match timestamp_jitter(time_s, leg_lengths_m, median_s) {
         None => Ok(()),
         Some(jitter) => Err(Error::InvalidParameter {
             field: "time",
@@ -195,7 +197,6 @@ pub fn estimate_recording(
             rule: "must increase strictly",
         });
     }
-    check_timestamps(time_s, leg_lengths_m)?;
     if !(settings.gap_factor > 1.0) {
         return Err(Error::InvalidParameter {
             field: "gap_factor",
@@ -204,6 +205,7 @@ pub fn estimate_recording(
         });
     }
     let median = median_interval_s(time_s);
+    check_timestamps(time_s, leg_lengths_m, median)?;
     // The adaptation's look-back at the recording's rate (as in a loop at that period).
     let mut params = settings.observer;
     params.adaptation = params.adaptation.at_period(median);

@@ -107,6 +107,32 @@ fn regression_identify_refuses_a_recording_that_is_contact_throughout() {
     }
 }
 
+/// The grid's result at each of `velocities`, and beside each a fit of its own at it
+/// (`identify_with` with that Stribeck velocity).
+type Fits = Vec<stewart_core::Result<stewart_core::calibration::Identification>>;
+fn grid_and_alone(
+    model: &Model,
+    rec: &Recorded,
+    currents: &[PerLeg],
+    rates: Option<&[PerLeg]>,
+    settings: &IdentifySettings,
+    velocities: &[f64],
+) -> (Fits, Fits) {
+    let (t, l) = (&rec.time, &rec.lengths);
+    let grid = identify_stribeck_grid(model, t, l, currents, rates, settings, velocities).unwrap();
+    let alone = velocities
+        .iter()
+        .map(|&v| {
+            let one = IdentifySettings {
+                stribeck_velocity_m_s: Some(v),
+                ..*settings
+            };
+            identify_with(model, t, l, currents, rates, &one)
+        })
+        .collect();
+    (grid, alone)
+}
+
 #[test]
 fn the_stribeck_grid_gives_each_velocity_what_its_own_fit_gives_bit_for_bit() {
     // `identify --stribeck auto` prepares the recording once for every velocity; each
@@ -115,29 +141,9 @@ fn the_stribeck_grid_gives_each_velocity_what_its_own_fit_gives_bit_for_bit() {
     let rec = record(&model, EXCITATION_WITH_PUSH);
     let settings = IdentifySettings::default();
     let velocities = [0.005, 0.02, 0.0, 0.05];
-    let grid = identify_stribeck_grid(
-        &model,
-        &rec.time,
-        &rec.lengths,
-        &rec.currents,
-        None,
-        &settings,
-        &velocities,
-    )
-    .unwrap();
+    let (grid, alone) = grid_and_alone(&model, &rec, &rec.currents, None, &settings, &velocities);
     assert_eq!(grid.len(), velocities.len());
-    for (v, from_grid) in velocities.iter().zip(&grid) {
-        let alone = identify_with(
-            &model,
-            &rec.time,
-            &rec.lengths,
-            &rec.currents,
-            None,
-            &IdentifySettings {
-                stribeck_velocity_m_s: Some(*v),
-                ..settings
-            },
-        );
+    for ((v, from_grid), alone) in velocities.iter().zip(&grid).zip(&alone) {
         // Debug text: every float to its last bit, NaN (a held parameter's VIF) included.
         assert_eq!(format!("{from_grid:?}"), format!("{alone:?}"), "v_st = {v}");
     }
@@ -277,28 +283,8 @@ fn regression_a_latency_of_the_currents_biased_the_payload_and_is_corrected() {
     // the same result to the bit, with positions differenced and with the drives' rates.
     for rates in [None, Some(&rec.rates[..])] {
         let settings = IdentifySettings::default();
-        let grid = identify_stribeck_grid(
-            &model,
-            &rec.time,
-            &rec.lengths,
-            &late,
-            rates,
-            &settings,
-            &[0.01],
-        )
-        .unwrap();
-        let alone = identify_with(
-            &model,
-            &rec.time,
-            &rec.lengths,
-            &late,
-            rates,
-            &IdentifySettings {
-                stribeck_velocity_m_s: Some(0.01),
-                ..settings
-            },
-        )
-        .unwrap();
+        let (grid, alone) = grid_and_alone(&model, &rec, &late, rates, &settings, &[0.01]);
+        let alone = alone[0].as_ref().unwrap();
         assert!(alone.current_shift_s > 3e-3, "{}", alone.current_shift_s);
         // Debug text: every float to its last bit.
         assert_eq!(
@@ -312,4 +298,8 @@ fn regression_a_latency_of_the_currents_biased_the_payload_and_is_corrected() {
     };
     let err = identify_with(&model, &rec.time, &rec.lengths, &late, None, &bad).unwrap_err();
     assert!(format!("{err}").contains("lag_correction"), "{err}");
+    // The grid refuses it as what no velocity can pass, as a fit of its own does.
+    let (t, l) = (&rec.time, &rec.lengths);
+    let outer = identify_stribeck_grid(&model, t, l, &late, None, &bad, &[0.01]).unwrap_err();
+    assert_eq!(format!("{outer}"), format!("{err}"));
 }

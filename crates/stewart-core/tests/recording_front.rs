@@ -98,36 +98,46 @@ fn timestamps_noisier_than_their_samples_are_told_from_true_jitter() {
     let n = 5000;
     let even: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
     let legs: Vec<PerLeg> = even.iter().map(|&t| legs_at(t)).collect();
-    assert_eq!(timestamp_jitter(&even, &legs), None);
+    assert_eq!(
+        timestamp_jitter(&even, &legs, median_interval_s(&even)),
+        None
+    );
     // Even samples stamped with noise of 0.5 % and 5 % of a period: refused, the jitter named.
     for amp in [5e-6, 5e-5] {
         let stamped: Vec<f64> = (0..n).map(|k| even[k] + amp * noise(k)).collect();
-        let jitter = timestamp_jitter(&stamped, &legs).expect("noisy stamps");
+        let jitter =
+            timestamp_jitter(&stamped, &legs, median_interval_s(&stamped)).expect("noisy stamps");
         // Uniform in +-amp: the intervals' rms deviation is amp sqrt(2/3) over the period.
         assert!(
             (jitter / (amp * (2.0f64 / 3.0).sqrt() / 1e-3) - 1.0).abs() < 0.1,
             "{jitter}"
         );
-        let err = check_timestamps(&stamped, &legs).unwrap_err();
+        let err = check_timestamps(&stamped, &legs, median_interval_s(&stamped)).unwrap_err();
         assert!(format!("{err}").contains("`time`"), "{err}");
         // The same with rows dropped (gaps of two and more periods are left out).
         let kept: Vec<usize> = (0..n).filter(|k| k % 7 != 3).collect();
         let t: Vec<f64> = kept.iter().map(|&k| stamped[k]).collect();
         let l: Vec<PerLeg> = kept.iter().map(|&k| legs[k]).collect();
-        assert!(timestamp_jitter(&t, &l).is_some());
+        assert!(timestamp_jitter(&t, &l, median_interval_s(&t)).is_some());
     }
     // Samples truly taken at jittered times (5 %), stamped truly: taken as they are.
     let jittered: Vec<f64> = (0..n).map(|k| even[k] + 5e-5 * noise(k)).collect();
     let legs_jittered: Vec<PerLeg> = jittered.iter().map(|&t| legs_at(t)).collect();
-    assert_eq!(timestamp_jitter(&jittered, &legs_jittered), None);
-    check_timestamps(&jittered, &legs_jittered).unwrap();
+    assert_eq!(
+        timestamp_jitter(&jittered, &legs_jittered, median_interval_s(&jittered)),
+        None
+    );
+    check_timestamps(&jittered, &legs_jittered, median_interval_s(&jittered)).unwrap();
     // Even samples with rows dropped (gaps), stamped truly: taken as they are.
     let kept: Vec<usize> = (0..n).filter(|k| k % 7 != 3).collect();
     let t: Vec<f64> = kept.iter().map(|&k| even[k]).collect();
     let l: Vec<PerLeg> = kept.iter().map(|&k| legs[k]).collect();
-    assert_eq!(timestamp_jitter(&t, &l), None);
+    assert_eq!(timestamp_jitter(&t, &l, median_interval_s(&t)), None);
     // A still machine shows nothing either way: taken as it is.
     let still = vec![legs[0]; n];
     let stamped: Vec<f64> = (0..n).map(|k| even[k] + 5e-5 * noise(k)).collect();
-    assert_eq!(timestamp_jitter(&stamped, &still), None);
+    assert_eq!(
+        timestamp_jitter(&stamped, &still, median_interval_s(&stamped)),
+        None
+    );
 }

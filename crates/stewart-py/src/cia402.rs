@@ -123,6 +123,9 @@ impl Cia402Master {
     /// Bytes of one RxPDO image (master to drive).
     #[classattr]
     const RX_BYTES: usize = RX_BYTES;
+    /// The longest cycle period the master takes, s (`cia402::master::MAX_PERIOD_S`).
+    #[classattr]
+    const MAX_PERIOD: f64 = stewart_core::cia402::master::MAX_PERIOD_S;
     /// Bytes of one TxPDO image (drive to master).
     #[classattr]
     const TX_BYTES: usize = TX_BYTES;

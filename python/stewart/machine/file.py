@@ -20,7 +20,7 @@ from typing import Any
 
 import tomllib
 
-from stewart._core import ParameterError, Platform
+from stewart._core import Cia402Master, ParameterError, Platform
 from stewart.controller import SECTIONS
 from stewart.outputs import as_path, read_text
 from stewart.platform import load_platform
@@ -37,8 +37,9 @@ LIMITS: dict[str, str] = {
 }
 
 #: Every key a machine file may hold, by table (None: any key, checked where it is read).
-#: The longest cycle a machine file may ask for, s (the drive layer's bound, MasterParams).
-MAX_PERIOD_S = 1.0
+#: The longest cycle a machine file may ask for, s: the drive layer's bound (MasterParams),
+#: refused here too so that the message names the machine file.
+MAX_PERIOD_S: float = Cia402Master.MAX_PERIOD
 
 FIELDS: dict[str, frozenset[str] | None] = {
     "": frozenset(
