@@ -142,6 +142,7 @@ fn wrench_observers_do_not_allocate() {
             contact_time_constant_s: 0.02,
             condition_limit: 1e3,
             use_drive_velocities: false,
+            velocity_lag_s: None,
             // Adapting from the first second on.
             // With the static split: learning on the start tare's split (no tare by hand).
             adaptation: AdaptationParams {

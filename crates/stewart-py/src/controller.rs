@@ -250,6 +250,20 @@ impl Controller {
         )
     }
 
+    /// The lag of the drives' velocities behind their positions (`estimator.velocity_lag`,
+    /// docs/estimation.md): `applied` (s, what the last update corrected), `measured` (s, the
+    /// online least-squares lag, NaN before any motion) and `std` (s, its standard error).
+    #[getter]
+    fn velocity_lag<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let lag = self.inner.controller().estimator().velocity_lag();
+        let (measured, std) = lag.measured_s();
+        let d = PyDict::new(py);
+        d.set_item("applied", lag.applied_s())?;
+        d.set_item("measured", measured)?;
+        d.set_item("std", std)?;
+        Ok(d)
+    }
+
     /// Overruns reported in all.
     #[getter]
     fn overrun_count(&self) -> u64 {

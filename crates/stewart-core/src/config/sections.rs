@@ -194,6 +194,11 @@ pub struct EstimatorSpec {
     /// `"drive_velocities"` (differences of the drives' velocities).
     #[serde(default)]
     pub accelerations: AccelerationSpec,
+    /// With `"drive_velocities"`: the lag of the drives' reported velocities behind their
+    /// positions, s, in `[0, 0.01]` (a drive's velocity filter; 0: no correction); absent:
+    /// measured online and corrected (`controller::velocity_lag`).
+    #[serde(default)]
+    pub velocity_lag: Option<f64>,
     /// `"paper"` (default), `"momentum"` or `"kalman"`.
     #[serde(default)]
     pub method: MethodSpec,
@@ -423,6 +428,7 @@ impl Default for EstimatorSpec {
             current_measurement_noise: None,
             contact_threshold: None,
             accelerations: AccelerationSpec::DriveVelocities,
+            velocity_lag: None,
             method: MethodSpec::Paper,
             bandwidth: None,
             force_noise: None,
@@ -479,6 +485,7 @@ impl EstimatorSpec {
             // The supervisor watches the condition number itself.
             condition_limit: f64::INFINITY,
             use_drive_velocities: self.accelerations == AccelerationSpec::DriveVelocities,
+            velocity_lag_s: self.velocity_lag,
             adaptation: self.adaptation.params(&scale),
             start_tare_s: self.start_tare,
             tare_inertia: self.tare_inertia,

@@ -23,6 +23,7 @@ pub mod observer;
 pub mod rate_limit;
 pub mod supervisor;
 mod tare_weight;
+pub mod velocity_lag;
 pub mod wrench_kalman;
 pub mod wrench_map;
 
@@ -144,6 +145,7 @@ impl ControllerParams {
                 // The supervisor watches the condition number itself.
                 condition_limit: f64::INFINITY,
                 use_drive_velocities: false,
+                velocity_lag_s: None,
                 adaptation: adaptation::AdaptationParams::default(),
                 start_tare_s: 0.0,
                 tare_inertia: true,

@@ -12,6 +12,7 @@ use super::friction_evidence::FrictionEvidence;
 use super::load_inertia::{FitTiming, LoadInertia};
 use super::momentum::MomentumObserver;
 use super::tare_weight::TareWeight;
+use super::velocity_lag::VelocityLag;
 use super::wrench_kalman::WrenchKalman;
 use super::wrench_map::WrenchMap;
 use super::AccelerationSource;
@@ -87,6 +88,9 @@ pub struct ObserverParams {
     pub condition_limit: f64,
     /// Use the drives' leg velocities (instead of differenced positions) where given.
     pub use_drive_velocities: bool,
+    /// With `use_drive_velocities`: the lag of the drives' velocities behind their positions,
+    /// s, corrected ([`VelocityLag`]; 0: none); None: measured online and corrected.
+    pub velocity_lag_s: Option<f64>,
     /// Online adaptation of friction and offsets while free.
     pub adaptation: AdaptationParams,
     /// The paper method's change detector (`CurrentFilter::with_change_detection`): a step is
@@ -326,6 +330,8 @@ pub struct WrenchObserver {
     held_sigma: Wrench,
     /// Whether a ready sample was seen since the start or the last reset.
     seen_ready: bool,
+    /// The drives' velocity lag, measured and corrected (with `use_drive_velocities`).
+    velocity_lag: VelocityLag,
 }
 
 /// Sums over a tare's window: raw estimates (N and N m) and what the legs did, and the count.
@@ -449,6 +455,7 @@ impl WrenchObserver {
             held_wrench: Wrench::zeros(),
             held_sigma: Wrench::repeat(f64::INFINITY),
             seen_ready: false,
+            velocity_lag: VelocityLag::new(params.velocity_lag_s)?,
         })
     }
 
@@ -502,11 +509,17 @@ impl WrenchObserver {
         to.held_wrench = from.held_wrench;
         to.held_sigma = from.held_sigma;
         to.seen_ready = from.seen_ready;
+        to.velocity_lag = from.velocity_lag;
     }
 
     /// The settings.
     pub fn params(&self) -> &ObserverParams {
         &self.params
+    }
+
+    /// The drives' velocity lag, as measured and as corrected.
+    pub fn velocity_lag(&self) -> &VelocityLag {
+        &self.velocity_lag
     }
 
     /// The adaptation's learnt corrections per leg.
@@ -764,6 +777,21 @@ impl WrenchObserver {
         input: &EstimatorInput,
     ) -> Result<ObserverOutput> {
         let reuse = work.is_some();
+        // The currents delayed as the drives' velocities lag (`velocity_lag`).
+        let lagged;
+        let input = match (input.leg_rates_m_s, self.params.use_drive_velocities) {
+            (Some(r), true) => {
+                let previous = self.samples > 0;
+                let lag = &mut self.velocity_lag;
+                lag.measure(&input.leg_lengths_m, &r, input.dt_s, previous);
+                lagged = EstimatorInput {
+                    currents_a: lag.currents(&input.currents_a, input.dt_s, previous),
+                    ..*input
+                };
+                &lagged
+            }
+            _ => input,
+        };
         let method_data: &mut Data = match work {
             Some(w) => w,
             None => &mut *data,

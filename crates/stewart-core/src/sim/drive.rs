@@ -25,6 +25,12 @@ pub struct DriveParams {
     pub current_limit: f64,
     /// Supply voltage limit, V.
     pub voltage_limit: f64,
+    /// The time constant of a first-order low pass on the velocity the drive reports (CiA 402
+    /// 0x606C), s: 0 (the default) reports the encoder's difference over the last step. Many
+    /// drives report their velocity loop's filtered feedback; the filtered report lags the
+    /// positions by about this (the loops themselves are not filtered). docs/estimation.md,
+    /// "The velocities, too, must be the sample's".
+    pub velocity_filter: f64,
 }
 
 impl Default for DriveParams {
@@ -39,6 +45,7 @@ impl Default for DriveParams {
             current_bandwidth_hz: 1000.0,
             current_limit: 20.0,
             voltage_limit: 300.0,
+            velocity_filter: 0.0,
         }
     }
 }
@@ -65,12 +72,21 @@ impl DriveParams {
                 });
             }
         }
-        if !(self.velocity_integral_gain.is_finite() && self.velocity_integral_gain >= 0.0) {
-            return Err(crate::Error::InvalidParameter {
-                field: "plant.drive.velocity_integral_gain",
-                value: self.velocity_integral_gain,
-                rule: "must be finite and >= 0",
-            });
+        let non_negative = [
+            (
+                "plant.drive.velocity_integral_gain",
+                self.velocity_integral_gain,
+            ),
+            ("plant.drive.velocity_filter", self.velocity_filter),
+        ];
+        for (field, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(crate::Error::InvalidParameter {
+                    field,
+                    value,
+                    rule: "must be finite and >= 0",
+                });
+            }
         }
         Ok(())
     }

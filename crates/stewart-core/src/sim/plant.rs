@@ -53,7 +53,9 @@ pub struct Measurement {
     pub currents_a: PerLeg,
     /// The drives' leg velocity estimates, m/s: the difference of their last two encoder
     /// readings over the step, the newest being `leg_lengths_m` (position and velocity from
-    /// one servo tick, as a drive latches them).
+    /// one servo tick, as a drive latches them); with `plant.drive.velocity_filter` that
+    /// difference through the drive's first-order filter at every step (lagging by about the
+    /// filter's time constant and a step).
     pub leg_rates_m_s: PerLeg,
     /// Per leg (bit `i` for leg `i + 1`): the drive is at its current limit at the report's
     /// instant, its last step ([`super::drive::DriveState::current_limited`]), as CiA 402's
@@ -82,6 +84,9 @@ pub struct Plant {
     current_limited_legs: u8,
     /// The last step's length, s (0 before the first).
     last_step_s: f64,
+    /// The drives' reported velocities through `drive.velocity_filter` (m/s), with the last
+    /// step's filter factor `(dt, 1 - exp(-dt / tau))`: None without a filter.
+    reported_velocity: Option<(PerLeg, f64, f64)>,
     /// What [`Plant::measure`] reports of the current.
     current_report: CurrentReport,
     /// The fast integrator's state; `None` for the fine one.
@@ -383,6 +388,7 @@ impl Plant {
             current_steps: 0,
             current_limited_legs: 0,
             last_step_s: 0.0,
+            reported_velocity: None,
             current_report: CurrentReport::PeriodMean,
             fast: None,
             stribeck: None,
@@ -393,6 +399,9 @@ impl Plant {
         for i in 0..6 {
             plant.drives[i].last_position_m = enc[i] - rates[i] * step_s;
             plant.drives[i].velocity_m_s = rates[i];
+        }
+        if plant.drive.velocity_filter > 0.0 {
+            plant.reported_velocity = Some((rates, 0.0, 0.0));
         }
         Ok(plant)
     }
@@ -591,7 +600,9 @@ impl Plant {
         // every estimator read that as 85-130 N, docs/estimation.md, "A ramp's corner").
         let dt = self.last_step_s;
         let leg_rates_m_s = PerLeg::from_fn(|i, _| {
-            if dt > 0.0 {
+            if let Some((v, _, _)) = &self.reported_velocity {
+                v[i]
+            } else if dt > 0.0 {
                 (leg_lengths_m[i] - self.drives[i].last_position_m) / dt
             } else {
                 self.drives[i].velocity_m_s
@@ -602,6 +613,21 @@ impl Plant {
             currents_a,
             leg_rates_m_s,
             current_limited_legs,
+        }
+    }
+
+    /// The drives' reported velocity filter (`drive.velocity_filter`) over a step of `dt`: the
+    /// exact first-order response to the step's encoder difference held over it.
+    fn filter_reported_velocity(&mut self, dt: f64) {
+        let tau = self.drive.velocity_filter;
+        if let Some((v, last_dt, alpha)) = &mut self.reported_velocity {
+            if *last_dt != dt {
+                *alpha = 1.0 - libm::exp(-dt / tau);
+                *last_dt = dt;
+            }
+            for i in 0..6 {
+                v[i] += *alpha * (self.drives[i].velocity_m_s - v[i]);
+            }
         }
     }
 
@@ -671,6 +697,7 @@ impl Plant {
         self.current_sum += self.currents_a();
         self.current_steps += 1;
         self.note_current_limits();
+        self.filter_reported_velocity(dt);
         self.last_step_s = dt;
         Ok(())
     }
@@ -766,6 +793,7 @@ impl Plant {
         self.current_sum += self.currents_a();
         self.current_steps += 1;
         self.note_current_limits();
+        self.filter_reported_velocity(dt);
         self.last_step_s = dt;
         if legs.tick >= legs.body_ticks {
             self.body_step(legs, dt * legs.tick as f64)

@@ -78,6 +78,8 @@ pub fn log_columns() -> Vec<String> {
     for a in ["x", "y", "z"] {
         c.push(format!("adapt_load_mass_{a}_kg"));
     }
+    // The drives' velocity lag the estimate corrected (`controller::velocity_lag`).
+    c.push("velocity_lag_s".into());
     c.extend([
         "contact".into(),
         "clamped".into(),
@@ -488,6 +490,13 @@ impl Simulation {
                 .estimator()
                 .load_inertia_kg()
                 .iter(),
+        );
+        row.push(
+            self.controller
+                .controller()
+                .estimator()
+                .velocity_lag()
+                .applied_s(),
         );
         row.push(last.map_or(0.0, |o| o.contact as u8 as f64));
         let flag = |b: bool| b as u8 as f64;

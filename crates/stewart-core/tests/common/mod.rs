@@ -114,6 +114,7 @@ pub fn observer_params(
         contact_time_constant_s: 0.02,
         condition_limit: 1e3,
         use_drive_velocities: true,
+        velocity_lag_s: None,
         adaptation: stewart_core::controller::adaptation::AdaptationParams::default(),
         start_tare_s: 0.0,
         tare_inertia: true,
