@@ -280,3 +280,48 @@ fn a_bad_limit_or_move_is_refused_by_name() {
     let zero = Twist::zeros();
     assert!(max_travel(&model, &reach, &mut data, &h, &zero, 1.0).is_err());
 }
+
+#[test]
+fn regression_a_move_shorter_than_the_step_was_checked_only_at_its_rested_ends() {
+    // A hostile review: at 50 Hz a 15 ms move of 0.3 m needs 27.5 m/s of leg speed and passed
+    // (samples at 0 and at the end only, both at rest). Now checked at 16 intervals at least:
+    // the same speed as with a fine step, within the sampling of the midpoint.
+    let model = with_limits("max_leg_speed = 0.5");
+    let reach = Reach::new(&model);
+    let mut data = model.data();
+    let to = Pose::new(
+        model.home.position_base + Vector3::new(0.3, 0.0, 0.1),
+        model.home.rotation,
+    );
+    let coarse = validate_move(&model, &reach, &mut data, &model.home, &to, 0.015, 0.02).unwrap();
+    let fine = validate_move(&model, &reach, &mut data, &model.home, &to, 0.015, 1e-5).unwrap();
+    let k = Check::LegSpeed.index();
+    assert!(
+        !coarse.ok() && coarse.first_failure_s[k].is_some(),
+        "{coarse:?}"
+    );
+    assert_eq!(coarse.samples, 17);
+    let (a, b) = (coarse.worst.value[k], fine.worst.value[k]);
+    assert!(a > 20.0 && (a - b).abs() < 0.01 * b, "{a} vs {b}");
+}
+
+#[test]
+fn regression_max_travel_jumped_over_the_workspace_with_a_far_limit_or_a_fast_turn() {
+    // A hostile review: a limit of 1e18 m along x gave 0 (the first of 256 steps was already
+    // far outside), a direction of 128 turns per unit gave the whole limit (every step a full
+    // turn). Now the step follows the machine: the same travel as with a near limit.
+    let model = common::reference();
+    let reach = Reach::new(&model);
+    let mut data = model.data();
+    let h = model.home;
+    let x = Twist::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let near = max_travel(&model, &reach, &mut data, &h, &x, 2.0).unwrap();
+    let far = max_travel(&model, &reach, &mut data, &h, &x, 1e18).unwrap();
+    assert!(near > 0.5 && (far - near).abs() < 1e-9, "{near} vs {far}");
+    let turns = 2.0 * core::f64::consts::PI * 128.0;
+    let unit = Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+    let fast = Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, turns);
+    let angle = max_travel(&model, &reach, &mut data, &h, &unit, 3.0).unwrap();
+    let s = max_travel(&model, &reach, &mut data, &h, &fast, 2.0).unwrap();
+    assert!((s * turns - angle).abs() < 1e-9, "{} vs {angle}", s * turns);
+}

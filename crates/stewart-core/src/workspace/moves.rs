@@ -9,6 +9,20 @@ use crate::pose::{angular, linear, six};
 use crate::{Data, Model, Pose, Twist, TwistRate, Wrench};
 use nalgebra::Vector6;
 
+/// The fewest intervals a move is checked at, whatever the step ([`validate_move_in`]): the
+/// midpoint, where a minimum-jerk move is fastest, is one of the samples.
+pub const MIN_MOVE_SAMPLES: usize = 16;
+
+/// The longest scan step of [`max_travel_in`] along a translation, as a fraction of the legs'
+/// stroke, and along a rotation, rad: a limit far beyond the workspace, or a direction turning
+/// a whole turn per unit, scanned in a fixed number of steps jumped over it (1e18 m gave 0; a
+/// direction of 128 turns per unit landed every step on a full turn and passed).
+pub const MAX_TRAVEL_STEP_STROKE: f64 = 1.0 / 64.0;
+/// See [`MAX_TRAVEL_STEP_STROKE`], rad.
+pub const MAX_TRAVEL_STEP_RAD: f64 = 0.02;
+/// The most scan steps of [`max_travel_in`] before it gives up on a limit, naming it.
+pub const MAX_TRAVEL_STEPS: usize = 1_000_000;
+
 /// One instant of a move: pose, twist and twist rate (base frame, of the platform origin).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MoveSample {
@@ -128,7 +142,14 @@ pub fn validate_move_in(
             rule: "must be finite, > 0 s and give at most 1e7 samples",
         });
     }
-    let n = libm::ceil(duration_s / dt_s) as usize;
+    // Every `dt_s`, and at least MIN_MOVE_SAMPLES intervals: a move shorter than the step
+    // was checked only at its ends, both at rest (a 15 ms move at 50 Hz passed at 27 m/s).
+    let by_step = libm::ceil(duration_s / dt_s) as usize;
+    let (n, h) = if by_step >= MIN_MOVE_SAMPLES {
+        (by_step, dt_s)
+    } else {
+        (MIN_MOVE_SAMPLES, duration_s / MIN_MOVE_SAMPLES as f64)
+    };
     let mut report = MoveReport {
         first_failure_s: [None; 7],
         worst: PoseReport::empty(),
@@ -136,7 +157,7 @@ pub fn validate_move_in(
     };
     let lim = reach.limits;
     for k in 0..=n {
-        let t = (k as f64 * dt_s).min(duration_s);
+        let t = (k as f64 * h).min(duration_s);
         let m = move_sample(from, to, duration_s, t);
         let (pose, twist, twist_rate) = frames.platform_motion(&m.pose, &m.twist, &m.twist_rate);
         let mut r = check_pose(model, reach, data, &pose);
@@ -205,7 +226,10 @@ fn merge(report: &mut MoveReport, r: &PoseReport, t: f64) {
 /// pose check passing all the way, up to `max_s`: the largest such `s` (in the direction's
 /// units per unit of `s`; with a unit `v` and zero `omega`, metres). 0 if `pose` itself fails.
 /// A scan in 256 steps finds the first failing step, bisection (50 halvings) the boundary; a
-/// region thinner than a step may be missed. [`max_travel_in`] with the default frames.
+/// region thinner than a step may be missed. No step is longer than a 64th of the legs' stroke
+/// along the translation nor 0.02 rad along the rotation ([`MAX_TRAVEL_STEP_STROKE`]), so a
+/// limit far beyond the workspace scans more steps, at most [`MAX_TRAVEL_STEPS`] (beyond, the
+/// limit is refused). [`max_travel_in`] with the default frames.
 pub fn max_travel(
     model: &Model,
     reach: &Reach,
@@ -261,11 +285,19 @@ pub fn max_travel_in(
     if !at(0.0) {
         return Ok(0.0);
     }
-    let steps = 256;
-    let h = max_s / steps as f64;
+    // 256 steps to the limit, none longer than the machine's scale along the direction.
+    let stroke = (model.max_length_m - model.min_length_m).max(f64::MIN_POSITIVE);
+    let mut h = max_s / 256.0;
+    if v.norm() > 0.0 {
+        h = h.min(MAX_TRAVEL_STEP_STROKE * stroke / v.norm());
+    }
+    if w.norm() > 0.0 {
+        h = h.min(MAX_TRAVEL_STEP_RAD / w.norm());
+    }
+    let steps = libm::ceil(max_s / h);
     let mut ok = 0.0;
-    for k in 1..=steps {
-        let s = k as f64 * h;
+    for k in 1..=(steps.min(MAX_TRAVEL_STEPS as f64) as usize) {
+        let s = (k as f64 * h).min(max_s);
         if !at(s) {
             let mut bad = s;
             for _ in 0..50 {
@@ -279,6 +311,13 @@ pub fn max_travel_in(
             return Ok(ok);
         }
         ok = s;
+    }
+    if steps > MAX_TRAVEL_STEPS as f64 {
+        return Err(Error::InvalidParameter {
+            field: "max_travel",
+            value: max_s,
+            rule: "is more than 1e6 scan steps along this direction, all passing: give a smaller limit",
+        });
     }
     Ok(max_s)
 }
