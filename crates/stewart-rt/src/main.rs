@@ -27,6 +27,75 @@ use stewart_core::timing::{markdown_table, LatencySeries};
 
 const REFERENCE: &str = include_str!("../../../presets/reference.toml");
 
+/// The most cycles a run may have: the three latency series keep every sample (4 bytes each)
+/// for exact quantiles, reserved before the loop (240 MB at this bound; 41 min at 8 kHz).
+const MAX_CYCLES: usize = 20_000_000;
+
+/// Why a run failed, and its exit status: 2 for what the user gave (flags, files, a scenario,
+/// a platform file), 1 for what happened while running.
+struct Failure {
+    status: u8,
+    message: String,
+}
+
+impl From<String> for Failure {
+    fn from(message: String) -> Self {
+        Self { status: 1, message }
+    }
+}
+
+/// A failure of what the user gave (exit status 2).
+fn input(message: String) -> Failure {
+    Failure { status: 2, message }
+}
+
+/// A scenario reader's error, said as a scenario's (the core's reader reports a platform
+/// file's: the same TOML reader), with what `stewart-rt` does not read named.
+fn scenario_error(path: &str, e: stewart_core::Error) -> String {
+    match e {
+        stewart_core::Error::File {
+            path: field,
+            message,
+        } => {
+            let csv = field == "reference.csv";
+            let why = if csv {
+                ": stewart-rt reads no CSV references (`stewart simulate` does); give profiles"
+            } else {
+                ""
+            };
+            format!("{path}: scenario: `{field}`: {message}{why}")
+        }
+        e => format!("{path}: scenario: {e}"),
+    }
+}
+
+/// Refuses `--json` onto an input, and one that cannot be written, before any work (a run's
+/// results written nowhere after minutes of it). Returns whether the file was created here
+/// (to remove if the run fails).
+fn check_output(args: &Args) -> Result<bool, Failure> {
+    let Some(out) = &args.json else {
+        return Ok(false);
+    };
+    let same = |input: &Option<String>| {
+        input.as_ref().is_some_and(|i| {
+            let (a, b) = (Path::new(i), Path::new(out));
+            a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+        })
+    };
+    if same(&args.scenario) || same(&args.platform) {
+        return Err(input(format!(
+            "--json {out}: that is an input of the run; give another file"
+        )));
+    }
+    let existed = Path::new(out).exists();
+    std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(out)
+        .map_err(|e| input(format!("--json {out}: cannot be written: {e}")))?;
+    Ok(!existed)
+}
+
 /// The paper's scenario (section 3) at the runner's rate: the z sine, a 100 N / -50 N push over
 /// the middle fifth of the run, 5 % friction mismatch. The machine steps at most 100 us.
 fn scenario_json(args: &Args) -> String {
@@ -86,7 +155,7 @@ fn load_scenario(args: &Args) -> Result<(Scenario, Option<String>), String> {
     } else {
         Scenario::from_toml(&text)
     };
-    let scenario = parsed.map_err(|e| format!("{path}: {e}"))?;
+    let scenario = parsed.map_err(|e| scenario_error(path, e))?;
     let platform = match scenario.platform.as_deref() {
         None => None,
         Some(name) => Some(named_platform(path, "platform", name)?),
@@ -94,16 +163,40 @@ fn load_scenario(args: &Args) -> Result<(Scenario, Option<String>), String> {
     Ok((scenario, platform))
 }
 
-fn run(args: &Args) -> Result<(), String> {
-    let (scenario, named) = load_scenario(args)?;
+fn run(args: &Args) -> Result<(), Failure> {
+    let created = check_output(args)?;
+    match run_checked(args) {
+        Ok(false) => Ok(()),
+        Ok(true) => Err(Failure {
+            status: 130,
+            message: "interrupted (what ran is reported above)".into(),
+        }),
+        Err(f) => {
+            if created {
+                if let Some(out) = &args.json {
+                    let _ = std::fs::remove_file(out);
+                }
+            }
+            Err(f)
+        }
+    }
+}
+
+/// The run; whether it was interrupted (SIGINT, SIGTERM: what ran is reported and written).
+fn run_checked(args: &Args) -> Result<bool, Failure> {
+    let (scenario, named) = load_scenario(args).map_err(input)?;
     let platform = match (&args.platform, named) {
-        (Some(path), _) => std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?,
+        (Some(path), _) => {
+            std::fs::read_to_string(path).map_err(|e| input(format!("{path}: {e}")))?
+        }
         (None, Some(text)) => text,
         (None, None) => REFERENCE.to_string(),
     };
-    let model = model_from_toml(&platform).map_err(|e| format!("platform: {e}"))?;
+    let model = model_from_toml(&platform).map_err(|e| input(format!("platform: {e}")))?;
     if let Some(interface) = &args.ethercat {
-        return run_ethercat(args, interface, &model, scenario);
+        return run_ethercat(args, interface, &model, scenario)
+            .map(|()| false)
+            .map_err(Failure::from);
     }
     let period = scenario.controller.period;
     let seconds = scenario.duration;
@@ -113,12 +206,20 @@ fn run(args: &Args) -> Result<(), String> {
         None => None,
         Some(name) => {
             let scenario_path = args.scenario.as_deref().unwrap_or(".");
-            let text = named_platform(scenario_path, "plant.platform", name)?;
-            Some(model_from_toml(&text).map_err(|e| format!("plant.platform: {e}"))?)
+            let text = named_platform(scenario_path, "plant.platform", name).map_err(input)?;
+            Some(model_from_toml(&text).map_err(|e| input(format!("plant.platform: {e}")))?)
         }
     };
+    let cycles = (seconds / period).ceil();
+    if cycles.is_nan() || cycles > MAX_CYCLES as f64 {
+        return Err(input(format!(
+            "{seconds} s at {} Hz is {cycles} cycles, more than {MAX_CYCLES}: the latency \
+             series keep every cycle (4 bytes each, three series); run shorter",
+            1.0 / period
+        )));
+    }
     let mut sim = Simulation::with_machine(&model, machine.as_ref(), scenario)
-        .map_err(|e| format!("scenario: {e}"))?;
+        .map_err(|e| input(format!("scenario: {e}")))?;
     let (_, samples) = sim.progress();
 
     // Real-time settings before the loop; refusals are reported, and the run goes on.
@@ -135,8 +236,9 @@ fn run(args: &Args) -> Result<(), String> {
     let period_ns = (1e9 * period).round() as u64;
     let mut overruns = 0usize;
     let mut late = false;
+    clock::catch_interrupts();
     let mut deadline = clock::now_ns() + period_ns;
-    while !sim.done() {
+    while !sim.done() && !clock::interrupted() {
         clock::sleep_until(deadline);
         let woke = clock::now_ns();
         wake.record(u128::from(woke.saturating_sub(deadline)));
@@ -154,6 +256,9 @@ fn run(args: &Args) -> Result<(), String> {
             out
         })
         .map_err(|e| format!("simulation: {e}"))?;
+        // Nothing reads the log here: forgotten every cycle, so that it stays one row (it
+        // grew 10 MB/s at 8 kHz, page faults inside the timed cycle, all of it locked).
+        sim.clear_log();
         let end = clock::now_ns();
         cycle.record(u128::from(end - woke));
         deadline += period_ns;
@@ -168,10 +273,18 @@ fn run(args: &Args) -> Result<(), String> {
     }
 
     let series = [wake, compute, cycle];
+    let (ran, _) = sim.progress();
+    let interrupted = clock::interrupted();
+    if interrupted {
+        println!(
+            "interrupted after {ran} of {samples} cycles ({:.3} s)",
+            sim.time_s()
+        );
+    }
     println!(
-        "{samples} cycles at {} Hz ({} s), estimator {}; times in us",
+        "{ran} cycles at {} Hz ({} s), estimator {}; times in us",
         1.0 / period,
-        seconds,
+        ran as f64 * period,
         estimator
     );
     print!("{}", markdown_table(&series));
@@ -199,9 +312,9 @@ fn run(args: &Args) -> Result<(), String> {
     if let Some(path) = &args.json {
         let body: Vec<String> = series.iter().map(|s| s.to_json()).collect();
         let text = format!(
-            "{{\"rate_hz\": {}, \"seconds\": {}, \"estimator\": \"{}\", \"overruns\": {overruns}, \"final_state\": \"{state:?}\", \"series\": [\n{}\n]}}\n",
+            "{{\"rate_hz\": {}, \"seconds\": {}, \"estimator\": \"{}\", \"overruns\": {overruns}, \"final_state\": \"{state:?}\", \"interrupted\": {interrupted}, \"series\": [\n{}\n]}}\n",
             1.0 / period,
-            seconds,
+            ran as f64 * period,
             estimator,
             body.join(",\n")
         );
@@ -211,7 +324,7 @@ fn run(args: &Args) -> Result<(), String> {
     if state != SupervisorState::Running {
         println!("note: the supervisor left Running (see the events above)");
     }
-    Ok(())
+    Ok(interrupted)
 }
 
 /// The scenario on six EtherCAT drives (real-time settings first, as for the simulation).
@@ -260,9 +373,9 @@ fn main() -> ExitCode {
     };
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("stewart-rt: {e}");
-            ExitCode::FAILURE
+        Err(f) => {
+            eprintln!("stewart-rt: {}", f.message);
+            ExitCode::from(f.status)
         }
     }
 }

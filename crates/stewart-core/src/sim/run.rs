@@ -93,6 +93,10 @@ pub fn log_columns() -> Vec<String> {
     c
 }
 
+/// The most log rows a [`Simulation`] reserves up front (a longer run's log grows as it is
+/// written, unless cleared: [`Simulation::clear_log`]).
+pub const LOG_RESERVE_ROWS: usize = 1 << 14;
+
 fn push_pose(row: &mut Vec<f64>, p: &Pose) {
     row.extend(p.position_base.iter());
     row.extend(p.rotation.scaled_axis().iter());
@@ -231,7 +235,10 @@ impl Simulation {
             missed: 0,
             limited: Default::default(),
             clamped: (false, false),
-            log: Vec::with_capacity(samples_total * columns),
+            // At most LOG_RESERVE_ROWS rows reserved: a caller that clears the log after each
+            // chunk (the bindings, the real-time runner every cycle) never needs more, and a
+            // long run reserved its whole log (2.2 TB at 20 kHz for a day: aborted).
+            log: Vec::with_capacity(samples_total.min(LOG_RESERVE_ROWS) * columns),
             columns,
             scenario,
         })
