@@ -5,15 +5,18 @@ inverse kinematics and against each other."""
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from stewart._core import InputError, ParameterError
+import stewart
+from stewart import _core
+from stewart._core import ArgumentTypeError, InputError, ParameterError, Platform, StewartError
 from stewart.cli import main
 from stewart.platform import load_platform
-from stewart.workspace import check_pose, max_travel, validate_move
+from stewart.workspace import check_pose, maps, max_travel, validate_move
 from stewart.workspace.maps import orientation_range, section, volume
 
 HOME = ([0.0, 0.0, 1.6], [0.0, 0.0, 0.0])
@@ -387,3 +390,154 @@ def test_the_frames_figure_is_drawn(tmp_path: Path):
     assert figure([str(out)]) == 0
     head = out.read_bytes()[:8]
     assert head == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+
+
+def _reference_text(**fields: str) -> str:
+    """The reference platform file with ``key = value`` lines replaced (``section__key``)."""
+    text = stewart.preset_path("reference").read_text(encoding="utf-8")
+    for key, value in fields.items():
+        section_name, _, name = key.rpartition("__")
+        head = f"[{section_name.replace('_', '.')}]" if section_name else None
+        lines, inside, done = text.splitlines(), head is None, False
+        for i, line in enumerate(lines):
+            if line.startswith("["):
+                inside = head is not None and line.split("#")[0].strip() == head
+            elif inside and line.split("=")[0].strip() == name and not done:
+                lines[i], done = f"{name} = {value}", True
+        assert done, key
+        text = "\n".join(lines) + "\n"
+    return text
+
+
+def _desk_hexapod() -> Platform:
+    """The reference layout at a tenth of its size: base radius 0.1 m, legs 0.11-0.15 m."""
+    return Platform.from_toml(
+        _reference_text(
+            base_joints__radius="0.10",
+            platform_joints__radius="0.07",
+            home__position="[0.0, 0.0, 0.12]",
+            legs__min_length="0.11",
+            legs__max_length="0.15",
+            legs_rod__com_from_joint="0.05",
+            legs_cylinder__com_from_joint="0.04",
+            limits__leg_min_distance="0.008",
+        )
+    )
+
+
+def _brute_force_volume(platform: Platform, resolution: float, margin: float) -> float:
+    """Count the cells of the volume's own lattice over its box widened by ``margin`` m."""
+    r = resolution
+    wx, wy, z_lo, z_hi = maps._bounds(platform, np.eye(3))
+    pad = int(np.ceil(margin / r))
+
+    def axis(lo: float, hi: float) -> np.ndarray:
+        n = int(np.ceil((hi - lo) / r))
+        return lo + r / 2 + r * np.arange(-pad, n + pad)
+
+    gx, gy = np.meshgrid(axis(-wx, wx), axis(-wy, wy))
+    count = 0
+    for z in axis(z_lo, z_hi):
+        pts = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)])
+        count += int(np.asarray(_core.check_poses(platform, pts, np.eye(3))["ok"]).sum())
+    return count * r**3
+
+
+def test_regression_a_desk_hexapods_workspace_volume_was_zero():
+    # The bounds search stepped 0.1 m whatever the machine: a hexapod a tenth of the
+    # reference's size (a 40 mm stroke) got volume 0. It now steps a tenth of the stroke.
+    desk = _desk_hexapod()
+    assert max_travel(desk, desk.home_position, [0, 0, 0], [1, 0, 0, 0, 0, 0]) > 0.02
+    v = volume(desk, resolution=0.004)
+    assert v > 5e-5
+    assert v == pytest.approx(_brute_force_volume(desk, 0.004, margin=0.1), rel=1e-12)
+    assert section(desk, 0.12, resolution=0.004).area() > 1e-3
+
+
+def test_regression_a_the_bounds_follow_joints_below_p_and_a_hanging_platform():
+    # Origin heights were scanned from 0.05 m to legs.max_length only: platform joints 0.8 m
+    # below P (home 2.4 m) lost the top of the workspace (1.116 instead of 1.716 m^3), and a
+    # platform hanging below its base (home z = -1.6 m) got 0. Both are the reference's
+    # workspace moved (by 8 coarse steps) or mirrored.
+    reference = volume(load_platform("reference"), resolution=0.04)
+    text = _reference_text(home__position="[0.0, 0.0, 2.4]")
+    text = text.replace("[platform.joints]", "[platform.joints]\nz = -0.8", 1)
+    raised = Platform.from_toml(text)
+    hanging = Platform.from_toml(_reference_text(home__position="[0.0, 0.0, -1.6]"))
+    assert volume(raised, resolution=0.04) == pytest.approx(reference, rel=1e-9)
+    assert volume(hanging, resolution=0.04) == pytest.approx(reference, rel=1e-9)
+    # Nothing is left outside the box: a box 1 m wider each way finds no more cells.
+    for p in (raised, hanging):
+        assert _brute_force_volume(p, 0.08, margin=1.0) == pytest.approx(
+            volume(p, resolution=0.08), rel=1e-12
+        )
+    assert maps._bounds(hanging, np.eye(3))[3] < 0.0
+
+
+def test_regression_a_the_reference_figures_of_docs_workspace_md_hold(platform):
+    # The bounds search follows the machine's scale; on the reference (a 1 m stroke: a 0.1 m
+    # step) it gives the figures docs/workspace.md gives.
+    assert round(volume(platform, resolution=0.04), 3) == 1.717
+    assert round(volume(platform, (0.0, 0.2, 0.0), resolution=0.04), 3) == 1.118
+    areas = [round(section(platform, z, resolution=0.02).area(), 2) for z in (1.4, 1.6, 1.8)]
+    assert areas == [2.86, 2.45, 1.26]
+    assert round(max_travel(platform, *HOME, [1, 0, 0, 0, 0, 0]), 3) == 0.865
+
+
+def test_regression_b_an_unreachable_orientation_gives_empty_maps_not_a_traceback(
+    platform, tmp_path: Path, capsys
+):
+    # Tilted 1.5 rad nothing is reachable: Section.area() raised IndexError, and so did
+    # `stewart workspace`. Now the area is 0, the figure and the command say so.
+    tilted = (0.0, 1.5, 0.0)
+    s = section(platform, 1.6, tilted, resolution=0.05)
+    assert not s.ok.any() and s.area() == 0.0
+    assert volume(platform, tilted, resolution=0.08) == 0.0
+    out = tmp_path / "ws"
+    argv = ["workspace", "reference", "--euler", "0", "1.5", "0", "--out", str(out)]
+    assert main([*argv, "--resolution", "0.1", "--volume-resolution", "0.1"]) == 0
+    assert "nothing is reachable at the orientation 0 1.5 0" in capsys.readouterr().out
+    summary = json.loads((out / "workspace.json").read_text())
+    assert summary["volume_m3"] == 0.0
+    assert [s["area_m2"] for s in summary["sections"]] == [0.0]
+    assert (out / "sections.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "words"),
+    [
+        (lambda p: check_pose(p, np.tile(HOME[0], (3, 1)), HOME[1]), InputError, "`position`"),
+        (lambda p: check_pose(p, "abc", HOME[1]), ArgumentTypeError, "`position`"),
+        (lambda p: check_pose(p, HOME[0], None), ArgumentTypeError, "`euler`"),
+        (lambda p: check_pose(p, HOME[0], ["a", 0, 0]), ArgumentTypeError, "`euler`"),
+        (lambda p: validate_move(p, np.array(HOME[0]), HOME, 1.0), InputError, "`start`"),
+        (lambda p: validate_move(p, HOME, 1.6, 1.0), ArgumentTypeError, "`end`"),
+        (lambda p: validate_move(p, HOME, (HOME[0], "x"), 1.0), ArgumentTypeError, "end euler"),
+        (lambda p: max_travel(p, *HOME, "x"), ArgumentTypeError, "`direction`"),
+        (lambda p: max_travel(p, *HOME, np.zeros((2, 6))), InputError, "`direction`"),
+        (lambda p: section(p, "high"), ArgumentTypeError, "`z`"),
+        (lambda p: volume(p, resolution="fine"), ArgumentTypeError, "`resolution`"),
+    ],
+)
+def test_regression_c_the_wrappers_refuse_bad_input_by_name(platform, call, error, words):
+    # A batch of positions, a string, a position for a pose: raw ValueErrors from numpy and
+    # tuple unpacking got through; now a StewartError naming the argument.
+    with pytest.raises(error, match=words) as info:
+        call(platform)
+    assert isinstance(info.value, StewartError)
+
+
+def test_regression_a_a_short_stroke_on_long_legs_is_searched_in_a_moment():
+    # A 30 mm stroke on 1.7 m legs: the coarse lattice (3 mm) over the search box has some
+    # 10^9 points; blocks of it out of the stroke are dropped whole, so it takes well under a
+    # second (it took 3 minutes point by point), and nothing reachable is lost.
+    home = 1.72555434  # m, the reference's legs at home
+    lengths = {"legs__min_length": f"{home - 0.01:.4f}", "legs__max_length": f"{home + 0.02:.4f}"}
+    short = Platform.from_toml(_reference_text(**lengths))
+    start = time.perf_counter()
+    bounds = maps._bounds(short, np.eye(3))
+    assert time.perf_counter() - start < 2.0
+    assert 0.0 < bounds[0] < 0.1 and bounds[2] < 1.6 < bounds[3]
+    v = volume(short, resolution=0.004)
+    assert v > 1e-5
+    assert v == pytest.approx(_brute_force_volume(short, 0.004, margin=0.05), rel=1e-12)

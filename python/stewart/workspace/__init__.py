@@ -18,16 +18,47 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from stewart import _core
-from stewart._core import InputError, Platform
+from stewart._core import ArgumentTypeError, InputError, Platform
 
 __all__ = ["CheckResult", "MoveCheck", "check_pose", "max_travel", "rotation", "validate_move"]
 
 
+def _vector(value: object, size: int, name: str, what: str) -> np.ndarray:
+    """Return ``value`` as ``size`` finite floats, refusing anything else by ``name``.
+
+    Not numbers (a string, None, an object): ``ArgumentTypeError``; numbers of another shape
+    (a batch of poses, too few) or not finite: ``InputError``.
+    """
+    if value is None or isinstance(value, (str, bytes)):
+        raise ArgumentTypeError(f"`{name}` must be {what}, got {type(value).__name__}")
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ArgumentTypeError(
+            f"`{name}` must be {what}, got {type(value).__name__} {value!r:.60}"
+        ) from None
+    if v.shape != (size,):
+        raise InputError(f"`{name}` must be {what}, got an array of shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"`{name}` must be {what}, got {v.tolist()!r}")
+    return v
+
+
+def _pose(value: object, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Return a ``(position, euler_zxz)`` pair's two arrays, refusing anything else by ``name``."""
+    pair = "a pair (position (3,) m, ZXZ angles (3,) rad)"
+    if not isinstance(value, (tuple, list, np.ndarray)) or getattr(value, "ndim", 1) == 0:
+        raise ArgumentTypeError(f"`{name}` must be {pair}, got {type(value).__name__}")
+    if len(value) != 2:
+        got = f"{type(value).__name__} of {len(value)}"
+        raise InputError(f"`{name}` must be {pair}, got a {got} (a position alone?)")
+    position = _vector(value[0], 3, f"{name} position", "three finite numbers, m")
+    return position, rotation(value[1], f"{name} euler")
+
+
 def rotation(euler_zxz: ArrayLike, name: str = "euler") -> np.ndarray:
     """Return the rotation matrix of ZXZ Euler angles (rad), refusing a wrong shape by name."""
-    e = np.asarray(euler_zxz, dtype=float)
-    if e.shape != (3,) or not np.all(np.isfinite(e)):
-        raise InputError(f"{name} must be three finite ZXZ angles in rad, got {e.tolist()!r}")
+    e = _vector(euler_zxz, 3, name, "three finite ZXZ angles in rad")
     return np.asarray(_core.euler_zxz_to_rotation(e))
 
 
@@ -113,7 +144,7 @@ def check_pose(
     """
     out = _core.check_poses(
         platform,
-        np.asarray(position, dtype=float),
+        _vector(position, 3, "position", "three finite numbers, m (one pose)"),
         rotation(euler_zxz),
         limits,
         machine_limits=machine_limits,
@@ -150,16 +181,18 @@ def validate_move(
 
     Raises
     ------
+    ArgumentTypeError
+        A pose that is not a pair, or a position or angles that are not numbers.
     InputError, ParameterError
         A pose that is not three finite numbers each, a duration or step not > 0.
     """
-    (p0, e0), (p1, e1) = start, end
+    (p0, r0), (p1, r1) = _pose(start, "start"), _pose(end, "end")
     out = _core.validate_move(
         platform,
-        np.asarray(p0, dtype=float),
-        rotation(e0, "start euler"),
-        np.asarray(p1, dtype=float),
-        rotation(e1, "end euler"),
+        p0,
+        r0,
+        p1,
+        r1,
         duration,
         step,
         limits,
@@ -203,9 +236,9 @@ def max_travel(
     return float(
         _core.max_travel(
             platform,
-            np.asarray(position, dtype=float),
+            _vector(position, 3, "position", "three finite numbers, m"),
             rotation(euler_zxz),
-            np.asarray(direction, dtype=float),
+            _vector(direction, 6, "direction", "six finite numbers [v; omega]"),
             limit,
             limits,
             machine_limits=machine_limits,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 from collections.abc import Callable
 from pathlib import Path
 
@@ -92,8 +93,16 @@ def _workspace(args: argparse.Namespace) -> int:
         paths = write_maps(platform, tmp, zs, args.euler, args.resolution, args.volume_resolution)
         return paths
 
-    for p in replace_folder(args.out, write, "workspace.json", force=args.force):
+    paths = replace_folder(args.out, write, "workspace.json", force=args.force)
+    for p in paths:
         print(f"wrote     {p}")
+    summary = json.loads(next(p for p in paths if p.name == "workspace.json").read_text())
+    if summary["volume_m3"] == 0.0 and not any(s["area_m2"] for s in summary["sections"]):
+        angles = " ".join(f"{v:g}" for v in args.euler)
+        print(
+            f"nothing is reachable at the orientation {angles} (ZXZ, rad): volume 0 m^3, "
+            "every section empty"
+        )
     return 0
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from stewart import _core
-from stewart._core import InputError, Platform
+from stewart._core import ArgumentTypeError, InputError, Platform
 from stewart.outputs import write_text
 from stewart.workspace import max_travel, rotation
 
@@ -53,21 +53,55 @@ class Section:
     first_failure: np.ndarray
 
     def area(self) -> float:
-        """Return the reachable area, m^2 (cells times their area)."""
+        """Return the reachable area, m^2 (cells times their area); 0 if nothing is reachable."""
+        if not self.ok.any():
+            return 0.0
         dx, dy = float(self.x[1] - self.x[0]), float(self.y[1] - self.y[0])
         return float(self.ok.sum()) * dx * dy
 
 
+def _number(value: object, name: str) -> float:
+    """Return ``value`` as a float, ``ArgumentTypeError`` naming ``name`` if it is not a number."""
+    if isinstance(value, (str, bytes, bool)) or value is None:
+        raise ArgumentTypeError(f"`{name}` must be a number, got {type(value).__name__}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ArgumentTypeError(f"`{name}` must be a number, got {type(value).__name__}") from None
+
+
 def _check_resolution(resolution: float) -> float:
-    r = float(resolution)
+    r = _number(resolution, "resolution")
     if not (np.isfinite(r) and 1e-3 <= r <= 1.0):
         raise InputError(f"resolution must be in [0.001, 1] m, got {resolution!r}")
     return r
 
 
-def _half_width(platform: Platform) -> float:
-    """Return the base joints' radius plus the longest leg: no reachable point lies beyond."""
-    return float(np.linalg.norm(platform.base_joints[:, :2], axis=1).max() + platform.max_length)
+#: The coarse pass of the bounds search steps a tenth of the legs' stroke.
+COARSE_STEPS_PER_STROKE = 10
+
+
+def _coarse_step(platform: Platform) -> float:
+    """Return the bounds search's step, m: a tenth of the stroke, the machine's own scale."""
+    return (platform.max_length - platform.min_length) / COARSE_STEPS_PER_STROKE
+
+
+def _leg_centres(platform: Platform, rot: np.ndarray) -> np.ndarray:
+    """Return (6, 3) ``b_i - R a_i``: leg i's length is the origin's distance from its centre."""
+    base, top = np.asarray(platform.base_joints), np.asarray(platform.platform_joints)
+    return np.asarray(base - top @ rot.T)
+
+
+def _search_box(platform: Platform, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return (lo, hi) (3,), m: every origin position with each leg within its stroke is inside.
+
+    Each leg's upper joint lies within ``legs.max_length`` of its base joint, so the origin lies
+    in the ball of that radius about each leg's centre ``b_i - R a_i``; the box is the
+    intersection of the balls' boxes (both signs of z). Empty (some ``lo > hi``) if the balls
+    do not meet.
+    """
+    centres, reach = _leg_centres(platform, rot), float(platform.max_length)
+    return centres.max(axis=0) - reach, centres.min(axis=0) + reach
 
 
 def _evaluate(platform: Platform, points: np.ndarray, rot: np.ndarray) -> tuple[Any, Any]:
@@ -82,10 +116,13 @@ def section(
 ) -> Section:
     """Return the constant-orientation section at height ``z`` (m) on a grid of ``resolution`` m."""
     r = _check_resolution(resolution)
+    z = _number(z, "z")
     if not np.isfinite(z):
         raise InputError(f"z must be finite, got {z!r}")
     rot = rotation(euler_zxz)
     wx, wy, _, _ = _bounds(platform, rot)
+    # Nothing reachable at this orientation: a grid of a few empty cells, area 0.
+    wx, wy = max(wx, r), max(wy, r)
     x = np.arange(-wx, wx + r / 2, r)
     y = np.arange(-wy, wy + r / 2, r)
     gx, gy = np.meshgrid(x, y)
@@ -94,23 +131,68 @@ def section(
     return Section(float(z), x, y, ok.reshape(gx.shape), first.reshape(gx.shape))
 
 
+def _stroke_ok(
+    centres: np.ndarray, pts: np.ndarray, lo: float, hi: float, reach: float = 0.0
+) -> np.ndarray:
+    """Return (n,) bool: every leg can be within [lo, hi] (a slack of 1e-9 m) at ``pts``.
+
+    With ``reach`` > 0, at some point within ``reach`` of each of ``pts``: a leg's length moves
+    no more than the origin does.
+    """
+    lengths = np.linalg.norm(pts[:, None, :] - centres[None, :, :], axis=-1)
+    slack = 1e-9 * (1.0 + hi) + reach
+    return np.asarray(np.all((lengths >= lo - slack) & (lengths <= hi + slack), axis=1))
+
+
+def _stroke_lattice(platform: Platform, rot: np.ndarray, c: float) -> np.ndarray:
+    """Return (n, 3) the points of the coarse lattice whose legs are all within their stroke.
+
+    The lattice (x, y at multiples of ``c``, z at odd multiples of ``c / 2``) over the search
+    box, found by halving blocks of it: a block is kept while a point within its half-diagonal
+    of its centre could be within the stroke, so a point dropped is never within it.
+    """
+    lo, hi = _search_box(platform, rot)
+    if np.any(lo > hi):
+        return np.zeros((0, 3))
+    centres = _leg_centres(platform, rot)
+    lmin, lmax = float(platform.min_length), float(platform.max_length)
+    shift = np.array([0.0, 0.0, 0.5])
+    first = np.floor(lo / c - shift).astype(np.int64)
+    count = np.ceil(hi / c - shift).astype(np.int64) - first + 1
+    size = 1 << max(0, int(np.ceil(np.log2(max(float(count.max()) / 16.0, 1.0)))))
+    axes = [first[k] + size * np.arange(-(-int(count[k]) // size)) for k in range(3)]
+    blocks = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    corners = np.stack(np.meshgrid(*[[0, 1]] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    while True:
+        middle = (blocks + (size - 1) / 2 + shift) * c
+        reach = (size - 1) / 2 * c * np.sqrt(3.0)
+        blocks = blocks[_stroke_ok(centres, middle, lmin, lmax, reach)]
+        if size == 1:
+            return np.asarray((blocks + shift) * c, dtype=float)
+        size //= 2
+        blocks = (blocks[:, None, :] + size * corners[None, :, :]).reshape(-1, 3)
+
+
 def _bounds(platform: Platform, rot: np.ndarray) -> tuple[float, float, float, float]:
     """Return a box (x, y half-widths and z range, m) holding every reachable origin position.
 
-    A coarse pass (0.1 m) over the widest possible box, widened by two of its cells.
+    A coarse pass over the search box of :func:`_search_box` (both signs of z), on a lattice of
+    a tenth of the stroke (:func:`_coarse_step`: x and y at multiples of it, z at odd multiples
+    of half of it), plus the home position; the points whose legs are all within their stroke
+    (:func:`_stroke_lattice`) go to the core's checks, and the box of those that pass is
+    widened by two steps. All zeros if none passes: a reachable island narrower than a coarse
+    step could be missed.
     """
-    w, c = _half_width(platform), 0.1
-    axis = np.arange(-w, w + c / 2, c)
-    zs = np.arange(c / 2, platform.max_length, c)
-    gx, gy, gz = np.meshgrid(axis, axis, zs, indexing="ij")
-    pts = np.column_stack([gx.ravel(), gy.ravel(), gz.ravel()])
+    c = _coarse_step(platform)
+    home = np.asarray(platform.home_position, dtype=float)[None, :]
+    pts = np.concatenate([home, _stroke_lattice(platform, rot, c)])
     ok, _ = _evaluate(platform, pts, rot)
     if not ok.any():
         return 0.0, 0.0, 0.0, 0.0
     inside = pts[ok]
     wx = float(np.abs(inside[:, 0]).max()) + 2 * c
     wy = float(np.abs(inside[:, 1]).max()) + 2 * c
-    return wx, wy, max(float(inside[:, 2].min()) - 2 * c, 0.0), float(inside[:, 2].max()) + 2 * c
+    return wx, wy, float(inside[:, 2].min()) - 2 * c, float(inside[:, 2].max()) + 2 * c
 
 
 def volume(
@@ -119,8 +201,8 @@ def volume(
     """Return the constant-orientation workspace volume, m^3.
 
     The cells of a 3-D grid of ``resolution`` m whose centre passes every pose check, times
-    their volume (over the box of a coarse first pass: a reachable island smaller than 0.1 m
-    could be missed).
+    their volume (over the box of a coarse first pass on a lattice of a tenth of the legs'
+    stroke, both signs of z: a reachable island narrower than that could be missed).
     """
     r = _check_resolution(resolution)
     rot = rotation(euler_zxz)
@@ -191,7 +273,8 @@ def write_maps(
             vmin=0,
             vmax=1.5,
         )
-        ax.set(title=f"z = {s.z:.3f} m: {s.area():.3f} m^2", xlabel="x [m]", ylabel="y [m]")
+        what = f"{s.area():.3f} m^2" if s.ok.any() else "nothing reachable"
+        ax.set(title=f"z = {s.z:.3f} m: {what}", xlabel="x [m]", ylabel="y [m]")
         ax.set_aspect("equal")
     fig.suptitle("Reachable positions of the platform origin (constant orientation)")
     try:
