@@ -63,6 +63,8 @@ pub struct VelocityLag {
     prev_rates_m_s: PerLeg,
     /// The lag the last sample corrected, s.
     applied_s: f64,
+    /// The forgetting factor's interval, s, and the factor.
+    forget: (f64, f64),
     /// The currents through the velocities' filter, and the last currents, A.
     filtered_a: PerLeg,
     prev_currents_a: PerLeg,
@@ -89,6 +91,7 @@ impl VelocityLag {
             prev_lengths_m: PerLeg::zeros(),
             prev_rates_m_s: PerLeg::zeros(),
             applied_s: 0.0,
+            forget: (f64::NAN, 1.0),
             filtered_a: PerLeg::zeros(),
             prev_currents_a: PerLeg::zeros(),
         })
@@ -118,7 +121,10 @@ impl VelocityLag {
             let accel = (rates_m_s - self.prev_rates_m_s) / dt_s;
             let moved = (lengths_m - self.prev_lengths_m) / dt_s;
             let residual = moved - (rates_m_s + self.prev_rates_m_s) * 0.5;
-            let w = libm::exp(-dt_s / FORGETTING_S);
+            if self.forget.0 != dt_s {
+                self.forget = (dt_s, libm::exp(-dt_s / FORGETTING_S));
+            }
+            let w = self.forget.1;
             self.count = w * self.count + 1.0;
             self.rr = w * self.rr + residual.dot(&residual);
             self.ra = w * self.ra + residual.dot(&accel);
