@@ -508,3 +508,32 @@ def test_a_tilt_limit_holds_the_platform_under_a_moment():
     tilt = np.hypot(res.column("true_rx_rad"), res.column("true_ry_rad"))
     assert tilt.max() < 0.1 + 2e-3
     assert tilt.max() > 0.09  # it did reach the limit (150 N m / 500 N m/rad = 0.3 rad)
+
+
+def test_regression_a_push_the_run_does_not_hold_or_that_overlaps_another_was_compared() -> None:
+    # A hostile review: paper-1khz cut to 0.5 s (its push at 6 s, the docs/sweep.md example)
+    # reported the last sample's deviation against an expected 0; a push of no length an
+    # expected 0 and a settling of 0 s; two overlapping pushes (segments add up) the first's
+    # step response alone, a 32 mm "error".
+    def pushes(duration: float, wrench: list[dict[str, object]]) -> list[dict[str, object]]:
+        sc = load_scenario("paper-1khz").set("duration", duration).set("wrench", wrench)
+        return run(sc).summary["pushes"]
+
+    def push(start: float, end: float, fx: float = 50.0) -> dict[str, object]:
+        return {"start": start, "end": end, "value": [fx, 0, 0, 0, 0, 0]}
+
+    cut = pushes(0.5, [push(6.0, 8.0)])
+    assert cut == [{"start_s": 6.0, "end_s": 8.0, "not_compared": "not in the run"}]
+    assert pushes(3.0, [push(1.0, 1.0)])[0]["not_compared"] == "of no length"
+    assert pushes(3.0, [push(1.0, 5.0)])[0]["not_compared"] == "ends after the run"
+    both = pushes(4.0, [push(1.0, 2.0), push(1.5, 2.5)])
+    assert [p["not_compared"] for p in both] == ["overlaps another push"] * 2
+    assert all("x_expected_m" not in p for p in both)
+    # Back to back: the second starts while the platform still yields to the first.
+    follow = pushes(4.0, [push(1.0, 2.0), push(2.0, 3.0, 20.0)])
+    assert "not_compared" not in follow[0] and follow[1]["not_compared"] == "overlaps another push"
+    # Far enough apart (the admittance's slowest time constant is 0.52 s): both compared.
+    apart = pushes(8.0, [push(1.0, 2.0), push(5.0, 6.0, 20.0)])
+    for p in apart:
+        assert "not_compared" not in p
+        assert abs(p["x_deviation_m"] - p["x_expected_m"]) < 0.05 * abs(p["x_expected_m"])

@@ -207,6 +207,17 @@ def _settling_time(t: np.ndarray, dev: np.ndarray, release_s: float) -> float | 
     return float(t[last + 1] - release_s)
 
 
+def _slowest_time_constant_s(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray) -> float:
+    """Return the slowest decay time constant of the translational admittances, s (inf for an
+    axis without stiffness or damping)."""
+    slowest = 0.0
+    for m, c, k in zip(mass, damping, stiffness, strict=True):
+        rates = -np.roots([m, c, k]).real if m > 0 else np.array([k / c if c > 0 else 0.0])
+        rate = float(rates.min()) if rates.size else 0.0
+        slowest = max(slowest, 1.0 / rate if rate > 0 else np.inf)
+    return slowest
+
+
 def summarize(result: SimulationResult) -> dict[str, Any]:
     """Compute the summary of a run (every figure from the log; see docs/paper-scenario.md)."""
     sc = result.scenario
@@ -233,16 +244,41 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         and all(sc.get("impedance.selected_axes", [True] * 6))
     )
     pushes = []
-    for seg in segments:
-        start, end = float(seg["start"]), float(seg["end"])
+    spans = [(float(seg["start"]), float(seg["end"])) for seg in segments]
+    settle_s = _slowest_time_constant_s(mass[:3], damping[:3], stiffness[:3])
+    for n, seg in enumerate(segments):
+        start, end = spans[n]
+        # A push the run does not hold whole has no figures (before: a push after the run's
+        # end, or of no length, gave a deviation of the last sample and an expected 0).
+        outside = (
+            "not in the run"
+            if t.size == 0 or start >= float(t[-1])
+            else "of no length"
+            if end <= start
+            else "ends after the run"
+            if end > float(t[-1]) + 0.5 * period
+            else None
+        )
+        if outside is not None:
+            pushes.append({"start_s": start, "end_s": end, "not_compared": outside})
+            continue
         k = int(np.searchsorted(t, end - 1e-9)) - 1
         entry: dict[str, Any] = {"start_s": start, "end_s": end, "at_s": float(t[k])}
         pointed = list(seg.get("point", [0.0] * 3)) != [0.0] * 3
+        # Segments add up: another one over this push's span, or one that ended within five of
+        # the admittance's slowest time constants before it (the platform still moving back),
+        # makes it no single step from rest.
+        overlapped = any(
+            m != n and s1 > s0 and s0 < end and s1 > start - 5.0 * settle_s
+            for m, (s0, s1) in enumerate(spans)
+        )
         # The second-order step response is the expected one only for a step at the origin.
         during = (t >= start) & (t <= end)
         why_not = (
             "interrupted by a stop"
             if not running[during].all()
+            else "overlaps another push"
+            if overlapped
             else "ramped"
             if seg.get("ramp", 0.0)
             else "applied away from the platform origin"
