@@ -82,6 +82,16 @@ fn supervised(model: &Model, method: Method) -> SupervisedController {
     SupervisedController::new(controller(model, method), SupervisorParams::default()).unwrap()
 }
 
+/// [`supervised`] with the accelerations from the drives' velocities (the configuration's
+/// default), whose lag the estimator measures every update (`controller::velocity_lag`).
+fn supervised_drive_velocities(model: &Model, method: Method) -> SupervisedController {
+    let mut params = ControllerParams::paper(PERIOD);
+    params.estimator.method = method;
+    params.estimator.use_drive_velocities = true;
+    let c = Controller::new(model.clone(), params).unwrap();
+    SupervisedController::new(c, SupervisorParams::default()).unwrap()
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let json = args
@@ -152,6 +162,25 @@ fn main() {
             "{name}: the controller stopped ({running} of {n})"
         );
         series.push(s);
+    }
+    // From the drives' velocities: their lag measured every update.
+    for (name, method) in methods {
+        let label = format!("full update from drive velocities, {name}");
+        if !want(&label) {
+            continue;
+        }
+        series.push(time(
+            &label,
+            n,
+            (
+                Tick::new(&model),
+                supervised_drive_velocities(&model, method),
+            ),
+            |(tick, _), k| tick.next(k, n),
+            |(tick, sc), _| {
+                black_box(sc.update(black_box(&tick.inputs), false));
+            },
+        ));
     }
     // With a start tare that finds a weight: the tared load's inertia is followed and fitted
     // in every update after it (`controller::load_inertia::LoadInertia`).

@@ -218,6 +218,8 @@ fn supervised_controller_with_every_estimator_does_not_allocate_in_100k_updates(
             let mut params = ControllerParams::paper(period);
             params.estimator.method = method;
             params.estimator.use_drive_velocities = drive_velocities;
+            // With the drives' velocities, a known lag: the currents' filter runs every update.
+            params.estimator.velocity_lag_s = drive_velocities.then_some(5e-4);
             // The jerk stage on as well, with a 10-sample average.
             let supervisor = SupervisorParams {
                 rate: RateLimits {
