@@ -208,8 +208,10 @@ def _settling_time(t: np.ndarray, dev: np.ndarray, release_s: float) -> float | 
 
 
 def _slowest_time_constant_s(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray) -> float:
-    """Return the slowest decay time constant of the translational admittances, s (inf for an
-    axis without stiffness or damping)."""
+    """Return the slowest decay time constant of the translational admittances, s.
+
+    Infinite for an axis without stiffness or damping.
+    """
     slowest = 0.0
     for m, c, k in zip(mass, damping, stiffness, strict=True):
         rates = -np.roots([m, c, k]).real if m > 0 else np.array([k / c if c > 0 else 0.0])
