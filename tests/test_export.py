@@ -230,3 +230,45 @@ def test_export_refuses_bad_outputs_and_sources(run, tmp_path, capsys):
     assert main(["export", str(tmp_path / "none"), "--mcap", str(tmp_path / "x.mcap")]) == 2
     assert "no such run folder" in capsys.readouterr().err
     assert not (tmp_path / "x.mcap").exists()
+
+
+def _effort(path: Path) -> np.ndarray:
+    _, messages = _read(path)
+    rows = [json.loads(d)["effort"] for _, d in messages["/legs/joint_states"]]
+    return np.array([[np.nan if v is None else v for v in r] for r in rows], dtype=float)
+
+
+@pytest.mark.parametrize("method", ["momentum", "kalman"])
+def test_momentum_and_kalman_runs_export_the_raw_currents_as_effort(run, tmp_path, method):
+    # Their current_filtered_* is NaN by design (docs/formats.md): the export used to refuse
+    # the run ("`current` must be finite"); the drives' force comes from current_raw_* then.
+    pytest.importorskip("mcap")
+    from stewart.scenario import load_scenario
+    from stewart.simulate import run as simulate
+
+    scenario = load_scenario(run.parent / "short.toml").set("duration", 0.2)
+    result = simulate(scenario.set("estimator.method", method))
+    assert np.isnan(result.column("current_filtered_1_a")).all()
+    effort = _effort(stewart.view.write_mcap(result, tmp_path / f"{method}.mcap"))
+    raw = np.column_stack([result.column(f"current_raw_{i}_a") for i in range(1, 7)])
+    p = result.scenario.platform()
+    expected = p.motor_torque_to_leg_force(p.current_to_motor_torque(raw))
+    np.testing.assert_allclose(effort, expected, rtol=1e-12)
+
+
+def test_a_sample_without_a_current_exports_a_null_effort_not_a_refused_run(run, tmp_path):
+    # A machine's log (current_raw_* only) with a current missing in one sample: that leg's
+    # effort there is null, every other value as it was.
+    pytest.importorskip("mcap")
+    from stewart.view import Log
+
+    columns = read_log(run)
+    names = [c for c in columns if not c.startswith("current_filtered")]
+    data = np.column_stack([columns[c] for c in names])
+    data[5, names.index("current_raw_2_a")] = np.nan
+    log = Log("machine", names, data, stewart.load_platform("reference"))
+    effort = _effort(stewart.view.write_mcap(log, tmp_path / "nan.mcap"))
+    assert np.isnan(effort[5, 1]) and np.isfinite(np.delete(effort.ravel(), 5 * 6 + 1)).all()
+    p = log.platform
+    expected = p.motor_torque_to_leg_force(p.current_to_motor_torque(columns["current_raw_1_a"]))
+    np.testing.assert_allclose(effort[:, 0], expected, rtol=1e-12)

@@ -338,3 +338,24 @@ def test_the_force_arrows_start_at_the_compliance_centre(tmp_path):
     motion = from_result(res)
     lift = motion.arrows_from - motion.position
     assert np.allclose(lift[:, 2], 0.3, atol=1e-3) and np.allclose(lift[:, :2], 0.0, atol=1e-3)
+
+
+def test_simulate_animate_failing_keeps_the_run(run, tmp_path, monkeypatch, capsys):
+    # The animation failing after the whole simulation used to lose the run's folder: it is
+    # written without the animation, the failure said on one line, exit status 2.
+    import stewart.view.animate
+
+    def broken(*args, **kwargs):
+        raise stewart.InputError("no frames today")
+
+    monkeypatch.setattr(stewart.view.animate, "write_animation", broken)
+    out = tmp_path / "kept"
+    scenario = run.parent / "short.toml"
+    argv = ["simulate", str(scenario), "--out", str(out), "--quiet", "--no-plots", "--animate"]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err and "--animate: no frames today" in captured.err
+    assert captured.err.count("\n") == 1, captured.err
+    assert sorted(p.name for p in out.iterdir()) == ["log.csv", "recording.csv", "run.json"]
+    assert f"wrote     {out / 'log.csv'}" in captured.out
+    assert read_log(out)["time_s"][-1] == pytest.approx(DURATION)

@@ -189,7 +189,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from stewart.extras import require
     from stewart.outputs import check_folder
     from stewart.scenario import load_scenario
-    from stewart.simulate import RUN_MARKER, format_summary, run, write_outputs
+    from stewart.simulate import RUN_MARKER, AnimationError, format_summary, run, write_outputs
 
     scenario = load_scenario(args.scenario)
     inputs = _inputs(args)
@@ -203,7 +203,13 @@ def _simulate(args: argparse.Namespace) -> int:
         check_animation(f"animation.{args.animate}")
     print(f"scenario  {scenario.source}")
     result = run(scenario, progress=not args.quiet)
-    outputs = write_outputs(result, args.out, not args.no_plots, args.force, inputs, args.animate)
+    failed = None
+    try:
+        outputs = write_outputs(
+            result, args.out, not args.no_plots, args.force, inputs, args.animate
+        )
+    except AnimationError as exc:  # the run is written: said, then the failure
+        outputs, failed = exc.written, exc
     for path in outputs:
         print(f"wrote     {path}")
     print(format_summary(result.summary))
@@ -213,6 +219,8 @@ def _simulate(args: argparse.Namespace) -> int:
             f"{args.scenario}` from {scenario.platform_path()}.\n"
         )
         _save_calibration(save, scenario.platform(), result.adaptation(), header, inputs)
+    if failed is not None:
+        raise failed
     return 0
 
 

@@ -66,6 +66,20 @@ class ColumnError(InputError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class AnimationError(StewartError):
+    """``--animate`` failed after the run's folder was written (without the animation).
+
+    Attributes
+    ----------
+    written : list of pathlib.Path
+        The files written: the run's log, recording, record and plots.
+    """
+
+    def __init__(self, message: str, written: list[Path]) -> None:
+        super().__init__(message)
+        self.written = written
+
+
 @dataclass
 class SimulationResult:
     """The log of a run (one row per controller sample) and its summary."""
@@ -459,6 +473,10 @@ def write_outputs(
     OutputError
         If the folder is a file, holds an input, is a non-empty folder that is not a previous
         run (and not ``force``), or cannot be written; nothing is replaced then.
+    AnimationError
+        If the animation failed: the folder is written without it (nothing the run produced
+        is lost), its files in the error's ``written``. An error that is not a
+        :class:`StewartError` (a bug, Ctrl-C) is raised as it is, the folder written too.
     """
     if not isinstance(result, SimulationResult):
         raise ArgumentTypeError(f"`result` must be a SimulationResult, got {type(result).__name__}")
@@ -486,11 +504,27 @@ def write_outputs(
         if animate:
             from stewart.view.animate import write_animation
 
-            gif = folder / f"animation.{animate}"
-            written.append(write_animation(result, gif, what="--animate"))
+            # The run is written whatever becomes of its animation (a presentation of it).
+            try:
+                written.append(
+                    write_animation(result, folder / f"animation.{animate}", what="--animate")
+                )
+            except BaseException as exc:  # noqa: BLE001 - raised below, once the run is written
+                failed.append(exc)
         return written
 
-    return replace_folder(out_dir, write, RUN_MARKER, files, force)
+    failed: list[BaseException] = []
+    written = replace_folder(out_dir, write, RUN_MARKER, files, force)
+    if failed:
+        exc = failed[0]
+        if not isinstance(exc, StewartError):
+            raise exc
+        raise AnimationError(
+            f"--animate: {exc}; the run was written without animation.{animate}: "
+            f"{written[0].parent}",
+            written,
+        ) from exc
+    return written
 
 
 def format_summary(summary: dict[str, Any]) -> str:

@@ -59,7 +59,8 @@ class Motion:
         (n, 6) leg velocities the drives report, m/s.
     drive_force : numpy.ndarray
         (n, 6) the force each motor exerts along its leg, N, from its current (the core's
-        current -> torque -> leg force).
+        current -> torque -> leg force): the filtered current, the raw one in a sample
+        without it; NaN where the sample has no current.
     external_leg_force : numpy.ndarray or None
         (n, 6) the estimated external wrench as leg forces, N (the core's
         ``wrench_to_leg_forces``); zero without contact.
@@ -149,9 +150,39 @@ def hexagon_order(points: np.ndarray) -> np.ndarray:
 
 
 def _drive_force(platform: Platform, currents: np.ndarray) -> np.ndarray:
-    return np.asarray(
-        platform.motor_torque_to_leg_force(platform.current_to_motor_torque(currents))
+    """Return each motor's force along its leg, N, from its current (the core's maps).
+
+    A current a sample lacks (NaN: a dropped frame, a machine's cycle without an answer) gives
+    a NaN force there (``null`` in an export), not a refused run.
+    """
+    currents = np.asarray(currents, dtype=float)
+    out = np.full(currents.shape, np.nan)
+    ok = np.isfinite(currents)
+    if ok.any():  # the maps are per leg: the finite currents alone
+        out[ok] = platform.motor_torque_to_leg_force(
+            platform.current_to_motor_torque(currents[ok])
+        )
+    return out
+
+
+def _currents(get: dict[str, np.ndarray]) -> np.ndarray:
+    """Return (n, 6) motor currents, A: the filtered ones, the raw ones where there are none.
+
+    ``current_filtered_*`` is the paper method's (NaN with ``momentum`` and ``kalman``, absent
+    from a machine's log): a sample whose filtered currents are not all finite takes its raw
+    ones (``current_raw_*``), which may still lack one (NaN).
+    """
+    nan = np.full((get["time_s"].size, 6), np.nan)
+    raw = (
+        np.column_stack([get[f"current_raw_{i}_a"] for i in range(1, 7)])
+        if "current_raw_1_a" in get
+        else nan
     )
+    if "current_filtered_1_a" not in get:
+        return raw
+    filtered = np.column_stack([get[f"current_filtered_{i}_a"] for i in range(1, 7)])
+    use = np.isfinite(filtered).all(axis=1)
+    return np.asarray(np.where(use[:, None], filtered, raw))
 
 
 def _pose(get: dict[str, np.ndarray], prefix: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -188,8 +219,7 @@ def from_columns(
     ref_pos, ref_quat, ref_rot = _pose(get, "ref")
     legs = np.column_stack([get[f"leg_length_{i}_m"] for i in range(1, 7)])
     est = np.column_stack([get[f"est_{a}"] for a in WRENCH])
-    kind = "filtered" if "current_filtered_1_a" in get else "raw"
-    currents = np.column_stack([get[f"current_{kind}_{i}_a"] for i in range(1, 7)])
+    currents = _currents(get)
     nan = np.full(get["time_s"].shape, np.nan)
     return Motion(
         source=source,

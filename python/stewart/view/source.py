@@ -33,7 +33,8 @@ REQUIRED = (
 )
 """The log columns a view needs (docs/formats.md); a log without one is refused, naming it.
 The applied wrench (``applied_*``: a simulation's) is drawn where the log has it; the drives'
-force comes from ``current_filtered_*``, or ``current_raw_*`` in a machine's log."""
+force comes from ``current_filtered_*``, or ``current_raw_*`` in a sample without them (a
+machine's log, the ``momentum`` and ``kalman`` estimators'); a sample without a current has none."""
 
 
 class LogError(InputError):
