@@ -272,3 +272,74 @@ def test_a_sample_without_a_current_exports_a_null_effort_not_a_refused_run(run,
     p = log.platform
     expected = p.motor_torque_to_leg_force(p.current_to_motor_torque(columns["current_raw_1_a"]))
     np.testing.assert_allclose(effort[:, 0], expected, rtol=1e-12)
+
+
+def machine_like_run(run: Path, folder: Path, stop_at: float = 1.0) -> Path:
+    """A machine's run folder made of the short run's: no applied_* nor current_filtered_*,
+    no measured pose from ``stop_at`` (stopping, then stopped 0.2 s later), its events at the
+    top level of run.json and an older record's machine file, relative (beside the log)."""
+    columns = read_log(run)
+    names = [c for c in columns if not c.startswith(("applied_", "current_filtered_"))]
+    data = np.column_stack([columns[c] for c in names])
+    t = data[:, 0]
+    for c in names:
+        if c.startswith("meas_"):
+            data[t >= stop_at, names.index(c)] = np.nan
+    state = names.index("supervisor_state")
+    data[:, state] = np.where(t < stop_at, 1, np.where(t < stop_at + 0.2, 3, 4))
+    folder.mkdir()
+    header = ",".join(names)
+    np.savetxt(folder / "log.csv", data, delimiter=",", header=header, comments="", fmt="%.10g")
+    root = Path(__file__).resolve().parents[1]
+    (folder / "sim.toml").write_text((root / "machines" / "sim.toml").read_text())
+    events = [(0.0, "reset", "running"), (stop_at, "stop_request", "stopping")]
+    events.append((stop_at + 0.2, "stop_complete", "stopped"))
+    record = {
+        "machine_file": "sim.toml",
+        "supervisor_events": [{"time_s": a, "cause": b, "state": c} for a, b, c in events],
+    }
+    (folder / "run.json").write_text(json.dumps(record))
+    return folder
+
+
+def test_a_machines_run_exports_its_events_its_stop_and_no_applied_wrench(
+    run, tmp_path, monkeypatch
+):
+    # machine run: its events (top-level supervisor_events) were lost, the states after the
+    # stop (no measured pose) skipped, a wrench_applied channel of nulls written, and its
+    # machine file (kept relative) not found from another folder.
+    pytest.importorskip("mcap")
+    folder = machine_like_run(run, tmp_path / "machine")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert stewart.view.load_log(folder).events[-1] == (1.2, "stop_complete", "stopped")
+    assert main(["export", str(folder), "--mcap", str(tmp_path / "m.mcap")]) == 0
+    summary, messages = _read(tmp_path / "m.mcap")
+    assert "/platform/wrench_applied" not in _schemas(summary)
+    events = [(t / 1e9, json.loads(d)["message"]) for t, d in messages["/supervisor/events"]]
+    assert events == [
+        (0.0, "reset -> running"),
+        (1.0, "stop_request -> stopping"),
+        (pytest.approx(1.2), "stop_complete -> stopped"),
+    ]
+    states = [(t / 1e9, json.loads(d)["state"]) for t, d in messages["/supervisor/state"]]
+    assert states == [(0.0, "running"), (1.0, "stopping"), (pytest.approx(1.2), "stopped")]
+    assert len(messages["/tf"]) == int((read_log(run)["time_s"] < 1.0).sum())
+
+
+def test_supervisor_events_after_the_last_sample_with_a_pose_reach_the_mcap(run, tmp_path):
+    # messages() emitted events only inside its per-sample loop: those after the last sample
+    # drawn (the stop itself, once the controller no longer measures) never reached the file.
+    pytest.importorskip("mcap")
+    from stewart.view.geometry import load_motion
+    from stewart.view.mcap_export import messages
+
+    folder = machine_like_run(run, tmp_path / "machine", stop_at=1.0)
+    motion, _ = load_motion(folder)
+    motion.events.append((1.55, "fault", "fault"))  # after every row of the log too
+    out = [(topic, ns, m) for topic, ns, m in messages(motion) if topic == "/supervisor/events"]
+    assert [m["message"] for _, _, m in out][-2:] == ["stop_complete -> stopped", "fault -> fault"]
+    assert out[-1][1] == 1_550_000_000
+    stamps = [ns for _, ns, _ in messages(motion)]
+    assert stamps[1:] == sorted(stamps[1:])  # in time order (after the geometry)

@@ -119,6 +119,11 @@ def test_the_bring_up_path_from_check_to_a_push(
     with open(tmp_path / "run.mcap", "rb") as f:
         topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
     assert "/platform/wrench_estimated" in topics and "/tf" in topics
+    # Its events and its stop are there; no applied wrench (a machine does not know it); its
+    # machine file resolved, for a view from any folder.
+    assert {"/supervisor/events", "/supervisor/state"} <= topics
+    assert "/platform/wrench_applied" not in topics
+    assert Path(json.loads((run / "run.json").read_text())["machine_file"]).is_absolute()
 
 
 def test_a_fault_stops_the_run_records_the_code_and_a_reset_is_explicit(

@@ -209,7 +209,8 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
         leg_rates=rates[ok],
     )
     record = {
-        "machine_file": machine.source,
+        # Resolved: the run's folder is viewed and exported from anywhere (its platform).
+        "machine_file": str(Path(machine.source).resolve()),
         "scenario_file": scenario.source,
         "simulated": bool(args.sim),
         "mode": "position" if position_mode else "compliance",

@@ -76,11 +76,18 @@ class Motion:
         from the log's ``*_center_*`` columns) on the measured pose; the platform origin
         where the source has none (``None``).
     supervisor_state : numpy.ndarray or None
-        (n,) codes, see :data:`STATES`.
+        (n,) codes, see :data:`STATES`, at the samples drawn.
+    state_time, state_code : numpy.ndarray or None
+        The supervisor's codes at every sample of the log, those without a measured pose too
+        (a machine's after its stop: the stop is shown, not skipped); None: those of ``time``
+        and ``supervisor_state`` (see :attr:`supervisor_track`).
     events : list of tuple
         The supervisor's events ``(time s, cause, state)``.
     series : dict of str to numpy.ndarray
-        Every column of the source by name (SI units), for time series.
+        Every column of the source by name (SI units), for time series, at ``series_time``.
+    series_time : numpy.ndarray or None
+        The times of ``series``: every sample of the log, those without a measured pose too;
+        None: ``time``.
     """
 
     source: str
@@ -103,6 +110,23 @@ class Motion:
     events: list[tuple[float, str, str]] = field(default_factory=list)
     series: dict[str, np.ndarray] = field(default_factory=dict)
     arrow_origin: np.ndarray | None = None
+    state_time: np.ndarray | None = None
+    state_code: np.ndarray | None = None
+    series_time: np.ndarray | None = None
+
+    @property
+    def supervisor_track(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The supervisor's ``(times s, codes)`` at every sample of the log, or None."""
+        if self.state_time is not None and self.state_code is not None:
+            return self.state_time, self.state_code
+        if self.supervisor_state is None:
+            return None
+        return self.time, self.supervisor_state
+
+    @property
+    def series_times(self) -> np.ndarray:
+        """(m,) the times of ``series``, s."""
+        return self.time if self.series_time is None else self.series_time
 
     @property
     def arrows_from(self) -> np.ndarray:
@@ -159,9 +183,7 @@ def _drive_force(platform: Platform, currents: np.ndarray) -> np.ndarray:
     out = np.full(currents.shape, np.nan)
     ok = np.isfinite(currents)
     if ok.any():  # the maps are per leg: the finite currents alone
-        out[ok] = platform.motor_torque_to_leg_force(
-            platform.current_to_motor_torque(currents[ok])
-        )
+        out[ok] = platform.motor_torque_to_leg_force(platform.current_to_motor_torque(currents[ok]))
     return out
 
 
@@ -208,10 +230,13 @@ def from_columns(
         If a column the view needs is missing (each named).
     """
     check_columns(columns, source)
+    every = {c: np.asarray(data[:, j], dtype=float) for j, c in enumerate(columns)}
     # Samples without a measured pose (a machine's before it enables or after it stops: the
-    # controller did not run) have nothing to draw.
+    # controller did not run) have nothing to draw; their supervisor state and columns are
+    # kept (state_*, series).
     meas = [columns.index(f"meas_{a}") for a in POSE]
-    data = data[np.all(np.isfinite(data[:, meas]), axis=1)]
+    posed = np.all(np.isfinite(data[:, meas]), axis=1)
+    data = data[posed]
     if data.shape[0] == 0:
         raise LogError(f"{source}: no sample with a measured pose")
     get = {c: np.asarray(data[:, j], dtype=float) for j, c in enumerate(columns)}
@@ -220,7 +245,12 @@ def from_columns(
     legs = np.column_stack([get[f"leg_length_{i}_m"] for i in range(1, 7)])
     est = np.column_stack([get[f"est_{a}"] for a in WRENCH])
     currents = _currents(get)
-    nan = np.full(get["time_s"].shape, np.nan)
+    # The applied wrench only where the log has it (a simulation's): no channel of nulls else.
+    applied = (
+        np.column_stack([get[f"applied_{a}"] for a in WRENCH])
+        if all(f"applied_{a}" in get for a in WRENCH)
+        else None
+    )
     return Motion(
         source=source,
         platform=platform,
@@ -237,11 +267,14 @@ def from_columns(
         reference_quaternion=ref_quat,
         reference_joints=joints_at(platform, ref_pos, ref_rot),
         wrench_estimated=est,
-        wrench_applied=np.column_stack([get.get(f"applied_{a}", nan) for a in WRENCH]),
+        wrench_applied=applied,
         supervisor_state=get["supervisor_state"].astype(int),
         events=list(events or []),
-        series=get,
+        series=every,
         arrow_origin=_center(get, position),
+        state_time=every["time_s"],
+        state_code=every["supervisor_state"].astype(int),
+        series_time=every["time_s"],
     )
 
 

@@ -175,8 +175,13 @@ def messages(motion: Motion, legs_by: str = "force") -> Iterator[Message]:
     InputError
         If a sample time is negative (MCAP's times are unsigned).
     """
-    if (motion.time < 0).any():
-        raise InputError(f"{motion.source}: MCAP needs times >= 0 s, got {motion.time.min()} s")
+    track = motion.supervisor_track
+    times = [motion.time, np.array([e[0] for e in motion.events], dtype=float)]
+    if track is not None:
+        times.append(np.asarray(track[0], dtype=float))
+    first = min(float(t.min()) for t in times if t.size)
+    if first < 0:
+        raise InputError(f"{motion.source}: MCAP needs times >= 0 s, got {first} s")
     n = len(motion)
     stamps = [int(round(t * 1e9)) for t in motion.time.tolist()]
     units = motion.platform.inverse_kinematics(motion.position, motion.rotation)["unit_vectors"]
@@ -214,15 +219,28 @@ def messages(motion: Motion, legs_by: str = "force") -> Iterator[Message]:
             _outline(ns0, "platform_reference", motion.platform_joints_local, [160] * 3, 0.4)
         )
     yield "/platform/geometry", ns0, {"deletions": [], "entities": geometry}
-    events = sorted(motion.events)
+    # The supervisor's events and state changes, every one: also those at samples without a
+    # measured pose (a machine's stop), merged in time order with the samples drawn.
+    supervisor: list[Message] = []
+    for t, cause, to in motion.events:
+        te = int(round(t * 1e9))
+        supervisor.append(("/supervisor/events", te, _event(te, cause, to)))
+    if track is not None:
+        state = -1
+        for t, code in zip(track[0].tolist(), np.asarray(track[1]).tolist(), strict=True):
+            if int(code) != state:
+                state = int(code)
+                ts = int(round(t * 1e9))
+                name = STATES[state] if 0 <= state < len(STATES) else "unknown"
+                message = {"header": _header(ts), "code": state, "state": name}
+                supervisor.append(("/supervisor/state", ts, message))
+    supervisor.sort(key=lambda m: m[1])  # stable: an event before the state it leads to
     e = 0
-    state = -1
     grey = _color([150, 150, 150])
     for k in range(n):
         ns = stamps[k]
-        while e < len(events) and int(round(events[e][0] * 1e9)) <= ns:
-            te = int(round(events[e][0] * 1e9))
-            yield "/supervisor/events", te, _event(te, events[e][1], events[e][2])
+        while e < len(supervisor) and supervisor[e][1] <= ns:
+            yield supervisor[e]
             e += 1
         frames = [("platform", position[k], quaternion[k])]
         if ref is not None:
@@ -263,10 +281,7 @@ def messages(motion: Motion, legs_by: str = "force") -> Iterator[Message]:
             }
             entities.append(_entity(ns, "base", f"wrench_{name}", arrows=[arrow]))
         yield "/platform/markers", ns, {"deletions": [], "entities": entities}
-        if motion.supervisor_state is not None and int(motion.supervisor_state[k]) != state:
-            state = int(motion.supervisor_state[k])
-            name = STATES[state] if 0 <= state < len(STATES) else "unknown"
-            yield "/supervisor/state", ns, {"header": _header(ns), "code": state, "state": name}
+    yield from supervisor[e:]  # after the last sample drawn
 
 
 def write_messages(stream: BinaryIO, motion: Motion, legs_by: str = "force") -> dict[str, int]:

@@ -154,22 +154,24 @@ def log_motion(rec: Any, motion: Motion, legs_by: str = "force") -> None:
                 radii=np.full(n, 0.015 if name == "estimated" else 0.025, dtype=np.float32),
             ),
         )
-    if motion.supervisor_state is not None:
+    track = motion.supervisor_track
+    if track is not None:  # at every sample of the log, those without a pose too (a stop)
         rec.send_columns(
             "supervisor/state",
-            indexes=times,
-            columns=rr.Scalars.columns(scalars=motion.supervisor_state.astype(float)),
+            indexes=[rr.TimeColumn("time", duration=track[0])],
+            columns=rr.Scalars.columns(scalars=np.asarray(track[1], dtype=float)),
         )
     for t, cause, state in motion.events:
         rec.set_time("time", duration=t)
         level = "INFO" if cause == "reset" else "WARN"
         rec.log("supervisor/events", rr.TextLog(f"{cause} -> {state}", level=level))
+    series_times = [rr.TimeColumn("time", duration=motion.series_times)]
     for name, values in motion.series.items():
         if name in ("time_s", "time"):
             continue
         rec.send_columns(
             f"series/{series_group(name)}/{name}",
-            indexes=times,
+            indexes=series_times,
             columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)),
         )
     rec.log(

@@ -141,13 +141,31 @@ def _read_run(run: Path) -> dict[str, object]:
 
 
 def _events(run: Path, record: dict[str, object]) -> list[tuple[float, str, str]]:
-    """Return the supervisor's events a run's record holds (none in an older one)."""
+    """Return the supervisor's events a run's record holds (none in an older one).
+
+    A simulation keeps them in ``summary.supervisor_events``, a machine's run (``stewart
+    machine run``, ``record``) in ``supervisor_events``; either, or both (each event once).
+    """
     summary = record.get("summary", {})
-    try:
-        items = summary.get("supervisor_events", []) if isinstance(summary, dict) else []
-        return [(float(e["time_s"]), str(e["cause"]), str(e["state"])) for e in items]
-    except (KeyError, TypeError, ValueError) as exc:
-        raise LogError(f"{run}: malformed summary.supervisor_events ({exc})") from None
+    places = [
+        (
+            "summary.supervisor_events",
+            summary.get("supervisor_events") if isinstance(summary, dict) else None,
+        ),
+        ("supervisor_events", record.get("supervisor_events")),
+    ]
+    events: dict[tuple[float, str, str], None] = {}
+    for where, items in places:
+        if items is None:
+            continue
+        try:
+            if not isinstance(items, list):
+                raise TypeError(f"a list, got {type(items).__name__}")
+            for e in items:
+                events[(float(e["time_s"]), str(e["cause"]), str(e["state"]))] = None
+        except (KeyError, TypeError, ValueError) as exc:
+            raise LogError(f"{run}: malformed {where} ({exc})") from None
+    return sorted(events, key=lambda e: e[0])
 
 
 def _run_platform(run: Path, record: dict[str, object]) -> Platform:
@@ -159,8 +177,13 @@ def _run_platform(run: Path, record: dict[str, object]) -> Platform:
     if isinstance(machine, str):
         from stewart.machine.file import load_machine
 
+        # Written resolved; an older record's is relative to where it ran: tried from here,
+        # then from the run's folder.
+        path = Path(machine)
+        if not path.is_absolute() and not path.is_file() and (run.parent / path).is_file():
+            path = run.parent / path
         try:
-            return load_machine(machine).platform()
+            return load_machine(path).platform()
         except StewartError as exc:
             raise LogError(f"{run}: its machine file: {exc}; give --platform") from None
     scenario = record.get("scenario")
