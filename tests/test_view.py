@@ -359,3 +359,24 @@ def test_simulate_animate_failing_keeps_the_run(run, tmp_path, monkeypatch, caps
     assert sorted(p.name for p in out.iterdir()) == ["log.csv", "recording.csv", "run.json"]
     assert f"wrote     {out / 'log.csv'}" in captured.out
     assert read_log(out)["time_s"][-1] == pytest.approx(DURATION)
+
+
+def test_two_runs_saved_as_rrd_are_two_recordings(run, tmp_path):
+    # The recording ID was "stewart:<source>": every run in memory ("simulation"), or a folder
+    # saved again after a new run, shared one, and Rerun merged them when opened together.
+    pytest.importorskip("rerun")
+    from rerun.chunk import RrdReader
+
+    from stewart.scenario import load_scenario
+    from stewart.simulate import run as simulate
+    from stewart.view import save_rrd
+
+    scenario = load_scenario(run.parent / "short.toml")
+    paths = [
+        save_rrd(simulate(scenario.copy().set("duration", 0.2)), tmp_path / "a.rrd"),
+        save_rrd(simulate(scenario.copy().set("duration", 0.3)), tmp_path / "b.rrd"),
+        save_rrd(run, tmp_path / "c.rrd"),
+        save_rrd(run, tmp_path / "d.rrd"),
+    ]
+    ids = [RrdReader(p).recordings()[0].recording_id for p in paths]
+    assert len(set(ids)) == 4, ids

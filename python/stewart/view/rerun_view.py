@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import sys
+import uuid
 from pathlib import Path
 from typing import Any
 
@@ -217,8 +218,15 @@ def blueprint(motion: Motion | None = None) -> Any:
 
 
 def _stream(motion: Motion) -> Any:
+    """Return a new recording of its own: a random ID, the source as its name.
+
+    Rerun merges what shares a recording ID: one made of the source (every run in memory is
+    ``simulation``; a folder re-simulated keeps its path) merged two runs opened together.
+    """
     rr = _rerun()
-    return rr.RecordingStream(APP_ID, recording_id=f"stewart:{motion.source}")
+    rec = rr.RecordingStream(APP_ID, recording_id=str(uuid.uuid4()))
+    rec.send_recording_name(motion.source)
+    return rec
 
 
 def save_rrd(
