@@ -14,7 +14,7 @@ import pytest
 
 import stewart
 from stewart.scenario import ScenarioError, load_scenario
-from stewart.simulate import run, write_outputs
+from stewart.simulate import format_summary, run, write_outputs
 
 
 @pytest.fixture(scope="module")
@@ -519,11 +519,15 @@ def test_regression_a_push_the_run_does_not_hold_or_that_overlaps_another_was_co
         sc = load_scenario("paper-1khz").set("duration", duration).set("wrench", wrench)
         return run(sc).summary["pushes"]
 
+    def run_summary_of(duration: float) -> dict[str, object]:
+        return run(load_scenario("paper-1khz").set("duration", duration)).summary
+
     def push(start: float, end: float, fx: float = 50.0) -> dict[str, object]:
         return {"start": start, "end": end, "value": [fx, 0, 0, 0, 0, 0]}
 
     cut = pushes(0.5, [push(6.0, 8.0)])
     assert cut == [{"start_s": 6.0, "end_s": 8.0, "not_compared": "not in the run"}]
+    assert "push 6-8 s: not in the run" in format_summary({**run_summary_of(0.5), "pushes": cut})
     assert pushes(3.0, [push(1.0, 1.0)])[0]["not_compared"] == "of no length"
     assert pushes(3.0, [push(1.0, 5.0)])[0]["not_compared"] == "ends after the run"
     both = pushes(4.0, [push(1.0, 2.0), push(1.5, 2.5)])

@@ -531,6 +531,9 @@ def format_summary(summary: dict[str, Any]) -> str:
     """Return the summary as a plain-text table."""
     lines = []
     for p in summary.get("pushes", []):
+        if "at_s" not in p:  # a push the run does not hold whole: no figures
+            lines.append(f"push {p['start_s']:g}-{p['end_s']:g} s: {p['not_compared']}")
+            continue
         lines.append(f"push {p['start_s']:g}-{p['end_s']:g} s, deviation at {p['at_s']:.3f} s:")
         for a in "xyz":
             if f"{a}_expected_m" in p:
