@@ -199,3 +199,53 @@ def test_without_pyarrow_the_csv_is_still_written(scenario_file, tmp_path, capsy
     assert main(argv) == 0
     assert (out / "sweep.csv").is_file() and not (out / "sweep.parquet").exists()
     assert "pip install 'stewart[parquet]'" in capsys.readouterr().out
+
+
+def test_regression_ctrl_c_mid_sweep_discarded_every_completed_run(
+    scenario_file, tmp_path, capsys, monkeypatch
+):
+    import importlib
+    import signal
+
+    sweep_table = importlib.import_module("stewart.sweep.table")
+
+    written = []
+    write_log = sweep_table.LogWriter.write
+
+    def write(self, run, log):  # Ctrl-C while run 1's log is being written: deferred
+        written.append(run)
+        if len(written) == 2:
+            signal.raise_signal(signal.SIGINT)
+        write_log(self, run, log)
+
+    write_csv = sweep_table.write_table
+
+    def write_table(rows, path):  # a second Ctrl-C while the results are written: ignored
+        signal.raise_signal(signal.SIGINT)
+        write_csv(rows, path)
+
+    monkeypatch.setattr(sweep_table.LogWriter, "write", write)
+    monkeypatch.setattr(sweep_table, "write_table", write_table)
+    out = tmp_path / "int"
+    argv = ["sweep", str(scenario_file), "--vary", "plant.seed=1,2,3,4,5,6", "--threads", "1"]
+    assert main([*argv, "--logs", "--plot", "--quiet", "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "interrupted: 2 of 6 runs completed" in err
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    record = json.loads((out / "sweep.json").read_text())
+    assert record["interrupted"] is True and record["runs_planned"] == 6
+    assert [r["run"] for r in record["runs"]] == [0, 1]
+    assert [r["point"]["plant.seed"] for r in record["runs"]] == [1, 2]
+    rows = pq.read_table(out / "sweep.parquet")
+    assert rows.column("run").to_pylist() == [0, 1] and all(rows.column("ok").to_pylist())
+    assert len((out / "sweep.csv").read_text().splitlines()) == 3
+    logs = pq.read_table(out / "logs.parquet", columns=["run"])
+    assert sorted(set(logs.column("run").to_pylist())) == [0, 1]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "logs.parquet",
+        "sweep.csv",
+        "sweep.json",
+        "sweep.parquet",
+    ]
+    assert not list(tmp_path.glob(".*.part")) and not list(tmp_path.glob(".stewart-logs.*"))

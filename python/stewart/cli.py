@@ -601,7 +601,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     -------
     int
         Exit status: 0 on success, 2 on an error the user can fix (printed on one line, the
-        file, field or argument named; no traceback).
+        file, field or argument named; no traceback), 130 when interrupted (Ctrl-C).
     """
     args = build_parser().parse_args(argv)
     try:
@@ -610,6 +610,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except StewartError as exc:
         print(f"stewart: error: {type(exc).__name__}: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # Ctrl-C: one line, and the status of a program stopped by SIGINT (128 + 2). A sweep
+        # writes the runs completed so far itself and returns 130 as well.
+        print("stewart: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # The reader of our output went away (`stewart info | head -1`): stop quietly, as a
         # program killed by SIGPIPE does, and keep the interpreter's last flush from failing.

@@ -7,7 +7,10 @@ import contextlib
 import json
 import math
 import os
+import signal
+import sys
 import tempfile
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -212,6 +215,53 @@ def _backend(args: argparse.Namespace) -> Iterator[Any]:
         yield client
 
 
+class _Interrupt:
+    """Ctrl-C (SIGINT) during a sweep's runs: stop them, keep and write what completed.
+
+    Once :meth:`install`-ed, the first Ctrl-C raises KeyboardInterrupt (deferred to the end of
+    a :meth:`hold`, so a finished run is recorded whole); later ones are ignored, so the runs
+    so far are written whole. Only the main thread can take signals: elsewhere nothing changes.
+    """
+
+    def __init__(self) -> None:
+        self.interrupted = False
+        self._held = 0
+        self._pending = False
+        self._previous: Any = None
+
+    def _handler(self, signum: int, frame: object) -> None:
+        if self.interrupted:
+            return  # the sweep is already stopping: its results are being written
+        self.interrupted = True
+        if self._held:
+            self._pending = True
+        else:
+            raise KeyboardInterrupt
+
+    def install(self) -> None:
+        """Take SIGINT with this handler (in the main thread; elsewhere nothing changes)."""
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+
+    def uninstall(self) -> None:
+        """Give SIGINT back to the handler it had before :meth:`install`."""
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+    @contextlib.contextmanager
+    def hold(self) -> Iterator[None]:
+        """Defer a Ctrl-C to the end of the block."""
+        self._held += 1
+        try:
+            yield
+        finally:
+            self._held -= 1
+        if not self._held and self._pending:
+            self._pending = False
+            raise KeyboardInterrupt
+
+
 def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
     """Run ``stewart sweep``: the design's runs, then the folder of results.
 
@@ -225,7 +275,8 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
     Returns
     -------
     int
-        0 when every run completed, 1 when one failed.
+        0 when every run completed, 1 when one failed, 130 when interrupted (Ctrl-C): the runs
+        completed so far are written then, ``"interrupted": true`` in sweep.json.
     """
     from stewart.extras import require
     from stewart.outputs import check_folder, replace_folder, write_text
@@ -261,37 +312,64 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
         logs_tmp = Path(name)
         writer = LogWriter(logs_tmp)
 
-    def on_run(index: int, run: RunSummary) -> None:
-        if writer is not None and run.result is not None:
-            writer.write(index, run.result.data)
-        run.result = None
+    done: dict[int, RunSummary] = {}  # the runs finished so far, by index
+    interrupt = _Interrupt()
 
+    def on_run(index: int, run: RunSummary) -> None:
+        with interrupt.hold():  # a run is in the table and its log in logs.parquet, or neither
+            if writer is not None and run.result is not None:
+                writer.write(index, run.result.data)
+            run.result = None
+            done[index] = run
+
+    interrupt.install()
     try:
         start = time.perf_counter()
-        with _backend(args) as client:
-            runs = run_many(
-                [sc for _, sc in points],
-                threads=args.threads,
-                progress=not args.quiet,
-                keep_logs=args.logs,
-                client=client,
-                chunk_size=args.chunk,
-                on_run=on_run,
-            )
+        try:
+            with _backend(args) as client:
+                run_many(
+                    [sc for _, sc in points],
+                    threads=args.threads,
+                    progress=not args.quiet,
+                    keep_logs=args.logs,
+                    client=client,
+                    chunk_size=args.chunk,
+                    on_run=on_run,
+                )
+        except KeyboardInterrupt:
+            if not interrupt.interrupted:
+                raise  # not the sweep's Ctrl-C (before the runs began)
         wall = time.perf_counter() - start
         if writer is not None:
             writer.close()
             writer = None
-        rows = table([p for p, _ in points], runs)
+        order = sorted(done)
+        runs = [done[i] for i in order]
+        interrupted = len(runs) < len(points)
+        if interrupted and not runs:
+            print(
+                f"stewart: interrupted: no run of {len(points)} had completed; nothing written",
+                file=sys.stderr,
+            )
+            return 130
+        rows = table([points[i][0] for i in order], runs)
         record = {
             "scenario": base.source,
             "design": kind,
             **design,
             "backend": backend,
             "wall_time_s": wall,
+            "interrupted": interrupted,
+            "runs_planned": len(points),
             "runs": [
-                {"point": p, "summary": r.summary, "events": r.events, "error": r.error}
-                for (p, _), r in zip(points, runs, strict=True)
+                {
+                    "run": i,
+                    "point": points[i][0],
+                    "summary": r.summary,
+                    "events": r.events,
+                    "error": r.error,
+                }
+                for i, r in zip(order, runs, strict=True)
             ],
         }
 
@@ -301,21 +379,31 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
             write_text(written[1], json.dumps(record, indent=1, default=str))
             if parquet:
                 written.append(folder / "sweep.parquet")
-                write_parquet(rows, written[-1])
+                write_parquet(rows, written[-1], runs=order)
             if logs_tmp is not None:
                 written.append(folder / "logs.parquet")
                 os.replace(logs_tmp, written[-1])
-            if args.figures:
+            if args.figures and not interrupted:
                 written += _figures(rows, kind, design, folder)
             return written
 
+        # A second Ctrl-C is ignored here: it does not lose what the first one kept.
         for path in replace_folder(args.out, write, SWEEP_MARKER, inputs, args.force):
             print(f"wrote     {path}")
     finally:
+        interrupt.uninstall()
         if writer is not None:
             writer.close()
         if logs_tmp is not None:
             logs_tmp.unlink(missing_ok=True)
+    if interrupted:
+        figures = "; no figures (--plot) for a part of the design" if args.figures else ""
+        print(
+            f"stewart: interrupted: {len(runs)} of {len(points)} runs completed, written to "
+            f'{args.out} (sweep.json: "interrupted": true){figures}',
+            file=sys.stderr,
+        )
+        return 130
     if not parquet:
         print(f"no sweep.parquet: {no_parquet}")
     failed = [r for r in runs if not r.ok]

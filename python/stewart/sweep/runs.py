@@ -291,16 +291,24 @@ def run_many(
     out = [RunSummary(sc) for sc in scenarios]
     columns = simulation_log_columns()
     failed = 0
-    with Progress(len(scenarios), "runs", enabled=progress) as bar:
-        for o in outcomes:
-            run = out[o.index]
-            run.summary, run.events, run.error = o.summary, o.events, o.error
-            if o.log is not None:
-                run.result = SimulationResult(run.scenario, columns, o.log, run.summary, o.events)
-            if on_run is not None:
-                on_run(o.index, run)
-            failed += o.error is not None
-            if failed:
-                bar.note(f"{failed} failed")
-            bar.update(1)
+    try:
+        with Progress(len(scenarios), "runs", enabled=progress) as bar:
+            for o in outcomes:
+                run = out[o.index]
+                run.summary, run.events, run.error = o.summary, o.events, o.error
+                if o.log is not None:
+                    run.result = SimulationResult(
+                        run.scenario, columns, o.log, run.summary, o.events
+                    )
+                if on_run is not None:
+                    on_run(o.index, run)
+                failed += o.error is not None
+                if failed:
+                    bar.note(f"{failed} failed")
+                bar.update(1)
+    finally:
+        # Leaving early (a Ctrl-C): the runs under way are cancelled now, not when collected.
+        close = getattr(outcomes, "close", None)
+        if close is not None:
+            close()
     return out

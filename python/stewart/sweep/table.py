@@ -112,8 +112,13 @@ def _unit(name: str) -> str:
     return column_unit(name) if "." not in name else ""
 
 
-def write_parquet(rows: list[dict[str, Any]], path: str | os.PathLike[str]) -> None:
+def write_parquet(
+    rows: list[dict[str, Any]], path: str | os.PathLike[str], runs: list[int] | None = None
+) -> None:
     """Write the rows as one Parquet file, a column's unit in its field metadata ``unit``.
+
+    The column ``run`` is each row's run index in the sweep: ``runs`` (an interrupted sweep's
+    completed runs), by default ``0, 1, ...``.
 
     A column of mixed or nested values (an override that sets a list, say) is written as its
     values' JSON text.
@@ -126,7 +131,10 @@ def write_parquet(rows: list[dict[str, Any]], path: str | os.PathLike[str]) -> N
     pa = require("pyarrow", "parquet")
     pq = require("pyarrow.parquet", "parquet")
     arrays, fields = [], []
-    runs = list(range(len(rows)))
+    if runs is None:
+        runs = list(range(len(rows)))
+    elif len(runs) != len(rows):
+        raise ValueError(f"write_parquet: {len(runs)} run indices for {len(rows)} rows")
     for name in ["run", *_keys(rows)]:
         values = runs if name == "run" else [r.get(name) for r in rows]
         try:
