@@ -249,3 +249,135 @@ def test_regression_ctrl_c_mid_sweep_discarded_every_completed_run(
         "sweep.parquet",
     ]
     assert not list(tmp_path.glob(".*.part")) and not list(tmp_path.glob(".stewart-logs.*"))
+
+
+def test_regression_a_grid_reported_a_mass_the_run_did_not_use(scenario_file, tmp_path, capsys):
+    base = short()
+    w = "impedance.natural_frequency"
+    for field, key in (("impedance.mass", w), ("impedance.damping", w)):
+        with pytest.raises(stewart.InputError, match=f"`{field}` and `{key}`"):
+            stewart.sweep.grid(base, {field: [[5.0] * 6], key: [5.0]})
+    ratio = "impedance.damping_ratio"
+    with pytest.raises(
+        stewart.InputError, match=rf"overrides\[1\]: `impedance.damping` and `{ratio}`"
+    ):
+        overrides(base, [{"plant.seed": 1}, {"impedance.damping": [1.0] * 6, ratio: 1.0}])
+    # A mass next to a damping ratio is no conflict: the run uses that mass, exactly.
+    ((p, sc),) = stewart.sweep.grid(base, {"impedance.mass": [[7.0] * 6], ratio: [0.9]})
+    assert sc.get("impedance.mass") == p["impedance.mass"] == [7.0] * 6
+    k, m, c = (np.asarray(sc.get(f"impedance.{f}")) for f in ("stiffness", "mass", "damping"))
+    np.testing.assert_allclose(c / (2 * np.sqrt(k * m)), 0.9)
+    out = tmp_path / "o"
+    argv = ["sweep", str(scenario_file), "--vary", "impedance.mass=" + json.dumps([5.0] * 6)]
+    assert main([*argv, "--vary", f"{w}=3,5", "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"`impedance.mass` and `{w}`" in err and "Traceback" not in err and not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--vary", "impedance.natural_frequency=abc"], "got 'abc'"),
+        (["--vary", "impedance.natural_frequency=true"], "got True"),
+        (["--vary", "impedance.damping_ratio=-1"], "damping_ratio` = -1"),
+        (["--overrides", "{ov}"], "overrides[0]: `impedance.damping_ratio`: expected a finite"),
+        (["--sample", "plant.seed=1:2", "--samples", "2", "--seed", "-1"], "--seed must be >= 0"),
+        (["--sample", "plant.seed=1:2", "--samples", "100000000000"], "at most 100000 runs"),
+        (["--vary", "plant.sed=1"], "--vary plant.sed=1: `plant.sed`: unknown field `sed`"),
+        (["--vary", "controller.period=0.0015", "--vary", "plant.step=1e-4,1e-3"], "--vary run 1"),
+        (["--vary", "plant.seed=1", "--workers", "0"], "--workers must be > 0"),
+    ],
+)
+def test_regression_bad_sweep_values_gave_tracebacks_instead_of_one_line(
+    scenario_file, tmp_path, capsys, extra, message
+):
+    ov = tmp_path / "ov.json"
+    ov.write_text('[{"impedance.damping_ratio": "high"}]')
+    out = tmp_path / "bad"
+    argv = ["sweep", str(scenario_file), *[a.format(ov=ov) for a in extra], "--out", str(out)]
+    assert main([*argv, "--quiet"]) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err and "Traceback" not in captured.err, captured.err
+    assert len(captured.err.strip().splitlines()) == 1 and not out.exists()
+    assert "platform file" not in captured.err
+    if "--workers" in extra:
+        assert "threads" not in captured.out  # refused before the sweep is announced
+
+
+def test_regression_latin_hypercube_arguments_gave_numpy_errors():
+    base = short()
+    with pytest.raises(stewart.ArgumentTypeError, match="`n` must be an integer"):
+        latin_hypercube(base, {"duration": (0.1, 0.2)}, 2.5)
+    with pytest.raises(stewart.InputError, match="seed must be >= 0"):
+        latin_hypercube(base, {"duration": (0.1, 0.2)}, 2, seed=-1)
+    with pytest.raises(stewart.InputError, match="at most 100000"):
+        latin_hypercube_unit(10**11, 1, 0)
+
+
+def test_regression_a_sweep_deleted_input_files_its_points_named_in_out(
+    scenario_file, tmp_path, capsys
+):
+    out = tmp_path / "study"
+    argv = ["sweep", str(scenario_file), "--quiet", "--out", str(out)]
+    assert main([*argv, "--vary", "plant.seed=1"]) == 0  # a previous sweep there
+    mine = out / "mine.toml"
+    mine.write_text(stewart.preset_path("reference").read_text())
+    ov = tmp_path / "ov.json"
+    for field in ("platform", "plant.platform"):
+        ov.write_text(json.dumps([{"plant.seed": 2}, {field: str(mine)}]))
+        for design in (["--overrides", str(ov)], ["--vary", f"{field}={json.dumps(str(mine))}"]):
+            assert main([*argv, *design]) == 2
+            err = capsys.readouterr().err
+            assert f"holds the input {mine}" in err and mine.is_file()
+    assert (out / "sweep.json").is_file()
+
+
+def test_regression_logs_failed_when_the_out_parent_did_not_exist(scenario_file, tmp_path):
+    out = tmp_path / "new" / "parent" / "sweep"
+    argv = ["sweep", str(scenario_file), "--vary", "plant.seed=1", "--logs", "--quiet"]
+    assert main([*argv, "--out", str(out)]) == 0
+    assert (out / "logs.parquet").is_file() and (out / "sweep.json").is_file()
+    assert not list(out.parent.glob(".stewart-logs.*"))
+
+
+@pytest.mark.parametrize(
+    "design",
+    [
+        ["--vary", "plant.seed=1,2", "--vary", "plant.seed=3,4"],
+        ["--sample", "plant.seed=1:2", "--sample", "plant.seed=3:4", "--samples", "2"],
+    ],
+)
+def test_regression_a_field_given_twice_dropped_the_first(scenario_file, tmp_path, capsys, design):
+    out = tmp_path / "o"
+    assert main(["sweep", str(scenario_file), *design, "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"{design[0]} plant.seed: given twice" in err and not out.exists()
+
+
+def test_regression_overrides_toml_keys_outside_run_were_ignored(scenario_file, tmp_path, capsys):
+    spec = tmp_path / "runs.toml"
+    spec.write_text(
+        "duration = 1.0\n[mismatch]\nfriction_scale = 2.0\n\n[[run]]\nplant.seed = 1\n"
+        "[[runs]]\nplant.seed = 2\n"
+    )
+    out = tmp_path / "o"
+    argv = ["sweep", str(scenario_file), "--overrides", str(spec), "--quiet", "--out", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "unknown top-level keys `duration`, `mismatch`, `runs`" in err and not out.exists()
+
+
+def test_regression_point_fields_had_wrong_units_in_parquet(scenario_file, tmp_path):
+    out = tmp_path / "u"
+    argv = ["sweep", str(scenario_file), "--vary", "impedance.natural_frequency=3,5"]
+    argv += ["--vary", "duration=0.1", "--vary", "impedance.damping_ratio=1"]
+    assert main([*argv, "--quiet", "--out", str(out)]) == 0
+    schema = pq.read_schema(out / "sweep.parquet")
+    units = {n: schema.field(n).metadata[b"unit"].decode() for n in schema.names}
+    assert units["impedance.natural_frequency"] == "rad/s" and units["duration"] == "s"
+    assert units["impedance.damping_ratio"] == "1" and units["x_deviation_m"] == "m"
+    assert units["run"] == "" and units["ok"] == ""
+    import importlib
+
+    point_units = importlib.import_module("stewart.sweep.table").POINT_UNITS
+    assert point_units["impedance.mass"].startswith("kg") and point_units["plant.step"] == "s"

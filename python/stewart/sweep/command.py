@@ -7,6 +7,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import signal
 import sys
 import tempfile
@@ -20,7 +21,15 @@ from stewart._core import InputError, Platform, Simulation, StewartError
 from stewart.outputs import read_text
 from stewart.platform import load_platform
 from stewart.scenario import Scenario
-from stewart.sweep.design import SECOND_ORDER_KEYS, Point, grid, latin_hypercube, overrides
+from stewart.sweep.design import (
+    MAX_SAMPLES,
+    Point,
+    apply_point,
+    check_second_order,
+    grid,
+    latin_hypercube,
+    overrides,
+)
 
 SWEEP_MARKER = "sweep.json"
 """The file every sweep's folder holds: a folder with it is a previous sweep, replaced whole."""
@@ -100,6 +109,10 @@ def parse_vary(items: list[str]) -> dict[str, list[object]]:
                 parsed.append(json.loads(v))
             except ValueError:
                 parsed.append(v)
+        if name.strip() in axes:
+            raise InputError(
+                f"--vary {name.strip()}: given twice; give each field once, with all its values"
+            )
         axes[name.strip()] = parsed
     return axes
 
@@ -116,6 +129,8 @@ def parse_sample(items: list[str]) -> dict[str, tuple[float, float]]:
             lo = hi = math.nan
         if not sep or not name.strip() or not colon or not lo <= hi or not math.isfinite(hi):
             raise InputError(f"--sample {item!r}: expected FIELD=LOW:HIGH, finite, LOW <= HIGH")
+        if name.strip() in ranges:
+            raise InputError(f"--sample {name.strip()}: given twice; give each field once")
         ranges[name.strip()] = (lo, hi)
     return ranges
 
@@ -139,7 +154,17 @@ def read_overrides(path: str) -> list[Point]:
         if p.suffix.lower() == ".toml":
             import tomllib
 
-            items = tomllib.loads(text).get("run")
+            data = tomllib.loads(text)
+            unknown = [k for k in data if k != "run"]
+            if unknown:
+                raise InputError(
+                    f"--overrides {p}: unknown top-level "
+                    + ("keys " if len(unknown) > 1 else "key ")
+                    + ", ".join(f"`{k}`" for k in unknown)
+                    + ": expected only [[run]] tables (a field for every run belongs in the "
+                    "scenario)"
+                )
+            items = data.get("run")
         else:
             items = json.loads(text)
     except ValueError as exc:
@@ -161,44 +186,121 @@ def _design(args: argparse.Namespace, base: Scenario) -> tuple[str, dict[str, An
         )
     if args.samples is not None and not args.sample:
         raise InputError("--samples needs --sample FIELD=LOW:HIGH")
+    _check_base(base)
     if args.vary:
         axes = parse_vary(args.vary)
-        _check_names(base, {k: v[0] for k, v in axes.items()}, "--vary")
-        return "grid", {"axes": axes}, grid(base, axes)
+        check_second_order(list(axes), "--vary: ")
+        _check_points(base, [(f"--vary {k}={v!r}", {k: v}) for k, vs in axes.items() for v in vs])
+        return "grid", {"axes": axes}, _prefixed("--vary", grid, base, axes)
     if args.sample:
         if args.samples is None or args.samples <= 0:
             raise InputError(f"--samples must be > 0 with --sample, got {args.samples}")
+        if args.samples > MAX_SAMPLES:
+            raise InputError(f"--samples {args.samples}: at most {MAX_SAMPLES} runs in one sweep")
+        if args.seed < 0:
+            raise InputError(f"--seed must be >= 0, got {args.seed}")
         ranges = parse_sample(args.sample)
-        _check_names(base, {k: v[0] for k, v in ranges.items()}, "--sample")
-        points = latin_hypercube(base, ranges, args.samples, args.seed)
+        check_second_order(list(ranges), "--sample: ")
+        checks = [(f"--sample {k}={b[0]!r}:{b[1]!r}", {k: v}) for k, b in ranges.items() for v in b]
+        _check_points(base, checks)
+        points = _prefixed("--sample", latin_hypercube, base, ranges, args.samples, args.seed)
         return (
             "latin_hypercube",
             {"ranges": ranges, "samples": args.samples, "seed": args.seed},
-            (points),
+            points,
         )
     items = read_overrides(args.overrides)
-    for item in items:
-        _check_names(base, item, f"--overrides {args.overrides}:")
-    return "overrides", {"overrides": items}, overrides(base, items)
+    where = f"--overrides {args.overrides}"
+    _check_points(base, [(f"{where}: overrides[{i}]", item) for i, item in enumerate(items)])
+    return "overrides", {"overrides": items}, _prefixed(where, overrides, base, items)
 
 
-def _check_names(base: Scenario, point: Point, option: str) -> None:
-    """Refuse a field the core does not know (or a bad value), naming the option and field."""
-    platform: Platform | None = None
-    machines: dict[Path, Platform] = {}  # each plant.platform file read once
-    for name, value in point.items():
-        if name in SECOND_ORDER_KEYS:
-            continue
+def _prefixed(option: str, design: Any, *args: Any) -> list[tuple[Point, Scenario]]:
+    """Run a design function; an error it raises names the option first."""
+    try:
+        points: list[tuple[Point, Scenario]] = design(*args)
+    except StewartError as exc:
+        raise InputError(f"{option}: {' '.join(str(exc).split())}") from None
+    return points
+
+
+def _check_base(base: Scenario) -> None:
+    """Refuse a base scenario the core refuses, naming its file (not a point's option)."""
+    try:
+        path = base.plant_platform_path()
+        Simulation(base.platform(), base.to_json(), None if path is None else load_platform(path))
+    except StewartError as exc:
+        message = " ".join(str(exc).split())
+        source = base.source
+        raise InputError(
+            message if message.startswith(source) else f"{source}: {message}"
+        ) from None
+
+
+_FIELD_ERROR = re.compile(r"^(?:scenario: )?(?:platform file: (?=`))?")
+"""The core's words for a scenario field's error (not a platform file's): dropped."""
+
+
+def _check_points(base: Scenario, points: list[tuple[str, Point]]) -> None:
+    """Refuse a field the core does not know (or a bad value), naming the option and field.
+
+    Each point (a ``--vary`` value, a ``--sample`` bound, an overrides table) is set on the
+    base whole and its scenario built as a run's is (its platform files read once each).
+    """
+    platforms: dict[Path, Platform] = {}  # each platform file read once
+
+    def platform(path: Path) -> Platform:
+        if path not in platforms:
+            platforms[path] = load_platform(path)
+        return platforms[path]
+
+    for label, point in points:
         try:
-            sc = base.copy().set(name, value)
-            platform = platform or sc.platform()
-            path = sc.plant_platform_path()
-            if path is not None and path not in machines:
-                machines[path] = load_platform(path)
-            Simulation(platform, sc.to_json(), None if path is None else machines[path])
+            sc = apply_point(base, point)
+            machine = sc.plant_platform_path()
+            model = platform(sc.platform_path())
+            Simulation(model, sc.to_json(), None if machine is None else platform(machine))
         except StewartError as exc:
-            message = " ".join(str(exc).split())
-            raise InputError(f"{option} {name}={value!r}: {message}") from None
+            message = _FIELD_ERROR.sub("", " ".join(str(exc).split()))
+            if message.startswith(f"{base.source}: "):
+                message = message[len(base.source) + 2 :]  # a field's error, not the file's
+            raise InputError(f"{label}: {message}") from None
+
+
+def _check_backend(args: argparse.Namespace) -> None:
+    """Refuse bad backend options before anything is said or run (connect checks them too)."""
+    from stewart.sweep.cluster import check_address
+
+    if args.scheduler is not None and args.workers is not None:
+        raise InputError("give one of --scheduler ADDRESS or --workers N")
+    if args.workers is not None and args.workers <= 0:
+        raise InputError(f"--workers must be > 0, got {args.workers}")
+    if args.scheduler is not None:
+        check_address(args.scheduler)
+    if args.chunk is not None and args.scheduler is None and args.workers is None:
+        raise InputError("--chunk is for a cluster: give --scheduler or --workers too")
+    if args.chunk is not None and args.chunk <= 0:
+        raise InputError(f"--chunk must be an integer > 0, got {args.chunk}")
+
+
+_SCENARIO_INDEX = re.compile(r"^(?:scenario: )?(?:platform file: )?`?scenario (\d+)`?: ")
+
+
+@contextlib.contextmanager
+def _points_named(args: argparse.Namespace, points: list[tuple[Point, Scenario]]) -> Iterator[None]:
+    """Say a scenario the core refuses (``scenario 3: ...``) as the design's point it is."""
+    try:
+        yield
+    except StewartError as exc:
+        message = " ".join(str(exc).split())
+        m = _SCENARIO_INDEX.match(message)
+        if m is None or int(m.group(1)) >= len(points):
+            raise
+        i = int(m.group(1))
+        option = "--vary" if args.vary else "--sample" if args.sample else "--overrides"
+        what = f"overrides[{i}]" if args.overrides else f"run {i}"
+        fields = ", ".join(f"{k}={v!r}" for k, v in points[i][0].items())
+        raise InputError(f"{option} {what} ({fields}): {message[m.end() :]}") from None
 
 
 @contextlib.contextmanager
@@ -279,7 +381,7 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
         completed so far are written then, ``"interrupted": true`` in sweep.json.
     """
     from stewart.extras import require
-    from stewart.outputs import check_folder, replace_folder, write_text
+    from stewart.outputs import OutputError, check_folder, replace_folder, write_text
     from stewart.scenario import load_scenario
     from stewart.sweep.runs import RunSummary, run_many
     from stewart.sweep.table import LogWriter, table, write_parquet, write_table
@@ -290,7 +392,16 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
     check_folder(args.out, SWEEP_MARKER, inputs, force=args.force)
     if args.threads < 0:
         raise InputError(f"--threads must be >= 0, got {args.threads}")
+    _check_backend(args)
     kind, design, points = _design(args, base)
+    # Every point's own files too (a `platform` an override names): none may be in --out.
+    inputs, seen = list(inputs), set(inputs)
+    for _, sc in points:
+        for f in sc.files():
+            if f not in seen:
+                seen.add(f)
+                inputs.append(f)
+    check_folder(args.out, SWEEP_MARKER, inputs, force=args.force)
     if args.logs:
         require("pyarrow.parquet", "parquet")
     try:
@@ -298,12 +409,16 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
         parquet = True
     except StewartError as exc:
         parquet, no_parquet = False, str(exc)
-    backend = "dask" if args.scheduler or args.workers else "threads"
+    backend = "threads" if args.scheduler is None and args.workers is None else "dask"
     print(f"scenario  {base.source}: {len(points)} runs ({kind}, {backend})")
     logs_tmp: Path | None = None
     writer: LogWriter | None = None
     out_parent = Path(os.path.abspath(args.out)).parent
     if args.logs:
+        try:  # the folder --out goes into, as writing the sweep's folder creates it
+            out_parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"--out {args.out}: cannot create {out_parent}: {exc}") from None
         fd, name = tempfile.mkstemp(dir=out_parent, prefix=".stewart-logs.", suffix=".part")
         os.close(fd)
         umask = os.umask(0)
@@ -326,7 +441,7 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
     try:
         start = time.perf_counter()
         try:
-            with _backend(args) as client:
+            with _backend(args) as client, _points_named(args, points):
                 run_many(
                     [sc for _, sc in points],
                     threads=args.threads,

@@ -105,11 +105,88 @@ def _cell(v: Any) -> str:
     return '"' + text.replace('"', '""') + '"' if ("," in text or '"' in text) else text
 
 
+_ROT = " (rotations: {})"
+#: The unit of each scenario field a sweep's point may set, as docs/formats.md lists them
+#: ("" where it lists none: a count, a factor, a name; "1" for its "-"); six-axis values
+#: give the translations' unit, then the rotations'.
+POINT_UNITS = {
+    "duration": "s",
+    "controller.period": "s",
+    "controller.leg_margin": "m",
+    "controller.workspace_min": "m",
+    "controller.workspace_max": "m",
+    "controller.max_tilt": "rad",
+    "plant.step": "s",
+    "plant.body_step": "s",
+    "plant.drive.position_gain": "1/s",
+    "plant.drive.velocity_gain": "A s/m",
+    "plant.drive.velocity_integral_gain": "A/m",
+    "plant.drive.current_bandwidth_hz": "Hz",
+    "plant.drive.current_limit": "A",
+    "plant.drive.voltage_limit": "V",
+    "plant.drive.velocity_filter": "s",
+    "impedance.mass": "kg" + _ROT.format("kg m^2"),
+    "impedance.damping": "N s/m" + _ROT.format("N m s/rad"),
+    "impedance.stiffness": "N/m" + _ROT.format("N m/rad"),
+    "impedance.natural_frequency": "rad/s",
+    "impedance.damping_ratio": "1",
+    "impedance.wrench_desired": "N" + _ROT.format("N m"),
+    "impedance.center": "m",
+    "estimator.current_process_noise": "A^2/s",
+    "estimator.current_measurement_noise": "A^2",
+    "estimator.contact_threshold": "N",
+    "estimator.bandwidth": "rad/s",
+    "estimator.force_noise": "N^2/s",
+    "estimator.contact_filter": "s",
+    "estimator.start_tare": "s",
+    "estimator.wrench_deadband": "N" + _ROT.format("N m"),
+    "estimator.gate_join": "1",
+    "estimator.gate_close_fraction": "1",
+    "estimator.gate_time_constant": "s",
+    "estimator.noise_sigmas": "1",
+    "estimator.velocity_lag": "s",
+    "estimator.adaptation.time_constant": "s",
+    "estimator.adaptation.prior": "s",
+    "estimator.adaptation.reference_speed": "m/s",
+    "estimator.adaptation.min_speed": "m/s",
+    "estimator.adaptation.settle": "s",
+    "estimator.adaptation.freeze_force": "N",
+    "estimator.adaptation.freeze_moment": "N m",
+    "estimator.adaptation.lookback": "s",
+    "estimator.adaptation.warmup": "s",
+    "estimator.adaptation.max_coulomb": "N",
+    "estimator.adaptation.max_viscous": "N s/m",
+    "estimator.adaptation.max_offset": "N",
+    "mismatch.payload_mass": "kg",
+    "mismatch.stribeck_velocity": "m/s",
+    "mismatch.current_offset": "A",
+    "supervisor.velocity_limit": "m/s",
+    "supervisor.acceleration_limit": "m/s^2",
+    "supervisor.jerk_limit": "m/s^3",
+    "supervisor.contact_force_limit": "N",
+    "supervisor.wrench_limit": "N" + _ROT.format("N m"),
+    "supervisor.emergency_deceleration": "m/s^2",
+    "supervisor.measurement_acceleration_limit": "m/s^2",
+    "supervisor.stop_time": "s",
+    **{f"reference.{a}": "m" for a in ("x", "y", "z")},
+    **{f"reference.{a}": "rad" for a in ("phi", "theta", "psi")},
+    **{f"reference.{a}.{k}": "m" for a in "xyz" for k in ("value", "offset", "amplitude")},
+    **{
+        f"reference.{a}.{k}": "rad"
+        for a in ("phi", "theta", "psi")
+        for k in ("value", "offset", "amplitude")
+    },
+    **{f"reference.{a}.frequency_hz": "Hz" for a in ("x", "y", "z", "phi", "theta", "psi")},
+    **{f"reference.{a}.phase": "rad" for a in ("x", "y", "z", "phi", "theta", "psi")},
+}
+
+
 def _unit(name: str) -> str:
+    """Return a table column's unit: a figure's, a point field's (docs/formats.md), or ""."""
     for key, unit, _ in FIGURES:
         if key == name:
             return unit
-    return column_unit(name) if "." not in name else ""
+    return POINT_UNITS.get(name, "")
 
 
 def write_parquet(
