@@ -186,7 +186,6 @@ def _design(args: argparse.Namespace, base: Scenario) -> tuple[str, dict[str, An
         )
     if args.samples is not None and not args.sample:
         raise InputError("--samples needs --sample FIELD=LOW:HIGH")
-    _check_base(base)
     if args.vary:
         axes = parse_vary(args.vary)
         check_second_order(list(axes), "--vary: ")
@@ -222,19 +221,6 @@ def _prefixed(option: str, design: Any, *args: Any) -> list[tuple[Point, Scenari
     except StewartError as exc:
         raise InputError(f"{option}: {' '.join(str(exc).split())}") from None
     return points
-
-
-def _check_base(base: Scenario) -> None:
-    """Refuse a base scenario the core refuses, naming its file (not a point's option)."""
-    try:
-        path = base.plant_platform_path()
-        Simulation(base.platform(), base.to_json(), None if path is None else load_platform(path))
-    except StewartError as exc:
-        message = " ".join(str(exc).split())
-        source = base.source
-        raise InputError(
-            message if message.startswith(source) else f"{source}: {message}"
-        ) from None
 
 
 _FIELD_ERROR = re.compile(r"^(?:scenario: )?(?:platform file: (?=`))?")
@@ -321,8 +307,9 @@ class _Interrupt:
     """Ctrl-C (SIGINT) during a sweep's runs: stop them, keep and write what completed.
 
     Once :meth:`install`-ed, the first Ctrl-C raises KeyboardInterrupt (deferred to the end of
-    a :meth:`hold`, so a finished run is recorded whole); later ones are ignored, so the runs
-    so far are written whole. Only the main thread can take signals: elsewhere nothing changes.
+    a :meth:`hold`, so a finished run is recorded whole); later ones, and any once ``writing``
+    is set, are ignored, so the runs so far are written whole. Only the main thread can take
+    signals: elsewhere nothing changes.
     """
 
     def __init__(self) -> None:
@@ -330,10 +317,11 @@ class _Interrupt:
         self._held = 0
         self._pending = False
         self._previous: Any = None
+        self.writing = False
 
     def _handler(self, signum: int, frame: object) -> None:
-        if self.interrupted:
-            return  # the sweep is already stopping: its results are being written
+        if self.interrupted or self.writing:
+            return  # the sweep's results are being written: not lost to a Ctrl-C
         self.interrupted = True
         if self._held:
             self._pending = True
@@ -342,8 +330,11 @@ class _Interrupt:
 
     def install(self) -> None:
         """Take SIGINT with this handler (in the main thread; elsewhere nothing changes)."""
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handler)
+        if threading.current_thread() is not threading.main_thread():
+            return
+        if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+            return  # started with Ctrl-C ignored (a background job, nohup): left so
+        self._previous = signal.signal(signal.SIGINT, self._handler)
 
     def uninstall(self) -> None:
         """Give SIGINT back to the handler it had before :meth:`install`."""
@@ -455,6 +446,7 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
             if not interrupt.interrupted:
                 raise  # not the sweep's Ctrl-C (before the runs began)
         wall = time.perf_counter() - start
+        interrupt.writing = True
         if writer is not None:
             writer.close()
             writer = None
