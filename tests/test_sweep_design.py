@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -381,3 +382,23 @@ def test_regression_point_fields_had_wrong_units_in_parquet(scenario_file, tmp_p
 
     point_units = importlib.import_module("stewart.sweep.table").POINT_UNITS
     assert point_units["impedance.mass"].startswith("kg") and point_units["plant.step"] == "s"
+
+
+def test_regression_an_override_could_not_switch_a_reference_axis_to_another_kind(
+    tmp_path: Path,
+) -> None:
+    # A profile table given in an override was merged field by field into the base's sine,
+    # then refused for the sine's `offset`, a field the user did not write.
+    base = tmp_path / "paper.toml"
+    text = (Path(stewart.__file__).parent / "scenarios" / "paper.toml").read_text()
+    text = text.replace("duration = 15.0", "duration = 1.0")
+    base.write_text(text.replace('"../presets/reference.toml"', '"reference"'))
+    toml = tmp_path / "ov.toml"
+    toml.write_text('[[run]]\nreference.z = { kind = "constant", value = 1.5 }\n')
+    js = tmp_path / "ov.json"
+    js.write_text('[{"reference.z": {"kind": "ramps", "points": [[0, 1.6], [1, 1.5]]}}]')
+    for i, ov in enumerate((toml, js)):
+        out = tmp_path / f"out{i}"
+        assert main(["sweep", str(base), "--overrides", str(ov), "--out", str(out), "--quiet"]) == 0
+        record = json.loads((out / "sweep.json").read_text())
+        assert record["runs"][0]["error"] is None, record["runs"][0]["error"]

@@ -136,10 +136,16 @@ def parse_sample(items: list[str]) -> dict[str, tuple[float, float]]:
 
 
 def _flatten(table: dict[str, Any], prefix: str = "") -> Point:
+    """Return a nested table as dotted fields.
+
+    A table with a ``kind`` (a reference axis's profile) is one value, which replaces the
+    base's whole (merged field by field, a sine's ``offset`` was left in a constant and
+    refused: a sweep could not switch an axis's kind).
+    """
     out: Point = {}
     for key, value in table.items():
         name = f"{prefix}{key}"
-        if isinstance(value, dict):
+        if isinstance(value, dict) and "kind" not in value:
             out.update(_flatten(value, name + "."))
         else:
             out[name] = value
