@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import sys
 from pathlib import Path
@@ -402,3 +403,19 @@ def test_regression_an_override_could_not_switch_a_reference_axis_to_another_kin
         assert main(["sweep", str(base), "--overrides", str(ov), "--out", str(out), "--quiet"]) == 0
         record = json.loads((out / "sweep.json").read_text())
         assert record["runs"][0]["error"] is None, record["runs"][0]["error"]
+
+
+def test_regression_sweep_csv_rounded_every_float_to_six_digits(tmp_path: Path) -> None:
+    # An LHS point's value is not a short decimal: the CSV must hold it whole.
+    base = tmp_path / "short.toml"
+    text = (Path(stewart.__file__).parent / "scenarios" / "paper-1khz.toml").read_text()
+    text = text.replace("duration = 15.0", "duration = 0.2")
+    base.write_text(text.replace('"../presets/reference.toml"', '"reference"'))
+    out = tmp_path / "lhs"
+    argv = ["sweep", str(base), "--sample", "impedance.damping_ratio=0.5:2", "--samples", "3"]
+    assert main([*argv, "--out", str(out), "--quiet"]) == 0
+    record = json.loads((out / "sweep.json").read_text())
+    with open(out / "sweep.csv") as f:
+        rows = list(csv.DictReader(f))
+    for row, run in zip(rows, record["runs"], strict=True):
+        assert float(row["impedance.damping_ratio"]) == run["point"]["impedance.damping_ratio"]

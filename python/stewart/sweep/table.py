@@ -99,8 +99,10 @@ def _keys(rows: list[dict[str, Any]]) -> list[str]:
 
 
 def _cell(v: Any) -> str:
+    # Every float as it is (the shortest text that reads back to it): at six digits an LHS
+    # point's 1.076567450534129 became 1.07657 and its row no longer gave its run.
     if isinstance(v, float):
-        return f"{v:.6g}"
+        return repr(v)
     text = json.dumps(v) if isinstance(v, (list, dict)) else str(v)
     return '"' + text.replace('"', '""') + '"' if ("," in text or '"' in text) else text
 
