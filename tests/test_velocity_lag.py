@@ -87,8 +87,30 @@ def test_unfiltered_drives_get_no_correction_at_any_rate() -> None:
 
 @pytest.mark.parametrize(
     ("key", "value"),
-    [("plant.drive.velocity_filter", -1e-3), ("estimator.velocity_lag", 0.05)],
+    [
+        ("plant.drive.velocity_filter", -1e-3),
+        # inf reaches the core as the largest float: it froze the reported velocity.
+        ("plant.drive.velocity_filter", float("inf")),
+        ("estimator.velocity_lag", 0.05),
+    ],
 )
 def test_a_bad_filter_or_lag_is_refused_naming_it(key: str, value: float) -> None:
     with pytest.raises(StewartError, match=key.replace(".", r"\.")):
         run(load_scenario("paper-1khz").set("duration", 0.1).set(key, value))
+
+
+def test_regression_at_200_hz_the_lag_correction_switched_on_and_off() -> None:
+    # A hostile check: at controller.period = 0.005 the float intervals are 5 ms give or take
+    # 1e-15 s; compared sample by sample against the 5 ms bound, the lag was applied at every
+    # other sample (and a momentum run with a 10 ms filter stopped on the contact limit).
+    sc = (
+        load_scenario("paper-1khz")
+        .set("duration", 3.0)
+        .set("controller.period", 0.005)
+        .set("estimator.accelerations", "drive_velocities")
+        .set("plant.drive.velocity_filter", 2e-3)
+    )
+    lag = run(sc).column("velocity_lag_s")
+    on = int(np.argmax(lag > 0.0))
+    assert lag[on] > 0.0 and np.all(lag[on:] > 0.0)
+    assert lag[-1] == pytest.approx(2.05e-3, abs=2e-4)

@@ -218,8 +218,9 @@ fn run_checked(args: &Args) -> Result<bool, Failure> {
             1.0 / period
         )));
     }
+    let source = args.scenario.as_deref().unwrap_or("the built-in scenario");
     let mut sim = Simulation::with_machine(&model, machine.as_ref(), scenario)
-        .map_err(|e| input(format!("scenario: {e}")))?;
+        .map_err(|e| input(format!("{source}: scenario: {e}")))?;
     let (_, samples) = sim.progress();
 
     // Real-time settings before the loop; refusals are reported, and the run goes on.

@@ -96,3 +96,22 @@ fn regression_an_interrupted_run_reported_and_wrote_nothing() {
     let text = std::fs::read_to_string(&json).unwrap();
     assert!(text.contains("\"interrupted\": true"), "{text}");
 }
+
+#[test]
+fn regression_a_refused_move_did_not_name_the_scenario_file() {
+    let dir = folder("move");
+    let path = dir.join("move.toml");
+    // The CI scenario with a move far too fast for the legs.
+    let short = include_str!("short.toml").replace("../../../presets/reference.toml", "reference");
+    let text = format!(
+        "{short}\n[[reference.moves]]\nstart = 0.1\nduration = 0.01\nto = [0.3, 0, 1.7, 0, 0, 0]\n"
+    );
+    std::fs::write(&path, text).unwrap();
+    let o = rt(&["--scenario", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("move.toml: scenario:") && e.contains("reference.moves"),
+        "{e}"
+    );
+}

@@ -42,6 +42,16 @@ pub const CREDIBLE_ERRORS: f64 = 3.0;
 /// none up to 200 Hz. There, a known lag may be set.
 pub const AUTO_MAX_PERIOD_S: f64 = 5e-3;
 
+/// How far beyond [`AUTO_MAX_PERIOD_S`] the mean interval may be (a fraction): a 5 ms period's
+/// float time stamps are 5 ms give or take 1e-15 s, a machine's a few microseconds (before,
+/// compared sample by sample, the correction switched on and off at 200 Hz and stopped a run).
+pub const PERIOD_TOLERANCE: f64 = 0.02;
+
+/// The fewest samples (as the forgetting counts them) before a measured lag is applied: the
+/// standard error of a handful says little (at 200 Hz the first ten applied 2.9, 0, 0.5 and 0
+/// ms in turn).
+pub const MIN_SAMPLES: f64 = 20.0;
+
 /// The largest lag corrected (and settable), s: the estimate lags by as much, and a drive that
 /// filters its velocity longer should have the filter turned down.
 pub const MAX_LAG_S: f64 = 0.01;
@@ -65,6 +75,8 @@ pub struct VelocityLag {
     applied_s: f64,
     /// The forgetting factor's interval, s, and the factor.
     forget: (f64, f64),
+    /// The sample interval averaged with the same forgetting, s (0 before the first).
+    mean_dt_s: f64,
     /// The currents through the velocities' filter, and the last currents, A.
     filtered_a: PerLeg,
     prev_currents_a: PerLeg,
@@ -92,6 +104,7 @@ impl VelocityLag {
             prev_rates_m_s: PerLeg::zeros(),
             applied_s: 0.0,
             forget: (f64::NAN, 1.0),
+            mean_dt_s: 0.0,
             filtered_a: PerLeg::zeros(),
             prev_currents_a: PerLeg::zeros(),
         })
@@ -125,13 +138,21 @@ impl VelocityLag {
                 self.forget = (dt_s, libm::exp(-dt_s / FORGETTING_S));
             }
             let w = self.forget.1;
+            // The interval, averaged as the sums are: a machine at 200 Hz whose time stamps
+            // jitter about 5 ms (or whose float times do) is one case, not two in turn.
+            self.mean_dt_s = if self.mean_dt_s > 0.0 {
+                w * self.mean_dt_s + (1.0 - w) * dt_s
+            } else {
+                dt_s
+            };
             self.count = w * self.count + 1.0;
             self.rr = w * self.rr + residual.dot(&residual);
             self.ra = w * self.ra + residual.dot(&accel);
             self.aa = w * self.aa + accel.dot(&accel);
             self.applied_s = match self.known_s {
                 Some(tau) => tau,
-                None if dt_s > AUTO_MAX_PERIOD_S => 0.0,
+                None if self.mean_dt_s > AUTO_MAX_PERIOD_S * (1.0 + PERIOD_TOLERANCE) => 0.0,
+                None if self.count < MIN_SAMPLES => 0.0,
                 None => {
                     let (slope, error) = self.measured_s();
                     let credible = slope - CREDIBLE_ERRORS * error;
@@ -314,6 +335,27 @@ mod tests {
             assert_eq!(lag.applied_s(), 0.0);
         }
         assert!(lag.measured_s().0 > 1e-3, "{:?}", lag.measured_s());
+    }
+
+    #[test]
+    fn regression_at_a_5_ms_period_the_correction_flickered_with_the_time_stamps() {
+        // Float times k * 0.005 differ from 5 ms by 1e-15 s either way: compared sample by
+        // sample, the lag was applied at one and not at the next (a run stopped on it).
+        let samples = filtered_sine(2e-3, 5e-3, 600);
+        let mut lag = VelocityLag::new(None).unwrap();
+        let mut applied = Vec::new();
+        for (k, [l, v, ..]) in samples.iter().enumerate() {
+            let dt = if k % 2 == 0 {
+                5e-3 + 1e-15
+            } else {
+                5e-3 - 1e-15
+            };
+            lag.measure(l, v, dt, k > 0);
+            applied.push(lag.applied_s());
+        }
+        let on = applied.iter().position(|&a| a > 0.0).expect("applied");
+        assert!(applied[on..].iter().all(|&a| a > 0.0), "{applied:?}");
+        assert!((applied[599] - 2e-3).abs() < 0.2e-3, "{}", applied[599]);
     }
 
     #[test]

@@ -72,13 +72,10 @@ impl DriveParams {
                 });
             }
         }
-        let non_negative = [
-            (
-                "plant.drive.velocity_integral_gain",
-                self.velocity_integral_gain,
-            ),
-            ("plant.drive.velocity_filter", self.velocity_filter),
-        ];
+        let non_negative = [(
+            "plant.drive.velocity_integral_gain",
+            self.velocity_integral_gain,
+        )];
         for (field, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(crate::Error::InvalidParameter {
@@ -87,6 +84,15 @@ impl DriveParams {
                     rule: "must be finite and >= 0",
                 });
             }
+        }
+        // A drive's velocity filter of a second is none a machine has (and `inf` reaches the
+        // core as the largest float: it froze the reported velocity).
+        if !(0.0..=1.0).contains(&self.velocity_filter) {
+            return Err(crate::Error::InvalidParameter {
+                field: "plant.drive.velocity_filter",
+                value: self.velocity_filter,
+                rule: "must be in [0, 1] s",
+            });
         }
         Ok(())
     }
