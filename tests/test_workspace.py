@@ -541,3 +541,23 @@ def test_regression_a_a_short_stroke_on_long_legs_is_searched_in_a_moment():
     v = volume(short, resolution=0.004)
     assert v > 1e-5
     assert v == pytest.approx(_brute_force_volume(short, 0.004, margin=0.05), rel=1e-12)
+
+
+def test_regression_the_default_grids_did_not_follow_the_machines_scale(platform):
+    # A hostile check: the default grids were 0.02 / 0.04 m whatever the machine, so a hexapod
+    # with legs of 12-22 mm had a volume of 0 (exit 0), and one of 120-220 m allocated without
+    # bound (24 GB, then killed). Now the stroke over 50 and 25 (the reference's 0.02 / 0.04),
+    # and a grid of more than MAX_CELLS cells is refused by name.
+    from stewart.workspace.maps import default_resolution
+
+    assert (default_resolution(platform), default_resolution(platform, volume=True)) == (
+        0.02,
+        0.04,
+    )
+    desk = _desk_hexapod()
+    assert default_resolution(desk) == pytest.approx(0.0008)
+    assert volume(desk) == pytest.approx(volume(desk, resolution=0.004), rel=0.1)
+    with pytest.raises(InputError, match="cells"):
+        volume(platform, resolution=0.001)
+    with pytest.raises(InputError, match="resolution must be in"):
+        section(desk, 0.12, resolution=0.02 * 3)

@@ -153,7 +153,11 @@ def add_commands(
     ws.add_argument(
         "--euler", type=float, nargs=3, default=[0.0, 0.0, 0.0], help="orientation, ZXZ rad"
     )
-    ws.add_argument("--resolution", type=float, default=0.02, help="section grid, m")
-    ws.add_argument("--volume-resolution", type=float, default=0.04, help="volume grid, m")
+    ws.add_argument(
+        "--resolution", type=float, help="section grid, m (default: the legs' stroke / 50)"
+    )
+    ws.add_argument(
+        "--volume-resolution", type=float, help="volume grid, m (default: the legs' stroke / 25)"
+    )
     folder_output(ws, "workspace")
     ws.set_defaults(func=_workspace)

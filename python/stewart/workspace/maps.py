@@ -70,11 +70,47 @@ def _number(value: object, name: str) -> float:
         raise ArgumentTypeError(f"`{name}` must be a number, got {type(value).__name__}") from None
 
 
-def _check_resolution(resolution: float) -> float:
+#: The default grids per leg stroke: a 50th for the sections, a 25th for the volume (0.02 and
+#: 0.04 m on the reference's 1 m stroke; before, those fixed values gave a hexapod of 10 mm of
+#: stroke a volume of 0 and one of 100 m a grid of 10^8 cells).
+SECTION_CELLS_PER_STROKE = 50
+VOLUME_CELLS_PER_STROKE = 25
+
+#: The most grid cells a section or a volume is evaluated over.
+MAX_CELLS = 20_000_000
+
+
+def _stroke(platform: Platform) -> float:
+    return float(platform.max_length - platform.min_length)
+
+
+def default_resolution(platform: Platform, volume: bool = False) -> float:
+    """Return the default grid, m: the stroke over 50 (sections) or 25 (volume), to 2 digits."""
+    per = VOLUME_CELLS_PER_STROKE if volume else SECTION_CELLS_PER_STROKE
+    return float(f"{_stroke(platform) / per:.2g}")
+
+
+def _check_resolution(platform: Platform, resolution: float | None, volume: bool = False) -> float:
+    """Return the grid, m: the default for ``None``; refused outside [stroke / 1000, stroke]."""
+    if resolution is None:
+        return default_resolution(platform, volume)
     r = _number(resolution, "resolution")
-    if not (np.isfinite(r) and 1e-3 <= r <= 1.0):
-        raise InputError(f"resolution must be in [0.001, 1] m, got {resolution!r}")
+    stroke = _stroke(platform)
+    if not (np.isfinite(r) and stroke / 1000 * (1 - 1e-9) <= r <= stroke * (1 + 1e-9)):
+        raise InputError(
+            f"resolution must be in [{stroke / 1000:.3g}, {stroke:.3g}] m (a thousandth of the "
+            f"legs' stroke to the stroke), got {resolution!r}"
+        )
     return r
+
+
+def _check_cells(cells: float, r: float, what: str) -> None:
+    if cells > MAX_CELLS:
+        raise InputError(
+            f"{what} resolution {r:g} m gives {cells:.3g} cells over the workspace's box, more "
+            f"than {MAX_CELLS}: give a coarser one (default: the legs' stroke over "
+            f"{VOLUME_CELLS_PER_STROKE if what == 'volume' else SECTION_CELLS_PER_STROKE})"
+        )
 
 
 #: The coarse pass of the bounds search steps a tenth of the legs' stroke.
@@ -112,10 +148,16 @@ def _evaluate(platform: Platform, points: np.ndarray, rot: np.ndarray) -> tuple[
 
 
 def section(
-    platform: Platform, z: float, euler_zxz: ArrayLike = (0.0, 0.0, 0.0), resolution: float = 0.02
+    platform: Platform,
+    z: float,
+    euler_zxz: ArrayLike = (0.0, 0.0, 0.0),
+    resolution: float | None = None,
 ) -> Section:
-    """Return the constant-orientation section at height ``z`` (m) on a grid of ``resolution`` m."""
-    r = _check_resolution(resolution)
+    """Return the constant-orientation section at height ``z`` (m) on a grid of ``resolution`` m.
+
+    Default grid: the legs' stroke over 50 (0.02 m on the reference).
+    """
+    r = _check_resolution(platform, resolution)
     z = _number(z, "z")
     if not np.isfinite(z):
         raise InputError(f"z must be finite, got {z!r}")
@@ -123,6 +165,7 @@ def section(
     wx, wy, _, _ = _bounds(platform, rot)
     # Nothing reachable at this orientation: a grid of a few empty cells, area 0.
     wx, wy = max(wx, r), max(wy, r)
+    _check_cells((2 * wx / r + 1) * (2 * wy / r + 1), r, "section")
     x = np.arange(-wx, wx + r / 2, r)
     y = np.arange(-wy, wy + r / 2, r)
     gx, gy = np.meshgrid(x, y)
@@ -196,19 +239,21 @@ def _bounds(platform: Platform, rot: np.ndarray) -> tuple[float, float, float, f
 
 
 def volume(
-    platform: Platform, euler_zxz: ArrayLike = (0.0, 0.0, 0.0), resolution: float = 0.04
+    platform: Platform, euler_zxz: ArrayLike = (0.0, 0.0, 0.0), resolution: float | None = None
 ) -> float:
     """Return the constant-orientation workspace volume, m^3.
 
     The cells of a 3-D grid of ``resolution`` m whose centre passes every pose check, times
     their volume (over the box of a coarse first pass on a lattice of a tenth of the legs'
-    stroke, both signs of z: a reachable island narrower than that could be missed).
+    stroke, both signs of z: a reachable island narrower than that could be missed). Default
+    grid: the legs' stroke over 25 (0.04 m on the reference).
     """
-    r = _check_resolution(resolution)
+    r = _check_resolution(platform, resolution, volume=True)
     rot = rotation(euler_zxz)
     wx, wy, z_lo, z_hi = _bounds(platform, rot)
     if z_hi <= z_lo:
         return 0.0
+    _check_cells((2 * wx / r) * (2 * wy / r) * ((z_hi - z_lo) / r), r, "volume")
     gx, gy = np.meshgrid(np.arange(-wx + r / 2, wx, r), np.arange(-wy + r / 2, wy, r))
     count = 0
     for z in np.arange(z_lo + r / 2, z_hi, r):
@@ -239,14 +284,16 @@ def write_maps(
     out_dir: Path,
     zs: list[float],
     euler_zxz: ArrayLike = (0.0, 0.0, 0.0),
-    resolution: float = 0.02,
-    volume_resolution: float = 0.04,
+    resolution: float | None = None,
+    volume_resolution: float | None = None,
 ) -> list[Path]:
     """Write ``sections.csv``, ``sections.png`` and ``workspace.json`` into ``out_dir``.
 
-    The JSON holds the volume (m^3), the sections' areas (m^2) and the orientation range at the
-    home position (rad).
+    The JSON holds the volume (m^3), the sections' areas (m^2), the grids used (m; default
+    the legs' stroke over 50 and 25) and the orientation range at the home position (rad).
     """
+    resolution = _check_resolution(platform, resolution)
+    volume_resolution = _check_resolution(platform, volume_resolution, volume=True)
     from stewart.extras import require
 
     require("matplotlib").use("Agg")
