@@ -33,6 +33,7 @@ __all__ = [
     "simulate_servo_mechanism",
     "simulation_log_columns",
     "admittance_step_response",
+    "admittance_time_constant",
     "impedance_to_second_order",
     "impedance_from_second_order",
     "estimate_wrench",
@@ -281,6 +282,7 @@ def max_travel(
 def admittance_step_response(
     mass: float, damping: float, stiffness: float, force: float, t: float
 ) -> float: ...
+def admittance_time_constant(mass: float, damping: float, stiffness: float) -> float: ...
 def impedance_to_second_order(
     mass: float, damping: float, stiffness: float
 ) -> tuple[float, float, float]: ...

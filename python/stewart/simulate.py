@@ -23,6 +23,7 @@ from stewart._core import (
     Simulation,
     StewartError,
     admittance_step_response,
+    admittance_time_constant,
     quaternion_to_rotation,
     rotation_to_euler_zxz,
     simulation_log_columns,
@@ -221,19 +222,6 @@ def _settling_time(t: np.ndarray, dev: np.ndarray, release_s: float) -> float | 
     return float(t[last + 1] - release_s)
 
 
-def _slowest_time_constant_s(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray) -> float:
-    """Return the slowest decay time constant of the translational admittances, s.
-
-    Infinite for an axis without stiffness or damping.
-    """
-    slowest = 0.0
-    for m, c, k in zip(mass, damping, stiffness, strict=True):
-        rates = -np.roots([m, c, k]).real if m > 0 else np.array([k / c if c > 0 else 0.0])
-        rate = float(rates.min()) if rates.size else 0.0
-        slowest = max(slowest, 1.0 / rate if rate > 0 else np.inf)
-    return slowest
-
-
 def summarize(result: SimulationResult) -> dict[str, Any]:
     """Compute the summary of a run (every figure from the log; see docs/paper-scenario.md)."""
     sc = result.scenario
@@ -261,7 +249,10 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
     )
     pushes = []
     spans = [(float(seg["start"]), float(seg["end"])) for seg in segments]
-    settle_s = _slowest_time_constant_s(mass[:3], damping[:3], stiffness[:3])
+    settle_s = max(
+        admittance_time_constant(float(m), float(c), float(k))
+        for m, c, k in zip(mass[:3], damping[:3], stiffness[:3], strict=True)
+    )
     for n, seg in enumerate(segments):
         start, end = spans[n]
         # A push the run does not hold whole has no figures (before: a push after the run's

@@ -2,7 +2,8 @@
 //! explicit Euler step that a naive implementation would use.
 
 use stewart_core::controller::admittance::{
-    discretize_axis, step_response, Admittance, ImpedanceParams, SecondOrder,
+    discretize_axis, slowest_time_constant_s, step_response, Admittance, ImpedanceParams,
+    SecondOrder,
 };
 use stewart_core::Wrench;
 
@@ -85,4 +86,37 @@ fn invalid_impedance_is_refused_naming_the_axis() {
         .unwrap_err()
         .to_string()
         .contains("impedance.damping[x]"));
+}
+
+#[test]
+fn the_slowest_time_constant_is_the_step_responses_decay() {
+    // Against the step response itself: the distance to the static deflection shrinks by
+    // exp(-dt / tau) over a late interval (under-, critically and overdamped; the paper's).
+    for (m, c, k) in [(20.0, 300.0, 500.0), (20.0, 40.0, 500.0), (1.0, 2.0, 1.0)] {
+        let tau = slowest_time_constant_s(m, c, k);
+        let gap = |t: f64| (1.0 / k - step_response(m, c, k, 1.0, t)).abs();
+        if c * c < 4.0 * m * k {
+            // Underdamped: the envelope, one period apart.
+            let period = 2.0 * core::f64::consts::PI / libm::sqrt(k / m - (c / (2.0 * m)).powi(2));
+            let (a, b) = (10.0 * tau, 10.0 * tau + period);
+            let peak = |t0: f64| {
+                (0..2000)
+                    .map(|j| gap(t0 + period * j as f64 / 2000.0))
+                    .fold(0.0, f64::max)
+            };
+            assert!(
+                (peak(b) / peak(a) - libm::exp(-period / tau)).abs() < 1e-3,
+                "{m} {c} {k}"
+            );
+        } else {
+            let (a, b) = (20.0 * tau, 21.0 * tau);
+            assert!(
+                (gap(b) / gap(a) - libm::exp(-1.0)).abs() < 0.02,
+                "{m} {c} {k}: {}",
+                gap(b) / gap(a)
+            );
+        }
+    }
+    assert_eq!(slowest_time_constant_s(20.0, 300.0, 0.0), f64::INFINITY);
+    assert_eq!(slowest_time_constant_s(20.0, 0.0, 500.0), f64::INFINITY);
 }

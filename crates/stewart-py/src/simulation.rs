@@ -5,7 +5,9 @@ use crate::errors::to_py;
 use crate::platform::{platform_arg, Platform};
 use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use stewart_core::controller::admittance::{step_response, ImpedanceParams, SecondOrder};
+use stewart_core::controller::admittance::{
+    slowest_time_constant_s, step_response, ImpedanceParams, SecondOrder,
+};
 use stewart_core::sim::{log_columns, Scenario, Simulation as CoreSimulation};
 
 /// A closed-loop run of a scenario on a platform (the controller's nominal model); the machine
@@ -220,6 +222,23 @@ fn admittance_step_response(
     Ok(step_response(mass, damping, stiffness, force, t))
 }
 
+/// The slowest decay time constant (s) of `M e'' + C e' + K e = F`: how long a push's response
+/// takes to die out (infinite without stiffness or damping).
+#[pyfunction]
+fn admittance_time_constant(
+    #[pyo3(from_py_with = arg::num::mass)] mass: f64,
+    #[pyo3(from_py_with = arg::num::damping)] damping: f64,
+    #[pyo3(from_py_with = arg::num::stiffness)] stiffness: f64,
+) -> PyResult<f64> {
+    let p = ImpedanceParams {
+        mass: [mass; 6],
+        damping: [damping; 6],
+        stiffness: [stiffness; 6],
+    };
+    p.validate().map_err(|e| to_py(&e, ""))?;
+    Ok(slowest_time_constant_s(mass, damping, stiffness))
+}
+
 /// `(natural frequency rad/s, damping ratio, static compliance m/N)` of one impedance axis
 /// `(M, C, K)` (equation 41). K = 0 gives frequency 0 and infinite ratio and compliance.
 #[pyfunction]
@@ -260,6 +279,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Simulation>()?;
     m.add_function(wrap_pyfunction!(simulation_log_columns, m)?)?;
     m.add_function(wrap_pyfunction!(admittance_step_response, m)?)?;
+    m.add_function(wrap_pyfunction!(admittance_time_constant, m)?)?;
     Ok(())
 }
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -17,6 +17,7 @@ from stewart._core import (
     InputError,
     StewartError,
     impedance_from_second_order,
+    impedance_to_second_order,
 )
 from stewart.scenario import Scenario
 
@@ -63,7 +64,7 @@ def check_second_order(names: list[str] | tuple[str, ...], where: str = "") -> N
 def _second_order_value(name: str, value: object) -> float:
     """Return a second-order key's value as a float, or raise InputError naming the key."""
     what = "rad/s, > 0" if name == "impedance.natural_frequency" else ">= 0"
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not _finite_number(value):
         raise InputError(f"`{name}`: expected a finite number ({what}), got {value!r}")
     return float(value)
 
@@ -269,7 +270,7 @@ def overrides(base: Scenario, items: list[Point]) -> list[tuple[Point, Scenario]
     return out
 
 
-def _finite_number(x: object) -> bool:
+def _finite_number(x: object) -> TypeGuard[int | float]:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
@@ -293,9 +294,10 @@ def _set_second_order(sc: Scenario, point: Point) -> None:
                 f"impedance axis {axis}: the second-order form needs stiffness > 0 and "
                 f"mass > 0 (got {k}, {m})"
             )
-        w = math.sqrt(k / m) if w_given is None else w_given
-        xi = c / (2.0 * math.sqrt(k * m)) if xi_given is None else xi_given
         try:
+            w_axis, xi_axis, _ = impedance_to_second_order(m, c, k)
+            w = w_axis if w_given is None else w_given
+            xi = xi_axis if xi_given is None else xi_given
             m_new, c_new, _ = impedance_from_second_order(w, xi, 1.0 / k)
         except StewartError as exc:
             raise InputError(f"impedance axis {axis}: {exc}") from None

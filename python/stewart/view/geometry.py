@@ -77,17 +77,17 @@ class Motion:
         where the source has none (``None``).
     supervisor_state : numpy.ndarray or None
         (n,) codes, see :data:`STATES`, at the samples drawn.
-    state_time, state_code : numpy.ndarray or None
-        The supervisor's codes at every sample of the log, those without a measured pose too
-        (a machine's after its stop: the stop is shown, not skipped); None: those of ``time``
-        and ``supervisor_state`` (see :attr:`supervisor_track`).
+    log_time : numpy.ndarray or None
+        The time of every sample of the log, s, those without a measured pose too (a
+        machine's after its stop: the stop is shown, not skipped): the times of ``series``
+        and ``state_code``; None: ``time`` (see :attr:`series_times`).
+    state_code : numpy.ndarray or None
+        The supervisor's codes at ``log_time``; None: ``supervisor_state`` (see
+        :attr:`supervisor_track`).
     events : list of tuple
         The supervisor's events ``(time s, cause, state)``.
     series : dict of str to numpy.ndarray
-        Every column of the source by name (SI units), for time series, at ``series_time``.
-    series_time : numpy.ndarray or None
-        The times of ``series``: every sample of the log, those without a measured pose too;
-        None: ``time``.
+        Every column of the source by name (SI units), for time series, at ``series_times``.
     """
 
     source: str
@@ -110,23 +110,22 @@ class Motion:
     events: list[tuple[float, str, str]] = field(default_factory=list)
     series: dict[str, np.ndarray] = field(default_factory=dict)
     arrow_origin: np.ndarray | None = None
-    state_time: np.ndarray | None = None
+    log_time: np.ndarray | None = None
     state_code: np.ndarray | None = None
-    series_time: np.ndarray | None = None
+
+    @property
+    def series_times(self) -> np.ndarray:
+        """(m,) the times of ``series`` (every sample of the log), s."""
+        return self.time if self.log_time is None else self.log_time
 
     @property
     def supervisor_track(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The supervisor's ``(times s, codes)`` at every sample of the log, or None."""
-        if self.state_time is not None and self.state_code is not None:
-            return self.state_time, self.state_code
+        if self.state_code is not None:
+            return self.series_times, self.state_code
         if self.supervisor_state is None:
             return None
         return self.time, self.supervisor_state
-
-    @property
-    def series_times(self) -> np.ndarray:
-        """(m,) the times of ``series``, s."""
-        return self.time if self.series_time is None else self.series_time
 
     @property
     def arrows_from(self) -> np.ndarray:
@@ -272,9 +271,8 @@ def from_columns(
         events=list(events or []),
         series=every,
         arrow_origin=_center(get, position),
-        state_time=every["time_s"],
+        log_time=every["time_s"],
         state_code=every["supervisor_state"].astype(int),
-        series_time=every["time_s"],
     )
 
 

@@ -119,7 +119,7 @@ COARSE_STEPS_PER_STROKE = 10
 
 def _coarse_step(platform: Platform) -> float:
     """Return the bounds search's step, m: a tenth of the stroke, the machine's own scale."""
-    return (platform.max_length - platform.min_length) / COARSE_STEPS_PER_STROKE
+    return _stroke(platform) / COARSE_STEPS_PER_STROKE
 
 
 def _leg_centres(platform: Platform, rot: np.ndarray) -> np.ndarray:

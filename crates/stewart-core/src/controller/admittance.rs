@@ -305,6 +305,27 @@ impl Admittance {
     }
 }
 
+/// The slowest decay time constant of `M e_ddot + C e_dot + K e = F`, s: one over the smallest
+/// decay rate of its poles, `xi omega_n` underdamped, `omega_n (xi - sqrt(xi^2 - 1))`
+/// overdamped; infinite without stiffness or damping (a pole at 0). The time a push's response
+/// takes to die out (`sim` summaries: a push is compared with the step from rest only if no
+/// other ended within five of these before it).
+pub fn slowest_time_constant_s(mass: f64, damping: f64, stiffness: f64) -> f64 {
+    let wn = libm::sqrt(stiffness / mass);
+    let xi = damping / (2.0 * libm::sqrt(stiffness * mass));
+    let rate = if xi < 1.0 {
+        xi * wn
+    } else {
+        // omega_n (xi - sqrt(xi^2 - 1)), written without the cancellation for large xi.
+        wn / (xi + libm::sqrt(xi * xi - 1.0))
+    };
+    if rate > 0.0 {
+        1.0 / rate
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// Response of `M e_ddot + C e_dot + K e = F` to a step F applied at t = 0 from rest, at time
 /// `t` (s): the reference against which simulations are compared (K > 0).
 pub fn step_response(mass: f64, damping: f64, stiffness: f64, force: f64, t: f64) -> f64 {
