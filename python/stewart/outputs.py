@@ -19,6 +19,9 @@ that is a file, a full disk, no permission) raises :class:`OutputError` naming t
 from __future__ import annotations
 
 import contextlib
+import datetime
+import json
+import math
 import os
 import shutil
 import stat
@@ -310,6 +313,39 @@ def _default_mode(path: Path) -> None:
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(path, 0o666 & ~umask)
+
+
+def json_text(value: object, indent: int | None = 2) -> str:
+    """Return ``value`` as strict JSON text (RFC 8259), ending in a newline.
+
+    Python's :func:`json.dumps` writes a non-finite float as a bare ``NaN`` or ``Infinity``,
+    which is not JSON: ``jq``, JavaScript's ``JSON.parse`` and most other readers refuse the
+    whole file. Here a figure a run does not have (NaN: no sample outside contact, say) and a
+    non-finite one are ``null``, the JSON for "no value". NumPy scalars and arrays are written
+    as the numbers they hold, a path as its text; anything else JSON has no type for raises
+    TypeError naming it.
+    """
+    return json.dumps(_plain(value), indent=indent, allow_nan=False) + "\n"
+
+
+def _plain(value: object) -> object:
+    """``value`` with every float finite or None, NumPy values as Python's, paths as text."""
+    if isinstance(value, bool) or value is None or isinstance(value, str | int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k) if isinstance(k, os.PathLike) else k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if isinstance(value, datetime.date | datetime.time):  # TOML has them
+        return value.isoformat()
+    tolist = getattr(value, "tolist", None)  # a NumPy scalar or array
+    if callable(tolist):
+        return _plain(tolist())
+    raise TypeError(f"json_text: {type(value).__name__} has no JSON form")
 
 
 def write_text(

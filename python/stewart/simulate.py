@@ -28,7 +28,7 @@ from stewart._core import (
     rotation_to_euler_zxz,
     simulation_log_columns,
 )
-from stewart.outputs import as_paths, replace_folder, write_file
+from stewart.outputs import as_paths, json_text, replace_folder, write_file
 from stewart.progress import Progress
 from stewart.recording import Recording, write_recording
 from stewart.scenario import Scenario, describe_error
@@ -486,7 +486,7 @@ def write_outputs(
             "machine_scale": result.scenario.platform().machine_scale(),
             "columns": [{"name": c, "unit": column_unit(c)} for c in result.columns],
         }
-        text = json.dumps(record, indent=2, default=float) + "\n"
+        text = json_text(record)
         write_file(written[2], lambda p: p.write_text(text, encoding="utf-8"))
         if plots:
             from stewart.plots import plot_all

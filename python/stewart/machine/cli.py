@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -228,7 +227,7 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
     }
 
     def write(folder: Path) -> list[Path]:
-        from stewart.outputs import write_file, write_text
+        from stewart.outputs import json_text, write_file, write_text
 
         written = [folder / "log.csv", folder / "recording.csv", folder / RUN_MARKER]
         header = ",".join(f"{c} [{column_unit(c)}]" for c in log.columns)
@@ -239,7 +238,7 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
             ),
         )
         write_recording(recording, written[1])
-        write_text(written[2], json.dumps(record, indent=2, default=float) + "\n")
+        write_text(written[2], json_text(record))
         return written
 
     for path in replace_folder(args.out, write, RUN_MARKER, inputs, args.force):

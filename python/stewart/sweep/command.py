@@ -378,7 +378,7 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
         completed so far are written then, ``"interrupted": true`` in sweep.json.
     """
     from stewart.extras import require
-    from stewart.outputs import OutputError, check_folder, replace_folder, write_text
+    from stewart.outputs import OutputError, check_folder, json_text, replace_folder, write_text
     from stewart.scenario import load_scenario
     from stewart.sweep.runs import RunSummary, run_many
     from stewart.sweep.table import LogWriter, table, write_parquet, write_table
@@ -489,7 +489,7 @@ def run_command(args: argparse.Namespace, inputs: list[Path]) -> int:
         def write(folder: Path) -> list[Path]:
             written = [folder / "sweep.csv", folder / SWEEP_MARKER]
             write_table(rows, written[0])
-            write_text(written[1], json.dumps(record, indent=1, default=str))
+            write_text(written[1], json_text(record, indent=1))
             if parquet:
                 written.append(folder / "sweep.parquet")
                 write_parquet(rows, written[-1], runs=order)

@@ -46,7 +46,8 @@ FIGURES = (
 def table(points: list[dict[str, Any]], runs: list[RunSummary]) -> list[dict[str, Any]]:
     """One flat row per run: the point's values, ``ok``, and the figures of :data:`FIGURES`.
 
-    A figure a run does not have (no push, no contact, a failed run) is NaN.
+    A figure a run does not have (no push, no contact, a failed run) is NaN; a failed run's
+    ``limit_reached`` is None.
     """
     rows = []
     for point, run in zip(points, runs, strict=True):
@@ -74,9 +75,13 @@ def table(points: list[dict[str, Any]], runs: list[RunSummary]) -> list[dict[str
         row["x_servo_rms_m"] = outside.get("servo_tracking_rms_m", {}).get("x", math.nan)
         row["min_leg_length_m"] = legs.get("min_length_m", math.nan)
         row["max_leg_length_m"] = legs.get("max_length_m", math.nan)
-        row["limit_reached"] = legs.get("limit_reached", False)
+        # A yes or no a failed run has no answer to: None, empty in the CSV and null in
+        # Parquet (a failed run's False read as "no leg reached its end").
+        row["limit_reached"] = legs.get("limit_reached")
         row["samples"] = s.get("samples", 0)
-        rows.append({k: (math.nan if v is None else v) for k, v in row.items()})
+        rows.append(
+            {k: (math.nan if v is None and k != "limit_reached" else v) for k, v in row.items()}
+        )
     return rows
 
 
@@ -103,6 +108,8 @@ def _cell(v: Any) -> str:
     # point's 1.076567450534129 became 1.07657 and its row no longer gave its run.
     if isinstance(v, float):
         return repr(v)
+    if v is None:
+        return ""
     text = json.dumps(v) if isinstance(v, (list, dict)) else str(v)
     return '"' + text.replace('"', '""') + '"' if ("," in text or '"' in text) else text
 

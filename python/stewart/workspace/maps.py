@@ -6,7 +6,6 @@ arrays, CSV, JSON and PNG.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +15,7 @@ from numpy.typing import ArrayLike
 
 from stewart import _core
 from stewart._core import ArgumentTypeError, InputError, Platform
-from stewart.outputs import write_text
+from stewart.outputs import json_text, write_text
 from stewart.workspace import max_travel, rotation
 
 CHECK_NAMES = (
@@ -337,5 +336,5 @@ def write_maps(
         "sections": [{"z_m": s.z, "area_m2": s.area()} for s in sections],
         "orientation_range_at_home_rad": orientation_range(platform, home, euler_zxz),
     }
-    paths.append(write_text(out_dir / "workspace.json", json.dumps(summary, indent=2) + "\n"))
+    paths.append(write_text(out_dir / "workspace.json", json_text(summary)))
     return paths
