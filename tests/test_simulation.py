@@ -541,3 +541,25 @@ def test_regression_a_push_the_run_does_not_hold_or_that_overlaps_another_was_co
     for p in apart:
         assert "not_compared" not in p
         assert abs(p["x_deviation_m"] - p["x_expected_m"]) < 0.05 * abs(p["x_expected_m"])
+
+
+def test_regression_the_summary_said_the_push_is_overlaps_another_push() -> None:
+    # A hostile review: `stewart simulate tool-push` printed "(no second-order comparison: the
+    # push is overlaps another push)"; the reasons that are not an adjective of the push read
+    # as sentences of their own now, the others as before.
+    summary = run(load_scenario("paper-1khz").set("duration", 0.5)).summary
+    reasons = {
+        "overlaps another push": "the push overlaps another push",
+        "impedance not at the origin on base axes, every axis compliant": (
+            "the impedance is not at the origin on base axes, every axis compliant"
+        ),
+        "ramped": "the push is ramped",
+        "applied away from the platform origin": (
+            "the push is applied away from the platform origin"
+        ),
+    }
+    for reason, said in reasons.items():
+        pushes = [{"start_s": 0.1, "end_s": 0.2, "at_s": 0.199, "not_compared": reason}]
+        text = format_summary({**summary, "pushes": pushes})
+        assert f"(no second-order comparison: {said})" in text
+        assert "is overlaps" not in text and "is impedance" not in text

@@ -518,6 +518,20 @@ def write_outputs(
     return written
 
 
+def _why_not_compared(reason: str) -> str:
+    """Return a push's ``not_compared`` reason as a sentence for the printed summary.
+
+    Most reasons read after "the push is" ("ramped", "interrupted by a stop"); two do not
+    ("overlaps another push", "impedance not at the origin ..."), which printed as "the push
+    is overlaps another push".
+    """
+    if reason == "overlaps another push":
+        return "the push overlaps another push"
+    if reason.startswith("impedance not "):
+        return "the impedance is not " + reason.removeprefix("impedance not ")
+    return f"the push is {reason}"
+
+
 def format_summary(summary: dict[str, Any]) -> str:
     """Return the summary as a plain-text table."""
     lines = []
@@ -535,7 +549,7 @@ def format_summary(summary: dict[str, Any]) -> str:
             elif f"{a}_deviation_m" in p:
                 lines.append(f"  {a}: {p[f'{a}_deviation_m']:+.4f} m")
         if "not_compared" in p:
-            lines.append(f"  (no second-order comparison: the push is {p['not_compared']})")
+            lines.append(f"  (no second-order comparison: {_why_not_compared(p['not_compared'])})")
     r = summary["return"]
     lines.append(
         "after release: final deviation x {:+.4f} z {:+.4f} m; "
