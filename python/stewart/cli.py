@@ -445,7 +445,9 @@ def build_parser() -> argparse.ArgumentParser:
         "simulate", help="run a scenario in closed loop; write log, summary, plots"
     )
     sim.add_argument(
-        "scenario", help="scenario TOML file or shipped name (paper, paper-1khz, push)"
+        "scenario",
+        help="scenario TOML file or shipped name (paper, paper-1khz, paper-mismatch, push, "
+        "tool-push, identify)",
     )
     _folder_output(sim, "run")
     sim.add_argument("--no-plots", action="store_true", help="skip the PNG plots")

@@ -367,7 +367,7 @@ def read_reference_csv(path: str | os.PathLike[str]) -> np.ndarray:
 
 
 def scenario_path(name: str) -> Path:
-    """Return the path of a shipped scenario (``"paper"``, ``"paper-1khz"``, ``"push"``)."""
+    """Return the path of a shipped scenario (``"paper"``, ``"push"``, ...: ``scenarios/``)."""
     return shipped_file(_SCENARIOS, name, "scenario")
 
 
