@@ -294,8 +294,8 @@ pub struct AdaptationSpec {
     /// Warm-up: compliance held off while adapting for this long after the start, s.
     pub warmup: f64,
     /// Bounds of the corrections: Coulomb N (absent: `5 F`, 100 N on the reference), viscous
-    /// N s/m (absent: five times the file's, or `F` at a fifth of the speed scale if more),
-    /// constant leg force N (absent: `10 F`).
+    /// N s/m (absent: five times the file's, or five times `F` at a fifth of the speed scale if
+    /// that is more: `5 max(c, F / (0.2 v))`), constant leg force N (absent: `10 F`).
     pub max_coulomb: Option<f64>,
     /// See `max_coulomb`.
     pub max_viscous: Option<f64>,
