@@ -440,7 +440,8 @@ def _core_message(field: str, message: str) -> str:
         return f"`{field}` has more values than it takes"
     if message.startswith("invalid value: integer"):
         return f"`{field}`: {message.removeprefix('invalid value: ')}"
-    return f"`{field}`: {message}"
+    # The scenario's top level (a section missing) has no field to name: "``: missing field".
+    return f"`{field}`: {message}" if field else message
 
 
 def describe_error(scenario: Scenario, exc: StewartError) -> StewartError:
