@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from stewart import Scenario, ScenarioError, run
+from stewart import Scenario, ScenarioError, load_scenario, run
 
 
 def test_regression_a_missing_section_was_named_as_an_empty_field():
@@ -14,3 +14,15 @@ def test_regression_a_missing_section_was_named_as_an_empty_field():
     with pytest.raises(ScenarioError) as info:
         run(Scenario({"duration": 0.1}, Path(".")))
     assert str(info.value) == "<scenario>: missing field `controller`"
+
+
+@pytest.mark.parametrize(
+    ("start", "end", "why"),
+    [(-1.0, -0.5, "not in the run"), (-0.5, 0.1, "starts before the run")],
+)
+def test_regression_a_push_before_the_run_was_compared(start, end, why):
+    # Before: a push over before 0 s reported the last sample's deviation (5e-17 m) against an
+    # expected 0.176 m; one under way at 0 s a step response timed from its start at -0.5 s.
+    sc = load_scenario("paper-1khz").set("duration", 0.3)
+    sc.set("wrench", [{"start": start, "end": end, "value": [50.0, 0, 0, 0, 0, 0]}])
+    assert run(sc).summary["pushes"] == [{"start_s": start, "end_s": end, "not_compared": why}]

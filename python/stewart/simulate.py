@@ -257,11 +257,16 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
         start, end = spans[n]
         # A push the run does not hold whole has no figures (before: a push after the run's
         # end, or of no length, gave a deviation of the last sample and an expected 0).
+        # (A segment may start before 0 s: the core applies it from the first sample. Before,
+        # one over by then gave the last sample's deviation, and one under way at 0 s a step
+        # response timed from its start.)
         outside = (
             "not in the run"
-            if t.size == 0 or start >= float(t[-1])
+            if t.size == 0 or start >= float(t[-1]) or end <= float(t[0])
             else "of no length"
             if end <= start
+            else "starts before the run"
+            if start < float(t[0]) - 0.5 * period
             else "ends after the run"
             if end > float(t[-1]) + 0.5 * period
             else None
