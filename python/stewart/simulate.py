@@ -184,7 +184,9 @@ def run(scenario: Scenario, progress: bool = False, chunk_s: float = 0.5) -> Sim
     t = 0.0
     with Progress(duration, "s simulated", enabled=progress) as bar:
         while not sim.done:
-            t += chunk_s
+            # At least the next sample: a chunk below the float spacing of t (1e-20 s) left
+            # t where it was and the loop spun for ever.
+            t = max(t + chunk_s, sim.time)
             sim.advance(t)
             bar.advance_to(min(sim.time, duration))
     # The whole log handed over, not copied (17.6 MB for 15 s at 1 kHz).
