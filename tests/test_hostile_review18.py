@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from stewart import Scenario, ScenarioError, load_scenario, run
+from stewart import ArgumentTypeError, InputError, Scenario, ScenarioError, load_scenario, run
+from stewart.sweep import run_many
 
 
 def test_regression_a_missing_section_was_named_as_an_empty_field():
@@ -53,3 +56,36 @@ def test_regression_a_tiny_chunk_never_ended_the_run(monkeypatch):
     result = run(sc, chunk_s=1e-20)
     assert result.data.shape[0] == 11
     np.testing.assert_array_equal(result.data, run(sc).data)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "words"),
+    [
+        ({"threads": "2"}, ArgumentTypeError, "`threads` must be a whole number, got str"),
+        ({"threads": None}, ArgumentTypeError, "`threads` must be a whole number, got NoneType"),
+        ({"poll_s": -1.0}, InputError, "`poll_s` must be finite and > 0 s, got -1.0"),
+        ({"poll_s": math.nan}, InputError, "`poll_s` must be finite and > 0 s, got nan"),
+        ({"poll_s": "1"}, ArgumentTypeError, "`poll_s` must be a number, got str"),
+    ],
+)
+def test_regression_run_many_arguments_raised_bare_errors(kwargs, error, words):
+    # Before: a bare TypeError from `threads < 0`, and poll_s named as the core's `timeout`.
+    sc = load_scenario("paper-1khz").set("duration", 0.01)
+    with pytest.raises(error) as info:
+        run_many([sc], **kwargs)
+    assert str(info.value) == words
+
+
+def test_regression_a_long_poll_s_raised_a_panic_exception():
+    # Before: PanicException "cannot convert float seconds to Duration" (not an Exception).
+    runs = run_many([load_scenario("paper-1khz").set("duration", 0.01)], threads=1, poll_s=1e30)
+    assert runs[0].ok and runs[0].summary["samples"] == 11
+
+
+@pytest.mark.parametrize(("scenarios", "words"), [("sc", "got Scenario"), ([1], "[0]` must")])
+def test_regression_run_many_scenarios_of_the_wrong_type_raised_bare_errors(scenarios, words):
+    # Before: "'Scenario' object is not iterable" (TypeError), "'int' object has no attribute
+    # 'platform_path'" (AttributeError).
+    sc = load_scenario("paper-1khz")
+    with pytest.raises(ArgumentTypeError, match=re.escape(words)):
+        run_many(sc if scenarios == "sc" else scenarios)

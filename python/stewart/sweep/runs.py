@@ -10,6 +10,7 @@ included) therefore gives the same summary, bit for bit, wherever it runs.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from collections.abc import Callable, Iterable, Iterator
@@ -20,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from stewart._core import (
+    ArgumentTypeError,
     Batch,
     InputError,
     Platform,
@@ -32,6 +34,9 @@ from stewart.scenario import Scenario
 from stewart.simulate import SimulationResult, summarize
 
 Events = list[tuple[float, str, str]]
+
+_MAX_POLL_S = 3600.0
+"""The longest wait for a finished run between two looks at the progress bar and Ctrl-C."""
 
 
 @dataclass
@@ -277,8 +282,26 @@ def run_many(
     StewartError
         If a scenario is invalid (the message names its index); nothing runs then.
     """
+    # (Before: threads="2" or None raised a bare TypeError from the comparison, a poll_s of
+    # 1e30 s a PanicException from the core's timeout, one of -1 or NaN "timeout must be ...".)
+    if isinstance(threads, bool) or not isinstance(threads, int | np.integer):
+        raise ArgumentTypeError(f"`threads` must be a whole number, got {type(threads).__name__}")
     if threads < 0:
         raise InputError(f"threads must be >= 0, got {threads}")
+    if isinstance(poll_s, bool) or not isinstance(poll_s, int | float | np.floating):
+        raise ArgumentTypeError(f"`poll_s` must be a number, got {type(poll_s).__name__}")
+    if not (math.isfinite(poll_s) and poll_s > 0.0):
+        raise InputError(f"`poll_s` must be finite and > 0 s, got {poll_s}")
+    # It only paces the progress bar and Ctrl-C: a run that finishes is taken at once.
+    poll_s = min(float(poll_s), _MAX_POLL_S)
+    if isinstance(scenarios, Scenario | str | bytes) or not isinstance(scenarios, Iterable):
+        raise ArgumentTypeError(
+            f"`scenarios` must be a list of Scenario, got {type(scenarios).__name__}"
+        )
+    scenarios = list(scenarios)
+    for i, sc in enumerate(scenarios):
+        if not isinstance(sc, Scenario):
+            raise ArgumentTypeError(f"`scenarios[{i}]` must be a Scenario, got {type(sc).__name__}")
     tasks = make_tasks(scenarios)
     outcomes: Iterable[RunOutcome]
     if client is None:
