@@ -9,7 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import stewart
 from stewart import ArgumentTypeError, InputError, Scenario, ScenarioError, load_scenario, run
+from stewart.controller import load_controller
+from stewart.recording import Recording
+from stewart.replay import replay
 from stewart.sweep import run_many
 
 
@@ -89,3 +93,47 @@ def test_regression_run_many_scenarios_of_the_wrong_type_raised_bare_errors(scen
     sc = load_scenario("paper-1khz")
     with pytest.raises(ArgumentTypeError, match=re.escape(words)):
         run_many(sc if scenarios == "sc" else scenarios)
+
+
+def _recording(n: int = 50):
+    platform = stewart.load_platform("reference")
+    p, r = platform.home_position, platform.home_rotation
+    lengths = platform.inverse_kinematics(p, r)["lengths"]
+    forces = platform.inverse_dynamics(p, r, np.zeros(6), np.zeros(6))
+    currents = platform.motor_current(forces, np.zeros(6), np.zeros(6))
+    t = np.arange(n) * 1e-3
+    ref = np.tile(np.r_[p, 0.0, 0.0, 0.0], (n, 1))
+    return platform, Recording(
+        t, np.tile(lengths, (n, 1)), np.tile(currents, (n, 1)), ref, np.zeros((n, 6))
+    )
+
+
+def test_regression_a_second_replay_through_the_same_controller_said_stopped():
+    # Before: the controller went on from the first replay's last sample, read the second's
+    # start as time gone back (stale_measurement) and every sample said "stopped", no error.
+    platform, rec = _recording()
+    ctl = load_controller("paper-1khz", platform)
+    assert set(replay(ctl, rec).state) == {"running"}
+    with pytest.raises(InputError, match=r"the controller has run \(it is running\)"):
+        replay(ctl, rec)
+    ctl.request_stop(0.05)
+    for k in range(50, 100):
+        ctl.update(k * 1e-3, rec.leg_lengths[0], rec.currents[0], np.zeros(6))
+    ctl.reset(0.1)  # stopped and reset: ready again
+    assert set(replay(ctl, rec).state) == {"running"}
+
+
+def test_regression_replay_of_a_recording_built_in_code_raised_bare_errors():
+    # Before: AttributeError "'list' object has no attribute 'size'", IndexError for a short
+    # column, AttributeError "'str' object has no attribute 'period'".
+    platform, rec = _recording()
+    ctl = load_controller("paper-1khz", platform)
+    as_lists = Recording(list(rec.time), rec.leg_lengths.tolist(), rec.currents.tolist())
+    assert set(replay(ctl, as_lists).state) == {"running"}
+    short = Recording(rec.time, rec.leg_lengths[:10], rec.currents)
+    with pytest.raises(InputError, match=r"`recording.leg_lengths` must have shape \(50, 6\)"):
+        replay(load_controller("paper-1khz", platform), short)
+    with pytest.raises(ArgumentTypeError, match="`controller` must be a Controller, got str"):
+        replay("paper-1khz", rec)
+    with pytest.raises(ArgumentTypeError, match="`recording` must be a Recording, got tuple"):
+        replay(ctl, (rec.time, rec.leg_lengths, rec.currents))

@@ -60,11 +60,30 @@ def replay(controller: Controller, recording: Recording) -> Replay:
 
     Raises
     ------
+    ArgumentTypeError
+        If ``controller`` is not a Controller or ``recording`` not a Recording.
     InputError
-        If the recording's median interval differs from the controller's period by more than
-        1 % (the supervisor's watchdog and the filters assume that period), or it has no leg
-        rates and the controller needs them (``Controller.needs_leg_rates``).
+        If the controller has run (its state is not ``"ready"``: replay through a fresh one,
+        or one stopped and reset), an array of the recording is not one row per sample
+        (``time`` (n,), the others (n, 6)), the recording's median interval differs from the
+        controller's period by more than 1 % (the supervisor's watchdog and the filters assume
+        that period), or it has no leg rates and the controller needs them
+        (``Controller.needs_leg_rates``).
     """
+    if not isinstance(controller, Controller):
+        raise ArgumentTypeError(
+            f"`controller` must be a Controller, got {type(controller).__name__}"
+        )
+    if not isinstance(recording, Recording):
+        raise ArgumentTypeError(f"`recording` must be a Recording, got {type(recording).__name__}")
+    # A controller that has run goes on from its last sample: a second replay through it read
+    # the recording's start as time gone back, and every sample said "stopped" (before).
+    if controller.state != "ready":
+        raise InputError(
+            f"the controller has run (it is {controller.state}): replay through a fresh one "
+            "(stewart.controller.load_controller), or stop it and reset it first"
+        )
+    recording = _checked(recording)
     t = recording.time
     if t.size > 1:
         median = float(np.median(np.diff(t)))
@@ -104,6 +123,39 @@ def replay(controller: Controller, recording: Recording) -> Replay:
             wrench[k] = out["stop_wrench"]
         states.append(str(out["state"]))
     return Replay(t, cmd, vel, wrench, states, controller.events())
+
+
+def _floats(value: object, name: str) -> np.ndarray:
+    """Return ``value`` as a float array, or raise ArgumentTypeError naming it."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ArgumentTypeError(
+            f"`recording.{name}` must be an array of numbers, got {type(value).__name__}"
+        ) from None
+
+
+def _checked(recording: Recording) -> Recording:
+    """Return the recording's arrays as floats, checked to be one row per sample."""
+    time = _floats(recording.time, "time")
+    if time.ndim != 1:
+        raise InputError(f"`recording.time` must have shape (n,), got {time.shape}")
+    n = time.size
+
+    def legs(name: str, optional: bool) -> np.ndarray | None:
+        value = getattr(recording, name)
+        if value is None and optional:
+            return None
+        arr = _floats(value, name)
+        if arr.shape != (n, 6):
+            raise InputError(
+                f"`recording.{name}` must have shape ({n}, 6) (one row per sample), got {arr.shape}"
+            )
+        return arr
+
+    lengths, currents = legs("leg_lengths", False), legs("currents", False)
+    assert lengths is not None and currents is not None
+    return Recording(time, lengths, currents, legs("reference", True), legs("leg_rates", True))
 
 
 def write_replay(result: Replay, path: str | os.PathLike[str]) -> None:
