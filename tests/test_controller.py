@@ -136,7 +136,7 @@ def test_the_sample_a_force_limit_stops_on_says_what_tripped_it():
 
 def test_a_time_that_is_not_finite_is_refused_naming_it():
     ctl = load_controller("paper-1khz")
-    with pytest.raises(stewart.InputError, match="time: must be finite"):
+    with pytest.raises(stewart.InputError, match="`time` must be finite"):
         ctl.update(float("nan"), np.full(6, 1.7), np.zeros(6), np.zeros(6))
 
 

@@ -136,3 +136,91 @@ pub fn rotation_from_matrix(m: &Matrix3<f64>, tol: f64) -> Result<Rotation3<f64>
 pub fn rotation_exp(v: &Vector3<f64>) -> Rotation3<f64> {
     Rotation3::new(*v)
 }
+
+/// The rotation vector of `r` (axis times angle, rad, angle in `[0, pi]`): the logarithm,
+/// [`rotation_exp`]'s inverse, accurate at every angle.
+///
+/// nalgebra's `Rotation3::scaled_axis` reads the axis from the matrix's skew part, which
+/// vanishes at a half turn: `diag(1, -1, -1)` gave the identity's zero vector, a half turn
+/// about `(1, 1, 0)` NaN, and near one the axis lost its digits (nalgebra issue #1382). Here
+/// through the unit quaternion `(w, u)` (from the matrix by nalgebra's Shepperd-type method,
+/// taken with `w >= 0`): `2 atan2(|u|, w) u / |u|`, `2 u / w` for `|u|` below 1e-150 (where
+/// the two agree to rounding). At a half turn either axis sign is the same rotation.
+pub fn rotation_log(r: &Rotation3<f64>) -> Vector3<f64> {
+    let q = UnitQuaternion::from_rotation_matrix(r);
+    let (w, u) = if q.w < 0.0 {
+        (-q.w, -q.imag())
+    } else {
+        (q.w, q.imag())
+    };
+    let s = u.norm();
+    if s < 1e-150 {
+        return u * (2.0 / w);
+    }
+    u * (2.0 * libm::atan2(s, w) / s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::f64::consts::PI;
+
+    fn axes() -> [Vector3<f64>; 6] {
+        [
+            Vector3::x(),
+            Vector3::y(),
+            Vector3::z(),
+            Vector3::new(1.0, 1.0, 0.0).normalize(),
+            Vector3::new(1.0, -2.0, 3.0).normalize(),
+            Vector3::new(-0.3, 0.1, -0.9).normalize(),
+        ]
+    }
+
+    #[test]
+    fn regression_the_rotation_vector_of_a_half_turn_was_zero_or_nan() {
+        // diag(1, -1, -1) is a half turn about x: nalgebra's scaled_axis gave [0, 0, 0].
+        let r = Rotation3::from_matrix_unchecked(Matrix3::from_diagonal(&Vector3::new(
+            1.0, -1.0, -1.0,
+        )));
+        let v = rotation_log(&r);
+        assert!(
+            (v.norm() - PI).abs() < 1e-15 && (v.x.abs() - PI).abs() < 1e-15,
+            "{v}"
+        );
+        for a in axes() {
+            // Built from the matrix itself (2 a a^T - I), as a user's matrix would be.
+            let m = a * a.transpose() * 2.0 - Matrix3::identity();
+            let v = rotation_log(&Rotation3::from_matrix_unchecked(m));
+            assert!(v.iter().all(|c| c.is_finite()), "{a}: {v}");
+            assert!((v.norm() - PI).abs() < 1e-12, "{a}: {v}");
+            assert!(v.normalize().dot(&a).abs() > 1.0 - 1e-12, "{a}: {v}");
+        }
+    }
+
+    #[test]
+    fn regression_the_rotation_vector_of_a_small_rotation_lost_its_digits() {
+        // The log inverts the exponential to rounding at every angle, 0 to pi.
+        let angles = [
+            0.0,
+            1e-300,
+            1e-160,
+            1e-12,
+            1e-6,
+            0.3,
+            1.0,
+            2.0,
+            3.0,
+            PI - 1e-6,
+            PI - 1e-12,
+        ];
+        for a in axes() {
+            for &t in &angles {
+                let v = a * t;
+                let back = rotation_log(&rotation_exp(&v));
+                // Measured: at most 2.2e-16 relative; nalgebra's own scaled_axis 4.4e-5 at
+                // 1e-6 rad, all of it (zero) at 1e-12 rad, 4.6e-5 at 1e-12 rad short of pi.
+                assert!((back - v).norm() <= 1e-15 * t, "{a} {t}: {back} vs {v}");
+            }
+        }
+    }
+}

@@ -64,7 +64,7 @@ impl Pose {
             return Twist::zeros();
         }
         let v = (to.position_base - self.position_base) / dt;
-        let w = (to.rotation * self.rotation.transpose()).scaled_axis() / dt;
+        let w = crate::orientation::rotation_log(&(to.rotation * self.rotation.transpose())) / dt;
         Twist::new(v.x, v.y, v.z, w.x, w.y, w.z)
     }
 

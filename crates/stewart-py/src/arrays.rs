@@ -238,6 +238,23 @@ impl Arg {
         })
     }
 
+    /// Reads `obj` as one item of `item_shape`, no batch: a leading shape is refused (the
+    /// controller's reference took a batch's first row and dropped the rest).
+    pub(crate) fn single(
+        obj: &Bound<'_, PyAny>,
+        name: &'static str,
+        item_shape: &[usize],
+    ) -> PyResult<Self> {
+        let arg = Self::new(obj, name, item_shape)?;
+        if arg.lead.is_empty() {
+            return Ok(arg);
+        }
+        let shape: Vec<usize> = arg.lead.iter().chain(item_shape).copied().collect();
+        Err(input(format!(
+            "`{name}` must have shape {item_shape:?} (one sample), got {shape:?}"
+        )))
+    }
+
     /// Item `row` of the batch (the only item when the argument has no leading shape).
     pub(crate) fn row(&self, row: usize) -> &[f64] {
         if self.lead.is_empty() {

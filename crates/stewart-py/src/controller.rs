@@ -63,7 +63,7 @@ impl Controller {
         Ok(Self { inner })
     }
 
-    /// One sample. `time` s; `leg_lengths` (6,) m from the encoders; `motor_currents` (6,) A
+    /// One sample. `time` s (finite, >= 0); `leg_lengths` (6,) m from the encoders; `motor_currents` (6,) A
     /// averaged over the period; `leg_rates` (6,) m/s, the drives' velocities at the sample
     /// (required with `estimator.accelerations = "drive_velocities"`; else zeros if absent,
     /// read as legs at rest by the enable check);
@@ -85,7 +85,7 @@ impl Controller {
     #[pyo3(signature = (time, leg_lengths, motor_currents, leg_rates = None, position = None, rotation = None, twist = None, twist_rate = None, drive_fault = false))]
     #[allow(clippy::too_many_arguments)]
     fn update<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         #[pyo3(from_py_with = arg::num::time)] time: f64,
         leg_lengths: &Bound<'py, PyAny>,
@@ -98,24 +98,31 @@ impl Controller {
         #[pyo3(from_py_with = arg::yes_no::drive_fault)] drive_fault: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         // (The core takes a non-finite time as a sample that did not arrive, as a machine's
-        // clock fault would be; from Python it is a mistake to name.)
-        if !time.is_finite() {
-            return Err(input(format!("time: must be finite (s), got {time}")));
-        }
+        // clock fault would be; from Python it is a mistake to name.) The one rule of every
+        // time the controller takes: a negative one passed here, and then the controller could
+        // not be stopped, reset or told of an overrun at its own clock's time.
+        finite_time(time)?;
         let reference =
             |o: Option<&Bound<'py, PyAny>>, name: &'static str| -> PyResult<Vector6<f64>> {
                 Ok(match o {
-                    Some(v) => Vector6::from_column_slice(Arg::new(v, name, &[6])?.row(0)),
+                    Some(v) => Vector6::from_column_slice(Arg::single(v, name, &[6])?.row(0)),
                     None => Vector6::zeros(),
                 })
             };
-        let home = self.inner.controller().model().home;
+        // Every argument is read before the controller is borrowed for the sample: reading one
+        // can run Python code (an `__array__`, a pandas Series), during which another thread's
+        // `request_stop` found the controller borrowed and raised, the stop lost.
+        let (home, needs_rates) = {
+            let this = slf.borrow();
+            let c = this.inner.controller();
+            (c.model().home, c.params().estimator.use_drive_velocities)
+        };
         let pos = match position {
-            Some(p) => Vector3::from_column_slice(Arg::new(p, "position", &[3])?.row(0)),
+            Some(p) => Vector3::from_column_slice(Arg::single(p, "position", &[3])?.row(0)),
             None => home.position_base,
         };
         let rot = match rotation {
-            Some(r) => rotation_row(&Arg::new(r, "rotation", &[3, 3])?, 0, false)?,
+            Some(r) => rotation_row(&Arg::single(r, "rotation", &[3, 3])?, 0, false)?,
             None => home.rotation,
         };
         let inputs = ControllerInputs {
@@ -130,13 +137,7 @@ impl Controller {
                 Some(v) => PerLeg::from_column_slice(&values(v, "leg_rates", &[6])?),
                 // The estimator would read zeros as the drives' velocities, and every motion
                 // as a force.
-                None if self
-                    .inner
-                    .controller()
-                    .params()
-                    .estimator
-                    .use_drive_velocities =>
-                {
+                None if needs_rates => {
                     return Err(input(
                         "leg_rates: required: the estimator takes its accelerations from the \
                          drives' velocities (estimator.accelerations = \"drive_velocities\")"
@@ -149,7 +150,8 @@ impl Controller {
             twist_ref: reference(twist, "twist")?,
             twist_rate_ref: reference(twist_rate, "twist_rate")?,
         };
-        let out = self.inner.update(&inputs, drive_fault);
+        // No Python code runs while borrowed: no other thread can find it so.
+        let out = slf.borrow_mut().inner.update(&inputs, drive_fault);
         let d = PyDict::new(py);
         d.set_item(
             "leg_position_cmd",
@@ -308,9 +310,12 @@ impl Controller {
     }
 
     /// Requests a controlled stop at `time` (s).
-    fn request_stop(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) -> PyResult<()> {
+    fn request_stop(
+        slf: &Bound<'_, Self>,
+        #[pyo3(from_py_with = arg::num::time)] time: f64,
+    ) -> PyResult<()> {
         finite_time(time)?;
-        self.inner.request_stop(time);
+        slf.borrow_mut().inner.request_stop(time);
         Ok(())
     }
 
@@ -320,7 +325,7 @@ impl Controller {
     /// A saturated drive's current does not tell the force: the supervisor records the event
     /// `current_limit` at the first of a run of them, and `max_consecutive_faults` in a row stop
     /// the platform (`persistent_fault`).
-    fn report_current_limit(&mut self, legs: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn report_current_limit(slf: &Bound<'_, Self>, legs: &Bound<'_, PyAny>) -> PyResult<()> {
         if legs.is_instance_of::<pyo3::types::PyDict>() {
             // (A dict iterates its keys: "`legs[0]` must be True or False, got int".)
             return Err(wrong_type(legs, "legs", "six True or False, leg 1 first"));
@@ -333,24 +338,31 @@ impl Controller {
             )));
         }
         let mask = (0..6).fold(0u8, |m, i| m | ((flags[i] as u8) << i));
-        self.inner.report_current_limit(mask);
+        slf.borrow_mut().inner.report_current_limit(mask);
         Ok(())
     }
 
     /// Reports that the last cycle overran its deadline (call before the next update). Raises
     /// `InputError` for a time that is not finite and >= 0 s (the event log records it).
-    fn report_overrun(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) -> PyResult<()> {
+    fn report_overrun(
+        slf: &Bound<'_, Self>,
+        #[pyo3(from_py_with = arg::num::time)] time: f64,
+    ) -> PyResult<()> {
         finite_time(time)?;
-        self.inner.report_overrun(time);
+        slf.borrow_mut().inner.report_overrun(time);
         Ok(())
     }
 
     /// Explicit reset at `time` (s) after a stop or a fault: back to Ready; the next update starts from the
     /// measured legs. Raises `InputError` while the machine is commanded (running, holding,
     /// stopping): request a stop first.
-    fn reset(&mut self, #[pyo3(from_py_with = arg::num::time)] time: f64) -> PyResult<()> {
+    fn reset(
+        slf: &Bound<'_, Self>,
+        #[pyo3(from_py_with = arg::num::time)] time: f64,
+    ) -> PyResult<()> {
         finite_time(time)?;
-        self.inner.reset(time).map_err(|e| to_py(&e, ""))
+        let result = slf.borrow_mut().inner.reset(time);
+        result.map_err(|e| to_py(&e, ""))
     }
 }
 

@@ -112,7 +112,7 @@ fn rotation_to_vector<'py>(
     py: Python<'py>,
     rotation: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    from_rotations(py, rotation, |r| r.scaled_axis().into())
+    from_rotations(py, rotation, |r| o::rotation_log(r).into())
 }
 
 /// Angular velocity (..., 3) rad/s, base frame, from ZXZ angles (..., 3) rad and their rates

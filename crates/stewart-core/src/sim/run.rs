@@ -99,7 +99,7 @@ pub const LOG_RESERVE_ROWS: usize = 1 << 14;
 
 fn push_pose(row: &mut Vec<f64>, p: &Pose) {
     row.extend(p.position_base.iter());
-    row.extend(p.rotation.scaled_axis().iter());
+    row.extend(crate::orientation::rotation_log(&p.rotation).iter());
 }
 
 /// A closed-loop run in progress.

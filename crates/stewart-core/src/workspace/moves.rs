@@ -4,7 +4,7 @@ use super::checks::{check_pose, Check, PoseReport, Reach};
 use crate::dynamics::inverse_dynamics;
 use crate::error::{Error, Result};
 use crate::frames::Frames;
-use crate::orientation::rotation_exp;
+use crate::orientation::{rotation_exp, rotation_log};
 use crate::pose::{angular, linear, six};
 use crate::{Data, Model, Pose, Twist, TwistRate, Wrench};
 use nalgebra::Vector6;
@@ -55,7 +55,7 @@ pub fn move_sample(from: &Pose, to: &Pose, duration_s: f64, t: f64) -> MoveSampl
         (0.0, 0.0)
     };
     let dp = to.position_base - from.position_base;
-    let phi = (to.rotation * from.rotation.inverse()).scaled_axis();
+    let phi = rotation_log(&(to.rotation * from.rotation.inverse()));
     MoveSample {
         pose: Pose::new(
             from.position_base + dp * s,
