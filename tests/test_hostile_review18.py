@@ -137,3 +137,19 @@ def test_regression_replay_of_a_recording_built_in_code_raised_bare_errors():
         replay("paper-1khz", rec)
     with pytest.raises(ArgumentTypeError, match="`recording` must be a Recording, got tuple"):
         replay(ctl, (rec.time, rec.leg_lengths, rec.currents))
+
+
+def _batch(n: int = 1, duration: float = 0.1):
+    from stewart._core import Batch
+
+    sc = load_scenario("paper-1khz").set("duration", duration)
+    return Batch([sc.platform()] * n, [sc.to_json()] * n)
+
+
+@pytest.mark.parametrize("method", ["wait", "take_next"])
+def test_regression_batch_wait_of_1e30_s_raised_a_panic_exception(method):
+    # Before: PanicException "cannot convert float seconds to Duration" from from_secs_f64.
+    b = _batch()
+    got = getattr(b, method)(1e30)
+    assert got == 1 if method == "wait" else got[0] == 0 and got[2] is None
+    b.close()

@@ -110,7 +110,7 @@ impl Batch {
         let Some(b) = self.inner.as_ref() else {
             return Ok(0);
         };
-        Ok(py.detach(|| b.wait(Duration::from_secs_f64(timeout))))
+        Ok(py.detach(|| b.wait(duration(timeout))))
     }
 
     /// Run `i`'s `(log, events)` if it finished and was not taken yet, else None. The log is a
@@ -150,7 +150,7 @@ impl Batch {
         let Some(b) = self.inner.as_ref() else {
             return Ok(None);
         };
-        match py.detach(|| b.take_next(Duration::from_secs_f64(timeout))) {
+        match py.detach(|| b.take_next(duration(timeout))) {
             None => Ok(None),
             Some((i, Err(msg))) => Ok(Some((i, None, Some(format!("run {i}: {msg}"))))),
             Some((i, r)) => Ok(Some((i, Some(self.convert(py, i, r)?), None))),
@@ -186,6 +186,12 @@ impl Batch {
             }
         }
     }
+}
+
+/// A checked (finite, >= 0) timeout in seconds as a `Duration`, capped at `Duration::MAX`
+/// (`from_secs_f64` panics above it, about 1.8e19 s).
+fn duration(timeout: f64) -> Duration {
+    Duration::try_from_secs_f64(timeout).unwrap_or(Duration::MAX)
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
