@@ -153,3 +153,15 @@ def test_regression_batch_wait_of_1e30_s_raised_a_panic_exception(method):
     got = getattr(b, method)(1e30)
     assert got == 1 if method == "wait" else got[0] == 0 and got[2] is None
     b.close()
+
+
+def test_regression_batch_take_out_of_range_after_close_returned_none():
+    # Before: take(99) raised "run 99 out of range" on an open batch but returned None once
+    # closed; an index out of range is an error either way, a valid one of a closed batch None.
+    b = _batch()
+    with pytest.raises(InputError, match="run 99 out of range: the batch has 1"):
+        b.take(99)
+    b.close()
+    with pytest.raises(InputError, match="run 99 out of range: the batch has 1"):
+        b.take(99)
+    assert b.take(0) is None

@@ -23,6 +23,8 @@ use stewart_core::Model;
 #[pyclass(module = "stewart._core")]
 pub struct Batch {
     inner: Option<CoreBatch>,
+    /// Runs in all, kept after `close()` so that `take` checks its index the same way.
+    runs: usize,
     columns: usize,
 }
 
@@ -72,6 +74,7 @@ impl Batch {
             .detach(|| CoreBatch::start_on_plants(models, plants, scenarios, threads))
             .map_err(|e| to_py(&e, ""))?;
         Ok(Self {
+            runs: inner.total(),
             inner: Some(inner),
             columns: log_columns().len(),
         })
@@ -115,21 +118,22 @@ impl Batch {
 
     /// Run `i`'s `(log, events)` if it finished and was not taken yet, else None. The log is a
     /// (rows, columns) array as `Simulation.log()`, the events as `Simulation.events()`.
-    /// Raises `StewartError` with the run's message if it failed.
+    /// Raises `StewartError` with the run's message if it failed, `InputError` for an index out
+    /// of range (closed or not); a run of a closed batch not taken before is None.
     fn take<'py>(
         &self,
         py: Python<'py>,
         #[pyo3(from_py_with = arg::whole::i)] i: usize,
     ) -> PyResult<Option<Taken<'py>>> {
+        if i >= self.runs {
+            return Err(input(format!(
+                "run {i} out of range: the batch has {}",
+                self.runs
+            )));
+        }
         let Some(b) = self.inner.as_ref() else {
             return Ok(None);
         };
-        if i >= b.total() {
-            return Err(input(format!(
-                "run {i} out of range: the batch has {}",
-                b.total()
-            )));
-        }
         b.take(i).map(|r| self.convert(py, i, r)).transpose()
     }
 
