@@ -165,3 +165,84 @@ def test_regression_batch_take_out_of_range_after_close_returned_none():
     with pytest.raises(InputError, match="run 99 out of range: the batch has 1"):
         b.take(99)
     assert b.take(0) is None
+
+
+def _in_thread(target):
+    import threading
+
+    errors: list[BaseException] = []
+
+    def run():
+        try:
+            target()
+        except BaseException as e:  # noqa: BLE001 - the test reports whatever escaped
+            errors.append(e)
+
+    t = threading.Thread(target=run)
+    t.start()
+    return t, errors
+
+
+def test_regression_reading_progress_while_another_thread_advances_raised_runtime_error():
+    # Before: RuntimeError "Already mutably borrowed" from `progress` (advance held &mut self
+    # with the Python lock released). Now the readers see the last chunk's values, and log()
+    # waits for the chunk under way.
+    from stewart._core import Simulation
+
+    sc = load_scenario("paper-1khz").set("duration", 2.0)
+    sim = Simulation(sc.platform(), sc.to_json())
+    seen, logs, stop = [], [], []
+
+    def read():
+        while not stop:
+            seen.append((sim.progress, sim.time, sim.done))
+            logs.append(sim.log().shape[0])
+
+    t, errors = _in_thread(read)
+    for k in range(1, 5):
+        sim.advance(0.5 * k)
+    stop.append(True)
+    t.join()
+    assert errors == []
+    assert sim.progress == (2001, 2001) and sim.done
+    runs = [p[0] for p, _, _ in seen]
+    assert runs == sorted(runs) and seen[0][0][1] == 2001
+    assert logs == sorted(logs) and all(n in {0, 501, 1001, 1501, 2001} for n in logs)
+    assert sim.log().shape[0] == 2001
+
+
+def test_regression_closing_a_batch_while_another_thread_waits_raised_runtime_error():
+    # Before: RuntimeError "Already borrowed" from close() (wait held &self, close &mut self).
+    b = _batch(n=2, duration=10.0)
+    got = []
+    t, errors = _in_thread(lambda: got.append(b.wait(60.0)))
+    import time
+
+    time.sleep(0.05)
+    b.close()
+    t.join()
+    assert errors == [] and len(got) == 1
+    assert b.total == 0 and b.take_next(0.0) is None
+
+
+def test_regression_simulated_drives_read_while_another_thread_steps_raised_runtime_error():
+    # Before: RuntimeError "Already mutably borrowed" from `drive_states` during `step`.
+    from stewart._core import SimulatedCia402Drives
+
+    drives = SimulatedCia402Drives(stewart.load_platform("reference"), 0.001)
+    states, stop = [], []
+
+    def read():
+        while not stop:
+            assert drives.time >= 0.0
+            states.append(drives.drive_states)
+            assert drives.position.shape == (3,)
+
+    t, errors = _in_thread(read)
+    for _ in range(300):
+        drives.step([None] * 6)
+    stop.append(True)
+    t.join()
+    assert errors == []
+    assert drives.time == pytest.approx(0.3)
+    assert states and all(len(s) == 6 for s in states)

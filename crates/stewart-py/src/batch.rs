@@ -1,6 +1,7 @@
 //! `Batch`: many closed-loop runs on Rust worker threads (`stewart_core::sim::Batch`), waited
 //! on with the Python lock released, results taken one by one.
 
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
 use crate::arrays::arg;
@@ -20,9 +21,14 @@ use stewart_core::Model;
 /// Every scenario is checked before anything runs (`PlatformFileError` naming its index). The
 /// runs start at once; `wait(timeout)` blocks with the Python lock released, `take(i)` returns a
 /// finished run's `(log, events)` once (and raises `StewartError` if that run failed).
-#[pyclass(module = "stewart._core")]
+///
+/// Any thread may call any method while another waits (`wait`, `take_next`, `close`): `close()`
+/// during another thread's wait cancels the runs not started and returns; the runs under way
+/// are then waited for by the last of those calls to return.
+#[pyclass(module = "stewart._core", frozen)]
 pub struct Batch {
-    inner: Option<CoreBatch>,
+    /// Shared with the calls waiting on it (the Python lock released), None once closed.
+    inner: Mutex<Option<Arc<CoreBatch>>>,
     /// Runs in all, kept after `close()` so that `take` checks its index the same way.
     runs: usize,
     columns: usize,
@@ -75,7 +81,7 @@ impl Batch {
             .map_err(|e| to_py(&e, ""))?;
         Ok(Self {
             runs: inner.total(),
-            inner: Some(inner),
+            inner: Mutex::new(Some(Arc::new(inner))),
             columns: log_columns().len(),
         })
     }
@@ -83,19 +89,19 @@ impl Batch {
     /// Runs in all.
     #[getter]
     fn total(&self) -> usize {
-        self.inner.as_ref().map_or(0, CoreBatch::total)
+        self.get().map_or(0, |b| b.total())
     }
 
     /// Worker threads.
     #[getter]
     fn threads(&self) -> usize {
-        self.inner.as_ref().map_or(0, CoreBatch::threads)
+        self.get().map_or(0, |b| b.threads())
     }
 
     /// Runs finished so far.
     #[getter]
     fn finished(&self) -> usize {
-        self.inner.as_ref().map_or(0, CoreBatch::finished)
+        self.get().map_or(0, |b| b.finished())
     }
 
     /// Waits up to `timeout` seconds for every run to finish, the Python lock released;
@@ -110,10 +116,11 @@ impl Batch {
                 "timeout must be finite and >= 0, got {timeout}"
             )));
         }
-        let Some(b) = self.inner.as_ref() else {
+        let Some(b) = self.get() else {
             return Ok(0);
         };
-        Ok(py.detach(|| b.wait(duration(timeout))))
+        // Dropped here, the lock released: the last owner after `close()` joins the workers.
+        Ok(py.detach(move || b.wait(duration(timeout))))
     }
 
     /// Run `i`'s `(log, events)` if it finished and was not taken yet, else None. The log is a
@@ -131,10 +138,12 @@ impl Batch {
                 self.runs
             )));
         }
-        let Some(b) = self.inner.as_ref() else {
+        let Some(b) = self.get() else {
             return Ok(None);
         };
-        b.take(i).map(|r| self.convert(py, i, r)).transpose()
+        let taken = b.take(i);
+        py.detach(move || drop(b));
+        taken.map(|r| self.convert(py, i, r)).transpose()
     }
 
     /// The next finished run not yet taken, `(i, (log, events), error)`, waiting up to
@@ -151,10 +160,10 @@ impl Batch {
                 "timeout must be finite and >= 0, got {timeout}"
             )));
         }
-        let Some(b) = self.inner.as_ref() else {
+        let Some(b) = self.get() else {
             return Ok(None);
         };
-        match py.detach(|| b.take_next(duration(timeout))) {
+        match py.detach(move || b.take_next(duration(timeout))) {
             None => Ok(None),
             Some((i, Err(msg))) => Ok(Some((i, None, Some(format!("run {i}: {msg}"))))),
             Some((i, r)) => Ok(Some((i, Some(self.convert(py, i, r)?), None))),
@@ -163,14 +172,17 @@ impl Batch {
 
     /// Runs not yet started will not start; those under way finish.
     fn cancel(&self) {
-        if let Some(b) = self.inner.as_ref() {
+        if let Some(b) = self.get() {
             b.cancel();
         }
     }
 
-    /// Cancels and waits for the runs under way, the Python lock released.
-    fn close(&mut self, py: Python<'_>) {
-        if let Some(b) = self.inner.take() {
+    /// Cancels and waits for the runs under way, the Python lock released (unless another
+    /// thread is waiting on the batch: its call waits for them when it returns).
+    fn close(&self, py: Python<'_>) {
+        let taken = self.lock().take();
+        if let Some(b) = taken {
+            b.cancel();
             py.detach(move || drop(b));
         }
     }
@@ -179,6 +191,16 @@ impl Batch {
 type Taken<'py> = (Bound<'py, PyArrayDyn<f64>>, Vec<(f64, String, String)>);
 
 impl Batch {
+    /// The slot of the core batch; held only to copy or take it, never while waiting.
+    fn lock(&self) -> MutexGuard<'_, Option<Arc<CoreBatch>>> {
+        self.inner.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// The core batch, None once closed.
+    fn get(&self) -> Option<Arc<CoreBatch>> {
+        self.lock().clone()
+    }
+
     /// A finished run's result as Python values, or its error.
     fn convert<'py>(&self, py: Python<'py>, i: usize, r: RunResult) -> PyResult<Taken<'py>> {
         match r {

@@ -9,6 +9,8 @@ use crate::simulation::snake;
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyString};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, MutexGuard};
 use stewart_core::cia402::pdo::{RX_BYTES, RX_MAPPING, TX_BYTES, TX_MAPPING};
 use stewart_core::cia402::sim_drive::{InjectedFault, SimDriveParams, SimDrives};
 use stewart_core::cia402::{Master, MasterParams, RxPdo, TxPdo, Units, UnitsParams};
@@ -365,12 +367,16 @@ impl Cia402Master {
 /// machine as `Simulation` builds it (its mismatch, drive gains, noise seed and step unless
 /// given, starting on the reference at t = 0), pushed by its walls and, at each `step` given
 /// a time, its wrench profile.
-#[pyclass(module = "stewart._core")]
+///
+/// `step` releases the Python lock: meanwhile `time` reads the cycles run so far, and the other
+/// methods called from another thread wait for it to return (the Python lock released).
+#[pyclass(module = "stewart._core", frozen)]
 pub struct SimulatedCia402Drives {
-    inner: SimDrives,
+    /// The drives, locked by `step` for its period (the Python lock released).
+    inner: Mutex<SimDrives>,
     scenario: Option<Scenario>,
     period_s: f64,
-    cycles: u64,
+    cycles: AtomicU64,
 }
 
 /// A scenario's JSON, checked as `Simulation` checks it.
@@ -446,10 +452,10 @@ impl SimulatedCia402Drives {
         let inner = SimDrives::new(plant, SimDriveParams::default(), units, period_s, step_s)
             .map_err(|e| to_py(&e, ""))?;
         Ok(Self {
-            inner,
+            inner: Mutex::new(inner),
             scenario,
             period_s,
-            cycles: 0,
+            cycles: AtomicU64::new(0),
         })
     }
 
@@ -460,7 +466,7 @@ impl SimulatedCia402Drives {
     /// (s, the scenario's time at this SYNC) is given.
     #[pyo3(signature = (rx_images, time = None))]
     fn step<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         rx_images: &Bound<'py, PyAny>,
         time: Option<&Bound<'py, PyAny>>,
@@ -471,7 +477,8 @@ impl SimulatedCia402Drives {
             Some(o) => Some(number(o, "time")?),
             None => None,
         };
-        let (inner, scenario) = (&mut self.inner, self.scenario.as_ref());
+        let mut drives = self.lock(py);
+        let (inner, scenario) = (&mut *drives, self.scenario.as_ref());
         let tx = py
             .detach(|| {
                 let tx = inner.read();
@@ -487,7 +494,7 @@ impl SimulatedCia402Drives {
                     .map(|()| tx)
             })
             .map_err(|e| to_py(&e, "sim_drive"))?;
-        self.cycles += 1;
+        self.cycles.fetch_add(1, Ordering::Relaxed);
         Ok(tx
             .iter()
             .map(|t| t.map(|t| PyBytes::new(py, &t.encode())))
@@ -496,55 +503,72 @@ impl SimulatedCia402Drives {
 
     /// Drive `leg` (1-6) faults with the 0x603F `error_code`, until `clear(leg)` (and a reset).
     fn inject_fault(
-        &mut self,
+        &self,
+        py: Python<'_>,
         #[pyo3(from_py_with = leg_arg)] leg: usize,
         error_code: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
         let code = count(error_code, "error_code")?;
         let error_code = u16::try_from(code)
             .map_err(|_| input(format!("`error_code` must be a u16, got {code}")))?;
-        self.inner.inject(leg, InjectedFault::Fault { error_code });
+        self.lock(py)
+            .inject(leg, InjectedFault::Fault { error_code });
         Ok(())
     }
 
     /// Drive `leg` (1-6) reports `counts` more following error 0x60F4 while enabled.
-    fn inject_following_error(&mut self, #[pyo3(from_py_with = leg_arg)] leg: usize, counts: i32) {
-        self.inner
+    fn inject_following_error(
+        &self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = leg_arg)] leg: usize,
+        counts: i32,
+    ) {
+        self.lock(py)
             .inject(leg, InjectedFault::FollowingError { counts });
     }
 
     /// Drive `leg` (1-6) stops answering and ignores its RxPDOs.
-    fn silence(&mut self, #[pyo3(from_py_with = leg_arg)] leg: usize) {
-        self.inner.inject(leg, InjectedFault::Silent);
+    fn silence(&self, py: Python<'_>, #[pyo3(from_py_with = leg_arg)] leg: usize) {
+        self.lock(py).inject(leg, InjectedFault::Silent);
     }
 
     /// Removes drive `leg`'s injected fault (a latched Fault stays until reset).
-    fn clear(&mut self, #[pyo3(from_py_with = leg_arg)] leg: usize) {
-        self.inner.clear(leg);
+    fn clear(&self, py: Python<'_>, #[pyo3(from_py_with = leg_arg)] leg: usize) {
+        self.lock(py).clear(leg);
     }
 
     /// Each drive's CiA 402 state, snake_case.
     #[getter]
-    fn drive_states(&self) -> Vec<String> {
-        (1..=6).map(|l| name(self.inner.drive(l).state())).collect()
+    fn drive_states(&self, py: Python<'_>) -> Vec<String> {
+        let drives = self.lock(py);
+        (1..=6).map(|l| name(drives.drive(l).state())).collect()
     }
 
     /// Each drive's error code 0x603F.
     #[getter]
-    fn error_codes(&self) -> Vec<u16> {
-        (1..=6).map(|l| self.inner.drive(l).error_code()).collect()
+    fn error_codes(&self, py: Python<'_>) -> Vec<u16> {
+        let drives = self.lock(py);
+        (1..=6).map(|l| drives.drive(l).error_code()).collect()
     }
 
     /// The platform's true position, (3,) m (base frame).
     #[getter]
     fn position<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, self.inner.plant().pose().position_base.as_slice())
+        let drives = self.lock(py);
+        PyArray1::from_slice(py, drives.plant().pose().position_base.as_slice())
     }
 
     /// Simulated time, s (cycles run times the period).
     #[getter]
     fn time(&self) -> f64 {
-        self.cycles as f64 * self.period_s
+        self.cycles.load(Ordering::Relaxed) as f64 * self.period_s
+    }
+}
+
+impl SimulatedCia402Drives {
+    /// The drives, once `step` in another thread (if any) returned.
+    fn lock(&self, py: Python<'_>) -> MutexGuard<'_, SimDrives> {
+        crate::simulation::lock_released(py, &self.inner)
     }
 }
 

@@ -5,6 +5,7 @@ use crate::errors::to_py;
 use crate::platform::{platform_arg, Platform};
 use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use std::sync::{Mutex, MutexGuard, PoisonError, TryLockError};
 use stewart_core::controller::admittance::{
     slowest_time_constant_s, step_response, ImpedanceParams, SecondOrder,
 };
@@ -16,8 +17,19 @@ use stewart_core::sim::{log_columns, Scenario, Simulation as CoreSimulation};
 /// Build it from the scenario as JSON text (`stewart.scenario` turns a TOML scenario into it),
 /// then `advance(until)` in chunks and read `log()`. Raises `PlatformFileError` for a field that
 /// is missing, unknown or of the wrong type, `ParameterError` for a value that breaks a rule.
-#[pyclass(module = "stewart._core")]
+///
+/// `advance` releases the Python lock: other threads may read `time`, `done` and `progress`
+/// meanwhile (as of the last chunk finished); `advance`, `events`, `log` and `take_log` from
+/// another thread wait for it to return (the Python lock released).
+#[pyclass(module = "stewart._core", frozen)]
 pub struct Simulation {
+    /// The run, locked by `advance` for its chunk (the Python lock released).
+    state: Mutex<State>,
+    /// `time`, `done` and `progress` as of the last chunk, readable while a chunk runs.
+    snapshot: Mutex<Snapshot>,
+}
+
+struct State {
     inner: CoreSimulation,
     /// The log's rows, moved out of `inner` after each `advance`: a (samples in all, columns)
     /// array in numpy's memory, filled to `rows`. Numpy advises huge pages for large arrays,
@@ -25,6 +37,23 @@ pub struct Simulation {
     /// writes only one chunk's worth of its own buffer, again and again.
     log: Option<Py<PyArray2<f64>>>,
     rows: usize,
+}
+
+#[derive(Clone, Copy)]
+struct Snapshot {
+    time_s: f64,
+    done: bool,
+    progress: (usize, usize),
+}
+
+impl Snapshot {
+    fn of(sim: &CoreSimulation) -> Self {
+        Self {
+            time_s: sim.time_s(),
+            done: sim.done(),
+            progress: sim.progress(),
+        }
+    }
 }
 
 #[pymethods]
@@ -43,51 +72,105 @@ impl Simulation {
         let inner = CoreSimulation::with_machine(platform.model(), machine, scenario)
             .map_err(|e| to_py(&e, "scenario"))?;
         Ok(Self {
-            inner,
-            log: None,
-            rows: 0,
+            snapshot: Mutex::new(Snapshot::of(&inner)),
+            state: Mutex::new(State {
+                inner,
+                log: None,
+                rows: 0,
+            }),
         })
     }
 
     /// Runs controller samples up to simulated time `until` (s) or the end, lock released.
     fn advance(
-        &mut self,
+        &self,
         py: Python<'_>,
         #[pyo3(from_py_with = arg::num::until)] until: f64,
     ) -> PyResult<()> {
-        let inner = &mut self.inner;
+        let mut state = self.lock(py);
+        let inner = &mut state.inner;
         let result = py.detach(|| inner.advance_to(until));
+        *self.snapshot() = Snapshot::of(&state.inner);
         // The rows logged before an error are the log so far too.
-        self.collect_log(py)?;
+        state.collect_log(py)?;
         result.map_err(|e| to_py(&e, "simulation"))
     }
 
-    /// Simulated time of the next sample, s.
+    /// Simulated time of the next sample, s (as of the last chunk while `advance` runs in
+    /// another thread).
     #[getter]
     fn time(&self) -> f64 {
-        self.inner.time_s()
+        self.snapshot().time_s
     }
 
     /// Whether the run is complete.
     #[getter]
     fn done(&self) -> bool {
-        self.inner.done()
+        self.snapshot().done
     }
 
-    /// `(samples run, samples in all)`.
+    /// `(samples run, samples in all)` (as of the last chunk while `advance` runs in another
+    /// thread).
     #[getter]
     fn progress(&self) -> (usize, usize) {
-        self.inner.progress()
+        self.snapshot().progress
     }
 
     /// The supervisor's recorded events, oldest first (the last 64): `(time s, cause, state)`,
     /// cause and state as snake_case names (`"contact_force_limit"`, `"stopping"`).
-    fn events(&self) -> Vec<(f64, String, String)> {
-        events_py(self.inner.supervisor().events())
+    fn events(&self, py: Python<'_>) -> Vec<(f64, String, String)> {
+        events_py(self.lock(py).inner.supervisor().events())
     }
 
     /// The log so far as a (rows, columns) float array (a new one each call); see
     /// `log_columns()`.
+    fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        self.lock(py).log(py)
+    }
+
+    /// The whole log as a (rows, columns) float array, handed over without a copy once the
+    /// run is done (`log()` copies: 17.6 MB for 15 s at 1 kHz); the simulation's log is empty
+    /// after. Raises `InputError` before the run is done.
+    fn take_log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let mut state = self.lock(py);
+        let state = &mut *state;
+        if !state.inner.done() {
+            return Err(crate::errors::input(
+                "take_log: the run is not done (advance it to the end first)".to_string(),
+            ));
+        }
+        let n = state.inner.columns();
+        match state.log.take() {
+            Some(log) if state.rows == log.bind(py).shape()[0] => {
+                state.rows = 0;
+                Ok(log.into_bound(py).to_dyn().clone())
+            }
+            Some(log) => {
+                state.log = Some(log);
+                let whole = state.log(py)?;
+                state.log = None;
+                state.rows = 0;
+                Ok(whole)
+            }
+            None => PyArray1::from_slice(py, &[]).reshape(vec![0, n]),
+        }
+    }
+}
+
+impl Simulation {
+    /// The run, once `advance` in another thread (if any) returned.
+    fn lock(&self, py: Python<'_>) -> MutexGuard<'_, State> {
+        lock_released(py, &self.state)
+    }
+
+    /// The progress snapshot (never held across a call that releases the Python lock).
+    fn snapshot(&self) -> MutexGuard<'_, Snapshot> {
+        self.snapshot.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+impl State {
+    /// The log so far as a (rows, columns) array, a copy.
     fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let n = self.inner.columns();
         let rows = match &self.log {
@@ -106,34 +189,6 @@ impl Simulation {
         rows.reshape(vec![len / n, n])
     }
 
-    /// The whole log as a (rows, columns) float array, handed over without a copy once the
-    /// run is done (`log()` copies: 17.6 MB for 15 s at 1 kHz); the simulation's log is empty
-    /// after. Raises `InputError` before the run is done.
-    fn take_log<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        if !self.inner.done() {
-            return Err(crate::errors::input(
-                "take_log: the run is not done (advance it to the end first)".to_string(),
-            ));
-        }
-        let n = self.inner.columns();
-        match self.log.take() {
-            Some(log) if self.rows == log.bind(py).shape()[0] => {
-                self.rows = 0;
-                Ok(log.into_bound(py).to_dyn().clone())
-            }
-            Some(log) => {
-                self.log = Some(log);
-                let whole = self.log(py)?;
-                self.log = None;
-                self.rows = 0;
-                Ok(whole)
-            }
-            None => PyArray1::from_slice(py, &[]).reshape(vec![0, n]),
-        }
-    }
-}
-
-impl Simulation {
     /// Moves the rows `inner` logged since the last call into `self.log` (made on the first
     /// call, as large as the whole run), and clears `inner`'s.
     fn collect_log(&mut self, py: Python<'_>) -> PyResult<()> {
@@ -163,6 +218,20 @@ impl Simulation {
         self.rows += new.len() / n;
         self.inner.clear_log();
         Ok(())
+    }
+}
+
+/// `mutex` locked. While another thread holds it (in a call that released the Python lock), waits
+/// for it with the Python lock released: the holder may need the Python lock back to finish, so
+/// blocking with it held could deadlock. A poisoned lock (a panic, which the bindings never let
+/// happen) is taken as is.
+pub(crate) fn lock_released<'a, T: Send>(py: Python<'_>, mutex: &'a Mutex<T>) -> MutexGuard<'a, T> {
+    loop {
+        match mutex.try_lock() {
+            Ok(guard) => return guard,
+            Err(TryLockError::Poisoned(p)) => return p.into_inner(),
+            Err(TryLockError::WouldBlock) => py.detach(|| drop(mutex.lock())),
+        }
     }
 }
 
