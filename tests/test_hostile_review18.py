@@ -246,3 +246,18 @@ def test_regression_simulated_drives_read_while_another_thread_steps_raised_runt
     assert errors == []
     assert drives.time == pytest.approx(0.3)
     assert states and all(len(s) == 6 for s in states)
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, MemoryError, ZeroDivisionError])
+def test_regression_float_array_turned_every_exception_into_a_wrong_type(exc):
+    # Before: any exception from np.asarray / __array__ (even KeyboardInterrupt) became
+    # ArgumentTypeError "`lengths` must be an array of numbers"; now only TypeError/ValueError.
+    class Raises:
+        def __array__(self, *args, **kwargs):
+            raise exc
+
+    platform = stewart.load_platform("reference")
+    with pytest.raises(exc):
+        platform.forward_kinematics(Raises())
+    with pytest.raises(ArgumentTypeError, match="`lengths` must be an array of numbers"):
+        platform.forward_kinematics(object())

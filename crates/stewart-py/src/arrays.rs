@@ -3,6 +3,7 @@
 
 use crate::errors::{argument_type, input};
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 
@@ -17,7 +18,9 @@ pub(crate) fn type_name(obj: &Bound<'_, PyAny>) -> String {
 /// `obj` as a float64 array (numpy's `asarray`), or an `ArgumentTypeError` naming the argument.
 ///
 /// Only numbers convert: numpy would also parse strings (`"1.7"`), read `None` as NaN and drop
-/// the imaginary part of complex values; those are wrong types here.
+/// the imaginary part of complex values; those are wrong types here. Only numpy's `TypeError`
+/// and `ValueError` (what it raises for a non-numeric object) mean a wrong type: any other
+/// exception (`KeyboardInterrupt`, `MemoryError`, a bug inside a user's `__array__`) passes.
 pub(crate) fn float_array<'py>(
     obj: &Bound<'py, PyAny>,
     name: &str,
@@ -36,14 +39,21 @@ pub(crate) fn float_array<'py>(
     if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>() {
         return Ok(arr.clone());
     }
-    let raw = np.call_method1("asarray", (obj,)).map_err(|_| wrong())?;
+    let not_numbers = |e: PyErr| {
+        if e.is_instance_of::<PyTypeError>(py) || e.is_instance_of::<PyValueError>(py) {
+            wrong()
+        } else {
+            e
+        }
+    };
+    let raw = np.call_method1("asarray", (obj,)).map_err(not_numbers)?;
     let kind: String = raw.getattr("dtype")?.getattr("kind")?.extract()?;
     if !matches!(kind.as_str(), "b" | "i" | "u" | "f") {
         return Err(wrong());
     }
     let arr = np
         .call_method1("asarray", (raw, "float64"))
-        .map_err(|_| wrong())?;
+        .map_err(not_numbers)?;
     arr.cast_into::<PyArrayDyn<f64>>().map_err(|_| wrong())
 }
 
