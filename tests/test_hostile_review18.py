@@ -261,3 +261,17 @@ def test_regression_float_array_turned_every_exception_into_a_wrong_type(exc):
         platform.forward_kinematics(Raises())
     with pytest.raises(ArgumentTypeError, match="`lengths` must be an array of numbers"):
         platform.forward_kinematics(object())
+
+
+def test_regression_misleading_messages_of_guess_rotation_and_a_huge_max_iterations():
+    # Before: "invalid input `rotation`" for guess_rotation, and "`max_iterations` must be a
+    # whole number, got int" for 2**70 (a whole number, out of range).
+    platform = stewart.load_platform("reference")
+    lengths = platform.inverse_kinematics(platform.home_position, platform.home_rotation)["lengths"]
+    with pytest.raises(InputError, match="invalid input `guess_rotation`: must be orthonormal"):
+        platform.forward_kinematics(lengths, guess_rotation=2 * np.eye(3))
+    with pytest.raises(
+        InputError,
+        match=r"`max_iterations` is out of range \(0 to 9223372036854775807\), got 11805916207174",
+    ):
+        platform.forward_kinematics(lengths, max_iterations=2**70)

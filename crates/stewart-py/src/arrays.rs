@@ -3,7 +3,7 @@
 
 use crate::errors::{argument_type, input};
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 
@@ -69,9 +69,19 @@ pub(crate) fn number(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
 
 /// A non-negative whole number, or an `ArgumentTypeError` (`InputError` when negative).
 pub(crate) fn count(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
-    let v = obj
-        .extract::<i64>()
-        .map_err(|_| wrong_type(obj, name, "a whole number"))?;
+    let v = obj.extract::<i64>().map_err(|e| {
+        // An int beyond 64 bits is a whole number, out of range (OverflowError).
+        if obj.is_instance_of::<pyo3::types::PyInt>()
+            && e.is_instance_of::<PyOverflowError>(obj.py())
+        {
+            input(format!(
+                "`{name}` is out of range (0 to {}), got {obj}",
+                i64::MAX
+            ))
+        } else {
+            wrong_type(obj, name, "a whole number")
+        }
+    })?;
     usize::try_from(v).map_err(|_| input(format!("`{name}` must be >= 0, got {v}")))
 }
 
@@ -283,6 +293,11 @@ impl Arg {
             )));
         }
         Ok(())
+    }
+
+    /// The argument's name.
+    pub(crate) fn name(&self) -> &'static str {
+        self.name
     }
 
     /// The values as a flat slice.

@@ -14,6 +14,14 @@ pub(crate) const ROTATION_TOL: f64 = 1e-6;
 pub(crate) fn rotation_row(arg: &Arg, row: usize, many: bool) -> PyResult<Rotation3<f64>> {
     let m = Matrix3::from_row_slice(arg.row(row));
     o::rotation_from_matrix(&m, ROTATION_TOL).map_err(|e| {
+        // The core names its input `rotation`; the argument may be `guess_rotation`, ...
+        let e = match e {
+            stewart_core::Error::InvalidInput { rule, .. } => stewart_core::Error::InvalidInput {
+                what: arg.name(),
+                rule,
+            },
+            other => other,
+        };
         to_py(
             &e,
             &if many {
