@@ -312,6 +312,7 @@ def estimate_wrench(
     noise_sigmas: float | None = None,
     adaptation: Mapping[str, float | bool] | None = None,
     reference: ArrayLike | None = None,
+    current_lag: float = 0.0,
 ) -> dict[str, Any]: ...
 def identify(
     platform: Platform,

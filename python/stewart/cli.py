@@ -298,6 +298,7 @@ def _estimate(args: argparse.Namespace) -> int:
     settings["contact_off"] = args.contact_off
     settings["contact_filter"] = args.contact_filter
     settings["noise_sigmas"] = args.noise_sigmas
+    settings["current_lag"] = args.current_lag
     adaptation = _adaptation_settings(args.adaptation)
     if args.no_adapt:
         settings["adapt"] = False
@@ -512,6 +513,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="time constant of the low-pass the contact flag looks at, s (0: raw)",
     )
     est.add_argument("--tare-at", type=float, default=None, help="zero the estimate at t, s")
+    est.add_argument(
+        "--current-lag",
+        type=float,
+        default=0.0,
+        help="time constant of the drives' filter on the current they report, s, undone by a "
+        "lead (default 0: none)",
+    )
     est.add_argument(
         "--warmup",
         type=float,

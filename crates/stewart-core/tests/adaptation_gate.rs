@@ -348,6 +348,7 @@ fn the_start_tare_zeroes_a_static_load_the_model_does_not_know_and_hides_nothing
             condition_limit: f64::INFINITY,
             use_drive_velocities: true,
             velocity_lag_s: None,
+            current_lag_s: 0.0,
             adaptation: AdaptationParams::off(),
             start_tare_s: tare,
             tare_inertia: true,

@@ -143,6 +143,7 @@ fn wrench_observers_do_not_allocate() {
             condition_limit: 1e3,
             use_drive_velocities: false,
             velocity_lag_s: None,
+            current_lag_s: 0.0,
             // Adapting from the first second on.
             // With the static split: learning on the start tare's split (no tare by hand).
             adaptation: AdaptationParams {
@@ -220,6 +221,8 @@ fn supervised_controller_with_every_estimator_does_not_allocate_in_100k_updates(
             params.estimator.use_drive_velocities = drive_velocities;
             // With the drives' velocities, a known lag: the currents' filter runs every update.
             params.estimator.velocity_lag_s = drive_velocities.then_some(5e-4);
+            // And a known current lag: its inversion runs every update.
+            params.estimator.current_lag_s = 5e-4;
             // The jerk stage on as well, with a 10-sample average.
             let supervisor = SupervisorParams {
                 rate: RateLimits {

@@ -145,7 +145,7 @@ pub(crate) mod arg {
     }
     converters!(num, number -> f64:
         time, until, timeout, min_sin_theta, tolerance, condition_limit, bandwidth,
-        contact_filter, gap_factor,
+        contact_filter, gap_factor, current_lag,
         tare_window, mass, damping, stiffness, force, t, natural_frequency, damping_ratio,
         compliance, dt, kp, kd, reject_sigmas, window, margin, min_kept_fraction, max_vif,
         max_noise_ratio, band_filter, lag_correction, duration, step, max_travel);

@@ -85,9 +85,11 @@ fn samples(
 /// the machine followed (`x, y, z` m and ZXZ Euler angles rad, base frame, the recording's
 /// `ref_*` columns): as in the loop, the adaptation then learns a leg only while the
 /// reference's own motion moves it (without it, every leg that moves: a recording of a
-/// platform held at one pose and pushed has its yield learnt as friction).
+/// platform held at one pose and pushed has its yield learnt as friction). `current_lag` (s,
+/// in [0, 0.01]; 0: none): the time constant of the drives' filter on the current they report,
+/// undone by a lead as in the loop (`estimator.current_lag`).
 #[pyfunction]
-#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = None, process_noise = None, force_noise = None, current_noise_std = None, contact_on = None, contact_off = None, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = None, warmup = None, noise_sigmas = None, adaptation = None, reference = None))]
+#[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = None, process_noise = None, force_noise = None, current_noise_std = None, contact_on = None, contact_off = None, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = None, warmup = None, noise_sigmas = None, adaptation = None, reference = None, current_lag = 0.0))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate_wrench<'py>(
     py: Python<'py>,
@@ -113,6 +115,7 @@ pub(crate) fn estimate_wrench<'py>(
     #[pyo3(from_py_with = arg::opt_num::noise_sigmas)] noise_sigmas: Option<f64>,
     adaptation: Option<&Bound<'py, PyAny>>,
     reference: Option<&Bound<'py, PyAny>>,
+    #[pyo3(from_py_with = arg::num::current_lag)] current_lag: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     if !(tare_window.is_finite() && tare_window >= 0.0) {
         return Err(input(format!(
@@ -196,6 +199,7 @@ pub(crate) fn estimate_wrench<'py>(
             AccelerationSpec::Positions
         },
         adaptation,
+        current_lag,
         ..defaults
     };
     let settings = RecordingSettings {

@@ -199,6 +199,11 @@ pub struct EstimatorSpec {
     /// measured online and corrected (`controller::velocity_lag`).
     #[serde(default)]
     pub velocity_lag: Option<f64>,
+    /// The lag of the drives' reported currents, s, in `[0, 0.01]`: the time constant of a
+    /// drive's first-order filter on 0x6078 (0, the default: none), undone by a lead
+    /// (`controller::current_lag`).
+    #[serde(default)]
+    pub current_lag: f64,
     /// `"paper"` (default), `"momentum"` or `"kalman"`.
     #[serde(default)]
     pub method: MethodSpec,
@@ -429,6 +434,7 @@ impl Default for EstimatorSpec {
             contact_threshold: None,
             accelerations: AccelerationSpec::DriveVelocities,
             velocity_lag: None,
+            current_lag: 0.0,
             method: MethodSpec::Paper,
             bandwidth: None,
             force_noise: None,
@@ -486,6 +492,7 @@ impl EstimatorSpec {
             condition_limit: f64::INFINITY,
             use_drive_velocities: self.accelerations == AccelerationSpec::DriveVelocities,
             velocity_lag_s: self.velocity_lag,
+            current_lag_s: self.current_lag,
             adaptation: self.adaptation.params(&scale),
             start_tare_s: self.start_tare,
             tare_inertia: self.tare_inertia,

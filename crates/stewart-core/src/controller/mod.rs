@@ -11,6 +11,7 @@ pub mod adaptation;
 pub mod admittance;
 pub mod command_guard;
 pub mod compliance_frame;
+pub mod current_lag;
 pub mod estimator;
 pub mod freeze;
 pub mod friction_evidence;
@@ -146,6 +147,7 @@ impl ControllerParams {
                 condition_limit: f64::INFINITY,
                 use_drive_velocities: false,
                 velocity_lag_s: None,
+                current_lag_s: 0.0,
                 adaptation: adaptation::AdaptationParams::default(),
                 start_tare_s: 0.0,
                 tare_inertia: true,

@@ -6,6 +6,7 @@
 //! near singularities. Allocation-free per sample; accepts non-uniform sample times.
 
 use super::adaptation::{Adaptation, AdaptationParams, LegCorrection, Response};
+use super::current_lag::CurrentLag;
 use super::estimator::PaperEstimator;
 use super::freeze::{Freeze, FreezeLimits, Reversals, PUSH_NOISE_SIGMAS, REVERSAL_SMOOTHINGS};
 use super::friction_evidence::FrictionEvidence;
@@ -91,6 +92,9 @@ pub struct ObserverParams {
     /// With `use_drive_velocities`: the lag of the drives' velocities behind their positions,
     /// s, corrected ([`VelocityLag`]; 0: none); None: measured online and corrected.
     pub velocity_lag_s: Option<f64>,
+    /// The lag of the drives' reported currents, s: a known first-order filter's time
+    /// constant, undone by a lead ([`CurrentLag`]; 0: none).
+    pub current_lag_s: f64,
     /// Online adaptation of friction and offsets while free.
     pub adaptation: AdaptationParams,
     /// The paper method's change detector (`CurrentFilter::with_change_detection`): a step is
@@ -332,6 +336,8 @@ pub struct WrenchObserver {
     seen_ready: bool,
     /// The drives' velocity lag, measured and corrected (with `use_drive_velocities`).
     velocity_lag: VelocityLag,
+    /// The drives' current lag, known and corrected.
+    current_lag: CurrentLag,
 }
 
 /// Sums over a tare's window: raw estimates (N and N m) and what the legs did, and the count.
@@ -456,6 +462,7 @@ impl WrenchObserver {
             held_sigma: Wrench::repeat(f64::INFINITY),
             seen_ready: false,
             velocity_lag: VelocityLag::new(params.velocity_lag_s)?,
+            current_lag: CurrentLag::new(params.current_lag_s, nominal_period_s)?,
         })
     }
 
@@ -510,6 +517,7 @@ impl WrenchObserver {
         to.held_sigma = from.held_sigma;
         to.seen_ready = from.seen_ready;
         to.velocity_lag = from.velocity_lag;
+        to.current_lag = from.current_lag;
     }
 
     /// The settings.
@@ -777,6 +785,20 @@ impl WrenchObserver {
         input: &EstimatorInput,
     ) -> Result<ObserverOutput> {
         let reuse = work.is_some();
+        // The currents without the lag of the drives' current filter (`current_lag`).
+        let led;
+        let input = if self.current_lag.tau_s() > 0.0 {
+            let previous = self.samples > 0;
+            led = EstimatorInput {
+                currents_a: self
+                    .current_lag
+                    .currents(&input.currents_a, input.dt_s, previous),
+                ..*input
+            };
+            &led
+        } else {
+            input
+        };
         // The currents delayed as the drives' velocities lag (`velocity_lag`).
         let lagged;
         let input = match (input.leg_rates_m_s, self.params.use_drive_velocities) {

@@ -31,6 +31,13 @@ pub struct DriveParams {
     /// positions by about this (the loops themselves are not filtered). docs/estimation.md,
     /// "The velocities, too, must be the sample's".
     pub velocity_filter: f64,
+    /// The time constant of a first-order low pass on the current the drive reports (CiA 402
+    /// 0x6078), s: 0 (the default) reports the current loop's own current (the period's mean
+    /// or the sample's, `plant.current_report`). Drives that filter the reported current (a
+    /// display filter of 0.5-2 ms is common) report it lagging the motion by about this; the
+    /// current loop itself is not filtered. docs/estimation.md, "Drives that filter their
+    /// reported current".
+    pub current_filter: f64,
 }
 
 impl Default for DriveParams {
@@ -46,6 +53,7 @@ impl Default for DriveParams {
             current_limit: 20.0,
             voltage_limit: 300.0,
             velocity_filter: 0.0,
+            current_filter: 0.0,
         }
     }
 }
@@ -85,14 +93,20 @@ impl DriveParams {
                 });
             }
         }
-        // A drive's velocity filter of a second is none a machine has (and `inf` reaches the
+        // A drive's report filter of a second is none a machine has (and `inf` reaches the
         // core as the largest float: it froze the reported velocity).
-        if !(0.0..=1.0).contains(&self.velocity_filter) {
-            return Err(crate::Error::InvalidParameter {
-                field: "plant.drive.velocity_filter",
-                value: self.velocity_filter,
-                rule: "must be in [0, 1] s",
-            });
+        let filters = [
+            ("plant.drive.velocity_filter", self.velocity_filter),
+            ("plant.drive.current_filter", self.current_filter),
+        ];
+        for (field, value) in filters {
+            if !(0.0..=1.0).contains(&value) {
+                return Err(crate::Error::InvalidParameter {
+                    field,
+                    value,
+                    rule: "must be in [0, 1] s",
+                });
+            }
         }
         Ok(())
     }

@@ -84,9 +84,12 @@ pub struct Plant {
     current_limited_legs: u8,
     /// The last step's length, s (0 before the first).
     last_step_s: f64,
-    /// The drives' reported velocities through `drive.velocity_filter` (m/s), with the last
-    /// step's filter factor `(dt, 1 - exp(-dt / tau))`: None without a filter.
-    reported_velocity: Option<(PerLeg, f64, f64)>,
+    /// The drives' reported velocities through `drive.velocity_filter` (m/s): None without a
+    /// filter.
+    reported_velocity: Option<ReportFilter>,
+    /// The drives' reported currents through `drive.current_filter` (A, before noise, offset
+    /// and resolution): None without a filter.
+    reported_current: Option<ReportFilter>,
     /// What [`Plant::measure`] reports of the current.
     current_report: CurrentReport,
     /// The fast integrator's state; `None` for the fine one.
@@ -389,6 +392,7 @@ impl Plant {
             current_limited_legs: 0,
             last_step_s: 0.0,
             reported_velocity: None,
+            reported_current: None,
             current_report: CurrentReport::PeriodMean,
             fast: None,
             stribeck: None,
@@ -401,7 +405,11 @@ impl Plant {
             plant.drives[i].velocity_m_s = rates[i];
         }
         if plant.drive.velocity_filter > 0.0 {
-            plant.reported_velocity = Some((rates, 0.0, 0.0));
+            plant.reported_velocity = Some(ReportFilter::new(plant.drive.velocity_filter, rates));
+        }
+        if plant.drive.current_filter > 0.0 {
+            let currents = plant.currents_a();
+            plant.reported_current = Some(ReportFilter::new(plant.drive.current_filter, currents));
         }
         Ok(plant)
     }
@@ -577,7 +585,7 @@ impl Plant {
         let mean = if self.current_steps > 0 && self.current_report == CurrentReport::PeriodMean {
             self.current_sum / self.current_steps as f64
         } else {
-            self.currents_a()
+            self.reported_currents_a()
         };
         self.current_sum = PerLeg::zeros();
         self.current_steps = 0;
@@ -600,8 +608,8 @@ impl Plant {
         // every estimator read that as 85-130 N, docs/estimation.md, "A ramp's corner").
         let dt = self.last_step_s;
         let leg_rates_m_s = PerLeg::from_fn(|i, _| {
-            if let Some((v, _, _)) = &self.reported_velocity {
-                v[i]
+            if let Some(f) = &self.reported_velocity {
+                f.value[i]
             } else if dt > 0.0 {
                 (leg_lengths_m[i] - self.drives[i].last_position_m) / dt
             } else {
@@ -616,19 +624,27 @@ impl Plant {
         }
     }
 
-    /// The drives' reported velocity filter (`drive.velocity_filter`) over a step of `dt`: the
-    /// exact first-order response to the step's encoder difference held over it.
-    fn filter_reported_velocity(&mut self, dt: f64) {
-        let tau = self.drive.velocity_filter;
-        if let Some((v, last_dt, alpha)) = &mut self.reported_velocity {
-            if *last_dt != dt {
-                *alpha = 1.0 - libm::exp(-dt / tau);
-                *last_dt = dt;
-            }
-            for i in 0..6 {
-                v[i] += *alpha * (self.drives[i].velocity_m_s - v[i]);
+    /// The drives' report filters (`drive.velocity_filter`, `drive.current_filter`) over a
+    /// step of `dt`, after it: the velocity's on the step's encoder difference, the current's
+    /// on the current loop's current at the step's end.
+    fn filter_reports(&mut self, dt: f64) {
+        if let Some(f) = &mut self.reported_velocity {
+            f.step(dt, &PerLeg::from_fn(|i, _| self.drives[i].velocity_m_s));
+        }
+        if self.reported_current.is_some() {
+            let currents = self.currents_a();
+            if let Some(f) = &mut self.reported_current {
+                f.step(dt, &currents);
             }
         }
+    }
+
+    /// The current the drives report of the last step, before noise, offset and resolution:
+    /// the current loop's, or through `drive.current_filter`.
+    fn reported_currents_a(&self) -> PerLeg {
+        self.reported_current
+            .as_ref()
+            .map_or_else(|| self.currents_a(), |f| f.value)
     }
 
     /// The drives current-limited in the last step: the report's at its instant.
@@ -694,10 +710,10 @@ impl Plant {
         let (pose, twist) = rkmk4_step(&p0, &t0, dt, |p, t| self.rate(p, t, wrench_ext))?;
         self.pose = pose;
         self.twist = twist;
-        self.current_sum += self.currents_a();
+        self.filter_reports(dt);
+        self.current_sum += self.reported_currents_a();
         self.current_steps += 1;
         self.note_current_limits();
-        self.filter_reported_velocity(dt);
         self.last_step_s = dt;
         Ok(())
     }
@@ -790,10 +806,10 @@ impl Plant {
         legs.lengths_m = l0 + (v0 + v2 * 2.0 + v3 * 2.0 + v4) * (dt / 6.0);
         legs.rates_m_s = v0 + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (dt / 6.0);
         legs.tick += 1;
-        self.current_sum += self.currents_a();
+        self.filter_reports(dt);
+        self.current_sum += self.reported_currents_a();
         self.current_steps += 1;
         self.note_current_limits();
-        self.filter_reported_velocity(dt);
         self.last_step_s = dt;
         if legs.tick >= legs.body_ticks {
             self.body_step(legs, dt * legs.tick as f64)
@@ -828,6 +844,37 @@ impl Plant {
         let lu = Lu6::new(&self.data.jacobian).ok_or_else(singular)?;
         self.twist = lu.solve(&legs.rates_m_s);
         self.body_terms(legs, lu, body_s)
+    }
+}
+
+/// A drive's first-order filter on a value it reports (CiA 402 0x606C, 0x6078), per leg: the
+/// exact response to the input held over each step.
+#[derive(Debug, Clone)]
+struct ReportFilter {
+    /// The time constant, s (> 0).
+    tau_s: f64,
+    /// The filtered value, in the input's unit.
+    value: PerLeg,
+    /// The last step's length, s, and its factor `1 - exp(-dt / tau)`.
+    last: (f64, f64),
+}
+
+impl ReportFilter {
+    /// A filter of time constant `tau_s` (s) settled at `value`.
+    fn new(tau_s: f64, value: PerLeg) -> Self {
+        Self {
+            tau_s,
+            value,
+            last: (0.0, 0.0),
+        }
+    }
+
+    /// One step of `dt` (s) towards `input`.
+    fn step(&mut self, dt: f64, input: &PerLeg) {
+        if self.last.0 != dt {
+            self.last = (dt, 1.0 - libm::exp(-dt / self.tau_s));
+        }
+        self.value += (input - self.value) * self.last.1;
     }
 }
 

@@ -115,6 +115,7 @@ pub fn observer_params(
         condition_limit: 1e3,
         use_drive_velocities: true,
         velocity_lag_s: None,
+        current_lag_s: 0.0,
         adaptation: stewart_core::controller::adaptation::AdaptationParams::default(),
         start_tare_s: 0.0,
         tare_inertia: true,
