@@ -99,10 +99,16 @@ def test_regression_a_failed_enable_left_the_other_drives_in_operation_enabled(m
 
 def test_regression_a_late_tpdo_was_taken_as_the_next_syncs_answer(machine, tmp_path):
     # Drive 3 answers 3 ms after SYNC, every 7th 12 ms late (its queue FIFO): before, 45
-    # cycles marked complete held leg 3 one period old, and 42 rows of recording.csv.
-    e, mf = machine({3: emu.Quirks(tpdo_delay=0.012, tpdo_delay_every=7, tpdo_delay_base=0.003)})
+    # cycles marked complete held leg 3 one period old, and 42 rows of recording.csv. (At twice
+    # the review's period, the delays with it: the emulator runs on the wall clock, and on a
+    # loaded machine 10 ms cycles gathered enough jitter for 8 late SYNCs in a row, a
+    # no_response fault, where the late answers are what is tested.)
+    quirk = emu.Quirks(tpdo_delay=0.024, tpdo_delay_every=7, tpdo_delay_base=0.006)
+    e, mf = machine({3: quirk}, period=0.02)
+    assert "period = 0.01\n" in HEAVE
+    (tmp_path / "heave50.toml").write_text(HEAVE.replace("period = 0.01\n", "period = 0.02\n"))
     out = tmp_path / "out"
-    args = ["machine", "record", mf, str(tmp_path / "heave.toml"), "--out", str(out)]
+    args = ["machine", "record", mf, str(tmp_path / "heave50.toml"), "--out", str(out)]
     assert main([*args, "--settle", "0"]) == 0
     rows = np.genfromtxt(out / "log.csv", delimiter=",", names=True)
     names = rows.dtype.names
