@@ -142,20 +142,20 @@ def _checked(recording: Recording) -> Recording:
         raise InputError(f"`recording.time` must have shape (n,), got {time.shape}")
     n = time.size
 
-    def legs(name: str, optional: bool) -> np.ndarray | None:
-        value = getattr(recording, name)
-        if value is None and optional:
-            return None
-        arr = _floats(value, name)
+    def legs(name: str) -> np.ndarray:
+        arr = _floats(getattr(recording, name), name)
         if arr.shape != (n, 6):
             raise InputError(
                 f"`recording.{name}` must have shape ({n}, 6) (one row per sample), got {arr.shape}"
             )
         return arr
 
-    lengths, currents = legs("leg_lengths", False), legs("currents", False)
-    assert lengths is not None and currents is not None
-    return Recording(time, lengths, currents, legs("reference", True), legs("leg_rates", True))
+    def optional(name: str) -> np.ndarray | None:
+        return None if getattr(recording, name) is None else legs(name)
+
+    return Recording(
+        time, legs("leg_lengths"), legs("currents"), optional("reference"), optional("leg_rates")
+    )
 
 
 def write_replay(result: Replay, path: str | os.PathLike[str]) -> None:
