@@ -3,7 +3,11 @@ strict JSON, the sweep's table)."""
 
 from __future__ import annotations
 
-from stewart.sweep.table import POINT_UNITS
+import pytest
+
+from stewart.scenario import load_scenario
+from stewart.sweep import run_many
+from stewart.sweep.table import POINT_UNITS, table, write_parquet
 
 
 def test_regression_a_sweep_over_the_current_filter_or_lag_had_no_unit():
@@ -11,3 +15,20 @@ def test_regression_a_sweep_over_the_current_filter_or_lag_had_no_unit():
     # were not in POINT_UNITS: a sweep over them wrote a unitless column in sweep.parquet.
     assert POINT_UNITS["plant.drive.current_filter"] == "s"
     assert POINT_UNITS["estimator.current_lag"] == "s"
+
+
+def test_regression_a_sweep_whose_runs_all_failed_wrote_limit_reached_as_strings(tmp_path):
+    # Before: a failed run's limit_reached is None (no answer); with every run failed the
+    # Parquet column had no value to type it by and was written as strings, where a sweep
+    # with one good run writes bool.
+    pq = pytest.importorskip("pyarrow.parquet")
+    bad = load_scenario("paper-1khz").set("duration", 0.1).set("mismatch.payload_mass", -1e4)
+    runs = run_many([bad, bad])
+    assert not any(r.ok for r in runs)
+    rows = table([{"p": 1}, {"p": 2}], runs)
+    write_parquet(rows, tmp_path / "sweep.parquet")
+    schema = pq.read_schema(tmp_path / "sweep.parquet")
+    assert str(schema.field("limit_reached").type) == "bool"
+    assert str(schema.field("ok").type) == "bool"
+    column = pq.read_table(tmp_path / "sweep.parquet").column("limit_reached")
+    assert column.to_pylist() == [None, None]

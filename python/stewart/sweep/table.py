@@ -200,6 +200,10 @@ def _unit(name: str) -> str:
     return POINT_UNITS.get(name, "")
 
 
+_YES_NO = ("ok", "limit_reached")
+"""The table's yes-or-no columns (a failed run's ``limit_reached`` is None)."""
+
+
 def write_parquet(
     rows: list[dict[str, Any]], path: str | os.PathLike[str], runs: list[int] | None = None
 ) -> None:
@@ -230,7 +234,9 @@ def write_parquet(
         except (pa.ArrowInvalid, pa.ArrowTypeError):
             array = pa.array([None if v is None else json.dumps(v) for v in values], pa.string())
         if pa.types.is_null(array.type):
-            array = array.cast(pa.string())
+            # Every value missing: a yes-or-no column stays one (a sweep whose runs all failed
+            # wrote limit_reached as strings, and its table no longer read with another's).
+            array = array.cast(pa.bool_() if name in _YES_NO else pa.string())
         arrays.append(array)
         fields.append(pa.field(name, array.type, metadata={"unit": _unit(name)}))
     Path(path).parent.mkdir(parents=True, exist_ok=True)
