@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import pytest
 
+from stewart.cli import main
+from stewart.recording import write_recording
 from stewart.scenario import load_scenario
+from stewart.simulate import recording_from_result, run
 from stewart.sweep import run_many
 from stewart.sweep.table import POINT_UNITS, table, write_parquet
 
@@ -32,3 +35,15 @@ def test_regression_a_sweep_whose_runs_all_failed_wrote_limit_reached_as_strings
     assert str(schema.field("ok").type) == "bool"
     column = pq.read_table(tmp_path / "sweep.parquet").column("limit_reached")
     assert column.to_pylist() == [None, None]
+
+
+def test_regression_a_bad_current_lag_on_the_command_line_did_not_name_its_flag(tmp_path, capsys):
+    # Before: "invalid parameter `estimator.current_lag` = 0.003: ..." and nothing about
+    # --current-lag, where every other estimator flag's error says "(given: --flag value)".
+    sc = load_scenario("paper-1khz").set("duration", 0.1)
+    rec = tmp_path / "rec.csv"
+    write_recording(recording_from_result(run(sc)), rec)
+    argv = ["estimate", str(rec), "--current-lag", "0.003", "--out", str(tmp_path / "e.csv")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "`estimator.current_lag`" in err and "(given: --current-lag 0.003)" in err

@@ -233,6 +233,7 @@ _ESTIMATE_FLAGS = {
     "estimator.tare_at": ("--tare-at",),
     "estimator.adaptation.warmup": ("--warmup",),
     "estimator.noise_sigmas": ("--noise-sigmas",),
+    "estimator.current_lag": ("--current-lag",),
     "estimator.adaptation": ("--adaptation",),
     # The binding's own checks name its arguments.
     "contact_on": ("--contact-on",),
