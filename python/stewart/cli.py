@@ -518,8 +518,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--current-lag",
         type=float,
         default=0.0,
-        help="time constant of the drives' filter on the current they report, s, undone by a "
-        "lead (default 0: none)",
+        help="time constant of the drives' filter on the current they report, s, undone by "
+        "inverting that filter; at most twice the recording's period, which must be 5 ms or "
+        "less (default 0: none)",
     )
     est.add_argument(
         "--warmup",

@@ -356,9 +356,11 @@ def estimate(
         reference (its ``ref_*`` columns), the adaptation learns, as in the loop, only legs the
         reference's own motion moves: a push on a platform held at one pose is not learnt as
         friction (docs/estimation.md, "Only what the reference commands"). ``current_lag``
-        (s, in [0, 0.01], default 0): the time constant of the drives' first-order filter on
-        the current they report, undone by a lead as in the loop (``estimator.current_lag``;
-        docs/estimation.md, "Drives that filter their reported current").
+        (s, default 0: none): the time constant of the drives' first-order filter on the
+        current they report, undone by inverting that filter as in the loop
+        (``estimator.current_lag``; docs/estimation.md, "Drives that filter their reported
+        current"); at most twice the recording's median interval, and 0 when that is above
+        5 ms (else ``ParameterError``).
 
     Returns
     -------
