@@ -3,9 +3,14 @@ strict JSON, the sweep's table)."""
 
 from __future__ import annotations
 
+import json
+import math
+
+import numpy as np
 import pytest
 
 from stewart.cli import main
+from stewart.outputs import json_text
 from stewart.recording import write_recording
 from stewart.scenario import load_scenario
 from stewart.simulate import recording_from_result, run
@@ -47,3 +52,11 @@ def test_regression_a_bad_current_lag_on_the_command_line_did_not_name_its_flag(
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "`estimator.current_lag`" in err and "(given: --current-lag 0.003)" in err
+
+
+def test_regression_json_text_refused_numpy_dict_keys():
+    # Before: TypeError "keys must be str, int, float, bool or None, not int64" for a key
+    # that is a NumPy number (a run index from np.arange, say), and ValueError for a NaN key;
+    # json_text says NumPy values are written as the numbers they hold.
+    text = json_text({np.int64(3): 1.0, np.float64(0.5): [np.nan], math.nan: 2, "a": 3})
+    assert json.loads(text) == {"3": 1.0, "0.5": [None], "nan": 2, "a": 3}

@@ -335,7 +335,7 @@ def _plain(value: object) -> object:
     if isinstance(value, float):
         return value if math.isfinite(value) else None
     if isinstance(value, dict):
-        return {str(k) if isinstance(k, os.PathLike) else k: _plain(v) for k, v in value.items()}
+        return {_key(k): _plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [_plain(v) for v in value]
     if isinstance(value, os.PathLike):
@@ -346,6 +346,24 @@ def _plain(value: object) -> object:
     if callable(tolist):
         return _plain(tolist())
     raise TypeError(f"json_text: {type(value).__name__} has no JSON form")
+
+
+def _key(key: object) -> object:
+    """Return a dict key as :func:`json.dumps` takes it.
+
+    A path as its text, a NumPy scalar as Python's number (``json`` refuses ``numpy.int64``
+    keys), a non-finite float as its text (``allow_nan=False`` refuses a NaN key, which is a
+    string in the file all the same).
+    """
+    if isinstance(key, os.PathLike):
+        return os.fspath(key)
+    if not isinstance(key, str | int | float | bool) and key is not None:
+        tolist = getattr(key, "tolist", None)
+        if callable(tolist):
+            key = tolist()
+    if isinstance(key, float) and not math.isfinite(key):
+        return str(key)
+    return key
 
 
 def write_text(
