@@ -17,12 +17,12 @@ from stewart.simulate import recording_from_result, run
 
 
 @pytest.mark.parametrize(
-    ("method", "limit_n"), [("paper", 60.0), ("momentum", 90.0), ("kalman", 130.0)]
+    ("method", "limit_n"), [("paper", 30.0), ("momentum", 45.0), ("kalman", 80.0)]
 )
 def test_regression_a_drives_current_filter_read_a_ramps_corner_as_a_contact(method, limit_n):
     # A 0.5 ms filter on the reported current at 1 kHz: the corner's inertial step read as
-    # 161 / 183 / 239 N and stopped every method on the contact limit (undelayed 20 / 22 / 45 N);
-    # with the filter's time constant known, 24 / 54 / 100 N and no stop.
+    # 153 / 151 / 148 N and stopped every method on the contact limit (undelayed 20 / 22 / 45 N);
+    # with the filter's time constant known, 12 / 27 / 50 N and no stop.
     lagging = {"plant.drive.current_filter": 5e-4}
     peak, stops = _ramp_corner(method, **lagging)
     assert stops == ["contact_force_limit"] and peak > 140.0
@@ -63,7 +63,7 @@ def test_at_50_hz_a_current_lag_is_refused_with_the_reason():
 
 def test_offline_the_same_correction_takes_the_corner_out_of_a_recording():
     # A recording of a machine whose drives filter the current by 2 ms, compliance off (the
-    # motion as commanded): the corner reads 2.4 kN with the paper method, under 60 N
+    # motion as commanded): the corner reads 2.5 kN with the paper method, 26 N
     # corrected (as the loop's front: one correction for both).
     sc = (
         load_scenario("paper-1khz")
@@ -81,6 +81,6 @@ def test_offline_the_same_correction_takes_the_corner_out_of_a_recording():
         return float(np.nanmax(np.linalg.norm(e.wrench[window, :3], axis=1)))
 
     assert peak() > 1000.0
-    assert peak(current_lag=2e-3) < 60.0
+    assert peak(current_lag=2e-3) < 40.0
     with pytest.raises(stewart.StewartError, match="current_lag"):
         estimate(sc.platform(), dataclasses.replace(rec), method="paper", current_lag=-1.0)

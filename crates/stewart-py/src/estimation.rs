@@ -85,9 +85,10 @@ fn samples(
 /// the machine followed (`x, y, z` m and ZXZ Euler angles rad, base frame, the recording's
 /// `ref_*` columns): as in the loop, the adaptation then learns a leg only while the
 /// reference's own motion moves it (without it, every leg that moves: a recording of a
-/// platform held at one pose and pushed has its yield learnt as friction). `current_lag` (s,
-/// in [0, 0.01]; 0: none): the time constant of the drives' filter on the current they report,
-/// undone by a lead as in the loop (`estimator.current_lag`).
+/// platform held at one pose and pushed has its yield learnt as friction). `current_lag` (s;
+/// 0: none): the time constant of the drives' filter on the current they report, undone by
+/// inverting the filter as in the loop (`estimator.current_lag`: at most twice the
+/// recording's median interval, and only where that is up to 5 ms).
 #[pyfunction]
 #[pyo3(signature = (platform, time, leg_lengths, currents, method = "momentum", leg_rates = None, bandwidth = None, process_noise = None, force_noise = None, current_noise_std = None, contact_on = None, contact_off = None, contact_filter = 0.02, condition_limit = 1e3, gap_factor = 5.0, tare_at = None, tare_window = 0.2, adapt = None, warmup = None, noise_sigmas = None, adaptation = None, reference = None, current_lag = 0.0))]
 #[allow(clippy::too_many_arguments)]

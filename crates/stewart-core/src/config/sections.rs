@@ -199,9 +199,9 @@ pub struct EstimatorSpec {
     /// measured online and corrected (`controller::velocity_lag`).
     #[serde(default)]
     pub velocity_lag: Option<f64>,
-    /// The lag of the drives' reported currents, s, in `[0, 0.01]`: the time constant of a
-    /// drive's first-order filter on 0x6078 (0, the default: none), undone by a lead
-    /// (`controller::current_lag`).
+    /// The lag of the drives' reported currents, s: the time constant of a drive's first-order
+    /// filter on 0x6078 (0, the default: none), undone by inverting the filter
+    /// (`controller::current_lag`); at most twice the period, and only at periods up to 5 ms.
     #[serde(default)]
     pub current_lag: f64,
     /// `"paper"` (default), `"momentum"` or `"kalman"`.

@@ -5,8 +5,8 @@
 //! time constant `tau`; every estimator compares that current with what the motion needs now,
 //! so at a reference's corner (the drives' whole answer to a velocity step, 2 kN a leg of
 //! inertial force on the reference platform) the lag reads as a force: a 0.5 ms filter at
-//! 1 kHz read 148-239 N and stopped every method on the contact limit, against 20-71 N
-//! without it. Unlike the velocities' lag ([`super::velocity_lag`]) it cannot be measured
+//! 1 kHz read 147-223 N and stopped every method on the contact limit, against 20-71 N
+//! without it (corrected: 12-91 N). Unlike the velocities' lag ([`super::velocity_lag`]) it cannot be measured
 //! from the measurements alone (the current's relation to the motion is the model, whose
 //! error it would take), so it is a setting: the drive's filter constant.
 //!
@@ -20,7 +20,8 @@
 //! (its pole `a - (1 - a) b / (1 - b)` nears -1 as `tau / T` grows), so a lag beyond
 //! [`MAX_PERIODS`] periods is refused. A lead on the reports (`m_k + (tau / T) (m_k -
 //! m_{k-1})`, exact on a ramp) was measured and not kept: at 2 ms and 1 kHz it left the ramp's
-//! corner at 130-178 N from positions (this: 27-92 N).
+//! corner at 130-178 N from positions where this left 27-92 N (both before the simulated
+//! filter's half-step fix).
 
 use crate::error::{Error, Result};
 use crate::pose::PerLeg;

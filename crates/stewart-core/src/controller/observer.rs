@@ -93,7 +93,7 @@ pub struct ObserverParams {
     /// s, corrected ([`VelocityLag`]; 0: none); None: measured online and corrected.
     pub velocity_lag_s: Option<f64>,
     /// The lag of the drives' reported currents, s: a known first-order filter's time
-    /// constant, undone by a lead ([`CurrentLag`]; 0: none).
+    /// constant, undone by inverting the filter ([`CurrentLag`]; 0: none).
     pub current_lag_s: f64,
     /// Online adaptation of friction and offsets while free.
     pub adaptation: AdaptationParams,

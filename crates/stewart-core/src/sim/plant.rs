@@ -639,12 +639,20 @@ impl Plant {
         }
     }
 
-    /// The current the drives report of the last step, before noise, offset and resolution:
-    /// the current loop's, or through `drive.current_filter`.
+    /// The current the drives report at the last step's end, before noise, offset and
+    /// resolution: the current loop's, or through `drive.current_filter`.
     fn reported_currents_a(&self) -> PerLeg {
         self.reported_current
             .as_ref()
             .map_or_else(|| self.currents_a(), |f| f.value)
+    }
+
+    /// What the last step adds to the period's mean of the reported current: the current
+    /// loop's current held over the step, or its filtered value's mean over the step.
+    fn reported_step_currents_a(&self) -> PerLeg {
+        self.reported_current
+            .as_ref()
+            .map_or_else(|| self.currents_a(), |f| f.step_mean)
     }
 
     /// The drives current-limited in the last step: the report's at its instant.
@@ -711,7 +719,7 @@ impl Plant {
         self.pose = pose;
         self.twist = twist;
         self.filter_reports(dt);
-        self.current_sum += self.reported_currents_a();
+        self.current_sum += self.reported_step_currents_a();
         self.current_steps += 1;
         self.note_current_limits();
         self.last_step_s = dt;
@@ -807,7 +815,7 @@ impl Plant {
         legs.rates_m_s = v0 + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (dt / 6.0);
         legs.tick += 1;
         self.filter_reports(dt);
-        self.current_sum += self.reported_currents_a();
+        self.current_sum += self.reported_step_currents_a();
         self.current_steps += 1;
         self.note_current_limits();
         self.last_step_s = dt;
@@ -853,10 +861,13 @@ impl Plant {
 struct ReportFilter {
     /// The time constant, s (> 0).
     tau_s: f64,
-    /// The filtered value, in the input's unit.
+    /// The filtered value at the last step's end, in the input's unit.
     value: PerLeg,
-    /// The last step's length, s, and its factor `1 - exp(-dt / tau)`.
-    last: (f64, f64),
+    /// The filtered value's mean over the last step, in the input's unit.
+    step_mean: PerLeg,
+    /// The last step's length, s, and its factors `1 - exp(-dt / tau)` and
+    /// `(tau / dt) (1 - exp(-dt / tau))`.
+    last: (f64, f64, f64),
 }
 
 impl ReportFilter {
@@ -865,22 +876,64 @@ impl ReportFilter {
         Self {
             tau_s,
             value,
-            last: (0.0, 0.0),
+            step_mean: value,
+            last: (0.0, 0.0, 0.0),
         }
     }
 
-    /// One step of `dt` (s) towards `input`.
+    /// One step of `dt` (s) towards `input`, held over it: the exact response, its end value
+    /// and its mean over the step (a drive's period mean of its filtered current sums the
+    /// means: its values at the steps' ends led it by half a step, a 0.5 ms filter at the
+    /// 0.1 ms plant step read as 0.45 ms).
     fn step(&mut self, dt: f64, input: &PerLeg) {
         if self.last.0 != dt {
-            self.last = (dt, 1.0 - libm::exp(-dt / self.tau_s));
+            let a = libm::exp(-dt / self.tau_s);
+            self.last = (dt, 1.0 - a, self.tau_s / dt * (1.0 - a));
         }
-        self.value += (input - self.value) * self.last.1;
+        let (_, alpha, b) = self.last;
+        self.step_mean = input + (self.value - input) * b;
+        self.value += (input - self.value) * alpha;
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{floor, Plant, Stribeck};
+    use super::{floor, Plant, ReportFilter, Stribeck};
+    use crate::controller::current_lag::CurrentLag;
+    use crate::pose::PerLeg;
+
+    #[test]
+    fn regression_the_simulated_current_filter_was_half_a_step_short() {
+        // A drive's current constant over each 1 ms period, through its 0.5 ms report filter
+        // at the 0.1 ms plant step, reported as the period's mean: the estimator's inversion
+        // (the same time constant) gives the current back exactly. Before, the period's mean
+        // summed the filter's values at the steps' ends (half a step ahead of its means: a
+        // 0.5 ms filter read as 0.45 ms), and the inversion missed a 4 A step by 0.29 A.
+        let (tau, period, steps) = (5e-4, 1e-3, 10);
+        let h = period / steps as f64;
+        let mut filter = ReportFilter::new(tau, PerLeg::repeat(3.0));
+        let mut lag = CurrentLag::new(tau, period).unwrap();
+        for k in 0..20 {
+            let c = if k < 5 { 3.0 } else { 7.0 };
+            let mut sum = PerLeg::zeros();
+            for _ in 0..steps {
+                filter.step(h, &PerLeg::repeat(c));
+                sum += filter.step_mean;
+            }
+            let got = lag.currents(&(sum / steps as f64), period, k > 0)[0];
+            assert!((got - c).abs() < 1e-12, "{k}: {got} vs {c}");
+        }
+        // The step's mean against a fine integration of the same step.
+        let mut f = ReportFilter::new(tau, PerLeg::repeat(1.0));
+        f.step(h, &PerLeg::repeat(5.0));
+        let (mut v, mut mean, n) = (1.0_f64, 0.0, 100_000);
+        for _ in 0..n {
+            let before = v;
+            v += (5.0 - v) * (1.0 - libm::exp(-h / n as f64 / tau));
+            mean += 0.5 * (before + v) / n as f64;
+        }
+        assert!((f.step_mean[0] - mean).abs() < 1e-9 && (f.value[0] - v).abs() < 1e-9);
+    }
 
     #[test]
     fn stribeck_friction_is_the_law_and_none_at_a_ratio_of_one() {
