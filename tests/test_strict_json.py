@@ -115,3 +115,9 @@ def test_regression_sweep_json_held_bare_nan_for_runs_always_in_contact(tmp_path
     for r in record["runs"]:
         assert r["error"] is None
         assert r["summary"]["outside_contact"]["servo_tracking_rms_m"]["x"] is None
+
+
+def test_regression_write_table_took_only_a_path(tmp_path):
+    # A str raised AttributeError (`str.parent`); write_parquet took either.
+    write_table([{"a": 1.0, "limit_reached": None}], str(tmp_path / "t.csv"))
+    assert (tmp_path / "t.csv").read_text().splitlines() == ["a,limit_reached", "1.0,"]

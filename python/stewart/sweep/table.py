@@ -85,8 +85,12 @@ def table(points: list[dict[str, Any]], runs: list[RunSummary]) -> list[dict[str
     return rows
 
 
-def write_table(rows: list[dict[str, Any]], path: Path) -> None:
-    """Write the rows as CSV, units in the column names' suffixes."""
+def write_table(rows: list[dict[str, Any]], path: str | os.PathLike[str]) -> None:
+    """Write the rows as CSV, units in the column names' suffixes.
+
+    ``path`` is a str or a path, as :func:`write_parquet` takes (a str raised AttributeError).
+    """
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     keys = _keys(rows)
     lines = [",".join(keys)]
