@@ -133,3 +133,25 @@ def test_rotation_vectors_round_trip_to_rounding_at_every_angle():
         v = axes * angle
         back = np.asarray(rotation_to_vector(np.asarray(vector_to_rotation(v))))
         np.testing.assert_allclose(back, v, rtol=0, atol=1e-15 * angle + 2e-9 * (angle > 3))
+
+
+def test_regression_quiet_nans_of_the_review():
+    # Before: admittance_step_response at 1e100 s NaN (the exponential overflowed; the response
+    # is F / K there), min_sin_theta = 0 NaN at home and a negative one accepted, and
+    # Simulation.advance(nan) did nothing without a word.
+    from stewart._core import (
+        Simulation,
+        admittance_step_response,
+        angular_velocity_to_euler_zxz_rates,
+    )
+
+    assert admittance_step_response(20.0, 300.0, 500.0, 100.0, 1e100) == 0.2
+    for bad in (0.0, -1e-6, float("nan")):
+        with pytest.raises(stewart.InputError, match="`min_sin_theta` must be finite and > 0"):
+            angular_velocity_to_euler_zxz_rates(np.zeros(3), np.zeros(3), min_sin_theta=bad)
+    sc = load_scenario("paper-1khz").set("duration", 0.05)
+    sim = Simulation(sc.platform(), sc.to_json())
+    with pytest.raises(stewart.InputError, match="`until` must be a time"):
+        sim.advance(float("nan"))
+    sim.advance(float("inf"))
+    assert sim.done

@@ -120,3 +120,24 @@ fn the_slowest_time_constant_is_the_step_responses_decay() {
     assert_eq!(slowest_time_constant_s(20.0, 300.0, 0.0), f64::INFINITY);
     assert_eq!(slowest_time_constant_s(20.0, 0.0, 500.0), f64::INFINITY);
 }
+
+#[test]
+fn regression_a_step_response_far_beyond_its_settling_was_nan() {
+    // The matrix exponential of a 1e100 s step overflowed (NaN); the response has long been
+    // F / K there, and the switch to it at 50 slowest time constants is seamless.
+    for (m, c, k) in [
+        (20.0, 300.0, 500.0),
+        (20.0, 10.0, 500.0),
+        (20.0, 200.0, 500.0),
+    ] {
+        assert_eq!(step_response(m, c, k, 100.0, 1e100), 100.0 / k);
+        assert_eq!(step_response(m, c, k, 100.0, f64::INFINITY), 100.0 / k);
+        let t = stewart_core::controller::admittance::SETTLED_TIME_CONSTANTS
+            * slowest_time_constant_s(m, c, k);
+        let just_before = step_response(m, c, k, 100.0, t * (1.0 - 1e-9));
+        assert!(
+            (just_before - 100.0 / k).abs() <= 1e-13 * (100.0 / k),
+            "{m} {c} {k}: {just_before}"
+        );
+    }
+}

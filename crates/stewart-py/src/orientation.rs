@@ -155,6 +155,12 @@ fn angular_velocity_to_euler_zxz_rates<'py>(
     angular_velocity: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = arg::num::min_sin_theta)] min_sin_theta: f64,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    // 0 divided by sin theta = 0 at home and returned NaN; a negative bound passed everything.
+    if !(min_sin_theta.is_finite() && min_sin_theta > 0.0) {
+        return Err(crate::errors::input(format!(
+            "`min_sin_theta` must be finite and > 0, got {min_sin_theta}"
+        )));
+    }
     let e = Arg::new(euler, "euler", &[3])?;
     let w = Arg::new(angular_velocity, "angular_velocity", &[3])?;
     let lead = common_lead(&[&e, &w])?;

@@ -81,12 +81,19 @@ impl Simulation {
         })
     }
 
-    /// Runs controller samples up to simulated time `until` (s) or the end, lock released.
+    /// Runs controller samples up to simulated time `until` (s; inf: to the end; NaN refused)
+    /// or the end, lock released.
     fn advance(
         &self,
         py: Python<'_>,
         #[pyo3(from_py_with = arg::num::until)] until: f64,
     ) -> PyResult<()> {
+        // NaN compared false with every time and did nothing, silently; +inf runs to the end.
+        if until.is_nan() {
+            return Err(crate::errors::input(
+                "`until` must be a time in s (inf: to the end), got nan".to_string(),
+            ));
+        }
         let mut state = self.lock(py);
         let inner = &mut state.inner;
         let result = py.detach(|| inner.advance_to(until));

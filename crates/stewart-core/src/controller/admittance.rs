@@ -326,11 +326,22 @@ pub fn slowest_time_constant_s(mass: f64, damping: f64, stiffness: f64) -> f64 {
     }
 }
 
+/// Beyond this many slowest time constants a step response is its final value `F / K` to
+/// rounding (`51 exp(-50)`, the critically damped envelope, is 1e-20).
+pub const SETTLED_TIME_CONSTANTS: f64 = 50.0;
+
 /// Response of `M e_ddot + C e_dot + K e = F` to a step F applied at t = 0 from rest, at time
-/// `t` (s): the reference against which simulations are compared (K > 0).
+/// `t` (s): the reference against which simulations are compared (K > 0). Beyond
+/// [`SETTLED_TIME_CONSTANTS`] slowest time constants, `F / K` (the matrix exponential of a
+/// very long step overflowed: NaN at t = 1e100 s).
 pub fn step_response(mass: f64, damping: f64, stiffness: f64, force: f64, t: f64) -> f64 {
     if t <= 0.0 {
         return 0.0;
+    }
+    if stiffness > 0.0
+        && t > SETTLED_TIME_CONSTANTS * slowest_time_constant_s(mass, damping, stiffness)
+    {
+        return force / stiffness;
     }
     discretize_axis(mass, damping, stiffness, t).1[0] * force
 }
