@@ -141,3 +141,61 @@ fn regression_a_step_response_far_beyond_its_settling_was_nan() {
         );
     }
 }
+
+/// `Phi` and `Gamma` of an underdamped axis against the free and forced motion in closed form
+/// (`sigma = C / 2M`, `omega_d = sqrt(K/M - sigma^2)`), to 1e-9 of each entry (the squarings
+/// amplify rounding to some 1e-12 on a stiff axis over 20 ms), for periods from the
+/// controller's to a second and for a soft, a stiff and a lightly damped axis. The module
+/// promises the exponential "accurate to rounding"; the overdamped step above is checked at
+/// 1e-9 m only, which a Taylor series cut at the fourth term (an error near 1e-6 of each
+/// entry) still met. The exponential is the whole admittance: its error is a wrong virtual
+/// mass, damping and stiffness at every sample.
+#[test]
+fn the_discretization_is_the_underdamped_closed_form_to_rounding() {
+    for (m, c, k) in [
+        (20.0f64, 40.0, 500.0),
+        (2.0, 8.0, 2.0e5),
+        (50.0, 1.0, 3.0e3),
+        (1.0, 1.0, 1.0),
+        (1.0, 0.5, 4.0),
+    ] {
+        let sigma = c / (2.0 * m);
+        let wn2 = k / m;
+        let wd = (wn2 - sigma * sigma).sqrt();
+        for t in [1e-3f64, 4e-3, 2e-2, 0.3, 1.0] {
+            let (e, cs, sn) = ((-sigma * t).exp(), (wd * t).cos(), (wd * t).sin());
+            let phi = [
+                [e * (cs + sigma / wd * sn), e * sn / wd],
+                [-e * wn2 / wd * sn, e * (cs - sigma / wd * sn)],
+            ];
+            let gamma = [(1.0 - e * (cs + sigma / wd * sn)) / k, e * sn / (m * wd)];
+            let (p, g) = discretize_axis(m, c, k, t);
+            for r in 0..2 {
+                // Each row's scale: position per position and per rate, rate per position.
+                let scale =
+                    phi[r][0]
+                        .abs()
+                        .max(phi[r][1].abs())
+                        .max(if r == 0 { 1.0 } else { wn2.sqrt() });
+                for col in 0..2 {
+                    assert!(
+                        (p[(r, col)] - phi[r][col]).abs() <= 1e-9 * scale,
+                        "M {m} C {c} K {k} T {t}: Phi[{r}][{col}] {} against {}",
+                        p[(r, col)],
+                        phi[r][col]
+                    );
+                }
+                let gscale = if r == 0 { 1.0 / k } else { 1.0 / (m * wd) };
+                assert!(
+                    (g[r] - gamma[r]).abs() <= 1e-9 * gscale,
+                    "M {m} C {c} K {k} T {t}: Gamma[{r}] {} against {}",
+                    g[r],
+                    gamma[r]
+                );
+            }
+            // Liouville: det Phi = exp(trace(A) T) = exp(-C T / M).
+            let det = p[(0, 0)] * p[(1, 1)] - p[(0, 1)] * p[(1, 0)];
+            assert!((det - (-c * t / m).exp()).abs() <= 1e-9, "det {det}");
+        }
+    }
+}
