@@ -66,3 +66,46 @@ fn uneven_intervals_give_a_quadratic_motions_acceleration_exactly() {
         }
     }
 }
+
+/// At rest, a current ramping in time `i0 + s t`, reported as each interval's mean (the value
+/// at its middle). The estimator compares the motion with the mean current over its two-interval
+/// window, `(c_k h2 + c_{k-1} h1) / (h1 + h2)`: for a ramp, the ramp's value at the window's
+/// middle. With the residual filter made transparent (a huge random walk, a tiny measurement
+/// noise), the estimated leg force of the ramp minus that of the constant `i0` is
+/// `-k_i s (t_{k-2} + t_k) / 2`. Kills weighting each report with the other's interval (the
+/// same at even intervals): the window's mean then leans towards the shorter interval.
+#[test]
+fn uneven_intervals_weigh_each_current_report_by_its_own_interval() {
+    let (model, pose, l0) = home();
+    let mut data = model.data();
+    let slope = PerLeg::from_fn(|i, _| 200.0 + 50.0 * i as f64);
+    let i0 = PerLeg::repeat(1.5);
+    let new = || PaperEstimator::new(1e8, 1e-10, 1e-3, AccelerationSource::Positions);
+    let (mut ramp, mut flat) = (new(), new());
+    let mut times = vec![0.0];
+    for k in 0..12 {
+        let dt = INTERVALS[k % 2];
+        let (t0, t1) = (*times.last().unwrap(), times.last().unwrap() + dt);
+        times.push(t1);
+        let mean = i0 + slope * (0.5 * (t0 + t1));
+        let got = ramp
+            .update(&model, &mut data, &input(pose, l0, mean, dt))
+            .unwrap();
+        let base = flat
+            .update(&model, &mut data, &input(pose, l0, i0, dt))
+            .unwrap();
+        if k >= 2 {
+            let n = times.len();
+            let middle = 0.5 * (times[n - 3] + times[n - 1]);
+            for i in 0..6 {
+                let fpa = model.leg_drives[i].force_per_amp_n_a;
+                let expected = -fpa * slope[i] * middle;
+                let diff = got.leg_forces_n[i] - base.leg_forces_n[i];
+                assert!(
+                    (diff - expected).abs() <= 1e-6 * expected.abs(),
+                    "sample {k}, leg {i}: {diff} N against {expected} N"
+                );
+            }
+        }
+    }
+}
