@@ -17,7 +17,7 @@ import numpy as np
 
 from stewart._core import ArgumentTypeError, Controller, InputError, euler_zxz_to_rotation
 from stewart.outputs import write_file
-from stewart.recording import Recording
+from stewart.recording import Recording, _check_type
 
 _STATES = ("ready", "running", "holding", "stopping", "stopped", "fault")
 
@@ -70,12 +70,8 @@ def replay(controller: Controller, recording: Recording) -> Replay:
         that period), or it has no leg rates and the controller needs them
         (``Controller.needs_leg_rates``).
     """
-    if not isinstance(controller, Controller):
-        raise ArgumentTypeError(
-            f"`controller` must be a Controller, got {type(controller).__name__}"
-        )
-    if not isinstance(recording, Recording):
-        raise ArgumentTypeError(f"`recording` must be a Recording, got {type(recording).__name__}")
+    _check_type(controller, Controller, "controller")
+    _check_type(recording, Recording, "recording")
     # A controller that has run goes on from its last sample: a second replay through it read
     # the recording's start as time gone back, and every sample said "stopped" (before).
     if controller.state != "ready":

@@ -41,6 +41,58 @@ pub const MAX_PERIOD_S: f64 = super::velocity_lag::AUTO_MAX_PERIOD_S;
 /// How far beyond [`MAX_PERIOD_S`] a period may be, a fraction (float time stamps).
 pub const PERIOD_TOLERANCE: f64 = super::velocity_lag::PERIOD_TOLERANCE;
 
+/// One step of a first-order filter `tau f' + f = u` with its input held over the step: from
+/// `f0` to `u + (f0 - u) a`, with the mean `u + (f0 - u) b` over the step, `a = exp(-dt / tau)`,
+/// `b = (tau / dt) (1 - a)`. The simulated drives' report filters (`sim::plant`) step it and
+/// [`CurrentLag`] inverts it: one step, so that the correction is the filter's exact inverse.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldStep {
+    /// The step's length, s (0 before the first).
+    dt_s: f64,
+    /// `1 - a`.
+    alpha: f64,
+    /// `b`.
+    b: f64,
+}
+
+impl HeldStep {
+    /// Factors to be set by the first [`HeldStep::set`].
+    pub const UNSET: Self = Self {
+        dt_s: 0.0,
+        alpha: 0.0,
+        b: 0.0,
+    };
+
+    /// The factors for time constant `tau_s` (s, > 0) over a step of `dt_s` (s, > 0),
+    /// recomputed only when the step's length changes.
+    pub fn set(&mut self, tau_s: f64, dt_s: f64) {
+        if self.dt_s != dt_s {
+            let a = libm::exp(-dt_s / tau_s);
+            *self = Self {
+                dt_s,
+                alpha: 1.0 - a,
+                b: tau_s / dt_s * (1.0 - a),
+            };
+        }
+    }
+
+    /// The filter's value at the step's end, from `f0` with input `u` held.
+    pub fn end(&self, f0: &PerLeg, u: &PerLeg) -> PerLeg {
+        f0 + (u - f0) * self.alpha
+    }
+
+    /// The filter's mean over the step, from `f0` with input `u` held.
+    pub fn mean(&self, f0: &PerLeg, u: &PerLeg) -> PerLeg {
+        u + (f0 - u) * self.b
+    }
+
+    /// The input held over the step, from the filter's mean over it and `f0`:
+    /// [`HeldStep::mean`]'s inverse.
+    pub fn input_from_mean(&self, mean: &PerLeg, f0: &PerLeg) -> PerLeg {
+        (mean - f0 * self.b) / (1.0 - self.b)
+    }
+}
+
 /// A known lag of the reported currents, and the drives' filter as reconstructed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CurrentLag {
@@ -48,8 +100,8 @@ pub struct CurrentLag {
     tau_s: f64,
     /// The drives' filtered current at the last report, as reconstructed, A.
     filtered_a: PerLeg,
-    /// The last interval, s, and its factors `(a, b)`.
-    factors: (f64, f64, f64),
+    /// The filter's step over the last interval.
+    step: HeldStep,
 }
 
 impl CurrentLag {
@@ -76,7 +128,7 @@ impl CurrentLag {
         Ok(Self {
             tau_s,
             filtered_a: PerLeg::zeros(),
-            factors: (0.0, 0.0, 0.0),
+            step: HeldStep::UNSET,
         })
     }
 
@@ -93,13 +145,9 @@ impl CurrentLag {
             self.filtered_a = *currents_a;
             return *currents_a;
         }
-        if self.factors.0 != dt_s {
-            let a = libm::exp(-dt_s / self.tau_s);
-            self.factors = (dt_s, a, self.tau_s / dt_s * (1.0 - a));
-        }
-        let (_, a, b) = self.factors;
-        let c = (currents_a - self.filtered_a * b) / (1.0 - b);
-        self.filtered_a = c + (self.filtered_a - c) * a;
+        self.step.set(self.tau_s, dt_s);
+        let c = self.step.input_from_mean(currents_a, &self.filtered_a);
+        self.filtered_a = self.step.end(&self.filtered_a, &c);
         c
     }
 }

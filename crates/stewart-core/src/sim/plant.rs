@@ -24,6 +24,7 @@ pub use super::scenario::{CurrentReport, Integrator};
 use crate::actuator::{
     leg_length_to_motor_angle, motor_angle_to_leg_length, motor_rad_per_leg_m, reflected_inertia_kg,
 };
+use crate::controller::current_lag::HeldStep;
 use crate::data::Data;
 use crate::dynamics::{forward_dynamics, inverse_dynamics, joint_space_terms_factored};
 use crate::error::{Error, Result};
@@ -865,9 +866,8 @@ struct ReportFilter {
     value: PerLeg,
     /// The filtered value's mean over the last step, in the input's unit.
     step_mean: PerLeg,
-    /// The last step's length, s, and its factors `1 - exp(-dt / tau)` and
-    /// `(tau / dt) (1 - exp(-dt / tau))`.
-    last: (f64, f64, f64),
+    /// The last step's factors.
+    step: HeldStep,
 }
 
 impl ReportFilter {
@@ -877,7 +877,7 @@ impl ReportFilter {
             tau_s,
             value,
             step_mean: value,
-            last: (0.0, 0.0, 0.0),
+            step: HeldStep::UNSET,
         }
     }
 
@@ -886,13 +886,9 @@ impl ReportFilter {
     /// means: its values at the steps' ends led it by half a step, a 0.5 ms filter at the
     /// 0.1 ms plant step read as 0.45 ms).
     fn step(&mut self, dt: f64, input: &PerLeg) {
-        if self.last.0 != dt {
-            let a = libm::exp(-dt / self.tau_s);
-            self.last = (dt, 1.0 - a, self.tau_s / dt * (1.0 - a));
-        }
-        let (_, alpha, b) = self.last;
-        self.step_mean = input + (self.value - input) * b;
-        self.value += (input - self.value) * alpha;
+        self.step.set(self.tau_s, dt);
+        self.step_mean = self.step.mean(&self.value, input);
+        self.value = self.step.end(&self.value, input);
     }
 }
 
