@@ -275,3 +275,25 @@ def test_regression_misleading_messages_of_guess_rotation_and_a_huge_max_iterati
         match=r"`max_iterations` is out of range \(0 to 9223372036854775807\), got 11805916207174",
     ):
         platform.forward_kinematics(lengths, max_iterations=2**70)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            '{"duration": 1.0, "controller": {"period": "x"}}',
+            'scenario: `controller.period`: invalid type: string "x", expected f64',
+        ),
+        ('{"controller": {}}', "scenario: `controller`: missing field `period`"),
+        ("{}", "scenario: missing field `duration`"),
+    ],
+)
+def test_regression_the_raw_simulation_named_a_scenario_field_as_a_platform_files(text, message):
+    # Before: PlatformFileError("scenario: platform file: `controller.period`: ...") from
+    # stewart._core.Simulation, a scenario's field reported as a platform file's, and for a
+    # section missing "scenario: platform file: ``: missing field `duration`".
+    platform = stewart.load_platform("reference")
+    with pytest.raises(stewart.ParameterError) as info:
+        stewart._core.Simulation(platform, text)
+    assert not isinstance(info.value, stewart.PlatformFileError)
+    assert str(info.value) == message

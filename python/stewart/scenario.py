@@ -408,11 +408,14 @@ def load_scenario(source: str | os.PathLike[str]) -> Scenario:
 
 
 _CORE_FILE_ERROR = re.compile(
-    r"^(?:[a-z ]+: )?(?:platform file|controller config): `(?P<field>[^`]*)`: (?P<message>.*?)"
+    r"^(?:[a-z ]+: )?(?:platform file|controller config|scenario(?: \d+)?): `(?P<field>[^`]*)`: "
+    r"(?P<message>.*?)"
     r"(?: at line \d+ column \d+)?$",
     re.DOTALL,
 )
-_CORE_PARAMETER_ERROR = re.compile(r"^(?:scenario|controller config): (?=invalid parameter)")
+_CORE_PARAMETER_ERROR = re.compile(
+    r"^(?:scenario(?: \d+)?: |controller config: (?=invalid parameter))"
+)
 _SERDE_TYPES = {
     "f64": "a number",
     "u64": "a whole number >= 0",

@@ -18,7 +18,7 @@ use stewart_core::Model;
 ///
 /// `Batch(platforms, scenario_jsons, threads=0)`: one platform per scenario (the controller's
 /// nominal model; the machine adds each scenario's mismatch), `threads = 0` for one per core.
-/// Every scenario is checked before anything runs (`PlatformFileError` naming its index). The
+/// Every scenario is checked before anything runs (`ParameterError` naming its index). The
 /// runs start at once; `wait(timeout)` blocks with the Python lock released, `take(i)` returns a
 /// finished run's `(log, events)` once (and raises `StewartError` if that run failed).
 ///
@@ -73,8 +73,10 @@ impl Batch {
         let models = platforms.iter().map(|p| p.model().clone()).collect();
         let mut scenarios = Vec::with_capacity(scenario_jsons.len());
         for (i, text) in scenario_jsons.iter().enumerate() {
-            scenarios
-                .push(Scenario::from_json(text).map_err(|e| to_py(&e, &format!("scenario {i}")))?);
+            scenarios.push(
+                Scenario::from_json(text)
+                    .map_err(|e| crate::errors::reading_error(&e, &format!("scenario {i}")))?,
+            );
         }
         let inner = py
             .detach(|| CoreBatch::start_on_plants(models, plants, scenarios, threads))

@@ -381,7 +381,8 @@ pub struct SimulatedCia402Drives {
 
 /// A scenario's JSON, checked as `Simulation` checks it.
 fn scenario_arg(json: &str, model: &Model) -> PyResult<Scenario> {
-    let mut scenario = Scenario::from_json(json).map_err(|e| to_py(&e, "scenario"))?;
+    let mut scenario =
+        Scenario::from_json(json).map_err(|e| crate::errors::reading_error(&e, "scenario"))?;
     // A reference in the platform file's work or tool frame needs them.
     scenario
         .bind_frames(model)

@@ -4,7 +4,7 @@
 //! caller's own values and are refused (`InputError`) when not finite or not a rotation.
 
 use crate::arrays::{arg, flag, float_array, list_of, wrong_type, Arg};
-use crate::errors::{input, to_py, ParameterError};
+use crate::errors::{input, reading_error, to_py};
 use crate::orientation::rotation_row;
 use crate::platform::{platform_arg, Platform};
 use crate::simulation::{events_py, snake};
@@ -33,8 +33,7 @@ fn values(obj: &Bound<'_, PyAny>, name: &str, shape: &[usize]) -> PyResult<Vec<f
 ///
 /// `Controller(platform, config_json)`: `config_json` holds the `controller`, `impedance`,
 /// `estimator` and `supervisor` sections of a scenario (`stewart.controller.load_controller`
-/// reads them from a TOML file). Raises `PlatformFileError` or `ParameterError` naming the
-/// field.
+/// reads them from a TOML file). Raises `ParameterError` naming the field.
 #[pyclass(module = "stewart._core")]
 pub struct Controller {
     inner: SupervisedController,
@@ -48,15 +47,8 @@ impl Controller {
         #[pyo3(from_py_with = arg::string::config_json)] config_json: &str,
     ) -> PyResult<Self> {
         // A field the reader could not take is the configuration's, not a platform file's.
-        let config = ControllerConfig::from_json(config_json).map_err(|e| match &e {
-            stewart_core::Error::File { path, message } if path.is_empty() => {
-                ParameterError::new_err(format!("controller config: {message}"))
-            }
-            stewart_core::Error::File { path, message } => {
-                ParameterError::new_err(format!("controller config: `{path}`: {message}"))
-            }
-            _ => to_py(&e, "controller config"),
-        })?;
+        let config = ControllerConfig::from_json(config_json)
+            .map_err(|e| reading_error(&e, "controller config"))?;
         let inner = config
             .supervised(platform.model())
             .map_err(|e| to_py(&e, "controller config"))?;

@@ -112,6 +112,23 @@ pub(crate) fn to_py(err: &Error, context: &str) -> PyErr {
     }
 }
 
+/// The Python exception of an error reading a JSON document that is not a platform file (a
+/// scenario, a controller configuration): the core's reader reports every field it could not
+/// take as a file's (`Error::File`), which here is a `ParameterError` naming `context` and
+/// the field's dotted path, not a `PlatformFileError` saying "platform file". The top level (a
+/// section missing, text that is not JSON) has no field to name. Other errors as [`to_py`].
+pub(crate) fn reading_error(err: &Error, context: &str) -> PyErr {
+    match err {
+        Error::File { path, message } if path.is_empty() => {
+            ParameterError::new_err(format!("{context}: {message}"))
+        }
+        Error::File { path, message } => {
+            ParameterError::new_err(format!("{context}: `{path}`: {message}"))
+        }
+        _ => to_py(err, context),
+    }
+}
+
 /// An [`InputError`] with a message.
 pub(crate) fn input(msg: String) -> PyErr {
     InputError::new_err(msg)

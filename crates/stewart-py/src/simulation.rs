@@ -15,8 +15,9 @@ use stewart_core::sim::{log_columns, Scenario, Simulation as CoreSimulation};
 /// is that platform with the scenario's mismatch.
 ///
 /// Build it from the scenario as JSON text (`stewart.scenario` turns a TOML scenario into it),
-/// then `advance(until)` in chunks and read `log()`. Raises `PlatformFileError` for a field that
-/// is missing, unknown or of the wrong type, `ParameterError` for a value that breaks a rule.
+/// then `advance(until)` in chunks and read `log()`. Raises `ParameterError` naming the
+/// scenario's field (`` scenario: `controller.period`: invalid type ... ``) for a field that is
+/// missing, unknown or of the wrong type, and for a value that breaks a rule.
 ///
 /// `advance` releases the Python lock: other threads may read `time`, `done` and `progress`
 /// meanwhile (as of the last chunk finished); `advance`, `events`, `log` and `take_log` from
@@ -67,7 +68,8 @@ impl Simulation {
         #[pyo3(from_py_with = arg::string::scenario_json)] scenario_json: &str,
         #[pyo3(from_py_with = plant_platform_arg)] plant_platform: Option<PyRef<'_, Platform>>,
     ) -> PyResult<Self> {
-        let scenario = Scenario::from_json(scenario_json).map_err(|e| to_py(&e, "scenario"))?;
+        let scenario = Scenario::from_json(scenario_json)
+            .map_err(|e| crate::errors::reading_error(&e, "scenario"))?;
         let machine = plant_platform.as_ref().map(|m| m.model());
         let inner = CoreSimulation::with_machine(platform.model(), machine, scenario)
             .map_err(|e| to_py(&e, "scenario"))?;
