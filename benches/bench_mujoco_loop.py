@@ -101,16 +101,22 @@ CASES: dict[str, tuple[str, float, str, bool, bool, ml.DriveTuning, ml.MachineDi
         ml.DriveTuning(),
         ml.SAME_MACHINE,
     ),
+    "K": ("1 kHz, sine, momentum observer", 0.001, "sine", True, True, ml.DriveTuning(), MACHINE),
+    "L": ("1 kHz, sine, Kalman method", 0.001, "sine", True, True, ml.DriveTuning(), MACHINE),
 }
+#: Cases with another estimator method than the scenario's (the paper's).
+METHODS = {"K": "momentum", "L": "kalman"}
 #: The core's own simulation of cases A-D.
 CORE_CASES = ("A", "B", "C", "D")
 
 
-def scenario(period: float, tare: bool, compliance: bool) -> Scenario:
+def scenario(period: float, tare: bool, compliance: bool, method: str | None = None) -> Scenario:
     """Return the shipped ``paper-1khz`` scenario with this bench's changes (a fresh copy)."""
     sc = load_scenario("paper-1khz").copy()
     sc.set("controller.period", period)
     sc.set("controller.compliance", compliance)
+    if method is not None:
+        sc.set("estimator.method", method)
     if tare:
         sc.set("estimator.start_tare", TARE)
         sc.set("estimator.adaptation", {"warmup": WARMUP})
@@ -129,7 +135,7 @@ def run_mujoco(name: str, seed: int) -> dict[str, Any]:
     """Case ``name`` on the MuJoCo plant; the figures of :func:`mujoco_loop.measure`."""
     _, period, ref, tare, compliance, drive, machine = CASES[name]
     platform = stewart.load_platform("reference")
-    sc = scenario(period, tare, compliance)
+    sc = scenario(period, tare, compliance, METHODS.get(name))
     controller = load_controller(sc, platform)
     plant = ml.MujocoPlant(platform, drive, machine, seed=seed)
     reference = (
@@ -148,7 +154,7 @@ def run_mujoco(name: str, seed: int) -> dict[str, Any]:
 def run_core(name: str, seed: int) -> dict[str, Any]:
     """Case ``name`` on the core's simulated machine, measured alike."""
     _, period, ref, tare, compliance, _, machine = CASES[name]
-    sc = scenario(period, tare, compliance)
+    sc = scenario(period, tare, compliance, METHODS.get(name))
     sc.set(
         "mismatch",
         {
