@@ -111,8 +111,9 @@ def test_regression_the_harder_machine_stopped_at_its_first_reversal_in_the_warm
     res = run(sc)
     events = [(e["cause"], e["time_s"]) for e in res.summary["supervisor_events"]]
     assert [c for c, _ in events] == ["reset", "warmup_over"]
-    # 5 s of adaptation, which begins after the 0.3 s start tare.
-    assert events[1][1] == pytest.approx(5.3, abs=0.05)
+    # 5 s of adaptation, which begins after the start tare: 0.3 s, and until the paper
+    # method's residual filter has risen to the static load (controller::tare_rise), 0.36 s.
+    assert events[1][1] == pytest.approx(5.36, abs=0.02)
     coulomb = 20.0 + np.array([res.column(f"adapt_coulomb_{i}_n")[-1] for i in range(1, 7)])
     viscous = 200.0 + np.array([res.column(f"adapt_viscous_{i}_n_s_m")[-1] for i in range(1, 7)])
     np.testing.assert_allclose(coulomb, 30.0, rtol=0.1)

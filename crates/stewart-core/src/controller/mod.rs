@@ -23,6 +23,7 @@ pub mod momentum;
 pub mod observer;
 pub mod rate_limit;
 pub mod supervisor;
+pub mod tare_rise;
 mod tare_weight;
 pub mod velocity_lag;
 pub mod wrench_kalman;

@@ -12,6 +12,7 @@ use super::freeze::{Freeze, FreezeLimits, Reversals, PUSH_NOISE_SIGMAS, REVERSAL
 use super::friction_evidence::FrictionEvidence;
 use super::load_inertia::{FitTiming, LoadInertia};
 use super::momentum::MomentumObserver;
+use super::tare_rise::{TareRise, RISE_WAIT_LIMIT_S};
 use super::tare_weight::TareWeight;
 use super::velocity_lag::VelocityLag;
 use super::wrench_kalman::WrenchKalman;
@@ -104,7 +105,9 @@ pub struct ObserverParams {
     pub detect_changes: bool,
     /// Tare at start: for this long after the estimator is first ready (and after each
     /// [`WrenchObserver::restart_tare`]), s, the raw estimate is averaged (over the second
-    /// half of the window) and then subtracted as the offset; meanwhile the estimate reads
+    /// half of the window, once the estimate's filter has risen to a static load:
+    /// [`super::tare_rise`]; a slower filter makes the tare longer, by up to
+    /// [`RISE_WAIT_LIMIT_S`]) and then subtracted as the offset; meanwhile the estimate reads
     /// zero and is not valid. The machine must be
     /// without contact then (as a force sensor is zeroed). It takes up what the model does not
     /// know of the static load: an unknown payload, current offsets. 0: no tare at start.
@@ -309,8 +312,11 @@ pub struct WrenchObserver {
     reversals: Reversals,
     /// Whether the residual held frozen is the model's friction error (for the freeze's lift).
     evidence: FrictionEvidence,
-    /// The start tare's time accumulated, s; done when it reached `start_tare_s`.
+    /// The start tare's time accumulated, s; done when it reached `start_tare_s` and half of
+    /// it was averaged once the estimate had risen ([`WrenchObserver::taring`]).
     tare_elapsed_s: f64,
+    /// How far the estimate has risen to a static load since the start tare began.
+    tare_rise: TareRise,
     /// The samples of the tare under way (the start tare's, or a caller's:
     /// [`WrenchObserver::add_to_tare`]).
     tare_window: TareWindow,
@@ -451,6 +457,7 @@ impl WrenchObserver {
             reversals: Reversals::new(),
             evidence: FrictionEvidence::new(),
             tare_elapsed_s: 0.0,
+            tare_rise: TareRise::new(),
             tare_window: TareWindow::empty(),
             tare_legs: TareLegs::zeros(),
             tare_weight: TareWeight::zero(),
@@ -508,6 +515,7 @@ impl WrenchObserver {
             to.load_inertia = from.load_inertia;
         }
         if changing.tare {
+            to.tare_rise = from.tare_rise;
             to.tare_window = from.tare_window;
             to.tare_legs = from.tare_legs;
             to.tare_weight = from.tare_weight;
@@ -610,6 +618,7 @@ impl WrenchObserver {
     /// may have changed meanwhile).
     pub fn restart_tare(&mut self) {
         self.tare_elapsed_s = 0.0;
+        self.tare_rise = TareRise::new();
         self.tare_window = TareWindow::empty();
         self.set_tare_legs(TareLegs::zeros());
         // A new load, if any, is fitted afresh.
@@ -670,9 +679,14 @@ impl WrenchObserver {
         self.adaptation.warming_up()
     }
 
-    /// Whether the start tare is under way.
+    /// Whether the start tare is under way: until `start_tare_s` has passed and half of it
+    /// was averaged after the estimate had risen (`super::tare_rise`), or
+    /// [`RISE_WAIT_LIMIT_S`] beyond `start_tare_s` at most.
     pub fn taring(&self) -> bool {
-        self.tare_elapsed_s < self.params.start_tare_s
+        let length = self.params.start_tare_s;
+        length > 0.0
+            && (self.tare_elapsed_s < length || self.tare_rise.averaged_s() < 0.5 * length)
+            && self.tare_elapsed_s < length + RISE_WAIT_LIMIT_S
     }
 
     /// Zero the estimate here: the current raw estimate becomes the offset (at rest, no load).
@@ -1007,10 +1021,15 @@ impl WrenchObserver {
         self.last_raw = raw;
         let taring = ready && self.taring();
         if taring {
-            // The mean over the window's second half: the filters' start (the estimate rising
-            // from zero to a static load the model does not know) is over by then.
-            if self.tare_elapsed_s >= 0.5 * self.params.start_tare_s {
+            // The mean over the window's second half, once the estimate has risen from zero
+            // to a static load the model does not know (super::tare_rise); on a slow filter
+            // the window starts later and the tare ends later.
+            self.tare_rise.step(response.as_ref());
+            let length = self.params.start_tare_s;
+            let waited_long = self.tare_elapsed_s + dt_s >= length + RISE_WAIT_LIMIT_S;
+            if self.tare_elapsed_s >= 0.5 * length && (self.tare_rise.risen() || waited_long) {
                 self.add_to_tare(data);
+                self.tare_rise.averaged(dt_s);
             }
             self.tare_elapsed_s += dt_s;
             if !self.taring() && !self.finish_tare() {
