@@ -145,6 +145,11 @@ def _check_save_calibration(args: argparse.Namespace, inputs: list[Path]) -> Pat
     save = check_file(args.save_calibration, inputs, "--save-calibration")
     out = Path(args.out)
     if getattr(args, "out_kind", "file") == "folder":
+        if out.resolve() == save.resolve():  # not there yet: the run would make it a folder
+            raise OutputError(
+                f"--save-calibration {save}: is the --out folder, which the run writes; "
+                "give a file outside it"
+            )
         if out.resolve() in save.resolve().parents:
             raise OutputError(
                 f"--save-calibration {save}: is inside the --out folder {out}, which is "
