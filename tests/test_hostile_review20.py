@@ -3,11 +3,25 @@ calibrated platform files, `--save-calibration`)."""
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 import pytest
 
 from stewart.cli import main
+from stewart.platform import load_platform
+from stewart.recording import write_recording
+from stewart.scenario import load_scenario
+from stewart.simulate import recording_from_result, run
+
+
+@pytest.fixture(scope="module")
+def free_motion(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The identify scenario's recording (20 s of free motion at 1 kHz)."""
+    path = tmp_path_factory.mktemp("review20") / "recording.csv"
+    write_recording(recording_from_result(run(load_scenario("identify"))), path)
+    return path
 
 
 def test_regression_save_calibration_onto_the_out_folder_was_refused_only_after_the_run(
@@ -22,3 +36,42 @@ def test_regression_save_calibration_onto_the_out_folder_was_refused_only_after_
     err = capsys.readouterr().err
     assert "--save-calibration" in err and "--out folder" in err
     assert not run.exists()  # refused before the run
+
+
+@pytest.mark.parametrize(
+    "name", ["rec\nx = 1.csv", "rec\x01.csv", os.fsdecode(b"Messung_\xe4.csv")]
+)
+def test_regression_identify_wrote_a_file_its_reader_refuses_from_the_recordings_name(
+    name: str, free_motion: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Before: the header comment took the recording's path as typed. A newline in it ended the
+    # comment and the rest of the name became a line of TOML: the file was written, exit 0,
+    # and `stewart info` on it said "TOML parse error at line 2"; a control character was
+    # refused the same way; a name that is not UTF-8 (a Latin-1 file name) ended in a
+    # traceback (UnicodeEncodeError) and no file.
+    if sys.platform == "darwin" and "\udce4" in name:
+        pytest.skip("macOS file names are UTF-8")
+    recording = tmp_path / name
+    recording.write_bytes(free_motion.read_bytes())
+    out = tmp_path / "calibrated.toml"
+    assert main(["identify", str(recording), "--out", str(out)]) == 0
+    capsys.readouterr()
+    calibrated = load_platform(out)  # read back as the user reads it
+    assert "calibration" in calibrated.parameters()
+    header = out.read_text(encoding="utf-8").splitlines()[0]
+    assert header.startswith("# Calibrated by `stewart identify ")
+    assert main(["info", str(out)]) == 0
+
+
+def test_regression_replay_refused_to_save_a_calibration_for_a_newline_in_the_recordings_name(
+    free_motion: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Before: the replay ran and wrote its CSV, then the calibration, read back with its header,
+    # was refused as "TOML parse error at line 2" (exit 2, no file): the name's newline.
+    recording = tmp_path / "rec\nx = 1.csv"
+    recording.write_bytes(free_motion.read_bytes())
+    saved = tmp_path / "saved.toml"
+    argv = ["replay", str(recording), "--scenario", "paper-1khz", "--out", str(tmp_path / "r.csv")]
+    assert main([*argv, "--save-calibration", str(saved)]) == 0
+    capsys.readouterr()
+    assert "calibration" in load_platform(saved).parameters()

@@ -160,6 +160,20 @@ def _check_save_calibration(args: argparse.Namespace, inputs: list[Path]) -> Pat
     return save
 
 
+def _comment(text: str) -> str:
+    r"""Return ``text`` as one TOML comment line (``# text`` and a newline).
+
+    The header of a calibrated file names the command's arguments, paths a user typed: a
+    newline or another control character in one (which TOML does not allow in a comment) is
+    written escaped (``\n``), as is a file name's byte that is not UTF-8 (``\xff``), so that
+    the file is one the platform reader reads.
+    """
+    text = os.fsencode(text).decode("utf-8", "backslashreplace")
+    # TOML 1.0 allows in a comment a tab and every character but U+0000-U+001F and U+007F.
+    text = "".join(c if c == "\t" or " " <= c != "\x7f" else repr(c)[1:-1] for c in text)
+    return f"# {text}\n"
+
+
 def _save_calibration(
     save: Path,
     platform: Platform,
@@ -219,9 +233,9 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"wrote     {path}")
     print(format_summary(result.summary))
     if save is not None:
-        header = (
-            f"# Calibrated online (the adaptation's corrections) by `stewart simulate "
-            f"{args.scenario}` from {scenario.platform_path()}.\n"
+        header = _comment(
+            f"Calibrated online (the adaptation's corrections) by `stewart simulate "
+            f"{args.scenario}` from {scenario.platform_path()}."
         )
         _save_calibration(save, scenario.platform(), result.adaptation(), header, inputs)
     if failed is not None:
@@ -358,9 +372,10 @@ def _identify(args: argparse.Namespace) -> int:
     stribeck = _stribeck_arg(args.stribeck)
     # Refusals (StewartError) come before anything is written: main prints them, exit 2.
     result = identify(platform, read_recording(args.recording), stribeck=stribeck, **settings)
-    text = str(result["platform_toml"])
-    header = f"# Calibrated by `stewart identify {args.recording}` from {args.platform}.\n"
-    write_text(out, header + text, inputs)  # whole or not at all; OutputError names --out
+    header = _comment(f"Calibrated by `stewart identify {args.recording}` from {args.platform}.")
+    text = header + str(result["platform_toml"])
+    Platform.from_toml(text)  # what load_platform does with the file: as written, header too
+    write_text(out, text, inputs)  # whole or not at all; OutputError names --out
     print(f"wrote     {out}")
     print(report(result))
     return 0
@@ -396,9 +411,9 @@ def _replay(args: argparse.Namespace) -> int:
     if save is not None:
         if platform is None:
             platform = load_scenario(args.scenario).platform()
-        header = (
-            f"# Calibrated online (the adaptation's corrections) by `stewart replay "
-            f"{args.recording}` from {args.platform or args.scenario + ' (its platform)'}.\n"
+        header = _comment(
+            f"Calibrated online (the adaptation's corrections) by `stewart replay "
+            f"{args.recording}` from {args.platform or args.scenario + ' (its platform)'}."
         )
         _save_calibration(save, platform, controller.adaptation, header, inputs)
     return 0
