@@ -7,10 +7,11 @@ import os
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from stewart.cli import main
-from stewart.platform import load_platform
+from stewart.platform import load_platform, preset_path
 from stewart.recording import write_recording
 from stewart.scenario import load_scenario
 from stewart.simulate import recording_from_result, run
@@ -75,3 +76,31 @@ def test_regression_replay_refused_to_save_a_calibration_for_a_newline_in_the_re
     assert main([*argv, "--save-calibration", str(saved)]) == 0
     capsys.readouterr()
     assert "calibration" in load_platform(saved).parameters()
+
+
+def test_regression_info_on_a_calibrated_file_printed_the_nominal_drives_currents(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Before: `stewart info CALIBRATED.toml` printed, at home and at rest, the current of the
+    # actuator section's K_t without the calibration's factors and offsets: 0.555 A on every
+    # leg of the identify scenario's file where its model expects 0.621 / 0.521 A (K_t x0.97,
+    # offsets +-0.05 A), the numbers to compare with the machine's at rest.
+    text = preset_path("reference").read_text(encoding="utf-8")
+    text += (
+        "\n[calibration]\ncoulomb_friction = [30.0, 30.0, 30.0, 30.0, 30.0, 30.0]\n"
+        "viscous_friction = [300.0, 300.0, 300.0, 300.0, 300.0, 300.0]\n"
+        "current_offset = [0.05, -0.05, 0.05, -0.05, 0.05, -0.05]\n"
+        "torque_constant_scale = [0.97, 0.97, 0.97, 0.97, 0.97, 0.97]\n"
+    )
+    path = tmp_path / "calibrated.toml"
+    path.write_text(text, encoding="utf-8")
+    assert main(["info", str(path)]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()]
+    rows = [r for r in rows if len(r) == 5 and r[0].isdigit()]
+    printed = np.array([float(r[4]) for r in rows])
+    p = load_platform(path)
+    zero = np.zeros(6)
+    forces = p.inverse_dynamics(p.home_position, p.home_rotation, zero, zero)
+    scale, offset = np.full(6, 0.97), np.array([0.05, -0.05] * 3)
+    expected = p.motor_torque_to_current(p.leg_force_to_motor_torque(forces)) / scale + offset
+    np.testing.assert_allclose(printed, expected, atol=1e-5)

@@ -97,7 +97,8 @@ def _info(args: argparse.Namespace) -> int:
     zero = np.zeros(6)
     forces = p.inverse_dynamics(pos, rot, zero, zero)
     torque = p.leg_force_to_motor_torque(forces)
-    current = p.motor_torque_to_current(torque)
+    # The current each leg's drive draws for it (a calibrated file's K_t factor and offset).
+    current = p.motor_current(forces, zero, zero)
     params = p.parameters()
     legs = params["legs"]
     print(f"platform file      {args.platform}")
