@@ -104,3 +104,41 @@ def test_regression_info_on_a_calibrated_file_printed_the_nominal_drives_current
     scale, offset = np.full(6, 0.97), np.array([0.05, -0.05] * 3)
     expected = p.motor_torque_to_current(p.leg_force_to_motor_torque(forces)) / scale + offset
     np.testing.assert_allclose(printed, expected, atol=1e-5)
+
+
+def test_regression_docs_said_identify_does_not_fit_a_stribeck_term(
+    free_motion: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # docs/formats.md said a Stribeck term "is held at its value in the fit ...: `identify`
+    # does not fit it", which `--stribeck V|auto` does: the file then holds it per leg.
+    out = tmp_path / "calibrated.toml"
+    assert main(["identify", str(free_motion), "--out", str(out), "--stribeck", "0.02"]) == 0
+    capsys.readouterr()
+    cal = load_platform(out).parameters()["calibration"]
+    assert len(cal["stribeck_friction"]) == 6 and cal["stribeck_velocity"] == 0.02
+
+
+def test_regression_docs_said_a_calibrated_file_is_the_simulated_machine_offsets_included(
+    tmp_path: Path,
+) -> None:
+    # docs/formats.md said the simulated machine is the scenario's platform file with the
+    # mismatch; a calibrated file's current offsets are not given to it (the model's reading
+    # of the sensors; the machine's are `mismatch.current_offset`), so a controller on the
+    # same file subtracts offsets the machine does not have. Now documented, with this run.
+    text = preset_path("reference").read_text(encoding="utf-8")
+    text += (
+        "\n[calibration]\ncoulomb_friction = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]\n"
+        "viscous_friction = [200.0, 200.0, 200.0, 200.0, 200.0, 200.0]\n"
+        "current_offset = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05]\n"
+        "torque_constant_scale = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n"
+    )
+    path = tmp_path / "offsets.toml"
+    path.write_text(text, encoding="utf-8")
+    sc = load_scenario("paper-1khz").set("duration", 6.0).set("platform", str(path))
+    sc = sc.set("mismatch.friction_scale", 1.0)
+    alone = run(sc).summary["outside_contact"]
+    with_offsets = run(sc.set("mismatch.current_offset", [0.05] * 6)).summary["outside_contact"]
+    # Measured: 135 N rms of fz and contact throughout; 4.5 N and none with the mismatch.
+    assert alone["false_contact_fraction"] > 0.9 and alone["estimate_rms_n"]["fz"] > 100.0
+    assert with_offsets["false_contact_fraction"] < 0.05
+    assert with_offsets["estimate_rms_n"]["fz"] < 10.0
