@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stewart import ParameterError
 from stewart.cli import main
 from stewart.platform import load_platform, preset_path
 from stewart.recording import write_recording
@@ -142,3 +143,35 @@ def test_regression_docs_said_a_calibrated_file_is_the_simulated_machine_offsets
     assert alone["false_contact_fraction"] > 0.9 and alone["estimate_rms_n"]["fz"] > 100.0
     assert with_offsets["false_contact_fraction"] < 0.05
     assert with_offsets["estimate_rms_n"]["fz"] < 10.0
+
+
+@pytest.mark.parametrize(
+    ("edit", "said"),
+    [
+        ("coulomb_friction = [-1.5,", "`calibration.coulomb_friction` of leg 1 = -1.5: must be"),
+        ("current_offset = [150.0,", "`calibration.current_offset` of leg 1 = 150: must be"),
+        ("torque_constant_scale = [0.4,", "`calibration.torque_constant_scale` of leg 1 = 0.4"),
+    ],
+)
+def test_regression_an_edited_calibration_was_refused_as_must_be_finite_without_its_value(
+    edit: str, said: str, tmp_path: Path
+) -> None:
+    # Before: "invalid parameter `calibration.coulomb_friction` of leg 1: must be finite
+    # (friction >= 0, |offset| <= 100 A, scale in (0.5, 2))" for a friction of -1.5 N, an
+    # offset of 150 A (a unit mistake, mA) or a K_t factor of 0.4 alike: neither the value nor
+    # which rule, where docs/platform-file.md promises both.
+    text = preset_path("reference").read_text(encoding="utf-8")
+    text += (
+        "\n[calibration]\ncoulomb_friction = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]\n"
+        "viscous_friction = [200.0, 200.0, 200.0, 200.0, 200.0, 200.0]\n"
+        "current_offset = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n"
+        "torque_constant_scale = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n"
+    )
+    key = edit.split(" =")[0]
+    start = text.index(f"\n{key} = [", text.index("[calibration]")) + 1
+    text = text[:start] + edit + text[text.index(",", start) + 1 :]
+    path = tmp_path / "edited.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ParameterError) as err:
+        load_platform(path)
+    assert said in str(err.value) and str(path) in str(err.value)

@@ -30,6 +30,18 @@ pub enum Error {
         /// The rule it breaks, in words.
         rule: &'static str,
     },
+    /// A per-leg parameter's value breaks a rule (a calibration's, one value per leg).
+    #[error("invalid parameter `{field}` of leg {leg} = {}: {rule}", shown(*.value))]
+    InvalidLegValue {
+        /// Dotted name of the parameter, as in the platform file (`calibration.coulomb_friction`).
+        field: &'static str,
+        /// Leg number, 1-based as in the paper.
+        leg: usize,
+        /// The offending value (SI units, as given).
+        value: f64,
+        /// The rule it breaks, in words.
+        rule: &'static str,
+    },
     /// An input to a computation is not finite or out of its domain.
     #[error("invalid input `{what}`: {rule}")]
     InvalidInput {

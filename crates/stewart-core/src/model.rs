@@ -399,39 +399,53 @@ impl Model {
             #[allow(clippy::needless_range_loop)]
             for i in 0..6 {
                 let leg = i + 1;
-                let check = |field: &'static str, v: f64, ok: bool| {
-                    if ok && v.is_finite() {
+                // Each value with its own rule, and the value named (a negative friction was
+                // "must be finite (friction >= 0, ...)", without the value: a hostile review).
+                let check = |field: &'static str, value: f64, ok: bool, rule: &'static str| {
+                    if ok && value.is_finite() {
                         Ok(())
                     } else {
-                        Err(Error::InvalidLegParameter { field, leg, rule: "must be finite (friction >= 0, |offset| <= 100 A, scale in (0.5, 2))" })
+                        Err(Error::InvalidLegValue {
+                            field,
+                            leg,
+                            value,
+                            rule,
+                        })
                     }
                 };
                 check(
                     "calibration.coulomb_friction",
                     c.coulomb_friction[i],
                     c.coulomb_friction[i] >= 0.0,
+                    "must be finite and >= 0 N (friction along the leg)",
                 )?;
                 check(
                     "calibration.viscous_friction",
                     c.viscous_friction[i],
                     c.viscous_friction[i] >= 0.0,
+                    "must be finite and >= 0 N s/m (friction along the leg)",
                 )?;
                 check(
                     "calibration.current_offset",
                     c.current_offset[i],
                     c.current_offset[i].abs() <= 100.0,
+                    "must be finite and within +-100 A",
                 )?;
                 let s = c.torque_constant_scale[i];
-                check("calibration.torque_constant_scale", s, s > 0.5 && s < 2.0)?;
+                check(
+                    "calibration.torque_constant_scale",
+                    s,
+                    s > 0.5 && s < 2.0,
+                    "must be finite and in (0.5, 2): a factor on actuator.torque_constant",
+                )?;
                 let leg_stribeck = match c.stribeck_friction {
                     Some(st) => {
-                        if !stribeck_friction_ok(st[i], c.coulomb_friction[i]) {
-                            return Err(Error::InvalidLegParameter {
-                                field: "calibration.stribeck_friction",
-                                leg,
-                                rule: "must be finite, at most 1e8 N and at least -coulomb_friction of the leg (the breakaway friction is not negative)",
-                            });
-                        }
+                        check(
+                            "calibration.stribeck_friction",
+                            st[i],
+                            stribeck_friction_ok(st[i], c.coulomb_friction[i]),
+                            "must be finite, at most 1e8 N and at least -coulomb_friction of the leg (the breakaway friction is not negative)",
+                        )?;
                         st[i]
                     }
                     None => stribeck_n,

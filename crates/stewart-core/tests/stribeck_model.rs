@@ -122,7 +122,7 @@ fn a_bad_stribeck_term_is_refused_naming_it() {
     .unwrap_err();
     let msg = err.to_string();
     assert!(
-        matches!(err, Error::InvalidLegParameter { leg: 3, .. })
+        matches!(err, Error::InvalidLegValue { leg: 3, value, .. } if value == -30.0)
             && msg.contains("calibration.stribeck_friction"),
         "{msg}"
     );

@@ -101,9 +101,9 @@ pub(crate) fn to_py(err: &Error, context: &str) -> PyErr {
         format!("{context}: {err}")
     };
     match err {
-        Error::InvalidParameter { .. } | Error::InvalidLegParameter { .. } => {
-            ParameterError::new_err(msg)
-        }
+        Error::InvalidParameter { .. }
+        | Error::InvalidLegParameter { .. }
+        | Error::InvalidLegValue { .. } => ParameterError::new_err(msg),
         Error::File { .. } => PlatformFileError::new_err(msg),
         Error::InvalidInput { .. } => InputError::new_err(msg),
         Error::Singular { .. } | Error::EulerSingular { .. } => SingularityError::new_err(msg),
