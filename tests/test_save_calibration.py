@@ -150,12 +150,18 @@ def _scenario_file(folder: Path, platform: str, duration: float, extra: str = ""
     return path
 
 
-def test_without_adaptation_the_saved_file_holds_the_platform_files_drive(tmp_path: Path) -> None:
+def test_without_adaptation_the_saved_file_holds_the_platform_files_drive(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # And says so (before: a file headed "Calibrated online" and not a word that nothing was
+    # learnt).
     extra = "\n[estimator.adaptation]\nenabled = false\n"
     scenario = _scenario_file(tmp_path, "reference", 1.0, extra)
     saved = tmp_path / "cal.toml"
     argv = ["simulate", str(scenario), "--out", str(tmp_path / "run"), "--no-plots", "--quiet"]
     assert main([*argv, "--save-calibration", str(saved)]) == 0
+    assert "the adaptation learnt nothing" in capsys.readouterr().out
+    assert "# The adaptation learnt nothing" in saved.read_text()
     a = load_platform("reference").parameters()["actuator"]
     cal = load_platform(saved).parameters()["calibration"]
     assert cal["coulomb_friction"] == [a["coulomb_friction"]] * 6

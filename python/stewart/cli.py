@@ -187,11 +187,22 @@ def _save_calibration(
     The file's text is the core's (``_core.adapted_platform_toml``: the platform's
     ``[calibration]`` plus the corrections), read back as :func:`stewart.load_platform` reads
     it before it is written; a file the reader would refuse raises ``StewartError`` naming the
-    field, and nothing is written.
+    field, and nothing is written. Where the adaptation learnt nothing (every correction zero:
+    off, or frozen all run) the file is still written, and its header and a note say so.
     """
     from stewart._core import adapted_platform_toml
     from stewart.outputs import write_text
 
+    learnt = any(
+        np.any(np.asarray(adaptation[key]) != 0.0)
+        for key in ("coulomb", "viscous", "offset", "stribeck")
+        if adaptation.get(key) is not None
+    )
+    if not learnt:
+        header += _comment(
+            "The adaptation learnt nothing (every correction zero): the drives' values are "
+            "the platform file's."
+        )
     text = adapted_platform_toml(
         platform,
         adaptation["coulomb"],
@@ -203,6 +214,11 @@ def _save_calibration(
     Platform.from_toml(text)  # what load_platform does with the file
     write_text(save, text, inputs, "--save-calibration")
     print(f"wrote     {save}")
+    if not learnt:
+        print(
+            "note      the adaptation learnt nothing (every correction zero: off, or frozen all"
+            " run), so the file holds the platform file's own drive values"
+        )
 
 
 def _simulate(args: argparse.Namespace) -> int:
