@@ -175,3 +175,17 @@ def test_regression_an_edited_calibration_was_refused_as_must_be_finite_without_
     with pytest.raises(ParameterError) as err:
         load_platform(path)
     assert said in str(err.value) and str(path) in str(err.value)
+
+
+def test_regression_a_time_column_of_shape_n_1_was_reported_as_other_shapes():
+    # Before: "... got n = 20001, leg_lengths [20001], currents [20001]": the leading
+    # dimensions only, the time's shape not at all, for a time array of shape (20001, 1).
+    from stewart import InputError
+    from stewart.identify import identify_arrays
+
+    n = 2001
+    with pytest.raises(InputError) as info:
+        identify_arrays(
+            load_platform("reference"), np.zeros((n, 1)), np.ones((n, 6)), np.zeros((n, 6))
+        )
+    assert str(info.value).endswith("got time (2001, 1), leg_lengths (2001, 6), currents (2001, 6)")

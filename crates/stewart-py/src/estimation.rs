@@ -39,11 +39,23 @@ fn samples(
         || c.lead() != [n]
         || r.as_ref().is_some_and(|a| a.lead() != [n])
     {
+        // Each array's whole shape, as numpy writes it: `(20001, 1)`, `(20001, 6)`.
+        let shape = |lead: &[usize], inner: &[usize]| {
+            let dims: Vec<String> = lead.iter().chain(inner).map(|d| d.to_string()).collect();
+            match dims.len() {
+                1 => format!("({},)", dims[0]),
+                _ => format!("({})", dims.join(", ")),
+            }
+        };
+        let rates = r.as_ref().map_or(String::new(), |a| {
+            format!(", leg_rates {}", shape(a.lead(), &[6]))
+        });
         return Err(input(format!(
-            "need time (n,), leg_lengths (n, 6), currents (n, 6){}; got n = {n}, leg_lengths {:?}, currents {:?}",
+            "need time (n,), leg_lengths (n, 6), currents (n, 6){}; got time {}, leg_lengths {}, currents {}{rates}",
             if r.is_some() { ", leg_rates (n, 6)" } else { "" },
-            l.lead(),
-            c.lead()
+            shape(t.lead(), &[]),
+            shape(l.lead(), &[6]),
+            shape(c.lead(), &[6]),
         )));
     }
     l.check_range(1e-3, 100.0, "must be leg lengths in (1e-3, 100] m")?;
