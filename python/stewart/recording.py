@@ -45,6 +45,8 @@ UNITS = (
     | {c: ("m" if c in ("ref_x", "ref_y", "ref_z") else "rad") for c in REFS}
 )
 """The documented unit of each column a recording is read for (docs/formats.md)."""
+MAX_INTERVAL_S = 1.0
+"""A recording's median interval must be below this (s): else its time is not in seconds."""
 
 
 class RecordingError(PlatformFileError):
@@ -144,8 +146,8 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
         For a missing required column, a column named twice, columns separated by semicolons
         or tabs instead of commas, a row with more cells than the header, a value that is not
         a number, NaN or an empty cell in a column that is read, time not strictly
-        increasing, absurd values, or a unit in the header other than the documented one; the
-        message names line and column.
+        increasing, samples 1 s or more apart (a time not in seconds), absurd values, or a
+        unit in the header other than the documented one; the message names line and column.
     ArgumentTypeError
         If ``path`` is not a str or path.
     """
@@ -230,6 +232,15 @@ def _read_rows(path: Path, rows: Iterator[list[str]]) -> Recording:
     if bad.size:
         n = int(bad[0]) + 3
         raise RecordingError(f"{path}: line {n}, column 'time': must increase strictly")
+    median = float(np.median(np.diff(time)))
+    if median >= MAX_INTERVAL_S:
+        # Time in ms (or us, ns) under a header without a unit: the estimate ran at a period
+        # of 20 s and wrote forces of hundreds of N, contact throughout, exit 0 (hostile review).
+        raise RecordingError(
+            f"{path}: column 'time': samples {median:g} s apart (median interval): time is read "
+            "in seconds and drives sample far faster; is the column in ms, us or ns? Convert it "
+            "to s (docs/formats.md)"
+        )
     legs = np.column_stack([cols.column(c) for c in LEGS])
     currents = np.column_stack([cols.column(c) for c in CURRENTS])
     for arr, names, lo, hi, what in (
