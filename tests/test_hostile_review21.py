@@ -49,3 +49,56 @@ def test_time_in_ms_without_unit_is_refused(tmp_path: Path, scale: float) -> Non
 def test_time_at_1_khz_in_seconds_is_read(tmp_path: Path) -> None:
     rec = read_recording(_write(tmp_path / "rec.csv", HEADER, _rows(dt=1e-3)))
     assert rec.time[1] == pytest.approx(1e-3)
+
+
+def _recording_with(tmp_path: Path, extra: list[str]) -> Path:
+    rows = [r + ["0.0"] * len(extra) for r in _rows()]
+    return _write(tmp_path / "rec.csv", HEADER + extra, rows)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["ref_x", "ref_y", "ref_z"], r"ref_x, ref_y, ref_z without ref_phi, ref_theta, ref_psi"),
+        (
+            ["ref_x", "ref_y", "ref_z", "ref_phi (deg)", "ref_theta (deg)", "ref_psi (deg)"],
+            r"without ref_phi.*column 17, 'ref_phi \(deg\)', is not read as 'ref_phi'",
+        ),
+        ([f"leg_rate_{i}" for i in range(1, 6)], r"leg_rate_5 without leg_rate_6"),
+        (
+            [f"leg_rate_{i}" for i in range(6)],
+            r"numbered 1 to 6, not from 0: the file has leg_rate_0",
+        ),
+    ],
+)
+def test_partial_optional_group_is_refused_not_dropped(
+    tmp_path: Path, extra: list[str], message: str
+) -> None:
+    with pytest.raises(RecordingError, match=message):
+        read_recording(_recording_with(tmp_path, extra))
+
+
+@pytest.mark.parametrize(
+    ("header", "message"),
+    [
+        (["time (s)", *HEADER[1:]], r"missing column\(s\): time \(column 1, 'time \(s\)', is not"),
+        (["%time", *HEADER[1:]], r"column 1, '%time', is not read as 'time'"),
+        (
+            ["time", *(f"leg_length_{i}_mm" for i in range(1, 7)), *HEADER[7:]],
+            r"column 2, 'leg_length_1_mm', is not read as 'leg_length_1'",
+        ),
+        (
+            [
+                "time",
+                *(f"leg_length_{i}" for i in range(6)),
+                *(f"motor_current_{i}" for i in range(6)),
+            ],
+            r"missing column\(s\): leg_length_6, motor_current_6 \(legs are numbered 1 to 6",
+        ),
+    ],
+)
+def test_missing_column_names_the_cell_meant_as_it(
+    tmp_path: Path, header: list[str], message: str
+) -> None:
+    with pytest.raises(RecordingError, match=message):
+        read_recording(_write(tmp_path / "rec.csv", header, _rows()))

@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import re
 from array import array
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -201,6 +202,24 @@ class _Columns:
         return np.frombuffer(self.values[name], dtype=float).copy()
 
 
+def _meant(head: list[str], header: list[str], missing: list[str]) -> str:
+    """Say which header cell looks meant as the first of ``missing`` columns, if one does.
+
+    ``head`` is the header's cells as written, ``header`` their names (:func:`header_names`).
+    """
+    for name in missing:
+        if name[-1] == "6" and name[:-1] + "0" in header:
+            return f" (legs are numbered 1 to 6, not from 0: the file has {name[:-1]}0)"
+        pattern = re.compile(rf"(?<![a-z0-9]){re.escape(name)}(?![0-9])")
+        for k, (cell, got) in enumerate(zip(head, header, strict=True), start=1):
+            if got != name and pattern.search(cell.lower()):
+                return (
+                    f" (column {k}, {cell.strip()!r}, is not read as {name!r}: name it "
+                    f"'{name}' or '{name} [{UNITS[name]}]', the unit in brackets)"
+                )
+    return ""
+
+
 def _read_rows(path: Path, rows: Iterator[list[str]]) -> Recording:
     """Read a recording from its CSV rows (``csv.reader``), one row at a time."""
     head = next(rows, None)
@@ -226,7 +245,20 @@ def _read_rows(path: Path, rows: Iterator[list[str]]) -> Recording:
         raise RecordingError(f"{path}: needs a header and at least 2 samples")
     missing = [c for c in ["time", *LEGS, *CURRENTS] if c not in header]
     if missing:
-        raise RecordingError(f"{path}: line 1: missing column(s): {', '.join(missing)}")
+        raise RecordingError(
+            f"{path}: line 1: missing column(s): {', '.join(missing)}"
+            + _meant(head or [], header, missing)
+        )
+    for group, what in ((REFS, "the pose reference"), (RATES, "the leg rates")):
+        # Part of a group was dropped whole and silently (`ref_phi (deg)`, or leg_rate_0..5:
+        # the estimate moved by up to 41 N, exit 0; a hostile review).
+        lacking = [c for c in group if c not in header]
+        if 0 < len(lacking) < len(group):
+            given = [c for c in group if c in header]
+            raise RecordingError(
+                f"{path}: line 1: {', '.join(given)} without {', '.join(lacking)}: give the six "
+                f"columns of {what} or none" + _meant(head or [], header, lacking)
+            )
     time = cols.column("time")
     bad = np.nonzero(np.diff(time) <= 0)[0]
     if bad.size:
