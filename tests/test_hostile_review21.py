@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -9,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stewart.recording import RecordingError, read_recording
+from stewart.recording import RecordingError, read_recording, write_recording
 
 HEADER = ["time"] + [f"leg_length_{i}" for i in range(1, 7)]
 HEADER += [f"motor_current_{i}" for i in range(1, 7)]
@@ -102,3 +103,22 @@ def test_missing_column_names_the_cell_meant_as_it(
 ) -> None:
     with pytest.raises(RecordingError, match=message):
         read_recording(_write(tmp_path / "rec.csv", header, _rows()))
+
+
+def test_epoch_times_survive_estimate_replay_and_write(tmp_path: Path) -> None:
+    rows = _rows(n=300)
+    for r in rows:
+        r[0] = repr(1.7e9 + float(r[0]))
+        r += [repr(0.01 * math.cos(float(r[0]) - 1.7e9))] * 6  # d/dt of the legs' 0.01 sin t
+    rates = [f"leg_rate_{i}" for i in range(1, 7)]
+    path = _write(tmp_path / "rec.csv", HEADER + rates, rows)
+    rec = read_recording(path)
+    est = _cli("estimate", str(path), "--out", str(tmp_path / "est.csv"))
+    assert est.returncode == 0, est.stderr
+    rep = _cli("replay", str(path), "--scenario", "paper", "--out", str(tmp_path / "rep.csv"))
+    assert rep.returncode == 0, rep.stderr
+    write_recording(rec, tmp_path / "again.csv")
+    for name in ("est.csv", "rep.csv", "again.csv"):
+        t = np.loadtxt(tmp_path / name, delimiter=",", skiprows=1, ndmin=2)[:, 0]
+        assert np.unique(t).size == t.size, name
+        np.testing.assert_allclose(t, rec.time, rtol=0, atol=1e-6, err_msg=name)

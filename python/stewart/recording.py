@@ -46,6 +46,9 @@ UNITS = (
     | {c: ("m" if c in ("ref_x", "ref_y", "ref_z") else "rad") for c in REFS}
 )
 """The documented unit of each column a recording is read for (docs/formats.md)."""
+TIME_FORMAT = "%.16g"
+"""How the CSV writers write a time column: to the double's precision (an epoch time in s to
+0.1 us; at ``%.10g`` 751 samples of 1.7e9 s wrote 16 distinct times: a hostile review)."""
 MAX_INTERVAL_S = 1.0
 """A recording's median interval must be below this (s): else its time is not in seconds."""
 
@@ -316,7 +319,12 @@ def write_recording(recording: Recording, path: str | os.PathLike[str]) -> None:
     write_file(
         path,
         lambda p: np.savetxt(
-            p, data, delimiter=",", header=",".join(header), comments="", fmt="%.12g"
+            p,
+            data,
+            delimiter=",",
+            header=",".join(header),
+            comments="",
+            fmt=[TIME_FORMAT] + ["%.12g"] * (data.shape[1] - 1),
         ),
     )
 
@@ -451,7 +459,12 @@ def write_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
     write_file(
         path,
         lambda p: np.savetxt(
-            p, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g"
+            p,
+            data,
+            delimiter=",",
+            header=",".join(header),
+            comments="",
+            fmt=[TIME_FORMAT] + ["%.10g"] * (data.shape[1] - 1),
         ),
     )
 
