@@ -122,3 +122,10 @@ def test_epoch_times_survive_estimate_replay_and_write(tmp_path: Path) -> None:
         t = np.loadtxt(tmp_path / name, delimiter=",", skiprows=1, ndmin=2)[:, 0]
         assert np.unique(t).size == t.size, name
         np.testing.assert_allclose(t, rec.time, rtol=0, atol=1e-6, err_msg=name)
+
+
+def test_underscore_in_a_number_is_not_read_as_digits(tmp_path: Path) -> None:
+    rows = _rows()
+    rows[10][8] = "0_5"  # float() reads 5.0: a current ten times the cell's
+    with pytest.raises(RecordingError, match=r"line 12, column 'motor_current_2': not a number"):
+        read_recording(_write(tmp_path / "rec.csv", HEADER, rows))

@@ -186,6 +186,8 @@ class _Columns:
             cell = row[j] if j < len(row) else ""
             try:
                 value = float(cell) if cell.strip() else math.nan
+                if "_" in cell:  # float("1_5") is 15: Python's literal, not a CSV number
+                    raise ValueError(cell)
             except ValueError:
                 value = math.nan
                 self.error.setdefault(
