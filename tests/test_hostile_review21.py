@@ -129,3 +129,19 @@ def test_underscore_in_a_number_is_not_read_as_digits(tmp_path: Path) -> None:
     rows[10][8] = "0_5"  # float() reads 5.0: a current ten times the cell's
     with pytest.raises(RecordingError, match=r"line 12, column 'motor_current_2': not a number"):
         read_recording(_write(tmp_path / "rec.csv", HEADER, rows))
+
+
+@pytest.mark.parametrize(("scale", "refused"), [(1.0, False), (1e3, True), (1e-3, True)])
+def test_leg_rates_in_mm_per_s_without_unit_are_refused(
+    tmp_path: Path, scale: float, refused: bool
+) -> None:
+    rows = []
+    for r in _rows(n=200):
+        t = float(r[0])
+        rows.append(r + [repr(scale * 0.01 * math.cos(t))] * 6)  # the legs' 0.01 sin t
+    path = _write(tmp_path / "rec.csv", HEADER + [f"leg_rate_{i}" for i in range(1, 7)], rows)
+    if refused:
+        with pytest.raises(RecordingError, match=r"columns leg_rate_1..6: .* times the rate"):
+            read_recording(path)
+    else:
+        assert read_recording(path).leg_rates is not None

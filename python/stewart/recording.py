@@ -150,7 +150,8 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
         For a missing required column, a column named twice, columns separated by semicolons
         or tabs instead of commas, a row with more cells than the header, a value that is not
         a number, NaN or an empty cell in a column that is read, time not strictly
-        increasing, samples 1 s or more apart (a time not in seconds), absurd values, or a
+        increasing, samples 1 s or more apart (a time not in seconds), leg rates ten times
+        off the lengths' rate of change (mm/s), part of an optional group, absurd values, or a
         unit in the header other than the documented one; the message names line and column.
     ArgumentTypeError
         If ``path`` is not a str or path.
@@ -298,7 +299,29 @@ def _read_rows(path: Path, rows: Iterator[list[str]]) -> Recording:
     rates = None
     if all(c in header for c in RATES):
         rates = np.column_stack([cols.column(c) for c in RATES])
+        _check_rate_units(path, time, legs, rates)
     return Recording(time, legs, currents, reference, rates)
+
+
+def _check_rate_units(path: Path, time: np.ndarray, legs: np.ndarray, rates: np.ndarray) -> None:
+    """Refuse leg rates in another unit than the leg lengths' own rate of change.
+
+    Rates in mm/s under a header without a unit were read as m/s: the estimate wrote forces of
+    7 MN, contact throughout, exit 0 (a hostile review). Compared where the legs move (the
+    lengths' rms speed above 1 mm/s): a drive's velocity is the lengths' within a few per
+    cent, not ten times off.
+    """
+    speed = np.diff(legs, axis=0) / np.diff(time)[:, None]
+    moving = float(np.sqrt(np.mean(speed**2)))
+    if moving <= 1e-3:
+        return
+    ratio = float(np.sqrt(np.mean((0.5 * (rates[1:] + rates[:-1])) ** 2))) / moving
+    if not 0.1 < ratio < 10.0:
+        raise RecordingError(
+            f"{path}: columns leg_rate_1..6: {ratio:.3g} times the rate of change of the leg "
+            "lengths (rms): they must be in m/s as the lengths are in m and time in s (mm/s? "
+            "convert them, or leave them out)"
+        )
 
 
 def write_recording(recording: Recording, path: str | os.PathLike[str]) -> None:
