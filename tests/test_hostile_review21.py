@@ -145,3 +145,29 @@ def test_leg_rates_in_mm_per_s_without_unit_are_refused(
             read_recording(path)
     else:
         assert read_recording(path).leg_rates is not None
+
+
+@pytest.mark.parametrize("command", ["estimate", "identify"])
+def test_regression_currents_in_ma_were_read_as_amperes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str
+) -> None:
+    # Before: `stewart estimate` on a recording whose currents were logged in mA (no unit in
+    # the header) wrote forces of about 2 MN with exit 0. Now refused, naming the scale; the
+    # same file in A is read.
+    from stewart.cli import main
+    from stewart.scenario import load_scenario
+    from stewart.simulate import recording_from_result, run
+
+    rec = recording_from_result(run(load_scenario("paper").set("duration", 2.0)))
+    good, bad = tmp_path / "a.csv", tmp_path / "ma.csv"
+    write_recording(rec, good)
+    rec.currents = rec.currents * 1000.0
+    write_recording(rec, bad)
+    assert read_recording(bad).currents.max() > 100.0
+    name = "out.csv" if command == "estimate" else "cal.toml"
+    out = ["--out", str(tmp_path / name)]
+    assert main([command, str(bad), *out]) == 2
+    err = capsys.readouterr().err
+    assert "must be in A (mA? convert them)" in err and "times what this platform" in err
+    if command == "estimate":
+        assert main([command, str(good), *out]) == 0

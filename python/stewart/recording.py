@@ -393,6 +393,41 @@ def _check_stroke(platform: Platform, recording: Recording) -> None:
         )
 
 
+#: How many times the platform model's own current scale a recording's currents may be
+#: (:func:`_check_current_scale`): a load of a hundred times the platform's weight is no
+#: machine's, and currents in mA read as A are a thousand times.
+CURRENT_SCALE_LIMIT = 100.0
+
+
+def _check_current_scale(platform: Platform, recording: Recording) -> None:
+    """Refuse a recording whose currents are far beyond what this platform's drives draw.
+
+    Currents logged in mA under a header without a unit were read as A: the estimate wrote
+    forces of about 2 MN with exit 0 (hostile review 21; nothing else in the file can tell).
+    The scale is the core's current model (:meth:`Platform.motor_current`, a calibrated file's
+    K_t factors and offsets included): the larger of the currents holding the platform at
+    home and the friction's current at 0.1 m/s, rms over the legs. The recording's is the
+    median over samples of the rms over the legs.
+    """
+    currents = np.asarray(recording.currents, dtype=float)
+    if currents.size == 0 or not np.isfinite(currents).any():
+        return
+    level = float(np.nanmedian(np.sqrt(np.nanmean(currents**2, axis=1))))
+    zero = np.zeros(6)
+    pos, rot = platform.home_position, platform.home_rotation
+    hold = platform.motor_current(platform.inverse_dynamics(pos, rot, zero, zero), zero, zero)
+    moving = platform.motor_current(zero, np.full(6, 0.1), zero)
+    friction = moving - platform.motor_current(zero, zero, zero)
+    scale = max(float(np.sqrt(np.mean(hold**2))), float(np.sqrt(np.mean(friction**2))))
+    if scale > 0.0 and level > CURRENT_SCALE_LIMIT * scale:
+        raise InputError(
+            f"the recording's motor currents (median {level:.4g} A rms over the legs) are "
+            f"{level / scale:.3g} times what this platform's drives draw to hold it at home or "
+            f"to move against friction ({scale:.3g} A): they must be in A (mA? convert them), "
+            "and the recording this platform's (stewart estimate: --platform FILE)"
+        )
+
+
 def estimate(
     platform: Platform,
     recording: Recording,
@@ -446,6 +481,7 @@ def estimate(
     _check_type(recording, Recording, "recording")
     _check_type(platform, Platform, "platform")
     _check_stroke(platform, recording)
+    _check_current_scale(platform, recording)
     rates = recording.leg_rates if use_leg_rates else None
     out = estimate_wrench(
         platform,
@@ -555,6 +591,10 @@ def identify(
     """
     from stewart.identify import identify_arrays
 
+    _check_type(recording, Recording, "recording")
+    _check_type(platform, Platform, "platform")
+    _check_stroke(platform, recording)
+    _check_current_scale(platform, recording)
     return identify_arrays(
         platform,
         recording.time,
