@@ -171,3 +171,18 @@ def test_regression_currents_in_ma_were_read_as_amperes(
     assert "must be in A (mA? convert them)" in err and "times what this platform" in err
     if command == "estimate":
         assert main([command, str(good), *out]) == 0
+
+
+def test_regression_the_reference_csv_read_1_5_as_15_and_split_quoted_cells(tmp_path: Path) -> None:
+    # The scenario's reference CSV had a reader of its own (`line.split(",")`, `float`): a
+    # cell "1_6" was 16 m, and a quoted header or cell was refused as a missing column or
+    # not a number. Now it reads its cells as a recording's (`CsvColumns`).
+    from stewart import PlatformFileError
+    from stewart.scenario import read_reference_csv
+
+    path = tmp_path / "ref.csv"
+    path.write_text('"time","x","y","z","phi","theta","psi"\n0,0,0,"1.6",0,0,0\n1,0,0,1.6,0,0,0\n')
+    assert read_reference_csv(path)[:, 3].tolist() == [1.6, 1.6]
+    path.write_text("time,x,y,z,phi,theta,psi\n0,0,0,1.6,0,0,0\n1,0,0,1_6,0,0,0\n")
+    with pytest.raises(PlatformFileError, match=r"line 3, column 'z': not a number: '1_6'"):
+        read_reference_csv(path)

@@ -164,17 +164,24 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
         raise RecordingError(f"{path}: cannot read: {exc}") from exc
 
 
-class _Columns:
-    """The columns a recording is read for, filled row by row as floats.
+class CsvColumns:
+    """The columns a CSV file is read for (a recording's, a reference's), row by row.
 
-    One array of doubles per column, never the rows' text: a 10-minute recording at 1 kHz
-    (190 MB of CSV) took 1.3 GB as lists of cells (a hostile review). Each column keeps its
-    first bad cell's message, raised in :func:`_read_rows`'s order once every row is read.
+    Filled as floats: one array of doubles per column, never the rows' text (a 10-minute
+    recording at 1 kHz, 190 MB of CSV, took 1.3 GB as lists of cells: a hostile review). Each
+    column keeps its first bad cell's message, raised in the caller's order once every row
+    is read, as ``error`` (the file's error class).
     """
 
-    def __init__(self, path: Path, header: list[str], names: list[str]) -> None:
+    def __init__(
+        self,
+        path: Path,
+        header: list[str],
+        names: list[str],
+        error: type[PlatformFileError] = RecordingError,
+    ) -> None:
         # header: the names of every column (`header_names`); names: those read.
-        self.path, self.width = path, len(header)
+        self.path, self.width, self.error_class = path, len(header), error
         self.index = {name: header.index(name) for name in names}
         self.values = {name: array("d") for name in names}
         self.error: dict[str, str] = {}
@@ -204,7 +211,7 @@ class _Columns:
     def column(self, name: str) -> np.ndarray:
         """Return the column's values; raise its first bad cell's error."""
         if name in self.error:
-            raise RecordingError(self.error[name])
+            raise self.error_class(self.error[name])
         return np.frombuffer(self.values[name], dtype=float).copy()
 
 
@@ -237,7 +244,7 @@ def _read_rows(path: Path, rows: Iterator[list[str]]) -> Recording:
                     "be separated by commas (docs/formats.md)"
                 )
     header = header_names(path, head or [], UNITS)
-    cols = _Columns(path, header, [c for c in UNITS if c in header])
+    cols = CsvColumns(path, header, [c for c in UNITS if c in header])
     blank: list[int] = []  # blank lines not yet followed by a row: at the end they hold nothing
     for line, row in enumerate(rows, start=2):
         if not any(c.strip() for c in row):

@@ -9,6 +9,7 @@ and the mismatch between machine and model. See docs/formats.md for every field.
 from __future__ import annotations
 
 import copy
+import csv
 import json
 import math
 import os
@@ -343,27 +344,29 @@ def read_reference_csv(path: str | os.PathLike[str]) -> np.ndarray:
         column's, a row has more cells than the header, or a value is not a number.
     """
     path = as_path(path, "path")
-    lines = read_text(path, PlatformFileError, encoding="utf-8-sig").splitlines()
-    if not lines:
-        raise PlatformFileError(f"{path}: empty reference CSV")
-    from stewart.recording import check_row_lengths, header_names
+    from stewart.recording import CsvColumns, header_names
 
-    header = header_names(path, lines[0].split(","), _CSV_UNITS)
-    check_row_lengths(path, [line.split(",") for line in lines[1:]], len(header))
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as f:
+            rows = csv.reader(f)
+            head = next(rows, None)
+            if head is None:
+                raise PlatformFileError(f"{path}: empty reference CSV")
+            header = header_names(path, head, _CSV_UNITS)
+            # The cells are read as a recording's are: quoted fields, and strict numbers
+            # (`float("1_5")` is 15, a NaN is refused by line and column).
+            cols = CsvColumns(
+                path, header, [c for c in _CSV_COLUMNS if c in header], PlatformFileError
+            )
+            for line, row in enumerate(rows, start=2):
+                if any(c.strip() for c in row):
+                    cols.take(line, row)
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise PlatformFileError(f"{path}: cannot read: {exc}") from exc
     missing = [c for c in _CSV_COLUMNS if c not in header]
     if missing:
         raise PlatformFileError(f"{path}: line 1: missing column(s) {', '.join(missing)}")
-    index = [header.index(c) for c in _CSV_COLUMNS]
-    rows = []
-    for n, line in enumerate(lines[1:], start=2):
-        if not line.strip():
-            continue
-        cells = line.split(",")
-        try:
-            rows.append([float(cells[i]) for i in index])
-        except (ValueError, IndexError) as exc:
-            raise PlatformFileError(f"{path}: line {n}: {exc}") from None
-    return np.asarray(rows, dtype=float).reshape(-1, 7)
+    return np.column_stack([cols.column(c) for c in _CSV_COLUMNS]).reshape(-1, 7)
 
 
 def scenario_path(name: str) -> Path:
