@@ -186,3 +186,21 @@ def test_regression_the_reference_csv_read_1_5_as_15_and_split_quoted_cells(tmp_
     path.write_text("time,x,y,z,phi,theta,psi\n0,0,0,1.6,0,0,0\n1,0,0,1_6,0,0,0\n")
     with pytest.raises(PlatformFileError, match=r"line 3, column 'z': not a number: '1_6'"):
         read_reference_csv(path)
+
+
+def test_regression_a_leg_rate_of_the_opposite_sign_was_read(tmp_path: Path) -> None:
+    # A drive whose velocity is signed against its position: the rates' magnitude matches
+    # the lengths' change, so the unit check passed it, and the estimate took it as it was.
+    t = np.arange(200) * 0.01
+    legs = 1.7 + 0.05 * np.sin(t)[:, None] * np.ones(6)
+    rates = 0.05 * np.cos(t)[:, None] * np.ones(6)
+    rates[:, 3] *= -1.0
+    cur = 0.5 + 0.0 * legs
+    header = HEADER + [f"leg_rate_{i}" for i in range(1, 7)]
+    rows = [[repr(float(x)) for x in row] for row in np.column_stack([t, legs, cur, rates])]
+    path = _write(tmp_path / "r.csv", header, rows)
+    with pytest.raises(RecordingError, match=r"column leg_rate_4: runs against .* leg_length_4"):
+        read_recording(path)
+    rates[:, 3] *= -1.0
+    rows = [[repr(float(x)) for x in row] for row in np.column_stack([t, legs, cur, rates])]
+    assert read_recording(_write(tmp_path / "ok.csv", header, rows)).leg_rates is not None

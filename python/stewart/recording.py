@@ -316,13 +316,26 @@ def _check_rate_units(path: Path, time: np.ndarray, legs: np.ndarray, rates: np.
     Rates in mm/s under a header without a unit were read as m/s: the estimate wrote forces of
     7 MN, contact throughout, exit 0 (a hostile review). Compared where the legs move (the
     lengths' rms speed above 1 mm/s): a drive's velocity is the lengths' within a few per
-    cent, not ten times off.
+    cent, not ten times off. And per leg that moves so, the rate must go with the length's
+    change, not against it (a drive whose velocity has the opposite sign to its position:
+    the correlation is then about -1, refused below -0.5).
     """
     speed = np.diff(legs, axis=0) / np.diff(time)[:, None]
     moving = float(np.sqrt(np.mean(speed**2)))
     if moving <= 1e-3:
         return
-    ratio = float(np.sqrt(np.mean((0.5 * (rates[1:] + rates[:-1])) ** 2))) / moving
+    mid = 0.5 * (rates[1:] + rates[:-1])
+    for i in range(6):
+        s_i, r_i = speed[:, i], mid[:, i]
+        norm = float(np.linalg.norm(s_i) * np.linalg.norm(r_i))
+        if np.sqrt(np.mean(s_i**2)) > 1e-3 and norm > 0.0 and float(s_i @ r_i) / norm < -0.5:
+            raise RecordingError(
+                f"{path}: column leg_rate_{i + 1}: runs against the rate of change of "
+                f"leg_length_{i + 1} (correlation {float(s_i @ r_i) / norm:.2f}): the drive's "
+                "velocity has the opposite sign to its position? Negate the column, or leave "
+                "the leg rates out"
+            )
+    ratio = float(np.sqrt(np.mean(mid**2))) / moving
     if not 0.1 < ratio < 10.0:
         raise RecordingError(
             f"{path}: columns leg_rate_1..6: {ratio:.3g} times the rate of change of the leg "
