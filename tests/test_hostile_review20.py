@@ -189,3 +189,19 @@ def test_regression_a_time_column_of_shape_n_1_was_reported_as_other_shapes():
             load_platform("reference"), np.zeros((n, 1)), np.ones((n, 6)), np.zeros((n, 6))
         )
     assert str(info.value).endswith("got time (2001, 1), leg_lengths (2001, 6), currents (2001, 6)")
+
+
+def test_regression_a_stribeck_velocity_in_mm_s_was_refused_for_another_reason(tmp_path):
+    # `stewart identify REC --stribeck 10` (10 mm/s typed as m/s): before, the fit ran and was
+    # refused with "the model does not explain the recording"; now the velocity itself is
+    # refused, with the recording's fastest leg speed.
+    from stewart import InputError
+    from stewart.identify import identify_arrays
+
+    t = np.arange(2001) * 1e-3
+    legs = 1.7 + 0.05 * np.sin(2.0 * t)[:, None] * np.ones(6)
+    with pytest.raises(
+        InputError,
+        match=r"`stribeck_velocity` \(--stribeck\) = 10 m/s is above every leg speed .* 0\.1 m/s",
+    ):
+        identify_arrays(load_platform("reference"), t, legs, np.zeros((2001, 6)), stribeck=10.0)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numbers
 from typing import Any
 
+import numpy as np
+
 from stewart._core import InputError, Platform, StewartError
 from stewart._core import identify as _core_identify
 from stewart._core import identify_stribeck_grid as _core_identify_grid
@@ -29,6 +31,35 @@ STRIBECK_GRID_M_S = (0.002, 0.003, 0.005, 0.007, 0.01, 0.015, 0.02, 0.03, 0.05)
 #: default the fit corrects a lag beyond half a period (``lag_correction``), so this is seen
 #: with ``lag_correction`` raised, or when a corrected refit was refused.
 LAG_WARNING_SAMPLES = 1.5
+
+
+def _check_stribeck_velocity(velocity: float, time: Any, leg_lengths: Any) -> None:
+    """Refuse a Stribeck velocity above every leg speed of the recording.
+
+    There the Stribeck term never falls below ``exp(-1)`` of its breakaway value, so the fit
+    cannot tell it from the Coulomb level: ``--stribeck 10`` (mm/s typed as m/s) was taken
+    and the fit then refused with a reason about the model (hostile review 20). Arrays that
+    are not a recording's shapes are left to the core, which names them.
+    """
+    try:
+        t = np.asarray(time, dtype=float)
+        lengths = np.asarray(leg_lengths, dtype=float)
+    except (TypeError, ValueError):
+        return
+    if t.ndim != 1 or t.size < 2 or lengths.shape != (t.size, 6):
+        return
+    with np.errstate(divide="ignore", invalid="ignore"):
+        speeds = np.abs(np.diff(lengths, axis=0) / np.diff(t)[:, None])
+    speeds = speeds[np.isfinite(speeds)]
+    fastest = float(speeds.max()) if speeds.size else 0.0
+    if fastest > 0.0 and velocity > fastest:
+        raise InputError(
+            f"identify: `stribeck_velocity` (--stribeck) = {velocity:g} m/s is above every leg "
+            f"speed of the recording (at most {fastest:.3g} m/s): the Stribeck term would not "
+            "fall below "
+            "37 % of its breakaway value anywhere in it, so it cannot be told from the Coulomb "
+            "level; give it in m/s (10 mm/s is 0.01) or 'auto'"
+        )
 
 
 def identify_arrays(
@@ -76,6 +107,8 @@ def identify_arrays(
     # Any real number (numpy's float32 and int64 too: a hostile review), not a bool.
     if stribeck is None or isinstance(stribeck, numbers.Real) and not isinstance(stribeck, bool):
         velocity = None if stribeck is None else float(stribeck)
+        if velocity is not None:
+            _check_stribeck_velocity(velocity, time, leg_lengths)
         return dict(
             _core_identify(
                 platform, time, leg_lengths, currents, stribeck_velocity=velocity, **settings
