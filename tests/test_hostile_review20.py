@@ -205,3 +205,18 @@ def test_regression_a_stribeck_velocity_in_mm_s_was_refused_for_another_reason(t
         match=r"`stribeck_velocity` \(--stribeck\) = 10 m/s is above every leg speed .* 0\.1 m/s",
     ):
         identify_arrays(load_platform("reference"), t, legs, np.zeros((2001, 6)), stribeck=10.0)
+
+
+def test_regression_platform_parameters_left_out_frames_and_limits(tmp_path):
+    # Before: `Platform.parameters()` had neither `[frames]` nor `[limits]`, which the file and
+    # a written calibration keep: a program rebuilding the file from the dict lost them.
+    text = preset_path("reference").read_text()
+    text += "\n[frames]\ntool = { position = [0.0, 0.0, 0.12], euler_zxz = [0.0, 0.0, 0.0] }\n"
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    params = load_platform(path).parameters()
+    assert params["frames"] == {
+        "tool": {"position": [0.0, 0.0, 0.12], "euler_zxz": [0.0, 0.0, 0.0]}
+    }
+    assert params["limits"]["max_leg_force"] == 10000.0
+    assert "frames" not in load_platform("reference").parameters()

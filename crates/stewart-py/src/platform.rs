@@ -298,7 +298,8 @@ impl Platform {
     }
 
     /// Every parameter as a nested dict with the platform file's keys, plus the joint
-    /// positions in `base.joints.points` and `platform.joints.points` (m).
+    /// positions in `base.joints.points` and `platform.joints.points` (m); `calibration`,
+    /// `frames` and `limits` where the file gives them (each limit only if given).
     fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let p = &self.model.params;
         let m = &self.model;
@@ -390,6 +391,36 @@ impl Platform {
                 put(&d, "stribeck_velocity", v)?;
             }
             put(&root, "calibration", d)?;
+        }
+        // The optional sections as the file gives them (absent: not there).
+        let frames = PyDict::new(py);
+        for (name, frame) in [("work", &p.frames.work), ("tool", &p.frames.tool)] {
+            if let Some(h) = frame {
+                let d = PyDict::new(py);
+                put(&d, "position", h.position.to_vec())?;
+                put(&d, "euler_zxz", h.euler_zxz.to_vec())?;
+                put(&frames, name, d)?;
+            }
+        }
+        if !frames.is_empty() {
+            put(&root, "frames", frames)?;
+        }
+        let l = &p.limits;
+        let limits = PyDict::new(py);
+        for (k, v) in [
+            ("base_joint_max_angle", l.base_joint_max_angle),
+            ("platform_joint_max_angle", l.platform_joint_max_angle),
+            ("leg_min_distance", l.leg_min_distance),
+            ("max_leg_speed", l.max_leg_speed),
+            ("max_leg_force", l.max_leg_force),
+            ("max_condition", l.max_condition),
+        ] {
+            if let Some(v) = v {
+                put(&limits, k, v)?;
+            }
+        }
+        if !limits.is_empty() {
+            put(&root, "limits", limits)?;
         }
         Ok(root)
     }
