@@ -79,6 +79,21 @@ def test_regression_replay_refused_to_save_a_calibration_for_a_newline_in_the_re
     assert "calibration" in load_platform(saved).parameters()
 
 
+def _calibrated_file(
+    path: Path, coulomb: float, viscous: float, offsets: list[float], kt_scale: float
+) -> Path:
+    """Write the reference platform with a ``[calibration]`` of these values on every leg."""
+    text = preset_path("reference").read_text(encoding="utf-8")
+    text += (
+        f"\n[calibration]\ncoulomb_friction = {[coulomb] * 6}\n"
+        f"viscous_friction = {[viscous] * 6}\n"
+        f"current_offset = {list(offsets)}\n"
+        f"torque_constant_scale = {[kt_scale] * 6}\n"
+    )
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
 def test_regression_info_on_a_calibrated_file_printed_the_nominal_drives_currents(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -86,15 +101,7 @@ def test_regression_info_on_a_calibrated_file_printed_the_nominal_drives_current
     # actuator section's K_t without the calibration's factors and offsets: 0.555 A on every
     # leg of the identify scenario's file where its model expects 0.621 / 0.521 A (K_t x0.97,
     # offsets +-0.05 A), the numbers to compare with the machine's at rest.
-    text = preset_path("reference").read_text(encoding="utf-8")
-    text += (
-        "\n[calibration]\ncoulomb_friction = [30.0, 30.0, 30.0, 30.0, 30.0, 30.0]\n"
-        "viscous_friction = [300.0, 300.0, 300.0, 300.0, 300.0, 300.0]\n"
-        "current_offset = [0.05, -0.05, 0.05, -0.05, 0.05, -0.05]\n"
-        "torque_constant_scale = [0.97, 0.97, 0.97, 0.97, 0.97, 0.97]\n"
-    )
-    path = tmp_path / "calibrated.toml"
-    path.write_text(text, encoding="utf-8")
+    path = _calibrated_file(tmp_path / "calibrated.toml", 30.0, 300.0, [0.05, -0.05] * 3, 0.97)
     assert main(["info", str(path)]) == 0
     rows = [line.split() for line in capsys.readouterr().out.splitlines()]
     rows = [r for r in rows if len(r) == 5 and r[0].isdigit()]
@@ -126,15 +133,7 @@ def test_regression_docs_said_a_calibrated_file_is_the_simulated_machine_offsets
     # mismatch; a calibrated file's current offsets are not given to it (the model's reading
     # of the sensors; the machine's are `mismatch.current_offset`), so a controller on the
     # same file subtracts offsets the machine does not have. Now documented, with this run.
-    text = preset_path("reference").read_text(encoding="utf-8")
-    text += (
-        "\n[calibration]\ncoulomb_friction = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]\n"
-        "viscous_friction = [200.0, 200.0, 200.0, 200.0, 200.0, 200.0]\n"
-        "current_offset = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05]\n"
-        "torque_constant_scale = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n"
-    )
-    path = tmp_path / "offsets.toml"
-    path.write_text(text, encoding="utf-8")
+    path = _calibrated_file(tmp_path / "offsets.toml", 20.0, 200.0, [0.05] * 6, 1.0)
     sc = load_scenario("paper-1khz").set("duration", 6.0).set("platform", str(path))
     sc = sc.set("mismatch.friction_scale", 1.0)
     alone = run(sc).summary["outside_contact"]

@@ -56,9 +56,8 @@ def _check_stribeck_velocity(velocity: float, time: Any, leg_lengths: Any) -> No
         raise InputError(
             f"identify: `stribeck_velocity` (--stribeck) = {velocity:g} m/s is above every leg "
             f"speed of the recording (at most {fastest:.3g} m/s): the Stribeck term would not "
-            "fall below "
-            "37 % of its breakaway value anywhere in it, so it cannot be told from the Coulomb "
-            "level; give it in m/s (10 mm/s is 0.01) or 'auto'"
+            "fall below 37 % of its breakaway value anywhere in it, so it cannot be told from "
+            "the Coulomb level; give it in m/s (10 mm/s is 0.01) or 'auto'"
         )
 
 

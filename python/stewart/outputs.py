@@ -28,6 +28,7 @@ import stat
 import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 from stewart._core import ArgumentTypeError, StewartError
 
@@ -232,6 +233,36 @@ def _check_parents(p: Path, what: str) -> None:
             if not parent.is_dir():
                 raise OutputError(f"{what} {p}: {parent} is not a folder")
             return
+
+
+TIME_FORMAT = "%.16g"
+"""How the CSV writers write a time column: to the double's precision (an epoch time in s to
+0.1 us; at ``%.10g`` 751 samples of 1.7e9 s wrote 16 distinct times: a hostile review)."""
+
+
+def write_csv(
+    path: PathLike,
+    data: Any,
+    header: Iterable[str],
+    digits: int = 10,
+    exact_time: bool = True,
+) -> Path:
+    """Write a table as CSV, whole or not at all (:func:`write_file`).
+
+    One header line of ``header`` (names with units), then ``data``'s rows to ``digits``
+    significant digits, the first column (time, s) to :data:`TIME_FORMAT` unless
+    ``exact_time`` is false.
+    """
+    import numpy as np
+
+    data = np.asarray(data, dtype=float)
+    fmt = f"%.{digits}g"
+    fmts = [TIME_FORMAT if exact_time else fmt] + [fmt] * (data.shape[1] - 1)
+    line = ",".join(header)
+    return write_file(
+        path,
+        lambda p: np.savetxt(p, data, delimiter=",", header=line, comments="", fmt=fmts),
+    )
 
 
 def write_file(

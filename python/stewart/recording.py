@@ -30,7 +30,7 @@ from stewart._core import (
     PlatformFileError,
     estimate_wrench,
 )
-from stewart.outputs import as_path, write_file
+from stewart.outputs import as_path, write_csv
 from stewart.plots import save_figure
 
 LEGS = [f"leg_length_{i}" for i in range(1, 7)]
@@ -46,9 +46,6 @@ UNITS = (
     | {c: ("m" if c in ("ref_x", "ref_y", "ref_z") else "rad") for c in REFS}
 )
 """The documented unit of each column a recording is read for (docs/formats.md)."""
-TIME_FORMAT = "%.16g"
-"""How the CSV writers write a time column: to the double's precision (an epoch time in s to
-0.1 us; at ``%.10g`` 751 samples of 1.7e9 s wrote 16 distinct times: a hostile review)."""
 MAX_INTERVAL_S = 1.0
 """A recording's median interval must be below this (s): else its time is not in seconds."""
 
@@ -170,7 +167,7 @@ class CsvColumns:
     Filled as floats: one array of doubles per column, never the rows' text (a 10-minute
     recording at 1 kHz, 190 MB of CSV, took 1.3 GB as lists of cells: a hostile review). Each
     column keeps its first bad cell's message, raised in the caller's order once every row
-    is read, as ``error`` (the file's error class).
+    is read, as ``error_class`` (the file's error class).
     """
 
     def __init__(
@@ -178,10 +175,10 @@ class CsvColumns:
         path: Path,
         header: list[str],
         names: list[str],
-        error: type[PlatformFileError] = RecordingError,
+        error_class: type[PlatformFileError] = RecordingError,
     ) -> None:
         # header: the names of every column (`header_names`); names: those read.
-        self.path, self.width, self.error_class = path, len(header), error
+        self.path, self.width, self.error_class = path, len(header), error_class
         self.index = {name: header.index(name) for name in names}
         self.values = {name: array("d") for name in names}
         self.error: dict[str, str] = {}
@@ -328,10 +325,13 @@ def _check_rate_units(path: Path, time: np.ndarray, legs: np.ndarray, rates: np.
     for i in range(6):
         s_i, r_i = speed[:, i], mid[:, i]
         norm = float(np.linalg.norm(s_i) * np.linalg.norm(r_i))
-        if np.sqrt(np.mean(s_i**2)) > 1e-3 and norm > 0.0 and float(s_i @ r_i) / norm < -0.5:
+        if not (np.sqrt(np.mean(s_i**2)) > 1e-3 and norm > 0.0):
+            continue
+        correlation = float(s_i @ r_i) / norm
+        if correlation < -0.5:
             raise RecordingError(
                 f"{path}: column leg_rate_{i + 1}: runs against the rate of change of "
-                f"leg_length_{i + 1} (correlation {float(s_i @ r_i) / norm:.2f}): the drive's "
+                f"leg_length_{i + 1} (correlation {correlation:.2f}): the drive's "
                 "velocity has the opposite sign to its position? Negate the column, or leave "
                 "the leg rates out"
             )
@@ -360,18 +360,7 @@ def write_recording(recording: Recording, path: str | os.PathLike[str]) -> None:
     if recording.leg_rates is not None:
         cols.append(recording.leg_rates)
         header += [f"{c} [m/s]" for c in RATES]
-    data = np.hstack(cols)
-    write_file(
-        path,
-        lambda p: np.savetxt(
-            p,
-            data,
-            delimiter=",",
-            header=",".join(header),
-            comments="",
-            fmt=[TIME_FORMAT] + ["%.12g"] * (data.shape[1] - 1),
-        ),
-    )
+    write_csv(path, np.hstack(cols), header, digits=12)
 
 
 @dataclass
@@ -417,6 +406,14 @@ def _check_stroke(platform: Platform, recording: Recording) -> None:
 #: (:func:`_check_current_scale`): a load of a hundred times the platform's weight is no
 #: machine's, and currents in mA read as A are a thousand times.
 CURRENT_SCALE_LIMIT = 100.0
+
+
+def _check_inputs(platform: Platform, recording: Recording) -> None:
+    """Check the arguments of :func:`estimate` and :func:`identify` (types, stroke, currents)."""
+    _check_type(recording, Recording, "recording")
+    _check_type(platform, Platform, "platform")
+    _check_stroke(platform, recording)
+    _check_current_scale(platform, recording)
 
 
 def _check_current_scale(platform: Platform, recording: Recording) -> None:
@@ -498,10 +495,7 @@ def estimate(
     WrenchEstimate
         Wrench, uncertainty, contact and validity per sample.
     """
-    _check_type(recording, Recording, "recording")
-    _check_type(platform, Platform, "platform")
-    _check_stroke(platform, recording)
-    _check_current_scale(platform, recording)
+    _check_inputs(platform, recording)
     rates = recording.leg_rates if use_leg_rates else None
     out = estimate_wrench(
         platform,
@@ -537,17 +531,7 @@ def write_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
     data = np.column_stack(
         [est.time, est.wrench, est.contact.astype(float), est.valid.astype(float), est.sigma]
     )
-    write_file(
-        path,
-        lambda p: np.savetxt(
-            p,
-            data,
-            delimiter=",",
-            header=",".join(header),
-            comments="",
-            fmt=[TIME_FORMAT] + ["%.10g"] * (data.shape[1] - 1),
-        ),
-    )
+    write_csv(path, data, header)
 
 
 def plot_estimate(est: WrenchEstimate, path: str | os.PathLike[str]) -> None:
@@ -611,10 +595,7 @@ def identify(
     """
     from stewart.identify import identify_arrays
 
-    _check_type(recording, Recording, "recording")
-    _check_type(platform, Platform, "platform")
-    _check_stroke(platform, recording)
-    _check_current_scale(platform, recording)
+    _check_inputs(platform, recording)
     return identify_arrays(
         platform,
         recording.time,

@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stewart._core import ArgumentTypeError, Controller, InputError, euler_zxz_to_rotation
-from stewart.outputs import write_file
-from stewart.recording import TIME_FORMAT, Recording, _check_type
+from stewart.outputs import write_csv
+from stewart.recording import Recording, _check_type
 
 _STATES = ("ready", "running", "holding", "stopping", "stopped", "fault")
 
@@ -179,14 +179,4 @@ def write_replay(result: Replay, path: str | os.PathLike[str]) -> None:
             state,
         ]
     )
-    write_file(
-        path,
-        lambda p: np.savetxt(
-            p,
-            data,
-            delimiter=",",
-            header=",".join(header),
-            comments="",
-            fmt=[TIME_FORMAT] + ["%.10g"] * (data.shape[1] - 1),
-        ),
-    )
+    write_csv(path, data, header)

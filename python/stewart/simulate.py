@@ -28,7 +28,7 @@ from stewart._core import (
     rotation_to_euler_zxz,
     simulation_log_columns,
 )
-from stewart.outputs import as_paths, json_text, replace_folder, write_file
+from stewart.outputs import as_paths, json_text, replace_folder, write_csv, write_file
 from stewart.progress import Progress
 from stewart.recording import Recording, write_recording
 from stewart.scenario import Scenario, describe_error
@@ -397,13 +397,8 @@ def summarize(result: SimulationResult) -> dict[str, Any]:
 
 def write_log_csv(result: SimulationResult, path: Path) -> None:
     """Write the log as CSV, the header naming each column with its unit: ``time_s [s]``."""
-    header = ",".join(f"{c} [{column_unit(c)}]" for c in result.columns)
-    write_file(
-        path,
-        lambda p: np.savetxt(
-            p, result.data, delimiter=",", header=header, comments="", fmt="%.10g"
-        ),
-    )
+    header = [f"{c} [{column_unit(c)}]" for c in result.columns]
+    write_csv(path, result.data, header, exact_time=False)
 
 
 def recording_from_result(result: SimulationResult) -> Recording:

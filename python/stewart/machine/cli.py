@@ -227,16 +227,11 @@ def _follow(args: argparse.Namespace, position_mode: bool) -> int:
     }
 
     def write(folder: Path) -> list[Path]:
-        from stewart.outputs import json_text, write_file, write_text
+        from stewart.outputs import json_text, write_csv, write_text
 
         written = [folder / "log.csv", folder / "recording.csv", folder / RUN_MARKER]
-        header = ",".join(f"{c} [{column_unit(c)}]" for c in log.columns)
-        write_file(
-            written[0],
-            lambda p: np.savetxt(
-                p, log.data, delimiter=",", header=header, comments="", fmt="%.10g"
-            ),
-        )
+        header = [f"{c} [{column_unit(c)}]" for c in log.columns]
+        write_csv(written[0], log.data, header, exact_time=False)
         write_recording(recording, written[1])
         write_text(written[2], json_text(record))
         return written
